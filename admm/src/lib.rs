@@ -1,0 +1,1 @@
+//! ADMM for tompc: pairs any shooting solver with any QP backend to enforce hard constraints.

@@ -1,0 +1,3 @@
+//! The vocabulary of tompc: dynamics, costs, stages, problems, trajectories, solver traits and errors.
+
+pub mod qp;

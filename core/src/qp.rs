@@ -1,0 +1,1 @@
+//! Quadratic programs and the `QpBackend` trait (filled by the QP-backends work).

@@ -1,0 +1,1 @@
+//! Shooting solvers for tompc: iLQR, DDP and FDDP over one backward/forward machinery.

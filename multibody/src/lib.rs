@@ -1,0 +1,1 @@
+//! Rigid-body dynamics for tompc: URDF models, kinematics, RNEA/CRBA/ABA, analytic derivatives, collision distances.

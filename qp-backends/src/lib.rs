@@ -1,0 +1,1 @@
+//! QP backends for tompc: a dense active-set solver, Clarabel and OSQP.
