@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""Print the comparison table (markdown) from the two sides' JSON files.
+
+    combine.py CROCODDYL_JSON [TOMPC_JSON]
+
+If TOMPC_JSON is absent or missing, only the Crocoddyl figures are printed, and it says so.
+Ratios are tompc / Crocoddyl (below 1 means tompc is faster).
+"""
+import json
+import os
+import sys
+
+
+def load(path):
+    if path and os.path.isfile(path):
+        with open(path) as fh:
+            obj = json.load(fh)
+        return {r["T"]: r for r in obj["results"]}, obj
+    return None, None
+
+
+def fmt(x, spec):
+    return "-" if x is None else format(x, spec)
+
+
+def main():
+    croc, croc_all = load(sys.argv[1])
+    rust, _ = load(sys.argv[2] if len(sys.argv) > 2 else None)
+    m = croc_all["machine"]
+    print(f"Date {croc_all['date_utc']}; {m['cpu']}, nproc {m['nproc']}; pinocchio {m['pinocchio']}, "
+          f"crocoddyl {m['crocoddyl']}; load average {m['loadavg'][0]:.2f} at start")
+    print()
+    if rust is None:
+        print("tompc side missing: Crocoddyl figures only.")
+        print()
+        print("| T | iterations | final cost | ms / iteration (mean; min) | calc+calcDiff ms (mean; min) |")
+        print("|---|---|---|---|---|")
+        for T, c in sorted(croc.items()):
+            print(f"| {T} | {c['iterations']} | {c['final_cost']!r} | {c['mean_time_per_iteration_ms']:.3f}; "
+                  f"{c['min_time_per_iteration_ms']:.3f} | {c['calc_calcdiff_ms']:.3f}; {c['calc_calcdiff_min_ms']:.3f} |")
+        return
+    print("| T | iters croc / tompc | final cost croc | final cost tompc | rel. diff | ms/iter croc | ms/iter tompc "
+          "| ratio | calc+diff ms croc | calc+diff ms tompc | ratio |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for T, c in sorted(croc.items()):
+        r = rust.get(T, {})
+        fc, ft = c["final_cost"], r.get("final_cost")
+        rel = None if ft is None else abs(ft - fc) / abs(fc)
+        ti, tr = c["mean_time_per_iteration_ms"], r.get("mean_time_per_iteration_ms")
+        ei, er = c["calc_calcdiff_ms"], r.get("calc_calcdiff_ms")
+        print(f"| {T} | {c['iterations']} / {r.get('iterations', '-')} | {fc!r} | {'-' if ft is None else repr(ft)} "
+              f"| {fmt(rel, '.2e')} | {ti:.3f} | {fmt(tr, '.3f')} | {fmt(None if tr is None else tr / ti, '.2f')} "
+              f"| {ei:.3f} | {fmt(er, '.3f')} | {fmt(None if er is None else er / ei, '.2f')} |")
+
+
+if __name__ == "__main__":
+    main()

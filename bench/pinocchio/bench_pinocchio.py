@@ -1,0 +1,152 @@
+#!/usr/bin/env python3
+"""Pinocchio micro-benchmarks through the Python binding (reference figures for BENCHMARKS.md).
+
+Setup (installs nothing itself):
+    python3 -m venv /tmp/pinvenv && /tmp/pinvenv/bin/pip install pin==4.0.0 crocoddyl==3.2.1 example-robot-data
+    /tmp/pinvenv/bin/python bench/pinocchio/bench_pinocchio.py [--calls N] [--repeats R] [--json OUT]
+
+Models: our problems/assets/panda.urdf, and example-robot-data's panda.urdf (copied to a
+temporary file) with the two finger joints locked at 0 by buildReducedModel (7 DoF). Both
+have the same dynamics (see multibody/tests/fixtures/gen_pinocchio.py); the second line of
+figures is there so the comparison in bench/compare uses the very same Pinocchio model.
+
+Timing: for each algorithm, R repeats of N back-to-back calls at one fixed random state
+(q within limits); the figure is the mean ns per call of the fastest repeat, also the
+median repeat. Binding overhead is measured two ways:
+  * "empty model": the same Python call with the same argument kinds on a Model with no
+    joints (nq = 0), so the C++ side does almost nothing; what remains is the cost of the
+    Python call, eigenpy argument conversion and result allocation.
+  * trivial calls: pin.neutral(model) and a data.oMi[1] access, and the empty Python loop.
+"net" = measured - empty-model figure, an estimate of the C++ cost of the algorithm.
+"""
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import tempfile
+import time
+
+import numpy as np
+import pinocchio as pin
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+OUR_PANDA = os.path.join(REPO, "problems", "assets", "panda.urdf")
+
+
+def erd_panda_locked():
+    import example_robot_data as erd
+    with open(erd.load("panda").urdf) as fh:
+        text = fh.read()
+    fd, path = tempfile.mkstemp(prefix="erd_panda_", suffix=".urdf")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+    full = pin.buildModelFromUrdf(path)
+    os.unlink(path)
+    lock = [full.getJointId(j) for j in ("panda_finger_joint1", "panda_finger_joint2")]
+    return pin.buildReducedModel(full, lock, pin.neutral(full))
+
+
+def time_calls(fn, n, repeats):
+    per = []
+    for _ in range(repeats):
+        t0 = time.perf_counter_ns()
+        for _ in range(n):
+            fn()
+        per.append((time.perf_counter_ns() - t0) / n)
+    return min(per), statistics.median(per)
+
+
+def cases(model, data, q, v, a, tau, fid):
+    return {
+        "rnea": lambda: pin.rnea(model, data, q, v, a),
+        "aba": lambda: pin.aba(model, data, q, v, tau),
+        "crba": lambda: pin.crba(model, data, q),
+        "computeGeneralizedGravity": lambda: pin.computeGeneralizedGravity(model, data, q),
+        "nonLinearEffects": lambda: pin.nonLinearEffects(model, data, q, v),
+        "forwardKinematics+computeFrameJacobian(panda_hand, LWA)": lambda: (
+            pin.forwardKinematics(model, data, q),
+            pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)),
+        "computeRNEADerivatives": lambda: pin.computeRNEADerivatives(model, data, q, v, a),
+        "computeABADerivatives": lambda: pin.computeABADerivatives(model, data, q, v, tau),
+        "computeMinverse": lambda: pin.computeMinverse(model, data, q),
+    }
+
+
+def bench_model(label, model, n, repeats, rng):
+    data = model.createData()
+    q = rng.uniform(model.lowerPositionLimit, model.upperPositionLimit)
+    v, a, tau = (rng.uniform(-1, 1, model.nv) for _ in range(3))
+    fid = model.getFrameId("panda_hand")
+    # empty model: universe only, plus one frame so computeFrameJacobian has a valid id
+    em = pin.Model()
+    em.addFrame(pin.Frame("f", 0, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    ed = em.createData()
+    z = np.zeros(0)
+    empty = cases(em, ed, z, z, z, z, em.getFrameId("f"))
+    res = {}
+    for name, fn in cases(model, data, q, v, a, tau, fid).items():
+        for _ in range(1000):
+            fn()
+        best, med = time_calls(fn, n, repeats)
+        ebest, emed = time_calls(empty[name], n, repeats)
+        res[name] = {"ns_best": best, "ns_median": med, "empty_model_ns": ebest, "net_ns": best - ebest}
+    return res
+
+
+def overheads(model, n, repeats):
+    data = model.createData()
+    return {
+        "empty python loop (per iteration)": time_calls(lambda: None, n, repeats)[0],
+        "pin.neutral(model)": time_calls(lambda: pin.neutral(model), n, repeats)[0],
+        "data.oMi[1] access": time_calls(lambda: data.oMi[1], n, repeats)[0],
+    }
+
+
+def machine():
+    cpu = "?"
+    try:
+        for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
+            if line.startswith("Model name"):
+                cpu = line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return {"cpu": cpu, "nproc": os.cpu_count(), "loadavg_at_start": os.getloadavg(), "python": platform.python_version(),
+            "pinocchio": pin.__version__, "numpy": np.__version__}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--calls", type=int, default=5000)
+    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    rng = np.random.default_rng(7)
+    ours = pin.buildModelFromUrdf(OUR_PANDA)
+    erd_m = erd_panda_locked()
+    out = {"date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": machine(),
+           "calls": args.calls, "repeats": args.repeats,
+           "overhead_ns": overheads(ours, args.calls, args.repeats),
+           "ours": bench_model("ours", ours, args.calls, args.repeats, rng),
+           "erd_locked": bench_model("erd", erd_m, args.calls, args.repeats, rng)}
+    m = out["machine"]
+    print(f"# {out['date_utc']}, {m['cpu']}, nproc {m['nproc']}, Python {m['python']}, "
+          f"pinocchio {m['pinocchio']}, {args.calls} calls x {args.repeats} repeats, "
+          f"load average at start {m['loadavg_at_start'][0]:.2f}, at end {os.getloadavg()[0]:.2f}")
+    print("| algorithm | ours: ns/call (best / median) | ERD locked: ns/call (best / median) | empty-model call ns | net ≈ C++ ns (ours / ERD) |")
+    print("|---|---|---|---|---|")
+    for name in out["ours"]:
+        o, e = out["ours"][name], out["erd_locked"][name]
+        print(f"| {name} | {o['ns_best']:.0f} / {o['ns_median']:.0f} | {e['ns_best']:.0f} / {e['ns_median']:.0f} "
+              f"| {o['empty_model_ns']:.0f} | {o['net_ns']:.0f} / {e['net_ns']:.0f} |")
+    print()
+    for k, val in out["overhead_ns"].items():
+        print(f"- {k}: {val:.0f} ns")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
