@@ -1,0 +1,167 @@
+//! Analytic derivatives of inverse and forward dynamics.
+//!
+//! World-frame formulation in the spirit of Carpentier & Mansard (RSS 2018), derived here as
+//! follows. Moving `q_k` rotates the subtree of joint `k` about its axis `S_k`, so every
+//! world-frame quantity of that subtree varies by the action of `S_k`, plus, for velocities and
+//! accelerations, the terms `Ψ̇_k = v_λ(k) × S_k` and `Ψ̈_k = a_λ(k) × S_k + v_λ(k) × Ψ̇_k`:
+//! `∂v_i/∂q_k = S_k × v_i + Ψ̇_k`, `∂a_i/∂q_k = S_k × a_i + Ψ̈_k + Ψ̇_k × v_i`. With the body
+//! force `f_i = Y_i a_i + v_i ×* Y_i v_i − f_ext,i` and the linear map
+//! `C_i u = Y_i (u × v_i) + u ×* (Y_i v_i) + v_i ×* (Y_i u)`, the invariance of the power
+//! pairing gives, with composite (subtree) sums `Yᶜ`, `Cᶜ` and `F` (net joint force):
+//! * `j ⪰ k`: `∂τ_j/∂q_k = S_jᵀ (Yᶜ_j Ψ̈_k + Cᶜ_j Ψ̇_k)`, `∂τ_j/∂q̇_k = S_jᵀ (Cᶜ_j S_k + 2 Yᶜ_j Ψ̇_k)`;
+//! * `j ≺ k`: `∂τ_j/∂q_k = S_jᵀ (S_k ×* F_k + Yᶜ_k Ψ̈_k + Cᶜ_k Ψ̇_k)`,
+//!   `∂τ_j/∂q̇_k = S_jᵀ (Cᶜ_k S_k + 2 Yᶜ_k Ψ̇_k)`.
+//!
+//! External wrenches held constant in the `Local` frame move rigidly with their body and are
+//! covered by the `F` term; `LocalWorldAligned` and `World` wrenches get an explicit correction.
+//! Forward-dynamics derivatives follow from `∂q̈/∂x = −M⁻¹ ∂τ/∂x` at `q̈ = ABA(q, q̇, τ)`, and
+//! `∂q̈/∂τ = M⁻¹`.
+
+use crate::data::Data;
+use crate::dynamics::{
+    aba, base_acceleration, crba_pass, invert_mass_matrix, load_fext, wrench_frame, FrameWrench,
+};
+use crate::error::{check_vec, InputError};
+use crate::kinematics::{fk_pass, ReferenceFrame};
+use crate::model::Model;
+use crate::spatial::{
+    ang, cross_force, cross_motion, cross_motion_matrix, force_bar_matrix, lin, vec6, Mat6, Vec6,
+};
+
+/// Derivatives of RNEA: `∂τ/∂q` into `data.drnea_dq`, `∂τ/∂q̇` into `data.drnea_dv`
+/// (`∂τ/∂q̈ = M`, see [`crba`](crate::crba)); also `τ` into `data.tau`. External wrenches are
+/// held constant in their reference frame.
+pub fn rnea_derivatives(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    fext: &[FrameWrench],
+) -> Result<(), InputError> {
+    check_vec("q", q, model.nq())?;
+    check_vec("v", v, model.nv())?;
+    check_vec("a", a, model.nv())?;
+    fk_pass(model, data, q);
+    load_fext(model, data, fext)?;
+    rnea_derivatives_pass(model, data, v, a);
+    wrench_corrections(model, data, fext);
+    Ok(())
+}
+
+fn rnea_derivatives_pass(model: &Model, data: &mut Data, v: &[f64], a: &[f64]) {
+    let n = model.nv();
+    let a0 = base_acceleration(model);
+    for (i, j) in model.joints.iter().enumerate() {
+        let (vp, ap) = j
+            .parent
+            .map_or((Vec6::zeros(), a0), |p| (data.v[p], data.a[p]));
+        let s = data.s[i];
+        let psid = cross_motion(&vp, &s);
+        let psidd = cross_motion(&ap, &s) + cross_motion(&vp, &psid);
+        let vi = vp + s * v[i];
+        let ai = ap + s * a[i] + psid * v[i];
+        let y = j.inertia.transformed(&data.omi[i]);
+        let ym = y.matrix();
+        let h = y.mul_motion(&vi);
+        data.f[i] = y.mul_motion(&ai) + cross_force(&vi, &h) - data.fext[i];
+        data.yvc[i] = ym * cross_motion_matrix(&vi);
+        data.ia[i] = ym;
+        data.hc[i] = h;
+        data.psid[i] = psid;
+        data.psidd[i] = psidd;
+        data.v[i] = vi;
+        data.a[i] = ai;
+    }
+    data.drnea_dq.fill(0.0);
+    data.drnea_dv.fill(0.0);
+    for i in (0..n).rev() {
+        let s = data.s[i];
+        let fi = data.f[i];
+        data.tau[i] = s.dot(&fi);
+        let yc = data.ia[i];
+        let cc: Mat6 = force_bar_matrix(&data.hc[i]) - data.yvc[i] - data.yvc[i].transpose();
+        let (psid, psidd) = (data.psid[i], data.psidd[i]);
+        data.alpha[i] = yc * s;
+        data.beta[i] = cc.transpose() * s;
+        let w: Vec6 = cross_force(&s, &fi) + yc * psidd + cc * psid;
+        let z: Vec6 = cc * s + (yc * psid) * 2.0;
+        for jj in i..model.subtree_end[i] {
+            let (al, be) = (data.alpha[jj], data.beta[jj]);
+            data.drnea_dq[(jj, i)] = al.dot(&psidd) + be.dot(&psid);
+            data.drnea_dv[(jj, i)] = be.dot(&s) + 2.0 * al.dot(&psid);
+        }
+        let mut anc = model.joints[i].parent;
+        while let Some(jj) = anc {
+            data.drnea_dq[(jj, i)] = data.s[jj].dot(&w);
+            data.drnea_dv[(jj, i)] = data.s[jj].dot(&z);
+            anc = model.joints[jj].parent;
+        }
+        if let Some(p) = model.joints[i].parent {
+            let (yvc, hc) = (data.yvc[i], data.hc[i]);
+            data.ia[p] += yc;
+            data.yvc[p] += yvc;
+            data.hc[p] += hc;
+            data.f[p] += fi;
+        }
+    }
+}
+
+/// Non-rigid variation of `World` / `LocalWorldAligned` wrenches (see module doc).
+fn wrench_corrections(model: &Model, data: &mut Data, fext: &[FrameWrench]) {
+    for w in fext {
+        if w.reference == ReferenceFrame::Local {
+            continue;
+        }
+        let Some(b) = model.frames[w.frame].parent else {
+            continue;
+        };
+        let omf = wrench_frame(model, data, w);
+        let mut k = Some(b);
+        while let Some(kk) = k {
+            let sk = data.s[kk];
+            let d = match w.reference {
+                ReferenceFrame::World => -cross_force(&sk, &w.wrench),
+                _ => {
+                    let om = ang(&sk);
+                    let wf = om.cross(&lin(&w.wrench));
+                    -vec6(&wf, &(omf.t.cross(&wf) + om.cross(&ang(&w.wrench))))
+                }
+            };
+            // τ contains −f_ext: ∂τ_j/∂q_k −= S_j · D_k for all j on the path to b
+            let mut j = Some(b);
+            while let Some(jj) = j {
+                data.drnea_dq[(jj, kk)] -= data.s[jj].dot(&d);
+                j = model.joints[jj].parent;
+            }
+            k = model.joints[kk].parent;
+        }
+    }
+}
+
+/// Derivatives of forward dynamics at `(q, q̇, τ)`: `q̈` into `data.ddq`, `∂q̈/∂q` into
+/// `data.ddq_dq`, `∂q̈/∂q̇` into `data.ddq_dv`, `∂q̈/∂τ = M⁻¹` into `data.minv` (and `M` into
+/// `data.m`, RNEA derivatives at `q̈` into `data.drnea_*`). External wrenches are held constant
+/// in their frame; for a state-dependent wrench `F(q, q̇)` (paper (8), (11)) add
+/// `M⁻¹ J_cᵀ ∂F/∂x` to these.
+pub fn aba_derivatives(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    fext: &[FrameWrench],
+) -> Result<(), InputError> {
+    aba(model, data, q, v, tau, fext)?;
+    // positions are already up to date; M and M⁻¹
+    crba_pass(model, data);
+    invert_mass_matrix(data)?;
+    // fext is already loaded in data.fext by `aba`
+    let ddq = std::mem::take(&mut data.ddq);
+    rnea_derivatives_pass(model, data, v, ddq.as_slice());
+    wrench_corrections(model, data, fext);
+    data.ddq = ddq;
+    data.ddq_dq.gemm(-1.0, &data.minv, &data.drnea_dq, 0.0);
+    data.ddq_dv.gemm(-1.0, &data.minv, &data.drnea_dv, 0.0);
+    Ok(())
+}

@@ -1,0 +1,367 @@
+//! Inverse and forward dynamics: RNEA, generalised gravity, nonlinear effects, CRBA, ABA, M⁻¹
+//! and energies. All recursions run in the world frame (see [`Data`]).
+//!
+//! Equation of motion (paper (7), (9)): `M(q) q̈ + C(q, q̇) q̇ + g(q) = τ + Σ J_cᵀ F`, where each
+//! external wrench `F` is a [`FrameWrench`] applied by the environment on the robot at a frame.
+
+use crate::data::Data;
+use crate::error::{check_vec, InputError};
+use crate::kinematics::{fk_pass, joint_placement, ReferenceFrame};
+use crate::model::Model;
+use crate::spatial::{ang, cross_force, cross_motion, lin, vec6, Mat6, Se3, Vec6};
+use nalgebra::{DVector, Vector3};
+
+/// A wrench (force, moment) applied **by the environment on the robot** at a frame, paper (9).
+/// It is held constant in its reference frame when differentiating:
+/// `Local` = constant in the frame's axes at the frame origin; `LocalWorldAligned` = constant
+/// world-axes force and moment at the (moving) frame origin; `World` = constant wrench at the
+/// world origin.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameWrench {
+    /// Frame index (see [`Model::frame_id`]).
+    pub frame: usize,
+    /// (force, moment), in `reference`.
+    pub wrench: Vec6,
+    /// Frame in which `wrench` is expressed.
+    pub reference: ReferenceFrame,
+}
+
+/// Gravity offset of the base: `a_0 = −g` as a spatial acceleration.
+#[inline]
+pub(crate) fn base_acceleration(model: &Model) -> Vec6 {
+    vec6(&(-model.gravity), &Vector3::zeros())
+}
+
+/// World placement of the frame of a wrench (valid after the position pass).
+#[inline]
+pub(crate) fn wrench_frame(model: &Model, data: &Data, w: &FrameWrench) -> Se3 {
+    let f = &model.frames[w.frame];
+    joint_placement(data, f.parent).compose(&f.placement)
+}
+
+/// World wrench (at the world origin) of an external wrench.
+#[inline]
+pub(crate) fn world_wrench(omf: &Se3, w: &FrameWrench) -> Vec6 {
+    match w.reference {
+        ReferenceFrame::World => w.wrench,
+        ReferenceFrame::Local => omf.act_force(&w.wrench),
+        ReferenceFrame::LocalWorldAligned => {
+            let f = lin(&w.wrench);
+            vec6(&f, &(ang(&w.wrench) + omf.t.cross(&f)))
+        }
+    }
+}
+
+/// Checks the external wrenches and accumulates them per joint into `data.fext` (world frame).
+pub(crate) fn load_fext(
+    model: &Model,
+    data: &mut Data,
+    fext: &[FrameWrench],
+) -> Result<(), InputError> {
+    for v in data.fext.iter_mut() {
+        *v = Vec6::zeros();
+    }
+    for w in fext {
+        if w.frame >= model.frames.len() {
+            return Err(InputError::Index {
+                what: "frame of wrench",
+                index: w.frame,
+                len: model.frames.len(),
+            });
+        }
+        check_vec("wrench", w.wrench.as_slice(), 6)?;
+        if let Some(j) = model.frames[w.frame].parent {
+            let omf = wrench_frame(model, data, w);
+            data.fext[j] += world_wrench(&omf, w);
+        }
+    }
+    Ok(())
+}
+
+/// Inverse dynamics (RNEA): `τ = M q̈ + C q̇ + g − Σ J_cᵀ F` into `data.tau`.
+/// Also leaves placements, velocities, accelerations and forces in `data`.
+pub fn rnea<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    fext: &[FrameWrench],
+) -> Result<&'a DVector<f64>, InputError> {
+    check_vec("q", q, model.nq())?;
+    check_vec("v", v, model.nv())?;
+    check_vec("a", a, model.nv())?;
+    fk_pass(model, data, q);
+    load_fext(model, data, fext)?;
+    rnea_pass(model, data, v, a, true);
+    Ok(&data.tau)
+}
+
+/// RNEA passes after the position pass. `gravity = false` drops g (for C q̇ alone).
+pub(crate) fn rnea_pass(model: &Model, data: &mut Data, v: &[f64], a: &[f64], gravity: bool) {
+    let a0 = if gravity {
+        base_acceleration(model)
+    } else {
+        Vec6::zeros()
+    };
+    for (i, j) in model.joints.iter().enumerate() {
+        let (vp, ap) = j
+            .parent
+            .map_or((Vec6::zeros(), a0), |p| (data.v[p], data.a[p]));
+        let s = data.s[i];
+        let vi = vp + s * v[i];
+        let ai = ap + s * a[i] + cross_motion(&vi, &s) * v[i];
+        let y = j.inertia.transformed(&data.omi[i]);
+        let h = y.mul_motion(&vi);
+        data.f[i] = y.mul_motion(&ai) + cross_force(&vi, &h) - data.fext[i];
+        data.v[i] = vi;
+        data.a[i] = ai;
+    }
+    for i in (0..model.nv()).rev() {
+        data.tau[i] = data.s[i].dot(&data.f[i]);
+        if let Some(p) = model.joints[i].parent {
+            let fi = data.f[i];
+            data.f[p] += fi;
+        }
+    }
+}
+
+/// Nonlinear effects `C(q, q̇) q̇ + g(q)` (RNEA with q̈ = 0, no external wrench) into `data.nle`.
+pub fn nonlinear_effects<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> Result<&'a DVector<f64>, InputError> {
+    check_vec("q", q, model.nq())?;
+    check_vec("v", v, model.nv())?;
+    fk_pass(model, data, q);
+    let a0 = base_acceleration(model);
+    for (i, j) in model.joints.iter().enumerate() {
+        let (vp, ap) = j
+            .parent
+            .map_or((Vec6::zeros(), a0), |p| (data.v[p], data.a[p]));
+        let s = data.s[i];
+        let vi = vp + s * v[i];
+        let ai = ap + cross_motion(&vi, &s) * v[i];
+        let y = j.inertia.transformed(&data.omi[i]);
+        let h = y.mul_motion(&vi);
+        data.f[i] = y.mul_motion(&ai) + cross_force(&vi, &h);
+        data.v[i] = vi;
+        data.a[i] = ai;
+    }
+    for i in (0..model.nv()).rev() {
+        data.nle[i] = data.s[i].dot(&data.f[i]);
+        if let Some(p) = model.joints[i].parent {
+            let fi = data.f[i];
+            data.f[p] += fi;
+        }
+    }
+    Ok(&data.nle)
+}
+
+/// Generalised gravity `g(q)` into `data.g`.
+pub fn generalized_gravity<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+) -> Result<&'a DVector<f64>, InputError> {
+    check_vec("q", q, model.nq())?;
+    fk_pass(model, data, q);
+    let g = -model.gravity;
+    for (i, j) in model.joints.iter().enumerate() {
+        // f = Y a0 with a0 = (−g, 0): force m(−g), moment c × m(−g)
+        let c = data.omi[i].act_point(&j.inertia.com);
+        let fl = g * j.inertia.mass;
+        data.f[i] = vec6(&fl, &c.cross(&fl));
+    }
+    for i in (0..model.nv()).rev() {
+        data.g[i] = data.s[i].dot(&data.f[i]);
+        if let Some(p) = model.joints[i].parent {
+            let fi = data.f[i];
+            data.f[p] += fi;
+        }
+    }
+    Ok(&data.g)
+}
+
+/// Composite rigid-body algorithm: joint-space mass matrix into `data.m` (both triangles).
+pub fn crba<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+) -> Result<&'a nalgebra::DMatrix<f64>, InputError> {
+    check_vec("q", q, model.nq())?;
+    fk_pass(model, data, q);
+    crba_pass(model, data);
+    Ok(&data.m)
+}
+
+/// CRBA after the position pass (uses `data.ia` as composite inertia storage).
+pub(crate) fn crba_pass(model: &Model, data: &mut Data) {
+    data.m.fill(0.0);
+    for (i, j) in model.joints.iter().enumerate() {
+        data.ia[i] = j.inertia.transformed(&data.omi[i]).matrix();
+    }
+    for i in (0..model.nv()).rev() {
+        let fi: Vec6 = data.ia[i] * data.s[i];
+        data.m[(i, i)] = data.s[i].dot(&fi);
+        let mut j = model.joints[i].parent;
+        while let Some(k) = j {
+            let mki = data.s[k].dot(&fi);
+            data.m[(k, i)] = mki;
+            data.m[(i, k)] = mki;
+            j = model.joints[k].parent;
+        }
+        if let Some(p) = model.joints[i].parent {
+            let yi = data.ia[i];
+            data.ia[p] += yi;
+        }
+    }
+}
+
+/// Articulated-body algorithm: forward dynamics `q̈ = M⁻¹(τ + Σ J_cᵀ F − C q̇ − g)` into `data.ddq`.
+pub fn aba<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    fext: &[FrameWrench],
+) -> Result<&'a DVector<f64>, InputError> {
+    check_vec("q", q, model.nq())?;
+    check_vec("v", v, model.nv())?;
+    check_vec("tau", tau, model.nv())?;
+    fk_pass(model, data, q);
+    load_fext(model, data, fext)?;
+    let n = model.nv();
+    for (i, j) in model.joints.iter().enumerate() {
+        let vp = j.parent.map_or(Vec6::zeros(), |p| data.v[p]);
+        let s = data.s[i];
+        let vi = vp + s * v[i];
+        data.c[i] = cross_motion(&vi, &s) * v[i];
+        let y = j.inertia.transformed(&data.omi[i]);
+        data.ia[i] = y.matrix();
+        let h = y.mul_motion(&vi);
+        data.pa[i] = cross_force(&vi, &h) - data.fext[i];
+        data.v[i] = vi;
+    }
+    for i in (0..n).rev() {
+        let s = data.s[i];
+        let u: Vec6 = data.ia[i] * s;
+        let d = s.dot(&u);
+        let dinv = 1.0 / d;
+        let ui = tau[i] - s.dot(&data.pa[i]);
+        data.uvec[i] = u;
+        data.dinv[i] = dinv;
+        data.uu[i] = ui;
+        if let Some(p) = model.joints[i].parent {
+            let ia: Mat6 = data.ia[i] - u * (u.transpose() * dinv);
+            let pa = data.pa[i] + ia * data.c[i] + u * (ui * dinv);
+            data.ia[p] += ia;
+            data.pa[p] += pa;
+        }
+    }
+    let a0 = base_acceleration(model);
+    for (i, j) in model.joints.iter().enumerate() {
+        let ap = j.parent.map_or(a0, |p| data.a[p]) + data.c[i];
+        let qdd = (data.uu[i] - data.uvec[i].dot(&ap)) * data.dinv[i];
+        data.ddq[i] = qdd;
+        data.a[i] = ap + data.s[i] * qdd;
+    }
+    Ok(&data.ddq)
+}
+
+/// Inverse of the mass matrix into `data.minv` (CRBA, then Cholesky; `data.m` is also filled).
+pub fn compute_minverse<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+) -> Result<&'a nalgebra::DMatrix<f64>, InputError> {
+    crba(model, data, q)?;
+    invert_mass_matrix(data)?;
+    Ok(&data.minv)
+}
+
+/// `data.minv = data.m⁻¹` by an in-place Cholesky factorisation (no allocation).
+pub(crate) fn invert_mass_matrix(data: &mut Data) -> Result<(), InputError> {
+    let n = data.m.nrows();
+    let l = &mut data.chol;
+    // L Lᵀ = M (lower triangle of l)
+    for j in 0..n {
+        let mut d = data.m[(j, j)];
+        for k in 0..j {
+            d -= l[(j, k)] * l[(j, k)];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return Err(InputError::NotPositiveDefinite { pivot: j });
+        }
+        let dj = d.sqrt();
+        l[(j, j)] = dj;
+        for i in (j + 1)..n {
+            let mut s = data.m[(i, j)];
+            for k in 0..j {
+                s -= l[(i, k)] * l[(j, k)];
+            }
+            l[(i, j)] = s / dj;
+        }
+    }
+    // W = L⁻¹ into the upper triangle of `minv` transposed storage: compute X = L⁻¹ (lower) in minv
+    let x = &mut data.minv;
+    x.fill(0.0);
+    for j in 0..n {
+        x[(j, j)] = 1.0 / l[(j, j)];
+        for i in (j + 1)..n {
+            let mut s = 0.0;
+            for k in j..i {
+                s -= l[(i, k)] * x[(k, j)];
+            }
+            x[(i, j)] = s / l[(i, i)];
+        }
+    }
+    // M⁻¹ = Xᵀ X ; compute in place column by column using the lower triangle of chol as X copy
+    for j in 0..n {
+        for i in j..n {
+            l[(i, j)] = x[(i, j)];
+        }
+    }
+    for i in 0..n {
+        for j in i..n {
+            let mut s = 0.0;
+            for k in j..n {
+                s += l[(k, i)] * l[(k, j)];
+            }
+            x[(i, j)] = s;
+            x[(j, i)] = s;
+        }
+    }
+    Ok(())
+}
+
+/// Kinetic energy `½ q̇ᵀ M q̇` (also updates placements and velocities).
+pub fn kinetic_energy(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> Result<f64, InputError> {
+    crate::kinematics::forward_kinematics_velocity(model, data, q, v)?;
+    let mut e = 0.0;
+    for (i, j) in model.joints.iter().enumerate() {
+        let y = j.inertia.transformed(&data.omi[i]);
+        e += 0.5 * data.v[i].dot(&y.mul_motion(&data.v[i]));
+    }
+    Ok(e)
+}
+
+/// Potential energy `−Σ mᵢ gᵀ cᵢ` of the moving bodies (zero at the world origin).
+pub fn potential_energy(model: &Model, data: &mut Data, q: &[f64]) -> Result<f64, InputError> {
+    check_vec("q", q, model.nq())?;
+    fk_pass(model, data, q);
+    let mut e = 0.0;
+    for (i, j) in model.joints.iter().enumerate() {
+        let c = data.omi[i].act_point(&j.inertia.com);
+        e -= j.inertia.mass * model.gravity.dot(&c);
+    }
+    Ok(e)
+}

@@ -1,0 +1,177 @@
+//! Typed errors of model construction and of the algorithms.
+
+use thiserror::Error;
+
+/// Why a model (from URDF or from the builder) could not be built. Every variant names the
+/// offending element so the message can be acted upon.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ModelError {
+    /// The file could not be read.
+    #[error("cannot read URDF file {path}: {message}")]
+    Io {
+        /// Path that was opened.
+        path: String,
+        /// Operating-system message.
+        message: String,
+    },
+    /// The XML is malformed or is not a URDF `<robot>`.
+    #[error("malformed URDF: {message}")]
+    Xml {
+        /// Parser message.
+        message: String,
+    },
+    /// A joint refers to a link that does not exist.
+    #[error("joint '{joint}' refers to {role} link '{link}', which does not exist")]
+    MissingLink {
+        /// Joint name.
+        joint: String,
+        /// Missing link name.
+        link: String,
+        /// "parent" or "child".
+        role: &'static str,
+    },
+    /// A link is the child of two joints (the graph is not a tree).
+    #[error("link '{link}' is the child of two joints, '{first}' and '{second}' (kinematic loops are not supported)")]
+    MultipleParents {
+        /// Link name.
+        link: String,
+        /// First parent joint.
+        first: String,
+        /// Second parent joint.
+        second: String,
+    },
+    /// The joints form a cycle (some links cannot be reached from the root).
+    #[error("kinematic cycle through link '{link}': it cannot be reached from the root link")]
+    Cycle {
+        /// A link on the cycle.
+        link: String,
+    },
+    /// No root link (every link has a parent) or more than one.
+    #[error("the model must have exactly one root link, found {roots:?}")]
+    Root {
+        /// The root links found.
+        roots: Vec<String>,
+    },
+    /// Two links, joints or frames with the same name.
+    #[error("duplicate {kind} name '{name}'")]
+    DuplicateName {
+        /// "link" or "joint".
+        kind: &'static str,
+        /// Repeated name.
+        name: String,
+    },
+    /// Physically invalid inertia of a link.
+    #[error("link '{link}': invalid inertia: {reason}")]
+    InvalidInertia {
+        /// Link name.
+        link: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A movable joint moves no mass or inertia at all: the mass matrix would be singular.
+    #[error("joint '{joint}' moves no inertia (all links after it are massless): the mass matrix would be singular")]
+    MasslessSubtree {
+        /// Joint name.
+        joint: String,
+    },
+    /// Invalid joint data (zero axis, non-finite origin, lower > upper limit, ...).
+    #[error("joint '{joint}': {reason}")]
+    InvalidJoint {
+        /// Joint name.
+        joint: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A joint type that a model with nq = nv and one DoF per joint cannot represent.
+    #[error("joint '{joint}' has unsupported type '{kind}' (supported: revolute, continuous, prismatic, fixed)")]
+    UnsupportedJoint {
+        /// Joint name.
+        joint: String,
+        /// URDF type.
+        kind: String,
+    },
+    /// Invalid collision geometry (non-positive size).
+    #[error("link '{link}': invalid collision geometry: {reason}")]
+    InvalidGeometry {
+        /// Link name.
+        link: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A name asked for (lock a joint, a frame, ...) does not exist.
+    #[error("no {kind} named '{name}'")]
+    UnknownName {
+        /// "joint", "frame", ...
+        kind: &'static str,
+        /// The name.
+        name: String,
+    },
+}
+
+/// Why an algorithm call was rejected (bad input; the algorithms themselves do not fail).
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum InputError {
+    /// An input slice has the wrong length.
+    #[error("{what} has length {got}, expected {expected}")]
+    Dimension {
+        /// Input name ("q", "v", "tau", "a", ...).
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// An input contains NaN or ±∞.
+    #[error("{what}[{index}] is not finite ({value})")]
+    NonFinite {
+        /// Input name.
+        what: &'static str,
+        /// Offending index.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A frame/geometry/obstacle index out of range.
+    #[error("{what} index {index} out of range (have {len})")]
+    Index {
+        /// What is indexed.
+        what: &'static str,
+        /// The index.
+        index: usize,
+        /// Number available.
+        len: usize,
+    },
+    /// An output matrix has the wrong shape.
+    #[error("{what} has shape {got:?}, expected {expected:?}")]
+    Shape {
+        /// Output name.
+        what: &'static str,
+        /// Expected (rows, cols).
+        expected: (usize, usize),
+        /// Actual (rows, cols).
+        got: (usize, usize),
+    },
+    /// The mass matrix is not positive definite (cannot happen for a valid model; reported, not panicked).
+    #[error("mass matrix is not positive definite (pivot {pivot})")]
+    NotPositiveDefinite {
+        /// Failing pivot.
+        pivot: usize,
+    },
+}
+
+/// Checks length and finiteness of an input vector.
+pub(crate) fn check_vec(what: &'static str, x: &[f64], n: usize) -> Result<(), InputError> {
+    if x.len() != n {
+        return Err(InputError::Dimension {
+            what,
+            expected: n,
+            got: x.len(),
+        });
+    }
+    for (index, &value) in x.iter().enumerate() {
+        if !value.is_finite() {
+            return Err(InputError::NonFinite { what, index, value });
+        }
+    }
+    Ok(())
+}

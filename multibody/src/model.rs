@@ -1,0 +1,724 @@
+//! The immutable kinematic tree ([`Model`]) and the URDF-like [`ModelBuilder`] that makes it.
+//!
+//! A model has one degree of freedom per joint (revolute or prismatic), so `nq = nv = njoints`,
+//! and the configuration entry of joint `i` is `q[i]`. Joints are numbered depth-first from the
+//! root, so a joint's parent always has a smaller index and the subtree of joint `i` is the index
+//! range `i..subtree_end[i]`. Fixed joints are merged into their parent body; their child links
+//! stay available as named [`Frame`]s.
+
+use crate::error::ModelError;
+use crate::spatial::{axis_rotation, Inertia, Se3};
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+
+/// Kind of a movable joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointType {
+    /// Rotation about `axis` (URDF `revolute` or `continuous`).
+    Revolute,
+    /// Translation along `axis`.
+    Prismatic,
+}
+
+/// Position, velocity and effort limits of a joint (±∞ where none is given).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimits {
+    /// Lower position limit [rad or m].
+    pub lower: f64,
+    /// Upper position limit [rad or m].
+    pub upper: f64,
+    /// Velocity limit (absolute value) [rad/s or m/s].
+    pub velocity: f64,
+    /// Effort limit (absolute value) [N m or N].
+    pub effort: f64,
+}
+
+impl Default for JointLimits {
+    fn default() -> Self {
+        Self {
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+            velocity: f64::INFINITY,
+            effort: f64::INFINITY,
+        }
+    }
+}
+
+/// A movable joint of the tree together with the rigid body it carries.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// Joint name (from URDF or the builder).
+    pub name: String,
+    /// Name of the child link whose frame is this joint's frame.
+    pub link: String,
+    /// Parent joint, `None` for the fixed base (universe).
+    pub parent: Option<usize>,
+    /// Revolute or prismatic.
+    pub kind: JointType,
+    /// `true` for a URDF `continuous` joint (revolute without position limits).
+    pub continuous: bool,
+    /// Unit axis in the joint frame.
+    pub axis: Vector3<f64>,
+    /// Joint frame in the parent joint frame at `q = 0`.
+    pub placement: Se3,
+    /// Inertia of the body moved by this joint (fixed children merged), in the joint frame.
+    pub inertia: Inertia,
+    /// Limits.
+    pub limits: JointLimits,
+}
+
+impl Joint {
+    /// Placement of the joint frame in the parent joint frame at configuration `qi`.
+    #[inline]
+    pub fn transform(&self, qi: f64) -> Se3 {
+        match self.kind {
+            JointType::Revolute => {
+                let rj = axis_rotation(&self.axis, qi);
+                Se3 {
+                    r: self.placement.r * rj,
+                    t: self.placement.t,
+                }
+            }
+            JointType::Prismatic => Se3 {
+                r: self.placement.r,
+                t: self.placement.t + self.placement.r * (self.axis * qi),
+            },
+        }
+    }
+}
+
+/// What a frame stands for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrameKind {
+    /// A URDF link (the link frame).
+    Link,
+    /// The frame of a movable joint.
+    Joint,
+    /// The frame of a fixed (merged) joint.
+    FixedJoint,
+}
+
+/// A named frame rigidly attached to a joint (or to the fixed base).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    /// Frame name (link or joint name).
+    pub name: String,
+    /// Supporting joint, `None` for the fixed base.
+    pub parent: Option<usize>,
+    /// Placement in the supporting joint frame.
+    pub placement: Se3,
+    /// What this frame stands for.
+    pub kind: FrameKind,
+}
+
+/// Collision primitive, centred at its placement. Capsules and cylinders are aligned with the
+/// local z axis, as in URDF.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    /// Ball.
+    Sphere {
+        /// Radius [m].
+        radius: f64,
+    },
+    /// Box.
+    Box {
+        /// Half side lengths [m].
+        half_extents: Vector3<f64>,
+    },
+    /// Segment from `-half_length z` to `+half_length z` swept by a ball.
+    Capsule {
+        /// Radius [m].
+        radius: f64,
+        /// Half of the segment length (between the two sphere centres) [m].
+        half_length: f64,
+    },
+    /// Solid cylinder along z.
+    Cylinder {
+        /// Radius [m].
+        radius: f64,
+        /// Half height [m].
+        half_length: f64,
+    },
+}
+
+impl Shape {
+    fn check(&self) -> Result<(), String> {
+        let ok = |x: f64| x.is_finite() && x > 0.0;
+        let good = match *self {
+            Shape::Sphere { radius } => ok(radius),
+            Shape::Box { half_extents } => half_extents.iter().all(|&x| ok(x)),
+            Shape::Capsule {
+                radius,
+                half_length,
+            } => ok(radius) && half_length.is_finite() && half_length >= 0.0,
+            Shape::Cylinder {
+                radius,
+                half_length,
+            } => ok(radius) && ok(half_length),
+        };
+        if good {
+            Ok(())
+        } else {
+            Err(format!("non-positive or non-finite size in {self:?}"))
+        }
+    }
+}
+
+/// A collision primitive attached to a robot body.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Geometry {
+    /// Name (URDF `<collision name>` or generated `LINK_collision_K`).
+    pub name: String,
+    /// Link it came from.
+    pub link: String,
+    /// Supporting joint, `None` for the fixed base.
+    pub parent: Option<usize>,
+    /// Placement in the supporting joint frame.
+    pub placement: Se3,
+    /// The primitive.
+    pub shape: Shape,
+}
+
+/// Immutable description of a fixed-base kinematic tree: joints with their bodies, frames,
+/// collision primitives, gravity, and the warnings collected while building it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    /// Robot name.
+    pub name: String,
+    /// Name of the root link (the fixed base).
+    pub root_link: String,
+    /// Movable joints in depth-first order (parent index < child index).
+    pub joints: Vec<Joint>,
+    /// `subtree_end[i]`: joint `i`'s subtree is `i..subtree_end[i]`.
+    pub subtree_end: Vec<usize>,
+    /// Named frames: every link, every movable and fixed joint.
+    pub frames: Vec<Frame>,
+    /// Collision primitives of the robot.
+    pub geometries: Vec<Geometry>,
+    /// Gravity in the world frame, (0, 0, −9.81) by default.
+    pub gravity: Vector3<f64>,
+    /// Things that were read but could not be used (meshes, mimic tags, ...).
+    pub warnings: Vec<String>,
+}
+
+impl Model {
+    /// Dimension of the configuration (= number of joints).
+    pub fn nq(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Dimension of the velocity (= `nq`: no free-flyer joints).
+    pub fn nv(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Index of the joint named `name`.
+    pub fn joint_id(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// Index of the first frame named `name`.
+    pub fn frame_id(&self, name: &str) -> Option<usize> {
+        self.frames.iter().position(|f| f.name == name)
+    }
+
+    /// Index of the frame named `name`, or a typed error naming it.
+    pub fn require_frame(&self, name: &str) -> Result<usize, ModelError> {
+        self.frame_id(name).ok_or_else(|| ModelError::UnknownName {
+            kind: "frame",
+            name: name.to_string(),
+        })
+    }
+
+    /// `true` if joint `anc` is `j` or one of its ancestors.
+    #[inline]
+    pub fn is_ancestor(&self, anc: usize, j: usize) -> bool {
+        anc <= j && j < self.subtree_end[anc]
+    }
+
+    /// Lower position limits as a vector.
+    pub fn lower_limits(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.limits.lower).collect()
+    }
+
+    /// Upper position limits as a vector.
+    pub fn upper_limits(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.limits.upper).collect()
+    }
+
+    /// Velocity limits as a vector.
+    pub fn velocity_limits(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.limits.velocity).collect()
+    }
+
+    /// Effort limits as a vector.
+    pub fn effort_limits(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.limits.effort).collect()
+    }
+
+    /// Total mass of the moving bodies (the fixed base excluded).
+    pub fn total_mass(&self) -> f64 {
+        self.joints.iter().map(|j| j.inertia.mass).sum()
+    }
+}
+
+/// Kind of a joint given to the builder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointSpecKind {
+    /// Revolute with limits.
+    Revolute,
+    /// Revolute without position limits.
+    Continuous,
+    /// Prismatic.
+    Prismatic,
+    /// Rigid connection, merged into the parent body.
+    Fixed,
+}
+
+/// A joint given to the builder (URDF semantics: `origin` places the joint/child-link frame in
+/// the parent link frame; `axis` is expressed in the joint frame).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointSpec {
+    /// Joint name.
+    pub name: String,
+    /// Kind.
+    pub kind: JointSpecKind,
+    /// Parent link name.
+    pub parent: String,
+    /// Child link name.
+    pub child: String,
+    /// Child link frame in the parent link frame at q = 0.
+    pub origin: Se3,
+    /// Axis (normalised on build; ignored for fixed joints).
+    pub axis: Vector3<f64>,
+    /// Limits.
+    pub limits: JointLimits,
+    /// If `Some(q)`, the joint is locked at `q` and treated as fixed.
+    pub locked_at: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct LinkSpec {
+    name: String,
+    inertia: Inertia,
+    collisions: Vec<(String, Se3, Shape)>,
+}
+
+/// Builds a [`Model`] from links and joints, URDF-style. Used by the URDF reader, by tests and
+/// by fixtures of robots described in code.
+///
+/// ```
+/// use tompc_multibody::{ModelBuilder, JointSpecKind, Inertia, Se3};
+/// use nalgebra::{Matrix3, Vector3};
+/// let mut b = ModelBuilder::new("pendulum");
+/// b.add_link("base", Inertia::zero());
+/// b.add_link("arm", Inertia::new(1.0, Vector3::new(0.0, 0.0, -0.5), Matrix3::identity() * 1e-3));
+/// b.add_joint("hinge", JointSpecKind::Revolute, "base", "arm", Se3::identity(), Vector3::y());
+/// let model = b.build().unwrap();
+/// assert_eq!(model.nq(), 1);
+/// ```
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ModelBuilder {
+    name: String,
+    links: Vec<LinkSpec>,
+    joints: Vec<JointSpec>,
+    warnings: Vec<String>,
+    gravity: Option<Vector3<f64>>,
+}
+
+impl ModelBuilder {
+    /// Empty builder for a robot called `name`.
+    pub fn new(name: &str) -> Self {
+        Self {
+            name: name.to_string(),
+            ..Default::default()
+        }
+    }
+
+    /// Adds a link with its inertia (CoM in the link frame, inertia about the CoM, link axes).
+    pub fn add_link(&mut self, name: &str, inertia: Inertia) -> &mut Self {
+        self.links.push(LinkSpec {
+            name: name.to_string(),
+            inertia,
+            collisions: Vec::new(),
+        });
+        self
+    }
+
+    /// Adds a collision primitive to a link (placement in the link frame). Unknown links are
+    /// reported by [`build`](Self::build).
+    pub fn add_collision(
+        &mut self,
+        link: &str,
+        name: &str,
+        placement: Se3,
+        shape: Shape,
+    ) -> &mut Self {
+        match self.links.iter_mut().find(|l| l.name == link) {
+            Some(l) => l.collisions.push((name.to_string(), placement, shape)),
+            None => self.warnings.push(format!(
+                "collision '{name}' refers to unknown link '{link}': skipped"
+            )),
+        }
+        self
+    }
+
+    /// Adds a joint with default (infinite) limits.
+    pub fn add_joint(
+        &mut self,
+        name: &str,
+        kind: JointSpecKind,
+        parent: &str,
+        child: &str,
+        origin: Se3,
+        axis: Vector3<f64>,
+    ) -> &mut Self {
+        self.add_joint_spec(JointSpec {
+            name: name.to_string(),
+            kind,
+            parent: parent.to_string(),
+            child: child.to_string(),
+            origin,
+            axis,
+            limits: JointLimits::default(),
+            locked_at: None,
+        })
+    }
+
+    /// Adds a fully specified joint.
+    pub fn add_joint_spec(&mut self, spec: JointSpec) -> &mut Self {
+        self.joints.push(spec);
+        self
+    }
+
+    /// Sets the limits of an already added joint.
+    pub fn set_limits(
+        &mut self,
+        joint: &str,
+        limits: JointLimits,
+    ) -> Result<&mut Self, ModelError> {
+        let j = self.joint_mut(joint)?;
+        j.limits = limits;
+        Ok(self)
+    }
+
+    /// Locks a movable joint at `value` (it becomes fixed; e.g. the Panda fingers).
+    pub fn lock_joint(&mut self, joint: &str, value: f64) -> Result<&mut Self, ModelError> {
+        let j = self.joint_mut(joint)?;
+        j.locked_at = Some(value);
+        Ok(self)
+    }
+
+    /// Overrides gravity (default (0, 0, −9.81)).
+    pub fn set_gravity(&mut self, g: Vector3<f64>) -> &mut Self {
+        self.gravity = Some(g);
+        self
+    }
+
+    /// Records a warning that will be stored in the model.
+    pub fn warn(&mut self, msg: String) -> &mut Self {
+        self.warnings.push(msg);
+        self
+    }
+
+    fn joint_mut(&mut self, joint: &str) -> Result<&mut JointSpec, ModelError> {
+        self.joints
+            .iter_mut()
+            .find(|j| j.name == joint)
+            .ok_or_else(|| ModelError::UnknownName {
+                kind: "joint",
+                name: joint.to_string(),
+            })
+    }
+
+    /// Validates the graph and the physical data, merges fixed joints and returns the model.
+    pub fn build(&self) -> Result<Model, ModelError> {
+        let nl = self.links.len();
+        for (i, l) in self.links.iter().enumerate() {
+            if self.links[..i].iter().any(|o| o.name == l.name) {
+                return Err(ModelError::DuplicateName {
+                    kind: "link",
+                    name: l.name.clone(),
+                });
+            }
+            check_inertia(&l.name, &l.inertia)?;
+            for (_, _, s) in &l.collisions {
+                s.check().map_err(|reason| ModelError::InvalidGeometry {
+                    link: l.name.clone(),
+                    reason,
+                })?;
+            }
+        }
+        let link_idx = |name: &str| self.links.iter().position(|l| l.name == name);
+        let mut parent_joint: Vec<Option<usize>> = vec![None; nl];
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); nl];
+        for (k, j) in self.joints.iter().enumerate() {
+            if self.joints[..k].iter().any(|o| o.name == j.name) {
+                return Err(ModelError::DuplicateName {
+                    kind: "joint",
+                    name: j.name.clone(),
+                });
+            }
+            let p = link_idx(&j.parent).ok_or_else(|| ModelError::MissingLink {
+                joint: j.name.clone(),
+                link: j.parent.clone(),
+                role: "parent",
+            })?;
+            let c = link_idx(&j.child).ok_or_else(|| ModelError::MissingLink {
+                joint: j.name.clone(),
+                link: j.child.clone(),
+                role: "child",
+            })?;
+            if let Some(prev) = parent_joint[c] {
+                return Err(ModelError::MultipleParents {
+                    link: j.child.clone(),
+                    first: self.joints[prev].name.clone(),
+                    second: j.name.clone(),
+                });
+            }
+            check_joint(j)?;
+            parent_joint[c] = Some(k);
+            children[p].push(k);
+        }
+        let roots: Vec<usize> = (0..nl).filter(|&l| parent_joint[l].is_none()).collect();
+        let root = match roots.as_slice() {
+            [r] => *r,
+            [] => {
+                let link = self
+                    .links
+                    .first()
+                    .map(|l| l.name.clone())
+                    .unwrap_or_default();
+                return Err(if nl == 0 {
+                    ModelError::Root { roots: vec![] }
+                } else {
+                    ModelError::Cycle { link }
+                });
+            }
+            _ => {
+                return Err(ModelError::Root {
+                    roots: roots.iter().map(|&r| self.links[r].name.clone()).collect(),
+                })
+            }
+        };
+
+        let mut model = Model {
+            name: self.name.clone(),
+            root_link: self.links[root].name.clone(),
+            joints: Vec::new(),
+            subtree_end: Vec::new(),
+            frames: Vec::new(),
+            geometries: Vec::new(),
+            gravity: self.gravity.unwrap_or(Vector3::new(0.0, 0.0, -9.81)),
+            warnings: self.warnings.clone(),
+        };
+        let mut visited = vec![false; nl];
+        visited[root] = true;
+        // each link: (supporting joint, placement of the link frame in that joint frame)
+        let mut owner: Vec<(Option<usize>, Se3)> = vec![(None, Se3::identity()); nl];
+        model.frames.push(Frame {
+            name: self.links[root].name.clone(),
+            parent: None,
+            placement: Se3::identity(),
+            kind: FrameKind::Link,
+        });
+        self.attach_collisions(&mut model, root, None, &Se3::identity());
+        // depth-first, children in declaration order
+        let mut stack: Vec<usize> = children[root].iter().rev().copied().collect();
+        while let Some(k) = stack.pop() {
+            let js = &self.joints[k];
+            let p = link_idx(&js.parent).unwrap_or(root);
+            let c = link_idx(&js.child).unwrap_or(root);
+            visited[c] = true;
+            let (o, xl) = owner[p];
+            let child = &self.links[c];
+            let movable = js.kind != JointSpecKind::Fixed && js.locked_at.is_none();
+            if movable {
+                let idx = model.joints.len();
+                let axis = js.axis.normalize();
+                let (kind, continuous) = match js.kind {
+                    JointSpecKind::Prismatic => (JointType::Prismatic, false),
+                    JointSpecKind::Continuous => (JointType::Revolute, true),
+                    _ => (JointType::Revolute, false),
+                };
+                let mut limits = js.limits;
+                if continuous {
+                    limits.lower = f64::NEG_INFINITY;
+                    limits.upper = f64::INFINITY;
+                }
+                model.joints.push(Joint {
+                    name: js.name.clone(),
+                    link: child.name.clone(),
+                    parent: o,
+                    kind,
+                    continuous,
+                    axis,
+                    placement: xl.compose(&js.origin),
+                    inertia: child.inertia,
+                    limits,
+                });
+                owner[c] = (Some(idx), Se3::identity());
+                model.frames.push(Frame {
+                    name: js.name.clone(),
+                    parent: Some(idx),
+                    placement: Se3::identity(),
+                    kind: FrameKind::Joint,
+                });
+                model.frames.push(Frame {
+                    name: child.name.clone(),
+                    parent: Some(idx),
+                    placement: Se3::identity(),
+                    kind: FrameKind::Link,
+                });
+            } else {
+                let mut x = xl.compose(&js.origin);
+                if let Some(v) = js.locked_at {
+                    let motion = match js.kind {
+                        JointSpecKind::Prismatic => Se3::from_translation(js.axis.normalize() * v),
+                        _ => Se3::new(axis_rotation(&js.axis.normalize(), v), Vector3::zeros()),
+                    };
+                    x = x.compose(&motion);
+                }
+                if let Some(oj) = o {
+                    let add = child.inertia.transformed(&x);
+                    model.joints[oj].inertia = model.joints[oj].inertia.add(&add);
+                }
+                owner[c] = (o, x);
+                model.frames.push(Frame {
+                    name: js.name.clone(),
+                    parent: o,
+                    placement: x,
+                    kind: FrameKind::FixedJoint,
+                });
+                model.frames.push(Frame {
+                    name: child.name.clone(),
+                    parent: o,
+                    placement: x,
+                    kind: FrameKind::Link,
+                });
+            }
+            let (oc, xc) = owner[c];
+            self.attach_collisions(&mut model, c, oc, &xc);
+            for &kk in children[c].iter().rev() {
+                stack.push(kk);
+            }
+        }
+        if let Some(l) = (0..nl).find(|&l| !visited[l]) {
+            return Err(ModelError::Cycle {
+                link: self.links[l].name.clone(),
+            });
+        }
+        let n = model.joints.len();
+        let mut end: Vec<usize> = (1..=n).collect();
+        for i in (0..n).rev() {
+            if let Some(p) = model.joints[i].parent {
+                end[p] = end[p].max(end[i]);
+            }
+        }
+        model.subtree_end = end;
+        // a movable joint must move some inertia, otherwise M is singular
+        for i in 0..n {
+            let mut mass = 0.0;
+            let mut rot = 0.0;
+            for k in i..model.subtree_end[i] {
+                mass += model.joints[k].inertia.mass;
+                rot += model.joints[k].inertia.inertia.trace();
+            }
+            let moves = match model.joints[i].kind {
+                JointType::Prismatic => mass > 0.0,
+                JointType::Revolute => mass > 0.0 || rot > 0.0,
+            };
+            if !moves {
+                return Err(ModelError::MasslessSubtree {
+                    joint: model.joints[i].name.clone(),
+                });
+            }
+        }
+        Ok(model)
+    }
+
+    fn attach_collisions(&self, model: &mut Model, link: usize, parent: Option<usize>, x: &Se3) {
+        for (name, placement, shape) in &self.links[link].collisions {
+            model.geometries.push(Geometry {
+                name: name.clone(),
+                link: self.links[link].name.clone(),
+                parent,
+                placement: x.compose(placement),
+                shape: *shape,
+            });
+        }
+    }
+}
+
+fn check_joint(j: &JointSpec) -> Result<(), ModelError> {
+    let bad = |reason: &str| {
+        Err(ModelError::InvalidJoint {
+            joint: j.name.clone(),
+            reason: reason.to_string(),
+        })
+    };
+    let o = &j.origin;
+    if !o.r.iter().chain(o.t.iter()).all(|x| x.is_finite()) {
+        return bad("origin is not finite");
+    }
+    if j.kind != JointSpecKind::Fixed {
+        let n = j.axis.norm();
+        if !n.is_finite() || n < 1e-12 {
+            return bad("axis is zero or not finite");
+        }
+        if j.kind != JointSpecKind::Continuous && j.limits.lower > j.limits.upper {
+            return bad(&format!(
+                "lower limit {} > upper limit {}",
+                j.limits.lower, j.limits.upper
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks that a link inertia is physical: finite, mass ≥ 0, symmetric positive semi-definite
+/// rotational inertia satisfying the triangle inequality, and no rotational inertia without mass.
+fn check_inertia(link: &str, i: &Inertia) -> Result<(), ModelError> {
+    let bad = |reason: String| {
+        Err(ModelError::InvalidInertia {
+            link: link.to_string(),
+            reason,
+        })
+    };
+    if !i.mass.is_finite() || i.mass < 0.0 {
+        return bad(format!("mass {} is negative or not finite", i.mass));
+    }
+    if !i.com.iter().chain(i.inertia.iter()).all(|x| x.is_finite()) {
+        return bad("centre of mass or inertia tensor is not finite".into());
+    }
+    let m: Matrix3<f64> = i.inertia;
+    let scale = m.abs().max().max(1e-300);
+    if (m - m.transpose()).abs().max() > 1e-9 * scale {
+        return bad("inertia tensor is not symmetric".into());
+    }
+    if i.mass == 0.0 {
+        if m.abs().max() > 0.0 {
+            return bad("zero mass with a non-zero rotational inertia".into());
+        }
+        return Ok(());
+    }
+    let eig = SymmetricEigen::new(m).eigenvalues;
+    let tol = 1e-12 * scale;
+    if eig.iter().any(|&e| e < -tol) {
+        return bad(format!(
+            "inertia tensor is not positive definite (eigenvalues {:.3e}, {:.3e}, {:.3e})",
+            eig[0], eig[1], eig[2]
+        ));
+    }
+    let (a, b, c) = (eig[0], eig[1], eig[2]);
+    if a + b < c - tol || a + c < b - tol || b + c < a - tol {
+        return bad(format!(
+            "principal moments {a:.3e}, {b:.3e}, {c:.3e} violate the triangle inequality"
+        ));
+    }
+    Ok(())
+}
+
+/// Convenience: inertia tensor from URDF's six entries.
+pub fn inertia_tensor(ixx: f64, ixy: f64, ixz: f64, iyy: f64, iyz: f64, izz: f64) -> Matrix3<f64> {
+    Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz)
+}

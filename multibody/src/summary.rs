@@ -1,0 +1,121 @@
+//! Human-readable summary of a model (what `tompc inspect-urdf FILE` prints).
+
+use crate::model::{FrameKind, JointType, Model, Shape};
+use std::fmt::Write;
+
+fn lim(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.4}")
+    } else if x > 0.0 {
+        "inf".into()
+    } else {
+        "-inf".into()
+    }
+}
+
+fn shape(s: &Shape) -> String {
+    match *s {
+        Shape::Sphere { radius } => format!("sphere r={radius:.4}"),
+        Shape::Box { half_extents: h } => {
+            format!("box {:.4}x{:.4}x{:.4}", 2.0 * h.x, 2.0 * h.y, 2.0 * h.z)
+        }
+        Shape::Capsule {
+            radius,
+            half_length,
+        } => format!("capsule r={radius:.4} length={:.4}", 2.0 * half_length),
+        Shape::Cylinder {
+            radius,
+            half_length,
+        } => format!("cylinder r={radius:.4} length={:.4}", 2.0 * half_length),
+    }
+}
+
+impl Model {
+    /// Renders the joint tree (with body masses and limits), the frames, the collision
+    /// primitives and the warnings as text.
+    pub fn summary(&self) -> String {
+        let mut o = String::new();
+        let _ = writeln!(
+            o,
+            "robot '{}': nq = nv = {}, {} frames, {} collision primitives",
+            self.name,
+            self.nq(),
+            self.frames.len(),
+            self.geometries.len()
+        );
+        let _ = writeln!(
+            o,
+            "moving mass {:.4} kg, gravity ({:.3}, {:.3}, {:.3})",
+            self.total_mass(),
+            self.gravity.x,
+            self.gravity.y,
+            self.gravity.z
+        );
+        let _ = writeln!(o, "\njoint tree (root link '{}'):", self.root_link);
+        let mut depth = vec![0usize; self.nq()];
+        for (i, j) in self.joints.iter().enumerate() {
+            depth[i] = j.parent.map_or(1, |p| depth[p] + 1);
+            let kind = match (j.kind, j.continuous) {
+                (JointType::Revolute, false) => "revolute",
+                (JointType::Revolute, true) => "continuous",
+                (JointType::Prismatic, _) => "prismatic",
+            };
+            let _ = writeln!(
+                o,
+                "{}[{i}] {} ({kind}, axis ({:.3}, {:.3}, {:.3})) -> link '{}', body mass {:.4} kg, q in [{}, {}], |dq| <= {}, |tau| <= {}",
+                "  ".repeat(depth[i]),
+                j.name,
+                j.axis.x,
+                j.axis.y,
+                j.axis.z,
+                j.link,
+                j.inertia.mass,
+                lim(j.limits.lower),
+                lim(j.limits.upper),
+                lim(j.limits.velocity),
+                lim(j.limits.effort)
+            );
+        }
+        let _ = writeln!(o, "\nframes:");
+        for f in &self.frames {
+            let kind = match f.kind {
+                FrameKind::Link => "link",
+                FrameKind::Joint => "joint",
+                FrameKind::FixedJoint => "fixed joint",
+            };
+            let parent = f
+                .parent
+                .map_or("base".to_string(), |p| self.joints[p].name.clone());
+            let t = f.placement.t;
+            let _ = writeln!(
+                o,
+                "  {} ({kind}) on {parent} at ({:.4}, {:.4}, {:.4})",
+                f.name, t.x, t.y, t.z
+            );
+        }
+        let _ = writeln!(o, "\ncollision primitives:");
+        if self.geometries.is_empty() {
+            let _ = writeln!(o, "  (none)");
+        }
+        for g in &self.geometries {
+            let parent = g
+                .parent
+                .map_or("base".to_string(), |p| self.joints[p].name.clone());
+            let _ = writeln!(
+                o,
+                "  {} on link '{}' (joint {parent}): {}",
+                g.name,
+                g.link,
+                shape(&g.shape)
+            );
+        }
+        let _ = writeln!(o, "\nwarnings:");
+        if self.warnings.is_empty() {
+            let _ = writeln!(o, "  (none)");
+        }
+        for w in &self.warnings {
+            let _ = writeln!(o, "  {w}");
+        }
+        o
+    }
+}

@@ -1,0 +1,204 @@
+//! URDF reader (through `urdf-rs`) producing a [`ModelBuilder`] or a [`Model`].
+//!
+//! Supported: `revolute`, `continuous`, `prismatic` and `fixed` joints with origins, axes and
+//! limits; link inertials (origin with rpy); `<collision>` spheres, boxes, cylinders and capsules.
+//! Capsules written as a cylinder plus two end spheres named `capsule:LABEL:cylinder`,
+//! `capsule:LABEL:cap_a`, `capsule:LABEL:cap_b` (our Panda's encoding) are recognised and read
+//! as one capsule. Reported, never dropped silently: `floating`, `planar` and `spherical` joints
+//! are typed errors; `mimic` tags and mesh collision geometry are warnings (mimic joints become
+//! independent joints, meshes are skipped).
+
+use crate::error::ModelError;
+use crate::model::{
+    inertia_tensor, JointLimits, JointSpec, JointSpecKind, Model, ModelBuilder, Shape,
+};
+use crate::spatial::{Inertia, Se3};
+use nalgebra::{Matrix3, Vector3};
+use std::path::Path;
+
+fn pose(p: &urdf_rs::Pose) -> Se3 {
+    Se3::from_xyz_rpy(p.xyz.0, p.rpy.0)
+}
+
+impl Model {
+    /// Reads a URDF string into a model (see [`builder_from_urdf_str`] to modify it first,
+    /// e.g. to lock joints).
+    pub fn from_urdf_str(xml: &str) -> Result<Model, ModelError> {
+        builder_from_urdf_str(xml)?.build()
+    }
+
+    /// Reads a URDF file into a model.
+    pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
+        let p = path.as_ref();
+        let xml = std::fs::read_to_string(p).map_err(|e| ModelError::Io {
+            path: p.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Model::from_urdf_str(&xml)
+    }
+}
+
+/// Parses URDF text into a [`ModelBuilder`] (validation happens in `build`).
+pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelError> {
+    let robot = urdf_rs::read_from_string(xml).map_err(|e| ModelError::Xml {
+        message: e.to_string(),
+    })?;
+    let mut b = ModelBuilder::new(&robot.name);
+    for link in &robot.links {
+        let inl = &link.inertial;
+        let x = pose(&inl.origin);
+        let i = &inl.inertia;
+        let tensor = inertia_tensor(i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz);
+        let inertia = Inertia::new(inl.mass.value, x.t, x.r * tensor * x.r.transpose());
+        b.add_link(&link.name, inertia);
+        add_collisions(&mut b, link);
+    }
+    for j in &robot.joints {
+        let kind = match j.joint_type {
+            urdf_rs::JointType::Revolute => JointSpecKind::Revolute,
+            urdf_rs::JointType::Continuous => JointSpecKind::Continuous,
+            urdf_rs::JointType::Prismatic => JointSpecKind::Prismatic,
+            urdf_rs::JointType::Fixed => JointSpecKind::Fixed,
+            ref other => {
+                return Err(ModelError::UnsupportedJoint {
+                    joint: j.name.clone(),
+                    kind: format!("{other:?}").to_lowercase(),
+                })
+            }
+        };
+        if let Some(m) = &j.mimic {
+            b.warn(format!(
+                "joint '{}' mimics '{}' (multiplier {:?}, offset {:?}): mimic is not supported, the joint is an independent DoF",
+                j.name, m.joint, m.multiplier, m.offset
+            ));
+        }
+        let l = &j.limit;
+        let opt = |x: f64| {
+            if x.is_finite() && x > 0.0 {
+                x
+            } else {
+                f64::INFINITY
+            }
+        };
+        let limits = match kind {
+            JointSpecKind::Revolute | JointSpecKind::Prismatic => {
+                let (lo, hi) = if l.lower == 0.0 && l.upper == 0.0 {
+                    b.warn(format!("joint '{}' has no position limits (lower = upper = 0): treated as unlimited", j.name));
+                    (f64::NEG_INFINITY, f64::INFINITY)
+                } else {
+                    (l.lower, l.upper)
+                };
+                JointLimits {
+                    lower: lo,
+                    upper: hi,
+                    velocity: opt(l.velocity),
+                    effort: opt(l.effort),
+                }
+            }
+            JointSpecKind::Continuous => JointLimits {
+                lower: f64::NEG_INFINITY,
+                upper: f64::INFINITY,
+                velocity: opt(l.velocity),
+                effort: opt(l.effort),
+            },
+            JointSpecKind::Fixed => JointLimits::default(),
+        };
+        b.add_joint_spec(JointSpec {
+            name: j.name.clone(),
+            kind,
+            parent: j.parent.link.clone(),
+            child: j.child.link.clone(),
+            origin: pose(&j.origin),
+            axis: Vector3::from(j.axis.xyz.0),
+            limits,
+            locked_at: None,
+        });
+    }
+    Ok(b)
+}
+
+fn add_collisions(b: &mut ModelBuilder, link: &urdf_rs::Link) {
+    let mut used = vec![false; link.collision.len()];
+    // capsules encoded as cylinder + two spheres
+    for (k, c) in link.collision.iter().enumerate() {
+        let Some(name) = &c.name else { continue };
+        let Some(label) = name
+            .strip_prefix("capsule:")
+            .and_then(|s| s.strip_suffix(":cylinder"))
+        else {
+            continue;
+        };
+        let urdf_rs::Geometry::Cylinder { radius, length } = c.geometry else {
+            continue;
+        };
+        let find = |suffix: &str| {
+            let want = format!("capsule:{label}:{suffix}");
+            link.collision
+                .iter()
+                .position(|o| o.name.as_deref() == Some(want.as_str()))
+        };
+        let (Some(a), Some(bb)) = (find("cap_a"), find("cap_b")) else {
+            continue;
+        };
+        let x = pose(&c.origin);
+        let caps_ok = [a, bb].iter().all(|&i| {
+            let o = &link.collision[i];
+            matches!(o.geometry, urdf_rs::Geometry::Sphere { radius: r } if (r - radius).abs() < 1e-9)
+                && {
+                    let p = x.inverse().act_point(&pose(&o.origin).t);
+                    (p.x.abs() < 1e-6) && (p.y.abs() < 1e-6) && ((p.z.abs() - length / 2.0).abs() < 1e-6)
+                }
+        });
+        if caps_ok {
+            used[k] = true;
+            used[a] = true;
+            used[bb] = true;
+            b.add_collision(
+                &link.name,
+                &format!("capsule:{label}"),
+                x,
+                Shape::Capsule {
+                    radius,
+                    half_length: length / 2.0,
+                },
+            );
+        }
+    }
+    for (k, c) in link.collision.iter().enumerate() {
+        if used[k] {
+            continue;
+        }
+        let name = c
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("{}_collision_{k}", link.name));
+        let x = pose(&c.origin);
+        let shape = match &c.geometry {
+            urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius: *radius },
+            urdf_rs::Geometry::Box { size } => Shape::Box {
+                half_extents: Vector3::from(size.0) / 2.0,
+            },
+            urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
+                radius: *radius,
+                half_length: length / 2.0,
+            },
+            urdf_rs::Geometry::Capsule { radius, length } => Shape::Capsule {
+                radius: *radius,
+                half_length: length / 2.0,
+            },
+            urdf_rs::Geometry::Mesh { filename, .. } => {
+                b.warn(format!(
+                    "link '{}': collision '{name}' is a mesh ({filename}): meshes are not supported, skipped",
+                    link.name
+                ));
+                continue;
+            }
+        };
+        b.add_collision(&link.name, &name, x, shape);
+    }
+}
+
+/// Rotation matrix helper kept for symmetry with `Se3::from_xyz_rpy` (URDF rpy convention).
+pub fn rpy_matrix(rpy: [f64; 3]) -> Matrix3<f64> {
+    Se3::from_xyz_rpy([0.0; 3], rpy).r
+}

@@ -1,0 +1,414 @@
+//! Dynamics: Panda reference numbers, analytic derivatives vs central finite differences,
+//! and the identities of the issue, on the Panda and on random trees (proptest).
+
+mod common;
+
+use common::Rng;
+use common::*;
+use nalgebra::{DMatrix, DVector};
+use proptest::prelude::*;
+use tompc_multibody::*;
+
+const Q0: [f64; 7] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+const V0: [f64; 7] = [0.1, -0.2, 0.3, -0.4, 0.5, -0.6, 0.7];
+const A0: [f64; 7] = [0.5, 0.4, 0.3, 0.2, 0.1, 0.0, -0.1];
+const T0: [f64; 7] = [1.0, 2.0, 0.5, -1.0, 0.3, 0.2, 0.1];
+
+fn close(a: &[f64], b: &[f64], tol: f64, what: &str) {
+    assert_eq!(a.len(), b.len());
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!((x - y).abs() <= tol, "{what}[{i}]: {x} vs {y}");
+    }
+}
+
+#[test]
+fn panda_matches_published_reference_numbers() {
+    // figures of panda-facts.md section 5 (Pinocchio 4.0.0 on example-robot-data, 6 decimals)
+    let m = panda();
+    assert_eq!(m.nq(), 7);
+    let mut d = m.create_data();
+    forward_kinematics(&m, &mut d, &Q0).unwrap();
+    let hand = frame_placement(&m, &d, m.frame_id("panda_hand").unwrap()).unwrap();
+    close(hand.t.as_slice(), &[0.30702, 0.0, 0.59027], 1e-5, "hand");
+    let tcp = frame_placement(&m, &d, m.frame_id("panda_tcp").unwrap()).unwrap();
+    close(tcp.t.as_slice(), &[0.30702, 0.0, 0.48687], 1e-5, "tcp");
+    let g = generalized_gravity(&m, &mut d, &Q0).unwrap().clone();
+    close(
+        g.as_slice(),
+        &[
+            0.0, -4.000258, -0.643745, 22.022167, 0.633848, 2.278177, 0.0,
+        ],
+        2e-6,
+        "g",
+    );
+    let mm = crba(&m, &mut d, &Q0).unwrap().clone();
+    let upper = [
+        vec![
+            0.530214, -0.022564, 0.484285, 0.001570, 0.053983, 0.001664, -0.006802,
+        ],
+        vec![
+            1.553852, -0.019400, -0.696578, -0.012802, -0.041808, 0.000384,
+        ],
+        vec![0.984656, -0.014315, 0.048490, 0.000597, -0.005054],
+        vec![0.956148, 0.023467, 0.129111, -0.001302],
+        vec![0.043376, 0.000820, 0.000206],
+        vec![0.054257, -0.001570],
+        vec![0.006684],
+    ];
+    for (i, row) in upper.iter().enumerate() {
+        for (k, &x) in row.iter().enumerate() {
+            let j = i + k;
+            assert!(
+                (mm[(i, j)] - x).abs() < 2e-6,
+                "M[{i},{j}] = {} vs {x}",
+                mm[(i, j)]
+            );
+            assert_eq!(mm[(i, j)], mm[(j, i)]);
+        }
+    }
+    let tau = rnea(&m, &mut d, &Q0, &V0, &A0, &[]).unwrap().clone();
+    close(
+        tau.as_slice(),
+        &[
+            0.322365, -3.693556, -0.248479, 21.911920, 0.646055, 2.257343, -0.005499,
+        ],
+        2e-6,
+        "rnea",
+    );
+    let nle = nonlinear_effects(&m, &mut d, &Q0, &V0).unwrap().clone();
+    close(
+        nle.as_slice(),
+        &[
+            -0.085395, -4.157360, -0.780750, 22.000354, 0.600627, 2.246994, 0.000173,
+        ],
+        2e-6,
+        "nle",
+    );
+    let ddq = aba(&m, &mut d, &Q0, &V0, &T0, &[]).unwrap().clone();
+    close(
+        ddq.as_slice(),
+        &[
+            1.326940, -12.532380, -0.543067, -39.846904, 8.885292, 47.840767, 19.798968,
+        ],
+        2e-5,
+        "aba",
+    );
+    forward_kinematics(&m, &mut d, &[0.0; 7]).unwrap();
+    let hand0 = frame_placement(&m, &d, m.frame_id("panda_hand").unwrap()).unwrap();
+    close(hand0.t.as_slice(), &[0.088, 0.0, 0.926], 1e-9, "hand(0)");
+    let g0 = generalized_gravity(&m, &mut d, &[0.0; 7]).unwrap().clone();
+    close(
+        g0.as_slice(),
+        &[0.0, -4.039887, 0.0, -3.266856, 0.0, 2.299672, 0.0],
+        2e-6,
+        "g(0)",
+    );
+}
+
+/// Runs every derivative / identity check on `model` at one random state.
+fn check_state(model: &Model, rng: &mut Rng, with_wrench: bool) {
+    let n = model.nv();
+    let mut d = model.create_data();
+    let q = rng.vec(n, -2.0, 2.0);
+    let v = rng.vec(n, -2.0, 2.0);
+    let a = rng.vec(n, -3.0, 3.0);
+    let tau = rng.vec(n, -5.0, 5.0);
+    let frame = model.frames.len() - 1;
+    let refs = [
+        ReferenceFrame::Local,
+        ReferenceFrame::LocalWorldAligned,
+        ReferenceFrame::World,
+    ];
+    let fext: Vec<FrameWrench> = if with_wrench {
+        vec![FrameWrench {
+            frame,
+            wrench: Vec6::from_column_slice(&rng.vec(6, -3.0, 3.0)),
+            reference: refs[rng.below(3)],
+        }]
+    } else {
+        vec![]
+    };
+    let h = 1e-4;
+    let tol = 1e-6;
+    // --- RNEA derivatives
+    rnea_derivatives(model, &mut d, &q, &v, &a, &fext).unwrap();
+    let (dq, dv, tau_d) = (d.drnea_dq.clone(), d.drnea_dv.clone(), d.tau.clone());
+    let mut d2 = model.create_data();
+    let tau_r = rnea(model, &mut d2, &q, &v, &a, &fext).unwrap().clone();
+    assert!((&tau_d - &tau_r).abs().max() < 1e-10);
+    let fd_q = fd_jacobian(&q, n, h, |x| {
+        rnea(model, &mut d2, x, &v, &a, &fext)
+            .unwrap()
+            .as_slice()
+            .to_vec()
+    });
+    let fd_v = fd_jacobian(&v, n, h, |x| {
+        rnea(model, &mut d2, &q, x, &a, &fext)
+            .unwrap()
+            .as_slice()
+            .to_vec()
+    });
+    assert!(
+        rel_err(&dq, &fd_q) < tol,
+        "drnea/dq err {}\n{dq}\n{fd_q}",
+        rel_err(&dq, &fd_q)
+    );
+    assert!(
+        rel_err(&dv, &fd_v) < tol,
+        "drnea/dv err {}",
+        rel_err(&dv, &fd_v)
+    );
+    // --- ABA derivatives
+    aba_derivatives(model, &mut d, &q, &v, &tau, &fext).unwrap();
+    let ddq = aba(model, &mut d2, &q, &v, &tau, &fext).unwrap().clone();
+    assert!((&d.ddq - &ddq).abs().max() < 1e-9);
+    let fd_q = fd_jacobian(&q, n, h, |x| {
+        aba(model, &mut d2, x, &v, &tau, &fext)
+            .unwrap()
+            .as_slice()
+            .to_vec()
+    });
+    let fd_v = fd_jacobian(&v, n, h, |x| {
+        aba(model, &mut d2, &q, x, &tau, &fext)
+            .unwrap()
+            .as_slice()
+            .to_vec()
+    });
+    let fd_t = fd_jacobian(&tau, n, h, |x| {
+        aba(model, &mut d2, &q, &v, x, &fext)
+            .unwrap()
+            .as_slice()
+            .to_vec()
+    });
+    assert!(
+        rel_err(&d.ddq_dq, &fd_q) < tol,
+        "dfd/dq err {}",
+        rel_err(&d.ddq_dq, &fd_q)
+    );
+    assert!(
+        rel_err(&d.ddq_dv, &fd_v) < tol,
+        "dfd/dv err {}",
+        rel_err(&d.ddq_dv, &fd_v)
+    );
+    assert!(
+        rel_err(&d.minv, &fd_t) < tol,
+        "dfd/dtau err {}",
+        rel_err(&d.minv, &fd_t)
+    );
+    // --- identities: RNEA(q, v, ABA(q, v, τ)) = τ
+    let back = rnea(model, &mut d2, &q, &v, ddq.as_slice(), &fext)
+        .unwrap()
+        .clone();
+    let tv = DVector::from_column_slice(&tau);
+    assert!(
+        (&back - &tv).abs().max() < 1e-8 * (1.0 + tv.abs().max()),
+        "rnea(aba) != tau"
+    );
+    // M M⁻¹ = I, M symmetric positive definite
+    let mm = crba(model, &mut d2, &q).unwrap().clone();
+    let minv = compute_minverse(model, &mut d2, &q).unwrap().clone();
+    let eye = DMatrix::<f64>::identity(n, n);
+    assert!(
+        (&mm * &minv - &eye).abs().max()
+            < 1e-8 * mm.abs().max().max(1.0) * minv.abs().max().max(1.0)
+    );
+    assert_eq!(mm, mm.transpose());
+    assert!(mm.clone().cholesky().is_some(), "M not positive definite");
+    // CRBA column by column from RNEA: M e_k = RNEA(q, 0, e_k) − RNEA(q, 0, 0)
+    let zero = vec![0.0; n];
+    let g = rnea(model, &mut d2, &q, &zero, &zero, &[]).unwrap().clone();
+    let gg = generalized_gravity(model, &mut d2, &q).unwrap().clone();
+    assert!((&g - &gg).abs().max() < 1e-10);
+    for k in 0..n {
+        let mut e = zero.clone();
+        e[k] = 1.0;
+        let col = rnea(model, &mut d2, &q, &zero, &e, &[]).unwrap().clone() - &g;
+        assert!((col - mm.column(k)).abs().max() < 1e-10, "CRBA column {k}");
+    }
+    // NLE = RNEA(q, v, 0)
+    let nle = nonlinear_effects(model, &mut d2, &q, &v).unwrap().clone();
+    let r0 = rnea(model, &mut d2, &q, &v, &zero, &[]).unwrap().clone();
+    assert!((nle - r0).abs().max() < 1e-10);
+    // --- frame Jacobians vs finite differences of the placement
+    forward_kinematics_velocity(model, &mut d2, &q, &v).unwrap();
+    let x0 = frame_placement(model, &d2, frame).unwrap();
+    let mut jl = DMatrix::zeros(6, n);
+    let mut jw = DMatrix::zeros(6, n);
+    let mut ja = DMatrix::zeros(6, n);
+    frame_jacobian(model, &d2, frame, ReferenceFrame::Local, &mut jl).unwrap();
+    frame_jacobian(model, &d2, frame, ReferenceFrame::World, &mut jw).unwrap();
+    frame_jacobian(
+        model,
+        &d2,
+        frame,
+        ReferenceFrame::LocalWorldAligned,
+        &mut ja,
+    )
+    .unwrap();
+    for (rf, jac) in [
+        (ReferenceFrame::Local, &jl),
+        (ReferenceFrame::World, &jw),
+        (ReferenceFrame::LocalWorldAligned, &ja),
+    ] {
+        let vf = frame_velocity(model, &d2, frame, rf).unwrap();
+        let jv = jac * DVector::from_column_slice(&v);
+        assert!(
+            (jv - DVector::from_column_slice(vf.as_slice())).abs().max() < 1e-10,
+            "frame velocity {rf:?}"
+        );
+    }
+    let mut d3 = model.create_data();
+    let fd_l = fd_jacobian(&q, 6, h, |x| {
+        forward_kinematics(model, &mut d3, x).unwrap();
+        let xf = frame_placement(model, &d3, frame).unwrap();
+        tompc_multibody::spatial::log6(&x0.inverse().compose(&xf))
+            .as_slice()
+            .to_vec()
+    });
+    assert!(
+        rel_err(&jl, &fd_l) < tol,
+        "local jacobian err {}",
+        rel_err(&jl, &fd_l)
+    );
+    // linear rows of LWA = derivative of the frame position
+    let fd_p = fd_jacobian(&q, 3, h, |x| {
+        forward_kinematics(model, &mut d3, x).unwrap();
+        frame_placement(model, &d3, frame)
+            .unwrap()
+            .t
+            .as_slice()
+            .to_vec()
+    });
+    assert!(
+        rel_err(&ja.rows(0, 3).into_owned(), &fd_p) < tol,
+        "LWA jacobian"
+    );
+    // --- SE(3) log error and its Jacobian
+    let reference = Se3::exp6(&Vec6::from_column_slice(&rng.vec(6, -0.5, 0.5))).compose(&x0);
+    let mut je = DMatrix::zeros(6, n);
+    frame_log_error(model, &d2, frame, &reference, &mut je).unwrap();
+    let fd_e = fd_jacobian(&q, 6, h, |x| {
+        forward_kinematics(model, &mut d3, x).unwrap();
+        frame_log_error(model, &d3, frame, &reference, &mut DMatrix::zeros(6, n))
+            .unwrap()
+            .as_slice()
+            .to_vec()
+    });
+    assert!(
+        rel_err(&je, &fd_e) < tol,
+        "log error jacobian err {}",
+        rel_err(&je, &fd_e)
+    );
+}
+
+#[test]
+fn panda_derivatives_and_identities_at_200_states() {
+    let m = panda();
+    let mut rng = Rng(0x1234_5678_9abc_def1);
+    for k in 0..200 {
+        check_state(&m, &mut rng, k % 2 == 1);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, .. ProptestConfig::default() })]
+    #[test]
+    fn random_trees_derivatives_and_identities(seed in any::<u64>(), n in 1usize..=12, wrench in any::<bool>()) {
+        let model = random_tree(seed, n);
+        prop_assert_eq!(model.nv(), n);
+        let mut rng = Rng(seed | 1);
+        check_state(&model, &mut rng, wrench);
+    }
+}
+
+#[test]
+fn passive_chain_conserves_energy() {
+    let model = random_tree(7, 5);
+    let mut d = model.create_data();
+    let n = model.nv();
+    let mut q = vec![0.3; n];
+    let mut v = vec![0.5; n];
+    let tau = vec![0.0; n];
+    let energy = |d: &mut Data, q: &[f64], v: &[f64]| {
+        kinetic_energy(&model, d, q, v).unwrap() + potential_energy(&model, d, q).unwrap()
+    };
+    let e0 = energy(&mut d, &q, &v);
+    let dt = 1e-3;
+    let acc = |d: &mut Data, q: &[f64], v: &[f64]| {
+        aba(&model, d, q, v, &tau, &[]).unwrap().as_slice().to_vec()
+    };
+    let mut max_drift: f64 = 0.0;
+    for _ in 0..2000 {
+        // classical RK4 on (q, v)
+        let k1v = acc(&mut d, &q, &v);
+        let k1q = v.clone();
+        let q2: Vec<f64> = (0..n).map(|i| q[i] + 0.5 * dt * k1q[i]).collect();
+        let v2: Vec<f64> = (0..n).map(|i| v[i] + 0.5 * dt * k1v[i]).collect();
+        let k2v = acc(&mut d, &q2, &v2);
+        let k2q = v2.clone();
+        let q3: Vec<f64> = (0..n).map(|i| q[i] + 0.5 * dt * k2q[i]).collect();
+        let v3: Vec<f64> = (0..n).map(|i| v[i] + 0.5 * dt * k2v[i]).collect();
+        let k3v = acc(&mut d, &q3, &v3);
+        let k3q = v3.clone();
+        let q4: Vec<f64> = (0..n).map(|i| q[i] + dt * k3q[i]).collect();
+        let v4: Vec<f64> = (0..n).map(|i| v[i] + dt * k3v[i]).collect();
+        let k4v = acc(&mut d, &q4, &v4);
+        let k4q = v4.clone();
+        for i in 0..n {
+            q[i] += dt / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
+            v[i] += dt / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
+        }
+        let e = energy(&mut d, &q, &v);
+        max_drift = max_drift.max((e - e0).abs());
+    }
+    let scale = e0.abs().max(1.0);
+    assert!(
+        max_drift / scale < 1e-6,
+        "energy drift {max_drift} (E0 = {e0})"
+    );
+}
+
+#[test]
+fn nan_and_wrong_length_inputs_are_typed_errors() {
+    let m = panda();
+    let mut d = m.create_data();
+    let mut q = Q0.to_vec();
+    q[3] = f64::NAN;
+    let err = rnea(&m, &mut d, &q, &V0, &A0, &[]).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            InputError::NonFinite {
+                what: "q",
+                index: 3,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("q[3]"));
+    let err = aba(&m, &mut d, &Q0, &V0[..5], &T0, &[]).unwrap_err();
+    assert_eq!(
+        err,
+        InputError::Dimension {
+            what: "v",
+            expected: 7,
+            got: 5
+        }
+    );
+    let err = forward_kinematics(&m, &mut d, &[f64::INFINITY; 7]).unwrap_err();
+    assert!(matches!(
+        err,
+        InputError::NonFinite {
+            what: "q",
+            index: 0,
+            ..
+        }
+    ));
+    let mut j = DMatrix::zeros(6, 6);
+    forward_kinematics(&m, &mut d, &Q0).unwrap();
+    assert!(matches!(
+        frame_jacobian(&m, &d, 0, ReferenceFrame::World, &mut j),
+        Err(InputError::Shape { .. })
+    ));
+}
