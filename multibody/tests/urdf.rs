@@ -1,0 +1,258 @@
+//! URDF reading: supported content, warnings for unsupported content, typed errors naming the
+//! offending element, and the summary.
+
+mod common;
+
+use tompc_multibody::*;
+
+const INERTIAL: &str = r#"<inertial><origin xyz="0 0 0.1" rpy="0 0 0"/><mass value="1.0"/>
+  <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
+
+fn robot(body: &str) -> String {
+    format!(r#"<?xml version="1.0"?><robot name="t">{body}</robot>"#)
+}
+
+fn link(name: &str) -> String {
+    format!(r#"<link name="{name}">{INERTIAL}</link>"#)
+}
+
+fn joint(name: &str, kind: &str, parent: &str, child: &str) -> String {
+    format!(
+        r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>
+        <origin xyz="0 0 0.2" rpy="0 0 0"/><axis xyz="0 1 0"/>
+        <limit lower="-1" upper="1" effort="10" velocity="2"/></joint>"#
+    )
+}
+
+#[test]
+fn reads_joints_limits_fixed_merge_and_collisions() {
+    let xml = robot(&format!(
+        r#"<link name="base"/>{}{}<link name="tool"><inertial><mass value="0.5"/>
+        <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial>
+        <collision><origin xyz="0 0 0.05"/><geometry><sphere radius="0.03"/></geometry></collision>
+        <collision name="box1"><geometry><box size="0.1 0.2 0.3"/></geometry></collision>
+        <collision><geometry><cylinder radius="0.02" length="0.1"/></geometry></collision>
+        </link>{}{}{}"#,
+        link("a"),
+        link("b"),
+        joint("j1", "revolute", "base", "a"),
+        joint("j2", "continuous", "a", "b"),
+        joint("tool_joint", "fixed", "b", "tool"),
+    ));
+    let m = Model::from_urdf_str(&xml).unwrap();
+    assert_eq!(m.nq(), 2);
+    assert_eq!(
+        m.joints[0].limits,
+        JointLimits {
+            lower: -1.0,
+            upper: 1.0,
+            velocity: 2.0,
+            effort: 10.0
+        }
+    );
+    assert!(m.joints[1].continuous && m.joints[1].limits.upper.is_infinite());
+    // tool merged into b: mass 1.5, CoM between
+    assert!((m.joints[1].inertia.mass - 1.5).abs() < 1e-12);
+    let tool = m.frame_id("tool").unwrap();
+    assert_eq!(m.frames[tool].parent, Some(1));
+    assert!((m.frames[tool].placement.t.z - 0.2).abs() < 1e-12);
+    assert_eq!(m.geometries.len(), 3);
+    assert!(m.geometries.iter().all(|g| g.parent == Some(1)));
+    assert!(
+        matches!(m.geometries[1].shape, Shape::Box { half_extents } if (half_extents.z - 0.15).abs() < 1e-12)
+    );
+    assert!(m.warnings.is_empty(), "{:?}", m.warnings);
+}
+
+#[test]
+fn panda_capsules_are_recognised_and_summary_renders() {
+    let m = common::panda();
+    let caps = m
+        .geometries
+        .iter()
+        .filter(|g| matches!(g.shape, Shape::Capsule { .. }))
+        .count();
+    assert!(caps >= 9, "capsules: {caps}");
+    assert!(
+        !m.geometries.iter().any(|g| g.name.ends_with(":cap_a")),
+        "capsule ends left as spheres"
+    );
+    let s = m.summary();
+    for needle in [
+        "panda_joint1",
+        "panda_joint7",
+        "panda_hand",
+        "capsule:link1",
+        "warnings:",
+        "87.0000",
+    ] {
+        assert!(s.contains(needle), "summary lacks {needle}:\n{s}");
+    }
+    assert!(
+        (m.total_mass() - 16.822).abs() < 0.001,
+        "mass {}",
+        m.total_mass()
+    );
+}
+
+#[test]
+fn unsupported_content_is_reported() {
+    let xml = robot(&format!(
+        r#"<link name="base"/>{}{}<joint name="m" type="revolute"><parent link="a"/><child link="b"/>
+        <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/><mimic joint="j1" multiplier="2"/></joint>"#,
+        r#"<link name="a"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+        <collision><geometry><mesh filename="package://x/a.stl"/></geometry></collision></link>"#,
+        format!("{}{}", link("b"), joint("j1", "revolute", "base", "a")),
+    ));
+    let m = Model::from_urdf_str(&xml).unwrap();
+    assert_eq!(m.warnings.len(), 2, "{:?}", m.warnings);
+    assert!(m
+        .warnings
+        .iter()
+        .any(|w| w.contains("mesh") && w.contains("'a'")));
+    assert!(m
+        .warnings
+        .iter()
+        .any(|w| w.contains("mimic") && w.contains("'m'")));
+    assert!(m.summary().contains("mesh"));
+    for kind in ["floating", "planar"] {
+        let xml = robot(&format!(
+            "<link name=\"base\"/>{}{}",
+            link("a"),
+            joint("free", kind, "base", "a")
+        ));
+        let err = Model::from_urdf_str(&xml).unwrap_err();
+        assert_eq!(
+            err,
+            ModelError::UnsupportedJoint {
+                joint: "free".into(),
+                kind: kind.into()
+            }
+        );
+    }
+}
+
+#[test]
+fn malformed_xml_is_an_error() {
+    let err = Model::from_urdf_str("<robot name='x'><link name='a'>").unwrap_err();
+    assert!(matches!(err, ModelError::Xml { .. }), "{err}");
+    let err = Model::from_urdf_file("/nonexistent/robot.urdf").unwrap_err();
+    assert!(matches!(err, ModelError::Io { .. }));
+}
+
+#[test]
+fn missing_parent_link_names_the_joint() {
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}{}",
+        link("a"),
+        joint("j1", "revolute", "nowhere", "a")
+    ));
+    let err = Model::from_urdf_str(&xml).unwrap_err();
+    assert_eq!(
+        err,
+        ModelError::MissingLink {
+            joint: "j1".into(),
+            link: "nowhere".into(),
+            role: "parent"
+        }
+    );
+    assert!(err.to_string().contains("j1") && err.to_string().contains("nowhere"));
+}
+
+#[test]
+fn cycles_are_errors() {
+    // base is the root; b and c form a loop detached from it
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}{}{}{}{}",
+        link("a"),
+        link("b"),
+        joint("j1", "revolute", "base", "a"),
+        joint("j2", "revolute", "b", "c_"),
+        joint("j3", "revolute", "c_", "b"),
+    ))
+    .replace("</robot>", &format!("{}</robot>", link("c_")));
+    let err = Model::from_urdf_str(&xml).unwrap_err();
+    assert!(
+        matches!(&err, ModelError::Cycle { link } if link == "b" || link == "c_"),
+        "{err}"
+    );
+    // a link with two parents
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}{}{}{}",
+        link("a"),
+        joint("j1", "revolute", "base", "a"),
+        joint("j2", "revolute", "base", "a"),
+        ""
+    ));
+    let err = Model::from_urdf_str(&xml).unwrap_err();
+    assert!(
+        matches!(&err, ModelError::MultipleParents { link, .. } if link == "a"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_inertias_name_the_link_or_joint() {
+    let bad = r#"<link name="a"><inertial><mass value="1"/><inertia ixx="-0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#;
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{bad}{}",
+        joint("j1", "revolute", "base", "a")
+    ));
+    let err = Model::from_urdf_str(&xml).unwrap_err();
+    assert!(
+        matches!(&err, ModelError::InvalidInertia { link, .. } if link == "a"),
+        "{err}"
+    );
+    let tri = r#"<link name="a"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.05"/></inertial></link>"#;
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{tri}{}",
+        joint("j1", "revolute", "base", "a")
+    ));
+    assert!(matches!(
+        Model::from_urdf_str(&xml).unwrap_err(),
+        ModelError::InvalidInertia { .. }
+    ));
+    let neg = r#"<link name="a"><inertial><mass value="-1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#;
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{neg}{}",
+        joint("j1", "revolute", "base", "a")
+    ));
+    assert!(matches!(
+        Model::from_urdf_str(&xml).unwrap_err(),
+        ModelError::InvalidInertia { .. }
+    ));
+    // zero inertia on the only moving body: singular mass matrix
+    let xml = robot(&format!(
+        "<link name=\"base\"/><link name=\"a\"/>{}",
+        joint("j1", "revolute", "base", "a")
+    ));
+    let err = Model::from_urdf_str(&xml).unwrap_err();
+    assert_eq!(err, ModelError::MasslessSubtree { joint: "j1".into() });
+}
+
+#[test]
+fn builder_locks_joints() {
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}{}{}{}",
+        link("a"),
+        link("b"),
+        joint("j1", "revolute", "base", "a"),
+        joint("j2", "prismatic", "a", "b")
+    ));
+    let mut b = builder_from_urdf_str(&xml).unwrap();
+    b.lock_joint("j2", 0.3).unwrap();
+    let m = b.build().unwrap();
+    assert_eq!(m.nq(), 1);
+    let fb = m.frame_id("b").unwrap();
+    assert!((m.frames[fb].placement.t.y - 0.3).abs() < 1e-12);
+    assert!(matches!(
+        b.lock_joint("nope", 0.0),
+        Err(ModelError::UnknownName { .. })
+    ));
+}
+
+#[test]
+#[ignore]
+fn print_panda_summary() {
+    println!("{}", common::panda().summary());
+}
