@@ -31,7 +31,10 @@
   * Fingers: 0.015 kg each, CoM at the finger joint origin (hand z = +0.0584),
     inertia diag(2.375e-6, 2.375e-6, 7.5e-7): franka_ros figures. The finger joints are
     FIXED here (closed, 0 m): the model is the 7-DoF arm. With the fingers locked at 0,
-    this file has the same rigid-body dynamics as example-robot-data's panda.urdf.
+    this file has the same rigid-body dynamics as example-robot-data's panda.urdf
+    (checked with Pinocchio 4.0.0 over 200 random states by
+    multibody/tests/fixtures/gen_pinocchio.py: max |dM| 2.2e-15, |d rnea| 1.1e-14,
+    |d aba| 1.9e-12, hand and TCP placements identical).
   * Collision primitives: the coarse self-collision volumes of franka_ros
     (franka_description/robots/common/franka_arm.xacro and franka_hand.xacro,
     "collision_capsule" radii/lengths/centres), which cover the real links; the
