@@ -1,3 +1,28 @@
-//! The vocabulary of tompc: dynamics, costs, stages, problems, trajectories, solver traits and errors.
+//! The vocabulary of tompc: dynamics, costs, stages, problems, trajectories, solver traits and
+//! errors. `core` knows no solver; solvers (`tompc-ddp`), QP backends and ADMM depend on it.
+//!
+//! Model/data split: a model ([`Dynamics`], [`Residual`], [`CostSum`]) is an immutable
+//! description; its workspace is created once per knot when a [`Problem`] is built and reused by
+//! every evaluation, so a solver iteration allocates nothing.
 
+pub mod cost;
+pub mod dynamics;
+pub mod error;
+pub mod linalg;
+pub mod penalty;
+pub mod problem;
 pub mod qp;
+pub mod residuals;
+pub mod solver;
+pub mod stage;
+pub mod trajectory;
+
+pub use cost::{Activation, CostSum, CostSumData, CostTerm, Residual};
+pub use dynamics::{Dynamics, SecondOrderScratch};
+pub use error::{ModelError, ProblemError, SolveError};
+pub use penalty::{KnotPenalty, Penalty};
+pub use problem::{KnotData, KnotModel, Problem};
+pub use residuals::{AffineResidual, ControlResidual, StateResidual};
+pub use solver::{IterationLog, ShootingSettings, ShootingSolver, SolveReport, SolveStatus};
+pub use stage::{Stage, TerminalStage};
+pub use trajectory::Trajectory;

@@ -1,1 +1,184 @@
 //! Shooting solvers for tompc: iLQR, DDP and FDDP over one backward/forward machinery.
+//!
+//! - [`Ilqr`]: Gauss-Newton, single-shooting rollout with line search.
+//! - [`Ddp`]: iLQR plus the second-order dynamics contraction `V_x'·∇²f` (analytic when the
+//!   dynamics provide it, finite differences of the first-order derivatives otherwise).
+//! - [`Fddp`]: feasibility-driven DDP (Mastalli et al., ICRA 2020): multiple shooting, gaps
+//!   carried through the backward pass and closed by the nonlinear rollout.
+//!
+//! All three implement [`tompc_core::ShootingSolver`] and accept the ADMM penalty hook.
+//! [`ShootingKind`] and [`AnyShooting`] pick one at run time from a config file.
+
+mod backward;
+mod engine;
+mod forward;
+mod workspace;
+
+use engine::{Engine, Variant};
+use serde::{Deserialize, Serialize};
+use tompc_core::{
+    Dynamics, IterationLog, Penalty, Problem, ShootingSettings, ShootingSolver, SolveError,
+    SolveReport, Trajectory,
+};
+
+macro_rules! shooting_solver {
+    ($(#[$doc:meta])* $name:ident, $variant:expr, $label:literal) => {
+        $(#[$doc])*
+        pub struct $name {
+            engine: Engine,
+        }
+
+        impl $name {
+            /// A solver with the given settings; its workspace is sized on the first solve.
+            pub fn new(settings: ShootingSettings) -> Self {
+                Self {
+                    engine: Engine::new($variant, settings),
+                }
+            }
+        }
+
+        impl Default for $name {
+            fn default() -> Self {
+                Self::new(ShootingSettings::default())
+            }
+        }
+
+        impl ShootingSolver for $name {
+            fn name(&self) -> &'static str {
+                $label
+            }
+            fn settings(&self) -> &ShootingSettings {
+                &self.engine.settings
+            }
+            fn settings_mut(&mut self) -> &mut ShootingSettings {
+                &mut self.engine.settings
+            }
+            fn solve<D: Dynamics>(
+                &mut self,
+                problem: &mut Problem<D>,
+                penalty: Option<&Penalty>,
+                warm: &mut Trajectory,
+            ) -> Result<SolveReport, SolveError> {
+                self.engine.solve(problem, penalty, warm)
+            }
+            fn log(&self) -> &[IterationLog] {
+                &self.engine.log
+            }
+        }
+    };
+}
+
+shooting_solver!(
+    /// Iterative LQR: Gauss-Newton backward pass, single-shooting line search.
+    Ilqr,
+    Variant::Ilqr,
+    "ilqr"
+);
+shooting_solver!(
+    /// Differential dynamic programming: iLQR plus second-order dynamics terms.
+    Ddp,
+    Variant::Ddp,
+    "ddp"
+);
+shooting_solver!(
+    /// Feasibility-driven DDP: multiple shooting with gap closing (the paper's solver).
+    Fddp,
+    Variant::Fddp,
+    "fddp"
+);
+
+/// The shooting solver named in a config file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ShootingKind {
+    /// [`Fddp`].
+    Fddp,
+    /// [`Ddp`].
+    Ddp,
+    /// [`Ilqr`].
+    Ilqr,
+}
+
+/// Any of the three solvers, chosen at run time.
+pub enum AnyShooting {
+    /// iLQR.
+    Ilqr(Ilqr),
+    /// DDP.
+    Ddp(Ddp),
+    /// FDDP.
+    Fddp(Fddp),
+}
+
+impl AnyShooting {
+    /// Builds the solver of `kind` with `settings`.
+    pub fn new(kind: ShootingKind, settings: ShootingSettings) -> Self {
+        match kind {
+            ShootingKind::Ilqr => AnyShooting::Ilqr(Ilqr::new(settings)),
+            ShootingKind::Ddp => AnyShooting::Ddp(Ddp::new(settings)),
+            ShootingKind::Fddp => AnyShooting::Fddp(Fddp::new(settings)),
+        }
+    }
+
+    fn inner(&self) -> &dyn InnerRef {
+        match self {
+            AnyShooting::Ilqr(s) => s,
+            AnyShooting::Ddp(s) => s,
+            AnyShooting::Fddp(s) => s,
+        }
+    }
+}
+
+/// Object-safe part of [`ShootingSolver`], for [`AnyShooting`]'s dispatch.
+trait InnerRef {
+    fn engine(&self) -> &Engine;
+}
+impl InnerRef for Ilqr {
+    fn engine(&self) -> &Engine {
+        &self.engine
+    }
+}
+impl InnerRef for Ddp {
+    fn engine(&self) -> &Engine {
+        &self.engine
+    }
+}
+impl InnerRef for Fddp {
+    fn engine(&self) -> &Engine {
+        &self.engine
+    }
+}
+
+impl ShootingSolver for AnyShooting {
+    fn name(&self) -> &'static str {
+        match self {
+            AnyShooting::Ilqr(s) => s.name(),
+            AnyShooting::Ddp(s) => s.name(),
+            AnyShooting::Fddp(s) => s.name(),
+        }
+    }
+    fn settings(&self) -> &ShootingSettings {
+        &self.inner().engine().settings
+    }
+    fn settings_mut(&mut self) -> &mut ShootingSettings {
+        match self {
+            AnyShooting::Ilqr(s) => s.settings_mut(),
+            AnyShooting::Ddp(s) => s.settings_mut(),
+            AnyShooting::Fddp(s) => s.settings_mut(),
+        }
+    }
+    fn solve<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        warm: &mut Trajectory,
+    ) -> Result<SolveReport, SolveError> {
+        match self {
+            AnyShooting::Ilqr(s) => s.solve(problem, penalty, warm),
+            AnyShooting::Ddp(s) => s.solve(problem, penalty, warm),
+            AnyShooting::Fddp(s) => s.solve(problem, penalty, warm),
+        }
+    }
+    fn log(&self) -> &[IterationLog] {
+        &self.inner().engine().log
+    }
+}

@@ -1,1 +1,15 @@
-//! Ready optimal-control problems for tompc: LQR, double integrator, pendulum, cart-pole, and the Panda ToMPC.
+//! Ready optimal-control problems for tompc, built on the public traits of `tompc-core`:
+//! linear dynamics and LQR (with an independent Riccati reference), the double integrator, the
+//! pendulum and the cart-pole swing-up. The Panda ToMPC problem joins them later.
+
+pub mod cartpole;
+pub mod linear;
+pub mod lqr;
+pub mod pendulum;
+pub mod swing_up;
+
+pub use cartpole::CartPole;
+pub use linear::{double_integrator, LinearDynamics};
+pub use lqr::Lqr;
+pub use pendulum::Pendulum;
+pub use swing_up::{cartpole_swing_up, pendulum_swing_up, BuildError};

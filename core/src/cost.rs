@@ -1,0 +1,333 @@
+//! Costs built from residuals: `ℓ(x, u) = Σ_terms weight · a(r(x, u))`, with Gauss-Newton Hessians.
+
+use crate::error::ModelError;
+use crate::linalg::gemm;
+use faer::{Mat, MatMut};
+use serde::{Deserialize, Serialize};
+
+/// A residual `r(x, u) ∈ R^dim` with its Jacobians. `S` is the knot's shared data (the
+/// dynamics data), from which a residual may read precomputed kinematics.
+pub trait Residual<S>: Send + Sync {
+    /// Length of the residual.
+    fn dim(&self) -> usize;
+
+    /// Writes `r(x, u)` into `r`. `u` is empty at the terminal knot.
+    fn calc(&self, shared: &S, x: &[f64], u: &[f64], r: &mut [f64]) -> Result<(), ModelError>;
+
+    /// Writes `∂r/∂x` (dim × ndx) and `∂r/∂u` (dim × nu). Called after [`Residual::calc`].
+    fn calc_diff(
+        &self,
+        shared: &S,
+        x: &[f64],
+        u: &[f64],
+        rx: MatMut<'_, f64>,
+        ru: MatMut<'_, f64>,
+    ) -> Result<(), ModelError>;
+
+    /// Replaces the residual's reference (target state, pose, force...) in place, for
+    /// time-varying tasks. The default reports that the residual has none.
+    fn set_reference(&mut self, _reference: &[f64]) -> Result<(), ModelError> {
+        Err(ModelError::NoReference)
+    }
+}
+
+/// How a residual is turned into a scalar. All activations have a diagonal Hessian in `r`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Activation {
+    /// `½ Σ w_i r_i²`.
+    Quadratic {
+        /// Per-component weights (length = residual dimension).
+        weights: Vec<f64>,
+    },
+    /// `½ Σ w_i (max(0, lb_i − r_i)² + max(0, r_i − ub_i)²)`: zero inside `[lb, ub]`.
+    QuadraticBarrier {
+        /// Lower bounds (may be −∞).
+        lower: Vec<f64>,
+        /// Upper bounds (may be +∞).
+        upper: Vec<f64>,
+        /// Per-component weights.
+        weights: Vec<f64>,
+    },
+}
+
+impl Activation {
+    /// `½‖r‖²` with unit weights.
+    pub fn unit(dim: usize) -> Self {
+        Activation::Quadratic {
+            weights: vec![1.0; dim],
+        }
+    }
+
+    /// Length the activation expects.
+    pub fn dim(&self) -> usize {
+        match self {
+            Activation::Quadratic { weights } => weights.len(),
+            Activation::QuadraticBarrier { weights, .. } => weights.len(),
+        }
+    }
+
+    fn check(&self, name: &str, dim: usize) -> Result<(), ModelError> {
+        let bad = |what: &str, got: usize| ModelError::Dimension {
+            what: format!("activation {what} of cost `{name}`"),
+            expected: dim,
+            got,
+        };
+        match self {
+            Activation::Quadratic { weights } if weights.len() != dim => {
+                Err(bad("weights", weights.len()))
+            }
+            Activation::QuadraticBarrier {
+                lower,
+                upper,
+                weights,
+            } => {
+                for (what, v) in [("lower", lower), ("upper", upper), ("weights", weights)] {
+                    if v.len() != dim {
+                        return Err(bad(what, v.len()));
+                    }
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Value of the activation at `r`; fills `ar = ∂a/∂r` and `arr = diag ∂²a/∂r²` when asked.
+    fn eval(&self, r: &[f64], mut grad: Option<(&mut [f64], &mut [f64])>) -> f64 {
+        let mut value = 0.0;
+        match self {
+            Activation::Quadratic { weights } => {
+                for (i, (&ri, &w)) in r.iter().zip(weights).enumerate() {
+                    value += 0.5 * w * ri * ri;
+                    if let Some((ar, arr)) = grad.as_mut() {
+                        ar[i] = w * ri;
+                        arr[i] = w;
+                    }
+                }
+            }
+            Activation::QuadraticBarrier {
+                lower,
+                upper,
+                weights,
+            } => {
+                for i in 0..r.len() {
+                    let e = if r[i] < lower[i] {
+                        r[i] - lower[i]
+                    } else if r[i] > upper[i] {
+                        r[i] - upper[i]
+                    } else {
+                        0.0
+                    };
+                    value += 0.5 * weights[i] * e * e;
+                    if let Some((ar, arr)) = grad.as_mut() {
+                        ar[i] = weights[i] * e;
+                        arr[i] = if e != 0.0 { weights[i] } else { 0.0 };
+                    }
+                }
+            }
+        }
+        value
+    }
+}
+
+/// One named term of a [`CostSum`]: `weight · activation(residual(x, u))`.
+pub struct CostTerm<S> {
+    /// Name used to find and switch the term.
+    pub name: String,
+    /// The residual.
+    pub residual: Box<dyn Residual<S>>,
+    /// The activation applied to it.
+    pub activation: Activation,
+    /// Overall scalar weight.
+    pub weight: f64,
+    /// Inactive terms are skipped (value and derivatives zero).
+    pub active: bool,
+}
+
+/// A sum of named cost terms. The model half of the split; its workspace is [`CostSumData`].
+pub struct CostSum<S> {
+    terms: Vec<CostTerm<S>>,
+    ndx: usize,
+    nu: usize,
+}
+
+/// Workspace of one term: residual, its Jacobians and activation derivatives.
+#[derive(Debug, Clone)]
+pub struct TermData {
+    /// Last residual value.
+    pub r: Vec<f64>,
+    /// Last `∂r/∂x`.
+    pub rx: Mat<f64>,
+    /// Last `∂r/∂u`.
+    pub ru: Mat<f64>,
+    /// Last term value (weight included).
+    pub value: f64,
+    ar: Vec<f64>,
+    arr: Vec<f64>,
+    wrx: Mat<f64>,
+    wru: Mat<f64>,
+}
+
+/// Workspace of a [`CostSum`] at one knot.
+#[derive(Debug, Clone)]
+pub struct CostSumData {
+    /// One entry per term, in the order of [`CostSum::terms`].
+    pub terms: Vec<TermData>,
+}
+
+impl<S> CostSum<S> {
+    /// An empty sum for a knot with tangent dimension `ndx` and control dimension `nu`
+    /// (`nu = 0` for a terminal cost).
+    pub fn new(ndx: usize, nu: usize) -> Self {
+        Self {
+            terms: Vec::new(),
+            ndx,
+            nu,
+        }
+    }
+
+    /// Adds a term `weight · ½Σ w_i r_i²` (or another activation). Checks the activation size.
+    pub fn add(
+        &mut self,
+        name: impl Into<String>,
+        residual: impl Residual<S> + 'static,
+        activation: Activation,
+        weight: f64,
+    ) -> Result<&mut Self, ModelError> {
+        let name = name.into();
+        activation.check(&name, residual.dim())?;
+        if !weight.is_finite() {
+            return Err(ModelError::NonFinite(format!("weight of cost `{name}`")));
+        }
+        self.terms.push(CostTerm {
+            name,
+            residual: Box::new(residual),
+            activation,
+            weight,
+            active: true,
+        });
+        Ok(self)
+    }
+
+    /// Builder-style [`CostSum::add`] with a quadratic activation of unit weights.
+    pub fn with(
+        mut self,
+        name: impl Into<String>,
+        residual: impl Residual<S> + 'static,
+        weight: f64,
+    ) -> Result<Self, ModelError> {
+        let dim = residual.dim();
+        self.add(name, residual, Activation::unit(dim), weight)?;
+        Ok(self)
+    }
+
+    /// The terms, in evaluation order.
+    pub fn terms(&self) -> &[CostTerm<S>] {
+        &self.terms
+    }
+
+    /// Mutable access to a term by name (to change its weight, reference or switch it).
+    pub fn term_mut(&mut self, name: &str) -> Option<&mut CostTerm<S>> {
+        self.terms.iter_mut().find(|t| t.name == name)
+    }
+
+    /// Tangent dimension of the state.
+    pub fn ndx(&self) -> usize {
+        self.ndx
+    }
+
+    /// Control dimension (0 for terminal costs).
+    pub fn nu(&self) -> usize {
+        self.nu
+    }
+
+    /// Creates the workspace, once per knot.
+    pub fn create_data(&self) -> CostSumData {
+        CostSumData {
+            terms: self
+                .terms
+                .iter()
+                .map(|t| {
+                    let m = t.residual.dim();
+                    TermData {
+                        r: vec![0.0; m],
+                        rx: Mat::zeros(m, self.ndx),
+                        ru: Mat::zeros(m, self.nu),
+                        value: 0.0,
+                        ar: vec![0.0; m],
+                        arr: vec![0.0; m],
+                        wrx: Mat::zeros(m, self.ndx),
+                        wru: Mat::zeros(m, self.nu),
+                    }
+                })
+                .collect(),
+        }
+    }
+
+    /// Evaluates the total cost at `(x, u)`.
+    pub fn calc(
+        &self,
+        data: &mut CostSumData,
+        shared: &S,
+        x: &[f64],
+        u: &[f64],
+    ) -> Result<f64, ModelError> {
+        let mut total = 0.0;
+        for (t, d) in self.terms.iter().zip(data.terms.iter_mut()) {
+            d.value = 0.0;
+            if !t.active {
+                continue;
+            }
+            t.residual.calc(shared, x, u, &mut d.r)?;
+            d.value = t.weight * t.activation.eval(&d.r, None);
+            total += d.value;
+        }
+        Ok(total)
+    }
+
+    /// Adds the gradient and Gauss-Newton Hessian of the cost at `(x, u)` into `lx, lu, lxx,
+    /// lux, luu` (the caller zeroes them first). Called after [`CostSum::calc`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn calc_diff(
+        &self,
+        data: &mut CostSumData,
+        shared: &S,
+        x: &[f64],
+        u: &[f64],
+        lx: &mut [f64],
+        lu: &mut [f64],
+        mut lxx: MatMut<'_, f64>,
+        mut lux: MatMut<'_, f64>,
+        mut luu: MatMut<'_, f64>,
+    ) -> Result<(), ModelError> {
+        let (ndx, nu) = (self.ndx, self.nu);
+        for (t, d) in self.terms.iter().zip(data.terms.iter_mut()) {
+            if !t.active {
+                continue;
+            }
+            t.residual
+                .calc_diff(shared, x, u, d.rx.as_mut(), d.ru.as_mut())?;
+            t.activation
+                .eval(&d.r, Some((&mut d.ar[..], &mut d.arr[..])));
+            let m = d.r.len();
+            let w = t.weight;
+            for i in 0..m {
+                let (g, h) = (w * d.ar[i], w * d.arr[i]);
+                for j in 0..ndx {
+                    lx[j] += d.rx[(i, j)] * g;
+                    d.wrx[(i, j)] = d.rx[(i, j)] * h;
+                }
+                for j in 0..nu {
+                    lu[j] += d.ru[(i, j)] * g;
+                    d.wru[(i, j)] = d.ru[(i, j)] * h;
+                }
+            }
+            gemm(lxx.as_mut(), true, d.rx.transpose(), d.wrx.as_ref(), 1.0);
+            if nu > 0 {
+                gemm(lux.as_mut(), true, d.ru.transpose(), d.wrx.as_ref(), 1.0);
+                gemm(luu.as_mut(), true, d.ru.transpose(), d.wru.as_ref(), 1.0);
+            }
+        }
+        Ok(())
+    }
+}

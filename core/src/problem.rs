@@ -1,0 +1,455 @@
+//! The shooting problem: x0, T running stages, a terminal stage, and every knot's workspace.
+
+use crate::dynamics::Dynamics;
+use crate::error::{ModelError, ProblemError, SolveError};
+use crate::linalg::mat_is_finite;
+use crate::stage::{Stage, TerminalStage};
+use crate::trajectory::Trajectory;
+use faer::Mat;
+use rayon::prelude::*;
+
+/// Evaluation results of one knot: the data half of the model/data split.
+pub struct KnotData<D: Dynamics> {
+    /// The dynamics workspace (also read by the costs).
+    pub dynamics: D::Data,
+    /// The cost workspace.
+    pub cost: crate::cost::CostSumData,
+    /// `f(x_t, u_t)` from the last `calc` (empty at the terminal knot).
+    pub x_next: Vec<f64>,
+    /// Cost value from the last `calc`.
+    pub value: f64,
+    /// The quadratic model of the knot from the last `calc_diff`.
+    pub model: KnotModel,
+}
+
+/// Derivatives of one knot: `f_x, f_u` and the cost's gradient and (Gauss-Newton) Hessian.
+#[derive(Debug, Clone)]
+pub struct KnotModel {
+    /// `∂f/∂x`, ndx × ndx (0 × 0 at the terminal knot).
+    pub fx: Mat<f64>,
+    /// `∂f/∂u`, ndx × nu.
+    pub fu: Mat<f64>,
+    /// `∂ℓ/∂x`.
+    pub lx: Vec<f64>,
+    /// `∂ℓ/∂u`.
+    pub lu: Vec<f64>,
+    /// `∂²ℓ/∂x²`.
+    pub lxx: Mat<f64>,
+    /// `∂²ℓ/∂u∂x`, nu × ndx.
+    pub lux: Mat<f64>,
+    /// `∂²ℓ/∂u²`.
+    pub luu: Mat<f64>,
+}
+
+impl KnotModel {
+    fn new(ndx: usize, nu: usize, has_dynamics: bool) -> Self {
+        let nf = if has_dynamics { ndx } else { 0 };
+        Self {
+            fx: Mat::zeros(nf, nf),
+            fu: Mat::zeros(nf, nu),
+            lx: vec![0.0; ndx],
+            lu: vec![0.0; nu],
+            lxx: Mat::zeros(ndx, ndx),
+            lux: Mat::zeros(nu, ndx),
+            luu: Mat::zeros(nu, nu),
+        }
+    }
+
+    fn clear_cost(&mut self) {
+        self.lx.fill(0.0);
+        self.lu.fill(0.0);
+        self.lxx.fill(0.0);
+        self.lux.fill(0.0);
+        self.luu.fill(0.0);
+    }
+
+    fn is_finite(&self) -> bool {
+        self.lx.iter().chain(&self.lu).all(|v| v.is_finite())
+            && mat_is_finite(self.fx.as_ref())
+            && mat_is_finite(self.fu.as_ref())
+            && mat_is_finite(self.lxx.as_ref())
+            && mat_is_finite(self.lux.as_ref())
+            && mat_is_finite(self.luu.as_ref())
+    }
+}
+
+/// An optimal-control problem in shooting form:
+/// `min Σ_t ℓ_t(x_t, u_t) + ℓ_T(x_T)  s.t.  x_{t+1} = f_t(x_t, u_t), x_0 = x0`.
+///
+/// It owns the models and one workspace per knot, created once here; evaluation reuses them.
+/// Time-varying references are changed in place through [`Problem::stage_mut`].
+pub struct Problem<D: Dynamics> {
+    x0: Vec<f64>,
+    stages: Vec<Stage<D>>,
+    terminal: TerminalStage<D>,
+    data: Vec<KnotData<D>>,
+    terminal_data: KnotData<D>,
+    parallel: bool,
+}
+
+fn model_err(knot: usize) -> impl Fn(ModelError) -> SolveError {
+    move |source| SolveError::Model { knot, source }
+}
+
+fn check_len(what: impl Fn() -> String, expected: usize, got: usize) -> Result<(), ProblemError> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(ProblemError::Dimension {
+            what: what(),
+            expected,
+            got,
+        })
+    }
+}
+
+fn check_finite(what: impl Fn() -> String, v: &[f64]) -> Result<(), ProblemError> {
+    if v.iter().all(|e| e.is_finite()) {
+        Ok(())
+    } else {
+        Err(ProblemError::NonFinite(what()))
+    }
+}
+
+impl<D: Dynamics> Problem<D> {
+    /// Builds a problem and every knot's workspace. All stages must agree on nx, ndx and nu, and
+    /// the costs must be built for those sizes (terminal cost with nu = 0).
+    pub fn new(
+        x0: Vec<f64>,
+        stages: Vec<Stage<D>>,
+        terminal: TerminalStage<D>,
+    ) -> Result<Self, ProblemError> {
+        let first = stages.first().ok_or(ProblemError::EmptyHorizon)?;
+        let (nx, ndx, nu) = (
+            first.dynamics.nx(),
+            first.dynamics.ndx(),
+            first.dynamics.nu(),
+        );
+        check_len(|| "x0".into(), nx, x0.len())?;
+        check_finite(|| "x0".into(), &x0)?;
+        for (t, s) in stages.iter().enumerate() {
+            check_len(|| format!("stage {t} state dimension"), nx, s.dynamics.nx())?;
+            check_len(
+                || format!("stage {t} tangent dimension"),
+                ndx,
+                s.dynamics.ndx(),
+            )?;
+            check_len(
+                || format!("stage {t} control dimension"),
+                nu,
+                s.dynamics.nu(),
+            )?;
+            check_len(|| format!("stage {t} cost ndx"), ndx, s.cost.ndx())?;
+            check_len(|| format!("stage {t} cost nu"), nu, s.cost.nu())?;
+        }
+        check_len(|| "terminal cost ndx".into(), ndx, terminal.cost.ndx())?;
+        check_len(|| "terminal cost nu".into(), 0, terminal.cost.nu())?;
+        check_len(|| "terminal dynamics nx".into(), nx, terminal.dynamics.nx())?;
+        let data = stages
+            .iter()
+            .map(|s| KnotData {
+                dynamics: s.dynamics.create_data(),
+                cost: s.cost.create_data(),
+                x_next: vec![0.0; nx],
+                value: 0.0,
+                model: KnotModel::new(ndx, nu, true),
+            })
+            .collect();
+        let terminal_data = KnotData {
+            dynamics: terminal.dynamics.create_data(),
+            cost: terminal.cost.create_data(),
+            x_next: Vec::new(),
+            value: 0.0,
+            model: KnotModel::new(ndx, 0, false),
+        };
+        Ok(Self {
+            x0,
+            stages,
+            terminal,
+            data,
+            terminal_data,
+            parallel: false,
+        })
+    }
+
+    /// Number of running knots T.
+    pub fn horizon(&self) -> usize {
+        self.stages.len()
+    }
+    /// State dimension.
+    pub fn nx(&self) -> usize {
+        self.x0.len()
+    }
+    /// State tangent dimension.
+    pub fn ndx(&self) -> usize {
+        self.stages[0].dynamics.ndx()
+    }
+    /// Control dimension.
+    pub fn nu(&self) -> usize {
+        self.stages[0].dynamics.nu()
+    }
+    /// The initial state.
+    pub fn x0(&self) -> &[f64] {
+        &self.x0
+    }
+
+    /// Replaces the initial state in place (each MPC cycle does this with the measured state).
+    pub fn set_x0(&mut self, x0: &[f64]) -> Result<(), ProblemError> {
+        check_len(|| "x0".into(), self.nx(), x0.len())?;
+        check_finite(|| "x0".into(), x0)?;
+        self.x0.copy_from_slice(x0);
+        Ok(())
+    }
+
+    /// Evaluate knots in parallel (rayon) in [`Problem::calc`] / [`Problem::calc_diff`].
+    pub fn set_parallel(&mut self, parallel: bool) {
+        self.parallel = parallel;
+    }
+
+    /// The running stages.
+    pub fn stages(&self) -> &[Stage<D>] {
+        &self.stages
+    }
+
+    /// Mutable access to running stage `t` (to update references or weights in place).
+    pub fn stage_mut(&mut self, t: usize) -> Result<&mut Stage<D>, ProblemError> {
+        let horizon = self.horizon();
+        self.stages
+            .get_mut(t)
+            .ok_or(ProblemError::KnotOutOfRange { index: t, horizon })
+    }
+
+    /// The terminal stage.
+    pub fn terminal(&self) -> &TerminalStage<D> {
+        &self.terminal
+    }
+
+    /// Mutable access to the terminal stage.
+    pub fn terminal_mut(&mut self) -> &mut TerminalStage<D> {
+        &mut self.terminal
+    }
+
+    /// Workspace of running knot `t` (`t < T`) or of the terminal knot (`t == T`).
+    pub fn knot_data(&self, t: usize) -> &KnotData<D> {
+        if t < self.horizon() {
+            &self.data[t]
+        } else {
+            &self.terminal_data
+        }
+    }
+
+    /// Mutable workspace and model of running knot `t`, e.g. for DDP's second-order term.
+    pub fn knot_mut(&mut self, t: usize) -> (&Stage<D>, &mut KnotData<D>) {
+        (&self.stages[t], &mut self.data[t])
+    }
+
+    /// The dynamics of the first stage: the state space the solvers use for `diff`/`integrate`.
+    pub fn state_space(&self) -> &D {
+        &self.stages[0].dynamics
+    }
+
+    /// Checks that a trajectory fits the problem (lengths, dimensions, finiteness).
+    pub fn check_trajectory(&self, traj: &Trajectory, name: &str) -> Result<(), ProblemError> {
+        let t = self.horizon();
+        check_len(|| format!("{name}: number of states"), t + 1, traj.xs.len())?;
+        check_len(|| format!("{name}: number of controls"), t, traj.us.len())?;
+        for (k, x) in traj.xs.iter().enumerate() {
+            check_len(|| format!("{name}: xs[{k}]"), self.nx(), x.len())?;
+            check_finite(|| format!("{name}: xs[{k}]"), x)?;
+        }
+        for (k, u) in traj.us.iter().enumerate() {
+            check_len(|| format!("{name}: us[{k}]"), self.nu(), u.len())?;
+            check_finite(|| format!("{name}: us[{k}]"), u)?;
+        }
+        Ok(())
+    }
+
+    /// Evaluates `f` and ℓ at running knot `t`; returns the cost. Errors name the knot.
+    pub fn calc_knot(&mut self, t: usize, x: &[f64], u: &[f64]) -> Result<f64, SolveError> {
+        calc_running(&self.stages[t], &mut self.data[t], t, x, u)
+    }
+
+    /// Evaluates the terminal cost at `x`.
+    pub fn calc_terminal(&mut self, x: &[f64]) -> Result<f64, SolveError> {
+        let t = self.horizon();
+        let (s, d) = (&self.terminal, &mut self.terminal_data);
+        s.dynamics
+            .calc_terminal(&mut d.dynamics, x)
+            .map_err(model_err(t))?;
+        d.value = s
+            .cost
+            .calc(&mut d.cost, &d.dynamics, x, &[])
+            .map_err(model_err(t))?;
+        if !d.value.is_finite() {
+            return Err(SolveError::NonFinite {
+                what: "cost",
+                knot: t,
+            });
+        }
+        Ok(d.value)
+    }
+
+    /// Derivatives at running knot `t` (after [`Problem::calc_knot`] at the same point).
+    pub fn calc_diff_knot(&mut self, t: usize, x: &[f64], u: &[f64]) -> Result<(), SolveError> {
+        calc_diff_running(&self.stages[t], &mut self.data[t], t, x, u)
+    }
+
+    /// Derivatives of the terminal cost (after [`Problem::calc_terminal`]).
+    pub fn calc_diff_terminal(&mut self, x: &[f64]) -> Result<(), SolveError> {
+        let t = self.horizon();
+        let (s, d) = (&self.terminal, &mut self.terminal_data);
+        let m = &mut d.model;
+        m.clear_cost();
+        s.cost
+            .calc_diff(
+                &mut d.cost,
+                &d.dynamics,
+                x,
+                &[],
+                &mut m.lx,
+                &mut m.lu,
+                m.lxx.as_mut(),
+                m.lux.as_mut(),
+                m.luu.as_mut(),
+            )
+            .map_err(model_err(t))?;
+        if !m.is_finite() {
+            return Err(SolveError::NonFinite {
+                what: "derivatives",
+                knot: t,
+            });
+        }
+        Ok(())
+    }
+
+    /// Evaluates every knot at `traj` (no rollout: `x_next` is `f(x_t, u_t)`, not `x_{t+1}`).
+    /// Returns the total cost.
+    pub fn calc(&mut self, traj: &Trajectory) -> Result<f64, SolveError> {
+        let t_end = self.horizon();
+        if self.parallel {
+            self.stages
+                .par_iter()
+                .zip(self.data.par_iter_mut())
+                .enumerate()
+                .try_for_each(|(t, (s, d))| {
+                    calc_running(s, d, t, &traj.xs[t], &traj.us[t]).map(|_| ())
+                })?;
+        } else {
+            for t in 0..t_end {
+                calc_running(
+                    &self.stages[t],
+                    &mut self.data[t],
+                    t,
+                    &traj.xs[t],
+                    &traj.us[t],
+                )?;
+            }
+        }
+        let running: f64 = self.data.iter().map(|d| d.value).sum();
+        Ok(running + self.calc_terminal(&traj.xs[t_end])?)
+    }
+
+    /// Derivatives at every knot (after [`Problem::calc`] at the same trajectory).
+    pub fn calc_diff(&mut self, traj: &Trajectory) -> Result<(), SolveError> {
+        let t_end = self.horizon();
+        if self.parallel {
+            self.stages
+                .par_iter()
+                .zip(self.data.par_iter_mut())
+                .enumerate()
+                .try_for_each(|(t, (s, d))| calc_diff_running(s, d, t, &traj.xs[t], &traj.us[t]))?;
+        } else {
+            for t in 0..t_end {
+                calc_diff_running(
+                    &self.stages[t],
+                    &mut self.data[t],
+                    t,
+                    &traj.xs[t],
+                    &traj.us[t],
+                )?;
+            }
+        }
+        self.calc_diff_terminal(&traj.xs[t_end])
+    }
+
+    /// Single-shooting rollout: `xs[0] = x0`, `xs[t+1] = f(xs[t], us[t])`. Returns the cost.
+    pub fn rollout(&mut self, traj: &mut Trajectory) -> Result<f64, SolveError> {
+        traj.xs[0].copy_from_slice(&self.x0);
+        let mut cost = 0.0;
+        for t in 0..self.horizon() {
+            cost += calc_running(
+                &self.stages[t],
+                &mut self.data[t],
+                t,
+                &traj.xs[t],
+                &traj.us[t],
+            )?;
+            traj.xs[t + 1].copy_from_slice(&self.data[t].x_next);
+        }
+        let t_end = self.horizon();
+        Ok(cost + self.calc_terminal(&traj.xs[t_end])?)
+    }
+}
+
+fn calc_running<D: Dynamics>(
+    s: &Stage<D>,
+    d: &mut KnotData<D>,
+    t: usize,
+    x: &[f64],
+    u: &[f64],
+) -> Result<f64, SolveError> {
+    s.dynamics
+        .calc(&mut d.dynamics, x, u, &mut d.x_next)
+        .map_err(model_err(t))?;
+    if !d.x_next.iter().all(|v| v.is_finite()) {
+        return Err(SolveError::NonFinite {
+            what: "dynamics",
+            knot: t,
+        });
+    }
+    d.value = s
+        .cost
+        .calc(&mut d.cost, &d.dynamics, x, u)
+        .map_err(model_err(t))?;
+    if !d.value.is_finite() {
+        return Err(SolveError::NonFinite {
+            what: "cost",
+            knot: t,
+        });
+    }
+    Ok(d.value)
+}
+
+fn calc_diff_running<D: Dynamics>(
+    s: &Stage<D>,
+    d: &mut KnotData<D>,
+    t: usize,
+    x: &[f64],
+    u: &[f64],
+) -> Result<(), SolveError> {
+    let m = &mut d.model;
+    s.dynamics
+        .calc_diff(&mut d.dynamics, x, u, m.fx.as_mut(), m.fu.as_mut())
+        .map_err(model_err(t))?;
+    m.clear_cost();
+    s.cost
+        .calc_diff(
+            &mut d.cost,
+            &d.dynamics,
+            x,
+            u,
+            &mut m.lx,
+            &mut m.lu,
+            m.lxx.as_mut(),
+            m.lux.as_mut(),
+            m.luu.as_mut(),
+        )
+        .map_err(model_err(t))?;
+    if !m.is_finite() {
+        return Err(SolveError::NonFinite {
+            what: "derivatives",
+            knot: t,
+        });
+    }
+    Ok(())
+}

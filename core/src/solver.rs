@@ -1,0 +1,164 @@
+//! The `ShootingSolver` trait, its settings, its report and its per-iteration log.
+
+use crate::dynamics::Dynamics;
+use crate::error::{ProblemError, SolveError};
+use crate::penalty::Penalty;
+use crate::problem::Problem;
+use crate::trajectory::Trajectory;
+use serde::{Deserialize, Serialize};
+
+/// Why a solve ended without an error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SolveStatus {
+    /// The stopping criterion was met (and, for multiple shooting, the gaps are closed).
+    Converged,
+    /// The iteration budget ran out first; the trajectory is the last accepted iterate.
+    MaxIterations,
+    /// No step length gave enough decrease at the largest regularisation: the iterate is a
+    /// (possibly non-stationary) best point.
+    Stalled,
+}
+
+/// One line of the per-iteration log.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct IterationLog {
+    /// Iteration number, from 1.
+    pub iteration: usize,
+    /// Cost after the step (penalty included).
+    pub cost: f64,
+    /// ‖gaps‖∞ after the step (0 for single shooting).
+    pub gap: f64,
+    /// Stopping measure before the step: Σ_t ‖Q_u,t‖².
+    pub stop: f64,
+    /// Predicted cost decrease of the accepted step.
+    pub expected_decrease: f64,
+    /// Accepted step length α (0 if none).
+    pub step: f64,
+    /// Regularisation used by the backward pass.
+    pub regularization: f64,
+}
+
+/// Settings shared by iLQR, DDP and FDDP. Plain data with `Default`, checked by
+/// [`ShootingSettings::validate`], deserialisable from TOML/JSON.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ShootingSettings {
+    /// Iteration budget.
+    pub max_iterations: usize,
+    /// Stop when Σ_t ‖Q_u,t‖² falls below this (and the gaps below `gap_tolerance`).
+    pub stop_tolerance: f64,
+    /// Largest ‖gap‖∞ counted as feasible.
+    pub gap_tolerance: f64,
+    /// Initial Levenberg-Marquardt regularisation on Quu and Vxx.
+    pub reg_init: f64,
+    /// Smallest regularisation.
+    pub reg_min: f64,
+    /// Largest regularisation: reaching it ends the solve.
+    pub reg_max: f64,
+    /// Factor by which the regularisation is raised or lowered.
+    pub reg_factor: f64,
+    /// Step lengths tried are 1, ½, ¼, ... down to this.
+    pub min_step: f64,
+    /// Accept a step if actual decrease ≥ this × predicted decrease (Armijo-like).
+    pub armijo: f64,
+    /// When the model predicts a cost increase (closing gaps), accept if the increase is at most
+    /// this × predicted.
+    pub accept_increase: f64,
+    /// Evaluate the knots in parallel.
+    pub parallel: bool,
+}
+
+impl Default for ShootingSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 100,
+            stop_tolerance: 1e-9,
+            gap_tolerance: 1e-9,
+            reg_init: 1e-9,
+            reg_min: 1e-9,
+            reg_max: 1e9,
+            reg_factor: 10.0,
+            min_step: 1.0 / 512.0,
+            armijo: 0.1,
+            accept_increase: 2.0,
+            parallel: false,
+        }
+    }
+}
+
+impl ShootingSettings {
+    /// Checks ranges; every solver calls this before solving.
+    pub fn validate(&self) -> Result<(), ProblemError> {
+        let bad = |name: &'static str, why: &str| {
+            Err(ProblemError::InvalidSetting {
+                name,
+                why: why.into(),
+            })
+        };
+        if !(self.stop_tolerance >= 0.0) {
+            return bad("stop_tolerance", "must be ≥ 0");
+        }
+        if !(self.gap_tolerance >= 0.0) {
+            return bad("gap_tolerance", "must be ≥ 0");
+        }
+        if !(self.reg_min >= 0.0 && self.reg_min <= self.reg_init && self.reg_init <= self.reg_max)
+        {
+            return bad("reg_init", "need 0 ≤ reg_min ≤ reg_init ≤ reg_max");
+        }
+        if !(self.reg_factor > 1.0) {
+            return bad("reg_factor", "must be > 1");
+        }
+        if !(self.min_step > 0.0 && self.min_step <= 1.0) {
+            return bad("min_step", "must be in (0, 1]");
+        }
+        if !(self.armijo > 0.0 && self.armijo < 1.0) {
+            return bad("armijo", "must be in (0, 1)");
+        }
+        if !(self.accept_increase >= 1.0) {
+            return bad("accept_increase", "must be ≥ 1");
+        }
+        Ok(())
+    }
+}
+
+/// Summary of a finished solve; the full per-iteration log is [`ShootingSolver::log`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolveReport {
+    /// How the solve ended.
+    pub status: SolveStatus,
+    /// Iterations taken.
+    pub iterations: usize,
+    /// Final cost (penalty included).
+    pub cost: f64,
+    /// Final ‖gap‖∞.
+    pub gap: f64,
+    /// Final stopping measure Σ_t ‖Q_u,t‖².
+    pub stop: f64,
+}
+
+/// A solver of [`Problem`]s by shooting (iLQR, DDP, FDDP, ...).
+///
+/// `warm` is the warm start on entry and the solution on exit; on error it holds the last
+/// finite iterate. `penalty`, if given, adds `½Σρ(G y − c)²` per knot to the cost: the hook ADMM
+/// uses for its augmented Lagrangian.
+pub trait ShootingSolver: Send {
+    /// Short name (`"fddp"`, ...).
+    fn name(&self) -> &'static str;
+
+    /// The solver's settings.
+    fn settings(&self) -> &ShootingSettings;
+
+    /// Mutable settings (e.g. ADMM sets `max_iterations` per outer iteration).
+    fn settings_mut(&mut self) -> &mut ShootingSettings;
+
+    /// Solves `problem` from `warm`.
+    fn solve<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        warm: &mut Trajectory,
+    ) -> Result<SolveReport, SolveError>;
+
+    /// The per-iteration log of the last solve.
+    fn log(&self) -> &[IterationLog];
+}

@@ -1,0 +1,185 @@
+//! The Riccati-like backward pass shared by iLQR, DDP and FDDP.
+//!
+//! With gaps `f̄` (zero for single shooting) the value gradient seen by knot t is
+//! `V_x' = v_{x,t+1} + V_{xx,t+1} f̄_{t+1}` (Mastalli et al. 2020); DDP adds the contraction
+//! `V_x' · ∇²f` to the Q-function.
+
+use crate::workspace::Workspace;
+use faer::{ColRef, Mat};
+use tompc_core::linalg::{
+    cholesky_in_place, cholesky_solve_in_place, gemm, gemv, symmetrize_from_lower,
+};
+use tompc_core::{Dynamics, Problem, SecondOrderScratch, SolveError, Trajectory};
+
+/// Why a backward pass could not finish.
+pub(crate) enum BackwardFailure {
+    /// Quu + reg·I was not positive definite at this knot: raise the regularisation.
+    NotPositiveDefinite,
+    /// The dynamics' second-order term failed.
+    Model(SolveError),
+}
+
+/// Runs the backward pass; returns the stopping measure Σ_t ‖Q_u,t‖².
+pub(crate) fn backward_pass<D: Dynamics>(
+    problem: &mut Problem<D>,
+    ws: &mut Workspace,
+    traj: &Trajectory,
+    reg: f64,
+    second_order: Option<&mut SecondOrderScratch>,
+) -> Result<f64, BackwardFailure> {
+    let horizon = problem.horizon();
+    let ndx = problem.ndx();
+    let nu = problem.nu();
+    let mut second_order = second_order;
+    {
+        let kw = &mut ws.knots[horizon];
+        kw.vx.copy_from_slice(&kw.lx);
+        kw.vxx.copy_from(&kw.lxx);
+        add_diagonal(&mut kw.vxx, reg);
+    }
+    let mut stop = 0.0;
+    for t in (0..horizon).rev() {
+        let (head, tail) = ws.knots.split_at_mut(t + 1);
+        let next = &tail[0];
+        let kw = &mut head[t];
+        let s = &mut ws.scratch;
+        let model = &problem.knot_data(t).model;
+
+        // V_x' = v_x + V_xx · gap of the next knot.
+        s.v_plus.copy_from_slice(&next.vx);
+        gemv(
+            faer::ColMut::from_slice_mut(&mut s.v_plus),
+            true,
+            next.vxx.as_ref(),
+            ColRef::from_slice(&next.gap),
+            1.0,
+        );
+        let v_plus = ColRef::from_slice(&s.v_plus);
+        s.qx.copy_from_slice(&kw.lx);
+        gemv(
+            faer::ColMut::from_slice_mut(&mut s.qx),
+            true,
+            model.fx.transpose(),
+            v_plus,
+            1.0,
+        );
+        s.qu.copy_from_slice(&kw.lu);
+        gemv(
+            faer::ColMut::from_slice_mut(&mut s.qu),
+            true,
+            model.fu.transpose(),
+            v_plus,
+            1.0,
+        );
+
+        gemm(
+            s.vxx_fx.as_mut(),
+            false,
+            next.vxx.as_ref(),
+            model.fx.as_ref(),
+            1.0,
+        );
+        gemm(
+            s.vxx_fu.as_mut(),
+            false,
+            next.vxx.as_ref(),
+            model.fu.as_ref(),
+            1.0,
+        );
+        s.qxx.copy_from(&kw.lxx);
+        gemm(
+            s.qxx.as_mut(),
+            true,
+            model.fx.transpose(),
+            s.vxx_fx.as_ref(),
+            1.0,
+        );
+        s.qux.copy_from(&kw.lux);
+        gemm(
+            s.qux.as_mut(),
+            true,
+            model.fu.transpose(),
+            s.vxx_fx.as_ref(),
+            1.0,
+        );
+        s.quu.copy_from(&kw.luu);
+        gemm(
+            s.quu.as_mut(),
+            true,
+            model.fu.transpose(),
+            s.vxx_fu.as_ref(),
+            1.0,
+        );
+
+        if let Some(scratch) = second_order.as_deref_mut() {
+            let (stage, data) = problem.knot_mut(t);
+            stage
+                .dynamics
+                .second_order_contraction(
+                    &mut data.dynamics,
+                    &traj.xs[t],
+                    &traj.us[t],
+                    &s.v_plus,
+                    scratch,
+                    s.qxx.as_mut(),
+                    s.qux.as_mut(),
+                    s.quu.as_mut(),
+                )
+                .map_err(|source| BackwardFailure::Model(SolveError::Model { knot: t, source }))?;
+            symmetrize_from_lower(s.qxx.as_mut());
+            symmetrize_from_lower(s.quu.as_mut());
+        }
+
+        stop += s.qu.iter().map(|v| v * v).sum::<f64>();
+
+        // Policy: Quu_reg · [k K] = −[Qu Qux].
+        s.quu_factor.copy_from(&s.quu);
+        add_diagonal(&mut s.quu_factor, reg);
+        if nu > 0 && !cholesky_in_place(s.quu_factor.as_mut()) {
+            return Err(BackwardFailure::NotPositiveDefinite);
+        }
+        for (k, q) in kw.k.iter_mut().zip(&s.qu) {
+            *k = -q;
+        }
+        cholesky_solve_in_place(
+            s.quu_factor.as_ref(),
+            faer::ColMut::from_slice_mut(&mut kw.k).as_mat_mut(),
+        );
+        for j in 0..ndx {
+            for i in 0..nu {
+                kw.gain[(i, j)] = -s.qux[(i, j)];
+            }
+        }
+        cholesky_solve_in_place(s.quu_factor.as_ref(), kw.gain.as_mut());
+
+        // V_x = Q_x + Kᵀ Q_u,  V_xx = Q_xx + Q_uxᵀ K (symmetrised), + reg on the diagonal.
+        kw.vx.copy_from_slice(&s.qx);
+        gemv(
+            faer::ColMut::from_slice_mut(&mut kw.vx),
+            true,
+            kw.gain.transpose(),
+            ColRef::from_slice(&s.qu),
+            1.0,
+        );
+        kw.vxx.copy_from(&s.qxx);
+        gemm(
+            kw.vxx.as_mut(),
+            true,
+            s.qux.transpose(),
+            kw.gain.as_ref(),
+            1.0,
+        );
+        symmetrize_from_lower(kw.vxx.as_mut());
+        add_diagonal(&mut kw.vxx, reg);
+        if !kw.vx.iter().all(|v| v.is_finite()) {
+            return Err(BackwardFailure::NotPositiveDefinite);
+        }
+    }
+    Ok(stop)
+}
+
+fn add_diagonal(m: &mut Mat<f64>, v: f64) {
+    for i in 0..m.nrows() {
+        m[(i, i)] += v;
+    }
+}

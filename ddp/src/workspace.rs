@@ -1,0 +1,192 @@
+//! Solver workspace: every buffer a shooting iteration needs, sized once per problem shape.
+
+use faer::Mat;
+use tompc_core::{Dynamics, Penalty, Problem, ProblemError, Trajectory};
+
+/// Per-knot buffers: the penalised quadratic model, the value function and the policy.
+pub(crate) struct KnotWs {
+    pub lx: Vec<f64>,
+    pub lu: Vec<f64>,
+    pub lxx: Mat<f64>,
+    pub lux: Mat<f64>,
+    pub luu: Mat<f64>,
+    pub vx: Vec<f64>,
+    pub vxx: Mat<f64>,
+    /// Feed-forward `k` (nu) and gain `K` (nu × ndx) of `δu = αk + Kδx`.
+    pub k: Vec<f64>,
+    pub gain: Mat<f64>,
+    /// Gap `f̄_t`: `x0 ⊖ x_0` at t = 0, `f(x_{t-1}, u_{t-1}) ⊖ x_t` after.
+    pub gap: Vec<f64>,
+    /// Linearised search direction in state, for the expected-decrease model.
+    pub dx: Vec<f64>,
+}
+
+impl KnotWs {
+    fn new(ndx: usize, nu: usize) -> Self {
+        Self {
+            lx: vec![0.0; ndx],
+            lu: vec![0.0; nu],
+            lxx: Mat::zeros(ndx, ndx),
+            lux: Mat::zeros(nu, ndx),
+            luu: Mat::zeros(nu, nu),
+            vx: vec![0.0; ndx],
+            vxx: Mat::zeros(ndx, ndx),
+            k: vec![0.0; nu],
+            gain: Mat::zeros(nu, ndx),
+            gap: vec![0.0; ndx],
+            dx: vec![0.0; ndx],
+        }
+    }
+}
+
+/// Scratch shared by all knots of a backward or forward pass.
+pub(crate) struct Scratch {
+    pub qx: Vec<f64>,
+    pub qu: Vec<f64>,
+    pub qxx: Mat<f64>,
+    pub qux: Mat<f64>,
+    pub quu: Mat<f64>,
+    pub quu_factor: Mat<f64>,
+    pub v_plus: Vec<f64>,
+    pub vxx_fx: Mat<f64>,
+    pub vxx_fu: Mat<f64>,
+    pub du: Vec<f64>,
+    pub dx: Vec<f64>,
+    pub x_tmp: Vec<f64>,
+}
+
+/// All buffers of a solver, reused across iterations and solves of same-shaped problems.
+pub(crate) struct Workspace {
+    pub shape: (usize, usize, usize, usize),
+    pub knots: Vec<KnotWs>,
+    pub scratch: Scratch,
+    pub trial: Trajectory,
+    pub gap_norm: f64,
+}
+
+impl Workspace {
+    pub fn empty() -> Self {
+        Self::new(0, 0, 0, 0)
+    }
+
+    fn new(horizon: usize, nx: usize, ndx: usize, nu: usize) -> Self {
+        let mut knots: Vec<KnotWs> = (0..horizon).map(|_| KnotWs::new(ndx, nu)).collect();
+        knots.push(KnotWs::new(ndx, 0));
+        Self {
+            shape: (horizon, nx, ndx, nu),
+            knots,
+            scratch: Scratch {
+                qx: vec![0.0; ndx],
+                qu: vec![0.0; nu],
+                qxx: Mat::zeros(ndx, ndx),
+                qux: Mat::zeros(nu, ndx),
+                quu: Mat::zeros(nu, nu),
+                quu_factor: Mat::zeros(nu, nu),
+                v_plus: vec![0.0; ndx],
+                vxx_fx: Mat::zeros(ndx, ndx),
+                vxx_fu: Mat::zeros(ndx, nu),
+                du: vec![0.0; nu],
+                dx: vec![0.0; ndx],
+                x_tmp: vec![0.0; nx],
+            },
+            trial: Trajectory::zeros(nx, nu, horizon),
+            gap_norm: 0.0,
+        }
+    }
+
+    /// Resizes for `problem` if its shape changed (the only place that allocates).
+    pub fn ensure<D: Dynamics>(&mut self, problem: &Problem<D>) {
+        let shape = (problem.horizon(), problem.nx(), problem.ndx(), problem.nu());
+        if self.shape != shape {
+            *self = Self::new(shape.0, shape.1, shape.2, shape.3);
+        }
+    }
+
+    /// Copies every knot's quadratic model from the problem and adds the penalty to it.
+    pub fn load_models<D: Dynamics>(
+        &mut self,
+        problem: &Problem<D>,
+        penalty: Option<&Penalty>,
+        traj: &Trajectory,
+    ) {
+        let horizon = problem.horizon();
+        for (t, kw) in self.knots.iter_mut().enumerate() {
+            let m = &problem.knot_data(t).model;
+            kw.lx.copy_from_slice(&m.lx);
+            kw.lu.copy_from_slice(&m.lu);
+            kw.lxx.copy_from(&m.lxx);
+            kw.lux.copy_from(&m.lux);
+            kw.luu.copy_from(&m.luu);
+            if let Some(p) = penalty.and_then(|p| p.knots[t].as_ref()) {
+                let u: &[f64] = if t < horizon { &traj.us[t] } else { &[] };
+                p.add_to_model(
+                    &traj.xs[t],
+                    u,
+                    &mut kw.lx,
+                    &mut kw.lu,
+                    &mut kw.lxx,
+                    &mut kw.lux,
+                    &mut kw.luu,
+                );
+            }
+        }
+    }
+}
+
+/// Checks that a penalty fits the problem: T + 1 entries, G of the right widths, Euclidean states.
+pub(crate) fn check_penalty<D: Dynamics>(
+    problem: &Problem<D>,
+    penalty: Option<&Penalty>,
+) -> Result<(), ProblemError> {
+    let Some(p) = penalty else { return Ok(()) };
+    let horizon = problem.horizon();
+    let dim = |what: String, expected: usize, got: usize| {
+        if expected == got {
+            Ok(())
+        } else {
+            Err(ProblemError::Dimension {
+                what,
+                expected,
+                got,
+            })
+        }
+    };
+    dim("penalty knots".into(), horizon + 1, p.knots.len())?;
+    if problem.nx() != problem.ndx() {
+        return Err(ProblemError::InvalidSetting {
+            name: "penalty",
+            why: "penalties need Euclidean states (nx = ndx)".into(),
+        });
+    }
+    for (t, k) in p.knots.iter().enumerate() {
+        if let Some(k) = k {
+            let nu = if t < horizon { problem.nu() } else { 0 };
+            dim(
+                format!("penalty[{t}] gx columns"),
+                problem.nx(),
+                k.gx().ncols(),
+            )?;
+            dim(format!("penalty[{t}] gu columns"), nu, k.gu().ncols())?;
+            if k.target.iter().any(|v| !v.is_finite()) {
+                return Err(ProblemError::NonFinite(format!("penalty[{t}] target")));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Total penalty value of a trajectory.
+pub(crate) fn penalty_value(penalty: Option<&Penalty>, traj: &Trajectory) -> f64 {
+    let Some(p) = penalty else { return 0.0 };
+    let horizon = traj.horizon();
+    p.knots
+        .iter()
+        .enumerate()
+        .filter_map(|(t, k)| {
+            k.as_ref().map(|k| {
+                let u: &[f64] = if t < horizon { &traj.us[t] } else { &[] };
+                k.value(&traj.xs[t], u)
+            })
+        })
+        .sum()
+}
