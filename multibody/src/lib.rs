@@ -26,7 +26,8 @@ mod summary;
 pub mod urdf;
 
 pub use collision::{
-    compute_distances, CollisionPair, CollisionSet, DistanceResult, Obstacle, PairTarget,
+    compute_distances, shape_distance, CollisionPair, CollisionSet, DistanceResult, Obstacle,
+    PairTarget,
 };
 pub use data::Data;
 pub use derivatives::{aba_derivatives, rnea_derivatives};
