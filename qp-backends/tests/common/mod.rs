@@ -1,0 +1,210 @@
+//! Random QP generators for the backend tests: feasible problems with a known optimum (built from
+//! the KKT conditions) and primal-infeasible problems (with a Farkas-certified contradictory row).
+#![allow(dead_code)]
+
+use faer::{Col, Mat};
+use tompc_core::qp::QpProblem;
+
+/// xorshift64* — deterministic, seedable, no dependency.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        let mut x = self.0;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.0 = x;
+        x.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn uniform(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.unit()
+    }
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n.max(1) as u64) as usize
+    }
+    pub fn chance(&mut self, p: f64) -> bool {
+        self.unit() < p
+    }
+}
+
+/// A feasible random QP with a known optimal point.
+pub struct Generated {
+    pub qp: QpProblem,
+    pub x_opt: Col<f64>,
+    pub f_opt: f64,
+    /// P is positive definite, so the primal solution is unique.
+    pub unique: bool,
+}
+
+/// Random convex QP with `n` variables and `m` rows; `spd` picks P ≻ 0, else P ⪰ 0 of lower
+/// rank. Rows mix equalities, active/inactive one- and two-sided bounds, free rows and
+/// duplicated (redundant) rows; x_opt is optimal by construction (q = −P x − Aᵀy with y of the
+/// right signs).
+pub fn feasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> Generated {
+    let mut rng = Rng::new(seed);
+    let rank = if spd { n } else { rng.below(n) };
+    let b = Mat::from_fn(n, rank.max(1), |_, _| rng.uniform(-1.0, 1.0));
+    let shift = if spd { rng.uniform(0.05, 1.0) } else { 0.0 };
+    let mut p = Mat::<f64>::zeros(n, n);
+    if rank > 0 {
+        for i in 0..n {
+            for j in 0..n {
+                let mut s = 0.0;
+                for k in 0..rank {
+                    s += b[(i, k)] * b[(j, k)];
+                }
+                p[(i, j)] = s / rank as f64;
+            }
+        }
+    }
+    for i in 0..n {
+        p[(i, i)] += shift;
+    }
+    let x0 = Col::from_fn(n, |_| rng.uniform(-1.0, 1.0));
+    let mut a = Mat::<f64>::zeros(m, n);
+    let mut l = Col::<f64>::full(m, f64::NEG_INFINITY);
+    let mut u = Col::<f64>::full(m, f64::INFINITY);
+    let mut y = Col::<f64>::zeros(m);
+    for i in 0..m {
+        if i > 0 && rng.chance(0.1) {
+            // Redundant: a positive multiple of an earlier row.
+            let src = rng.below(i);
+            let c = rng.uniform(0.5, 2.0);
+            for j in 0..n {
+                a[(i, j)] = c * a[(src, j)];
+            }
+        } else {
+            for j in 0..n {
+                a[(i, j)] = rng.uniform(-1.0, 1.0);
+            }
+        }
+        let mut ax = 0.0;
+        for j in 0..n {
+            ax += a[(i, j)] * x0[j];
+        }
+        let slack = rng.uniform(0.1, 1.0);
+        let mult = if rng.chance(0.2) {
+            0.0
+        } else {
+            rng.uniform(0.1, 1.0)
+        };
+        match rng.below(10) {
+            0 => {
+                l[i] = ax;
+                u[i] = ax;
+                y[i] = rng.uniform(-1.0, 1.0);
+            }
+            1 | 2 => {
+                u[i] = ax;
+                if rng.chance(0.5) {
+                    l[i] = ax - slack;
+                }
+                y[i] = mult;
+            }
+            3 | 4 => {
+                l[i] = ax;
+                if rng.chance(0.5) {
+                    u[i] = ax + slack;
+                }
+                y[i] = -mult;
+            }
+            5 | 6 => {
+                l[i] = ax - slack;
+                u[i] = ax + rng.uniform(0.1, 1.0);
+            }
+            7 => u[i] = ax + slack,
+            8 => l[i] = ax - slack,
+            _ => {}
+        }
+    }
+    let mut q = Col::<f64>::zeros(n);
+    for j in 0..n {
+        let mut s = 0.0;
+        for k in 0..n {
+            s += p[(j, k)] * x0[k];
+        }
+        for i in 0..m {
+            s += a[(i, j)] * y[i];
+        }
+        q[j] = -s;
+    }
+    let qp = QpProblem { p, q, a, l, u };
+    let f_opt = qp.objective(x0.as_ref());
+    Generated {
+        qp,
+        x_opt: x0,
+        f_opt,
+        unique: spd,
+    }
+}
+
+/// A primal-infeasible QP: a feasible random QP plus a row contradicting a non-negative
+/// combination of its bounded rows (Farkas), or, when it has none, a contradictory pair.
+pub fn infeasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> QpProblem {
+    let base = feasible_qp(seed, n, m, spd).qp;
+    let mut rng = Rng::new(seed ^ 0xDEAD_BEEF);
+    let mut r = vec![0.0; n];
+    let mut beta = 0.0;
+    let mut used = 0;
+    for _ in 0..3 {
+        if m == 0 {
+            break;
+        }
+        let i = rng.below(m);
+        let c = rng.uniform(0.2, 1.0);
+        if base.u[i].is_finite() {
+            for (j, rj) in r.iter_mut().enumerate() {
+                *rj += c * base.a[(i, j)];
+            }
+            beta += c * base.u[i];
+            used += 1;
+        } else if base.l[i].is_finite() {
+            for (j, rj) in r.iter_mut().enumerate() {
+                *rj -= c * base.a[(i, j)];
+            }
+            beta -= c * base.l[i];
+            used += 1;
+        }
+    }
+    let norm = r.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    let extra = if used > 0 && norm > 1e-3 { 1 } else { 2 };
+    let mm = m + extra;
+    let mut qp = QpProblem::new(n, mm);
+    qp.p.as_mut().copy_from(base.p.as_ref());
+    qp.q.as_mut().copy_from(base.q.as_ref());
+    for i in 0..m {
+        for j in 0..n {
+            qp.a[(i, j)] = base.a[(i, j)];
+        }
+        qp.l[i] = base.l[i];
+        qp.u[i] = base.u[i];
+    }
+    let margin = rng.uniform(0.5, 2.0);
+    if extra == 1 {
+        for j in 0..n {
+            qp.a[(m, j)] = r[j];
+        }
+        qp.l[m] = beta + margin;
+        if rng.chance(0.5) {
+            qp.u[m] = beta + margin + 1.0;
+        }
+    } else {
+        let c = rng.uniform(0.5, 2.0);
+        for j in 0..n {
+            let v = rng.uniform(-1.0, 1.0);
+            qp.a[(m, j)] = v;
+            qp.a[(m + 1, j)] = c * v;
+        }
+        qp.u[m] = 0.0;
+        qp.l[m + 1] = c * margin;
+    }
+    qp
+}
