@@ -1,1 +1,134 @@
-fn main() {}
+//! Criterion benchmarks of the multibody algorithms on our Panda (7 DoF, fingers fixed).
+//! Run: `cargo bench -p tompc-multibody --bench panda`. Figures go to BENCHMARKS.md.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::{DMatrix, Vector3};
+use std::hint::black_box;
+use tompc_multibody::*;
+
+const NSTATES: usize = 64;
+
+struct States {
+    q: Vec<[f64; 7]>,
+    v: Vec<[f64; 7]>,
+    a: Vec<[f64; 7]>,
+}
+
+fn states() -> States {
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let mut s = States {
+        q: vec![],
+        v: vec![],
+        a: vec![],
+    };
+    for _ in 0..NSTATES {
+        s.q.push(std::array::from_fn(|_| 2.0 * next()));
+        s.v.push(std::array::from_fn(|_| next()));
+        s.a.push(std::array::from_fn(|_| next()));
+    }
+    s
+}
+
+fn bench(c: &mut Criterion) {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../problems/assets/panda.urdf");
+    let model = Model::from_urdf_file(path).expect("panda urdf");
+    let mut d = model.create_data();
+    let s = states();
+    let hand = model.frame_id("panda_hand").expect("hand frame");
+    let mut jac = DMatrix::zeros(6, model.nv());
+    let mut k = 0usize;
+    let mut idx = move || {
+        k = (k + 1) % NSTATES;
+        k
+    };
+    let mut g = c.benchmark_group("panda");
+    g.bench_function("rnea", |b| {
+        b.iter(|| {
+            let i = idx();
+            black_box(rnea(&model, &mut d, &s.q[i], &s.v[i], &s.a[i], &[]).is_ok())
+        })
+    });
+    g.bench_function("aba", |b| {
+        b.iter(|| {
+            let i = idx();
+            black_box(aba(&model, &mut d, &s.q[i], &s.v[i], &s.a[i], &[]).is_ok())
+        })
+    });
+    g.bench_function("crba", |b| {
+        b.iter(|| {
+            let i = idx();
+            black_box(crba(&model, &mut d, &s.q[i]).is_ok())
+        })
+    });
+    g.bench_function("gravity", |b| {
+        b.iter(|| {
+            let i = idx();
+            black_box(generalized_gravity(&model, &mut d, &s.q[i]).is_ok())
+        })
+    });
+    g.bench_function("nle", |b| {
+        b.iter(|| {
+            let i = idx();
+            black_box(nonlinear_effects(&model, &mut d, &s.q[i], &s.v[i]).is_ok())
+        })
+    });
+    g.bench_function("fk_hand_jacobian", |b| {
+        b.iter(|| {
+            let i = idx();
+            black_box(
+                compute_frame_jacobian(
+                    &model,
+                    &mut d,
+                    &s.q[i],
+                    hand,
+                    ReferenceFrame::Local,
+                    &mut jac,
+                )
+                .is_ok(),
+            )
+        })
+    });
+    g.bench_function("rnea_derivatives", |b| {
+        b.iter(|| {
+            let i = idx();
+            black_box(rnea_derivatives(&model, &mut d, &s.q[i], &s.v[i], &s.a[i], &[]).is_ok())
+        })
+    });
+    g.bench_function("aba_derivatives", |b| {
+        b.iter(|| {
+            let i = idx();
+            black_box(aba_derivatives(&model, &mut d, &s.q[i], &s.v[i], &s.a[i], &[]).is_ok())
+        })
+    });
+    g.bench_function("minverse", |b| {
+        b.iter(|| {
+            let i = idx();
+            black_box(compute_minverse(&model, &mut d, &s.q[i]).is_ok())
+        })
+    });
+    let mut set = CollisionSet::new(&model);
+    set.add_obstacle(Obstacle {
+        name: "ball".into(),
+        shape: Shape::Sphere { radius: 0.1 },
+        pose: Se3::from_translation(Vector3::new(0.5, 0.1, 0.4)),
+    });
+    g.bench_function("fk_distances_one_sphere", |b| {
+        b.iter(|| {
+            let i = idx();
+            let ok = forward_kinematics(&model, &mut d, &s.q[i]).is_ok()
+                && compute_distances(&model, &d, &mut set).is_ok();
+            black_box(ok)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

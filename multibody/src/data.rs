@@ -5,7 +5,7 @@
 //! allocated here once; the algorithms overwrite them and allocate nothing.
 
 use crate::model::Model;
-use crate::spatial::{Mat6, Se3, Vec6};
+use crate::spatial::{Mat6, OriginInertia, Se3, Vec6};
 use nalgebra::{DMatrix, DVector};
 
 /// Workspace and outputs of the algorithms for one [`Model`].
@@ -48,6 +48,7 @@ pub struct Data {
     // ---- scratch ----
     pub(crate) fext: Vec<Vec6>,
     pub(crate) ia: Vec<Mat6>,
+    pub(crate) oc: Vec<OriginInertia>,
     pub(crate) yvc: Vec<Mat6>,
     pub(crate) hc: Vec<Vec6>,
     pub(crate) psid: Vec<Vec6>,
@@ -86,6 +87,7 @@ impl Data {
             ddq_dv: DMatrix::zeros(n, n),
             fext: z6.clone(),
             ia: vec![Mat6::zeros(); n],
+            oc: vec![OriginInertia::zero(); n],
             yvc: vec![Mat6::zeros(); n],
             hc: z6.clone(),
             psid: z6.clone(),

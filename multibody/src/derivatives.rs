@@ -25,7 +25,8 @@ use crate::error::{check_vec, InputError};
 use crate::kinematics::{fk_pass, ReferenceFrame};
 use crate::model::Model;
 use crate::spatial::{
-    ang, cross_force, cross_motion, cross_motion_matrix, force_bar_matrix, lin, vec6, Mat6, Vec6,
+    ang, cross_force, cross_motion, cross_motion_matrix, force_bar_matrix, lin, vec6, Mat6,
+    OriginInertia, Vec6,
 };
 
 /// Derivatives of RNEA: `∂τ/∂q` into `data.drnea_dq`, `∂τ/∂q̇` into `data.drnea_dv`
@@ -61,12 +62,11 @@ fn rnea_derivatives_pass(model: &Model, data: &mut Data, v: &[f64], a: &[f64]) {
         let psidd = cross_motion(&ap, &s) + cross_motion(&vp, &psid);
         let vi = vp + s * v[i];
         let ai = ap + s * a[i] + psid * v[i];
-        let y = j.inertia.transformed(&data.omi[i]);
-        let ym = y.matrix();
+        let y = OriginInertia::from_placed(&j.inertia, &data.omi[i]);
         let h = y.mul_motion(&vi);
         data.f[i] = y.mul_motion(&ai) + cross_force(&vi, &h) - data.fext[i];
-        data.yvc[i] = ym * cross_motion_matrix(&vi);
-        data.ia[i] = ym;
+        data.yvc[i] = y.matrix() * cross_motion_matrix(&vi);
+        data.oc[i] = y;
         data.hc[i] = h;
         data.psid[i] = psid;
         data.psidd[i] = psidd;
@@ -79,13 +79,14 @@ fn rnea_derivatives_pass(model: &Model, data: &mut Data, v: &[f64], a: &[f64]) {
         let s = data.s[i];
         let fi = data.f[i];
         data.tau[i] = s.dot(&fi);
-        let yc = data.ia[i];
+        let yc = data.oc[i];
         let cc: Mat6 = force_bar_matrix(&data.hc[i]) - data.yvc[i] - data.yvc[i].transpose();
         let (psid, psidd) = (data.psid[i], data.psidd[i]);
-        data.alpha[i] = yc * s;
-        data.beta[i] = cc.transpose() * s;
-        let w: Vec6 = cross_force(&s, &fi) + yc * psidd + cc * psid;
-        let z: Vec6 = cc * s + (yc * psid) * 2.0;
+        data.alpha[i] = yc.mul_motion(&s);
+        data.beta[i] = cc.tr_mul(&s);
+        let ypsid = yc.mul_motion(&psid);
+        let w: Vec6 = cross_force(&s, &fi) + yc.mul_motion(&psidd) + cc * psid;
+        let z: Vec6 = cc * s + ypsid * 2.0;
         for jj in i..model.subtree_end[i] {
             let (al, be) = (data.alpha[jj], data.beta[jj]);
             data.drnea_dq[(jj, i)] = al.dot(&psidd) + be.dot(&psid);
@@ -99,7 +100,7 @@ fn rnea_derivatives_pass(model: &Model, data: &mut Data, v: &[f64], a: &[f64]) {
         }
         if let Some(p) = model.joints[i].parent {
             let (yvc, hc) = (data.yvc[i], data.hc[i]);
-            data.ia[p] += yc;
+            data.oc[p].add_assign(&yc);
             data.yvc[p] += yvc;
             data.hc[p] += hc;
             data.f[p] += fi;

@@ -8,7 +8,7 @@ use crate::data::Data;
 use crate::error::{check_vec, InputError};
 use crate::kinematics::{fk_pass, joint_placement, ReferenceFrame};
 use crate::model::Model;
-use crate::spatial::{ang, cross_force, cross_motion, lin, vec6, Mat6, Se3, Vec6};
+use crate::spatial::{ang, cross_force, cross_motion, lin, vec6, Mat6, OriginInertia, Se3, Vec6};
 use nalgebra::{DVector, Vector3};
 
 /// A wrench (force, moment) applied **by the environment on the robot** at a frame, paper (9).
@@ -197,14 +197,14 @@ pub fn crba<'a>(
     Ok(&data.m)
 }
 
-/// CRBA after the position pass (uses `data.ia` as composite inertia storage).
+/// CRBA after the position pass (composite inertias about the world origin in `data.oc`).
 pub(crate) fn crba_pass(model: &Model, data: &mut Data) {
     data.m.fill(0.0);
     for (i, j) in model.joints.iter().enumerate() {
-        data.ia[i] = j.inertia.transformed(&data.omi[i]).matrix();
+        data.oc[i] = OriginInertia::from_placed(&j.inertia, &data.omi[i]);
     }
     for i in (0..model.nv()).rev() {
-        let fi: Vec6 = data.ia[i] * data.s[i];
+        let fi: Vec6 = data.oc[i].mul_motion(&data.s[i]);
         data.m[(i, i)] = data.s[i].dot(&fi);
         let mut j = model.joints[i].parent;
         while let Some(k) = j {
@@ -214,8 +214,8 @@ pub(crate) fn crba_pass(model: &Model, data: &mut Data) {
             j = model.joints[k].parent;
         }
         if let Some(p) = model.joints[i].parent {
-            let yi = data.ia[i];
-            data.ia[p] += yi;
+            let yi = data.oc[i];
+            data.oc[p].add_assign(&yi);
         }
     }
 }

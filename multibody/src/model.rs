@@ -7,7 +7,7 @@
 //! stay available as named [`Frame`]s.
 
 use crate::error::ModelError;
-use crate::spatial::{axis_rotation, Inertia, Se3};
+use crate::spatial::{axis_rotation, axis_rotation_sc, Inertia, Se3};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 /// Kind of a movable joint.
@@ -72,9 +72,39 @@ impl Joint {
     pub fn transform(&self, qi: f64) -> Se3 {
         match self.kind {
             JointType::Revolute => {
-                let rj = axis_rotation(&self.axis, qi);
+                let (s, c) = qi.sin_cos();
+                let p = &self.placement.r;
+                let a = &self.axis;
+                // axis-aligned axes (the common case): rotate two columns of the placement
+                let r = if a.x == 0.0 && a.y == 0.0 {
+                    let (c0, c1) = (p.column(0), p.column(1));
+                    let s = s * a.z;
+                    Matrix3::from_columns(&[
+                        c0 * c + c1 * s,
+                        c1 * c - c0 * s,
+                        p.column(2).into_owned(),
+                    ])
+                } else if a.y == 0.0 && a.z == 0.0 {
+                    let (c1, c2) = (p.column(1), p.column(2));
+                    let s = s * a.x;
+                    Matrix3::from_columns(&[
+                        p.column(0).into_owned(),
+                        c1 * c + c2 * s,
+                        c2 * c - c1 * s,
+                    ])
+                } else if a.x == 0.0 && a.z == 0.0 {
+                    let (c0, c2) = (p.column(0), p.column(2));
+                    let s = s * a.y;
+                    Matrix3::from_columns(&[
+                        c0 * c - c2 * s,
+                        p.column(1).into_owned(),
+                        c2 * c + c0 * s,
+                    ])
+                } else {
+                    p * axis_rotation_sc(a, s, c)
+                };
                 Se3 {
-                    r: self.placement.r * rj,
+                    r,
                     t: self.placement.t,
                 }
             }
@@ -721,4 +751,42 @@ fn check_inertia(link: &str, i: &Inertia) -> Result<(), ModelError> {
 /// Convenience: inertia tensor from URDF's six entries.
 pub fn inertia_tensor(ixx: f64, ixy: f64, ixz: f64, iyy: f64, iyz: f64, izz: f64) -> Matrix3<f64> {
     Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axis_aligned_transforms_match_rodrigues() {
+        let placement = Se3::exp6(&crate::spatial::Vec6::new(0.1, -0.2, 0.3, 0.4, -0.5, 0.6));
+        for axis in [
+            Vector3::x(),
+            Vector3::y(),
+            Vector3::z(),
+            -Vector3::x(),
+            -Vector3::y(),
+            -Vector3::z(),
+            Vector3::new(0.6, 0.0, 0.8),
+        ] {
+            let j = Joint {
+                name: "j".into(),
+                link: "l".into(),
+                parent: None,
+                kind: JointType::Revolute,
+                continuous: false,
+                axis,
+                placement,
+                inertia: Inertia::zero(),
+                limits: JointLimits::default(),
+            };
+            for q in [-2.0, 0.3, 1.7] {
+                let expect = placement.r * axis_rotation(&axis, q);
+                assert!(
+                    (j.transform(q).r - expect).abs().max() < 1e-15,
+                    "axis {axis:?}"
+                );
+            }
+        }
+    }
 }

@@ -202,6 +202,12 @@ impl Se3 {
 #[inline]
 pub fn axis_rotation(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
     let (s, c) = angle.sin_cos();
+    axis_rotation_sc(axis, s, c)
+}
+
+/// Rotation about a unit axis given the sine and cosine of the angle (Rodrigues).
+#[inline]
+pub fn axis_rotation_sc(axis: &Vector3<f64>, s: f64, c: f64) -> Matrix3<f64> {
     let k = skew(axis);
     Matrix3::identity() + k * s + (k * k) * (1.0 - c)
 }
@@ -410,6 +416,69 @@ impl Inertia {
     }
 }
 
+/// Rigid inertia about the origin of its frame, `(m, h = m c, I_o = I_c − m [c]²)`: sums of
+/// these are plain sums (composite inertias), and applying one to a twist is cheap.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OriginInertia {
+    /// Mass.
+    pub m: f64,
+    /// First moment `m c`.
+    pub h: Vector3<f64>,
+    /// Rotational inertia about the origin.
+    pub io: Matrix3<f64>,
+}
+
+impl OriginInertia {
+    /// Zero inertia.
+    pub fn zero() -> Self {
+        Self {
+            m: 0.0,
+            h: Vector3::zeros(),
+            io: Matrix3::zeros(),
+        }
+    }
+
+    /// From a body inertia placed at `x` (expressed in the parent frame of `x`).
+    #[inline]
+    pub fn from_placed(i: &Inertia, x: &Se3) -> Self {
+        let c = x.act_point(&i.com);
+        let h = c * i.mass;
+        let sc = skew(&c);
+        let io = x.r * i.inertia * x.r.transpose() - sc * sc * i.mass;
+        Self { m: i.mass, h, io }
+    }
+
+    /// Adds another inertia expressed in the same frame.
+    #[inline]
+    pub fn add_assign(&mut self, o: &OriginInertia) {
+        self.m += o.m;
+        self.h += o.h;
+        self.io += o.io;
+    }
+
+    /// Momentum of a twist: `(m v − h × ω, h × v + I_o ω)`.
+    #[inline]
+    pub fn mul_motion(&self, t: &Vec6) -> Vec6 {
+        let (v, w) = (lin(t), ang(t));
+        vec6(
+            &(v * self.m - self.h.cross(&w)),
+            &(self.h.cross(&v) + self.io * w),
+        )
+    }
+
+    /// 6x6 matrix `[[m I, −[h]], [[h], I_o]]`.
+    pub fn matrix(&self) -> Mat6 {
+        let sh = skew(&self.h);
+        let mut out = Mat6::zeros();
+        out.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Matrix3::identity() * self.m));
+        out.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-sh));
+        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&sh);
+        out.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.io);
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -466,6 +535,9 @@ mod tests {
         );
         assert!((i.matrix() * v - i.mul_motion(&v)).norm() < 1e-12);
         let iw = i.transformed(&m);
+        let oi = OriginInertia::from_placed(&i, &m);
+        assert!((oi.mul_motion(&v) - iw.mul_motion(&v)).norm() < 1e-12);
+        assert!((oi.matrix() - iw.matrix()).norm() < 1e-12);
         let lhs = iw.mul_motion(&m.act_motion(&v));
         let rhs = m.act_force(&i.mul_motion(&v));
         assert!((lhs - rhs).norm() < 1e-12);
