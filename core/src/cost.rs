@@ -264,6 +264,19 @@ impl<S> CostSum<S> {
         }
     }
 
+    fn check_data(&self, data: &CostSumData) -> Result<(), ModelError> {
+        if data.terms.len() == self.terms.len() {
+            Ok(())
+        } else {
+            Err(ModelError::Other(format!(
+                "the cost has {} terms but its workspace {}: terms were added after the problem \
+                 was built; rebuild it (Problem::into_parts, Problem::new)",
+                self.terms.len(),
+                data.terms.len()
+            )))
+        }
+    }
+
     /// Evaluates the total cost at `(x, u)`.
     pub fn calc(
         &self,
@@ -272,6 +285,7 @@ impl<S> CostSum<S> {
         x: &[f64],
         u: &[f64],
     ) -> Result<f64, ModelError> {
+        self.check_data(data)?;
         let mut total = 0.0;
         for (t, d) in self.terms.iter().zip(data.terms.iter_mut()) {
             d.value = 0.0;
@@ -300,6 +314,7 @@ impl<S> CostSum<S> {
         mut lux: MatMut<'_, f64>,
         mut luu: MatMut<'_, f64>,
     ) -> Result<(), ModelError> {
+        self.check_data(data)?;
         let (ndx, nu) = (self.ndx, self.nu);
         for (t, d) in self.terms.iter().zip(data.terms.iter_mut()) {
             if !t.active {

@@ -206,6 +206,12 @@ impl<D: Dynamics> Problem<D> {
         self.parallel = parallel;
     }
 
+    /// Takes the problem apart into its stages (e.g. to rebuild it after adding cost terms,
+    /// which changes the shape of the knots' workspaces).
+    pub fn into_parts(self) -> (Vec<Stage<D>>, TerminalStage<D>) {
+        (self.stages, self.terminal)
+    }
+
     /// The running stages.
     pub fn stages(&self) -> &[Stage<D>] {
         &self.stages

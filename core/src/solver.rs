@@ -49,10 +49,13 @@ pub struct ShootingSettings {
     pub stop_tolerance: f64,
     /// Largest ‖gap‖∞ counted as feasible.
     pub gap_tolerance: f64,
-    /// Initial Levenberg-Marquardt regularisation on Quu and Vxx.
+    /// Initial Levenberg-Marquardt regularisation on Quu and Vxx (0: none until a backward pass
+    /// fails, then it starts at `reg_restart`).
     pub reg_init: f64,
     /// Smallest regularisation.
     pub reg_min: f64,
+    /// Regularisation to restart from when it is zero and must grow.
+    pub reg_restart: f64,
     /// Largest regularisation: reaching it ends the solve.
     pub reg_max: f64,
     /// Factor by which the regularisation is raised or lowered.
@@ -74,9 +77,10 @@ impl Default for ShootingSettings {
             max_iterations: 100,
             stop_tolerance: 1e-9,
             gap_tolerance: 1e-9,
-            reg_init: 1e-9,
-            reg_min: 1e-9,
+            reg_init: 0.0,
+            reg_min: 0.0,
             reg_max: 1e9,
+            reg_restart: 1e-9,
             reg_factor: 10.0,
             min_step: 1.0 / 512.0,
             armijo: 0.1,

@@ -101,7 +101,7 @@ impl Engine {
                     Ok(stop) => break stop,
                     Err(BackwardFailure::Model(e)) => return Err(e),
                     Err(BackwardFailure::NotPositiveDefinite) => {
-                        reg = (reg * s.reg_factor).max(s.reg_min.max(1e-12));
+                        reg = (reg * s.reg_factor).max(s.reg_restart);
                         if reg > s.reg_max {
                             return Err(SolveError::Diverged(format!(
                                 "Quu not positive definite even with regularisation {:.1e}",
@@ -173,7 +173,7 @@ impl Engine {
                     if alpha > 0.5 {
                         reg = (reg / s.reg_factor).max(s.reg_min);
                     } else if alpha <= 0.01 {
-                        reg *= s.reg_factor;
+                        reg = (reg * s.reg_factor).max(s.reg_restart);
                     }
                     self.log.push(IterationLog {
                         iteration: iterations,
@@ -191,7 +191,7 @@ impl Engine {
                         Ok(_) => {}
                         Err(e) => return Err(e),
                     }
-                    reg = (reg * s.reg_factor).max(1e-12);
+                    reg = (reg * s.reg_factor).max(s.reg_restart);
                     self.log.push(IterationLog {
                         iteration: iterations,
                         cost,

@@ -1,0 +1,106 @@
+//! Property tests: on random LQR problems every solver reaches the Riccati solution in one step.
+
+use faer::Mat;
+use proptest::prelude::*;
+use tompc_core::{ShootingSettings, ShootingSolver, SolveStatus, Trajectory};
+use tompc_ddp::{Ddp, Fddp, Ilqr};
+use tompc_problems::Lqr;
+
+/// A random LQR from a flat list of numbers in [-1, 1].
+fn lqr_from(nx: usize, nu: usize, horizon: usize, v: &[f64]) -> Lqr {
+    let mut it = v.iter().cycle().copied();
+    let mut next = move || it.next().unwrap_or(0.0);
+    // Spectral radius up to about 1.2: some draws are open-loop unstable.
+    let scale = 0.9 / (nx as f64).sqrt();
+    let a = Mat::from_fn(nx, nx, |i, j| {
+        (if i == j { 0.3 } else { 0.0 }) + scale * next()
+    });
+    let b = Mat::from_fn(nx, nu, |_, _| next());
+    let spd = |n: usize, eps: f64, next: &mut dyn FnMut() -> f64| {
+        let m = Mat::from_fn(n, n, |_, _| next());
+        let mut s = m.transpose() * &m;
+        for i in 0..n {
+            s[(i, i)] += eps;
+        }
+        s
+    };
+    let q = spd(nx, 0.1, &mut next);
+    let r = spd(nu, 0.1, &mut next);
+    let qf = spd(nx, 1.0, &mut next);
+    let x0 = (0..nx).map(|_| 2.0 * next()).collect();
+    Lqr {
+        a,
+        b,
+        q,
+        r,
+        qf,
+        x0,
+        horizon,
+    }
+}
+
+fn rel_err(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    let scale = b.iter().flatten().fold(1.0f64, |m, v| m.max(v.abs()));
+    a.iter()
+        .flatten()
+        .zip(b.iter().flatten())
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+        / scale
+}
+
+fn check<S: ShootingSolver>(
+    mut solver: S,
+    lqr: &Lqr,
+    warm: &mut Trajectory,
+) -> Result<(), TestCaseError> {
+    let mut problem = lqr
+        .problem()
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let report = solver
+        .solve(&mut problem, None, warm)
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let (xs, us, cost) = lqr.riccati_solution();
+    prop_assert_eq!(report.status, SolveStatus::Converged, "{}", solver.name());
+    prop_assert!(
+        report.iterations <= 2,
+        "{} took {} iterations",
+        solver.name(),
+        report.iterations
+    );
+    let eu = rel_err(&warm.us, &us);
+    let ex = rel_err(&warm.xs, &xs);
+    prop_assert!(eu <= 1e-8, "{}: controls off by {eu:e}", solver.name());
+    prop_assert!(ex <= 1e-8, "{}: states off by {ex:e}", solver.name());
+    prop_assert!((report.cost - cost).abs() <= 1e-8 * cost.abs().max(1.0));
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, .. ProptestConfig::default() })]
+
+    #[test]
+    fn every_solver_reaches_the_riccati_solution(
+        nx in 1usize..=12,
+        nu in 1usize..=6,
+        horizon in 1usize..=50,
+        v in prop::collection::vec(-1.0f64..1.0, 97),
+        noise in prop::collection::vec(-3.0f64..3.0, 13),
+    ) {
+        let lqr = lqr_from(nx, nu, horizon, &v);
+        let settings = ShootingSettings::default();
+        let zero = Trajectory::constant(&lqr.x0, &vec![0.0; nu], horizon);
+        check(Ilqr::new(settings.clone()), &lqr, &mut zero.clone())?;
+        check(Ddp::new(settings.clone()), &lqr, &mut zero.clone())?;
+        check(Fddp::new(settings.clone()), &lqr, &mut zero.clone())?;
+        // FDDP from an infeasible warm start: random states at every knot, non-zero gaps.
+        let mut infeasible = zero.clone();
+        let mut k = 0;
+        for x in infeasible.xs.iter_mut() {
+            for xi in x.iter_mut() {
+                *xi = noise[k % noise.len()] * (1.0 + (k % 7) as f64 * 0.1);
+                k += 1;
+            }
+        }
+        check(Fddp::new(settings), &lqr, &mut infeasible)?;
+    }
+}

@@ -1,0 +1,99 @@
+//! Nonlinear problems: the three solvers agree on the pendulum and cart-pole swing-ups.
+
+use tompc_core::{ShootingSettings, ShootingSolver, SolveReport, SolveStatus, Trajectory};
+use tompc_ddp::{Ddp, Fddp, Ilqr};
+use tompc_problems::{cartpole_swing_up, pendulum_swing_up, CartPole, Pendulum};
+
+fn settings() -> ShootingSettings {
+    ShootingSettings {
+        max_iterations: 500,
+        ..ShootingSettings::default()
+    }
+}
+
+fn solve_pendulum<S: ShootingSolver>(mut solver: S) -> (SolveReport, Trajectory) {
+    let mut problem = pendulum_swing_up(Pendulum::default(), 60).expect("problem builds");
+    let mut warm = Trajectory::constant(problem.x0(), &[0.0], 60);
+    let report = solver
+        .solve(&mut problem, None, &mut warm)
+        .expect("pendulum solves");
+    (report, warm)
+}
+
+fn solve_cartpole<S: ShootingSolver>(mut solver: S) -> (SolveReport, Trajectory) {
+    let mut problem = cartpole_swing_up(CartPole::default(), 50).expect("problem builds");
+    let mut warm = Trajectory::constant(problem.x0(), &[0.0], 50);
+    let report = solver
+        .solve(&mut problem, None, &mut warm)
+        .expect("cart-pole solves");
+    (report, warm)
+}
+
+fn assert_same_optimum(name: &str, reports: &[(&str, SolveReport)]) {
+    let reference = reports[0].1.cost;
+    for (solver, r) in reports {
+        assert_eq!(r.status, SolveStatus::Converged, "{name}/{solver}: {r:?}");
+        let rel = (r.cost - reference).abs() / reference.abs();
+        assert!(
+            rel <= 1e-6,
+            "{name}/{solver}: cost {} vs {reference} (rel {rel:e})",
+            r.cost
+        );
+    }
+}
+
+#[test]
+fn pendulum_swing_up_same_optimum_and_ddp_not_slower() {
+    let (ilqr, traj) = solve_pendulum(Ilqr::new(settings()));
+    let (ddp, _) = solve_pendulum(Ddp::new(settings()));
+    let (fddp, _) = solve_pendulum(Fddp::new(settings()));
+    assert_same_optimum(
+        "pendulum",
+        &[("ilqr", ilqr.clone()), ("ddp", ddp.clone()), ("fddp", fddp)],
+    );
+    assert!(
+        ddp.iterations <= ilqr.iterations,
+        "DDP took {} iterations, iLQR {}",
+        ddp.iterations,
+        ilqr.iterations
+    );
+    // The swing-up really swings up: the final angle is near π.
+    let theta = traj.xs.last().map(|x| x[0]).unwrap_or(0.0);
+    assert!(
+        (theta - std::f64::consts::PI).abs() < 0.1,
+        "final angle {theta}"
+    );
+}
+
+#[test]
+fn cartpole_swing_up_same_optimum() {
+    let (ilqr, traj) = solve_cartpole(Ilqr::new(settings()));
+    let (ddp, _) = solve_cartpole(Ddp::new(settings()));
+    let (fddp, _) = solve_cartpole(Fddp::new(settings()));
+    assert_same_optimum("cartpole", &[("ilqr", ilqr), ("ddp", ddp), ("fddp", fddp)]);
+    let theta = traj.xs.last().map(|x| x[1]).unwrap_or(0.0);
+    assert!(
+        (theta - std::f64::consts::PI).abs() < 0.2,
+        "final angle {theta}"
+    );
+}
+
+#[test]
+fn per_iteration_log_is_filled() {
+    let mut solver = Fddp::new(settings());
+    let (report, _) = {
+        let mut problem = pendulum_swing_up(Pendulum::default(), 40).expect("problem builds");
+        let mut warm = Trajectory::constant(problem.x0(), &[0.0], 40);
+        let r = solver.solve(&mut problem, None, &mut warm).expect("solves");
+        (r, warm)
+    };
+    let log = solver.log();
+    assert_eq!(log.len(), report.iterations);
+    assert!(log.iter().all(|l| l.cost.is_finite() && l.step >= 0.0));
+    // Accepted steps never increase the cost of a feasible iterate by more than round-off.
+    for w in log.windows(2) {
+        if w[0].gap == 0.0 && w[1].step > 0.0 {
+            assert!(w[1].cost <= w[0].cost + 1e-9 * w[0].cost.abs());
+        }
+    }
+}
