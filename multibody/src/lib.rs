@@ -14,6 +14,8 @@
 //! * bad inputs (wrong length, NaN) are typed [`InputError`]s naming the argument; bad models
 //!   are typed [`ModelError`]s naming the element.
 
+#![warn(missing_docs)]
+
 pub mod collision;
 pub mod data;
 pub mod derivatives;

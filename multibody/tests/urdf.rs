@@ -102,7 +102,7 @@ fn unsupported_content_is_reported() {
         <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/><mimic joint="j1" multiplier="2"/></joint>"#,
         r#"<link name="a"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
         <collision><geometry><mesh filename="package://x/a.stl"/></geometry></collision></link>"#,
-        format!("{}{}", link("b"), joint("j1", "revolute", "base", "a")),
+        link("b") + &joint("j1", "revolute", "base", "a"),
     ));
     let m = Model::from_urdf_str(&xml).unwrap();
     assert_eq!(m.warnings.len(), 2, "{:?}", m.warnings);
