@@ -60,7 +60,7 @@ pub struct Data {
     pub(crate) uvec: Vec<Vec6>,
     pub(crate) dinv: Vec<f64>,
     pub(crate) uu: Vec<f64>,
-    pub(crate) chol: DMatrix<f64>,
+    pub(crate) fmat: Vec<Vec6>,
 }
 
 impl Data {
@@ -99,7 +99,7 @@ impl Data {
             uvec: z6,
             dinv: vec![0.0; n],
             uu: vec![0.0; n],
-            chol: DMatrix::zeros(n, n),
+            fmat: vec![Vec6::zeros(); n * n],
         }
     }
 }

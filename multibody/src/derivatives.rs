@@ -18,15 +18,12 @@
 //! `∂q̈/∂τ = M⁻¹`.
 
 use crate::data::Data;
-use crate::dynamics::{
-    aba, base_acceleration, crba_pass, invert_mass_matrix, load_fext, wrench_frame, FrameWrench,
-};
+use crate::dynamics::{aba, base_acceleration, load_fext, minv_pass, wrench_frame, FrameWrench};
 use crate::error::{check_vec, InputError};
 use crate::kinematics::{fk_pass, ReferenceFrame};
 use crate::model::Model;
 use crate::spatial::{
-    ang, cross_force, cross_motion, cross_motion_matrix, force_bar_matrix, lin, vec6, Mat6,
-    OriginInertia, Vec6,
+    ang, cross_force, cross_motion, force_bar_matrix, lin, vec6, Mat6, OriginInertia, Vec6,
 };
 
 /// Derivatives of RNEA: `∂τ/∂q` into `data.drnea_dq`, `∂τ/∂q̇` into `data.drnea_dv`
@@ -65,7 +62,7 @@ fn rnea_derivatives_pass(model: &Model, data: &mut Data, v: &[f64], a: &[f64]) {
         let y = OriginInertia::from_placed(&j.inertia, &data.omi[i]);
         let h = y.mul_motion(&vi);
         data.f[i] = y.mul_motion(&ai) + cross_force(&vi, &h) - data.fext[i];
-        data.yvc[i] = y.matrix() * cross_motion_matrix(&vi);
+        data.yvc[i] = y.mul_cross_matrix(&vi);
         data.oc[i] = y;
         data.hc[i] = h;
         data.psid[i] = psid;
@@ -141,8 +138,8 @@ fn wrench_corrections(model: &Model, data: &mut Data, fext: &[FrameWrench]) {
 }
 
 /// Derivatives of forward dynamics at `(q, q̇, τ)`: `q̈` into `data.ddq`, `∂q̈/∂q` into
-/// `data.ddq_dq`, `∂q̈/∂q̇` into `data.ddq_dv`, `∂q̈/∂τ = M⁻¹` into `data.minv` (and `M` into
-/// `data.m`, RNEA derivatives at `q̈` into `data.drnea_*`). External wrenches are held constant
+/// `data.ddq_dq`, `∂q̈/∂q̇` into `data.ddq_dv`, `∂q̈/∂τ = M⁻¹` into `data.minv` (and the RNEA
+/// derivatives at `q̈` into `data.drnea_*`). External wrenches are held constant
 /// in their frame; for a state-dependent wrench `F(q, q̇)` (paper (8), (11)) add
 /// `M⁻¹ J_cᵀ ∂F/∂x` to these.
 pub fn aba_derivatives(
@@ -154,9 +151,8 @@ pub fn aba_derivatives(
     fext: &[FrameWrench],
 ) -> Result<(), InputError> {
     aba(model, data, q, v, tau, fext)?;
-    // positions are already up to date; M and M⁻¹
-    crba_pass(model, data);
-    invert_mass_matrix(data)?;
+    // M⁻¹ from the articulated-body factors of this ABA call
+    minv_pass(model, data)?;
     // fext is already loaded in data.fext by `aba`
     let ddq = std::mem::take(&mut data.ddq);
     rnea_derivatives_pass(model, data, v, ddq.as_slice());

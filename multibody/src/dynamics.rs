@@ -272,67 +272,70 @@ pub fn aba<'a>(
     Ok(&data.ddq)
 }
 
-/// Inverse of the mass matrix into `data.minv` (CRBA, then Cholesky; `data.m` is also filled).
+/// Inverse of the mass matrix into `data.minv`, by the articulated-body recursion (O(n²), no
+/// mass matrix and no dense factorisation).
 pub fn compute_minverse<'a>(
     model: &Model,
     data: &'a mut Data,
     q: &[f64],
 ) -> Result<&'a nalgebra::DMatrix<f64>, InputError> {
-    crba(model, data, q)?;
-    invert_mass_matrix(data)?;
+    check_vec("q", q, model.nq())?;
+    fk_pass(model, data, q);
+    for (i, j) in model.joints.iter().enumerate() {
+        data.ia[i] = OriginInertia::from_placed(&j.inertia, &data.omi[i]).matrix();
+    }
+    for i in (0..model.nv()).rev() {
+        let s = data.s[i];
+        let u: Vec6 = data.ia[i] * s;
+        let dinv = 1.0 / s.dot(&u);
+        data.uvec[i] = u;
+        data.dinv[i] = dinv;
+        if let Some(p) = model.joints[i].parent {
+            let ia: Mat6 = data.ia[i] - u * (u.transpose() * dinv);
+            data.ia[p] += ia;
+        }
+    }
+    minv_pass(model, data)?;
     Ok(&data.minv)
 }
 
-/// `data.minv = data.m⁻¹` by an in-place Cholesky factorisation (no allocation).
-pub(crate) fn invert_mass_matrix(data: &mut Data) -> Result<(), InputError> {
-    let n = data.m.nrows();
-    let l = &mut data.chol;
-    // L Lᵀ = M (lower triangle of l)
-    for j in 0..n {
-        let mut d = data.m[(j, j)];
-        for k in 0..j {
-            d -= l[(j, k)] * l[(j, k)];
-        }
-        if d.is_nan() || d <= 0.0 {
-            return Err(InputError::NotPositiveDefinite { pivot: j });
-        }
-        let dj = d.sqrt();
-        l[(j, j)] = dj;
-        for i in (j + 1)..n {
-            let mut s = data.m[(i, j)];
-            for k in 0..j {
-                s -= l[(i, k)] * l[(j, k)];
-            }
-            l[(i, j)] = s / dj;
+/// `data.minv = M⁻¹` from the articulated-body factors (`data.uvec` = Uᵢ = IAᵢ Sᵢ,
+/// `data.dinv` = 1/Dᵢ) of an ABA backward pass: ABA applied to the n unit torques at once,
+/// with zero velocity and gravity. Backward: `uᵢ = eᵢᵀ − Sᵢᵀ Fᵢ`, `F_λ += Fᵢ + Uᵢ uᵢ/Dᵢ`;
+/// forward: `M⁻¹[i, :] = (uᵢ − Uᵢᵀ A_λ)/Dᵢ`, `Aᵢ = A_λ + Sᵢ M⁻¹[i, :]`.
+pub(crate) fn minv_pass(model: &Model, data: &mut Data) -> Result<(), InputError> {
+    let n = model.nv();
+    for (i, d) in data.dinv.iter().enumerate() {
+        if !(d.is_finite() && *d > 0.0) {
+            return Err(InputError::NotPositiveDefinite { pivot: i });
         }
     }
-    // W = L⁻¹ into the upper triangle of `minv` transposed storage: compute X = L⁻¹ (lower) in minv
-    let x = &mut data.minv;
-    x.fill(0.0);
-    for j in 0..n {
-        x[(j, j)] = 1.0 / l[(j, j)];
-        for i in (j + 1)..n {
-            let mut s = 0.0;
-            for k in j..i {
-                s -= l[(i, k)] * x[(k, j)];
-            }
-            x[(i, j)] = s / l[(i, i)];
-        }
+    for f in data.fmat.iter_mut() {
+        *f = Vec6::zeros();
     }
-    // M⁻¹ = Xᵀ X ; compute in place column by column using the lower triangle of chol as X copy
-    for j in 0..n {
-        for i in j..n {
-            l[(i, j)] = x[(i, j)];
+    data.minv.fill(0.0);
+    for i in (0..n).rev() {
+        let (s, u, dinv) = (data.s[i], data.uvec[i], data.dinv[i]);
+        let end = model.subtree_end[i];
+        let parent = model.joints[i].parent;
+        for k in i..end {
+            let fik = data.fmat[i * n + k];
+            let uik = if k == i { 1.0 } else { 0.0 } - s.dot(&fik);
+            data.minv[(i, k)] = uik;
+            if let Some(p) = parent {
+                data.fmat[p * n + k] += fik + u * (uik * dinv);
+            }
         }
     }
     for i in 0..n {
-        for j in i..n {
-            let mut s = 0.0;
-            for k in j..n {
-                s += l[(k, i)] * l[(k, j)];
-            }
-            x[(i, j)] = s;
-            x[(j, i)] = s;
+        let (s, u, dinv) = (data.s[i], data.uvec[i], data.dinv[i]);
+        let parent = model.joints[i].parent;
+        for k in 0..n {
+            let ap = parent.map_or(Vec6::zeros(), |p| data.fmat[p * n + k]);
+            let x = (data.minv[(i, k)] - u.dot(&ap)) * dinv;
+            data.minv[(i, k)] = x;
+            // the backward storage of row i is no longer needed: reuse it for Aᵢ
+            data.fmat[i * n + k] = ap + s * x;
         }
     }
     Ok(())

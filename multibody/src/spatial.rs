@@ -466,6 +466,22 @@ impl OriginInertia {
         )
     }
 
+    /// The product `Y [v×]` of this inertia's matrix with the motion cross matrix of `v`,
+    /// by 3x3 blocks: `[[m Ω, m V − H Ω], [H Ω, H V + I_o Ω]]` with `Ω = [ω]ₓ`, `V = [v]ₓ`, `H = [h]ₓ`.
+    #[inline]
+    pub fn mul_cross_matrix(&self, t: &Vec6) -> Mat6 {
+        let (om, vv, hh) = (skew(&ang(t)), skew(&lin(t)), skew(&self.h));
+        let ho = hh * om;
+        let mut out = Mat6::zeros();
+        out.fixed_view_mut::<3, 3>(0, 0).copy_from(&(om * self.m));
+        out.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(vv * self.m - ho));
+        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&ho);
+        out.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(hh * vv + self.io * om));
+        out
+    }
+
     /// 6x6 matrix `[[m I, −[h]], [[h], I_o]]`.
     pub fn matrix(&self) -> Mat6 {
         let sh = skew(&self.h);
@@ -538,6 +554,7 @@ mod tests {
         let oi = OriginInertia::from_placed(&i, &m);
         assert!((oi.mul_motion(&v) - iw.mul_motion(&v)).norm() < 1e-12);
         assert!((oi.matrix() - iw.matrix()).norm() < 1e-12);
+        assert!((oi.mul_cross_matrix(&f) - oi.matrix() * cross_motion_matrix(&f)).norm() < 1e-12);
         let lhs = iw.mul_motion(&m.act_motion(&v));
         let rhs = m.act_force(&i.mul_motion(&v));
         assert!((lhs - rhs).norm() < 1e-12);
