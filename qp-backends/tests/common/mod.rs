@@ -50,9 +50,17 @@ pub struct Generated {
 /// right signs).
 pub fn feasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> Generated {
     let mut rng = Rng::new(seed);
-    let rank = if spd { n } else { rng.below(n) };
+    // PSD case: rank(P) + m ≥ n and the first min(n, m) rows are two-sided boxes on single
+    // variables, so P's null space meets no unbounded direction (the problem is bounded robustly,
+    // not just because q lies exactly in a subspace).
+    let rank = if spd {
+        n
+    } else {
+        rng.below(n).max(n.saturating_sub(m))
+    };
+    let boxed = if spd { 0 } else { n.min(m) };
     let b = Mat::from_fn(n, rank.max(1), |_, _| rng.uniform(-1.0, 1.0));
-    let shift = if spd { rng.uniform(0.05, 1.0) } else { 0.0 };
+    let shift = if spd { rng.uniform(0.2, 1.0) } else { 0.0 };
     let mut p = Mat::<f64>::zeros(n, n);
     if rank > 0 {
         for i in 0..n {
@@ -74,7 +82,9 @@ pub fn feasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> Generated {
     let mut u = Col::<f64>::full(m, f64::INFINITY);
     let mut y = Col::<f64>::zeros(m);
     for i in 0..m {
-        if i > 0 && rng.chance(0.1) {
+        if i < boxed {
+            a[(i, i)] = 1.0;
+        } else if i > 0 && rng.chance(0.1) {
             // Redundant: a positive multiple of an earlier row.
             let src = rng.below(i);
             let c = rng.uniform(0.5, 2.0);
@@ -96,7 +106,12 @@ pub fn feasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> Generated {
         } else {
             rng.uniform(0.1, 1.0)
         };
-        match rng.below(10) {
+        let kind = if i < boxed {
+            [0, 1, 3, 5][rng.below(4)]
+        } else {
+            rng.below(10)
+        };
+        match kind {
             0 => {
                 l[i] = ax;
                 u[i] = ax;
@@ -104,14 +119,14 @@ pub fn feasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> Generated {
             }
             1 | 2 => {
                 u[i] = ax;
-                if rng.chance(0.5) {
+                if i < boxed || rng.chance(0.5) {
                     l[i] = ax - slack;
                 }
                 y[i] = mult;
             }
             3 | 4 => {
                 l[i] = ax;
-                if rng.chance(0.5) {
+                if i < boxed || rng.chance(0.5) {
                     u[i] = ax + slack;
                 }
                 y[i] = -mult;
@@ -189,8 +204,8 @@ pub fn infeasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> QpProblem {
     }
     let margin = rng.uniform(0.5, 2.0);
     if extra == 1 {
-        for j in 0..n {
-            qp.a[(m, j)] = r[j];
+        for (j, rj) in r.iter().enumerate() {
+            qp.a[(m, j)] = *rj;
         }
         qp.l[m] = beta + margin;
         if rng.chance(0.5) {
@@ -205,6 +220,41 @@ pub fn infeasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> QpProblem {
         }
         qp.u[m] = 0.0;
         qp.l[m + 1] = c * margin;
+    }
+    qp
+}
+
+/// The ToMPC z-step shape (paper (32)): `n` joint-space variables with a box on each, `h`
+/// half-spaces (linearised collision distances), P = ρI + low rank (the ℓ_rep term).
+pub fn zstep_qp(seed: u64, n: usize, h: usize) -> QpProblem {
+    let mut rng = Rng::new(seed);
+    let m = n + h;
+    let mut qp = QpProblem::new(n, m);
+    let rho = 2.0;
+    let r = 3;
+    let g = Mat::from_fn(n, r, |_, _| rng.uniform(-1.0, 1.0));
+    for i in 0..n {
+        for j in 0..n {
+            let mut s = 0.0;
+            for k in 0..r {
+                s += g[(i, k)] * g[(j, k)];
+            }
+            qp.p[(i, j)] = s + if i == j { rho } else { 0.0 };
+        }
+    }
+    for j in 0..n {
+        qp.q[j] = rng.uniform(-6.0, 6.0);
+    }
+    for i in 0..n {
+        qp.a[(i, i)] = 1.0;
+        qp.l[i] = -1.0;
+        qp.u[i] = 1.0;
+    }
+    for k in 0..h {
+        for j in 0..n {
+            qp.a[(n + k, j)] = rng.uniform(-1.0, 1.0);
+        }
+        qp.u[n + k] = rng.uniform(0.2, 1.0);
     }
     qp
 }
