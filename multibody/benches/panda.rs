@@ -1,6 +1,11 @@
 //! Criterion benchmarks of the multibody algorithms on our Panda (7 DoF, fingers fixed).
 //! Run: `cargo bench -p tompc-multibody --bench panda`. Figures go to BENCHMARKS.md.
+//!
+//! Two groups: `panda` (wall-clock time, criterion's default) and `panda_cpu` (CPU time of the
+//! benchmarking thread, `CLOCK_THREAD_CPUTIME_ID`), which is not inflated when other processes
+//! share the cores, as they do on our shared 2-core machines.
 
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{DMatrix, Vector3};
 use std::hint::black_box;
@@ -35,7 +40,53 @@ fn states() -> States {
     s
 }
 
-fn bench(c: &mut Criterion) {
+/// CPU time of the calling thread, in nanoseconds.
+struct ThreadCpu {
+    wall: WallTime,
+}
+
+fn thread_cpu_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the valid timespec we pass.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+impl Measurement for ThreadCpu {
+    type Intermediate = u64;
+    type Value = f64;
+    fn start(&self) -> u64 {
+        thread_cpu_ns()
+    }
+    fn end(&self, i: u64) -> f64 {
+        (thread_cpu_ns() - i) as f64
+    }
+    fn add(&self, a: &f64, b: &f64) -> f64 {
+        a + b
+    }
+    fn zero(&self) -> f64 {
+        0.0
+    }
+    fn to_f64(&self, v: &f64) -> f64 {
+        *v
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        self.wall.formatter()
+    }
+}
+
+fn bench_wall(c: &mut Criterion) {
+    bench(c, "panda");
+}
+
+fn bench_cpu(c: &mut Criterion<ThreadCpu>) {
+    bench(c, "panda_cpu");
+}
+
+fn bench<M: Measurement>(c: &mut Criterion<M>, group: &str) {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../problems/assets/panda.urdf");
     let model = Model::from_urdf_file(path).expect("panda urdf");
@@ -48,7 +99,7 @@ fn bench(c: &mut Criterion) {
         k = (k + 1) % NSTATES;
         k
     };
-    let mut g = c.benchmark_group("panda");
+    let mut g = c.benchmark_group(group);
     g.bench_function("rnea", |b| {
         b.iter(|| {
             let i = idx();
@@ -130,5 +181,10 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+criterion_group!(wall, bench_wall);
+criterion_group! {
+    name = cpu;
+    config = Criterion::default().with_measurement(ThreadCpu { wall: WallTime });
+    targets = bench_cpu
+}
+criterion_main!(wall, cpu);

@@ -25,6 +25,7 @@ use crate::model::Model;
 use crate::spatial::{
     ang, cross_force, cross_motion, force_bar_matrix, lin, vec6, Mat6, OriginInertia, Vec6,
 };
+use nalgebra::DMatrix;
 
 /// Derivatives of RNEA: `∂τ/∂q` into `data.drnea_dq`, `∂τ/∂q̇` into `data.drnea_dv`
 /// (`∂τ/∂q̈ = M`, see [`crba`](crate::crba)); also `τ` into `data.tau`. External wrenches are
@@ -158,7 +159,23 @@ pub fn aba_derivatives(
     rnea_derivatives_pass(model, data, v, ddq.as_slice());
     wrench_corrections(model, data, fext);
     data.ddq = ddq;
-    data.ddq_dq.gemm(-1.0, &data.minv, &data.drnea_dq, 0.0);
-    data.ddq_dv.gemm(-1.0, &data.minv, &data.drnea_dv, 0.0);
+    neg_matmul(&data.minv, &data.drnea_dq, &mut data.ddq_dq);
+    neg_matmul(&data.minv, &data.drnea_dv, &mut data.ddq_dv);
     Ok(())
+}
+
+/// `out = −a b` for square column-major matrices of equal size, without allocation
+/// (nalgebra's `gemm` allocates packing buffers for dynamic matrices).
+fn neg_matmul(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>) {
+    let n = a.nrows();
+    let (a, b) = (a.as_slice(), b.as_slice());
+    for (j, oc) in out.as_mut_slice().chunks_exact_mut(n).enumerate() {
+        oc.fill(0.0);
+        for (k, ac) in a.chunks_exact(n).enumerate() {
+            let bkj = b[j * n + k];
+            for (o, x) in oc.iter_mut().zip(ac) {
+                *o -= x * bkj;
+            }
+        }
+    }
 }

@@ -327,15 +327,20 @@ pub(crate) fn minv_pass(model: &Model, data: &mut Data) -> Result<(), InputError
             }
         }
     }
+    // forward: only the upper triangle (k ≥ i); the lower one follows by symmetry, and the
+    // rows of descendants never need columns k < i of Aᵢ
     for i in 0..n {
         let (s, u, dinv) = (data.s[i], data.uvec[i], data.dinv[i]);
         let parent = model.joints[i].parent;
-        for k in 0..n {
+        for k in i..n {
             let ap = parent.map_or(Vec6::zeros(), |p| data.fmat[p * n + k]);
             let x = (data.minv[(i, k)] - u.dot(&ap)) * dinv;
             data.minv[(i, k)] = x;
             // the backward storage of row i is no longer needed: reuse it for Aᵢ
             data.fmat[i * n + k] = ap + s * x;
+        }
+        for k in 0..i {
+            data.minv[(i, k)] = data.minv[(k, i)];
         }
     }
     Ok(())
