@@ -61,6 +61,7 @@ pub struct Data {
     pub(crate) dinv: Vec<f64>,
     pub(crate) uu: Vec<f64>,
     pub(crate) fmat: Vec<Vec6>,
+    pub(crate) chol: DMatrix<f64>,
 }
 
 impl Data {
@@ -100,6 +101,7 @@ impl Data {
             dinv: vec![0.0; n],
             uu: vec![0.0; n],
             fmat: vec![Vec6::zeros(); n * n],
+            chol: DMatrix::zeros(n, n),
         }
     }
 }

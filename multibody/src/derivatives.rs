@@ -152,7 +152,7 @@ pub fn aba_derivatives(
     fext: &[FrameWrench],
 ) -> Result<(), InputError> {
     aba(model, data, q, v, tau, fext)?;
-    // M⁻¹ from the articulated-body factors of this ABA call
+    // M⁻¹ from the articulated-body factors of this ABA call (cheaper here than CRBA + Cholesky)
     minv_pass(model, data)?;
     // fext is already loaded in data.fext by `aba`
     let ddq = std::mem::take(&mut data.ddq);

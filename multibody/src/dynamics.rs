@@ -272,8 +272,12 @@ pub fn aba<'a>(
     Ok(&data.ddq)
 }
 
-/// Inverse of the mass matrix into `data.minv`, by the articulated-body recursion (O(n²), no
-/// mass matrix and no dense factorisation).
+/// Inverse of the mass matrix into `data.minv` (CRBA, then a dense Cholesky factorisation and
+/// triangular inversion, `M⁻¹ = L⁻ᵀ L⁻¹`; `data.m` is filled too). For the Panda's n = 7 this
+/// is cheaper than the O(n²) articulated-body recursion, which [`aba_derivatives`] uses
+/// because it gets the factors for free from its ABA pass.
+///
+/// [`aba_derivatives`]: crate::aba_derivatives
 pub fn compute_minverse<'a>(
     model: &Model,
     data: &'a mut Data,
@@ -281,22 +285,70 @@ pub fn compute_minverse<'a>(
 ) -> Result<&'a nalgebra::DMatrix<f64>, InputError> {
     check_vec("q", q, model.nq())?;
     fk_pass(model, data, q);
-    for (i, j) in model.joints.iter().enumerate() {
-        data.ia[i] = OriginInertia::from_placed(&j.inertia, &data.omi[i]).matrix();
-    }
-    for i in (0..model.nv()).rev() {
-        let s = data.s[i];
-        let u: Vec6 = data.ia[i] * s;
-        let dinv = 1.0 / s.dot(&u);
-        data.uvec[i] = u;
-        data.dinv[i] = dinv;
-        if let Some(p) = model.joints[i].parent {
-            let ia: Mat6 = data.ia[i] - u * (u.transpose() * dinv);
-            data.ia[p] += ia;
+    crba_pass(model, data);
+    cholesky_inverse(data)?;
+    Ok(&data.minv)
+}
+
+/// `data.minv = data.m⁻¹` through the column-major scratch `data.chol` (no allocation).
+pub(crate) fn cholesky_inverse(data: &mut Data) -> Result<(), InputError> {
+    let n = data.m.nrows();
+    let l = data.chol.as_mut_slice();
+    l.copy_from_slice(data.m.as_slice());
+    // right-looking Cholesky on the lower triangle: column j of L, then update the trailing part
+    for j in 0..n {
+        let d = l[j * n + j];
+        if d.is_nan() || d <= 0.0 {
+            return Err(InputError::NotPositiveDefinite { pivot: j });
+        }
+        let djj = d.sqrt();
+        let inv = 1.0 / djj;
+        l[j * n + j] = djj;
+        data.uu[j] = inv;
+        for i in (j + 1)..n {
+            l[j * n + i] *= inv;
+        }
+        for c in (j + 1)..n {
+            let lcj = l[j * n + c];
+            let (head, tail) = l.split_at_mut(c * n);
+            let colj = &head[j * n + c..j * n + n];
+            for (x, y) in tail[c..n].iter_mut().zip(colj) {
+                *x -= lcj * y;
+            }
         }
     }
-    minv_pass(model, data)?;
-    Ok(&data.minv)
+    // X = L⁻¹ (lower), column by column, stored in minv
+    let x = data.minv.as_mut_slice();
+    x.fill(0.0);
+    for c in 0..n {
+        let xc = &mut x[c * n..(c + 1) * n];
+        xc[c] = 1.0;
+        for k in c..n {
+            let xk = xc[k] * data.uu[k];
+            xc[k] = xk;
+            for (xi, li) in xc[(k + 1)..n]
+                .iter_mut()
+                .zip(&l[k * n + k + 1..(k + 1) * n])
+            {
+                *xi -= xk * li;
+            }
+        }
+    }
+    // M⁻¹ = Xᵀ X: entry (i, j) is the dot product of columns i and j of X (from row max(i, j));
+    // the columns of X are copied into `chol` first (L is no longer needed)
+    l.copy_from_slice(x);
+    for j in 0..n {
+        for i in 0..=j {
+            let s: f64 = l[i * n + j..(i + 1) * n]
+                .iter()
+                .zip(&l[j * n + j..(j + 1) * n])
+                .map(|(a, b)| a * b)
+                .sum();
+            x[j * n + i] = s;
+            x[i * n + j] = s;
+        }
+    }
+    Ok(())
 }
 
 /// `data.minv = M⁻¹` from the articulated-body factors (`data.uvec` = Uᵢ = IAᵢ Sᵢ,
