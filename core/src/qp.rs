@@ -371,11 +371,13 @@ impl QpProblem {
     pub fn objective(&self, x: ColRef<'_, f64>) -> f64 {
         let n = self.n();
         let mut value = 0.0;
+        let xs = x.try_as_col_major().map(|c| c.as_slice());
         for j in 0..n {
-            let mut px = 0.0;
-            for i in 0..n {
-                px += self.p[(i, j)] * x[i];
-            }
+            let col = self.p.col_as_slice(j);
+            let px: f64 = match xs {
+                Some(xs) => col.iter().zip(xs).map(|(p, x)| p * x).sum(),
+                None => (0..n).map(|i| col[i] * x[i]).sum(),
+            };
             value += x[j] * (0.5 * px + self.q[j]);
         }
         value
@@ -449,6 +451,21 @@ pub fn check_p(p: MatRef<'_, f64>, n: usize) -> Result<(), QpError> {
     if p.nrows() != n {
         return Err(mismatch_error("P", (n, n), (p.nrows(), p.ncols())));
     }
+    // Fast path over contiguous columns; the indexed loops below locate an error exactly.
+    let fast = (0..n).all(|j| {
+        let (Some(cj), true) = (col_slice(p, j), true) else {
+            return false;
+        };
+        cj.iter().all(|v| v.is_finite())
+            && (0..j).all(|i| {
+                let lower = col_slice(p, i).map_or(f64::NAN, |ci| ci[j]);
+                let upper = cj[i];
+                (upper - lower).abs() <= SYMMETRY_TOLERANCE * (1.0 + upper.abs().max(lower.abs()))
+            })
+    });
+    if fast {
+        return Ok(());
+    }
     for j in 0..n {
         for i in 0..n {
             let v = p[(i, j)];
@@ -478,6 +495,11 @@ pub fn check_p(p: MatRef<'_, f64>, n: usize) -> Result<(), QpError> {
     Ok(())
 }
 
+/// Column `j` of `m` as a slice when it is contiguous (always for an owned `Mat`).
+pub fn col_slice(m: MatRef<'_, f64>, j: usize) -> Option<&[f64]> {
+    m.col(j).try_as_col_major().map(|c| c.as_slice())
+}
+
 /// Checks `q` has length n and is finite.
 pub fn check_q(q: ColRef<'_, f64>, n: usize) -> Result<(), QpError> {
     check_finite_col("q", q, n)
@@ -505,6 +527,9 @@ pub fn check_finite_col(what: &'static str, v: ColRef<'_, f64>, len: usize) -> R
 pub fn check_a(a: MatRef<'_, f64>, m: usize, n: usize) -> Result<(), QpError> {
     if a.nrows() != m || a.ncols() != n {
         return Err(mismatch_error("A", (m, n), (a.nrows(), a.ncols())));
+    }
+    if (0..n).all(|j| col_slice(a, j).is_some_and(|c| c.iter().all(|v| v.is_finite()))) {
+        return Ok(());
     }
     for j in 0..n {
         for i in 0..m {

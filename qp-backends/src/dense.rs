@@ -35,8 +35,8 @@
 
 use faer::{ColRef, MatRef};
 use tompc_core::qp::{
-    check_finite_col, mismatch_error, ActiveBound, QpBackend, QpError, QpProblem, QpSettings,
-    QpSolution, QpStatus, WarmStart,
+    check_finite_col, col_slice, mismatch_error, ActiveBound, QpBackend, QpError, QpProblem,
+    QpSettings, QpSolution, QpStatus, WarmStart,
 };
 
 /// Tuning of the dense active-set backend. Defaults suit well-scaled problems of tens of
@@ -145,6 +145,8 @@ pub struct DenseActiveSet {
     chol: Vec<f64>,
     /// Rows m_i = L⁻¹a_i, row-major (m×n).
     mrows: Vec<f64>,
+    /// The same M = A L⁻ᵀ, column-major (for M v and its own computation).
+    mcols: Vec<f64>,
     /// ‖m_i‖².
     mnorm2: Vec<f64>,
     /// 1/‖m_i‖ (0 for zero rows).
@@ -186,7 +188,7 @@ impl Default for DenseActiveSet {
     }
 }
 
-#[inline]
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
@@ -206,7 +208,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
-#[inline]
+#[inline(always)]
 fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += alpha * xi;
@@ -237,6 +239,7 @@ impl DenseActiveSet {
             eps: 0.0,
             chol: Vec::new(),
             mrows: Vec::new(),
+            mcols: Vec::new(),
             mnorm2: Vec::new(),
             minv: Vec::new(),
             xu: Vec::new(),
@@ -279,15 +282,28 @@ impl DenseActiveSet {
     /// Cholesky of H = P + eps·I into `chol`; `false` if a pivot is below the threshold.
     fn cholesky(&mut self, p: MatRef<'_, f64>, eps: f64, threshold: f64) -> bool {
         let n = self.n;
-        for i in 0..n {
-            for j in 0..=i {
-                // Symmetrise: read both triangles.
-                let mut s = 0.5 * (p[(i, j)] + p[(j, i)]);
-                if i == j {
-                    s += eps;
+        // Symmetrised lower triangle of H into `chol` (row-major), then in place.
+        for j in 0..n {
+            match col_slice(p, j) {
+                Some(cj) => {
+                    for (i, &pij) in cj.iter().enumerate().skip(j) {
+                        let pji = col_slice(p, i).map_or(pij, |ci| ci[j]);
+                        self.chol[i * n + j] = 0.5 * (pij + pji);
+                    }
                 }
-                let (ri, rj) = (i * n, j * n);
-                s -= dot(&self.chol[ri..ri + j], &self.chol[rj..rj + j]);
+                None => {
+                    for i in j..n {
+                        self.chol[i * n + j] = 0.5 * (p[(i, j)] + p[(j, i)]);
+                    }
+                }
+            }
+            self.chol[j * n + j] += eps;
+        }
+        for i in 0..n {
+            let ri = i * n;
+            for j in 0..=i {
+                let rj = j * n;
+                let s = self.chol[ri + j] - dot(&self.chol[ri..ri + j], &self.chol[rj..rj + j]);
                 if i == j {
                     if s <= threshold {
                         return false;
@@ -343,12 +359,30 @@ impl DenseActiveSet {
                 return;
             }
         }
+        // M = A L⁻ᵀ column by column (contiguous axpys over the m rows):
+        // M[:, j] = (A[:, j] − Σ_{k<j} L[j, k] M[:, k]) / L[j, j].
+        if m > 0 {
+            for j in 0..n {
+                let (done, rest) = self.mcols.split_at_mut(j * m);
+                let col = &mut rest[..m];
+                col.copy_from_slice(prob.a.col_as_slice(j));
+                for k in 0..j {
+                    let ljk = self.chol[j * n + k];
+                    if ljk != 0.0 {
+                        axpy(-ljk, &done[k * m..(k + 1) * m], col);
+                    }
+                }
+                let inv = 1.0 / self.chol[j * n + j];
+                for c in col.iter_mut() {
+                    *c *= inv;
+                }
+            }
+        }
         for i in 0..m {
             let row = &mut self.mrows[i * n..(i + 1) * n];
             for (j, r) in row.iter_mut().enumerate() {
-                *r = prob.a[(i, j)];
+                *r = self.mcols[j * m + i];
             }
-            Self::chol_forward(&self.chol, n, row);
             let nn = dot(row, row);
             self.mnorm2[i] = nn;
             self.minv[i] = if nn > 0.0 { 1.0 / nn.sqrt() } else { 0.0 };
@@ -632,13 +666,19 @@ impl DenseActiveSet {
             let mut worst = 0.0f64;
             let mut pick = usize::MAX;
             let mut pick_sign = 1.0;
+            // M v by columns (contiguous axpys).
+            self.mv[..m].fill(0.0);
+            for j in 0..n {
+                let vj = self.v[j];
+                if vj != 0.0 {
+                    axpy(vj, &self.mcols[j * m..(j + 1) * m], &mut self.mv[..m]);
+                }
+            }
             for i in 0..m {
                 if self.state[i] != 0 {
                     continue;
                 }
-                let mv = dot(&self.mrows[i * n..(i + 1) * n], &self.v[..n]);
-                self.mv[i] = mv;
-                let ax = mv + self.axu[i];
+                let ax = self.mv[i] + self.axu[i];
                 let (l, u) = (prob.l[i], prob.u[i]);
                 let over = ax - u;
                 if over > tol * (1.0 + u.abs()) {
@@ -949,6 +989,7 @@ impl QpBackend for DenseActiveSet {
         self.prob = Some(problem.clone());
         self.chol = vec![0.0; n * n];
         self.mrows = vec![0.0; m * n];
+        self.mcols = vec![0.0; m * n];
         self.mnorm2 = vec![0.0; m];
         self.minv = vec![0.0; m];
         self.xu = vec![0.0; n];
@@ -1005,6 +1046,25 @@ impl QpBackend for DenseActiveSet {
             .as_mut()
             .ok_or(QpError::NotSetUp)?
             .set_bounds(l, u)
+    }
+
+    fn update(&mut self, problem: &QpProblem) -> Result<(), QpError> {
+        let prob = self.prob.as_mut().ok_or(QpError::NotSetUp)?;
+        if problem.n() != prob.n() || problem.m() != prob.m() {
+            return Err(mismatch_error(
+                "problem",
+                (prob.n(), prob.m()),
+                (problem.n(), problem.m()),
+            ));
+        }
+        problem.validate()?;
+        prob.p.as_mut().copy_from(problem.p.as_ref());
+        prob.q.as_mut().copy_from(problem.q.as_ref());
+        prob.a.as_mut().copy_from(problem.a.as_ref());
+        prob.l.as_mut().copy_from(problem.l.as_ref());
+        prob.u.as_mut().copy_from(problem.u.as_ref());
+        self.factor_dirty = true;
+        Ok(())
     }
 
     fn warm_start(&mut self, warm: WarmStart<'_>) -> Result<(), QpError> {
