@@ -7,12 +7,36 @@
 //!
 //! Conventions (shared with the rest of tompc, as in Pinocchio):
 //! * spatial vectors and Jacobian rows are ordered **(linear, angular)**;
-//! * Jacobians are 6×nv; gravity is (0, 0, −9.81) in the world frame;
+//! * Jacobians are 6×nv ([`ReferenceFrame`]: `World`, `Local`, `LocalWorldAligned`);
+//!   gravity is (0, 0, −9.81) in the world frame; `nq = nv` (one DoF per joint, no free flyer;
+//!   a continuous joint's coordinate is its angle);
 //! * inputs are `&[f64]` slices (a `DVector` gives one with `as_slice()`); vector/matrix
-//!   outputs are `DVector`/`DMatrix` fields of [`Data`] (`tau`, `ddq`, `m`, `minv`, `drnea_dq`,
-//!   ...); Jacobians go into a caller-provided 6×nv `DMatrix`;
+//!   outputs are `DVector`/`DMatrix` fields of [`Data`] (`tau`, `nle`, `g`, `ddq`, `m`, `minv`,
+//!   `drnea_dq`, `drnea_dv`, `ddq_dq`, `ddq_dv`); Jacobians go into a caller-provided 6×nv
+//!   `DMatrix`; collision results into the [`CollisionSet`];
+//! * external wrenches ([`FrameWrench`]) are applied by the environment on the robot, so
+//!   `M q̈ + C q̇ + g = τ + J_cᵀ F` (paper (9)); derivatives hold `F` constant in its frame;
 //! * bad inputs (wrong length, NaN) are typed [`InputError`]s naming the argument; bad models
 //!   are typed [`ModelError`]s naming the element.
+//!
+//! ```
+//! use tompc_multibody::*;
+//! let urdf = r#"<robot name="pendulum">
+//!   <link name="base"/>
+//!   <link name="arm"><inertial><origin xyz="0 0 -0.5"/><mass value="1"/>
+//!     <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.001"/></inertial></link>
+//!   <joint name="hinge" type="revolute"><parent link="base"/><child link="arm"/>
+//!     <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/></joint>
+//! </robot>"#;
+//! let model = Model::from_urdf_str(urdf).unwrap();
+//! let mut data = model.create_data();
+//! let (q, v, tau) = ([0.3], [0.0], [0.0]);
+//! aba_derivatives(&model, &mut data, &q, &v, &tau, &[]).unwrap();
+//! // q̈ = −(m g l / (I + m l²)) sin q for this pendulum
+//! let expected = -(9.81 * 0.5) / (0.01 + 0.25) * 0.3f64.sin();
+//! assert!((data.ddq[0] - expected).abs() < 1e-12);
+//! assert!(data.ddq_dq[(0, 0)] < 0.0);
+//! ```
 
 #![warn(missing_docs)]
 

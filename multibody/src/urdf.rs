@@ -13,7 +13,7 @@ use crate::model::{
     inertia_tensor, JointLimits, JointSpec, JointSpecKind, Model, ModelBuilder, Shape,
 };
 use crate::spatial::{Inertia, Se3};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use std::path::Path;
 
 fn pose(p: &urdf_rs::Pose) -> Se3 {
@@ -196,9 +196,4 @@ fn add_collisions(b: &mut ModelBuilder, link: &urdf_rs::Link) {
         };
         b.add_collision(&link.name, &name, x, shape);
     }
-}
-
-/// Rotation matrix helper kept for symmetry with `Se3::from_xyz_rpy` (URDF rpy convention).
-pub fn rpy_matrix(rpy: [f64; 3]) -> Matrix3<f64> {
-    Se3::from_xyz_rpy([0.0; 3], rpy).r
 }
