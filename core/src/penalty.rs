@@ -142,6 +142,7 @@ impl KnotPenalty {
     }
 
     /// Adds gradient and Hessian at `(x, u)` to a knot's quadratic model.
+    #[allow(clippy::too_many_arguments)]
     pub fn add_to_model(
         &self,
         x: &[f64],

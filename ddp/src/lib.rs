@@ -9,6 +9,8 @@
 //! All three implement [`tompc_core::ShootingSolver`] and accept the ADMM penalty hook.
 //! [`ShootingKind`] and [`AnyShooting`] pick one at run time from a config file.
 
+#![allow(clippy::needless_range_loop)]
+
 mod backward;
 mod engine;
 mod forward;

@@ -10,10 +10,9 @@ use tompc_core::{
 use tompc_ddp::{Ddp, Fddp, Ilqr};
 use tompc_problems::{pendulum_swing_up, Pendulum};
 
-fn solvers() -> Vec<(
-    &'static str,
-    Box<dyn FnMut(&mut Problem<Pendulum>, &mut Trajectory) -> Result<(), SolveError>>,
-)> {
+type SolveFn = Box<dyn FnMut(&mut Problem<Pendulum>, &mut Trajectory) -> Result<(), SolveError>>;
+
+fn solvers() -> Vec<(&'static str, SolveFn)> {
     let s = ShootingSettings::default();
     let mut a = Ilqr::new(s.clone());
     let mut b = Ddp::new(s.clone());

@@ -2,6 +2,8 @@
 //! linear dynamics and LQR (with an independent Riccati reference), the double integrator, the
 //! pendulum and the cart-pole swing-up. The Panda ToMPC problem joins them later.
 
+#![allow(clippy::needless_range_loop)]
+
 pub mod cartpole;
 pub mod linear;
 pub mod lqr;

@@ -1,5 +1,6 @@
 //! Finite-difference checks of every analytic derivative in `tompc-problems`: dynamics
 //! Jacobians, DDP's second-order contraction, cost gradients and Gauss-Newton Hessians.
+#![allow(clippy::type_complexity)]
 
 use faer::{Mat, MatMut};
 use proptest::prelude::*;

@@ -1,0 +1,41 @@
+//! The `tompc` binary end to end: a solve demo, URDF inspection, and a clear error on bad input.
+
+use std::process::Command;
+
+fn tompc(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_tompc"))
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .output()
+        .expect("the tompc binary runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn solve_demo_converges_with_every_solver() {
+    for solver in ["fddp", "ddp", "ilqr"] {
+        let (ok, out, err) = tompc(&["solve", "--problem", "pendulum", "--solver", solver]);
+        assert!(ok, "{solver}: {err}");
+        assert!(out.contains("Converged"), "{solver}: {out}");
+    }
+}
+
+#[test]
+fn inspect_urdf_prints_the_panda_tree() {
+    let (ok, out, err) = tompc(&["inspect-urdf", "problems/assets/panda.urdf"]);
+    assert!(ok, "{err}");
+    for name in ["panda_joint1", "panda_joint7", "panda_hand"] {
+        assert!(out.contains(name), "missing {name} in:\n{out}");
+    }
+}
+
+#[test]
+fn inspect_urdf_reports_a_missing_file() {
+    let (ok, _out, err) = tompc(&["inspect-urdf", "no/such/robot.urdf"]);
+    assert!(!ok);
+    assert!(err.contains("no/such/robot.urdf"), "{err}");
+}
