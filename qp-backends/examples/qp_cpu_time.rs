@@ -65,18 +65,32 @@ fn measure(label: &str, reps: usize, mut f: impl FnMut(usize)) {
     for k in 0..reps / 10 {
         f(k);
     }
-    let (c0, t0) = (thread_cpu_ns(), Instant::now());
-    for k in 0..reps {
-        f(k);
+    // Seven batches: the minimum is the least disturbed by other processes, the median typical.
+    let batch = (reps / 7).max(1);
+    let mut cpu = Vec::new();
+    let mut wall = Vec::new();
+    for _ in 0..7 {
+        let (c0, t0) = (thread_cpu_ns(), Instant::now());
+        for k in 0..batch {
+            f(k);
+        }
+        wall.push(t0.elapsed().as_secs_f64() * 1e6 / batch as f64);
+        if let (Some(a), Some(b)) = (c0, thread_cpu_ns()) {
+            cpu.push((b - a) as f64 / 1e3 / batch as f64);
+        }
     }
-    let wall = t0.elapsed().as_secs_f64() * 1e6 / reps as f64;
-    match (c0, thread_cpu_ns()) {
-        (Some(a), Some(b)) => println!(
-            "{label:<40} cpu {:>9.2} µs   wall {wall:>9.2} µs",
-            (b - a) as f64 / 1e3 / reps as f64
-        ),
-        _ => println!("{label:<40} wall {wall:>9.2} µs"),
-    }
+    let stats = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (
+            v.first().copied().unwrap_or(f64::NAN),
+            v.get(v.len() / 2).copied().unwrap_or(f64::NAN),
+        )
+    };
+    let (cmin, cmed) = stats(&mut cpu);
+    let (wmin, wmed) = stats(&mut wall);
+    println!(
+        "{label:<52} cpu min {cmin:>8.2} µs med {cmed:>8.2} µs | wall min {wmin:>8.2} µs med {wmed:>8.2} µs"
+    );
 }
 
 fn main() {
@@ -95,6 +109,60 @@ fn main() {
             Col::from_fn(qp.n(), |j| qp.q[j] + 0.01 * t * d[j])
         })
         .collect();
+    #[cfg(feature = "osqp")]
+    {
+        // OSQP at its own default accuracy (1e-3) without polishing: its fastest usual setting.
+        let fast = QpSettings {
+            eps_abs: 1e-3,
+            eps_rel: 1e-3,
+            ..QpSettings::default()
+        };
+        let mut b = tompc_qp_backends::OsqpBackend::new(fast.clone()).with_polish(false);
+        measure(
+            "osqp (1e-3, no polish): cold (new + setup + solve)",
+            1000,
+            |_| {
+                let mut c = tompc_qp_backends::OsqpBackend::new(fast.clone()).with_polish(false);
+                c.setup(&qp).unwrap_or_else(|e| panic!("{e}"));
+                black_box(c.solve().map(|s| s.objective).ok());
+            },
+        );
+        b.setup(&qp).unwrap_or_else(|e| panic!("{e}"));
+        measure("osqp (1e-3, no polish): warm (update q)", 1000, |k| {
+            b.update_q(qs[k % qs.len()].as_ref())
+                .unwrap_or_else(|e| panic!("{e}"));
+            black_box(b.solve().map(|s| s.objective).ok());
+        });
+        if let Ok(s) = b.solve() {
+            println!("  (last: {:?}, {} iterations)", s.status, s.iterations);
+        }
+    }
+    // The dense backend's cold start with one add per iteration vs all violated rows at once.
+    for bulk in [false, true, false, true] {
+        let settings = tompc_qp_backends::DenseSettings {
+            add_all_violated: bulk,
+            ..Default::default()
+        };
+        let mut b = tompc_qp_backends::DenseActiveSet::with_settings(settings);
+        b.setup(&qp).unwrap_or_else(|e| panic!("{e}"));
+        measure(
+            &format!("dense add_all_violated={bulk}: cold, no alloc"),
+            20_000,
+            |k| {
+                b.update(if k % 2 == 0 { &other } else { &qp })
+                    .unwrap_or_else(|e| panic!("{e}"));
+                b.cold_start();
+                black_box(b.solve().map(|s| s.objective).ok());
+            },
+        );
+        if let Ok(s) = b.solve() {
+            println!("  (hot re-solve: {} iterations)", s.iterations);
+        }
+        b.cold_start();
+        if let Ok(s) = b.solve() {
+            println!("  (cold: {} iterations)", s.iterations);
+        }
+    }
     for kind in QpBackendKind::ALL {
         if !kind.is_available() {
             continue;
@@ -132,6 +200,9 @@ fn main() {
                 .unwrap_or_else(|e| panic!("{e}"));
             black_box(b.solve().map(|s| s.objective).ok());
         });
+        if let Ok(s) = b.solve() {
+            println!("  (last: {:?}, {} iterations)", s.status, s.iterations);
+        }
         measure(&format!("{kind}: warm (update all)"), reps, |k| {
             b.update(if k % 2 == 0 { &other } else { &qp })
                 .unwrap_or_else(|e| panic!("{e}"));

@@ -57,6 +57,11 @@ pub struct DenseSettings {
     pub proximal_weight: f64,
     /// Stationarity tolerance of the proximal iterations (absolute, scaled by `1 + ‖q‖∞`).
     pub stationarity_tolerance: f64,
+    /// Add every violated row that is independent of the working set in one iteration (with
+    /// zero multipliers), not only the most violated one. Off by default: on the z-step shape it
+    /// tripled the active-set changes of a cold start (most of the rows added get dropped again)
+    /// and was ~1.6× slower (`examples/qp_cpu_time.rs` compares both).
+    pub add_all_violated: bool,
     /// Limit on active-set changes per solve; `None`: `10 (n + m) + 50`.
     pub max_iterations: Option<usize>,
     /// Limit on proximal iterations per solve (singular `P` only).
@@ -72,6 +77,7 @@ impl Default for DenseSettings {
             singular_tolerance: 1e-9,
             proximal_weight: 1e-3,
             stationarity_tolerance: 1e-9,
+            add_all_violated: false,
             max_iterations: None,
             max_proximal_iterations: 2000,
         }
@@ -174,6 +180,8 @@ pub struct DenseActiveSet {
     /// v = −Σ σ_k λ_k m_k and M v (so Ax = mv + axu).
     v: Vec<f64>,
     mv: Vec<f64>,
+    /// Violated rows of the current point (row, side).
+    viol: Vec<(usize, f64)>,
     /// Scratch (n).
     t1: Vec<f64>,
     t2: Vec<f64>,
@@ -257,6 +265,7 @@ impl DenseActiveSet {
             state: Vec::new(),
             v: Vec::new(),
             mv: Vec::new(),
+            viol: Vec::new(),
             t1: Vec::new(),
             t2: Vec::new(),
             iterations: 0,
@@ -674,6 +683,7 @@ impl DenseActiveSet {
                     axpy(vj, &self.mcols[j * m..(j + 1) * m], &mut self.mv[..m]);
                 }
             }
+            let mut nviol = 0;
             for i in 0..m {
                 if self.state[i] != 0 {
                     continue;
@@ -682,6 +692,8 @@ impl DenseActiveSet {
                 let (l, u) = (prob.l[i], prob.u[i]);
                 let over = ax - u;
                 if over > tol * (1.0 + u.abs()) {
+                    self.viol[nviol] = (i, 1.0);
+                    nviol += 1;
                     let score = over * self.minv[i];
                     if score > worst || pick == usize::MAX {
                         worst = score;
@@ -691,6 +703,8 @@ impl DenseActiveSet {
                 }
                 let under = l - ax;
                 if under > tol * (1.0 + l.abs()) {
+                    self.viol[nviol] = (i, -1.0);
+                    nviol += 1;
                     let score = under * self.minv[i];
                     if score > worst || pick == usize::MAX {
                         worst = score;
@@ -725,6 +739,20 @@ impl DenseActiveSet {
                 };
             }
             self.iterations += 1;
+            if self.settings.add_all_violated && self.state[pick] != 0 {
+                // Also add the other violated rows that are independent of W (λ = 0 keeps
+                // the multipliers dual feasible), saving one λ*/Mv evaluation per row.
+                for k in 0..nviol {
+                    let (row, sign) = self.viol[k];
+                    if self.state[row] != 0 || self.mnorm2[row] == 0.0 {
+                        continue;
+                    }
+                    let eq = prob.l[row] == prob.u[row];
+                    if self.try_append(row, sign, eq, 0.0).is_ok() {
+                        self.iterations += 1;
+                    }
+                }
+            }
         };
         self.prob = Some(prob);
         result
@@ -1008,6 +1036,7 @@ impl QpBackend for DenseActiveSet {
         self.state = vec![0; m];
         self.v = vec![0.0; n];
         self.mv = vec![0.0; m];
+        self.viol = vec![(0, 0.0); 2 * m];
         self.t1 = vec![0.0; wmax.max(n)];
         self.t2 = vec![0.0; wmax.max(n)];
         self.max_iterations = self.settings.max_iterations.unwrap_or(10 * (n + m) + 50);

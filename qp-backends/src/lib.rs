@@ -6,6 +6,8 @@
 //! The dense backend is the one for ADMM's z-step (tens of variables, re-solved with hot start);
 //! Clarabel and OSQP are references and fallbacks for larger or harder problems.
 
+#![warn(missing_docs)]
+
 use std::fmt;
 use std::str::FromStr;
 

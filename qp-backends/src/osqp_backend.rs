@@ -34,6 +34,7 @@ pub struct OsqpBackend {
     /// Zeros for cold starts (max(n, m) long).
     zeros: Vec<f64>,
     solver: Option<Problem>,
+    polish: bool,
     sol: QpSolution,
 }
 
@@ -62,8 +63,16 @@ impl OsqpBackend {
             u: Vec::new(),
             zeros: Vec::new(),
             solver: None,
+            polish: true,
             sol: QpSolution::new(0, 0),
         }
+    }
+
+    /// Switches OSQP's solution polishing (on by default). Off is faster but leaves ADMM's
+    /// accuracy (`eps_abs`/`eps_rel`); takes effect at the next [`QpBackend::setup`].
+    pub fn with_polish(mut self, polish: bool) -> Self {
+        self.polish = polish;
+        self
     }
 
     fn osqp_settings(&self) -> Settings {
@@ -76,7 +85,7 @@ impl OsqpBackend {
                 s.max_iterations
                     .map_or(20_000, |k| k.min(u32::MAX as usize) as u32),
             )
-            .polish(true)
+            .polish(self.polish)
             .warm_start(true)
     }
 
