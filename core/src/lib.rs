@@ -9,6 +9,7 @@
 // iterator chains in the small dense kernels.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
+pub mod constraint;
 pub mod cost;
 pub mod dynamics;
 pub mod error;
@@ -21,6 +22,7 @@ pub mod solver;
 pub mod stage;
 pub mod trajectory;
 
+pub use constraint::{BoxSet, ConstraintSet, PolytopeSet};
 pub use cost::{Activation, CostSum, CostSumData, CostTerm, Residual};
 pub use dynamics::{Dynamics, SecondOrderScratch};
 pub use error::{ModelError, ProblemError, SolveError};

@@ -1,0 +1,274 @@
+//! ADMM on nonlinear problems: hard limits hold where the unconstrained optimum breaks them.
+
+use faer::Mat;
+use tompc_admm::{Admm, AdmmError, AdmmSettings, AdmmStatus, KnotConstraint};
+use tompc_core::qp::QpBackend;
+use tompc_core::qp::QpSettings;
+use tompc_core::{BoxSet, PolytopeSet, ProblemError, ShootingSettings, ShootingSolver, Trajectory};
+use tompc_ddp::{Ddp, Fddp, Ilqr};
+use tompc_problems::{cartpole_swing_up, pendulum_swing_up, CartPole, Pendulum};
+use tompc_qp_backends::{make_backend, QpBackendKind};
+
+const T: usize = 60;
+const TORQUE: f64 = 3.0;
+const SPEED: f64 = 6.0;
+
+/// |u| ≤ TORQUE at every running knot (closed form) and |θ̇| ≤ SPEED at every knot as a polytope
+/// (through the QP backend).
+fn pendulum_constraints() -> Vec<Option<KnotConstraint>> {
+    let mut c = Vec::new();
+    for t in 0..=T {
+        let nu = if t < T { 1 } else { 0 };
+        let mut gx = Mat::zeros(1 + nu, 2);
+        let mut gu = Mat::zeros(1 + nu, nu);
+        gx[(0, 1)] = 1.0;
+        if nu == 1 {
+            gu[(1, 0)] = 1.0;
+        }
+        let mut lower = vec![-SPEED];
+        let mut upper = vec![SPEED];
+        if nu == 1 {
+            lower.push(-TORQUE);
+            upper.push(TORQUE);
+        }
+        let n = lower.len();
+        c.push(Some(KnotConstraint {
+            gx,
+            gu,
+            set: Box::new(PolytopeSet {
+                lower: vec![f64::NEG_INFINITY; n],
+                upper: vec![f64::INFINITY; n],
+                rows: Mat::identity(n, n),
+                row_lower: lower,
+                row_upper: upper,
+                cost: None,
+            }),
+        }));
+    }
+    c
+}
+
+fn violation(traj: &Trajectory) -> f64 {
+    let u = traj
+        .us
+        .iter()
+        .map(|u| u[0].abs() - TORQUE)
+        .fold(0.0, f64::max);
+    let v = traj
+        .xs
+        .iter()
+        .map(|x| x[1].abs() - SPEED)
+        .fold(0.0, f64::max);
+    u.max(v)
+}
+
+fn settings() -> AdmmSettings {
+    AdmmSettings {
+        max_iterations: 400,
+        primal_tolerance: 1e-5,
+        // Hard-constraint satisfaction is asserted directly on y; the dual residual only has
+        // to show that z has settled.
+        dual_tolerance: 1e-1,
+        shooting_iterations: 20,
+        rho: 10.0,
+        adaptive_rho: false,
+        ..AdmmSettings::default()
+    }
+}
+
+fn run<S: ShootingSolver>(shooting: S, kind: QpBackendKind) -> Trajectory {
+    let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+    let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+    let mut admm = Admm::new(
+        shooting,
+        || make_backend(kind, &QpSettings::default()),
+        pendulum_constraints(),
+        settings(),
+    )
+    .expect("valid constraints");
+    let report = admm.solve(&mut problem, &mut y).expect("ADMM runs");
+    assert_eq!(report.status, AdmmStatus::Converged, "{report:?}");
+    assert!(y.is_finite());
+    y
+}
+
+#[test]
+fn pendulum_limits_hold_with_admm_and_break_without() {
+    let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+    let mut free = Trajectory::constant(problem.x0(), &[0.0], T);
+    Fddp::default()
+        .solve(&mut problem, None, &mut free)
+        .expect("solves");
+    assert!(
+        violation(&free) > 0.1,
+        "the unconstrained swing-up should break the limits"
+    );
+    let s = ShootingSettings::default();
+    for kind in [QpBackendKind::Dense, QpBackendKind::Clarabel] {
+        let y = run(Fddp::new(s.clone()), kind);
+        assert!(
+            violation(&y) <= 1e-4,
+            "fddp/{kind:?}: violation {}",
+            violation(&y)
+        );
+        let y = run(Ddp::new(s.clone()), kind);
+        assert!(
+            violation(&y) <= 1e-4,
+            "ddp/{kind:?}: violation {}",
+            violation(&y)
+        );
+        let y = run(Ilqr::new(s.clone()), kind);
+        assert!(
+            violation(&y) <= 1e-4,
+            "ilqr/{kind:?}: violation {}",
+            violation(&y)
+        );
+    }
+}
+
+#[test]
+fn cartpole_track_and_force_limits_hold() {
+    const H: usize = 50;
+    let (track, force) = (0.5, 8.0);
+    let constraints = (0..=H)
+        .map(|t| {
+            let nu = usize::from(t < H);
+            let mut gx = Mat::zeros(1 + nu, 4);
+            let mut gu = Mat::zeros(1 + nu, nu);
+            gx[(0, 0)] = 1.0;
+            if nu == 1 {
+                gu[(1, 0)] = 1.0;
+            }
+            let (mut lower, mut upper) = (vec![-track], vec![track]);
+            if nu == 1 {
+                lower.push(-force);
+                upper.push(force);
+            }
+            Some(KnotConstraint {
+                gx,
+                gu,
+                set: Box::new(BoxSet { lower, upper }),
+            })
+        })
+        .collect();
+    let mut problem = cartpole_swing_up(CartPole::default(), H).expect("builds");
+    let mut free = Trajectory::constant(problem.x0(), &[0.0], H);
+    Fddp::default()
+        .solve(&mut problem, None, &mut free)
+        .expect("solves");
+    let viol = |t: &Trajectory| {
+        let p = t.xs.iter().map(|x| x[0].abs() - track).fold(0.0, f64::max);
+        let f = t.us.iter().map(|u| u[0].abs() - force).fold(0.0, f64::max);
+        p.max(f)
+    };
+    assert!(
+        viol(&free) > 0.05,
+        "unconstrained optimum should break the limits"
+    );
+    let mut y = free.clone();
+    let mut admm = Admm::new(
+        Fddp::default(),
+        || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+        constraints,
+        settings(),
+    )
+    .expect("valid");
+    let report = admm.solve(&mut problem, &mut y).expect("runs");
+    assert_eq!(report.status, AdmmStatus::Converged, "{report:?}");
+    assert!(viol(&y) <= 1e-4, "violation {}", viol(&y));
+}
+
+#[test]
+fn empty_sets_are_rejected_before_solving() {
+    let mut c = pendulum_constraints();
+    c[3] = Some(KnotConstraint {
+        gx: Mat::zeros(1, 2),
+        gu: Mat::zeros(1, 1),
+        set: Box::new(BoxSet {
+            lower: vec![1.0],
+            upper: vec![-1.0],
+        }),
+    });
+    let err = Admm::<Fddp, Box<dyn QpBackend>>::new(
+        Fddp::default(),
+        || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+        c,
+        settings(),
+    )
+    .err()
+    .expect("empty box rejected");
+    assert!(
+        matches!(err, AdmmError::Problem(ProblemError::InvalidSetting { .. })),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_tiny_deadline_returns_a_finite_iterate() {
+    let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+    let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+    let mut admm = Admm::new(
+        Fddp::default(),
+        || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+        pendulum_constraints(),
+        AdmmSettings {
+            deadline_ms: Some(1e-3),
+            ..settings()
+        },
+    )
+    .expect("valid");
+    let report = admm.solve(&mut problem, &mut y).expect("runs");
+    assert_eq!(report.status, AdmmStatus::Deadline);
+    assert_eq!(report.iterations, 1);
+    assert!(y.is_finite());
+}
+
+#[test]
+fn x0_outside_the_state_box_ends_unconverged_and_finite() {
+    let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+    problem.set_x0(&[0.0, 2.0 * SPEED]).expect("finite x0");
+    let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+    let mut admm = Admm::new(
+        Fddp::default(),
+        || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+        pendulum_constraints(),
+        AdmmSettings {
+            max_iterations: 30,
+            ..settings()
+        },
+    )
+    .expect("valid");
+    let report = admm.solve(&mut problem, &mut y).expect("runs");
+    assert_eq!(report.status, AdmmStatus::MaxIterations);
+    assert!(report.primal_residual > 1.0, "{report:?}");
+    assert!(y.is_finite());
+}
+
+#[test]
+fn adaptive_rho_beats_a_badly_scaled_fixed_rho() {
+    let count = |adaptive: bool| {
+        let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+        let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+        let mut admm = Admm::new(
+            Fddp::default(),
+            || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+            pendulum_constraints(),
+            AdmmSettings {
+                rho: 1e-3,
+                adaptive_rho: adaptive,
+                max_iterations: 400,
+                ..settings()
+            },
+        )
+        .expect("valid");
+        let r = admm.solve(&mut problem, &mut y).expect("runs");
+        (r.status, r.iterations)
+    };
+    let (s_fixed, fixed) = count(false);
+    let (s_adapt, adapt) = count(true);
+    assert_eq!(s_adapt, AdmmStatus::Converged);
+    assert!(
+        adapt < fixed,
+        "adaptive {adapt} ({s_adapt:?}) vs fixed {fixed} ({s_fixed:?})"
+    );
+}
