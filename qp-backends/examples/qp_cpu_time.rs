@@ -1,9 +1,8 @@
-//! CPU time per QP solve (thread CPU time from /proc/thread-self/schedstat), robust to other
-//! processes sharing the cores, for the dense backend's hot loop on the z-step shape.
+//! CPU time per QP solve (the thread's CPU clock), less disturbed than wall time by other
+//! processes sharing the cores, on the z-step shape (14 variables, 14 boxes + 8 half-spaces).
 //!
 //! Run: `cargo run --release -p tompc-qp-backends --example qp_cpu_time [--features osqp]`.
 
-use std::fs;
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -11,9 +10,27 @@ use faer::Col;
 use tompc_core::qp::{QpBackend, QpProblem, QpSettings};
 use tompc_qp_backends::{make_backend, QpBackendKind};
 
+#[repr(C)]
+struct Timespec {
+    tv_sec: i64,
+    tv_nsec: i64,
+}
+
+extern "C" {
+    fn clock_gettime(clock: i32, tp: *mut Timespec) -> i32;
+}
+
+/// Linux `CLOCK_THREAD_CPUTIME_ID`.
+const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+
 fn thread_cpu_ns() -> Option<u64> {
-    let s = fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    s.split_whitespace().next()?.parse().ok()
+    let mut ts = Timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec (64-bit Linux layout).
+    let rc = unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    (rc == 0).then(|| ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64)
 }
 
 struct Rng(u64);
