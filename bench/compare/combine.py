@@ -33,24 +33,35 @@ def main():
     if rust is None:
         print("tompc side missing: Crocoddyl figures only.")
         print()
-        print("| T | iterations | final cost | ms / iteration (mean; min) | calc+calcDiff ms (mean; min) |")
+        print("| T | iterations | final cost | ms / iteration: wall mean; wall min; CPU mean "
+              "| calc+calcDiff ms: wall mean; wall min; CPU mean |")
         print("|---|---|---|---|---|")
         for T, c in sorted(croc.items()):
             print(f"| {T} | {c['iterations']} | {c['final_cost']!r} | {c['mean_time_per_iteration_ms']:.3f}; "
-                  f"{c['min_time_per_iteration_ms']:.3f} | {c['calc_calcdiff_ms']:.3f}; {c['calc_calcdiff_min_ms']:.3f} |")
+                  f"{c['min_time_per_iteration_ms']:.3f}; {fmt(c.get('cpu_time_per_iteration_ms'), '.3f')} "
+                  f"| {c['calc_calcdiff_ms']:.3f}; {c['calc_calcdiff_min_ms']:.3f}; "
+                  f"{fmt(c.get('calc_calcdiff_cpu_ms'), '.3f')} |")
         return
+    print("Times are wall-clock means; CPU-time ratios (process CPU time, robust to other load) follow "
+          "when both sides report them.")
+    print()
     print("| T | iters croc / tompc | final cost croc | final cost tompc | rel. diff | ms/iter croc | ms/iter tompc "
-          "| ratio | calc+diff ms croc | calc+diff ms tompc | ratio |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "| ratio | CPU ratio | calc+diff ms croc | calc+diff ms tompc | ratio | CPU ratio |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for T, c in sorted(croc.items()):
         r = rust.get(T, {})
         fc, ft = c["final_cost"], r.get("final_cost")
         rel = None if ft is None else abs(ft - fc) / abs(fc)
         ti, tr = c["mean_time_per_iteration_ms"], r.get("mean_time_per_iteration_ms")
         ei, er = c["calc_calcdiff_ms"], r.get("calc_calcdiff_ms")
+        ci, cr = c.get("cpu_time_per_iteration_ms"), r.get("cpu_time_per_iteration_ms")
+        cei, cer = c.get("calc_calcdiff_cpu_ms"), r.get("calc_calcdiff_cpu_ms")
+        cpu_it = None if ci is None or cr is None else cr / ci
+        cpu_ev = None if cei is None or cer is None else cer / cei
         print(f"| {T} | {c['iterations']} / {r.get('iterations', '-')} | {fc!r} | {'-' if ft is None else repr(ft)} "
               f"| {fmt(rel, '.2e')} | {ti:.3f} | {fmt(tr, '.3f')} | {fmt(None if tr is None else tr / ti, '.2f')} "
-              f"| {ei:.3f} | {fmt(er, '.3f')} | {fmt(None if er is None else er / ei, '.2f')} |")
+              f"| {fmt(cpu_it, '.2f')} | {ei:.3f} | {fmt(er, '.3f')} | {fmt(None if er is None else er / ei, '.2f')} "
+              f"| {fmt(cpu_ev, '.2f')} |")
 
 
 if __name__ == "__main__":

@@ -36,7 +36,8 @@ The problem (the Rust side must build exactly this):
 Reported per T: iterations, converged flag, final cost, initial cost (warm start, after
 calc), mean time per FDDP iteration (total solve time / iterations over repeated solves),
 time of one problem.calc + problem.calcDiff over the horizon (model evaluation alone, at the
-warm start), and each of them separately.
+warm start), and each of them separately; wall-clock means (and minima) and process CPU-time
+means (*_cpu_*: insensitive to other processes preempting this one on a loaded machine).
 """
 import argparse
 import json
@@ -114,9 +115,9 @@ def check_integrator(model):
 def solve_once(problem, x0, u0, T):
     solver = crocoddyl.SolverFDDP(problem)
     xs, us = [x0.copy() for _ in range(T + 1)], [u0.copy() for _ in range(T)]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     converged = solver.solve(xs, us, MAXITER, False)
-    return solver, converged, time.perf_counter() - t0
+    return solver, converged, time.perf_counter() - t0, time.process_time() - c0
 
 
 def run_horizon(model, T, min_seconds):
@@ -129,46 +130,51 @@ def run_horizon(model, T, min_seconds):
     xs, us = [x0.copy() for _ in range(T + 1)], [u0.copy() for _ in range(T)]
     initial_cost = problem.calc(xs, us)
 
-    solver, converged, _ = solve_once(problem, x0, u0, T)  # also warms up
+    solver, converged, _, _ = solve_once(problem, x0, u0, T)  # also warms up
     iters, final_cost, stop = int(solver.iter), float(solver.cost), float(solver.stop)
     xT = solver.xs[-1]
     d = model.createData()
     pin.framesForwardKinematics(model, d, xT[:7])
     hand_T = d.oMf[model.getFrameId(HAND)]
 
-    per_iter, total, reps = [], 0.0, 0
+    per_iter, per_iter_cpu, total, reps = [], [], 0.0, 0
     while total < min_seconds or reps < 5:
-        s, _, dt = solve_once(problem, x0, u0, T)
+        s, _, dt, dc = solve_once(problem, x0, u0, T)
         assert int(s.iter) == iters and abs(s.cost - final_cost) <= 1e-12 * abs(final_cost)
         per_iter.append(dt / max(iters, 1))
+        per_iter_cpu.append(dc / max(iters, 1))
         total += dt
         reps += 1
 
-    def mean_time(fn, min_s=0.5):
+    def mean_time(fn, min_s=0.5, batch=10):
+        """(wall mean, wall min, CPU mean) seconds per call, over batches of `batch` calls."""
         fn()
-        n, t = 0, 0.0
-        samples = []
-        while t < min_s or n < 20:
-            t0 = time.perf_counter()
-            fn()
-            dt = time.perf_counter() - t0
-            samples.append(dt)
-            t += dt
-            n += 1
-        return statistics.mean(samples), min(samples)
+        t, wall, cpu = 0.0, [], []
+        while t < min_s or len(wall) < 10:
+            t0, c0 = time.perf_counter(), time.process_time()
+            for _ in range(batch):
+                fn()
+            dt, dc = (time.perf_counter() - t0) / batch, (time.process_time() - c0) / batch
+            wall.append(dt)
+            cpu.append(dc)
+            t += dt * batch
+        return statistics.mean(wall), min(wall), statistics.mean(cpu)
 
-    calc_mean, calc_min = mean_time(lambda: problem.calc(xs, us))
-    diff_mean, diff_min = mean_time(lambda: problem.calcDiff(xs, us))
-    both_mean, both_min = mean_time(lambda: (problem.calc(xs, us), problem.calcDiff(xs, us)))
+    calc_mean, _, calc_cpu = mean_time(lambda: problem.calc(xs, us))
+    diff_mean, _, diff_cpu = mean_time(lambda: problem.calcDiff(xs, us))
+    both_mean, both_min, both_cpu = mean_time(lambda: (problem.calc(xs, us), problem.calcDiff(xs, us)))
     return {
         "T": T, "iterations": iters, "converged": bool(converged), "stop": stop,
         "final_cost": final_cost, "initial_cost": float(initial_cost),
         "final_hand_translation": hand_T.translation.tolist(),
         "mean_time_per_iteration_ms": 1e3 * statistics.mean(per_iter),
         "min_time_per_iteration_ms": 1e3 * min(per_iter),
+        "cpu_time_per_iteration_ms": 1e3 * statistics.mean(per_iter_cpu),
         "solve_repeats": reps,
         "calc_calcdiff_ms": 1e3 * both_mean, "calc_calcdiff_min_ms": 1e3 * both_min,
+        "calc_calcdiff_cpu_ms": 1e3 * both_cpu,
         "calc_ms": 1e3 * calc_mean, "calcdiff_ms": 1e3 * diff_mean,
+        "calc_cpu_ms": 1e3 * calc_cpu, "calcdiff_cpu_ms": 1e3 * diff_cpu,
         "nthreads": int(getattr(problem, "nthreads", 1)),
     }
 

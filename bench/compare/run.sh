@@ -47,7 +47,8 @@ echo "== Crocoddyl side (crocoddyl_side.py), T in $HORIZONS" >&2
 #       --urdf FILE --horizons 10,30,50,100 --json OUT
 # building the problem documented at the top of crocoddyl_side.py and writing
 #   {"side": "tompc", "results": [{"T", "iterations", "final_cost",
-#     "mean_time_per_iteration_ms", "calc_calcdiff_ms", ...}, ...]}
+#     "mean_time_per_iteration_ms", "calc_calcdiff_ms",
+#     optional: "cpu_time_per_iteration_ms", "calc_calcdiff_cpu_ms" (process CPU time)}, ...]}
 # (same keys as the Crocoddyl side; missing keys are shown as "-").
 RUST_JSON="$WORK/tompc.json"
 if [[ -f "$REPO/examples/examples/compare.rs" ]]; then

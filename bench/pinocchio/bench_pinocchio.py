@@ -10,7 +10,7 @@ temporary file) with the two finger joints locked at 0 by buildReducedModel (7 D
 have the same dynamics (see multibody/tests/fixtures/gen_pinocchio.py); the second line of
 figures is there so the comparison in bench/compare uses the very same Pinocchio model.
 
-Timing: for each algorithm, R repeats of N back-to-back calls at one fixed random state
+Timing (process CPU time by default, --clock wall for wall clock): for each algorithm, R repeats of N back-to-back calls at one fixed random state
 (q within limits); the figure is the mean ns per call of the fastest repeat, also the
 median repeat. Binding overhead is measured two ways:
   * "empty model": the same Python call with the same argument kinds on a Model with no
@@ -33,6 +33,7 @@ import pinocchio as pin
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 OUR_PANDA = os.path.join(REPO, "problems", "assets", "panda.urdf")
+CLOCK = time.process_time_ns
 
 
 def erd_panda_locked():
@@ -48,13 +49,17 @@ def erd_panda_locked():
     return pin.buildReducedModel(full, lock, pin.neutral(full))
 
 
-def time_calls(fn, n, repeats):
+def time_calls(fn, n, repeats, clock=None):
+    """ns per call: (best, median) over the repeats. clock = time.perf_counter_ns (wall)
+    or time.process_time_ns (CPU time of the process: insensitive to other processes
+    preempting us on a loaded machine, which is how the figures in BENCHMARKS.md are taken)."""
+    clock = clock or CLOCK
     per = []
     for _ in range(repeats):
-        t0 = time.perf_counter_ns()
+        t0 = clock()
         for _ in range(n):
             fn()
-        per.append((time.perf_counter_ns() - t0) / n)
+        per.append((clock() - t0) / n)
     return min(per), statistics.median(per)
 
 
@@ -121,18 +126,22 @@ def main():
     ap.add_argument("--calls", type=int, default=5000)
     ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
+                    help="cpu = process CPU time (default), wall = perf_counter")
     args = ap.parse_args()
+    global CLOCK
+    CLOCK = time.process_time_ns if args.clock == "cpu" else time.perf_counter_ns
     rng = np.random.default_rng(7)
     ours = pin.buildModelFromUrdf(OUR_PANDA)
     erd_m = erd_panda_locked()
     out = {"date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": machine(),
-           "calls": args.calls, "repeats": args.repeats,
+           "calls": args.calls, "repeats": args.repeats, "clock": args.clock,
            "overhead_ns": overheads(ours, args.calls, args.repeats),
            "ours": bench_model("ours", ours, args.calls, args.repeats, rng),
            "erd_locked": bench_model("erd", erd_m, args.calls, args.repeats, rng)}
     m = out["machine"]
     print(f"# {out['date_utc']}, {m['cpu']}, nproc {m['nproc']}, Python {m['python']}, "
-          f"pinocchio {m['pinocchio']}, {args.calls} calls x {args.repeats} repeats, "
+          f"pinocchio {m['pinocchio']}, {args.calls} calls x {args.repeats} repeats, {args.clock} clock, "
           f"load average at start {m['loadavg_at_start'][0]:.2f}, at end {os.getloadavg()[0]:.2f}")
     print("| algorithm | ours: ns/call (best / median) | ERD locked: ns/call (best / median) | empty-model call ns | net ≈ C++ ns (ours / ERD) |")
     print("|---|---|---|---|---|")
