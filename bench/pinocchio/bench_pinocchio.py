@@ -10,9 +10,11 @@ temporary file) with the two finger joints locked at 0 by buildReducedModel (7 D
 have the same dynamics (see multibody/tests/fixtures/gen_pinocchio.py); the second line of
 figures is there so the comparison in bench/compare uses the very same Pinocchio model.
 
-Timing (process CPU time by default, --clock wall for wall clock): for each algorithm, R repeats of N back-to-back calls at one fixed random state
-(q within limits); the figure is the mean ns per call of the fastest repeat, also the
-median repeat. Binding overhead is measured two ways:
+Timing (process CPU time by default, --clock wall for wall clock): R rounds (--repeats); in
+each round every algorithm on every model is timed over one batch of N (--calls) back-to-back
+calls at one fixed random state (q within limits). Figure = mean ns per call of the fastest
+batch (and of the median batch). Round-robin, so load bursts from other processes on the
+shared machine hit all entries alike. Binding overhead is measured two ways:
   * "empty model": the same Python call with the same argument kinds on a Model with no
     joints (nq = 0), so the C++ side does almost nothing; what remains is the cost of the
     Python call, eigenpy argument conversion and result allocation.
@@ -79,24 +81,46 @@ def cases(model, data, q, v, a, tau, fid):
     }
 
 
-def bench_model(label, model, n, repeats, rng):
+def setup_cases(model, rng):
     data = model.createData()
     q = rng.uniform(model.lowerPositionLimit, model.upperPositionLimit)
     v, a, tau = (rng.uniform(-1, 1, model.nv) for _ in range(3))
-    fid = model.getFrameId("panda_hand")
-    # empty model: universe only, plus one frame so computeFrameJacobian has a valid id
+    return cases(model, data, q, v, a, tau, model.getFrameId("panda_hand"))
+
+
+def empty_cases():
+    # a Model with the universe only (nq = 0), plus one frame so computeFrameJacobian has a valid id
     em = pin.Model()
     em.addFrame(pin.Frame("f", 0, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-    ed = em.createData()
     z = np.zeros(0)
-    empty = cases(em, ed, z, z, z, z, em.getFrameId("f"))
-    res = {}
-    for name, fn in cases(model, data, q, v, a, tau, fid).items():
-        for _ in range(1000):
-            fn()
-        best, med = time_calls(fn, n, repeats)
-        ebest, emed = time_calls(empty[name], n, repeats)
-        res[name] = {"ns_best": best, "ns_median": med, "empty_model_ns": ebest, "net_ns": best - ebest}
+    return cases(em, em.createData(), z, z, z, z, em.getFrameId("f"))
+
+
+def bench_all(groups, n, repeats):
+    """Round-robin: each round times one batch of n calls of every (group, algorithm), so that
+    a burst of load from other processes hits all entries alike; per entry the best and the
+    median batch over the rounds are kept."""
+    for g in groups.values():
+        for fn in g.values():
+            for _ in range(200):
+                fn()
+    per = {(gk, ak): [] for gk, g in groups.items() for ak in g}
+    for _ in range(repeats):
+        for (gk, ak), lst in per.items():
+            fn = groups[gk][ak]
+            t0 = CLOCK()
+            for _ in range(n):
+                fn()
+            lst.append((CLOCK() - t0) / n)
+    res = {gk: {} for gk in groups}
+    for (gk, ak), lst in per.items():
+        res[gk][ak] = {"ns_best": min(lst), "ns_median": statistics.median(lst)}
+    for gk in groups:
+        if gk == "empty":
+            continue
+        for ak, r in res[gk].items():
+            r["empty_model_ns"] = res["empty"][ak]["ns_best"]
+            r["net_ns"] = r["ns_best"] - r["empty_model_ns"]
     return res
 
 
@@ -123,8 +147,8 @@ def machine():
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--calls", type=int, default=5000)
-    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--calls", type=int, default=500)
+    ap.add_argument("--repeats", type=int, default=100)
     ap.add_argument("--json", default=None)
     ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
                     help="cpu = process CPU time (default), wall = perf_counter")
@@ -136,9 +160,9 @@ def main():
     erd_m = erd_panda_locked()
     out = {"date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": machine(),
            "calls": args.calls, "repeats": args.repeats, "clock": args.clock,
-           "overhead_ns": overheads(ours, args.calls, args.repeats),
-           "ours": bench_model("ours", ours, args.calls, args.repeats, rng),
-           "erd_locked": bench_model("erd", erd_m, args.calls, args.repeats, rng)}
+           "overhead_ns": overheads(ours, args.calls, 10)}
+    out.update(bench_all({"ours": setup_cases(ours, rng), "erd_locked": setup_cases(erd_m, rng),
+                          "empty": empty_cases()}, args.calls, args.repeats))
     m = out["machine"]
     print(f"# {out['date_utc']}, {m['cpu']}, nproc {m['nproc']}, Python {m['python']}, "
           f"pinocchio {m['pinocchio']}, {args.calls} calls x {args.repeats} repeats, {args.clock} clock, "
