@@ -75,6 +75,9 @@ def cases(model, data, q, v, a, tau, fid):
         "forwardKinematics+computeFrameJacobian(panda_hand, LWA)": lambda: (
             pin.forwardKinematics(model, data, q),
             pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)),
+        "forwardKinematics+computeFrameJacobian(panda_hand, LOCAL)": lambda: (
+            pin.forwardKinematics(model, data, q),
+            pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)),
         "computeRNEADerivatives": lambda: pin.computeRNEADerivatives(model, data, q, v, a),
         "computeABADerivatives": lambda: pin.computeABADerivatives(model, data, q, v, tau),
         "computeMinverse": lambda: pin.computeMinverse(model, data, q),
