@@ -221,7 +221,8 @@ pub fn log3(r: &Matrix3<f64>) -> Vector3<f64> {
         r[(0, 2)] - r[(2, 0)],
         r[(1, 0)] - r[(0, 1)],
     );
-    let th = cos.acos();
+    // atan2 of (sin θ, cos θ) is well conditioned for every θ (acos is not near 0 and π)
+    let th = (0.5 * axis_raw.norm()).atan2(cos);
     if th < 1e-5 {
         // sin θ ≈ θ: ω ≈ vee(R - Rᵀ)/2 · (1 + θ²/6)
         axis_raw * (0.5 * (1.0 + th * th / 6.0))
@@ -258,8 +259,9 @@ pub fn jlog3(w: &Vector3<f64>) -> Matrix3<f64> {
     let c = if th < 1e-2 {
         1.0 / 12.0 + th2 / 720.0 + th2 * th2 / 30240.0
     } else {
-        let (s, co) = th.sin_cos();
-        1.0 / th2 - (1.0 + co) / (2.0 * th * s)
+        // (1 + cos θ)/sin θ = cot(θ/2): finite up to θ = π
+        let (s, co) = (0.5 * th).sin_cos();
+        1.0 / th2 - co / (2.0 * th * s)
     };
     Matrix3::identity() + k * 0.5 + (k * k) * c
 }
@@ -274,8 +276,9 @@ pub fn log6(m: &Se3) -> Vec6 {
     let c = if th < 1e-2 {
         1.0 / 12.0 + th2 / 720.0 + th2 * th2 / 30240.0
     } else {
-        let (s, co) = th.sin_cos();
-        1.0 / th2 - (1.0 + co) / (2.0 * th * s)
+        // (1 + cos θ)/sin θ = cot(θ/2): finite up to θ = π
+        let (s, co) = (0.5 * th).sin_cos();
+        1.0 / th2 - co / (2.0 * th * s)
     };
     let vinv = Matrix3::identity() - k * 0.5 + (k * k) * c;
     vec6(&(vinv * m.t), &w)
@@ -443,8 +446,12 @@ impl OriginInertia {
     pub fn from_placed(i: &Inertia, x: &Se3) -> Self {
         let c = x.act_point(&i.com);
         let h = c * i.mass;
-        let sc = skew(&c);
-        let io = x.r * i.inertia * x.r.transpose() - sc * sc * i.mass;
+        // −m [c]² = m (|c|² I − c cᵀ)
+        let mut io = x.r * i.inertia * x.r.transpose() - h * c.transpose();
+        let d = h.dot(&c);
+        io[(0, 0)] += d;
+        io[(1, 1)] += d;
+        io[(2, 2)] += d;
         Self { m: i.mass, h, io }
     }
 
@@ -510,6 +517,45 @@ mod tests {
             let m = Se3::exp6(&xi);
             let back = log6(&m);
             assert!((back - xi).norm() < 1e-10, "{k}: {back} vs {xi}");
+        }
+    }
+
+    #[test]
+    fn log3_near_pi_and_zero() {
+        for axis in [
+            Vector3::new(1.0, 2.0, -0.5),
+            Vector3::new(-0.3, 0.1, 0.9),
+            Vector3::x(),
+        ] {
+            let a = axis.normalize();
+            for th in [
+                0.0,
+                1e-9,
+                1e-5,
+                1.0,
+                std::f64::consts::PI - 1e-3,
+                std::f64::consts::PI - 1e-7,
+                std::f64::consts::PI,
+            ] {
+                let r = axis_rotation(&a, th);
+                let w = log3(&r);
+                let err = if w.norm() < 1e-12 {
+                    (r - Matrix3::identity()).norm()
+                } else {
+                    (axis_rotation_sc(&w.normalize(), w.norm().sin(), w.norm().cos()) - r).norm()
+                };
+                assert!(
+                    err < 1e-9,
+                    "th {th}: err {err}, dth {}, dir {}",
+                    w.norm() - th,
+                    (w.normalize() - a).norm()
+                );
+                assert!((w.norm() - th).abs() < 1e-9, "th {th}: |w| = {}", w.norm());
+                assert!(jlog3(&w).iter().all(|x| x.is_finite()), "jlog3 at th {th}");
+                assert!(jlog6(&vec6(&Vector3::new(0.1, 0.2, 0.3), &w))
+                    .iter()
+                    .all(|x| x.is_finite()));
+            }
         }
     }
 
