@@ -46,10 +46,15 @@ fn se3(v: &Value) -> Se3 {
     Se3::new(m3(&v["rotation"]), v3(&v["translation"]))
 }
 
+static WORST: std::sync::Mutex<f64> = std::sync::Mutex::new(0.0);
+
 fn assert_close(what: &str, ours: &DMatrix<f64>, theirs: &DMatrix<f64>) {
     assert_eq!(ours.shape(), theirs.shape(), "{what}: shape");
     let scale = theirs.abs().max().max(1.0);
     let err = (ours - theirs).abs().max();
+    if let Ok(mut w) = WORST.lock() {
+        *w = w.max(err / scale);
+    }
     assert!(
         err <= TOL * scale,
         "{what}: max error {err:.3e} (scale {scale:.3e})\nours {ours}\npinocchio {theirs}"
@@ -221,6 +226,7 @@ fn panda_urdf_matches_pinocchio() {
         );
     }
     compare_samples(&model, &fx);
+    println!("panda: worst scaled error so far {:.2e}", WORST.lock().map(|w| *w).unwrap_or(f64::NAN));
 }
 
 #[test]
@@ -228,4 +234,5 @@ fn ur5_from_builder_matches_pinocchio() {
     let fx = fixture("pinocchio_ur5.json");
     let model = model_from_fixture(&fx);
     compare_samples(&model, &fx);
+    println!("ur5: worst scaled error so far {:.2e}", WORST.lock().map(|w| *w).unwrap_or(f64::NAN));
 }
