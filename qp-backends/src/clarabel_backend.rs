@@ -333,6 +333,30 @@ impl QpBackend for ClarabelBackend {
                 };
             }
         }
+        if self.sol.status == QpStatus::NumericalError {
+            // Clarabel stops with "insufficient progress" when asked for more accuracy than the
+            // data allow; its last iterate is often a good answer. Check it independently on
+            // the original data and report it as reduced accuracy if its KKT residuals are small.
+            if let Some(p) = &self.prob {
+                let kkt = p.kkt_residuals(self.sol.x.as_ref(), self.sol.y.as_ref());
+                let scale = 1.0 + (0..n).fold(0.0f64, |a, j| a.max(p.q[j].abs()));
+                let tol = self.settings.eps_abs.sqrt().max(1e-6) * scale;
+                if kkt.primal <= tol && kkt.dual <= tol && kkt.complementarity <= tol {
+                    self.sol.status = QpStatus::SolvedInaccurate;
+                }
+            }
+        }
+        if self.sol.status.is_solved() {
+            // Clarabel's stopping test is relative to the iterate's norms: on some infeasible
+            // problems with nearly flat directions it diverges (|x| ~ 1e5, objective ~ 1e10)
+            // and stops with "solved". Never pass on such an answer: check feasibility
+            // independently on the original data.
+            if let Some(p) = &self.prob {
+                if !crate::primal_feasible(p, &self.sol, self.settings.eps_abs) {
+                    self.sol.status = QpStatus::NumericalError;
+                }
+            }
+        }
         self.sol.objective = match (&self.prob, self.sol.status.is_solved()) {
             (Some(p), true) => p.objective(self.sol.x.as_ref()),
             _ => f64::NAN,

@@ -128,6 +128,9 @@ enum Inner {
     Infeasible,
     MaxIterations,
     Numerical,
+    /// A violated row is dependent on W with no multiplier to trade, yet violated by less than
+    /// √tol: accepted, flagged as reduced accuracy.
+    Inaccurate,
 }
 
 /// The dense dual active-set backend (`"dense"`). See the module docs for the method.
@@ -556,8 +559,10 @@ impl DenseActiveSet {
         }
     }
 
-    /// Drops working-set entries whose side no longer exists, refreshes equality flags and
-    /// (re)adds equality rows. Rebuilds the LDLᵀ when `rebuild`.
+    /// Drops working-set entries whose side no longer exists and refreshes equality flags.
+    /// Rebuilds the LDLᵀ when `rebuild`. Equality rows are not forced in: like inequalities they
+    /// enter when violated, most violated first, which keeps nearly dependent equality sets
+    /// (redundant rows through the same point) out of the factorisation.
     fn prepare_working_set(&mut self, rebuild: bool) {
         let Some(prob) = self.prob.take() else {
             return;
@@ -596,11 +601,6 @@ impl DenseActiveSet {
                 if self.try_append(row, sign, eq, lam).is_err() {
                     self.state[row] = 0;
                 }
-            }
-        }
-        for i in 0..self.m {
-            if prob.l[i] == prob.u[i] && self.state[i] == 0 && self.mnorm2[i] > 0.0 {
-                let _ = self.try_append(i, 1.0, true, 0.0);
             }
         }
         self.prob = Some(prob);
@@ -723,14 +723,14 @@ impl DenseActiveSet {
             let eq = prob.l[pick] == prob.u[pick];
             if !self.add(pick, pick_sign, eq) {
                 // Dependence certificate: infeasible unless the violation is within a loose
-                // tolerance (then accept the point as solved). The Farkas certificate
+                // tolerance (then accept the point, flagged inaccurate). The Farkas certificate
                 // z = σ_j e_j + Σ_k p_k σ_k e_{r_k} (Aᵀz = 0) is verified on the original data.
                 let b = Self::bound(&prob, pick, pick_sign);
                 let ax = self.mv[pick] + self.axu[pick];
                 let viol = (ax - b).abs();
                 let loose = tol.sqrt() * (1.0 + b.abs());
                 if viol <= loose {
-                    break Inner::Solved;
+                    break Inner::Inaccurate;
                 }
                 break if self.verify_farkas(&prob, pick, pick_sign) {
                     Inner::Infeasible
@@ -760,7 +760,7 @@ impl DenseActiveSet {
 
     /// Checks the infeasibility certificate of a failed add of (pick, sign), whose null
     /// direction over W is in `t2`: `‖Aᵀz‖∞` small relative to `‖z‖·‖A‖` and the bound sum
-    /// `Σ z_i b_i` clearly negative.
+    /// `Σ z_i b_i` clearly negative relative to its terms.
     fn verify_farkas(&mut self, prob: &QpProblem, pick: usize, sign: f64) -> bool {
         let n = self.n;
         let mut amax = 0.0f64;
@@ -786,7 +786,10 @@ impl DenseActiveSet {
             bscale = bscale.max((z * b).abs());
         }
         let residual = inf_norm(&self.t1[..n]);
-        residual <= 1e-7 * zmax * amax.max(1.0) && bsum < -1e-7 * (1.0 + bscale)
+        // Relative tests: an ill-conditioned working set gives large multipliers (|z| ~ 1e5 was
+        // seen) with a small relative residual; a spurious certificate of a feasible problem
+        // would have a bound sum near zero relative to its terms.
+        residual <= 1e-5 * zmax * amax.max(1.0) && bsum < -1e-3 * (1.0 + bscale)
     }
 
     /// x = xu + L⁻ᵀ v into `t1`.
@@ -847,6 +850,7 @@ impl DenseActiveSet {
                 Inner::Infeasible => QpStatus::PrimalInfeasible,
                 Inner::MaxIterations => QpStatus::MaxIterations,
                 Inner::Numerical => QpStatus::NumericalError,
+                Inner::Inaccurate => QpStatus::SolvedInaccurate,
             };
             if status != QpStatus::NumericalError {
                 self.refresh_v();
@@ -900,6 +904,10 @@ impl DenseActiveSet {
                 }
                 Inner::Numerical => {
                     status = QpStatus::NumericalError;
+                    break;
+                }
+                Inner::Inaccurate => {
+                    status = QpStatus::SolvedInaccurate;
                     break;
                 }
             }

@@ -12,7 +12,7 @@ use std::fmt;
 use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
-use tompc_core::qp::{QpBackend, QpError, QpSettings};
+use tompc_core::qp::{QpBackend, QpError, QpProblem, QpSettings, QpSolution};
 
 pub mod clarabel_backend;
 pub mod dense;
@@ -119,4 +119,24 @@ fn make_osqp(_settings: &QpSettings) -> Result<Box<dyn QpBackend>, QpError> {
                  (build with `--features osqp`; it compiles OSQP's C sources and needs cmake)"
             .to_string(),
     })
+}
+
+/// Independent feasibility check of a third-party "solved" answer: the largest bound violation of
+/// `Ax` must be below `max(1e-6, 1e3 eps_abs) (1 + max finite |bound|)`.
+pub(crate) fn primal_feasible(prob: &QpProblem, sol: &QpSolution, eps_abs: f64) -> bool {
+    let kkt = prob.kkt_residuals(sol.x.as_ref(), sol.y.as_ref());
+    let bmax = (0..prob.m()).fold(0.0f64, |a, i| {
+        let l = if prob.l[i].is_finite() {
+            prob.l[i].abs()
+        } else {
+            0.0
+        };
+        let u = if prob.u[i].is_finite() {
+            prob.u[i].abs()
+        } else {
+            0.0
+        };
+        a.max(l).max(u)
+    });
+    kkt.primal <= (1e3 * eps_abs).max(1e-6) * (1.0 + bmax)
 }

@@ -77,10 +77,15 @@ impl OsqpBackend {
 
     fn osqp_settings(&self) -> Settings {
         let s = &self.settings;
+        // OSQP's infeasibility tolerances default to 1e-4, loose enough to call a bounded
+        // problem with nearly flat directions dual infeasible; tie them to the accuracy asked.
+        let eps_inf = (s.eps_abs * 1e3).clamp(1e-6, 1e-4);
         Settings::default()
             .verbose(s.verbose)
             .eps_abs(s.eps_abs)
             .eps_rel(s.eps_rel)
+            .eps_prim_inf(eps_inf)
+            .eps_dual_inf(eps_inf)
             .max_iter(
                 s.max_iterations
                     .map_or(20_000, |k| k.min(u32::MAX as usize) as u32),
@@ -314,7 +319,12 @@ impl QpBackend for OsqpBackend {
                     ActiveBound::Inactive
                 };
             }
-            self.sol.objective = if status.is_solved() {
+            // As for Clarabel: never pass on a "solved" answer that is not feasible.
+            if status.is_solved() && !crate::primal_feasible(prob, &self.sol, self.settings.eps_abs)
+            {
+                self.sol.status = QpStatus::NumericalError;
+            }
+            self.sol.objective = if self.sol.status.is_solved() {
                 prob.objective(self.sol.x.as_ref())
             } else {
                 f64::NAN
