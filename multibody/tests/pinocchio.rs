@@ -226,7 +226,10 @@ fn panda_urdf_matches_pinocchio() {
         );
     }
     compare_samples(&model, &fx);
-    println!("panda: worst scaled error so far {:.2e}", WORST.lock().map(|w| *w).unwrap_or(f64::NAN));
+    println!(
+        "panda: worst scaled error so far {:.2e}",
+        WORST.lock().map(|w| *w).unwrap_or(f64::NAN)
+    );
 }
 
 #[test]
@@ -234,5 +237,8 @@ fn ur5_from_builder_matches_pinocchio() {
     let fx = fixture("pinocchio_ur5.json");
     let model = model_from_fixture(&fx);
     compare_samples(&model, &fx);
-    println!("ur5: worst scaled error so far {:.2e}", WORST.lock().map(|w| *w).unwrap_or(f64::NAN));
+    println!(
+        "ur5: worst scaled error so far {:.2e}",
+        WORST.lock().map(|w| *w).unwrap_or(f64::NAN)
+    );
 }
