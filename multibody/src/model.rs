@@ -259,6 +259,38 @@ impl Model {
         })
     }
 
+    /// Adds a frame rigidly attached to an existing frame (e.g. a contact or tool frame at an
+    /// offset from a link), placed at `placement` relative to `parent_frame`. Returns its
+    /// index. Create the [`Data`](crate::Data) after adding frames.
+    pub fn add_frame(
+        &mut self,
+        name: &str,
+        parent_frame: usize,
+        placement: Se3,
+    ) -> Result<usize, ModelError> {
+        let parent = self
+            .frames
+            .get(parent_frame)
+            .ok_or_else(|| ModelError::UnknownName {
+                kind: "frame",
+                name: format!("#{parent_frame}"),
+            })?;
+        if self.frames.iter().any(|f| f.name == name) {
+            return Err(ModelError::DuplicateName {
+                kind: "frame",
+                name: name.to_string(),
+            });
+        }
+        let frame = Frame {
+            name: name.to_string(),
+            parent: parent.parent,
+            placement: parent.placement.compose(&placement),
+            kind: FrameKind::FixedJoint,
+        };
+        self.frames.push(frame);
+        Ok(self.frames.len() - 1)
+    }
+
     /// `true` if joint `anc` is `j` or one of its ancestors.
     #[inline]
     pub fn is_ancestor(&self, anc: usize, j: usize) -> bool {

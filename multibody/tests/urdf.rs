@@ -231,6 +231,28 @@ fn bad_inertias_name_the_link_or_joint() {
 }
 
 #[test]
+fn frames_can_be_added_to_a_loaded_model() {
+    let mut m = common::panda();
+    let hand = m.frame_id("panda_hand").unwrap();
+    let tip = m
+        .add_frame(
+            "contact",
+            hand,
+            Se3::from_xyz_rpy([0.0, 0.0, 0.1034], [0.0; 3]),
+        )
+        .unwrap();
+    assert!(matches!(
+        m.add_frame("contact", hand, Se3::identity()),
+        Err(ModelError::DuplicateName { .. })
+    ));
+    let mut d = m.create_data();
+    forward_kinematics(&m, &mut d, &[0.1, -0.5, 0.2, -2.0, 0.3, 1.5, 0.7]).unwrap();
+    let a = frame_placement(&m, &d, tip).unwrap();
+    let b = frame_placement(&m, &d, m.frame_id("panda_tcp").unwrap()).unwrap();
+    assert!((a.t - b.t).norm() < 1e-12 && (a.r - b.r).norm() < 1e-12);
+}
+
+#[test]
 fn builder_locks_joints() {
     let xml = robot(&format!(
         "<link name=\"base\"/>{}{}{}{}",
