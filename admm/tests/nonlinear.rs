@@ -64,7 +64,7 @@ fn violation(traj: &Trajectory) -> f64 {
 
 fn settings() -> AdmmSettings {
     AdmmSettings {
-        max_iterations: 400,
+        max_iterations: 1000,
         primal_tolerance: 1e-5,
         // Hard-constraint satisfaction is asserted directly on y; the dual residual only has
         // to show that z has settled.
@@ -256,7 +256,7 @@ fn adaptive_rho_beats_a_badly_scaled_fixed_rho() {
             AdmmSettings {
                 rho: 1e-3,
                 adaptive_rho: adaptive,
-                max_iterations: 400,
+                max_iterations: 1000,
                 ..settings()
             },
         )

@@ -5,12 +5,16 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod cartpole;
+pub mod config;
+pub mod constrained;
 pub mod linear;
 pub mod lqr;
+pub mod panda;
 pub mod pendulum;
 pub mod swing_up;
 
 pub use cartpole::CartPole;
+pub use config::{ConfigError, SolverConfig};
 pub use linear::{double_integrator, LinearDynamics};
 pub use lqr::Lqr;
 pub use pendulum::Pendulum;

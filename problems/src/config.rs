@@ -1,0 +1,185 @@
+//! One TOML file picks the shooting solver, the QP backend and every tolerance; [`SolverConfig`]
+//! turns it into a ready [`Admm`], so swapping either half is a one-line change:
+//!
+//! ```toml
+//! [admm]
+//! shooting = "fddp"        # "ddp" | "ilqr"
+//! qp_backend = "dense"     # "clarabel" | "osqp"
+//! rho = 2.0
+//! max_iterations = 20
+//! primal_tolerance = 1e-3
+//!
+//! [shooting]               # tompc_core::ShootingSettings
+//! stop_tolerance = 1e-9
+//!
+//! [qp]                     # tompc_core::qp::QpSettings
+//! eps_abs = 1e-8
+//! ```
+
+use serde::Deserialize;
+use tompc_admm::{Admm, AdmmError, AdmmSettings, KnotConstraint};
+use tompc_core::qp::{QpBackend, QpSettings};
+use tompc_core::ShootingSettings;
+use tompc_ddp::{AnyShooting, ShootingKind};
+use tompc_qp_backends::{make_backend, QpBackendKind};
+
+/// The solver half of a config file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolverConfig {
+    /// Which shooting solver runs the y-step.
+    pub shooting: ShootingKind,
+    /// Which QP backend runs the z-step QPs.
+    pub qp_backend: QpBackendKind,
+    /// ADMM settings (`[admm]` minus the two names above).
+    pub admm: AdmmSettings,
+    /// Shooting-solver settings (`[shooting]`).
+    pub shooting_settings: ShootingSettings,
+    /// QP settings (`[qp]`).
+    pub qp: QpSettings,
+}
+
+impl Default for SolverConfig {
+    fn default() -> Self {
+        Self {
+            shooting: ShootingKind::Fddp,
+            qp_backend: QpBackendKind::Dense,
+            admm: AdmmSettings::default(),
+            shooting_settings: ShootingSettings::default(),
+            qp: QpSettings::default(),
+        }
+    }
+}
+
+/// A config file that could not be read or used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// Not valid TOML, an unknown key, or a value of the wrong type.
+    #[error("config: {0}")]
+    Parse(String),
+    /// Building the solver failed (invalid setting, unavailable backend, ...).
+    #[error(transparent)]
+    Admm(#[from] AdmmError),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Names {
+    #[serde(default = "default_shooting")]
+    shooting: ShootingKind,
+    #[serde(default)]
+    qp_backend: QpBackendKind,
+}
+
+fn default_shooting() -> ShootingKind {
+    ShootingKind::Fddp
+}
+
+fn section<T: for<'de> Deserialize<'de> + Default>(
+    table: &mut toml::Table,
+    name: &str,
+) -> Result<T, ConfigError> {
+    match table.remove(name) {
+        None => Ok(T::default()),
+        Some(v) => v
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError::Parse(format!("[{name}]: {e}"))),
+    }
+}
+
+impl SolverConfig {
+    /// Parses the `[admm]`, `[shooting]` and `[qp]` sections of a TOML text; other top-level
+    /// sections (a scenario's own) are left to their readers. Unknown keys inside these three
+    /// sections are errors.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+        let mut admm = match table.remove("admm") {
+            None => toml::Table::new(),
+            Some(toml::Value::Table(t)) => t,
+            Some(_) => return Err(ConfigError::Parse("[admm] must be a table".into())),
+        };
+        let mut names = toml::Table::new();
+        for key in ["shooting", "qp_backend"] {
+            if let Some(v) = admm.remove(key) {
+                names.insert(key.into(), v);
+            }
+        }
+        let names: Names = toml::Value::Table(names)
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError::Parse(format!("[admm]: {e}")))?;
+        let admm: AdmmSettings = toml::Value::Table(admm)
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError::Parse(format!("[admm]: {e}")))?;
+        let config = Self {
+            shooting: names.shooting,
+            qp_backend: names.qp_backend,
+            admm,
+            shooting_settings: section(&mut table, "shooting")?,
+            qp: section(&mut table, "qp")?,
+        };
+        config
+            .admm
+            .validate()
+            .map_err(|e| ConfigError::Admm(e.into()))?;
+        config
+            .shooting_settings
+            .validate()
+            .map_err(|e| ConfigError::Admm(e.into()))?;
+        config
+            .qp
+            .validate()
+            .map_err(|source| ConfigError::Admm(AdmmError::Qp { knot: 0, source }))?;
+        Ok(config)
+    }
+
+    /// The shooting solver this config names.
+    pub fn shooting_solver(&self) -> AnyShooting {
+        AnyShooting::new(self.shooting, self.shooting_settings.clone())
+    }
+
+    /// A ready ADMM for `constraints` (one entry per knot, T + 1).
+    pub fn build(
+        &self,
+        constraints: Vec<Option<KnotConstraint>>,
+    ) -> Result<Admm<AnyShooting, Box<dyn QpBackend>>, ConfigError> {
+        let kind = self.qp_backend;
+        let qp = self.qp.clone();
+        Ok(Admm::new(
+            self.shooting_solver(),
+            move || make_backend(kind, &qp),
+            constraints,
+            self.admm.clone(),
+        )?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_the_documented_layout() {
+        let c = SolverConfig::from_toml_str(
+            "[admm]\nshooting = \"ilqr\"\nqp_backend = \"clarabel\"\nrho = 3.0\n\
+             [shooting]\nmax_iterations = 7\n[qp]\neps_abs = 1e-6\n[scenario]\nname = \"x\"\n",
+        )
+        .expect("valid config");
+        assert_eq!(c.shooting, ShootingKind::Ilqr);
+        assert_eq!(c.qp_backend, QpBackendKind::Clarabel);
+        assert_eq!(c.admm.rho, 3.0);
+        assert_eq!(c.shooting_settings.max_iterations, 7);
+        assert_eq!(c.qp.eps_abs, 1e-6);
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_are_errors() {
+        let e = SolverConfig::from_toml_str("[admm]\nrho_typo = 1.0\n").expect_err("unknown key");
+        assert!(e.to_string().contains("rho_typo"), "{e}");
+        let e =
+            SolverConfig::from_toml_str("[admm]\nshooting = \"newton\"\n").expect_err("bad name");
+        assert!(e.to_string().contains("newton"), "{e}");
+        let e = SolverConfig::from_toml_str("[admm]\nrho = -1.0\n").expect_err("bad rho");
+        assert!(e.to_string().contains("rho"), "{e}");
+    }
+}

@@ -1,0 +1,1 @@
+//! The Franka Panda: dynamics over `tompc-multibody`, task residuals, and the ToMPC problem.
