@@ -49,6 +49,7 @@ fn dense_hot_start_beats_cold_start_on_a_slowly_changing_sequence() {
             .filter(|a| **a != ActiveBound::Inactive)
             .count();
     }
+    eprintln!("hot {hot_iters} vs cold {cold_iters} active-set changes over 60 solves");
     assert!(
         active_total > 60,
         "the sequence should keep constraints active"
