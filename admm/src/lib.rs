@@ -341,7 +341,26 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         }
         problem.check_trajectory(y, "ADMM warm start")?;
         self.log.clear();
-        self.shooting.settings_mut().max_iterations = self.settings.shooting_iterations;
+        // The y-step must be solved at least as accurately as the ADMM tolerance asks: its
+        // gradient near the solution is about ρ·r, so stop it well below (ρ·r_tol)².
+        let user = self.shooting.settings().clone();
+        let needed = (0.01 * self.settings.primal_tolerance * self.rho.max(1.0)).powi(2);
+        let inner = self.shooting.settings_mut();
+        inner.max_iterations = self.settings.shooting_iterations;
+        inner.stop_tolerance = user.stop_tolerance.min(needed);
+        let result = self.iterate(problem, y, start, deadline);
+        *self.shooting.settings_mut() = user;
+        result
+    }
+
+    fn iterate<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &mut Trajectory,
+        _start: Instant,
+        deadline: Option<Instant>,
+    ) -> Result<AdmmReport, AdmmError> {
+        let horizon = problem.horizon();
         if (self.penalty.knots.iter().flatten().next()).is_some_and(|p| p.rho()[0] != self.rho) {
             self.set_rho(self.rho);
         }

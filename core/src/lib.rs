@@ -28,6 +28,9 @@ pub use dynamics::{Dynamics, SecondOrderScratch};
 pub use error::{ModelError, ProblemError, SolveError};
 pub use penalty::{KnotPenalty, Penalty};
 pub use problem::{KnotData, KnotModel, Problem};
+pub use qp::{
+    ActiveBound, QpBackend, QpError, QpProblem, QpSettings, QpSolution, QpStatus, WarmStart,
+};
 pub use residuals::{AffineResidual, ControlResidual, StateResidual};
 pub use solver::{IterationLog, ShootingSettings, ShootingSolver, SolveReport, SolveStatus};
 pub use stage::{Stage, TerminalStage};

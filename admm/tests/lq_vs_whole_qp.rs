@@ -1,0 +1,294 @@
+//! Property test: on random convex LQ problems with state/control boxes and random half-spaces
+//! on the states, ADMM (every shooting solver × every QP backend) reaches the solution of the
+//! whole problem solved as one QP by Clarabel.
+
+use faer::{Col, Mat};
+use proptest::prelude::*;
+use tompc_admm::{Admm, AdmmSettings, AdmmStatus, KnotConstraint};
+use tompc_core::qp::{QpBackend, QpProblem, QpSettings};
+use tompc_core::{PolytopeSet, ShootingSettings, Trajectory};
+use tompc_ddp::{AnyShooting, ShootingKind};
+use tompc_problems::Lqr;
+use tompc_qp_backends::{make_backend, ClarabelBackend, QpBackendKind};
+
+struct Case {
+    lqr: Lqr,
+    x_bound: Vec<f64>,
+    u_bound: Vec<f64>,
+    /// Half-spaces `h_i · x ≤ b_i`, applied to x_1..x_T.
+    halfspaces: Vec<(Vec<f64>, f64)>,
+}
+
+fn case(nx: usize, nu: usize, horizon: usize, v: &[f64]) -> Case {
+    let mut it = v.iter().cycle().copied();
+    let mut next = move || it.next().unwrap_or(0.0);
+    let a = Mat::from_fn(nx, nx, |i, j| {
+        (if i == j { 0.9 } else { 0.0 }) + 0.3 * next() / (nx as f64).sqrt()
+    });
+    let b = Mat::from_fn(nx, nu, |_, _| 0.5 * next());
+    let spd = |n: usize, eps: f64, next: &mut dyn FnMut() -> f64| {
+        let m = Mat::from_fn(n, n, |_, _| next());
+        let mut s = m.transpose() * &m * eps.min(1.0);
+        for i in 0..n {
+            s[(i, i)] += eps;
+        }
+        s
+    };
+    let q = spd(nx, 0.5, &mut next);
+    let r = spd(nu, 0.05, &mut next);
+    let qf = spd(nx, 1.0, &mut next);
+    let x_bound: Vec<f64> = (0..nx).map(|_| 0.5 + 0.4 * next().abs()).collect();
+    let u_bound: Vec<f64> = (0..nu).map(|_| 0.3 + 0.5 * next().abs()).collect();
+    let halfspaces: Vec<(Vec<f64>, f64)> = (0..2)
+        .map(|_| ((0..nx).map(|_| next()).collect(), 0.2 + 0.2 * next().abs()))
+        .collect();
+    // x0 inside 90 % of the state box and the half-spaces, so the whole problem is usually
+    // feasible; cheap controls (small R) then saturate the control box.
+    let mut x0: Vec<f64> = (0..nx).map(|_| next()).collect();
+    let mut scale: f64 = 1.0;
+    for (x, b) in x0.iter().zip(&x_bound) {
+        scale = scale.min(0.9 * b / x.abs().max(1e-12));
+    }
+    for (h, b) in &halfspaces {
+        let hx: f64 = h.iter().zip(&x0).map(|(a, x)| a * x).sum();
+        if hx > 0.0 {
+            scale = scale.min(0.9 * b / hx);
+        }
+    }
+    x0.iter_mut().for_each(|x| *x *= scale);
+    Case {
+        lqr: Lqr {
+            a,
+            b,
+            q,
+            r,
+            qf,
+            x0,
+            horizon,
+        },
+        x_bound,
+        u_bound,
+        halfspaces,
+    }
+}
+
+/// One set per knot on z = (x_t, u_t): boxes and half-spaces (no state limits at t = 0, where
+/// x_0 is given).
+fn constraints(c: &Case) -> Vec<Option<KnotConstraint>> {
+    let (nx, nu, horizon) = (c.lqr.a.nrows(), c.lqr.b.ncols(), c.lqr.horizon);
+    (0..=horizon)
+        .map(|t| {
+            let with_x = t > 0;
+            let nuk = if t < horizon { nu } else { 0 };
+            let nxk = if with_x { nx } else { 0 };
+            let m = nxk + nuk;
+            if m == 0 {
+                return None;
+            }
+            let gx = Mat::from_fn(m, nx, |i, j| f64::from(u8::from(with_x && i == j)));
+            let gu = Mat::from_fn(m, nuk, |i, j| f64::from(u8::from(i == nxk + j)));
+            let mut lower = Vec::new();
+            let mut upper = Vec::new();
+            for k in 0..nxk {
+                lower.push(-c.x_bound[k]);
+                upper.push(c.x_bound[k]);
+            }
+            for k in 0..nuk {
+                lower.push(-c.u_bound[k]);
+                upper.push(c.u_bound[k]);
+            }
+            let rows_n = if with_x { c.halfspaces.len() } else { 0 };
+            let rows = Mat::from_fn(
+                rows_n,
+                m,
+                |r, j| if j < nxk { c.halfspaces[r].0[j] } else { 0.0 },
+            );
+            Some(KnotConstraint {
+                gx,
+                gu,
+                set: Box::new(PolytopeSet {
+                    lower,
+                    upper,
+                    rows,
+                    row_lower: vec![f64::NEG_INFINITY; rows_n],
+                    row_upper: c.halfspaces.iter().take(rows_n).map(|h| h.1).collect(),
+                    cost: None,
+                }),
+            })
+        })
+        .collect()
+}
+
+/// The whole problem as one QP over (x_0..x_T, u_0..u_{T-1}); returns (cost, xs, us).
+fn whole_qp(c: &Case) -> Option<(f64, Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+    let l = &c.lqr;
+    let (nx, nu, horizon) = (l.a.nrows(), l.b.ncols(), l.horizon);
+    let xi = |t: usize| t * nx;
+    let ui = |t: usize| (horizon + 1) * nx + t * nu;
+    let n = (horizon + 1) * nx + horizon * nu;
+    let nh = c.halfspaces.len();
+    let m = nx + horizon * nx + horizon * nx + horizon * nu + horizon * nh;
+    let mut qp = QpProblem::new(n, m);
+    for t in 0..=horizon {
+        let w = if t < horizon { &l.q } else { &l.qf };
+        for i in 0..nx {
+            for j in 0..nx {
+                qp.p[(xi(t) + i, xi(t) + j)] = w[(i, j)];
+            }
+        }
+    }
+    for t in 0..horizon {
+        for i in 0..nu {
+            for j in 0..nu {
+                qp.p[(ui(t) + i, ui(t) + j)] = l.r[(i, j)];
+            }
+        }
+    }
+    let mut row = 0;
+    for i in 0..nx {
+        qp.a[(row, i)] = 1.0;
+        qp.l[row] = l.x0[i];
+        qp.u[row] = l.x0[i];
+        row += 1;
+    }
+    for t in 0..horizon {
+        for i in 0..nx {
+            qp.a[(row, xi(t + 1) + i)] = 1.0;
+            for j in 0..nx {
+                qp.a[(row, xi(t) + j)] = -l.a[(i, j)];
+            }
+            for j in 0..nu {
+                qp.a[(row, ui(t) + j)] = -l.b[(i, j)];
+            }
+            qp.l[row] = 0.0;
+            qp.u[row] = 0.0;
+            row += 1;
+        }
+    }
+    for t in 1..=horizon {
+        for i in 0..nx {
+            qp.a[(row, xi(t) + i)] = 1.0;
+            qp.l[row] = -c.x_bound[i];
+            qp.u[row] = c.x_bound[i];
+            row += 1;
+        }
+        for (h, b) in &c.halfspaces {
+            for j in 0..nx {
+                qp.a[(row, xi(t) + j)] = h[j];
+            }
+            qp.u[row] = *b;
+            row += 1;
+        }
+    }
+    for t in 0..horizon {
+        for i in 0..nu {
+            qp.a[(row, ui(t) + i)] = 1.0;
+            qp.l[row] = -c.u_bound[i];
+            qp.u[row] = c.u_bound[i];
+            row += 1;
+        }
+    }
+    assert_eq!(row, m);
+    let mut solver = ClarabelBackend::new(QpSettings::default());
+    solver.setup(&qp).ok()?;
+    let sol = solver.solve().ok()?;
+    if !sol.status.is_solved() {
+        return None;
+    }
+    let x: &Col<f64> = &sol.x;
+    let xs = (0..=horizon)
+        .map(|t| (0..nx).map(|i| x[xi(t) + i]).collect())
+        .collect();
+    let us = (0..horizon)
+        .map(|t| (0..nu).map(|i| x[ui(t) + i]).collect())
+        .collect();
+    Some((sol.objective, xs, us))
+}
+
+fn cost_of(l: &Lqr, xs: &[Vec<f64>], us: &[Vec<f64>]) -> f64 {
+    let quad = |m: &Mat<f64>, v: &[f64]| {
+        let mut s = 0.0;
+        for i in 0..v.len() {
+            for j in 0..v.len() {
+                s += v[i] * m[(i, j)] * v[j];
+            }
+        }
+        0.5 * s
+    };
+    let h = l.horizon;
+    (0..h)
+        .map(|t| quad(&l.q, &xs[t]) + quad(&l.r, &us[t]))
+        .sum::<f64>()
+        + quad(&l.qf, &xs[h])
+}
+
+fn violation(c: &Case, traj: &Trajectory) -> f64 {
+    let mut worst: f64 = 0.0;
+    for x in traj.xs.iter().skip(1) {
+        for (xi, b) in x.iter().zip(&c.x_bound) {
+            worst = worst.max(xi.abs() - b);
+        }
+        for (h, b) in &c.halfspaces {
+            worst = worst.max(h.iter().zip(x).map(|(a, b)| a * b).sum::<f64>() - b);
+        }
+    }
+    for u in &traj.us {
+        for (ui, b) in u.iter().zip(&c.u_bound) {
+            worst = worst.max(ui.abs() - b);
+        }
+    }
+    worst.max(0.0)
+}
+
+fn backends() -> Vec<QpBackendKind> {
+    QpBackendKind::ALL
+        .into_iter()
+        .filter(|k| k.is_available())
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, .. ProptestConfig::default() })]
+
+    #[test]
+    fn admm_matches_the_whole_qp(
+        nx in 1usize..=8,
+        nu in 1usize..=4,
+        horizon in 1usize..=30,
+        v in prop::collection::vec(-1.0f64..1.0, 101),
+    ) {
+        let c = case(nx, nu, horizon, &v);
+        let Some((_, xs_ref, us_ref)) = whole_qp(&c) else {
+            // Random constraints can make x0's successors infeasible; nothing to compare.
+            eprintln!("skipped: whole QP infeasible");
+            return Ok(());
+        };
+        let reference = cost_of(&c.lqr, &xs_ref, &us_ref);
+        for shooting in [ShootingKind::Fddp, ShootingKind::Ddp, ShootingKind::Ilqr] {
+            for kind in backends() {
+                let mut problem = c.lqr.problem().map_err(|e| TestCaseError::fail(e.to_string()))?;
+                let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
+                    AnyShooting::new(shooting, ShootingSettings::default()),
+                    || make_backend(kind, &QpSettings::default()),
+                    constraints(&c),
+                    AdmmSettings {
+                        rho: 5.0,
+                        max_iterations: 3000,
+                        primal_tolerance: 1e-7,
+                        dual_tolerance: 1e-7,
+                        shooting_iterations: 1,
+                        adaptive_rho: true,
+                        ..AdmmSettings::default()
+                    },
+                ).map_err(|e| TestCaseError::fail(e.to_string()))?;
+                let mut y = Trajectory::constant(&c.lqr.x0, &vec![0.0; nu], horizon);
+                let report = admm.solve(&mut problem, &mut y).map_err(|e| TestCaseError::fail(e.to_string()))?;
+                prop_assert_eq!(report.status, AdmmStatus::Converged, "{:?}/{:?}: {:?}", shooting, kind, report);
+                let cost = cost_of(&c.lqr, &y.xs, &y.us);
+                let rel = (cost - reference).abs() / reference.abs().max(1e-9);
+                prop_assert!(rel <= 1e-4, "{:?}/{:?}: cost {} vs {} (rel {:e})", shooting, kind, cost, reference, rel);
+                prop_assert!(violation(&c, &y) <= 1e-5, "{:?}/{:?}: violation {:e}", shooting, kind, violation(&c, &y));
+            }
+        }
+    }
+}
