@@ -62,6 +62,20 @@ def main():
               f"| {fmt(rel, '.2e')} | {ti:.3f} | {fmt(tr, '.3f')} | {fmt(None if tr is None else tr / ti, '.2f')} "
               f"| {fmt(cpu_it, '.2f')} | {ei:.3f} | {fmt(er, '.3f')} | {fmt(None if er is None else er / ei, '.2f')} "
               f"| {fmt(cpu_ev, '.2f')} |")
+    par = {T: r["parallel"] for T, r in sorted(rust.items()) if "parallel" in r}
+    if par:
+        print()
+        print("tompc, knots evaluated in parallel (rayon, `Problem::set_parallel(true)`) vs sequential, wall clock:")
+        print()
+        print("| T | threads | ms/iter seq | ms/iter par | speed-up (mean; min/min) "
+              "| calc+diff ms seq | calc+diff ms par | speed-up (mean; min/min) |")
+        print("|---|---|---|---|---|---|---|---|")
+        for T, p in par.items():
+            r = rust[T]
+            print(f"| {T} | {p['threads']} | {r['mean_time_per_iteration_ms']:.3f} | {p['mean_time_per_iteration_ms']:.3f} "
+                  f"| {p['speedup_per_iteration']:.2f}; {p['speedup_per_iteration_min']:.2f} "
+                  f"| {r['calc_calcdiff_ms']:.3f} | {p['calc_calcdiff_ms']:.3f} "
+                  f"| {p['speedup_calc_calcdiff']:.2f}; {p['speedup_calc_calcdiff_min']:.2f} |")
 
 
 if __name__ == "__main__":

@@ -1,1 +1,26 @@
-//! The Franka Panda: dynamics over `tompc-multibody`, task residuals, and the ToMPC problem.
+//! The Franka Panda (and any fixed-base `tompc-multibody` model): discrete dynamics over the
+//! multibody forward dynamics with analytic derivatives, task residuals that read the
+//! kinematics the dynamics computed (the knot's data collector), and the reaching problem of
+//! issue 5 (the Crocoddyl comparison).
+//!
+//! * [`PandaDynamics`]: x = (q, q̇) ∈ R^{2 nv}, u = τ, q̈ = ABA(q, q̇, τ), explicit Euler (paper
+//!   (10)) or semi-implicit Euler (Crocoddyl's `IntegratedActionModelEuler`), with
+//!   `f_x, f_u` assembled block-wise from the ABA derivatives;
+//! * [`FramePlacementResidual`], [`JointVelocityResidual`],
+//!   [`GravityCompensatedControlResidual`] (and core's `ControlResidual`);
+//! * [`reach_problem`] / [`reach_problem_with`]: the issue-5 reaching task with its warm start.
+
+mod dynamics;
+mod error;
+mod joint_residuals;
+mod placement;
+mod reach;
+
+pub use dynamics::{FrameKinematics, GravityTerms, Integrator, PandaData, PandaDynamics};
+pub use error::PandaError;
+pub use joint_residuals::{GravityCompensatedControlResidual, JointVelocityResidual};
+pub use placement::FramePlacementResidual;
+pub use reach::{
+    load_panda_model, reach_problem, reach_problem_with, CostScaling, ReachProblem, ReachTask,
+    ReachWeights, PANDA_FINGER_JOINTS, PANDA_Q0,
+};

@@ -1,0 +1,347 @@
+//! [`PandaDynamics`]: Euler-integrated rigid-body dynamics of a fixed-base multibody model
+//! (paper (9)-(11)), with analytic derivatives and the knot's data collector.
+
+use super::error::{check_len, input_error, PandaError};
+use faer::MatMut;
+use nalgebra::{DMatrix, DVector};
+use std::sync::Arc;
+use tompc_core::{Dynamics, ModelError};
+use tompc_multibody::{
+    aba, aba_derivatives, forward_kinematics, frame_jacobian, frame_placement, generalized_gravity,
+    rnea_derivatives, Data, FrameWrench, Model, ReferenceFrame, Se3,
+};
+
+/// Time discretisation of `q̈ = ABA(q, q̇, τ)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Paper (10): `q⁺ = q + Δt q̇`, `q̇⁺ = q̇ + Δt q̈`.
+    ExplicitEuler,
+    /// Crocoddyl's `IntegratedActionModelEuler`: `q̇⁺ = q̇ + Δt q̈`, `q⁺ = q + Δt q̇⁺`
+    /// (`= q + Δt q̇ + Δt² q̈`).
+    SemiImplicitEuler,
+}
+
+/// Placement and local Jacobian of one tracked frame, computed once per knot by the dynamics.
+#[derive(Debug, Clone)]
+pub struct FrameKinematics {
+    /// The frame index in the model.
+    pub frame: usize,
+    /// World placement `oMf(q)` (after `calc`, `calc_diff` or `calc_terminal`).
+    pub placement: Se3,
+    /// 6×nv Jacobian in the frame's own axes (`ReferenceFrame::Local`), after `calc_diff` or
+    /// `calc_terminal`.
+    pub jacobian_local: DMatrix<f64>,
+}
+
+/// Generalised gravity and its derivative, when [`PandaDynamics::with_gravity_terms`] is on.
+#[derive(Debug, Clone)]
+pub struct GravityTerms {
+    /// `g(q)` (after `calc` or `calc_terminal`).
+    pub g: DVector<f64>,
+    /// `∂g/∂q`, nv × nv (after `calc_diff` or `calc_terminal`).
+    pub dg_dq: DMatrix<f64>,
+}
+
+/// Workspace of one knot: the multibody data plus what the costs read.
+#[derive(Debug, Clone)]
+pub struct PandaData {
+    /// The multibody workspace: after `calc`, `ddq` = q̈; after `calc_diff`, also `ddq_dq`,
+    /// `ddq_dv`, `minv` (∂q̈/∂τ).
+    pub multibody: Data,
+    /// Kinematics of the tracked frames, in the order of [`PandaDynamics::tracked_frames`].
+    pub frames: Vec<FrameKinematics>,
+    /// Gravity terms, if enabled.
+    pub gravity: Option<GravityTerms>,
+    aux: Option<Data>,
+    zeros: Vec<f64>,
+}
+
+/// Discrete dynamics `x⁺ = f(x, u)` of a fixed-base robot: x = (q, q̇) ∈ R^{2 nv}, u = τ ∈ R^{nv},
+/// `q̈ = ABA(q, q̇, τ [, J_cᵀ F])` integrated by an [`Integrator`] with step Δt.
+///
+/// Derivatives (`A_q = ∂q̈/∂q`, `A_v = ∂q̈/∂q̇`, `M⁻¹ = ∂q̈/∂τ` from the ABA derivatives):
+/// explicit Euler `f_x = [I, ΔtI; ΔtA_q, I + ΔtA_v]`, `f_u = [0; ΔtM⁻¹]`; semi-implicit Euler
+/// adds `Δt²[A_q, A_v]` and `Δt²M⁻¹` to the top block row.
+///
+/// The frames registered with [`PandaDynamics::track_frame`] get their placement computed in
+/// `calc` and their local Jacobian in `calc_diff` (and both in `calc_terminal`), once per knot,
+/// for the residuals to read.
+#[derive(Debug, Clone)]
+pub struct PandaDynamics {
+    model: Arc<Model>,
+    dt: f64,
+    integrator: Integrator,
+    frames: Vec<usize>,
+    gravity_terms: bool,
+    wrenches: Vec<FrameWrench>,
+}
+
+impl PandaDynamics {
+    /// Dynamics of `model` with step `dt` (> 0, finite).
+    pub fn new(model: Arc<Model>, dt: f64, integrator: Integrator) -> Result<Self, PandaError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(PandaError::Invalid {
+                name: "dt",
+                why: format!("must be positive and finite, got {dt}"),
+            });
+        }
+        if model.nv() == 0 {
+            return Err(PandaError::Invalid {
+                name: "model",
+                why: "has no movable joint".into(),
+            });
+        }
+        Ok(Self {
+            model,
+            dt,
+            integrator,
+            frames: Vec::new(),
+            gravity_terms: false,
+            wrenches: Vec::new(),
+        })
+    }
+
+    /// Registers `frame` in the data collector (idempotent); returns its slot in
+    /// [`PandaData::frames`].
+    pub fn track_frame(&mut self, frame: usize) -> Result<usize, PandaError> {
+        if frame >= self.model.frames.len() {
+            return Err(PandaError::Invalid {
+                name: "frame",
+                why: format!(
+                    "index {frame} out of range ({} frames)",
+                    self.model.frames.len()
+                ),
+            });
+        }
+        if let Some(slot) = self.slot_of(frame) {
+            return Ok(slot);
+        }
+        self.frames.push(frame);
+        Ok(self.frames.len() - 1)
+    }
+
+    /// Also computes `g(q)` and `∂g/∂q` at every knot (for [`GravityCompensatedControlResidual`](super::GravityCompensatedControlResidual)).
+    pub fn with_gravity_terms(mut self, on: bool) -> Self {
+        self.gravity_terms = on;
+        self
+    }
+
+    /// Constant external wrenches applied by the environment on the robot (paper (9):
+    /// `τ_ext = J_cᵀ F`), held constant in their frames by the derivatives.
+    pub fn with_external_wrenches(mut self, wrenches: Vec<FrameWrench>) -> Self {
+        self.wrenches = wrenches;
+        self
+    }
+
+    /// Slot of a tracked frame in [`PandaData::frames`].
+    pub fn slot_of(&self, frame: usize) -> Option<usize> {
+        self.frames.iter().position(|&f| f == frame)
+    }
+
+    /// The tracked frames, in slot order.
+    pub fn tracked_frames(&self) -> &[usize] {
+        &self.frames
+    }
+
+    /// True if the gravity terms are computed.
+    pub fn has_gravity_terms(&self) -> bool {
+        self.gravity_terms
+    }
+
+    /// The multibody model.
+    pub fn model(&self) -> &Arc<Model> {
+        &self.model
+    }
+
+    /// The time step Δt.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The integrator.
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
+
+    fn nv(&self) -> usize {
+        self.model.nv()
+    }
+
+    fn split<'a>(&self, x: &'a [f64]) -> Result<(&'a [f64], &'a [f64]), ModelError> {
+        check_len("state x", 2 * self.nv(), x.len())?;
+        Ok(x.split_at(self.nv()))
+    }
+
+    fn update_placements(&self, data: &mut PandaData) -> Result<(), ModelError> {
+        for fk in &mut data.frames {
+            fk.placement =
+                frame_placement(&self.model, &data.multibody, fk.frame).map_err(input_error)?;
+        }
+        Ok(())
+    }
+
+    fn update_jacobians(&self, data: &mut PandaData) -> Result<(), ModelError> {
+        for fk in &mut data.frames {
+            frame_jacobian(
+                &self.model,
+                &data.multibody,
+                fk.frame,
+                ReferenceFrame::Local,
+                &mut fk.jacobian_local,
+            )
+            .map_err(input_error)?;
+        }
+        Ok(())
+    }
+
+    fn update_gravity(
+        &self,
+        data: &mut PandaData,
+        q: &[f64],
+        diff: bool,
+    ) -> Result<(), ModelError> {
+        let (Some(aux), Some(gt)) = (data.aux.as_mut(), data.gravity.as_mut()) else {
+            return Ok(());
+        };
+        if diff {
+            // ∂τ/∂q of RNEA at q̇ = q̈ = 0 is ∂g/∂q; τ is g(q).
+            rnea_derivatives(&self.model, aux, q, &data.zeros, &data.zeros, &[])
+                .map_err(input_error)?;
+            gt.dg_dq.copy_from(&aux.drnea_dq);
+            gt.g.copy_from(&aux.tau);
+        } else {
+            generalized_gravity(&self.model, aux, q).map_err(input_error)?;
+            gt.g.copy_from(&aux.g);
+        }
+        Ok(())
+    }
+}
+
+impl Dynamics for PandaDynamics {
+    type Data = PandaData;
+
+    fn nx(&self) -> usize {
+        2 * self.nv()
+    }
+
+    fn nu(&self) -> usize {
+        self.nv()
+    }
+
+    fn create_data(&self) -> PandaData {
+        let n = self.nv();
+        PandaData {
+            multibody: self.model.create_data(),
+            frames: self
+                .frames
+                .iter()
+                .map(|&frame| FrameKinematics {
+                    frame,
+                    placement: Se3::identity(),
+                    jacobian_local: DMatrix::zeros(6, n),
+                })
+                .collect(),
+            gravity: self.gravity_terms.then(|| GravityTerms {
+                g: DVector::zeros(n),
+                dg_dq: DMatrix::zeros(n, n),
+            }),
+            aux: self.gravity_terms.then(|| self.model.create_data()),
+            zeros: vec![0.0; n],
+        }
+    }
+
+    fn calc(
+        &self,
+        data: &mut PandaData,
+        x: &[f64],
+        u: &[f64],
+        x_next: &mut [f64],
+    ) -> Result<(), ModelError> {
+        let (q, v) = self.split(x)?;
+        check_len("next state", x.len(), x_next.len())?;
+        aba(&self.model, &mut data.multibody, q, v, u, &self.wrenches).map_err(input_error)?;
+        let (n, dt) = (self.nv(), self.dt);
+        let a = data.multibody.ddq.as_slice();
+        let (qn, vn) = x_next.split_at_mut(n);
+        match self.integrator {
+            Integrator::ExplicitEuler => {
+                for i in 0..n {
+                    qn[i] = q[i] + dt * v[i];
+                    vn[i] = v[i] + dt * a[i];
+                }
+            }
+            Integrator::SemiImplicitEuler => {
+                let dt2 = dt * dt;
+                for i in 0..n {
+                    qn[i] = q[i] + (dt * v[i] + dt2 * a[i]);
+                    vn[i] = v[i] + dt * a[i];
+                }
+            }
+        }
+        self.update_placements(data)?;
+        self.update_gravity(data, q, false)
+    }
+
+    fn calc_diff(
+        &self,
+        data: &mut PandaData,
+        x: &[f64],
+        u: &[f64],
+        mut fx: MatMut<'_, f64>,
+        mut fu: MatMut<'_, f64>,
+    ) -> Result<(), ModelError> {
+        let (q, v) = self.split(x)?;
+        aba_derivatives(&self.model, &mut data.multibody, q, v, u, &self.wrenches)
+            .map_err(input_error)?;
+        let (n, dt) = (self.nv(), self.dt);
+        let mb = &data.multibody;
+        let (aq, av, minv) = (&mb.ddq_dq, &mb.ddq_dv, &mb.minv);
+        // bottom block row: [Δt A_q, I + Δt A_v], f_u bottom Δt M⁻¹
+        for j in 0..n {
+            for i in 0..n {
+                fx[(n + i, j)] = dt * aq[(i, j)];
+                fx[(n + i, n + j)] = dt * av[(i, j)];
+                fu[(n + i, j)] = dt * minv[(i, j)];
+            }
+            fx[(n + j, n + j)] += 1.0;
+        }
+        // top block row
+        match self.integrator {
+            Integrator::ExplicitEuler => {
+                for j in 0..n {
+                    for i in 0..n {
+                        fx[(i, j)] = 0.0;
+                        fx[(i, n + j)] = 0.0;
+                        fu[(i, j)] = 0.0;
+                    }
+                    fx[(j, j)] = 1.0;
+                    fx[(j, n + j)] = dt;
+                }
+            }
+            Integrator::SemiImplicitEuler => {
+                let dt2 = dt * dt;
+                for j in 0..n {
+                    for i in 0..n {
+                        fx[(i, j)] = dt2 * aq[(i, j)];
+                        fx[(i, n + j)] = dt2 * av[(i, j)];
+                        fu[(i, j)] = dt2 * minv[(i, j)];
+                    }
+                    fx[(j, j)] += 1.0;
+                    fx[(j, n + j)] += dt;
+                }
+            }
+        }
+        self.update_placements(data)?;
+        self.update_jacobians(data)?;
+        self.update_gravity(data, q, true)
+    }
+
+    fn calc_terminal(&self, data: &mut PandaData, x: &[f64]) -> Result<(), ModelError> {
+        let (q, _) = self.split(x)?;
+        forward_kinematics(&self.model, &mut data.multibody, q).map_err(input_error)?;
+        self.update_placements(data)?;
+        self.update_jacobians(data)?;
+        self.update_gravity(data, q, true)
+    }
+}
