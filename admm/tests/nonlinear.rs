@@ -272,3 +272,32 @@ fn adaptive_rho_beats_a_badly_scaled_fixed_rho() {
         "adaptive {adapt} ({s_adapt:?}) vs fixed {fixed} ({s_fixed:?})"
     );
 }
+
+#[test]
+fn parallel_z_step_gives_the_same_answer_and_shift_keeps_shapes() {
+    let solve = |parallel: bool| {
+        let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+        let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+        let mut admm = Admm::new(
+            Fddp::default(),
+            || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+            pendulum_constraints(),
+            AdmmSettings {
+                parallel_z_step: parallel,
+                max_iterations: 50,
+                ..settings()
+            },
+        )
+        .expect("valid");
+        let report = admm.solve(&mut problem, &mut y).expect("runs");
+        // The MPC warm start moves z and λ one knot earlier without changing their shapes.
+        let before = admm.z(5).map(|z| z.to_vec());
+        admm.shift_warm_start();
+        assert_eq!(admm.z(4).map(|z| z.to_vec()), before);
+        (report, y)
+    };
+    let (r_seq, y_seq) = solve(false);
+    let (r_par, y_par) = solve(true);
+    assert_eq!(r_seq, r_par);
+    assert_eq!(y_seq, y_par);
+}
