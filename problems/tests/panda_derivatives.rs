@@ -128,7 +128,7 @@ fn semi_implicit_step_is_crocoddyls() {
     semi.calc(&mut ds, &x, &u, &mut xs).unwrap();
     let dt = 0.05;
     for i in 0..7 {
-        let a = de.multibody.ddq[i];
+        let a = de.ddq[i];
         assert!((xe[i] - (x[i] + dt * x[7 + i])).abs() < 1e-14);
         assert!((xs[i] - (x[i] + dt * x[7 + i] + dt * dt * a)).abs() < 1e-13);
         assert!((xe[7 + i] - xs[7 + i]).abs() < 1e-14);

@@ -4,6 +4,8 @@
 use super::error::{check_len, input_error, PandaError};
 use faer::MatMut;
 use nalgebra::{DMatrix, DVector};
+use std::cell::RefCell;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use tompc_core::{Dynamics, ModelError};
 use tompc_multibody::{
@@ -43,19 +45,27 @@ pub struct GravityTerms {
     pub dg_dq: DMatrix<f64>,
 }
 
-/// Workspace of one knot: the multibody data plus what the costs read.
+/// Workspace of one knot: what the costs read (the data collector). The multibody
+/// algorithms themselves run in a per-thread scratch [`Data`] shared by all knots, so the
+/// per-knot footprint stays small and the recursions' workspace stays in the L1 cache.
 #[derive(Debug, Clone)]
 pub struct PandaData {
-    /// The multibody workspace: after `calc`, `ddq` = q̈; after `calc_diff`, also `ddq_dq`,
-    /// `ddq_dv`, `minv` (∂q̈/∂τ).
-    pub multibody: Data,
+    /// q̈ = ABA(q, q̇, τ) (after `calc` or `calc_diff`).
+    pub ddq: DVector<f64>,
     /// Kinematics of the tracked frames, in the order of [`PandaDynamics::tracked_frames`].
     pub frames: Vec<FrameKinematics>,
     /// Gravity terms, if enabled.
     pub gravity: Option<GravityTerms>,
-    aux: Option<Data>,
     zeros: Vec<f64>,
 }
+
+// Scratch multibody workspaces of this thread, keyed by `PandaDynamics` id (at most
+// `SCRATCH_SLOTS`, the least recently created dropped first).
+thread_local! {
+    static SCRATCH: RefCell<Vec<(u64, Data)>> = const { RefCell::new(Vec::new()) };
+}
+const SCRATCH_SLOTS: usize = 8;
+static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 
 /// Discrete dynamics `x⁺ = f(x, u)` of a fixed-base robot: x = (q, q̇) ∈ R^{2 nv}, u = τ ∈ R^{nv},
 /// `q̈ = ABA(q, q̇, τ [, J_cᵀ F])` integrated by an [`Integrator`] with step Δt.
@@ -69,6 +79,7 @@ pub struct PandaData {
 /// for the residuals to read.
 #[derive(Debug, Clone)]
 pub struct PandaDynamics {
+    id: u64,
     model: Arc<Model>,
     dt: f64,
     integrator: Integrator,
@@ -93,6 +104,7 @@ impl PandaDynamics {
             });
         }
         Ok(Self {
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             model,
             dt,
             integrator,
@@ -173,19 +185,39 @@ impl PandaDynamics {
         Ok(x.split_at(self.nv()))
     }
 
-    fn update_placements(&self, data: &mut PandaData) -> Result<(), ModelError> {
+    /// Runs `f` with this thread's scratch multibody workspace for the model.
+    fn with_scratch<R>(&self, f: impl FnOnce(&mut Data) -> R) -> R {
+        SCRATCH.with(|cell| match cell.try_borrow_mut() {
+            Ok(mut slots) => {
+                let k = match slots.iter().position(|(id, _)| *id == self.id) {
+                    Some(k) => k,
+                    None => {
+                        if slots.len() >= SCRATCH_SLOTS {
+                            slots.remove(0);
+                        }
+                        slots.push((self.id, self.model.create_data()));
+                        slots.len() - 1
+                    }
+                };
+                f(&mut slots[k].1)
+            }
+            // re-entrant use (not done by tompc): a temporary workspace
+            Err(_) => f(&mut self.model.create_data()),
+        })
+    }
+
+    fn update_placements(&self, mb: &Data, data: &mut PandaData) -> Result<(), ModelError> {
         for fk in &mut data.frames {
-            fk.placement =
-                frame_placement(&self.model, &data.multibody, fk.frame).map_err(input_error)?;
+            fk.placement = frame_placement(&self.model, mb, fk.frame).map_err(input_error)?;
         }
         Ok(())
     }
 
-    fn update_jacobians(&self, data: &mut PandaData) -> Result<(), ModelError> {
+    fn update_jacobians(&self, mb: &Data, data: &mut PandaData) -> Result<(), ModelError> {
         for fk in &mut data.frames {
             frame_jacobian(
                 &self.model,
-                &data.multibody,
+                mb,
                 fk.frame,
                 ReferenceFrame::Local,
                 &mut fk.jacobian_local,
@@ -195,107 +227,33 @@ impl PandaDynamics {
         Ok(())
     }
 
+    /// Gravity terms at `q` (overwrites the scratch workspace `mb`).
     fn update_gravity(
         &self,
+        mb: &mut Data,
         data: &mut PandaData,
         q: &[f64],
         diff: bool,
     ) -> Result<(), ModelError> {
-        let (Some(aux), Some(gt)) = (data.aux.as_mut(), data.gravity.as_mut()) else {
+        let Some(gt) = data.gravity.as_mut() else {
             return Ok(());
         };
         if diff {
             // ∂τ/∂q of RNEA at q̇ = q̈ = 0 is ∂g/∂q; τ is g(q).
-            rnea_derivatives(&self.model, aux, q, &data.zeros, &data.zeros, &[])
+            rnea_derivatives(&self.model, mb, q, &data.zeros, &data.zeros, &[])
                 .map_err(input_error)?;
-            gt.dg_dq.copy_from(&aux.drnea_dq);
-            gt.g.copy_from(&aux.tau);
+            gt.dg_dq.copy_from(&mb.drnea_dq);
+            gt.g.copy_from(&mb.tau);
         } else {
-            generalized_gravity(&self.model, aux, q).map_err(input_error)?;
-            gt.g.copy_from(&aux.g);
+            generalized_gravity(&self.model, mb, q).map_err(input_error)?;
+            gt.g.copy_from(&mb.g);
         }
         Ok(())
     }
-}
 
-impl Dynamics for PandaDynamics {
-    type Data = PandaData;
-
-    fn nx(&self) -> usize {
-        2 * self.nv()
-    }
-
-    fn nu(&self) -> usize {
-        self.nv()
-    }
-
-    fn create_data(&self) -> PandaData {
-        let n = self.nv();
-        PandaData {
-            multibody: self.model.create_data(),
-            frames: self
-                .frames
-                .iter()
-                .map(|&frame| FrameKinematics {
-                    frame,
-                    placement: Se3::identity(),
-                    jacobian_local: DMatrix::zeros(6, n),
-                })
-                .collect(),
-            gravity: self.gravity_terms.then(|| GravityTerms {
-                g: DVector::zeros(n),
-                dg_dq: DMatrix::zeros(n, n),
-            }),
-            aux: self.gravity_terms.then(|| self.model.create_data()),
-            zeros: vec![0.0; n],
-        }
-    }
-
-    fn calc(
-        &self,
-        data: &mut PandaData,
-        x: &[f64],
-        u: &[f64],
-        x_next: &mut [f64],
-    ) -> Result<(), ModelError> {
-        let (q, v) = self.split(x)?;
-        check_len("next state", x.len(), x_next.len())?;
-        aba(&self.model, &mut data.multibody, q, v, u, &self.wrenches).map_err(input_error)?;
+    /// `f_x`, `f_u` from the ABA derivatives in `mb`, block by block (see the type's doc).
+    fn fill_jacobians(&self, mb: &Data, mut fx: MatMut<'_, f64>, mut fu: MatMut<'_, f64>) {
         let (n, dt) = (self.nv(), self.dt);
-        let a = data.multibody.ddq.as_slice();
-        let (qn, vn) = x_next.split_at_mut(n);
-        match self.integrator {
-            Integrator::ExplicitEuler => {
-                for i in 0..n {
-                    qn[i] = q[i] + dt * v[i];
-                    vn[i] = v[i] + dt * a[i];
-                }
-            }
-            Integrator::SemiImplicitEuler => {
-                let dt2 = dt * dt;
-                for i in 0..n {
-                    qn[i] = q[i] + (dt * v[i] + dt2 * a[i]);
-                    vn[i] = v[i] + dt * a[i];
-                }
-            }
-        }
-        self.update_placements(data)?;
-        self.update_gravity(data, q, false)
-    }
-
-    fn calc_diff(
-        &self,
-        data: &mut PandaData,
-        x: &[f64],
-        u: &[f64],
-        mut fx: MatMut<'_, f64>,
-        mut fu: MatMut<'_, f64>,
-    ) -> Result<(), ModelError> {
-        let (q, v) = self.split(x)?;
-        aba_derivatives(&self.model, &mut data.multibody, q, v, u, &self.wrenches)
-            .map_err(input_error)?;
-        let (n, dt) = (self.nv(), self.dt);
-        let mb = &data.multibody;
         let (aq, av, minv) = (&mb.ddq_dq, &mb.ddq_dv, &mb.minv);
         // bottom block row: [Δt A_q, I + Δt A_v], f_u bottom Δt M⁻¹
         for j in 0..n {
@@ -332,16 +290,103 @@ impl Dynamics for PandaDynamics {
                 }
             }
         }
-        self.update_placements(data)?;
-        self.update_jacobians(data)?;
-        self.update_gravity(data, q, true)
+    }
+}
+
+impl Dynamics for PandaDynamics {
+    type Data = PandaData;
+
+    fn nx(&self) -> usize {
+        2 * self.nv()
+    }
+
+    fn nu(&self) -> usize {
+        self.nv()
+    }
+
+    fn create_data(&self) -> PandaData {
+        let n = self.nv();
+        PandaData {
+            ddq: DVector::zeros(n),
+            frames: self
+                .frames
+                .iter()
+                .map(|&frame| FrameKinematics {
+                    frame,
+                    placement: Se3::identity(),
+                    jacobian_local: DMatrix::zeros(6, n),
+                })
+                .collect(),
+            gravity: self.gravity_terms.then(|| GravityTerms {
+                g: DVector::zeros(n),
+                dg_dq: DMatrix::zeros(n, n),
+            }),
+            zeros: vec![0.0; n],
+        }
+    }
+
+    fn calc(
+        &self,
+        data: &mut PandaData,
+        x: &[f64],
+        u: &[f64],
+        x_next: &mut [f64],
+    ) -> Result<(), ModelError> {
+        let (q, v) = self.split(x)?;
+        check_len("next state", x.len(), x_next.len())?;
+        self.with_scratch(|mb| {
+            aba(&self.model, mb, q, v, u, &self.wrenches).map_err(input_error)?;
+            data.ddq.copy_from(&mb.ddq);
+            self.update_placements(mb, data)?;
+            self.update_gravity(mb, data, q, false)
+        })?;
+        let (n, dt) = (self.nv(), self.dt);
+        let a = data.ddq.as_slice();
+        let (qn, vn) = x_next.split_at_mut(n);
+        match self.integrator {
+            Integrator::ExplicitEuler => {
+                for i in 0..n {
+                    qn[i] = q[i] + dt * v[i];
+                    vn[i] = v[i] + dt * a[i];
+                }
+            }
+            Integrator::SemiImplicitEuler => {
+                let dt2 = dt * dt;
+                for i in 0..n {
+                    qn[i] = q[i] + (dt * v[i] + dt2 * a[i]);
+                    vn[i] = v[i] + dt * a[i];
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn calc_diff(
+        &self,
+        data: &mut PandaData,
+        x: &[f64],
+        u: &[f64],
+        fx: MatMut<'_, f64>,
+        fu: MatMut<'_, f64>,
+    ) -> Result<(), ModelError> {
+        let (q, v) = self.split(x)?;
+        self.with_scratch(|mb| {
+            aba_derivatives(&self.model, mb, q, v, u, &self.wrenches).map_err(input_error)?;
+            self.fill_jacobians(mb, fx, fu);
+            data.ddq.copy_from(&mb.ddq);
+            self.update_placements(mb, data)?;
+            self.update_jacobians(mb, data)?;
+            self.update_gravity(mb, data, q, true)
+        })
     }
 
     fn calc_terminal(&self, data: &mut PandaData, x: &[f64]) -> Result<(), ModelError> {
         let (q, _) = self.split(x)?;
-        forward_kinematics(&self.model, &mut data.multibody, q).map_err(input_error)?;
-        self.update_placements(data)?;
-        self.update_jacobians(data)?;
-        self.update_gravity(data, q, true)
+        self.with_scratch(|mb| {
+            forward_kinematics(&self.model, mb, q).map_err(input_error)?;
+            self.update_placements(mb, data)?;
+            self.update_jacobians(mb, data)?;
+            self.update_gravity(mb, data, q, true)
+        })
     }
 }
