@@ -40,6 +40,9 @@ struct Args {
     /// Skip the parallel (rayon) measurements.
     #[arg(long)]
     no_parallel: bool,
+    /// Build each running cost as three named terms instead of one stacked term.
+    #[arg(long)]
+    separate_terms: bool,
 }
 
 /// Process CPU time in seconds (all threads).
@@ -154,7 +157,11 @@ fn main() -> Result<()> {
     let mut results = Vec::new();
     for t in args.horizons.split(',') {
         let horizon: usize = t.trim().parse().with_context(|| format!("horizon {t:?}"))?;
-        let mut rp = reach_problem_with(model.clone(), &ReachTask::issue5(horizon))?;
+        let task = ReachTask {
+            fused_running_cost: !args.separate_terms,
+            ..ReachTask::issue5(horizon)
+        };
+        let mut rp = reach_problem_with(model.clone(), &task)?;
         let warm = rp.warm_start.clone();
         let problem = &mut rp.problem;
         problem.set_parallel(false);

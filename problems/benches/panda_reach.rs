@@ -1,6 +1,7 @@
 //! Criterion bench of the issue-5 reaching problem on our Panda URDF (the Crocoddyl
 //! comparison without Python): one FDDP solve from the warm start, and one calc + calc_diff
-//! over the horizon, for T = 30 and T = 100, sequential and parallel model evaluation.
+//! over the horizon, for T = 30 and T = 100, sequential and parallel model evaluation (running
+//! costs stacked into one term, as in `examples/examples/compare.rs`).
 //! Run: `cargo bench -p tompc-problems --bench panda_reach`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
@@ -18,8 +19,11 @@ fn bench(c: &mut Criterion) {
     for horizon in [30usize, 100] {
         for parallel in [false, true] {
             let label = if parallel { "parallel" } else { "sequential" };
-            let mut rp = reach_problem_with(model.clone(), &ReachTask::issue5(horizon))
-                .expect("reach problem");
+            let task = ReachTask {
+                fused_running_cost: true,
+                ..ReachTask::issue5(horizon)
+            };
+            let mut rp = reach_problem_with(model.clone(), &task).expect("reach problem");
             let warm = rp.warm_start.clone();
             let mut solver = Fddp::new(ShootingSettings {
                 max_iterations: 1000,

@@ -17,7 +17,7 @@ fn reference() -> serde_json::Value {
     serde_json::from_str(&text).expect("reference JSON")
 }
 
-fn solve_against_crocoddyl(horizon: usize) {
+fn solve_against_crocoddyl(horizon: usize, fused: bool) {
     let model = Arc::new(
         Model::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/panda.urdf")).unwrap(),
     );
@@ -33,7 +33,11 @@ fn solve_against_crocoddyl(horizon: usize) {
         r["final_cost"].as_f64().unwrap(),
         r["initial_cost"].as_f64().unwrap(),
     );
-    let mut rp = reach_problem_with(model, &ReachTask::issue5(horizon)).unwrap();
+    let task = ReachTask {
+        fused_running_cost: fused,
+        ..ReachTask::issue5(horizon)
+    };
+    let mut rp = reach_problem_with(model, &task).unwrap();
     let initial = rp.problem.calc(&rp.warm_start).unwrap();
     assert!(
         (initial - croc_initial).abs() <= 1e-9 * croc_initial,
@@ -60,7 +64,7 @@ fn solve_against_crocoddyl(horizon: usize) {
         report.cost
     );
     eprintln!(
-        "T = {horizon}: tompc {} iterations, cost {}; Crocoddyl {croc_iters}, {croc_cost}; rel {rel:.2e}",
+        "T = {horizon} (fused {fused}): tompc {} iterations, cost {}; Crocoddyl {croc_iters}, {croc_cost}; rel {rel:.2e}",
         report.iterations, report.cost
     );
     let ratio = report.iterations as f64 / croc_iters;
@@ -73,20 +77,24 @@ fn solve_against_crocoddyl(horizon: usize) {
 
 #[test]
 fn reach_t10_matches_crocoddyl() {
-    solve_against_crocoddyl(10);
+    solve_against_crocoddyl(10, false);
+    solve_against_crocoddyl(10, true);
 }
 
 #[test]
 fn reach_t30_matches_crocoddyl() {
-    solve_against_crocoddyl(30);
+    solve_against_crocoddyl(30, false);
+    solve_against_crocoddyl(30, true);
 }
 
 #[test]
 fn reach_t50_matches_crocoddyl() {
-    solve_against_crocoddyl(50);
+    solve_against_crocoddyl(50, false);
+    solve_against_crocoddyl(50, true);
 }
 
 #[test]
 fn reach_t100_matches_crocoddyl() {
-    solve_against_crocoddyl(100);
+    solve_against_crocoddyl(100, false);
+    solve_against_crocoddyl(100, true);
 }

@@ -8,6 +8,7 @@
 //!   `f_x, f_u` assembled block-wise from the ABA derivatives;
 //! * [`FramePlacementResidual`], [`JointVelocityResidual`],
 //!   [`GravityCompensatedControlResidual`] (and core's `ControlResidual`);
+//! * [`StackedResidual`]: several residuals as one cost term;
 //! * [`reach_problem`] / [`reach_problem_with`]: the issue-5 reaching task with its warm start.
 
 mod dynamics;
@@ -15,6 +16,7 @@ mod error;
 mod joint_residuals;
 mod placement;
 mod reach;
+mod stacked;
 
 pub use dynamics::{FrameKinematics, GravityTerms, Integrator, PandaData, PandaDynamics};
 pub use error::PandaError;
@@ -24,3 +26,4 @@ pub use reach::{
     load_panda_model, reach_problem, reach_problem_with, CostScaling, ReachProblem, ReachTask,
     ReachWeights, PANDA_FINGER_JOINTS, PANDA_Q0,
 };
+pub use stacked::StackedResidual;

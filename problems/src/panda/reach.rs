@@ -5,10 +5,11 @@ use super::dynamics::{Integrator, PandaDynamics};
 use super::error::PandaError;
 use super::joint_residuals::JointVelocityResidual;
 use super::placement::FramePlacementResidual;
+use super::stacked::StackedResidual;
 use std::f64::consts::PI;
 use std::path::Path;
 use std::sync::Arc;
-use tompc_core::{ControlResidual, CostSum, Problem, Stage, TerminalStage, Trajectory};
+use tompc_core::{Activation, ControlResidual, CostSum, Problem, Stage, TerminalStage, Trajectory};
 use tompc_multibody::{builder_from_urdf_str, generalized_gravity, Model, Se3};
 
 /// The Panda's home configuration used by issue 5 (and Crocoddyl's examples).
@@ -89,6 +90,9 @@ pub struct ReachTask {
     pub scaling: CostScaling,
     /// Cost weights.
     pub weights: ReachWeights,
+    /// Build each running cost as one term over a [`StackedResidual`] (placement, velocity,
+    /// control) instead of three named terms: same cost, fewer small products per knot.
+    pub fused_running_cost: bool,
 }
 
 impl ReachTask {
@@ -104,6 +108,7 @@ impl ReachTask {
             integrator: Integrator::SemiImplicitEuler,
             scaling: CostScaling::RunningTimesDt,
             weights: ReachWeights::default(),
+            fused_running_cost: false,
         }
     }
 }
@@ -180,14 +185,28 @@ pub fn reach_problem_with(model: Arc<Model>, task: &ReachTask) -> Result<ReachPr
     let dynamics = Arc::new(dynamics);
     let mut stages = Vec::with_capacity(task.horizon);
     for _ in 0..task.horizon {
-        let cost = CostSum::new(nx, nu)
-            .with("placement", placement.clone(), s * w.placement_running)?
-            .with("velocity", JointVelocityResidual::new(nv), s * w.velocity)?
-            .with(
-                "control",
-                ControlResidual::new(vec![0.0; nu]),
-                s * w.control,
-            )?;
+        let cost = if task.fused_running_cost {
+            let stacked = StackedResidual::new()
+                .with(placement.clone())
+                .with(JointVelocityResidual::new(nv))
+                .with(ControlResidual::new(vec![0.0; nu]));
+            let weights = std::iter::repeat_n(s * w.placement_running, 6)
+                .chain(std::iter::repeat_n(s * w.velocity, nv))
+                .chain(std::iter::repeat_n(s * w.control, nu))
+                .collect();
+            let mut cost = CostSum::new(nx, nu);
+            cost.add("reach", stacked, Activation::Quadratic { weights }, 1.0)?;
+            cost
+        } else {
+            CostSum::new(nx, nu)
+                .with("placement", placement.clone(), s * w.placement_running)?
+                .with("velocity", JointVelocityResidual::new(nv), s * w.velocity)?
+                .with(
+                    "control",
+                    ControlResidual::new(vec![0.0; nu]),
+                    s * w.control,
+                )?
+        };
         stages.push(Stage::new(dynamics.clone(), cost));
     }
     let terminal = CostSum::new(nx, 0)
