@@ -4,18 +4,49 @@
 use faer::linalg::matmul::matmul;
 use faer::{Accum, ColMut, ColRef, MatMut, MatRef, Par};
 
+/// Below this many multiply-adds a plain loop beats faer's general kernel, whose per-call
+/// overhead dominates for the 2×2 … 8×8 blocks of small systems (measured on the cart-pole).
+const SMALL_PRODUCT: usize = 512;
+
 /// `dst = beta·dst + alpha·a·b`, where `add` selects `beta = 1` (otherwise `beta = 0`). Sequential.
 #[inline]
 pub fn gemm(dst: MatMut<'_, f64>, add: bool, a: MatRef<'_, f64>, b: MatRef<'_, f64>, alpha: f64) {
+    if a.nrows() * a.ncols() * b.ncols() <= SMALL_PRODUCT {
+        small_gemm(dst, add, a, b, alpha);
+        return;
+    }
     let accum = if add { Accum::Add } else { Accum::Replace };
     matmul(dst, accum, a, b, alpha, Par::Seq);
+}
+
+fn small_gemm(
+    mut dst: MatMut<'_, f64>,
+    add: bool,
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    alpha: f64,
+) {
+    let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
+    for j in 0..n {
+        for i in 0..m {
+            let mut s = 0.0;
+            for l in 0..k {
+                s += a[(i, l)] * b[(l, j)];
+            }
+            let s = alpha * s;
+            if add {
+                dst[(i, j)] += s;
+            } else {
+                dst[(i, j)] = s;
+            }
+        }
+    }
 }
 
 /// `dst = beta·dst + alpha·a·x` for a column `x`.
 #[inline]
 pub fn gemv(dst: ColMut<'_, f64>, add: bool, a: MatRef<'_, f64>, x: ColRef<'_, f64>, alpha: f64) {
-    let accum = if add { Accum::Add } else { Accum::Replace };
-    matmul(dst.as_mat_mut(), accum, a, x.as_mat(), alpha, Par::Seq);
+    gemm(dst.as_mat_mut(), add, a, x.as_mat(), alpha);
 }
 
 /// Dot product of two equally long slices.
@@ -114,6 +145,21 @@ mod tests {
         cholesky_solve_in_place(l.as_ref(), x.as_mut());
         let r = &a * &x - &b;
         assert!(r.norm_max() < 1e-12);
+    }
+
+    #[test]
+    fn small_and_large_products_agree_with_faer() {
+        for (m, k, n) in [(3, 4, 2), (14, 14, 14), (7, 14, 1), (20, 30, 10)] {
+            let a = Mat::from_fn(m, k, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
+            let b = Mat::from_fn(k, n, |i, j| ((i * 5 + j * 2) % 13) as f64 * 0.5 - 3.0);
+            let mut dst = Mat::from_fn(m, n, |i, j| (i + j) as f64);
+            let expected = &dst + (&a * &b) * 2.0;
+            gemm(dst.as_mut(), true, a.as_ref(), b.as_ref(), 2.0);
+            assert!((&dst - &expected).norm_max() < 1e-12, "{m}x{k}x{n}");
+            let mut fresh = Mat::zeros(m, n);
+            gemm(fresh.as_mut(), false, a.as_ref(), b.as_ref(), 1.0);
+            assert!((&fresh - &a * &b).norm_max() < 1e-12, "{m}x{k}x{n} replace");
+        }
     }
 
     #[test]
