@@ -8,7 +8,8 @@
 //!
 //! Loads the URDF it is given (example-robot-data's Panda; the finger joints are locked at 0),
 //! builds the reaching problem of `bench/compare/crocoddyl_side.py` for every T (Crocoddyl's
-//! semi-implicit Euler and Δt-scaled running costs), solves it with FDDP from the warm start,
+//! semi-implicit Euler and Δt-scaled running costs; each running cost as one stacked term unless
+//! `--separate-terms`), solves it with FDDP from the warm start,
 //! and writes iterations, final cost, time per iteration and the time of one calc + calc_diff
 //! over the horizon (wall-clock and process CPU time; sequential, and with the knots evaluated
 //! in parallel by rayon) as JSON in the format the script expects.
