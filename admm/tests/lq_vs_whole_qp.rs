@@ -1,6 +1,7 @@
 //! Property test: on random convex LQ problems with state/control boxes and random half-spaces
 //! on the states, ADMM (every shooting solver × every QP backend) reaches the solution of the
 //! whole problem solved as one QP by Clarabel.
+#![allow(clippy::type_complexity, clippy::needless_range_loop)]
 
 use faer::{Col, Mat};
 use proptest::prelude::*;
