@@ -253,7 +253,7 @@ proptest! {
     // balancing drives ρ down to ~0.04 needs more than the iteration budget (seen once in CI).
     #![proptest_config(ProptestConfig {
         cases: 32,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(0x746f_6d70_63),
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x0074_6f6d_7063),
         .. ProptestConfig::default()
     })]
 
