@@ -274,7 +274,10 @@ fn builder_locks_joints() {
 }
 
 #[test]
-#[ignore]
-fn print_panda_summary() {
-    println!("{}", common::panda().summary());
+fn panda_summary_names_every_arm_joint() {
+    let summary = common::panda().summary();
+    for j in 1..=7 {
+        let name = format!("panda_joint{j}");
+        assert!(summary.contains(&name), "{name} missing from:\n{summary}");
+    }
 }
