@@ -1,51 +1,15 @@
 //! Finite-difference checks of the Panda dynamics derivatives (both integrators) and of the
 //! Panda residual Jacobians, at random states of `problems/assets/panda.urdf`.
 
-use faer::Mat;
-use std::sync::Arc;
+mod common;
+
+use common::*;
 use tompc_core::{Dynamics, Residual};
-use tompc_multibody::{Model, Se3};
+use tompc_multibody::Se3;
 use tompc_problems::panda::{
     FramePlacementResidual, GravityCompensatedControlResidual, Integrator, JointVelocityResidual,
     PandaDynamics,
 };
-
-fn model() -> Arc<Model> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/panda.urdf");
-    Arc::new(Model::from_urdf_file(path).expect("our Panda URDF loads"))
-}
-
-/// Small deterministic generator (no extra dependency).
-struct Lcg(u64);
-impl Lcg {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
-
-fn random_point(model: &Model, rng: &mut Lcg) -> (Vec<f64>, Vec<f64>) {
-    let mut x: Vec<f64> = model
-        .joints
-        .iter()
-        .map(|j| {
-            let (lo, hi) = (j.limits.lower.max(-3.0), j.limits.upper.min(3.0));
-            rng.uniform(lo, hi)
-        })
-        .collect();
-    for _ in 0..model.nv() {
-        x.push(rng.uniform(-1.5, 1.5));
-    }
-    let u = (0..model.nv()).map(|_| rng.uniform(-20.0, 20.0)).collect();
-    (x, u)
-}
-
-fn max_abs(m: &Mat<f64>) -> f64 {
-    m.norm_max()
-}
 
 fn dynamics(integrator: Integrator) -> PandaDynamics {
     let m = model();
@@ -61,46 +25,24 @@ fn dynamics(integrator: Integrator) -> PandaDynamics {
 fn dynamics_derivatives_match_finite_differences() {
     for integrator in [Integrator::ExplicitEuler, Integrator::SemiImplicitEuler] {
         let dynm = dynamics(integrator);
-        let (nx, nu) = (dynm.nx(), dynm.nu());
-        let mut data = dynm.create_data();
         let mut rng = Lcg(7);
         for _ in 0..20 {
             let (x, u) = random_point(dynm.model(), &mut rng);
-            let mut xn = vec![0.0; nx];
-            dynm.calc(&mut data, &x, &u, &mut xn).unwrap();
-            let (mut fx, mut fu) = (Mat::<f64>::zeros(nx, nx), Mat::<f64>::zeros(nx, nu));
-            dynm.calc_diff(&mut data, &x, &u, fx.as_mut(), fu.as_mut())
-                .unwrap();
-            let (mut fx_fd, mut fu_fd) = (Mat::<f64>::zeros(nx, nx), Mat::<f64>::zeros(nx, nu));
-            let (mut xp, mut xm) = (vec![0.0; nx], vec![0.0; nx]);
-            for j in 0..nx + nu {
-                let h = 1e-6;
-                let (mut x1, mut u1) = (x.clone(), u.clone());
-                let (mut x2, mut u2) = (x.clone(), u.clone());
-                if j < nx {
-                    x1[j] += h;
-                    x2[j] -= h;
-                } else {
-                    u1[j - nx] += h;
-                    u2[j - nx] -= h;
-                }
-                dynm.calc(&mut data, &x1, &u1, &mut xp).unwrap();
-                dynm.calc(&mut data, &x2, &u2, &mut xm).unwrap();
-                for i in 0..nx {
-                    let d = (xp[i] - xm[i]) / (2.0 * h);
-                    if j < nx {
-                        fx_fd[(i, j)] = d;
-                    } else {
-                        fu_fd[(i, j - nx)] = d;
-                    }
-                }
-            }
-            let ex = max_abs(&(&fx - &fx_fd)) / (1.0 + max_abs(&fx));
-            let eu = max_abs(&(&fu - &fu_fd)) / (1.0 + max_abs(&fu));
+            let (ex, eu, fx) = dynamics_fd_errors(&dynm, &x, &u);
             assert!(
                 ex < 1e-6 && eu < 1e-6,
                 "{integrator:?}: fx err {ex:.2e}, fu err {eu:.2e}"
             );
+            let mut fu = faer::Mat::<f64>::zeros(14, 7);
+            let mut scratch_fx = faer::Mat::<f64>::zeros(14, 14);
+            dynm.calc_diff(
+                &mut dynm.create_data(),
+                &x,
+                &u,
+                scratch_fx.as_mut(),
+                fu.as_mut(),
+            )
+            .unwrap();
             // block structure
             let dt = dynm.dt();
             for i in 0..7 {
@@ -132,75 +74,6 @@ fn semi_implicit_step_is_crocoddyls() {
         assert!((xe[i] - (x[i] + dt * x[7 + i])).abs() < 1e-14);
         assert!((xs[i] - (x[i] + dt * x[7 + i] + dt * dt * a)).abs() < 1e-13);
         assert!((xe[7 + i] - xs[7 + i]).abs() < 1e-14);
-    }
-}
-
-fn residual_jacobian_check<R: Residual<tompc_problems::panda::PandaData>>(
-    dynm: &PandaDynamics,
-    residual: &R,
-    terminal: bool,
-    seed: u64,
-) {
-    let (nx, nu) = (dynm.nx(), if terminal { 0 } else { dynm.nu() });
-    let m = residual.dim();
-    let mut data = dynm.create_data();
-    let mut rng = Lcg(seed);
-    let eval =
-        |data: &mut tompc_problems::panda::PandaData, x: &[f64], u: &[f64], r: &mut [f64]| {
-            if terminal {
-                dynm.calc_terminal(data, x).unwrap();
-            } else {
-                let mut xn = vec![0.0; nx];
-                dynm.calc(data, x, u, &mut xn).unwrap();
-            }
-            residual.calc(data, x, u, r).unwrap();
-        };
-    for _ in 0..20 {
-        let (x, u_full) = random_point(dynm.model(), &mut rng);
-        let u: Vec<f64> = if terminal { Vec::new() } else { u_full };
-        let mut r = vec![0.0; m];
-        eval(&mut data, &x, &u, &mut r);
-        if terminal {
-            dynm.calc_terminal(&mut data, &x).unwrap();
-        } else {
-            let (mut fx, mut fu) = (Mat::<f64>::zeros(nx, nx), Mat::<f64>::zeros(nx, nu));
-            dynm.calc_diff(&mut data, &x, &u, fx.as_mut(), fu.as_mut())
-                .unwrap();
-        }
-        let (mut rx, mut ru) = (Mat::<f64>::zeros(m, nx), Mat::<f64>::zeros(m, nu));
-        residual
-            .calc_diff(&data, &x, &u, rx.as_mut(), ru.as_mut())
-            .unwrap();
-        let (mut rx_fd, mut ru_fd) = (Mat::<f64>::zeros(m, nx), Mat::<f64>::zeros(m, nu));
-        let (mut rp, mut rm) = (vec![0.0; m], vec![0.0; m]);
-        let h = 1e-6;
-        for j in 0..nx + nu {
-            let (mut x1, mut u1, mut x2, mut u2) = (x.clone(), u.clone(), x.clone(), u.clone());
-            if j < nx {
-                x1[j] += h;
-                x2[j] -= h;
-            } else {
-                u1[j - nx] += h;
-                u2[j - nx] -= h;
-            }
-            eval(&mut data, &x1, &u1, &mut rp);
-            eval(&mut data, &x2, &u2, &mut rm);
-            for i in 0..m {
-                let d = (rp[i] - rm[i]) / (2.0 * h);
-                if j < nx {
-                    rx_fd[(i, j)] = d;
-                } else {
-                    ru_fd[(i, j - nx)] = d;
-                }
-            }
-        }
-        let ex = max_abs(&(&rx - &rx_fd)) / (1.0 + max_abs(&rx));
-        let eu = if nu > 0 {
-            max_abs(&(&ru - &ru_fd)) / (1.0 + max_abs(&ru))
-        } else {
-            0.0
-        };
-        assert!(ex < 1e-6 && eu < 1e-6, "rx err {ex:.2e}, ru err {eu:.2e}");
     }
 }
 

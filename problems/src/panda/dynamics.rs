@@ -2,15 +2,18 @@
 //! (paper (9)-(11)), with analytic derivatives and the knot's data collector.
 
 use super::error::{check_len, input_error, PandaError};
+use super::interaction::{self, InteractionModel, InteractionTerms};
 use faer::MatMut;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, RwLock};
 use tompc_core::{Dynamics, ModelError};
+use tompc_multibody::spatial::vec6;
 use tompc_multibody::{
-    aba, aba_derivatives, forward_kinematics, frame_jacobian, frame_placement, generalized_gravity,
-    rnea_derivatives, Data, FrameWrench, Model, ReferenceFrame, Se3,
+    aba, aba_derivatives, compute_distances, forward_kinematics, frame_jacobian, frame_placement,
+    generalized_gravity, rnea_derivatives, CollisionSet, Data, FrameWrench, Model, ReferenceFrame,
+    Se3,
 };
 
 /// Time discretisation of `q̈ = ABA(q, q̇, τ)`.
@@ -56,6 +59,11 @@ pub struct PandaData {
     pub frames: Vec<FrameKinematics>,
     /// Gravity terms, if enabled.
     pub gravity: Option<GravityTerms>,
+    /// Interaction force of paper (8) and its derivatives, if an interaction model is set.
+    pub interaction: Option<InteractionTerms>,
+    /// Obstacle distances and their Jacobian at this knot's q, if the dynamics evaluates them
+    /// (the FDDP-barrier baseline; ADMM linearises at the measured state instead).
+    pub distances: Option<CollisionSet>,
     zeros: Vec<f64>,
 }
 
@@ -86,6 +94,8 @@ pub struct PandaDynamics {
     frames: Vec<usize>,
     gravity_terms: bool,
     wrenches: Vec<FrameWrench>,
+    interaction: Option<InteractionModel>,
+    collision: Option<Arc<RwLock<CollisionSet>>>,
 }
 
 impl PandaDynamics {
@@ -111,7 +121,50 @@ impl PandaDynamics {
             frames: Vec::new(),
             gravity_terms: false,
             wrenches: Vec::new(),
+            interaction: None,
+            collision: None,
         })
+    }
+
+    /// Adds the state-dependent interaction force of paper (8) at its contact frame
+    /// (`q̈ = M⁻¹(τ + J_cᵀ F(q, q̇) − C q̇ − g)`, paper (9)), with its derivatives in `f_x`.
+    /// Exclusive with [`with_external_wrenches`](Self::with_external_wrenches).
+    pub fn with_interaction(mut self, model: InteractionModel) -> Result<Self, PandaError> {
+        model.validate(&self.model)?;
+        if !self.wrenches.is_empty() {
+            return Err(PandaError::Invalid {
+                name: "interaction",
+                why: "constant external wrenches and an interaction model are exclusive".into(),
+            });
+        }
+        self.interaction = Some(model);
+        Ok(self)
+    }
+
+    /// The interaction model, if any.
+    pub fn interaction(&self) -> Option<&InteractionModel> {
+        self.interaction.as_ref()
+    }
+
+    /// Evaluates the obstacle distances of `set` (made for this model) at every knot, for
+    /// distance costs such as the FDDP-barrier baseline. Clones of the dynamics share the scene,
+    /// so [`set_obstacle_pose`](Self::set_obstacle_pose) moves the obstacles for all knots.
+    pub fn with_distances(mut self, set: CollisionSet) -> Self {
+        self.collision = Some(Arc::new(RwLock::new(set)));
+        self
+    }
+
+    /// Moves obstacle `k` of the distance scene (no effect without [`with_distances`](Self::with_distances)).
+    pub fn set_obstacle_pose(&self, k: usize, pose: Se3) -> Result<(), PandaError> {
+        let Some(scene) = &self.collision else {
+            return Ok(());
+        };
+        let mut scene = scene.write().map_err(|_| PandaError::Invalid {
+            name: "distance scene",
+            why: "a thread panicked while holding it".into(),
+        })?;
+        scene.set_obstacle_pose(k, pose)?;
+        Ok(())
     }
 
     /// Registers `frame` in the data collector (idempotent); returns its slot in
@@ -141,7 +194,11 @@ impl PandaDynamics {
 
     /// Constant external wrenches applied by the environment on the robot (paper (9):
     /// `τ_ext = J_cᵀ F`), held constant in their frames by the derivatives.
+    /// Ignored (left empty) if an interaction model is set.
     pub fn with_external_wrenches(mut self, wrenches: Vec<FrameWrench>) -> Self {
+        if self.interaction.is_some() {
+            return self;
+        }
         self.wrenches = wrenches;
         self
     }
@@ -251,6 +308,44 @@ impl PandaDynamics {
         Ok(())
     }
 
+    /// The wrench of the interaction model at the kinematics in `mb` (computes the force into
+    /// `data.interaction`), or `None` without a model.
+    fn interaction_wrench(
+        &self,
+        mb: &mut Data,
+        data: &mut PandaData,
+        q: &[f64],
+        v: &[f64],
+        diff: bool,
+    ) -> Result<Option<FrameWrench>, ModelError> {
+        let (Some(im), Some(terms)) = (&self.interaction, data.interaction.as_mut()) else {
+            return Ok(None);
+        };
+        forward_kinematics(&self.model, mb, q).map_err(input_error)?;
+        interaction::evaluate(&self.model, mb, im, v, terms, diff)?;
+        Ok(Some(FrameWrench {
+            frame: im.frame,
+            wrench: vec6(&terms.force, &Vector3::zeros()),
+            reference: ReferenceFrame::LocalWorldAligned,
+        }))
+    }
+
+    /// Distances at the kinematics in `mb` into `data.distances` (obstacle poses synced first).
+    fn update_distances(&self, mb: &Data, data: &mut PandaData) -> Result<(), ModelError> {
+        let (Some(scene), Some(set)) = (&self.collision, data.distances.as_mut()) else {
+            return Ok(());
+        };
+        {
+            let scene = scene
+                .read()
+                .map_err(|_| ModelError::Other("distance scene poisoned".into()))?;
+            for (mine, theirs) in set.obstacles.iter_mut().zip(&scene.obstacles) {
+                mine.pose = theirs.pose;
+            }
+        }
+        compute_distances(&self.model, mb, set).map_err(|e| ModelError::Other(e.to_string()))
+    }
+
     /// `f_x`, `f_u` from the ABA derivatives in `mb`, block by block (see the type's doc).
     fn fill_jacobians(&self, mb: &Data, mut fx: MatMut<'_, f64>, mut fu: MatMut<'_, f64>) {
         let (n, dt) = (self.nv(), self.dt);
@@ -321,6 +416,11 @@ impl Dynamics for PandaDynamics {
                 g: DVector::zeros(n),
                 dg_dq: DMatrix::zeros(n, n),
             }),
+            interaction: self.interaction.as_ref().map(|_| InteractionTerms::new(n)),
+            distances: self
+                .collision
+                .as_ref()
+                .and_then(|scene| scene.read().ok().map(|s| s.clone())),
             zeros: vec![0.0; n],
         }
     }
@@ -335,9 +435,15 @@ impl Dynamics for PandaDynamics {
         let (q, v) = self.split(x)?;
         check_len("next state", x.len(), x_next.len())?;
         self.with_scratch(|mb| {
-            aba(&self.model, mb, q, v, u, &self.wrenches).map_err(input_error)?;
+            let contact = self.interaction_wrench(mb, data, q, v, false)?;
+            let wrenches = match &contact {
+                Some(w) => std::slice::from_ref(w),
+                None => &self.wrenches,
+            };
+            aba(&self.model, mb, q, v, u, wrenches).map_err(input_error)?;
             data.ddq.copy_from(&mb.ddq);
             self.update_placements(mb, data)?;
+            self.update_distances(mb, data)?;
             self.update_gravity(mb, data, q, false)
         })?;
         let (n, dt) = (self.nv(), self.dt);
@@ -371,20 +477,33 @@ impl Dynamics for PandaDynamics {
     ) -> Result<(), ModelError> {
         let (q, v) = self.split(x)?;
         self.with_scratch(|mb| {
-            aba_derivatives(&self.model, mb, q, v, u, &self.wrenches).map_err(input_error)?;
+            let contact = self.interaction_wrench(mb, data, q, v, true)?;
+            let wrenches = match &contact {
+                Some(w) => std::slice::from_ref(w),
+                None => &self.wrenches,
+            };
+            aba_derivatives(&self.model, mb, q, v, u, wrenches).map_err(input_error)?;
+            if let Some(terms) = data.interaction.as_mut() {
+                interaction::add_force_derivatives(mb, terms);
+            }
             self.fill_jacobians(mb, fx, fu);
             data.ddq.copy_from(&mb.ddq);
             self.update_placements(mb, data)?;
             self.update_jacobians(mb, data)?;
+            self.update_distances(mb, data)?;
             self.update_gravity(mb, data, q, true)
         })
     }
 
     fn calc_terminal(&self, data: &mut PandaData, x: &[f64]) -> Result<(), ModelError> {
-        let (q, _) = self.split(x)?;
+        let (q, v) = self.split(x)?;
         self.with_scratch(|mb| {
             forward_kinematics(&self.model, mb, q).map_err(input_error)?;
+            if let (Some(im), Some(terms)) = (&self.interaction, data.interaction.as_mut()) {
+                interaction::evaluate(&self.model, mb, im, v, terms, true)?;
+            }
             self.update_placements(mb, data)?;
+            self.update_distances(mb, data)?;
             self.update_jacobians(mb, data)?;
             self.update_gravity(mb, data, q, true)
         })

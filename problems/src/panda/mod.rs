@@ -11,15 +11,21 @@
 //! * [`StackedResidual`]: several residuals as one cost term;
 //! * [`reach_problem`] / [`reach_problem_with`]: the issue-5 reaching task with its warm start.
 
+mod distance;
 mod dynamics;
 mod error;
+mod force;
+mod interaction;
 mod joint_residuals;
 mod placement;
 mod reach;
 mod stacked;
 
+pub use distance::DistanceResidual;
 pub use dynamics::{FrameKinematics, GravityTerms, Integrator, PandaData, PandaDynamics};
 pub use error::PandaError;
+pub use force::ForceResidual;
+pub use interaction::{InteractionModel, InteractionTerms};
 pub use joint_residuals::{GravityCompensatedControlResidual, JointVelocityResidual};
 pub use placement::FramePlacementResidual;
 pub use reach::{

@@ -1,0 +1,103 @@
+//! Finite-difference checks of the ToMPC additions on random Panda states: the dynamics with
+//! the interaction model of paper (8)-(11), the force residual of (19), and the distance
+//! residual of the FDDP-barrier baseline.
+
+mod common;
+
+use common::*;
+use tompc_core::Dynamics;
+use tompc_multibody::{CollisionSet, Obstacle, Se3, Shape};
+use tompc_problems::panda::{
+    DistanceResidual, ForceResidual, Integrator, InteractionModel, PandaDynamics,
+};
+
+fn interaction_dynamics(integrator: Integrator) -> PandaDynamics {
+    let m = model();
+    let tcp = m.require_frame("panda_tcp").unwrap();
+    PandaDynamics::new(m, 0.05, integrator)
+        .unwrap()
+        .with_gravity_terms(true)
+        .with_interaction(InteractionModel {
+            frame: tcp,
+            anchor: [0.5, 0.1, 0.2],
+            stiffness: [300.0, 0.0, 2000.0],
+            damping: [20.0, 5.0, 150.0],
+        })
+        .unwrap()
+}
+
+#[test]
+fn interaction_dynamics_derivatives_match_finite_differences() {
+    for integrator in [Integrator::ExplicitEuler, Integrator::SemiImplicitEuler] {
+        let dynm = interaction_dynamics(integrator);
+        let mut rng = Lcg(17);
+        for _ in 0..20 {
+            let (x, u) = random_point(dynm.model(), &mut rng);
+            let (ex, eu, _) = dynamics_fd_errors(&dynm, &x, &u);
+            assert!(
+                ex < 1e-6 && eu < 1e-6,
+                "{integrator:?}: fx {ex:.2e}, fu {eu:.2e}"
+            );
+        }
+    }
+}
+
+#[test]
+fn interaction_force_changes_the_dynamics() {
+    // The same state and torque with and without the environment: q̈ differs by M⁻¹ J_cᵀ F.
+    let with = interaction_dynamics(Integrator::ExplicitEuler);
+    let without = PandaDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
+    let (x, u) = random_point(with.model(), &mut Lcg(5));
+    let (mut dw, mut dn) = (with.create_data(), without.create_data());
+    let mut xn = vec![0.0; 14];
+    with.calc(&mut dw, &x, &u, &mut xn).unwrap();
+    without.calc(&mut dn, &x, &u, &mut xn).unwrap();
+    let f = dw.interaction.as_ref().unwrap().force;
+    assert!(
+        f.norm() > 1.0,
+        "the test point should load the spring: |F| = {}",
+        f.norm()
+    );
+    assert!((&dw.ddq - &dn.ddq).amax() > 1e-3);
+}
+
+#[test]
+fn force_residual_jacobian_matches_finite_differences() {
+    let dynm = interaction_dynamics(Integrator::ExplicitEuler);
+    let mut r = ForceResidual::new(&dynm).unwrap();
+    tompc_core::Residual::set_reference(&mut r, &[1.0, -2.0, 10.0]).unwrap();
+    residual_jacobian_check(&dynm, &r, false, 31);
+    residual_jacobian_check(&dynm, &r, true, 32);
+    // without an interaction model the residual is refused
+    let plain = PandaDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
+    assert!(ForceResidual::new(&plain).is_err());
+    assert!(tompc_core::Residual::set_reference(&mut r, &[f64::NAN, 0.0, 0.0]).is_err());
+}
+
+#[test]
+fn distance_residual_jacobian_matches_finite_differences() {
+    let m = model();
+    let mut set = CollisionSet::new(&m);
+    set.add_obstacle(Obstacle {
+        name: "ball".into(),
+        shape: Shape::Sphere { radius: 0.08 },
+        pose: Se3::from_xyz_rpy([0.45, 0.15, 0.45], [0.0, 0.0, 0.0]),
+    });
+    let pairs = set.pairs.len();
+    let dynm = PandaDynamics::new(m, 0.05, Integrator::ExplicitEuler)
+        .unwrap()
+        .with_distances(set);
+    let r = DistanceResidual::new(&dynm, pairs).unwrap();
+    residual_jacobian_check(&dynm, &r, false, 41);
+    residual_jacobian_check(&dynm, &r, true, 42);
+    assert!(DistanceResidual::new(&dynm, pairs + 1).is_err());
+    // moving the obstacle is seen by every knot's data
+    let mut data = dynm.create_data();
+    let x = random_point(dynm.model(), &mut Lcg(3)).0;
+    dynm.calc_terminal(&mut data, &x).unwrap();
+    let before = data.distances.as_ref().unwrap().min_distance();
+    dynm.set_obstacle_pose(0, Se3::from_xyz_rpy([5.0, 5.0, 5.0], [0.0; 3]))
+        .unwrap();
+    dynm.calc_terminal(&mut data, &x).unwrap();
+    assert!(data.distances.as_ref().unwrap().min_distance() > before + 1.0);
+}
