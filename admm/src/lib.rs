@@ -191,6 +191,8 @@ pub struct Admm<S: ShootingSolver, Q: QpBackend> {
     penalty: Penalty,
     rho: f64,
     log: Vec<AdmmIteration>,
+    /// z has not been set from a trajectory yet (Algorithm 1, line 2: z⁰ = G y⁰).
+    fresh: bool,
 }
 
 fn apply_g(c: &KnotConstraint, x: &[f64], u: &[f64], out: &mut [f64]) {
@@ -271,6 +273,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             knots,
             penalty,
             log: Vec::new(),
+            fresh: true,
         })
     }
 
@@ -287,6 +290,28 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     /// Mutable settings.
     pub fn settings_mut(&mut self) -> &mut AdmmSettings {
         &mut self.settings
+    }
+
+    /// The set of knot `t` as its concrete type `T`, to update its data in place between
+    /// solves (linearised constraints of an MPC cycle). `None` if the knot has no constraint,
+    /// the set is of another type, or it does not expose itself. The shape must stay the same.
+    pub fn constraint_set_mut<T: 'static>(&mut self, t: usize) -> Option<&mut T> {
+        let c = self.constraints.get_mut(t)?.as_mut()?;
+        c.set.as_any_mut()?.downcast_mut::<T>()
+    }
+
+    /// Number of knots with a constraint entry (T + 1).
+    pub fn knots(&self) -> usize {
+        self.constraints.len()
+    }
+
+    /// Forgets z and the duals: the next solve starts from z = G y of its warm start and
+    /// λ = 0 (e.g. after the plan was reset).
+    pub fn reset_duals(&mut self) {
+        for k in self.knots.iter_mut().flatten() {
+            k.w.iter_mut().for_each(|w| *w = 0.0);
+        }
+        self.fresh = true;
     }
 
     /// The z of knot `t` (None if the knot has no constraint).
@@ -341,6 +366,15 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         }
         problem.check_trajectory(y, "ADMM warm start")?;
         self.log.clear();
+        if self.fresh {
+            for (t, (k, c)) in self.knots.iter_mut().zip(&self.constraints).enumerate() {
+                if let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) {
+                    let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
+                    apply_g(c, &y.xs[t], u, &mut k.z);
+                }
+            }
+            self.fresh = false;
+        }
         // The y-step must be solved at least as accurately as the ADMM tolerance asks: its
         // gradient near the solution is about ρ·r, so stop it well below (ρ·r_tol)².
         let user = self.shooting.settings().clone();

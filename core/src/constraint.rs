@@ -21,6 +21,12 @@ pub trait ConstraintSet: Send + Sync {
     fn fill_qp(&self, v: &[f64], rho: f64, qp: &mut QpProblem);
     /// Largest violation of `z ∈ Z` (0 inside).
     fn violation(&self, z: &[f64]) -> f64;
+    /// The set as `Any`, so an owner (e.g. an MPC loop) can update its data in place between
+    /// solves (`None` if the set does not allow it). The QP shape (`dim`, `qp_rows`) must not
+    /// change.
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        None
+    }
 }
 
 fn check_bounds(what: &str, lower: &[f64], upper: &[f64]) -> Result<(), ProblemError> {
@@ -91,6 +97,9 @@ impl ConstraintSet for BoxSet {
     }
     fn violation(&self, z: &[f64]) -> f64 {
         box_violation(z, &self.lower, &self.upper)
+    }
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(self)
     }
 }
 
@@ -171,5 +180,8 @@ impl ConstraintSet for PolytopeSet {
                 .max(cz - self.row_upper[r]);
         }
         worst.max(0.0)
+    }
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(self)
     }
 }
