@@ -11,6 +11,7 @@
 //! * [`StackedResidual`]: several residuals as one cost term;
 //! * [`reach_problem`] / [`reach_problem_with`]: the issue-5 reaching task with its warm start.
 
+mod avoidance;
 mod distance;
 mod dynamics;
 mod error;
@@ -20,7 +21,13 @@ mod joint_residuals;
 mod placement;
 mod reach;
 mod stacked;
+mod tompc_config;
+mod tompc_problem;
 
+pub use avoidance::{
+    goal_relaxation, linearised_lower_bound, null_space_projector, point_jacobian,
+    point_velocity_to_joints, repulsive_velocity, RepulsionQuadratic,
+};
 pub use distance::DistanceResidual;
 pub use dynamics::{FrameKinematics, GravityTerms, Integrator, PandaData, PandaDynamics};
 pub use error::PandaError;
@@ -33,3 +40,8 @@ pub use reach::{
     ReachWeights, PANDA_FINGER_JOINTS, PANDA_Q0,
 };
 pub use stacked::StackedResidual;
+pub use tompc_config::{
+    AvoidanceConfig, InteractionConfig, LimitsConfig, PdGains, TaskConfig, TompcConfig, Variant,
+    Weights,
+};
+pub use tompc_problem::{CycleInfo, JointLimitsSet, TompcProblem};

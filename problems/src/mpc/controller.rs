@@ -1,0 +1,236 @@
+//! [`MpcController`]: one MPC cycle of paper Algorithm 1 per call.
+
+use super::reference::TaskReference;
+use crate::panda::{CycleInfo, PandaError, TompcConfig, TompcProblem, Variant};
+use std::sync::Arc;
+use std::time::Instant;
+use tompc_admm::{Admm, AdmmStatus};
+use tompc_core::qp::QpBackend;
+use tompc_core::{ShootingSolver, Trajectory};
+use tompc_ddp::AnyShooting;
+use tompc_multibody::{Model, Obstacle, Se3};
+
+/// Why a cycle produced no command. The caller keeps the robot safe (e.g. holds position with
+/// gravity compensation, as [`crate::mpc`]'s closed loop does) and reports.
+#[derive(Debug, thiserror::Error)]
+pub enum MpcError {
+    /// The measured state has the wrong length or a NaN/∞.
+    #[error("measured state rejected: {0}")]
+    BadState(String),
+    /// A link already penetrates an obstacle at the measured state: no plan can start there.
+    #[error("pair {pair} is in collision at the measured state (distance {distance:.4} m)")]
+    InCollision {
+        /// The pair index in the scene.
+        pair: usize,
+        /// Its (negative) distance [m].
+        distance: f64,
+    },
+    /// The solver failed (diverged, NaN in the model...).
+    #[error("solver failed: {0}")]
+    Solver(String),
+    /// Building or updating the problem failed.
+    #[error(transparent)]
+    Problem(#[from] PandaError),
+}
+
+/// One cycle's command and report.
+#[derive(Debug, Clone)]
+pub struct MpcOutput {
+    /// `q_des` = q of the plan's knot 1.
+    pub q_des: Vec<f64>,
+    /// `q̇_des` = q̇ of the plan's knot 1.
+    pub qd_des: Vec<f64>,
+    /// `τ_mpc` = u₀.
+    pub tau_mpc: Vec<f64>,
+    /// Wall-clock time of the whole cycle (update + solve) [s].
+    pub solve_time_s: f64,
+    /// ADMM iterations (or FDDP iterations for the barrier variant).
+    pub iterations: usize,
+    /// ADMM primal residual ‖Gy − z‖∞ at the end (0 for the barrier variant).
+    pub primal_residual: f64,
+    /// True if the solver met its tolerances (ADMM) or converged (FDDP).
+    pub converged: bool,
+    /// What the update at the measured state found.
+    pub cycle: CycleInfo,
+}
+
+enum Solver {
+    Admm(Box<Admm<AnyShooting, Box<dyn QpBackend>>>),
+    Fddp(AnyShooting),
+}
+
+/// The MPC controller: problem, solver, warm start and reference.
+pub struct MpcController {
+    problem: TompcProblem,
+    solver: Solver,
+    plan: Trajectory,
+    last_time: Option<f64>,
+    reference: Box<dyn TaskReference>,
+}
+
+impl MpcController {
+    /// Builds the controller for `config` and the obstacles, starting at `x0`.
+    pub fn new(
+        model: Arc<Model>,
+        config: &TompcConfig,
+        obstacles: Vec<Obstacle>,
+        reference: Box<dyn TaskReference>,
+        x0: &[f64],
+    ) -> Result<Self, MpcError> {
+        check_state(x0, 2 * model.nv())?;
+        let problem = TompcProblem::new(model, config, obstacles, x0)?;
+        let solver = if config.task.variant.uses_admm() {
+            let admm = config
+                .solver
+                .build(problem.constraints())
+                .map_err(|e| MpcError::Solver(e.to_string()))?;
+            Solver::Admm(Box::new(admm))
+        } else {
+            let mut fddp = config.solver.shooting_solver();
+            fddp.settings_mut().max_iterations = config.task.barrier_iterations;
+            Solver::Fddp(fddp)
+        };
+        let nv = problem.nv();
+        Ok(Self {
+            plan: Trajectory::constant(x0, &vec![0.0; nv], config.task.horizon),
+            problem,
+            solver,
+            last_time: None,
+            reference,
+        })
+    }
+
+    /// The problem (read its scene, limits, config).
+    pub fn problem(&self) -> &TompcProblem {
+        &self.problem
+    }
+
+    /// The problem, mutable (e.g. to move obstacles with [`TompcProblem::set_obstacle_pose`]).
+    pub fn problem_mut(&mut self) -> &mut TompcProblem {
+        &mut self.problem
+    }
+
+    /// The last plan (x₀…x_T, u₀…u_{T−1}).
+    pub fn plan(&self) -> &Trajectory {
+        &self.plan
+    }
+
+    /// The ADMM log of the last solve (empty for the barrier variant).
+    pub fn admm_log(&self) -> &[tompc_admm::AdmmIteration] {
+        match &self.solver {
+            Solver::Admm(a) => a.log(),
+            Solver::Fddp(_) => &[],
+        }
+    }
+
+    /// The variant this controller runs.
+    pub fn variant(&self) -> Variant {
+        self.problem.config.task.variant
+    }
+
+    /// Replaces the task reference.
+    pub fn set_reference(&mut self, reference: Box<dyn TaskReference>) {
+        self.reference = reference;
+    }
+
+    /// One cycle at time `t` from the measured state `x`: shift the warm start by the knots
+    /// elapsed since the last call, update references, distances, ξ, ℓ_rep and the linearised
+    /// constraints at `x`, solve, and return the command.
+    pub fn step(&mut self, t: f64, x: &[f64]) -> Result<MpcOutput, MpcError> {
+        let start = Instant::now();
+        let nv = self.problem.nv();
+        check_state(x, 2 * nv)?;
+        let (horizon, dt) = (
+            self.problem.config.task.horizon,
+            self.problem.config.task.dt,
+        );
+        match self.last_time {
+            None => {
+                let g = self.problem.gravity(&x[..nv])?;
+                self.plan = Trajectory::constant(x, &g, horizon);
+            }
+            Some(last) => {
+                let shifts = ((t - last) / dt).round().max(0.0) as usize;
+                for _ in 0..shifts.min(horizon) {
+                    self.plan.shift();
+                    if let Solver::Admm(admm) = &mut self.solver {
+                        admm.shift_warm_start();
+                    }
+                }
+            }
+        }
+        self.plan.xs[0].copy_from_slice(x);
+        self.problem.problem.set_x0(x).map_err(PandaError::from)?;
+        let reference = &self.reference;
+        self.problem
+            .set_references(t, &|tk: f64| -> Se3 { reference.pose(tk) }, &|tk: f64| {
+                reference.force(tk)
+            })?;
+        let cycle = match &mut self.solver {
+            Solver::Admm(admm) => self.problem.update_cycle(x, Some(admm.as_mut()))?,
+            Solver::Fddp(_) => self
+                .problem
+                .update_cycle::<AnyShooting, Box<dyn QpBackend>>(x, None)?,
+        };
+        if cycle.min_distance < 0.0 {
+            let (pair, distance) = self
+                .problem
+                .scene
+                .results
+                .iter()
+                .enumerate()
+                .map(|(k, r)| (k, r.distance))
+                .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+            return Err(MpcError::InCollision { pair, distance });
+        }
+        let (iterations, primal_residual, converged) = match &mut self.solver {
+            Solver::Admm(admm) => {
+                let report = admm
+                    .solve(&mut self.problem.problem, &mut self.plan)
+                    .map_err(|e| MpcError::Solver(e.to_string()))?;
+                (
+                    report.iterations,
+                    report.primal_residual,
+                    report.status == AdmmStatus::Converged,
+                )
+            }
+            Solver::Fddp(fddp) => {
+                let report = fddp
+                    .solve(&mut self.problem.problem, None, &mut self.plan)
+                    .map_err(|e| MpcError::Solver(e.to_string()))?;
+                (
+                    report.iterations,
+                    0.0,
+                    report.status == tompc_core::SolveStatus::Converged,
+                )
+            }
+        };
+        if !self.plan.is_finite() {
+            return Err(MpcError::Solver("the plan is not finite".into()));
+        }
+        self.last_time = Some(t);
+        Ok(MpcOutput {
+            q_des: self.plan.xs[1][..nv].to_vec(),
+            qd_des: self.plan.xs[1][nv..].to_vec(),
+            tau_mpc: self.plan.us[0].clone(),
+            solve_time_s: start.elapsed().as_secs_f64(),
+            iterations,
+            primal_residual,
+            converged,
+            cycle,
+        })
+    }
+}
+
+fn check_state(x: &[f64], n: usize) -> Result<(), MpcError> {
+    if x.len() != n {
+        return Err(MpcError::BadState(format!(
+            "expected {n} values, got {}",
+            x.len()
+        )));
+    }
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Err(MpcError::BadState(format!("entry {i} is {}", x[i])));
+    }
+    Ok(())
+}

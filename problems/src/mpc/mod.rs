@@ -1,0 +1,11 @@
+//! The MPC side of ToMPC (paper Algorithm 1 and (34)): [`MpcController`] runs one ADMM (or
+//! FDDP-barrier) solve per cycle from the measured state with a shifted warm start, and
+//! [`PlanFollower`] turns its plan into the 1 kHz PD command.
+
+mod controller;
+mod pd;
+mod reference;
+
+pub use controller::{MpcController, MpcError, MpcOutput};
+pub use pd::{pd_torque, PdMode, PlanFollower};
+pub use reference::{FnReference, TaskReference};

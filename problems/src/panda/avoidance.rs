@@ -1,0 +1,221 @@
+//! Task-oriented avoidance (paper (20)-(23)) and the linearised distance constraint (14),
+//! evaluated once per MPC cycle at the measured state.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3};
+use tompc_multibody::{DistanceResult, Model};
+
+/// Goal relaxation ξ(d) of paper (23): 1 outside the repulsive region `d > d_th2`, then
+/// `exp(−α (d_th2 − d)/(d_th2 − d_th1))`, so ξ(d_th1) = e^{−α}. Distances below d_th1 keep
+/// decreasing ξ (the formula is used as is).
+pub fn goal_relaxation(d: f64, d_th1: f64, d_th2: f64, alpha: f64) -> f64 {
+    if d > d_th2 {
+        1.0
+    } else {
+        (-alpha * (d_th2 - d) / (d_th2 - d_th1)).exp()
+    }
+}
+
+/// Repulsive velocity of paper (20): `k_rep (d_th2 − d) n̂` inside the region, zero outside.
+pub fn repulsive_velocity(d: f64, normal: &Vector3<f64>, d_th2: f64, k_rep: f64) -> Vector3<f64> {
+    if d > d_th2 {
+        Vector3::zeros()
+    } else {
+        normal * (k_rep * (d_th2 - d))
+    }
+}
+
+/// Linear Jacobian (3 × nv) of a world point `p` rigidly attached to joint `parent`'s body,
+/// from the world motion subspaces of the last kinematics pass (`S_j,lin + S_j,ang × p` on the
+/// supporting joints).
+pub fn point_jacobian(
+    model: &Model,
+    s: &[tompc_multibody::Vec6],
+    parent: Option<usize>,
+    p: &Vector3<f64>,
+    out: &mut DMatrix<f64>,
+) {
+    out.fill(0.0);
+    let mut j = parent;
+    while let Some(i) = j {
+        let (lin, ang) = (
+            Vector3::new(s[i][0], s[i][1], s[i][2]),
+            Vector3::new(s[i][3], s[i][4], s[i][5]),
+        );
+        let col = lin + ang.cross(p);
+        for r in 0..3 {
+            out[(r, i)] = col[r];
+        }
+        j = model.joints[i].parent;
+    }
+}
+
+/// Null-space projector of paper (6) for a 6 × nv task Jacobian: `N = I − J̄ J`, with the
+/// damped pseudo-inverse `J̄ = Jᵀ (J Jᵀ + λ² I)⁻¹` (λ keeps it bounded near singularities).
+pub fn null_space_projector(j_task: &DMatrix<f64>, damping: f64) -> DMatrix<f64> {
+    let nv = j_task.ncols();
+    let mut jjt = Matrix6::<f64>::zeros();
+    for a in 0..6 {
+        for b in 0..6 {
+            jjt[(a, b)] = (0..nv).map(|k| j_task[(a, k)] * j_task[(b, k)]).sum();
+        }
+        jjt[(a, a)] += damping * damping;
+    }
+    let inv = jjt.try_inverse().unwrap_or_else(Matrix6::zeros);
+    let mut n = DMatrix::<f64>::identity(nv, nv);
+    // N -= Jᵀ inv J
+    for r in 0..nv {
+        for c in 0..nv {
+            let mut v = 0.0;
+            for a in 0..6 {
+                for b in 0..6 {
+                    v += j_task[(a, r)] * inv[(a, b)] * j_task[(b, c)];
+                }
+            }
+            n[(r, c)] -= v;
+        }
+    }
+    n
+}
+
+/// `q̇* = J̄_A v⁺` with `J̄_A = J_Aᵀ (J_A J_Aᵀ + λ² I)⁻¹`: the joint velocity that produces the
+/// point velocity `v⁺` of paper (21) at the closest point.
+pub fn point_velocity_to_joints(
+    j_a: &DMatrix<f64>,
+    v_plus: &Vector3<f64>,
+    damping: f64,
+) -> DVector<f64> {
+    let nv = j_a.ncols();
+    let mut m = Matrix3::<f64>::zeros();
+    for a in 0..3 {
+        for b in 0..3 {
+            m[(a, b)] = (0..nv).map(|k| j_a[(a, k)] * j_a[(b, k)]).sum();
+        }
+        m[(a, a)] += damping * damping;
+    }
+    let w = m
+        .try_inverse()
+        .map(|inv| inv * v_plus)
+        .unwrap_or_else(Vector3::zeros);
+    DVector::from_iterator(
+        nv,
+        (0..nv).map(|k| (0..3).map(|a| j_a[(a, k)] * w[a]).sum()),
+    )
+}
+
+/// The quadratic form of ℓ_rep (22) over the joint velocities,
+/// `½ Σ_i (q̇ − q̇*_i)ᵀ Nᵀ Q_rep N (q̇ − q̇*_i) = ½ q̇ᵀ H q̇ + gᵀ q̇ + const`, summed over the pairs
+/// inside the repulsive region. `H` and `g` are overwritten (zero when no pair is inside).
+#[derive(Debug, Clone)]
+pub struct RepulsionQuadratic {
+    /// Hessian over q̇ (nv × nv).
+    pub h: DMatrix<f64>,
+    /// Gradient over q̇.
+    pub g: DVector<f64>,
+    /// Number of pairs that contributed.
+    pub active_pairs: usize,
+}
+
+impl RepulsionQuadratic {
+    /// Zero form for `nv` joints.
+    pub fn new(nv: usize) -> Self {
+        Self {
+            h: DMatrix::zeros(nv, nv),
+            g: DVector::zeros(nv),
+            active_pairs: 0,
+        }
+    }
+
+    /// Resets to zero.
+    pub fn clear(&mut self) {
+        self.h.fill(0.0);
+        self.g.fill(0.0);
+        self.active_pairs = 0;
+    }
+
+    /// Adds one pair's term with target `q̇*`, projector `N` and diagonal weights `Q_rep`.
+    pub fn add(&mut self, n: &DMatrix<f64>, q_rep: &[f64], qd_star: &DVector<f64>) {
+        let nv = n.ncols();
+        // NᵀQN
+        for r in 0..nv {
+            for c in 0..nv {
+                let v: f64 = (0..nv).map(|k| n[(k, r)] * q_rep[k] * n[(k, c)]).sum();
+                self.h[(r, c)] += v;
+            }
+        }
+        let ntqn_star: Vec<f64> = (0..nv)
+            .map(|r| {
+                (0..nv)
+                    .map(|c| {
+                        let v: f64 = (0..nv).map(|k| n[(k, r)] * q_rep[k] * n[(k, c)]).sum();
+                        v * qd_star[c]
+                    })
+                    .sum()
+            })
+            .collect();
+        for r in 0..nv {
+            self.g[r] -= ntqn_star[r];
+        }
+        self.active_pairs += 1;
+    }
+}
+
+/// Row of the linearised distance constraint (14) for one pair, linearised at `q̄`:
+/// `∂d/∂q · q ≥ d_th1 − d(q̄) + ∂d/∂q · q̄`. Returns the lower bound of `∂d/∂q · q`.
+pub fn linearised_lower_bound(
+    result: &DistanceResult,
+    row: &[f64],
+    q_bar: &[f64],
+    d_th1: f64,
+) -> f64 {
+    let jq: f64 = row.iter().zip(q_bar).map(|(a, b)| a * b).sum();
+    d_th1 - result.distance + jq
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn goal_relaxation_by_hand() {
+        let (d1, d2, a) = (0.02, 0.10, 2.0);
+        assert_eq!(goal_relaxation(0.2, d1, d2, a), 1.0);
+        assert!((goal_relaxation(d2, d1, d2, a) - 1.0).abs() < 1e-15);
+        // halfway: exp(−α/2)
+        assert!((goal_relaxation(0.06, d1, d2, a) - (-1.0f64).exp()).abs() < 1e-12);
+        assert!((goal_relaxation(d1, d1, d2, a) - (-2.0f64).exp()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn repulsive_velocity_by_hand() {
+        let n = Vector3::new(0.0, 0.6, 0.8);
+        assert_eq!(repulsive_velocity(0.2, &n, 0.1, 3.0), Vector3::zeros());
+        let v = repulsive_velocity(0.04, &n, 0.1, 3.0);
+        assert!((v - n * 0.18).norm() < 1e-12);
+    }
+
+    #[test]
+    fn projector_annihilates_the_task_and_is_idempotent() {
+        let j = DMatrix::from_fn(6, 7, |r, c| ((r * 7 + c) as f64 * 0.37).sin());
+        let n = null_space_projector(&j, 0.0);
+        assert!((&j * &n).amax() < 1e-9);
+        assert!((&n * &n - &n).amax() < 1e-9);
+        assert!(
+            (n.trace() - 1.0).abs() < 1e-9,
+            "rank-6 task leaves one dimension"
+        );
+    }
+
+    #[test]
+    fn repulsion_quadratic_by_hand() {
+        // N = I, Q = diag(2, 1), target (1, −1): ½ Σ w (q̇ − t)² → H = diag(2, 1), g = (−2, 1)
+        let n = DMatrix::<f64>::identity(2, 2);
+        let mut rq = RepulsionQuadratic::new(2);
+        rq.add(&n, &[2.0, 1.0], &DVector::from_vec(vec![1.0, -1.0]));
+        assert_eq!(
+            rq.h,
+            DMatrix::from_diagonal(&DVector::from_vec(vec![2.0, 1.0]))
+        );
+        assert_eq!(rq.g, DVector::from_vec(vec![-2.0, 1.0]));
+        assert_eq!(rq.active_pairs, 1);
+    }
+}

@@ -1,0 +1,411 @@
+//! [`TompcConfig`]: every weight and threshold of the ToMPC problem (paper (16)-(25)), read from
+//! TOML with documented defaults, plus the solver sections of [`SolverConfig`].
+//!
+//! Weights follow the ½-convention of the cost sums (`½ Σ w_i r_i²`, as Crocoddyl).
+//!
+//! ```toml
+//! variant = "tompc"            # "tompc" | "oampc" | "fddp-barrier"
+//! horizon = 30                 # T
+//! dt = 0.05                    # Δt [s]
+//! tool_frame = "panda_tcp"
+//!
+//! [weights]
+//! motion = [100, 100, 100, 10, 10, 10]   # Q_m: SE(3) log error (translation, rotation), reference-frame axes
+//! joint_velocity = 2.0                     # Q_s
+//! force = [0, 0, 0]                        # Q_f (world axes); complementary to Q_m
+//! control = 1e-3                           # R on u − g(q)
+//! terminal_scale = 1.0                     # ℓ_T = terminal_scale · (ℓ_m + ℓ_f)
+//!
+//! [avoidance]
+//! d_th1 = 0.02                 # hard distance threshold [m]
+//! d_th2 = 0.10                 # repulsive region [m]
+//! k_rep = 1.0                  # repulsive velocity gain [1/s]
+//! alpha = 1.0                  # goal relaxation shape
+//! q_rep = 1.0                  # Q_rep (all joints)
+//! relax = [1, 1, 1, 1, 1, 1]   # S: 1 = this task direction is relaxed by ξ(d)
+//! barrier_sigma = 10.0         # σ of the FDDP-barrier baseline
+//! activation_distance = 0.30   # pairs farther than this get no constraint row this cycle [m]
+//!
+//! [limits]                     # from the URDF, scaled
+//! position_margin = 0.0        # rad kept away from the joint stops
+//! velocity_scale = 1.0
+//! torque_scale = 1.0
+//!
+//! [pd]                         # paper (34), 1 kHz
+//! kp = [100, 100, 100, 100, 50, 30, 20]
+//! kd = [10, 10, 10, 10, 5, 3, 2]
+//!
+//! [interaction]                # optional: paper (8) at the tool frame
+//! anchor = [0.5, 0.0, 0.1]     # environment rest point [m]
+//! stiffness = [0, 0, 3000]     # K_env [N/m]
+//! damping = [0, 0, 150]        # D_env [N·s/m]
+//!
+//! [admm]                       # solver sections, as SolverConfig
+//! rho = 2.0
+//! ```
+
+use super::Integrator;
+use crate::config::{ConfigError, SolverConfig};
+use serde::{Deserialize, Serialize};
+
+/// Which controller the configuration builds (paper Section V).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Variant {
+    /// Everything: ADMM with hard constraints, ℓ_rep and goal relaxation ξ(d).
+    #[serde(rename = "tompc")]
+    Tompc,
+    /// The paper's benchmark: ADMM with hard constraints, ℓ_rep = 0 and ξ = 1.
+    #[serde(rename = "oampc")]
+    Oampc,
+    /// No ADMM: plain FDDP with the quadratic distance barrier of Section V-A in the cost.
+    #[serde(rename = "fddp-barrier")]
+    FddpBarrier,
+}
+
+impl Variant {
+    /// The name used in configs and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Tompc => "tompc",
+            Variant::Oampc => "oampc",
+            Variant::FddpBarrier => "fddp-barrier",
+        }
+    }
+
+    /// True if the variant solves through ADMM.
+    pub fn uses_admm(self) -> bool {
+        !matches!(self, Variant::FddpBarrier)
+    }
+}
+
+/// Cost weights (½-convention).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Weights {
+    /// Q_m on the SE(3) log error (translation, rotation) in the reference frame's axes.
+    pub motion: [f64; 6],
+    /// Q_s on q̇ (all joints).
+    pub joint_velocity: f64,
+    /// Q_f on `F_ref − F` (world axes).
+    pub force: [f64; 3],
+    /// R on `u − g(q)` (all joints).
+    pub control: f64,
+    /// Terminal cost = this × (ℓ_m + ℓ_f) at the last knot.
+    pub terminal_scale: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Self {
+            motion: [100.0, 100.0, 100.0, 10.0, 10.0, 10.0],
+            joint_velocity: 2.0,
+            force: [0.0; 3],
+            control: 1e-3,
+            terminal_scale: 1.0,
+        }
+    }
+}
+
+/// Avoidance thresholds and gains (paper (15), (20)-(23), Section V-A).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AvoidanceConfig {
+    /// d_th1: hard minimum distance [m].
+    pub d_th1: f64,
+    /// d_th2 > d_th1: start of the repulsive region [m].
+    pub d_th2: f64,
+    /// k_rep of (20) [1/s].
+    pub k_rep: f64,
+    /// α of (23).
+    pub alpha: f64,
+    /// Q_rep of (22) (all joints).
+    pub q_rep: f64,
+    /// Selection S of (23): 1 where the task weight is relaxed by ξ, 0 where kept.
+    pub relax: [f64; 6],
+    /// σ of the FDDP-barrier baseline.
+    pub barrier_sigma: f64,
+    /// Pairs farther than this at the measured state get no constraint row in this cycle [m].
+    pub activation_distance: f64,
+}
+
+impl Default for AvoidanceConfig {
+    fn default() -> Self {
+        Self {
+            d_th1: 0.02,
+            d_th2: 0.10,
+            k_rep: 1.0,
+            alpha: 1.0,
+            q_rep: 1.0,
+            relax: [1.0; 6],
+            barrier_sigma: 10.0,
+            activation_distance: 0.30,
+        }
+    }
+}
+
+/// Joint limits taken from the URDF and scaled.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LimitsConfig {
+    /// Margin kept from each position stop [rad].
+    pub position_margin: f64,
+    /// Fraction of the URDF velocity limits used.
+    pub velocity_scale: f64,
+    /// Fraction of the URDF effort limits used.
+    pub torque_scale: f64,
+}
+
+impl Default for LimitsConfig {
+    fn default() -> Self {
+        Self {
+            position_margin: 0.0,
+            velocity_scale: 1.0,
+            torque_scale: 1.0,
+        }
+    }
+}
+
+/// PD gains of paper (34).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PdGains {
+    /// K_p [N·m/rad].
+    pub kp: Vec<f64>,
+    /// K_d [N·m·s/rad].
+    pub kd: Vec<f64>,
+}
+
+impl Default for PdGains {
+    fn default() -> Self {
+        Self {
+            kp: vec![100.0, 100.0, 100.0, 100.0, 50.0, 30.0, 20.0],
+            kd: vec![10.0, 10.0, 10.0, 10.0, 5.0, 3.0, 2.0],
+        }
+    }
+}
+
+/// The interaction model (8) at the tool frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InteractionConfig {
+    /// Environment rest point (world) [m].
+    pub anchor: [f64; 3],
+    /// K_env [N/m].
+    pub stiffness: [f64; 3],
+    /// D_env [N·s/m].
+    pub damping: [f64; 3],
+}
+
+/// The ToMPC task: everything but the scene (obstacles, references) and the plant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TaskConfig {
+    /// Which controller.
+    pub variant: Variant,
+    /// Horizon T (knots).
+    pub horizon: usize,
+    /// Δt [s].
+    pub dt: f64,
+    /// Time discretisation (the paper: explicit Euler (10)).
+    pub integrator: Integrator,
+    /// The task frame (hand or tool).
+    pub tool_frame: String,
+    /// Cost weights.
+    pub weights: Weights,
+    /// Avoidance.
+    pub avoidance: AvoidanceConfig,
+    /// Limits.
+    pub limits: LimitsConfig,
+    /// PD gains of the 1 kHz loop.
+    pub pd: PdGains,
+    /// Interaction model (force tasks).
+    pub interaction: Option<InteractionConfig>,
+    /// Shooting iterations of the FDDP-barrier variant per MPC call.
+    pub barrier_iterations: usize,
+}
+
+impl Default for TaskConfig {
+    fn default() -> Self {
+        Self {
+            variant: Variant::Tompc,
+            horizon: 30,
+            dt: 0.05,
+            integrator: Integrator::ExplicitEuler,
+            tool_frame: "panda_tcp".into(),
+            weights: Weights::default(),
+            avoidance: AvoidanceConfig::default(),
+            limits: LimitsConfig::default(),
+            pd: PdGains::default(),
+            interaction: None,
+            barrier_iterations: 10,
+        }
+    }
+}
+
+/// A ToMPC configuration: the task and the solver that solves it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TompcConfig {
+    /// The task.
+    pub task: TaskConfig,
+    /// Shooting solver, QP backend, ADMM settings.
+    pub solver: SolverConfig,
+}
+
+impl Default for TompcConfig {
+    fn default() -> Self {
+        let mut solver = SolverConfig::default();
+        solver.admm.rho = 2.0;
+        solver.admm.max_iterations = 20;
+        solver.admm.primal_tolerance = 1e-3;
+        solver.admm.dual_tolerance = 1e-1;
+        solver.admm.shooting_iterations = 3;
+        Self {
+            task: TaskConfig::default(),
+            solver,
+        }
+    }
+}
+
+fn invalid(why: String) -> ConfigError {
+    ConfigError::Parse(why)
+}
+
+impl TompcConfig {
+    /// Reads a whole TOML document (task keys at the top level, `[admm]`, `[shooting]`, `[qp]`
+    /// for the solver). Unknown keys are errors.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+        Self::from_table(table)
+    }
+
+    /// Reads a parsed TOML table (see [`from_toml_str`](Self::from_toml_str)).
+    pub fn from_table(mut table: toml::Table) -> Result<Self, ConfigError> {
+        let defaults = Self::default();
+        let mut solver_table = toml::Table::new();
+        for key in ["admm", "shooting", "qp"] {
+            if let Some(v) = table.remove(key) {
+                solver_table.insert(key.into(), v);
+            }
+        }
+        let solver = if solver_table.is_empty() {
+            defaults.solver
+        } else {
+            // start from the ToMPC defaults, then apply the user's [admm] keys
+            let mut admm = toml::Table::try_from(&defaults.solver.admm)
+                .map_err(|e| ConfigError::Parse(e.to_string()))?;
+            admm.retain(|_, v| !matches!(v, toml::Value::String(_)));
+            if let Some(toml::Value::Table(user)) = solver_table.get("admm") {
+                for (k, v) in user {
+                    admm.insert(k.clone(), v.clone());
+                }
+            }
+            solver_table.insert("admm".into(), toml::Value::Table(admm));
+            SolverConfig::from_toml_str(&solver_table.to_string())?
+        };
+        let task: TaskConfig = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+        let config = Self { task, solver };
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Rejects thresholds and weights the problem cannot use (before anything is built).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let t = &self.task;
+        if t.horizon == 0 {
+            return Err(invalid("horizon must be ≥ 1".into()));
+        }
+        if !(t.dt > 0.0 && t.dt.is_finite()) {
+            return Err(invalid(format!("dt must be positive, got {}", t.dt)));
+        }
+        let w = &t.weights;
+        let a = &t.avoidance;
+        let weights = w
+            .motion
+            .iter()
+            .chain(&w.force)
+            .chain([&w.joint_velocity, &w.control, &w.terminal_scale])
+            .chain([&a.k_rep, &a.alpha, &a.q_rep, &a.barrier_sigma])
+            .chain(&t.pd.kp)
+            .chain(&t.pd.kd);
+        if let Some(bad) = weights.clone().find(|v| !(v.is_finite() && **v >= 0.0)) {
+            return Err(invalid(format!(
+                "weights and gains must be finite and ≥ 0, got {bad}"
+            )));
+        }
+        if !(a.d_th1.is_finite() && a.d_th2.is_finite() && a.d_th2 > a.d_th1) {
+            return Err(invalid(format!(
+                "avoidance thresholds need d_th2 > d_th1, got d_th1 = {}, d_th2 = {}",
+                a.d_th1, a.d_th2
+            )));
+        }
+        if a.relax.iter().any(|s| !(0.0..=1.0).contains(s)) {
+            return Err(invalid("avoidance.relax entries must lie in [0, 1]".into()));
+        }
+        if !(a.activation_distance >= a.d_th2) {
+            return Err(invalid("activation_distance must be ≥ d_th2".into()));
+        }
+        let l = &t.limits;
+        if !(l.position_margin >= 0.0
+            && l.velocity_scale > 0.0
+            && l.torque_scale > 0.0
+            && l.velocity_scale.is_finite()
+            && l.torque_scale.is_finite())
+        {
+            return Err(invalid("limits: margin ≥ 0 and scales > 0".into()));
+        }
+        if t.variant == Variant::FddpBarrier && t.barrier_iterations == 0 {
+            return Err(invalid("barrier_iterations must be ≥ 1".into()));
+        }
+        if let Some(i) = &t.interaction {
+            let gains = i.stiffness.iter().chain(&i.damping).chain(&i.anchor);
+            if gains.clone().any(|v| !v.is_finite())
+                || i.stiffness.iter().chain(&i.damping).any(|v| *v < 0.0)
+            {
+                return Err(invalid("interaction gains must be finite and ≥ 0".into()));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_and_overrides() {
+        let c = TompcConfig::from_toml_str(
+            "variant = \"oampc\"\nhorizon = 10\n[avoidance]\nd_th2 = 0.2\n[admm]\nrho = 5.0\n",
+        )
+        .unwrap();
+        assert_eq!(c.task.variant, Variant::Oampc);
+        assert_eq!(c.task.horizon, 10);
+        assert_eq!(c.task.avoidance.d_th1, 0.02);
+        assert_eq!(c.task.avoidance.d_th2, 0.2);
+        assert_eq!(c.solver.admm.rho, 5.0);
+        // ToMPC defaults survive a partial [admm]
+        assert_eq!(c.solver.admm.max_iterations, 20);
+        assert_eq!(TompcConfig::default().solver.admm.rho, 2.0);
+    }
+
+    #[test]
+    fn rejects_bad_thresholds_weights_and_keys() {
+        for bad in [
+            "[avoidance]\nd_th1 = 0.1\nd_th2 = 0.05\n",
+            "[avoidance]\nd_th1 = 0.1\nd_th2 = 0.1\n",
+            "[weights]\ncontrol = -1.0\n",
+            "[weights]\nmotion = [1, 1, -1, 1, 1, 1]\n",
+            "[pd]\nkp = [1, 1, 1, 1, 1, 1, -3]\n",
+            "horizon = 0\n",
+            "colour = \"red\"\n",
+            "variant = \"mpc\"\n",
+            "[admm]\nrho = -2.0\n",
+        ] {
+            assert!(TompcConfig::from_toml_str(bad).is_err(), "accepted: {bad}");
+        }
+    }
+}

@@ -1,0 +1,476 @@
+//! [`TompcProblem`]: the ToMPC optimal-control problem of paper (25) on the public traits: the
+//! shooting problem (dynamics (10), costs (16)-(19), (24)), the ADMM constraint sets of each
+//! knot ((25c)-(25e), with ℓ_rep (22) as the z-step cost), and their per-cycle update at the
+//! measured state (distance query, linearisation (14), goal relaxation (23)).
+
+use super::avoidance::{
+    goal_relaxation, linearised_lower_bound, null_space_projector, point_jacobian,
+    point_velocity_to_joints, repulsive_velocity, RepulsionQuadratic,
+};
+use super::tompc_config::{TompcConfig, Variant};
+use super::{
+    DistanceResidual, ForceResidual, FramePlacementResidual, GravityCompensatedControlResidual,
+    InteractionModel, JointVelocityResidual, PandaData, PandaDynamics, PandaError,
+};
+use faer::Mat;
+use nalgebra::{DMatrix, Vector3};
+use std::sync::Arc;
+use tompc_admm::{Admm, KnotConstraint};
+use tompc_core::qp::QpBackend;
+use tompc_core::{
+    Activation, BoxSet, CostSum, PolytopeSet, Problem, ShootingSolver, Stage, TerminalStage,
+};
+use tompc_multibody::{
+    compute_distances, forward_kinematics, frame_jacobian, frame_placement, CollisionSet, Data,
+    Model, Obstacle, PairTarget, ReferenceFrame, Se3,
+};
+
+/// Joint limits used by the constraints (from the URDF, scaled by the config).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointLimitsSet {
+    /// Lower position limits [rad].
+    pub q_lower: Vec<f64>,
+    /// Upper position limits [rad].
+    pub q_upper: Vec<f64>,
+    /// Velocity limits (symmetric) [rad/s].
+    pub v_max: Vec<f64>,
+    /// Torque limits (symmetric) [N·m].
+    pub tau_max: Vec<f64>,
+}
+
+/// What the per-cycle update found at the measured state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleInfo {
+    /// Smallest obstacle distance at the measured state [m] (∞ without obstacles).
+    pub min_distance: f64,
+    /// The goal relaxation ξ applied (1 unless `tompc`).
+    pub xi: f64,
+    /// Pairs inside the repulsive region (ℓ_rep terms).
+    pub repulsive_pairs: usize,
+    /// Pairs that got a constraint row this cycle.
+    pub constrained_pairs: usize,
+}
+
+/// The ToMPC problem of one configuration and one scene.
+pub struct TompcProblem {
+    /// The configuration it was built from.
+    pub config: TompcConfig,
+    /// The nominal model.
+    pub model: Arc<Model>,
+    /// The shooting problem.
+    pub problem: Problem<PandaDynamics>,
+    /// Obstacles and pairs for the distance query at the measured state.
+    pub scene: CollisionSet,
+    /// The task frame.
+    pub tool_frame: usize,
+    /// The limits of (25c)-(25d).
+    pub limits: JointLimitsSet,
+    dynamics: Arc<PandaDynamics>,
+    mb: Data,
+    j_task: DMatrix<f64>,
+    j_point: DMatrix<f64>,
+    repulsion: RepulsionQuadratic,
+}
+
+impl TompcProblem {
+    /// Builds the problem for `model` (fixed base, e.g. [`load_panda_model`](super::load_panda_model)),
+    /// the configuration and the obstacles, with every knot at `x0` until the first update.
+    pub fn new(
+        model: Arc<Model>,
+        config: &TompcConfig,
+        obstacles: Vec<Obstacle>,
+        x0: &[f64],
+    ) -> Result<Self, PandaError> {
+        config.validate().map_err(|e| PandaError::Invalid {
+            name: "config",
+            why: e.to_string(),
+        })?;
+        let task = &config.task;
+        let nv = model.nv();
+        let tool_frame = model.require_frame(&task.tool_frame)?;
+        let mut scene = CollisionSet::new(&model);
+        for ob in obstacles {
+            scene.add_obstacle(ob);
+        }
+        let mut dynamics =
+            PandaDynamics::new(model.clone(), task.dt, task.integrator)?.with_gravity_terms(true);
+        dynamics.track_frame(tool_frame)?;
+        if let Some(i) = &task.interaction {
+            dynamics = dynamics.with_interaction(InteractionModel {
+                frame: tool_frame,
+                anchor: i.anchor,
+                stiffness: i.stiffness,
+                damping: i.damping,
+            })?;
+        }
+        let barrier = task.variant == Variant::FddpBarrier && !scene.pairs.is_empty();
+        if barrier {
+            dynamics = dynamics.with_distances(scene.clone());
+        }
+        let dynamics = Arc::new(dynamics);
+        let w = &task.weights;
+        let placement = Se3::identity();
+        let build_cost = |terminal: bool| -> Result<CostSum<PandaData>, PandaError> {
+            let scale = if terminal { w.terminal_scale } else { 1.0 };
+            let mut cost = CostSum::new(2 * nv, if terminal { 0 } else { nv });
+            cost.add(
+                "motion",
+                FramePlacementResidual::new(&dynamics, tool_frame, placement)?,
+                Activation::Quadratic {
+                    weights: w.motion.to_vec(),
+                },
+                scale,
+            )?;
+            cost.add(
+                "joint_velocity",
+                JointVelocityResidual::new(nv),
+                Activation::Quadratic {
+                    weights: vec![w.joint_velocity; nv],
+                },
+                scale,
+            )?;
+            if dynamics.interaction().is_some() {
+                cost.add(
+                    "force",
+                    ForceResidual::new(&dynamics)?,
+                    Activation::Quadratic {
+                        weights: w.force.to_vec(),
+                    },
+                    scale,
+                )?;
+            }
+            if !terminal {
+                cost.add(
+                    "control",
+                    GravityCompensatedControlResidual::new(&dynamics)?,
+                    Activation::Quadratic {
+                        weights: vec![w.control; nv],
+                    },
+                    1.0,
+                )?;
+            }
+            if barrier {
+                let pairs = scene.pairs.len();
+                cost.add(
+                    "barrier",
+                    DistanceResidual::new(&dynamics, pairs)?,
+                    Activation::QuadraticBarrier {
+                        lower: vec![task.avoidance.d_th1; pairs],
+                        upper: vec![f64::INFINITY; pairs],
+                        weights: vec![1.0; pairs],
+                    },
+                    task.avoidance.barrier_sigma,
+                )?;
+            }
+            Ok(cost)
+        };
+        let mut stages = Vec::with_capacity(task.horizon);
+        for _ in 0..task.horizon {
+            stages.push(Stage::new(dynamics.clone(), build_cost(false)?));
+        }
+        let terminal = TerminalStage::new(dynamics.clone(), build_cost(true)?);
+        let problem = Problem::new(x0.to_vec(), stages, terminal)?;
+        let l = &task.limits;
+        let limits = JointLimitsSet {
+            q_lower: model
+                .lower_limits()
+                .iter()
+                .map(|v| v + l.position_margin)
+                .collect(),
+            q_upper: model
+                .upper_limits()
+                .iter()
+                .map(|v| v - l.position_margin)
+                .collect(),
+            v_max: model
+                .velocity_limits()
+                .iter()
+                .map(|v| v * l.velocity_scale)
+                .collect(),
+            tau_max: model
+                .effort_limits()
+                .iter()
+                .map(|v| v * l.torque_scale)
+                .collect(),
+        };
+        if limits
+            .q_lower
+            .iter()
+            .zip(&limits.q_upper)
+            .any(|(lo, hi)| lo > hi)
+        {
+            return Err(PandaError::Invalid {
+                name: "limits.position_margin",
+                why: "leaves an empty joint range".into(),
+            });
+        }
+        Ok(Self {
+            config: config.clone(),
+            mb: model.create_data(),
+            j_task: DMatrix::zeros(6, nv),
+            j_point: DMatrix::zeros(3, nv),
+            repulsion: RepulsionQuadratic::new(nv),
+            model,
+            problem,
+            scene,
+            tool_frame,
+            limits,
+            dynamics,
+        })
+    }
+
+    /// The dynamics shared by every knot.
+    pub fn dynamics(&self) -> &Arc<PandaDynamics> {
+        &self.dynamics
+    }
+
+    /// Number of joints.
+    pub fn nv(&self) -> usize {
+        self.model.nv()
+    }
+
+    /// The ADMM constraint of every knot (T + 1 entries): knot 0 boxes u₀ (closed form: x₀ is
+    /// fixed); knots 1..T−1 constrain z = (q, q̇, u) by the joint, velocity and torque boxes and
+    /// one linearised distance row per pair (inactive until the first
+    /// [`update_cycle`](Self::update_cycle)); the terminal knot z = (q, q̇) likewise.
+    pub fn constraints(&self) -> Vec<Option<KnotConstraint>> {
+        let nv = self.nv();
+        let (nx, t_max) = (2 * nv, self.config.task.horizon);
+        let l = &self.limits;
+        let neg = |v: &Vec<f64>| v.iter().map(|x| -x).collect::<Vec<_>>();
+        let mut out = Vec::with_capacity(t_max + 1);
+        out.push(Some(KnotConstraint {
+            gx: Mat::zeros(nv, nx),
+            gu: Mat::identity(nv, nv),
+            set: Box::new(BoxSet {
+                lower: neg(&l.tau_max),
+                upper: l.tau_max.clone(),
+            }),
+        }));
+        let pairs = self.scene.pairs.len();
+        for t in 1..=t_max {
+            let with_u = t < t_max;
+            let m = if with_u { nx + nv } else { nx };
+            let mut lower = l.q_lower.clone();
+            lower.extend(neg(&l.v_max));
+            let mut upper = l.q_upper.clone();
+            upper.extend(&l.v_max);
+            if with_u {
+                lower.extend(neg(&l.tau_max));
+                upper.extend(&l.tau_max);
+            }
+            let gx = Mat::from_fn(m, nx, |i, j| if i == j { 1.0 } else { 0.0 });
+            let gu = Mat::from_fn(m, if with_u { nv } else { 0 }, |i, j| {
+                if i == nx + j {
+                    1.0
+                } else {
+                    0.0
+                }
+            });
+            out.push(Some(KnotConstraint {
+                gx,
+                gu,
+                set: Box::new(PolytopeSet {
+                    lower,
+                    upper,
+                    rows: Mat::zeros(pairs, m),
+                    row_lower: vec![f64::NEG_INFINITY; pairs],
+                    row_upper: vec![f64::INFINITY; pairs],
+                    cost: Some((Mat::zeros(m, m), vec![0.0; m])),
+                }),
+            }));
+        }
+        out
+    }
+
+    /// Sets the pose and force references of every knot: knot k gets the references at time
+    /// `t + k Δt`.
+    pub fn set_references(
+        &mut self,
+        t: f64,
+        pose: &dyn Fn(f64) -> Se3,
+        force: &dyn Fn(f64) -> [f64; 3],
+    ) -> Result<(), PandaError> {
+        let (horizon, dt) = (self.config.task.horizon, self.config.task.dt);
+        for k in 0..=horizon {
+            let tk = t + k as f64 * dt;
+            let m = pose(tk);
+            let mut r = [0.0; 12];
+            r[..3].copy_from_slice(m.t.as_slice());
+            for i in 0..3 {
+                for j in 0..3 {
+                    r[3 + 3 * i + j] = m.r[(i, j)];
+                }
+            }
+            let f = force(tk);
+            let cost = if k < horizon {
+                &mut self.problem.stage_mut(k)?.cost
+            } else {
+                &mut self.problem.terminal_mut().cost
+            };
+            if let Some(term) = cost.term_mut("motion") {
+                term.residual.set_reference(&r)?;
+            }
+            if let Some(term) = cost.term_mut("force") {
+                term.residual.set_reference(&f)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Moves obstacle `k` (for the next distance query and, for the barrier variant, the knots).
+    pub fn set_obstacle_pose(&mut self, k: usize, pose: Se3) -> Result<(), PandaError> {
+        self.scene.set_obstacle_pose(k, pose)?;
+        self.dynamics.set_obstacle_pose(k, pose)
+    }
+
+    /// Distances at `q` into `self.scene` (one query: every pair, with Jacobians).
+    pub fn query_distances(&mut self, q: &[f64]) -> Result<f64, PandaError> {
+        forward_kinematics(&self.model, &mut self.mb, q)?;
+        compute_distances(&self.model, &self.mb, &mut self.scene)?;
+        Ok(self.scene.min_distance())
+    }
+
+    /// The per-cycle update at the measured state `x` (paper Section III-B/C): one distance
+    /// query; ξ(d) on the motion and force weights (`tompc` only); the linearised distance rows
+    /// (14) and ℓ_rep (22) (`tompc` only) written into the knot sets of `admm` (built from
+    /// [`constraints`](Self::constraints); `None` for the FDDP-barrier variant).
+    pub fn update_cycle<S: ShootingSolver, Q: QpBackend>(
+        &mut self,
+        x: &[f64],
+        mut admm: Option<&mut Admm<S, Q>>,
+    ) -> Result<CycleInfo, PandaError> {
+        let nv = self.nv();
+        let (q, qd) = x.split_at(nv);
+        let min_distance = self.query_distances(q)?;
+        let task = self.config.task.clone();
+        let av = &task.avoidance;
+        let tompc = task.variant == Variant::Tompc;
+        // goal relaxation
+        let xi = if tompc && min_distance.is_finite() {
+            goal_relaxation(min_distance, av.d_th1, av.d_th2, av.alpha)
+        } else {
+            1.0
+        };
+        let w = &task.weights;
+        let scale = |k: usize| av.relax[k] * xi + (1.0 - av.relax[k]);
+        let motion: Vec<f64> = (0..6).map(|k| w.motion[k] * scale(k)).collect();
+        // force directions take the translational relaxation entries
+        let force: Vec<f64> = (0..3).map(|k| w.force[k] * scale(k)).collect();
+        for k in 0..=task.horizon {
+            let cost = if k < task.horizon {
+                &mut self.problem.stage_mut(k)?.cost
+            } else {
+                &mut self.problem.terminal_mut().cost
+            };
+            if let Some(term) = cost.term_mut("motion") {
+                term.activation = Activation::Quadratic {
+                    weights: motion.clone(),
+                };
+            }
+            if let Some(term) = cost.term_mut("force") {
+                term.activation = Activation::Quadratic {
+                    weights: force.clone(),
+                };
+            }
+        }
+        // ℓ_rep at the measured state
+        self.repulsion.clear();
+        if tompc && min_distance <= av.d_th2 {
+            frame_jacobian(
+                &self.model,
+                &self.mb,
+                self.tool_frame,
+                ReferenceFrame::LocalWorldAligned,
+                &mut self.j_task,
+            )?;
+            let n_task = null_space_projector(&self.j_task, 1e-3);
+            let q_rep = vec![av.q_rep; nv];
+            for (k, pair) in self.scene.pairs.iter().enumerate() {
+                let res = self.scene.results[k];
+                if res.distance > av.d_th2 || !matches!(pair.target, PairTarget::Obstacle(_)) {
+                    continue;
+                }
+                let parent = self.model.geometries[pair.geometry].parent;
+                point_jacobian(
+                    &self.model,
+                    &self.mb.s,
+                    parent,
+                    &res.point_a,
+                    &mut self.j_point,
+                );
+                let mut v_now = Vector3::zeros();
+                for j in 0..nv {
+                    for r in 0..3 {
+                        v_now[r] += self.j_point[(r, j)] * qd[j];
+                    }
+                }
+                let v_plus =
+                    v_now + repulsive_velocity(res.distance, &res.normal, av.d_th2, av.k_rep);
+                let target = point_velocity_to_joints(&self.j_point, &v_plus, 1e-3);
+                self.repulsion.add(&n_task, &q_rep, &target);
+            }
+        }
+        // knot sets
+        let mut constrained_pairs = 0;
+        for t in 1..=task.horizon {
+            let Some(set) = admm
+                .as_mut()
+                .and_then(|a| a.constraint_set_mut::<PolytopeSet>(t))
+            else {
+                continue;
+            };
+            let dim = set.lower.len();
+            for (k, res) in self.scene.results.iter().enumerate() {
+                let d = res.distance;
+                let row: Vec<f64> = (0..nv).map(|j| self.scene.jacobian[(k, j)]).collect();
+                for j in 0..dim {
+                    set.rows[(k, j)] = if j < nv { row[j] } else { 0.0 };
+                }
+                if d <= av.activation_distance {
+                    set.row_lower[k] = linearised_lower_bound(res, &row, q, av.d_th1);
+                    if t == 1 {
+                        constrained_pairs += 1;
+                    }
+                } else {
+                    set.row_lower[k] = f64::NEG_INFINITY;
+                }
+                set.row_upper[k] = f64::INFINITY;
+            }
+            if let Some((h, g)) = set.cost.as_mut() {
+                for i in 0..dim {
+                    g[i] = 0.0;
+                    for j in 0..dim {
+                        h[(i, j)] = 0.0;
+                    }
+                }
+                if self.repulsion.active_pairs > 0 {
+                    for i in 0..nv {
+                        g[nv + i] = self.repulsion.g[i];
+                        for j in 0..nv {
+                            h[(nv + i, nv + j)] = self.repulsion.h[(i, j)];
+                        }
+                    }
+                }
+            }
+        }
+        Ok(CycleInfo {
+            min_distance,
+            xi,
+            repulsive_pairs: self.repulsion.active_pairs,
+            constrained_pairs,
+        })
+    }
+
+    /// World placement of the task frame at `q`.
+    pub fn tool_placement(&mut self, q: &[f64]) -> Result<Se3, PandaError> {
+        forward_kinematics(&self.model, &mut self.mb, q)?;
+        Ok(frame_placement(&self.model, &self.mb, self.tool_frame)?)
+    }
+
+    /// g(q) of the nominal model.
+    pub fn gravity(&mut self, q: &[f64]) -> Result<Vec<f64>, PandaError> {
+        tompc_multibody::generalized_gravity(&self.model, &mut self.mb, q)?;
+        Ok(self.mb.g.as_slice().to_vec())
+    }
+}

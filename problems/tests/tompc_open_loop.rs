@@ -1,0 +1,128 @@
+//! Open-loop checks of the ToMPC problem on the Panda: a reach past a sphere placed between the
+//! tool and its goal. The plan must respect the linearised distance constraints and the joint,
+//! velocity and torque limits, and its true distances (recomputed along the plan) must stay
+//! above d_th1 − 2 mm.
+
+use std::sync::Arc;
+use tompc_multibody::{
+    compute_distances, forward_kinematics, CollisionSet, Model, Obstacle, Se3, Shape,
+};
+use tompc_problems::mpc::MpcController;
+use tompc_problems::panda::{load_panda_model, TompcConfig, Variant, PANDA_Q0};
+
+fn panda() -> Arc<Model> {
+    Arc::new(load_panda_model(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/panda.urdf")).unwrap())
+}
+
+fn x0() -> Vec<f64> {
+    let mut x = PANDA_Q0.to_vec();
+    x.extend([0.0; 7]);
+    x
+}
+
+/// Start pose of the tool, its goal 0.4 m away along y, and a ball half-way.
+fn scene(model: &Model) -> (Se3, Se3, Obstacle) {
+    let mut data = model.create_data();
+    forward_kinematics(model, &mut data, &PANDA_Q0).unwrap();
+    let tcp = model.require_frame("panda_tcp").unwrap();
+    let start = tompc_multibody::frame_placement(model, &data, tcp).unwrap();
+    let mut goal = start;
+    goal.t.y += 0.4;
+    let mut centre = start.t;
+    centre.y += 0.2;
+    let ball = Obstacle {
+        name: "ball".into(),
+        shape: Shape::Sphere { radius: 0.05 },
+        pose: Se3::new(nalgebra::Matrix3::identity(), centre),
+    };
+    (start, goal, ball)
+}
+
+#[test]
+fn plan_respects_linearised_and_true_distances_and_limits() {
+    let model = panda();
+    let (_, goal, ball) = scene(&model);
+    // Solved tightly: nonlinear ADMM converges sublinearly, so the test gives it a large ρ and
+    // budget (the closed-loop scenarios run the paper's ρ = 2 with a small budget per cycle).
+    let mut config = TompcConfig::default();
+    config.task.variant = Variant::Tompc;
+    config.solver.admm.rho = 100.0;
+    config.solver.admm.shooting_iterations = 1;
+    config.solver.admm.max_iterations = 4000;
+    config.solver.admm.primal_tolerance = 1e-4;
+    config.solver.admm.dual_tolerance = 1e-2;
+    let mut mpc = MpcController::new(
+        model.clone(),
+        &config,
+        vec![ball.clone()],
+        Box::new(goal),
+        &x0(),
+    )
+    .unwrap();
+    let out = mpc.step(0.0, &x0()).unwrap();
+    eprintln!(
+        "iterations {} residual {:.2e} converged {} time {:.3}s d0 {:.3} pairs {}",
+        out.iterations,
+        out.primal_residual,
+        out.converged,
+        out.solve_time_s,
+        out.cycle.min_distance,
+        out.cycle.constrained_pairs
+    );
+    let plan = mpc.plan().clone();
+    let tp = mpc.problem();
+    let d_th1 = config.task.avoidance.d_th1;
+    // linearised constraints (14) at the measured state
+    let q_bar = &PANDA_Q0;
+    let mut worst_lin = f64::NEG_INFINITY;
+    for x in &plan.xs[1..] {
+        for (k, r) in tp.scene.results.iter().enumerate() {
+            let lin: f64 = r.distance
+                + (0..7)
+                    .map(|j| tp.scene.jacobian[(k, j)] * (x[j] - q_bar[j]))
+                    .sum::<f64>();
+            worst_lin = worst_lin.max(d_th1 - lin);
+        }
+    }
+    // true distances along the plan
+    let mut set = CollisionSet::new(&model);
+    set.add_obstacle(ball);
+    let mut data = model.create_data();
+    let mut min_true = f64::INFINITY;
+    for x in &plan.xs {
+        forward_kinematics(&model, &mut data, &x[..7]).unwrap();
+        compute_distances(&model, &data, &mut set).unwrap();
+        min_true = min_true.min(set.min_distance());
+    }
+    // limits
+    let l = &tp.limits;
+    let mut worst_limit = 0.0f64;
+    for x in &plan.xs[1..] {
+        for j in 0..7 {
+            worst_limit = worst_limit
+                .max(l.q_lower[j] - x[j])
+                .max(x[j] - l.q_upper[j])
+                .max(x[7 + j].abs() - l.v_max[j]);
+        }
+    }
+    for u in &plan.us {
+        for j in 0..7 {
+            worst_limit = worst_limit.max(u[j].abs() - l.tau_max[j]);
+        }
+    }
+    eprintln!("linearised violation {worst_lin:.2e}, min true distance {min_true:.4}, limits {worst_limit:.2e}");
+    assert!(
+        worst_lin <= 1e-4,
+        "linearised distance violated by {worst_lin:.2e}"
+    );
+    assert!(
+        min_true >= d_th1 - 2e-3,
+        "true distance {min_true:.4} along the plan"
+    );
+    assert!(worst_limit <= 1e-6, "limits violated by {worst_limit:.2e}");
+    assert!(
+        out.cycle.repulsive_pairs > 0 && out.cycle.xi < 1.0,
+        "the ball is inside d_th2"
+    );
+    assert!(out.tau_mpc.iter().chain(&out.q_des).all(|v| v.is_finite()));
+}
