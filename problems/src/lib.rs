@@ -9,6 +9,7 @@ pub mod config;
 pub mod constrained;
 pub mod linear;
 pub mod lqr;
+pub mod mpc;
 pub mod panda;
 pub mod pendulum;
 pub mod swing_up;
