@@ -12,6 +12,7 @@ pub mod lqr;
 pub mod mpc;
 pub mod panda;
 pub mod pendulum;
+pub mod sim;
 pub mod swing_up;
 
 pub use cartpole::CartPole;

@@ -1,0 +1,70 @@
+//! Errors of the closed-loop plant.
+
+use thiserror::Error;
+
+/// Why a plant could not be built or stepped. The plant never panics on bad input: every
+/// rejected value is reported here, naming what was wrong.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SimError {
+    /// A configuration parameter is outside its valid range.
+    #[error("invalid plant config `{name}`: {why}")]
+    InvalidConfig {
+        /// The parameter (e.g. `dt`, `mismatch.mass_scale[2]`, `surface.normal`).
+        name: String,
+        /// What is wrong with it.
+        why: String,
+    },
+    /// An input or configuration vector has the wrong length.
+    #[error("{what} has length {got}, expected {expected}")]
+    Dimension {
+        /// Which vector.
+        what: &'static str,
+        /// Expected length (or the largest accepted length for per-joint lists).
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// An input (torque, state) or the integrated state contains NaN or ±∞.
+    #[error("{what}[{index}] is not finite ({value})")]
+    NonFinite {
+        /// Which vector.
+        what: &'static str,
+        /// Offending index.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A frame name that the model does not have.
+    #[error("the plant model has no frame named '{name}'")]
+    UnknownFrame {
+        /// The name asked for.
+        name: String,
+    },
+    /// A multibody algorithm rejected its input.
+    #[error("multibody evaluation failed: {0}")]
+    Multibody(#[from] tompc_multibody::InputError),
+}
+
+/// Checks the length and finiteness of an input vector.
+pub(crate) fn check_input(what: &'static str, x: &[f64], n: usize) -> Result<(), SimError> {
+    if x.len() != n {
+        return Err(SimError::Dimension {
+            what,
+            expected: n,
+            got: x.len(),
+        });
+    }
+    check_finite(what, x)
+}
+
+/// Checks that every entry of `x` is finite.
+pub(crate) fn check_finite(what: &'static str, x: &[f64]) -> Result<(), SimError> {
+    match x.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(SimError::NonFinite {
+            what,
+            index,
+            value: x[index],
+        }),
+        None => Ok(()),
+    }
+}
