@@ -622,3 +622,65 @@ fn step_does_not_allocate() {
         );
     }
 }
+
+/// At a state sliding along the surface and moving into it, the contact force is the
+/// spring–damper normal force plus friction opposing the slip at (nearly) μ f_n.
+#[test]
+fn contact_force_follows_the_spring_damper_and_friction_law() {
+    let model = panda();
+    let tcp = model.frame_id("panda_tcp").unwrap();
+    let mut data = model.create_data();
+    let mut jac = DMatrix::zeros(6, 7);
+    let p = tompc_multibody::compute_frame_jacobian(
+        &model,
+        &mut data,
+        &Q0,
+        tcp,
+        ReferenceFrame::LocalWorldAligned,
+        &mut jac,
+    )
+    .unwrap()
+    .t;
+    // joint velocity giving the tcp a linear velocity (0.05, 0, −0.01) m/s
+    let j_lin = jac.rows(0, 3).into_owned();
+    let wanted = nalgebra::DVector::from_vec(vec![0.05, 0.0, -0.01]);
+    let pinv = j_lin.clone().pseudo_inverse(1e-12).unwrap();
+    let v0 = &pinv * &wanted;
+    assert!((&j_lin * &v0 - &wanted).norm() < 1e-12);
+    let (k, d, mu, depth) = (4000.0, 30.0, 0.4, 0.003);
+    let cfg = PlantConfig {
+        surface: Some(SurfaceConfig {
+            point: [p.x, p.y, p.z + depth],
+            stiffness: k,
+            damping: d,
+            friction: mu,
+            ..Default::default()
+        }),
+        ..Default::default()
+    };
+    let plant = Plant::new(&model, &cfg, &Q0, v0.as_slice()).unwrap();
+    let c = plant.contact_force().expect("penetrating by 3 mm");
+    assert!((c.penetration - depth).abs() < 1e-12);
+    let f_n = k * depth + d * 0.01;
+    assert!(
+        (c.normal_force - f_n).abs() < 1e-9,
+        "{} vs {f_n}",
+        c.normal_force
+    );
+    let eps = c.friction_velocity_scale;
+    assert!((1e-3..0.05).contains(&eps), "ε = {eps}");
+    let f_t = -mu * f_n * 0.05 / (0.05f64.powi(2) + eps * eps).sqrt();
+    assert!((c.force_world[0] - f_t).abs() < 1e-9, "{:?}", c.force_world);
+    assert!(c.force_world[1].abs() < 1e-9);
+    assert!((c.force_world[2] - f_n).abs() < 1e-9);
+    assert!(
+        c.force_world[0] < -0.8 * mu * f_n,
+        "sliding: close to μ f_n"
+    );
+    // leaving the surface fast: the damper would pull, the force is clamped at zero
+    let v_out = &pinv * nalgebra::DVector::from_vec(vec![0.0, 0.0, 1.0]);
+    let leaving = Plant::new(&model, &cfg, &Q0, v_out.as_slice()).unwrap();
+    let c = leaving.contact_force().expect("still penetrating");
+    assert_eq!(c.normal_force, 0.0);
+    assert!(c.force_world.iter().all(|f| f.abs() < 1e-12));
+}
