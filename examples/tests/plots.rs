@@ -266,6 +266,25 @@ fn partly_nan_and_flat_input_still_plots() {
 }
 
 #[test]
+fn overflowing_range_is_a_typed_error() {
+    let d = out_dir("huge");
+    let x = [-f64::MAX, f64::MAX];
+    let r = line_chart(
+        &d.join("huge.png"),
+        "t",
+        "x",
+        "y",
+        &[Series {
+            label: "h",
+            x: &x,
+            y: &x,
+        }],
+        &[],
+    );
+    assert!(matches!(r, Err(PlotError::BadRange(_))), "{r:?}");
+}
+
+#[test]
 fn mismatched_lengths_are_a_typed_error() {
     let d = out_dir("mismatch");
     let p = d.join("x.png");

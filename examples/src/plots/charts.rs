@@ -89,6 +89,11 @@ fn build<'a>(
     x_area: u32,
     y_area: u32,
 ) -> Result<Chart<'a>, PlotError> {
+    for r in [&xr, &yr] {
+        if !(r.start.is_finite() && r.end.is_finite() && r.end > r.start) {
+            return Err(PlotError::BadRange(format!("{}..{}", r.start, r.end)));
+        }
+    }
     Ok(ChartBuilder::on(area)
         .margin_top(12)
         .margin_bottom(8)

@@ -82,6 +82,9 @@ pub enum PlotError {
         /// Length of the other slice.
         y: usize,
     },
+    /// The data span cannot be drawn (an axis range overflows to infinity).
+    #[error("axis range {0} cannot be drawn")]
+    BadRange(String),
     /// The folder for the output file could not be created.
     #[error("cannot create folder {path}: {source}")]
     Io {
