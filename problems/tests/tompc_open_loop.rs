@@ -106,8 +106,8 @@ fn plan_respects_linearised_and_true_distances_and_limits() {
         }
     }
     for u in &plan.us {
-        for j in 0..7 {
-            worst_limit = worst_limit.max(u[j].abs() - l.tau_max[j]);
+        for (uj, max) in u.iter().zip(&l.tau_max) {
+            worst_limit = worst_limit.max(uj.abs() - max);
         }
     }
     eprintln!("linearised violation {worst_lin:.2e}, min true distance {min_true:.4}, limits {worst_limit:.2e}");

@@ -56,7 +56,7 @@ pub struct MpcOutput {
 
 enum Solver {
     Admm(Box<Admm<AnyShooting, Box<dyn QpBackend>>>),
-    Fddp(AnyShooting),
+    Fddp(Box<AnyShooting>),
 }
 
 /// The MPC controller: problem, solver, warm start and reference.
@@ -88,7 +88,7 @@ impl MpcController {
         } else {
             let mut fddp = config.solver.shooting_solver();
             fddp.settings_mut().max_iterations = config.task.barrier_iterations;
-            Solver::Fddp(fddp)
+            Solver::Fddp(Box::new(fddp))
         };
         let nv = problem.nv();
         Ok(Self {
@@ -126,6 +126,11 @@ impl MpcController {
     /// The variant this controller runs.
     pub fn variant(&self) -> Variant {
         self.problem.config.task.variant
+    }
+
+    /// The task reference.
+    pub fn reference(&self) -> &dyn TaskReference {
+        self.reference.as_ref()
     }
 
     /// Replaces the task reference.
@@ -183,11 +188,17 @@ impl MpcController {
                 .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
             return Err(MpcError::InCollision { pair, distance });
         }
+        let first = self.last_time.is_none();
+        let budget = self.problem.config.task.first_call_iterations;
         let (iterations, primal_residual, converged) = match &mut self.solver {
             Solver::Admm(admm) => {
-                let report = admm
-                    .solve(&mut self.problem.problem, &mut self.plan)
-                    .map_err(|e| MpcError::Solver(e.to_string()))?;
+                let normal = admm.settings_mut().max_iterations;
+                if first {
+                    admm.settings_mut().max_iterations = budget.max(normal);
+                }
+                let result = admm.solve(&mut self.problem.problem, &mut self.plan);
+                admm.settings_mut().max_iterations = normal;
+                let report = result.map_err(|e| MpcError::Solver(e.to_string()))?;
                 (
                     report.iterations,
                     report.primal_residual,
@@ -195,9 +206,13 @@ impl MpcController {
                 )
             }
             Solver::Fddp(fddp) => {
-                let report = fddp
-                    .solve(&mut self.problem.problem, None, &mut self.plan)
-                    .map_err(|e| MpcError::Solver(e.to_string()))?;
+                let normal = fddp.settings().max_iterations;
+                if first {
+                    fddp.settings_mut().max_iterations = budget.max(normal);
+                }
+                let result = fddp.solve(&mut self.problem.problem, None, &mut self.plan);
+                fddp.settings_mut().max_iterations = normal;
+                let report = result.map_err(|e| MpcError::Solver(e.to_string()))?;
                 (
                     report.iterations,
                     0.0,

@@ -2,10 +2,15 @@
 //! FDDP-barrier) solve per cycle from the measured state with a shifted warm start, and
 //! [`PlanFollower`] turns its plan into the 1 kHz PD command.
 
+mod closed_loop;
 mod controller;
 mod pd;
 mod reference;
 
+pub use closed_loop::{
+    run_closed_loop, ClosedLoopError, ClosedLoopSettings, LogRow, ObstacleMotion, RunLog,
+    RunSummary,
+};
 pub use controller::{MpcController, MpcError, MpcOutput};
 pub use pd::{pd_torque, PdMode, PlanFollower};
 pub use reference::{FnReference, TaskReference};

@@ -11,9 +11,9 @@
 //!
 //! [weights]
 //! motion = [100, 100, 100, 10, 10, 10]   # Q_m: SE(3) log error (translation, rotation), reference-frame axes
-//! joint_velocity = 2.0                     # Q_s
+//! joint_velocity = 0.1                     # Q_s
 //! force = [0, 0, 0]                        # Q_f (world axes); complementary to Q_m
-//! control = 1e-3                           # R on u − g(q)
+//! control = 1e-4                           # R on u − g(q)
 //! terminal_scale = 1.0                     # ℓ_T = terminal_scale · (ℓ_m + ℓ_f)
 //!
 //! [avoidance]
@@ -98,9 +98,9 @@ impl Default for Weights {
     fn default() -> Self {
         Self {
             motion: [100.0, 100.0, 100.0, 10.0, 10.0, 10.0],
-            joint_velocity: 2.0,
+            joint_velocity: 0.1,
             force: [0.0; 3],
-            control: 1e-3,
+            control: 1e-4,
             terminal_scale: 1.0,
         }
     }
@@ -222,6 +222,9 @@ pub struct TaskConfig {
     pub interaction: Option<InteractionConfig>,
     /// Shooting iterations of the FDDP-barrier variant per MPC call.
     pub barrier_iterations: usize,
+    /// Iteration budget (ADMM, or FDDP for the barrier variant) of the first MPC call, which
+    /// starts cold; later calls use the solver's `max_iterations` from a shifted warm start.
+    pub first_call_iterations: usize,
 }
 
 impl Default for TaskConfig {
@@ -238,6 +241,7 @@ impl Default for TaskConfig {
             pd: PdGains::default(),
             interaction: None,
             barrier_iterations: 10,
+            first_call_iterations: 200,
         }
     }
 }
@@ -345,7 +349,7 @@ impl TompcConfig {
         if a.relax.iter().any(|s| !(0.0..=1.0).contains(s)) {
             return Err(invalid("avoidance.relax entries must lie in [0, 1]".into()));
         }
-        if !(a.activation_distance >= a.d_th2) {
+        if a.activation_distance.is_nan() || a.activation_distance < a.d_th2 {
             return Err(invalid("activation_distance must be ≥ d_th2".into()));
         }
         let l = &t.limits;

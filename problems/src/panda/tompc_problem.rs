@@ -230,21 +230,26 @@ impl TompcProblem {
     }
 
     /// The ADMM constraint of every knot (T + 1 entries): knot 0 boxes u₀ (closed form: x₀ is
-    /// fixed); knots 1..T−1 constrain z = (q, q̇, u) by the joint, velocity and torque boxes and
-    /// one linearised distance row per pair (inactive until the first
+    /// fixed); knots 1..T−1 constrain z = (q, q̇, u/τ_max) by the joint, velocity and torque
+    /// boxes and one linearised distance row per pair (inactive until the first
     /// [`update_cycle`](Self::update_cycle)); the terminal knot z = (q, q̇) likewise.
+    ///
+    /// The torque part of z is normalised by τ_max (a row scaling of G): ADMM's proximal term
+    /// then weighs u by ρ/τ_max², comparable to the task's own weight on u. Unscaled, ρ = 2 on
+    /// newton-metres would dominate R = 1e-3 and freeze the torques between ADMM iterations.
     pub fn constraints(&self) -> Vec<Option<KnotConstraint>> {
         let nv = self.nv();
         let (nx, t_max) = (2 * nv, self.config.task.horizon);
         let l = &self.limits;
         let neg = |v: &Vec<f64>| v.iter().map(|x| -x).collect::<Vec<_>>();
         let mut out = Vec::with_capacity(t_max + 1);
+        let inv_tau: Vec<f64> = l.tau_max.iter().map(|t| 1.0 / t).collect();
         out.push(Some(KnotConstraint {
             gx: Mat::zeros(nv, nx),
-            gu: Mat::identity(nv, nv),
+            gu: Mat::from_fn(nv, nv, |i, j| if i == j { inv_tau[i] } else { 0.0 }),
             set: Box::new(BoxSet {
-                lower: neg(&l.tau_max),
-                upper: l.tau_max.clone(),
+                lower: vec![-1.0; nv],
+                upper: vec![1.0; nv],
             }),
         }));
         let pairs = self.scene.pairs.len();
@@ -256,13 +261,13 @@ impl TompcProblem {
             let mut upper = l.q_upper.clone();
             upper.extend(&l.v_max);
             if with_u {
-                lower.extend(neg(&l.tau_max));
-                upper.extend(&l.tau_max);
+                lower.extend(std::iter::repeat_n(-1.0, nv));
+                upper.extend(std::iter::repeat_n(1.0, nv));
             }
             let gx = Mat::from_fn(m, nx, |i, j| if i == j { 1.0 } else { 0.0 });
             let gu = Mat::from_fn(m, if with_u { nv } else { 0 }, |i, j| {
                 if i == nx + j {
-                    1.0
+                    inv_tau[j]
                 } else {
                     0.0
                 }
