@@ -1,7 +1,8 @@
 //! `tompc`: the command-line program of the tompc framework.
 //!
-//! Today it solves the small built-in problems with any shooting solver (`tompc solve`) and
-//! inspects URDF files (`tompc inspect-urdf`). The ToMPC scenarios join as they land.
+//! The main job: the paper's scenarios in simulation (`tompc scenario NAME`, `tompc table1`,
+//! `tompc table2`, `tompc list`). Also: the small built-in problems with any shooting solver
+//! (`tompc solve`) and URDF inspection (`tompc inspect-urdf`).
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -43,6 +44,42 @@ enum Command {
         /// Path of the URDF file.
         file: std::path::PathBuf,
     },
+    /// Runs one of the paper's scenarios (see `tompc list`) and writes summary.json, CSV logs
+    /// and PNG figures.
+    Scenario {
+        /// Scenario name (`tompc list`).
+        name: String,
+        /// A scenario file to use instead of the shipped one (copy and edit one of
+        /// configs/scenarios/*.toml).
+        #[arg(long)]
+        config: Option<std::path::PathBuf>,
+        /// Output folder (default: out/NAME/).
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// Simulated seconds per run instead of the file's duration (quick looks).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+    /// Scenario 1 (obstacle avoidance): FDDP-barrier against ADMM, printed as Table I.
+    Table1 {
+        /// Output folder (default: out/obstacle-avoidance/).
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// Simulated seconds per run instead of the file's duration.
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+    /// Scenario 4 (hybrid motion-force wiping): oaMPC against ToMPC, printed as Table II.
+    Table2 {
+        /// Output folder (default: out/hybrid-wiping/).
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// Simulated seconds per run instead of the file's duration.
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+    /// Lists the shipped scenarios.
+    List,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -107,6 +144,29 @@ fn run_solve<D: Dynamics>(
     Ok(())
 }
 
+/// Runs a scenario file with a progress bar, writes its outputs and returns the records.
+fn run_scenario_cli(
+    path: &std::path::Path,
+    out: Option<std::path::PathBuf>,
+    duration: Option<f64>,
+) -> Result<(
+    tompc_examples::scenarios::ScenarioFile,
+    Vec<tompc_examples::scenarios::RunRecord>,
+    std::path::PathBuf,
+)> {
+    use tompc_examples::scenarios;
+    let file = scenarios::load(path)?;
+    let dir = out.unwrap_or_else(|| std::path::Path::new("out").join(&file.header.name));
+    let bar = tompc_examples::plots::progress_bar(file.runs.len() as u64, &file.header.name);
+    let records = scenarios::run_scenario(&file, duration, |r| {
+        bar.set_message(format!("{}: {} done", file.header.name, r.spec.label));
+        bar.inc(1);
+    })?;
+    bar.finish_and_clear();
+    scenarios::write_outputs(&file, &records, &dir)?;
+    Ok((file, records, dir))
+}
+
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
@@ -129,6 +189,49 @@ fn main() -> Result<()> {
                     max_iterations,
                 ),
             }
+        }
+        Command::List => {
+            for (name, path, description) in tompc_examples::scenarios::list_scenarios()? {
+                println!("{name:<24} {description}  ({})", path.display());
+            }
+            Ok(())
+        }
+        Command::Scenario {
+            name,
+            config,
+            out,
+            duration,
+        } => {
+            let path = match config {
+                Some(p) => p,
+                None => tompc_examples::scenarios::find(&name)?,
+            };
+            let (file, records, dir) = run_scenario_cli(&path, out, duration)?;
+            println!("{}: {}", file.header.name, file.header.description);
+            match file.header.table.as_deref() {
+                Some("table1") => print!("{}", tompc_examples::scenarios::table1(&records)),
+                Some("table2") => print!("{}", tompc_examples::scenarios::table2(&records)),
+                _ => {}
+            }
+            print!("{}", tompc_examples::scenarios::summary_table(&records));
+            println!("outputs in {}", dir.display());
+            Ok(())
+        }
+        Command::Table1 { out, duration } => {
+            let path = tompc_examples::scenarios::find("obstacle-avoidance")?;
+            let (_, records, dir) = run_scenario_cli(&path, out, duration)?;
+            println!("Table I: minimum distance and computation time, Scenario 1 (closed loop, simulated)");
+            print!("{}", tompc_examples::scenarios::table1(&records));
+            println!("outputs in {}", dir.display());
+            Ok(())
+        }
+        Command::Table2 { out, duration } => {
+            let path = tompc_examples::scenarios::find("hybrid-wiping")?;
+            let (_, records, dir) = run_scenario_cli(&path, out, duration)?;
+            println!("Table II: hybrid motion-force wiping, Scenario 4 (closed loop, simulated)");
+            print!("{}", tompc_examples::scenarios::table2(&records));
+            println!("outputs in {}", dir.display());
+            Ok(())
         }
         Command::InspectUrdf { file } => {
             let model = tompc_multibody::Model::from_urdf_file(&file)

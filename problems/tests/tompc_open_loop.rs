@@ -51,6 +51,7 @@ fn plan_respects_linearised_and_true_distances_and_limits() {
     config.solver.admm.max_iterations = 4000;
     config.solver.admm.primal_tolerance = 1e-4;
     config.solver.admm.dual_tolerance = 1e-2;
+    config.task.avoidance.linearize_along_plan = true;
     let mut mpc = MpcController::new(
         model.clone(),
         &config,
@@ -59,7 +60,13 @@ fn plan_respects_linearised_and_true_distances_and_limits() {
         &x0(),
     )
     .unwrap();
-    let out = mpc.step(0.0, &x0()).unwrap();
+    // one MPC cycle linearises at the measured state (paper (14)); the plan moves far within
+    // the 1.5 s horizon, so two more calls at the same time re-linearise each knot along the
+    // previous plan (`linearize_along_plan`) until the true distances agree
+    let mut out = mpc.step(0.0, &x0()).unwrap();
+    for _ in 0..2 {
+        out = mpc.step(0.0, &x0()).unwrap();
+    }
     eprintln!(
         "iterations {} residual {:.2e} converged {} time {:.3}s d0 {:.3} pairs {}",
         out.iterations,
@@ -70,20 +77,10 @@ fn plan_respects_linearised_and_true_distances_and_limits() {
         out.cycle.constrained_pairs
     );
     let plan = mpc.plan().clone();
-    let tp = mpc.problem();
     let d_th1 = config.task.avoidance.d_th1;
-    // linearised constraints (14) at the measured state
-    let q_bar = &PANDA_Q0;
-    let mut worst_lin = f64::NEG_INFINITY;
-    for x in &plan.xs[1..] {
-        for (k, r) in tp.scene.results.iter().enumerate() {
-            let lin: f64 = r.distance
-                + (0..7)
-                    .map(|j| tp.scene.jacobian[(k, j)] * (x[j] - q_bar[j]))
-                    .sum::<f64>();
-            worst_lin = worst_lin.max(d_th1 - lin);
-        }
-    }
+    // the constraints the solve imposed: linearised distances (14) and the boxes
+    let worst_lin = mpc.plan_violation();
+    let tp = mpc.problem();
     // true distances along the plan
     let mut set = CollisionSet::new(&model);
     set.add_obstacle(ball);

@@ -81,10 +81,12 @@ pub struct RunSummary {
     pub first_error: Option<String>,
     /// Smallest true distance over the run [m] (∞ without obstacles).
     pub min_distance_m: f64,
-    /// Largest MPC wall-clock time [s].
+    /// Largest MPC wall-clock time over the warm-started calls (all but the first) [s].
     pub max_solve_time_s: f64,
-    /// Mean MPC wall-clock time [s].
+    /// Mean MPC wall-clock time over the warm-started calls [s].
     pub avg_solve_time_s: f64,
+    /// Wall-clock time of the first, cold-started call (larger iteration budget) [s].
+    pub first_solve_time_s: f64,
     /// Mean tool position error in the motion-controlled directions [m].
     pub position_error_mean_m: f64,
     /// RMS of that error [m].
@@ -98,7 +100,7 @@ pub struct RunSummary {
     /// Largest violation of the joint, velocity and torque limits and of d ≥ d_th1 [rad, rad/s,
     /// N·m or m: the largest raw number].
     pub max_constraint_violation: f64,
-    /// Mean ADMM iterations per call.
+    /// Mean ADMM iterations per warm-started call.
     pub avg_iterations: f64,
     /// Mean over the run of |τ_mpc,2| / (|τ_mpc,2| + |τ_pd,2|) for joint 2 (paper Fig. 7).
     pub feedforward_share_joint2: f64,
@@ -189,7 +191,7 @@ pub fn run_closed_loop(
         min_distance_m: f64::INFINITY,
         ..Default::default()
     };
-    let (mut solve_sum, mut iter_sum) = (0.0, 0usize);
+    let (mut solve_sum, mut iter_sum, mut warm_calls) = (0.0, 0usize, 0usize);
     let (mut pos_sum, mut pos_sq, mut pos_n) = (0.0, 0.0, 0usize);
     let (mut f_sum, mut f_sq, mut f_n) = (0.0, 0.0, 0usize);
     let (mut share_sum, mut share_n) = (0.0, 0usize);
@@ -214,9 +216,14 @@ pub fn run_closed_loop(
                     let plan = controller.plan();
                     follower.set_plan(t, &plan.xs, &plan.us);
                     hold = None;
-                    solve_sum += out.solve_time_s;
-                    iter_sum += out.iterations;
-                    summary.max_solve_time_s = summary.max_solve_time_s.max(out.solve_time_s);
+                    if summary.mpc_calls == 1 {
+                        summary.first_solve_time_s = out.solve_time_s;
+                    } else {
+                        solve_sum += out.solve_time_s;
+                        iter_sum += out.iterations;
+                        warm_calls += 1;
+                        summary.max_solve_time_s = summary.max_solve_time_s.max(out.solve_time_s);
+                    }
                     last = (
                         out.solve_time_s,
                         out.iterations,
@@ -326,7 +333,7 @@ pub fn run_closed_loop(
         }
         plant.step(&tau_des)?;
     }
-    let calls_ok = (summary.mpc_calls - summary.solver_errors).max(1) as f64;
+    let calls_ok = warm_calls.max(1) as f64;
     summary.avg_solve_time_s = solve_sum / calls_ok;
     summary.avg_iterations = iter_sum as f64 / calls_ok;
     summary.position_error_mean_m = pos_sum / pos_n.max(1) as f64;

@@ -123,6 +123,28 @@ impl MpcController {
         }
     }
 
+    /// Largest violation by the last plan of the constraints the last cycle imposed (the
+    /// knot sets of (25c)-(25e), linearised distances included; torques in units of τ_max).
+    /// 0 for the barrier variant, which has none.
+    pub fn plan_violation(&mut self) -> f64 {
+        let Solver::Admm(admm) = &mut self.solver else {
+            return 0.0;
+        };
+        let horizon = self.plan.us.len();
+        let tau = self.problem.limits.tau_max.clone();
+        let mut worst = 0.0f64;
+        for t in 1..=horizon {
+            let mut z = self.plan.xs[t].clone();
+            if t < horizon {
+                z.extend(self.plan.us[t].iter().zip(&tau).map(|(u, m)| u / m));
+            }
+            if let Some(set) = admm.constraint_set_mut::<tompc_core::PolytopeSet>(t) {
+                worst = worst.max(tompc_core::ConstraintSet::violation(set, &z));
+            }
+        }
+        worst
+    }
+
     /// The variant this controller runs.
     pub fn variant(&self) -> Variant {
         self.problem.config.task.variant
@@ -172,10 +194,13 @@ impl MpcController {
                 reference.force(tk)
             })?;
         let cycle = match &mut self.solver {
-            Solver::Admm(admm) => self.problem.update_cycle(x, Some(admm.as_mut()))?,
+            Solver::Admm(admm) => {
+                self.problem
+                    .update_cycle(x, Some(admm.as_mut()), Some(&self.plan.xs))?
+            }
             Solver::Fddp(_) => self
                 .problem
-                .update_cycle::<AnyShooting, Box<dyn QpBackend>>(x, None)?,
+                .update_cycle::<AnyShooting, Box<dyn QpBackend>>(x, None, None)?,
         };
         if cycle.min_distance < 0.0 {
             let (pair, distance) = self

@@ -1,7 +1,7 @@
 //! Task-oriented avoidance (paper (20)-(23)) and the linearised distance constraint (14),
 //! evaluated once per MPC cycle at the measured state.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use tompc_multibody::{DistanceResult, Model};
 
 /// Goal relaxation ξ(d) of paper (23): 1 outside the repulsive region `d > d_th2`, then
@@ -49,32 +49,18 @@ pub fn point_jacobian(
     }
 }
 
-/// Null-space projector of paper (6) for a 6 × nv task Jacobian: `N = I − J̄ J`, with the
-/// damped pseudo-inverse `J̄ = Jᵀ (J Jᵀ + λ² I)⁻¹` (λ keeps it bounded near singularities).
+/// Null-space projector of paper (6) for an m × nv task Jacobian (m ≤ nv): `N = I − J̄ J`, with
+/// the damped pseudo-inverse `J̄ = Jᵀ (J Jᵀ + λ² I)⁻¹` (λ keeps it bounded near singularities).
 pub fn null_space_projector(j_task: &DMatrix<f64>, damping: f64) -> DMatrix<f64> {
     let nv = j_task.ncols();
-    let mut jjt = Matrix6::<f64>::zeros();
-    for a in 0..6 {
-        for b in 0..6 {
-            jjt[(a, b)] = (0..nv).map(|k| j_task[(a, k)] * j_task[(b, k)]).sum();
-        }
+    let mut jjt = j_task * j_task.transpose();
+    for a in 0..jjt.nrows() {
         jjt[(a, a)] += damping * damping;
     }
-    let inv = jjt.try_inverse().unwrap_or_else(Matrix6::zeros);
-    let mut n = DMatrix::<f64>::identity(nv, nv);
-    // N -= Jᵀ inv J
-    for r in 0..nv {
-        for c in 0..nv {
-            let mut v = 0.0;
-            for a in 0..6 {
-                for b in 0..6 {
-                    v += j_task[(a, r)] * inv[(a, b)] * j_task[(b, c)];
-                }
-            }
-            n[(r, c)] -= v;
-        }
-    }
-    n
+    let Some(inv) = jjt.try_inverse() else {
+        return DMatrix::identity(nv, nv);
+    };
+    DMatrix::identity(nv, nv) - j_task.transpose() * inv * j_task
 }
 
 /// `q̇* = J̄_A v⁺` with `J̄_A = J_Aᵀ (J_A J_Aᵀ + λ² I)⁻¹`: the joint velocity that produces the
@@ -113,6 +99,10 @@ pub struct RepulsionQuadratic {
     pub g: DVector<f64>,
     /// Number of pairs that contributed.
     pub active_pairs: usize,
+    /// The last projector N added (all pairs share it).
+    pub projector: DMatrix<f64>,
+    /// Sum of the pairs' targets q̇*.
+    pub target_sum: DVector<f64>,
 }
 
 impl RepulsionQuadratic {
@@ -122,6 +112,8 @@ impl RepulsionQuadratic {
             h: DMatrix::zeros(nv, nv),
             g: DVector::zeros(nv),
             active_pairs: 0,
+            projector: DMatrix::zeros(nv, nv),
+            target_sum: DVector::zeros(nv),
         }
     }
 
@@ -130,6 +122,7 @@ impl RepulsionQuadratic {
         self.h.fill(0.0);
         self.g.fill(0.0);
         self.active_pairs = 0;
+        self.target_sum.fill(0.0);
     }
 
     /// Adds one pair's term with target `q̇*`, projector `N` and diagonal weights `Q_rep`.
@@ -155,6 +148,8 @@ impl RepulsionQuadratic {
         for r in 0..nv {
             self.g[r] -= ntqn_star[r];
         }
+        self.projector.copy_from(n);
+        self.target_sum += qd_star;
         self.active_pairs += 1;
     }
 }
@@ -195,14 +190,19 @@ mod tests {
 
     #[test]
     fn projector_annihilates_the_task_and_is_idempotent() {
-        let j = DMatrix::from_fn(6, 7, |r, c| ((r * 7 + c) as f64 * 0.37).sin());
+        let j = DMatrix::from_fn(6, 7, |r, c| {
+            (1.3 * r as f64 + 0.7 * (c * c) as f64 + 0.11 * (r * c) as f64).sin()
+        });
         let n = null_space_projector(&j, 0.0);
-        assert!((&j * &n).amax() < 1e-9);
+        assert!((&j * &n).amax() < 1e-9, "{}", (&j * &n).amax());
         assert!((&n * &n - &n).amax() < 1e-9);
         assert!(
             (n.trace() - 1.0).abs() < 1e-9,
             "rank-6 task leaves one dimension"
         );
+        // a position-only task (3 rows) leaves four
+        let n3 = null_space_projector(&j.rows(0, 3).into_owned(), 0.0);
+        assert!((n3.trace() - 4.0).abs() < 1e-9);
     }
 
     #[test]
@@ -217,5 +217,82 @@ mod tests {
         );
         assert_eq!(rq.g, DVector::from_vec(vec![-2.0, 1.0]));
         assert_eq!(rq.active_pairs, 1);
+    }
+}
+
+/// ℓ_rep (22) as a shooting-cost residual, `r = L (q̇ − q̇*)` with `LᵀL = Nᵀ Q_rep N`, for the
+/// variant that folds task-oriented avoidance into the y-step (see
+/// [`AvoidanceConfig::repulsion_in_y_step`](super::AvoidanceConfig)). Updated once per MPC
+/// cycle through `set_reference` with `L` (row-major) followed by `q̇*`; zero until then.
+#[derive(Debug, Clone)]
+pub struct RepulsionResidual {
+    nv: usize,
+    l: Vec<f64>,
+    target: Vec<f64>,
+}
+
+impl RepulsionResidual {
+    /// A zero residual for `nv` joints.
+    pub fn new(nv: usize) -> Self {
+        Self {
+            nv,
+            l: vec![0.0; nv * nv],
+            target: vec![0.0; nv],
+        }
+    }
+}
+
+impl<S> tompc_core::Residual<S> for RepulsionResidual {
+    fn dim(&self) -> usize {
+        self.nv
+    }
+
+    fn calc(
+        &self,
+        _shared: &S,
+        x: &[f64],
+        _u: &[f64],
+        r: &mut [f64],
+    ) -> Result<(), tompc_core::ModelError> {
+        let n = self.nv;
+        for i in 0..n {
+            r[i] = (0..n)
+                .map(|j| self.l[i * n + j] * (x[n + j] - self.target[j]))
+                .sum();
+        }
+        Ok(())
+    }
+
+    fn calc_diff(
+        &self,
+        _shared: &S,
+        _x: &[f64],
+        _u: &[f64],
+        mut rx: faer::MatMut<'_, f64>,
+        mut ru: faer::MatMut<'_, f64>,
+    ) -> Result<(), tompc_core::ModelError> {
+        let n = self.nv;
+        rx.fill(0.0);
+        ru.fill(0.0);
+        for i in 0..n {
+            for j in 0..n {
+                rx[(i, n + j)] = self.l[i * n + j];
+            }
+        }
+        Ok(())
+    }
+
+    fn set_reference(&mut self, reference: &[f64]) -> Result<(), tompc_core::ModelError> {
+        let n = self.nv;
+        if reference.len() != n * n + n {
+            return Err(tompc_core::ModelError::Dimension {
+                what: "repulsion reference (L row-major, then q̇*)".into(),
+                expected: n * n + n,
+                got: reference.len(),
+            });
+        }
+        self.l.copy_from_slice(&reference[..n * n]);
+        self.target.copy_from_slice(&reference[n * n..]);
+        Ok(())
     }
 }

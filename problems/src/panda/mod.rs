@@ -26,7 +26,7 @@ mod tompc_problem;
 
 pub use avoidance::{
     goal_relaxation, linearised_lower_bound, null_space_projector, point_jacobian,
-    point_velocity_to_joints, repulsive_velocity, RepulsionQuadratic,
+    point_velocity_to_joints, repulsive_velocity, RepulsionQuadratic, RepulsionResidual,
 };
 pub use distance::DistanceResidual;
 pub use dynamics::{FrameKinematics, GravityTerms, Integrator, PandaData, PandaDynamics};

@@ -22,9 +22,12 @@
 //! k_rep = 1.0                  # repulsive velocity gain [1/s]
 //! alpha = 1.0                  # goal relaxation shape
 //! q_rep = 1.0                  # Q_rep (all joints)
-//! relax = [1, 1, 1, 1, 1, 1]   # S: 1 = this task direction is relaxed by ξ(d)
+//! relax = [1, 1, 1, 1, 1, 1]   # S: task directions relaxed by ξ(d) and left out of the task
+//!                              # Jacobian of N_task; all six relaxed, N_task of the full pose
 //! barrier_sigma = 10.0         # σ of the FDDP-barrier baseline
 //! activation_distance = 0.30   # pairs farther than this get no constraint row this cycle [m]
+//! margin = 0.0                 # controllers act at d_th1 + margin (absorbs model mismatch) [m]
+//! repulsion_knots = 5          # ℓ_rep on knots 1..=5 (N_task holds near the measured state)
 //!
 //! [limits]                     # from the URDF, scaled
 //! position_margin = 0.0        # rad kept away from the joint stops
@@ -120,12 +123,31 @@ pub struct AvoidanceConfig {
     pub alpha: f64,
     /// Q_rep of (22) (all joints).
     pub q_rep: f64,
-    /// Selection S of (23): 1 where the task weight is relaxed by ξ, 0 where kept.
+    /// Selection S of (23): 1 for task directions irrelevant to the manipulation (relaxed by ξ
+    /// and left out of the task Jacobian of N_task in (22)), 0 for those the task needs.
+    /// All six relaxed by default, and then N_task is the null space of the full 6-D pose
+    /// Jacobian (a position-only task, `[0, 0, 0, 1, 1, 1]`, gives ℓ_rep a 4-D null space to
+    /// push in, which in our runs cost more tracking than it saved: see RESULTS.md).
     pub relax: [f64; 6],
     /// σ of the FDDP-barrier baseline.
     pub barrier_sigma: f64,
     /// Pairs farther than this at the measured state get no constraint row in this cycle [m].
     pub activation_distance: f64,
+    /// ℓ_rep is applied to the knots 1..=repulsion_knots: N_task and J̄_A are evaluated at the
+    /// measured state, so they describe the null space only near it.
+    pub repulsion_knots: usize,
+    /// Linearise knot t's distance rows at q_t of the shifted warm start (one more distance
+    /// query per knot) instead of at the measured state for every knot (paper (14)). Better
+    /// when the plan moves far within the horizon; one query per cycle is the paper's choice.
+    pub linearize_along_plan: bool,
+    /// Put ℓ_rep in the shooting problem (y-step) instead of the z-step QP of paper (32). Same
+    /// problem at ADMM convergence; with a few ADMM iterations per cycle the z-step form lags
+    /// (its effect reaches y only through the duals, which the warm start carries on).
+    pub repulsion_in_y_step: bool,
+    /// Tightening of the distance threshold used by the controllers (constraint rows and the
+    /// FDDP barrier act at `d_th1 + margin`) to absorb what the plan does not model (friction,
+    /// mass errors, PD tracking between MPC calls) [m]. Reports still measure against d_th1.
+    pub margin: f64,
 }
 
 impl Default for AvoidanceConfig {
@@ -139,6 +161,10 @@ impl Default for AvoidanceConfig {
             relax: [1.0; 6],
             barrier_sigma: 10.0,
             activation_distance: 0.30,
+            margin: 0.0,
+            repulsion_knots: 5,
+            repulsion_in_y_step: false,
+            linearize_along_plan: false,
         }
     }
 }
@@ -262,7 +288,7 @@ impl Default for TompcConfig {
         solver.admm.max_iterations = 20;
         solver.admm.primal_tolerance = 1e-3;
         solver.admm.dual_tolerance = 1e-1;
-        solver.admm.shooting_iterations = 3;
+        solver.admm.shooting_iterations = 1;
         Self {
             task: TaskConfig::default(),
             solver,
@@ -345,6 +371,9 @@ impl TompcConfig {
                 "avoidance thresholds need d_th2 > d_th1, got d_th1 = {}, d_th2 = {}",
                 a.d_th1, a.d_th2
             )));
+        }
+        if !(a.margin.is_finite() && a.margin >= 0.0) {
+            return Err(invalid("avoidance.margin must be ≥ 0".into()));
         }
         if a.relax.iter().any(|s| !(0.0..=1.0).contains(s)) {
             return Err(invalid("avoidance.relax entries must lie in [0, 1]".into()));

@@ -5,7 +5,7 @@
 
 use super::avoidance::{
     goal_relaxation, linearised_lower_bound, null_space_projector, point_jacobian,
-    point_velocity_to_joints, repulsive_velocity, RepulsionQuadratic,
+    point_velocity_to_joints, repulsive_velocity, RepulsionQuadratic, RepulsionResidual,
 };
 use super::tompc_config::{TompcConfig, Variant};
 use super::{
@@ -61,6 +61,8 @@ pub struct TompcProblem {
     pub problem: Problem<PandaDynamics>,
     /// Obstacles and pairs for the distance query at the measured state.
     pub scene: CollisionSet,
+    /// The same scene, for queries along the warm start.
+    knot_scene: CollisionSet,
     /// The task frame.
     pub tool_frame: usize,
     /// The limits of (25c)-(25d).
@@ -149,13 +151,21 @@ impl TompcProblem {
                     1.0,
                 )?;
             }
+            if !terminal && task.variant == Variant::Tompc && task.avoidance.repulsion_in_y_step {
+                cost.add(
+                    "repulsion",
+                    RepulsionResidual::new(nv),
+                    Activation::unit(nv),
+                    1.0,
+                )?;
+            }
             if barrier {
                 let pairs = scene.pairs.len();
                 cost.add(
                     "barrier",
                     DistanceResidual::new(&dynamics, pairs)?,
                     Activation::QuadraticBarrier {
-                        lower: vec![task.avoidance.d_th1; pairs],
+                        lower: vec![task.avoidance.d_th1 + task.avoidance.margin; pairs],
                         upper: vec![f64::INFINITY; pairs],
                         weights: vec![1.0; pairs],
                     },
@@ -207,6 +217,7 @@ impl TompcProblem {
         Ok(Self {
             config: config.clone(),
             mb: model.create_data(),
+            knot_scene: scene.clone(),
             j_task: DMatrix::zeros(6, nv),
             j_point: DMatrix::zeros(3, nv),
             repulsion: RepulsionQuadratic::new(nv),
@@ -326,6 +337,7 @@ impl TompcProblem {
     /// Moves obstacle `k` (for the next distance query and, for the barrier variant, the knots).
     pub fn set_obstacle_pose(&mut self, k: usize, pose: Se3) -> Result<(), PandaError> {
         self.scene.set_obstacle_pose(k, pose)?;
+        self.knot_scene.set_obstacle_pose(k, pose)?;
         self.dynamics.set_obstacle_pose(k, pose)
     }
 
@@ -340,10 +352,14 @@ impl TompcProblem {
     /// query; ξ(d) on the motion and force weights (`tompc` only); the linearised distance rows
     /// (14) and ℓ_rep (22) (`tompc` only) written into the knot sets of `admm` (built from
     /// [`constraints`](Self::constraints); `None` for the FDDP-barrier variant).
+    ///
+    /// With `avoidance.linearize_along_plan`, knot t's rows are linearised at q_t of `plan`
+    /// (the shifted warm start: one more distance query per knot) instead of the measured q.
     pub fn update_cycle<S: ShootingSolver, Q: QpBackend>(
         &mut self,
         x: &[f64],
         mut admm: Option<&mut Admm<S, Q>>,
+        plan: Option<&[Vec<f64>]>,
     ) -> Result<CycleInfo, PandaError> {
         let nv = self.nv();
         let (q, qd) = x.split_at(nv);
@@ -389,7 +405,15 @@ impl TompcProblem {
                 ReferenceFrame::LocalWorldAligned,
                 &mut self.j_task,
             )?;
-            let n_task = null_space_projector(&self.j_task, 1e-3);
+            // the task Jacobian keeps the directions the manipulation needs (S = 0 in (23));
+            // with every direction relaxed, the full pose is the task
+            let rows: Vec<usize> = (0..6).filter(|&k| av.relax[k] < 0.5).collect();
+            let j_task = if rows.is_empty() {
+                self.j_task.clone()
+            } else {
+                self.j_task.select_rows(rows.iter())
+            };
+            let n_task = null_space_projector(&j_task, 1e-3);
             let q_rep = vec![av.q_rep; nv];
             for (k, pair) in self.scene.pairs.iter().enumerate() {
                 let res = self.scene.results[k];
@@ -426,14 +450,26 @@ impl TompcProblem {
                 continue;
             };
             let dim = set.lower.len();
-            for (k, res) in self.scene.results.iter().enumerate() {
+            let along = plan
+                .filter(|_| av.linearize_along_plan)
+                .map(|p| &p[t][..nv]);
+            let (scene, q_bar) = match along {
+                Some(q_t) => {
+                    forward_kinematics(&self.model, &mut self.mb, q_t)?;
+                    compute_distances(&self.model, &self.mb, &mut self.knot_scene)?;
+                    (&self.knot_scene, q_t)
+                }
+                None => (&self.scene, q),
+            };
+            for (k, res) in scene.results.iter().enumerate() {
                 let d = res.distance;
-                let row: Vec<f64> = (0..nv).map(|j| self.scene.jacobian[(k, j)]).collect();
+                let row: Vec<f64> = (0..nv).map(|j| scene.jacobian[(k, j)]).collect();
                 for j in 0..dim {
                     set.rows[(k, j)] = if j < nv { row[j] } else { 0.0 };
                 }
                 if d <= av.activation_distance {
-                    set.row_lower[k] = linearised_lower_bound(res, &row, q, av.d_th1);
+                    set.row_lower[k] =
+                        linearised_lower_bound(res, &row, q_bar, av.d_th1 + av.margin);
                     if t == 1 {
                         constrained_pairs += 1;
                     }
@@ -449,13 +485,40 @@ impl TompcProblem {
                         h[(i, j)] = 0.0;
                     }
                 }
-                if self.repulsion.active_pairs > 0 {
+                if self.repulsion.active_pairs > 0
+                    && t <= av.repulsion_knots
+                    && !av.repulsion_in_y_step
+                {
                     for i in 0..nv {
                         g[nv + i] = self.repulsion.g[i];
                         for j in 0..nv {
                             h[(nv + i, nv + j)] = self.repulsion.h[(i, j)];
                         }
                     }
+                }
+            }
+        }
+        if tompc && av.repulsion_in_y_step {
+            let k = self.repulsion.active_pairs;
+            let mut packed = vec![0.0; nv * nv + nv];
+            if k > 0 {
+                let scale = (k as f64 * av.q_rep).sqrt();
+                for i in 0..nv {
+                    for j in 0..nv {
+                        packed[i * nv + j] = scale * self.repulsion.projector[(i, j)];
+                    }
+                    packed[nv * nv + i] = self.repulsion.target_sum[i] / k as f64;
+                }
+            }
+            let zero = vec![0.0; nv * nv + nv];
+            for t in 0..task.horizon {
+                let r = if t >= 1 && t <= av.repulsion_knots {
+                    &packed
+                } else {
+                    &zero
+                };
+                if let Some(term) = self.problem.stage_mut(t)?.cost.term_mut("repulsion") {
+                    term.residual.set_reference(r)?;
                 }
             }
         }

@@ -1,0 +1,434 @@
+//! The paper's scenarios as the main job: scenario files under `configs/scenarios/`, a runner
+//! ([`run_scenario`]), and the outputs a user looks at — `summary.json`, one CSV log per run,
+//! PNG figures and the tables in the paper's layout.
+
+mod id;
+mod run;
+mod spec;
+
+pub use run::{panda_model, run_scenario, tool_start, RunRecord, RunSummaryRecord};
+pub use spec::{
+    ControllerKind, ObstacleSpec, RunSpec, ScenarioFile, ScenarioHeader, SpecError, TaskSpec,
+};
+
+use crate::plots::{self, Panel, Series};
+use anyhow::{Context, Result};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Folder of the shipped scenario files.
+pub fn scenario_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/scenarios")
+}
+
+/// The shipped scenarios: (name, file, one-line description), sorted by name.
+pub fn list_scenarios() -> Result<Vec<(String, PathBuf, String)>> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(scenario_dir()).context("reading configs/scenarios")? {
+        let path = entry?.path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let file = load(&path)?;
+            out.push((
+                file.header.name.clone(),
+                path,
+                file.header.description.clone(),
+            ));
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// Reads and parses a scenario file.
+pub fn load(path: &Path) -> Result<ScenarioFile> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    ScenarioFile::from_toml_str(&text).with_context(|| format!("in {}", path.display()))
+}
+
+/// Finds a shipped scenario by name.
+pub fn find(name: &str) -> Result<PathBuf> {
+    list_scenarios()?
+        .into_iter()
+        .find(|(n, _, _)| n == name)
+        .map(|(_, p, _)| p)
+        .with_context(|| format!("no scenario `{name}` (see `tompc list`)"))
+}
+
+fn slug(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '-'
+            }
+        })
+        .collect::<String>()
+        .split('-')
+        .filter(|p| !p.is_empty())
+        .collect::<Vec<_>>()
+        .join("-")
+}
+
+/// Writes `summary.json`, the CSV logs and the figures of a finished scenario into `dir`.
+pub fn write_outputs(file: &ScenarioFile, records: &[RunRecord], dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let summaries: Vec<&RunSummaryRecord> = records.iter().map(|r| &r.summary).collect();
+    std::fs::write(
+        dir.join("summary.json"),
+        serde_json::to_string_pretty(&summaries)?,
+    )?;
+    for (k, r) in records.iter().enumerate() {
+        let path = dir.join(format!("run-{k}-{}.csv", slug(&r.spec.label)));
+        let mut f = std::io::BufWriter::new(std::fs::File::create(&path)?);
+        r.log.write_csv(&mut f)?;
+    }
+    write_figures(file, records, dir)
+}
+
+fn column<'a>(r: &'a RunRecord, f: impl Fn(&tompc_problems::mpc::LogRow) -> f64 + 'a) -> Vec<f64> {
+    r.log.rows.iter().map(f).collect()
+}
+
+fn write_figures(file: &ScenarioFile, records: &[RunRecord], dir: &Path) -> Result<()> {
+    let name = &file.header.name;
+    let d_th1 = file.controller.task.avoidance.d_th1;
+    let times: Vec<Vec<f64>> = records.iter().map(|r| column(r, |row| row.t)).collect();
+    // distance to obstacles
+    if !file.obstacles.is_empty() {
+        let d: Vec<Vec<f64>> = records
+            .iter()
+            .map(|r| {
+                column(r, |row| {
+                    row.distances.iter().copied().fold(f64::INFINITY, f64::min)
+                })
+            })
+            .collect();
+        let series: Vec<Series> = records
+            .iter()
+            .zip(&times)
+            .zip(&d)
+            .map(|((r, t), d)| Series {
+                label: &r.spec.label,
+                x: t,
+                y: d,
+            })
+            .collect();
+        plots::line_chart(
+            &dir.join("distance.png"),
+            &format!("{name}: minimum distance to the obstacles"),
+            "time [s]",
+            "distance [m]",
+            &series,
+            &[("d_th1", d_th1)],
+        )?;
+    }
+    // Cartesian path (X-Y) against the reference
+    let xs: Vec<Vec<f64>> = records
+        .iter()
+        .map(|r| column(r, |row| row.tool[0]))
+        .collect();
+    let ys: Vec<Vec<f64>> = records
+        .iter()
+        .map(|r| column(r, |row| row.tool[1]))
+        .collect();
+    let (rx, ry) = (
+        column(&records[0], |row| row.reference[0]),
+        column(&records[0], |row| row.reference[1]),
+    );
+    let mut series = vec![Series {
+        label: "reference",
+        x: &rx,
+        y: &ry,
+    }];
+    for (r, (x, y)) in records.iter().zip(xs.iter().zip(&ys)) {
+        series.push(Series {
+            label: &r.spec.label,
+            x,
+            y,
+        });
+    }
+    plots::xy_path_chart(
+        &dir.join("path_xy.png"),
+        &format!("{name}: tool path in the X-Y plane"),
+        "x [m]",
+        "y [m]",
+        &series,
+        true,
+    )?;
+    // position error over time
+    let errs: Vec<Vec<f64>> = records
+        .iter()
+        .map(|r| {
+            column(r, |row| {
+                ((row.tool[0] - row.reference[0]).powi(2)
+                    + (row.tool[1] - row.reference[1]).powi(2)
+                    + if file.controller.task.weights.force[2] > 0.0 {
+                        0.0
+                    } else {
+                        (row.tool[2] - row.reference[2]).powi(2)
+                    })
+                .sqrt()
+            })
+        })
+        .collect();
+    let series: Vec<Series> = records
+        .iter()
+        .zip(&times)
+        .zip(&errs)
+        .map(|((r, t), e)| Series {
+            label: &r.spec.label,
+            x: t,
+            y: e,
+        })
+        .collect();
+    plots::line_chart(
+        &dir.join("position_error.png"),
+        &format!("{name}: tool position error"),
+        "time [s]",
+        "error [m]",
+        &series,
+        &[],
+    )?;
+    // force against reference
+    let contact = matches!(file.task, TaskSpec::Force { .. } | TaskSpec::Wipe { .. });
+    if contact {
+        let f: Vec<Vec<f64>> = records
+            .iter()
+            .map(|r| column(r, |row| row.force[2]))
+            .collect();
+        let fr: Vec<Vec<f64>> = records
+            .iter()
+            .map(|r| column(r, |row| row.force_reference[2]))
+            .collect();
+        let mut labels: Vec<String> = Vec::new();
+        for r in records {
+            labels.push(format!("{} (measured)", r.spec.label));
+            labels.push(format!("{} (reference)", r.spec.label));
+        }
+        let mut series = Vec::new();
+        for (k, _) in records.iter().enumerate() {
+            series.push(Series {
+                label: &labels[2 * k],
+                x: &times[k],
+                y: &f[k],
+            });
+            if k == 0 || records[k].spec.frequency != records[k - 1].spec.frequency {
+                series.push(Series {
+                    label: &labels[2 * k + 1],
+                    x: &times[k],
+                    y: &fr[k],
+                });
+            }
+        }
+        plots::line_chart(
+            &dir.join("force.png"),
+            &format!("{name}: contact force f_z (simulated contact, no sensor in the loop)"),
+            "time [s]",
+            "force [N]",
+            &series,
+            &[],
+        )?;
+    }
+    // solve time per MPC call (only the rows right after a call carry a new value)
+    let st: Vec<Vec<f64>> = records
+        .iter()
+        .map(|r| column(r, |row| row.solve_time_s * 1e3))
+        .collect();
+    let series: Vec<Series> = records
+        .iter()
+        .zip(&times)
+        .zip(&st)
+        .filter(|((r, _), _)| r.spec.controller == ControllerKind::Mpc)
+        .map(|((r, t), s)| Series {
+            label: &r.spec.label,
+            x: t,
+            y: s,
+        })
+        .collect();
+    if !series.is_empty() {
+        plots::line_chart(
+            &dir.join("solve_time.png"),
+            &format!("{name}: wall-clock time per MPC call"),
+            "time [s]",
+            "solve time [ms]",
+            &series,
+            &[],
+        )?;
+    }
+    // joint-2 torques and feed-forward share of the last MPC run (paper Fig. 7)
+    if let Some((k, r)) = records
+        .iter()
+        .enumerate()
+        .rev()
+        .find(|(_, r)| r.spec.controller == ControllerKind::Mpc)
+    {
+        let mpc = column(r, |row| row.tau_mpc[1]);
+        let des = column(r, |row| row.tau_des[1]);
+        let applied = column(r, |row| row.tau_applied[1]);
+        let share = column(r, |row| {
+            let (a, b) = (row.tau_mpc[1].abs(), row.tau_pd[1].abs());
+            if a + b > 1e-9 {
+                100.0 * a / (a + b)
+            } else {
+                f64::NAN
+            }
+        });
+        plots::stacked_panels(
+            &dir.join("torque_joint2.png"),
+            &format!("{name}: joint 2 torques ({})", r.spec.label),
+            "time [s]",
+            &[
+                Panel {
+                    y_label: "torque [N·m]",
+                    series: vec![
+                        Series {
+                            label: "τ_mpc",
+                            x: &times[k],
+                            y: &mpc,
+                        },
+                        Series {
+                            label: "τ_des (34)",
+                            x: &times[k],
+                            y: &des,
+                        },
+                        Series {
+                            label: "τ received by the plant",
+                            x: &times[k],
+                            y: &applied,
+                        },
+                    ],
+                    hlines: vec![],
+                },
+                Panel {
+                    y_label: "feed-forward share [%]",
+                    series: vec![Series {
+                        label: "|τ_mpc| / (|τ_mpc| + |τ_pd|)",
+                        x: &times[k],
+                        y: &share,
+                    }],
+                    hlines: vec![("100 %", 100.0)],
+                },
+            ],
+        )?;
+    }
+    // wipe: the tool path on the board coloured by the contact force (paper Fig. 10)
+    if matches!(file.task, TaskSpec::Wipe { .. }) {
+        for (k, r) in records.iter().enumerate() {
+            let c = column(r, |row| row.force[2]);
+            plots::colored_path_chart(
+                &dir.join(format!("rainbow-{k}-{}.png", slug(&r.spec.label))),
+                &format!("{name}: tool path on the board ({})", r.spec.label),
+                "x [m]",
+                "y [m]",
+                &xs[k],
+                &ys[k],
+                &c,
+                "contact force f_z [N]",
+                &r.markers,
+            )?;
+        }
+    }
+    Ok(())
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("–".into(), |x| format!("{x:.digits$}"))
+}
+
+/// Table I layout: method, σ or ρ, T, min distance, max and average time.
+pub fn table1(records: &[RunRecord]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<14} {:>8} {:>4} {:>14} {:>13} {:>13}",
+        "Method", "σ or ρ", "T", "Min Dist (m)", "Max Time (s)", "Avg Time (s)"
+    );
+    for r in records {
+        let m = &r.summary;
+        let param = m.sigma.or(m.rho);
+        let _ = writeln!(
+            s,
+            "{:<14} {:>8} {:>4} {:>14} {:>13.4} {:>13.4}",
+            m.method,
+            opt(param, 1),
+            m.horizon.map_or("–".into(), |t| t.to_string()),
+            opt(m.min_distance_m, 4),
+            m.max_solve_time_s,
+            m.avg_solve_time_s
+        );
+    }
+    s
+}
+
+/// Table II layout: method, position error mean/RMS, force error mean/RMS, markers reached.
+pub fn table2(records: &[RunRecord]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<10} {:>16} {:>15} {:>15} {:>14} {:>9} {:>13}",
+        "Method",
+        "Pos err mean (m)",
+        "Pos err RMS (m)",
+        "F err mean (N)",
+        "F err RMS (N)",
+        "Markers",
+        "Min Dist (m)"
+    );
+    for r in records {
+        let m = &r.summary;
+        let _ = writeln!(
+            s,
+            "{:<10} {:>16.4} {:>15.4} {:>15} {:>14} {:>9} {:>13}",
+            m.method,
+            m.position_error_mean_m,
+            m.position_error_rms_m,
+            opt(m.force_error_mean_n, 3),
+            opt(m.force_error_rms_n, 3),
+            match (m.markers_reached, m.markers_total) {
+                (Some(a), Some(b)) => format!("{a}/{b}"),
+                _ => "–".into(),
+            },
+            opt(m.min_distance_m, 4)
+        );
+    }
+    s
+}
+
+/// A generic table of every summary field that matters for any scenario.
+pub fn summary_table(records: &[RunRecord]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<22} {:<13} {:>4} {:>9} {:>10} {:>10} {:>10} {:>10} {:>9} {:>7}",
+        "Run",
+        "Method",
+        "T",
+        "Min d (m)",
+        "Pos mean",
+        "Pos RMS",
+        "F RMS (N)",
+        "Avg t (s)",
+        "FF share",
+        "Errors"
+    );
+    for r in records {
+        let m = &r.summary;
+        let _ = writeln!(
+            s,
+            "{:<22} {:<13} {:>4} {:>9} {:>10.4} {:>10.4} {:>10} {:>10.4} {:>9} {:>7}",
+            r.spec.label,
+            m.method,
+            m.horizon.map_or("–".into(), |t| t.to_string()),
+            opt(m.min_distance_m, 4),
+            m.position_error_mean_m,
+            m.position_error_rms_m,
+            opt(m.force_error_rms_n, 3),
+            m.avg_solve_time_s,
+            opt(m.feedforward_share_joint2, 3),
+            m.solver_errors
+        );
+    }
+    s
+}

@@ -1,0 +1,335 @@
+//! Runs a scenario file: one closed-loop simulation per `[[runs]]` entry, each summarised in
+//! the `summary.json` layout.
+
+use super::id::run_id_controller;
+use super::spec::{ControllerKind, ObstacleSpec, RunSpec, ScenarioFile, TaskSpec};
+use anyhow::{bail, Context, Result};
+use nalgebra::{Rotation3, Vector3};
+use serde::Serialize;
+use std::sync::Arc;
+use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
+use tompc_problems::mpc::{
+    run_closed_loop, ClosedLoopSettings, FnReference, MpcController, ObstacleMotion, RunLog,
+    TaskReference,
+};
+use tompc_problems::panda::{load_panda_model, TompcConfig, Variant, PANDA_Q0};
+use tompc_problems::sim::{Plant, PlantConfig, SurfaceConfig};
+
+/// The Panda of the repository.
+pub fn panda_model() -> Result<Arc<Model>> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../problems/assets/panda.urdf");
+    Ok(Arc::new(
+        load_panda_model(path).with_context(|| format!("loading {path}"))?,
+    ))
+}
+
+/// One row of `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummaryRecord {
+    /// Scenario name.
+    pub scenario: String,
+    /// Run label.
+    pub label: String,
+    /// `fddp-barrier` | `oampc` | `tompc` | `id`.
+    pub method: String,
+    /// Horizon T (None for `id`).
+    pub horizon: Option<usize>,
+    /// σ of the barrier (FDDP-barrier only).
+    pub sigma: Option<f64>,
+    /// ADMM ρ (ADMM variants only).
+    pub rho: Option<f64>,
+    /// ω of the force reference (force scenarios).
+    pub frequency: Option<f64>,
+    /// Smallest true distance over the run [m] (None without obstacles).
+    pub min_distance_m: Option<f64>,
+    /// Largest controller wall-clock time per call [s].
+    pub max_solve_time_s: f64,
+    /// Mean controller wall-clock time per call [s].
+    pub avg_solve_time_s: f64,
+    /// Mean tool position error in the motion-controlled directions [m].
+    pub position_error_mean_m: f64,
+    /// RMS of it [m].
+    pub position_error_rms_m: f64,
+    /// Mean |force error| in the force-controlled directions [N].
+    pub force_error_mean_n: Option<f64>,
+    /// RMS force error [N].
+    pub force_error_rms_n: Option<f64>,
+    /// Largest violation of d ≥ d_th1 and the joint/velocity limits.
+    pub max_constraint_violation: f64,
+    /// Marker points reached (wipe scenario).
+    pub markers_reached: Option<usize>,
+    /// Marker points in all (wipe scenario).
+    pub markers_total: Option<usize>,
+    /// Controller calls.
+    pub mpc_calls: usize,
+    /// Calls that failed (the loop held position).
+    pub solver_errors: usize,
+    /// Mean |τ_mpc,2| / (|τ_mpc,2| + |τ_pd,2|) (MPC runs).
+    pub feedforward_share_joint2: Option<f64>,
+    /// Total variation of the measured normal force per second [N/s] (force scenarios):
+    /// `Σ|f_{k+1} − f_k| / duration` over the logged samples; lower is smoother.
+    pub force_total_variation_n_per_s: Option<f64>,
+    /// Tool position error at the end [m].
+    pub final_position_error_m: f64,
+}
+
+/// A finished run: its spec, summary and log.
+pub struct RunRecord {
+    /// What was run.
+    pub spec: RunSpec,
+    /// The summary row.
+    pub summary: RunSummaryRecord,
+    /// The time series.
+    pub log: RunLog,
+    /// Marker points (x, y, reached) of the wipe scenario.
+    pub markers: Vec<(f64, f64, bool)>,
+}
+
+fn obstacle(spec: &ObstacleSpec, start: &Vector3<f64>) -> Result<Obstacle> {
+    let shape = match spec.shape.as_str() {
+        "sphere" => Shape::Sphere {
+            radius: spec.radius,
+        },
+        "box" => Shape::Box {
+            half_extents: Vector3::from(spec.half_extents),
+        },
+        "capsule" => Shape::Capsule {
+            radius: spec.radius,
+            half_length: spec.half_length,
+        },
+        "cylinder" => Shape::Cylinder {
+            radius: spec.radius,
+            half_length: spec.half_length,
+        },
+        other => bail!("obstacle `{}`: unknown shape `{other}`", spec.name),
+    };
+    let r = Rotation3::from_euler_angles(spec.rpy[0], spec.rpy[1], spec.rpy[2]).into_inner();
+    Ok(Obstacle {
+        name: spec.name.clone(),
+        shape,
+        pose: Se3::new(r, start + Vector3::from(spec.offset)),
+    })
+}
+
+/// Tool start pose at the Panda's start configuration.
+pub fn tool_start(model: &Model, frame: &str) -> Result<Se3> {
+    let mut data = model.create_data();
+    forward_kinematics(model, &mut data, &PANDA_Q0)?;
+    Ok(frame_placement(model, &data, model.require_frame(frame)?)?)
+}
+
+/// Pose and force reference of the task (`frequency` overrides a force task's ω).
+fn reference(task: &TaskSpec, start: Se3, frequency: Option<f64>) -> Box<dyn TaskReference> {
+    match task.clone() {
+        TaskSpec::Reach { goal_offset } => {
+            let mut goal = start;
+            goal.t += Vector3::from(goal_offset);
+            Box::new(goal)
+        }
+        TaskSpec::Lemniscate { half_width, period } => {
+            // long axis along world y, centred on the start (the crossing point, s = π/2)
+            Box::new(FnReference {
+                pose: move |t: f64| {
+                    let s = std::f64::consts::TAU * t / period + std::f64::consts::FRAC_PI_2;
+                    let d = 1.0 + s.sin().powi(2);
+                    let mut m = start;
+                    m.t = start.t
+                        + Vector3::new(
+                            half_width * s.sin() * s.cos() / d,
+                            half_width * s.cos() / d,
+                            0.0,
+                        );
+                    m
+                },
+                force: |_t: f64| [0.0; 3],
+            })
+        }
+        TaskSpec::Force {
+            mean,
+            amplitude,
+            frequency: w0,
+        } => {
+            let w = frequency.unwrap_or(w0);
+            Box::new(FnReference {
+                pose: move |_t: f64| start,
+                force: move |t: f64| [0.0, 0.0, amplitude * (w * t - 1.57).sin() + mean],
+            })
+        }
+        TaskSpec::Wipe {
+            radius,
+            period,
+            force,
+            ..
+        } => {
+            let centre = start.t - Vector3::new(radius, 0.0, 0.0);
+            Box::new(FnReference {
+                pose: move |t: f64| {
+                    let s = std::f64::consts::TAU * t / period;
+                    let mut m = start;
+                    m.t = centre + Vector3::new(radius * s.cos(), radius * s.sin(), 0.0);
+                    m
+                },
+                force: move |_t: f64| [0.0, 0.0, force],
+            })
+        }
+    }
+}
+
+/// Runs every `[[runs]]` entry (with `duration` overriding the file's, for quick runs);
+/// `on_done` is called after each run (progress).
+pub fn run_scenario(
+    file: &ScenarioFile,
+    duration: Option<f64>,
+    mut on_done: impl FnMut(&RunRecord),
+) -> Result<Vec<RunRecord>> {
+    let model = panda_model()?;
+    let frame = file.controller.task.tool_frame.clone();
+    let start = tool_start(&model, &frame)?;
+    let duration = duration.unwrap_or(file.header.duration);
+    let contact = matches!(file.task, TaskSpec::Force { .. } | TaskSpec::Wipe { .. });
+    let mut out = Vec::with_capacity(file.runs.len());
+    for run in &file.runs {
+        let mut config: TompcConfig = file.controller.clone();
+        if let Some(v) = run.variant {
+            config.task.variant = v;
+        }
+        if let Some(t) = run.horizon {
+            config.task.horizon = t;
+        }
+        if let Some(s) = run.sigma {
+            config.task.avoidance.barrier_sigma = s;
+        }
+        if let Some(r) = run.rho {
+            config.solver.admm.rho = r;
+        }
+        let mut plant_config: PlantConfig = file.plant.clone();
+        if contact {
+            let Some(inter) = config.task.interaction.as_mut() else {
+                bail!("a contact task needs [controller.interaction]");
+            };
+            let surface_z = start.t.z - 0.0005;
+            inter.anchor = [start.t.x, start.t.y, surface_z];
+            let base = plant_config.surface.take().unwrap_or(SurfaceConfig {
+                stiffness: inter.stiffness[2],
+                damping: inter.damping[2],
+                ..Default::default()
+            });
+            plant_config.surface = Some(SurfaceConfig {
+                point: [start.t.x, start.t.y, surface_z],
+                normal: [0.0, 0.0, 1.0],
+                frame: frame.clone(),
+                ..base
+            });
+        }
+        config.validate()?;
+        let obstacles: Vec<Obstacle> = file
+            .obstacles
+            .iter()
+            .map(|o| obstacle(o, &start.t))
+            .collect::<Result<_>>()?;
+        let motion: Option<ObstacleMotion> =
+            if file.obstacles.iter().any(|o| o.velocity != [0.0; 3]) {
+                let base: Vec<Se3> = obstacles.iter().map(|o| o.pose).collect();
+                let vel: Vec<Vector3<f64>> = file
+                    .obstacles
+                    .iter()
+                    .map(|o| Vector3::from(o.velocity))
+                    .collect();
+                Some(Box::new(move |t: f64| {
+                    base.iter()
+                        .zip(&vel)
+                        .map(|(p, v)| Se3::new(p.r, p.t + v * t))
+                        .collect()
+                }))
+            } else {
+                None
+            };
+        let reference = reference(&file.task, start, run.frequency);
+        let x0: Vec<f64> = PANDA_Q0.iter().copied().chain([0.0; 7]).collect();
+        let mut plant = Plant::new(&model, &plant_config, &PANDA_Q0, &[0.0; 7])?;
+        let settings = ClosedLoopSettings {
+            duration,
+            mpc_period: file.header.mpc_period,
+            log_every: file.header.log_every,
+            ..Default::default()
+        };
+        let (log, method) = match run.controller {
+            ControllerKind::Mpc => {
+                let mut mpc =
+                    MpcController::new(model.clone(), &config, obstacles, reference, &x0)?;
+                let log = run_closed_loop(&mut mpc, &mut plant, motion.as_ref(), &settings)?;
+                (log, config.task.variant.name().to_string())
+            }
+            ControllerKind::Id => {
+                let log = run_id_controller(&model, &config, reference, &mut plant, &settings)?;
+                (log, "id".to_string())
+            }
+        };
+        let markers = match &file.task {
+            TaskSpec::Wipe {
+                radius,
+                markers,
+                marker_radius,
+                ..
+            } => {
+                let centre = start.t - Vector3::new(*radius, 0.0, 0.0);
+                (0..*markers)
+                    .map(|k| {
+                        let a = std::f64::consts::TAU * k as f64 / *markers as f64;
+                        let p = centre + Vector3::new(radius * a.cos(), radius * a.sin(), 0.0);
+                        let reached = log
+                            .rows
+                            .iter()
+                            .any(|r| (Vector3::from(r.tool) - p).norm() <= *marker_radius);
+                        (p.x, p.y, reached)
+                    })
+                    .collect()
+            }
+            _ => Vec::new(),
+        };
+        let s = &log.summary;
+        let mpc_run = run.controller == ControllerKind::Mpc;
+        let variant = config.task.variant;
+        let tv = contact.then(|| {
+            let f: Vec<f64> = log.rows.iter().map(|r| r.force[2]).collect();
+            f.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() / duration
+        });
+        let summary = RunSummaryRecord {
+            scenario: file.header.name.clone(),
+            label: run.label.clone(),
+            method,
+            horizon: mpc_run.then_some(config.task.horizon),
+            sigma: (mpc_run && variant == Variant::FddpBarrier)
+                .then_some(config.task.avoidance.barrier_sigma),
+            rho: (mpc_run && variant.uses_admm()).then_some(config.solver.admm.rho),
+            frequency: match &file.task {
+                TaskSpec::Force { frequency, .. } => Some(run.frequency.unwrap_or(*frequency)),
+                _ => None,
+            },
+            min_distance_m: s.min_distance_m.is_finite().then_some(s.min_distance_m),
+            max_solve_time_s: s.max_solve_time_s,
+            avg_solve_time_s: s.avg_solve_time_s,
+            position_error_mean_m: s.position_error_mean_m,
+            position_error_rms_m: s.position_error_rms_m,
+            force_error_mean_n: s.force_error_mean_n,
+            force_error_rms_n: s.force_error_rms_n,
+            max_constraint_violation: s.max_constraint_violation,
+            markers_reached: (!markers.is_empty()).then(|| markers.iter().filter(|m| m.2).count()),
+            markers_total: (!markers.is_empty()).then_some(markers.len()),
+            mpc_calls: s.mpc_calls,
+            solver_errors: s.solver_errors,
+            feedforward_share_joint2: mpc_run.then_some(s.feedforward_share_joint2),
+            force_total_variation_n_per_s: tv,
+            final_position_error_m: s.final_position_error_m,
+        };
+        let record = RunRecord {
+            spec: run.clone(),
+            summary,
+            log,
+            markers,
+        };
+        on_done(&record);
+        out.push(record);
+    }
+    Ok(out)
+}

@@ -1,0 +1,222 @@
+//! The scenario file: what to simulate (task reference, obstacles, plant) and which
+//! methods/configurations to run on it, as one TOML document the user can copy and edit.
+
+use serde::{Deserialize, Serialize};
+use tompc_problems::panda::{TompcConfig, Variant};
+use tompc_problems::sim::PlantConfig;
+
+/// The task the tool follows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TaskSpec {
+    /// Go from the start pose to `start + goal_offset` (orientation kept).
+    Reach {
+        /// Goal position relative to the tool's start position [m].
+        goal_offset: [f64; 3],
+    },
+    /// A lemniscate of Bernoulli in the world X-Y plane, long axis along y, crossing at the
+    /// start position.
+    Lemniscate {
+        /// Half width a [m].
+        half_width: f64,
+        /// Period of one figure-eight [s].
+        period: f64,
+    },
+    /// Hold the pose and press with `f_z = amplitude·sin(ω t − 1.57) + mean` (world z).
+    Force {
+        /// Mean force [N].
+        mean: f64,
+        /// Amplitude [N].
+        amplitude: f64,
+        /// ω [rad/s] (a run may override it).
+        frequency: f64,
+    },
+    /// Wipe a circle in the X-Y plane of a board while pressing with a constant force.
+    Wipe {
+        /// Circle radius [m].
+        radius: f64,
+        /// Period of one circle [s].
+        period: f64,
+        /// Normal force [N].
+        force: f64,
+        /// Marker points spread evenly on the circle.
+        markers: usize,
+        /// A marker counts as reached when the tool passes within this distance [m].
+        marker_radius: f64,
+    },
+}
+
+/// An obstacle, placed relative to the tool's start position.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    /// Name in reports.
+    pub name: String,
+    /// `sphere` | `box` | `capsule` | `cylinder`.
+    pub shape: String,
+    /// Radius (sphere, capsule, cylinder) [m].
+    #[serde(default)]
+    pub radius: f64,
+    /// Half side lengths (box) [m].
+    #[serde(default)]
+    pub half_extents: [f64; 3],
+    /// Half segment length (capsule) or half height (cylinder) [m].
+    #[serde(default)]
+    pub half_length: f64,
+    /// Centre relative to the tool's start position [m].
+    pub offset: [f64; 3],
+    /// Roll-pitch-yaw of the obstacle [rad].
+    #[serde(default)]
+    pub rpy: [f64; 3],
+    /// Constant velocity (a moving obstacle) [m/s].
+    #[serde(default)]
+    pub velocity: [f64; 3],
+}
+
+/// The controller of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// The MPC of `[controller]` with the run's overrides.
+    #[default]
+    Mpc,
+    /// The instantaneous inverse-dynamics controller with the interaction model (Scenario 3).
+    Id,
+}
+
+/// One method/configuration to run on the scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Label in tables and legends.
+    pub label: String,
+    /// MPC or the ID baseline.
+    #[serde(default)]
+    pub controller: ControllerKind,
+    /// Variant (overrides `[controller] variant`).
+    #[serde(default)]
+    pub variant: Option<Variant>,
+    /// Horizon T (overrides).
+    #[serde(default)]
+    pub horizon: Option<usize>,
+    /// σ of the FDDP barrier (overrides).
+    #[serde(default)]
+    pub sigma: Option<f64>,
+    /// ADMM ρ (overrides).
+    #[serde(default)]
+    pub rho: Option<f64>,
+    /// ω of a force task (overrides).
+    #[serde(default)]
+    pub frequency: Option<f64>,
+}
+
+/// `[scenario]`: the common part.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioHeader {
+    /// Scenario name (the CLI's NAME).
+    pub name: String,
+    /// One line for `tompc list`.
+    pub description: String,
+    /// Simulated time per run [s].
+    pub duration: f64,
+    /// Time between MPC calls [s].
+    #[serde(default = "default_period")]
+    pub mpc_period: f64,
+    /// Log one row every this many plant steps.
+    #[serde(default = "default_log_every")]
+    pub log_every: usize,
+    /// Which table the scenario feeds (`table1`, `table2` or none).
+    #[serde(default)]
+    pub table: Option<String>,
+}
+
+fn default_period() -> f64 {
+    0.05
+}
+
+fn default_log_every() -> usize {
+    10
+}
+
+/// A whole scenario file.
+#[derive(Debug, Clone)]
+pub struct ScenarioFile {
+    /// `[scenario]`.
+    pub header: ScenarioHeader,
+    /// `[task]`.
+    pub task: TaskSpec,
+    /// `[[obstacles]]`.
+    pub obstacles: Vec<ObstacleSpec>,
+    /// `[[runs]]`.
+    pub runs: Vec<RunSpec>,
+    /// `[plant]`.
+    pub plant: PlantConfig,
+    /// `[controller]` (a ToMPC config: task keys and its `[controller.admm]`...).
+    pub controller: TompcConfig,
+}
+
+/// Why a scenario file was rejected.
+#[derive(Debug, thiserror::Error)]
+pub enum SpecError {
+    /// TOML or schema error, with the section.
+    #[error("scenario file: {0}")]
+    Parse(String),
+}
+
+fn take<T: for<'de> Deserialize<'de>>(
+    table: &mut toml::Table,
+    key: &str,
+) -> Result<Option<T>, SpecError> {
+    table
+        .remove(key)
+        .map(|v| {
+            v.try_into()
+                .map_err(|e: toml::de::Error| SpecError::Parse(format!("[{key}]: {e}")))
+        })
+        .transpose()
+}
+
+impl ScenarioFile {
+    /// Parses a scenario document; unknown sections and keys are errors.
+    pub fn from_toml_str(text: &str) -> Result<Self, SpecError> {
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| SpecError::Parse(e.to_string()))?;
+        let header: ScenarioHeader = take(&mut table, "scenario")?
+            .ok_or_else(|| SpecError::Parse("missing [scenario]".into()))?;
+        let task: TaskSpec =
+            take(&mut table, "task")?.ok_or_else(|| SpecError::Parse("missing [task]".into()))?;
+        let obstacles: Vec<ObstacleSpec> = take(&mut table, "obstacles")?.unwrap_or_default();
+        let runs: Vec<RunSpec> = take(&mut table, "runs")?.unwrap_or_default();
+        let plant: PlantConfig = take(&mut table, "plant")?.unwrap_or_default();
+        let controller = match table.remove("controller") {
+            None => TompcConfig::default(),
+            Some(toml::Value::Table(t)) => TompcConfig::from_table(t)
+                .map_err(|e| SpecError::Parse(format!("[controller]: {e}")))?,
+            Some(_) => return Err(SpecError::Parse("[controller] must be a table".into())),
+        };
+        if let Some(key) = table.keys().next() {
+            return Err(SpecError::Parse(format!("unknown section `{key}`")));
+        }
+        if runs.is_empty() {
+            return Err(SpecError::Parse("no [[runs]]".into()));
+        }
+        if !(header.duration > 0.0 && header.mpc_period > 0.0 && header.log_every > 0) {
+            return Err(SpecError::Parse(
+                "duration, mpc_period and log_every must be positive".into(),
+            ));
+        }
+        plant
+            .validate()
+            .map_err(|e| SpecError::Parse(format!("[plant]: {e}")))?;
+        Ok(Self {
+            header,
+            task,
+            obstacles,
+            runs,
+            plant,
+            controller,
+        })
+    }
+}

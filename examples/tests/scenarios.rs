@@ -1,0 +1,119 @@
+//! Shortened runs of the shipped scenarios (a few simulated seconds each, release mode): the
+//! summary fields are finite and the paper's claims that the short run can show hold. Claims
+//! our simulation does not reproduce are stated in RESULTS.md and not asserted here.
+
+use tompc_examples::scenarios::{self, RunRecord};
+
+fn run(name: &str, duration: f64, keep: impl Fn(&str) -> bool) -> Vec<RunRecord> {
+    let path = scenarios::find(name).unwrap();
+    let mut file = scenarios::load(&path).unwrap();
+    file.runs.retain(|r| keep(&r.label));
+    assert!(!file.runs.is_empty());
+    let records = scenarios::run_scenario(&file, Some(duration), |_| {}).unwrap();
+    let dir = std::env::temp_dir().join(format!("tompc-scenario-test-{name}"));
+    scenarios::write_outputs(&file, &records, &dir).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let rows = json.as_array().unwrap();
+    assert_eq!(rows.len(), records.len());
+    for row in rows {
+        for key in [
+            "scenario",
+            "method",
+            "horizon",
+            "sigma",
+            "rho",
+            "min_distance_m",
+            "max_solve_time_s",
+            "avg_solve_time_s",
+            "position_error_mean_m",
+            "position_error_rms_m",
+            "force_error_mean_n",
+            "force_error_rms_n",
+            "max_constraint_violation",
+            "markers_reached",
+            "mpc_calls",
+            "solver_errors",
+        ] {
+            assert!(row.get(key).is_some(), "summary.json lacks `{key}`");
+        }
+    }
+    for r in &records {
+        let s = &r.summary;
+        assert_eq!(s.solver_errors, 0, "{}: solver errors", r.spec.label);
+        for v in [
+            s.max_solve_time_s,
+            s.avg_solve_time_s,
+            s.position_error_mean_m,
+            s.position_error_rms_m,
+            s.max_constraint_violation,
+        ] {
+            assert!(v.is_finite(), "{}: non-finite summary field", r.spec.label);
+        }
+        assert!(s.mpc_calls > 0);
+    }
+    assert!(dir.join("path_xy.png").exists());
+    records
+}
+
+fn by_label<'a>(records: &'a [RunRecord], label: &str) -> &'a RunRecord {
+    records.iter().find(|r| r.spec.label == label).unwrap()
+}
+
+#[test]
+fn scenario1_admm_keeps_d_th1_and_the_barrier_does_not() {
+    let records = run("obstacle-avoidance", 1.5, |_| true);
+    for r in &records {
+        let d = r.summary.min_distance_m.unwrap();
+        if r.summary.method == "fddp-barrier" {
+            assert!(d < 0.02, "{}: barrier run kept {d:.4}", r.spec.label);
+        } else {
+            assert!(d >= 0.02, "{}: ADMM run went to {d:.4}", r.spec.label);
+        }
+    }
+    assert!(scenarios::table1(&records).lines().count() == records.len() + 1);
+}
+
+#[test]
+fn scenario2_both_collision_free_and_the_feed_forward_carries_the_torque() {
+    let records = run("task-oriented", 3.0, |_| true);
+    for r in &records {
+        let d = r.summary.min_distance_m.unwrap();
+        assert!(d >= 0.02, "{}: min distance {d:.4}", r.spec.label);
+        assert!(r.summary.feedforward_share_joint2.unwrap() > 0.5);
+    }
+    assert!(std::env::temp_dir()
+        .join("tompc-scenario-test-task-oriented/torque_joint2.png")
+        .exists());
+}
+
+#[test]
+fn scenario3_tompc_tracks_the_force_better_than_inverse_dynamics() {
+    let records = run("interaction", 4.0, |l| l.ends_with("w=1.5"));
+    let tompc = by_label(&records, "ToMPC w=1.5")
+        .summary
+        .force_error_rms_n
+        .unwrap();
+    let id = by_label(&records, "ID w=1.5")
+        .summary
+        .force_error_rms_n
+        .unwrap();
+    assert!(tompc < id, "force RMS ToMPC {tompc:.3} N, ID {id:.3} N");
+    assert!(tompc < 2.0);
+    for r in &records {
+        assert!(r.summary.force_total_variation_n_per_s.unwrap().is_finite());
+    }
+}
+
+#[test]
+fn scenario4_both_collision_free_with_markers_counted() {
+    let records = run("hybrid-wiping", 4.0, |_| true);
+    for r in &records {
+        let s = &r.summary;
+        assert!(s.min_distance_m.unwrap() >= 0.02, "{}", r.spec.label);
+        assert_eq!(s.markers_total, Some(8));
+        assert!(s.markers_reached.unwrap() >= 1);
+        assert!(s.force_error_rms_n.unwrap().is_finite());
+    }
+    assert!(scenarios::table2(&records).contains("oampc"));
+}
