@@ -191,44 +191,58 @@ fn write_figures(file: &ScenarioFile, records: &[RunRecord], dir: &Path) -> Resu
         &series,
         &[],
     )?;
-    // force against reference
+    // force against reference: one panel per force reference (frequency), reference first
     let contact = matches!(file.task, TaskSpec::Force { .. } | TaskSpec::Wipe { .. });
     if contact {
-        let f: Vec<Vec<f64>> = records
-            .iter()
-            .map(|r| column(r, |row| row.force[2]))
-            .collect();
+        let f: Vec<Vec<f64>> = records.iter().map(|r| column(r, |row| row.force[2])).collect();
         let fr: Vec<Vec<f64>> = records
             .iter()
             .map(|r| column(r, |row| row.force_reference[2]))
             .collect();
-        let mut labels: Vec<String> = Vec::new();
+        let mut groups: Vec<Option<f64>> = Vec::new();
         for r in records {
-            labels.push(format!("{} (measured)", r.spec.label));
-            labels.push(format!("{} (reference)", r.spec.label));
-        }
-        let mut series = Vec::new();
-        for (k, _) in records.iter().enumerate() {
-            series.push(Series {
-                label: &labels[2 * k],
-                x: &times[k],
-                y: &f[k],
-            });
-            if k == 0 || records[k].spec.frequency != records[k - 1].spec.frequency {
-                series.push(Series {
-                    label: &labels[2 * k + 1],
-                    x: &times[k],
-                    y: &fr[k],
-                });
+            if !groups.contains(&r.spec.frequency) {
+                groups.push(r.spec.frequency);
             }
         }
-        plots::line_chart(
+        let titles: Vec<String> = groups
+            .iter()
+            .map(|g| match g {
+                Some(w) => format!("f_z [N], w = {w}"),
+                None => "f_z [N]".to_string(),
+            })
+            .collect();
+        let panels: Vec<Panel> = groups
+            .iter()
+            .zip(&titles)
+            .map(|(g, title)| {
+                let members: Vec<usize> = (0..records.len())
+                    .filter(|&k| records[k].spec.frequency == *g)
+                    .collect();
+                let mut series = vec![Series {
+                    label: "reference",
+                    x: &times[members[0]],
+                    y: &fr[members[0]],
+                }];
+                for &k in &members {
+                    series.push(Series {
+                        label: &records[k].spec.label,
+                        x: &times[k],
+                        y: &f[k],
+                    });
+                }
+                Panel {
+                    y_label: title,
+                    series,
+                    hlines: vec![],
+                }
+            })
+            .collect();
+        plots::stacked_panels(
             &dir.join("force.png"),
-            &format!("{name}: contact force f_z (simulated contact, no sensor in the loop)"),
+            &format!("{name}: contact force (simulated contact, no sensor in the loop)"),
             "time [s]",
-            "force [N]",
-            &series,
-            &[],
+            &panels,
         )?;
     }
     // solve time per MPC call (only the rows right after a call carry a new value)
