@@ -123,3 +123,52 @@ fn plan_respects_linearised_and_true_distances_and_limits() {
     );
     assert!(out.tau_mpc.iter().chain(&out.q_des).all(|v| v.is_finite()));
 }
+
+#[test]
+fn goal_relaxation_and_repulsion_switch_at_d_th2() {
+    use tompc_core::PolytopeSet;
+    use tompc_problems::panda::{goal_relaxation, TompcProblem};
+    let model = panda();
+    let (start, _, mut ball) = scene(&model);
+    let config = TompcConfig::default();
+    let av = config.task.avoidance.clone();
+    let mut check = |centre: nalgebra::Vector3<f64>, variant: Variant| {
+        ball.pose = Se3::new(nalgebra::Matrix3::identity(), centre);
+        let mut c = config.clone();
+        c.task.variant = variant;
+        let mut tp = TompcProblem::new(model.clone(), &c, vec![ball.clone()], &x0()).unwrap();
+        let mut admm = c.solver.build(tp.constraints()).unwrap();
+        let info = tp.update_cycle(&x0(), Some(&mut admm), None).unwrap();
+        let mut h_norm = |t: usize| {
+            let set = admm.constraint_set_mut::<PolytopeSet>(t).unwrap();
+            set.cost.as_ref().unwrap().0.norm_max()
+        };
+        (info, h_norm(1), h_norm(av.repulsion_knots + 1))
+    };
+    // outside the repulsive region: ξ = 1, no ℓ_rep
+    let (far, h1, _) = check(
+        start.t + nalgebra::Vector3::new(0.0, 0.6, 0.0),
+        Variant::Tompc,
+    );
+    assert!(far.min_distance > av.d_th2);
+    assert_eq!((far.xi, far.repulsive_pairs, h1), (1.0, 0, 0.0));
+    // inside: ξ follows (23) at the measured minimum distance, ℓ_rep on the first knots only
+    let (near, h1, h_late) = check(
+        start.t + nalgebra::Vector3::new(0.0, 0.17, 0.0),
+        Variant::Tompc,
+    );
+    assert!(
+        near.min_distance > av.d_th1 && near.min_distance < av.d_th2,
+        "{}",
+        near.min_distance
+    );
+    let expected = goal_relaxation(near.min_distance, av.d_th1, av.d_th2, av.alpha);
+    assert!((near.xi - expected).abs() < 1e-12 && near.xi < 1.0);
+    assert!(near.repulsive_pairs >= 1 && h1 > 0.0 && h_late == 0.0);
+    // the oaMPC benchmark: ξ = 1 and ℓ_rep = 0 at the same distance
+    let (oa, h1, _) = check(
+        start.t + nalgebra::Vector3::new(0.0, 0.17, 0.0),
+        Variant::Oampc,
+    );
+    assert_eq!((oa.xi, oa.repulsive_pairs, h1), (1.0, 0, 0.0));
+}

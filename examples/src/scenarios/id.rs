@@ -115,6 +115,7 @@ pub fn run_id_controller(
                 tau_pd: vec![0.0; nv],
                 tau_applied: plant.tau_applied().to_vec(),
                 tool: [p.x, p.y, p.z],
+                tool_quaternion: tompc_problems::mpc::quaternion(&pose),
                 reference: [target.t.x, target.t.y, target.t.z],
                 force,
                 force_reference: f_ref,

@@ -194,7 +194,10 @@ fn write_figures(file: &ScenarioFile, records: &[RunRecord], dir: &Path) -> Resu
     // force against reference: one panel per force reference (frequency), reference first
     let contact = matches!(file.task, TaskSpec::Force { .. } | TaskSpec::Wipe { .. });
     if contact {
-        let f: Vec<Vec<f64>> = records.iter().map(|r| column(r, |row| row.force[2])).collect();
+        let f: Vec<Vec<f64>> = records
+            .iter()
+            .map(|r| column(r, |row| row.force[2]))
+            .collect();
         let fr: Vec<Vec<f64>> = records
             .iter()
             .map(|r| column(r, |row| row.force_reference[2]))

@@ -52,6 +52,8 @@ pub struct LogRow {
     pub tau_applied: Vec<f64>,
     /// Tool position [m].
     pub tool: [f64; 3],
+    /// Tool orientation as a unit quaternion (w, x, y, z).
+    pub tool_quaternion: [f64; 4],
     /// Reference position [m].
     pub reference: [f64; 3],
     /// Contact force on the robot (world) [N]; zero without contact.
@@ -321,6 +323,7 @@ pub fn run_closed_loop(
                 tau_pd: tau_pd.clone(),
                 tau_applied: plant.tau_applied().to_vec(),
                 tool: [pose.t.x, pose.t.y, pose.t.z],
+                tool_quaternion: quaternion(&pose),
                 reference: [reference.0.t.x, reference.0.t.y, reference.0.t.z],
                 force,
                 force_reference: reference.1,
@@ -350,6 +353,12 @@ pub fn run_closed_loop(
     })
 }
 
+/// (w, x, y, z) of a placement's rotation.
+pub fn quaternion(pose: &Se3) -> [f64; 4] {
+    let q = nalgebra::UnitQuaternion::from_matrix(&pose.r);
+    [q.w, q.i, q.j, q.k]
+}
+
 fn controller_reference(c: &MpcController, t: f64) -> (Se3, [f64; 3]) {
     let r = c.reference();
     (r.pose(t), r.force(t))
@@ -365,6 +374,9 @@ impl RunLog {
         }
         for name in ["tool", "ref", "force", "force_ref"] {
             head.extend(["x", "y", "z"].iter().map(|a| format!("{name}_{a}")));
+            if name == "tool" {
+                head.extend(["qw", "qx", "qy", "qz"].iter().map(|a| format!("tool_{a}")));
+            }
         }
         head.extend(self.pair_names.iter().map(|p| format!("d[{p}]")));
         head.extend(
@@ -385,7 +397,9 @@ impl RunLog {
             ] {
                 v.extend(block.iter().map(|x| format!("{x:.6}")));
             }
-            for block in [&r.tool, &r.reference, &r.force, &r.force_reference] {
+            v.extend(r.tool.iter().map(|x| format!("{x:.6}")));
+            v.extend(r.tool_quaternion.iter().map(|x| format!("{x:.6}")));
+            for block in [&r.reference, &r.force, &r.force_reference] {
                 v.extend(block.iter().map(|x| format!("{x:.6}")));
             }
             v.extend(r.distances.iter().map(|x| format!("{x:.6}")));

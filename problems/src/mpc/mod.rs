@@ -8,8 +8,8 @@ mod pd;
 mod reference;
 
 pub use closed_loop::{
-    run_closed_loop, ClosedLoopError, ClosedLoopSettings, LogRow, ObstacleMotion, RunLog,
-    RunSummary,
+    quaternion, run_closed_loop, ClosedLoopError, ClosedLoopSettings, LogRow, ObstacleMotion,
+    RunLog, RunSummary,
 };
 pub use controller::{MpcController, MpcError, MpcOutput};
 pub use pd::{pd_torque, PdMode, PlanFollower};

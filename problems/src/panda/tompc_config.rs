@@ -393,6 +393,14 @@ impl TompcConfig {
         if t.variant == Variant::FddpBarrier && t.barrier_iterations == 0 {
             return Err(invalid("barrier_iterations must be ≥ 1".into()));
         }
+        if t.interaction.is_some() {
+            if let Some(k) = (0..3).find(|&k| w.motion[k] > 0.0 && w.force[k] > 0.0) {
+                return Err(invalid(format!(
+                    "direction {k} is both motion- and force-controlled: Q_m and Q_f must be \
+                     complementary (set weights.motion[{k}] = 0 or weights.force[{k}] = 0)"
+                )));
+            }
+        }
         if let Some(i) = &t.interaction {
             let gains = i.stiffness.iter().chain(&i.damping).chain(&i.anchor);
             if gains.clone().any(|v| !v.is_finite())
@@ -436,6 +444,7 @@ mod tests {
             "horizon = 0\n",
             "colour = \"red\"\n",
             "variant = \"mpc\"\n",
+            "[weights]\nforce = [0, 0, 1]\n[interaction]\nanchor = [0, 0, 0]\nstiffness = [0, 0, 1]\ndamping = [0, 0, 1]\n",
             "[admm]\nrho = -2.0\n",
         ] {
             assert!(TompcConfig::from_toml_str(bad).is_err(), "accepted: {bad}");
