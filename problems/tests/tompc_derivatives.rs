@@ -101,3 +101,19 @@ fn distance_residual_jacobian_matches_finite_differences() {
     dynm.calc_terminal(&mut data, &x).unwrap();
     assert!(data.distances.as_ref().unwrap().min_distance() > before + 1.0);
 }
+
+#[test]
+fn repulsion_residual_jacobian_matches_finite_differences() {
+    use tompc_problems::panda::RepulsionResidual;
+    let dynm = interaction_dynamics(Integrator::ExplicitEuler);
+    let mut r = RepulsionResidual::new(7);
+    let mut packed: Vec<f64> = (0..49).map(|k| ((k * 7 % 11) as f64 - 5.0) * 0.1).collect();
+    packed.extend([0.3, -0.2, 0.1, 0.0, 0.5, -0.4, 0.2]);
+    tompc_core::Residual::<tompc_problems::panda::PandaData>::set_reference(&mut r, &packed)
+        .unwrap();
+    residual_jacobian_check(&dynm, &r, false, 51);
+    assert!(
+        tompc_core::Residual::<tompc_problems::panda::PandaData>::set_reference(&mut r, &[0.0; 3])
+            .is_err()
+    );
+}
