@@ -39,3 +39,37 @@ fn inspect_urdf_reports_a_missing_file() {
     assert!(!ok);
     assert!(err.contains("no/such/robot.urdf"), "{err}");
 }
+
+#[test]
+fn list_and_scenario_commands() {
+    let (ok, out, err) = tompc(&["list"]);
+    assert!(ok, "{err}");
+    for name in [
+        "obstacle-avoidance",
+        "task-oriented",
+        "interaction",
+        "hybrid-wiping",
+    ] {
+        assert!(out.contains(name), "missing {name} in:\n{out}");
+    }
+    let (ok, _out, err) = tompc(&["scenario", "no-such-scenario"]);
+    assert!(!ok);
+    assert!(
+        err.contains("no-such-scenario") && !err.contains("backtrace"),
+        "{err}"
+    );
+    let dir = std::env::temp_dir().join("tompc-cli-table1");
+    let (ok, out, err) = tompc(&[
+        "table1",
+        "--duration",
+        "0.3",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("Min Dist (m)") && out.contains("fddp-barrier"),
+        "{out}"
+    );
+    assert!(dir.join("summary.json").exists() && dir.join("distance.png").exists());
+}
