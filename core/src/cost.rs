@@ -1,7 +1,7 @@
 //! Costs built from residuals: `ℓ(x, u) = Σ_terms weight · a(r(x, u))`, with Gauss-Newton Hessians.
 
 use crate::error::ModelError;
-use crate::linalg::gemm;
+use faer::reborrow::ReborrowMut;
 use faer::{Mat, MatMut};
 use serde::{Deserialize, Serialize};
 
@@ -164,8 +164,10 @@ pub struct TermData {
     pub value: f64,
     ar: Vec<f64>,
     arr: Vec<f64>,
-    wrx: Mat<f64>,
-    wru: Mat<f64>,
+    /// `rx` row-major (dim × ndx): row i of `rx` contiguous.
+    rx_rows: Vec<f64>,
+    /// `ru` row-major (dim × nu).
+    ru_rows: Vec<f64>,
 }
 
 /// Workspace of a [`CostSum`] at one knot.
@@ -256,8 +258,8 @@ impl<S> CostSum<S> {
                         value: 0.0,
                         ar: vec![0.0; m],
                         arr: vec![0.0; m],
-                        wrx: Mat::zeros(m, self.ndx),
-                        wru: Mat::zeros(m, self.nu),
+                        rx_rows: vec![0.0; m * self.ndx],
+                        ru_rows: vec![0.0; m * self.nu],
                     }
                 })
                 .collect(),
@@ -315,7 +317,6 @@ impl<S> CostSum<S> {
         mut luu: MatMut<'_, f64>,
     ) -> Result<(), ModelError> {
         self.check_data(data)?;
-        let (ndx, nu) = (self.ndx, self.nu);
         for (t, d) in self.terms.iter().zip(data.terms.iter_mut()) {
             if !t.active {
                 continue;
@@ -324,25 +325,84 @@ impl<S> CostSum<S> {
                 .calc_diff(shared, x, u, d.rx.as_mut(), d.ru.as_mut())?;
             t.activation
                 .eval(&d.r, Some((&mut d.ar[..], &mut d.arr[..])));
-            let m = d.r.len();
+            // Gauss-Newton products row by row of the Jacobians, each row restricted to the
+            // span of its nonzero entries: residual Jacobians are mostly structurally zero
+            // (no u-columns for state residuals, no q̇-columns for kinematic ones, one entry
+            // per row for joint/control regularisation), so the dense rxᵀ·W·rx products would
+            // mostly multiply zeros. Same products as the dense form, summed in another order.
+            to_row_major(&d.rx, &mut d.rx_rows);
+            to_row_major(&d.ru, &mut d.ru_rows);
+            let (ndx, nu) = (self.ndx, self.nu);
             let w = t.weight;
-            for i in 0..m {
+            for i in 0..d.r.len() {
                 let (g, h) = (w * d.ar[i], w * d.arr[i]);
-                for j in 0..ndx {
-                    lx[j] += d.rx[(i, j)] * g;
-                    d.wrx[(i, j)] = d.rx[(i, j)] * h;
+                let rxi = &d.rx_rows[i * ndx..(i + 1) * ndx];
+                let rui = &d.ru_rows[i * nu..(i + 1) * nu];
+                let (xa, xb) = nonzero_span(rxi);
+                let (ua, ub) = nonzero_span(rui);
+                for j in xa..xb {
+                    lx[j] += rxi[j] * g;
                 }
-                for j in 0..nu {
-                    lu[j] += d.ru[(i, j)] * g;
-                    d.wru[(i, j)] = d.ru[(i, j)] * h;
+                for j in ua..ub {
+                    lu[j] += rui[j] * g;
                 }
-            }
-            gemm(lxx.as_mut(), true, d.rx.transpose(), d.wrx.as_ref(), 1.0);
-            if nu > 0 {
-                gemm(lux.as_mut(), true, d.ru.transpose(), d.wrx.as_ref(), 1.0);
-                gemm(luu.as_mut(), true, d.ru.transpose(), d.wru.as_ref(), 1.0);
+                if h == 0.0 {
+                    // a zero curvature row adds nothing to the Hessians (a non-finite entry
+                    // of the row reaches lx or lu above, and is reported from there)
+                    continue;
+                }
+                for k in xa..xb {
+                    let hk = h * rxi[k];
+                    add_scaled(&mut lxx, k, &rxi[xa..xb], xa, hk);
+                    if ub > ua {
+                        add_scaled(&mut lux, k, &rui[ua..ub], ua, hk);
+                    }
+                }
+                for k in ua..ub {
+                    let hk = h * rui[k];
+                    add_scaled(&mut luu, k, &rui[ua..ub], ua, hk);
+                }
             }
         }
         Ok(())
+    }
+}
+
+/// Copies the column-major `m` into `rows` (row-major, same shape).
+fn to_row_major(m: &Mat<f64>, rows: &mut [f64]) {
+    let n = m.ncols();
+    for j in 0..n {
+        for (i, v) in m.col_as_slice(j).iter().enumerate() {
+            rows[i * n + j] = *v;
+        }
+    }
+}
+
+/// Half-open range of the entries of `row` that are not zero (`(n, n)` for an all-zero row;
+/// NaN counts as nonzero).
+#[inline]
+fn nonzero_span(row: &[f64]) -> (usize, usize) {
+    let Some(a) = row.iter().position(|v| *v != 0.0) else {
+        return (row.len(), row.len());
+    };
+    let b = row.iter().rposition(|v| *v != 0.0).map_or(a, |b| b + 1);
+    (a, b)
+}
+
+/// `m[row0 + j, col] += alpha · x[j]` for the entries of `x`.
+#[inline]
+fn add_scaled(m: &mut MatMut<'_, f64>, col: usize, x: &[f64], row0: usize, alpha: f64) {
+    let mut c = m.rb_mut().col_mut(col);
+    match c.rb_mut().try_as_col_major_mut() {
+        Some(c) => {
+            for (o, v) in c.as_slice_mut()[row0..row0 + x.len()].iter_mut().zip(x) {
+                *o += v * alpha;
+            }
+        }
+        None => {
+            for (j, v) in x.iter().enumerate() {
+                c[row0 + j] += v * alpha;
+            }
+        }
     }
 }

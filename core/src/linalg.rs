@@ -63,7 +63,15 @@ pub fn norm_inf(a: &[f64]) -> f64 {
 
 /// True if every entry of the matrix is finite.
 pub fn mat_is_finite(m: MatRef<'_, f64>) -> bool {
-    (0..m.ncols()).all(|j| (0..m.nrows()).all(|i| m[(i, j)].is_finite()))
+    // x·0 is 0 for finite x and NaN for ±∞ and NaN: one branch-free sum per column
+    (0..m.ncols()).all(|j| {
+        let c = m.col(j);
+        let s: f64 = match c.try_as_col_major() {
+            Some(c) => c.as_slice().iter().map(|v| v * 0.0).sum(),
+            None => (0..m.nrows()).map(|i| c[i] * 0.0).sum(),
+        };
+        s == 0.0
+    })
 }
 
 /// Replaces the lower triangle of the symmetric matrix `a` by its Cholesky factor `L` (a = L·Lᵀ).
