@@ -2,6 +2,7 @@
 //! Cholesky for the tiny SPD blocks (Quu, nu ≤ ~20) that appear once per knot.
 
 use faer::linalg::matmul::matmul;
+use faer::reborrow::ReborrowMut;
 use faer::{Accum, ColMut, ColRef, MatMut, MatRef, Par};
 
 /// Below this many multiply-adds a plain loop beats faer's general kernel, whose per-call
@@ -27,21 +28,82 @@ fn small_gemm(
     alpha: f64,
 ) {
     let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
+    if m == 0 || n == 0 {
+        return;
+    }
+    // Every entry is `alpha · Σ_l a[i, l] b[l, j]`, the sum taken from 0 in increasing l, in
+    // all three branches (same result to the bit); the first two read contiguous slices.
+    let put = |dst: &mut MatMut<'_, f64>, i: usize, j: usize, s: f64| {
+        let s = alpha * s;
+        if add {
+            dst[(i, j)] += s;
+        } else {
+            dst[(i, j)] = s;
+        }
+    };
+    if k > 0 && row_slice(a, 0).is_some() && col_slice(b, 0).is_some() {
+        // rows of a and columns of b contiguous (a is a transposed view): dot products
+        for j in 0..n {
+            let bj = col_slice(b, j).unwrap_or_default();
+            for i in 0..m {
+                let ai = row_slice(a, i).unwrap_or_default();
+                let s = ai.iter().zip(bj).fold(0.0, |s, (x, y)| s + x * y);
+                put(&mut dst, i, j, s);
+            }
+        }
+        return;
+    }
+    if k > 0 && col_slice(a, 0).is_some() {
+        // columns of a contiguous: accumulate a block of rows of dst's column at once
+        const BLOCK: usize = 16;
+        let mut acc = [0.0; BLOCK];
+        for j in 0..n {
+            for i0 in (0..m).step_by(BLOCK) {
+                let rows = BLOCK.min(m - i0);
+                let acc = &mut acc[..rows];
+                acc.fill(0.0);
+                for l in 0..k {
+                    let blj = b[(l, j)];
+                    let al = &col_slice(a, l).unwrap_or_default()[i0..i0 + rows];
+                    for (s, x) in acc.iter_mut().zip(al) {
+                        *s += x * blj;
+                    }
+                }
+                for (r, s) in acc.iter().enumerate() {
+                    put(&mut dst, i0 + r, j, *s);
+                }
+            }
+        }
+        return;
+    }
     for j in 0..n {
         for i in 0..m {
             let mut s = 0.0;
             for l in 0..k {
                 s += a[(i, l)] * b[(l, j)];
             }
-            let s = alpha * s;
-            if add {
-                dst[(i, j)] += s;
-            } else {
-                dst[(i, j)] = s;
-            }
+            put(&mut dst, i, j, s);
         }
     }
 }
+
+/// Column `j` of `m` as a slice, if its entries are contiguous.
+#[inline]
+fn col_slice<'a>(m: MatRef<'a, f64>, j: usize) -> Option<&'a [f64]> {
+    m.col(j).try_as_col_major().map(|c| c.as_slice())
+}
+
+/// Row `i` of `m` as a slice, if its entries are contiguous.
+#[inline]
+fn row_slice<'a>(m: MatRef<'a, f64>, i: usize) -> Option<&'a [f64]> {
+    m.row(i)
+        .transpose()
+        .try_as_col_major()
+        .map(|c| c.as_slice())
+}
+
+/// Largest factor [`cholesky_solve_in_place`] copies into a packed stack buffer.
+const PACKED_MAX: usize = 16;
 
 /// `dst = beta·dst + alpha·a·x` for a column `x`.
 #[inline]
@@ -102,20 +164,52 @@ pub fn cholesky_in_place(mut a: MatMut<'_, f64>) -> bool {
 /// Solves `L·Lᵀ·X = B` in place (B overwritten by X), with `l` from [`cholesky_in_place`].
 pub fn cholesky_solve_in_place(l: MatRef<'_, f64>, mut b: MatMut<'_, f64>) {
     let n = l.nrows();
-    for c in 0..b.ncols() {
-        for i in 0..n {
-            let mut s = b[(i, c)];
-            for k in 0..i {
-                s -= l[(i, k)] * b[(k, c)];
-            }
-            b[(i, c)] = s / l[(i, i)];
+    // L packed column by column (one slice per column instead of indexed reads)
+    let mut packed = [0.0; PACKED_MAX * PACKED_MAX];
+    let fast = n > 0 && n <= PACKED_MAX && (0..n).all(|j| col_slice(l, j).is_some());
+    if fast {
+        for j in 0..n {
+            packed[j * n..(j + 1) * n].copy_from_slice(col_slice(l, j).unwrap_or_default());
         }
-        for i in (0..n).rev() {
-            let mut s = b[(i, c)];
-            for k in i + 1..n {
-                s -= l[(k, i)] * b[(k, c)];
+    }
+    for c in 0..b.ncols() {
+        let mut bc = b.rb_mut().col_mut(c);
+        match (fast, bc.rb_mut().try_as_col_major_mut()) {
+            (true, Some(x)) => {
+                // the same operations in the same order as the indexed form below, read from
+                // contiguous columns of L (forward: column-oriented updates; backward: dots)
+                let x = x.as_slice_mut();
+                for (i, li) in packed[..n * n].chunks_exact(n).enumerate() {
+                    let xi = x[i] / li[i];
+                    x[i] = xi;
+                    for (xk, lk) in x[i + 1..n].iter_mut().zip(&li[i + 1..n]) {
+                        *xk -= lk * xi;
+                    }
+                }
+                for (i, li) in packed[..n * n].chunks_exact(n).enumerate().rev() {
+                    let s = x[i + 1..n]
+                        .iter()
+                        .zip(&li[i + 1..n])
+                        .fold(x[i], |s, (xk, lk)| s - lk * xk);
+                    x[i] = s / li[i];
+                }
             }
-            b[(i, c)] = s / l[(i, i)];
+            _ => {
+                for i in 0..n {
+                    let mut s = bc[i];
+                    for k in 0..i {
+                        s -= l[(i, k)] * bc[k];
+                    }
+                    bc[i] = s / l[(i, i)];
+                }
+                for i in (0..n).rev() {
+                    let mut s = bc[i];
+                    for k in i + 1..n {
+                        s -= l[(k, i)] * bc[k];
+                    }
+                    bc[i] = s / l[(i, i)];
+                }
+            }
         }
     }
 }
@@ -168,6 +262,34 @@ mod tests {
             gemm(fresh.as_mut(), false, a.as_ref(), b.as_ref(), 1.0);
             assert!((&fresh - &a * &b).norm_max() < 1e-12, "{m}x{k}x{n} replace");
         }
+    }
+
+    #[test]
+    fn small_products_of_views_and_empty_shapes() {
+        // a transposed lhs (contiguous rows), a strided lhs and empty shapes
+        let base = Mat::from_fn(6, 5, |i, j| ((i * 3 + j * 7) % 9) as f64 - 4.0);
+        let b = Mat::from_fn(6, 3, |i, j| (i + 2 * j) as f64 * 0.25 - 1.0);
+        let expected = base.transpose() * &b;
+        let mut dst = Mat::zeros(5, 3);
+        gemm(dst.as_mut(), false, base.transpose(), b.as_ref(), 1.0);
+        assert!((&dst - &expected).norm_max() < 1e-12);
+        let strided = base.as_ref().subrows(0, 3).transpose(); // 5×3, neither layout plain
+        let b3 = Mat::from_fn(3, 2, |i, j| (i * 2 + j) as f64 - 1.5);
+        let mut dst = Mat::zeros(5, 2);
+        gemm(dst.as_mut(), false, strided, b3.as_ref(), 1.0);
+        assert!((&dst - strided * &b3).norm_max() < 1e-12);
+        for (m, k, n) in [(0, 3, 2), (3, 0, 2), (3, 2, 0)] {
+            let a = Mat::<f64>::zeros(m, k);
+            let bb = Mat::<f64>::zeros(k, n);
+            let mut d = Mat::from_fn(m, n, |_, _| 1.0);
+            gemm(d.as_mut(), false, a.as_ref(), bb.as_ref(), 1.0);
+            assert!(m * n == 0 || d.norm_max() == 0.0);
+            let mut dt = Mat::<f64>::zeros(n, m);
+            gemm(dt.as_mut(), false, bb.transpose(), a.transpose(), 1.0);
+        }
+        let l = Mat::<f64>::zeros(0, 0);
+        let mut x = Mat::<f64>::zeros(0, 2);
+        cholesky_solve_in_place(l.as_ref(), x.as_mut());
     }
 
     #[test]
