@@ -4,7 +4,7 @@
 //! `V_x' = v_{x,t+1} + V_{xx,t+1} f̄_{t+1}` (Mastalli et al. 2020); DDP adds the contraction
 //! `V_x' · ∇²f` to the Q-function.
 
-use crate::workspace::Workspace;
+use crate::workspace::{copy_mat, Workspace};
 use faer::{ColRef, Mat};
 use tompc_core::linalg::{
     cholesky_in_place, cholesky_solve_in_place, gemm, gemv, symmetrize_from_lower,
@@ -34,7 +34,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
     {
         let kw = &mut ws.knots[horizon];
         kw.vx.copy_from_slice(&kw.lx);
-        kw.vxx.copy_from(&kw.lxx);
+        copy_mat(&mut kw.vxx, &kw.lxx);
         add_diagonal(&mut kw.vxx, reg);
     }
     let mut stop = 0.0;
@@ -86,15 +86,16 @@ pub(crate) fn backward_pass<D: Dynamics>(
             model.fu.as_ref(),
             1.0,
         );
-        s.qxx.copy_from(&kw.lxx);
+        // Q_xx is formed in place in this knot's V_xx, which it becomes below.
+        copy_mat(&mut kw.vxx, &kw.lxx);
         gemm(
-            s.qxx.as_mut(),
+            kw.vxx.as_mut(),
             true,
             model.fx.transpose(),
             s.vxx_fx.as_ref(),
             1.0,
         );
-        s.qux.copy_from(&kw.lux);
+        copy_mat(&mut s.qux, &kw.lux);
         gemm(
             s.qux.as_mut(),
             true,
@@ -102,7 +103,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
             s.vxx_fx.as_ref(),
             1.0,
         );
-        s.quu.copy_from(&kw.luu);
+        copy_mat(&mut s.quu, &kw.luu);
         gemm(
             s.quu.as_mut(),
             true,
@@ -121,19 +122,19 @@ pub(crate) fn backward_pass<D: Dynamics>(
                     &traj.us[t],
                     &s.v_plus,
                     scratch,
-                    s.qxx.as_mut(),
+                    kw.vxx.as_mut(),
                     s.qux.as_mut(),
                     s.quu.as_mut(),
                 )
                 .map_err(|source| BackwardFailure::Model(SolveError::Model { knot: t, source }))?;
-            symmetrize_from_lower(s.qxx.as_mut());
+            symmetrize_from_lower(kw.vxx.as_mut());
             symmetrize_from_lower(s.quu.as_mut());
         }
 
         stop += s.qu.iter().map(|v| v * v).sum::<f64>();
 
         // Policy: Quu_reg · [k K] = −[Qu Qux].
-        s.quu_factor.copy_from(&s.quu);
+        copy_mat(&mut s.quu_factor, &s.quu);
         add_diagonal(&mut s.quu_factor, reg);
         if nu > 0 && !cholesky_in_place(s.quu_factor.as_mut()) {
             return Err(BackwardFailure::NotPositiveDefinite);
@@ -161,7 +162,6 @@ pub(crate) fn backward_pass<D: Dynamics>(
             ColRef::from_slice(&s.qu),
             1.0,
         );
-        kw.vxx.copy_from(&s.qxx);
         gemm(
             kw.vxx.as_mut(),
             true,

@@ -43,7 +43,6 @@ impl KnotWs {
 pub(crate) struct Scratch {
     pub qx: Vec<f64>,
     pub qu: Vec<f64>,
-    pub qxx: Mat<f64>,
     pub qux: Mat<f64>,
     pub quu: Mat<f64>,
     pub quu_factor: Mat<f64>,
@@ -78,7 +77,6 @@ impl Workspace {
             scratch: Scratch {
                 qx: vec![0.0; ndx],
                 qu: vec![0.0; nu],
-                qxx: Mat::zeros(ndx, ndx),
                 qux: Mat::zeros(nu, ndx),
                 quu: Mat::zeros(nu, nu),
                 quu_factor: Mat::zeros(nu, nu),
@@ -114,9 +112,9 @@ impl Workspace {
             let m = &problem.knot_data(t).model;
             kw.lx.copy_from_slice(&m.lx);
             kw.lu.copy_from_slice(&m.lu);
-            kw.lxx.copy_from(&m.lxx);
-            kw.lux.copy_from(&m.lux);
-            kw.luu.copy_from(&m.luu);
+            copy_mat(&mut kw.lxx, &m.lxx);
+            copy_mat(&mut kw.lux, &m.lux);
+            copy_mat(&mut kw.luu, &m.luu);
             if let Some(p) = penalty.and_then(|p| p.knots[t].as_ref()) {
                 let u: &[f64] = if t < horizon { &traj.us[t] } else { &[] };
                 p.add_to_model(
@@ -130,6 +128,15 @@ impl Workspace {
                 );
             }
         }
+    }
+}
+
+/// `dst = src` for equally shaped matrices, column by column (faer's general `copy_from` costs
+/// several times more for the small blocks of a knot). Panics if the shapes differ.
+pub(crate) fn copy_mat(dst: &mut Mat<f64>, src: &Mat<f64>) {
+    assert_eq!((dst.nrows(), dst.ncols()), (src.nrows(), src.ncols()));
+    for j in 0..src.ncols() {
+        dst.col_as_slice_mut(j).copy_from_slice(src.col_as_slice(j));
     }
 }
 
