@@ -88,10 +88,14 @@ pub(crate) fn backward_pass<D: Dynamics>(
         );
         // Q_xx is formed in place in this knot's V_xx, which it becomes below.
         copy_mat(&mut kw.vxx, &kw.lxx);
+        // The transposed factors are formed explicitly: faer's kernel repacks a row-major
+        // left operand (and the destination) on every call, which costs more than this copy.
+        transpose_into(&mut s.fx_t, &model.fx);
+        transpose_into(&mut s.fu_t, &model.fu);
         gemm(
             kw.vxx.as_mut(),
             true,
-            model.fx.transpose(),
+            s.fx_t.as_ref(),
             s.vxx_fx.as_ref(),
             1.0,
         );
@@ -99,7 +103,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
         gemm(
             s.qux.as_mut(),
             true,
-            model.fu.transpose(),
+            s.fu_t.as_ref(),
             s.vxx_fx.as_ref(),
             1.0,
         );
@@ -107,7 +111,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
         gemm(
             s.quu.as_mut(),
             true,
-            model.fu.transpose(),
+            s.fu_t.as_ref(),
             s.vxx_fu.as_ref(),
             1.0,
         );
@@ -162,10 +166,11 @@ pub(crate) fn backward_pass<D: Dynamics>(
             ColRef::from_slice(&s.qu),
             1.0,
         );
+        transpose_into(&mut s.qux_t, &s.qux);
         gemm(
             kw.vxx.as_mut(),
             true,
-            s.qux.transpose(),
+            s.qux_t.as_ref(),
             kw.gain.as_ref(),
             1.0,
         );
@@ -176,6 +181,17 @@ pub(crate) fn backward_pass<D: Dynamics>(
         }
     }
     Ok(stop)
+}
+
+/// `dst = srcᵀ` (dst sized ncols × nrows of src).
+fn transpose_into(dst: &mut Mat<f64>, src: &Mat<f64>) {
+    assert_eq!((dst.nrows(), dst.ncols()), (src.ncols(), src.nrows()));
+    // column i of dst (contiguous) from row i of src (strided iterator, no per-entry checks)
+    for (i, col) in dst.col_iter_mut().enumerate() {
+        for (o, v) in col.iter_mut().zip(src.row(i).iter()) {
+            *o = *v;
+        }
+    }
 }
 
 fn add_diagonal(m: &mut Mat<f64>, v: f64) {
