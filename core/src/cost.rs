@@ -1,7 +1,7 @@
 //! Costs built from residuals: `ℓ(x, u) = Σ_terms weight · a(r(x, u))`, with Gauss-Newton Hessians.
 
 use crate::error::ModelError;
-use faer::reborrow::ReborrowMut;
+use crate::linalg::dot;
 use faer::{Mat, MatMut};
 use serde::{Deserialize, Serialize};
 
@@ -164,10 +164,8 @@ pub struct TermData {
     pub value: f64,
     ar: Vec<f64>,
     arr: Vec<f64>,
-    /// `rx` row-major (dim × ndx): row i of `rx` contiguous.
-    rx_rows: Vec<f64>,
-    /// `ru` row-major (dim × nu).
-    ru_rows: Vec<f64>,
+    /// Row span `[a, b)` of the nonzero entries of each column of `rx`, then of `ru`.
+    spans: Vec<(usize, usize)>,
 }
 
 /// Workspace of a [`CostSum`] at one knot.
@@ -258,8 +256,7 @@ impl<S> CostSum<S> {
                         value: 0.0,
                         ar: vec![0.0; m],
                         arr: vec![0.0; m],
-                        rx_rows: vec![0.0; m * self.ndx],
-                        ru_rows: vec![0.0; m * self.nu],
+                        spans: vec![(0, 0); self.ndx + self.nu],
                     }
                 })
                 .collect(),
@@ -325,42 +322,65 @@ impl<S> CostSum<S> {
                 .calc_diff(shared, x, u, d.rx.as_mut(), d.ru.as_mut())?;
             t.activation
                 .eval(&d.r, Some((&mut d.ar[..], &mut d.arr[..])));
-            // Gauss-Newton products row by row of the Jacobians, each row restricted to the
-            // span of its nonzero entries: residual Jacobians are mostly structurally zero
-            // (no u-columns for state residuals, no q̇-columns for kinematic ones, one entry
-            // per row for joint/control regularisation), so the dense rxᵀ·W·rx products would
-            // mostly multiply zeros. Same products as the dense form, summed in another order.
-            to_row_major(&d.rx, &mut d.rx_rows);
-            to_row_major(&d.ru, &mut d.ru_rows);
-            let (ndx, nu) = (self.ndx, self.nu);
+            // Gauss-Newton products column pair by column pair of the Jacobians, each dot
+            // product restricted to the rows where both columns can be nonzero: residual
+            // Jacobians are mostly structurally zero (no u-columns for state residuals, no
+            // q̇-columns for kinematic ones, one entry per row for joint/control
+            // regularisation), so the dense rxᵀ·W·rx products would mostly multiply zeros.
+            // The Hessian blocks come out exactly symmetric.
             let w = t.weight;
-            for i in 0..d.r.len() {
-                let (g, h) = (w * d.ar[i], w * d.arr[i]);
-                let rxi = &d.rx_rows[i * ndx..(i + 1) * ndx];
-                let rui = &d.ru_rows[i * nu..(i + 1) * nu];
-                let (xa, xb) = nonzero_span(rxi);
-                let (ua, ub) = nonzero_span(rui);
-                for j in xa..xb {
-                    lx[j] += rxi[j] * g;
+            for v in d.ar.iter_mut().chain(d.arr.iter_mut()) {
+                *v *= w;
+            }
+            let (xs, us) = d.spans.split_at_mut(self.ndx);
+            for (j, sp) in xs.iter_mut().enumerate() {
+                *sp = nonzero_span(d.rx.col_as_slice(j));
+            }
+            for (j, sp) in us.iter_mut().enumerate() {
+                *sp = nonzero_span(d.ru.col_as_slice(j));
+            }
+            let (g, h) = (&d.ar[..], &d.arr[..]);
+            for (j, &(a, b)) in xs.iter().enumerate() {
+                if a < b {
+                    lx[j] += dot(&d.rx.col_as_slice(j)[a..b], &g[a..b]);
                 }
-                for j in ua..ub {
-                    lu[j] += rui[j] * g;
+            }
+            for (j, &(a, b)) in us.iter().enumerate() {
+                if a < b {
+                    lu[j] += dot(&d.ru.col_as_slice(j)[a..b], &g[a..b]);
                 }
-                if h == 0.0 {
-                    // a zero curvature row adds nothing to the Hessians (a non-finite entry
-                    // of the row reaches lx or lu above, and is reported from there)
+            }
+            for (k, &sk) in xs.iter().enumerate() {
+                if sk.0 >= sk.1 {
                     continue;
                 }
-                for k in xa..xb {
-                    let hk = h * rxi[k];
-                    add_scaled(&mut lxx, k, &rxi[xa..xb], xa, hk);
-                    if ub > ua {
-                        add_scaled(&mut lux, k, &rui[ua..ub], ua, hk);
+                let ck = d.rx.col_as_slice(k);
+                for (j, &sj) in xs.iter().enumerate().skip(k) {
+                    if let Some(s) = weighted_dot(&d.rx, j, sj, h, ck, sk) {
+                        lxx[(j, k)] += s;
+                        if j != k {
+                            lxx[(k, j)] += s;
+                        }
                     }
                 }
-                for k in ua..ub {
-                    let hk = h * rui[k];
-                    add_scaled(&mut luu, k, &rui[ua..ub], ua, hk);
+                for (j, &sj) in us.iter().enumerate() {
+                    if let Some(s) = weighted_dot(&d.ru, j, sj, h, ck, sk) {
+                        lux[(j, k)] += s;
+                    }
+                }
+            }
+            for (k, &sk) in us.iter().enumerate() {
+                if sk.0 >= sk.1 {
+                    continue;
+                }
+                let ck = d.ru.col_as_slice(k);
+                for (j, &sj) in us.iter().enumerate().skip(k) {
+                    if let Some(s) = weighted_dot(&d.ru, j, sj, h, ck, sk) {
+                        luu[(j, k)] += s;
+                        if j != k {
+                            luu[(k, j)] += s;
+                        }
+                    }
                 }
             }
         }
@@ -368,41 +388,39 @@ impl<S> CostSum<S> {
     }
 }
 
-/// Copies the column-major `m` into `rows` (row-major, same shape).
-fn to_row_major(m: &Mat<f64>, rows: &mut [f64]) {
-    let n = m.ncols();
-    for j in 0..n {
-        for (i, v) in m.col_as_slice(j).iter().enumerate() {
-            rows[i * n + j] = *v;
-        }
-    }
-}
-
-/// Half-open range of the entries of `row` that are not zero (`(n, n)` for an all-zero row;
+/// Half-open range of the entries of `col` that are not zero (`(n, n)` for an all-zero column;
 /// NaN counts as nonzero).
 #[inline]
-fn nonzero_span(row: &[f64]) -> (usize, usize) {
-    let Some(a) = row.iter().position(|v| *v != 0.0) else {
-        return (row.len(), row.len());
+fn nonzero_span(col: &[f64]) -> (usize, usize) {
+    let Some(a) = col.iter().position(|v| *v != 0.0) else {
+        return (col.len(), col.len());
     };
-    let b = row.iter().rposition(|v| *v != 0.0).map_or(a, |b| b + 1);
+    let b = col.iter().rposition(|v| *v != 0.0).map_or(a, |b| b + 1);
     (a, b)
 }
 
-/// `m[row0 + j, col] += alpha · x[j]` for the entries of `x`.
+/// `Σ_i m[i, j] · (h[i] · ck[i])` over the overlap of the spans `sj` (of column j of `m`) and
+/// `sk` (of `ck`), or `None` if they do not overlap.
 #[inline]
-fn add_scaled(m: &mut MatMut<'_, f64>, col: usize, x: &[f64], row0: usize, alpha: f64) {
-    let mut c = m.rb_mut().col_mut(col);
-    match c.rb_mut().try_as_col_major_mut() {
-        Some(c) => {
-            for (o, v) in c.as_slice_mut()[row0..row0 + x.len()].iter_mut().zip(x) {
-                *o += v * alpha;
-            }
-        }
-        None => {
-            for (j, v) in x.iter().enumerate() {
-                c[row0 + j] += v * alpha;
-            }
-        }
+fn weighted_dot(
+    m: &Mat<f64>,
+    j: usize,
+    sj: (usize, usize),
+    h: &[f64],
+    ck: &[f64],
+    sk: (usize, usize),
+) -> Option<f64> {
+    let (a, b) = (sj.0.max(sk.0), sj.1.min(sk.1));
+    if a >= b {
+        return None;
     }
+    let cj = m.col_as_slice(j);
+    Some(
+        cj[a..b]
+            .iter()
+            .zip(&h[a..b])
+            .zip(&ck[a..b])
+            .map(|((x, hi), y)| x * (hi * y))
+            .sum(),
+    )
 }
