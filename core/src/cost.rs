@@ -1,7 +1,7 @@
 //! Costs built from residuals: `ℓ(x, u) = Σ_terms weight · a(r(x, u))`, with Gauss-Newton Hessians.
 
 use crate::error::ModelError;
-use crate::linalg::gemm;
+use crate::linalg::dot;
 use faer::{Mat, MatMut};
 use serde::{Deserialize, Serialize};
 
@@ -164,8 +164,8 @@ pub struct TermData {
     pub value: f64,
     ar: Vec<f64>,
     arr: Vec<f64>,
-    wrx: Mat<f64>,
-    wru: Mat<f64>,
+    /// Row span `[a, b)` of the nonzero entries of each column of `rx`, then of `ru`.
+    spans: Vec<(usize, usize)>,
 }
 
 /// Workspace of a [`CostSum`] at one knot.
@@ -256,8 +256,7 @@ impl<S> CostSum<S> {
                         value: 0.0,
                         ar: vec![0.0; m],
                         arr: vec![0.0; m],
-                        wrx: Mat::zeros(m, self.ndx),
-                        wru: Mat::zeros(m, self.nu),
+                        spans: vec![(0, 0); self.ndx + self.nu],
                     }
                 })
                 .collect(),
@@ -315,7 +314,6 @@ impl<S> CostSum<S> {
         mut luu: MatMut<'_, f64>,
     ) -> Result<(), ModelError> {
         self.check_data(data)?;
-        let (ndx, nu) = (self.ndx, self.nu);
         for (t, d) in self.terms.iter().zip(data.terms.iter_mut()) {
             if !t.active {
                 continue;
@@ -324,25 +322,105 @@ impl<S> CostSum<S> {
                 .calc_diff(shared, x, u, d.rx.as_mut(), d.ru.as_mut())?;
             t.activation
                 .eval(&d.r, Some((&mut d.ar[..], &mut d.arr[..])));
-            let m = d.r.len();
+            // Gauss-Newton products column pair by column pair of the Jacobians, each dot
+            // product restricted to the rows where both columns can be nonzero: residual
+            // Jacobians are mostly structurally zero (no u-columns for state residuals, no
+            // q̇-columns for kinematic ones, one entry per row for joint/control
+            // regularisation), so the dense rxᵀ·W·rx products would mostly multiply zeros.
+            // The Hessian blocks come out exactly symmetric.
             let w = t.weight;
-            for i in 0..m {
-                let (g, h) = (w * d.ar[i], w * d.arr[i]);
-                for j in 0..ndx {
-                    lx[j] += d.rx[(i, j)] * g;
-                    d.wrx[(i, j)] = d.rx[(i, j)] * h;
-                }
-                for j in 0..nu {
-                    lu[j] += d.ru[(i, j)] * g;
-                    d.wru[(i, j)] = d.ru[(i, j)] * h;
+            for v in d.ar.iter_mut().chain(d.arr.iter_mut()) {
+                *v *= w;
+            }
+            let (xs, us) = d.spans.split_at_mut(self.ndx);
+            for (j, sp) in xs.iter_mut().enumerate() {
+                *sp = nonzero_span(d.rx.col_as_slice(j));
+            }
+            for (j, sp) in us.iter_mut().enumerate() {
+                *sp = nonzero_span(d.ru.col_as_slice(j));
+            }
+            let (g, h) = (&d.ar[..], &d.arr[..]);
+            for (j, &(a, b)) in xs.iter().enumerate() {
+                if a < b {
+                    lx[j] += dot(&d.rx.col_as_slice(j)[a..b], &g[a..b]);
                 }
             }
-            gemm(lxx.as_mut(), true, d.rx.transpose(), d.wrx.as_ref(), 1.0);
-            if nu > 0 {
-                gemm(lux.as_mut(), true, d.ru.transpose(), d.wrx.as_ref(), 1.0);
-                gemm(luu.as_mut(), true, d.ru.transpose(), d.wru.as_ref(), 1.0);
+            for (j, &(a, b)) in us.iter().enumerate() {
+                if a < b {
+                    lu[j] += dot(&d.ru.col_as_slice(j)[a..b], &g[a..b]);
+                }
+            }
+            for (k, &sk) in xs.iter().enumerate() {
+                if sk.0 >= sk.1 {
+                    continue;
+                }
+                let ck = d.rx.col_as_slice(k);
+                for (j, &sj) in xs.iter().enumerate().skip(k) {
+                    if let Some(s) = weighted_dot(&d.rx, j, sj, h, ck, sk) {
+                        lxx[(j, k)] += s;
+                        if j != k {
+                            lxx[(k, j)] += s;
+                        }
+                    }
+                }
+                for (j, &sj) in us.iter().enumerate() {
+                    if let Some(s) = weighted_dot(&d.ru, j, sj, h, ck, sk) {
+                        lux[(j, k)] += s;
+                    }
+                }
+            }
+            for (k, &sk) in us.iter().enumerate() {
+                if sk.0 >= sk.1 {
+                    continue;
+                }
+                let ck = d.ru.col_as_slice(k);
+                for (j, &sj) in us.iter().enumerate().skip(k) {
+                    if let Some(s) = weighted_dot(&d.ru, j, sj, h, ck, sk) {
+                        luu[(j, k)] += s;
+                        if j != k {
+                            luu[(k, j)] += s;
+                        }
+                    }
+                }
             }
         }
         Ok(())
     }
+}
+
+/// Half-open range of the entries of `col` that are not zero (`(n, n)` for an all-zero column;
+/// NaN counts as nonzero).
+#[inline]
+fn nonzero_span(col: &[f64]) -> (usize, usize) {
+    let Some(a) = col.iter().position(|v| *v != 0.0) else {
+        return (col.len(), col.len());
+    };
+    let b = col.iter().rposition(|v| *v != 0.0).map_or(a, |b| b + 1);
+    (a, b)
+}
+
+/// `Σ_i m[i, j] · (h[i] · ck[i])` over the overlap of the spans `sj` (of column j of `m`) and
+/// `sk` (of `ck`), or `None` if they do not overlap.
+#[inline]
+fn weighted_dot(
+    m: &Mat<f64>,
+    j: usize,
+    sj: (usize, usize),
+    h: &[f64],
+    ck: &[f64],
+    sk: (usize, usize),
+) -> Option<f64> {
+    let (a, b) = (sj.0.max(sk.0), sj.1.min(sk.1));
+    if a >= b {
+        return None;
+    }
+    let cj = m.col_as_slice(j);
+    Some(
+        cj[a..b]
+            .iter()
+            .zip(&h[a..b])
+            .zip(&ck[a..b])
+            .map(|((x, hi), y)| x * (hi * y))
+            .sum(),
+    )
 }

@@ -43,13 +43,16 @@ impl KnotWs {
 pub(crate) struct Scratch {
     pub qx: Vec<f64>,
     pub qu: Vec<f64>,
-    pub qxx: Mat<f64>,
     pub qux: Mat<f64>,
     pub quu: Mat<f64>,
     pub quu_factor: Mat<f64>,
     pub v_plus: Vec<f64>,
     pub vxx_fx: Mat<f64>,
     pub vxx_fu: Mat<f64>,
+    /// `f_xᵀ`, `f_uᵀ`, `Q_uxᵀ` of the current knot.
+    pub fx_t: Mat<f64>,
+    pub fu_t: Mat<f64>,
+    pub qux_t: Mat<f64>,
     pub du: Vec<f64>,
     pub dx: Vec<f64>,
     pub x_tmp: Vec<f64>,
@@ -78,13 +81,15 @@ impl Workspace {
             scratch: Scratch {
                 qx: vec![0.0; ndx],
                 qu: vec![0.0; nu],
-                qxx: Mat::zeros(ndx, ndx),
                 qux: Mat::zeros(nu, ndx),
                 quu: Mat::zeros(nu, nu),
                 quu_factor: Mat::zeros(nu, nu),
                 v_plus: vec![0.0; ndx],
                 vxx_fx: Mat::zeros(ndx, ndx),
                 vxx_fu: Mat::zeros(ndx, nu),
+                fx_t: Mat::zeros(ndx, ndx),
+                fu_t: Mat::zeros(nu, ndx),
+                qux_t: Mat::zeros(ndx, nu),
                 du: vec![0.0; nu],
                 dx: vec![0.0; ndx],
                 x_tmp: vec![0.0; nx],
@@ -114,9 +119,9 @@ impl Workspace {
             let m = &problem.knot_data(t).model;
             kw.lx.copy_from_slice(&m.lx);
             kw.lu.copy_from_slice(&m.lu);
-            kw.lxx.copy_from(&m.lxx);
-            kw.lux.copy_from(&m.lux);
-            kw.luu.copy_from(&m.luu);
+            copy_mat(&mut kw.lxx, &m.lxx);
+            copy_mat(&mut kw.lux, &m.lux);
+            copy_mat(&mut kw.luu, &m.luu);
             if let Some(p) = penalty.and_then(|p| p.knots[t].as_ref()) {
                 let u: &[f64] = if t < horizon { &traj.us[t] } else { &[] };
                 p.add_to_model(
@@ -130,6 +135,15 @@ impl Workspace {
                 );
             }
         }
+    }
+}
+
+/// `dst = src` for equally shaped matrices, column by column (faer's general `copy_from` costs
+/// several times more for the small blocks of a knot). Panics if the shapes differ.
+pub(crate) fn copy_mat(dst: &mut Mat<f64>, src: &Mat<f64>) {
+    assert_eq!((dst.nrows(), dst.ncols()), (src.nrows(), src.ncols()));
+    for j in 0..src.ncols() {
+        dst.col_as_slice_mut(j).copy_from_slice(src.col_as_slice(j));
     }
 }
 
