@@ -338,12 +338,13 @@ fn progress_bar_hidden_without_terminal() {
     pb.finish_and_clear();
 }
 
-/// Demo figures for a person to look at: `cargo test --test plots -- --ignored demo`
-/// writes them to `$PLOTS_DEMO_DIR` (default /tmp/plots-demo).
+/// Demo figures for a person to look at: `cargo test --release --test plots demo` writes them
+/// to `$PLOTS_DEMO_DIR` (default: `plots-demo` in the temporary folder).
 #[test]
-#[ignore]
 fn demo_figures() {
-    let d = PathBuf::from(std::env::var("PLOTS_DEMO_DIR").unwrap_or("/tmp/plots-demo".into()));
+    let d = std::env::var("PLOTS_DEMO_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| std::env::temp_dir().join("plots-demo"));
     std::fs::create_dir_all(&d).unwrap();
     // Sine against its reference.
     let t = linspace(0.0, 4.0, 800);
@@ -498,4 +499,12 @@ fn demo_figures() {
         ],
     )
     .unwrap();
+    let pngs = std::fs::read_dir(&d)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "png"))
+        })
+        .count();
+    assert!(pngs >= 5, "{pngs} demo figures in {}", d.display());
 }
