@@ -44,7 +44,7 @@ pub struct LogRow {
     pub qd: Vec<f64>,
     /// Final command τ_des of (34) [N·m].
     pub tau_des: Vec<f64>,
-    /// Feed-forward τ_mpc [N·m].
+    /// Feed-forward τ_mpc [N·m] (g(q) while holding after an MPC error).
     pub tau_mpc: Vec<f64>,
     /// PD share τ_pd [N·m].
     pub tau_pd: Vec<f64>,
@@ -187,7 +187,7 @@ pub fn run_closed_loop(
     let mpc_every = ((settings.mpc_period / plant_dt).round() as usize).max(1);
     let mut follower = PlanFollower::new(nv, cfg.horizon, cfg.dt, settings.pd_mode);
     let mut mb: Data = plant.model().create_data();
-    let (mut tau_des, mut tau_pd) = (vec![0.0; nv], vec![0.0; nv]);
+    let (mut tau_des, mut tau_pd, mut tau_mpc) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
     let mut hold: Option<Vec<f64>> = None;
     let mut summary = RunSummary {
         min_distance_m: f64::INFINITY,
@@ -246,6 +246,7 @@ pub fn run_closed_loop(
         match &hold {
             None => {
                 let (q_des, qd_des, tau_ff) = follower.desired(t);
+                tau_mpc.copy_from_slice(tau_ff);
                 pd_torque(
                     &cfg.pd.kp,
                     &cfg.pd.kd,
@@ -266,6 +267,7 @@ pub fn run_closed_loop(
             }
             Some(q_hold) => {
                 let g = controller.problem_mut().gravity(q)?;
+                tau_mpc.copy_from_slice(&g);
                 let zero = vec![0.0; nv];
                 pd_torque(
                     &cfg.pd.kp,
@@ -319,7 +321,7 @@ pub fn run_closed_loop(
                 q: q.to_vec(),
                 qd: qd.to_vec(),
                 tau_des: tau_des.clone(),
-                tau_mpc: tau_des.iter().zip(&tau_pd).map(|(d, p)| d - p).collect(),
+                tau_mpc: tau_mpc.clone(),
                 tau_pd: tau_pd.clone(),
                 tau_applied: plant.tau_applied().to_vec(),
                 tool: [pose.t.x, pose.t.y, pose.t.z],
