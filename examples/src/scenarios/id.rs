@@ -47,12 +47,14 @@ pub fn run_id_controller(
         ..Default::default()
     };
     let (mut pos_sum, mut pos_sq, mut f_sum, mut f_sq, mut f_n) = (0.0, 0.0, 0.0, 0.0, 0usize);
-    let mut tau = vec![0.0; nv];
+    let (mut tau, mut q, mut qd, mut h) =
+        (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
     let (mut time_sum, mut time_max) = (0.0, 0.0f64);
     for step in 0..steps {
         let t0 = std::time::Instant::now();
         let t = plant.time();
-        let (q, qd) = (plant.q().to_vec(), plant.v().to_vec());
+        q.copy_from_slice(plant.q());
+        qd.copy_from_slice(plant.v());
         forward_kinematics_velocity(model, &mut data, &q, &qd)?;
         let pose = frame_placement(model, &data, frame)?;
         let vel = frame_velocity(model, &data, frame, ReferenceFrame::LocalWorldAligned)?;
@@ -79,7 +81,7 @@ pub fn run_id_controller(
                 w[k] = K_CART * (target.t[k] - p[k]) - D_CART * v[k];
             }
         }
-        let h = nonlinear_effects(model, &mut data, &q, &qd)?.clone();
+        h.copy_from_slice(nonlinear_effects(model, &mut data, &q, &qd)?.as_slice());
         for j in 0..nv {
             let jt_w: f64 = (0..3).map(|k| jac[(k, j)] * w[k]).sum();
             tau[j] = (h[j] + jt_w - D_JOINT * qd[j] + K_POSTURE * (PANDA_Q0[j] - q[j]))

@@ -128,25 +128,15 @@ impl RepulsionQuadratic {
     /// Adds one pair's term with target `q̇*`, projector `N` and diagonal weights `Q_rep`.
     pub fn add(&mut self, n: &DMatrix<f64>, q_rep: &[f64], qd_star: &DVector<f64>) {
         let nv = n.ncols();
-        // NᵀQN
+        // A = NᵀQN, once: H += A, g −= A q̇*
         for r in 0..nv {
+            let mut a_star = 0.0;
             for c in 0..nv {
-                let v: f64 = (0..nv).map(|k| n[(k, r)] * q_rep[k] * n[(k, c)]).sum();
-                self.h[(r, c)] += v;
+                let a: f64 = (0..nv).map(|k| n[(k, r)] * q_rep[k] * n[(k, c)]).sum();
+                self.h[(r, c)] += a;
+                a_star += a * qd_star[c];
             }
-        }
-        let ntqn_star: Vec<f64> = (0..nv)
-            .map(|r| {
-                (0..nv)
-                    .map(|c| {
-                        let v: f64 = (0..nv).map(|k| n[(k, r)] * q_rep[k] * n[(k, c)]).sum();
-                        v * qd_star[c]
-                    })
-                    .sum()
-            })
-            .collect();
-        for r in 0..nv {
-            self.g[r] -= ntqn_star[r];
+            self.g[r] -= a_star;
         }
         self.projector.copy_from(n);
         self.target_sum += qd_star;
