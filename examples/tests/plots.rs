@@ -4,7 +4,6 @@
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
-use plotters::prelude::*;
 use tompc_examples::plots::{
     colored_path_chart, line_chart, progress_bar, stacked_panels, stacked_panels_size,
     xy_path_chart, Panel, PlotError, Series, FIGURE_SIZE,
@@ -17,31 +16,31 @@ fn out_dir(name: &str) -> PathBuf {
     d
 }
 
-/// Size in bytes of an all-white PNG of `size` from the same encoder.
-fn blank_png_len(dir: &Path, size: (u32, u32)) -> u64 {
-    let p = dir.join(format!("blank-{}x{}.png", size.0, size.1));
-    {
-        let root = BitMapBackend::new(&p, size).into_drawing_area();
-        root.fill(&WHITE).unwrap();
-        root.present().unwrap();
-    }
-    std::fs::metadata(&p).unwrap().len()
-}
-
-/// Checks the PNG signature, the IHDR size and that the image is not blank.
+/// Decodes the PNG at `path` and checks its pixel size and that it is not blank: at least 2 %
+/// of the pixels must differ from white (axes, text and curves).
 fn assert_png(path: &Path, size: (u32, u32)) {
-    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
-    assert_eq!(&bytes[12..16], b"IHDR");
-    let w = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
-    let h = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
-    assert_eq!((w, h), size, "pixel size of {}", path.display());
-    let blank = blank_png_len(path.parent().unwrap(), size);
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .unwrap_or_else(|e| panic!("{} is not a PNG: {e}", path.display()));
+    let mut pixels = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut pixels).unwrap();
+    assert_eq!(
+        (info.width, info.height),
+        size,
+        "pixel size of {}",
+        path.display()
+    );
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    let inked = pixels[..info.buffer_size()]
+        .chunks(3)
+        .filter(|px| px.iter().any(|&c| c != 255))
+        .count();
+    let total = (size.0 * size.1) as usize;
     assert!(
-        bytes.len() as u64 > blank + 2000,
-        "{} ({} B) is barely larger than a blank image ({blank} B)",
-        path.display(),
-        bytes.len()
+        inked * 50 > total,
+        "{}: only {inked} of {total} pixels are not white",
+        path.display()
     );
 }
 

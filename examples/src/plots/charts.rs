@@ -36,8 +36,14 @@ const PAD: f64 = 0.04;
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 type Chart<'a> = ChartContext<'a, BitMapBackend<'a>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
-/// Opens a white canvas of `size` at `path`, creating the parent folder if needed.
-fn canvas(path: &Path, size: (u32, u32)) -> Result<Area<'_>, PlotError> {
+/// Draws a white canvas of `size` with `draw` and writes it to `path` as PNG, creating the
+/// parent folder if needed. Rendering goes to a memory buffer and the `png` crate encodes it,
+/// which keeps the `image` crate (and its decoders) out of the build.
+fn draw_png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&Area<'_>) -> Result<(), PlotError>,
+) -> Result<(), PlotError> {
     if !style::ensure_font() {
         return Err(PlotError::Font);
     }
@@ -47,9 +53,30 @@ fn canvas(path: &Path, size: (u32, u32)) -> Result<Area<'_>, PlotError> {
             source,
         })?;
     }
-    let root = BitMapBackend::new(path, size).into_drawing_area();
-    root.fill(&WHITE)?;
-    Ok(root)
+    let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        root.fill(&WHITE)?;
+        draw(&root)?;
+        root.present()?;
+    }
+    write_png(path, size, &rgb)
+}
+
+/// Encodes an 8-bit RGB buffer as a PNG file.
+fn write_png(path: &Path, size: (u32, u32), rgb: &[u8]) -> Result<(), PlotError> {
+    let io = |source| PlotError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let file = std::fs::File::create(path).map_err(io)?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), size.0, size.1);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let encode = |e: png::EncodingError| PlotError::Draw(format!("PNG encoding: {e}"));
+    let mut writer = encoder.write_header().map_err(encode)?;
+    writer.write_image_data(rgb).map_err(encode)?;
+    writer.finish().map_err(encode)
 }
 
 /// Draws the title centred in a band at the top and returns the area below it.
@@ -337,23 +364,23 @@ pub fn line_chart(
     let xr = padded(Some(xb), 0.0);
     let yr = padded(y_bounds(series, hlines), PAD);
 
-    let root = canvas(path, FIGURE_SIZE)?;
-    let area = titled(&root, title)?;
-    let labels = legend_labels(series, hlines);
-    let runs = runs_with_hlines(series, hlines, &xr);
-    let l = layout(&area, xr, yr, &runs, &labels, false, X_AREA, None)?;
-    let (xr, pos) = (l.xr.clone(), l.pos);
-    let mut chart = build(&area, l.xr, l.yr, X_AREA, l.y_area)?;
-    mesh(&mut chart, x_label, y_label, true)?;
-    draw_hlines(&mut chart, hlines, &xr)?;
-    for (i, s) in series.iter().enumerate() {
-        draw_series(&mut chart, s, style::series_color(i))?;
-    }
-    if !labels.is_empty() {
-        legend(&mut chart, pos)?;
-    }
-    root.present()?;
-    Ok(())
+    draw_png(path, FIGURE_SIZE, |root| {
+        let area = titled(root, title)?;
+        let labels = legend_labels(series, hlines);
+        let runs = runs_with_hlines(series, hlines, &xr);
+        let l = layout(&area, xr, yr, &runs, &labels, false, X_AREA, None)?;
+        let (xr, pos) = (l.xr.clone(), l.pos);
+        let mut chart = build(&area, l.xr, l.yr, X_AREA, l.y_area)?;
+        mesh(&mut chart, x_label, y_label, true)?;
+        draw_hlines(&mut chart, hlines, &xr)?;
+        for (i, s) in series.iter().enumerate() {
+            draw_series(&mut chart, s, style::series_color(i))?;
+        }
+        if !labels.is_empty() {
+            legend(&mut chart, pos)?;
+        }
+        Ok(())
+    })
 }
 
 /// Paths in a plane (1000×600), e.g. the Cartesian X-Y path against its reference, with a
@@ -368,31 +395,31 @@ pub fn xy_path_chart(
 ) -> Result<(), PlotError> {
     check_series(series)?;
     let xb = x_bounds(series).ok_or_else(|| PlotError::NoData("xy_path_chart input".into()))?;
-    let root = canvas(path, FIGURE_SIZE)?;
-    let area = titled(&root, title)?;
-    let (xr, yr) = (padded(Some(xb), PAD), padded(y_bounds(series, &[]), PAD));
-    let labels = legend_labels(series, &[]);
-    let l = layout(
-        &area,
-        xr,
-        yr,
-        &all_runs(series),
-        &labels,
-        equal_aspect,
-        X_AREA,
-        None,
-    )?;
-    let pos = l.pos;
-    let mut chart = build(&area, l.xr, l.yr, X_AREA, l.y_area)?;
-    mesh(&mut chart, x_label, y_label, true)?;
-    for (i, s) in series.iter().enumerate() {
-        draw_series(&mut chart, s, style::series_color(i))?;
-    }
-    if !labels.is_empty() {
-        legend(&mut chart, pos)?;
-    }
-    root.present()?;
-    Ok(())
+    draw_png(path, FIGURE_SIZE, |root| {
+        let area = titled(root, title)?;
+        let (xr, yr) = (padded(Some(xb), PAD), padded(y_bounds(series, &[]), PAD));
+        let labels = legend_labels(series, &[]);
+        let l = layout(
+            &area,
+            xr,
+            yr,
+            &all_runs(series),
+            &labels,
+            equal_aspect,
+            X_AREA,
+            None,
+        )?;
+        let pos = l.pos;
+        let mut chart = build(&area, l.xr, l.yr, X_AREA, l.y_area)?;
+        mesh(&mut chart, x_label, y_label, true)?;
+        for (i, s) in series.iter().enumerate() {
+            draw_series(&mut chart, s, style::series_color(i))?;
+        }
+        if !labels.is_empty() {
+            legend(&mut chart, pos)?;
+        }
+        Ok(())
+    })
 }
 
 /// Equal-aspect fitting when asked for, otherwise the ranges unchanged.
@@ -454,128 +481,128 @@ pub fn colored_path_chart(
             .map(|(_, v)| *v),
     );
 
-    let root = canvas(path, FIGURE_SIZE)?;
-    let area = titled(&root, title)?;
-    let (w, _) = area.dim_in_pixel();
-    let (main, bar) = area.split_horizontally(w - BAR_BAND);
-    let reached = markers.iter().any(|m| m.2 && finite(m.0, m.1));
-    let missed = markers.iter().any(|m| !m.2 && finite(m.0, m.1));
-    let mut labels = Vec::new();
-    if reached {
-        labels.push("target reached");
-    }
-    if missed {
-        labels.push("target not reached");
-    }
-    let mut runs = finite_runs(x, y);
-    runs.extend(markers.iter().map(|m| vec![(m.0, m.1)]));
-    let (xr, yr) = (padded(Some(xb), PAD), padded(yb, PAD));
-    let l = layout(&main, xr, yr, &runs, &labels, true, X_AREA, None)?;
-    let pos = l.pos;
-    let mut chart = build(&main, l.xr, l.yr, X_AREA, l.y_area)?;
-    mesh(&mut chart, x_label, y_label, true)?;
+    draw_png(path, FIGURE_SIZE, |root| {
+        let area = titled(root, title)?;
+        let (w, _) = area.dim_in_pixel();
+        let (main, bar) = area.split_horizontally(w - BAR_BAND);
+        let reached = markers.iter().any(|m| m.2 && finite(m.0, m.1));
+        let missed = markers.iter().any(|m| !m.2 && finite(m.0, m.1));
+        let mut labels = Vec::new();
+        if reached {
+            labels.push("target reached");
+        }
+        if missed {
+            labels.push("target not reached");
+        }
+        let mut runs = finite_runs(x, y);
+        runs.extend(markers.iter().map(|m| vec![(m.0, m.1)]));
+        let (xr, yr) = (padded(Some(xb), PAD), padded(yb, PAD));
+        let l = layout(&main, xr, yr, &runs, &labels, true, X_AREA, None)?;
+        let pos = l.pos;
+        let mut chart = build(&main, l.xr, l.yr, X_AREA, l.y_area)?;
+        mesh(&mut chart, x_label, y_label, true)?;
 
-    let (c0, c1) = cb.unwrap_or((0.0, 1.0));
-    let norm = |v: f64| if c1 > c0 { (v - c0) / (c1 - c0) } else { 0.5 };
-    let seg_color = |i: usize| {
-        let v = match (c[i].is_finite(), c[i + 1].is_finite()) {
-            (true, true) => 0.5 * (c[i] + c[i + 1]),
-            (true, false) => c[i],
-            (false, true) => c[i + 1],
-            (false, false) => return RGBColor(160, 160, 160),
+        let (c0, c1) = cb.unwrap_or((0.0, 1.0));
+        let norm = |v: f64| if c1 > c0 { (v - c0) / (c1 - c0) } else { 0.5 };
+        let seg_color = |i: usize| {
+            let v = match (c[i].is_finite(), c[i + 1].is_finite()) {
+                (true, true) => 0.5 * (c[i] + c[i + 1]),
+                (true, false) => c[i],
+                (false, true) => c[i + 1],
+                (false, false) => return RGBColor(160, 160, 160),
+            };
+            style::colormap(norm(v))
         };
-        style::colormap(norm(v))
-    };
-    chart.draw_series(
-        (0..x.len().saturating_sub(1))
-            .filter(|&i| finite(x[i], y[i]) && finite(x[i + 1], y[i + 1]))
-            .map(|i| {
-                PathElement::new(
-                    vec![(x[i], y[i]), (x[i + 1], y[i + 1])],
-                    seg_color(i).stroke_width(4),
-                )
-            }),
-    )?;
-
-    let green = RGBColor(30, 150, 50);
-    let red = RGBColor(215, 25, 28);
-    let ok: Vec<(f64, f64)> = markers
-        .iter()
-        .filter(|m| m.2 && finite(m.0, m.1))
-        .map(|m| (m.0, m.1))
-        .collect();
-    let bad: Vec<(f64, f64)> = markers
-        .iter()
-        .filter(|m| !m.2 && finite(m.0, m.1))
-        .map(|m| (m.0, m.1))
-        .collect();
-    if reached {
-        chart
-            .draw_series(ok.iter().map(|&p| Circle::new(p, 9, green.filled())))?
-            .label("target reached")
-            .legend(move |(x, y)| {
-                EmptyElement::at((x + 12, y))
-                    + Circle::new((0, 0), 9, green.filled())
-                    + Circle::new((0, 0), 9, BLACK.stroke_width(1))
-            });
-        chart.draw_series(ok.iter().map(|&p| Circle::new(p, 9, BLACK.stroke_width(1))))?;
-    }
-    if missed {
-        chart
-            .draw_series(bad.iter().map(|&p| Circle::new(p, 9, red.stroke_width(3))))?
-            .label("target not reached")
-            .legend(move |(x, y)| {
-                EmptyElement::at((x + 12, y)) + Circle::new((0, 0), 9, red.stroke_width(3))
-            });
-    }
-    if !labels.is_empty() {
-        legend(&mut chart, pos)?;
-    }
-
-    // Colour bar, aligned with the plotting rectangle.
-    let (_, py) = chart.plotting_area().get_pixel_range();
-    let (bx, _) = bar.get_pixel_range();
-    let (x0, x1) = (bx.start + 10, bx.start + 40);
-    let (y0, y1) = (py.start, py.end - 1);
-    let steps = (y1 - y0).max(1);
-    for k in 0..steps {
-        let t = 1.0 - k as f64 / steps as f64;
-        root.draw(&Rectangle::new(
-            [(x0, y0 + k), (x1, y0 + k + 1)],
-            style::colormap(t).filled(),
-        ))?;
-    }
-    root.draw(&Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(1)))?;
-    let tick_font = (FAMILY, TICK_PX).into_font().color(&BLACK);
-    let ticks: Vec<(i32, f64)> = match cb {
-        Some((lo, hi)) if hi > lo => vec![(y1, lo), ((y0 + y1) / 2, 0.5 * (lo + hi)), (y0, hi)],
-        Some((lo, _)) => vec![((y0 + y1) / 2, lo)],
-        None => vec![],
-    };
-    let d = cb.map_or(0, |(lo, hi)| decimals_for(tick_step(&(lo..hi), 5)) + 1);
-    let mut widest = 0;
-    for (ty, v) in ticks {
-        root.draw(&PathElement::new(
-            vec![(x1, ty), (x1 + 6, ty)],
-            BLACK.stroke_width(1),
-        ))?;
-        let text = fmt_fixed(v, d);
-        widest = widest.max(root.estimate_text_size(&text, &tick_font)?.0 as i32);
-        root.draw_text(
-            &text,
-            &tick_font.pos(Pos::new(HPos::Left, VPos::Center)),
-            (x1 + 10, ty),
+        chart.draw_series(
+            (0..x.len().saturating_sub(1))
+                .filter(|&i| finite(x[i], y[i]) && finite(x[i + 1], y[i + 1]))
+                .map(|i| {
+                    PathElement::new(
+                        vec![(x[i], y[i]), (x[i + 1], y[i + 1])],
+                        seg_color(i).stroke_width(4),
+                    )
+                }),
         )?;
-    }
-    let label_font = (FAMILY, LABEL_PX)
-        .into_font()
-        .color(&BLACK)
-        .transform(FontTransform::Rotate90)
-        .pos(Pos::new(HPos::Center, VPos::Center));
-    let lx = (x1 + 10 + widest.max(30) + 22).min(bx.end - 16);
-    root.draw_text(c_label, &label_font, (lx, (y0 + y1) / 2))?;
-    root.present()?;
-    Ok(())
+
+        let green = RGBColor(30, 150, 50);
+        let red = RGBColor(215, 25, 28);
+        let ok: Vec<(f64, f64)> = markers
+            .iter()
+            .filter(|m| m.2 && finite(m.0, m.1))
+            .map(|m| (m.0, m.1))
+            .collect();
+        let bad: Vec<(f64, f64)> = markers
+            .iter()
+            .filter(|m| !m.2 && finite(m.0, m.1))
+            .map(|m| (m.0, m.1))
+            .collect();
+        if reached {
+            chart
+                .draw_series(ok.iter().map(|&p| Circle::new(p, 9, green.filled())))?
+                .label("target reached")
+                .legend(move |(x, y)| {
+                    EmptyElement::at((x + 12, y))
+                        + Circle::new((0, 0), 9, green.filled())
+                        + Circle::new((0, 0), 9, BLACK.stroke_width(1))
+                });
+            chart.draw_series(ok.iter().map(|&p| Circle::new(p, 9, BLACK.stroke_width(1))))?;
+        }
+        if missed {
+            chart
+                .draw_series(bad.iter().map(|&p| Circle::new(p, 9, red.stroke_width(3))))?
+                .label("target not reached")
+                .legend(move |(x, y)| {
+                    EmptyElement::at((x + 12, y)) + Circle::new((0, 0), 9, red.stroke_width(3))
+                });
+        }
+        if !labels.is_empty() {
+            legend(&mut chart, pos)?;
+        }
+
+        // Colour bar, aligned with the plotting rectangle.
+        let (_, py) = chart.plotting_area().get_pixel_range();
+        let (bx, _) = bar.get_pixel_range();
+        let (x0, x1) = (bx.start + 10, bx.start + 40);
+        let (y0, y1) = (py.start, py.end - 1);
+        let steps = (y1 - y0).max(1);
+        for k in 0..steps {
+            let t = 1.0 - k as f64 / steps as f64;
+            root.draw(&Rectangle::new(
+                [(x0, y0 + k), (x1, y0 + k + 1)],
+                style::colormap(t).filled(),
+            ))?;
+        }
+        root.draw(&Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(1)))?;
+        let tick_font = (FAMILY, TICK_PX).into_font().color(&BLACK);
+        let ticks: Vec<(i32, f64)> = match cb {
+            Some((lo, hi)) if hi > lo => vec![(y1, lo), ((y0 + y1) / 2, 0.5 * (lo + hi)), (y0, hi)],
+            Some((lo, _)) => vec![((y0 + y1) / 2, lo)],
+            None => vec![],
+        };
+        let d = cb.map_or(0, |(lo, hi)| decimals_for(tick_step(&(lo..hi), 5)) + 1);
+        let mut widest = 0;
+        for (ty, v) in ticks {
+            root.draw(&PathElement::new(
+                vec![(x1, ty), (x1 + 6, ty)],
+                BLACK.stroke_width(1),
+            ))?;
+            let text = fmt_fixed(v, d);
+            widest = widest.max(root.estimate_text_size(&text, &tick_font)?.0 as i32);
+            root.draw_text(
+                &text,
+                &tick_font.pos(Pos::new(HPos::Left, VPos::Center)),
+                (x1 + 10, ty),
+            )?;
+        }
+        let label_font = (FAMILY, LABEL_PX)
+            .into_font()
+            .color(&BLACK)
+            .transform(FontTransform::Rotate90)
+            .pos(Pos::new(HPos::Center, VPos::Center));
+        let lx = (x1 + 10 + widest.max(30) + 22).min(bx.end - 16);
+        root.draw_text(c_label, &label_font, (lx, (y0 + y1) / 2))?;
+        Ok(())
+    })
 }
 
 /// 2–3 (any n ≥ 1) charts stacked vertically with a shared x range and x label, each with its
@@ -597,46 +624,46 @@ pub fn stacked_panels(
     let xr = padded(Some(xb), 0.0);
 
     let size = super::stacked_panels_size(panels.len());
-    let root = canvas(path, size)?;
-    let mut rest = titled(&root, title)?;
-    let ranges: Vec<Range<f64>> = panels
-        .iter()
-        .map(|p| padded(y_bounds(&p.series, &p.hlines), PAD))
-        .collect();
-    // One y-label width for all panels, so the plots line up.
-    let ya = y_area(&root, &ranges.iter().collect::<Vec<_>>())?;
-    for (k, (p, yr)) in panels.iter().zip(ranges).enumerate() {
-        let last = k + 1 == panels.len();
-        let (area, below) = if last {
-            (rest.clone(), rest.clone())
-        } else {
-            rest.split_vertically(STACK_PANEL)
-        };
-        rest = below;
-        let x_area = if last { STACK_FOOTER + 6 } else { 6 };
-        let labels = legend_labels(&p.series, &p.hlines);
-        let runs = runs_with_hlines(&p.series, &p.hlines, &xr);
-        let l = layout(
-            &area,
-            xr.clone(),
-            yr,
-            &runs,
-            &labels,
-            false,
-            x_area,
-            Some(ya),
-        )?;
-        let pos = l.pos;
-        let mut chart = build(&area, l.xr, l.yr, x_area, ya)?;
-        mesh(&mut chart, x_label, p.y_label, last)?;
-        draw_hlines(&mut chart, &p.hlines, &xr)?;
-        for (i, s) in p.series.iter().enumerate() {
-            draw_series(&mut chart, s, style::series_color(i))?;
+    draw_png(path, size, |root| {
+        let mut rest = titled(root, title)?;
+        let ranges: Vec<Range<f64>> = panels
+            .iter()
+            .map(|p| padded(y_bounds(&p.series, &p.hlines), PAD))
+            .collect();
+        // One y-label width for all panels, so the plots line up.
+        let ya = y_area(root, &ranges.iter().collect::<Vec<_>>())?;
+        for (k, (p, yr)) in panels.iter().zip(ranges).enumerate() {
+            let last = k + 1 == panels.len();
+            let (area, below) = if last {
+                (rest.clone(), rest.clone())
+            } else {
+                rest.split_vertically(STACK_PANEL)
+            };
+            rest = below;
+            let x_area = if last { STACK_FOOTER + 6 } else { 6 };
+            let labels = legend_labels(&p.series, &p.hlines);
+            let runs = runs_with_hlines(&p.series, &p.hlines, &xr);
+            let l = layout(
+                &area,
+                xr.clone(),
+                yr,
+                &runs,
+                &labels,
+                false,
+                x_area,
+                Some(ya),
+            )?;
+            let pos = l.pos;
+            let mut chart = build(&area, l.xr, l.yr, x_area, ya)?;
+            mesh(&mut chart, x_label, p.y_label, last)?;
+            draw_hlines(&mut chart, &p.hlines, &xr)?;
+            for (i, s) in p.series.iter().enumerate() {
+                draw_series(&mut chart, s, style::series_color(i))?;
+            }
+            if !labels.is_empty() {
+                legend(&mut chart, pos)?;
+            }
         }
-        if !labels.is_empty() {
-            legend(&mut chart, pos)?;
-        }
-    }
-    root.present()?;
-    Ok(())
+        Ok(())
+    })
 }

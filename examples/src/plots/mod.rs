@@ -85,10 +85,10 @@ pub enum PlotError {
     /// The data span cannot be drawn (an axis range overflows to infinity).
     #[error("axis range {0} cannot be drawn")]
     BadRange(String),
-    /// The folder for the output file could not be created.
-    #[error("cannot create folder {path}: {source}")]
+    /// The output file or its folder could not be created.
+    #[error("cannot create {path}: {source}")]
     Io {
-        /// The folder.
+        /// The file or folder.
         path: PathBuf,
         /// The underlying error.
         source: std::io::Error,
