@@ -97,20 +97,36 @@ fn scenario2_tompc_tracks_better_both_collision_free_and_the_feed_forward_carrie
 }
 
 #[test]
-fn scenario3_tompc_tracks_the_force_better_than_inverse_dynamics() {
-    let records = run("interaction", 4.0, |l| l.ends_with("w=1.5"));
-    let tompc = by_label(&records, "ToMPC w=1.5")
-        .summary
-        .force_error_rms_n
-        .unwrap();
-    let id = by_label(&records, "ID w=1.5")
-        .summary
-        .force_error_rms_n
-        .unwrap();
-    assert!(tompc < id, "force RMS ToMPC {tompc:.3} N, ID {id:.3} N");
-    assert!(tompc < 2.0);
+fn scenario3_tompc_tracks_the_force_better_and_more_smoothly_than_inverse_dynamics() {
+    let records = run("interaction", 4.0, |l| {
+        l.ends_with("w=0.8") || l.ends_with("w=1.5")
+    });
+    for w in ["0.8", "1.5"] {
+        let tompc = &by_label(&records, &format!("ToMPC w={w}")).summary;
+        let id = &by_label(&records, &format!("ID w={w}")).summary;
+        let (rms_t, rms_i) = (
+            tompc.force_error_rms_n.unwrap(),
+            id.force_error_rms_n.unwrap(),
+        );
+        assert!(
+            rms_t < rms_i,
+            "w = {w}: force RMS ToMPC {rms_t:.3} N, ID {rms_i:.3} N"
+        );
+        assert!(rms_t < 2.0);
+        let tv_t = tompc.force_total_variation_n_per_s.unwrap();
+        let tv_i = id.force_total_variation_n_per_s.unwrap();
+        assert!(
+            tv_t < tv_i,
+            "w = {w}: total variation ToMPC {tv_t:.2}, ID {tv_i:.2} N/s"
+        );
+    }
+    // High-frequency RMS: lower for ToMPC at w = 0.8. At w = 1.5 the contact onset ripple of
+    // the first second makes ToMPC's slightly larger (RESULTS.md), so it is not asserted there.
+    let rough = |label: &str| by_label(&records, label).summary.force_roughness_n.unwrap();
+    let (r_t, r_i) = (rough("ToMPC w=0.8"), rough("ID w=0.8"));
+    assert!(r_t < r_i, "HF RMS ToMPC {r_t:.4} N, ID {r_i:.4} N");
     for r in &records {
-        assert!(r.summary.force_total_variation_n_per_s.unwrap().is_finite());
+        assert!(r.summary.force_roughness_n.unwrap().is_finite());
     }
 }
 

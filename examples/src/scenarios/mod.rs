@@ -4,6 +4,7 @@
 
 mod id;
 mod run;
+pub mod smoothness;
 mod spec;
 
 pub use run::{panda_model, run_scenario, tool_start, RunRecord, RunSummaryRecord};
@@ -446,6 +447,26 @@ pub fn summary_table(records: &[RunRecord]) -> String {
             opt(m.feedforward_share_joint2, 3),
             m.solver_errors
         );
+    }
+    if records
+        .iter()
+        .any(|r| r.summary.force_roughness_n.is_some())
+    {
+        let _ = writeln!(
+            s,
+            "\nForce smoothness (lower is smoother)\n{:<22} {:>10} {:>10}",
+            "Run", "TV (N/s)", "HF RMS (N)"
+        );
+        for r in records {
+            let m = &r.summary;
+            let _ = writeln!(
+                s,
+                "{:<22} {:>10} {:>10}",
+                r.spec.label,
+                opt(m.force_total_variation_n_per_s, 2),
+                opt(m.force_roughness_n, 4)
+            );
+        }
     }
     s
 }

@@ -2,6 +2,7 @@
 //! the `summary.json` layout.
 
 use super::id::run_id_controller;
+use super::smoothness;
 use super::spec::{ControllerKind, ObstacleSpec, RunSpec, ScenarioFile, TaskSpec};
 use anyhow::{bail, Context, Result};
 use nalgebra::{Rotation3, Vector3};
@@ -69,6 +70,9 @@ pub struct RunSummaryRecord {
     /// Total variation of the measured normal force per second [N/s] (force scenarios):
     /// `Σ|f_{k+1} − f_k| / duration` over the logged samples; lower is smoother.
     pub force_total_variation_n_per_s: Option<f64>,
+    /// High-frequency RMS of the measured normal force [N] (force scenarios): RMS of the
+    /// force minus its local quadratic fit over 0.2 s (`smoothness::roughness`).
+    pub force_roughness_n: Option<f64>,
     /// Tool position error at the end [m].
     pub final_position_error_m: f64,
 }
@@ -290,10 +294,15 @@ pub fn run_scenario(
         let s = &log.summary;
         let mpc_run = run.controller == ControllerKind::Mpc;
         let variant = config.task.variant;
-        let tv = contact.then(|| {
-            let f: Vec<f64> = log.rows.iter().map(|r| r.force[2]).collect();
-            f.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() / duration
-        });
+        let normal_force: Vec<f64> = log.rows.iter().map(|r| r.force[2]).collect();
+        let tv = contact.then(|| smoothness::total_variation_per_s(&normal_force, duration));
+        let log_dt = match log.rows.as_slice() {
+            [a, b, ..] => b.t - a.t,
+            _ => 0.0,
+        };
+        let roughness = contact
+            .then(|| smoothness::roughness(&normal_force, log_dt))
+            .flatten();
         let summary = RunSummaryRecord {
             scenario: file.header.name.clone(),
             label: run.label.clone(),
@@ -320,6 +329,7 @@ pub fn run_scenario(
             solver_errors: s.solver_errors,
             feedforward_share_joint2: mpc_run.then_some(s.feedforward_share_joint2),
             force_total_variation_n_per_s: tv,
+            force_roughness_n: roughness,
             final_position_error_m: s.final_position_error_m,
         };
         let record = RunRecord {

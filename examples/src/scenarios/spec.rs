@@ -127,8 +127,9 @@ pub struct ScenarioHeader {
     /// Log one row every this many plant steps.
     #[serde(default = "default_log_every")]
     pub log_every: usize,
-    /// How the 1 kHz PD takes its targets from the plan: `interpolate` (default) or
-    /// `next_knot` (paper Algorithm 1: x₁ and u₀ until the next plan).
+    /// How the 1 kHz PD takes its targets from the plan: `interpolate` (default),
+    /// `next_knot` (paper Algorithm 1: x₁ and u₀ until the next plan), `midpoint` or `blend`
+    /// (see `tompc_problems::mpc::PdMode`).
     #[serde(default)]
     pub pd_mode: PdMode,
     /// Which table the scenario feeds (`table1`, `table2` or none).

@@ -13,6 +13,14 @@ pub enum PdMode {
     Interpolate,
     /// Paper Algorithm 1 literally: `q_des, q̇_des = x₁`, `τ_mpc = u₀` until the next plan.
     NextKnot,
+    /// `q_des, q̇_des = (x₀ + x₁)/2`, `τ_mpc = u₀`, held until the next plan: the mean of
+    /// `Interpolate`'s targets over the first knot step, without their ramp.
+    Midpoint,
+    /// `Midpoint`'s targets, reached by a linear blend over one knot step from the targets in
+    /// force when the plan arrived: the targets are continuous (no step at a plan switch) at
+    /// the price of up to one knot step of lag. Made for force tracking on a stiff contact
+    /// (Scenario 3); free-space motion tracks better with `Interpolate` (RESULTS.md).
+    Blend,
 }
 
 /// The last plan and when it was made; answers (q_des, q̇_des, τ_mpc) at any later time.
@@ -29,6 +37,10 @@ pub struct PlanFollower {
     q_des: Vec<f64>,
     qd_des: Vec<f64>,
     tau_ff: Vec<f64>,
+    /// `Blend`: targets (q, q̇, τ) in force when the last plan arrived, and the plan's own.
+    blend_from: Vec<f64>,
+    blend_to: Vec<f64>,
+    has_plan: bool,
 }
 
 impl PlanFollower {
@@ -44,11 +56,21 @@ impl PlanFollower {
             q_des: vec![0.0; nv],
             qd_des: vec![0.0; nv],
             tau_ff: vec![0.0; nv],
+            blend_from: vec![0.0; 3 * nv],
+            blend_to: vec![0.0; 3 * nv],
+            has_plan: false,
         }
     }
 
     /// Stores the plan made at time `t0`.
     pub fn set_plan(&mut self, t0: f64, xs: &[Vec<f64>], us: &[Vec<f64>]) {
+        if self.has_plan {
+            // where the blend stands now: the start of the next one
+            let a = self.blend_fraction(t0);
+            for (from, to) in self.blend_from.iter_mut().zip(&self.blend_to) {
+                *from += a * (to - *from);
+            }
+        }
         self.t0 = t0;
         for (a, b) in self.xs.iter_mut().zip(xs) {
             a.copy_from_slice(b);
@@ -56,6 +78,21 @@ impl PlanFollower {
         for (a, b) in self.us.iter_mut().zip(us) {
             a.copy_from_slice(b);
         }
+        let n2 = 2 * self.nv;
+        let (x0, x1) = (&self.xs[0], &self.xs[1.min(self.xs.len() - 1)]);
+        for i in 0..n2 {
+            self.blend_to[i] = 0.5 * (x0[i] + x1[i]);
+        }
+        self.blend_to[n2..].copy_from_slice(&self.us[0]);
+        if !self.has_plan {
+            self.blend_from.copy_from_slice(&self.blend_to);
+            self.has_plan = true;
+        }
+    }
+
+    /// How far the blend towards the last plan's targets has gone at time `t`, in [0, 1].
+    fn blend_fraction(&self, t: f64) -> f64 {
+        ((t - self.t0) / self.dt).clamp(0.0, 1.0)
     }
 
     /// (q_des, q̇_des, τ_mpc) at time `t` (clamped to the plan's span).
@@ -67,6 +104,21 @@ impl PlanFollower {
                 self.q_des.copy_from_slice(&self.xs[k][..n]);
                 self.qd_des.copy_from_slice(&self.xs[k][n..]);
                 self.tau_ff.copy_from_slice(&self.us[0]);
+            }
+            PdMode::Midpoint => {
+                self.q_des.copy_from_slice(&self.blend_to[..n]);
+                self.qd_des.copy_from_slice(&self.blend_to[n..2 * n]);
+                self.tau_ff.copy_from_slice(&self.blend_to[2 * n..]);
+            }
+            PdMode::Blend => {
+                let a = self.blend_fraction(t);
+                let (from, to) = (&self.blend_from, &self.blend_to);
+                let at = |i: usize| from[i] + a * (to[i] - from[i]);
+                for i in 0..n {
+                    self.q_des[i] = at(i);
+                    self.qd_des[i] = at(n + i);
+                    self.tau_ff[i] = at(2 * n + i);
+                }
             }
             PdMode::Interpolate => {
                 let s = ((t - self.t0) / self.dt).max(0.0);
@@ -132,6 +184,39 @@ mod tests {
         );
         let (q, qd, u) = g.desired(0.07);
         assert_eq!((q[0], qd[0], u[0]), (0.1, 2.0, 5.0));
+    }
+
+    #[test]
+    fn midpoint_holds_and_blend_is_continuous_across_plans() {
+        let plan_a = [vec![0.0, 1.0], vec![0.2, 3.0]];
+        let plan_b = [vec![1.0, 0.0], vec![1.4, 2.0]];
+        let mut m = PlanFollower::new(1, 1, 0.1, PdMode::Midpoint);
+        m.set_plan(0.0, &plan_a, &[vec![4.0]]);
+        for t in [0.0, 0.05, 0.2] {
+            let (q, qd, u) = m.desired(t);
+            assert_eq!((q[0], qd[0], u[0]), (0.1, 2.0, 4.0));
+        }
+        let mut b = PlanFollower::new(1, 1, 0.1, PdMode::Blend);
+        b.set_plan(0.0, &plan_a, &[vec![4.0]]);
+        let (q, qd, u) = b.desired(0.03);
+        assert_eq!((q[0], qd[0], u[0]), (0.1, 2.0, 4.0), "first plan: no blend");
+        // the next plan arrives half a step later: its targets are reached one step after it
+        b.set_plan(0.05, &plan_b, &[vec![8.0]]);
+        let (q, qd, u) = b.desired(0.05);
+        assert!((q[0] - 0.1).abs() < 1e-12 && (qd[0] - 2.0).abs() < 1e-12 && u[0] == 4.0);
+        let (q, qd, u) = b.desired(0.1);
+        assert!((q[0] - 0.65).abs() < 1e-12 && (qd[0] - 1.5).abs() < 1e-12);
+        assert!((u[0] - 6.0).abs() < 1e-12);
+        let (q, _, u) = b.desired(0.2);
+        assert!((q[0] - 1.2).abs() < 1e-12 && u[0] == 8.0);
+        // a plan arriving mid-blend starts from where the blend stood
+        b.set_plan(0.1, &plan_a, &[vec![4.0]]);
+        let (q, _, _) = b.desired(0.1);
+        assert!(
+            (q[0] - 0.65).abs() < 1e-12,
+            "no step at a plan switch: {}",
+            q[0]
+        );
     }
 
     #[test]
