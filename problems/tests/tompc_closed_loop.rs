@@ -274,3 +274,68 @@ fn bad_input_gives_typed_errors_or_a_safe_hold() {
         assert!(TompcConfig::from_toml_str(text).is_err());
     }
 }
+
+/// Σ|Δτ_mpc| over the logged rows: how much the feed-forward jumps from plan to plan.
+fn feedforward_variation(run: &tompc_problems::mpc::RunLog) -> f64 {
+    run.rows
+        .windows(2)
+        .map(|w| {
+            w[1].tau_mpc
+                .iter()
+                .zip(&w[0].tau_mpc)
+                .map(|(a, b)| (a - b).abs())
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+#[test]
+fn a_velocity_low_pass_steadies_the_plans_under_sensor_noise() {
+    let model = panda();
+    let start = tool_start(&model);
+    let config = TompcConfig::default();
+    let noisy = PlantConfig {
+        mismatch: Mismatch {
+            velocity_noise_std: 5e-3,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let run_with = |filter: Option<f64>| {
+        let mut mpc =
+            MpcController::new(model.clone(), &config, vec![], Box::new(start), &x0()).unwrap();
+        let mut plant = Plant::new(&model, &noisy, &PANDA_Q0, &[0.0; 7]).unwrap();
+        let settings = ClosedLoopSettings {
+            duration: 1.0,
+            mpc_velocity_filter_hz: filter,
+            ..Default::default()
+        };
+        run_closed_loop(&mut mpc, &mut plant, None, &settings).unwrap()
+    };
+    let (raw, filtered) = (run_with(None), run_with(Some(10.0)));
+    assert_eq!(
+        raw.summary.solver_errors + filtered.summary.solver_errors,
+        0
+    );
+    let (v_raw, v_filtered) = (
+        feedforward_variation(&raw),
+        feedforward_variation(&filtered),
+    );
+    eprintln!("Σ|Δτ_mpc|: raw {v_raw:.3}, filtered {v_filtered:.3} N·m");
+    assert!(
+        v_filtered < 0.5 * v_raw,
+        "Σ|Δτ_mpc|: filtered {v_filtered:.2}, raw {v_raw:.2} N·m"
+    );
+
+    // a cut-off that is not a positive number is refused
+    let mut mpc =
+        MpcController::new(model.clone(), &config, vec![], Box::new(start), &x0()).unwrap();
+    let mut plant = Plant::new(&model, &noisy, &PANDA_Q0, &[0.0; 7]).unwrap();
+    for hz in [0.0, -3.0, f64::NAN] {
+        let settings = ClosedLoopSettings {
+            mpc_velocity_filter_hz: Some(hz),
+            ..Default::default()
+        };
+        assert!(run_closed_loop(&mut mpc, &mut plant, None, &settings).is_err());
+    }
+}

@@ -256,6 +256,7 @@ pub fn run_scenario(
             mpc_period: file.header.mpc_period,
             log_every: file.header.log_every,
             pd_mode: file.header.pd_mode,
+            mpc_velocity_filter_hz: file.header.mpc_velocity_filter_hz,
         };
         let (log, method) = match run.controller {
             ControllerKind::Mpc => {

@@ -132,6 +132,9 @@ pub struct ScenarioHeader {
     /// (see `tompc_problems::mpc::PdMode`).
     #[serde(default)]
     pub pd_mode: PdMode,
+    /// Cut-off [Hz] of a low-pass on the joint velocities the MPC plans from (none: raw).
+    #[serde(default)]
+    pub mpc_velocity_filter_hz: Option<f64>,
     /// Which table the scenario feeds (`table1`, `table2` or none).
     #[serde(default)]
     pub table: Option<String>,

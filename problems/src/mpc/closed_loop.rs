@@ -20,6 +20,9 @@ pub struct ClosedLoopSettings {
     pub log_every: usize,
     /// How the PD targets follow the plan.
     pub pd_mode: PdMode,
+    /// Cut-off [Hz] of a first-order low-pass on the measured joint velocities that the MPC
+    /// plans from; `None` gives it the raw measurement. The PD law always reads the raw one.
+    pub mpc_velocity_filter_hz: Option<f64>,
 }
 
 impl Default for ClosedLoopSettings {
@@ -29,6 +32,7 @@ impl Default for ClosedLoopSettings {
             mpc_period: 0.05,
             log_every: 10,
             pd_mode: PdMode::Interpolate,
+            mpc_velocity_filter_hz: None,
         }
     }
 }
@@ -156,6 +160,13 @@ pub fn run_closed_loop(
             "duration, mpc_period and log_every must be positive".into(),
         ));
     }
+    if let Some(hz) = settings.mpc_velocity_filter_hz {
+        if !(hz.is_finite() && hz > 0.0) {
+            return Err(ClosedLoopError::Settings(format!(
+                "mpc_velocity_filter_hz must be positive and finite, got {hz}"
+            )));
+        }
+    }
     let tp = controller.problem();
     let cfg = tp.config.task.clone();
     let nv = tp.nv();
@@ -186,6 +197,11 @@ pub fn run_closed_loop(
     let steps = (settings.duration / plant_dt).round() as usize;
     let mpc_every = ((settings.mpc_period / plant_dt).round() as usize).max(1);
     let mut follower = PlanFollower::new(nv, cfg.horizon, cfg.dt, settings.pd_mode);
+    // the MPC's start state: measured q, and q̇ through the optional low-pass
+    let filter_gain = settings
+        .mpc_velocity_filter_hz
+        .map(|hz| 1.0 - (-2.0 * std::f64::consts::PI * hz * plant_dt).exp());
+    let mut x_mpc = plant.measured_state().to_vec();
     let mut mb: Data = plant.model().create_data();
     let (mut tau_des, mut tau_pd, mut tau_mpc) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
     let mut hold: Option<Vec<f64>> = None;
@@ -204,6 +220,15 @@ pub fn run_closed_loop(
         // the controllers see the sensors; the reports below use the true state
         let x = plant.measured_state().to_vec();
         let (q, qd) = x.split_at(nv);
+        x_mpc[..nv].copy_from_slice(q);
+        match filter_gain {
+            Some(a) if step > 0 => {
+                for (f, v) in x_mpc[nv..].iter_mut().zip(qd) {
+                    *f += a * (v - *f);
+                }
+            }
+            _ => x_mpc[nv..].copy_from_slice(qd),
+        }
         let (q_true, qd_true) = (plant.q().to_vec(), plant.v().to_vec());
         if let Some(motion) = obstacles {
             for (k, pose) in motion(t).into_iter().enumerate() {
@@ -215,7 +240,7 @@ pub fn run_closed_loop(
         }
         if step % mpc_every == 0 {
             summary.mpc_calls += 1;
-            match controller.step(t, &x) {
+            match controller.step(t, &x_mpc) {
                 Ok(out) => {
                     let plan = controller.plan();
                     follower.set_plan(t, &plan.xs, &plan.us);
