@@ -115,6 +115,7 @@ fn contact_setup(force: f64) -> (Arc<Model>, TompcConfig, PlantConfig, Se3) {
         anchor: [start.t.x, start.t.y, surface_z],
         stiffness: [0.0, 0.0, stiffness],
         damping: [0.0, 0.0, damping],
+        unilateral: None,
     });
     let plant = PlantConfig {
         surface: Some(SurfaceConfig {

@@ -8,10 +8,17 @@ use common::*;
 use tompc_core::Dynamics;
 use tompc_multibody::{CollisionSet, Obstacle, Se3, Shape};
 use tompc_problems::panda::{
-    DistanceResidual, ForceResidual, Integrator, InteractionModel, PandaDynamics,
+    DistanceResidual, ForceResidual, Integrator, InteractionModel, PandaDynamics, Unilateral,
 };
 
 fn interaction_dynamics(integrator: Integrator) -> PandaDynamics {
+    interaction_dynamics_with(integrator, None)
+}
+
+fn interaction_dynamics_with(
+    integrator: Integrator,
+    unilateral: Option<Unilateral>,
+) -> PandaDynamics {
     let m = model();
     let tcp = m.require_frame("panda_tcp").unwrap();
     PandaDynamics::new(m, 0.05, integrator)
@@ -22,8 +29,74 @@ fn interaction_dynamics(integrator: Integrator) -> PandaDynamics {
             anchor: [0.5, 0.1, 0.2],
             stiffness: [300.0, 0.0, 2000.0],
             damping: [20.0, 5.0, 150.0],
+            unilateral,
         })
         .unwrap()
+}
+
+/// A tilted push-only surface; the wide softplus puts random states in its curved part.
+fn unilateral() -> Option<Unilateral> {
+    Some(Unilateral {
+        normal: [0.3, -0.2, 1.0],
+        smoothing: 80.0,
+    })
+}
+
+#[test]
+fn unilateral_interaction_derivatives_match_finite_differences() {
+    let dynm = interaction_dynamics_with(Integrator::ExplicitEuler, unilateral());
+    let mut rng = Lcg(23);
+    for _ in 0..20 {
+        let (x, u) = random_point(dynm.model(), &mut rng);
+        let (ex, eu, _) = dynamics_fd_errors(&dynm, &x, &u);
+        assert!(ex < 1e-6 && eu < 1e-6, "fx {ex:.2e}, fu {eu:.2e}");
+    }
+    let mut r = ForceResidual::new(&dynm).unwrap();
+    tompc_core::Residual::set_reference(&mut r, &[0.0, 0.0, 10.0]).unwrap();
+    residual_jacobian_check(&dynm, &r, false, 33);
+}
+
+#[test]
+fn unilateral_surface_pushes_but_does_not_pull() {
+    let bilateral = interaction_dynamics(Integrator::ExplicitEuler);
+    let one_sided = interaction_dynamics_with(
+        Integrator::ExplicitEuler,
+        Some(Unilateral {
+            normal: [0.0, 0.0, 1.0],
+            smoothing: 0.5,
+        }),
+    );
+    let mut xn = vec![0.0; 14];
+    let (mut pulls, mut pushes) = (0, 0);
+    let mut rng = Lcg(41);
+    for _ in 0..40 {
+        let (x, u) = random_point(bilateral.model(), &mut rng);
+        let (mut db, mut du) = (bilateral.create_data(), one_sided.create_data());
+        bilateral.calc(&mut db, &x, &u, &mut xn).unwrap();
+        one_sided.calc(&mut du, &x, &u, &mut xn).unwrap();
+        let (fb, fu) = (
+            db.interaction.as_ref().unwrap().force,
+            du.interaction.as_ref().unwrap().force,
+        );
+        assert!(fu.z >= 0.0, "never pulls: {}", fu.z);
+        assert_eq!((fb.x, fb.y), (fu.x, fu.y), "tangential components kept");
+        if fb.z < -5.0 {
+            pulls += 1;
+            assert!(
+                fu.z < 1e-3,
+                "a pulling spring gives ~0: {} from {}",
+                fu.z,
+                fb.z
+            );
+        } else if fb.z > 5.0 {
+            pushes += 1;
+            assert!((fu.z - fb.z).abs() < 1e-3, "a pushing spring is kept");
+        }
+    }
+    assert!(
+        pulls > 0 && pushes > 0,
+        "both sides sampled: {pulls} / {pushes}"
+    );
 }
 
 #[test]

@@ -24,6 +24,55 @@ pub struct InteractionModel {
     pub stiffness: [f64; 3],
     /// Diagonal damping `D_env` [N·s/m].
     pub damping: [f64; 3],
+    /// `None`: paper (8) as written, which also pulls when the tool leaves the surface.
+    /// `Some`: the environment only pushes (see [`Unilateral`]).
+    #[serde(default)]
+    pub unilateral: Option<Unilateral>,
+}
+
+/// A surface that can push but not pull: the force's component along `normal` (world, out of
+/// the surface into free space) passes through a softplus of width `smoothing`,
+/// `F_n ↦ s ln(1 + exp(F_n / s))`, which is ≈ F_n when pressing, ≈ 0 when the model would
+/// pull, and smooth in between (so DDP keeps exact derivatives). The other components are kept.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Unilateral {
+    /// Surface normal (world), pointing into free space; normalised on use.
+    pub normal: [f64; 3],
+    /// Width `s` of the softplus [N]; the force at the rest point is `s ln 2`.
+    pub smoothing: f64,
+}
+
+impl Unilateral {
+    /// Checks that the normal is finite and nonzero and the width finite and positive.
+    pub fn validate(&self) -> Result<(), String> {
+        let n2: f64 = self.normal.iter().map(|v| v * v).sum();
+        if !(n2.is_finite() && n2 > 1e-24) {
+            return Err("unilateral.normal must be finite and nonzero".into());
+        }
+        if !(self.smoothing.is_finite() && self.smoothing > 0.0) {
+            return Err("unilateral.smoothing must be finite and > 0".into());
+        }
+        Ok(())
+    }
+
+    /// The unit normal.
+    fn unit_normal(&self) -> Vector3<f64> {
+        Vector3::from(self.normal).normalize()
+    }
+}
+
+/// `s ln(1 + exp(x / s))` and its derivative (the logistic function), without overflow.
+fn softplus(x: f64, s: f64) -> (f64, f64) {
+    let z = x / s;
+    let value = s * (z.max(0.0) + (-z.abs()).exp().ln_1p());
+    let slope = if z >= 0.0 {
+        1.0 / (1.0 + (-z).exp())
+    } else {
+        let e = z.exp();
+        e / (1.0 + e)
+    };
+    (value, slope)
 }
 
 impl InteractionModel {
@@ -47,6 +96,12 @@ impl InteractionModel {
                 name: "interaction anchor",
                 why: "must be finite".into(),
             });
+        }
+        if let Some(u) = &self.unilateral {
+            u.validate().map_err(|why| super::PandaError::Invalid {
+                name: "interaction",
+                why,
+            })?;
         }
         Ok(())
     }
@@ -128,6 +183,14 @@ pub(crate) fn evaluate(
     for i in 0..3 {
         terms.force[i] = im.stiffness[i] * (im.anchor[i] - p[i]) - im.damping[i] * vel[i];
     }
+    // the unilateral surface: F += (softplus(n·F) − n·F) n, and the same chain rule below
+    let unilateral = im.unilateral.map(|u| {
+        let n = u.unit_normal();
+        let f_n = n.dot(&terms.force);
+        let (pushed, slope) = softplus(f_n, u.smoothing);
+        terms.force += (pushed - f_n) * n;
+        (n, slope)
+    });
     if !diff {
         return Ok(());
     }
@@ -162,6 +225,15 @@ pub(crate) fn evaluate(
             terms.df_dx[(i, j)] =
                 -im.stiffness[i] * terms.jacobian[(i, j)] - im.damping[i] * terms.dv_dq[(i, j)];
             terms.df_dx[(i, nv + j)] = -im.damping[i] * terms.jacobian[(i, j)];
+        }
+    }
+    if let Some((n, slope)) = unilateral {
+        for c in 0..2 * nv {
+            let g =
+                n.x * terms.df_dx[(0, c)] + n.y * terms.df_dx[(1, c)] + n.z * terms.df_dx[(2, c)];
+            for i in 0..3 {
+                terms.df_dx[(i, c)] += (slope - 1.0) * n[i] * g;
+            }
         }
     }
     Ok(())
@@ -199,5 +271,27 @@ pub(crate) fn add_force_derivatives(mb: &mut Data, terms: &mut InteractionTerms)
             mb.ddq_dq[(i, j)] += dq;
             mb.ddq_dv[(i, j)] += dv;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::softplus;
+
+    #[test]
+    fn softplus_limits_and_slope() {
+        let s = 0.5;
+        let (v, d) = softplus(0.0, s);
+        assert!((v - s * 2f64.ln()).abs() < 1e-15 && (d - 0.5).abs() < 1e-15);
+        let (v, d) = softplus(20.0, s);
+        assert!((v - 20.0).abs() < 1e-12 && (d - 1.0).abs() < 1e-12);
+        let (v, d) = softplus(-20.0, s);
+        assert!(v > 0.0 && v < 1e-12 && d < 1e-12);
+        for x in [-3.0, -0.4, 0.1, 2.0] {
+            let h = 1e-6;
+            let fd = (softplus(x + h, s).0 - softplus(x - h, s).0) / (2.0 * h);
+            assert!((fd - softplus(x, s).1).abs() < 1e-8, "slope at {x}");
+        }
+        assert!(softplus(1e6, s).0.is_finite() && softplus(-1e6, s).0 == 0.0);
     }
 }

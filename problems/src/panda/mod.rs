@@ -32,7 +32,7 @@ pub use distance::DistanceResidual;
 pub use dynamics::{FrameKinematics, GravityTerms, Integrator, PandaData, PandaDynamics};
 pub use error::PandaError;
 pub use force::ForceResidual;
-pub use interaction::{InteractionModel, InteractionTerms};
+pub use interaction::{InteractionModel, InteractionTerms, Unilateral};
 pub use joint_residuals::{GravityCompensatedControlResidual, JointVelocityResidual};
 pub use placement::FramePlacementResidual;
 pub use reach::{

@@ -43,6 +43,7 @@
 //! anchor = [0.5, 0.0, 0.1]     # environment rest point [m]
 //! stiffness = [0, 0, 3000]     # K_env [N/m]
 //! damping = [0, 0, 150]        # D_env [N·s/m]
+//! # unilateral = { normal = [0, 0, 1], smoothing = 0.5 }   # push only (softplus width [N])
 //!
 //! [admm]                       # solver sections, as SolverConfig
 //! rho = 2.0
@@ -239,6 +240,10 @@ pub struct InteractionConfig {
     pub stiffness: [f64; 3],
     /// D_env [N·s/m].
     pub damping: [f64; 3],
+    /// A surface that only pushes (`{ normal = [0, 0, 1], smoothing = 0.5 }`); absent: paper
+    /// (8) as written.
+    #[serde(default)]
+    pub unilateral: Option<super::interaction::Unilateral>,
 }
 
 /// The ToMPC task: everything but the scene (obstacles, references) and the plant.
@@ -431,6 +436,9 @@ impl TompcConfig {
                 || i.stiffness.iter().chain(&i.damping).any(|v| *v < 0.0)
             {
                 return Err(invalid("interaction gains must be finite and ≥ 0".into()));
+            }
+            if let Some(u) = &i.unilateral {
+                u.validate().map_err(invalid)?;
             }
         }
         Ok(())

@@ -104,6 +104,7 @@ impl TompcProblem {
                 anchor: i.anchor,
                 stiffness: i.stiffness,
                 damping: i.damping,
+                unilateral: i.unilateral,
             })?;
         }
         let barrier = task.variant == Variant::FddpBarrier && !scene.pairs.is_empty();
