@@ -119,12 +119,15 @@ fn scenario3_tompc_tracks_the_force_better_and_more_smoothly_than_inverse_dynami
             tv_t < tv_i,
             "w = {w}: total variation ToMPC {tv_t:.2}, ID {tv_i:.2} N/s"
         );
+        let (hf_t, hf_i) = (
+            tompc.force_roughness_n.unwrap(),
+            id.force_roughness_n.unwrap(),
+        );
+        assert!(
+            hf_t < hf_i,
+            "w = {w}: HF RMS ToMPC {hf_t:.4}, ID {hf_i:.4} N"
+        );
     }
-    // High-frequency RMS: lower for ToMPC at w = 0.8. At w = 1.5 the contact onset ripple of
-    // the first second makes ToMPC's slightly larger (RESULTS.md), so it is not asserted there.
-    let rough = |label: &str| by_label(&records, label).summary.force_roughness_n.unwrap();
-    let (r_t, r_i) = (rough("ToMPC w=0.8"), rough("ID w=0.8"));
-    assert!(r_t < r_i, "HF RMS ToMPC {r_t:.4} N, ID {r_i:.4} N");
     for r in &records {
         assert!(r.summary.force_roughness_n.unwrap().is_finite());
     }

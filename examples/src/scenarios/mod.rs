@@ -248,6 +248,9 @@ fn write_figures(file: &ScenarioFile, records: &[RunRecord], dir: &Path) -> Resu
             "time [s]",
             &panels,
         )?;
+        if matches!(file.task, TaskSpec::Force { .. }) {
+            write_ripple_figure(name, records, &times, &f, &groups, dir)?;
+        }
     }
     // solve time per MPC call (only the rows right after a call carry a new value)
     let st: Vec<Vec<f64>> = records
@@ -348,6 +351,55 @@ fn write_figures(file: &ScenarioFile, records: &[RunRecord], dir: &Path) -> Resu
             )?;
         }
     }
+    Ok(())
+}
+
+/// The force's ripple (what `smoothness::roughness` measures), one panel per reference.
+fn write_ripple_figure(
+    name: &str,
+    records: &[RunRecord],
+    times: &[Vec<f64>],
+    forces: &[Vec<f64>],
+    groups: &[Option<f64>],
+    dir: &Path,
+) -> Result<()> {
+    let ripples: Vec<Vec<f64>> = times
+        .iter()
+        .zip(forces)
+        .map(|(t, f)| {
+            let dt = if t.len() > 1 { t[1] - t[0] } else { 0.0 };
+            smoothness::ripple(f, dt).unwrap_or_else(|| vec![f64::NAN; f.len()])
+        })
+        .collect();
+    let titles: Vec<String> = groups
+        .iter()
+        .map(|g| match g {
+            Some(w) => format!("ripple [N], w = {w}"),
+            None => "ripple [N]".to_string(),
+        })
+        .collect();
+    let panels: Vec<Panel> = groups
+        .iter()
+        .zip(&titles)
+        .map(|(g, title)| Panel {
+            y_label: title,
+            series: (0..records.len())
+                .filter(|&k| records[k].spec.frequency == *g)
+                .map(|k| Series {
+                    label: &records[k].spec.label,
+                    x: &times[k],
+                    y: &ripples[k],
+                })
+                .collect(),
+            hlines: vec![],
+        })
+        .collect();
+    plots::stacked_panels(
+        &dir.join("force_ripple.png"),
+        &format!("{name}: force minus its local quadratic fit over 0.2 s"),
+        "time [s]",
+        &panels,
+    )?;
     Ok(())
 }
 

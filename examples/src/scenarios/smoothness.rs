@@ -12,11 +12,11 @@ pub fn total_variation_per_s(f: &[f64], duration: f64) -> f64 {
     f.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() / duration
 }
 
-/// High-frequency RMS [N]: the RMS of `f` minus its centred local quadratic fit (a
-/// Savitzky-Golay smoother) over [`ROUGHNESS_WINDOW_S`], for samples `sample_dt` apart.
-/// Samples closer than half a window to either end are left out. `None` when the log is
-/// shorter than one window or the sample step is not positive.
-pub fn roughness(f: &[f64], sample_dt: f64) -> Option<f64> {
+/// The ripple of `f`: each sample minus the centred local quadratic fit (a Savitzky-Golay
+/// smoother) over [`ROUGHNESS_WINDOW_S`], for samples `sample_dt` apart. Samples closer than
+/// half a window to either end are NaN. `None` when the log is shorter than one window or the
+/// sample step is not positive.
+pub fn ripple(f: &[f64], sample_dt: f64) -> Option<Vec<f64>> {
     if sample_dt.is_nan() || sample_dt <= 0.0 {
         return None;
     }
@@ -30,19 +30,26 @@ pub fn roughness(f: &[f64], sample_dt: f64) -> Option<f64> {
     let weights: Vec<f64> = (-(h as i64)..=h as i64)
         .map(|j| (3.0 * (3.0 * hf * hf + 3.0 * hf - 1.0) - 15.0 * (j * j) as f64) / norm)
         .collect();
-    let centre = h..f.len() - h;
-    let count = centre.len() as f64;
-    let sq: f64 = centre
-        .map(|i| {
-            let fit: f64 = weights
-                .iter()
-                .zip(&f[i - h..=i + h])
-                .map(|(w, v)| w * v)
-                .sum();
-            (f[i] - fit).powi(2)
-        })
-        .sum();
-    Some((sq / count).sqrt())
+    let mut out = vec![f64::NAN; f.len()];
+    for (i, r) in out.iter_mut().enumerate().take(f.len() - h).skip(h) {
+        let fit: f64 = weights
+            .iter()
+            .zip(&f[i - h..=i + h])
+            .map(|(w, v)| w * v)
+            .sum();
+        *r = f[i] - fit;
+    }
+    Some(out)
+}
+
+/// High-frequency RMS [N]: the RMS of [`ripple`] over the samples where it is defined.
+pub fn roughness(f: &[f64], sample_dt: f64) -> Option<f64> {
+    let r = ripple(f, sample_dt)?;
+    let (sq, n) = r
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
+    Some((sq / n as f64).sqrt())
 }
 
 #[cfg(test)]
