@@ -209,13 +209,7 @@ fn write_figures(file: &ScenarioFile, records: &[RunRecord], dir: &Path) -> Resu
                 groups.push(r.spec.frequency);
             }
         }
-        let titles: Vec<String> = groups
-            .iter()
-            .map(|g| match g {
-                Some(w) => format!("f_z [N], w = {w}"),
-                None => "f_z [N]".to_string(),
-            })
-            .collect();
+        let titles = group_titles("f_z [N]", &groups);
         let panels: Vec<Panel> = groups
             .iter()
             .zip(&titles)
@@ -354,6 +348,17 @@ fn write_figures(file: &ScenarioFile, records: &[RunRecord], dir: &Path) -> Resu
     Ok(())
 }
 
+/// One y label per force reference: the quantity, and the reference's frequency if any.
+fn group_titles(quantity: &str, groups: &[Option<f64>]) -> Vec<String> {
+    groups
+        .iter()
+        .map(|g| match g {
+            Some(w) => format!("{quantity}, w = {w}"),
+            None => quantity.to_string(),
+        })
+        .collect()
+}
+
 /// The force's ripple (what `smoothness::roughness` measures), one panel per reference.
 fn write_ripple_figure(
     name: &str,
@@ -371,13 +376,7 @@ fn write_ripple_figure(
             smoothness::ripple(f, dt).unwrap_or_else(|| vec![f64::NAN; f.len()])
         })
         .collect();
-    let titles: Vec<String> = groups
-        .iter()
-        .map(|g| match g {
-            Some(w) => format!("ripple [N], w = {w}"),
-            None => "ripple [N]".to_string(),
-        })
-        .collect();
+    let titles = group_titles("ripple [N]", groups);
     let panels: Vec<Panel> = groups
         .iter()
         .zip(&titles)
