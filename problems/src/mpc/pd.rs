@@ -37,9 +37,10 @@ pub struct PlanFollower {
     q_des: Vec<f64>,
     qd_des: Vec<f64>,
     tau_ff: Vec<f64>,
-    /// `Blend`: targets (q, q̇, τ) in force when the last plan arrived, and the plan's own.
-    blend_from: Vec<f64>,
+    /// The last plan's mid-step targets (q, q̇, τ), read by `Midpoint` and `Blend` ...
     blend_to: Vec<f64>,
+    /// ... and, for `Blend`, the targets in force when that plan arrived.
+    blend_from: Vec<f64>,
     has_plan: bool,
 }
 
