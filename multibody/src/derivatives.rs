@@ -19,7 +19,7 @@
 
 use crate::data::Data;
 use crate::dynamics::{
-    aba_backward, base_acceleration, load_fext, minv_pass, wrench_frame, FrameWrench,
+    aba_backward, base_acceleration, load_fext, minv_pass, parent_motion, wrench_frame, FrameWrench,
 };
 use crate::error::{check_vec, InputError};
 use crate::kinematics::{fk_pass, ReferenceFrame};
@@ -53,9 +53,7 @@ pub fn rnea_derivatives(
 fn rnea_derivatives_pass(model: &Model, data: &mut Data, v: &[f64], a: &[f64]) {
     let a0 = base_acceleration(model);
     for (i, j) in model.joints.iter().enumerate() {
-        let (vp, ap) = j
-            .parent
-            .map_or((Vec6::zeros(), a0), |p| (data.v[p], data.a[p]));
+        let (vp, ap) = parent_motion(data, j.parent, a0);
         let s = data.s[i];
         let psid = cross_motion(&vp, &s);
         let psidd = cross_motion(&ap, &s) + cross_motion(&vp, &psid);
@@ -185,9 +183,7 @@ pub fn aba_derivatives(
     // accelerations; Ψ̈ᵢ and the completed body forces fᵢ = Yᵢaᵢ + vᵢ ×* Yᵢvᵢ − f_ext,i
     let a0 = base_acceleration(model);
     for (i, j) in model.joints.iter().enumerate() {
-        let (vp, ap) = j
-            .parent
-            .map_or((Vec6::zeros(), a0), |p| (data.v[p], data.a[p]));
+        let (vp, ap) = parent_motion(data, j.parent, a0);
         let s = data.s[i];
         data.psidd[i] = cross_motion(&ap, &s) + cross_motion(&vp, &data.psid[i]);
         let ap = ap + data.c[i];

@@ -32,6 +32,13 @@ pub(crate) fn base_acceleration(model: &Model) -> Vec6 {
     vec6(&(-model.gravity), &Vector3::zeros())
 }
 
+/// The parent body's spatial velocity and acceleration for a forward recursion; at the root,
+/// rest and the base acceleration `a0`.
+#[inline]
+pub(crate) fn parent_motion(data: &Data, parent: Option<usize>, a0: Vec6) -> (Vec6, Vec6) {
+    parent.map_or((Vec6::zeros(), a0), |p| (data.v[p], data.a[p]))
+}
+
 /// World placement of the frame of a wrench (valid after the position pass).
 #[inline]
 pub(crate) fn wrench_frame(model: &Model, data: &Data, w: &FrameWrench) -> Se3 {
@@ -105,9 +112,7 @@ pub(crate) fn rnea_pass(model: &Model, data: &mut Data, v: &[f64], a: &[f64], gr
         Vec6::zeros()
     };
     for (i, j) in model.joints.iter().enumerate() {
-        let (vp, ap) = j
-            .parent
-            .map_or((Vec6::zeros(), a0), |p| (data.v[p], data.a[p]));
+        let (vp, ap) = parent_motion(data, j.parent, a0);
         let s = data.s[i];
         let vi = vp + s * v[i];
         let ai = ap + s * a[i] + cross_motion(&vi, &s) * v[i];
@@ -138,9 +143,7 @@ pub fn nonlinear_effects<'a>(
     fk_pass(model, data, q);
     let a0 = base_acceleration(model);
     for (i, j) in model.joints.iter().enumerate() {
-        let (vp, ap) = j
-            .parent
-            .map_or((Vec6::zeros(), a0), |p| (data.v[p], data.a[p]));
+        let (vp, ap) = parent_motion(data, j.parent, a0);
         let s = data.s[i];
         let vi = vp + s * v[i];
         let ai = ap + cross_motion(&vi, &s) * v[i];
