@@ -3,19 +3,35 @@
 //!
 //! Splitting (27): `y` is the shooting trajectory, `z_t = G_t (x_t, u_t)` must lie in the knot's
 //! [`ConstraintSet`], `w_t = λ_t/ρ` are the scaled duals. Each iteration:
-//! 1. y-step (29)-(30): the shooting solver on the cost plus `ρ/2‖G_t y_t − z_t + w_t‖²`,
-//!    warm-started from the previous y (a few iterations: inexact ADMM);
-//! 2. z-step (31)-(32): per knot `z_t = argmin h(z) + ρ/2‖z − (G_t y_t + w_t)‖² s.t. z ∈ Z_t`,
+//! 1. y-step (29)-(30): minimise the cost plus `½Σρ_i(G_t y_t − z_t + w_t)_i²` over y;
+//! 2. z-step (31)-(32): per knot `z_t = argmin h(z) + ½Σρ_i(z_i − v_i)² s.t. z ∈ Z_t`,
 //!    in closed form for boxes, through the knot's own QP backend otherwise;
-//! 3. dual update `w_t += G_t y_t − z_t`; residuals `r = ‖G y − z‖∞` (33), `s = ρ‖z − z_prev‖∞`.
+//! 3. dual update `w_t += G_t y_t − z_t`.
 //!
-//! Beyond the paper: adaptive ρ by residual balancing, a wall-clock deadline, a per-iteration
-//! log, and warm starts shifted by one knot for MPC.
+//! Two modes ([`AdmmMode`]):
+//! - `Paper`: the paper's scheme. The y-step is `shooting_iterations` iterations of the
+//!   shooting solver on the nonlinear problem (inexact ADMM); one scalar ρ on every row.
+//! - `Linearized` (default): the SQP / real-time-iteration pattern. Each linearisation
+//!   evaluates the model and its derivatives once and factorises the LQ subproblem with the
+//!   penalty's Hessian; the inner ADMM iterations then re-solve only that LQ for new targets
+//!   (an affine backward sweep and a linear rollout, [`ShootingSolver::lq_solve`]), with per-row
+//!   ρ (row scaling), rows of boxes far from their bounds left out of the split, and
+//!   over-relaxation. One nonlinear step ([`ShootingSolver::lq_step`]) then keeps the dynamics
+//!   exact; a bounded number of linearisations per solve.
+//!
+//! Beyond the paper in both modes: adaptive ρ by residual balancing, a wall-clock deadline, a
+//! per-iteration log, reported y-step and z-step failures, and warm starts shifted by one knot
+//! for MPC.
 
 // `!(a >= b)` is deliberate: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod knot;
+mod linearized;
+mod paper;
+
 use faer::Mat;
+use knot::{KnotResiduals, KnotState};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
@@ -33,21 +49,58 @@ pub struct KnotConstraint {
     pub gu: Mat<f64>,
     /// The set z must lie in.
     pub set: Box<dyn ConstraintSet>,
+    /// Natural unit of each row (m entries, positive): the linearized mode measures residuals
+    /// in these units and weighs row i by ρ/s_i², so one ρ serves rows in radians, metres and
+    /// newton-metres. Ones by default.
+    pub row_scale: Vec<f64>,
+}
+
+impl KnotConstraint {
+    /// `z = gx·x + gu·u ∈ set`, every row of unit scale.
+    pub fn new(gx: Mat<f64>, gu: Mat<f64>, set: Box<dyn ConstraintSet>) -> Self {
+        let m = gx.nrows();
+        Self {
+            gx,
+            gu,
+            set,
+            row_scale: vec![1.0; m],
+        }
+    }
+
+    /// The same constraint with row scales `s` (see [`KnotConstraint::row_scale`]).
+    pub fn with_row_scale(mut self, s: Vec<f64>) -> Self {
+        self.row_scale = s;
+        self
+    }
+}
+
+/// Which ADMM scheme runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum AdmmMode {
+    /// The paper's scheme: a few shooting iterations per ADMM iteration, one scalar ρ.
+    Paper,
+    /// Linearise once, iterate on the LQ (SQP / RTI), per-row ρ, over-relaxation.
+    #[default]
+    Linearized,
 }
 
 /// Settings of the ADMM loop (the shooting solver and QP backend carry their own).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AdmmSettings {
-    /// Initial penalty ρ (the paper uses 2).
+    /// Which scheme runs.
+    pub mode: AdmmMode,
+    /// Initial penalty ρ (the paper uses 2); per row ρ/s_i² in the linearized mode.
     pub rho: f64,
-    /// ADMM iteration budget.
+    /// ADMM iteration budget of one solve (in the linearized mode: inner iterations, summed
+    /// over the linearisations).
     pub max_iterations: usize,
-    /// Stop when ‖G y − z‖∞ ≤ this ...
+    /// Stop when max_i |G_i y − z_i| (in units of s_i in the linearized mode) ≤ this ...
     pub primal_tolerance: f64,
-    /// ... and ρ‖z − z_prev‖∞ ≤ this.
+    /// ... and ρ‖z − z_prev‖∞ (scaled likewise) ≤ this.
     pub dual_tolerance: f64,
-    /// Shooting iterations per ADMM iteration (1 = inexact ADMM).
+    /// Paper mode: shooting iterations per ADMM iteration (1 = inexact ADMM).
     pub shooting_iterations: usize,
     /// Rebalance ρ when one residual exceeds the other by `adaptive_rho_ratio`.
     pub adaptive_rho: bool,
@@ -59,11 +112,24 @@ pub struct AdmmSettings {
     pub deadline_ms: Option<f64>,
     /// Solve the knots' z-steps in parallel (rayon).
     pub parallel_z_step: bool,
+    /// Linearized mode: over-relaxation α in [1, 2) (1 = none).
+    pub over_relaxation: f64,
+    /// Linearized mode: most linearisations (model derivatives + factorisation) per solve.
+    pub max_linearizations: usize,
+    /// Linearized mode: a solve has converged when, besides the residuals, the last QP step
+    /// moved no entry of (x, u) by more than this (a smaller step leaves the linearisation
+    /// exact enough). Solves whose linearisation budget ends first report `QpConverged`.
+    pub step_tolerance: f64,
+    /// Linearized mode: rows of box sets whose G y lies farther than `row_window · s_i` from
+    /// both bounds are left out of the split (ρ_i = 0: ADMM damps no direction that no bound
+    /// touches); they re-enter when they approach a bound. ∞ keeps every row.
+    pub row_window: f64,
 }
 
 impl Default for AdmmSettings {
     fn default() -> Self {
         Self {
+            mode: AdmmMode::Linearized,
             rho: 2.0,
             max_iterations: 50,
             primal_tolerance: 1e-3,
@@ -74,11 +140,24 @@ impl Default for AdmmSettings {
             adaptive_rho_factor: 5.0,
             deadline_ms: None,
             parallel_z_step: false,
+            over_relaxation: 1.6,
+            max_linearizations: 3,
+            step_tolerance: 1e-4,
+            row_window: f64::INFINITY,
         }
     }
 }
 
 impl AdmmSettings {
+    /// The paper's scheme with this crate's former defaults (ρ = 2, 3 shooting iterations).
+    pub fn paper() -> Self {
+        Self {
+            mode: AdmmMode::Paper,
+            over_relaxation: 1.0,
+            ..Self::default()
+        }
+    }
+
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), ProblemError> {
         let bad = |name, why: &str| {
@@ -99,10 +178,25 @@ impl AdmmSettings {
         if !(self.adaptive_rho_ratio > 1.0 && self.adaptive_rho_factor > 1.0) {
             return bad("adaptive_rho_ratio", "ratio and factor must be > 1");
         }
+        if !(self.adaptive_rho_factor.is_finite() && self.adaptive_rho_ratio.is_finite()) {
+            return bad("adaptive_rho_ratio", "ratio and factor must be finite");
+        }
         if let Some(d) = self.deadline_ms {
-            if !(d >= 0.0) {
-                return bad("deadline_ms", "must be ≥ 0");
+            if !(d >= 0.0 && d <= 1e9) {
+                return bad("deadline_ms", "must be in [0, 1e9] ms");
             }
+        }
+        if !(self.over_relaxation >= 1.0 && self.over_relaxation < 2.0) {
+            return bad("over_relaxation", "must be in [1, 2)");
+        }
+        if self.max_linearizations == 0 {
+            return bad("max_linearizations", "must be at least 1");
+        }
+        if !(self.step_tolerance >= 0.0) {
+            return bad("step_tolerance", "must be ≥ 0");
+        }
+        if !(self.row_window >= 0.0) {
+            return bad("row_window", "must be ≥ 0 (∞: every row in the split)");
         }
         Ok(())
     }
@@ -111,12 +205,24 @@ impl AdmmSettings {
 /// How an ADMM solve ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum AdmmStatus {
-    /// Both residuals below tolerance.
+    /// Both residuals below tolerance (and, in the linearized mode, the last QP step below
+    /// `step_tolerance`: the nonlinear problem's constrained stationary point).
     Converged,
+    /// Linearized mode: the last linearisation's ADMM met both tolerances and the plan holds
+    /// the constraints within the primal tolerance, but the linearisation budget ended with
+    /// a QP step above `step_tolerance` (a real-time iteration: feasible, not yet stationary).
+    QpConverged,
     /// Iteration budget exhausted; the constraints may be violated by `primal_residual`.
     MaxIterations,
     /// The wall-clock deadline passed; the last iterate is returned.
     Deadline,
+}
+
+impl AdmmStatus {
+    /// True for `Converged` and `QpConverged`: the plan meets the constraints to tolerance.
+    pub fn is_feasible(self) -> bool {
+        matches!(self, AdmmStatus::Converged | AdmmStatus::QpConverged)
+    }
 }
 
 /// One line of the ADMM log.
@@ -124,18 +230,41 @@ pub enum AdmmStatus {
 pub struct AdmmIteration {
     /// Iteration, from 1.
     pub iteration: usize,
-    /// ‖G y − z‖∞.
+    /// Linearisation it belongs to (linearized mode; 0 in paper mode).
+    pub linearization: usize,
+    /// ‖G y − z‖∞ (row units in the linearized mode).
     pub primal_residual: f64,
     /// ρ‖z − z_prev‖∞.
     pub dual_residual: f64,
     /// ρ used in this iteration.
     pub rho: f64,
-    /// Shooting cost (penalty included) after the y-step.
+    /// Shooting cost (penalty included) after the y-step (paper mode), or the stopping
+    /// measure Σ‖Q_u‖² of the LQ re-solve (linearized mode).
     pub shooting_cost: f64,
+    /// The y-step ended well (paper mode: no `Stalled` status; linearized: always true).
+    pub y_step_ok: bool,
+    /// Knots whose z-step QP failed in this iteration (their z and duals were kept).
+    pub z_step_failures: usize,
     /// Time in the y-step (s).
     pub y_step_seconds: f64,
     /// Time in the z-step (s).
     pub z_step_seconds: f64,
+}
+
+/// Where a solve's time went (seconds).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct AdmmTiming {
+    /// Model evaluation and derivatives, and the first factorisation of each linearisation
+    /// (paper mode: 0, all y-step time is in `inner`).
+    pub linearize: f64,
+    /// Re-factorisations after ρ or the split changed.
+    pub refactor: f64,
+    /// Inner y-steps (LQ re-solves; paper mode: the shooting solves).
+    pub inner: f64,
+    /// z-steps and dual updates.
+    pub z_step: f64,
+    /// Nonlinear steps (rollouts and line searches).
+    pub nonlinear_step: f64,
 }
 
 /// Summary of an ADMM solve.
@@ -143,14 +272,25 @@ pub struct AdmmIteration {
 pub struct AdmmReport {
     /// How it ended.
     pub status: AdmmStatus,
-    /// ADMM iterations taken.
+    /// ADMM iterations taken (inner iterations in the linearized mode).
     pub iterations: usize,
-    /// Final ‖G y − z‖∞.
+    /// Linearisations (linearized mode; 0 in paper mode).
+    pub linearizations: usize,
+    /// Final ‖G y − z‖∞ at the returned y (row units in the linearized mode).
     pub primal_residual: f64,
     /// Final dual residual.
     pub dual_residual: f64,
     /// Final ρ.
     pub rho: f64,
+    /// Cost of the returned y, penalty excluded (NaN if not evaluated).
+    pub cost: f64,
+    /// y-steps that ended badly (paper: `Stalled`; linearized: a nonlinear step with no
+    /// acceptable step length).
+    pub y_step_failures: usize,
+    /// z-step QPs that failed (the knot kept its z and duals for that iteration).
+    pub z_step_failures: usize,
+    /// Where the time went.
+    pub timing: AdmmTiming,
 }
 
 /// Errors of an ADMM solve.
@@ -172,19 +312,6 @@ pub enum AdmmError {
     },
 }
 
-/// Per-knot ADMM state: z, scaled dual, the QP and its backend.
-struct KnotState<Q> {
-    z: Vec<f64>,
-    z_prev: Vec<f64>,
-    w: Vec<f64>,
-    gy: Vec<f64>,
-    v: Vec<f64>,
-    qp: Option<(QpProblem, Q)>,
-    /// ρ of the QP data the backend holds; `None` after the set may have changed (a new
-    /// solve), which forces a full refill.
-    qp_rho: Option<f64>,
-}
-
 /// ADMM over a shooting solver `S` and a QP backend `Q` (one backend instance per QP knot).
 pub struct Admm<S: ShootingSolver, Q: QpBackend> {
     shooting: S,
@@ -196,6 +323,10 @@ pub struct Admm<S: ShootingSolver, Q: QpBackend> {
     log: Vec<AdmmIteration>,
     /// z has not been set from a trajectory yet (Algorithm 1, line 2: z⁰ = G y⁰).
     fresh: bool,
+    /// The maps G of these knots were edited (`constraint_mut`): the penalty must follow.
+    map_dirty: Vec<bool>,
+    /// The LQ prediction y + δ of the linearized mode (sized on the first solve).
+    y_lin: Option<Trajectory>,
 }
 
 fn apply_g(c: &KnotConstraint, x: &[f64], u: &[f64], out: &mut [f64]) {
@@ -209,6 +340,37 @@ fn apply_g(c: &KnotConstraint, x: &[f64], u: &[f64], out: &mut [f64]) {
         }
         *o = v;
     }
+}
+
+fn check_constraint(t: usize, c: &KnotConstraint) -> Result<(), ProblemError> {
+    c.set.validate()?;
+    let m = c.set.dim();
+    let dim = |what: &str, got: usize| {
+        if got == m {
+            Ok(())
+        } else {
+            Err(ProblemError::Dimension {
+                what: format!("constraint {t}: {what}"),
+                expected: m,
+                got,
+            })
+        }
+    };
+    dim("rows of gx", c.gx.nrows())?;
+    dim("rows of gu", c.gu.nrows())?;
+    dim("row_scale entries", c.row_scale.len())?;
+    if c.row_scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+        return Err(ProblemError::InvalidSetting {
+            name: "row_scale",
+            why: format!("constraint {t}: row scales must be positive and finite"),
+        });
+    }
+    let finite = (0..c.gx.ncols()).all(|j| c.gx.col_as_slice(j).iter().all(|v| v.is_finite()))
+        && (0..c.gu.ncols()).all(|j| c.gu.col_as_slice(j).iter().all(|v| v.is_finite()));
+    if !finite {
+        return Err(ProblemError::NonFinite(format!("constraint {t}: G")));
+    }
+    Ok(())
 }
 
 impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
@@ -229,24 +391,14 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 penalty.knots.push(None);
                 continue;
             };
-            c.set.validate()?;
+            check_constraint(t, c)?;
             let m = c.set.dim();
-            if c.gx.nrows() != m || c.gu.nrows() != m {
-                return Err(ProblemError::Dimension {
-                    what: format!("constraint {t}: rows of G"),
-                    expected: m,
-                    got: c.gx.nrows(),
-                }
-                .into());
-            }
-            let qp = if c
-                .set
-                .project(&vec![0.0; m], settings.rho, &mut vec![0.0; m])
-            {
+            let ones = vec![settings.rho; m];
+            let qp = if c.set.project(&vec![0.0; m], &ones, &mut vec![0.0; m]) {
                 None
             } else {
                 let mut qp = QpProblem::new(m, c.set.qp_rows());
-                c.set.fill_qp(&vec![0.0; m], settings.rho, &mut qp);
+                c.set.fill_qp(&vec![0.0; m], &ones, &mut qp);
                 let mut backend =
                     make_backend().map_err(|source| AdmmError::Qp { knot: t, source })?;
                 backend
@@ -254,21 +406,15 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                     .map_err(|source| AdmmError::Qp { knot: t, source })?;
                 Some((qp, backend))
             };
-            knots.push(Some(KnotState {
-                z: vec![0.0; m],
-                z_prev: vec![0.0; m],
-                w: vec![0.0; m],
-                gy: vec![0.0; m],
-                v: vec![0.0; m],
-                qp,
-                qp_rho: None,
-            }));
+            knots.push(Some(KnotState::new(m, c.row_scale.clone(), qp)));
             penalty.knots.push(Some(KnotPenalty::new(
                 c.gx.clone(),
                 c.gu.clone(),
                 vec![settings.rho; m],
             )?));
         }
+        let n = constraints.len();
+        let log = Vec::with_capacity(settings.max_iterations.min(1000));
         Ok(Self {
             shooting,
             rho: settings.rho,
@@ -276,8 +422,10 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             constraints,
             knots,
             penalty,
-            log: Vec::new(),
+            log,
             fresh: true,
+            map_dirty: vec![false; n],
+            y_lin: None,
         })
     }
 
@@ -291,7 +439,12 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         &self.shooting
     }
 
-    /// Mutable settings.
+    /// The settings.
+    pub fn settings(&self) -> &AdmmSettings {
+        &self.settings
+    }
+
+    /// Mutable settings (checked at the next solve).
     pub fn settings_mut(&mut self) -> &mut AdmmSettings {
         &mut self.settings
     }
@@ -302,6 +455,20 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     pub fn constraint_set_mut<T: 'static>(&mut self, t: usize) -> Option<&mut T> {
         let c = self.constraints.get_mut(t)?.as_mut()?;
         c.set.as_any_mut()?.downcast_mut::<T>()
+    }
+
+    /// The whole constraint of knot `t`, to edit its maps G or row scales in place between
+    /// solves (e.g. linearised rows that move with the state). Shapes must stay the same;
+    /// the next solve re-checks them.
+    pub fn constraint_mut(&mut self, t: usize) -> Option<&mut KnotConstraint> {
+        let c = self.constraints.get_mut(t)?.as_mut()?;
+        self.map_dirty[t] = true;
+        Some(c)
+    }
+
+    /// The constraint of knot `t`.
+    pub fn constraint(&self, t: usize) -> Option<&KnotConstraint> {
+        self.constraints.get(t)?.as_ref()
     }
 
     /// Number of knots with a constraint entry (T + 1).
@@ -323,12 +490,31 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         self.knots.get(t)?.as_ref().map(|k| k.z.as_slice())
     }
 
-    /// Unscaled multipliers λ_t = ρ w_t of knot `t`.
+    /// Unscaled multipliers λ_t = ρ_t w_t of knot `t` (0 for rows outside the split).
     pub fn multipliers(&self, t: usize) -> Option<Vec<f64>> {
         self.knots
             .get(t)?
             .as_ref()
-            .map(|k| k.w.iter().map(|w| w * self.rho).collect())
+            .map(|k| k.w.iter().zip(&k.rho).map(|(w, r)| w * r).collect())
+    }
+
+    /// Largest violation of the knot sets by `G y` (each set's own units), over every knot:
+    /// how far the plan `y` is from meeting the constraints as they stand.
+    pub fn plan_violation(&self, y: &Trajectory) -> f64 {
+        let horizon = y.horizon();
+        let mut worst = 0.0f64;
+        let mut gy = Vec::new();
+        for (t, c) in self.constraints.iter().enumerate() {
+            let Some(c) = c else { continue };
+            if t > horizon {
+                break;
+            }
+            gy.resize(c.set.dim(), 0.0);
+            let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
+            apply_g(c, &y.xs[t], u, &mut gy);
+            worst = worst.max(c.set.violation(&gy));
+        }
+        worst
     }
 
     /// Shifts z and the duals one knot earlier (MPC warm start; `y` is shifted by
@@ -341,6 +527,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 if a.z.len() == b.z.len() {
                     a.z.copy_from_slice(&b.z);
                     a.w.copy_from_slice(&b.w);
+                    a.active.copy_from_slice(&b.active);
                 }
             }
         }
@@ -354,11 +541,11 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         y: &mut Trajectory,
     ) -> Result<AdmmReport, AdmmError> {
         let start = Instant::now();
+        self.settings.validate()?;
         let deadline = self
             .settings
             .deadline_ms
             .map(|ms| start + Duration::from_secs_f64(ms / 1e3));
-        self.settings.validate()?;
         let horizon = problem.horizon();
         if self.constraints.len() != horizon + 1 {
             return Err(ProblemError::Dimension {
@@ -370,9 +557,20 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         }
         problem.check_trajectory(y, "ADMM warm start")?;
         self.log.clear();
-        // the sets may have been edited since the last solve (`constraint_set_mut`)
-        for k in self.knots.iter_mut().flatten() {
-            k.qp_rho = None;
+        // the sets and maps may have been edited since the last solve
+        for (t, (k, c)) in self.knots.iter_mut().zip(&self.constraints).enumerate() {
+            let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) else {
+                continue;
+            };
+            k.qp_valid = false;
+            if self.map_dirty[t] {
+                check_constraint(t, c)?;
+                if let Some(p) = self.penalty.knots[t].as_mut() {
+                    p.set_map(&c.gx, &c.gu)?;
+                }
+                k.scale.copy_from_slice(&c.row_scale);
+                self.map_dirty[t] = false;
+            }
         }
         if self.fresh {
             for (t, (k, c)) in self.knots.iter_mut().zip(&self.constraints).enumerate() {
@@ -383,181 +581,108 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             }
             self.fresh = false;
         }
-        // The y-step must be solved at least as accurately as the ADMM tolerance asks: its
-        // gradient near the solution is about ρ·r, so stop it well below (ρ·r_tol)².
-        let user = self.shooting.settings().clone();
-        let needed = (0.01 * self.settings.primal_tolerance * self.rho.max(1.0)).powi(2);
-        let inner = self.shooting.settings_mut();
-        inner.max_iterations = self.settings.shooting_iterations;
-        inner.stop_tolerance = user.stop_tolerance.min(needed);
-        let result = self.iterate(problem, y, start, deadline);
-        *self.shooting.settings_mut() = user;
-        result
+        match self.settings.mode {
+            AdmmMode::Paper => self.solve_paper(problem, y, deadline),
+            AdmmMode::Linearized => self.solve_linearized(problem, y, deadline),
+        }
     }
 
-    fn iterate<D: Dynamics>(
-        &mut self,
-        problem: &mut Problem<D>,
-        y: &mut Trajectory,
-        _start: Instant,
-        deadline: Option<Instant>,
-    ) -> Result<AdmmReport, AdmmError> {
-        let horizon = problem.horizon();
-        if (self.penalty.knots.iter().flatten().next()).is_some_and(|p| p.rho()[0] != self.rho) {
-            self.set_rho(self.rho);
+    /// G y of every knot into the knots' `gy`.
+    fn compute_gy(&mut self, y: &Trajectory) {
+        let horizon = y.horizon();
+        for (t, k) in self.knots.iter_mut().enumerate() {
+            let (Some(k), Some(p)) = (k.as_mut(), self.penalty.knots[t].as_ref()) else {
+                continue;
+            };
+            let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
+            p.apply(&y.xs[t], u, &mut k.gy);
         }
-        let (mut r, mut s) = (f64::INFINITY, f64::INFINITY);
-        for it in 1..=self.settings.max_iterations {
-            // y-step: penalty targets c = z − w.
-            for (k, p) in self.knots.iter().zip(self.penalty.knots.iter_mut()) {
-                if let (Some(k), Some(p)) = (k, p) {
-                    for ((c, z), w) in p.target.iter_mut().zip(&k.z).zip(&k.w) {
-                        *c = z - w;
-                    }
-                }
-            }
-            let t0 = Instant::now();
-            let report = self.shooting.solve(problem, Some(&self.penalty), y)?;
-            let t1 = Instant::now();
-            // z-step and dual update.
-            let rho = self.rho;
-            let penalty = &self.penalty;
-            let work =
-                |(t, (k, c)): (usize, (&mut Option<KnotState<Q>>, &Option<KnotConstraint>))| {
-                    let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) else {
-                        return Ok((0.0, 0.0));
-                    };
-                    let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
-                    // G y through the penalty's sparse rows (the same G)
-                    match penalty.knots[t].as_ref() {
-                        Some(p) => p.apply(&y.xs[t], u, &mut k.gy),
-                        None => apply_g(c, &y.xs[t], u, &mut k.gy),
-                    }
-                    for ((v, g), w) in k.v.iter_mut().zip(&k.gy).zip(&k.w) {
-                        *v = g + w;
-                    }
-                    k.z_prev.copy_from_slice(&k.z);
-                    if !c.set.project(&k.v, rho, &mut k.z) {
-                        let Some((qp, backend)) = k.qp.as_mut() else {
-                            return Err(AdmmError::Qp {
-                                knot: t,
-                                source: QpError::InvalidSettings(
-                                    "no QP backend for this set".into(),
-                                ),
-                            });
-                        };
-                        // same set data and ρ as the last fill: only q moves, the backend
-                        // keeps its factorisation
-                        if k.qp_rho == Some(rho) {
-                            c.set.fill_qp_q(&k.v, rho, qp);
-                            backend.update_q(qp.q.as_ref())
-                        } else {
-                            c.set.fill_qp(&k.v, rho, qp);
-                            k.qp_rho = Some(rho);
-                            backend.update(qp)
-                        }
-                        .map_err(|source| AdmmError::Qp { knot: t, source })?;
-                        let sol = backend
-                            .solve()
-                            .map_err(|source| AdmmError::Qp { knot: t, source })?;
-                        if sol.status.is_solved() {
-                            for (i, z) in k.z.iter_mut().enumerate() {
-                                *z = sol.x[i];
-                            }
-                        } else {
-                            // Infeasible or failed: keep z inside the box part as best effort.
-                            for (z, v) in k.z.iter_mut().zip(&k.v) {
-                                *z = *v;
-                            }
-                        }
-                    }
-                    let (mut rk, mut sk) = (0.0f64, 0.0f64);
-                    for i in 0..k.z.len() {
-                        let res = k.gy[i] - k.z[i];
-                        k.w[i] += res;
-                        rk = rk.max(res.abs());
-                        sk = sk.max((k.z[i] - k.z_prev[i]).abs());
-                    }
-                    Ok((rk, rho * sk))
-                };
-            let fold = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
-            let (rr, ss) = if self.settings.parallel_z_step {
-                self.knots
-                    .par_iter_mut()
-                    .zip(self.constraints.par_iter())
-                    .enumerate()
-                    .map(work)
-                    .try_reduce(|| (0.0, 0.0), |a, b| Ok(fold(a, b)))?
-            } else {
-                let mut acc = (0.0, 0.0);
-                for item in self
-                    .knots
-                    .iter_mut()
-                    .zip(self.constraints.iter())
-                    .enumerate()
-                {
-                    acc = fold(acc, work(item)?);
-                }
-                acc
-            };
-            r = rr;
-            s = ss;
-            let t2 = Instant::now();
-            self.log.push(AdmmIteration {
-                iteration: it,
-                primal_residual: r,
-                dual_residual: s,
-                rho,
-                shooting_cost: report.cost,
-                y_step_seconds: (t1 - t0).as_secs_f64(),
-                z_step_seconds: (t2 - t1).as_secs_f64(),
-            });
-            let done = |status, iterations| AdmmReport {
-                status,
-                iterations,
-                primal_residual: r,
-                dual_residual: s,
-                rho,
-            };
-            if r <= self.settings.primal_tolerance && s <= self.settings.dual_tolerance {
-                return Ok(done(AdmmStatus::Converged, it));
-            }
-            if deadline.is_some_and(|d| Instant::now() >= d) {
-                return Ok(done(AdmmStatus::Deadline, it));
-            }
-            if self.settings.adaptive_rho {
-                let (ratio, factor) = (
-                    self.settings.adaptive_rho_ratio,
-                    self.settings.adaptive_rho_factor,
-                );
-                if r > ratio * s {
-                    self.rescale_rho(factor);
-                } else if s > ratio * r {
-                    self.rescale_rho(1.0 / factor);
+    }
+
+    /// Penalty targets c = z − w of every knot.
+    fn load_targets(&mut self) {
+        for (k, p) in self.knots.iter().zip(self.penalty.knots.iter_mut()) {
+            if let (Some(k), Some(p)) = (k, p) {
+                for ((c, z), w) in p.target.iter_mut().zip(&k.z).zip(&k.w) {
+                    *c = z - w;
                 }
             }
         }
-        Ok(AdmmReport {
-            status: AdmmStatus::MaxIterations,
-            iterations: self.settings.max_iterations,
-            primal_residual: r,
-            dual_residual: s,
-            rho: self.rho,
-        })
+    }
+
+    /// Writes every knot's per-row ρ into the knots and the penalty.
+    fn push_rho(&mut self, scaled: bool) -> Result<(), ProblemError> {
+        let rho = self.rho;
+        for (k, p) in self.knots.iter_mut().zip(self.penalty.knots.iter_mut()) {
+            if let (Some(k), Some(p)) = (k.as_mut(), p.as_mut()) {
+                k.set_rho(rho, scaled);
+                p.set_rho_rows(&k.rho)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// z-step and dual update of every knot from its `gy`; returns (r, s, failures, escaped).
+    fn z_steps(&mut self, alpha: f64) -> (f64, f64, usize, bool) {
+        let tolerance = self.settings.primal_tolerance;
+        let work = |(k, c): (&mut Option<KnotState<Q>>, &Option<KnotConstraint>)| match (
+            k.as_mut(),
+            c.as_ref(),
+        ) {
+            (Some(k), Some(c)) => k.z_step(c, alpha, tolerance),
+            _ => KnotResiduals::default(),
+        };
+        let fold = |a: (f64, f64, usize, bool), b: KnotResiduals| {
+            (
+                a.0.max(b.primal),
+                a.1.max(b.dual),
+                a.2 + usize::from(b.failed),
+                a.3 || b.escaped,
+            )
+        };
+        if self.settings.parallel_z_step {
+            self.knots
+                .par_iter_mut()
+                .zip(self.constraints.par_iter())
+                .map(work)
+                .fold(|| (0.0, 0.0, 0, false), fold)
+                .reduce(
+                    || (0.0, 0.0, 0, false),
+                    |a, b| (a.0.max(b.0), a.1.max(b.1), a.2 + b.2, a.3 || b.3),
+                )
+        } else {
+            self.knots
+                .iter_mut()
+                .zip(self.constraints.iter())
+                .map(work)
+                .fold((0.0, 0.0, 0, false), fold)
+        }
+    }
+
+    /// Adaptive ρ: the factor to apply after an iteration with residuals (r, s), if any.
+    fn rho_change(&self, r: f64, s: f64) -> Option<f64> {
+        if !self.settings.adaptive_rho {
+            return None;
+        }
+        let (ratio, factor) = (
+            self.settings.adaptive_rho_ratio,
+            self.settings.adaptive_rho_factor,
+        );
+        if r > ratio * s {
+            Some(factor)
+        } else if s > ratio * r {
+            Some(1.0 / factor)
+        } else {
+            None
+        }
     }
 
     /// ρ ← factor·ρ; the scaled duals w = λ/ρ shrink by the same factor so λ is unchanged.
-    fn rescale_rho(&mut self, factor: f64) {
+    fn rescale_rho(&mut self, factor: f64, scaled: bool) -> Result<(), ProblemError> {
         for k in self.knots.iter_mut().flatten() {
             k.w.iter_mut().for_each(|w| *w /= factor);
         }
-        self.set_rho(self.rho * factor);
-    }
-
-    fn set_rho(&mut self, rho: f64) {
-        self.rho = rho;
-        for p in self.penalty.knots.iter_mut().flatten() {
-            p.set_rho(rho);
-        }
+        self.rho *= factor;
+        self.push_rho(scaled)
     }
 }

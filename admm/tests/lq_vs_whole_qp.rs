@@ -104,10 +104,10 @@ fn constraints(c: &Case) -> Vec<Option<KnotConstraint>> {
                 m,
                 |r, j| if j < nxk { c.halfspaces[r].0[j] } else { 0.0 },
             );
-            Some(KnotConstraint {
+            Some(KnotConstraint::new(
                 gx,
                 gu,
-                set: Box::new(PolytopeSet {
+                Box::new(PolytopeSet {
                     lower,
                     upper,
                     rows,
@@ -115,7 +115,7 @@ fn constraints(c: &Case) -> Vec<Option<KnotConstraint>> {
                     row_upper: c.halfspaces.iter().take(rows_n).map(|h| h.1).collect(),
                     cost: None,
                 }),
-            })
+            ))
         })
         .collect()
 }

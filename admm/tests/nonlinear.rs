@@ -32,10 +32,10 @@ fn pendulum_constraints() -> Vec<Option<KnotConstraint>> {
             upper.push(TORQUE);
         }
         let n = lower.len();
-        c.push(Some(KnotConstraint {
+        c.push(Some(KnotConstraint::new(
             gx,
             gu,
-            set: Box::new(PolytopeSet {
+            Box::new(PolytopeSet {
                 lower: vec![f64::NEG_INFINITY; n],
                 upper: vec![f64::INFINITY; n],
                 rows: Mat::identity(n, n),
@@ -43,7 +43,7 @@ fn pendulum_constraints() -> Vec<Option<KnotConstraint>> {
                 row_upper: upper,
                 cost: None,
             }),
-        }));
+        )));
     }
     c
 }
@@ -144,11 +144,11 @@ fn cartpole_track_and_force_limits_hold() {
                 lower.push(-force);
                 upper.push(force);
             }
-            Some(KnotConstraint {
+            Some(KnotConstraint::new(
                 gx,
                 gu,
-                set: Box::new(BoxSet { lower, upper }),
-            })
+                Box::new(BoxSet { lower, upper }),
+            ))
         })
         .collect();
     let mut problem = cartpole_swing_up(CartPole::default(), H).expect("builds");
@@ -181,14 +181,14 @@ fn cartpole_track_and_force_limits_hold() {
 #[test]
 fn empty_sets_are_rejected_before_solving() {
     let mut c = pendulum_constraints();
-    c[3] = Some(KnotConstraint {
-        gx: Mat::zeros(1, 2),
-        gu: Mat::zeros(1, 1),
-        set: Box::new(BoxSet {
+    c[3] = Some(KnotConstraint::new(
+        Mat::zeros(1, 2),
+        Mat::zeros(1, 1),
+        Box::new(BoxSet {
             lower: vec![1.0],
             upper: vec![-1.0],
         }),
-    });
+    ));
     let err = Admm::<Fddp, Box<dyn QpBackend>>::new(
         Fddp::default(),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),

@@ -11,19 +11,26 @@ pub trait ConstraintSet: Send + Sync {
     fn dim(&self) -> usize;
     /// Rejects empty or malformed sets (e.g. `lower > upper`) before any solve.
     fn validate(&self) -> Result<(), ProblemError>;
-    /// Closed-form z-step if the set has one: writes z and returns `true`.
-    fn project(&self, _v: &[f64], _rho: f64, _z: &mut [f64]) -> bool {
+    /// Closed-form z-step if the set has one: writes z and returns `true`. `rho` holds one
+    /// penalty weight per row of z.
+    fn project(&self, _v: &[f64], _rho: &[f64], _z: &mut [f64]) -> bool {
         false
+    }
+    /// The per-row bounds `(lower, upper)` if the set is a plain box: ADMM then leaves rows far
+    /// from both bounds out of the split (`AdmmSettings::row_window`). `None`: every row stays in.
+    fn box_bounds(&self) -> Option<(&[f64], &[f64])> {
+        None
     }
     /// Number of constraint rows of the QP form (0 if the set always projects in closed form).
     fn qp_rows(&self) -> usize;
-    /// Fills the z-step QP for `v` and `ρ` (same shape on every call).
-    fn fill_qp(&self, v: &[f64], rho: f64, qp: &mut QpProblem);
+    /// Fills the z-step QP `min h(z) + ½ Σ ρ_i (z_i − v_i)²` for `v` and the per-row `ρ` (same
+    /// shape on every call).
+    fn fill_qp(&self, v: &[f64], rho: &[f64], qp: &mut QpProblem);
     /// Refreshes only the linear term `q` of a QP that [`fill_qp`](Self::fill_qp) filled for
     /// the same `ρ` and set data, for a new `v`: between ADMM iterations only `v` changes, so a
     /// backend can keep its factorisation (`QpBackend::update_q`). The default refills the whole
     /// problem, which is correct for any set.
-    fn fill_qp_q(&self, v: &[f64], rho: f64, qp: &mut QpProblem) {
+    fn fill_qp_q(&self, v: &[f64], rho: &[f64], qp: &mut QpProblem) {
         self.fill_qp(v, rho, qp);
     }
     /// Largest violation of `z ∈ Z` (0 inside).
@@ -81,23 +88,27 @@ impl ConstraintSet for BoxSet {
     fn validate(&self) -> Result<(), ProblemError> {
         check_bounds("box", &self.lower, &self.upper)
     }
-    fn project(&self, v: &[f64], _rho: f64, z: &mut [f64]) -> bool {
+    fn project(&self, v: &[f64], _rho: &[f64], z: &mut [f64]) -> bool {
         for ((zi, vi), (l, u)) in z.iter_mut().zip(v).zip(self.lower.iter().zip(&self.upper)) {
-            *zi = vi.clamp(*l, *u);
+            // max/min rather than clamp: bounds were validated, and this never panics
+            *zi = vi.max(*l).min(*u);
         }
         true
+    }
+    fn box_bounds(&self) -> Option<(&[f64], &[f64])> {
+        Some((&self.lower, &self.upper))
     }
     fn qp_rows(&self) -> usize {
         self.lower.len()
     }
-    fn fill_qp(&self, v: &[f64], rho: f64, qp: &mut QpProblem) {
+    fn fill_qp(&self, v: &[f64], rho: &[f64], qp: &mut QpProblem) {
         let n = self.dim();
         for i in 0..n {
             for j in 0..n {
-                qp.p[(i, j)] = if i == j { rho } else { 0.0 };
+                qp.p[(i, j)] = if i == j { rho[i] } else { 0.0 };
                 qp.a[(i, j)] = if i == j { 1.0 } else { 0.0 };
             }
-            qp.q[i] = -rho * v[i];
+            qp.q[i] = -rho[i] * v[i];
             qp.l[i] = self.lower[i];
             qp.u[i] = self.upper[i];
         }
@@ -158,15 +169,15 @@ impl ConstraintSet for PolytopeSet {
     fn qp_rows(&self) -> usize {
         self.dim() + self.rows.nrows()
     }
-    fn fill_qp(&self, v: &[f64], rho: f64, qp: &mut QpProblem) {
+    fn fill_qp(&self, v: &[f64], rho: &[f64], qp: &mut QpProblem) {
         let n = self.dim();
         for i in 0..n {
             for j in 0..n {
                 let h = self.cost.as_ref().map_or(0.0, |(h, _)| h[(i, j)]);
-                qp.p[(i, j)] = h + if i == j { rho } else { 0.0 };
+                qp.p[(i, j)] = h + if i == j { rho[i] } else { 0.0 };
                 qp.a[(i, j)] = if i == j { 1.0 } else { 0.0 };
             }
-            qp.q[i] = -rho * v[i] + self.cost.as_ref().map_or(0.0, |(_, g)| g[i]);
+            qp.q[i] = -rho[i] * v[i] + self.cost.as_ref().map_or(0.0, |(_, g)| g[i]);
             qp.l[i] = self.lower[i];
             qp.u[i] = self.upper[i];
         }
@@ -178,9 +189,9 @@ impl ConstraintSet for PolytopeSet {
             qp.u[n + r] = self.row_upper[r];
         }
     }
-    fn fill_qp_q(&self, v: &[f64], rho: f64, qp: &mut QpProblem) {
+    fn fill_qp_q(&self, v: &[f64], rho: &[f64], qp: &mut QpProblem) {
         for (i, vi) in v.iter().enumerate().take(self.dim()) {
-            qp.q[i] = -rho * vi + self.cost.as_ref().map_or(0.0, |(_, g)| g[i]);
+            qp.q[i] = -rho[i] * vi + self.cost.as_ref().map_or(0.0, |(_, g)| g[i]);
         }
     }
     fn violation(&self, z: &[f64]) -> f64 {

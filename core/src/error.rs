@@ -92,4 +92,7 @@ pub enum SolveError {
     /// ill-conditioned or not bounded below along the search direction.
     #[error("diverged: {0}")]
     Diverged(String),
+    /// The solver does not offer what was asked of it (e.g. the LQ interface).
+    #[error("unsupported: {0}")]
+    Unsupported(String),
 }

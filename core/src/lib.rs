@@ -32,6 +32,8 @@ pub use qp::{
     ActiveBound, QpBackend, QpError, QpProblem, QpSettings, QpSolution, QpStatus, WarmStart,
 };
 pub use residuals::{AffineResidual, ControlResidual, StateResidual};
-pub use solver::{IterationLog, ShootingSettings, ShootingSolver, SolveReport, SolveStatus};
+pub use solver::{
+    IterationLog, LqStep, ShootingSettings, ShootingSolver, SolveReport, SolveStatus,
+};
 pub use stage::{Stage, TerminalStage};
 pub use trajectory::Trajectory;

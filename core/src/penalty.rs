@@ -61,34 +61,73 @@ impl KnotPenalty {
             hxx: Mat::zeros(nx, nx),
             hux: Mat::zeros(nu, nx),
             huu: Mat::zeros(nu, nu),
+            // capacities for a dense G, so later map updates never allocate
             row_start: Vec::with_capacity(m + 1),
-            row_col: Vec::new(),
-            row_val: Vec::new(),
-            hxx_nz: Vec::new(),
-            hux_nz: Vec::new(),
-            huu_nz: Vec::new(),
+            row_col: Vec::with_capacity(m * (nx + nu)),
+            row_val: Vec::with_capacity(m * (nx + nu)),
+            hxx_nz: Vec::with_capacity(nx * nx),
+            hux_nz: Vec::with_capacity(nu * nx),
+            huu_nz: Vec::with_capacity(nu * nu),
             gx,
             gu,
             target: vec![0.0; m],
             rho,
         };
-        p.row_start.push(0);
+        p.index_rows();
+        p.refresh();
+        Ok(p)
+    }
+
+    /// Rebuilds the by-row nonzero lists of G (within the capacity reserved by `new`).
+    fn index_rows(&mut self) {
+        let (m, nx, nu) = (self.rows(), self.gx.ncols(), self.gu.ncols());
+        self.row_start.clear();
+        self.row_col.clear();
+        self.row_val.clear();
+        self.row_start.push(0);
         for i in 0..m {
             for j in 0..nx + nu {
                 let g = if j < nx {
-                    p.gx[(i, j)]
+                    self.gx[(i, j)]
                 } else {
-                    p.gu[(i, j - nx)]
+                    self.gu[(i, j - nx)]
                 };
                 if g != 0.0 {
-                    p.row_col.push(j);
-                    p.row_val.push(g);
+                    self.row_col.push(j);
+                    self.row_val.push(g);
                 }
             }
-            p.row_start.push(p.row_col.len());
+            self.row_start.push(self.row_col.len());
         }
-        p.refresh();
-        Ok(p)
+    }
+
+    /// Replaces G by `gx`, `gu` of the same shape (a linearised constraint that moved) and
+    /// refreshes the cache; allocates nothing.
+    pub fn set_map(&mut self, gx: &Mat<f64>, gu: &Mat<f64>) -> Result<(), ProblemError> {
+        if gx.nrows() != self.gx.nrows()
+            || gx.ncols() != self.gx.ncols()
+            || gu.nrows() != self.gu.nrows()
+            || gu.ncols() != self.gu.ncols()
+        {
+            return Err(ProblemError::Dimension {
+                what: "penalty map G (same shape as before)".into(),
+                expected: self.gx.nrows() * (self.gx.ncols() + self.gu.ncols()),
+                got: gx.nrows() * (gx.ncols() + gu.ncols()),
+            });
+        }
+        for j in 0..gx.ncols() {
+            self.gx
+                .col_as_slice_mut(j)
+                .copy_from_slice(gx.col_as_slice(j));
+        }
+        for j in 0..gu.ncols() {
+            self.gu
+                .col_as_slice_mut(j)
+                .copy_from_slice(gu.col_as_slice(j));
+        }
+        self.index_rows();
+        self.refresh();
+        Ok(())
     }
 
     /// Number of penalised rows m.
@@ -115,6 +154,27 @@ impl KnotPenalty {
     pub fn set_rho(&mut self, rho: f64) {
         self.rho.iter_mut().for_each(|r| *r = rho);
         self.refresh();
+    }
+
+    /// Sets one weight per row (row scaling; 0 leaves a row out) and refreshes the cache.
+    /// Weights must be finite and ≥ 0, one per row.
+    pub fn set_rho_rows(&mut self, rho: &[f64]) -> Result<(), ProblemError> {
+        if rho.len() != self.rows() {
+            return Err(ProblemError::Dimension {
+                what: "penalty weights".into(),
+                expected: self.rows(),
+                got: rho.len(),
+            });
+        }
+        if rho.iter().any(|r| !r.is_finite() || *r < 0.0) {
+            return Err(ProblemError::InvalidSetting {
+                name: "rho",
+                why: "penalty weights must be finite and non-negative".into(),
+            });
+        }
+        self.rho.copy_from_slice(rho);
+        self.refresh();
+        Ok(())
     }
 
     fn refresh(&mut self) {
@@ -208,6 +268,28 @@ impl KnotPenalty {
         lux: &mut Mat<f64>,
         luu: &mut Mat<f64>,
     ) {
+        self.add_gradient(x, u, lx, lu);
+        self.add_hessian(lxx, lux, luu);
+    }
+
+    /// Adds the Hessian `Gᵀ diag(ρ) G` (independent of the point and the target).
+    pub fn add_hessian(&self, lxx: &mut Mat<f64>, lux: &mut Mat<f64>, luu: &mut Mat<f64>) {
+        for &(i, j) in &self.hxx_nz {
+            lxx[(i, j)] += self.hxx[(i, j)];
+        }
+        if luu.nrows() > 0 {
+            for &(i, j) in &self.hux_nz {
+                lux[(i, j)] += self.hux[(i, j)];
+            }
+            for &(i, j) in &self.huu_nz {
+                luu[(i, j)] += self.huu[(i, j)];
+            }
+        }
+    }
+
+    /// Adds the gradient `Gᵀ diag(ρ) (G y − c)` at `(x, u)`: all that changes when only the
+    /// target moves (ADMM's inner iterations on a fixed linearisation).
+    pub fn add_gradient(&self, x: &[f64], u: &[f64], lx: &mut [f64], lu: &mut [f64]) {
         let nx = x.len();
         for i in 0..self.rows() {
             let rr = self.rho[i] * self.row_residual(i, x, u);
@@ -219,17 +301,6 @@ impl KnotPenalty {
                 } else {
                     lu[j - nx] += g;
                 }
-            }
-        }
-        for &(i, j) in &self.hxx_nz {
-            lxx[(i, j)] += self.hxx[(i, j)];
-        }
-        if !lu.is_empty() {
-            for &(i, j) in &self.hux_nz {
-                lux[(i, j)] += self.hux[(i, j)];
-            }
-            for &(i, j) in &self.huu_nz {
-                luu[(i, j)] += self.huu[(i, j)];
             }
         }
     }

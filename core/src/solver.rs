@@ -140,6 +140,28 @@ pub struct SolveReport {
     pub stop: f64,
 }
 
+/// What one nonlinear step along the LQ policy did ([`ShootingSolver::lq_step`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LqStep {
+    /// A step length was accepted (otherwise the trajectory is unchanged).
+    pub accepted: bool,
+    /// The accepted step length α (0 if none).
+    pub step: f64,
+    /// Cost (penalty included) after the step, or at the unchanged trajectory.
+    pub cost: f64,
+    /// Cost decrease the LQ model predicted for the accepted step.
+    pub expected_decrease: f64,
+    /// ‖gaps‖∞ after the step (0 for single shooting).
+    pub gap: f64,
+}
+
+fn no_lq<T>(name: &str) -> Result<T, SolveError> {
+    Err(SolveError::Unsupported(format!(
+        "the shooting solver `{name}` has no LQ interface (lq_linearize / lq_solve / lq_step); \
+         use the ADMM's \"paper\" mode with it"
+    )))
+}
+
 /// A solver of [`Problem`]s by shooting (iLQR, DDP, FDDP, ...).
 ///
 /// `warm` is the warm start on entry and the solution on exit; on error it holds the last
@@ -165,4 +187,62 @@ pub trait ShootingSolver: Send {
 
     /// The per-iteration log of the last solve.
     fn log(&self) -> &[IterationLog];
+
+    // The LQ interface (SQP / real-time-iteration pattern): linearise once, re-solve the LQ
+    // subproblem for new penalty targets many times with the same factorisation, then take
+    // one nonlinear step. ADMM's "linearized" mode runs on it. The defaults report that a
+    // solver does not provide it.
+
+    /// Linearises at `y` (a single-shooting solver first rolls `y` out from x0; with
+    /// `evaluate = false` the problem's data may be reused if the last [`lq_step`](Self::lq_step)
+    /// left it at `y`), adds the penalty's Hessian and factorises the LQ subproblem. Returns
+    /// the stopping measure Σ‖Q_u‖² at `y` for the penalty's current targets.
+    fn lq_linearize<D: Dynamics>(
+        &mut self,
+        _problem: &mut Problem<D>,
+        _penalty: Option<&Penalty>,
+        _y: &mut Trajectory,
+        _evaluate: bool,
+    ) -> Result<f64, SolveError> {
+        no_lq(self.name())
+    }
+
+    /// Re-factorises at the same linearisation after the penalty's weights ρ changed.
+    fn lq_refactor<D: Dynamics>(
+        &mut self,
+        _problem: &mut Problem<D>,
+        _penalty: Option<&Penalty>,
+        _y: &Trajectory,
+    ) -> Result<(), SolveError> {
+        no_lq(self.name())
+    }
+
+    /// Solves the factorised LQ subproblem for the penalty's current targets (an affine
+    /// backward sweep and a linear rollout, no model evaluation): `out = y + δ`, the LQ
+    /// prediction. Returns the stopping measure Σ‖Q_u‖² at `y`.
+    fn lq_solve<D: Dynamics>(
+        &mut self,
+        _problem: &Problem<D>,
+        _penalty: Option<&Penalty>,
+        _y: &Trajectory,
+        _out: &mut Trajectory,
+    ) -> Result<f64, SolveError> {
+        no_lq(self.name())
+    }
+
+    /// One nonlinear step from `y` along the policy of the last [`lq_solve`](Self::lq_solve)
+    /// (its line search on cost + penalty; single shooting never accepts a cost increase).
+    fn lq_step<D: Dynamics>(
+        &mut self,
+        _problem: &mut Problem<D>,
+        _penalty: Option<&Penalty>,
+        _y: &mut Trajectory,
+    ) -> Result<LqStep, SolveError> {
+        no_lq(self.name())
+    }
+
+    /// The feedback gain `K_t` (nu × ndx) of the last backward pass or LQ solve, if any.
+    fn feedback_gain(&self, _t: usize) -> Option<&faer::Mat<f64>> {
+        None
+    }
 }

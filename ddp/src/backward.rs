@@ -148,6 +148,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
         if nu > 0 && !cholesky_in_place(s.quu_factor.as_mut()) {
             return Err(BackwardFailure::NotPositiveDefinite);
         }
+        copy_mat(&mut kw.quu_chol, &s.quu_factor);
         // All 1 + ndx right-hand sides at once, transposed: column i of `rhs_t` is
         // −[Q_u,i, Q_ux[i, :]] (and Q_uxᵀ is formed on the way, for V_xx below).
         let m = ndx + 1;
@@ -218,6 +219,74 @@ pub(crate) fn backward_pass<D: Dynamics>(
         }
     }
     Ok(stop)
+}
+
+/// The affine part of the backward pass on the factorisation of the last [`backward_pass`]:
+/// with the Hessians (and so `K_t`, `Q_uu`'s factor, `V_xx`) unchanged and only the gradients
+/// moved, `V_x' = v_{x,t+1} + V_xx f̄`, `Q_x = l_x + f_xᵀ V_x'`, `Q_u = l_u + f_uᵀ V_x'`,
+/// `k = −Q_uu⁻¹ Q_u`, `V_x = Q_x + Kᵀ Q_u`. Returns Σ‖Q_u‖². No allocation.
+pub(crate) fn affine_sweep<D: Dynamics>(problem: &Problem<D>, ws: &mut Workspace) -> f64 {
+    let horizon = problem.horizon();
+    {
+        let kw = &mut ws.knots[horizon];
+        let c = kw
+            .cost
+            .view(kw.penalised, &problem.knot_data(horizon).model);
+        kw.vx.copy_from_slice(c.lx);
+    }
+    let mut stop = 0.0;
+    for t in (0..horizon).rev() {
+        let (head, tail) = ws.knots.split_at_mut(t + 1);
+        let next = &tail[0];
+        let kw = &mut head[t];
+        let s = &mut ws.scratch;
+        let model = &problem.knot_data(t).model;
+        let c = kw.cost.view(kw.penalised, model);
+        s.v_plus.copy_from_slice(&next.vx);
+        gemv(
+            faer::ColMut::from_slice_mut(&mut s.v_plus),
+            true,
+            next.vxx.as_ref(),
+            ColRef::from_slice(&next.gap),
+            1.0,
+        );
+        let v_plus = ColRef::from_slice(&s.v_plus);
+        s.qx.copy_from_slice(c.lx);
+        gemv(
+            faer::ColMut::from_slice_mut(&mut s.qx),
+            true,
+            model.fx.transpose(),
+            v_plus,
+            1.0,
+        );
+        s.qu.copy_from_slice(c.lu);
+        gemv(
+            faer::ColMut::from_slice_mut(&mut s.qu),
+            true,
+            model.fu.transpose(),
+            v_plus,
+            1.0,
+        );
+        stop += s.qu.iter().map(|v| v * v).sum::<f64>();
+        for (k, q) in kw.k.iter_mut().zip(&s.qu) {
+            *k = -q;
+        }
+        if !kw.k.is_empty() {
+            cholesky_solve_in_place(
+                kw.quu_chol.as_ref(),
+                faer::ColMut::from_slice_mut(&mut kw.k).as_mat_mut(),
+            );
+        }
+        kw.vx.copy_from_slice(&s.qx);
+        gemv(
+            faer::ColMut::from_slice_mut(&mut kw.vx),
+            true,
+            kw.gain.transpose(),
+            ColRef::from_slice(&s.qu),
+            1.0,
+        );
+    }
+    stop
 }
 
 /// `dst = srcᵀ` (dst sized ncols × nrows of src).

@@ -1,12 +1,12 @@
 //! The iteration loop shared by the three solvers: evaluate, differentiate, backward pass with
 //! Levenberg-Marquardt regularisation, expected-decrease model, line search, bookkeeping.
 
-use crate::backward::{backward_pass, BackwardFailure};
-use crate::forward::{clear_gaps, expected_change, trial_rollout, update_gaps};
+use crate::backward::{affine_sweep, backward_pass, BackwardFailure};
+use crate::forward::{clear_gaps, expected_change, linear_rollout, trial_rollout, update_gaps};
 use crate::workspace::{check_penalty, penalty_value, Workspace};
 use tompc_core::{
-    Dynamics, IterationLog, Penalty, Problem, SecondOrderScratch, ShootingSettings, SolveError,
-    SolveReport, SolveStatus, Trajectory,
+    Dynamics, IterationLog, LqStep, Penalty, Problem, ProblemError, SecondOrderScratch,
+    ShootingSettings, SolveError, SolveReport, SolveStatus, Trajectory,
 };
 
 /// Which variant of the machinery runs.
@@ -24,6 +24,10 @@ pub(crate) enum Variant {
 /// already stationary to machine precision.
 const TINY_CHANGE: f64 = 1e-12;
 
+/// Largest number of log lines reserved up front (the log grows past it only if a solve
+/// really takes that many iterations).
+const LOG_RESERVE: usize = 1000;
+
 /// Solver state: settings, workspace, log.
 pub(crate) struct Engine {
     pub variant: Variant,
@@ -31,6 +35,39 @@ pub(crate) struct Engine {
     pub log: Vec<IterationLog>,
     ws: Workspace,
     second_order: SecondOrderScratch,
+    /// LQ interface: the regularisation of the current factorisation ...
+    lq_reg: f64,
+    /// ... the model cost (penalty excluded) at the linearisation point ...
+    lq_model_cost: f64,
+    /// ... whether a factorisation exists for the current linearisation ...
+    lq_factorised: bool,
+    /// ... and whether the problem's data was left at the current trajectory by the last
+    /// accepted `lq_step` (so the next linearisation needs no `calc`).
+    lq_data_current: bool,
+}
+
+/// Whether a trial with `actual` decrease is accepted when the model predicted `expected`
+/// (negative: an increase) with first-order term `d1`. A predicted increase is tolerated
+/// (up to `accept_increase ×`) only while gaps are open: closing them may cost; a
+/// single-shooting step or a feasible FDDP iterate never accepts a cost increase.
+fn accept_step(
+    s: &ShootingSettings,
+    d1: f64,
+    expected: f64,
+    actual: f64,
+    cost: f64,
+    gaps_open: bool,
+) -> bool {
+    let rounding = TINY_CHANGE * cost.abs().max(1.0);
+    if d1.abs() < TINY_CHANGE {
+        actual.is_finite() && (gaps_open || actual >= -rounding)
+    } else if expected >= 0.0 {
+        actual >= s.armijo * expected
+    } else if gaps_open {
+        actual >= s.accept_increase * expected
+    } else {
+        actual >= -rounding
+    }
 }
 
 impl Engine {
@@ -41,7 +78,56 @@ impl Engine {
             log: Vec::new(),
             ws: Workspace::empty(),
             second_order: SecondOrderScratch::default(),
+            lq_reg: 0.0,
+            lq_model_cost: f64::NAN,
+            lq_factorised: false,
+            lq_data_current: false,
         }
+    }
+
+    /// The feedback gain of knot `t` from the last backward pass.
+    pub fn gain(&self, t: usize) -> Option<&faer::Mat<f64>> {
+        let h = self.ws.shape.0;
+        (t < h).then(|| &self.ws.knots[t].gain)
+    }
+
+    /// Backtracking line search along the current policy from `warm` (cost `cost`); returns
+    /// the accepted `(α, cost, expected decrease)` or `None`, and the last non-finite error.
+    fn line_search<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        warm: &Trajectory,
+        cost: f64,
+    ) -> Result<(Option<(f64, f64, f64)>, Option<SolveError>), SolveError> {
+        let s = &self.settings;
+        let multiple_shooting = self.variant == Variant::Fddp;
+        let gaps_open = multiple_shooting && self.ws.gap_norm > s.gap_tolerance;
+        let (d1, d2) = expected_change(problem, &mut self.ws);
+        let mut alpha = 1.0;
+        let mut last_error = None;
+        while alpha >= s.min_step {
+            match trial_rollout(
+                problem,
+                penalty,
+                &mut self.ws,
+                warm,
+                alpha,
+                multiple_shooting,
+            ) {
+                Ok(cost_try) => {
+                    let actual = cost - cost_try;
+                    let expected = -(alpha * d1 + 0.5 * alpha * alpha * d2);
+                    if accept_step(s, d1, expected, actual, cost, gaps_open) {
+                        return Ok((Some((alpha, cost_try, expected)), last_error));
+                    }
+                }
+                Err(e @ SolveError::NonFinite { .. }) => last_error = Some(e),
+                Err(e) => return Err(e),
+            }
+            alpha *= 0.5;
+        }
+        Ok((None, last_error))
     }
 
     /// Evaluates every knot at `traj` (no rollout); cost with penalty.
@@ -65,7 +151,9 @@ impl Engine {
         check_penalty(problem, penalty)?;
         self.ws.ensure(problem);
         self.log.clear();
-        self.log.reserve(s.max_iterations);
+        self.log.reserve(s.max_iterations.min(LOG_RESERVE));
+        self.lq_factorised = false;
+        self.lq_data_current = false;
         problem.set_parallel(s.parallel);
         let multiple_shooting = self.variant == Variant::Fddp;
 
@@ -127,40 +215,7 @@ impl Engine {
             }
             iterations += 1;
 
-            let (d1, d2) = expected_change(problem, &mut self.ws);
-            let mut alpha = 1.0;
-            let mut accepted = None;
-            let mut last_error = None;
-            while alpha >= s.min_step {
-                match trial_rollout(
-                    problem,
-                    penalty,
-                    &mut self.ws,
-                    warm,
-                    alpha,
-                    multiple_shooting,
-                ) {
-                    Ok(cost_try) => {
-                        let actual = cost - cost_try;
-                        let expected = -(alpha * d1 + 0.5 * alpha * alpha * d2);
-                        let ok = if d1.abs() < TINY_CHANGE {
-                            cost_try.is_finite()
-                        } else if expected >= 0.0 {
-                            actual >= s.armijo * expected
-                        } else {
-                            actual >= s.accept_increase * expected
-                        };
-                        if ok {
-                            accepted = Some((alpha, cost_try, expected));
-                            break;
-                        }
-                    }
-                    Err(e @ SolveError::NonFinite { .. }) => last_error = Some(e),
-                    Err(e) => return Err(e),
-                }
-                alpha *= 0.5;
-            }
-
+            let (accepted, last_error) = self.line_search(problem, penalty, warm, cost)?;
             match accepted {
                 Some((alpha, cost_try, expected)) => {
                     warm.copy_from(&self.ws.trial);
@@ -223,5 +278,168 @@ impl Engine {
             self.ws.gap_norm,
             stop,
         ))
+    }
+
+    /// Backward pass at the current models with the LQ regularisation, raised until Q_uu is
+    /// positive definite.
+    fn lq_factorise<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &Trajectory,
+    ) -> Result<f64, SolveError> {
+        let s = &self.settings;
+        loop {
+            let so = (self.variant == Variant::Ddp).then_some(&mut self.second_order);
+            match backward_pass(problem, &mut self.ws, y, self.lq_reg, so) {
+                Ok(stop) if stop.is_finite() => {
+                    self.lq_factorised = true;
+                    return Ok(stop);
+                }
+                Ok(_) => {
+                    return Err(SolveError::Diverged(
+                        "non-finite gradient in backward pass".into(),
+                    ))
+                }
+                Err(BackwardFailure::Model(e)) => return Err(e),
+                Err(BackwardFailure::NotPositiveDefinite) => {
+                    self.lq_reg = (self.lq_reg * s.reg_factor).max(s.reg_restart);
+                    if self.lq_reg > s.reg_max {
+                        return Err(SolveError::Diverged(format!(
+                            "Quu not positive definite even with regularisation {:.1e}",
+                            s.reg_max
+                        )));
+                    }
+                }
+            }
+        }
+    }
+
+    pub fn lq_linearize<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        y: &mut Trajectory,
+        evaluate: bool,
+    ) -> Result<f64, SolveError> {
+        self.settings.validate()?;
+        problem.check_trajectory(y, "LQ linearisation point")?;
+        check_penalty(problem, penalty)?;
+        self.ws.ensure(problem);
+        problem.set_parallel(self.settings.parallel);
+        if evaluate || !self.lq_data_current {
+            if self.variant == Variant::Fddp {
+                self.lq_model_cost = problem.calc(y)?;
+                update_gaps(problem, &mut self.ws, y);
+            } else {
+                self.lq_model_cost = problem.rollout(y)?;
+                clear_gaps(&mut self.ws);
+            }
+            self.lq_reg = self.settings.reg_init;
+        }
+        problem.calc_diff(y)?;
+        self.ws.load_models(problem, penalty, y);
+        self.lq_factorise(problem, y)
+    }
+
+    pub fn lq_refactor<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        y: &Trajectory,
+    ) -> Result<(), SolveError> {
+        if !self.lq_factorised {
+            return Err(ProblemError::InvalidSetting {
+                name: "lq_refactor",
+                why: "called before lq_linearize".into(),
+            }
+            .into());
+        }
+        check_penalty(problem, penalty)?;
+        self.ws.load_models(problem, penalty, y);
+        self.lq_factorise(problem, y).map(|_| ())
+    }
+
+    pub fn lq_solve<D: Dynamics>(
+        &mut self,
+        problem: &Problem<D>,
+        penalty: Option<&Penalty>,
+        y: &Trajectory,
+        out: &mut Trajectory,
+    ) -> Result<f64, SolveError> {
+        if !self.lq_factorised {
+            return Err(ProblemError::InvalidSetting {
+                name: "lq_solve",
+                why: "called before lq_linearize".into(),
+            }
+            .into());
+        }
+        problem.check_trajectory(out, "LQ output")?;
+        self.ws.load_gradients(problem, penalty, y);
+        let stop = affine_sweep(problem, &mut self.ws);
+        if !stop.is_finite() {
+            return Err(SolveError::Diverged("non-finite LQ gradient".into()));
+        }
+        linear_rollout(problem, &mut self.ws, y, out);
+        Ok(stop)
+    }
+
+    pub fn lq_step<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        y: &mut Trajectory,
+    ) -> Result<LqStep, SolveError> {
+        if !self.lq_factorised {
+            return Err(ProblemError::InvalidSetting {
+                name: "lq_step",
+                why: "called before lq_linearize".into(),
+            }
+            .into());
+        }
+        // the penalty's targets may have moved since the linearisation: the merit is
+        // cost + penalty at the current targets
+        let cost = self.lq_model_cost + penalty_value(penalty, y);
+        let (accepted, last_error) = self.line_search(problem, penalty, y, cost)?;
+        let s = &self.settings;
+        match accepted {
+            Some((alpha, cost_try, expected)) => {
+                y.copy_from(&self.ws.trial);
+                if self.variant == Variant::Fddp && alpha < 1.0 {
+                    update_gaps(problem, &mut self.ws, y);
+                } else {
+                    clear_gaps(&mut self.ws);
+                }
+                if alpha > 0.5 {
+                    self.lq_reg = (self.lq_reg / s.reg_factor).max(s.reg_min);
+                } else if alpha <= 0.01 {
+                    self.lq_reg = (self.lq_reg * s.reg_factor).max(s.reg_restart);
+                }
+                self.lq_model_cost = cost_try - penalty_value(penalty, y);
+                self.lq_data_current = true;
+                self.lq_factorised = false;
+                Ok(LqStep {
+                    accepted: true,
+                    step: alpha,
+                    cost: cost_try,
+                    expected_decrease: expected,
+                    gap: self.ws.gap_norm,
+                })
+            }
+            None => {
+                if let Some(e) = last_error {
+                    return Err(e);
+                }
+                self.lq_reg = (self.lq_reg * s.reg_factor).max(s.reg_restart);
+                // the trials overwrote the knot data
+                self.lq_data_current = false;
+                Ok(LqStep {
+                    accepted: false,
+                    step: 0.0,
+                    cost,
+                    expected_decrease: 0.0,
+                    gap: self.ws.gap_norm,
+                })
+            }
+        }
     }
 }

@@ -191,3 +191,63 @@ pub(crate) fn clear_gaps(ws: &mut Workspace) {
     }
     ws.gap_norm = 0.0;
 }
+
+/// The LQ prediction of the current policy: `δx_0 = f̄_0`, `δu_t = k_t + K_t δx_t`,
+/// `δx_{t+1} = f_x δx_t + f_u δu_t + f̄_{t+1}`; writes `out = y + δ` (Euclidean states) and
+/// leaves δx in the workspace. No model evaluation, no allocation.
+pub(crate) fn linear_rollout<D: Dynamics>(
+    problem: &Problem<D>,
+    ws: &mut Workspace,
+    y: &Trajectory,
+    out: &mut Trajectory,
+) {
+    let horizon = problem.horizon();
+    {
+        let k0 = &mut ws.knots[0];
+        k0.dx.copy_from_slice(&k0.gap);
+    }
+    for t in 0..horizon {
+        let (head, tail) = ws.knots.split_at_mut(t + 1);
+        let kw = &head[t];
+        let next = &mut tail[0];
+        let s = &mut ws.scratch;
+        let model = &problem.knot_data(t).model;
+        let dx = ColRef::from_slice(&kw.dx);
+        s.du.copy_from_slice(&kw.k);
+        gemv(
+            ColMut::from_slice_mut(&mut s.du),
+            true,
+            kw.gain.as_ref(),
+            dx,
+            1.0,
+        );
+        for ((o, a), d) in out.xs[t].iter_mut().zip(&y.xs[t]).zip(&kw.dx) {
+            *o = a + d;
+        }
+        for ((o, a), d) in out.us[t].iter_mut().zip(&y.us[t]).zip(&s.du) {
+            *o = a + d;
+        }
+        next.dx.copy_from_slice(&next.gap);
+        gemv(
+            ColMut::from_slice_mut(&mut next.dx),
+            true,
+            model.fx.as_ref(),
+            dx,
+            1.0,
+        );
+        gemv(
+            ColMut::from_slice_mut(&mut next.dx),
+            true,
+            model.fu.as_ref(),
+            ColRef::from_slice(&s.du),
+            1.0,
+        );
+    }
+    for ((o, a), d) in out.xs[horizon]
+        .iter_mut()
+        .zip(&y.xs[horizon])
+        .zip(&ws.knots[horizon].dx)
+    {
+        *o = a + d;
+    }
+}

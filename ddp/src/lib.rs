@@ -19,7 +19,7 @@ mod workspace;
 use engine::{Engine, Variant};
 use serde::{Deserialize, Serialize};
 use tompc_core::{
-    Dynamics, IterationLog, Penalty, Problem, ShootingSettings, ShootingSolver, SolveError,
+    Dynamics, IterationLog, LqStep, Penalty, Problem, ShootingSettings, ShootingSolver, SolveError,
     SolveReport, Trajectory,
 };
 
@@ -65,6 +65,43 @@ macro_rules! shooting_solver {
             }
             fn log(&self) -> &[IterationLog] {
                 &self.engine.log
+            }
+            fn lq_linearize<D: Dynamics>(
+                &mut self,
+                problem: &mut Problem<D>,
+                penalty: Option<&Penalty>,
+                y: &mut Trajectory,
+                evaluate: bool,
+            ) -> Result<f64, SolveError> {
+                self.engine.lq_linearize(problem, penalty, y, evaluate)
+            }
+            fn lq_refactor<D: Dynamics>(
+                &mut self,
+                problem: &mut Problem<D>,
+                penalty: Option<&Penalty>,
+                y: &Trajectory,
+            ) -> Result<(), SolveError> {
+                self.engine.lq_refactor(problem, penalty, y)
+            }
+            fn lq_solve<D: Dynamics>(
+                &mut self,
+                problem: &Problem<D>,
+                penalty: Option<&Penalty>,
+                y: &Trajectory,
+                out: &mut Trajectory,
+            ) -> Result<f64, SolveError> {
+                self.engine.lq_solve(problem, penalty, y, out)
+            }
+            fn lq_step<D: Dynamics>(
+                &mut self,
+                problem: &mut Problem<D>,
+                penalty: Option<&Penalty>,
+                y: &mut Trajectory,
+            ) -> Result<LqStep, SolveError> {
+                self.engine.lq_step(problem, penalty, y)
+            }
+            fn feedback_gain(&self, t: usize) -> Option<&faer::Mat<f64>> {
+                self.engine.gain(t)
             }
         }
     };
@@ -182,5 +219,58 @@ impl ShootingSolver for AnyShooting {
     }
     fn log(&self) -> &[IterationLog] {
         &self.inner().engine().log
+    }
+    fn lq_linearize<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        y: &mut Trajectory,
+        evaluate: bool,
+    ) -> Result<f64, SolveError> {
+        match self {
+            AnyShooting::Ilqr(s) => s.lq_linearize(problem, penalty, y, evaluate),
+            AnyShooting::Ddp(s) => s.lq_linearize(problem, penalty, y, evaluate),
+            AnyShooting::Fddp(s) => s.lq_linearize(problem, penalty, y, evaluate),
+        }
+    }
+    fn lq_refactor<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        y: &Trajectory,
+    ) -> Result<(), SolveError> {
+        match self {
+            AnyShooting::Ilqr(s) => s.lq_refactor(problem, penalty, y),
+            AnyShooting::Ddp(s) => s.lq_refactor(problem, penalty, y),
+            AnyShooting::Fddp(s) => s.lq_refactor(problem, penalty, y),
+        }
+    }
+    fn lq_solve<D: Dynamics>(
+        &mut self,
+        problem: &Problem<D>,
+        penalty: Option<&Penalty>,
+        y: &Trajectory,
+        out: &mut Trajectory,
+    ) -> Result<f64, SolveError> {
+        match self {
+            AnyShooting::Ilqr(s) => s.lq_solve(problem, penalty, y, out),
+            AnyShooting::Ddp(s) => s.lq_solve(problem, penalty, y, out),
+            AnyShooting::Fddp(s) => s.lq_solve(problem, penalty, y, out),
+        }
+    }
+    fn lq_step<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        y: &mut Trajectory,
+    ) -> Result<LqStep, SolveError> {
+        match self {
+            AnyShooting::Ilqr(s) => s.lq_step(problem, penalty, y),
+            AnyShooting::Ddp(s) => s.lq_step(problem, penalty, y),
+            AnyShooting::Fddp(s) => s.lq_step(problem, penalty, y),
+        }
+    }
+    fn feedback_gain(&self, t: usize) -> Option<&faer::Mat<f64>> {
+        self.inner().engine().gain(t)
     }
 }

@@ -55,6 +55,9 @@ pub(crate) struct KnotWs {
     /// Feed-forward `k` (nu) and gain `K` (nu × ndx) of `δu = αk + Kδx`.
     pub k: Vec<f64>,
     pub gain: Mat<f64>,
+    /// Cholesky factor of the regularised Q_uu of the last backward pass (kept for the LQ
+    /// interface's affine sweeps).
+    pub quu_chol: Mat<f64>,
     /// Gap `f̄_t`: `x0 ⊖ x_0` at t = 0, `f(x_{t-1}, u_{t-1}) ⊖ x_t` after.
     pub gap: Vec<f64>,
     /// Linearised search direction in state, for the expected-decrease model.
@@ -76,6 +79,7 @@ impl KnotWs {
             vxx: Mat::zeros(ndx, ndx),
             k: vec![0.0; nu],
             gain: Mat::zeros(nu, ndx),
+            quu_chol: Mat::zeros(nu, nu),
             gap: vec![0.0; ndx],
             dx: vec![0.0; ndx],
         }
@@ -185,6 +189,30 @@ impl Workspace {
                 &mut c.luu,
             );
             kw.penalised = true;
+        }
+    }
+}
+
+impl Workspace {
+    /// Refreshes only the gradients of the penalised knots for the penalty's current targets
+    /// (its Hessian, in the copies since [`Workspace::load_models`], does not depend on them).
+    pub fn load_gradients<D: Dynamics>(
+        &mut self,
+        problem: &Problem<D>,
+        penalty: Option<&Penalty>,
+        traj: &Trajectory,
+    ) {
+        let horizon = problem.horizon();
+        for (t, kw) in self.knots.iter_mut().enumerate() {
+            let Some(p) = penalty.and_then(|p| p.knots[t].as_ref()) else {
+                continue;
+            };
+            let m = &problem.knot_data(t).model;
+            let c = &mut kw.cost;
+            c.lx.copy_from_slice(&m.lx);
+            c.lu.copy_from_slice(&m.lu);
+            let u: &[f64] = if t < horizon { &traj.us[t] } else { &[] };
+            p.add_gradient(&traj.xs[t], u, &mut c.lx, &mut c.lu);
         }
     }
 }

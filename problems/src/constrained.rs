@@ -43,7 +43,7 @@ fn state_and_control_limits(
             } else {
                 Box::new(BoxSet { lower, upper })
             };
-            Some(KnotConstraint { gx, gu, set })
+            Some(KnotConstraint::new(gx, gu, set))
         })
         .collect()
 }

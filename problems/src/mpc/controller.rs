@@ -48,8 +48,15 @@ pub struct MpcOutput {
     pub iterations: usize,
     /// ADMM primal residual ‖Gy − z‖∞ at the end (0 for the barrier variant).
     pub primal_residual: f64,
-    /// True if the solver met its tolerances (ADMM) or converged (FDDP).
+    /// True if the solver met its tolerances (ADMM: `Converged` or `QpConverged`, the plan
+    /// holds the constraints to tolerance) or converged (FDDP).
     pub converged: bool,
+    /// The ADMM's own status (`None` for the barrier variant).
+    pub admm_status: Option<AdmmStatus>,
+    /// Linearisations of the ADMM's linearized mode (0 otherwise).
+    pub linearizations: usize,
+    /// Where the ADMM's time went (zeros for the barrier variant).
+    pub timing: tompc_admm::AdmmTiming,
     /// What the update at the measured state found.
     pub cycle: CycleInfo,
 }
@@ -127,22 +134,10 @@ impl MpcController {
     /// knot sets of (25c)-(25e), linearised distances included; torques in units of τ_max).
     /// 0 for the barrier variant, which has none.
     pub fn plan_violation(&mut self) -> f64 {
-        let Solver::Admm(admm) = &mut self.solver else {
-            return 0.0;
-        };
-        let horizon = self.plan.us.len();
-        let tau = self.problem.limits.tau_max.clone();
-        let mut worst = 0.0f64;
-        for t in 1..=horizon {
-            let mut z = self.plan.xs[t].clone();
-            if t < horizon {
-                z.extend(self.plan.us[t].iter().zip(&tau).map(|(u, m)| u / m));
-            }
-            if let Some(set) = admm.constraint_set_mut::<tompc_core::PolytopeSet>(t) {
-                worst = worst.max(tompc_core::ConstraintSet::violation(set, &z));
-            }
+        match &self.solver {
+            Solver::Admm(admm) => admm.plan_violation(&self.plan),
+            Solver::Fddp(_) => 0.0,
         }
-        worst
     }
 
     /// The variant this controller runs.
@@ -215,36 +210,46 @@ impl MpcController {
         }
         let first = self.last_time.is_none();
         let budget = self.problem.config.task.first_call_iterations;
-        let (iterations, primal_residual, converged) = match &mut self.solver {
-            Solver::Admm(admm) => {
-                let normal = admm.settings_mut().max_iterations;
-                if first {
-                    admm.settings_mut().max_iterations = budget.max(normal);
+        let linearizations_budget = self.problem.config.task.first_call_linearizations;
+        let (iterations, primal_residual, converged, admm_status, linearizations, timing) =
+            match &mut self.solver {
+                Solver::Admm(admm) => {
+                    let normal = admm.settings().clone();
+                    if first {
+                        let s = admm.settings_mut();
+                        s.max_iterations = budget.max(normal.max_iterations);
+                        s.max_linearizations = linearizations_budget.max(normal.max_linearizations);
+                    }
+                    let result = admm.solve(&mut self.problem.problem, &mut self.plan);
+                    *admm.settings_mut() = normal;
+                    let report = result.map_err(|e| MpcError::Solver(e.to_string()))?;
+                    (
+                        report.iterations,
+                        report.primal_residual,
+                        report.status.is_feasible(),
+                        Some(report.status),
+                        report.linearizations,
+                        report.timing,
+                    )
                 }
-                let result = admm.solve(&mut self.problem.problem, &mut self.plan);
-                admm.settings_mut().max_iterations = normal;
-                let report = result.map_err(|e| MpcError::Solver(e.to_string()))?;
-                (
-                    report.iterations,
-                    report.primal_residual,
-                    report.status == AdmmStatus::Converged,
-                )
-            }
-            Solver::Fddp(fddp) => {
-                let normal = fddp.settings().max_iterations;
-                if first {
-                    fddp.settings_mut().max_iterations = budget.max(normal);
+                Solver::Fddp(fddp) => {
+                    let normal = fddp.settings().max_iterations;
+                    if first {
+                        fddp.settings_mut().max_iterations = budget.max(normal);
+                    }
+                    let result = fddp.solve(&mut self.problem.problem, None, &mut self.plan);
+                    fddp.settings_mut().max_iterations = normal;
+                    let report = result.map_err(|e| MpcError::Solver(e.to_string()))?;
+                    (
+                        report.iterations,
+                        0.0,
+                        report.status == tompc_core::SolveStatus::Converged,
+                        None,
+                        0,
+                        tompc_admm::AdmmTiming::default(),
+                    )
                 }
-                let result = fddp.solve(&mut self.problem.problem, None, &mut self.plan);
-                fddp.settings_mut().max_iterations = normal;
-                let report = result.map_err(|e| MpcError::Solver(e.to_string()))?;
-                (
-                    report.iterations,
-                    0.0,
-                    report.status == tompc_core::SolveStatus::Converged,
-                )
-            }
-        };
+            };
         if !self.plan.is_finite() {
             return Err(MpcError::Solver("the plan is not finite".into()));
         }
@@ -257,6 +262,9 @@ impl MpcController {
             iterations,
             primal_residual,
             converged,
+            admm_status,
+            linearizations,
+            timing,
             cycle,
         })
     }

@@ -106,6 +106,34 @@ pub struct RepulsionQuadratic {
 }
 
 impl RepulsionQuadratic {
+    /// The form as the reference of a [`RepulsionResidual`] (`L` row-major, then `q̇*`), so
+    /// that `½‖L(q̇ − q̇*)‖² = ½ q̇ᵀHq̇ + gᵀq̇ + const`: `L = Λ^½ Vᵀ` from the eigenpairs of H,
+    /// `q̇* = −H⁺g` (g lies in the range of H for both forms of ℓ_rep). Zero when no pair is
+    /// active.
+    pub fn as_residual_reference(&self) -> Vec<f64> {
+        let nv = self.g.len();
+        let mut packed = vec![0.0; nv * nv + nv];
+        if self.active_pairs == 0 {
+            return packed;
+        }
+        let eig = nalgebra::SymmetricEigen::new(self.h.clone());
+        let floor = 1e-12 * eig.eigenvalues.amax().max(f64::MIN_POSITIVE);
+        let mut target = DVector::<f64>::zeros(nv);
+        for k in 0..nv {
+            let lambda = eig.eigenvalues[k];
+            if lambda <= floor {
+                continue;
+            }
+            let v = eig.eigenvectors.column(k);
+            target += v * (-v.dot(&self.g) / lambda);
+            for j in 0..nv {
+                packed[k * nv + j] = lambda.sqrt() * v[j];
+            }
+        }
+        packed[nv * nv..].copy_from_slice(target.as_slice());
+        packed
+    }
+
     /// Zero form for `nv` joints.
     pub fn new(nv: usize) -> Self {
         Self {
@@ -264,6 +292,39 @@ mod tests {
         let qd = DVector::from_fn(7, |i, _| 0.1 * i as f64 - 0.3);
         let speed = normal.dot(&Vector3::from_iterator((&j_a * (&n * &qd)).iter().copied()));
         assert!((a.dot(&qd) - speed).abs() < 1e-12);
+    }
+
+    #[test]
+    fn residual_reference_reproduces_the_quadratic() {
+        // ½‖L(q̇ − q̇*)‖² − (½ q̇ᵀHq̇ + gᵀq̇) must not depend on q̇, for both forms
+        let n = null_space_projector(&sample_jacobian(3, 0.0), 1e-3);
+        let mut rq = RepulsionQuadratic::new(7);
+        rq.add_normal(
+            &null_space_normal_direction(&n, &sample_jacobian(3, 2.0), &Vector3::z()),
+            30.0,
+            0.05,
+        );
+        rq.add_normal(
+            &null_space_normal_direction(&n, &sample_jacobian(3, 5.0), &Vector3::x()),
+            30.0,
+            0.02,
+        );
+        let packed = rq.as_residual_reference();
+        let l = DMatrix::from_row_slice(7, 7, &packed[..49]);
+        let target = DVector::from_column_slice(&packed[49..]);
+        let gap = |qd: &DVector<f64>| {
+            let r = &l * (qd - &target);
+            0.5 * r.norm_squared() - (0.5 * (qd.transpose() * &rq.h * qd)[0] + rq.g.dot(qd))
+        };
+        let base = gap(&DVector::zeros(7));
+        for k in 0..5 {
+            let qd = DVector::from_fn(7, |i, _| ((k * 7 + i) as f64 * 0.37).cos());
+            assert!((gap(&qd) - base).abs() < 1e-9, "{} vs {base}", gap(&qd));
+        }
+        assert!(RepulsionQuadratic::new(7)
+            .as_residual_reference()
+            .iter()
+            .all(|v| *v == 0.0));
     }
 
     #[test]

@@ -167,6 +167,10 @@ pub struct AvoidanceConfig {
     /// FDDP barrier act at `d_th1 + margin`) to absorb what the plan does not model (friction,
     /// mass errors, PD tracking between MPC calls) [m]. Reports still measure against d_th1.
     pub margin: f64,
+    /// ADMM's linearized mode: the natural unit of a distance row [m]. The row's ADMM weight
+    /// is ρ/scale² against ρ on the joint rows (radians, rad/s, torque fractions), and its
+    /// residual is measured in this unit.
+    pub distance_row_scale: f64,
 }
 
 impl Default for AvoidanceConfig {
@@ -185,6 +189,7 @@ impl Default for AvoidanceConfig {
             repulsion_knots: 5,
             repulsion_in_y_step: false,
             linearize_along_plan: false,
+            distance_row_scale: 0.2,
         }
     }
 }
@@ -275,6 +280,9 @@ pub struct TaskConfig {
     /// Iteration budget (ADMM, or FDDP for the barrier variant) of the first MPC call, which
     /// starts cold; later calls use the solver's `max_iterations` from a shifted warm start.
     pub first_call_iterations: usize,
+    /// Linearisations the first MPC call may take (ADMM's linearized mode); later calls use
+    /// the solver's `max_linearizations`.
+    pub first_call_linearizations: usize,
 }
 
 impl Default for TaskConfig {
@@ -292,6 +300,7 @@ impl Default for TaskConfig {
             interaction: None,
             barrier_iterations: 10,
             first_call_iterations: 200,
+            first_call_linearizations: 10,
         }
     }
 }
@@ -309,10 +318,14 @@ impl Default for TompcConfig {
     fn default() -> Self {
         let mut solver = SolverConfig::default();
         solver.admm.rho = 2.0;
-        solver.admm.max_iterations = 20;
+        solver.admm.max_iterations = 40;
         solver.admm.primal_tolerance = 1e-3;
         solver.admm.dual_tolerance = 1e-1;
         solver.admm.shooting_iterations = 1;
+        // linearized mode (the paper mode reads none of these)
+        solver.admm.max_linearizations = 1;
+        solver.admm.row_window = 0.25;
+        solver.admm.over_relaxation = 1.6;
         Self {
             task: TaskConfig::default(),
             solver,
@@ -399,9 +412,14 @@ impl TompcConfig {
         if !(a.margin.is_finite() && a.margin >= 0.0) {
             return Err(invalid("avoidance.margin must be ≥ 0".into()));
         }
-        if a.repulsion_in_y_step && a.repulsion_form != RepulsionForm::Paper {
+        if !(a.distance_row_scale.is_finite() && a.distance_row_scale > 0.0) {
             return Err(invalid(
-                "avoidance.repulsion_in_y_step supports repulsion_form = \"paper\" only".into(),
+                "avoidance.distance_row_scale must be positive and finite".into(),
+            ));
+        }
+        if self.task.first_call_linearizations == 0 {
+            return Err(invalid(
+                "first_call_linearizations must be at least 1".into(),
             ));
         }
         if a.relax.iter().any(|s| !(0.0..=1.0).contains(s)) {
@@ -482,7 +500,6 @@ mod tests {
             "[weights]\nforce = [0, 0, 1]\n[interaction]\nanchor = [0, 0, 0]\nstiffness = [0, 0, 1]\ndamping = [0, 0, 1]\n",
             "[admm]\nrho = -2.0\n",
             "[avoidance]\nrepulsion_form = \"sideways\"\n",
-            "[avoidance]\nrepulsion_in_y_step = true\n",
         ] {
             assert!(TompcConfig::from_toml_str(bad).is_err(), "accepted: {bad}");
         }

@@ -16,7 +16,7 @@ use super::{
 use faer::Mat;
 use nalgebra::{DMatrix, Vector3};
 use std::sync::Arc;
-use tompc_admm::{Admm, KnotConstraint};
+use tompc_admm::{Admm, AdmmMode, KnotConstraint};
 use tompc_core::qp::QpBackend;
 use tompc_core::{
     Activation, BoxSet, CostSum, PolytopeSet, Problem, ShootingSolver, Stage, TerminalStage,
@@ -153,7 +153,7 @@ impl TompcProblem {
                     1.0,
                 )?;
             }
-            if !terminal && task.variant == Variant::Tompc && task.avoidance.repulsion_in_y_step {
+            if !terminal && task.variant == Variant::Tompc && repulsion_in_y_step(config) {
                 cost.add(
                     "repulsion",
                     RepulsionResidual::new(nv),
@@ -245,7 +245,8 @@ impl TompcProblem {
     /// The ADMM constraint of every knot (T + 1 entries): knot 0 boxes u₀ (closed form: x₀ is
     /// fixed); knots 1..T−1 constrain z = (q, q̇, u/τ_max) by the joint, velocity and torque
     /// boxes and one linearised distance row per pair (inactive until the first
-    /// [`update_cycle`](Self::update_cycle)); the terminal knot z = (q, q̇) likewise.
+    /// [`update_cycle`](Self::update_cycle)); the terminal knot z = (q, q̇) likewise. In the
+    /// [`split_form`](Self::split_form) the distance rows are rows of z itself.
     ///
     /// The torque part of z is normalised by τ_max (a row scaling of G): ADMM's proximal term
     /// then weighs u by ρ/τ_max², comparable to the task's own weight on u. Unscaled, ρ = 2 on
@@ -257,15 +258,16 @@ impl TompcProblem {
         let neg = |v: &Vec<f64>| v.iter().map(|x| -x).collect::<Vec<_>>();
         let mut out = Vec::with_capacity(t_max + 1);
         let inv_tau: Vec<f64> = l.tau_max.iter().map(|t| 1.0 / t).collect();
-        out.push(Some(KnotConstraint {
-            gx: Mat::zeros(nv, nx),
-            gu: Mat::from_fn(nv, nv, |i, j| if i == j { inv_tau[i] } else { 0.0 }),
-            set: Box::new(BoxSet {
+        out.push(Some(KnotConstraint::new(
+            Mat::zeros(nv, nx),
+            Mat::from_fn(nv, nv, |i, j| if i == j { inv_tau[i] } else { 0.0 }),
+            Box::new(BoxSet {
                 lower: vec![-1.0; nv],
                 upper: vec![1.0; nv],
             }),
-        }));
+        )));
         let pairs = self.scene.pairs.len();
+        let split = self.split_form();
         for t in 1..=t_max {
             let with_u = t < t_max;
             let m = if with_u { nx + nv } else { nx };
@@ -277,28 +279,53 @@ impl TompcProblem {
                 lower.extend(std::iter::repeat_n(-1.0, nv));
                 upper.extend(std::iter::repeat_n(1.0, nv));
             }
-            let gx = Mat::from_fn(m, nx, |i, j| if i == j { 1.0 } else { 0.0 });
-            let gu = Mat::from_fn(m, if with_u { nv } else { 0 }, |i, j| {
+            // the split form adds one row per pair to z (its G row: the distance Jacobian,
+            // written by `update_cycle`)
+            let rows = if split { m + pairs } else { m };
+            let gx = Mat::from_fn(rows, nx, |i, j| if i == j { 1.0 } else { 0.0 });
+            let gu = Mat::from_fn(rows, if with_u { nv } else { 0 }, |i, j| {
                 if i == nx + j {
                     inv_tau[j]
                 } else {
                     0.0
                 }
             });
-            out.push(Some(KnotConstraint {
-                gx,
-                gu,
-                set: Box::new(PolytopeSet {
-                    lower,
-                    upper,
-                    rows: Mat::zeros(pairs, m),
-                    row_lower: vec![f64::NEG_INFINITY; pairs],
-                    row_upper: vec![f64::INFINITY; pairs],
-                    cost: Some((Mat::zeros(m, m), vec![0.0; m])),
-                }),
-            }));
+            if split {
+                lower.extend(std::iter::repeat_n(f64::NEG_INFINITY, pairs));
+                upper.extend(std::iter::repeat_n(f64::INFINITY, pairs));
+                let mut scale = vec![1.0; m];
+                scale.extend(std::iter::repeat_n(
+                    self.config.task.avoidance.distance_row_scale,
+                    pairs,
+                ));
+                out.push(Some(
+                    KnotConstraint::new(gx, gu, Box::new(BoxSet { lower, upper }))
+                        .with_row_scale(scale),
+                ));
+            } else {
+                out.push(Some(KnotConstraint::new(
+                    gx,
+                    gu,
+                    Box::new(PolytopeSet {
+                        lower,
+                        upper,
+                        rows: Mat::zeros(pairs, m),
+                        row_lower: vec![f64::NEG_INFINITY; pairs],
+                        row_upper: vec![f64::INFINITY; pairs],
+                        cost: Some((Mat::zeros(m, m), vec![0.0; m])),
+                    }),
+                )));
+            }
         }
         out
+    }
+
+    /// True when the ADMM sets are the linearized mode's split: z = (q, q̇, u/τ_max, one row
+    /// per pair) as a box (every row projects in closed form, each with its own ρ) and ℓ_rep
+    /// in the y-step. The paper mode keeps (32): the distance rows and ℓ_rep inside a
+    /// per-knot QP.
+    pub fn split_form(&self) -> bool {
+        self.config.solver.admm.mode == AdmmMode::Linearized
     }
 
     /// Sets the pose and force references of every knot: knot k gets the references at time
@@ -453,41 +480,68 @@ impl TompcProblem {
             }
         }
         // knot sets
+        let split = self.split_form();
         let mut constrained_pairs = 0;
         for t in 1..=task.horizon {
-            let Some(set) = admm
-                .as_mut()
-                .and_then(|a| a.constraint_set_mut::<PolytopeSet>(t))
-            else {
-                continue;
-            };
-            let dim = set.lower.len();
             let along = plan
                 .filter(|_| av.linearize_along_plan)
                 .map(|p| &p[t][..nv]);
+            if along.is_some() && admm.is_some() {
+                let q_t = along.unwrap_or(q);
+                forward_kinematics(&self.model, &mut self.mb, q_t)?;
+                compute_distances(&self.model, &self.mb, &mut self.knot_scene)?;
+            }
             let (scene, q_bar) = match along {
-                Some(q_t) => {
-                    forward_kinematics(&self.model, &mut self.mb, q_t)?;
-                    compute_distances(&self.model, &self.mb, &mut self.knot_scene)?;
-                    (&self.knot_scene, q_t)
-                }
+                Some(q_t) => (&self.knot_scene, q_t),
                 None => (&self.scene, q),
             };
-            for (k, res) in scene.results.iter().enumerate() {
-                let d = res.distance;
+            let Some(admm) = admm.as_mut() else { continue };
+            let bound = |k: usize| {
+                let res = &scene.results[k];
                 let row: Vec<f64> = (0..nv).map(|j| scene.jacobian[(k, j)]).collect();
+                let lower = if res.distance <= av.activation_distance {
+                    linearised_lower_bound(res, &row, q_bar, av.d_th1 + av.margin)
+                } else {
+                    f64::NEG_INFINITY
+                };
+                (row, lower)
+            };
+            let pairs = scene.results.len();
+            if split {
+                let Some(c) = admm.constraint_mut(t) else {
+                    continue;
+                };
+                let first = c.gx.nrows() - pairs;
+                for k in 0..pairs {
+                    let (row, lower) = bound(k);
+                    for (j, v) in row.iter().enumerate() {
+                        c.gx[(first + k, j)] = *v;
+                    }
+                    if lower > f64::NEG_INFINITY && t == 1 {
+                        constrained_pairs += 1;
+                    }
+                    let Some(set) = c.set.as_any_mut().and_then(|a| a.downcast_mut::<BoxSet>())
+                    else {
+                        continue;
+                    };
+                    set.lower[first + k] = lower;
+                    set.upper[first + k] = f64::INFINITY;
+                }
+                continue;
+            }
+            let Some(set) = admm.constraint_set_mut::<PolytopeSet>(t) else {
+                continue;
+            };
+            let dim = set.lower.len();
+            for k in 0..pairs {
+                let (row, lower) = bound(k);
                 for j in 0..dim {
                     set.rows[(k, j)] = if j < nv { row[j] } else { 0.0 };
                 }
-                if d <= av.activation_distance {
-                    set.row_lower[k] =
-                        linearised_lower_bound(res, &row, q_bar, av.d_th1 + av.margin);
-                    if t == 1 {
-                        constrained_pairs += 1;
-                    }
-                } else {
-                    set.row_lower[k] = f64::NEG_INFINITY;
+                if lower > f64::NEG_INFINITY && t == 1 {
+                    constrained_pairs += 1;
                 }
+                set.row_lower[k] = lower;
                 set.row_upper[k] = f64::INFINITY;
             }
             if let Some((h, g)) = set.cost.as_mut() {
@@ -499,7 +553,7 @@ impl TompcProblem {
                 }
                 if self.repulsion.active_pairs > 0
                     && t <= av.repulsion_knots
-                    && !av.repulsion_in_y_step
+                    && !repulsion_in_y_step(&self.config)
                 {
                     for i in 0..nv {
                         g[nv + i] = self.repulsion.g[i];
@@ -510,18 +564,8 @@ impl TompcProblem {
                 }
             }
         }
-        if tompc && av.repulsion_in_y_step {
-            let k = self.repulsion.active_pairs;
-            let mut packed = vec![0.0; nv * nv + nv];
-            if k > 0 {
-                let scale = (k as f64 * av.q_rep).sqrt();
-                for i in 0..nv {
-                    for j in 0..nv {
-                        packed[i * nv + j] = scale * self.repulsion.projector[(i, j)];
-                    }
-                    packed[nv * nv + i] = self.repulsion.target_sum[i] / k as f64;
-                }
-            }
+        if tompc && repulsion_in_y_step(&self.config) {
+            let packed = self.repulsion.as_residual_reference();
             let zero = vec![0.0; nv * nv + nv];
             for t in 0..task.horizon {
                 let r = if t >= 1 && t <= av.repulsion_knots {
@@ -553,4 +597,11 @@ impl TompcProblem {
         tompc_multibody::generalized_gravity(&self.model, &mut self.mb, q)?;
         Ok(self.mb.g.as_slice().to_vec())
     }
+}
+
+/// ℓ_rep goes into the shooting cost (y-step): when asked for, and always in the split form,
+/// whose z-step is a projection with no cost of its own. At ADMM convergence both placements
+/// solve the same problem (h(z) with z = G y).
+fn repulsion_in_y_step(config: &TompcConfig) -> bool {
+    config.task.avoidance.repulsion_in_y_step || config.solver.admm.mode == AdmmMode::Linearized
 }

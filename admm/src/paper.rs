@@ -1,0 +1,137 @@
+//! The paper's scheme: each ADMM iteration runs `shooting_iterations` iterations of the
+//! shooting solver on the nonlinear problem plus the penalty, then the z-step.
+
+use crate::{Admm, AdmmError, AdmmIteration, AdmmReport, AdmmStatus, AdmmTiming};
+use std::time::Instant;
+use tompc_core::qp::QpBackend;
+use tompc_core::{Dynamics, Problem, ShootingSolver, SolveStatus, Trajectory};
+
+impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
+    pub(crate) fn solve_paper<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &mut Trajectory,
+        deadline: Option<Instant>,
+    ) -> Result<AdmmReport, AdmmError> {
+        for k in self.knots.iter_mut().flatten() {
+            k.activate_all();
+        }
+        self.push_rho(false)?;
+        // The y-step must be solved at least as accurately as the ADMM tolerance asks: its
+        // gradient near the solution is about ρ·r, so stop it well below (ρ·r_tol)².
+        let user = self.shooting.settings().clone();
+        let needed = (0.01 * self.settings.primal_tolerance * self.rho.max(1.0)).powi(2);
+        let inner = self.shooting.settings_mut();
+        inner.max_iterations = self.settings.shooting_iterations;
+        inner.stop_tolerance = user.stop_tolerance.min(needed);
+        let result = self.iterate_paper(problem, y, deadline);
+        *self.shooting.settings_mut() = user;
+        result
+    }
+
+    fn iterate_paper<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &mut Trajectory,
+        deadline: Option<Instant>,
+    ) -> Result<AdmmReport, AdmmError> {
+        let (mut r, mut s) = (f64::INFINITY, f64::INFINITY);
+        let mut timing = AdmmTiming::default();
+        let (mut y_failures, mut z_failures) = (0, 0);
+        let mut cost = f64::NAN;
+        for it in 1..=self.settings.max_iterations {
+            self.load_targets();
+            let t0 = Instant::now();
+            let report = self.shooting.solve(problem, Some(&self.penalty), y)?;
+            let t1 = Instant::now();
+            let y_ok = report.status != SolveStatus::Stalled;
+            y_failures += usize::from(!y_ok);
+            cost = report.cost;
+            self.compute_gy(y);
+            let (rr, ss, failed, _) = self.z_steps(1.0);
+            z_failures += failed;
+            let last_failed = failed > 0;
+            (r, s) = (rr, ss);
+            let t2 = Instant::now();
+            timing.inner += (t1 - t0).as_secs_f64();
+            timing.z_step += (t2 - t1).as_secs_f64();
+            self.log.push(AdmmIteration {
+                iteration: it,
+                linearization: 0,
+                primal_residual: r,
+                dual_residual: s,
+                rho: self.rho,
+                shooting_cost: report.cost,
+                y_step_ok: y_ok,
+                z_step_failures: failed,
+                y_step_seconds: (t1 - t0).as_secs_f64(),
+                z_step_seconds: (t2 - t1).as_secs_f64(),
+            });
+            let done = |status, iterations, rho| AdmmReport {
+                status,
+                iterations,
+                linearizations: 0,
+                primal_residual: r,
+                dual_residual: s,
+                rho,
+                cost: f64::NAN,
+                y_step_failures: y_failures,
+                z_step_failures: z_failures,
+                timing,
+            };
+            if r <= self.settings.primal_tolerance
+                && s <= self.settings.dual_tolerance
+                && !last_failed
+                && y_ok
+            {
+                return Ok(self.with_cost(done(AdmmStatus::Converged, it, self.rho), cost, y));
+            }
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                return Ok(self.with_cost(done(AdmmStatus::Deadline, it, self.rho), cost, y));
+            }
+            if let Some(f) = self.rho_change(r, s) {
+                self.rescale_rho(f, false)?;
+            }
+        }
+        let report = AdmmReport {
+            status: AdmmStatus::MaxIterations,
+            iterations: self.settings.max_iterations,
+            linearizations: 0,
+            primal_residual: r,
+            dual_residual: s,
+            rho: self.rho,
+            cost: f64::NAN,
+            y_step_failures: y_failures,
+            z_step_failures: z_failures,
+            timing,
+        };
+        Ok(self.with_cost(report, cost, y))
+    }
+
+    /// Fills the report's cost: the shooting cost with the penalty taken out.
+    pub(crate) fn with_cost(
+        &self,
+        mut report: AdmmReport,
+        cost_with_penalty: f64,
+        y: &Trajectory,
+    ) -> AdmmReport {
+        report.cost = cost_with_penalty - self.penalty_value(y);
+        report
+    }
+
+    /// The penalty's value at `y` for its current targets.
+    pub(crate) fn penalty_value(&self, y: &Trajectory) -> f64 {
+        let horizon = y.horizon();
+        self.penalty
+            .knots
+            .iter()
+            .enumerate()
+            .filter_map(|(t, p)| {
+                p.as_ref().map(|p| {
+                    let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
+                    p.value(&y.xs[t], u)
+                })
+            })
+            .sum()
+    }
+}
