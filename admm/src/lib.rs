@@ -9,9 +9,9 @@
 //! 3. dual update `w_t += G_t y_t − z_t`.
 //!
 //! Two modes ([`AdmmMode`]):
-//! - `Paper`: the paper's scheme. The y-step is `shooting_iterations` iterations of the
+//! - `Paper` (default): the paper's scheme. The y-step is `shooting_iterations` iterations of the
 //!   shooting solver on the nonlinear problem (inexact ADMM); one scalar ρ on every row.
-//! - `Linearized` (default): the SQP / real-time-iteration pattern. Each linearisation
+//! - `Linearized` (ToMPC's default): the SQP / real-time-iteration pattern. Each linearisation
 //!   evaluates the model and its derivatives once and factorises the LQ subproblem with the
 //!   penalty's Hessian; the inner ADMM iterations then re-solve only that LQ for new targets
 //!   (an affine backward sweep and a linear rollout, [`ShootingSolver::lq_solve`]), with per-row
@@ -51,19 +51,36 @@ pub struct KnotConstraint {
     pub set: Box<dyn ConstraintSet>,
     /// Natural unit of each row (m entries, positive): the linearized mode measures residuals
     /// in these units and weighs row i by ρ/s_i², so one ρ serves rows in radians, metres and
-    /// newton-metres. Ones by default.
+    /// newton-metres. [`KnotConstraint::new`] takes half the bound range of box rows bounded
+    /// on both sides, 1 for the others; [`KnotConstraint::with_row_scale`] sets them.
     pub row_scale: Vec<f64>,
 }
 
 impl KnotConstraint {
-    /// `z = gx·x + gu·u ∈ set`, every row of unit scale.
+    /// `z = gx·x + gu·u ∈ set`. Rows of a box bounded on both sides get the scale
+    /// `(upper − lower)/2`, all others 1 (see [`KnotConstraint::row_scale`]).
     pub fn new(gx: Mat<f64>, gu: Mat<f64>, set: Box<dyn ConstraintSet>) -> Self {
         let m = gx.nrows();
+        let row_scale = match set.box_bounds() {
+            Some((lower, upper)) if lower.len() == m && upper.len() == m => lower
+                .iter()
+                .zip(upper)
+                .map(|(l, u)| {
+                    let half = 0.5 * (u - l);
+                    if half.is_finite() && half > 0.0 {
+                        half
+                    } else {
+                        1.0
+                    }
+                })
+                .collect(),
+            _ => vec![1.0; m],
+        };
         Self {
             gx,
             gu,
             set,
-            row_scale: vec![1.0; m],
+            row_scale,
         }
     }
 
@@ -78,10 +95,13 @@ impl KnotConstraint {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum AdmmMode {
-    /// The paper's scheme: a few shooting iterations per ADMM iteration, one scalar ρ.
-    Paper,
-    /// Linearise once, iterate on the LQ (SQP / RTI), per-row ρ, over-relaxation.
+    /// The paper's scheme: a few shooting iterations per ADMM iteration, one scalar ρ. The
+    /// default: robust from cold starts far from feasibility.
     #[default]
+    Paper,
+    /// Linearise once, iterate on the LQ (SQP / RTI), per-row ρ, over-relaxation: for warm
+    /// starts (MPC), where it is several times faster. From a start whose linearisation
+    /// cannot be made feasible it falls back to inexact ADMM iterations.
     Linearized,
 }
 
@@ -116,10 +136,17 @@ pub struct AdmmSettings {
     pub over_relaxation: f64,
     /// Linearized mode: most linearisations (model derivatives + factorisation) per solve.
     pub max_linearizations: usize,
+    /// Linearized mode: most inner iterations on one linearisation (the QP need not be
+    /// solved exactly far from the solution: the next linearisation refines it).
+    pub max_inner_iterations: usize,
     /// Linearized mode: a solve has converged when, besides the residuals, the last QP step
     /// moved no entry of (x, u) by more than this (a smaller step leaves the linearisation
     /// exact enough). Solves whose linearisation budget ends first report `QpConverged`.
     pub step_tolerance: f64,
+    /// Linearized mode: end the solve as soon as a linearisation's ADMM converged and the plan
+    /// holds the constraints (`QpConverged`, a real-time iteration), re-linearising only to
+    /// restore feasibility. For MPC, where the next call continues from this plan.
+    pub stop_when_feasible: bool,
     /// Linearized mode: rows of box sets whose G y lies farther than `row_window · s_i` from
     /// both bounds are left out of the split (ρ_i = 0: ADMM damps no direction that no bound
     /// touches); they re-enter when they approach a bound. ∞ keeps every row.
@@ -129,7 +156,7 @@ pub struct AdmmSettings {
 impl Default for AdmmSettings {
     fn default() -> Self {
         Self {
-            mode: AdmmMode::Linearized,
+            mode: AdmmMode::Paper,
             rho: 2.0,
             max_iterations: 50,
             primal_tolerance: 1e-3,
@@ -141,19 +168,20 @@ impl Default for AdmmSettings {
             deadline_ms: None,
             parallel_z_step: false,
             over_relaxation: 1.6,
-            max_linearizations: 3,
+            max_linearizations: 50,
+            max_inner_iterations: 50,
             step_tolerance: 1e-4,
+            stop_when_feasible: false,
             row_window: f64::INFINITY,
         }
     }
 }
 
 impl AdmmSettings {
-    /// The paper's scheme with this crate's former defaults (ρ = 2, 3 shooting iterations).
-    pub fn paper() -> Self {
+    /// The linearized mode with the defaults above.
+    pub fn linearized() -> Self {
         Self {
-            mode: AdmmMode::Paper,
-            over_relaxation: 1.0,
+            mode: AdmmMode::Linearized,
             ..Self::default()
         }
     }
@@ -191,6 +219,9 @@ impl AdmmSettings {
         }
         if self.max_linearizations == 0 {
             return bad("max_linearizations", "must be at least 1");
+        }
+        if self.max_inner_iterations == 0 {
+            return bad("max_inner_iterations", "must be at least 1");
         }
         if !(self.step_tolerance >= 0.0) {
             return bad("step_tolerance", "must be ≥ 0");
@@ -327,6 +358,8 @@ pub struct Admm<S: ShootingSolver, Q: QpBackend> {
     map_dirty: Vec<bool>,
     /// The LQ prediction y + δ of the linearized mode (sized on the first solve).
     y_lin: Option<Trajectory>,
+    /// G y of one knot, for violation checks (sized at construction).
+    scratch: Vec<f64>,
 }
 
 fn apply_g(c: &KnotConstraint, x: &[f64], u: &[f64], out: &mut [f64]) {
@@ -415,6 +448,12 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         }
         let n = constraints.len();
         let log = Vec::with_capacity(settings.max_iterations.min(1000));
+        let widest = constraints
+            .iter()
+            .flatten()
+            .map(|c| c.set.dim())
+            .max()
+            .unwrap_or(0);
         Ok(Self {
             shooting,
             rho: settings.rho,
@@ -426,6 +465,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             fresh: true,
             map_dirty: vec![false; n],
             y_lin: None,
+            scratch: vec![0.0; widest],
         })
     }
 
@@ -568,7 +608,6 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 if let Some(p) = self.penalty.knots[t].as_mut() {
                     p.set_map(&c.gx, &c.gu)?;
                 }
-                k.scale.copy_from_slice(&c.row_scale);
                 self.map_dirty[t] = false;
             }
         }

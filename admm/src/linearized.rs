@@ -2,10 +2,24 @@
 //! and factorisation; inner ADMM iterations on the fixed LQ (affine sweep + linear rollout +
 //! z-step); then one nonlinear step along the final policy.
 
+use crate::knot::KnotState;
+use crate::KnotConstraint;
 use crate::{Admm, AdmmError, AdmmIteration, AdmmReport, AdmmStatus, AdmmTiming};
 use std::time::Instant;
 use tompc_core::qp::QpBackend;
-use tompc_core::{Dynamics, Problem, ShootingSolver, Trajectory};
+use tompc_core::{Dynamics, LqTrial, Penalty, Problem, ShootingSolver, Trajectory};
+
+/// Inner iterations over which the primal residual must fall ...
+const STALL_WINDOW: usize = 10;
+/// ... below this fraction of its value at the window's start, or the inner loop ends
+/// (while it is above STALL_FLOOR, in row units, and 100 × the tolerance: a QP that cannot
+/// be met leaves r of the order of the rows' scale; slow convergence near the solution is
+/// no stall).
+const STALL_RATIO: f64 = 0.9;
+const STALL_FLOOR: f64 = 1e-3;
+
+/// Sufficient-progress margin of the filter line search.
+const FILTER_GAMMA: f64 = 1e-4;
 
 /// How the inner iterations of one linearisation ended.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -44,7 +58,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let alpha = settings.over_relaxation;
         let mut timing = AdmmTiming::default();
         let (mut y_failures, mut z_failures) = (0, 0);
-        let (mut used, mut linearizations) = (0, 0);
+        let (mut used, mut linearizations) = (0usize, 0usize);
         let mut s = f64::INFINITY;
         let mut r_plan = f64::INFINITY;
         let mut cost = f64::NAN;
@@ -52,6 +66,11 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let mut evaluate = true;
         let past = |d: Option<Instant>| d.is_some_and(|d| Instant::now() >= d);
 
+        for (k, c) in self.knots.iter_mut().zip(&self.constraints) {
+            if let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) {
+                k.scale.copy_from_slice(&c.row_scale);
+            }
+        }
         self.compute_gy(y);
         while linearizations < settings.max_linearizations {
             linearizations += 1;
@@ -74,7 +93,10 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
 
             // inner ADMM iterations on the LQ
             let mut inner = Inner::Budget;
-            while used < settings.max_iterations {
+            let cap = used.saturating_add(settings.max_inner_iterations);
+            // r at the start of the current window of STALL_WINDOW iterations
+            let (mut window_start, mut window_r) = (used, f64::INFINITY);
+            while used < settings.max_iterations.min(cap) {
                 used += 1;
                 let t1 = Instant::now();
                 self.load_targets();
@@ -119,6 +141,15 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                     inner = Inner::Converged;
                     break;
                 }
+                // A linearisation whose QP cannot be met (r stalls: e.g. linearised dynamics
+                // that cannot bring a violated state back within the horizon) would only
+                // inflate the duals: take the nonlinear step and re-linearise instead.
+                if used - window_start >= STALL_WINDOW {
+                    if r > STALL_RATIO * window_r && r > STALL_FLOOR.max(100.0 * tol) {
+                        break;
+                    }
+                    (window_start, window_r) = (used, r);
+                }
                 if past(deadline) {
                     inner = Inner::Deadline;
                     break;
@@ -137,15 +168,49 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             self.shooting
                 .lq_solve(problem, Some(&self.penalty), y, y_lin)?;
             let step = max_difference(y, y_lin);
-            let outcome = self.shooting.lq_step(problem, Some(&self.penalty), y)?;
+            // filter line search on (cost, violation): a trial is taken when it lowers the
+            // violation (constraints in row units, and FDDP's gaps), or lowers the cost
+            // without raising the violation past max(v₀, tolerance, the LQ prediction's)
+            // (mim-solvers' CSQP uses a filter of this kind)
+            let v_sets = self.violation(y);
+            // the LQ prediction's own violation: an inexact QP solution may leave some, and a
+            // step that only carries it over is no loss
+            let v_lin = self.violation(y_lin);
+            let outcome = {
+                let (constraints, penalty, knots, scratch) = (
+                    &self.constraints,
+                    &self.penalty,
+                    &self.knots,
+                    &mut self.scratch,
+                );
+                let mut accept = |trial: LqTrial<'_>| {
+                    let v0 = v_sets.max(trial.gap_before);
+                    let v = violation_of(constraints, penalty, knots, trial.trajectory, scratch)
+                        .max(trial.gap);
+                    v <= (1.0 - FILTER_GAMMA) * v0
+                        || (trial.cost <= trial.cost_before - FILTER_GAMMA * v0
+                            && v <= v0.max(tol).max(1.001 * v_lin + tol))
+                };
+                self.shooting.lq_step(problem, y, &mut accept)?
+            };
             timing.nonlinear_step += t5.elapsed().as_secs_f64();
-            if outcome.accepted {
-                evaluate = false;
-            } else {
+            if !outcome.accepted {
+                // the linearisation cannot make progress (typically a QP that cannot be met
+                // from here): continue with inexact ADMM on the nonlinear problem, which can
                 y_failures += 1;
-                evaluate = true;
+                return self.fall_back(
+                    problem,
+                    y,
+                    deadline,
+                    used,
+                    linearizations,
+                    y_failures,
+                    z_failures,
+                    timing,
+                );
             }
-            cost = outcome.cost - self.penalty_value(y);
+            evaluate = false;
+            cost = outcome.cost;
             self.compute_gy(y);
             r_plan = self.plan_residual();
 
@@ -159,6 +224,9 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             } else {
                 AdmmStatus::MaxIterations
             };
+            if feasible && settings.stop_when_feasible {
+                break;
+            }
             if inner == Inner::Deadline || past(deadline) {
                 if !feasible {
                     status = AdmmStatus::Deadline;
@@ -183,6 +251,56 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         })
     }
 
+    /// Ends a linearized solve with inexact-ADMM iterations (the remaining budget) and merges
+    /// their report into this solve's.
+    #[allow(clippy::too_many_arguments)]
+    fn fall_back<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &mut Trajectory,
+        deadline: Option<Instant>,
+        used: usize,
+        linearizations: usize,
+        y_failures: usize,
+        z_failures: usize,
+        timing: AdmmTiming,
+    ) -> Result<AdmmReport, AdmmError> {
+        let budget = self.settings.max_iterations.saturating_sub(used).max(1);
+        // duals built on a QP that could not be met are no guide: restart them from y
+        self.compute_gy(y);
+        for (k, c) in self.knots.iter_mut().zip(&self.constraints) {
+            if let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) {
+                k.w.iter_mut().for_each(|w| *w = 0.0);
+                k.v.copy_from_slice(&k.gy);
+                if !c.set.project(&k.v, &k.rho, &mut k.z) {
+                    k.z.copy_from_slice(&k.gy);
+                }
+            }
+        }
+        let mut rep = self.inexact_admm(problem, y, deadline, budget, true)?;
+        rep.iterations += used;
+        rep.linearizations = linearizations;
+        rep.y_step_failures += y_failures;
+        rep.z_step_failures += z_failures;
+        rep.timing.linearize += timing.linearize;
+        rep.timing.refactor += timing.refactor;
+        rep.timing.inner += timing.inner;
+        rep.timing.z_step += timing.z_step;
+        rep.timing.nonlinear_step += timing.nonlinear_step;
+        Ok(rep)
+    }
+
+    /// The violation of the constraints by `y` (see [`violation_of`]).
+    fn violation(&mut self, y: &Trajectory) -> f64 {
+        violation_of(
+            &self.constraints,
+            &self.penalty,
+            &self.knots,
+            y,
+            &mut self.scratch,
+        )
+    }
+
     /// max over knots and rows of the plan's distance to z (rows in the split) or to the
     /// set's bounds (rows outside), in row units, from the knots' current `gy`.
     fn plan_residual(&self) -> f64 {
@@ -205,6 +323,41 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         }
         worst
     }
+}
+
+/// Largest violation of the knot sets by `G y`, row by row in units of the row scale for
+/// boxes (raw set units otherwise). `scratch` holds G y of one knot.
+fn violation_of<Q>(
+    constraints: &[Option<KnotConstraint>],
+    penalty: &Penalty,
+    knots: &[Option<KnotState<Q>>],
+    y: &Trajectory,
+    scratch: &mut Vec<f64>,
+) -> f64 {
+    let horizon = y.horizon();
+    let mut worst = 0.0f64;
+    for (t, c) in constraints.iter().enumerate() {
+        let (Some(c), Some(p), Some(k)) = (c, penalty.knots[t].as_ref(), knots[t].as_ref()) else {
+            continue;
+        };
+        let m = c.set.dim();
+        if scratch.len() < m {
+            scratch.resize(m, 0.0);
+        }
+        let gy = &mut scratch[..m];
+        let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
+        p.apply(&y.xs[t], u, gy);
+        match c.set.box_bounds() {
+            Some((lower, upper)) => {
+                for i in 0..m {
+                    let v = (lower[i] - gy[i]).max(gy[i] - upper[i]).max(0.0);
+                    worst = worst.max(v / k.scale[i]);
+                }
+            }
+            None => worst = worst.max(c.set.violation(gy)),
+        }
+    }
+    worst
 }
 
 /// max |a − b| over every state and control entry.

@@ -13,10 +13,27 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         y: &mut Trajectory,
         deadline: Option<Instant>,
     ) -> Result<AdmmReport, AdmmError> {
+        // the paper's scheme: one ρ on every row, residuals in the rows' raw units
         for k in self.knots.iter_mut().flatten() {
             k.activate_all();
+            k.scale.fill(1.0);
         }
         self.push_rho(false)?;
+        let budget = self.settings.max_iterations;
+        self.inexact_admm(problem, y, deadline, budget, false)
+    }
+
+    /// Up to `budget` iterations of inexact ADMM on the nonlinear problem: the paper's scheme
+    /// (`scaled = false`: one ρ on every row), or the linearized mode's fallback when its
+    /// linearisation cannot make progress (`scaled = true`: its per-row ρ kept).
+    pub(crate) fn inexact_admm<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &mut Trajectory,
+        deadline: Option<Instant>,
+        budget: usize,
+        scaled: bool,
+    ) -> Result<AdmmReport, AdmmError> {
         // The y-step must be solved at least as accurately as the ADMM tolerance asks: its
         // gradient near the solution is about ρ·r, so stop it well below (ρ·r_tol)².
         let user = self.shooting.settings().clone();
@@ -24,7 +41,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let inner = self.shooting.settings_mut();
         inner.max_iterations = self.settings.shooting_iterations;
         inner.stop_tolerance = user.stop_tolerance.min(needed);
-        let result = self.iterate_paper(problem, y, deadline);
+        let result = self.iterate_paper(problem, y, deadline, budget, scaled);
         *self.shooting.settings_mut() = user;
         result
     }
@@ -34,12 +51,14 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         problem: &mut Problem<D>,
         y: &mut Trajectory,
         deadline: Option<Instant>,
+        budget: usize,
+        scaled: bool,
     ) -> Result<AdmmReport, AdmmError> {
         let (mut r, mut s) = (f64::INFINITY, f64::INFINITY);
         let mut timing = AdmmTiming::default();
         let (mut y_failures, mut z_failures) = (0, 0);
         let mut cost = f64::NAN;
-        for it in 1..=self.settings.max_iterations {
+        for it in 1..=budget {
             self.load_targets();
             let t0 = Instant::now();
             let report = self.shooting.solve(problem, Some(&self.penalty), y)?;
@@ -90,12 +109,12 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 return Ok(self.with_cost(done(AdmmStatus::Deadline, it, self.rho), cost, y));
             }
             if let Some(f) = self.rho_change(r, s) {
-                self.rescale_rho(f, false)?;
+                self.rescale_rho(f, scaled)?;
             }
         }
         let report = AdmmReport {
             status: AdmmStatus::MaxIterations,
-            iterations: self.settings.max_iterations,
+            iterations: budget,
             linearizations: 0,
             primal_residual: r,
             dual_residual: s,

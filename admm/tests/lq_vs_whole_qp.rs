@@ -5,7 +5,7 @@
 
 use faer::{Col, Mat};
 use proptest::prelude::*;
-use tompc_admm::{Admm, AdmmSettings, AdmmStatus, KnotConstraint};
+use tompc_admm::{Admm, AdmmMode, AdmmSettings, AdmmStatus, KnotConstraint};
 use tompc_core::qp::{QpBackend, QpProblem, QpSettings};
 use tompc_core::{PolytopeSet, ShootingSettings, Trajectory};
 use tompc_ddp::{AnyShooting, ShootingKind};
@@ -285,7 +285,9 @@ proptest! {
                         dual_tolerance: 1e-6,
                         shooting_iterations: 1,
                         adaptive_rho: true,
-                        ..AdmmSettings::default()
+                        // ADMM converges linearly: let the inner loops use the whole budget
+                        max_linearizations: 500,
+                        ..AdmmSettings::linearized()
                     },
                 ).map_err(|e| TestCaseError::fail(e.to_string()))?;
                 let mut y = Trajectory::constant(&c.lqr.x0, &vec![0.0; nu], horizon);
@@ -309,16 +311,22 @@ fn edited_sets_are_used_by_the_next_solve() {
         .collect();
     let c = case(2, 1, 10, &v);
     let mut problem = c.lqr.problem().unwrap();
-    for kind in backends() {
+    for (kind, mode) in backends()
+        .into_iter()
+        .flat_map(|k| [(k, AdmmMode::Paper), (k, AdmmMode::Linearized)])
+    {
         let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
             AnyShooting::new(ShootingKind::Fddp, ShootingSettings::default()),
             || make_backend(kind, &QpSettings::default()),
             constraints(&c),
             AdmmSettings {
+                mode,
                 rho: 5.0,
                 max_iterations: 3000,
+                max_linearizations: 100,
                 primal_tolerance: 1e-7,
                 dual_tolerance: 1e-7,
+                step_tolerance: 1e-6,
                 ..AdmmSettings::default()
             },
         )
@@ -345,5 +353,72 @@ fn edited_sets_are_used_by_the_next_solve() {
             after <= tight + 1e-4,
             "{kind:?}: |u| {after} above the new bound {tight}"
         );
+    }
+}
+
+/// The solution of one case by one ADMM mode, solved to a tight tolerance (dense backend).
+fn solve_in_mode(c: &Case, settings: AdmmSettings) -> Result<Trajectory, TestCaseError> {
+    let (nu, horizon) = (c.lqr.b.ncols(), c.lqr.horizon);
+    let mut problem = c
+        .lqr
+        .problem()
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
+        AnyShooting::new(ShootingKind::Fddp, ShootingSettings::default()),
+        || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+        constraints(c),
+        settings,
+    )
+    .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let mut y = Trajectory::constant(&c.lqr.x0, &vec![0.0; nu], horizon);
+    let report = admm
+        .solve(&mut problem, &mut y)
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    prop_assert_eq!(report.status, AdmmStatus::Converged, "{:?}", report);
+    Ok(y)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 24,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x6c69_6e65_6172),
+        .. ProptestConfig::default()
+    })]
+
+    /// The linearized mode (LQ re-solves on one factorisation, per-row ρ, over-relaxation)
+    /// and the paper mode (a full shooting iteration per ADMM iteration) are two routes to
+    /// the same constrained optimum.
+    #[test]
+    fn linearized_and_paper_modes_reach_the_same_solution(
+        nx in 1usize..=4,
+        nu in 1usize..=3,
+        horizon in 1usize..=15,
+        v in prop::collection::vec(-1.0f64..1.0, 101),
+    ) {
+        let c = case(nx, nu, horizon, &v);
+        if whole_qp(&c).is_none() {
+            eprintln!("skipped: whole QP infeasible");
+            return Ok(());
+        }
+        let tight = AdmmSettings {
+            mode: AdmmMode::Linearized,
+            rho: 5.0,
+            max_iterations: 20_000,
+            primal_tolerance: 1e-9,
+            dual_tolerance: 1e-9,
+            // fixed ρ: residual balancing at every iteration can cycle in the paper mode
+            adaptive_rho: false,
+            step_tolerance: 1e-7,
+            max_linearizations: 20,
+            max_inner_iterations: 5000,
+            shooting_iterations: 1,
+            ..AdmmSettings::default()
+        };
+        let fast = solve_in_mode(&c, tight.clone())?;
+        let paper = solve_in_mode(&c, AdmmSettings { mode: AdmmMode::Paper, over_relaxation: 1.0, ..tight })?;
+        let gap = fast.xs.iter().zip(&paper.xs).chain(fast.us.iter().zip(&paper.us))
+            .flat_map(|(a, b)| a.iter().zip(b).map(|(p, q)| (p - q).abs()))
+            .fold(0.0, f64::max);
+        prop_assert!(gap <= 1e-6, "modes differ by {:e}", gap);
     }
 }

@@ -178,6 +178,40 @@ fn cartpole_track_and_force_limits_hold() {
     assert!(viol(&y) <= 1e-4, "violation {}", viol(&y));
 }
 
+/// The linearized mode from the same infeasible warm start (the unconstrained optimum): its
+/// first linearisations cannot meet the bounds, the filter line search rejects their steps,
+/// and the solve falls back to inexact ADMM iterations: the limits held, the fallback
+/// reported as a y-step failure.
+#[test]
+fn cartpole_linearized_mode_falls_back_and_holds_the_limits() {
+    let (track, force) = (0.5, 8.0);
+    let (mut problem, constraints) =
+        tompc_problems::constrained::cartpole_with_limits(50, track, force, false).expect("builds");
+    let mut y = Trajectory::constant(problem.x0(), &[0.0], 50);
+    Fddp::default()
+        .solve(&mut problem, None, &mut y)
+        .expect("solves");
+    let mut admm = Admm::new(
+        Fddp::default(),
+        || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+        constraints,
+        AdmmSettings {
+            mode: tompc_admm::AdmmMode::Linearized,
+            max_iterations: 2000,
+            shooting_iterations: 1,
+            dual_tolerance: 1e-4,
+            ..settings()
+        },
+    )
+    .expect("valid");
+    let report = admm.solve(&mut problem, &mut y).expect("runs");
+    let p = y.xs.iter().map(|x| x[0].abs() - track).fold(0.0, f64::max);
+    let f = y.us.iter().map(|u| u[0].abs() - force).fold(0.0, f64::max);
+    assert!(p.max(f) <= 1e-4, "violation {} ({report:?})", p.max(f));
+    assert!(report.y_step_failures >= 1, "{report:?}");
+    assert!(report.linearizations >= 1);
+}
+
 #[test]
 fn empty_sets_are_rejected_before_solving() {
     let mut c = pendulum_constraints();
@@ -296,8 +330,11 @@ fn parallel_z_step_gives_the_same_answer_and_shift_keeps_shapes() {
         assert_eq!(admm.z(4).map(|z| z.to_vec()), before);
         (report, y)
     };
-    let (r_seq, y_seq) = solve(false);
-    let (r_par, y_par) = solve(true);
+    let (mut r_seq, y_seq) = solve(false);
+    let (mut r_par, y_par) = solve(true);
+    // wall-clock times differ; everything else must not
+    r_seq.timing = Default::default();
+    r_par.timing = Default::default();
     assert_eq!(r_seq, r_par);
     assert_eq!(y_seq, y_par);
 }

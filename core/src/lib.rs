@@ -33,7 +33,7 @@ pub use qp::{
 };
 pub use residuals::{AffineResidual, ControlResidual, StateResidual};
 pub use solver::{
-    IterationLog, LqStep, ShootingSettings, ShootingSolver, SolveReport, SolveStatus,
+    IterationLog, LqStep, LqTrial, ShootingSettings, ShootingSolver, SolveReport, SolveStatus,
 };
 pub use stage::{Stage, TerminalStage};
 pub use trajectory::Trajectory;

@@ -147,12 +147,28 @@ pub struct LqStep {
     pub accepted: bool,
     /// The accepted step length α (0 if none).
     pub step: f64,
-    /// Cost (penalty included) after the step, or at the unchanged trajectory.
+    /// Cost (penalty excluded) after the step, or at the unchanged trajectory.
     pub cost: f64,
-    /// Cost decrease the LQ model predicted for the accepted step.
-    pub expected_decrease: f64,
     /// ‖gaps‖∞ after the step (0 for single shooting).
     pub gap: f64,
+}
+
+/// One trial point of [`ShootingSolver::lq_step`]'s line search, for the caller to accept or
+/// reject (ADMM judges it by cost and constraint violation, a filter).
+#[derive(Debug, Clone, Copy)]
+pub struct LqTrial<'a> {
+    /// Step length α of the trial.
+    pub alpha: f64,
+    /// Cost (penalty excluded) at the linearisation point.
+    pub cost_before: f64,
+    /// Cost (penalty excluded) of the trial.
+    pub cost: f64,
+    /// ‖gaps‖∞ at the linearisation point (FDDP's dynamic infeasibility; 0 for single shooting).
+    pub gap_before: f64,
+    /// ‖gaps‖∞ left by the trial (`(1 − α)·gap_before` for FDDP).
+    pub gap: f64,
+    /// The trial trajectory (dynamically consistent up to the `(1 − α)` gaps of FDDP).
+    pub trajectory: &'a Trajectory,
 }
 
 fn no_lq<T>(name: &str) -> Result<T, SolveError> {
@@ -230,13 +246,13 @@ pub trait ShootingSolver: Send {
         no_lq(self.name())
     }
 
-    /// One nonlinear step from `y` along the policy of the last [`lq_solve`](Self::lq_solve)
-    /// (its line search on cost + penalty; single shooting never accepts a cost increase).
+    /// One nonlinear step from `y` along the policy of the last [`lq_solve`](Self::lq_solve):
+    /// rollouts with α = 1, ½, … (down to `min_step`), the first that `accept` takes is kept.
     fn lq_step<D: Dynamics>(
         &mut self,
         _problem: &mut Problem<D>,
-        _penalty: Option<&Penalty>,
         _y: &mut Trajectory,
+        _accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
     ) -> Result<LqStep, SolveError> {
         no_lq(self.name())
     }

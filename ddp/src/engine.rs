@@ -5,7 +5,7 @@ use crate::backward::{affine_sweep, backward_pass, BackwardFailure};
 use crate::forward::{clear_gaps, expected_change, linear_rollout, trial_rollout, update_gaps};
 use crate::workspace::{check_penalty, penalty_value, Workspace};
 use tompc_core::{
-    Dynamics, IterationLog, LqStep, Penalty, Problem, ProblemError, SecondOrderScratch,
+    Dynamics, IterationLog, LqStep, LqTrial, Penalty, Problem, ProblemError, SecondOrderScratch,
     ShootingSettings, SolveError, SolveReport, SolveStatus, Trajectory,
 };
 
@@ -386,8 +386,8 @@ impl Engine {
     pub fn lq_step<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,
-        penalty: Option<&Penalty>,
         y: &mut Trajectory,
+        accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
     ) -> Result<LqStep, SolveError> {
         if !self.lq_factorised {
             return Err(ProblemError::InvalidSetting {
@@ -396,15 +396,42 @@ impl Engine {
             }
             .into());
         }
-        // the penalty's targets may have moved since the linearisation: the merit is
-        // cost + penalty at the current targets
-        let cost = self.lq_model_cost + penalty_value(penalty, y);
-        let (accepted, last_error) = self.line_search(problem, penalty, y, cost)?;
-        let s = &self.settings;
+        let s = self.settings.clone();
+        let multiple_shooting = self.variant == Variant::Fddp;
+        let cost_before = self.lq_model_cost;
+        let mut alpha = 1.0;
+        let mut last_error = None;
+        let mut accepted = None;
+        while alpha >= s.min_step {
+            match trial_rollout(problem, None, &mut self.ws, y, alpha, multiple_shooting) {
+                Ok(cost) => {
+                    let gap_before = self.ws.gap_norm;
+                    let trial = LqTrial {
+                        alpha,
+                        cost_before,
+                        cost,
+                        gap_before,
+                        gap: if multiple_shooting {
+                            (1.0 - alpha) * gap_before
+                        } else {
+                            0.0
+                        },
+                        trajectory: &self.ws.trial,
+                    };
+                    if cost.is_finite() && accept(trial) {
+                        accepted = Some((alpha, cost));
+                        break;
+                    }
+                }
+                Err(e @ SolveError::NonFinite { .. }) => last_error = Some(e),
+                Err(e) => return Err(e),
+            }
+            alpha *= 0.5;
+        }
         match accepted {
-            Some((alpha, cost_try, expected)) => {
+            Some((alpha, cost)) => {
                 y.copy_from(&self.ws.trial);
-                if self.variant == Variant::Fddp && alpha < 1.0 {
+                if multiple_shooting && alpha < 1.0 {
                     update_gaps(problem, &mut self.ws, y);
                 } else {
                     clear_gaps(&mut self.ws);
@@ -414,14 +441,13 @@ impl Engine {
                 } else if alpha <= 0.01 {
                     self.lq_reg = (self.lq_reg * s.reg_factor).max(s.reg_restart);
                 }
-                self.lq_model_cost = cost_try - penalty_value(penalty, y);
+                self.lq_model_cost = cost;
                 self.lq_data_current = true;
                 self.lq_factorised = false;
                 Ok(LqStep {
                     accepted: true,
                     step: alpha,
-                    cost: cost_try,
-                    expected_decrease: expected,
+                    cost,
                     gap: self.ws.gap_norm,
                 })
             }
@@ -435,8 +461,7 @@ impl Engine {
                 Ok(LqStep {
                     accepted: false,
                     step: 0.0,
-                    cost,
-                    expected_decrease: 0.0,
+                    cost: cost_before,
                     gap: self.ws.gap_norm,
                 })
             }

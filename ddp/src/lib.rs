@@ -19,8 +19,8 @@ mod workspace;
 use engine::{Engine, Variant};
 use serde::{Deserialize, Serialize};
 use tompc_core::{
-    Dynamics, IterationLog, LqStep, Penalty, Problem, ShootingSettings, ShootingSolver, SolveError,
-    SolveReport, Trajectory,
+    Dynamics, IterationLog, LqStep, LqTrial, Penalty, Problem, ShootingSettings, ShootingSolver,
+    SolveError, SolveReport, Trajectory,
 };
 
 macro_rules! shooting_solver {
@@ -95,10 +95,10 @@ macro_rules! shooting_solver {
             fn lq_step<D: Dynamics>(
                 &mut self,
                 problem: &mut Problem<D>,
-                penalty: Option<&Penalty>,
                 y: &mut Trajectory,
+                accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
             ) -> Result<LqStep, SolveError> {
-                self.engine.lq_step(problem, penalty, y)
+                self.engine.lq_step(problem, y, accept)
             }
             fn feedback_gain(&self, t: usize) -> Option<&faer::Mat<f64>> {
                 self.engine.gain(t)
@@ -261,13 +261,13 @@ impl ShootingSolver for AnyShooting {
     fn lq_step<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,
-        penalty: Option<&Penalty>,
         y: &mut Trajectory,
+        accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
     ) -> Result<LqStep, SolveError> {
         match self {
-            AnyShooting::Ilqr(s) => s.lq_step(problem, penalty, y),
-            AnyShooting::Ddp(s) => s.lq_step(problem, penalty, y),
-            AnyShooting::Fddp(s) => s.lq_step(problem, penalty, y),
+            AnyShooting::Ilqr(s) => s.lq_step(problem, y, accept),
+            AnyShooting::Ddp(s) => s.lq_step(problem, y, accept),
+            AnyShooting::Fddp(s) => s.lq_step(problem, y, accept),
         }
     }
     fn feedback_gain(&self, t: usize) -> Option<&faer::Mat<f64>> {

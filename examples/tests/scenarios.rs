@@ -52,6 +52,17 @@ fn run(name: &str, duration: f64, keep: impl Fn(&str) -> bool) -> Vec<RunRecord>
             assert!(v.is_finite(), "{}: non-finite summary field", r.spec.label);
         }
         assert!(s.mpc_calls > 0);
+        // every call that reported convergence left a plan that holds the constraints it
+        // imposed, within the stopping tolerance (1e-3 in row units, rows of unit scale or
+        // finer)
+        if r.summary.admm_mode.as_deref() == Some("linearized") {
+            assert!(
+                s.max_converged_plan_violation <= 1e-3 * (1.0 + 1e-9),
+                "{}: a converged plan violates its constraints by {:e}",
+                r.spec.label,
+                s.max_converged_plan_violation
+            );
+        }
     }
     assert!(dir.join("path_xy.png").exists());
     records

@@ -411,21 +411,40 @@ pub fn table1(records: &[RunRecord]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<14} {:>8} {:>4} {:>14} {:>13} {:>13}",
-        "Method", "σ or ρ", "T", "Min Dist (m)", "Max Time (s)", "Avg Time (s)"
+        "{:<22} {:>6} {:>4} {:>12} {:>12} {:>12} {:>12} {:>11} {:>9} {:>7} {:>11}",
+        "Method",
+        "σ or ρ",
+        "T",
+        "Min Dist (m)",
+        "Max Time (s)",
+        "Avg Time (s)",
+        "p99 Time (s)",
+        "Iters avg/max",
+        "Capped",
+        "Calls",
+        "Cold (s)"
     );
     for r in records {
         let m = &r.summary;
         let param = m.sigma.or(m.rho);
         let _ = writeln!(
             s,
-            "{:<14} {:>8} {:>4} {:>14} {:>13.4} {:>13.4}",
-            m.method,
+            "{:<22} {:>6} {:>4} {:>12} {:>12.4} {:>12.4} {:>12.4} {:>8.2}/{:<4} {:>9} {:>7} {:>11.4}",
+            match &m.admm_mode {
+                Some(mode) => format!("{} ({mode})", m.method),
+                None => m.method.clone(),
+            },
             opt(param, 1),
             m.horizon.map_or("–".into(), |t| t.to_string()),
             opt(m.min_distance_m, 4),
             m.max_solve_time_s,
-            m.avg_solve_time_s
+            m.avg_solve_time_s,
+            m.p99_solve_time_s,
+            m.avg_iterations,
+            m.max_iterations_per_call,
+            m.capped_calls,
+            m.mpc_calls.saturating_sub(1),
+            m.first_solve_time_s
         );
     }
     s

@@ -39,6 +39,8 @@ pub struct RunSummaryRecord {
     pub sigma: Option<f64>,
     /// ADMM ρ (ADMM variants only).
     pub rho: Option<f64>,
+    /// ADMM scheme, `linearized` or `paper` (ADMM variants only).
+    pub admm_mode: Option<String>,
     /// ω of the force reference (force scenarios).
     pub frequency: Option<f64>,
     /// Smallest true distance over the run [m] (None without obstacles).
@@ -47,6 +49,21 @@ pub struct RunSummaryRecord {
     pub max_solve_time_s: f64,
     /// Mean controller wall-clock time per call [s].
     pub avg_solve_time_s: f64,
+    /// 99th percentile of the warm calls' wall-clock time [s].
+    pub p99_solve_time_s: f64,
+    /// Wall-clock time of the first (cold) call [s].
+    pub first_solve_time_s: f64,
+    /// Mean solver iterations per warm call (ADMM: inner iterations).
+    pub avg_iterations: f64,
+    /// Most solver iterations in one warm call.
+    pub max_iterations_per_call: usize,
+    /// Warm calls that did not report convergence.
+    pub capped_calls: usize,
+    /// Largest violation of its own (linearised) constraints by a plan whose call reported
+    /// convergence.
+    pub max_converged_plan_violation: f64,
+    /// Mean time split of a warm ADMM call [s] (ADMM variants only).
+    pub avg_timing: Option<tompc_admm::AdmmTiming>,
     /// Mean tool position error in the motion-controlled directions [m].
     pub position_error_mean_m: f64,
     /// RMS of it [m].
@@ -206,6 +223,12 @@ pub fn run_scenario(
         if let Some(r) = run.rho {
             config.solver.admm.rho = r;
         }
+        if let Some(m) = run.admm_mode {
+            config.solver.admm.mode = m;
+        }
+        if let Some(n) = run.max_iterations {
+            config.solver.admm.max_iterations = n;
+        }
         let mut plant_config: PlantConfig = file.plant.clone();
         if contact {
             let Some(inter) = config.task.interaction.as_mut() else {
@@ -312,6 +335,13 @@ pub fn run_scenario(
             sigma: (mpc_run && variant == Variant::FddpBarrier)
                 .then_some(config.task.avoidance.barrier_sigma),
             rho: (mpc_run && variant.uses_admm()).then_some(config.solver.admm.rho),
+            admm_mode: (mpc_run && variant.uses_admm()).then(|| {
+                match config.solver.admm.mode {
+                    tompc_admm::AdmmMode::Paper => "paper",
+                    tompc_admm::AdmmMode::Linearized => "linearized",
+                }
+                .to_string()
+            }),
             frequency: match &file.task {
                 TaskSpec::Force { frequency, .. } => Some(run.frequency.unwrap_or(*frequency)),
                 _ => None,
@@ -319,6 +349,13 @@ pub fn run_scenario(
             min_distance_m: s.min_distance_m.is_finite().then_some(s.min_distance_m),
             max_solve_time_s: s.max_solve_time_s,
             avg_solve_time_s: s.avg_solve_time_s,
+            p99_solve_time_s: s.p99_solve_time_s,
+            first_solve_time_s: s.first_solve_time_s,
+            avg_iterations: s.avg_iterations,
+            max_iterations_per_call: s.max_iterations_per_call,
+            capped_calls: s.capped_calls,
+            max_converged_plan_violation: s.max_converged_plan_violation,
+            avg_timing: (mpc_run && variant.uses_admm()).then_some(s.avg_timing),
             position_error_mean_m: s.position_error_mean_m,
             position_error_rms_m: s.position_error_rms_m,
             force_error_mean_n: s.force_error_mean_n,

@@ -106,6 +106,12 @@ pub struct RunSpec {
     /// ADMM ρ (overrides).
     #[serde(default)]
     pub rho: Option<f64>,
+    /// ADMM scheme, `"linearized"` or `"paper"` (overrides `[controller.admm] mode`).
+    #[serde(default)]
+    pub admm_mode: Option<tompc_admm::AdmmMode>,
+    /// ADMM iteration budget per call (overrides `[controller.admm] max_iterations`).
+    #[serde(default)]
+    pub max_iterations: Option<usize>,
     /// ω of a force task (overrides).
     #[serde(default)]
     pub frequency: Option<f64>,

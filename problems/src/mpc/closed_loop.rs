@@ -108,6 +108,19 @@ pub struct RunSummary {
     pub max_constraint_violation: f64,
     /// Mean ADMM iterations per warm-started call.
     pub avg_iterations: f64,
+    /// Most ADMM iterations in one warm-started call.
+    pub max_iterations_per_call: usize,
+    /// Warm-started calls that did not report convergence (ADMM: not `Converged` or
+    /// `QpConverged`, e.g. capped by the iteration budget).
+    pub capped_calls: usize,
+    /// 99th percentile of the warm-started calls' wall-clock time [s].
+    pub p99_solve_time_s: f64,
+    /// Largest violation, by the plan, of the constraints its call imposed, over the calls
+    /// that reported convergence (set units: rad, rad/s, torque fraction, m).
+    pub max_converged_plan_violation: f64,
+    /// Mean time split of a warm-started ADMM call [s]: linearisation, re-factorisations,
+    /// inner LQ re-solves, z-steps, nonlinear steps.
+    pub avg_timing: tompc_admm::AdmmTiming,
     /// Mean over the run of |τ_mpc,2| / (|τ_mpc,2| + |τ_pd,2|) for joint 2 (paper Fig. 7).
     pub feedforward_share_joint2: f64,
 }
@@ -210,6 +223,7 @@ pub fn run_closed_loop(
         ..Default::default()
     };
     let (mut solve_sum, mut iter_sum, mut warm_calls) = (0.0, 0usize, 0usize);
+    let mut warm_times: Vec<f64> = Vec::new();
     let (mut pos_sum, mut pos_sq, mut pos_n) = (0.0, 0.0, 0usize);
     let (mut f_sum, mut f_sq, mut f_n) = (0.0, 0.0, 0usize);
     let (mut share_sum, mut share_n) = (0.0, 0usize);
@@ -252,6 +266,21 @@ pub fn run_closed_loop(
                         iter_sum += out.iterations;
                         warm_calls += 1;
                         summary.max_solve_time_s = summary.max_solve_time_s.max(out.solve_time_s);
+                        summary.max_iterations_per_call =
+                            summary.max_iterations_per_call.max(out.iterations);
+                        summary.capped_calls += usize::from(!out.converged);
+                        warm_times.push(out.solve_time_s);
+                        let a = &mut summary.avg_timing;
+                        a.linearize += out.timing.linearize;
+                        a.refactor += out.timing.refactor;
+                        a.inner += out.timing.inner;
+                        a.z_step += out.timing.z_step;
+                        a.nonlinear_step += out.timing.nonlinear_step;
+                    }
+                    if out.converged {
+                        summary.max_converged_plan_violation = summary
+                            .max_converged_plan_violation
+                            .max(controller.plan_violation());
                     }
                     last = (
                         out.solve_time_s,
@@ -367,6 +396,21 @@ pub fn run_closed_loop(
     }
     let calls_ok = warm_calls.max(1) as f64;
     summary.avg_solve_time_s = solve_sum / calls_ok;
+    warm_times.sort_by(f64::total_cmp);
+    if let Some(last) = warm_times.len().checked_sub(1) {
+        let k = ((0.99 * warm_times.len() as f64).ceil() as usize).saturating_sub(1);
+        summary.p99_solve_time_s = warm_times[k.min(last)];
+    }
+    let a = &mut summary.avg_timing;
+    for v in [
+        &mut a.linearize,
+        &mut a.refactor,
+        &mut a.inner,
+        &mut a.z_step,
+        &mut a.nonlinear_step,
+    ] {
+        *v /= calls_ok;
+    }
     summary.avg_iterations = iter_sum as f64 / calls_ok;
     summary.position_error_mean_m = pos_sum / pos_n.max(1) as f64;
     summary.position_error_rms_m = (pos_sq / pos_n.max(1) as f64).sqrt();

@@ -322,8 +322,11 @@ impl Default for TompcConfig {
         solver.admm.primal_tolerance = 1e-3;
         solver.admm.dual_tolerance = 1e-1;
         solver.admm.shooting_iterations = 1;
-        // linearized mode (the paper mode reads none of these)
-        solver.admm.max_linearizations = 1;
+        // the linearized mode (the paper mode reads none of the settings below)
+        solver.admm.mode = tompc_admm::AdmmMode::Linearized;
+        solver.admm.max_linearizations = 3;
+        solver.admm.max_inner_iterations = 40;
+        solver.admm.stop_when_feasible = true;
         solver.admm.row_window = 0.25;
         solver.admm.over_relaxation = 1.6;
         Self {
