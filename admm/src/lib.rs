@@ -143,10 +143,11 @@ pub struct AdmmSettings {
     /// moved no entry of (x, u) by more than this (a smaller step leaves the linearisation
     /// exact enough). Solves whose linearisation budget ends first report `QpConverged`.
     pub step_tolerance: f64,
-    /// Linearized mode: end the solve as soon as a linearisation's ADMM converged and the plan
-    /// holds the constraints (`QpConverged`, a real-time iteration), re-linearising only to
-    /// restore feasibility. For MPC, where the next call continues from this plan.
-    pub stop_when_feasible: bool,
+    /// Linearized mode, real-time iteration (acados' RTI): every nonlinear step is the full
+    /// step of the QP solution (no line search, no fallback: the next MPC call continues from
+    /// this plan), and the solve ends as soon as a linearisation's ADMM converged and the
+    /// plan holds the constraints (`QpConverged`), re-linearising only to restore it.
+    pub real_time_iteration: bool,
     /// Linearized mode: rows of box sets whose G y lies farther than `row_window · s_i` from
     /// both bounds are left out of the split (ρ_i = 0: ADMM damps no direction that no bound
     /// touches); they re-enter when they approach a bound. ∞ keeps every row.
@@ -171,7 +172,7 @@ impl Default for AdmmSettings {
             max_linearizations: 50,
             max_inner_iterations: 50,
             step_tolerance: 1e-4,
-            stop_when_feasible: false,
+            real_time_iteration: false,
             row_window: f64::INFINITY,
         }
     }

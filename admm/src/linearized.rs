@@ -183,7 +183,11 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                     &self.knots,
                     &mut self.scratch,
                 );
+                let rti = settings.real_time_iteration;
                 let mut accept = |trial: LqTrial<'_>| {
+                    if rti {
+                        return true;
+                    }
                     let v0 = v_sets.max(trial.gap_before);
                     let v = violation_of(constraints, penalty, knots, trial.trajectory, scratch)
                         .max(trial.gap);
@@ -224,7 +228,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             } else {
                 AdmmStatus::MaxIterations
             };
-            if feasible && settings.stop_when_feasible {
+            if feasible && settings.real_time_iteration {
                 break;
             }
             if inner == Inner::Deadline || past(deadline) {
@@ -265,7 +269,11 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         z_failures: usize,
         timing: AdmmTiming,
     ) -> Result<AdmmReport, AdmmError> {
-        let budget = self.settings.max_iterations.saturating_sub(used).max(1);
+        let budget = self
+            .settings
+            .max_iterations
+            .saturating_sub(used)
+            .max(self.settings.max_inner_iterations);
         // duals built on a QP that could not be met are no guide: restart them from y
         self.compute_gy(y);
         for (k, c) in self.knots.iter_mut().zip(&self.constraints) {

@@ -318,15 +318,15 @@ impl Default for TompcConfig {
     fn default() -> Self {
         let mut solver = SolverConfig::default();
         solver.admm.rho = 2.0;
-        solver.admm.max_iterations = 40;
+        solver.admm.max_iterations = 80;
         solver.admm.primal_tolerance = 1e-3;
         solver.admm.dual_tolerance = 1e-1;
         solver.admm.shooting_iterations = 1;
         // the linearized mode (the paper mode reads none of the settings below)
         solver.admm.mode = tompc_admm::AdmmMode::Linearized;
         solver.admm.max_linearizations = 3;
-        solver.admm.max_inner_iterations = 40;
-        solver.admm.stop_when_feasible = true;
+        solver.admm.max_inner_iterations = 60;
+        solver.admm.real_time_iteration = true;
         solver.admm.row_window = 0.25;
         solver.admm.over_relaxation = 1.6;
         Self {
@@ -365,7 +365,7 @@ impl TompcConfig {
             // start from the ToMPC defaults, then apply the user's [admm] keys
             let mut admm = toml::Table::try_from(&defaults.solver.admm)
                 .map_err(|e| ConfigError::Parse(e.to_string()))?;
-            admm.retain(|_, v| !matches!(v, toml::Value::String(_)));
+            admm.retain(|k, v| k == "mode" || !matches!(v, toml::Value::String(_)));
             if let Some(toml::Value::Table(user)) = solver_table.get("admm") {
                 for (k, v) in user {
                     admm.insert(k.clone(), v.clone());
