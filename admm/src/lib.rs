@@ -143,10 +143,10 @@ pub struct AdmmSettings {
     /// moved no entry of (x, u) by more than this (a smaller step leaves the linearisation
     /// exact enough). Solves whose linearisation budget ends first report `QpConverged`.
     pub step_tolerance: f64,
-    /// Linearized mode, real-time iteration (acados' RTI): every nonlinear step is the full
-    /// step of the QP solution (no line search, no fallback: the next MPC call continues from
-    /// this plan), and the solve ends as soon as a linearisation's ADMM converged and the
-    /// plan holds the constraints (`QpConverged`), re-linearising only to restore it.
+    /// Linearized mode, real-time iteration (for MPC): the solve ends as soon as a
+    /// linearisation's ADMM converged and the plan holds the constraints (`QpConverged`),
+    /// re-linearising only to restore it; a step the filter rejects keeps the warm start for
+    /// this call (reported) instead of falling back to inexact ADMM: the next call continues.
     pub real_time_iteration: bool,
     /// Linearized mode: rows of box sets whose G y lies farther than `row_window · s_i` from
     /// both bounds are left out of the split (ρ_i = 0: ADMM damps no direction that no bound

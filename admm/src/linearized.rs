@@ -183,11 +183,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                     &self.knots,
                     &mut self.scratch,
                 );
-                let rti = settings.real_time_iteration;
                 let mut accept = |trial: LqTrial<'_>| {
-                    if rti {
-                        return true;
-                    }
                     let v0 = v_sets.max(trial.gap_before);
                     let v = violation_of(constraints, penalty, knots, trial.trajectory, scratch)
                         .max(trial.gap);
@@ -199,9 +195,17 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             };
             timing.nonlinear_step += t5.elapsed().as_secs_f64();
             if !outcome.accepted {
+                y_failures += 1;
+                if settings.real_time_iteration {
+                    // MPC: keep the warm start (the last plan, shifted) for this call; the
+                    // next call linearises afresh
+                    self.compute_gy(y);
+                    r_plan = self.plan_residual();
+                    status = AdmmStatus::MaxIterations;
+                    break;
+                }
                 // the linearisation cannot make progress (typically a QP that cannot be met
                 // from here): continue with inexact ADMM on the nonlinear problem, which can
-                y_failures += 1;
                 return self.fall_back(
                     problem,
                     y,

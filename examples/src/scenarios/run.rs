@@ -82,6 +82,8 @@ pub struct RunSummaryRecord {
     pub mpc_calls: usize,
     /// Calls that failed (the loop held position).
     pub solver_errors: usize,
+    /// The first failure's message, if any.
+    pub first_error: Option<String>,
     /// Mean |τ_mpc,2| / (|τ_mpc,2| + |τ_pd,2|) (MPC runs).
     pub feedforward_share_joint2: Option<f64>,
     /// Total variation of the measured normal force per second [N/s] (force scenarios):
@@ -365,6 +367,7 @@ pub fn run_scenario(
             markers_total: (!markers.is_empty()).then_some(markers.len()),
             mpc_calls: s.mpc_calls,
             solver_errors: s.solver_errors,
+            first_error: s.first_error.clone(),
             feedforward_share_joint2: mpc_run.then_some(s.feedforward_share_joint2),
             force_total_variation_n_per_s: tv,
             force_roughness_n: roughness,
