@@ -4,7 +4,6 @@
 //! nothing else about ADMM.
 
 use crate::error::ProblemError;
-use crate::linalg::gemm;
 use faer::Mat;
 
 /// Penalty of one knot: `½ Σ_i ρ_i (gx_i·x + gu_i·u − target_i)²`.
@@ -19,8 +18,6 @@ pub struct KnotPenalty {
     hxx: Mat<f64>,
     hux: Mat<f64>,
     huu: Mat<f64>,
-    scaled_gx: Mat<f64>,
-    scaled_gu: Mat<f64>,
     // The nonzeros of [G_x G_u] by row (ADMM's maps are mostly selections and scalings, so the
     // residuals and gradients cost O(nonzeros) instead of O(m (nx + nu))), and the nonzero
     // positions of the cached Hessian blocks.
@@ -56,8 +53,6 @@ impl KnotPenalty {
         }
         let (nx, nu) = (gx.ncols(), gu.ncols());
         let mut p = Self {
-            scaled_gx: Mat::zeros(m, nx),
-            scaled_gu: Mat::zeros(m, nu),
             hxx: Mat::zeros(nx, nx),
             hux: Mat::zeros(nu, nx),
             huu: Mat::zeros(nu, nu),
@@ -159,6 +154,9 @@ impl KnotPenalty {
     /// Sets one weight per row (row scaling; 0 leaves a row out) and refreshes the cache.
     /// Weights must be finite and ≥ 0, one per row.
     pub fn set_rho_rows(&mut self, rho: &[f64]) -> Result<(), ProblemError> {
+        if rho == self.rho.as_slice() {
+            return Ok(());
+        }
         if rho.len() != self.rows() {
             return Err(ProblemError::Dimension {
                 what: "penalty weights".into(),
@@ -177,37 +175,32 @@ impl KnotPenalty {
         Ok(())
     }
 
+    /// Rebuilds `Gᵀ diag(ρ) G` from the rows' nonzeros (sparse outer products: a selection
+    /// row costs one entry, a distance row its 7 × 7) and the blocks' nonzero positions.
     fn refresh(&mut self) {
-        let m = self.rows();
-        for i in 0..m {
-            for j in 0..self.gx.ncols() {
-                self.scaled_gx[(i, j)] = self.rho[i] * self.gx[(i, j)];
+        let nx = self.gx.ncols();
+        self.hxx.fill(0.0);
+        self.hux.fill(0.0);
+        self.huu.fill(0.0);
+        for i in 0..self.rows() {
+            let rho = self.rho[i];
+            if rho == 0.0 {
+                continue;
             }
-            for j in 0..self.gu.ncols() {
-                self.scaled_gu[(i, j)] = self.rho[i] * self.gu[(i, j)];
+            let (start, end) = (self.row_start[i], self.row_start[i + 1]);
+            for p in start..end {
+                let (a, ga) = (self.row_col[p], rho * self.row_val[p]);
+                for q in start..end {
+                    let (b, gb) = (self.row_col[q], self.row_val[q]);
+                    match (a < nx, b < nx) {
+                        (true, true) => self.hxx[(a, b)] += ga * gb,
+                        (false, true) => self.hux[(a - nx, b)] += ga * gb,
+                        (false, false) => self.huu[(a - nx, b - nx)] += ga * gb,
+                        (true, false) => {}
+                    }
+                }
             }
         }
-        gemm(
-            self.hxx.as_mut(),
-            false,
-            self.gx.transpose(),
-            self.scaled_gx.as_ref(),
-            1.0,
-        );
-        gemm(
-            self.hux.as_mut(),
-            false,
-            self.gu.transpose(),
-            self.scaled_gx.as_ref(),
-            1.0,
-        );
-        gemm(
-            self.huu.as_mut(),
-            false,
-            self.gu.transpose(),
-            self.scaled_gu.as_ref(),
-            1.0,
-        );
         let nonzeros = |h: &Mat<f64>, out: &mut Vec<(usize, usize)>| {
             out.clear();
             for j in 0..h.ncols() {

@@ -52,13 +52,15 @@ pub(crate) fn backward_pass<D: Dynamics>(
 
         // V_x' = v_x + V_xx · gap of the next knot.
         s.v_plus.copy_from_slice(&next.vx);
-        gemv(
-            faer::ColMut::from_slice_mut(&mut s.v_plus),
-            true,
-            next.vxx.as_ref(),
-            ColRef::from_slice(&next.gap),
-            1.0,
-        );
+        if next.gap.iter().any(|g| *g != 0.0) {
+            gemv(
+                faer::ColMut::from_slice_mut(&mut s.v_plus),
+                true,
+                next.vxx.as_ref(),
+                ColRef::from_slice(&next.gap),
+                1.0,
+            );
+        }
         let v_plus = ColRef::from_slice(&s.v_plus);
         s.qx.copy_from_slice(c.lx);
         gemv(
@@ -243,13 +245,15 @@ pub(crate) fn affine_sweep<D: Dynamics>(problem: &Problem<D>, ws: &mut Workspace
         let model = &problem.knot_data(t).model;
         let c = kw.cost.view(kw.penalised, model);
         s.v_plus.copy_from_slice(&next.vx);
-        gemv(
-            faer::ColMut::from_slice_mut(&mut s.v_plus),
-            true,
-            next.vxx.as_ref(),
-            ColRef::from_slice(&next.gap),
-            1.0,
-        );
+        if next.gap.iter().any(|g| *g != 0.0) {
+            gemv(
+                faer::ColMut::from_slice_mut(&mut s.v_plus),
+                true,
+                next.vxx.as_ref(),
+                ColRef::from_slice(&next.gap),
+                1.0,
+            );
+        }
         let v_plus = ColRef::from_slice(&s.v_plus);
         s.qx.copy_from_slice(c.lx);
         gemv(

@@ -400,7 +400,6 @@ impl Engine {
         let multiple_shooting = self.variant == Variant::Fddp;
         let cost_before = self.lq_model_cost;
         let mut alpha = 1.0;
-        let mut last_error = None;
         let mut accepted = None;
         while alpha >= s.min_step {
             match trial_rollout(problem, None, &mut self.ws, y, alpha, multiple_shooting) {
@@ -423,7 +422,8 @@ impl Engine {
                         break;
                     }
                 }
-                Err(e @ SolveError::NonFinite { .. }) => last_error = Some(e),
+                // a trial that blew up (non-finite rollout) is a rejected trial
+                Err(SolveError::NonFinite { .. }) => {}
                 Err(e) => return Err(e),
             }
             alpha *= 0.5;
@@ -452,9 +452,7 @@ impl Engine {
                 })
             }
             None => {
-                if let Some(e) = last_error {
-                    return Err(e);
-                }
+                // no step length taken: the caller decides what to do
                 self.lq_reg = (self.lq_reg * s.reg_factor).max(s.reg_restart);
                 // the trials overwrote the knot data
                 self.lq_data_current = false;

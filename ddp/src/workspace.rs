@@ -233,18 +233,19 @@ pub(crate) fn check_penalty<D: Dynamics>(
 ) -> Result<(), ProblemError> {
     let Some(p) = penalty else { return Ok(()) };
     let horizon = problem.horizon();
-    let dim = |what: String, expected: usize, got: usize| {
+    // the message is formatted only on failure: a warm solve allocates nothing
+    let dim = |what: &dyn Fn() -> String, expected: usize, got: usize| {
         if expected == got {
             Ok(())
         } else {
             Err(ProblemError::Dimension {
-                what,
+                what: what(),
                 expected,
                 got,
             })
         }
     };
-    dim("penalty knots".into(), horizon + 1, p.knots.len())?;
+    dim(&|| "penalty knots".into(), horizon + 1, p.knots.len())?;
     if problem.nx() != problem.ndx() {
         return Err(ProblemError::InvalidSetting {
             name: "penalty",
@@ -255,11 +256,11 @@ pub(crate) fn check_penalty<D: Dynamics>(
         if let Some(k) = k {
             let nu = if t < horizon { problem.nu() } else { 0 };
             dim(
-                format!("penalty[{t}] gx columns"),
+                &|| format!("penalty[{t}] gx columns"),
                 problem.nx(),
                 k.gx().ncols(),
             )?;
-            dim(format!("penalty[{t}] gu columns"), nu, k.gu().ncols())?;
+            dim(&|| format!("penalty[{t}] gu columns"), nu, k.gu().ncols())?;
             if k.target.iter().any(|v| !v.is_finite()) {
                 return Err(ProblemError::NonFinite(format!("penalty[{t}] target")));
             }

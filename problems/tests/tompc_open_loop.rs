@@ -4,6 +4,7 @@
 //! above d_th1 − 2 mm.
 
 use std::sync::Arc;
+use tompc_admm::AdmmMode;
 use tompc_multibody::{
     compute_distances, forward_kinematics, CollisionSet, Model, Obstacle, Se3, Shape,
 };
@@ -39,7 +40,18 @@ fn scene(model: &Model) -> (Se3, Se3, Obstacle) {
 }
 
 #[test]
-fn plan_respects_linearised_and_true_distances_and_limits() {
+fn plan_respects_linearised_and_true_distances_and_limits_paper_mode() {
+    plan_respects_linearised_and_true_distances_and_limits(AdmmMode::Paper, 1e-6);
+}
+
+/// The linearized mode meets the rows to its stopping tolerance in row units (1e-4 rad, rad/s,
+/// torque fraction; the torque rows hold u/τ_max, so 1e-4 of τ_max in newton-metres).
+#[test]
+fn plan_respects_linearised_and_true_distances_and_limits_linearized_mode() {
+    plan_respects_linearised_and_true_distances_and_limits(AdmmMode::Linearized, 1e-4 * 87.0);
+}
+
+fn plan_respects_linearised_and_true_distances_and_limits(mode: AdmmMode, limit_tolerance: f64) {
     let model = panda();
     let (_, goal, ball) = scene(&model);
     // Solved tightly: nonlinear ADMM converges sublinearly, so the test gives it a large ρ and
@@ -52,6 +64,10 @@ fn plan_respects_linearised_and_true_distances_and_limits() {
     config.solver.admm.primal_tolerance = 1e-4;
     config.solver.admm.dual_tolerance = 1e-2;
     config.task.avoidance.linearize_along_plan = true;
+    config.solver.admm.mode = mode;
+    config.solver.admm.real_time_iteration = false;
+    config.solver.admm.max_linearizations = 200;
+    config.solver.admm.max_inner_iterations = 400;
     let mut mpc = MpcController::new(
         model.clone(),
         &config,
@@ -116,7 +132,10 @@ fn plan_respects_linearised_and_true_distances_and_limits() {
         min_true >= d_th1 - 2e-3,
         "true distance {min_true:.4} along the plan"
     );
-    assert!(worst_limit <= 1e-6, "limits violated by {worst_limit:.2e}");
+    assert!(
+        worst_limit <= limit_tolerance,
+        "limits violated by {worst_limit:.2e}"
+    );
     assert!(
         out.cycle.repulsive_pairs > 0 && out.cycle.xi < 1.0,
         "the ball is inside d_th2"
@@ -136,6 +155,8 @@ fn goal_relaxation_and_repulsion_switch_at_d_th2() {
         ball.pose = Se3::new(nalgebra::Matrix3::identity(), centre);
         let mut c = config.clone();
         c.task.variant = variant;
+        // the paper form: ℓ_rep is the z-step QP's cost h, which this test reads
+        c.solver.admm.mode = AdmmMode::Paper;
         let mut tp = TompcProblem::new(model.clone(), &c, vec![ball.clone()], &x0()).unwrap();
         let mut admm = c.solver.build(tp.constraints()).unwrap();
         let info = tp.update_cycle(&x0(), Some(&mut admm), None).unwrap();

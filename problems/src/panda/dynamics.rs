@@ -97,6 +97,9 @@ pub struct PandaDynamics {
     wrenches: Vec<FrameWrench>,
     interaction: Option<InteractionModel>,
     collision: Option<Arc<RwLock<CollisionSet>>>,
+    /// ∂g/∂q frozen at one configuration (`freeze_gravity_derivative`): every knot's
+    /// `calc_diff` copies it instead of running an RNEA-derivative pass.
+    frozen_dg_dq: Arc<RwLock<Option<DMatrix<f64>>>>,
 }
 
 impl PandaDynamics {
@@ -124,7 +127,32 @@ impl PandaDynamics {
             wrenches: Vec::new(),
             interaction: None,
             collision: None,
+            frozen_dg_dq: Arc::new(RwLock::new(None)),
         })
+    }
+
+    /// Freezes ∂g/∂q of the gravity terms at `q` (`None`: every knot computes its own again).
+    /// An MPC call that freezes it at the measured state skips one RNEA-derivative pass per
+    /// knot; ∂g/∂q enters only the Gauss-Newton model of the small `u − g(q)` term, never a
+    /// cost value, so the line search and the dynamics stay exact.
+    pub fn freeze_gravity_derivative(&self, q: Option<&[f64]>) -> Result<(), PandaError> {
+        let value = match q {
+            None => None,
+            Some(q) => {
+                let n = self.model.nv();
+                let zeros = vec![0.0; n];
+                let m = self.with_scratch(|mb| {
+                    rnea_derivatives(&self.model, mb, q, &zeros, &zeros, &[])
+                        .map(|_| mb.drnea_dq.clone())
+                })?;
+                Some(m)
+            }
+        };
+        match self.frozen_dg_dq.write() {
+            Ok(mut slot) => *slot = value,
+            Err(poisoned) => *poisoned.into_inner() = value,
+        }
+        Ok(())
     }
 
     /// Adds the state-dependent interaction force of paper (8) at its contact frame
@@ -296,7 +324,15 @@ impl PandaDynamics {
         let Some(gt) = data.gravity.as_mut() else {
             return Ok(());
         };
-        if diff {
+        let frozen = match self.frozen_dg_dq.read() {
+            Ok(slot) => slot.as_ref().map(|m| gt.dg_dq.copy_from(m)).is_some(),
+            Err(_) => false,
+        };
+        if diff && frozen {
+            // g(q) still at this knot's q
+            generalized_gravity(&self.model, mb, q).map_err(input_error)?;
+            gt.g.copy_from(&mb.g);
+        } else if diff {
             // ∂τ/∂q of RNEA at q̇ = q̈ = 0 is ∂g/∂q; τ is g(q).
             rnea_derivatives(&self.model, mb, q, &data.zeros, &data.zeros, &[])
                 .map_err(input_error)?;

@@ -283,6 +283,10 @@ pub struct TaskConfig {
     /// Linearisations the first MPC call may take (ADMM's linearized mode); later calls use
     /// the solver's `max_linearizations`.
     pub first_call_linearizations: usize,
+    /// Evaluate ∂g/∂q of the control cost `R‖u − g(q)‖²` once per MPC call, at the measured
+    /// state, instead of at every knot (one RNEA-derivative pass per knot saved). It enters
+    /// only the cost's Gauss-Newton model, never a value: RESULTS.md states its effect.
+    pub gravity_derivative_once: bool,
 }
 
 impl Default for TaskConfig {
@@ -301,6 +305,7 @@ impl Default for TaskConfig {
             barrier_iterations: 10,
             first_call_iterations: 200,
             first_call_linearizations: 10,
+            gravity_derivative_once: true,
         }
     }
 }
@@ -482,7 +487,10 @@ mod tests {
         assert_eq!(c.task.avoidance.d_th2, 0.2);
         assert_eq!(c.solver.admm.rho, 5.0);
         // ToMPC defaults survive a partial [admm]
-        assert_eq!(c.solver.admm.max_iterations, 20);
+        assert_eq!(c.solver.admm.max_iterations, 80);
+        assert_eq!(c.solver.admm.mode, tompc_admm::AdmmMode::Linearized);
+        let paper = TompcConfig::from_toml_str("[admm]\nmode = \"paper\"\n").unwrap();
+        assert_eq!(paper.solver.admm.mode, tompc_admm::AdmmMode::Paper);
         assert_eq!(TompcConfig::default().solver.admm.rho, 2.0);
         assert_eq!(c.task.avoidance.repulsion_form, RepulsionForm::Normal);
         let p = TompcConfig::from_toml_str("[avoidance]\nrepulsion_form = \"paper\"\n").unwrap();

@@ -393,6 +393,8 @@ impl TompcProblem {
         let nv = self.nv();
         let (q, qd) = x.split_at(nv);
         let min_distance = self.query_distances(q)?;
+        self.dynamics
+            .freeze_gravity_derivative(self.config.task.gravity_derivative_once.then_some(q))?;
         let task = self.config.task.clone();
         let av = &task.avoidance;
         let tompc = task.variant == Variant::Tompc;
