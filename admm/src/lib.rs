@@ -308,7 +308,9 @@ pub struct AdmmReport {
     pub iterations: usize,
     /// Linearisations (linearized mode; 0 in paper mode).
     pub linearizations: usize,
-    /// Final ‖G y − z‖∞ at the returned y (row units in the linearized mode).
+    /// Paper mode: the final ‖G y − z‖∞. Linearized mode: the returned plan's largest
+    /// violation of the knot sets, in row units (what "the plan holds the constraints to
+    /// tolerance" is judged by).
     pub primal_residual: f64,
     /// Final dual residual.
     pub dual_residual: f64,

@@ -200,7 +200,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                     // MPC: keep the warm start (the last plan, shifted) for this call; the
                     // next call linearises afresh
                     self.compute_gy(y);
-                    r_plan = self.plan_residual();
+                    r_plan = self.violation(y);
                     status = AdmmStatus::MaxIterations;
                     break;
                 }
@@ -220,7 +220,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             evaluate = false;
             cost = outcome.cost;
             self.compute_gy(y);
-            r_plan = self.plan_residual();
+            r_plan = self.violation(y);
 
             let feasible = inner == Inner::Converged && r_plan <= tol;
             if feasible && outcome.accepted && step <= settings.step_tolerance {
@@ -311,29 +311,6 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             y,
             &mut self.scratch,
         )
-    }
-
-    /// max over knots and rows of the plan's distance to z (rows in the split) or to the
-    /// set's bounds (rows outside), in row units, from the knots' current `gy`.
-    fn plan_residual(&self) -> f64 {
-        let mut worst = 0.0f64;
-        for (k, c) in self.knots.iter().zip(&self.constraints) {
-            let (Some(k), Some(c)) = (k.as_ref(), c.as_ref()) else {
-                continue;
-            };
-            let bounds = c.set.box_bounds();
-            for i in 0..k.z.len() {
-                let d = if k.active[i] {
-                    (k.gy[i] - k.z[i]).abs()
-                } else if let Some((lower, upper)) = bounds {
-                    (lower[i] - k.gy[i]).max(k.gy[i] - upper[i]).max(0.0)
-                } else {
-                    0.0
-                };
-                worst = worst.max(d / k.scale[i]);
-            }
-        }
-        worst
     }
 }
 

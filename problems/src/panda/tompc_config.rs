@@ -305,7 +305,7 @@ impl Default for TaskConfig {
             barrier_iterations: 10,
             first_call_iterations: 200,
             first_call_linearizations: 10,
-            gravity_derivative_once: true,
+            gravity_derivative_once: false,
         }
     }
 }
