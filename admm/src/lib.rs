@@ -211,7 +211,7 @@ impl AdmmSettings {
             return bad("adaptive_rho_ratio", "ratio and factor must be finite");
         }
         if let Some(d) = self.deadline_ms {
-            if !(d >= 0.0 && d <= 1e9) {
+            if !(0.0..=1e9).contains(&d) {
                 return bad("deadline_ms", "must be in [0, 1e9] ms");
             }
         }

@@ -46,6 +46,10 @@ pub(crate) struct Engine {
     lq_data_current: bool,
 }
 
+/// A line search's accepted `(α, cost, expected decrease)`, if any, and the last non-finite
+/// trial's error.
+type SearchOutcome = (Option<(f64, f64, f64)>, Option<SolveError>);
+
 /// Whether a trial with `actual` decrease is accepted when the model predicted `expected`
 /// (negative: an increase) with first-order term `d1`. A predicted increase is tolerated
 /// (up to `accept_increase ×`) only while gaps are open: closing them may cost; a
@@ -99,7 +103,7 @@ impl Engine {
         penalty: Option<&Penalty>,
         warm: &Trajectory,
         cost: f64,
-    ) -> Result<(Option<(f64, f64, f64)>, Option<SolveError>), SolveError> {
+    ) -> Result<SearchOutcome, SolveError> {
         let s = &self.settings;
         let multiple_shooting = self.variant == Variant::Fddp;
         let gaps_open = multiple_shooting && self.ws.gap_norm > s.gap_tolerance;
