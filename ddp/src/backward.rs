@@ -4,13 +4,13 @@
 //! `V_x' = v_{x,t+1} + V_{xx,t+1} f̄_{t+1}` (Mastalli et al. 2020); DDP adds the contraction
 //! `V_x' · ∇²f` to the Q-function.
 
-use crate::workspace::{copy_mat, Workspace};
+use crate::workspace::{copy_mat, CostView, KnotWs, Scratch, Workspace};
 use faer::{ColRef, Mat};
 use tompc_core::linalg::{
     cholesky_in_place, cholesky_solve_in_place, cholesky_solve_transposed_in_place, gemm, gemv,
     symmetrize_from_lower,
 };
-use tompc_core::{Dynamics, Problem, SecondOrderScratch, SolveError, Trajectory};
+use tompc_core::{Dynamics, KnotModel, Problem, SecondOrderScratch, SolveError, Trajectory};
 
 /// Why a backward pass could not finish.
 pub(crate) enum BackwardFailure {
@@ -50,34 +50,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
         let model = &problem.knot_data(t).model;
         let c = kw.cost.view(kw.penalised, model);
 
-        // V_x' = v_x + V_xx · gap of the next knot.
-        s.v_plus.copy_from_slice(&next.vx);
-        if next.gap.iter().any(|g| *g != 0.0) {
-            gemv(
-                faer::ColMut::from_slice_mut(&mut s.v_plus),
-                true,
-                next.vxx.as_ref(),
-                ColRef::from_slice(&next.gap),
-                1.0,
-            );
-        }
-        let v_plus = ColRef::from_slice(&s.v_plus);
-        s.qx.copy_from_slice(c.lx);
-        gemv(
-            faer::ColMut::from_slice_mut(&mut s.qx),
-            true,
-            model.fx.transpose(),
-            v_plus,
-            1.0,
-        );
-        s.qu.copy_from_slice(c.lu);
-        gemv(
-            faer::ColMut::from_slice_mut(&mut s.qu),
-            true,
-            model.fu.transpose(),
-            v_plus,
-            1.0,
-        );
+        q_gradients(s, next, &c, model);
 
         gemm(
             s.vxx_fx.as_mut(),
@@ -244,33 +217,7 @@ pub(crate) fn affine_sweep<D: Dynamics>(problem: &Problem<D>, ws: &mut Workspace
         let s = &mut ws.scratch;
         let model = &problem.knot_data(t).model;
         let c = kw.cost.view(kw.penalised, model);
-        s.v_plus.copy_from_slice(&next.vx);
-        if next.gap.iter().any(|g| *g != 0.0) {
-            gemv(
-                faer::ColMut::from_slice_mut(&mut s.v_plus),
-                true,
-                next.vxx.as_ref(),
-                ColRef::from_slice(&next.gap),
-                1.0,
-            );
-        }
-        let v_plus = ColRef::from_slice(&s.v_plus);
-        s.qx.copy_from_slice(c.lx);
-        gemv(
-            faer::ColMut::from_slice_mut(&mut s.qx),
-            true,
-            model.fx.transpose(),
-            v_plus,
-            1.0,
-        );
-        s.qu.copy_from_slice(c.lu);
-        gemv(
-            faer::ColMut::from_slice_mut(&mut s.qu),
-            true,
-            model.fu.transpose(),
-            v_plus,
-            1.0,
-        );
+        q_gradients(s, next, &c, model);
         stop += s.qu.iter().map(|v| v * v).sum::<f64>();
         for (k, q) in kw.k.iter_mut().zip(&s.qu) {
             *k = -q;
@@ -291,6 +238,39 @@ pub(crate) fn affine_sweep<D: Dynamics>(problem: &Problem<D>, ws: &mut Workspace
         );
     }
     stop
+}
+
+/// The Q-function's gradients at a knot: `V_x' = v_{x,t+1} + V_xx,t+1 f̄_{t+1}` (the gap
+/// term skipped when the gap is closed), `Q_x = l_x + f_xᵀ V_x'`, `Q_u = l_u + f_uᵀ V_x'`,
+/// into the scratch's `v_plus`, `qx`, `qu`.
+fn q_gradients(s: &mut Scratch, next: &KnotWs, c: &CostView<'_>, model: &KnotModel) {
+    s.v_plus.copy_from_slice(&next.vx);
+    if next.gap.iter().any(|g| *g != 0.0) {
+        gemv(
+            faer::ColMut::from_slice_mut(&mut s.v_plus),
+            true,
+            next.vxx.as_ref(),
+            ColRef::from_slice(&next.gap),
+            1.0,
+        );
+    }
+    let v_plus = ColRef::from_slice(&s.v_plus);
+    s.qx.copy_from_slice(c.lx);
+    gemv(
+        faer::ColMut::from_slice_mut(&mut s.qx),
+        true,
+        model.fx.transpose(),
+        v_plus,
+        1.0,
+    );
+    s.qu.copy_from_slice(c.lu);
+    gemv(
+        faer::ColMut::from_slice_mut(&mut s.qu),
+        true,
+        model.fu.transpose(),
+        v_plus,
+        1.0,
+    );
 }
 
 /// `dst = srcᵀ` (dst sized ncols × nrows of src).

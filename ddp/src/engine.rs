@@ -318,6 +318,19 @@ impl Engine {
         }
     }
 
+    /// The LQ entry points after `lq_linearize` need its factorisation.
+    fn require_factorised(&self, name: &'static str) -> Result<(), SolveError> {
+        if self.lq_factorised {
+            Ok(())
+        } else {
+            Err(ProblemError::InvalidSetting {
+                name,
+                why: "called before lq_linearize".into(),
+            }
+            .into())
+        }
+    }
+
     pub fn lq_linearize<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,
@@ -351,13 +364,7 @@ impl Engine {
         penalty: Option<&Penalty>,
         y: &Trajectory,
     ) -> Result<(), SolveError> {
-        if !self.lq_factorised {
-            return Err(ProblemError::InvalidSetting {
-                name: "lq_refactor",
-                why: "called before lq_linearize".into(),
-            }
-            .into());
-        }
+        self.require_factorised("lq_refactor")?;
         check_penalty(problem, penalty)?;
         self.ws.load_models(problem, penalty, y);
         self.lq_factorise(problem, y).map(|_| ())
@@ -370,13 +377,7 @@ impl Engine {
         y: &Trajectory,
         out: &mut Trajectory,
     ) -> Result<f64, SolveError> {
-        if !self.lq_factorised {
-            return Err(ProblemError::InvalidSetting {
-                name: "lq_solve",
-                why: "called before lq_linearize".into(),
-            }
-            .into());
-        }
+        self.require_factorised("lq_solve")?;
         problem.check_trajectory(out, "LQ output")?;
         self.ws.load_gradients(problem, penalty, y);
         let stop = affine_sweep(problem, &mut self.ws);
@@ -393,13 +394,7 @@ impl Engine {
         y: &mut Trajectory,
         accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
     ) -> Result<LqStep, SolveError> {
-        if !self.lq_factorised {
-            return Err(ProblemError::InvalidSetting {
-                name: "lq_step",
-                why: "called before lq_linearize".into(),
-            }
-            .into());
-        }
+        self.require_factorised("lq_step")?;
         let s = self.settings.clone();
         let multiple_shooting = self.variant == Variant::Fddp;
         let cost_before = self.lq_model_cost;

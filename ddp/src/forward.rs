@@ -24,14 +24,7 @@ pub(crate) fn expected_change<D: Dynamics>(problem: &Problem<D>, ws: &mut Worksp
         let c = kw.cost.view(kw.penalised, model);
         let dx = ColRef::from_slice(&kw.dx);
         // δu = k + K δx
-        s.du.copy_from_slice(&kw.k);
-        gemv(
-            ColMut::from_slice_mut(&mut s.du),
-            true,
-            kw.gain.as_ref(),
-            dx,
-            1.0,
-        );
+        policy_control(&mut s.du, kw);
         let du = ColRef::from_slice(&s.du);
         d1 += dot(c.lx, &kw.dx) + dot(c.lu, &s.du);
         // quadratic terms: δxᵀ lxx δx + 2 δuᵀ lux δx + δuᵀ luu δu, via scratch vectors.
@@ -59,22 +52,7 @@ pub(crate) fn expected_change<D: Dynamics>(problem: &Problem<D>, ws: &mut Worksp
             1.0,
         );
         d2 += dot(&s.qu, &s.du);
-        // δx_{t+1}
-        next.dx.copy_from_slice(&next.gap);
-        gemv(
-            ColMut::from_slice_mut(&mut next.dx),
-            true,
-            model.fx.as_ref(),
-            dx,
-            1.0,
-        );
-        gemv(
-            ColMut::from_slice_mut(&mut next.dx),
-            true,
-            model.fu.as_ref(),
-            du,
-            1.0,
-        );
+        linear_state_step(&mut next.dx, &next.gap, model, &kw.dx, &s.du);
     }
     let kt = &ws.knots[horizon];
     let c = kt
@@ -91,6 +69,43 @@ pub(crate) fn expected_change<D: Dynamics>(problem: &Problem<D>, ws: &mut Worksp
     );
     d2 += dot(&s.qx, &kt.dx);
     (d1, d2)
+}
+
+/// `δu = k + K δx` of knot `kw` (its δx in `kw.dx`).
+fn policy_control(du: &mut [f64], kw: &crate::workspace::KnotWs) {
+    du.copy_from_slice(&kw.k);
+    gemv(
+        ColMut::from_slice_mut(du),
+        true,
+        kw.gain.as_ref(),
+        ColRef::from_slice(&kw.dx),
+        1.0,
+    );
+}
+
+/// `δx_{t+1} = f̄_{t+1} + f_x δx_t + f_u δu_t`.
+fn linear_state_step(
+    next_dx: &mut [f64],
+    next_gap: &[f64],
+    model: &tompc_core::KnotModel,
+    dx: &[f64],
+    du: &[f64],
+) {
+    next_dx.copy_from_slice(next_gap);
+    gemv(
+        ColMut::from_slice_mut(next_dx),
+        true,
+        model.fx.as_ref(),
+        ColRef::from_slice(dx),
+        1.0,
+    );
+    gemv(
+        ColMut::from_slice_mut(next_dx),
+        true,
+        model.fu.as_ref(),
+        ColRef::from_slice(du),
+        1.0,
+    );
 }
 
 /// Rolls the policy out with step `alpha` into `ws.trial` and returns its cost (penalty
@@ -212,36 +227,14 @@ pub(crate) fn linear_rollout<D: Dynamics>(
         let next = &mut tail[0];
         let s = &mut ws.scratch;
         let model = &problem.knot_data(t).model;
-        let dx = ColRef::from_slice(&kw.dx);
-        s.du.copy_from_slice(&kw.k);
-        gemv(
-            ColMut::from_slice_mut(&mut s.du),
-            true,
-            kw.gain.as_ref(),
-            dx,
-            1.0,
-        );
+        policy_control(&mut s.du, kw);
         for ((o, a), d) in out.xs[t].iter_mut().zip(&y.xs[t]).zip(&kw.dx) {
             *o = a + d;
         }
         for ((o, a), d) in out.us[t].iter_mut().zip(&y.us[t]).zip(&s.du) {
             *o = a + d;
         }
-        next.dx.copy_from_slice(&next.gap);
-        gemv(
-            ColMut::from_slice_mut(&mut next.dx),
-            true,
-            model.fx.as_ref(),
-            dx,
-            1.0,
-        );
-        gemv(
-            ColMut::from_slice_mut(&mut next.dx),
-            true,
-            model.fu.as_ref(),
-            ColRef::from_slice(&s.du),
-            1.0,
-        );
+        linear_state_step(&mut next.dx, &next.gap, model, &kw.dx, &s.du);
     }
     for ((o, a), d) in out.xs[horizon]
         .iter_mut()

@@ -5,6 +5,7 @@
 //! [admm]
 //! shooting = "fddp"        # "ddp" | "ilqr"
 //! qp_backend = "dense"     # "clarabel" | "osqp"
+//! mode = "paper"           # "linearized": SQP / real-time iteration (tompc_admm::AdmmMode)
 //! rho = 2.0
 //! max_iterations = 20
 //! primal_tolerance = 1e-3

@@ -46,7 +46,9 @@
 //! # unilateral = { normal = [0, 0, 1], smoothing = 0.5 }   # push only (softplus width [N])
 //!
 //! [admm]                       # solver sections, as SolverConfig
+//! mode = "linearized"          # ToMPC's default; "paper": the paper's scheme
 //! rho = 2.0
+//! max_iterations = 80          # inner LQ iterations per call (paper mode: ADMM iterations)
 //! ```
 
 use super::Integrator;
