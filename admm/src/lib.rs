@@ -240,9 +240,11 @@ pub enum AdmmStatus {
     /// Both residuals below tolerance (and, in the linearized mode, the last QP step below
     /// `step_tolerance`: the nonlinear problem's constrained stationary point).
     Converged,
-    /// Linearized mode: the last linearisation's ADMM met both tolerances and the plan holds
-    /// the constraints within the primal tolerance, but the linearisation budget ended with
-    /// a QP step above `step_tolerance` (a real-time iteration: feasible, not yet stationary).
+    /// Linearized mode: the plan holds the constraints within the primal tolerance (row
+    /// units) and the last linearisation's ADMM met both tolerances (with
+    /// `real_time_iteration`: at least its dual residual, z settled), but the linearisation
+    /// budget ended with a QP step above `step_tolerance` (a real-time iteration: feasible, not
+    /// yet stationary).
     QpConverged,
     /// Iteration budget exhausted; the constraints may be violated by `primal_residual`.
     MaxIterations,

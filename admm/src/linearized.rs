@@ -222,7 +222,12 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             self.compute_gy(y);
             r_plan = self.violation(y);
 
-            let feasible = inner == Inner::Converged && r_plan <= tol;
+            // feasible: the plan holds the sets within the tolerance, and the ADMM converged
+            // (in a real-time iteration: at least z has settled, dual residual within its
+            // tolerance; the consensus may still be closing, the next call continues it)
+            let settled = inner == Inner::Converged
+                || (settings.real_time_iteration && s <= tol_dual && inner != Inner::Deadline);
+            let feasible = settled && r_plan <= tol;
             if feasible && outcome.accepted && step <= settings.step_tolerance {
                 status = AdmmStatus::Converged;
                 break;

@@ -42,7 +42,11 @@ fn check<S: ShootingSolver, D: Dynamics>(
         .solve(&mut problem, p.as_ref(), &mut y)
         .expect("solves");
     let log = solver.log();
-    assert!(log.len() > 2, "{}: the solve must take several steps", solver.name());
+    assert!(
+        log.len() > 2,
+        "{}: the solve must take several steps",
+        solver.name()
+    );
     for w in log.windows(2) {
         let (before, after) = (&w[0], &w[1]);
         if after.step == 0.0 {
