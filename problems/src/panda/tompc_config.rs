@@ -331,7 +331,7 @@ impl Default for TompcConfig {
         solver.admm.shooting_iterations = 1;
         // the linearized mode (the paper mode reads none of the settings below)
         solver.admm.mode = tompc_admm::AdmmMode::Linearized;
-        solver.admm.max_linearizations = 3;
+        solver.admm.max_linearizations = 5;
         solver.admm.max_inner_iterations = 60;
         solver.admm.real_time_iteration = true;
         solver.admm.row_window = 0.25;
