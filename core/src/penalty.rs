@@ -22,6 +22,9 @@ pub struct KnotPenalty {
     // residuals and gradients cost O(nonzeros) instead of O(m (nx + nu))), and the nonzero
     // positions of the cached Hessian blocks.
     row_start: Vec<usize>,
+    /// Per row, the first nonzero of its G_u part (a row lists G_x's nonzeros, then G_u's):
+    /// the hot loops read x and u without a branch per entry.
+    row_split: Vec<usize>,
     row_col: Vec<usize>,
     row_val: Vec<f64>,
     hxx_nz: Vec<(usize, usize)>,
@@ -58,6 +61,7 @@ impl KnotPenalty {
             huu: Mat::zeros(nu, nu),
             // capacities for a dense G, so later map updates never allocate
             row_start: Vec::with_capacity(m + 1),
+            row_split: Vec::with_capacity(m),
             row_col: Vec::with_capacity(m * (nx + nu)),
             row_val: Vec::with_capacity(m * (nx + nu)),
             hxx_nz: Vec::with_capacity(nx * nx),
@@ -77,11 +81,15 @@ impl KnotPenalty {
     fn index_rows(&mut self) {
         let (m, nx, nu) = (self.rows(), self.gx.ncols(), self.gu.ncols());
         self.row_start.clear();
+        self.row_split.clear();
         self.row_col.clear();
         self.row_val.clear();
         self.row_start.push(0);
         for i in 0..m {
             for j in 0..nx + nu {
+                if j == nx {
+                    self.row_split.push(self.row_col.len());
+                }
                 let g = if j < nx {
                     self.gx[(i, j)]
                 } else {
@@ -91,6 +99,9 @@ impl KnotPenalty {
                     self.row_col.push(j);
                     self.row_val.push(g);
                 }
+            }
+            if nu == 0 {
+                self.row_split.push(self.row_col.len());
             }
             self.row_start.push(self.row_col.len());
         }
@@ -216,26 +227,35 @@ impl KnotPenalty {
         nonzeros(&self.huu, &mut self.huu_nz);
     }
 
-    fn row_residual(&self, i: usize, x: &[f64], u: &[f64]) -> f64 {
-        let nx = x.len();
-        let mut r = -self.target[i];
-        for k in self.row_start[i]..self.row_start[i + 1] {
-            let j = self.row_col[k];
-            r += self.row_val[k] * if j < nx { x[j] } else { u[j - nx] };
+    /// `start + G_i (x, u)` over row i's nonzeros.
+    #[inline]
+    fn row_product(&self, i: usize, x: &[f64], u: &[f64], start_value: f64) -> f64 {
+        let nx = self.gx.ncols();
+        let (start, split, end) = (self.row_start[i], self.row_split[i], self.row_start[i + 1]);
+        let mut v = start_value;
+        for (j, g) in self.row_col[start..split]
+            .iter()
+            .zip(&self.row_val[start..split])
+        {
+            v += g * x[*j];
         }
-        r
+        for (j, g) in self.row_col[split..end]
+            .iter()
+            .zip(&self.row_val[split..end])
+        {
+            v += g * u[*j - nx];
+        }
+        v
+    }
+
+    fn row_residual(&self, i: usize, x: &[f64], u: &[f64]) -> f64 {
+        self.row_product(i, x, u, -self.target[i])
     }
 
     /// `out = G_x x + G_u u` (the target not subtracted), over the nonzeros of G.
     pub fn apply(&self, x: &[f64], u: &[f64], out: &mut [f64]) {
-        let nx = x.len();
         for (i, o) in out.iter_mut().enumerate().take(self.rows()) {
-            let mut v = 0.0;
-            for k in self.row_start[i]..self.row_start[i + 1] {
-                let j = self.row_col[k];
-                v += self.row_val[k] * if j < nx { x[j] } else { u[j - nx] };
-            }
-            *o = v;
+            *o = self.row_product(i, x, u, 0.0);
         }
     }
 
@@ -283,17 +303,24 @@ impl KnotPenalty {
     /// Adds the gradient `Gᵀ diag(ρ) (G y − c)` at `(x, u)`: all that changes when only the
     /// target moves (ADMM's inner iterations on a fixed linearisation).
     pub fn add_gradient(&self, x: &[f64], u: &[f64], lx: &mut [f64], lu: &mut [f64]) {
-        let nx = x.len();
+        let nx = self.gx.ncols();
         for i in 0..self.rows() {
+            if self.rho[i] == 0.0 {
+                continue;
+            }
             let rr = self.rho[i] * self.row_residual(i, x, u);
-            for k in self.row_start[i]..self.row_start[i + 1] {
-                let j = self.row_col[k];
-                let g = self.row_val[k] * rr;
-                if j < nx {
-                    lx[j] += g;
-                } else {
-                    lu[j - nx] += g;
-                }
+            let (start, split, end) = (self.row_start[i], self.row_split[i], self.row_start[i + 1]);
+            for (j, g) in self.row_col[start..split]
+                .iter()
+                .zip(&self.row_val[start..split])
+            {
+                lx[*j] += g * rr;
+            }
+            for (j, g) in self.row_col[split..end]
+                .iter()
+                .zip(&self.row_val[split..end])
+            {
+                lu[*j - nx] += g * rr;
             }
         }
     }
