@@ -27,6 +27,11 @@ pub struct KnotPenalty {
     row_split: Vec<usize>,
     row_col: Vec<usize>,
     row_val: Vec<f64>,
+    // The same nonzeros as flat (row, column, value) lists of G_x and G_u, for `apply`'s two
+    // tight loops (most of ADMM's rows are single selections: per-row loops cost more than
+    // their one product).
+    x_entries: Vec<(usize, usize, f64)>,
+    u_entries: Vec<(usize, usize, f64)>,
     hxx_nz: Vec<(usize, usize)>,
     hux_nz: Vec<(usize, usize)>,
     huu_nz: Vec<(usize, usize)>,
@@ -62,6 +67,8 @@ impl KnotPenalty {
             // capacities for a dense G, so later map updates never allocate
             row_start: Vec::with_capacity(m + 1),
             row_split: Vec::with_capacity(m),
+            x_entries: Vec::with_capacity(m * nx),
+            u_entries: Vec::with_capacity(m * nu),
             row_col: Vec::with_capacity(m * (nx + nu)),
             row_val: Vec::with_capacity(m * (nx + nu)),
             hxx_nz: Vec::with_capacity(nx * nx),
@@ -84,6 +91,8 @@ impl KnotPenalty {
         self.row_split.clear();
         self.row_col.clear();
         self.row_val.clear();
+        self.x_entries.clear();
+        self.u_entries.clear();
         self.row_start.push(0);
         for i in 0..m {
             for j in 0..nx + nu {
@@ -98,6 +107,11 @@ impl KnotPenalty {
                 if g != 0.0 {
                     self.row_col.push(j);
                     self.row_val.push(g);
+                    if j < nx {
+                        self.x_entries.push((i, j, g));
+                    } else {
+                        self.u_entries.push((i, j - nx, g));
+                    }
                 }
             }
             if nu == 0 {
@@ -254,8 +268,14 @@ impl KnotPenalty {
 
     /// `out = G_x x + G_u u` (the target not subtracted), over the nonzeros of G.
     pub fn apply(&self, x: &[f64], u: &[f64], out: &mut [f64]) {
-        for (i, o) in out.iter_mut().enumerate().take(self.rows()) {
-            *o = self.row_product(i, x, u, 0.0);
+        // per row: the G_x terms in column order, then the G_u terms, as `row_product` sums
+        let m = self.rows();
+        out[..m].fill(0.0);
+        for &(i, j, g) in &self.x_entries {
+            out[i] += g * x[j];
+        }
+        for &(i, j, g) in &self.u_entries {
+            out[i] += g * u[j];
         }
     }
 
