@@ -26,9 +26,12 @@
 // `!(a >= b)` is deliberate: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod builders;
 mod knot;
 mod linearized;
 mod paper;
+
+pub use builders::{state_and_control_bounds, Bound};
 
 use faer::Mat;
 use knot::{KnotResiduals, KnotState};

@@ -338,3 +338,30 @@ fn parallel_z_step_gives_the_same_answer_and_shift_keeps_shapes() {
     assert_eq!(r_seq, r_par);
     assert_eq!(y_seq, y_par);
 }
+
+/// The public builder gives the same pendulum limits as the hand-built sets, in closed form:
+/// the solve holds them (the builder bounds θ̇ from knot 1 on and u at knots 0..T).
+#[test]
+fn builder_bounds_hold_on_the_pendulum() {
+    use tompc_admm::{state_and_control_bounds, Bound};
+    let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+    let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+    let constraints = state_and_control_bounds(
+        2,
+        1,
+        T,
+        &[Bound::symmetric(1, SPEED)],
+        &[Bound::symmetric(0, TORQUE)],
+    )
+    .expect("valid bounds");
+    let mut admm = Admm::new(
+        Fddp::default(),
+        || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+        constraints,
+        settings(),
+    )
+    .expect("valid");
+    let report = admm.solve(&mut problem, &mut y).expect("runs");
+    assert_eq!(report.status, AdmmStatus::Converged, "{report:?}");
+    assert!(violation(&y) <= 1e-4, "violation {}", violation(&y));
+}

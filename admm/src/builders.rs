@@ -1,0 +1,138 @@
+//! Builders for the constraints most problems need: bounds on chosen state and control
+//! entries at every knot, as closed-form boxes (no QP backend involved).
+
+use crate::KnotConstraint;
+use faer::Mat;
+use tompc_core::{BoxSet, ProblemError};
+
+/// A bound `lower ≤ v[index] ≤ upper` on one state or control entry (either side may be
+/// infinite).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    /// Entry of x or u.
+    pub index: usize,
+    /// Lower bound.
+    pub lower: f64,
+    /// Upper bound.
+    pub upper: f64,
+}
+
+impl Bound {
+    /// `lower ≤ v[index] ≤ upper`.
+    pub fn new(index: usize, lower: f64, upper: f64) -> Self {
+        Self {
+            index,
+            lower,
+            upper,
+        }
+    }
+
+    /// `|v[index]| ≤ limit`.
+    pub fn symmetric(index: usize, limit: f64) -> Self {
+        Self::new(index, -limit, limit)
+    }
+}
+
+/// One constraint per knot (T + 1 entries) bounding the chosen state entries at knots 1..=T
+/// (x₀ is given, so knot 0 bounds nothing of it) and the chosen control entries at knots
+/// 0..T, each knot a [`BoxSet`] on `z = (selected x, selected u)`. Knots left with nothing to
+/// bound get `None`. Indices out of range, NaN bounds and empty ranges are typed errors.
+pub fn state_and_control_bounds(
+    nx: usize,
+    nu: usize,
+    horizon: usize,
+    state: &[Bound],
+    control: &[Bound],
+) -> Result<Vec<Option<KnotConstraint>>, ProblemError> {
+    for (what, bounds, n) in [("state", state, nx), ("control", control, nu)] {
+        for b in bounds {
+            if b.index >= n {
+                return Err(ProblemError::Dimension {
+                    what: format!("{what} bound index (must be below the {what} size)"),
+                    expected: n,
+                    got: b.index,
+                });
+            }
+            if b.lower.is_nan() || b.upper.is_nan() || b.lower > b.upper {
+                return Err(ProblemError::InvalidSetting {
+                    name: "bounds",
+                    why: format!(
+                        "{what} entry {}: need lower ≤ upper, got [{}, {}]",
+                        b.index, b.lower, b.upper
+                    ),
+                });
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(horizon + 1);
+    for t in 0..=horizon {
+        let xs: &[Bound] = if t > 0 { state } else { &[] };
+        let us: &[Bound] = if t < horizon { control } else { &[] };
+        let m = xs.len() + us.len();
+        if m == 0 {
+            out.push(None);
+            continue;
+        }
+        let nuk = if t < horizon { nu } else { 0 };
+        let mut gx = Mat::zeros(m, nx);
+        let mut gu = Mat::zeros(m, nuk);
+        let (mut lower, mut upper) = (Vec::with_capacity(m), Vec::with_capacity(m));
+        for (row, b) in xs.iter().enumerate() {
+            gx[(row, b.index)] = 1.0;
+            lower.push(b.lower);
+            upper.push(b.upper);
+        }
+        for (k, b) in us.iter().enumerate() {
+            gu[(xs.len() + k, b.index)] = 1.0;
+            lower.push(b.lower);
+            upper.push(b.upper);
+        }
+        out.push(Some(KnotConstraint::new(
+            gx,
+            gu,
+            Box::new(BoxSet { lower, upper }),
+        )));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn knots_select_the_bounded_entries() {
+        let c = state_and_control_bounds(
+            4,
+            2,
+            3,
+            &[Bound::symmetric(1, 0.5)],
+            &[Bound::new(0, -2.0, 1.0)],
+        )
+        .unwrap();
+        assert_eq!(c.len(), 4);
+        // knot 0: the control only; knots 1, 2: both; the terminal knot: the state only
+        let k0 = c[0].as_ref().unwrap();
+        assert_eq!((k0.gx.nrows(), k0.gu.ncols()), (1, 2));
+        assert_eq!(k0.gu[(0, 0)], 1.0);
+        let k1 = c[1].as_ref().unwrap();
+        assert_eq!((k1.gx[(0, 1)], k1.gu[(1, 0)]), (1.0, 1.0));
+        assert_eq!(k1.row_scale, vec![0.5, 1.5]);
+        let kt = c[3].as_ref().unwrap();
+        assert_eq!((kt.gx.nrows(), kt.gu.ncols()), (1, 0));
+        assert!(state_and_control_bounds(2, 1, 3, &[], &[])
+            .unwrap()
+            .iter()
+            .all(|k| k.is_none()));
+    }
+
+    #[test]
+    fn bad_bounds_are_typed_errors() {
+        let bad_index = state_and_control_bounds(2, 1, 3, &[Bound::symmetric(2, 1.0)], &[]);
+        assert!(matches!(bad_index, Err(ProblemError::Dimension { .. })));
+        let empty = state_and_control_bounds(2, 1, 3, &[], &[Bound::new(0, 1.0, -1.0)]);
+        assert!(matches!(empty, Err(ProblemError::InvalidSetting { .. })));
+        let nan = state_and_control_bounds(2, 1, 3, &[Bound::new(0, f64::NAN, 1.0)], &[]);
+        assert!(nan.is_err());
+    }
+}
