@@ -109,8 +109,15 @@ impl ShootingSettings {
         {
             return bad("reg_init", "need 0 ≤ reg_min ≤ reg_init ≤ reg_max");
         }
-        if !(self.reg_factor > 1.0) {
-            return bad("reg_factor", "must be > 1");
+        if !(self.reg_factor > 1.0 && self.reg_factor.is_finite()) {
+            return bad("reg_factor", "must be > 1 and finite");
+        }
+        // a zero restart would leave a singular Q_uu unregularised forever (a hang)
+        if !(self.reg_restart > 0.0 && self.reg_restart <= self.reg_max) {
+            return bad("reg_restart", "must be > 0 and at most reg_max");
+        }
+        if !self.reg_max.is_finite() {
+            return bad("reg_max", "must be finite");
         }
         if !(self.min_step > 0.0 && self.min_step <= 1.0) {
             return bad("min_step", "must be in (0, 1]");

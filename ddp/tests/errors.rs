@@ -208,3 +208,36 @@ fn state_residual_of_wrong_size_is_a_model_error() {
         "{err}"
     );
 }
+
+/// Settings that would hang or run away are rejected before any work: a zero restart of the
+/// regularisation (a singular Q_uu would never be regularised), an infinite maximum.
+#[test]
+fn settings_that_could_hang_are_rejected() {
+    for bad in [
+        ShootingSettings {
+            reg_restart: 0.0,
+            ..ShootingSettings::default()
+        },
+        ShootingSettings {
+            reg_max: f64::INFINITY,
+            ..ShootingSettings::default()
+        },
+        ShootingSettings {
+            reg_factor: f64::INFINITY,
+            ..ShootingSettings::default()
+        },
+    ] {
+        let mut problem = pendulum_swing_up(Pendulum::default(), 5).expect("builds");
+        let mut warm = Trajectory::constant(problem.x0(), &[0.0], 5);
+        let err = Fddp::new(bad.clone())
+            .solve(&mut problem, None, &mut warm)
+            .expect_err("rejected");
+        assert!(
+            matches!(
+                err,
+                SolveError::Problem(ProblemError::InvalidSetting { .. })
+            ),
+            "{bad:?}: {err}"
+        );
+    }
+}

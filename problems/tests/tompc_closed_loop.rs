@@ -4,7 +4,9 @@
 use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
 use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
-use tompc_problems::mpc::{run_closed_loop, ClosedLoopSettings, FnReference, MpcController};
+use tompc_problems::mpc::{
+    run_closed_loop, ClosedLoopError, ClosedLoopSettings, FnReference, MpcController,
+};
 use tompc_problems::panda::{load_panda_model, InteractionConfig, TompcConfig, Variant, PANDA_Q0};
 use tompc_problems::sim::{Mismatch, Plant, PlantConfig, SurfaceConfig};
 
@@ -338,5 +340,38 @@ fn a_velocity_low_pass_steadies_the_plans_under_sensor_noise() {
             ..Default::default()
         };
         assert!(run_closed_loop(&mut mpc, &mut plant, None, &settings).is_err());
+    }
+}
+
+/// Durations that would size the log past any memory (∞, 1e300 s, a billion seconds) or an
+/// MPC period past the run are rejected before the loop allocates or simulates anything.
+#[test]
+fn runaway_durations_are_rejected_before_the_run() {
+    let model = panda();
+    let config = TompcConfig::default();
+    let goal = tool_start(&model);
+    for (duration, period) in [
+        (f64::INFINITY, 0.05),
+        (1e300, 0.05),
+        (1e9, 0.05),
+        (1.0, 5.0),
+    ] {
+        let mut mpc =
+            MpcController::new(model.clone(), &config, vec![], Box::new(goal), &x0()).unwrap();
+        let mut plant = Plant::new(&model, &PlantConfig::default(), &PANDA_Q0, &[0.0; 7]).unwrap();
+        let settings = ClosedLoopSettings {
+            duration,
+            mpc_period: period,
+            log_every: 10,
+            pd_mode: Default::default(),
+            mpc_velocity_filter_hz: None,
+        };
+        let err = run_closed_loop(&mut mpc, &mut plant, None, &settings)
+            .err()
+            .expect("rejected");
+        assert!(
+            matches!(err, ClosedLoopError::Settings(_)),
+            "duration {duration}, period {period}: {err}"
+        );
     }
 }

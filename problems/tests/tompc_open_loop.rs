@@ -193,3 +193,23 @@ fn goal_relaxation_and_repulsion_switch_at_d_th2() {
     );
     assert_eq!((oa.xi, oa.repulsive_pairs, h1), (1.0, 0, 0.0));
 }
+
+/// PD gain lists must have one entry per joint: caught when the problem is built, not as an
+/// index panic in the 1 kHz loop.
+#[test]
+fn pd_gains_of_the_wrong_length_are_rejected() {
+    use tompc_problems::panda::TompcProblem;
+    let model = panda();
+    for (kp, kd) in [
+        (vec![100.0, 100.0], vec![10.0; 7]),
+        (vec![100.0; 7], vec![]),
+    ] {
+        let mut config = TompcConfig::default();
+        config.task.pd.kp = kp;
+        config.task.pd.kd = kd;
+        let err = TompcProblem::new(model.clone(), &config, vec![], &x0())
+            .err()
+            .expect("rejected");
+        assert!(err.to_string().contains("pd."), "{err}");
+    }
+}

@@ -159,6 +159,9 @@ pub struct RunLog {
     pub summary: RunSummary,
 }
 
+/// Most plant steps one run may take: a bound on the log's allocation (duration × rate).
+pub const MAX_PLANT_STEPS: usize = 100_000_000;
+
 /// Runs `controller` against `plant` for `settings.duration`. MPC errors are counted, not
 /// fatal: the loop holds the position where the error happened with gravity compensation and
 /// a damped PD until a later call succeeds.
@@ -207,7 +210,21 @@ pub fn run_closed_loop(
         .collect();
     let motion_dirs: Vec<usize> = (0..3).filter(|k| !force_dirs.contains(k)).collect();
     let plant_dt = plant.dt();
-    let steps = (settings.duration / plant_dt).round() as usize;
+    let step_count = settings.duration / plant_dt;
+    if !(step_count.is_finite() && step_count <= MAX_PLANT_STEPS as f64) {
+        return Err(ClosedLoopError::Settings(format!(
+            "duration {} s at a plant step of {plant_dt} s is {step_count:.3e} steps; at most \
+             {MAX_PLANT_STEPS} are allowed (about 28 h at 1 kHz)",
+            settings.duration
+        )));
+    }
+    if !(settings.mpc_period.is_finite() && settings.mpc_period <= settings.duration) {
+        return Err(ClosedLoopError::Settings(format!(
+            "mpc_period must be finite and at most the duration, got {} s",
+            settings.mpc_period
+        )));
+    }
+    let steps = step_count.round() as usize;
     let mpc_every = ((settings.mpc_period / plant_dt).round() as usize).max(1);
     let mut follower = PlanFollower::new(nv, cfg.horizon, cfg.dt, settings.pd_mode);
     // the MPC's start state: measured q, and q̇ through the optional low-pass

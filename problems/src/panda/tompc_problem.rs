@@ -90,6 +90,17 @@ impl TompcProblem {
         })?;
         let task = &config.task;
         let nv = model.nv();
+        for (name, gains) in [("pd.kp", &task.pd.kp), ("pd.kd", &task.pd.kd)] {
+            if gains.len() != nv {
+                return Err(PandaError::Invalid {
+                    name: "pd gains",
+                    why: format!(
+                        "{name} has {} entries, the model has {nv} joints",
+                        gains.len()
+                    ),
+                });
+            }
+        }
         let tool_frame = model.require_frame(&task.tool_frame)?;
         let mut scene = CollisionSet::new(&model);
         for ob in obstacles {
