@@ -366,9 +366,7 @@ fn runaway_durations_are_rejected_before_the_run() {
             pd_mode: Default::default(),
             mpc_velocity_filter_hz: None,
         };
-        let err = run_closed_loop(&mut mpc, &mut plant, None, &settings)
-            .err()
-            .expect("rejected");
+        let err = run_closed_loop(&mut mpc, &mut plant, None, &settings).expect_err("rejected");
         assert!(
             matches!(err, ClosedLoopError::Settings(_)),
             "duration {duration}, period {period}: {err}"
