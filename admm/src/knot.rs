@@ -58,14 +58,20 @@ impl<Q: QpBackend> KnotState<Q> {
     /// ρ_i = ρ/s_i² in the split, 0 outside (`scaled = false`: ρ on every active row, the
     /// paper's scalar penalty).
     pub fn set_rho(&mut self, rho: f64, scaled: bool) {
+        let mut changed = false;
         for ((r, s), a) in self.rho.iter_mut().zip(&self.scale).zip(&self.active) {
-            *r = match (*a, scaled) {
+            let new = match (*a, scaled) {
                 (false, _) => 0.0,
                 (true, true) => rho / (s * s),
                 (true, false) => rho,
             };
+            changed |= new != *r;
+            *r = new;
         }
-        self.qp_valid = false;
+        // the backend's QP (P = H + diag ρ) is stale only if a weight moved
+        if changed {
+            self.qp_valid = false;
+        }
     }
 
     /// Decides which rows of a box set are in the split, from `gy` (G y at the linearisation

@@ -204,6 +204,9 @@ impl AdmmSettings {
         if !(self.primal_tolerance > 0.0 && self.dual_tolerance > 0.0) {
             return bad("primal_tolerance", "tolerances must be positive");
         }
+        if self.max_iterations == 0 {
+            return bad("max_iterations", "must be at least 1");
+        }
         if self.shooting_iterations == 0 {
             return bad("shooting_iterations", "must be at least 1");
         }
@@ -302,6 +305,29 @@ pub struct AdmmTiming {
     pub z_step: f64,
     /// Nonlinear steps (rollouts and line searches).
     pub nonlinear_step: f64,
+}
+
+impl std::ops::AddAssign for AdmmTiming {
+    fn add_assign(&mut self, o: Self) {
+        self.linearize += o.linearize;
+        self.refactor += o.refactor;
+        self.inner += o.inner;
+        self.z_step += o.z_step;
+        self.nonlinear_step += o.nonlinear_step;
+    }
+}
+
+impl AdmmTiming {
+    /// Every share multiplied by `f` (e.g. 1 / calls for a mean).
+    pub fn scaled(self, f: f64) -> Self {
+        Self {
+            linearize: self.linearize * f,
+            refactor: self.refactor * f,
+            inner: self.inner * f,
+            z_step: self.z_step * f,
+            nonlinear_step: self.nonlinear_step * f,
+        }
+    }
 }
 
 /// Summary of an ADMM solve.

@@ -299,11 +299,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         rep.linearizations = linearizations;
         rep.y_step_failures += y_failures;
         rep.z_step_failures += z_failures;
-        rep.timing.linearize += timing.linearize;
-        rep.timing.refactor += timing.refactor;
-        rep.timing.inner += timing.inner;
-        rep.timing.z_step += timing.z_step;
-        rep.timing.nonlinear_step += timing.nonlinear_step;
+        rep.timing += timing;
         Ok(rep)
     }
 

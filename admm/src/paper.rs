@@ -58,6 +58,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let mut timing = AdmmTiming::default();
         let (mut y_failures, mut z_failures) = (0, 0);
         let mut cost = f64::NAN;
+        let (mut status, mut iterations) = (AdmmStatus::MaxIterations, budget);
         for it in 1..=budget {
             self.load_targets();
             let t0 = Instant::now();
@@ -86,71 +87,39 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 y_step_seconds: (t1 - t0).as_secs_f64(),
                 z_step_seconds: (t2 - t1).as_secs_f64(),
             });
-            let done = |status, iterations, rho| AdmmReport {
-                status,
-                iterations,
-                linearizations: 0,
-                primal_residual: r,
-                dual_residual: s,
-                rho,
-                cost: f64::NAN,
-                y_step_failures: y_failures,
-                z_step_failures: z_failures,
-                timing,
-            };
             if r <= self.settings.primal_tolerance
                 && s <= self.settings.dual_tolerance
                 && !last_failed
                 && y_ok
             {
-                return Ok(self.with_cost(done(AdmmStatus::Converged, it, self.rho), cost, y));
+                (status, iterations) = (AdmmStatus::Converged, it);
+                break;
             }
             if deadline.is_some_and(|d| Instant::now() >= d) {
-                return Ok(self.with_cost(done(AdmmStatus::Deadline, it, self.rho), cost, y));
+                (status, iterations) = (AdmmStatus::Deadline, it);
+                break;
             }
             if let Some(f) = self.rho_change(r, s) {
                 self.rescale_rho(f, scaled)?;
             }
         }
-        let report = AdmmReport {
-            status: AdmmStatus::MaxIterations,
-            iterations: budget,
+        Ok(AdmmReport {
+            status,
+            iterations,
             linearizations: 0,
             primal_residual: r,
             dual_residual: s,
             rho: self.rho,
-            cost: f64::NAN,
+            // the shooting cost with the penalty taken out
+            cost: cost - self.penalty_value(y),
             y_step_failures: y_failures,
             z_step_failures: z_failures,
             timing,
-        };
-        Ok(self.with_cost(report, cost, y))
-    }
-
-    /// Fills the report's cost: the shooting cost with the penalty taken out.
-    pub(crate) fn with_cost(
-        &self,
-        mut report: AdmmReport,
-        cost_with_penalty: f64,
-        y: &Trajectory,
-    ) -> AdmmReport {
-        report.cost = cost_with_penalty - self.penalty_value(y);
-        report
+        })
     }
 
     /// The penalty's value at `y` for its current targets.
     pub(crate) fn penalty_value(&self, y: &Trajectory) -> f64 {
-        let horizon = y.horizon();
-        self.penalty
-            .knots
-            .iter()
-            .enumerate()
-            .filter_map(|(t, p)| {
-                p.as_ref().map(|p| {
-                    let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
-                    p.value(&y.xs[t], u)
-                })
-            })
-            .sum()
+        self.penalty.value(y)
     }
 }

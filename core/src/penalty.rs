@@ -354,6 +354,23 @@ pub struct Penalty {
     pub knots: Vec<Option<KnotPenalty>>,
 }
 
+impl Penalty {
+    /// Total value along `traj` for the current targets.
+    pub fn value(&self, traj: &crate::trajectory::Trajectory) -> f64 {
+        let horizon = traj.horizon();
+        self.knots
+            .iter()
+            .enumerate()
+            .filter_map(|(t, k)| {
+                k.as_ref().map(|k| {
+                    let u: &[f64] = if t < horizon { &traj.us[t] } else { &[] };
+                    k.value(&traj.xs[t], u)
+                })
+            })
+            .sum()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

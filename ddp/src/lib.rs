@@ -187,23 +187,26 @@ impl InnerRef for Fddp {
     }
 }
 
+/// The same call on whichever solver `AnyShooting` holds.
+macro_rules! on_each {
+    ($self:expr, $s:ident => $call:expr) => {
+        match $self {
+            AnyShooting::Ilqr($s) => $call,
+            AnyShooting::Ddp($s) => $call,
+            AnyShooting::Fddp($s) => $call,
+        }
+    };
+}
+
 impl ShootingSolver for AnyShooting {
     fn name(&self) -> &'static str {
-        match self {
-            AnyShooting::Ilqr(s) => s.name(),
-            AnyShooting::Ddp(s) => s.name(),
-            AnyShooting::Fddp(s) => s.name(),
-        }
+        on_each!(self, s => s.name())
     }
     fn settings(&self) -> &ShootingSettings {
         &self.inner().engine().settings
     }
     fn settings_mut(&mut self) -> &mut ShootingSettings {
-        match self {
-            AnyShooting::Ilqr(s) => s.settings_mut(),
-            AnyShooting::Ddp(s) => s.settings_mut(),
-            AnyShooting::Fddp(s) => s.settings_mut(),
-        }
+        on_each!(self, s => s.settings_mut())
     }
     fn solve<D: Dynamics>(
         &mut self,
@@ -211,11 +214,7 @@ impl ShootingSolver for AnyShooting {
         penalty: Option<&Penalty>,
         warm: &mut Trajectory,
     ) -> Result<SolveReport, SolveError> {
-        match self {
-            AnyShooting::Ilqr(s) => s.solve(problem, penalty, warm),
-            AnyShooting::Ddp(s) => s.solve(problem, penalty, warm),
-            AnyShooting::Fddp(s) => s.solve(problem, penalty, warm),
-        }
+        on_each!(self, s => s.solve(problem, penalty, warm))
     }
     fn log(&self) -> &[IterationLog] {
         &self.inner().engine().log
@@ -227,11 +226,7 @@ impl ShootingSolver for AnyShooting {
         y: &mut Trajectory,
         evaluate: bool,
     ) -> Result<f64, SolveError> {
-        match self {
-            AnyShooting::Ilqr(s) => s.lq_linearize(problem, penalty, y, evaluate),
-            AnyShooting::Ddp(s) => s.lq_linearize(problem, penalty, y, evaluate),
-            AnyShooting::Fddp(s) => s.lq_linearize(problem, penalty, y, evaluate),
-        }
+        on_each!(self, s => s.lq_linearize(problem, penalty, y, evaluate))
     }
     fn lq_refactor<D: Dynamics>(
         &mut self,
@@ -239,11 +234,7 @@ impl ShootingSolver for AnyShooting {
         penalty: Option<&Penalty>,
         y: &Trajectory,
     ) -> Result<(), SolveError> {
-        match self {
-            AnyShooting::Ilqr(s) => s.lq_refactor(problem, penalty, y),
-            AnyShooting::Ddp(s) => s.lq_refactor(problem, penalty, y),
-            AnyShooting::Fddp(s) => s.lq_refactor(problem, penalty, y),
-        }
+        on_each!(self, s => s.lq_refactor(problem, penalty, y))
     }
     fn lq_solve<D: Dynamics>(
         &mut self,
@@ -252,11 +243,7 @@ impl ShootingSolver for AnyShooting {
         y: &Trajectory,
         out: &mut Trajectory,
     ) -> Result<f64, SolveError> {
-        match self {
-            AnyShooting::Ilqr(s) => s.lq_solve(problem, penalty, y, out),
-            AnyShooting::Ddp(s) => s.lq_solve(problem, penalty, y, out),
-            AnyShooting::Fddp(s) => s.lq_solve(problem, penalty, y, out),
-        }
+        on_each!(self, s => s.lq_solve(problem, penalty, y, out))
     }
     fn lq_step<D: Dynamics>(
         &mut self,
@@ -264,11 +251,7 @@ impl ShootingSolver for AnyShooting {
         y: &mut Trajectory,
         accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
     ) -> Result<LqStep, SolveError> {
-        match self {
-            AnyShooting::Ilqr(s) => s.lq_step(problem, y, accept),
-            AnyShooting::Ddp(s) => s.lq_step(problem, y, accept),
-            AnyShooting::Fddp(s) => s.lq_step(problem, y, accept),
-        }
+        on_each!(self, s => s.lq_step(problem, y, accept))
     }
     fn feedback_gain(&self, t: usize) -> Option<&faer::Mat<f64>> {
         self.inner().engine().gain(t)

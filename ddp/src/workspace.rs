@@ -165,7 +165,6 @@ impl Workspace {
         penalty: Option<&Penalty>,
         traj: &Trajectory,
     ) {
-        let horizon = problem.horizon();
         for (t, kw) in self.knots.iter_mut().enumerate() {
             let Some(p) = penalty.and_then(|p| p.knots[t].as_ref()) else {
                 kw.penalised = false;
@@ -173,27 +172,15 @@ impl Workspace {
             };
             let m = &problem.knot_data(t).model;
             let c = &mut kw.cost;
-            c.lx.copy_from_slice(&m.lx);
-            c.lu.copy_from_slice(&m.lu);
             copy_mat(&mut c.lxx, &m.lxx);
             copy_mat(&mut c.lux, &m.lux);
             copy_mat(&mut c.luu, &m.luu);
-            let u: &[f64] = if t < horizon { &traj.us[t] } else { &[] };
-            p.add_to_model(
-                &traj.xs[t],
-                u,
-                &mut c.lx,
-                &mut c.lu,
-                &mut c.lxx,
-                &mut c.lux,
-                &mut c.luu,
-            );
+            p.add_hessian(&mut c.lxx, &mut c.lux, &mut c.luu);
             kw.penalised = true;
         }
+        self.load_gradients(problem, penalty, traj);
     }
-}
 
-impl Workspace {
     /// Refreshes only the gradients of the penalised knots for the penalty's current targets
     /// (its Hessian, in the copies since [`Workspace::load_models`], does not depend on them).
     pub fn load_gradients<D: Dynamics>(
@@ -269,18 +256,7 @@ pub(crate) fn check_penalty<D: Dynamics>(
     Ok(())
 }
 
-/// Total penalty value of a trajectory.
+/// Total penalty value of a trajectory (0 without a penalty).
 pub(crate) fn penalty_value(penalty: Option<&Penalty>, traj: &Trajectory) -> f64 {
-    let Some(p) = penalty else { return 0.0 };
-    let horizon = traj.horizon();
-    p.knots
-        .iter()
-        .enumerate()
-        .filter_map(|(t, k)| {
-            k.as_ref().map(|k| {
-                let u: &[f64] = if t < horizon { &traj.us[t] } else { &[] };
-                k.value(&traj.xs[t], u)
-            })
-        })
-        .sum()
+    penalty.map_or(0.0, |p| p.value(traj))
 }

@@ -167,3 +167,33 @@ fn scenario4_tompc_wipes_more_of_the_board_both_collision_free() {
     );
     assert!(scenarios::table2(&records).contains("oampc"));
 }
+
+/// The per-run ADMM overrides are checked: an unknown mode fails when the file is read, a
+/// zero iteration budget when the run is set up (before anything is simulated), each naming
+/// what is wrong.
+#[test]
+fn bad_admm_overrides_in_a_scenario_file_are_errors() {
+    let original = std::fs::read_to_string(scenarios::find("obstacle-avoidance").unwrap()).unwrap();
+    let dir = std::env::temp_dir().join("tompc-scenario-bad-overrides");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("mode.toml");
+    std::fs::write(
+        &path,
+        original.replace("admm_mode = \"paper\"", "admm_mode = \"fast\""),
+    )
+    .unwrap();
+    let err = scenarios::load(&path).err().expect("unknown mode rejected");
+    assert!(format!("{err:#}").contains("fast"), "{err:#}");
+    let path = dir.join("budget.toml");
+    std::fs::write(
+        &path,
+        original.replace("max_iterations = 20", "max_iterations = 0"),
+    )
+    .unwrap();
+    let mut file = scenarios::load(&path).unwrap();
+    file.runs.retain(|r| r.admm_mode.is_some());
+    let err = scenarios::run_scenario(&file, Some(0.2), |_| {})
+        .err()
+        .expect("a zero budget rejected");
+    assert!(format!("{err:#}").contains("max_iterations"), "{err:#}");
+}

@@ -7,48 +7,18 @@
 //! call (linearisation, re-factorisations, inner LQ re-solves, z-steps, nonlinear steps).
 //! Run: `cargo bench -p tompc-problems --bench mpc_replay`.
 
+mod common;
+
+use common::{scenario_one, Scene};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use nalgebra::{Matrix3, Vector3};
 use std::hint::black_box;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tompc_admm::AdmmMode;
-use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
 use tompc_problems::mpc::{run_closed_loop, ClosedLoopSettings, MpcController, PdMode};
-use tompc_problems::panda::{load_panda_model, TompcConfig, Variant, PANDA_Q0};
+use tompc_problems::panda::{TompcConfig, Variant, PANDA_Q0};
 use tompc_problems::sim::{Plant, PlantConfig};
 
 const PERIOD: f64 = 0.05;
-
-struct Scene {
-    model: Arc<Model>,
-    goal: Se3,
-    ball: Obstacle,
-    x0: Vec<f64>,
-}
-
-fn scene() -> Scene {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/panda.urdf");
-    let model = Arc::new(load_panda_model(path).expect("our Panda URDF"));
-    let mut data = model.create_data();
-    forward_kinematics(&model, &mut data, &PANDA_Q0).expect("fk");
-    let tcp = model.require_frame("panda_tcp").expect("tcp frame");
-    let start = frame_placement(&model, &data, tcp).expect("placement");
-    let mut goal = start;
-    goal.t += Vector3::new(0.0, 0.3, -0.1);
-    let ball = Obstacle {
-        name: "ball".into(),
-        shape: Shape::Sphere { radius: 0.05 },
-        pose: Se3::new(Matrix3::identity(), start.t + Vector3::new(0.1, 0.25, 0.1)),
-    };
-    let x0 = PANDA_Q0.iter().copied().chain([0.0; 7]).collect();
-    Scene {
-        model,
-        goal,
-        ball,
-        x0,
-    }
-}
 
 fn config(variant: Variant, horizon: usize, mode: AdmmMode) -> TompcConfig {
     let mut c = TompcConfig::default();
@@ -94,7 +64,7 @@ fn record(s: &Scene, horizon: usize) -> Vec<(f64, Vec<f64>)> {
 }
 
 fn bench(c: &mut Criterion) {
-    let s = scene();
+    let s = scenario_one();
     let mut group = c.benchmark_group("mpc_replay");
     for horizon in [10usize, 30, 50] {
         let states = record(&s, horizon);

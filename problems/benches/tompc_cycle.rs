@@ -6,29 +6,21 @@
 //! iterations), T = 10, 30, 50. `mpc_replay` replays a recorded closed loop instead.
 //! Run: `cargo bench -p tompc-problems --bench tompc_cycle`.
 
+mod common;
+
+use common::{scenario_one, Scene};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use nalgebra::{Matrix3, Vector3};
 use std::hint::black_box;
-use std::sync::Arc;
-use tompc_multibody::{forward_kinematics, frame_placement, Obstacle, Se3, Shape};
 use tompc_problems::mpc::MpcController;
-use tompc_problems::panda::{load_panda_model, TompcConfig, Variant, PANDA_Q0};
+use tompc_problems::panda::{TompcConfig, Variant};
 
 fn bench(c: &mut Criterion) {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/panda.urdf");
-    let model = Arc::new(load_panda_model(path).expect("our Panda URDF"));
-    let mut data = model.create_data();
-    forward_kinematics(&model, &mut data, &PANDA_Q0).expect("fk");
-    let tcp = model.require_frame("panda_tcp").expect("tcp frame");
-    let start = frame_placement(&model, &data, tcp).expect("placement");
-    let mut goal = start;
-    goal.t += Vector3::new(0.0, 0.3, -0.1);
-    let ball = Obstacle {
-        name: "ball".into(),
-        shape: Shape::Sphere { radius: 0.05 },
-        pose: Se3::new(Matrix3::identity(), start.t + Vector3::new(0.1, 0.25, 0.1)),
-    };
-    let x0: Vec<f64> = PANDA_Q0.iter().copied().chain([0.0; 7]).collect();
+    let Scene {
+        model,
+        goal,
+        ball,
+        x0,
+    } = scenario_one();
     let mut group = c.benchmark_group("tompc_cycle");
     for variant in [Variant::Tompc, Variant::Oampc, Variant::FddpBarrier] {
         for horizon in [10usize, 30, 50] {

@@ -287,12 +287,7 @@ pub fn run_closed_loop(
                             summary.max_iterations_per_call.max(out.iterations);
                         summary.capped_calls += usize::from(!out.converged);
                         warm_times.push(out.solve_time_s);
-                        let a = &mut summary.avg_timing;
-                        a.linearize += out.timing.linearize;
-                        a.refactor += out.timing.refactor;
-                        a.inner += out.timing.inner;
-                        a.z_step += out.timing.z_step;
-                        a.nonlinear_step += out.timing.nonlinear_step;
+                        summary.avg_timing += out.timing;
                     }
                     if out.converged {
                         summary.max_converged_plan_violation = summary
@@ -418,16 +413,7 @@ pub fn run_closed_loop(
         let k = ((0.99 * warm_times.len() as f64).ceil() as usize).saturating_sub(1);
         summary.p99_solve_time_s = warm_times[k.min(last)];
     }
-    let a = &mut summary.avg_timing;
-    for v in [
-        &mut a.linearize,
-        &mut a.refactor,
-        &mut a.inner,
-        &mut a.z_step,
-        &mut a.nonlinear_step,
-    ] {
-        *v /= calls_ok;
-    }
+    summary.avg_timing = summary.avg_timing.scaled(1.0 / calls_ok);
     summary.avg_iterations = iter_sum as f64 / calls_ok;
     summary.position_error_mean_m = pos_sum / pos_n.max(1) as f64;
     summary.position_error_rms_m = (pos_sq / pos_n.max(1) as f64).sqrt();

@@ -513,6 +513,18 @@ mod tests {
             "[weights]\nforce = [0, 0, 1]\n[interaction]\nanchor = [0, 0, 0]\nstiffness = [0, 0, 1]\ndamping = [0, 0, 1]\n",
             "[admm]\nrho = -2.0\n",
             "[avoidance]\nrepulsion_form = \"sideways\"\n",
+            "first_call_linearizations = 0\n",
+            "[avoidance]\ndistance_row_scale = 0.0\n",
+            "[avoidance]\ndistance_row_scale = nan\n",
+            "[admm]\nmode = \"fast\"\n",
+            "[admm]\nover_relaxation = 2.0\n",
+            "[admm]\nmax_linearizations = 0\n",
+            "[admm]\nmax_iterations = 0\n",
+            "[admm]\nmax_inner_iterations = 0\n",
+            "[admm]\nrow_window = -1.0\n",
+            "[admm]\nstep_tolerance = nan\n",
+            "[admm]\ndeadline_ms = inf\n",
+            "[shooting]\nreg_restart = 0.0\n",
         ] {
             assert!(TompcConfig::from_toml_str(bad).is_err(), "accepted: {bad}");
         }
