@@ -182,7 +182,7 @@ fn bad_admm_overrides_in_a_scenario_file_are_errors() {
         original.replace("admm_mode = \"paper\"", "admm_mode = \"fast\""),
     )
     .unwrap();
-    let err = scenarios::load(&path).err().expect("unknown mode rejected");
+    let err = scenarios::load(&path).expect_err("unknown mode rejected");
     assert!(format!("{err:#}").contains("fast"), "{err:#}");
     let path = dir.join("budget.toml");
     std::fs::write(
