@@ -3,7 +3,7 @@
 
 use crate::KnotConstraint;
 use faer::Mat;
-use tompc_core::{BoxSet, ProblemError};
+use tompc_core::{BoxSet, PolytopeSet, ProblemError};
 
 /// A bound `lower ≤ v[index] ≤ upper` on one state or control entry (either side may be
 /// infinite).
@@ -96,6 +96,34 @@ pub fn state_and_control_bounds(
     Ok(out)
 }
 
+/// The same constraints with every box restated as a polytope (identity rows), so that the
+/// z-step goes through the configured QP backend instead of the closed-form clamp: for
+/// checking a backend against the clamp, or a set the user will extend with coupled rows.
+/// Other sets are kept as they are.
+pub fn through_backend(constraints: Vec<Option<KnotConstraint>>) -> Vec<Option<KnotConstraint>> {
+    constraints
+        .into_iter()
+        .map(|c| {
+            c.map(|c| {
+                let Some((lower, upper)) = c.set.box_bounds() else {
+                    return c;
+                };
+                let n = lower.len();
+                let set = PolytopeSet {
+                    lower: vec![f64::NEG_INFINITY; n],
+                    upper: vec![f64::INFINITY; n],
+                    rows: Mat::identity(n, n),
+                    row_lower: lower.to_vec(),
+                    row_upper: upper.to_vec(),
+                    cost: None,
+                };
+                let scale = c.row_scale.clone();
+                KnotConstraint::new(c.gx, c.gu, Box::new(set)).with_row_scale(scale)
+            })
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -124,6 +152,19 @@ mod tests {
             .unwrap()
             .iter()
             .all(|k| k.is_none()));
+    }
+
+    #[test]
+    fn boxes_go_through_the_backend_as_polytopes() {
+        let c = state_and_control_bounds(2, 1, 2, &[Bound::symmetric(1, 0.5)], &[]).unwrap();
+        let p = through_backend(c);
+        let k = p[1].as_ref().unwrap();
+        assert!(k.set.box_bounds().is_none(), "a polytope, not a box");
+        // the clamp is gone: a point outside is not projected in closed form
+        let mut z = vec![0.0];
+        assert!(!k.set.project(&[2.0], &[1.0], &mut z));
+        assert!((k.set.violation(&[0.7]) - 0.2).abs() < 1e-12);
+        assert_eq!(k.row_scale, vec![0.5]);
     }
 
     #[test]

@@ -24,6 +24,8 @@ pub(crate) struct KnotState<Q> {
     pub z_prev: Vec<f64>,
     /// Scaled duals w = λ/ρ (0 for rows outside the split).
     pub w: Vec<f64>,
+    /// Multipliers λ = ρ w (filled by the certificate).
+    pub lambda: Vec<f64>,
     /// G y of the current iterate.
     pub gy: Vec<f64>,
     /// Projection argument (relaxed G y + w).
@@ -45,6 +47,7 @@ impl<Q: QpBackend> KnotState<Q> {
             z: vec![0.0; m],
             z_prev: vec![0.0; m],
             w: vec![0.0; m],
+            lambda: vec![0.0; m],
             gy: vec![0.0; m],
             v: vec![0.0; m],
             scale,

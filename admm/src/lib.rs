@@ -19,6 +19,11 @@
 //!   over-relaxation. One nonlinear step ([`ShootingSolver::lq_step`]) then keeps the dynamics
 //!   exact; a bounded number of linearisations per solve.
 //!
+//! `Converged` is a certificate in both modes: the plan meets the KKT conditions of the
+//! constrained problem to tolerance (stationarity of the Lagrangian with the ADMM's duals,
+//! feasibility of the sets and the dynamics); a plan that only meets the ADMM's residual
+//! tolerances reports `QpConverged`.
+//!
 //! Beyond the paper in both modes: adaptive ρ by residual balancing, a wall-clock deadline, a
 //! per-iteration log, reported y-step and z-step failures, and warm starts shifted by one knot
 //! for MPC.
@@ -27,11 +32,12 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod builders;
+mod certificate;
 mod knot;
 mod linearized;
 mod paper;
 
-pub use builders::{state_and_control_bounds, Bound};
+pub use builders::{state_and_control_bounds, through_backend, Bound};
 
 use faer::Mat;
 use knot::{KnotResiduals, KnotState};
@@ -40,8 +46,8 @@ use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 use tompc_core::qp::{QpBackend, QpError, QpProblem};
 use tompc_core::{
-    ConstraintSet, Dynamics, KnotPenalty, Penalty, Problem, ProblemError, ShootingSolver,
-    SolveError, Trajectory,
+    ConstraintSet, Dynamics, KktScratch, KnotPenalty, Penalty, Problem, ProblemError,
+    ShootingSolver, SolveError, Trajectory,
 };
 
 /// The constraint of one knot: `z = gx·x_t + gu·u_t ∈ set`.
@@ -142,10 +148,11 @@ pub struct AdmmSettings {
     /// Linearized mode: most inner iterations on one linearisation (the QP need not be
     /// solved exactly far from the solution: the next linearisation refines it).
     pub max_inner_iterations: usize,
-    /// Linearized mode: a solve has converged when, besides the residuals, the last QP step
-    /// moved no entry of (x, u) by more than this (a smaller step leaves the linearisation
-    /// exact enough). Solves whose linearisation budget ends first report `QpConverged`.
-    pub step_tolerance: f64,
+    /// A solve reports `Converged` only when the largest entry of the Lagrangian's reduced
+    /// gradient ∂L/∂u (the KKT stationarity residual, with the ADMM's multipliers) is at most
+    /// this, besides the plan holding the sets and the dynamics within `primal_tolerance`.
+    /// Feasible solves that are not (yet) stationary report `QpConverged`.
+    pub stationarity_tolerance: f64,
     /// Linearized mode, real-time iteration (for MPC): the solve ends as soon as a
     /// linearisation's ADMM converged and the plan holds the constraints (`QpConverged`),
     /// re-linearising only to restore it; a step the filter rejects keeps the warm start for
@@ -174,18 +181,21 @@ impl Default for AdmmSettings {
             over_relaxation: 1.6,
             max_linearizations: 50,
             max_inner_iterations: 50,
-            step_tolerance: 1e-4,
+            stationarity_tolerance: 1e-4,
             real_time_iteration: false,
-            row_window: f64::INFINITY,
+            row_window: 0.25,
         }
     }
 }
 
 impl AdmmSettings {
-    /// The linearized mode with the defaults above.
+    /// The linearized mode with the defaults above, except a budget of 5000 inner iterations
+    /// (one costs an affine sweep, a linear rollout and the z-steps: about 40 µs on the Panda
+    /// at T = 30, so the budget is ~0.2 s; the paper mode's 50 iterations are nonlinear solves).
     pub fn linearized() -> Self {
         Self {
             mode: AdmmMode::Linearized,
+            max_iterations: 5000,
             ..Self::default()
         }
     }
@@ -230,8 +240,8 @@ impl AdmmSettings {
         if self.max_inner_iterations == 0 {
             return bad("max_inner_iterations", "must be at least 1");
         }
-        if !(self.step_tolerance >= 0.0) {
-            return bad("step_tolerance", "must be ≥ 0");
+        if !(self.stationarity_tolerance > 0.0) {
+            return bad("stationarity_tolerance", "must be positive");
         }
         if !(self.row_window >= 0.0) {
             return bad("row_window", "must be ≥ 0 (∞: every row in the split)");
@@ -243,14 +253,14 @@ impl AdmmSettings {
 /// How an ADMM solve ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum AdmmStatus {
-    /// Both residuals below tolerance (and, in the linearized mode, the last QP step below
-    /// `step_tolerance`: the nonlinear problem's constrained stationary point).
+    /// Certified: the plan satisfies the KKT conditions of the constrained problem to
+    /// tolerance (sets and dynamics within `primal_tolerance`, stationarity within
+    /// `stationarity_tolerance`; see [`KktResiduals`]).
     Converged,
-    /// Linearized mode: the plan holds the constraints within the primal tolerance (row
-    /// units) and the last linearisation's ADMM met both tolerances (with
-    /// `real_time_iteration`: at least its dual residual, z settled), but the linearisation
-    /// budget ended with a QP step above `step_tolerance` (a real-time iteration: feasible, not
-    /// yet stationary).
+    /// Feasible, not certified stationary: the ADMM met its residual tolerances and the plan
+    /// holds the constraints within the primal tolerance, but the KKT stationarity residual
+    /// is above `stationarity_tolerance` (paper mode's residual stop, or a real-time
+    /// iteration that ends at the first feasible linearisation).
     QpConverged,
     /// Iteration budget exhausted; the constraints may be violated by `primal_residual`.
     MaxIterations,
@@ -356,6 +366,26 @@ pub struct AdmmReport {
     pub z_step_failures: usize,
     /// Where the time went.
     pub timing: AdmmTiming,
+    /// First-order optimality of the plan, as last evaluated in this solve (`None`: not
+    /// evaluated, e.g. a solve that ended by its budget before its first check).
+    pub kkt: Option<KktResiduals>,
+}
+
+/// KKT residuals of a plan (what `Converged` is judged by).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct KktResiduals {
+    /// max_t ‖∂L/∂u_t‖∞, the reduced gradient of the Lagrangian with multipliers λ = ρ w.
+    pub stationarity: f64,
+    /// The plan's largest violation of the sets (row units in the linearized mode).
+    pub primal: f64,
+    /// The largest dynamics gap ‖f(x_t, u_t) ⊖ x_{t+1}‖∞ (0 for single shooting).
+    pub gap: f64,
+    /// max_i |λ_i| |G_i y − z_i| (complementarity holds exactly at z, the projection; this
+    /// is what the remaining consensus gap leaves of it).
+    pub complementarity: f64,
+    /// Rows with a nonzero multiplier: the size of the active set
+    /// ([`Admm::active_set`] lists them).
+    pub active_rows: usize,
 }
 
 /// Errors of an ADMM solve.
@@ -394,6 +424,8 @@ pub struct Admm<S: ShootingSolver, Q: QpBackend> {
     y_lin: Option<Trajectory>,
     /// G y of one knot, for violation checks (sized at construction).
     scratch: Vec<f64>,
+    /// Workspace of the optimality certificate.
+    kkt_scratch: KktScratch,
 }
 
 fn apply_g(c: &KnotConstraint, x: &[f64], u: &[f64], out: &mut [f64]) {
@@ -500,6 +532,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             map_dirty: vec![false; n],
             y_lin: None,
             scratch: vec![0.0; widest],
+            kkt_scratch: KktScratch::default(),
         })
     }
 

@@ -18,6 +18,9 @@ const STALL_WINDOW: usize = 10;
 const STALL_RATIO: f64 = 0.9;
 const STALL_FLOOR: f64 = 1e-3;
 
+/// Most tightening of the inner tolerances (see `refine`).
+const MIN_REFINE: f64 = 1e-3;
+
 /// Sufficient-progress margin of the filter line search.
 const FILTER_GAMMA: f64 = 1e-4;
 
@@ -26,6 +29,7 @@ const FILTER_GAMMA: f64 = 1e-4;
 enum Inner {
     Converged,
     Budget,
+    Stalled,
     Deadline,
 }
 
@@ -62,6 +66,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let mut s = f64::INFINITY;
         let mut r_plan = f64::INFINITY;
         let mut cost = f64::NAN;
+        let mut kkt = None;
         let mut status = AdmmStatus::MaxIterations;
         let mut evaluate = true;
         let past = |d: Option<Instant>| d.is_some_and(|d| Instant::now() >= d);
@@ -72,24 +77,54 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             }
         }
         self.compute_gy(y);
-        while linearizations < settings.max_linearizations {
-            linearizations += 1;
-            // the split: rows of boxes near a bound (or carrying a dual)
-            let t0 = Instant::now();
-            for (k, c) in self.knots.iter_mut().zip(&self.constraints) {
-                if let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) {
-                    if settings.row_window.is_finite() {
-                        k.choose_rows(c, settings.row_window);
-                    } else {
-                        k.activate_all();
+        // a step rejected after an inexact inner solve resumes the inner iterations on the same
+        // linearisation (y, its derivatives and the factorisation are unchanged)
+        let mut resume = false;
+        // inner tolerances as a fraction of the outer ones: tightened when a converged QP's
+        // step was still rejected (the QP must be solved more accurately than the plan)
+        let mut refine = 1.0;
+        // the inner dual tolerance as a fraction of the outer one: a plan that is feasible but
+        // not yet stationary needs more accurate duals (ADMM's dual residual bounds the QP's
+        // stationarity only up to the slow rate of its last iterations)
+        let mut dual_refine = 1.0f64;
+        while resume || linearizations < settings.max_linearizations {
+            if !resume {
+                linearizations += 1;
+                // the split: rows of boxes near a bound (or carrying a dual)
+                let t0 = Instant::now();
+                for (k, c) in self.knots.iter_mut().zip(&self.constraints) {
+                    if let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) {
+                        if settings.row_window.is_finite() {
+                            k.choose_rows(c, settings.row_window);
+                        } else {
+                            k.activate_all();
+                        }
                     }
                 }
+                self.push_rho(true)?;
+                self.load_targets();
+                self.shooting
+                    .lq_linearize(problem, Some(&self.penalty), y, evaluate)?;
+                // the certificate at the linearisation point, with the duals so far (the model
+                // and its derivatives are at y now): a certified plan needs no further work
+                if cost.is_nan() {
+                    cost = problem.last_cost();
+                }
+                self.compute_gy(y);
+                r_plan = self.violation(y);
+                let k = self.certificate(problem, y, r_plan);
+                kkt = Some(k);
+                timing.linearize += t0.elapsed().as_secs_f64();
+                if self.certified(&k) {
+                    status = AdmmStatus::Converged;
+                    break;
+                }
+                if k.primal <= tol && k.gap <= tol {
+                    let f = settings.stationarity_tolerance / k.stationarity;
+                    dual_refine = f.clamp(MIN_REFINE, 1.0);
+                }
             }
-            self.push_rho(true)?;
-            self.load_targets();
-            self.shooting
-                .lq_linearize(problem, Some(&self.penalty), y, evaluate)?;
-            timing.linearize += t0.elapsed().as_secs_f64();
+            resume = false;
 
             // inner ADMM iterations on the LQ
             let mut inner = Inner::Budget;
@@ -137,7 +172,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                     timing.refactor += t4.elapsed().as_secs_f64();
                     continue;
                 }
-                if r <= tol && s <= tol_dual && failed == 0 {
+                if r <= refine * tol && s <= refine * dual_refine * tol_dual && failed == 0 {
                     inner = Inner::Converged;
                     break;
                 }
@@ -146,6 +181,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 // inflate the duals: take the nonlinear step and re-linearise instead.
                 if used - window_start >= STALL_WINDOW {
                     if r > STALL_RATIO * window_r && r > STALL_FLOOR.max(100.0 * tol) {
+                        inner = Inner::Stalled;
                         break;
                     }
                     (window_start, window_r) = (used, r);
@@ -167,7 +203,6 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             self.load_targets();
             self.shooting
                 .lq_solve(problem, Some(&self.penalty), y, y_lin)?;
-            let step = max_difference(y, y_lin);
             // filter line search on (cost, violation): a trial is taken when it lowers the
             // violation (constraints in row units, and FDDP's gaps), or lowers the cost
             // without raising the violation past max(v₀, tolerance, the LQ prediction's)
@@ -195,6 +230,19 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             };
             timing.nonlinear_step += t5.elapsed().as_secs_f64();
             if !outcome.accepted {
+                if matches!(inner, Inner::Budget | Inner::Converged)
+                    && !settings.real_time_iteration
+                    && used < settings.max_iterations
+                    && refine > MIN_REFINE
+                {
+                    // the QP was solved too loosely for a step the filter accepts: refine it
+                    // on the same linearisation
+                    if inner == Inner::Converged {
+                        refine *= 0.1;
+                    }
+                    resume = true;
+                    continue;
+                }
                 y_failures += 1;
                 if settings.real_time_iteration {
                     // MPC: keep the warm start (the last plan, shifted) for this call; the
@@ -228,10 +276,6 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             let settled = inner == Inner::Converged
                 || (settings.real_time_iteration && s <= tol_dual && inner != Inner::Deadline);
             let feasible = settled && r_plan <= tol;
-            if feasible && outcome.accepted && step <= settings.step_tolerance {
-                status = AdmmStatus::Converged;
-                break;
-            }
             status = if feasible {
                 AdmmStatus::QpConverged
             } else {
@@ -261,6 +305,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             y_step_failures: y_failures,
             z_step_failures: z_failures,
             timing,
+            kkt,
         })
     }
 
@@ -283,10 +328,12 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             .max_iterations
             .saturating_sub(used)
             .max(self.settings.max_inner_iterations);
-        // duals built on a QP that could not be met are no guide: restart them from y
+        // duals built on a QP that could not be met are no guide: restart them from y, with
+        // every row in the split (the inexact iterations have no row window)
         self.compute_gy(y);
         for (k, c) in self.knots.iter_mut().zip(&self.constraints) {
             if let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) {
+                k.activate_all();
                 k.w.iter_mut().for_each(|w| *w = 0.0);
                 k.v.copy_from_slice(&k.gy);
                 if !c.set.project(&k.v, &k.rho, &mut k.z) {
@@ -294,6 +341,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 }
             }
         }
+        self.push_rho(true)?;
         let mut rep = self.inexact_admm(problem, y, deadline, budget, true)?;
         rep.iterations += used;
         rep.linearizations = linearizations;
@@ -304,7 +352,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     }
 
     /// The violation of the constraints by `y` (see [`violation_of`]).
-    fn violation(&mut self, y: &Trajectory) -> f64 {
+    pub(crate) fn violation(&mut self, y: &Trajectory) -> f64 {
         violation_of(
             &self.constraints,
             &self.penalty,
@@ -348,13 +396,4 @@ fn violation_of<Q>(
         }
     }
     worst
-}
-
-/// max |a − b| over every state and control entry.
-fn max_difference(a: &Trajectory, b: &Trajectory) -> f64 {
-    let xs = a.xs.iter().zip(&b.xs);
-    let us = a.us.iter().zip(&b.us);
-    xs.chain(us)
-        .flat_map(|(p, q)| p.iter().zip(q).map(|(x, y)| (x - y).abs()))
-        .fold(0.0, f64::max)
 }

@@ -58,6 +58,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let mut timing = AdmmTiming::default();
         let (mut y_failures, mut z_failures) = (0, 0);
         let mut cost = f64::NAN;
+        let (mut kkt, mut model_cost) = (None, false);
         let (mut status, mut iterations) = (AdmmStatus::MaxIterations, budget);
         for it in 1..=budget {
             self.load_targets();
@@ -66,7 +67,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             let t1 = Instant::now();
             let y_ok = report.status != SolveStatus::Stalled;
             y_failures += usize::from(!y_ok);
-            cost = report.cost;
+            (cost, model_cost) = (report.cost, false);
             self.compute_gy(y);
             let (rr, ss, failed, _) = self.z_steps(1.0);
             z_failures += failed;
@@ -92,8 +93,26 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 && !last_failed
                 && y_ok
             {
-                (status, iterations) = (AdmmStatus::Converged, it);
-                break;
+                // the paper's stop; `Converged` only if the plan is also certified
+                let t3 = Instant::now();
+                cost = problem.calc(y)?;
+                problem.calc_diff(y)?;
+                let primal = self.violation(y);
+                let k = self.certificate(problem, y, primal);
+                timing.linearize += t3.elapsed().as_secs_f64();
+                kkt = Some(k);
+                model_cost = true;
+                if self.certified(&k) {
+                    (status, iterations) = (AdmmStatus::Converged, it);
+                    break;
+                }
+                if k.primal <= self.settings.primal_tolerance
+                    && k.gap <= self.settings.primal_tolerance
+                {
+                    (status, iterations) = (AdmmStatus::QpConverged, it);
+                    break;
+                }
+                // the residuals hold but the plan does not (a row the split missed): go on
             }
             if deadline.is_some_and(|d| Instant::now() >= d) {
                 (status, iterations) = (AdmmStatus::Deadline, it);
@@ -110,11 +129,16 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             primal_residual: r,
             dual_residual: s,
             rho: self.rho,
-            // the shooting cost with the penalty taken out
-            cost: cost - self.penalty_value(y),
+            // the model cost (the shooting cost with the penalty taken out)
+            cost: if model_cost {
+                cost
+            } else {
+                cost - self.penalty_value(y)
+            },
             y_step_failures: y_failures,
             z_step_failures: z_failures,
             timing,
+            kkt,
         })
     }
 

@@ -326,7 +326,7 @@ fn edited_sets_are_used_by_the_next_solve() {
                 max_linearizations: 100,
                 primal_tolerance: 1e-7,
                 dual_tolerance: 1e-7,
-                step_tolerance: 1e-6,
+                stationarity_tolerance: 1e-6,
                 ..AdmmSettings::default()
             },
         )
@@ -408,7 +408,7 @@ proptest! {
             dual_tolerance: 1e-9,
             // fixed ρ: residual balancing at every iteration can cycle in the paper mode
             adaptive_rho: false,
-            step_tolerance: 1e-7,
+            stationarity_tolerance: 1e-7,
             max_linearizations: 20,
             max_inner_iterations: 5000,
             shooting_iterations: 1,

@@ -13,6 +13,7 @@ pub mod constraint;
 pub mod cost;
 pub mod dynamics;
 pub mod error;
+pub mod kkt;
 pub mod linalg;
 pub mod penalty;
 pub mod problem;
@@ -26,6 +27,7 @@ pub use constraint::{BoxSet, ConstraintSet, PolytopeSet};
 pub use cost::{Activation, CostSum, CostSumData, CostTerm, Residual};
 pub use dynamics::{Dynamics, SecondOrderScratch};
 pub use error::{ModelError, ProblemError, SolveError};
+pub use kkt::KktScratch;
 pub use penalty::{KnotPenalty, Penalty};
 pub use problem::{KnotData, KnotModel, Problem};
 pub use qp::{

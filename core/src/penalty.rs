@@ -320,6 +320,16 @@ impl KnotPenalty {
         }
     }
 
+    /// Adds `Gᵀ v` (e.g. the constraint term `Gᵀ λ` of a Lagrangian's gradient) to `lx`, `lu`.
+    pub fn add_transpose(&self, v: &[f64], lx: &mut [f64], lu: &mut [f64]) {
+        for &(i, j, g) in &self.x_entries {
+            lx[j] += g * v[i];
+        }
+        for &(i, j, g) in &self.u_entries {
+            lu[j] += g * v[i];
+        }
+    }
+
     /// Adds the gradient `Gᵀ diag(ρ) (G y − c)` at `(x, u)`: all that changes when only the
     /// target moves (ADMM's inner iterations on a fixed linearisation).
     pub fn add_gradient(&self, x: &[f64], u: &[f64], lx: &mut [f64], lu: &mut [f64]) {

@@ -245,6 +245,12 @@ impl<D: Dynamics> Problem<D> {
         }
     }
 
+    /// The total cost of the last evaluation of every knot (`calc` or `rollout`), without
+    /// evaluating anything.
+    pub fn last_cost(&self) -> f64 {
+        self.data.iter().map(|d| d.value).sum::<f64>() + self.terminal_data.value
+    }
+
     /// Mutable workspace and model of running knot `t`, e.g. for DDP's second-order term.
     pub fn knot_mut(&mut self, t: usize) -> (&Stage<D>, &mut KnotData<D>) {
         (&self.stages[t], &mut self.data[t])

@@ -69,6 +69,12 @@ pub struct ShootingSettings {
     pub accept_increase: f64,
     /// Evaluate the knots in parallel.
     pub parallel: bool,
+    /// DDP on dynamics without an analytic second-order term
+    /// ([`crate::Dynamics::has_analytic_second_order`]): obtain it by central finite
+    /// differences of the first derivatives (2 × ndx + nu extra derivative evaluations per
+    /// knot, about 20× a Gauss-Newton iteration on the Panda). Off by default: DDP is then
+    /// Gauss-Newton on such dynamics (iLQR's backward pass with DDP's line search).
+    pub finite_difference_second_order: bool,
 }
 
 impl Default for ShootingSettings {
@@ -86,6 +92,7 @@ impl Default for ShootingSettings {
             armijo: 0.1,
             accept_increase: 2.0,
             parallel: false,
+            finite_difference_second_order: false,
         }
     }
 }

@@ -188,7 +188,9 @@ impl Engine {
             problem.calc_diff(warm)?;
             self.ws.load_models(problem, penalty, warm);
             stop = loop {
-                let so = (self.variant == Variant::Ddp).then_some(&mut self.second_order);
+                let so = self
+                    .second_order_term(problem)
+                    .then_some(&mut self.second_order);
                 match backward_pass(problem, &mut self.ws, warm, reg, so) {
                     Ok(stop) => break stop,
                     Err(BackwardFailure::Model(e)) => return Err(e),
@@ -293,7 +295,9 @@ impl Engine {
     ) -> Result<f64, SolveError> {
         let s = &self.settings;
         loop {
-            let so = (self.variant == Variant::Ddp).then_some(&mut self.second_order);
+            let so = self
+                .second_order_term(problem)
+                .then_some(&mut self.second_order);
             match backward_pass(problem, &mut self.ws, y, self.lq_reg, so) {
                 Ok(stop) if stop.is_finite() => {
                     self.lq_factorised = true;
@@ -329,6 +333,14 @@ impl Engine {
             }
             .into())
         }
+    }
+
+    /// DDP's second-order dynamics term is used: analytic, or by finite differences when
+    /// the settings ask for it (Gauss-Newton otherwise).
+    fn second_order_term<D: Dynamics>(&self, problem: &Problem<D>) -> bool {
+        self.variant == Variant::Ddp
+            && (problem.state_space().has_analytic_second_order()
+                || self.settings.finite_difference_second_order)
     }
 
     pub fn lq_linearize<D: Dynamics>(

@@ -1,8 +1,12 @@
 //! Shooting solvers for tompc: iLQR, DDP and FDDP over one backward/forward machinery.
 //!
 //! - [`Ilqr`]: Gauss-Newton, single-shooting rollout with line search.
-//! - [`Ddp`]: iLQR plus the second-order dynamics contraction `V_x'·∇²f` (analytic when the
-//!   dynamics provide it, finite differences of the first-order derivatives otherwise).
+//! - [`Ddp`]: iLQR plus the second-order dynamics contraction `V_x'·∇²f` when the dynamics
+//!   provide it analytically. Otherwise (the Panda) DDP is Gauss-Newton, the same backward pass
+//!   as iLQR, unless `ShootingSettings::finite_difference_second_order` asks for central finite
+//!   differences of the first derivatives: measured on the constrained Panda reach, those cost
+//!   about 20× an iteration, and the indefinite Hessian they give made the linearized ADMM
+//!   stop at +11 % (torque bounds) or diverge (q₃ bound) where Gauss-Newton reaches the optimum.
 //! - [`Fddp`]: feasibility-driven DDP (Mastalli et al., ICRA 2020): multiple shooting, gaps
 //!   carried through the backward pass and closed by the nonlinear rollout.
 //!

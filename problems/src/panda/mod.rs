@@ -12,6 +12,7 @@
 //! * [`reach_problem`] / [`reach_problem_with`]: the issue-5 reaching task with its warm start.
 
 mod avoidance;
+mod constrained_reach;
 mod distance;
 mod dynamics;
 mod error;
@@ -28,6 +29,7 @@ pub use avoidance::{
     goal_relaxation, linearised_lower_bound, null_space_projector, point_jacobian,
     point_velocity_to_joints, repulsive_velocity, RepulsionQuadratic, RepulsionResidual,
 };
+pub use constrained_reach::{constrained_reach, ReachBounds};
 pub use distance::DistanceResidual;
 pub use dynamics::{FrameKinematics, GravityTerms, Integrator, PandaData, PandaDynamics};
 pub use error::PandaError;

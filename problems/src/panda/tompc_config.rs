@@ -522,7 +522,7 @@ mod tests {
             "[admm]\nmax_iterations = 0\n",
             "[admm]\nmax_inner_iterations = 0\n",
             "[admm]\nrow_window = -1.0\n",
-            "[admm]\nstep_tolerance = nan\n",
+            "[admm]\nstationarity_tolerance = nan\n",
             "[admm]\ndeadline_ms = inf\n",
             "[shooting]\nreg_restart = 0.0\n",
         ] {

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Regenerates problems/tests/fixtures/constrained_reach.json (issue 20): the constrained Panda
+# reach solved by mim-solvers' CSQP and Crocoddyl's BoxFDDP. One command from a clean clone:
+#     bench/constrained/run.sh
+# Makes (or reuses) the venv of bench/compare/run.sh, with mim-solvers added; the venv's
+# place can be overridden with TOMPC_COMPARE_VENV.
+set -euo pipefail
+HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+REPO="$(cd "$HERE/../.." && pwd)"
+VENV="${TOMPC_COMPARE_VENV:-/tmp/tompc-compare-venv}"
+if ! "$VENV/bin/python" -c "import pinocchio, crocoddyl, mim_solvers, example_robot_data" 2>/dev/null; then
+  echo "== creating venv $VENV (pin==4.0.0 crocoddyl==3.2.1 mim-solvers==0.3.0 example-robot-data)" >&2
+  python3 -m venv "$VENV"
+  "$VENV/bin/pip" install -q pin==4.0.0 crocoddyl==3.2.1 mim-solvers==0.3.0 example-robot-data
+fi
+WORK="$(mktemp -d /tmp/tompc-constrained.XXXXXX)"
+trap 'rm -rf "$WORK"' EXIT
+"$VENV/bin/python" - "$WORK/panda.urdf" <<'PYEOF'
+import shutil, sys
+import example_robot_data as erd
+shutil.copyfile(erd.load("panda").urdf, sys.argv[1])
+PYEOF
+mkdir -p "$REPO/problems/tests/fixtures"
+"$VENV/bin/python" "$HERE/generate_fixtures.py" --urdf "$WORK/panda.urdf" \
+    --out "$REPO/problems/tests/fixtures/constrained_reach.json"

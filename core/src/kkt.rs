@@ -1,0 +1,117 @@
+//! First-order optimality (KKT) measures of a constrained shooting problem at a trajectory:
+//! what lets a constrained solver say `Converged` only at a stationary point.
+//!
+//! The Lagrangian of the multiple-shooting problem with constraint rows `G_t (x_t, u_t)` and
+//! multipliers `λ_t` is
+//! `L = Σ_t ℓ_t + ℓ_T + Σ_t λ_tᵀ G_t (x_t, u_t) + Σ_t p_{t+1}ᵀ (f(x_t, u_t) ⊖ x_{t+1})`.
+//! Choosing the costates `p` so that `∂L/∂x_t = 0` (the adjoint recursion
+//! `p_T = ℓ_x,T + G_x,Tᵀ λ_T`, `p_t = ℓ_x,t + G_x,tᵀ λ_t + f_x,tᵀ p_{t+1}`) leaves
+//! `∂L/∂u_t = ℓ_u,t + G_u,tᵀ λ_t + f_u,tᵀ p_{t+1}`: the reduced gradient, whose largest entry is
+//! the stationarity residual. Primal feasibility adds the dynamics gaps `f(x_t, u_t) ⊖ x_{t+1}`
+//! (zero after a single-shooting rollout) to the constraint violation the caller measures.
+//! (On a state manifold the adjoint uses `∂(a ⊖ b)/∂b ≈ −I`, exact where the gaps vanish.)
+
+use crate::dynamics::Dynamics;
+use crate::problem::Problem;
+use crate::trajectory::Trajectory;
+
+/// Workspace of [`stationarity`] and [`max_gap`], created once and reused (no allocation per
+/// call once sized).
+#[derive(Debug, Clone, Default)]
+pub struct KktScratch {
+    p: Vec<f64>,
+    p_prev: Vec<f64>,
+    gx: Vec<f64>,
+    gu: Vec<f64>,
+    dx: Vec<f64>,
+}
+
+impl KktScratch {
+    fn ensure(&mut self, ndx: usize, nu: usize) {
+        for (v, n) in [
+            (&mut self.p, ndx),
+            (&mut self.p_prev, ndx),
+            (&mut self.gx, ndx),
+            (&mut self.dx, ndx),
+        ] {
+            v.resize(n, 0.0);
+        }
+        self.gu.resize(nu, 0.0);
+    }
+}
+
+/// The stationarity residual `max_t ‖∂L/∂u_t‖∞` at the point of the problem's last `calc_diff`
+/// (the caller keeps them consistent). `add_multiplier_gradient(t, gx, gu)` adds the constraint
+/// term `G_tᵀ λ_t` of knot `t` (0..=T; `gu` is empty at the terminal knot); for a problem
+/// without constraints it adds nothing, and the result is the unconstrained gradient norm.
+pub fn stationarity<D: Dynamics>(
+    problem: &Problem<D>,
+    scratch: &mut KktScratch,
+    mut add_multiplier_gradient: impl FnMut(usize, &mut [f64], &mut [f64]),
+) -> f64 {
+    let (ndx, nu, horizon) = (problem.ndx(), problem.nu(), problem.horizon());
+    scratch.ensure(ndx, nu);
+    let KktScratch {
+        p, p_prev, gx, gu, ..
+    } = scratch;
+    // p_T
+    let m = &problem.knot_data(horizon).model;
+    gx.copy_from_slice(&m.lx);
+    add_multiplier_gradient(horizon, gx, &mut []);
+    p.copy_from_slice(gx);
+    let mut worst = 0.0f64;
+    for t in (0..horizon).rev() {
+        let m = &problem.knot_data(t).model;
+        gx.copy_from_slice(&m.lx);
+        gu.copy_from_slice(&m.lu);
+        add_multiplier_gradient(t, gx, gu);
+        // ∂L/∂u_t = ℓ_u + G_uᵀλ + f_uᵀ p_{t+1}
+        for j in 0..nu {
+            let mut g = gu[j];
+            for i in 0..ndx {
+                g += m.fu[(i, j)] * p[i];
+            }
+            worst = worst.max(g.abs());
+        }
+        if t > 0 {
+            // p_t = ℓ_x + G_xᵀλ + f_xᵀ p_{t+1}
+            for j in 0..ndx {
+                let mut g = gx[j];
+                for i in 0..ndx {
+                    g += m.fx[(i, j)] * p[i];
+                }
+                p_prev[j] = g;
+            }
+            std::mem::swap(p, p_prev);
+        }
+    }
+    if worst.is_nan() {
+        f64::INFINITY
+    } else {
+        worst
+    }
+}
+
+/// The largest dynamics gap `max_t ‖f(x_t, u_t) ⊖ x_{t+1}‖∞` after the problem's last `calc`
+/// at `traj` (0 after a rollout).
+pub fn max_gap<D: Dynamics>(
+    problem: &Problem<D>,
+    traj: &Trajectory,
+    scratch: &mut KktScratch,
+) -> f64 {
+    let (ndx, nu) = (problem.ndx(), problem.nu());
+    scratch.ensure(ndx, nu);
+    let mut worst = 0.0f64;
+    for t in 0..problem.horizon() {
+        let next = &problem.knot_data(t).x_next;
+        problem
+            .state_space()
+            .state_diff(&traj.xs[t + 1], next, &mut scratch.dx);
+        worst = scratch.dx.iter().fold(worst, |w, d| w.max(d.abs()));
+    }
+    if worst.is_nan() {
+        f64::INFINITY
+    } else {
+        worst
+    }
+}

@@ -1,0 +1,254 @@
+//! Issue 20's constrained Panda reach: every shooting solver × every z-step route (closed-form
+//! clamp, or each QP backend) against the reference optima of mim-solvers' CSQP and
+//! Crocoddyl's BoxFDDP stored in `problems/tests/fixtures/constrained_reach.json`.
+//!
+//! ```text
+//! cargo run --release -p tompc-examples --example constrained_reach [-- --mode linearized
+//!     --variants speed,torque --solvers fddp,ilqr --routes box,dense --tolerance 1e-6]
+//! ```
+//!
+//! Per combination: status, ADMM iterations and linearisations, cost against the reference,
+//! bound violation and dynamics gap, wall-clock time; then, with `--accuracy 1e-4`, the time
+//! of the first solve (tolerances tightened tenfold until it holds) whose cost is within 1e-4
+//! of the reference with violation ≤ 1e-4: the figure BENCHMARKS.md sets beside CSQP's.
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::Parser;
+use std::sync::Arc;
+use std::time::Instant;
+use tompc_admm::{Admm, AdmmMode, AdmmReport, AdmmSettings};
+use tompc_core::kkt::{max_gap, KktScratch};
+use tompc_core::qp::{QpBackend, QpSettings};
+use tompc_core::ShootingSettings;
+use tompc_ddp::{AnyShooting, ShootingKind};
+use tompc_multibody::Model;
+use tompc_problems::panda::{constrained_reach, ReachBounds};
+use tompc_qp_backends::{make_backend, QpBackendKind};
+
+#[derive(Parser)]
+#[command(about = "constrained Panda reach against CSQP / BoxFDDP (issue 20)")]
+struct Args {
+    /// "linearized" or "paper".
+    #[arg(long, default_value = "linearized")]
+    mode: String,
+    /// Variants, comma separated (speed, torque, position, mixed).
+    #[arg(long, default_value = "speed,torque,position,mixed")]
+    variants: String,
+    /// Shooting solvers (fddp, ddp, ilqr).
+    #[arg(long, default_value = "fddp,ddp,ilqr")]
+    solvers: String,
+    /// z-step routes: box (closed form), dense, clarabel, osqp.
+    #[arg(long, default_value = "box,dense,clarabel,osqp")]
+    routes: String,
+    /// Primal tolerance (row units) and stationarity tolerance of the certificate.
+    #[arg(long, default_value_t = 1e-7)]
+    tolerance: f64,
+    /// Initial ρ (default: the ADMM default).
+    #[arg(long)]
+    rho: Option<f64>,
+    /// Adaptive ρ (residual balancing).
+    #[arg(long)]
+    adaptive: bool,
+    /// Row window of the linearized mode (default: the ADMM default).
+    #[arg(long)]
+    row_window: Option<f64>,
+    /// ADMM iteration budget.
+    #[arg(long, default_value_t = 20000)]
+    max_iterations: usize,
+    /// Also measure the time to reach this accuracy (cost and violation).
+    #[arg(long)]
+    accuracy: Option<f64>,
+}
+
+struct Reference {
+    cost: f64,
+}
+
+fn reference(variant: ReachBounds) -> Result<Reference> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../problems/tests/fixtures/constrained_reach.json"
+    );
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?;
+    let v: serde_json::Value = serde_json::from_str(&text)?;
+    let cost = v["variants"][variant.name()]["csqp"]["cost"]
+        .as_f64()
+        .ok_or_else(|| anyhow!("no CSQP cost for {}", variant.name()))?;
+    Ok(Reference { cost })
+}
+
+struct Outcome {
+    report: AdmmReport,
+    cost: f64,
+    violation: f64,
+    gap: f64,
+    seconds: f64,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn solve(
+    model: &Arc<Model>,
+    variant: ReachBounds,
+    shooting: ShootingKind,
+    route: Option<QpBackendKind>,
+    settings: &AdmmSettings,
+) -> Result<Outcome> {
+    let (mut reach, constraints) = constrained_reach(model.clone(), 30, variant, route.is_some())?;
+    let kind = route.unwrap_or_default();
+    let qp = QpSettings {
+        eps_abs: 1e-10,
+        eps_rel: 1e-10,
+        ..QpSettings::default()
+    };
+    let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
+        AnyShooting::new(shooting, ShootingSettings::default()),
+        || make_backend(kind, &qp),
+        constraints,
+        settings.clone(),
+    )?;
+    let mut y = reach.warm_start.clone();
+    let start = Instant::now();
+    let report = admm.solve(&mut reach.problem, &mut y)?;
+    let seconds = start.elapsed().as_secs_f64();
+    let cost = reach.problem.calc(&y)?;
+    let gap = max_gap(&reach.problem, &y, &mut KktScratch::default());
+    Ok(Outcome {
+        violation: variant.violation(&y),
+        report,
+        cost,
+        gap,
+        seconds,
+    })
+}
+
+fn parse_list<T>(s: &str, f: impl Fn(&str) -> Result<T>) -> Result<Vec<T>> {
+    s.split(',').map(|p| f(p.trim())).collect()
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let model = Arc::new(Model::from_urdf_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../problems/assets/panda.urdf"
+    ))?);
+    let mode = match args.mode.as_str() {
+        "linearized" => AdmmMode::Linearized,
+        "paper" => AdmmMode::Paper,
+        m => bail!("unknown mode {m:?} (linearized, paper)"),
+    };
+    let variants = parse_list(&args.variants, |s| {
+        ReachBounds::ALL
+            .into_iter()
+            .find(|v| v.name() == s)
+            .ok_or_else(|| anyhow!("unknown variant {s:?}"))
+    })?;
+    let solvers = parse_list(&args.solvers, |s| match s {
+        "fddp" => Ok(ShootingKind::Fddp),
+        "ddp" => Ok(ShootingKind::Ddp),
+        "ilqr" => Ok(ShootingKind::Ilqr),
+        _ => bail!("unknown solver {s:?}"),
+    })?;
+    let routes = parse_list(&args.routes, |s| match s {
+        "box" => Ok(None),
+        _ => QpBackendKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .map(Some)
+            .ok_or_else(|| anyhow!("unknown route {s:?}")),
+    })?;
+    let settings = |tol: f64| {
+        let mut s = AdmmSettings {
+            mode,
+            max_iterations: args.max_iterations,
+            max_linearizations: 500,
+            primal_tolerance: tol,
+            dual_tolerance: tol,
+            stationarity_tolerance: tol,
+            adaptive_rho: args.adaptive,
+            ..AdmmSettings::default()
+        };
+        if let Some(r) = args.rho {
+            s.rho = r;
+        }
+        if let Some(w) = args.row_window {
+            s.row_window = w;
+        }
+        s
+    };
+    println!(
+        "{:<9} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10} {:>9} {:>9} {:>9} {:>9} {:>10}",
+        "variant",
+        "solv",
+        "route",
+        "status",
+        "iter",
+        "lin",
+        "cost rel",
+        "viol",
+        "gap",
+        "stat",
+        "active",
+        "ms"
+    );
+    for variant in &variants {
+        let r = reference(*variant)?;
+        for shooting in &solvers {
+            for route in &routes {
+                if route.is_some_and(|k| !k.is_available()) {
+                    continue;
+                }
+                let o = solve(
+                    &model,
+                    *variant,
+                    *shooting,
+                    *route,
+                    &settings(args.tolerance),
+                )?;
+                let rel = (o.cost - r.cost) / r.cost;
+                println!(
+                    "{:<9} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10.2e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9} {:>10.1}",
+                    variant.name(),
+                    format!("{shooting:?}").to_lowercase(),
+                    route.map_or("box", |k| k.name()),
+                    format!("{:?}", o.report.status),
+                    o.report.iterations,
+                    o.report.linearizations,
+                    rel,
+                    o.violation,
+                    o.gap,
+                    o.report.kkt.map_or(f64::NAN, |k| k.stationarity),
+                    o.report.kkt.map_or(0, |k| k.active_rows),
+                    o.seconds * 1e3
+                );
+                if let Some(acc) = args.accuracy {
+                    let mut tol = acc;
+                    let mut found = None;
+                    for _ in 0..5 {
+                        let o = solve(&model, *variant, *shooting, *route, &settings(tol))?;
+                        let ok = ((o.cost - r.cost) / r.cost).abs() <= acc
+                            && o.violation.max(o.gap) <= acc;
+                        if ok {
+                            // the fastest of three solves at this tolerance
+                            let best = (0..3)
+                                .map(|_| solve(&model, *variant, *shooting, *route, &settings(tol)))
+                                .collect::<Result<Vec<_>>>()?
+                                .into_iter()
+                                .map(|o| o.seconds)
+                                .fold(f64::INFINITY, f64::min);
+                            found = Some((tol, best));
+                            break;
+                        }
+                        tol *= 0.1;
+                    }
+                    match found {
+                        Some((tol, s)) => {
+                            println!("    to {acc:e}: {:.1} ms (tolerance {tol:e})", s * 1e3)
+                        }
+                        None => println!("    to {acc:e}: not reached down to tolerance {tol:e}"),
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}

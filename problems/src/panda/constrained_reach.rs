@@ -1,0 +1,108 @@
+//! Issue 5's reach with bounds that are active at its optimum: the benchmark of constrained
+//! solves against mim-solvers' CSQP and Crocoddyl's BoxFDDP (issue 20; the reference optima
+//! are `problems/tests/fixtures/constrained_reach.json`, written by
+//! `bench/constrained/run.sh`).
+
+use super::reach::{reach_problem_with, ReachProblem, ReachTask};
+use super::PandaError;
+use std::sync::Arc;
+use tompc_admm::{state_and_control_bounds, through_backend, Bound, KnotConstraint};
+use tompc_core::Trajectory;
+use tompc_multibody::Model;
+
+/// Which bounds the reach carries (the generator script's variants, by the same names).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReachBounds {
+    /// |q̇ᵢ| ≤ 0.5 rad/s on every joint.
+    Speed,
+    /// |τ| ≤ (6, 6, 6, 25, 3, 3, 3) N·m.
+    Torque,
+    /// q₃ ≤ 0.8 rad (joint 3, index 2).
+    Position,
+    /// |q̇ᵢ| ≤ 0.8, |τ| ≤ (10, 10, 10, 25, 5, 5, 5), q₃ ≤ 0.8.
+    Mixed,
+}
+
+impl ReachBounds {
+    /// Every variant.
+    pub const ALL: [ReachBounds; 4] = [Self::Speed, Self::Torque, Self::Position, Self::Mixed];
+
+    /// The name the fixture file uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Speed => "speed",
+            Self::Torque => "torque",
+            Self::Position => "position",
+            Self::Mixed => "mixed",
+        }
+    }
+
+    /// (state bounds on x = (q, q̇), control bounds on τ) for a 7-joint arm.
+    pub fn bounds(self) -> (Vec<Bound>, Vec<Bound>) {
+        let speed = |v: f64| {
+            (0..7)
+                .map(|i| Bound::symmetric(7 + i, v))
+                .collect::<Vec<_>>()
+        };
+        let torque = |l: [f64; 7]| {
+            l.iter()
+                .enumerate()
+                .map(|(i, l)| Bound::symmetric(i, *l))
+                .collect::<Vec<_>>()
+        };
+        let q3 = Bound::new(2, f64::NEG_INFINITY, 0.8);
+        match self {
+            Self::Speed => (speed(0.5), vec![]),
+            Self::Torque => (vec![], torque([6.0, 6.0, 6.0, 25.0, 3.0, 3.0, 3.0])),
+            Self::Position => (vec![q3], vec![]),
+            Self::Mixed => {
+                let mut s = vec![q3];
+                s.extend(speed(0.8));
+                (s, torque([10.0, 10.0, 10.0, 25.0, 5.0, 5.0, 5.0]))
+            }
+        }
+    }
+}
+
+impl ReachBounds {
+    /// The largest bound violation of `y` in the bounds' own units (rad, rad/s, N·m):
+    /// state bounds at knots 1..=T, control bounds at 0..T.
+    pub fn violation(self, y: &Trajectory) -> f64 {
+        let (state, control) = self.bounds();
+        let out = |v: f64, b: &Bound| (b.lower - v).max(v - b.upper).max(0.0);
+        let xs =
+            y.xs.iter()
+                .skip(1)
+                .flat_map(|x| state.iter().map(|b| out(x[b.index], b)));
+        let us =
+            y.us.iter()
+                .flat_map(|u| control.iter().map(|b| out(u[b.index], b)));
+        xs.chain(us).fold(0.0, f64::max)
+    }
+}
+
+/// The reach of horizon `horizon` on `model` with the variant's bounds, one constraint per
+/// knot (boxes: closed-form z-steps; `through_qp_backend` restates them as polytopes so the
+/// configured QP backend solves every z-step).
+pub fn constrained_reach(
+    model: Arc<Model>,
+    horizon: usize,
+    bounds: ReachBounds,
+    through_qp_backend: bool,
+) -> Result<(ReachProblem, Vec<Option<KnotConstraint>>), PandaError> {
+    let reach = reach_problem_with(model, &ReachTask::issue5(horizon))?;
+    let (state, control) = bounds.bounds();
+    let (nx, nu) = (reach.problem.nx(), reach.problem.nu());
+    let constraints = state_and_control_bounds(nx, nu, horizon, &state, &control).map_err(|e| {
+        PandaError::Invalid {
+            name: "bounds",
+            why: e.to_string(),
+        }
+    })?;
+    let constraints = if through_qp_backend {
+        through_backend(constraints)
+    } else {
+        constraints
+    };
+    Ok((reach, constraints))
+}

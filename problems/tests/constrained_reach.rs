@@ -1,0 +1,257 @@
+//! Issue 20: the constrained Panda reach (T = 30, bounds active at the optimum) against the
+//! optima of mim-solvers' CSQP (tolerance 1e-8) and Crocoddyl's BoxFDDP stored in
+//! `tests/fixtures/constrained_reach.json` (written by `bench/constrained/run.sh`; no Python
+//! here). Every shooting solver × every z-step route either reaches the reference cost to 1e-6
+//! (relative) with violation and gaps ≤ 1e-6, or reports a status other than `Converged`.
+
+use std::sync::Arc;
+use tompc_admm::{Admm, AdmmSettings, AdmmStatus};
+use tompc_core::kkt::{max_gap, KktScratch};
+use tompc_core::qp::{QpBackend, QpSettings};
+use tompc_core::{ShootingSettings, Trajectory};
+use tompc_ddp::{AnyShooting, ShootingKind};
+use tompc_multibody::Model;
+use tompc_problems::panda::{constrained_reach, ReachBounds};
+use tompc_qp_backends::{make_backend, QpBackendKind};
+
+const HORIZON: usize = 30;
+const SOLVERS: [ShootingKind; 3] = [ShootingKind::Fddp, ShootingKind::Ddp, ShootingKind::Ilqr];
+
+fn fixture() -> serde_json::Value {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/constrained_reach.json"
+    );
+    serde_json::from_str(&std::fs::read_to_string(path).expect("fixture file")).expect("JSON")
+}
+
+fn model() -> Arc<Model> {
+    Arc::new(
+        Model::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/panda.urdf")).unwrap(),
+    )
+}
+
+fn trajectory(v: &serde_json::Value) -> Trajectory {
+    let rows = |key: &str| -> Vec<Vec<f64>> {
+        v[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| {
+                r.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect()
+            })
+            .collect()
+    };
+    Trajectory {
+        xs: rows("xs"),
+        us: rows("us"),
+    }
+}
+
+fn reference_cost(variant: ReachBounds) -> f64 {
+    fixture()["variants"][variant.name()]["csqp"]["cost"]
+        .as_f64()
+        .unwrap()
+}
+
+/// The tolerances asked of every solve here; ρ and everything else are the defaults.
+fn tight() -> AdmmSettings {
+    AdmmSettings {
+        primal_tolerance: 1e-7,
+        dual_tolerance: 1e-7,
+        stationarity_tolerance: 1e-7,
+        max_iterations: 20_000,
+        max_linearizations: 500,
+        ..AdmmSettings::linearized()
+    }
+}
+
+struct Outcome {
+    status: AdmmStatus,
+    rel: f64,
+    violation: f64,
+    gap: f64,
+}
+
+fn solve(
+    variant: ReachBounds,
+    shooting: ShootingKind,
+    route: Option<QpBackendKind>,
+    settings: AdmmSettings,
+) -> Outcome {
+    let (mut reach, constraints) = constrained_reach(model(), HORIZON, variant, route.is_some())
+        .expect("the constrained reach builds");
+    let qp = QpSettings {
+        eps_abs: 1e-10,
+        eps_rel: 1e-10,
+        ..QpSettings::default()
+    };
+    let kind = route.unwrap_or_default();
+    let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
+        AnyShooting::new(shooting, ShootingSettings::default()),
+        || make_backend(kind, &qp),
+        constraints,
+        settings,
+    )
+    .unwrap();
+    let mut y = reach.warm_start.clone();
+    let report = admm.solve(&mut reach.problem, &mut y).unwrap();
+    let cost = reach.problem.calc(&y).unwrap();
+    let gap = max_gap(&reach.problem, &y, &mut KktScratch::default());
+    let reference = reference_cost(variant);
+    let outcome = Outcome {
+        status: report.status,
+        rel: (cost - reference).abs() / reference,
+        violation: variant.violation(&y),
+        gap,
+    };
+    eprintln!(
+        "{} {shooting:?} {}: {:?} after {} iterations / {} linearisations, cost rel {:.1e}, \
+         violation {:.1e}, gap {:.1e}, stationarity {:.1e}",
+        variant.name(),
+        route.map_or("box", |k| k.name()),
+        report.status,
+        report.iterations,
+        report.linearizations,
+        outcome.rel,
+        outcome.violation,
+        gap,
+        report.kkt.map_or(f64::NAN, |k| k.stationarity)
+    );
+    outcome
+}
+
+/// `Converged` means the reference optimum.
+fn assert_honest(o: &Outcome, what: &str) {
+    if o.status == AdmmStatus::Converged {
+        assert!(
+            o.rel <= 1e-6 && o.violation <= 1e-6 && o.gap <= 1e-6,
+            "{what}: Converged at cost rel {:e}, violation {:e}, gap {:e}",
+            o.rel,
+            o.violation,
+            o.gap
+        );
+    }
+}
+
+/// Every solver through the closed-form clamp and the dense backend must converge (measured:
+/// they do, on every variant); Clarabel (an interior point per knot per iteration, slow) and
+/// OSQP run on FDDP with a budget and must at least be honest.
+fn every_solver_and_route(variant: ReachBounds, converge_through_dense: bool) {
+    for shooting in SOLVERS {
+        for route in [None, Some(QpBackendKind::Dense)] {
+            let o = solve(variant, shooting, route, tight());
+            let what = format!("{} {shooting:?} {route:?}", variant.name());
+            assert_honest(&o, &what);
+            if route.is_none() || converge_through_dense {
+                assert_eq!(o.status, AdmmStatus::Converged, "{what}");
+            }
+        }
+    }
+    for kind in [QpBackendKind::Clarabel, QpBackendKind::Osqp] {
+        if !kind.is_available() {
+            continue;
+        }
+        let settings = AdmmSettings {
+            max_iterations: 600,
+            ..tight()
+        };
+        let o = solve(variant, ShootingKind::Fddp, Some(kind), settings);
+        assert_honest(&o, &format!("{} Fddp {kind:?}", variant.name()));
+    }
+}
+
+#[test]
+fn the_fixture_is_this_problem() {
+    let f = fixture();
+    assert_eq!(f["horizon"].as_u64(), Some(HORIZON as u64));
+    for variant in ReachBounds::ALL {
+        let v = &f["variants"][variant.name()];
+        let (mut reach, _) = constrained_reach(model(), HORIZON, variant, false).unwrap();
+        let y = trajectory(&v["csqp"]);
+        let ours = reach.problem.calc(&y).unwrap();
+        let theirs = v["csqp"]["cost"].as_f64().unwrap();
+        assert!(
+            (ours - theirs).abs() <= 1e-9 * theirs,
+            "{}: our cost of CSQP's optimum {ours} vs theirs {theirs}",
+            variant.name()
+        );
+        // the same bounds: CSQP's optimum satisfies ours and lies on them
+        assert!(variant.violation(&y) <= 1e-8, "{}", variant.name());
+        assert!(v["csqp"]["active_bounds"].as_u64().unwrap() > 0);
+        assert!(max_gap(&reach.problem, &y, &mut KktScratch::default()) <= 1e-8);
+    }
+    // BoxFDDP and CSQP agree where both apply (control bounds)
+    let t = &f["variants"]["torque"];
+    let (a, b) = (
+        t["csqp"]["cost"].as_f64().unwrap(),
+        t["boxfddp"]["cost"].as_f64().unwrap(),
+    );
+    assert!((a - b).abs() <= 1e-8 * a, "CSQP {a} vs BoxFDDP {b}");
+}
+
+#[test]
+fn speed_bounds_reach_the_optimum() {
+    // through the dense backend every row stays in the split (a polytope has no window):
+    // ADMM's slow tail on the inactive rows leaves stationarity short of 1e-7 (QpConverged)
+    every_solver_and_route(ReachBounds::Speed, false);
+}
+
+#[test]
+fn torque_bounds_reach_the_optimum() {
+    every_solver_and_route(ReachBounds::Torque, true);
+}
+
+#[test]
+fn position_bounds_reach_the_optimum() {
+    every_solver_and_route(ReachBounds::Position, true);
+}
+
+#[test]
+fn mixed_bounds_reach_the_optimum() {
+    every_solver_and_route(ReachBounds::Mixed, true);
+}
+
+/// The paper's scheme stops on its residuals: never `Converged` away from the optimum.
+#[test]
+fn the_paper_mode_is_honest() {
+    for variant in [ReachBounds::Torque, ReachBounds::Position] {
+        let settings = AdmmSettings {
+            max_iterations: 600,
+            ..AdmmSettings {
+                mode: tompc_admm::AdmmMode::Paper,
+                ..tight()
+            }
+        };
+        let o = solve(variant, ShootingKind::Fddp, None, settings);
+        assert_honest(&o, &format!("paper {}", variant.name()));
+    }
+}
+
+/// Out-of-the-box settings (only the mode chosen): loose tolerances, so a `Converged` is an
+/// optimum to about their size.
+#[test]
+fn default_settings_are_honest_too() {
+    for variant in ReachBounds::ALL {
+        let o = solve(
+            variant,
+            ShootingKind::Fddp,
+            None,
+            AdmmSettings::linearized(),
+        );
+        assert!(o.status.is_feasible(), "{}: {:?}", variant.name(), o.status);
+        if o.status == AdmmStatus::Converged {
+            assert!(o.rel <= 1e-5, "{}: cost rel {:e}", variant.name(), o.rel);
+        }
+        assert!(
+            o.violation <= 1e-2,
+            "{}: violation {:e}",
+            variant.name(),
+            o.violation
+        );
+    }
+}
