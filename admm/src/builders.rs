@@ -96,6 +96,64 @@ pub fn state_and_control_bounds(
     Ok(out)
 }
 
+/// Knot by knot, the rows of `a` followed by those of `b` as one box constraint (e.g. joint
+/// bounds and a linearised half-space on a frame): both lists have T + 1 entries, and where a
+/// knot has both, both must be boxes over the same x and u.
+pub fn stack_boxes(
+    a: Vec<Option<KnotConstraint>>,
+    b: Vec<Option<KnotConstraint>>,
+) -> Result<Vec<Option<KnotConstraint>>, ProblemError> {
+    if a.len() != b.len() {
+        return Err(ProblemError::Dimension {
+            what: "knots of the second constraint list".into(),
+            expected: a.len(),
+            got: b.len(),
+        });
+    }
+    a.into_iter()
+        .zip(b)
+        .enumerate()
+        .map(|(t, pair)| match pair {
+            (None, c) | (c, None) => Ok(c),
+            (Some(a), Some(b)) => {
+                let (Some((la, ua)), Some((lb, ub))) = (a.set.box_bounds(), b.set.box_bounds())
+                else {
+                    return Err(ProblemError::InvalidSetting {
+                        name: "stack_boxes",
+                        why: format!("knot {t}: only box sets can be stacked"),
+                    });
+                };
+                if a.gx.ncols() != b.gx.ncols() || a.gu.ncols() != b.gu.ncols() {
+                    return Err(ProblemError::Dimension {
+                        what: format!("knot {t}: columns of the second constraint's maps"),
+                        expected: a.gx.ncols() + a.gu.ncols(),
+                        got: b.gx.ncols() + b.gu.ncols(),
+                    });
+                }
+                let (ma, mb) = (a.gx.nrows(), b.gx.nrows());
+                let stack = |p: &Mat<f64>, q: &Mat<f64>| {
+                    Mat::from_fn(ma + mb, p.ncols(), |i, j| {
+                        if i < ma {
+                            p[(i, j)]
+                        } else {
+                            q[(i - ma, j)]
+                        }
+                    })
+                };
+                let set = BoxSet {
+                    lower: la.iter().chain(lb).copied().collect(),
+                    upper: ua.iter().chain(ub).copied().collect(),
+                };
+                let scale = a.row_scale.iter().chain(&b.row_scale).copied().collect();
+                Ok(Some(
+                    KnotConstraint::new(stack(&a.gx, &b.gx), stack(&a.gu, &b.gu), Box::new(set))
+                        .with_row_scale(scale),
+                ))
+            }
+        })
+        .collect()
+}
+
 /// The same constraints with every box restated as a polytope (identity rows), so that the
 /// z-step goes through the configured QP backend instead of the closed-form clamp: for
 /// checking a backend against the clamp, or a set the user will extend with coupled rows.
@@ -165,6 +223,30 @@ mod tests {
         assert!(!k.set.project(&[2.0], &[1.0], &mut z));
         assert!((k.set.violation(&[0.7]) - 0.2).abs() < 1e-12);
         assert_eq!(k.row_scale, vec![0.5]);
+    }
+
+    #[test]
+    fn stacked_boxes_keep_both_row_sets() {
+        let a = state_and_control_bounds(2, 1, 2, &[Bound::symmetric(0, 1.0)], &[]).unwrap();
+        let b = state_and_control_bounds(2, 1, 2, &[Bound::new(1, 0.0, 2.0)], &[]).unwrap();
+        let s = stack_boxes(a, b).unwrap();
+        assert!(s[0].is_none());
+        let k = s[2].as_ref().unwrap();
+        assert_eq!((k.gx[(0, 0)], k.gx[(1, 1)], k.gx[(1, 0)]), (1.0, 1.0, 0.0));
+        let (lower, upper) = k.set.box_bounds().unwrap();
+        assert_eq!((lower, upper), (&[-1.0, 0.0][..], &[1.0, 2.0][..]));
+        assert_eq!(k.row_scale, vec![1.0, 1.0]);
+        let short = state_and_control_bounds(2, 1, 1, &[Bound::symmetric(0, 1.0)], &[]).unwrap();
+        let a = state_and_control_bounds(2, 1, 2, &[Bound::symmetric(0, 1.0)], &[]).unwrap();
+        assert!(stack_boxes(a, short).is_err());
+        let a = state_and_control_bounds(2, 1, 2, &[Bound::symmetric(0, 1.0)], &[]).unwrap();
+        let poly = through_backend(
+            state_and_control_bounds(2, 1, 2, &[Bound::symmetric(1, 1.0)], &[]).unwrap(),
+        );
+        assert!(matches!(
+            stack_boxes(a, poly),
+            Err(ProblemError::InvalidSetting { .. })
+        ));
     }
 
     #[test]

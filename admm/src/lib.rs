@@ -37,7 +37,7 @@ mod knot;
 mod linearized;
 mod paper;
 
-pub use builders::{state_and_control_bounds, through_backend, Bound};
+pub use builders::{stack_boxes, state_and_control_bounds, through_backend, Bound};
 
 use faer::Mat;
 use knot::{KnotResiduals, KnotState};
@@ -407,6 +407,20 @@ pub enum AdmmError {
     },
 }
 
+/// Rows of the knots' constraints that linearise nonlinear functions of (x, u)
+/// ([`Admm::set_row_linearization`]).
+pub trait RowLinearization: Send {
+    /// Rewrites the rows it owns in knot `t`'s constraint `c` (G and the set's data, shapes
+    /// unchanged) as their linearisation about `(x, u)`. Returns whether it changed anything.
+    fn linearize(
+        &mut self,
+        t: usize,
+        x: &[f64],
+        u: &[f64],
+        c: &mut KnotConstraint,
+    ) -> Result<bool, ProblemError>;
+}
+
 /// ADMM over a shooting solver `S` and a QP backend `Q` (one backend instance per QP knot).
 pub struct Admm<S: ShootingSolver, Q: QpBackend> {
     shooting: S,
@@ -422,6 +436,8 @@ pub struct Admm<S: ShootingSolver, Q: QpBackend> {
     map_dirty: Vec<bool>,
     /// The LQ prediction y + δ of the linearized mode (sized on the first solve).
     y_lin: Option<Trajectory>,
+    /// Rows that depend nonlinearly on (x, u), re-linearised at every linearisation.
+    row_linearization: Option<Box<dyn RowLinearization>>,
     /// G y of one knot, for violation checks (sized at construction).
     scratch: Vec<f64>,
     /// Workspace of the optimality certificate.
@@ -531,6 +547,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             fresh: true,
             map_dirty: vec![false; n],
             y_lin: None,
+            row_linearization: None,
             scratch: vec![0.0; widest],
             kkt_scratch: KktScratch::default(),
         })
@@ -571,6 +588,48 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let c = self.constraints.get_mut(t)?.as_mut()?;
         self.map_dirty[t] = true;
         Some(c)
+    }
+
+    /// Constraint rows that are linearisations of nonlinear functions of (x, u) (a frame's
+    /// position against a plane, a distance): the linearized mode rewrites them about each
+    /// linearisation point, so the SQP iterations and the certificate see the nonlinear
+    /// constraint. The paper mode uses the rows as they stand (rewrite them between solves).
+    pub fn set_row_linearization(&mut self, rows: Box<dyn RowLinearization>) {
+        self.row_linearization = Some(rows);
+    }
+
+    /// Rewrites the nonlinear rows about `y` (if any) and brings the penalty's maps along.
+    fn relinearize_rows(&mut self, y: &Trajectory) -> Result<(), ProblemError> {
+        let Some(rows) = self.row_linearization.as_mut() else {
+            return Ok(());
+        };
+        let horizon = y.horizon();
+        for (t, c) in self.constraints.iter_mut().enumerate() {
+            let Some(c) = c.as_mut() else { continue };
+            let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
+            if rows.linearize(t, &y.xs[t], u, c)? {
+                check_constraint(t, c)?;
+                if let Some(p) = self.penalty.knots[t].as_mut() {
+                    p.set_map(&c.gx, &c.gu)?;
+                }
+                if let Some(k) = self.knots[t].as_mut() {
+                    k.qp_valid = false;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Knots whose z-step goes through the QP backend (the others are closed-form
+    /// projections, e.g. boxes): 0 means the configured backend is never called, so a
+    /// config's backend choice has no effect (restate boxes with
+    /// [`through_backend`](crate::through_backend) to use it).
+    pub fn qp_knots(&self) -> usize {
+        self.knots
+            .iter()
+            .flatten()
+            .filter(|k| k.qp.is_some())
+            .count()
     }
 
     /// The constraint of knot `t`.

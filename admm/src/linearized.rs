@@ -90,8 +90,13 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         while resume || linearizations < settings.max_linearizations {
             if !resume {
                 linearizations += 1;
-                // the split: rows of boxes near a bound (or carrying a dual)
                 let t0 = Instant::now();
+                // nonlinear rows about this linearisation point
+                if self.row_linearization.is_some() {
+                    self.relinearize_rows(y)?;
+                    self.compute_gy(y);
+                }
+                // the split: rows of boxes near a bound (or carrying a dual)
                 for (k, c) in self.knots.iter_mut().zip(&self.constraints) {
                     if let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) {
                         if settings.row_window.is_finite() {

@@ -18,8 +18,10 @@ the same problem as tompc's bounds on x_1..x_T.)
 Per variant the fixture holds: the bounds, CSQP's optimum (cost, iterations, its KKT
 measure, the largest bound violation and dynamics gap, xs and us), the time CSQP with its
 default QP settings needs to reach cost within 1e-4 (relative) with violation <= 1e-4, and, for the torque variant (the only
-one a box on u expresses), BoxFDDP's optimum and time. Times are process CPU seconds, the
-fastest of several repeats; they are for BENCHMARKS.md of the session that ran this script.
+one a box on u expresses), BoxFDDP's optimum and time. Times are wall-clock seconds of the
+solve call (the optimum's: CSQP with tight QP settings), the fastest of several repeats;
+they are for BENCHMARKS.md of the session that ran this script. `--timing-only FILE` takes
+the optima from an existing fixture and prints only the times (the fixture is not touched).
 """
 import argparse
 import json
@@ -89,7 +91,12 @@ def build(model, spec, box_controls=False):
 
     running = remodel(base.runningModels[0], True, reach.DT)
     terminal = remodel(base.terminalModel, False, 0.0)
-    return crocoddyl.ShootingProblem(x0, [running] * T, terminal), x0, u0
+    problem = crocoddyl.ShootingProblem(x0, [running] * T, terminal)
+    try:
+        problem.nthreads = 1  # one thread, as the tompc side
+    except Exception:
+        pass
+    return problem, x0, u0
 
 
 def violation(spec, xs, us):
@@ -124,9 +131,9 @@ def csqp(problem, x0, u0, maxiter, tol=TOL):
     s.max_qp_iters = 10000
     s.with_callbacks = False
     xs, us = [x0.copy() for _ in range(T + 1)], [u0.copy() for _ in range(T)]
-    c0 = time.process_time()
+    c0 = time.perf_counter()
     s.solve(xs, us, maxiter, False)
-    return s, time.process_time() - c0
+    return s, time.perf_counter() - c0
 
 
 def csqp_defaults(problem, x0, u0, maxiter):
@@ -135,18 +142,18 @@ def csqp_defaults(problem, x0, u0, maxiter):
     s.termination_tolerance = 1e-4
     s.with_callbacks = False
     xs, us = [x0.copy() for _ in range(T + 1)], [u0.copy() for _ in range(T)]
-    c0 = time.process_time()
+    c0 = time.perf_counter()
     s.solve(xs, us, maxiter, False)
-    return s, time.process_time() - c0
+    return s, time.perf_counter() - c0
 
 
 def boxfddp(problem, x0, u0, maxiter):
     s = crocoddyl.SolverBoxFDDP(problem)
     s.th_stop = 1e-12
     xs, us = [x0.copy() for _ in range(T + 1)], [u0.copy() for _ in range(T)]
-    c0 = time.process_time()
+    c0 = time.perf_counter()
     s.solve(xs, us, maxiter, False)
-    return s, time.process_time() - c0
+    return s, time.perf_counter() - c0
 
 
 def copy_solution(s):
@@ -162,7 +169,7 @@ def time_to_accuracy(run, problem, spec, x0, u0, best, repeats=5):
         c = cost_of(problem, xs, us)
         if abs(c - best) <= 1e-4 * abs(best) and max(violation(spec, xs, us), gap(problem, xs, us)) <= 1e-4:
             times = [run(problem, x0, u0, k)[1] for _ in range(repeats)]
-            return {"iterations": k, "cpu_seconds": min(times)}
+            return {"iterations": k, "seconds": min(times)}
     return None
 
 
@@ -179,7 +186,7 @@ def solve_variant(model, name, spec):
             "kkt": float(s.KKT),
             "violation": violation(spec, xs, us),
             "gap": gap(problem, xs, us),
-            "cpu_seconds": secs,
+            "seconds": secs,
             "to_1e-4": time_to_accuracy(csqp_defaults, problem, spec, x0, u0, cost),
             "xs": [x.tolist() for x in xs],
             "us": [u.tolist() for u in us],
@@ -197,7 +204,7 @@ def solve_variant(model, name, spec):
             "iterations": int(b.iter),
             "violation": violation(spec, bxs, bus),
             "gap": gap(problem, bxs, bus),
-            "cpu_seconds": bsecs,
+            "seconds": bsecs,
             "to_1e-4": time_to_accuracy(boxfddp, bproblem, spec, x0, u0, cost),
         }
         print(f"{name}: BoxFDDP cost {bcost:.10g} after {b.iter} iterations", file=sys.stderr)
@@ -216,10 +223,22 @@ def solve_variant(model, name, spec):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--urdf", required=True)
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out")
+    ap.add_argument("--timing-only")
     a = ap.parse_args()
     model = reach.load_model(a.urdf)
     reach.check_integrator(model)
+    if a.timing_only:
+        best = json.load(open(a.timing_only))["variants"]
+        for name, spec in VARIANTS.items():
+            problem, x0, u0 = build(model, spec)
+            cost = best[name]["csqp"]["cost"]
+            line = {"variant": name, "csqp": time_to_accuracy(csqp_defaults, problem, spec, x0, u0, cost)}
+            if name == "torque":
+                bproblem, _, _ = build(model, spec, box_controls=True)
+                line["boxfddp"] = time_to_accuracy(boxfddp, bproblem, spec, x0, u0, cost)
+            print(json.dumps(line))
+        return
     cpu = subprocess.run(["sh", "-c", "lscpu | grep 'Model name' | sed 's/Model name: *//'"],
                          capture_output=True, text=True).stdout.strip()
     fixture = {

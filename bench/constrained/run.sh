@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates problems/tests/fixtures/constrained_reach.json (issue 20): the constrained Panda
 # reach solved by mim-solvers' CSQP and Crocoddyl's BoxFDDP. One command from a clean clone:
-#     bench/constrained/run.sh
+#     bench/constrained/run.sh [--timing-only]
 # Makes (or reuses) the venv of bench/compare/run.sh, with mim-solvers added; the venv's
 # place can be overridden with TOMPC_COMPARE_VENV.
 set -euo pipefail
@@ -13,6 +13,7 @@ if ! "$VENV/bin/python" -c "import pinocchio, crocoddyl, mim_solvers, example_ro
   python3 -m venv "$VENV"
   "$VENV/bin/pip" install -q pin==4.0.0 crocoddyl==3.2.1 mim-solvers==0.3.0 example-robot-data
 fi
+export OMP_NUM_THREADS=1  # one thread, as the tompc side
 WORK="$(mktemp -d /tmp/tompc-constrained.XXXXXX)"
 trap 'rm -rf "$WORK"' EXIT
 "$VENV/bin/python" - "$WORK/panda.urdf" <<'PYEOF'
@@ -21,5 +22,10 @@ import example_robot_data as erd
 shutil.copyfile(erd.load("panda").urdf, sys.argv[1])
 PYEOF
 mkdir -p "$REPO/problems/tests/fixtures"
-"$VENV/bin/python" "$HERE/generate_fixtures.py" --urdf "$WORK/panda.urdf" \
-    --out "$REPO/problems/tests/fixtures/constrained_reach.json"
+FIXTURE="$REPO/problems/tests/fixtures/constrained_reach.json"
+if [[ "${1:-}" == "--timing-only" ]]; then
+  # CSQP's and BoxFDDP's time to 1e-4 against the stored optima (the fixture is not touched)
+  "$VENV/bin/python" "$HERE/generate_fixtures.py" --urdf "$WORK/panda.urdf" --timing-only "$FIXTURE"
+else
+  "$VENV/bin/python" "$HERE/generate_fixtures.py" --urdf "$WORK/panda.urdf" --out "$FIXTURE"
+fi

@@ -20,8 +20,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "constrained pendulum swing-up, T = {horizon}, |θ̇| ≤ {speed}, |u| ≤ {torque} (z-step QPs)"
     );
     println!(
-        "{:<6} {:<9} {:<14} {:>5} {:>10} {:>12} {:>10}",
-        "solver", "backend", "status", "iter", "residual", "violation", "time ms"
+        "{:<6} {:<9} {:<14} {:>5} {:>10} {:>12} {:>14} {:>10}",
+        "solver", "backend", "status", "iter", "residual", "violation", "cost", "time ms"
     );
     for shooting in [ShootingKind::Fddp, ShootingKind::Ddp, ShootingKind::Ilqr] {
         for backend in QpBackendKind::ALL {
@@ -42,6 +42,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     continue;
                 }
             };
+            if admm.qp_knots() == 0 {
+                println!(
+                    "(every set projects in closed form: the {} backend is not used)",
+                    backend.name()
+                );
+            }
             let mut y = Trajectory::constant(problem.x0(), &[0.0], horizon);
             let start = Instant::now();
             let report = admm.solve(&mut problem, &mut y)?;
@@ -52,13 +58,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .chain(y.xs.iter().map(|x| x[1].abs() - speed))
                     .fold(0.0, f64::max);
             println!(
-                "{:<6} {:<9} {:<14} {:>5} {:>10.2e} {:>12.2e} {:>10.1}",
+                "{:<6} {:<9} {:<14} {:>5} {:>10.2e} {:>12.2e} {:>14.10} {:>10.1}",
                 format!("{shooting:?}").to_lowercase(),
                 backend.name(),
                 format!("{:?}", report.status),
                 report.iterations,
                 report.primal_residual,
                 violation,
+                report.cost,
                 ms
             );
         }

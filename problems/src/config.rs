@@ -140,6 +140,9 @@ impl SolverConfig {
     }
 
     /// A ready ADMM for `constraints` (one entry per knot, T + 1).
+    ///
+    /// Knots whose sets project in closed form (boxes) never call the backend;
+    /// `Admm::qp_knots` tells how many do (0: the `qp_backend` choice has no effect).
     pub fn build(
         &self,
         constraints: Vec<Option<KnotConstraint>>,

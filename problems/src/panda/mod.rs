@@ -19,6 +19,7 @@ mod error;
 mod force;
 mod interaction;
 mod joint_residuals;
+mod limits;
 mod placement;
 mod reach;
 mod stacked;
@@ -36,6 +37,9 @@ pub use error::PandaError;
 pub use force::ForceResidual;
 pub use interaction::{InteractionModel, InteractionTerms, Unilateral};
 pub use joint_residuals::{GravityCompensatedControlResidual, JointVelocityResidual};
+pub use limits::{
+    frame_half_space, joint_limit_bounds, FrameHalfSpace, FrameHalfSpaceRows, LimitKinds,
+};
 pub use placement::FramePlacementResidual;
 pub use reach::{
     load_panda_model, reach_problem, reach_problem_with, CostScaling, ReachProblem, ReachTask,
