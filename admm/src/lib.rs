@@ -436,6 +436,8 @@ pub struct Admm<S: ShootingSolver, Q: QpBackend> {
     map_dirty: Vec<bool>,
     /// The LQ prediction y + δ of the linearized mode (sized on the first solve).
     y_lin: Option<Trajectory>,
+    /// Called with every log line as it is written.
+    observer: Option<Box<dyn FnMut(&AdmmIteration) + Send>>,
     /// Rows that depend nonlinearly on (x, u), re-linearised at every linearisation.
     row_linearization: Option<Box<dyn RowLinearization>>,
     /// G y of one knot, for violation checks (sized at construction).
@@ -548,6 +550,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             map_dirty: vec![false; n],
             y_lin: None,
             row_linearization: None,
+            observer: None,
             scratch: vec![0.0; widest],
             kkt_scratch: KktScratch::default(),
         })
@@ -618,6 +621,20 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             }
         }
         Ok(())
+    }
+
+    /// Calls `observer` with every iteration's log line as the solve runs (progress display,
+    /// live plots, an external stop decision made between solves); replaces any earlier one.
+    pub fn set_observer(&mut self, observer: Box<dyn FnMut(&AdmmIteration) + Send>) {
+        self.observer = Some(observer);
+    }
+
+    /// Appends a log line and shows it to the observer.
+    fn record(&mut self, line: AdmmIteration) {
+        if let Some(o) = self.observer.as_mut() {
+            o(&line);
+        }
+        self.log.push(line);
     }
 
     /// Knots whose z-step goes through the QP backend (the others are closed-form

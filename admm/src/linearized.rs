@@ -152,7 +152,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 z_failures += failed;
                 timing.inner += (t2 - t1).as_secs_f64();
                 timing.z_step += (t3 - t2).as_secs_f64();
-                self.log.push(AdmmIteration {
+                self.record(AdmmIteration {
                     iteration: used,
                     linearization: linearizations,
                     primal_residual: r,

@@ -76,7 +76,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             let t2 = Instant::now();
             timing.inner += (t1 - t0).as_secs_f64();
             timing.z_step += (t2 - t1).as_secs_f64();
-            self.log.push(AdmmIteration {
+            self.record(AdmmIteration {
                 iteration: it,
                 linearization: 0,
                 primal_residual: r,

@@ -365,3 +365,28 @@ fn builder_bounds_hold_on_the_pendulum() {
     assert!(report.status.is_feasible(), "{report:?}");
     assert!(violation(&y) <= 1e-4, "violation {}", violation(&y));
 }
+
+/// The observer sees every log line as it is written, in order.
+#[test]
+fn the_observer_sees_every_iteration() {
+    use std::sync::{Arc, Mutex};
+    let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+    let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+    let mut admm = Admm::new(
+        Fddp::default(),
+        || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+        pendulum_constraints(),
+        AdmmSettings::linearized(),
+    )
+    .expect("valid");
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let sink = seen.clone();
+    admm.set_observer(Box::new(move |line| {
+        sink.lock().unwrap().push(line.iteration)
+    }));
+    let report = admm.solve(&mut problem, &mut y).expect("runs");
+    let seen = seen.lock().unwrap();
+    let logged: Vec<usize> = admm.log().iter().map(|l| l.iteration).collect();
+    assert_eq!(*seen, logged);
+    assert_eq!(seen.len(), report.iterations, "{report:?}");
+}
