@@ -211,8 +211,14 @@ impl AdmmSettings {
         if !(self.rho > 0.0 && self.rho.is_finite()) {
             return bad("rho", "must be positive and finite");
         }
-        if !(self.primal_tolerance > 0.0 && self.dual_tolerance > 0.0) {
-            return bad("primal_tolerance", "tolerances must be positive");
+        for (name, tol) in [
+            ("primal_tolerance", self.primal_tolerance),
+            ("dual_tolerance", self.dual_tolerance),
+            ("stationarity_tolerance", self.stationarity_tolerance),
+        ] {
+            if !(tol > 0.0 && tol.is_finite()) {
+                return bad(name, "must be positive and finite");
+            }
         }
         if self.max_iterations == 0 {
             return bad("max_iterations", "must be at least 1");
@@ -239,9 +245,6 @@ impl AdmmSettings {
         }
         if self.max_inner_iterations == 0 {
             return bad("max_inner_iterations", "must be at least 1");
-        }
-        if !(self.stationarity_tolerance > 0.0) {
-            return bad("stationarity_tolerance", "must be positive");
         }
         if !(self.row_window >= 0.0) {
             return bad("row_window", "must be ≥ 0 (∞: every row in the split)");

@@ -53,11 +53,11 @@ fn run(name: &str, duration: f64, keep: impl Fn(&str) -> bool) -> Vec<RunRecord>
         }
         assert!(s.mpc_calls > 0);
         // every call that reported convergence left a plan that holds the constraints it
-        // imposed, within the stopping tolerance (1e-3 in row units, rows of unit scale or
-        // finer)
+        // imposed, within the stopping tolerance (ToMPC's 3e-3 in row units, rows of unit
+        // scale or finer)
         if r.summary.admm_mode.as_deref() == Some("linearized") {
             assert!(
-                s.max_converged_plan_violation <= 1e-3 * (1.0 + 1e-9),
+                s.max_converged_plan_violation <= 3e-3 * (1.0 + 1e-9),
                 "{}: a converged plan violates its constraints by {:e}",
                 r.spec.label,
                 s.max_converged_plan_violation

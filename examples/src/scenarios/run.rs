@@ -231,6 +231,9 @@ pub fn run_scenario(
         if let Some(n) = run.max_iterations {
             config.solver.admm.max_iterations = n;
         }
+        if let Some(tol) = run.primal_tolerance {
+            config.solver.admm.primal_tolerance = tol;
+        }
         let mut plant_config: PlantConfig = file.plant.clone();
         if contact {
             let Some(inter) = config.task.interaction.as_mut() else {

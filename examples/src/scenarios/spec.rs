@@ -112,6 +112,9 @@ pub struct RunSpec {
     /// ADMM iteration budget per call (overrides `[controller.admm] max_iterations`).
     #[serde(default)]
     pub max_iterations: Option<usize>,
+    /// ADMM primal tolerance (overrides `[controller.admm] primal_tolerance`).
+    #[serde(default)]
+    pub primal_tolerance: Option<f64>,
     /// ω of a force task (overrides).
     #[serde(default)]
     pub frequency: Option<f64>,

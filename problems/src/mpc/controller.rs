@@ -219,6 +219,10 @@ impl MpcController {
                         let s = admm.settings_mut();
                         s.max_iterations = budget.max(normal.max_iterations);
                         s.max_linearizations = linearizations_budget.max(normal.max_linearizations);
+                        // the cold call solves on (re-linearises until its budget or the
+                        // certificate) instead of stopping at its first feasible QP: the warm
+                        // calls then start from a settled plan
+                        s.real_time_iteration = false;
                     }
                     let result = admm.solve(&mut self.problem.problem, &mut self.plan);
                     *admm.settings_mut() = normal;

@@ -326,7 +326,10 @@ impl Default for TompcConfig {
         let mut solver = SolverConfig::default();
         solver.admm.rho = 2.0;
         solver.admm.max_iterations = 80;
-        solver.admm.primal_tolerance = 1e-3;
+        // 3e-3 in row units: 0.6 mm on the distance rows (row scale 0.2 m), 30 % of the
+        // 2 mm margin, so a plan a call stops on stays above d_th1 + 1.4 mm; 3e-3 rad / rad/s
+        // and 0.3 % of τ_max on the joint rows
+        solver.admm.primal_tolerance = 3e-3;
         solver.admm.dual_tolerance = 1e-1;
         solver.admm.shooting_iterations = 1;
         // the linearized mode (the paper mode reads none of the settings below)
