@@ -410,6 +410,9 @@ pub enum AdmmError {
     },
 }
 
+/// A callback shown every ADMM log line as it is written ([`Admm::set_observer`]).
+pub type Observer = Box<dyn FnMut(&AdmmIteration) + Send>;
+
 /// Rows of the knots' constraints that linearise nonlinear functions of (x, u)
 /// ([`Admm::set_row_linearization`]).
 pub trait RowLinearization: Send {
@@ -440,7 +443,7 @@ pub struct Admm<S: ShootingSolver, Q: QpBackend> {
     /// The LQ prediction y + δ of the linearized mode (sized on the first solve).
     y_lin: Option<Trajectory>,
     /// Called with every log line as it is written.
-    observer: Option<Box<dyn FnMut(&AdmmIteration) + Send>>,
+    observer: Option<Observer>,
     /// Rows that depend nonlinearly on (x, u), re-linearised at every linearisation.
     row_linearization: Option<Box<dyn RowLinearization>>,
     /// G y of one knot, for violation checks (sized at construction).
@@ -628,7 +631,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
 
     /// Calls `observer` with every iteration's log line as the solve runs (progress display,
     /// live plots, an external stop decision made between solves); replaces any earlier one.
-    pub fn set_observer(&mut self, observer: Box<dyn FnMut(&AdmmIteration) + Send>) {
+    pub fn set_observer(&mut self, observer: Observer) {
         self.observer = Some(observer);
     }
 
