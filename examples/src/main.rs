@@ -156,6 +156,9 @@ fn run_scenario_cli(
 )> {
     use tompc_examples::scenarios;
     let file = scenarios::load(path)?;
+    for w in &file.warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
     let dir = out.unwrap_or_else(|| std::path::Path::new("out").join(&file.header.name));
     let bar = tompc_examples::plots::progress_bar(file.runs.len() as u64, &file.header.name);
     let records = scenarios::run_scenario(&file, duration, |r| {
@@ -163,8 +166,34 @@ fn run_scenario_cli(
         bar.inc(1);
     })?;
     bar.finish_and_clear();
-    scenarios::write_outputs(&file, &records, &dir)?;
+    for w in scenarios::write_outputs(&file, &records, &dir)? {
+        eprintln!("warning: {w}");
+    }
     Ok((file, records, dir))
+}
+
+/// Prints every run's first error; fails if a run never produced a plan (every MPC call
+/// refused: an input problem such as an obstacle inside a link at the start). A run whose
+/// solver failed on some calls only (a baseline that ends in collision) is reported, not failed:
+/// its table row and files show how far it got.
+fn failed_runs(records: &[tompc_examples::scenarios::RunRecord]) -> Result<()> {
+    let mut dead = 0;
+    for r in records {
+        let s = &r.summary;
+        if let Some(e) = &s.first_error {
+            eprintln!(
+                "error in run {:?} ({} of {} MPC calls failed), first: {e}",
+                r.spec.label, s.solver_errors, s.mpc_calls
+            );
+            dead += usize::from(s.solver_errors >= s.mpc_calls);
+        }
+    }
+    anyhow::ensure!(
+        dead == 0,
+        "{dead} of {} runs never produced a plan (their first errors are above)",
+        records.len()
+    );
+    Ok(())
 }
 
 fn main() -> std::process::ExitCode {
@@ -217,6 +246,13 @@ fn run() -> Result<()> {
                 Some(p) => p,
                 None => tompc_examples::scenarios::find(&name)?,
             };
+            let named = tompc_examples::scenarios::load(&path)?.header.name;
+            anyhow::ensure!(
+                named == name,
+                "{} is the scenario `{named}`, not `{name}`: run `tompc scenario {named}                  --config {}` (or rename it in its [scenario] name)",
+                path.display(),
+                path.display()
+            );
             let (file, records, dir) = run_scenario_cli(&path, out, duration)?;
             println!("{}: {}", file.header.name, file.header.description);
             match file.header.table.as_deref() {
@@ -226,7 +262,7 @@ fn run() -> Result<()> {
             }
             print!("{}", tompc_examples::scenarios::summary_table(&records));
             println!("outputs in {}", dir.display());
-            Ok(())
+            failed_runs(&records)
         }
         Command::Table1 { out, duration } => {
             let path = tompc_examples::scenarios::find("obstacle-avoidance")?;
@@ -234,7 +270,7 @@ fn run() -> Result<()> {
             println!("Table I: minimum distance and computation time, Scenario 1 (closed loop, simulated)");
             print!("{}", tompc_examples::scenarios::table1(&records));
             println!("outputs in {}", dir.display());
-            Ok(())
+            failed_runs(&records)
         }
         Command::Table2 { out, duration } => {
             let path = tompc_examples::scenarios::find("hybrid-wiping")?;
@@ -242,7 +278,7 @@ fn run() -> Result<()> {
             println!("Table II: hybrid motion-force wiping, Scenario 4 (closed loop, simulated)");
             print!("{}", tompc_examples::scenarios::table2(&records));
             println!("outputs in {}", dir.display());
-            Ok(())
+            failed_runs(&records)
         }
         Command::InspectUrdf { file } => {
             let model = tompc_multibody::Model::from_urdf_file(&file)

@@ -73,3 +73,45 @@ fn list_and_scenario_commands() {
     );
     assert!(dir.join("summary.json").exists() && dir.join("distance.png").exists());
 }
+
+/// `--config` runs the file it is given only under its own name.
+#[test]
+fn scenario_name_and_config_must_agree() {
+    let (ok, _out, err) = tompc(&[
+        "scenario",
+        "interaction",
+        "--config",
+        "configs/scenarios/obstacle-avoidance.toml",
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("obstacle-avoidance") && err.contains("interaction"),
+        "{err}"
+    );
+}
+
+/// An obstacle inside the arm at the start: every MPC call is refused; the cause is printed
+/// and the command fails (the files are still written).
+#[test]
+fn a_run_that_never_plans_fails_the_command() {
+    let base = include_str!("../../configs/scenarios/obstacle-avoidance.toml");
+    let text = base.replacen("offset = [0.1, 0.25, 0.1]", "offset = [0.0, 0.0, 0.0]", 1);
+    let dir = std::env::temp_dir().join("tompc-cli-inside");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("inside.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = dir.join("out");
+    let (ok, _stdout, err) = tompc(&[
+        "scenario",
+        "obstacle-avoidance",
+        "--config",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--duration",
+        "0.1",
+    ]);
+    assert!(!ok, "{err}");
+    assert!(err.contains("in collision"), "{err}");
+    assert!(out.join("summary.json").exists());
+}

@@ -168,9 +168,8 @@ fn scenario4_tompc_wipes_more_of_the_board_both_collision_free() {
     assert!(scenarios::table2(&records).contains("oampc"));
 }
 
-/// The per-run ADMM overrides are checked: an unknown mode fails when the file is read, a
-/// zero iteration budget when the run is set up (before anything is simulated), each naming
-/// what is wrong.
+/// The per-run ADMM overrides are checked when the file is read (before anything is
+/// simulated), each naming what is wrong: an unknown mode, a zero iteration budget.
 #[test]
 fn bad_admm_overrides_in_a_scenario_file_are_errors() {
     let original = std::fs::read_to_string(scenarios::find("obstacle-avoidance").unwrap()).unwrap();
@@ -190,10 +189,6 @@ fn bad_admm_overrides_in_a_scenario_file_are_errors() {
         original.replace("max_iterations = 20", "max_iterations = 0"),
     )
     .unwrap();
-    let mut file = scenarios::load(&path).unwrap();
-    file.runs.retain(|r| r.admm_mode.is_some());
-    let err = scenarios::run_scenario(&file, Some(0.2), |_| {})
-        .err()
-        .expect("a zero budget rejected");
+    let err = scenarios::load(&path).expect_err("a zero budget rejected");
     assert!(format!("{err:#}").contains("max_iterations"), "{err:#}");
 }

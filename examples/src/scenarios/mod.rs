@@ -6,6 +6,7 @@ mod id;
 mod run;
 pub mod smoothness;
 mod spec;
+pub mod validate;
 
 pub use run::{panda_model, run_scenario, tool_start, RunRecord, RunSummaryRecord};
 pub use spec::{
@@ -73,7 +74,14 @@ fn slug(s: &str) -> String {
 }
 
 /// Writes `summary.json`, the CSV logs and the figures of a finished scenario into `dir`.
-pub fn write_outputs(file: &ScenarioFile, records: &[RunRecord], dir: &Path) -> Result<()> {
+/// The summary and logs are the results (their failures are errors); a figure that cannot be
+/// drawn (e.g. a run too short to have data for it) is reported in the returned warnings and
+/// never hides the results or the cause of a failed run.
+pub fn write_outputs(
+    file: &ScenarioFile,
+    records: &[RunRecord],
+    dir: &Path,
+) -> Result<Vec<String>> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let summaries: Vec<&RunSummaryRecord> = records.iter().map(|r| &r.summary).collect();
     std::fs::write(
@@ -85,7 +93,12 @@ pub fn write_outputs(file: &ScenarioFile, records: &[RunRecord], dir: &Path) -> 
         let mut f = std::io::BufWriter::new(std::fs::File::create(&path)?);
         r.log.write_csv(&mut f)?;
     }
-    write_figures(file, records, dir)
+    Ok(match write_figures(file, records, dir) {
+        Ok(()) => Vec::new(),
+        Err(e) => vec![format!(
+            "figures incomplete (the summary and logs are written): {e:#}"
+        )],
+    })
 }
 
 fn column<'a>(r: &'a RunRecord, f: impl Fn(&tompc_problems::mpc::LogRow) -> f64 + 'a) -> Vec<f64> {

@@ -172,6 +172,8 @@ pub struct ScenarioFile {
     pub plant: PlantConfig,
     /// `[controller]` (a ToMPC config: task keys and its `[controller.admm]`...).
     pub controller: TompcConfig,
+    /// Fields that have no effect where they are (printed by the CLI before it runs).
+    pub warnings: Vec<String>,
 }
 
 /// Why a scenario file was rejected.
@@ -228,13 +230,16 @@ impl ScenarioFile {
         plant
             .validate()
             .map_err(|e| SpecError::Parse(format!("[plant]: {e}")))?;
-        Ok(Self {
+        let mut file = Self {
             header,
             task,
             obstacles,
             runs,
             plant,
             controller,
-        })
+            warnings: Vec::new(),
+        };
+        file.warnings = super::validate::validate(&file)?;
+        Ok(file)
     }
 }

@@ -1,0 +1,339 @@
+//! Checks of a parsed scenario file before anything runs (issue 15): every field finite and in
+//! range, relations between sections (the MPC period a multiple of the plant step), resource
+//! budgets, and output names that stay inside the output directory. Errors name the key path
+//! and the value; fields that do nothing for their run or shape come back as warnings.
+
+use super::spec::{ObstacleSpec, RunSpec, ScenarioFile, SpecError, TaskSpec};
+use tompc_problems::panda::Variant;
+
+/// Longest simulated time per run [s]: bounds the logs' size (duration / plant dt rows).
+pub const MAX_DURATION_S: f64 = 3600.0;
+/// Most marker points of a wiping task.
+pub const MAX_MARKERS: usize = 10_000;
+/// Longest MPC horizon of a run.
+pub const MAX_HORIZON: usize = 1000;
+
+fn bad(key: &str, why: impl std::fmt::Display) -> SpecError {
+    SpecError::Parse(format!("{key}: {why}"))
+}
+
+/// A number as a person reads it: plain where that is short, scientific otherwise.
+fn num(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-3..1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<(), SpecError> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(bad(
+            key,
+            format!("must be positive and finite, got {}", num(v)),
+        ))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<(), SpecError> {
+    if v >= 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(bad(key, format!("must be ≥ 0 and finite, got {}", num(v))))
+    }
+}
+
+fn finite3(key: &str, v: &[f64; 3]) -> Result<(), SpecError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(bad(key, format!("must be finite, got {v:?}")))
+    }
+}
+
+/// A name that becomes a directory under the output folder: letters, digits, `-`, `_`, `.`,
+/// not starting with `.` (no separators, no `..`, no absolute paths).
+fn file_name(key: &str, name: &str) -> Result<(), SpecError> {
+    let ok = !name.is_empty()
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if ok {
+        Ok(())
+    } else {
+        Err(bad(
+            key,
+            format!(
+                "{name:?} must be a plain name (letters, digits, '-', '_', '.'; not starting \
+                 with '.'): it names the output directory"
+            ),
+        ))
+    }
+}
+
+/// Checks `file`; returns the warnings (fields that have no effect).
+pub fn validate(file: &ScenarioFile) -> Result<Vec<String>, SpecError> {
+    let mut warnings = Vec::new();
+    let h = &file.header;
+    file_name("[scenario] name", &h.name)?;
+    positive("[scenario] duration", h.duration)?;
+    if h.duration > MAX_DURATION_S {
+        return Err(bad(
+            "[scenario] duration",
+            format!(
+                "{} s is above the limit of {MAX_DURATION_S} s per run",
+                h.duration
+            ),
+        ));
+    }
+    positive("[scenario] mpc_period", h.mpc_period)?;
+    if h.mpc_period > h.duration {
+        return Err(bad(
+            "[scenario] mpc_period",
+            format!(
+                "{} s is longer than the duration {} s",
+                h.mpc_period, h.duration
+            ),
+        ));
+    }
+    let steps = h.mpc_period / file.plant.dt;
+    if !(steps >= 1.0 - 1e-9 && (steps - steps.round()).abs() <= 1e-6 * steps.max(1.0)) {
+        return Err(bad(
+            "[scenario] mpc_period",
+            format!(
+                "{} s must be a whole multiple (≥ 1) of [plant] dt = {} s",
+                h.mpc_period, file.plant.dt
+            ),
+        ));
+    }
+    if h.log_every == 0 {
+        return Err(bad("[scenario] log_every", "must be at least 1"));
+    }
+    if let Some(f) = h.mpc_velocity_filter_hz {
+        positive("[scenario] mpc_velocity_filter_hz", f)?;
+    }
+    if let Some(t) = h.table.as_deref() {
+        if !matches!(t, "table1" | "table2") {
+            return Err(bad(
+                "[scenario] table",
+                format!("{t:?} is not a table (\"table1\" or \"table2\", or leave it out)"),
+            ));
+        }
+    }
+    validate_task(&file.task)?;
+    for (i, o) in file.obstacles.iter().enumerate() {
+        validate_obstacle(
+            &format!("[[obstacles]] #{} ({:?})", i + 1, o.name),
+            o,
+            &mut warnings,
+        )?;
+    }
+    let force_task = matches!(file.task, TaskSpec::Force { .. });
+    for (i, r) in file.runs.iter().enumerate() {
+        let key = format!("[[runs]] #{} ({:?})", i + 1, r.label);
+        let variant = r.variant.unwrap_or(file.controller.task.variant);
+        validate_run(&key, r, variant, force_task, &mut warnings)?;
+    }
+    let w = &file.controller.task.weights;
+    if w.motion.iter().chain(&w.force).all(|v| *v == 0.0) {
+        warnings.push(
+            "[controller] weights: every motion and force weight is 0: the task asks for nothing"
+                .into(),
+        );
+    }
+    let a = &file.controller.task.avoidance;
+    if a.d_th1 < 0.0 {
+        return Err(bad(
+            "[controller.avoidance] d_th1",
+            format!("must be ≥ 0 (a distance to keep), got {}", a.d_th1),
+        ));
+    }
+    let dt = file.controller.task.dt;
+    if !(1e-4..=1.0).contains(&dt) {
+        return Err(bad(
+            "[controller] dt",
+            format!(
+                "{} s is outside [1e-4, 1] s (the MPC's knot spacing)",
+                num(dt)
+            ),
+        ));
+    }
+    if file.controller.task.horizon > MAX_HORIZON {
+        return Err(bad(
+            "[controller] horizon",
+            format!(
+                "{} is above the limit of {MAX_HORIZON}",
+                file.controller.task.horizon
+            ),
+        ));
+    }
+    Ok(warnings)
+}
+
+fn validate_task(task: &TaskSpec) -> Result<(), SpecError> {
+    match task {
+        TaskSpec::Reach { goal_offset } => finite3("[task] goal_offset", goal_offset),
+        TaskSpec::Lemniscate { half_width, period } => {
+            positive("[task] half_width", *half_width)?;
+            positive("[task] period", *period)
+        }
+        TaskSpec::Force {
+            mean,
+            amplitude,
+            frequency,
+        } => {
+            if !mean.is_finite() {
+                return Err(bad("[task] mean", format!("must be finite, got {mean}")));
+            }
+            non_negative("[task] amplitude", *amplitude)?;
+            non_negative("[task] frequency", *frequency)
+        }
+        TaskSpec::Wipe {
+            radius,
+            period,
+            force,
+            markers,
+            marker_radius,
+        } => {
+            positive("[task] radius", *radius)?;
+            positive("[task] period", *period)?;
+            if !force.is_finite() {
+                return Err(bad("[task] force", format!("must be finite, got {force}")));
+            }
+            if *markers > MAX_MARKERS {
+                return Err(bad(
+                    "[task] markers",
+                    format!("{markers} is above the limit of {MAX_MARKERS}"),
+                ));
+            }
+            positive("[task] marker_radius", *marker_radius)
+        }
+    }
+}
+
+fn validate_obstacle(
+    key: &str,
+    o: &ObstacleSpec,
+    warnings: &mut Vec<String>,
+) -> Result<(), SpecError> {
+    finite3(&format!("{key} offset"), &o.offset)?;
+    finite3(&format!("{key} rpy"), &o.rpy)?;
+    finite3(&format!("{key} velocity"), &o.velocity)?;
+    let unused = |field: &str, set: bool, warnings: &mut Vec<String>| {
+        if set {
+            warnings.push(format!("{key}: `{field}` has no effect on a {}", o.shape));
+        }
+    };
+    let extents_set = o.half_extents.iter().any(|v| *v != 0.0);
+    match o.shape.as_str() {
+        "sphere" => {
+            positive(&format!("{key} radius"), o.radius)?;
+            unused("half_extents", extents_set, warnings);
+            unused("half_length", o.half_length != 0.0, warnings);
+        }
+        "box" => {
+            if !o.half_extents.iter().all(|v| *v > 0.0 && v.is_finite()) {
+                return Err(bad(
+                    &format!("{key} half_extents"),
+                    format!(
+                        "a box needs three positive half sides, got {:?}",
+                        o.half_extents
+                    ),
+                ));
+            }
+            unused("radius", o.radius != 0.0, warnings);
+            unused("half_length", o.half_length != 0.0, warnings);
+        }
+        "capsule" => {
+            positive(&format!("{key} radius"), o.radius)?;
+            non_negative(&format!("{key} half_length"), o.half_length)?;
+            unused("half_extents", extents_set, warnings);
+        }
+        "cylinder" => {
+            positive(&format!("{key} radius"), o.radius)?;
+            positive(&format!("{key} half_length"), o.half_length)?;
+            unused("half_extents", extents_set, warnings);
+        }
+        other => {
+            return Err(bad(
+                &format!("{key} shape"),
+                format!("{other:?} is not a shape (sphere, box, capsule, cylinder)"),
+            ))
+        }
+    }
+    Ok(())
+}
+
+fn validate_run(
+    key: &str,
+    r: &RunSpec,
+    variant: Variant,
+    force_task: bool,
+    warnings: &mut Vec<String>,
+) -> Result<(), SpecError> {
+    if r.label.trim().is_empty() {
+        return Err(bad(&format!("{key} label"), "must not be empty"));
+    }
+    if let Some(t) = r.horizon {
+        if !(1..=MAX_HORIZON).contains(&t) {
+            return Err(bad(
+                &format!("{key} horizon"),
+                format!("{t} is outside 1..={MAX_HORIZON}"),
+            ));
+        }
+    }
+    if let Some(s) = r.sigma {
+        positive(&format!("{key} sigma"), s)?;
+    }
+    if let Some(rho) = r.rho {
+        positive(&format!("{key} rho"), rho)?;
+    }
+    if let Some(tol) = r.primal_tolerance {
+        positive(&format!("{key} primal_tolerance"), tol)?;
+    }
+    if let Some(n) = r.max_iterations {
+        if !(1..=1_000_000).contains(&n) {
+            return Err(bad(
+                &format!("{key} max_iterations"),
+                format!("{n} is outside 1..=1000000"),
+            ));
+        }
+    }
+    if let Some(f) = r.frequency {
+        non_negative(&format!("{key} frequency"), f)?;
+    }
+    let admm = variant != Variant::FddpBarrier;
+    let note = |field: &str, set: bool, why: &str, warnings: &mut Vec<String>| {
+        if set {
+            warnings.push(format!("{key}: `{field}` has no effect ({why})"));
+        }
+    };
+    note(
+        "sigma",
+        r.sigma.is_some() && admm,
+        "only the FDDP-barrier reads it",
+        warnings,
+    );
+    for (field, set) in [
+        ("rho", r.rho.is_some()),
+        ("admm_mode", r.admm_mode.is_some()),
+        ("primal_tolerance", r.primal_tolerance.is_some()),
+    ] {
+        note(
+            field,
+            set && !admm,
+            "the FDDP-barrier runs no ADMM",
+            warnings,
+        );
+    }
+    note(
+        "frequency",
+        r.frequency.is_some() && !force_task,
+        "only a force task reads it",
+        warnings,
+    );
+    Ok(())
+}
