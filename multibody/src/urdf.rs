@@ -73,13 +73,39 @@ pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelError> {
             ));
         }
         let l = &j.limit;
-        let opt = |x: f64| {
-            if x.is_finite() && x > 0.0 {
-                x
-            } else {
-                f64::INFINITY
-            }
+        let bad = |reason: String| ModelError::InvalidJoint {
+            joint: j.name.clone(),
+            reason,
         };
+        let moving = !matches!(kind, JointSpecKind::Fixed);
+        if moving {
+            for (what, v) in [("lower", l.lower), ("upper", l.upper)] {
+                if v.is_nan() {
+                    return Err(bad(format!("<limit {what}> is not a number")));
+                }
+            }
+            if l.lower > l.upper {
+                return Err(bad(format!(
+                    "<limit> lower = {} is above upper = {}",
+                    l.lower, l.upper
+                )));
+            }
+            for (what, v) in [("velocity", l.velocity), ("effort", l.effort)] {
+                if v.is_nan() || v < 0.0 {
+                    return Err(bad(format!(
+                        "<limit {what}> = {v} must be ≥ 0 (0 or missing: unlimited)"
+                    )));
+                }
+                if v == 0.0 {
+                    b.warn(format!(
+                        "joint '{}' has no {what} limit (0 or missing): treated as unlimited",
+                        j.name
+                    ));
+                }
+            }
+        }
+        // 0 (urdf-rs's value for a missing attribute) and +∞ mean "no limit"
+        let opt = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
         let limits = match kind {
             JointSpecKind::Revolute | JointSpecKind::Prismatic => {
                 let (lo, hi) = if l.lower == 0.0 && l.upper == 0.0 {

@@ -281,3 +281,39 @@ fn panda_summary_names_every_arm_joint() {
         assert!(summary.contains(&name), "{name} missing from:\n{summary}");
     }
 }
+
+/// Limits the file states are kept or refused, never silently turned into "unlimited": NaN or
+/// crossed position limits and negative speeds or efforts are typed errors naming the joint;
+/// 0 (the value of a missing attribute) is unlimited with a warning.
+#[test]
+fn bad_joint_limits_are_errors_naming_the_joint() {
+    let with_limit = |limit: &str| {
+        robot(&format!(
+            r#"<link name="base"/>{}<joint name="j" type="revolute"><parent link="base"/>
+            <child link="a"/><axis xyz="0 1 0"/>{limit}</joint>"#,
+            link("a")
+        ))
+    };
+    for limit in [
+        r#"<limit lower="nan" upper="1" effort="10" velocity="2"/>"#,
+        r#"<limit lower="1" upper="-1" effort="10" velocity="2"/>"#,
+        r#"<limit lower="-1" upper="1" effort="10" velocity="-1"/>"#,
+        r#"<limit lower="-1" upper="1" effort="-5" velocity="2"/>"#,
+    ] {
+        let err = Model::from_urdf_str(&with_limit(limit)).unwrap_err();
+        assert!(
+            matches!(&err, ModelError::InvalidJoint { joint, .. } if joint == "j"),
+            "{limit}: {err:?}"
+        );
+    }
+    let m = Model::from_urdf_str(&with_limit(
+        r#"<limit lower="-1" upper="1" effort="0" velocity="2"/>"#,
+    ))
+    .unwrap();
+    assert_eq!(m.effort_limits(), vec![f64::INFINITY]);
+    assert!(
+        m.warnings.iter().any(|w| w.contains("no effort limit")),
+        "{:?}",
+        m.warnings
+    );
+}

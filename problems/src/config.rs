@@ -57,7 +57,15 @@ pub enum ConfigError {
     /// Not valid TOML, an unknown key, or a value of the wrong type.
     #[error("config: {0}")]
     Parse(String),
-    /// Building the solver failed (invalid setting, unavailable backend, ...).
+    /// A setting is out of range: the section and what is wrong with it.
+    #[error("[{section}]: {why}")]
+    Invalid {
+        /// `admm`, `shooting` or `qp`.
+        section: &'static str,
+        /// The setting and the reason.
+        why: String,
+    },
+    /// Building the solver failed (unavailable backend, ...).
     #[error(transparent)]
     Admm(#[from] AdmmError),
 }
@@ -88,9 +96,8 @@ fn section<T: for<'de> Deserialize<'de> + Default>(
 }
 
 impl SolverConfig {
-    /// Parses the `[admm]`, `[shooting]` and `[qp]` sections of a TOML text; other top-level
-    /// sections (a scenario's own) are left to their readers. Unknown keys inside these three
-    /// sections are errors.
+    /// Parses the `[admm]`, `[shooting]` and `[qp]` sections of a TOML text. Unknown sections
+    /// (a misspelled `[shootng]`) and unknown keys inside the three are errors.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
         let mut table: toml::Table = text
             .parse()
@@ -119,18 +126,23 @@ impl SolverConfig {
             shooting_settings: section(&mut table, "shooting")?,
             qp: section(&mut table, "qp")?,
         };
-        config
-            .admm
-            .validate()
-            .map_err(|e| ConfigError::Admm(e.into()))?;
+        if let Some(key) = table.keys().next() {
+            return Err(ConfigError::Parse(format!(
+                "unknown section [{key}] (a solver config has [admm], [shooting] and [qp])"
+            )));
+        }
+        let invalid = |section: &'static str| {
+            move |e: &dyn std::fmt::Display| ConfigError::Invalid {
+                section,
+                why: e.to_string(),
+            }
+        };
+        config.admm.validate().map_err(|e| invalid("admm")(&e))?;
         config
             .shooting_settings
             .validate()
-            .map_err(|e| ConfigError::Admm(e.into()))?;
-        config
-            .qp
-            .validate()
-            .map_err(|source| ConfigError::Admm(AdmmError::Qp { knot: 0, source }))?;
+            .map_err(|e| invalid("shooting")(&e))?;
+        config.qp.validate().map_err(|e| invalid("qp")(&e))?;
         Ok(config)
     }
 
@@ -166,7 +178,7 @@ mod tests {
     fn reads_the_documented_layout() {
         let c = SolverConfig::from_toml_str(
             "[admm]\nshooting = \"ilqr\"\nqp_backend = \"clarabel\"\nrho = 3.0\n\
-             [shooting]\nmax_iterations = 7\n[qp]\neps_abs = 1e-6\n[scenario]\nname = \"x\"\n",
+             [shooting]\nmax_iterations = 7\n[qp]\neps_abs = 1e-6\n",
         )
         .expect("valid config");
         assert_eq!(c.shooting, ShootingKind::Ilqr);
@@ -184,6 +196,15 @@ mod tests {
             SolverConfig::from_toml_str("[admm]\nshooting = \"newton\"\n").expect_err("bad name");
         assert!(e.to_string().contains("newton"), "{e}");
         let e = SolverConfig::from_toml_str("[admm]\nrho = -1.0\n").expect_err("bad rho");
-        assert!(e.to_string().contains("rho"), "{e}");
+        assert!(
+            e.to_string().contains("[admm]") && e.to_string().contains("rho"),
+            "{e}"
+        );
+        let e = SolverConfig::from_toml_str("[shootng]\nmax_iterations = 3\n").expect_err("typo");
+        assert!(e.to_string().contains("[shootng]"), "{e}");
+        let e = SolverConfig::from_toml_str("[qp]\neps_abs = -1.0\n").expect_err("bad qp");
+        assert!(e.to_string().starts_with("[qp]"), "{e}");
+        let e = SolverConfig::from_toml_str("[shooting]\nreg_factor = 0.5\n").expect_err("bad");
+        assert!(e.to_string().starts_with("[shooting]"), "{e}");
     }
 }
