@@ -138,7 +138,18 @@ fn time_calls(mut f: impl FnMut() -> Result<()>) -> Result<(f64, f64, f64)> {
     ))
 }
 
-fn main() -> Result<()> {
+fn main() -> std::process::ExitCode {
+    // the error chain on one line (Display), not the Debug form `main` would print
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<()> {
     let args = Args::parse();
     let model =
         Arc::new(load_panda_model(&args.urdf).with_context(|| format!("loading {}", args.urdf))?);

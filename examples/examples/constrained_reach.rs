@@ -125,7 +125,18 @@ fn parse_list<T>(s: &str, f: impl Fn(&str) -> Result<T>) -> Result<Vec<T>> {
     s.split(',').map(|p| f(p.trim())).collect()
 }
 
-fn main() -> Result<()> {
+fn main() -> std::process::ExitCode {
+    // the error chain on one line (Display), not the Debug form `main` would print
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<()> {
     let args = Args::parse();
     let model = Arc::new(Model::from_urdf_file(concat!(
         env!("CARGO_MANIFEST_DIR"),

@@ -50,7 +50,18 @@ impl Dynamics for Unicycle {
     }
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> std::process::ExitCode {
+    // errors as one readable line (Display), not the Debug form `main` would print
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (horizon, goal) = (40, vec![2.0, 1.0, 0.0]);
     let model = Arc::new(Unicycle { dt: 0.05 });
     let stages = (0..horizon)

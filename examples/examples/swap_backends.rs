@@ -9,7 +9,18 @@ use tompc_problems::constrained::pendulum_with_limits;
 use tompc_problems::SolverConfig;
 use tompc_qp_backends::QpBackendKind;
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> std::process::ExitCode {
+    // errors as one readable line (Display), not the Debug form `main` would print
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "configs/swap_backends.toml".into());

@@ -249,7 +249,7 @@ fn run() -> Result<()> {
             let named = tompc_examples::scenarios::load(&path)?.header.name;
             anyhow::ensure!(
                 named == name,
-                "{} is the scenario `{named}`, not `{name}`: run `tompc scenario {named}                  --config {}` (or rename it in its [scenario] name)",
+                "{} is the scenario `{named}`, not `{name}`: run `tompc scenario {named} --config {}` (or rename it in its [scenario] name)",
                 path.display(),
                 path.display()
             );
