@@ -1,0 +1,278 @@
+//! Issue 15: mutated input files (numbers swapped for NaN, ±∞, negative, zero or huge values,
+//! lines removed or duplicated, sections renamed, lists lengthened or shortened) never panic
+//! the readers: each one is accepted or refused with a message. Deterministic (fixed seeds),
+//! so a failure reproduces; the failing text is printed.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use tompc_examples::scenarios::{run_scenario, ScenarioFile};
+use tompc_multibody::Model;
+use tompc_problems::panda::TompcConfig;
+use tompc_problems::sim::PlantConfig;
+use tompc_problems::SolverConfig;
+
+/// xorshift64*: small, deterministic, enough to pick mutations.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+const NUMBERS: [&str; 14] = [
+    "nan",
+    "inf",
+    "-inf",
+    "-1",
+    "0",
+    "0.0",
+    "1e300",
+    "-1e300",
+    "1e-300",
+    "18446744073709551615",
+    "-5.5",
+    "3",
+    "\"text\"",
+    "[1.0, 2.0]",
+];
+
+/// Byte ranges of number literals in `text` (digits with sign, dot, exponent).
+fn numbers(text: &str) -> Vec<(usize, usize)> {
+    let b = text.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < b.len() {
+        let starts = b[i].is_ascii_digit()
+            && (i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_'));
+        if starts {
+            let s = if i > 0 && b[i - 1] == b'-' { i - 1 } else { i };
+            let mut e = i;
+            while e < b.len()
+                && (b[e].is_ascii_digit() || matches!(b[e], b'.' | b'e' | b'-' | b'+'))
+            {
+                e += 1;
+            }
+            out.push((s, e));
+            i = e;
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+fn mutate_once(text: &str, rng: &mut Rng, xml: bool) -> String {
+    let lines: Vec<&str> = text.lines().collect();
+    match rng.below(6) {
+        0 | 1 => {
+            let nums = numbers(text);
+            if nums.is_empty() {
+                return text.to_string();
+            }
+            let (s, e) = nums[rng.below(nums.len())];
+            let new = NUMBERS[rng.below(NUMBERS.len())];
+            let new = if xml {
+                new.trim_matches(|c| c == '"' || c == '[' || c == ']')
+            } else {
+                new
+            };
+            format!("{}{}{}", &text[..s], new, &text[e..])
+        }
+        2 => {
+            let k = rng.below(lines.len());
+            lines
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != k)
+                .map(|(_, l)| *l)
+                .collect::<Vec<_>>()
+                .join("\n")
+        }
+        3 => {
+            let k = rng.below(lines.len());
+            let mut v = lines.clone();
+            v.insert(k, lines[k]);
+            v.join("\n")
+        }
+        4 => {
+            // rename a section (or an element): one letter doubled
+            let heads: Vec<usize> = lines
+                .iter()
+                .enumerate()
+                .filter(|(_, l)| l.trim_start().starts_with(if xml { "<" } else { "[" }))
+                .map(|(i, _)| i)
+                .collect();
+            if heads.is_empty() {
+                return text.to_string();
+            }
+            let k = heads[rng.below(heads.len())];
+            let mut v: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+            if let Some(p) = v[k].find(|c: char| c.is_ascii_alphabetic()) {
+                let c = v[k].as_bytes()[p] as char;
+                v[k].insert(p, c);
+            }
+            v.join("\n")
+        }
+        _ => {
+            // lengthen or shorten a list
+            let Some(open) = text.match_indices('[').map(|(i, _)| i).nth(rng.below(20)) else {
+                return text.to_string();
+            };
+            let Some(close) = text[open..].find(']').map(|c| open + c) else {
+                return text.to_string();
+            };
+            let inner = &text[open + 1..close];
+            if !inner.contains(',') {
+                return text.to_string();
+            }
+            let new = if rng.below(2) == 0 {
+                format!("{inner}, 1.0")
+            } else {
+                inner
+                    .rsplit_once(',')
+                    .map(|(a, _)| a.to_string())
+                    .unwrap_or_default()
+            };
+            format!("{}{}{}", &text[..open + 1], new, &text[close..])
+        }
+    }
+}
+
+fn mutate(text: &str, rng: &mut Rng, xml: bool) -> String {
+    let mut t = text.to_string();
+    for _ in 0..1 + rng.below(3) {
+        t = mutate_once(&t, rng, xml);
+    }
+    t
+}
+
+/// Runs `read` on `cases` mutants of `base`; panics (with the input) if any read panics or
+/// refuses with an empty message. Returns how many were accepted.
+fn fuzz(
+    name: &str,
+    base: &str,
+    cases: usize,
+    seed: u64,
+    xml: bool,
+    read: impl Fn(&str) -> Result<(), String>,
+) -> usize {
+    let mut rng = Rng(seed);
+    let mut accepted = 0;
+    for case in 0..cases {
+        let text = mutate(base, &mut rng, xml);
+        match catch_unwind(AssertUnwindSafe(|| read(&text))) {
+            Ok(Ok(())) => accepted += 1,
+            Ok(Err(msg)) => assert!(!msg.trim().is_empty(), "{name} case {case}: empty message"),
+            Err(_) => panic!("{name} case {case} panicked on:\n{text}"),
+        }
+    }
+    eprintln!("{name}: {accepted} of {cases} mutants accepted, the rest refused with a message");
+    accepted
+}
+
+const SCENARIOS: [&str; 4] = [
+    include_str!("../../configs/scenarios/obstacle-avoidance.toml"),
+    include_str!("../../configs/scenarios/task-oriented.toml"),
+    include_str!("../../configs/scenarios/interaction.toml"),
+    include_str!("../../configs/scenarios/hybrid-wiping.toml"),
+];
+
+#[test]
+fn mutated_scenario_files_never_panic() {
+    for (k, base) in SCENARIOS.iter().enumerate() {
+        fuzz("scenario", base, 2_500, 1 + k as u64, false, |t| {
+            ScenarioFile::from_toml_str(t)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        });
+    }
+}
+
+/// The `[controller]` part of Scenario 1 as a stand-alone ToMPC config.
+fn tompc_config_text() -> String {
+    let s = SCENARIOS[0];
+    let from = s.find("[controller]").unwrap();
+    s[from..]
+        .replace("[controller]\n", "")
+        .replace("[controller.", "[")
+}
+
+#[test]
+fn mutated_tompc_configs_never_panic() {
+    let base = tompc_config_text();
+    assert!(
+        TompcConfig::from_toml_str(&base).is_ok(),
+        "the base config must parse"
+    );
+    fuzz("tompc config", &base, 10_000, 7, false, |t| {
+        TompcConfig::from_toml_str(t)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    });
+}
+
+#[test]
+fn mutated_plant_configs_never_panic() {
+    let base = "dt = 0.001\nintegrator = \"semi_implicit_euler\"\n\n[mismatch]\n\
+                mass_scale = [1.1, 0.9, 1.1, 0.9, 1.1, 0.9, 1.1]\nviscous_friction = [0.5]\n\
+                coulomb_friction = [0.3]\ntorque_noise_std = 0.01\n\n[surface]\n\
+                point = [0.0, 0.0, 0.1]\nnormal = [0.0, 0.0, 1.0]\nstiffness = 50000.0\n\
+                damping = 100.0\nfriction = 0.3\n";
+    let read = |t: &str| -> Result<(), String> {
+        let c: PlantConfig = toml::from_str(t).map_err(|e| e.to_string())?;
+        c.validate().map_err(|e| e.to_string())
+    };
+    assert!(
+        read(base).is_ok(),
+        "the base plant config must parse: {:?}",
+        read(base)
+    );
+    fuzz("plant config", base, 10_000, 11, false, read);
+}
+
+#[test]
+fn mutated_solver_configs_never_panic() {
+    let base = include_str!("../../configs/swap_backends.toml");
+    assert!(SolverConfig::from_toml_str(base).is_ok());
+    fuzz("solver config", base, 10_000, 13, false, |t| {
+        SolverConfig::from_toml_str(t)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    });
+}
+
+#[test]
+fn mutated_urdfs_never_panic() {
+    let base = include_str!("../../problems/assets/panda.urdf");
+    fuzz("urdf", base, 10_000, 17, true, |t| {
+        Model::from_urdf_str(t)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    });
+}
+
+/// The whole path on mutants that parse: build every run and simulate 0.05 s of closed loop.
+/// Errors are fine (typed, reported); a panic is not.
+#[test]
+fn accepted_mutant_scenarios_run_without_panicking() {
+    let mut rng = Rng(23);
+    let (mut ran, mut tried) = (0, 0);
+    while ran < 40 && tried < 5_000 {
+        tried += 1;
+        let text = mutate(SCENARIOS[0], &mut rng, false);
+        let Ok(mut file) = ScenarioFile::from_toml_str(&text) else {
+            continue;
+        };
+        file.runs.truncate(2);
+        ran += 1;
+        let result = catch_unwind(AssertUnwindSafe(|| run_scenario(&file, Some(0.05), |_| {})));
+        assert!(result.is_ok(), "running panicked on:\n{text}");
+    }
+    assert!(ran >= 20, "too few mutants parsed ({ran} of {tried})");
+}
