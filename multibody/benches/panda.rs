@@ -169,7 +169,8 @@ fn bench<M: Measurement>(c: &mut Criterion<M>, group: &str) {
         name: "ball".into(),
         shape: Shape::Sphere { radius: 0.1 },
         pose: Se3::from_translation(Vector3::new(0.5, 0.1, 0.4)),
-    });
+    })
+    .unwrap();
     g.bench_function("fk_distances_one_sphere", |b| {
         b.iter(|| {
             let i = idx();

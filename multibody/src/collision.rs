@@ -32,6 +32,25 @@ pub struct Obstacle {
     pub pose: Se3,
 }
 
+/// Sizes its shape can have and a finite pose: the distance kernels assume both.
+fn check_obstacle(o: &Obstacle) -> Result<(), InputError> {
+    let invalid = |reason: String| InputError::InvalidObstacle {
+        name: o.name.clone(),
+        reason,
+    };
+    o.shape.check().map_err(invalid)?;
+    let finite = o
+        .pose
+        .t
+        .iter()
+        .chain(o.pose.r.iter())
+        .all(|v| v.is_finite());
+    if !finite {
+        return Err(invalid("the pose is not finite".into()));
+    }
+    Ok(())
+}
+
 /// The second member of a collision pair.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PairTarget {
@@ -100,7 +119,8 @@ impl CollisionSet {
     }
 
     /// Adds an obstacle and a pair with every robot geometry; returns the obstacle index.
-    pub fn add_obstacle(&mut self, obstacle: Obstacle) -> usize {
+    pub fn add_obstacle(&mut self, obstacle: Obstacle) -> Result<usize, InputError> {
+        check_obstacle(&obstacle)?;
         let k = self.obstacles.len();
         self.obstacles.push(obstacle);
         for g in 0..self.ngeom {
@@ -110,13 +130,14 @@ impl CollisionSet {
             });
         }
         self.resize();
-        k
+        Ok(k)
     }
 
     /// Adds an obstacle without pairs (add them with [`add_pair`](Self::add_pair)).
-    pub fn add_obstacle_only(&mut self, obstacle: Obstacle) -> usize {
+    pub fn add_obstacle_only(&mut self, obstacle: Obstacle) -> Result<usize, InputError> {
+        check_obstacle(&obstacle)?;
         self.obstacles.push(obstacle);
-        self.obstacles.len() - 1
+        Ok(self.obstacles.len() - 1)
     }
 
     /// Adds one pair (checked).
@@ -185,6 +206,12 @@ impl CollisionSet {
             index: obstacle,
             len,
         })?;
+        if !pose.t.iter().chain(pose.r.iter()).all(|v| v.is_finite()) {
+            return Err(InputError::InvalidObstacle {
+                name: o.name.clone(),
+                reason: "the pose is not finite".into(),
+            });
+        }
         o.pose = pose;
         Ok(())
     }

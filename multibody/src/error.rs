@@ -151,6 +151,14 @@ pub enum InputError {
         /// Actual (rows, cols).
         got: (usize, usize),
     },
+    /// An obstacle with a size its shape cannot have, or a non-finite pose.
+    #[error("obstacle '{name}': {reason}")]
+    InvalidObstacle {
+        /// The obstacle's name.
+        name: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// The mass matrix is not positive definite (cannot happen for a valid model; reported, not panicked).
     #[error("mass matrix is not positive definite (pivot {pivot})")]
     NotPositiveDefinite {

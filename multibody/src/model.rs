@@ -171,7 +171,8 @@ pub enum Shape {
 }
 
 impl Shape {
-    fn check(&self) -> Result<(), String> {
+    /// Positive, finite sizes (a capsule's half length may be 0: a ball).
+    pub fn check(&self) -> Result<(), String> {
         let ok = |x: f64| x.is_finite() && x > 0.0;
         let good = match *self {
             Shape::Sphere { radius } => ok(radius),

@@ -36,14 +36,16 @@ fn algorithms_do_not_allocate() {
         name: "ball".into(),
         shape: Shape::Sphere { radius: 0.1 },
         pose: Se3::from_translation(Vector3::new(0.5, 0.0, 0.5)),
-    });
+    })
+    .unwrap();
     set.add_obstacle(Obstacle {
         name: "box".into(),
         shape: Shape::Box {
             half_extents: Vector3::new(0.1, 0.1, 0.1),
         },
         pose: Se3::from_translation(Vector3::new(0.3, 0.3, 0.3)),
-    });
+    })
+    .unwrap();
     let q = [0.1, -0.5, 0.2, -2.0, 0.3, 1.5, 0.7];
     let v = [0.1; 7];
     let w = [FrameWrench {

@@ -185,14 +185,16 @@ fn panda_obstacle_distance_jacobian_matches_finite_differences() {
         name: "ball".into(),
         shape: Shape::Sphere { radius: 0.08 },
         pose: Se3::identity(),
-    });
+    })
+    .unwrap();
     set.add_obstacle(Obstacle {
         name: "box".into(),
         shape: Shape::Box {
             half_extents: Vector3::new(0.1, 0.2, 0.05),
         },
         pose: Se3::identity(),
-    });
+    })
+    .unwrap();
     set.add_obstacle(Obstacle {
         name: "post".into(),
         shape: Shape::Cylinder {
@@ -200,7 +202,8 @@ fn panda_obstacle_distance_jacobian_matches_finite_differences() {
             half_length: 0.3,
         },
         pose: Se3::identity(),
-    });
+    })
+    .unwrap();
     set.add_obstacle(Obstacle {
         name: "bar".into(),
         shape: Shape::Capsule {
@@ -208,7 +211,8 @@ fn panda_obstacle_distance_jacobian_matches_finite_differences() {
             half_length: 0.2,
         },
         pose: Se3::identity(),
-    });
+    })
+    .unwrap();
     assert_eq!(set.pairs.len(), 4 * m.geometries.len());
     let mut checked = 0;
     for _ in 0..50 {
@@ -305,4 +309,51 @@ fn capsule_against_box_and_cylinder_matches_brute_force() {
             assert!((r.normal.norm() - 1.0).abs() < 1e-12);
         }
     }
+}
+
+/// Obstacles with sizes their shape cannot have, or a non-finite pose, are typed errors naming
+/// the obstacle (the distance kernels would otherwise panic or return nonsense).
+#[test]
+fn bad_obstacles_are_refused() {
+    let m = common::panda();
+    let mut set = CollisionSet::new(&m);
+    let bad = [
+        Shape::Sphere { radius: 0.0 },
+        Shape::Sphere { radius: f64::NAN },
+        Shape::Box {
+            half_extents: Vector3::new(0.1, -0.1, 0.1),
+        },
+        Shape::Capsule {
+            radius: 0.05,
+            half_length: -1.0,
+        },
+        Shape::Cylinder {
+            radius: 0.05,
+            half_length: -0.2,
+        },
+    ];
+    for shape in bad {
+        let ob = Obstacle {
+            name: "bad".into(),
+            shape,
+            pose: Se3::identity(),
+        };
+        let e = set.add_obstacle(ob.clone()).unwrap_err();
+        assert!(
+            matches!(&e, InputError::InvalidObstacle { name, .. } if name == "bad"),
+            "{e:?}"
+        );
+        assert!(set.add_obstacle_only(ob).is_err());
+    }
+    assert!(set.obstacles.is_empty() && set.pairs.is_empty());
+    let k = set
+        .add_obstacle(Obstacle {
+            name: "ok".into(),
+            shape: Shape::Sphere { radius: 0.1 },
+            pose: Se3::identity(),
+        })
+        .unwrap();
+    let mut pose = Se3::identity();
+    pose.t.x = f64::INFINITY;
+    assert!(set.set_obstacle_pose(k, pose).is_err());
 }

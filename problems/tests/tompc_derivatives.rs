@@ -155,7 +155,8 @@ fn distance_residual_jacobian_matches_finite_differences() {
         name: "ball".into(),
         shape: Shape::Sphere { radius: 0.08 },
         pose: Se3::from_xyz_rpy([0.45, 0.15, 0.45], [0.0, 0.0, 0.0]),
-    });
+    })
+    .unwrap();
     let pairs = set.pairs.len();
     let dynm = PandaDynamics::new(m, 0.05, Integrator::ExplicitEuler)
         .unwrap()

@@ -99,7 +99,7 @@ fn plan_respects_linearised_and_true_distances_and_limits(mode: AdmmMode, limit_
     let tp = mpc.problem();
     // true distances along the plan
     let mut set = CollisionSet::new(&model);
-    set.add_obstacle(ball);
+    set.add_obstacle(ball).unwrap();
     let mut data = model.create_data();
     let mut min_true = f64::INFINITY;
     for x in &plan.xs {

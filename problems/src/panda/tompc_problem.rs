@@ -104,7 +104,7 @@ impl TompcProblem {
         let tool_frame = model.require_frame(&task.tool_frame)?;
         let mut scene = CollisionSet::new(&model);
         for ob in obstacles {
-            scene.add_obstacle(ob);
+            scene.add_obstacle(ob)?;
         }
         let mut dynamics =
             PandaDynamics::new(model.clone(), task.dt, task.integrator)?.with_gravity_terms(true);
