@@ -115,3 +115,22 @@ fn a_run_that_never_plans_fails_the_command() {
     assert!(err.contains("in collision"), "{err}");
     assert!(out.join("summary.json").exists());
 }
+
+/// Numbers a typo makes huge are refused, not allocated for.
+#[test]
+fn huge_numbers_on_the_command_line_are_refused() {
+    let (ok, _out, err) = tompc(&["solve", "--horizon", "18446744073709551615"]);
+    assert!(!ok);
+    assert!(err.contains("horizon"), "{err}");
+    let (ok, out, err) = tompc(&["solve", "--max-iterations", "18446744073709551615"]);
+    assert!(ok, "a huge budget is only a budget: {err}");
+    assert!(out.contains("Converged"), "{out}");
+}
+
+/// An endless file is not read to its end.
+#[test]
+fn an_endless_config_is_refused_quickly() {
+    let (ok, _out, err) = tompc(&["scenario", "obstacle-avoidance", "--config", "/dev/zero"]);
+    assert!(!ok);
+    assert!(err.contains("larger than"), "{err}");
+}

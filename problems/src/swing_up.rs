@@ -20,6 +20,10 @@ pub enum BuildError {
     Problem(#[from] ProblemError),
 }
 
+/// Longest horizon of the ready problems (each knot holds its own workspace: a larger one is a
+/// typo, not a problem to allocate for).
+pub const MAX_HORIZON: usize = 100_000;
+
 /// Weights of a swing-up: running state/control weights and terminal state weights.
 fn swing_up<D: Dynamics + 'static>(
     dynamics: D,
@@ -30,6 +34,13 @@ fn swing_up<D: Dynamics + 'static>(
     control: f64,
     terminal_state: Vec<f64>,
 ) -> Result<Problem<D>, BuildError> {
+    if !(1..=MAX_HORIZON).contains(&horizon) {
+        return Err(ProblemError::InvalidSetting {
+            name: "horizon",
+            why: format!("{horizon} is outside 1..={MAX_HORIZON}"),
+        }
+        .into());
+    }
     let nx = dynamics.nx();
     let nu = dynamics.nu();
     let dynamics = Arc::new(dynamics);

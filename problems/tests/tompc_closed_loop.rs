@@ -185,6 +185,20 @@ fn bad_input_gives_typed_errors_or_a_safe_hold() {
     assert!(mpc.step(0.0, &bad).is_err());
     assert!(mpc.step(0.0, &x0()[..10]).is_err());
     assert!(mpc.step(0.0, &x0()).is_ok(), "the controller recovers");
+    // times that are not times, and states no arm has
+    for t in [f64::NAN, f64::INFINITY, -5.0] {
+        assert!(mpc.step(t, &x0()).is_err(), "t = {t}");
+    }
+    let mut huge = x0();
+    huge[0] = 1e12;
+    assert!(mpc.step(0.05, &huge).is_err());
+    let mut fast = x0();
+    fast[7 + 2] = 1e6;
+    assert!(mpc.step(0.05, &fast).is_err());
+    assert!(mpc.step(0.05, &x0()).is_ok());
+    assert!(mpc.step(0.01, &x0()).is_err(), "time went back");
+    mpc.set_state_limits(f64::INFINITY, f64::INFINITY).unwrap();
+    assert!(mpc.set_state_limits(0.0, 1.0).is_err());
     // an unreachable reference (2 m away): the controller still returns finite, limited commands
     let mut far = start;
     far.t.x += 2.0;

@@ -41,10 +41,21 @@ pub fn list_scenarios() -> Result<Vec<(String, PathBuf, String)>> {
     Ok(out)
 }
 
-/// Reads and parses a scenario file.
+/// Largest scenario file read [bytes] (the shipped ones are ~4 KB; `/dev/zero` is not one).
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+
+/// Reads and parses a scenario file (at most [`MAX_FILE_BYTES`]).
 pub fn load(path: &Path) -> Result<ScenarioFile> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    use std::io::Read;
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_string(&mut text))
+        .with_context(|| format!("reading {}", path.display()))?;
+    anyhow::ensure!(
+        text.len() as u64 <= MAX_FILE_BYTES,
+        "{} is larger than {MAX_FILE_BYTES} bytes: not a scenario file",
+        path.display()
+    );
     ScenarioFile::from_toml_str(&text).with_context(|| format!("in {}", path.display()))
 }
 

@@ -73,7 +73,13 @@ pub struct MpcController {
     plan: Trajectory,
     last_time: Option<f64>,
     reference: Box<dyn TaskReference>,
+    /// Largest |q| [rad] and |q̇| [rad/s] accepted as a measurement.
+    state_limits: (f64, f64),
 }
+
+/// Default plausibility limits of a measured state: |q| ≤ 100 rad, |q̇| ≤ 100 rad/s (no arm
+/// turns a joint 16 times or at 955 rpm; larger values are sensor or unit errors).
+pub const DEFAULT_STATE_LIMITS: (f64, f64) = (100.0, 100.0);
 
 impl MpcController {
     /// Builds the controller for `config` and the obstacles, starting at `x0`.
@@ -104,7 +110,24 @@ impl MpcController {
             solver,
             last_time: None,
             reference,
+            state_limits: DEFAULT_STATE_LIMITS,
         })
+    }
+
+    /// Changes the plausibility limits of measured states (|q| ≤ `max_abs_position` rad,
+    /// |q̇| ≤ `max_abs_velocity` rad/s; both positive, ∞ turns the check off).
+    pub fn set_state_limits(
+        &mut self,
+        max_abs_position: f64,
+        max_abs_velocity: f64,
+    ) -> Result<(), MpcError> {
+        if !(max_abs_position > 0.0 && max_abs_velocity > 0.0) {
+            return Err(MpcError::BadState(format!(
+                "state limits must be positive, got {max_abs_position} and {max_abs_velocity}"
+            )));
+        }
+        self.state_limits = (max_abs_position, max_abs_velocity);
+        Ok(())
     }
 
     /// The problem (read its scene, limits, config).
@@ -162,6 +185,31 @@ impl MpcController {
         let start = Instant::now();
         let nv = self.problem.nv();
         check_state(x, 2 * nv)?;
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(MpcError::BadState(format!(
+                "time t = {t} must be finite and ≥ 0"
+            )));
+        }
+        if let Some(last) = self.last_time {
+            if t < last {
+                return Err(MpcError::BadState(format!(
+                    "time t = {t} is before the last call's {last}"
+                )));
+            }
+        }
+        let (max_q, max_qd) = self.state_limits;
+        if let Some(i) = (0..nv).find(|&i| x[i].abs() > max_q) {
+            return Err(MpcError::BadState(format!(
+                "q[{i}] = {} rad is outside ±{max_q} rad (set_state_limits to change)",
+                x[i]
+            )));
+        }
+        if let Some(i) = (0..nv).find(|&i| x[nv + i].abs() > max_qd) {
+            return Err(MpcError::BadState(format!(
+                "q̇[{i}] = {} rad/s is outside ±{max_qd} rad/s (set_state_limits to change)",
+                x[nv + i]
+            )));
+        }
         let (horizon, dt) = (
             self.problem.config.task.horizon,
             self.problem.config.task.dt,
