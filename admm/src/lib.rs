@@ -137,7 +137,9 @@ pub struct AdmmSettings {
     pub adaptive_rho_ratio: f64,
     /// Factor by which ρ is scaled up or down.
     pub adaptive_rho_factor: f64,
-    /// Wall-clock budget in milliseconds (none: no deadline).
+    /// Wall-clock budget in milliseconds: the solve returns its last iterate with status
+    /// `Deadline` when it passes. Default 60 000 ms, a guard against settings that would run
+    /// for hours (an MPC sets its own, e.g. a fraction of its period); `None` removes it.
     pub deadline_ms: Option<f64>,
     /// Solve the knots' z-steps in parallel (rayon).
     pub parallel_z_step: bool,
@@ -176,7 +178,7 @@ impl Default for AdmmSettings {
             adaptive_rho: false,
             adaptive_rho_ratio: 10.0,
             adaptive_rho_factor: 5.0,
-            deadline_ms: None,
+            deadline_ms: Some(60_000.0),
             parallel_z_step: false,
             over_relaxation: 1.6,
             max_linearizations: 50,
