@@ -124,12 +124,17 @@ def cost_of(problem, xs, us):
     return float(problem.calc(xs, us))
 
 
-def csqp(problem, x0, u0, maxiter, tol=TOL):
+def csqp(problem, x0, u0, maxiter, tight=True):
+    """CSQP from the warm start. `tight`: termination 1e-8 and QP tolerance 1e-10 (the
+    optimum); otherwise its default QP settings (what a user runs, for the timings)."""
     s = mim_solvers.SolverCSQP(problem)
-    s.termination_tolerance = tol
-    s.eps_abs, s.eps_rel = 1e-10, 0.0
-    s.max_qp_iters = 10000
     s.with_callbacks = False
+    if tight:
+        s.termination_tolerance = TOL
+        s.eps_abs, s.eps_rel = 1e-10, 0.0
+        s.max_qp_iters = 10000
+    else:
+        s.termination_tolerance = 1e-4
     xs, us = [x0.copy() for _ in range(T + 1)], [u0.copy() for _ in range(T)]
     c0 = time.perf_counter()
     s.solve(xs, us, maxiter, False)
@@ -137,14 +142,7 @@ def csqp(problem, x0, u0, maxiter, tol=TOL):
 
 
 def csqp_defaults(problem, x0, u0, maxiter):
-    """CSQP with its default QP settings (what a user runs; the optimum above uses tight ones)."""
-    s = mim_solvers.SolverCSQP(problem)
-    s.termination_tolerance = 1e-4
-    s.with_callbacks = False
-    xs, us = [x0.copy() for _ in range(T + 1)], [u0.copy() for _ in range(T)]
-    c0 = time.perf_counter()
-    s.solve(xs, us, maxiter, False)
-    return s, time.perf_counter() - c0
+    return csqp(problem, x0, u0, maxiter, tight=False)
 
 
 def boxfddp(problem, x0, u0, maxiter):

@@ -139,14 +139,7 @@ fn time_calls(mut f: impl FnMut() -> Result<()>) -> Result<(f64, f64, f64)> {
 }
 
 fn main() -> std::process::ExitCode {
-    // the error chain on one line (Display), not the Debug form `main` would print
-    match run() {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    tompc_examples::exit_code(run())
 }
 
 fn run() -> Result<()> {

@@ -126,14 +126,7 @@ fn parse_list<T>(s: &str, f: impl Fn(&str) -> Result<T>) -> Result<Vec<T>> {
 }
 
 fn main() -> std::process::ExitCode {
-    // the error chain on one line (Display), not the Debug form `main` would print
-    match run() {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    tompc_examples::exit_code(run())
 }
 
 fn run() -> Result<()> {

@@ -51,14 +51,7 @@ impl Dynamics for Unicycle {
 }
 
 fn main() -> std::process::ExitCode {
-    // errors as one readable line (Display), not the Debug form `main` would print
-    match run() {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    tompc_examples::exit_code(run())
 }
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {

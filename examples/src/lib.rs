@@ -4,3 +4,16 @@
 
 pub mod plots;
 pub mod scenarios;
+
+/// The process exit code of a `run()` result: an error is printed as one readable chain
+/// (`error: ...`, Display with its causes), never in the Debug form a `main` returning
+/// `Result` would print, and without a backtrace for a user's mistake.
+pub fn exit_code<E: std::fmt::Display>(result: Result<(), E>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -197,14 +197,7 @@ fn failed_runs(records: &[tompc_examples::scenarios::RunRecord]) -> Result<()> {
 }
 
 fn main() -> std::process::ExitCode {
-    match run() {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            // the error chain, one cause per line; no backtrace for a user's mistake
-            eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    tompc_examples::exit_code(run())
 }
 
 fn run() -> Result<()> {
