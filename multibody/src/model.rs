@@ -496,8 +496,11 @@ impl ModelBuilder {
     /// Validates the graph and the physical data, merges fixed joints and returns the model.
     pub fn build(&self) -> Result<Model, ModelError> {
         let nl = self.links.len();
+        // names to indices in one pass (the build is linear in the number of links and joints)
+        let mut link_index: std::collections::HashMap<&str, usize> =
+            std::collections::HashMap::with_capacity(nl);
         for (i, l) in self.links.iter().enumerate() {
-            if self.links[..i].iter().any(|o| o.name == l.name) {
+            if link_index.insert(l.name.as_str(), i).is_some() {
                 return Err(ModelError::DuplicateName {
                     kind: "link",
                     name: l.name.clone(),
@@ -511,11 +514,13 @@ impl ModelBuilder {
                 })?;
             }
         }
-        let link_idx = |name: &str| self.links.iter().position(|l| l.name == name);
+        let link_idx = |name: &str| link_index.get(name).copied();
         let mut parent_joint: Vec<Option<usize>> = vec![None; nl];
         let mut children: Vec<Vec<usize>> = vec![Vec::new(); nl];
+        let mut joint_names: std::collections::HashSet<&str> =
+            std::collections::HashSet::with_capacity(self.joints.len());
         for (k, j) in self.joints.iter().enumerate() {
-            if self.joints[..k].iter().any(|o| o.name == j.name) {
+            if !joint_names.insert(j.name.as_str()) {
                 return Err(ModelError::DuplicateName {
                     kind: "joint",
                     name: j.name.clone(),
