@@ -41,7 +41,11 @@ impl Model {
 /// Parses URDF text into a [`ModelBuilder`] (validation happens in `build`).
 pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelError> {
     let robot = urdf_rs::read_from_string(xml).map_err(|e| ModelError::Xml {
-        message: e.to_string(),
+        // the parser's message names no line; where the nesting is wrong, say where
+        message: match nesting_error(xml) {
+            Some(place) => format!("{e} ({place})"),
+            None => e.to_string(),
+        },
     })?;
     let mut b = ModelBuilder::new(&robot.name);
     for link in &robot.links {
@@ -141,6 +145,81 @@ pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelError> {
         });
     }
     Ok(b)
+}
+
+/// The first place where the element nesting of `xml` is broken ("line 12: `</link>` closes
+/// `<joint>` opened at line 9"), or `None` if the tags nest. A scan of tags only (comments,
+/// processing instructions, quoted attribute values and self-closing tags skipped): it
+/// locates what the URDF parser reports without a position.
+fn nesting_error(xml: &str) -> Option<String> {
+    let bytes = xml.as_bytes();
+    let mut open: Vec<(&str, usize)> = Vec::new();
+    let (mut i, mut line) = (0usize, 1usize);
+    while i < bytes.len() {
+        match bytes[i] {
+            b'\n' => line += 1,
+            b'<' => {
+                let rest = &xml[i..];
+                let skip_to = |end: &str| rest.find(end).map(|k| k + end.len());
+                let len = if rest.starts_with("<!--") {
+                    skip_to("-->")
+                } else if rest.starts_with("<?") {
+                    skip_to("?>")
+                } else if rest.starts_with("<!") {
+                    skip_to(">")
+                } else {
+                    // a tag: find its '>' outside quotes
+                    let mut quote = None;
+                    rest.char_indices()
+                        .skip(1)
+                        .find_map(|(k, c)| match (quote, c) {
+                            (None, '"' | '\'') => {
+                                quote = Some(c);
+                                None
+                            }
+                            (Some(q), c) if c == q => {
+                                quote = None;
+                                None
+                            }
+                            (None, '>') => Some(k + 1),
+                            _ => None,
+                        })
+                };
+                let Some(len) = len else {
+                    return Some(format!("line {line}: a `<` is never closed"));
+                };
+                let tag = &rest[..len];
+                let start_line = line;
+                line += tag.matches('\n').count();
+                if let Some(name) = tag.strip_prefix("</") {
+                    let name = name.trim_end_matches('>').trim();
+                    match open.pop() {
+                        Some((o, _)) if o == name => {}
+                        Some((o, at)) => {
+                            return Some(format!(
+                                "line {start_line}: `</{name}>` closes `<{o}>` opened at line {at}"
+                            ))
+                        }
+                        None => {
+                            return Some(format!("line {start_line}: `</{name}>` closes nothing"))
+                        }
+                    }
+                } else if !tag.starts_with("<!") && !tag.starts_with("<?") && !tag.ends_with("/>") {
+                    let name = tag[1..]
+                        .split(|c: char| c.is_whitespace() || c == '>' || c == '/')
+                        .next()
+                        .unwrap_or("");
+                    open.push((name, start_line));
+                }
+                i += len;
+                continue;
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    open.last()
+        .map(|(o, at)| format!("`<{o}>` opened at line {at} is never closed"))
 }
 
 fn add_collisions(b: &mut ModelBuilder, link: &urdf_rs::Link) {

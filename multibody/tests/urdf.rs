@@ -317,3 +317,24 @@ fn bad_joint_limits_are_errors_naming_the_joint() {
         m.warnings
     );
 }
+
+/// The XML parser names no position for broken nesting; the error says where.
+#[test]
+fn broken_nesting_is_located() {
+    let xml = "<?xml version=\"1.0\"?>\n<robot name=\"t\">\n<link name=\"a\">\n<!-- a <note> -->\n<visual>\n</link>\n</robot>\n";
+    let err = Model::from_urdf_str(xml).unwrap_err().to_string();
+    assert!(
+        err.contains("line 6") && err.contains("`<visual>` opened at line 5"),
+        "{err}"
+    );
+    let err = Model::from_urdf_str("<robot name='x'><link name='a'>")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("never closed"), "{err}");
+    // attribute values with '>' and self-closing tags do not confuse it
+    let ok = robot(&format!(
+        r#"<link name="base"/><!-- <joint> -->{}<joint name="j&gt;" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>"#,
+        link("a")
+    ));
+    assert!(Model::from_urdf_str(&ok).is_ok());
+}
