@@ -57,7 +57,7 @@ enum Command {
         #[arg(long)]
         out: Option<std::path::PathBuf>,
         /// Simulated seconds per run instead of the file's duration (quick looks).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
     },
     /// Scenario 1 (obstacle avoidance): FDDP-barrier against ADMM, printed as Table I.
@@ -66,7 +66,7 @@ enum Command {
         #[arg(long)]
         out: Option<std::path::PathBuf>,
         /// Simulated seconds per run instead of the file's duration.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
     },
     /// Scenario 4 (hybrid motion-force wiping): oaMPC against ToMPC, printed as Table II.
@@ -75,7 +75,7 @@ enum Command {
         #[arg(long)]
         out: Option<std::path::PathBuf>,
         /// Simulated seconds per run instead of the file's duration.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
     },
     /// Lists the shipped scenarios.

@@ -134,3 +134,11 @@ fn an_endless_config_is_refused_quickly() {
     assert!(!ok);
     assert!(err.contains("larger than"), "{err}");
 }
+
+/// A negative duration reaches the check that explains it (not clap's "use -- -1" hint).
+#[test]
+fn a_negative_duration_is_explained() {
+    let (ok, _out, err) = tompc(&["table1", "--duration", "-1"]);
+    assert!(!ok);
+    assert!(err.contains("duration") && !err.contains("'--'"), "{err}");
+}

@@ -257,13 +257,14 @@ fn mutated_urdfs_never_panic() {
     });
 }
 
-/// The whole path on mutants that parse: build every run and simulate 0.05 s of closed loop.
+/// The whole path on 200 mutants that parse: build two runs each and simulate 0.05 s of
+/// closed loop.
 /// Errors are fine (typed, reported); a panic is not.
 #[test]
 fn accepted_mutant_scenarios_run_without_panicking() {
     let mut rng = Rng(23);
     let (mut ran, mut tried) = (0, 0);
-    while ran < 40 && tried < 5_000 {
+    while ran < 200 && tried < 20_000 {
         tried += 1;
         let text = mutate(SCENARIOS[0], &mut rng, false);
         let Ok(mut file) = ScenarioFile::from_toml_str(&text) else {
@@ -274,5 +275,5 @@ fn accepted_mutant_scenarios_run_without_panicking() {
         let result = catch_unwind(AssertUnwindSafe(|| run_scenario(&file, Some(0.05), |_| {})));
         assert!(result.is_ok(), "running panicked on:\n{text}");
     }
-    assert!(ran >= 20, "too few mutants parsed ({ran} of {tried})");
+    assert!(ran >= 100, "too few mutants parsed ({ran} of {tried})");
 }
