@@ -222,11 +222,6 @@ impl ScenarioFile {
         if runs.is_empty() {
             return Err(SpecError::Parse("no [[runs]]".into()));
         }
-        if !(header.duration > 0.0 && header.mpc_period > 0.0 && header.log_every > 0) {
-            return Err(SpecError::Parse(
-                "duration, mpc_period and log_every must be positive".into(),
-            ));
-        }
         plant
             .validate()
             .map_err(|e| SpecError::Parse(format!("[plant]: {e}")))?;
