@@ -11,6 +11,12 @@ use tompc_core::kkt::{max_gap, stationarity};
 use tompc_core::qp::QpBackend;
 use tompc_core::{Dynamics, Problem, ShootingSolver, Trajectory};
 
+/// A row counts as active when its multiplier exceeds this (relative to the largest, with a
+/// floor): a QP backend's duals are not exactly 0 on inactive rows.
+fn active_threshold(largest: f64) -> f64 {
+    (1e-6 * largest).max(1e-9)
+}
+
 impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     /// KKT residuals of `y` after the problem's last `calc` and `calc_diff` were at `y`, with
     /// `primal` the plan's violation of the sets (as the mode measures it) and the knots' `gy`
@@ -35,7 +41,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             }
         });
         let gap = max_gap(problem, y, &mut self.kkt_scratch);
-        let threshold = (1e-6 * largest).max(1e-9);
+        let threshold = active_threshold(largest);
         let (mut complementarity, mut active_rows) = (0.0f64, 0usize);
         for k in self.knots.iter().flatten() {
             for ((l, gy), z) in k.lambda.iter().zip(&k.gy).zip(&k.z) {
@@ -61,7 +67,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             .flatten()
             .flat_map(|k| k.w.iter().zip(&k.rho).map(|(w, r)| (w * r).abs()))
             .fold(0.0f64, f64::max);
-        let threshold = (1e-6 * largest).max(1e-9);
+        let threshold = active_threshold(largest);
         let mut out = Vec::new();
         for (t, k) in self.knots.iter().enumerate() {
             let Some(k) = k else { continue };

@@ -87,6 +87,9 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         // not yet stationary needs more accurate duals (ADMM's dual residual bounds the QP's
         // stationarity only up to the slow rate of its last iterations)
         let mut dual_refine = 1.0f64;
+        // the knots' G y and `r_plan` describe the current y (set after an accepted step; a
+        // first linearisation may roll y out, re-linearised rows change G)
+        let mut measured = false;
         while resume || linearizations < settings.max_linearizations {
             if !resume {
                 linearizations += 1;
@@ -95,6 +98,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 if self.row_linearization.is_some() {
                     self.relinearize_rows(y)?;
                     self.compute_gy(y);
+                    measured = false;
                 }
                 // the split: rows of boxes near a bound (or carrying a dual)
                 for (k, c) in self.knots.iter_mut().zip(&self.constraints) {
@@ -115,8 +119,10 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 if cost.is_nan() {
                     cost = problem.last_cost();
                 }
-                self.compute_gy(y);
-                r_plan = self.violation(y);
+                if !measured {
+                    self.compute_gy(y);
+                    r_plan = self.violation(y);
+                }
                 let k = self.certificate(problem, y, r_plan);
                 kkt = Some(k);
                 timing.linearize += t0.elapsed().as_secs_f64();
@@ -130,6 +136,8 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 }
             }
             resume = false;
+            // the inner iterations write G y_lin into the knots
+            measured = false;
 
             // inner ADMM iterations on the LQ
             let mut inner = Inner::Budget;
@@ -274,6 +282,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             cost = outcome.cost;
             self.compute_gy(y);
             r_plan = self.violation(y);
+            measured = true;
 
             // feasible: the plan holds the sets within the tolerance, and the ADMM converged
             // (in a real-time iteration: at least z has settled, dual residual within its

@@ -12,18 +12,14 @@
 //! of the first solve (tolerances tightened tenfold until it holds) whose cost is within 1e-4
 //! of the reference with violation ≤ 1e-4: the figure BENCHMARKS.md sets beside CSQP's.
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use clap::Parser;
 use std::sync::Arc;
-use std::time::Instant;
-use tompc_admm::{Admm, AdmmMode, AdmmReport, AdmmSettings};
-use tompc_core::kkt::{max_gap, KktScratch};
-use tompc_core::qp::{QpBackend, QpSettings};
-use tompc_core::ShootingSettings;
-use tompc_ddp::{AnyShooting, ShootingKind};
+use tompc_admm::{AdmmMode, AdmmSettings};
+use tompc_ddp::ShootingKind;
 use tompc_multibody::Model;
-use tompc_problems::panda::{constrained_reach, ReachBounds};
-use tompc_qp_backends::{make_backend, QpBackendKind};
+use tompc_problems::panda::{reference_cost, solve_constrained_reach, ReachBounds, ReachSolve};
+use tompc_qp_backends::QpBackendKind;
 
 #[derive(Parser)]
 #[command(about = "constrained Panda reach against CSQP / BoxFDDP (issue 20)")]
@@ -60,65 +56,22 @@ struct Args {
     accuracy: Option<f64>,
 }
 
-struct Reference {
-    cost: f64,
-}
-
-fn reference(variant: ReachBounds) -> Result<Reference> {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../problems/tests/fixtures/constrained_reach.json"
-    );
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?;
-    let v: serde_json::Value = serde_json::from_str(&text)?;
-    let cost = v["variants"][variant.name()]["csqp"]["cost"]
-        .as_f64()
-        .ok_or_else(|| anyhow!("no CSQP cost for {}", variant.name()))?;
-    Ok(Reference { cost })
-}
-
-struct Outcome {
-    report: AdmmReport,
-    cost: f64,
-    violation: f64,
-    gap: f64,
-    seconds: f64,
-}
-
-#[allow(clippy::too_many_arguments)]
 fn solve(
     model: &Arc<Model>,
     variant: ReachBounds,
     shooting: ShootingKind,
     route: Option<QpBackendKind>,
     settings: &AdmmSettings,
-) -> Result<Outcome> {
-    let (mut reach, constraints) = constrained_reach(model.clone(), 30, variant, route.is_some())?;
-    let kind = route.unwrap_or_default();
-    let qp = QpSettings {
-        eps_abs: 1e-10,
-        eps_rel: 1e-10,
-        ..QpSettings::default()
-    };
-    let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
-        AnyShooting::new(shooting, ShootingSettings::default()),
-        || make_backend(kind, &qp),
-        constraints,
+) -> Result<ReachSolve> {
+    solve_constrained_reach(
+        model.clone(),
+        30,
+        variant,
+        shooting,
+        route,
         settings.clone(),
-    )?;
-    let mut y = reach.warm_start.clone();
-    let start = Instant::now();
-    let report = admm.solve(&mut reach.problem, &mut y)?;
-    let seconds = start.elapsed().as_secs_f64();
-    let cost = reach.problem.calc(&y)?;
-    let gap = max_gap(&reach.problem, &y, &mut KktScratch::default());
-    Ok(Outcome {
-        violation: variant.violation(&y),
-        report,
-        cost,
-        gap,
-        seconds,
-    })
+    )
+    .map_err(|e| anyhow!("{e}"))
 }
 
 fn parse_list<T>(s: &str, f: impl Fn(&str) -> Result<T>) -> Result<Vec<T>> {
@@ -195,7 +148,7 @@ fn run() -> Result<()> {
         "ms"
     );
     for variant in &variants {
-        let r = reference(*variant)?;
+        let reference = reference_cost(*variant).map_err(|e| anyhow!("{e}"))?;
         for shooting in &solvers {
             for route in &routes {
                 if route.is_some_and(|k| !k.is_available()) {
@@ -208,7 +161,7 @@ fn run() -> Result<()> {
                     *route,
                     &settings(args.tolerance),
                 )?;
-                let rel = (o.cost - r.cost) / r.cost;
+                let rel = (o.cost - reference) / reference;
                 println!(
                     "{:<9} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10.2e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9} {:>10.1}",
                     variant.name(),
@@ -229,7 +182,7 @@ fn run() -> Result<()> {
                     let mut found = None;
                     for _ in 0..5 {
                         let o = solve(&model, *variant, *shooting, *route, &settings(tol))?;
-                        let ok = ((o.cost - r.cost) / r.cost).abs() <= acc
+                        let ok = ((o.cost - reference) / reference).abs() <= acc
                             && o.violation.max(o.gap) <= acc;
                         if ok {
                             // the fastest of three solves at this tolerance

@@ -144,8 +144,10 @@ fn run_solve<D: Dynamics>(
     Ok(())
 }
 
-/// Runs a scenario file with a progress bar, writes its outputs and returns the records.
+/// Runs a scenario file with a progress bar, writes its outputs and returns the records. The
+/// file must be the scenario `name` (a `--config` runs under its own name only).
 fn run_scenario_cli(
+    name: &str,
     path: &std::path::Path,
     out: Option<std::path::PathBuf>,
     duration: Option<f64>,
@@ -156,6 +158,14 @@ fn run_scenario_cli(
 )> {
     use tompc_examples::scenarios;
     let file = scenarios::load(path)?;
+    let named = &file.header.name;
+    anyhow::ensure!(
+        named == name,
+        "{} is the scenario `{named}`, not `{name}`: run `tompc scenario {named} --config {}` \
+         (or rename it in its [scenario] name)",
+        path.display(),
+        path.display()
+    );
     for w in &file.warnings {
         eprintln!("warning: {}: {w}", path.display());
     }
@@ -239,14 +249,7 @@ fn run() -> Result<()> {
                 Some(p) => p,
                 None => tompc_examples::scenarios::find(&name)?,
             };
-            let named = tompc_examples::scenarios::load(&path)?.header.name;
-            anyhow::ensure!(
-                named == name,
-                "{} is the scenario `{named}`, not `{name}`: run `tompc scenario {named} --config {}` (or rename it in its [scenario] name)",
-                path.display(),
-                path.display()
-            );
-            let (file, records, dir) = run_scenario_cli(&path, out, duration)?;
+            let (file, records, dir) = run_scenario_cli(&name, &path, out, duration)?;
             println!("{}: {}", file.header.name, file.header.description);
             match file.header.table.as_deref() {
                 Some("table1") => print!("{}", tompc_examples::scenarios::table1(&records)),
@@ -259,7 +262,7 @@ fn run() -> Result<()> {
         }
         Command::Table1 { out, duration } => {
             let path = tompc_examples::scenarios::find("obstacle-avoidance")?;
-            let (_, records, dir) = run_scenario_cli(&path, out, duration)?;
+            let (_, records, dir) = run_scenario_cli("obstacle-avoidance", &path, out, duration)?;
             println!("Table I: minimum distance and computation time, Scenario 1 (closed loop, simulated)");
             print!("{}", tompc_examples::scenarios::table1(&records));
             println!("outputs in {}", dir.display());
@@ -267,7 +270,7 @@ fn run() -> Result<()> {
         }
         Command::Table2 { out, duration } => {
             let path = tompc_examples::scenarios::find("hybrid-wiping")?;
-            let (_, records, dir) = run_scenario_cli(&path, out, duration)?;
+            let (_, records, dir) = run_scenario_cli("hybrid-wiping", &path, out, duration)?;
             println!("Table II: hybrid motion-force wiping, Scenario 4 (closed loop, simulated)");
             print!("{}", tompc_examples::scenarios::table2(&records));
             println!("outputs in {}", dir.display());

@@ -51,6 +51,16 @@ impl Default for SolverConfig {
     }
 }
 
+/// A number as a person reads it in an error message: plain where that is short, scientific
+/// otherwise (no 300-digit decimals for `1e300` or `1e-300`).
+pub fn readable(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-3..1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// A config file that could not be read or used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {

@@ -16,7 +16,7 @@ pub mod sim;
 pub mod swing_up;
 
 pub use cartpole::CartPole;
-pub use config::{ConfigError, SolverConfig};
+pub use config::{readable, ConfigError, SolverConfig};
 pub use linear::{double_integrator, LinearDynamics};
 pub use lqr::Lqr;
 pub use pendulum::Pendulum;

@@ -5,14 +5,15 @@
 //! (relative) with violation and gaps ≤ 1e-6, or reports a status other than `Converged`.
 
 use std::sync::Arc;
-use tompc_admm::{Admm, AdmmSettings, AdmmStatus};
+use tompc_admm::{AdmmSettings, AdmmStatus};
 use tompc_core::kkt::{max_gap, KktScratch};
-use tompc_core::qp::{QpBackend, QpSettings};
-use tompc_core::{ShootingSettings, Trajectory};
-use tompc_ddp::{AnyShooting, ShootingKind};
+use tompc_core::Trajectory;
+use tompc_ddp::ShootingKind;
 use tompc_multibody::Model;
-use tompc_problems::panda::{constrained_reach, ReachBounds};
-use tompc_qp_backends::{make_backend, QpBackendKind};
+use tompc_problems::panda::{
+    constrained_reach, reference_cost, solve_constrained_reach, ReachBounds,
+};
+use tompc_qp_backends::QpBackendKind;
 
 const HORIZON: usize = 30;
 const SOLVERS: [ShootingKind; 3] = [ShootingKind::Fddp, ShootingKind::Ddp, ShootingKind::Ilqr];
@@ -52,12 +53,6 @@ fn trajectory(v: &serde_json::Value) -> Trajectory {
     }
 }
 
-fn reference_cost(variant: ReachBounds) -> f64 {
-    fixture()["variants"][variant.name()]["csqp"]["cost"]
-        .as_f64()
-        .unwrap()
-}
-
 /// The tolerances asked of every solve here; ρ and everything else are the defaults.
 fn tight() -> AdmmSettings {
     AdmmSettings {
@@ -83,46 +78,28 @@ fn solve(
     route: Option<QpBackendKind>,
     settings: AdmmSettings,
 ) -> Outcome {
-    let (mut reach, constraints) = constrained_reach(model(), HORIZON, variant, route.is_some())
-        .expect("the constrained reach builds");
-    let qp = QpSettings {
-        eps_abs: 1e-10,
-        eps_rel: 1e-10,
-        ..QpSettings::default()
-    };
-    let kind = route.unwrap_or_default();
-    let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
-        AnyShooting::new(shooting, ShootingSettings::default()),
-        || make_backend(kind, &qp),
-        constraints,
-        settings,
-    )
-    .unwrap();
-    let mut y = reach.warm_start.clone();
-    let report = admm.solve(&mut reach.problem, &mut y).unwrap();
-    let cost = reach.problem.calc(&y).unwrap();
-    let gap = max_gap(&reach.problem, &y, &mut KktScratch::default());
-    let reference = reference_cost(variant);
-    let outcome = Outcome {
-        status: report.status,
-        rel: (cost - reference).abs() / reference,
-        violation: variant.violation(&y),
-        gap,
-    };
+    let o = solve_constrained_reach(model(), HORIZON, variant, shooting, route, settings)
+        .expect("the constrained reach solves");
+    let reference = reference_cost(variant).unwrap();
+    let rel = (o.cost - reference).abs() / reference;
     eprintln!(
-        "{} {shooting:?} {}: {:?} after {} iterations / {} linearisations, cost rel {:.1e}, \
+        "{} {shooting:?} {}: {:?} after {} iterations / {} linearisations, cost rel {rel:.1e}, \
          violation {:.1e}, gap {:.1e}, stationarity {:.1e}",
         variant.name(),
         route.map_or("box", |k| k.name()),
-        report.status,
-        report.iterations,
-        report.linearizations,
-        outcome.rel,
-        outcome.violation,
-        gap,
-        report.kkt.map_or(f64::NAN, |k| k.stationarity)
+        o.report.status,
+        o.report.iterations,
+        o.report.linearizations,
+        o.violation,
+        o.gap,
+        o.report.kkt.map_or(f64::NAN, |k| k.stationarity)
     );
-    outcome
+    Outcome {
+        status: o.report.status,
+        rel,
+        violation: o.violation,
+        gap: o.gap,
+    }
 }
 
 /// `Converged` means the reference optimum.

@@ -5,6 +5,7 @@
 
 use super::spec::{ObstacleSpec, RunSpec, ScenarioFile, SpecError, TaskSpec};
 use tompc_problems::panda::Variant;
+use tompc_problems::readable;
 
 /// Longest simulated time per run [s]: bounds the logs' size (duration / plant dt rows).
 pub const MAX_DURATION_S: f64 = 3600.0;
@@ -17,22 +18,13 @@ fn bad(key: &str, why: impl std::fmt::Display) -> SpecError {
     SpecError::Parse(format!("{key}: {why}"))
 }
 
-/// A number as a person reads it: plain where that is short, scientific otherwise.
-fn num(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() || (1e-3..1e6).contains(&v.abs()) {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
-
 fn positive(key: &str, v: f64) -> Result<(), SpecError> {
     if v > 0.0 && v.is_finite() {
         Ok(())
     } else {
         Err(bad(
             key,
-            format!("must be positive and finite, got {}", num(v)),
+            format!("must be positive and finite, got {}", readable(v)),
         ))
     }
 }
@@ -41,7 +33,10 @@ fn non_negative(key: &str, v: f64) -> Result<(), SpecError> {
     if v >= 0.0 && v.is_finite() {
         Ok(())
     } else {
-        Err(bad(key, format!("must be ≥ 0 and finite, got {}", num(v))))
+        Err(bad(
+            key,
+            format!("must be ≥ 0 and finite, got {}", readable(v)),
+        ))
     }
 }
 
@@ -157,7 +152,7 @@ pub fn validate(file: &ScenarioFile) -> Result<Vec<String>, SpecError> {
             "[controller] dt",
             format!(
                 "{} s is outside [1e-4, 1] s (the MPC's knot spacing)",
-                num(dt)
+                readable(dt)
             ),
         ));
     }

@@ -6,9 +6,17 @@
 use super::reach::{reach_problem_with, ReachProblem, ReachTask};
 use super::PandaError;
 use std::sync::Arc;
-use tompc_admm::{state_and_control_bounds, through_backend, Bound, KnotConstraint};
-use tompc_core::Trajectory;
+use std::time::Instant;
+use tompc_admm::{
+    state_and_control_bounds, through_backend, Admm, AdmmReport, AdmmSettings, Bound,
+    KnotConstraint,
+};
+use tompc_core::kkt::{max_gap, KktScratch};
+use tompc_core::qp::{QpBackend, QpSettings};
+use tompc_core::{ShootingSettings, Trajectory};
+use tompc_ddp::{AnyShooting, ShootingKind};
 use tompc_multibody::Model;
+use tompc_qp_backends::{make_backend, QpBackendKind};
 
 /// Which bounds the reach carries (the generator script's variants, by the same names).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -105,4 +113,75 @@ pub fn constrained_reach(
         constraints
     };
     Ok((reach, constraints))
+}
+
+/// How a solve of the constrained reach ended, measured the same way by the tests and the
+/// benchmark example.
+#[derive(Debug, Clone)]
+pub struct ReachSolve {
+    /// The ADMM's report.
+    pub report: AdmmReport,
+    /// The model cost of the returned plan.
+    pub cost: f64,
+    /// Its largest bound violation, in the bounds' units ([`ReachBounds::violation`]).
+    pub violation: f64,
+    /// Its largest dynamics gap.
+    pub gap: f64,
+    /// Wall-clock time of the solve [s].
+    pub seconds: f64,
+}
+
+/// Solves the reach of [`constrained_reach`] from its warm start with `shooting` and, for
+/// `route = Some(kind)`, every z-step through that QP backend (tolerances 1e-10; `None`: the
+/// closed-form clamp).
+pub fn solve_constrained_reach(
+    model: Arc<Model>,
+    horizon: usize,
+    bounds: ReachBounds,
+    shooting: ShootingKind,
+    route: Option<QpBackendKind>,
+    settings: AdmmSettings,
+) -> Result<ReachSolve, Box<dyn std::error::Error + Send + Sync>> {
+    let (mut reach, constraints) = constrained_reach(model, horizon, bounds, route.is_some())?;
+    let qp = QpSettings {
+        eps_abs: 1e-10,
+        eps_rel: 1e-10,
+        ..QpSettings::default()
+    };
+    let kind = route.unwrap_or_default();
+    let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
+        AnyShooting::new(shooting, ShootingSettings::default()),
+        || make_backend(kind, &qp),
+        constraints,
+        settings,
+    )?;
+    let mut y = reach.warm_start.clone();
+    let start = Instant::now();
+    let report = admm.solve(&mut reach.problem, &mut y)?;
+    let seconds = start.elapsed().as_secs_f64();
+    let cost = reach.problem.calc(&y)?;
+    let gap = max_gap(&reach.problem, &y, &mut KktScratch::default());
+    Ok(ReachSolve {
+        violation: bounds.violation(&y),
+        report,
+        cost,
+        gap,
+        seconds,
+    })
+}
+
+/// CSQP's optimal cost of the variant at T = 30, from the fixture
+/// `problems/tests/fixtures/constrained_reach.json`.
+pub fn reference_cost(
+    bounds: ReachBounds,
+) -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/constrained_reach.json"
+    );
+    let text = std::fs::read_to_string(path).map_err(|e| format!("reading {path}: {e}"))?;
+    let v: serde_json::Value = serde_json::from_str(&text)?;
+    v["variants"][bounds.name()]["csqp"]["cost"]
+        .as_f64()
+        .ok_or_else(|| format!("{path}: no CSQP cost for {}", bounds.name()).into())
 }

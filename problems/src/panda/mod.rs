@@ -30,7 +30,9 @@ pub use avoidance::{
     goal_relaxation, linearised_lower_bound, null_space_projector, point_jacobian,
     point_velocity_to_joints, repulsive_velocity, RepulsionQuadratic, RepulsionResidual,
 };
-pub use constrained_reach::{constrained_reach, ReachBounds};
+pub use constrained_reach::{
+    constrained_reach, reference_cost, solve_constrained_reach, ReachBounds, ReachSolve,
+};
 pub use distance::DistanceResidual;
 pub use dynamics::{FrameKinematics, GravityTerms, Integrator, PandaData, PandaDynamics};
 pub use error::PandaError;

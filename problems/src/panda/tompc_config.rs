@@ -52,7 +52,7 @@
 //! ```
 
 use super::Integrator;
-use crate::config::{ConfigError, SolverConfig};
+use crate::config::{readable, ConfigError, SolverConfig};
 use serde::{Deserialize, Serialize};
 
 /// Which controller the configuration builds (paper Section V).
@@ -350,15 +350,6 @@ fn invalid(why: String) -> ConfigError {
     ConfigError::Parse(why)
 }
 
-/// A number as a person reads it in a message: plain where short, scientific otherwise.
-fn num(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() || (1e-3..1e6).contains(&v.abs()) {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
-
 impl TompcConfig {
     /// Reads a whole TOML document (task keys at the top level, `[admm]`, `[shooting]`, `[qp]`
     /// for the solver). Unknown keys are errors.
@@ -408,7 +399,10 @@ impl TompcConfig {
             return Err(invalid("horizon must be ≥ 1".into()));
         }
         if !(t.dt > 0.0 && t.dt.is_finite()) {
-            return Err(invalid(format!("dt must be positive, got {}", num(t.dt))));
+            return Err(invalid(format!(
+                "dt must be positive, got {}",
+                readable(t.dt)
+            )));
         }
         let w = &t.weights;
         let a = &t.avoidance;
@@ -423,14 +417,14 @@ impl TompcConfig {
         if let Some(bad) = weights.clone().find(|v| !(v.is_finite() && **v >= 0.0)) {
             return Err(invalid(format!(
                 "weights and gains must be finite and ≥ 0, got {}",
-                num(*bad)
+                readable(*bad)
             )));
         }
         if !(a.d_th1.is_finite() && a.d_th2.is_finite() && a.d_th2 > a.d_th1) {
             return Err(invalid(format!(
                 "avoidance thresholds need d_th2 > d_th1, got d_th1 = {}, d_th2 = {}",
-                num(a.d_th1),
-                num(a.d_th2)
+                readable(a.d_th1),
+                readable(a.d_th2)
             )));
         }
         if !(a.margin.is_finite() && a.margin >= 0.0) {
