@@ -68,7 +68,7 @@ pub use kinematics::{
 };
 pub use model::{
     Frame, FrameKind, Geometry, Joint, JointLimits, JointSpec, JointSpecKind, JointType, Model,
-    ModelBuilder, Shape,
+    ModelBuilder, Shape, MAX_LINK_INERTIA, MAX_LINK_MASS, MAX_OFFSET,
 };
 pub use spatial::{Inertia, Mat6, Se3, Vec6};
 pub use urdf::builder_from_urdf_str;

@@ -10,6 +10,21 @@ use crate::error::ModelError;
 use crate::spatial::{axis_rotation, axis_rotation_sc, Inertia, Se3};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
+/// Largest link mass a model accepts [kg]. Robot links weigh grams to a few tonnes; a larger
+/// value is a typo or a unit mistake, and the dynamics would turn it into overflow (`1e308 kg`
+/// times an acceleration is ∞) rather than into an error.
+pub const MAX_LINK_MASS: f64 = 1e6;
+
+/// Largest magnitude of an entry of a link's rotational inertia a model accepts [kg m²]. A
+/// one-tonne link 2 m long has about 3e2 kg m², so larger entries are mistakes; same reason as
+/// [`MAX_LINK_MASS`].
+pub const MAX_LINK_INERTIA: f64 = 1e6;
+
+/// Largest distance a model accepts between a link frame and its centre of mass, and between a
+/// joint's parent frame and the joint origin [m]. No robot is a kilometre long; such a length
+/// is a unit mistake (mm read as m) or a typo, and squared in the inertias it loses precision.
+pub const MAX_OFFSET: f64 = 1e3;
+
 /// Kind of a movable joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum JointType {
@@ -416,7 +431,9 @@ impl ModelBuilder {
         placement: Se3,
         shape: Shape,
     ) -> &mut Self {
-        match self.links.iter_mut().find(|l| l.name == link) {
+        // from the end: the link is usually the one just added (the URDF reader adds each
+        // link's collisions after it), so reading a long chain stays linear
+        match self.links.iter_mut().rev().find(|l| l.name == link) {
             Some(l) => l.collisions.push((name.to_string(), placement, shape)),
             None => self.warnings.push(format!(
                 "collision '{name}' refers to unknown link '{link}': skipped"
@@ -683,21 +700,27 @@ impl ModelBuilder {
             }
         }
         model.subtree_end = end;
-        // a movable joint must move some inertia, otherwise M is singular
-        for i in 0..n {
-            let mut mass = 0.0;
-            let mut rot = 0.0;
-            for k in i..model.subtree_end[i] {
-                mass += model.joints[k].inertia.mass;
-                rot += model.joints[k].inertia.inertia.trace();
+        // a movable joint must move some inertia, otherwise M is singular; the subtree sums are
+        // accumulated leaves first (parents have smaller indices), linear even for long chains
+        let mut moved: Vec<(f64, f64)> = model
+            .joints
+            .iter()
+            .map(|j| (j.inertia.mass, j.inertia.inertia.trace()))
+            .collect();
+        for i in (0..n).rev() {
+            if let Some(p) = model.joints[i].parent {
+                moved[p].0 += moved[i].0;
+                moved[p].1 += moved[i].1;
             }
-            let moves = match model.joints[i].kind {
+        }
+        for (j, &(mass, rot)) in model.joints.iter().zip(&moved) {
+            let moves = match j.kind {
                 JointType::Prismatic => mass > 0.0,
                 JointType::Revolute => mass > 0.0 || rot > 0.0,
             };
             if !moves {
                 return Err(ModelError::MasslessSubtree {
-                    joint: model.joints[i].name.clone(),
+                    joint: j.name.clone(),
                 });
             }
         }
@@ -717,34 +740,48 @@ impl ModelBuilder {
     }
 }
 
+/// Checks a joint's data before it is used: a finite origin within [`MAX_OFFSET`] of the parent
+/// frame, a finite non-zero axis, ordered limits and a finite lock value.
 fn check_joint(j: &JointSpec) -> Result<(), ModelError> {
-    let bad = |reason: &str| {
+    let bad = |reason: String| {
         Err(ModelError::InvalidJoint {
             joint: j.name.clone(),
-            reason: reason.to_string(),
+            reason,
         })
     };
     let o = &j.origin;
     if !o.r.iter().chain(o.t.iter()).all(|x| x.is_finite()) {
-        return bad("origin is not finite");
+        return bad(format!("origin is not finite (offset {})", vec3(&o.t)));
+    }
+    if o.t.norm() > MAX_OFFSET {
+        return bad(format!(
+            "origin offset {} is farther than {} m (MAX_OFFSET) from the parent link frame",
+            vec3(&o.t),
+            num(MAX_OFFSET)
+        ));
     }
     if j.kind != JointSpecKind::Fixed {
         let n = j.axis.norm();
         if !n.is_finite() || n < 1e-12 {
-            return bad("axis is zero or not finite");
+            return bad(format!("axis {} is zero or not finite", vec3(&j.axis)));
         }
         if j.kind != JointSpecKind::Continuous && j.limits.lower > j.limits.upper {
-            return bad(&format!(
+            return bad(format!(
                 "lower limit {} > upper limit {}",
                 j.limits.lower, j.limits.upper
             ));
         }
     }
+    if let Some(v) = j.locked_at.filter(|v| !v.is_finite()) {
+        return bad(format!("locked at {v}, which is not finite"));
+    }
     Ok(())
 }
 
-/// Checks that a link inertia is physical: finite, mass ≥ 0, symmetric positive semi-definite
-/// rotational inertia satisfying the triangle inequality, and no rotational inertia without mass.
+/// Checks that a link inertia is physical: finite, mass in [0, [`MAX_LINK_MASS`]], centre of
+/// mass within [`MAX_OFFSET`] of the link frame, entries within [`MAX_LINK_INERTIA`], symmetric
+/// positive semi-definite rotational inertia satisfying the triangle inequality, and no
+/// rotational inertia without mass.
 fn check_inertia(link: &str, i: &Inertia) -> Result<(), ModelError> {
     let bad = |reason: String| {
         Err(ModelError::InvalidInertia {
@@ -753,13 +790,35 @@ fn check_inertia(link: &str, i: &Inertia) -> Result<(), ModelError> {
         })
     };
     if !i.mass.is_finite() || i.mass < 0.0 {
-        return bad(format!("mass {} is negative or not finite", i.mass));
+        return bad(format!("mass {} is negative or not finite", num(i.mass)));
     }
     if !i.com.iter().chain(i.inertia.iter()).all(|x| x.is_finite()) {
         return bad("centre of mass or inertia tensor is not finite".into());
     }
+    if i.mass > MAX_LINK_MASS {
+        return bad(format!(
+            "mass {} kg is above the bound of {} kg (MAX_LINK_MASS)",
+            num(i.mass),
+            num(MAX_LINK_MASS)
+        ));
+    }
+    if i.com.norm() > MAX_OFFSET {
+        return bad(format!(
+            "centre of mass {} is farther than {} m (MAX_OFFSET) from the link frame",
+            vec3(&i.com),
+            num(MAX_OFFSET)
+        ));
+    }
     let m: Matrix3<f64> = i.inertia;
-    let scale = m.abs().max().max(1e-300);
+    let largest = m.abs().max();
+    if largest > MAX_LINK_INERTIA {
+        return bad(format!(
+            "inertia tensor entry of magnitude {} kg m² is above the bound of {} kg m² (MAX_LINK_INERTIA)",
+            num(largest),
+            num(MAX_LINK_INERTIA)
+        ));
+    }
+    let scale = largest.max(1e-300);
     if (m - m.transpose()).abs().max() > 1e-9 * scale {
         return bad("inertia tensor is not symmetric".into());
     }
@@ -784,6 +843,21 @@ fn check_inertia(link: &str, i: &Inertia) -> Result<(), ModelError> {
         ));
     }
     Ok(())
+}
+
+/// `x` for a message: plain when moderate, in exponent form when huge or tiny (`1e308`, not 309
+/// digits).
+fn num(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// A vector for a message: `(x, y, z)` with [`num`] entries.
+fn vec3(v: &Vector3<f64>) -> String {
+    format!("({}, {}, {})", num(v.x), num(v.y), num(v.z))
 }
 
 /// Convenience: inertia tensor from URDF's six entries.

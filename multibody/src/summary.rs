@@ -3,6 +3,11 @@
 use crate::model::{FrameKind, JointType, Model, Shape};
 use std::fmt::Write;
 
+/// Deepest level the joint tree is indented to; deeper lines keep this indentation and show
+/// their depth as a number. Indenting every level makes a chain's summary quadratic in its
+/// length (a 42 000-link chain: 1.8 GB, nearly all of it spaces).
+const MAX_INDENT_DEPTH: usize = 16;
+
 fn lim(x: f64) -> String {
     if x.is_finite() {
         format!("{x:.4}")
@@ -60,10 +65,13 @@ impl Model {
                 (JointType::Revolute, true) => "continuous",
                 (JointType::Prismatic, _) => "prismatic",
             };
+            let _ = write!(o, "{:1$}", "", 2 * depth[i].min(MAX_INDENT_DEPTH));
+            if depth[i] > MAX_INDENT_DEPTH {
+                let _ = write!(o, "(depth {}) ", depth[i]);
+            }
             let _ = writeln!(
                 o,
-                "{}[{i}] {} ({kind}, axis ({:.3}, {:.3}, {:.3})) -> link '{}', body mass {:.4} kg, q in [{}, {}], |dq| <= {}, |tau| <= {}",
-                "  ".repeat(depth[i]),
+                "[{i}] {} ({kind}, axis ({:.3}, {:.3}, {:.3})) -> link '{}', body mass {:.4} kg, q in [{}, {}], |dq| <= {}, |tau| <= {}",
                 j.name,
                 j.axis.x,
                 j.axis.y,
