@@ -14,7 +14,9 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use tompc_admm::AdmmMode;
-use tompc_problems::mpc::{run_closed_loop, ClosedLoopSettings, MpcController, PdMode};
+use tompc_problems::mpc::{
+    run_closed_loop, ClosedLoopSettings, Controller, ControllerSettings, MpcController,
+};
 use tompc_problems::panda::{TompcConfig, Variant, PANDA_Q0};
 use tompc_problems::sim::{Plant, PlantConfig};
 
@@ -46,17 +48,19 @@ fn controller(s: &Scene, c: &TompcConfig) -> MpcController {
 /// The measured states (t, x) the closed loop fed its MPC calls.
 fn record(s: &Scene, horizon: usize) -> Vec<(f64, Vec<f64>)> {
     let c = config(Variant::Oampc, horizon, AdmmMode::Linearized);
-    let mut mpc = controller(s, &c);
+    let mpc = controller(s, &c);
     let mut plant =
         Plant::new(&s.model, &PlantConfig::default(), &PANDA_Q0, &[0.0; 7]).expect("plant");
     let settings = ClosedLoopSettings {
         duration: 3.0,
-        mpc_period: PERIOD,
         log_every: (PERIOD / 1e-3).round() as usize,
-        pd_mode: PdMode::default(),
-        mpc_velocity_filter_hz: None,
     };
-    let log = run_closed_loop(&mut mpc, &mut plant, None, &settings).expect("closed loop");
+    let rate = ControllerSettings {
+        mpc_period: PERIOD,
+        ..Default::default()
+    };
+    let mut controller = Controller::new(mpc, rate).expect("controller");
+    let log = run_closed_loop(&mut controller, &mut plant, None, &settings).expect("closed loop");
     log.rows
         .iter()
         .map(|r| (r.t, r.q.iter().chain(&r.qd).copied().collect()))

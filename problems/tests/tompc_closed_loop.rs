@@ -5,13 +5,19 @@ use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
 use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
 use tompc_problems::mpc::{
-    run_closed_loop, ClosedLoopError, ClosedLoopSettings, FnReference, MpcController,
+    run_closed_loop, ClosedLoopError, ClosedLoopSettings, Controller, ControllerError,
+    ControllerSettings, FnReference, MpcController,
 };
 use tompc_problems::panda::{load_panda_model, InteractionConfig, TompcConfig, Variant, PANDA_Q0};
 use tompc_problems::sim::{Mismatch, Plant, PlantConfig, SurfaceConfig};
 
 fn panda() -> Arc<Model> {
     Arc::new(load_panda_model(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/panda.urdf")).unwrap())
+}
+
+/// The controller at the default plant-rate settings.
+fn at_plant_rate(mpc: MpcController) -> Controller {
+    Controller::new(mpc, ControllerSettings::default()).unwrap()
 }
 
 fn x0() -> Vec<f64> {
@@ -52,7 +58,7 @@ fn reaching_past_a_sphere_with_model_mismatch() {
     let config = TompcConfig::default();
     assert_eq!(config.task.variant, Variant::Tompc);
     assert_eq!(config.solver.admm.rho, 2.0);
-    let mut mpc = MpcController::new(
+    let mpc = MpcController::new(
         model.clone(),
         &config,
         vec![obstacle],
@@ -74,7 +80,7 @@ fn reaching_past_a_sphere_with_model_mismatch() {
         duration: 3.0,
         ..Default::default()
     };
-    let run = run_closed_loop(&mut mpc, &mut plant, None, &settings).unwrap();
+    let run = run_closed_loop(&mut at_plant_rate(mpc), &mut plant, None, &settings).unwrap();
     let s = &run.summary;
     eprintln!("{s:#?}");
     assert_eq!(s.solver_errors, 0, "{:?}", s.first_error);
@@ -140,14 +146,14 @@ fn pressing_with_a_constant_force_reference_settles_at_it() {
         pose: move |_t: f64| start,
         force: |_t: f64| [0.0, 0.0, 10.0],
     };
-    let mut mpc =
+    let mpc =
         MpcController::new(model.clone(), &config, vec![], Box::new(reference), &x0()).unwrap();
     let mut plant = Plant::new(&model, &plant_config, &PANDA_Q0, &[0.0; 7]).unwrap();
     let settings = ClosedLoopSettings {
         duration: env_f64("DUR", 3.0),
         ..Default::default()
     };
-    let run = run_closed_loop(&mut mpc, &mut plant, None, &settings).unwrap();
+    let run = run_closed_loop(&mut at_plant_rate(mpc), &mut plant, None, &settings).unwrap();
     let s = &run.summary;
     eprintln!("{s:#?}");
     for r in run.rows.iter().step_by(25) {
@@ -204,8 +210,9 @@ fn bad_input_gives_typed_errors_or_a_safe_hold() {
     far.t.x += 2.0;
     let mut margin = config.clone();
     margin.task.limits.velocity_scale = 0.95;
-    let mut mpc = MpcController::new(model.clone(), &margin, vec![], Box::new(far), &x0()).unwrap();
+    let mpc = MpcController::new(model.clone(), &margin, vec![], Box::new(far), &x0()).unwrap();
     let mut plant = Plant::new(&model, &PlantConfig::default(), &PANDA_Q0, &[0.0; 7]).unwrap();
+    let mut mpc = at_plant_rate(mpc);
     let run = run_closed_loop(
         &mut mpc,
         &mut plant,
@@ -217,7 +224,7 @@ fn bad_input_gives_typed_errors_or_a_safe_hold() {
     )
     .unwrap();
     assert_eq!(run.summary.solver_errors, 0);
-    let tau_max = mpc.problem().limits.tau_max.clone();
+    let tau_max = mpc.mpc().problem().limits.tau_max.clone();
     assert!(run.rows.iter().all(|r| r
         .tau_des
         .iter()
@@ -256,9 +263,10 @@ fn bad_input_gives_typed_errors_or_a_safe_hold() {
         mpc.step(0.0, &x0()),
         Err(tompc_problems::mpc::MpcError::InCollision { .. })
     ));
-    let mut mpc =
+    let mpc =
         MpcController::new(model.clone(), &config, vec![inside], Box::new(start), &x0()).unwrap();
     let mut plant = Plant::new(&model, &PlantConfig::default(), &PANDA_Q0, &[0.0; 7]).unwrap();
+    let mut mpc = at_plant_rate(mpc);
     let run = run_closed_loop(
         &mut mpc,
         &mut plant,
@@ -319,15 +327,19 @@ fn a_velocity_low_pass_steadies_the_plans_under_sensor_noise() {
         ..Default::default()
     };
     let run_with = |filter: Option<f64>| {
-        let mut mpc =
+        let mpc =
             MpcController::new(model.clone(), &config, vec![], Box::new(start), &x0()).unwrap();
         let mut plant = Plant::new(&model, &noisy, &PANDA_Q0, &[0.0; 7]).unwrap();
         let settings = ClosedLoopSettings {
             duration: 1.0,
+            ..Default::default()
+        };
+        let rate = ControllerSettings {
             mpc_velocity_filter_hz: filter,
             ..Default::default()
         };
-        run_closed_loop(&mut mpc, &mut plant, None, &settings).unwrap()
+        let mut controller = Controller::new(mpc, rate).unwrap();
+        run_closed_loop(&mut controller, &mut plant, None, &settings).unwrap()
     };
     let (raw, filtered) = (run_with(None), run_with(Some(10.0)));
     assert_eq!(
@@ -345,15 +357,17 @@ fn a_velocity_low_pass_steadies_the_plans_under_sensor_noise() {
     );
 
     // a cut-off that is not a positive number is refused
-    let mut mpc =
-        MpcController::new(model.clone(), &config, vec![], Box::new(start), &x0()).unwrap();
-    let mut plant = Plant::new(&model, &noisy, &PANDA_Q0, &[0.0; 7]).unwrap();
     for hz in [0.0, -3.0, f64::NAN] {
-        let settings = ClosedLoopSettings {
+        let mpc =
+            MpcController::new(model.clone(), &config, vec![], Box::new(start), &x0()).unwrap();
+        let rate = ControllerSettings {
             mpc_velocity_filter_hz: Some(hz),
             ..Default::default()
         };
-        assert!(run_closed_loop(&mut mpc, &mut plant, None, &settings).is_err());
+        assert!(matches!(
+            Controller::new(mpc, rate),
+            Err(ControllerError::Settings(_))
+        ));
     }
 }
 
@@ -370,17 +384,20 @@ fn runaway_durations_are_rejected_before_the_run() {
         (1e9, 0.05),
         (1.0, 5.0),
     ] {
-        let mut mpc =
+        let mpc =
             MpcController::new(model.clone(), &config, vec![], Box::new(goal), &x0()).unwrap();
         let mut plant = Plant::new(&model, &PlantConfig::default(), &PANDA_Q0, &[0.0; 7]).unwrap();
         let settings = ClosedLoopSettings {
             duration,
-            mpc_period: period,
             log_every: 10,
-            pd_mode: Default::default(),
-            mpc_velocity_filter_hz: None,
         };
-        let err = run_closed_loop(&mut mpc, &mut plant, None, &settings).expect_err("rejected");
+        let rate = ControllerSettings {
+            mpc_period: period,
+            ..Default::default()
+        };
+        let mut controller = Controller::new(mpc, rate).unwrap();
+        let err =
+            run_closed_loop(&mut controller, &mut plant, None, &settings).expect_err("rejected");
         assert!(
             matches!(err, ClosedLoopError::Settings(_)),
             "duration {duration}, period {period}: {err}"

@@ -1,38 +1,28 @@
-//! The closed loop of the paper's experiments in simulation: the [`MpcController`] at its own
-//! rate, the PD law (34) at the plant rate (1 kHz), the plant of [`crate::sim`], true distances
-//! measured on the plant at every step, and a log plus a summary of the run.
+//! The closed loop of the paper's experiments in simulation: the plant of [`crate::sim`] driven
+//! by a [`Controller`] at the plant rate (1 kHz), true distances measured on the plant at every
+//! step, and a log plus a summary of the run.
 
-use super::controller::{MpcController, MpcError};
-use super::pd::{pd_torque, PdMode, PlanFollower};
+use super::component::{Controller, ControllerError};
 use crate::sim::{Plant, SimError};
 use serde::Serialize;
 use std::io::Write;
 use tompc_multibody::{compute_distances, forward_kinematics, CollisionSet, Data, Se3};
 
-/// How the loop runs.
+/// How a simulated run goes (the controller's own settings are in
+/// [`super::ControllerSettings`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClosedLoopSettings {
     /// Simulated time [s].
     pub duration: f64,
-    /// Time between MPC calls [s] (the paper: the MPC step Δt).
-    pub mpc_period: f64,
     /// Log one row every this many plant steps.
     pub log_every: usize,
-    /// How the PD targets follow the plan.
-    pub pd_mode: PdMode,
-    /// Cut-off [Hz] of a first-order low-pass on the measured joint velocities that the MPC
-    /// plans from; `None` gives it the raw measurement. The PD law always reads the raw one.
-    pub mpc_velocity_filter_hz: Option<f64>,
 }
 
 impl Default for ClosedLoopSettings {
     fn default() -> Self {
         Self {
             duration: 3.0,
-            mpc_period: 0.05,
             log_every: 10,
-            pd_mode: PdMode::Interpolate,
-            mpc_velocity_filter_hz: None,
         }
     }
 }
@@ -123,6 +113,8 @@ pub struct RunSummary {
     pub avg_timing: tompc_admm::AdmmTiming,
     /// Mean over the run of |τ_mpc,2| / (|τ_mpc,2| + |τ_pd,2|) for joint 2 (paper Fig. 7).
     pub feedforward_share_joint2: f64,
+    /// Plant steps at which each joint's command was clamped to its torque limit.
+    pub torque_clamps: Vec<usize>,
 }
 
 /// Why a run stopped early.
@@ -131,9 +123,9 @@ pub enum ClosedLoopError {
     /// The plant rejected a command or diverged.
     #[error(transparent)]
     Plant(#[from] SimError),
-    /// Building the controller failed.
+    /// The controller refused a state of the plant, or a model query failed.
     #[error(transparent)]
-    Mpc(#[from] MpcError),
+    Controller(#[from] ControllerError),
     /// A model query of the controller failed.
     #[error(transparent)]
     Panda(#[from] crate::panda::PandaError),
@@ -162,28 +154,22 @@ pub struct RunLog {
 /// Most plant steps one run may take: a bound on the log's allocation (duration × rate).
 pub const MAX_PLANT_STEPS: usize = 100_000_000;
 
-/// Runs `controller` against `plant` for `settings.duration`. MPC errors are counted, not
-/// fatal: the loop holds the position where the error happened with gravity compensation and
-/// a damped PD until a later call succeeds.
+/// Runs `controller` against `plant` for `settings.duration`. Refused MPC calls are counted,
+/// not fatal: the controller holds the position where the refusal happened with gravity
+/// compensation until a later call succeeds.
 pub fn run_closed_loop(
-    controller: &mut MpcController,
+    controller: &mut Controller,
     plant: &mut Plant,
     obstacles: Option<&ObstacleMotion>,
     settings: &ClosedLoopSettings,
 ) -> Result<RunLog, ClosedLoopError> {
-    if !(settings.duration > 0.0 && settings.mpc_period > 0.0 && settings.log_every > 0) {
+    if !(settings.duration > 0.0 && settings.log_every > 0) {
         return Err(ClosedLoopError::Settings(
-            "duration, mpc_period and log_every must be positive".into(),
+            "duration and log_every must be positive".into(),
         ));
     }
-    if let Some(hz) = settings.mpc_velocity_filter_hz {
-        if !(hz.is_finite() && hz > 0.0) {
-            return Err(ClosedLoopError::Settings(format!(
-                "mpc_velocity_filter_hz must be positive and finite, got {hz}"
-            )));
-        }
-    }
-    let tp = controller.problem();
+    let mpc_period = controller.settings().mpc_period;
+    let tp = controller.mpc().problem();
     let cfg = tp.config.task.clone();
     let nv = tp.nv();
     let tool = tp.tool_frame;
@@ -218,138 +204,48 @@ pub fn run_closed_loop(
             settings.duration
         )));
     }
-    if !(settings.mpc_period.is_finite() && settings.mpc_period <= settings.duration) {
+    if mpc_period > settings.duration {
         return Err(ClosedLoopError::Settings(format!(
-            "mpc_period must be finite and at most the duration, got {} s",
-            settings.mpc_period
+            "mpc_period must be at most the duration, got {mpc_period} s"
         )));
     }
     let steps = step_count.round() as usize;
-    let mpc_every = ((settings.mpc_period / plant_dt).round() as usize).max(1);
-    let mut follower = PlanFollower::new(nv, cfg.horizon, cfg.dt, settings.pd_mode);
-    // the MPC's start state: measured q, and q̇ through the optional low-pass
-    let filter_gain = settings
-        .mpc_velocity_filter_hz
-        .map(|hz| 1.0 - (-2.0 * std::f64::consts::PI * hz * plant_dt).exp());
-    let mut x_mpc = plant.measured_state().to_vec();
     let mut mb: Data = plant.model().create_data();
+    let (mut q, mut qd) = (vec![0.0; nv], vec![0.0; nv]);
     let (mut tau_des, mut tau_pd, mut tau_mpc) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
-    let mut hold: Option<Vec<f64>> = None;
     let mut summary = RunSummary {
         min_distance_m: f64::INFINITY,
         ..Default::default()
     };
-    let (mut solve_sum, mut iter_sum, mut warm_calls) = (0.0, 0usize, 0usize);
-    let mut warm_times: Vec<f64> = Vec::new();
     let (mut pos_sum, mut pos_sq, mut pos_n) = (0.0, 0.0, 0usize);
     let (mut f_sum, mut f_sq, mut f_n) = (0.0, 0.0, 0usize);
-    let (mut share_sum, mut share_n) = (0.0, 0usize);
     let mut last = (0.0, 0usize, 0.0, 1.0);
     let mut rows = Vec::with_capacity(steps / settings.log_every + 1);
     for step in 0..steps {
         let t = plant.time();
-        // the controllers see the sensors; the reports below use the true state
-        let x = plant.measured_state().to_vec();
-        let (q, qd) = x.split_at(nv);
-        x_mpc[..nv].copy_from_slice(q);
-        match filter_gain {
-            Some(a) if step > 0 => {
-                for (f, v) in x_mpc[nv..].iter_mut().zip(qd) {
-                    *f += a * (v - *f);
-                }
-            }
-            _ => x_mpc[nv..].copy_from_slice(qd),
-        }
+        // the controller sees the sensors; the reports below use the true state
+        let x = plant.measured_state();
+        q.copy_from_slice(&x[..nv]);
+        qd.copy_from_slice(&x[nv..]);
         let (q_true, qd_true) = (plant.q().to_vec(), plant.v().to_vec());
         if let Some(motion) = obstacles {
+            let due = controller.mpc_due(t);
             for (k, pose) in motion(t).into_iter().enumerate() {
                 let _ = truth.set_obstacle_pose(k, pose);
-                if step % mpc_every == 0 {
-                    controller.problem_mut().set_obstacle_pose(k, pose)?;
+                if due {
+                    controller
+                        .mpc_mut()
+                        .problem_mut()
+                        .set_obstacle_pose(k, pose)?;
                 }
             }
         }
-        if step % mpc_every == 0 {
-            summary.mpc_calls += 1;
-            match controller.step(t, &x_mpc) {
-                Ok(out) => {
-                    let plan = controller.plan();
-                    follower.set_plan(t, &plan.xs, &plan.us);
-                    hold = None;
-                    if summary.mpc_calls == 1 {
-                        summary.first_solve_time_s = out.solve_time_s;
-                    } else {
-                        solve_sum += out.solve_time_s;
-                        iter_sum += out.iterations;
-                        warm_calls += 1;
-                        summary.max_solve_time_s = summary.max_solve_time_s.max(out.solve_time_s);
-                        summary.max_iterations_per_call =
-                            summary.max_iterations_per_call.max(out.iterations);
-                        summary.capped_calls += usize::from(!out.converged);
-                        warm_times.push(out.solve_time_s);
-                        summary.avg_timing += out.timing;
-                    }
-                    if out.converged {
-                        summary.max_converged_plan_violation = summary
-                            .max_converged_plan_violation
-                            .max(controller.plan_violation());
-                    }
-                    last = (
-                        out.solve_time_s,
-                        out.iterations,
-                        out.primal_residual,
-                        out.cycle.xi,
-                    );
-                }
-                Err(e) => {
-                    summary.solver_errors += 1;
-                    summary.first_error.get_or_insert_with(|| e.to_string());
-                    if hold.is_none() {
-                        hold = Some(q.to_vec());
-                    }
-                }
-            }
-        }
-        // command
-        match &hold {
-            None => {
-                let (q_des, qd_des, tau_ff) = follower.desired(t);
-                tau_mpc.copy_from_slice(tau_ff);
-                pd_torque(
-                    &cfg.pd.kp,
-                    &cfg.pd.kd,
-                    q_des,
-                    qd_des,
-                    tau_ff,
-                    q,
-                    qd,
-                    &limits.tau_max,
-                    &mut tau_des,
-                    &mut tau_pd,
-                );
-                let (a, b) = (tau_ff[1].abs(), tau_pd[1].abs());
-                if a + b > 1e-9 {
-                    share_sum += a / (a + b);
-                    share_n += 1;
-                }
-            }
-            Some(q_hold) => {
-                let g = controller.problem_mut().gravity(q)?;
-                tau_mpc.copy_from_slice(&g);
-                let zero = vec![0.0; nv];
-                pd_torque(
-                    &cfg.pd.kp,
-                    &cfg.pd.kd,
-                    q_hold,
-                    &zero,
-                    &g,
-                    q,
-                    qd,
-                    &limits.tau_max,
-                    &mut tau_des,
-                    &mut tau_pd,
-                );
-            }
+        let command = controller.tick(t, &q, &qd)?;
+        tau_des.copy_from_slice(&command.tau);
+        tau_mpc.copy_from_slice(&command.tau_mpc);
+        tau_pd.copy_from_slice(&command.tau_pd);
+        if let Some(r) = command.report.as_ref().filter(|r| r.error.is_none()) {
+            last = (r.solve_time_s, r.iterations, r.primal_residual, r.xi);
         }
         // truth at this instant
         forward_kinematics(plant.model(), &mut mb, &q_true).map_err(SimError::from)?;
@@ -406,22 +302,27 @@ pub fn run_closed_loop(
         }
         plant.step(&tau_des)?;
     }
-    let calls_ok = warm_calls.max(1) as f64;
-    summary.avg_solve_time_s = solve_sum / calls_ok;
-    warm_times.sort_by(f64::total_cmp);
-    if let Some(last) = warm_times.len().checked_sub(1) {
-        let k = ((0.99 * warm_times.len() as f64).ceil() as usize).saturating_sub(1);
-        summary.p99_solve_time_s = warm_times[k.min(last)];
-    }
-    summary.avg_timing = summary.avg_timing.scaled(1.0 / calls_ok);
-    summary.avg_iterations = iter_sum as f64 / calls_ok;
+    let stats = controller.stats();
+    summary.mpc_calls = stats.mpc_calls;
+    summary.solver_errors = stats.refused_calls;
+    summary.first_error = stats.first_error;
+    summary.max_solve_time_s = stats.max_solve_time_s;
+    summary.avg_solve_time_s = stats.avg_solve_time_s;
+    summary.first_solve_time_s = stats.first_solve_time_s;
+    summary.p99_solve_time_s = stats.p99_solve_time_s;
+    summary.avg_iterations = stats.avg_iterations;
+    summary.max_iterations_per_call = stats.max_iterations_per_call;
+    summary.capped_calls = stats.capped_calls;
+    summary.max_converged_plan_violation = stats.max_converged_plan_violation;
+    summary.avg_timing = stats.avg_timing;
+    summary.feedforward_share_joint2 = stats.feedforward_share_joint2;
+    summary.torque_clamps = stats.torque_clamps;
     summary.position_error_mean_m = pos_sum / pos_n.max(1) as f64;
     summary.position_error_rms_m = (pos_sq / pos_n.max(1) as f64).sqrt();
     if f_n > 0 {
         summary.force_error_mean_n = Some(f_sum / f_n as f64);
         summary.force_error_rms_n = Some((f_sq / f_n as f64).sqrt());
     }
-    summary.feedforward_share_joint2 = share_sum / share_n.max(1) as f64;
     Ok(RunLog {
         pair_names,
         rows,
@@ -435,8 +336,8 @@ pub fn quaternion(pose: &Se3) -> [f64; 4] {
     [q.w, q.i, q.j, q.k]
 }
 
-fn controller_reference(c: &MpcController, t: f64) -> (Se3, [f64; 3]) {
-    let r = c.reference();
+fn controller_reference(c: &Controller, t: f64) -> (Se3, [f64; 3]) {
+    let r = c.mpc().reference();
     (r.pose(t), r.force(t))
 }
 

@@ -3,6 +3,7 @@
 //! [`PlanFollower`] turns its plan into the 1 kHz PD command.
 
 mod closed_loop;
+mod component;
 mod controller;
 mod pd;
 mod reference;
@@ -10,6 +11,10 @@ mod reference;
 pub use closed_loop::{
     quaternion, run_closed_loop, ClosedLoopError, ClosedLoopSettings, LogRow, ObstacleMotion,
     RunLog, RunSummary,
+};
+pub use component::{
+    CallReport, CallStatus, Command, Controller, ControllerError, ControllerSettings,
+    ControllerStats,
 };
 pub use controller::{MpcController, MpcError, MpcOutput};
 pub use pd::{pd_torque, PdMode, PlanFollower};
