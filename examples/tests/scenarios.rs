@@ -6,8 +6,7 @@
 use tompc_examples::scenarios::{self, RunRecord};
 
 fn run(name: &str, duration: f64, keep: impl Fn(&str) -> bool) -> Vec<RunRecord> {
-    let path = scenarios::find(name).unwrap();
-    let mut file = scenarios::load(&path).unwrap();
+    let mut file = scenarios::find(name).unwrap();
     file.runs.retain(|r| keep(&r.label));
     assert!(!file.runs.is_empty());
     let records = scenarios::run_scenario(&file, Some(duration), |_| {}).unwrap();
@@ -172,7 +171,7 @@ fn scenario4_tompc_wipes_more_of_the_board_both_collision_free() {
 /// simulated), each naming what is wrong: an unknown mode, a zero iteration budget.
 #[test]
 fn bad_admm_overrides_in_a_scenario_file_are_errors() {
-    let original = std::fs::read_to_string(scenarios::find("obstacle-avoidance").unwrap()).unwrap();
+    let original = scenarios::shipped_text("obstacle-avoidance").unwrap();
     let dir = std::env::temp_dir().join("tompc-scenario-bad-overrides");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("mode.toml");
@@ -191,4 +190,31 @@ fn bad_admm_overrides_in_a_scenario_file_are_errors() {
     .unwrap();
     let err = scenarios::load(&path).expect_err("a zero budget rejected");
     assert!(format!("{err:#}").contains("max_iterations"), "{err:#}");
+}
+
+/// The program carries every file of configs/scenarios/ (so it runs from any folder), and
+/// the built-in copies are the files of the checkout.
+#[test]
+fn the_built_in_scenarios_are_the_shipped_files() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/scenarios");
+    let mut on_disk: Vec<(String, String)> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|p| {
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            (name, std::fs::read_to_string(&p).unwrap())
+        })
+        .collect();
+    on_disk.sort();
+    let mut built_in: Vec<(String, String)> = scenarios::SHIPPED
+        .iter()
+        .map(|(n, t)| (n.to_string(), t.to_string()))
+        .collect();
+    built_in.sort();
+    assert_eq!(
+        built_in, on_disk,
+        "add new scenario files to scenarios::SHIPPED"
+    );
+    assert_eq!(scenarios::list_scenarios().unwrap().len(), on_disk.len());
 }

@@ -8,7 +8,7 @@ pub mod smoothness;
 mod spec;
 pub mod validate;
 
-pub use run::{panda_model, run_scenario, tool_start, RunRecord, RunSummaryRecord};
+pub use run::{panda_model, run_scenario, tool_start, RunRecord, RunSetup, RunSummaryRecord};
 pub use spec::{
     ControllerKind, ObstacleSpec, RunSpec, ScenarioFile, ScenarioHeader, SpecError, TaskSpec,
 };
@@ -16,29 +16,78 @@ pub use spec::{
 use crate::plots::{self, Panel, Series};
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// Folder of the shipped scenario files.
-pub fn scenario_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/scenarios")
-}
+/// The shipped scenario files (`configs/scenarios/`), compiled into the program so that
+/// `tompc` runs from any folder: (file name, text).
+pub const SHIPPED: &[(&str, &str)] = &[
+    (
+        "hybrid-wiping.toml",
+        include_str!("../../../configs/scenarios/hybrid-wiping.toml"),
+    ),
+    (
+        "interaction.toml",
+        include_str!("../../../configs/scenarios/interaction.toml"),
+    ),
+    (
+        "obstacle-avoidance.toml",
+        include_str!("../../../configs/scenarios/obstacle-avoidance.toml"),
+    ),
+    (
+        "obstacle-box.toml",
+        include_str!("../../../configs/scenarios/obstacle-box.toml"),
+    ),
+    (
+        "obstacle-capsule.toml",
+        include_str!("../../../configs/scenarios/obstacle-capsule.toml"),
+    ),
+    (
+        "obstacle-moving.toml",
+        include_str!("../../../configs/scenarios/obstacle-moving.toml"),
+    ),
+    (
+        "obstacle-three-balls.toml",
+        include_str!("../../../configs/scenarios/obstacle-three-balls.toml"),
+    ),
+    (
+        "task-oriented.toml",
+        include_str!("../../../configs/scenarios/task-oriented.toml"),
+    ),
+];
 
-/// The shipped scenarios: (name, file, one-line description), sorted by name.
-pub fn list_scenarios() -> Result<Vec<(String, PathBuf, String)>> {
+/// The shipped scenarios: (name, file name under `configs/scenarios/`, one-line
+/// description), sorted by name.
+pub fn list_scenarios() -> Result<Vec<(String, String, String)>> {
     let mut out = Vec::new();
-    for entry in std::fs::read_dir(scenario_dir()).context("reading configs/scenarios")? {
-        let path = entry?.path();
-        if path.extension().is_some_and(|e| e == "toml") {
-            let file = load(&path)?;
-            out.push((
-                file.header.name.clone(),
-                path,
-                file.header.description.clone(),
-            ));
-        }
+    for (file_name, text) in SHIPPED {
+        let file = ScenarioFile::from_toml_str(text)
+            .with_context(|| format!("in the built-in configs/scenarios/{file_name}"))?;
+        out.push((
+            file.header.name.clone(),
+            format!("configs/scenarios/{file_name}"),
+            file.header.description.clone(),
+        ));
     }
     out.sort();
     Ok(out)
+}
+
+/// The text of the shipped scenario `name` (a copy to edit and pass with `--config`).
+pub fn shipped_text(name: &str) -> Result<&'static str> {
+    for (file_name, text) in SHIPPED {
+        let file = ScenarioFile::from_toml_str(text)
+            .with_context(|| format!("in the built-in configs/scenarios/{file_name}"))?;
+        if file.header.name == name {
+            return Ok(text);
+        }
+    }
+    anyhow::bail!("no scenario `{name}` (see `tompc list`)")
+}
+
+/// The shipped scenario `name`, parsed.
+pub fn find(name: &str) -> Result<ScenarioFile> {
+    ScenarioFile::from_toml_str(shipped_text(name)?)
+        .with_context(|| format!("in the built-in scenario `{name}`"))
 }
 
 /// Largest scenario file read [bytes] (the shipped ones are ~4 KB; `/dev/zero` is not one).
@@ -57,15 +106,6 @@ pub fn load(path: &Path) -> Result<ScenarioFile> {
         path.display()
     );
     ScenarioFile::from_toml_str(&text).with_context(|| format!("in {}", path.display()))
-}
-
-/// Finds a shipped scenario by name.
-pub fn find(name: &str) -> Result<PathBuf> {
-    list_scenarios()?
-        .into_iter()
-        .find(|(n, _, _)| n == name)
-        .map(|(_, p, _)| p)
-        .with_context(|| format!("no scenario `{name}` (see `tompc list`)"))
 }
 
 fn slug(s: &str) -> String {
@@ -513,7 +553,7 @@ pub fn summary_table(records: &[RunRecord]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<22} {:<13} {:>4} {:>9} {:>10} {:>10} {:>10} {:>10} {:>9} {:>7}",
+        "{:<22} {:<13} {:>4} {:>9} {:>10} {:>10} {:>10} {:>10} {:>9} {:>10} {:>6} {:>7} {:>7}",
         "Run",
         "Method",
         "T",
@@ -523,13 +563,16 @@ pub fn summary_table(records: &[RunRecord]) -> String {
         "F RMS (N)",
         "Avg t (s)",
         "FF share",
-        "Errors"
+        "Iters avg",
+        "max",
+        "Capped",
+        "Refused"
     );
     for r in records {
         let m = &r.summary;
         let _ = writeln!(
             s,
-            "{:<22} {:<13} {:>4} {:>9} {:>10.4} {:>10.4} {:>10} {:>10.4} {:>9} {:>7}",
+            "{:<22} {:<13} {:>4} {:>9} {:>10.4} {:>10.4} {:>10} {:>10.4} {:>9} {:>10.1} {:>6} {:>7} {:>7}",
             r.spec.label,
             m.method,
             m.horizon.map_or("–".into(), |t| t.to_string()),
@@ -539,7 +582,24 @@ pub fn summary_table(records: &[RunRecord]) -> String {
             opt(m.force_error_rms_n, 3),
             m.avg_solve_time_s,
             opt(m.feedforward_share_joint2, 3),
+            m.avg_iterations,
+            m.max_iterations_per_call,
+            m.capped_calls,
             m.solver_errors
+        );
+    }
+    let clamped: Vec<String> = records
+        .iter()
+        .filter_map(|r| {
+            let c = r.summary.torque_clamps.as_ref()?;
+            (c.iter().sum::<usize>() > 0).then(|| format!("  {}: {:?}", r.spec.label, c))
+        })
+        .collect();
+    if !clamped.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nPlant steps with the torque command clamped at its limit, per joint\n{}",
+            clamped.join("\n")
         );
     }
     if records

@@ -10,17 +10,16 @@ use serde::Serialize;
 use std::sync::Arc;
 use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
 use tompc_problems::mpc::{
-    run_closed_loop, ClosedLoopSettings, FnReference, MpcController, ObstacleMotion, RunLog,
-    TaskReference,
+    run_closed_loop, ClosedLoopSettings, Controller, ControllerSettings, FnReference,
+    MpcController, ObstacleMotion, RunLog, TaskReference,
 };
-use tompc_problems::panda::{load_panda_model, TompcConfig, Variant, PANDA_Q0};
+use tompc_problems::panda::{panda_model_from_str, TompcConfig, Variant, PANDA_Q0, PANDA_URDF};
 use tompc_problems::sim::{Plant, PlantConfig, SurfaceConfig};
 
-/// The Panda of the repository.
+/// The Panda of the repository (its URDF is compiled into the program).
 pub fn panda_model() -> Result<Arc<Model>> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../problems/assets/panda.urdf");
     Ok(Arc::new(
-        load_panda_model(path).with_context(|| format!("loading {path}"))?,
+        panda_model_from_str(PANDA_URDF).context("loading the built-in Panda URDF")?,
     ))
 }
 
@@ -94,6 +93,8 @@ pub struct RunSummaryRecord {
     pub force_roughness_n: Option<f64>,
     /// Tool position error at the end [m].
     pub final_position_error_m: f64,
+    /// Plant steps at which each joint's torque command was clamped to its limit (MPC runs).
+    pub torque_clamps: Option<Vec<usize>>,
 }
 
 /// A finished run: its spec, summary and log.
@@ -141,8 +142,8 @@ pub fn tool_start(model: &Model, frame: &str) -> Result<Se3> {
     Ok(frame_placement(model, &data, model.require_frame(frame)?)?)
 }
 
-/// Pose and force reference of the task (`frequency` overrides a force task's ω).
-fn reference(task: &TaskSpec, start: Se3, frequency: Option<f64>) -> Box<dyn TaskReference> {
+/// Pose and force reference of the task.
+fn reference(task: &TaskSpec, start: Se3) -> Box<dyn TaskReference> {
     match task.clone() {
         TaskSpec::Reach { goal_offset } => {
             let mut goal = start;
@@ -170,14 +171,11 @@ fn reference(task: &TaskSpec, start: Se3, frequency: Option<f64>) -> Box<dyn Tas
         TaskSpec::Force {
             mean,
             amplitude,
-            frequency: w0,
-        } => {
-            let w = frequency.unwrap_or(w0);
-            Box::new(FnReference {
-                pose: move |_t: f64| start,
-                force: move |t: f64| [0.0, 0.0, amplitude * (w * t - 1.57).sin() + mean],
-            })
-        }
+            frequency: w,
+        } => Box::new(FnReference {
+            pose: move |_t: f64| start,
+            force: move |t: f64| [0.0, 0.0, amplitude * (w * t - 1.57).sin() + mean],
+        }),
         TaskSpec::Wipe {
             radius,
             period,
@@ -198,20 +196,46 @@ fn reference(task: &TaskSpec, start: Se3, frequency: Option<f64>) -> Box<dyn Tas
     }
 }
 
-/// Runs every `[[runs]]` entry (with `duration` overriding the file's, for quick runs);
-/// `on_done` is called after each run (progress).
-pub fn run_scenario(
-    file: &ScenarioFile,
-    duration: Option<f64>,
-    mut on_done: impl FnMut(&RunRecord),
-) -> Result<Vec<RunRecord>> {
-    let model = panda_model()?;
-    let frame = file.controller.task.tool_frame.clone();
-    let start = tool_start(&model, &frame)?;
-    let duration = duration.unwrap_or(file.header.duration);
-    let contact = matches!(file.task, TaskSpec::Force { .. } | TaskSpec::Wipe { .. });
-    let mut out = Vec::with_capacity(file.runs.len());
-    for run in &file.runs {
+/// Everything one `[[runs]]` entry needs, assembled from the scenario file: the per-run
+/// overrides applied to the controller config, the plant, the obstacles and their motion, the
+/// task reference. [`RunSetup::controller`] builds the plant-rate [`Controller`] of an MPC run:
+/// the one our simulation, `tompc control` and any other plant drive.
+pub struct RunSetup {
+    /// The `[[runs]]` entry.
+    pub spec: RunSpec,
+    /// The controller config with the run's overrides.
+    pub config: TompcConfig,
+    /// The simulated plant's config (contact surface placed for contact tasks).
+    pub plant: PlantConfig,
+    /// The obstacles at t = 0.
+    pub obstacles: Vec<Obstacle>,
+    /// Their constant velocities [m/s] (world), in the same order.
+    pub obstacle_velocities: Vec<[f64; 3]>,
+    /// The start state (q, q̇).
+    pub x0: Vec<f64>,
+    /// The tool's start pose.
+    pub tool_start: Se3,
+    /// The plant-rate settings (MPC period, PD mode, velocity filter).
+    pub rate: ControllerSettings,
+    /// The robot model.
+    pub model: Arc<Model>,
+    task: TaskSpec,
+}
+
+impl RunSetup {
+    /// Assembles run `index` (from 0) of `file`.
+    pub fn new(file: &ScenarioFile, index: usize, model: Arc<Model>) -> Result<Self> {
+        let Some(run) = file.runs.get(index) else {
+            bail!(
+                "scenario `{}` has {} runs (0 to {}), no run {index}",
+                file.header.name,
+                file.runs.len(),
+                file.runs.len().saturating_sub(1)
+            );
+        };
+        let frame = file.controller.task.tool_frame.clone();
+        let start = tool_start(&model, &frame)?;
+        let contact = matches!(file.task, TaskSpec::Force { .. } | TaskSpec::Wipe { .. });
         let mut config: TompcConfig = file.controller.clone();
         if let Some(v) = run.variant {
             config.task.variant = v;
@@ -234,19 +258,19 @@ pub fn run_scenario(
         if let Some(tol) = run.primal_tolerance {
             config.solver.admm.primal_tolerance = tol;
         }
-        let mut plant_config: PlantConfig = file.plant.clone();
+        let mut plant: PlantConfig = file.plant.clone();
         if contact {
             let Some(inter) = config.task.interaction.as_mut() else {
                 bail!("a contact task needs [controller.interaction]");
             };
             let surface_z = start.t.z - 0.0005;
             inter.anchor = [start.t.x, start.t.y, surface_z];
-            let base = plant_config.surface.take().unwrap_or(SurfaceConfig {
+            let base = plant.surface.take().unwrap_or(SurfaceConfig {
                 stiffness: inter.stiffness[2],
                 damping: inter.damping[2],
                 ..Default::default()
             });
-            plant_config.surface = Some(SurfaceConfig {
+            plant.surface = Some(SurfaceConfig {
                 point: [start.t.x, start.t.y, surface_z],
                 normal: [0.0, 0.0, 1.0],
                 frame: frame.clone(),
@@ -259,42 +283,99 @@ pub fn run_scenario(
             .iter()
             .map(|o| obstacle(o, &start.t))
             .collect::<Result<_>>()?;
-        let motion: Option<ObstacleMotion> =
-            if file.obstacles.iter().any(|o| o.velocity != [0.0; 3]) {
-                let base: Vec<Se3> = obstacles.iter().map(|o| o.pose).collect();
-                let vel: Vec<Vector3<f64>> = file
-                    .obstacles
-                    .iter()
-                    .map(|o| Vector3::from(o.velocity))
-                    .collect();
-                Some(Box::new(move |t: f64| {
-                    base.iter()
-                        .zip(&vel)
-                        .map(|(p, v)| Se3::new(p.r, p.t + v * t))
-                        .collect()
-                }))
-            } else {
-                None
-            };
-        let reference = reference(&file.task, start, run.frequency);
-        let x0: Vec<f64> = PANDA_Q0.iter().copied().chain([0.0; 7]).collect();
-        let mut plant = Plant::new(&model, &plant_config, &PANDA_Q0, &[0.0; 7])?;
+        let mut task = file.task.clone();
+        if let (TaskSpec::Force { frequency, .. }, Some(w)) = (&mut task, run.frequency) {
+            *frequency = w;
+        }
+        Ok(Self {
+            spec: run.clone(),
+            config,
+            plant,
+            obstacles,
+            obstacle_velocities: file.obstacles.iter().map(|o| o.velocity).collect(),
+            x0: PANDA_Q0.iter().copied().chain([0.0; 7]).collect(),
+            tool_start: start,
+            rate: ControllerSettings {
+                mpc_period: file.header.mpc_period,
+                pd_mode: file.header.pd_mode,
+                mpc_velocity_filter_hz: file.header.mpc_velocity_filter_hz,
+            },
+            model,
+            task,
+        })
+    }
+
+    /// The task's pose and force reference.
+    pub fn reference(&self) -> Box<dyn TaskReference> {
+        reference(&self.task, self.tool_start)
+    }
+
+    /// The obstacles' poses over time, if any obstacle moves.
+    pub fn obstacle_motion(&self) -> Option<ObstacleMotion> {
+        if self.obstacle_velocities.iter().all(|v| *v == [0.0; 3]) {
+            return None;
+        }
+        let base: Vec<Se3> = self.obstacles.iter().map(|o| o.pose).collect();
+        let vel: Vec<Vector3<f64>> = self
+            .obstacle_velocities
+            .iter()
+            .map(|v| Vector3::from(*v))
+            .collect();
+        Some(Box::new(move |t: f64| {
+            base.iter()
+                .zip(&vel)
+                .map(|(p, v)| Se3::new(p.r, p.t + v * t))
+                .collect()
+        }))
+    }
+
+    /// The plant-rate controller of an MPC run (an `id` run has none: it is not an MPC).
+    pub fn controller(&self) -> Result<Controller> {
+        anyhow::ensure!(
+            self.spec.controller == ControllerKind::Mpc,
+            "run {:?} is the inverse-dynamics baseline, not an MPC controller",
+            self.spec.label
+        );
+        let mpc = MpcController::new(
+            self.model.clone(),
+            &self.config,
+            self.obstacles.clone(),
+            self.reference(),
+            &self.x0,
+        )?;
+        Ok(Controller::new(mpc, self.rate.clone())?)
+    }
+}
+
+/// Runs every `[[runs]]` entry (with `duration` overriding the file's, for quick runs);
+/// `on_done` is called after each run (progress).
+pub fn run_scenario(
+    file: &ScenarioFile,
+    duration: Option<f64>,
+    mut on_done: impl FnMut(&RunRecord),
+) -> Result<Vec<RunRecord>> {
+    let model = panda_model()?;
+    let duration = duration.unwrap_or(file.header.duration);
+    let contact = matches!(file.task, TaskSpec::Force { .. } | TaskSpec::Wipe { .. });
+    let mut out = Vec::with_capacity(file.runs.len());
+    for index in 0..file.runs.len() {
+        let setup = RunSetup::new(file, index, model.clone())?;
+        let (run, config, start) = (&setup.spec, &setup.config, setup.tool_start);
+        let mut plant = Plant::new(&model, &setup.plant, &PANDA_Q0, &[0.0; 7])?;
         let settings = ClosedLoopSettings {
             duration,
-            mpc_period: file.header.mpc_period,
             log_every: file.header.log_every,
-            pd_mode: file.header.pd_mode,
-            mpc_velocity_filter_hz: file.header.mpc_velocity_filter_hz,
         };
         let (log, method) = match run.controller {
             ControllerKind::Mpc => {
-                let mut mpc =
-                    MpcController::new(model.clone(), &config, obstacles, reference, &x0)?;
-                let log = run_closed_loop(&mut mpc, &mut plant, motion.as_ref(), &settings)?;
+                let mut controller = setup.controller()?;
+                let motion = setup.obstacle_motion();
+                let log = run_closed_loop(&mut controller, &mut plant, motion.as_ref(), &settings)?;
                 (log, config.task.variant.name().to_string())
             }
             ControllerKind::Id => {
-                let log = run_id_controller(&model, &config, reference, &mut plant, &settings)?;
+                let log =
+                    run_id_controller(&model, config, setup.reference(), &mut plant, &settings)?;
                 (log, "id".to_string())
             }
         };
@@ -375,9 +456,10 @@ pub fn run_scenario(
             force_total_variation_n_per_s: tv,
             force_roughness_n: roughness,
             final_position_error_m: s.final_position_error_m,
+            torque_clamps: mpc_run.then(|| s.torque_clamps.clone()),
         };
         let record = RunRecord {
-            spec: run.clone(),
+            spec: setup.spec.clone(),
             summary,
             log,
             markers,

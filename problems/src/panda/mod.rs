@@ -44,8 +44,8 @@ pub use limits::{
 };
 pub use placement::FramePlacementResidual;
 pub use reach::{
-    load_panda_model, reach_problem, reach_problem_with, CostScaling, ReachProblem, ReachTask,
-    ReachWeights, PANDA_FINGER_JOINTS, PANDA_Q0,
+    load_panda_model, panda_model_from_str, reach_problem, reach_problem_with, CostScaling,
+    ReachProblem, ReachTask, ReachWeights, PANDA_FINGER_JOINTS, PANDA_Q0, PANDA_URDF,
 };
 pub use stacked::StackedResidual;
 pub use tompc_config::{

@@ -26,8 +26,17 @@ pub fn load_panda_model(path: impl AsRef<Path>) -> Result<Model, PandaError> {
         path: p.display().to_string(),
         message: e.to_string(),
     })?;
-    let full = Model::from_urdf_str(&xml)?;
-    let mut builder = builder_from_urdf_str(&xml)?;
+    panda_model_from_str(&xml)
+}
+
+/// The repository's Panda URDF (`problems/assets/panda.urdf`), compiled in so that programs
+/// built on tompc need no checkout at run time.
+pub const PANDA_URDF: &str = include_str!("../../assets/panda.urdf");
+
+/// [`load_panda_model`] from URDF text (e.g. [`PANDA_URDF`]).
+pub fn panda_model_from_str(xml: &str) -> Result<Model, PandaError> {
+    let full = Model::from_urdf_str(xml)?;
+    let mut builder = builder_from_urdf_str(xml)?;
     for joint in PANDA_FINGER_JOINTS {
         if full.joint_id(joint).is_some() {
             builder.lock_joint(joint, 0.0)?;
