@@ -1,7 +1,8 @@
 //! Library part of the `tompc` examples crate: helpers shared by the CLI and the runnable
-//! examples, the paper-style PNG figures and progress bars in [`plots`], and the paper's scenarios in
-//! [`scenarios`].
+//! examples, the paper-style PNG figures and progress bars in [`plots`], the paper's scenarios in
+//! [`scenarios`], and the controller as a process (`tompc control`) in [`control`].
 
+pub mod control;
 pub mod plots;
 pub mod scenarios;
 

@@ -80,6 +80,22 @@ enum Command {
     },
     /// Lists the shipped scenarios.
     List,
+    /// The controller of one scenario run as a process for any plant: state lines in on
+    /// stdin, command lines out on stdout (line JSON, docs/protocol.md); logs go to stderr.
+    Control {
+        /// A shipped scenario (`tompc list`).
+        #[arg(long, conflicts_with = "config", required_unless_present = "config")]
+        scenario: Option<String>,
+        /// A scenario file instead of a shipped one.
+        #[arg(long)]
+        config: Option<std::path::PathBuf>,
+        /// Which `[[runs]]` entry, from 0 (default: the first MPC run).
+        #[arg(long)]
+        run: Option<usize>,
+        /// Write a summary line after the last command (at end of input).
+        #[arg(long)]
+        summary: bool,
+    },
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -148,7 +164,7 @@ fn run_solve<D: Dynamics>(
 /// file must be the scenario `name` (a `--config` runs under its own name only).
 fn run_scenario_cli(
     name: &str,
-    path: &std::path::Path,
+    config: Option<&std::path::Path>,
     out: Option<std::path::PathBuf>,
     duration: Option<f64>,
 ) -> Result<(
@@ -157,17 +173,21 @@ fn run_scenario_cli(
     std::path::PathBuf,
 )> {
     use tompc_examples::scenarios;
-    let file = scenarios::load(path)?;
+    let (file, origin) = match config {
+        Some(path) => (scenarios::load(path)?, path.display().to_string()),
+        None => (
+            scenarios::find(name)?,
+            format!("built-in scenario `{name}`"),
+        ),
+    };
     let named = &file.header.name;
     anyhow::ensure!(
         named == name,
-        "{} is the scenario `{named}`, not `{name}`: run `tompc scenario {named} --config {}` \
-         (or rename it in its [scenario] name)",
-        path.display(),
-        path.display()
+        "{origin} is the scenario `{named}`, not `{name}`: run `tompc scenario {named} --config \
+         {origin}` (or rename it in its [scenario] name)"
     );
     for w in &file.warnings {
-        eprintln!("warning: {}: {w}", path.display());
+        eprintln!("warning: {origin}: {w}");
     }
     let dir = out.unwrap_or_else(|| std::path::Path::new("out").join(&file.header.name));
     let bar = tompc_examples::plots::progress_bar(file.runs.len() as u64, &file.header.name);
@@ -206,6 +226,64 @@ fn failed_runs(records: &[tompc_examples::scenarios::RunRecord]) -> Result<()> {
     Ok(())
 }
 
+/// `tompc control`: builds the run's controller and serves the protocol on stdin/stdout.
+fn run_control(
+    scenario: Option<String>,
+    config: Option<std::path::PathBuf>,
+    run: Option<usize>,
+    summary: bool,
+) -> Result<()> {
+    use tompc_examples::{control, scenarios};
+    let (file, origin) = match (&scenario, &config) {
+        (_, Some(path)) => (scenarios::load(path)?, path.display().to_string()),
+        (Some(name), None) => (
+            scenarios::find(name)?,
+            format!("built-in scenario `{name}`"),
+        ),
+        (None, None) => anyhow::bail!("give --scenario NAME or --config FILE"),
+    };
+    for w in &file.warnings {
+        eprintln!("warning: {origin}: {w}");
+    }
+    let index = match run {
+        Some(i) => i,
+        None => file
+            .runs
+            .iter()
+            .position(|r| r.controller == scenarios::ControllerKind::Mpc)
+            .with_context(|| format!("{origin} has no MPC run"))?,
+    };
+    let setup = scenarios::RunSetup::new(&file, index, scenarios::panda_model()?)
+        .with_context(|| format!("{origin}, run {index}"))?;
+    let mut controller = setup
+        .controller()
+        .with_context(|| format!("{origin}, run {index}"))?;
+    let motion = setup.obstacle_motion();
+    let hello = control::hello(&setup, &file.header.name, index, file.plant.dt);
+    eprintln!(
+        "tompc control: {} run {index} ({}), {} joints, MPC every {} s; reading states on stdin",
+        file.header.name,
+        setup.spec.label,
+        hello.joints.len(),
+        setup.rate.mpc_period
+    );
+    let stdin = std::io::stdin().lock();
+    let stdout = std::io::BufWriter::new(std::io::stdout().lock());
+    let served = control::serve(
+        &mut controller,
+        motion.as_ref(),
+        &hello,
+        stdin,
+        stdout,
+        summary,
+    )?;
+    eprintln!(
+        "tompc control: end of input after {} commands and {} error lines",
+        served.commands, served.errors
+    );
+    Ok(())
+}
+
 fn main() -> std::process::ExitCode {
     tompc_examples::exit_code(run())
 }
@@ -234,8 +312,8 @@ fn run() -> Result<()> {
             }
         }
         Command::List => {
-            for (name, path, description) in tompc_examples::scenarios::list_scenarios()? {
-                println!("{name:<24} {description}  ({})", path.display());
+            for (name, file, description) in tompc_examples::scenarios::list_scenarios()? {
+                println!("{name:<24} {description}  ({file})");
             }
             Ok(())
         }
@@ -245,11 +323,7 @@ fn run() -> Result<()> {
             out,
             duration,
         } => {
-            let path = match config {
-                Some(p) => p,
-                None => tompc_examples::scenarios::find(&name)?,
-            };
-            let (file, records, dir) = run_scenario_cli(&name, &path, out, duration)?;
+            let (file, records, dir) = run_scenario_cli(&name, config.as_deref(), out, duration)?;
             println!("{}: {}", file.header.name, file.header.description);
             match file.header.table.as_deref() {
                 Some("table1") => print!("{}", tompc_examples::scenarios::table1(&records)),
@@ -261,21 +335,25 @@ fn run() -> Result<()> {
             failed_runs(&records)
         }
         Command::Table1 { out, duration } => {
-            let path = tompc_examples::scenarios::find("obstacle-avoidance")?;
-            let (_, records, dir) = run_scenario_cli("obstacle-avoidance", &path, out, duration)?;
+            let (_, records, dir) = run_scenario_cli("obstacle-avoidance", None, out, duration)?;
             println!("Table I: minimum distance and computation time, Scenario 1 (closed loop, simulated)");
             print!("{}", tompc_examples::scenarios::table1(&records));
             println!("outputs in {}", dir.display());
             failed_runs(&records)
         }
         Command::Table2 { out, duration } => {
-            let path = tompc_examples::scenarios::find("hybrid-wiping")?;
-            let (_, records, dir) = run_scenario_cli("hybrid-wiping", &path, out, duration)?;
+            let (_, records, dir) = run_scenario_cli("hybrid-wiping", None, out, duration)?;
             println!("Table II: hybrid motion-force wiping, Scenario 4 (closed loop, simulated)");
             print!("{}", tompc_examples::scenarios::table2(&records));
             println!("outputs in {}", dir.display());
             failed_runs(&records)
         }
+        Command::Control {
+            scenario,
+            config,
+            run,
+            summary,
+        } => run_control(scenario, config, run, summary),
         Command::InspectUrdf { file } => {
             let model = tompc_multibody::Model::from_urdf_file(&file)
                 .with_context(|| format!("reading {}", file.display()))?;

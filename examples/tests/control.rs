@@ -1,0 +1,234 @@
+//! The controller as a component and as a process: `tompc control` fed a state sequence of our
+//! own plant over the pipes answers with the torques of the in-process closed loop, keeps
+//! serving through bad lines, and the release binary runs from an empty folder.
+
+use serde_json::{json, Value};
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Command, Stdio};
+use tompc_examples::scenarios::{self, RunSetup};
+use tompc_problems::mpc::{run_closed_loop, ClosedLoopSettings};
+use tompc_problems::sim::Plant;
+
+const SCENARIO: &str = "obstacle-avoidance";
+/// "ADMM ρ=2 T=30", the flagship run of Table I.
+const RUN: usize = 4;
+const STEPS: usize = 500;
+
+/// (t, q, v, τ) of every plant step of the in-process loop.
+type Step = (f64, Vec<f64>, Vec<f64>, Vec<f64>);
+
+fn in_process_steps() -> Vec<Step> {
+    let file = scenarios::find(SCENARIO).unwrap();
+    let setup = RunSetup::new(&file, RUN, scenarios::panda_model().unwrap()).unwrap();
+    let mut controller = setup.controller().unwrap();
+    let nv = setup.model.nv();
+    let (q0, v0) = setup.x0.split_at(nv);
+    let mut plant = Plant::new(&setup.model, &setup.plant, q0, v0).unwrap();
+    let mut steps = Vec::with_capacity(STEPS);
+    for _ in 0..STEPS {
+        let t = plant.time();
+        let x = plant.measured_state().to_vec();
+        let (q, v) = x.split_at(nv);
+        let tau = controller.tick(t, q, v).unwrap().tau.clone();
+        steps.push((t, q.to_vec(), v.to_vec(), tau.clone()));
+        plant.step(&tau).unwrap();
+    }
+    // the loop of our scenarios is the same plant + Controller: same torques, step for step
+    let mut controller = setup.controller().unwrap();
+    let mut plant = Plant::new(&setup.model, &setup.plant, q0, v0).unwrap();
+    let settings = ClosedLoopSettings {
+        duration: STEPS as f64 * plant.dt(),
+        log_every: 1,
+    };
+    let log = run_closed_loop(&mut controller, &mut plant, None, &settings).unwrap();
+    assert_eq!(log.rows.len(), STEPS);
+    for (row, step) in log.rows.iter().zip(&steps) {
+        assert_eq!(row.t, step.0);
+        assert_eq!(row.tau_des, step.3, "t = {}", step.0);
+    }
+    steps
+}
+
+struct Child {
+    process: std::process::Child,
+    input: std::process::ChildStdin,
+    output: BufReader<std::process::ChildStdout>,
+}
+
+impl Child {
+    fn start() -> Self {
+        let mut process = Command::new(env!("CARGO_BIN_EXE_tompc"))
+            .args(["control", "--scenario", SCENARIO, "--run", &RUN.to_string()])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let input = process.stdin.take().unwrap();
+        let output = BufReader::new(process.stdout.take().unwrap());
+        Self {
+            process,
+            input,
+            output,
+        }
+    }
+
+    fn exchange(&mut self, line: &str) -> Value {
+        writeln!(self.input, "{line}").unwrap();
+        self.input.flush().unwrap();
+        self.read()
+    }
+
+    fn read(&mut self) -> Value {
+        let mut reply = String::new();
+        self.output.read_line(&mut reply).unwrap();
+        serde_json::from_str(&reply).unwrap_or_else(|e| panic!("{e}: {reply:?}"))
+    }
+}
+
+fn floats(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+/// Asserts an error line: it names the problem, carries a finite holding torque per joint.
+fn assert_error_line(reply: &Value, mentions: &str) {
+    let error = reply["error"].as_str().unwrap_or_else(|| panic!("{reply}"));
+    assert!(
+        error.contains(mentions),
+        "{error:?} should mention {mentions:?}"
+    );
+    assert_eq!(reply["holding"], true);
+    let tau = floats(&reply["tau"]);
+    assert_eq!(tau.len(), 7);
+    assert!(tau.iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn tompc_control_answers_with_the_in_process_torques_and_survives_bad_lines() {
+    let steps = in_process_steps();
+    let mut child = Child::start();
+    let hello = child.read();
+    assert_eq!(hello["protocol"], tompc_examples::control::PROTOCOL);
+    assert_eq!(hello["joints"].as_array().unwrap().len(), 7);
+    assert_eq!(hello["obstacles"][0]["shape"], "sphere");
+    let (mut bad_lines, mut reached_the_controller) = (0, 0);
+    let mut mpc_lines = 0;
+    for (k, (t, q, v, tau)) in steps.iter().enumerate() {
+        if k % 97 == 13 {
+            // bad lines between good ones: none changes what the controller does next
+            let stale = json!({"t": t - 1e-3, "q": q, "v": v}).to_string();
+            let short = json!({"t": t, "q": &q[..3], "v": v}).to_string();
+            let cases = [
+                ("garbage {", "not a protocol line"),
+                (r#"{"t": 1e999, "q": [], "v": []}"#, "not a protocol line"),
+                (
+                    r#"{"t": 0.1, "q": [0,0,0,0,0,0,0], "v": [0,0,0,0,0,0,0], "x": 1}"#,
+                    "unknown field",
+                ),
+                (
+                    r#"{"t": 0.1, "q": [0,0,0,0,0,0,0]}"#,
+                    "needs `t`, `q` and `v`",
+                ),
+                (r#"{"request": "reboot"}"#, "unknown request"),
+                (&short, "7 values"),
+                (&stale, "not after"),
+            ];
+            for (line, mentions) in cases {
+                if k == 13 && mentions == "not after" {
+                    continue; // t − 1 ms is before the first tick only at k = 0
+                }
+                assert_error_line(&child.exchange(line), mentions);
+                bad_lines += 1;
+                reached_the_controller += usize::from(line == short || line == stale);
+            }
+        }
+        let reply = child.exchange(&json!({"t": t, "q": q, "v": v}).to_string());
+        assert!(reply.get("error").is_none(), "step {k}: {reply}");
+        let served = floats(&reply["tau"]);
+        for (a, b) in served.iter().zip(tau) {
+            assert!((a - b).abs() <= 1e-12, "step {k}: {a} vs {b}");
+        }
+        assert_eq!(reply["t"].as_f64(), Some(*t));
+        if let Some(mpc) = reply.get("mpc") {
+            mpc_lines += 1;
+            let status = mpc["status"].as_str().unwrap();
+            assert_ne!(status, "refused", "{mpc}");
+        }
+    }
+    assert_eq!(mpc_lines, 10, "one MPC call per 50 ms over 0.5 s");
+    let summary = child.exchange(r#"{"request": "summary"}"#);
+    let s = &summary["summary"];
+    assert_eq!(s["ticks"].as_u64(), Some(STEPS as u64));
+    assert_eq!(s["mpc_calls"].as_u64(), Some(10));
+    assert_eq!(
+        summary["error_lines"].as_u64(),
+        Some(bad_lines),
+        "{summary}"
+    );
+    assert_eq!(
+        s["rejected_inputs"].as_u64(),
+        Some(reached_the_controller as u64),
+        "{s}"
+    );
+    assert_eq!(s["refused_calls"].as_u64(), Some(0));
+    drop(child.input);
+    let status = child.process.wait().unwrap();
+    assert!(status.success(), "EOF ends the process cleanly: {status}");
+}
+
+/// A line longer than the limit is answered with one error and the next line is served.
+#[test]
+fn an_overlong_line_is_refused_and_skipped() {
+    let mut child = Child::start();
+    let hello = child.read();
+    let long = format!(
+        "{{\"t\": 0.0, \"pad\": \"{}\"}}",
+        "x".repeat(tompc_examples::control::MAX_LINE_BYTES + 10)
+    );
+    assert_error_line(&child.exchange(&long), "longer than");
+    let line = json!({"t": 0.0, "q": hello["q0"], "v": hello["v0"]}).to_string();
+    let reply = child.exchange(&line);
+    assert!(reply.get("error").is_none(), "{reply}");
+    assert!(reply.get("mpc").is_some(), "the first state calls the MPC");
+}
+
+/// `cargo install` gives a program without the checkout: the binary copied into an empty
+/// folder runs Table I there (URDF and scenario files are compiled in).
+#[test]
+fn the_binary_runs_table1_from_an_empty_folder() {
+    let dir = std::env::temp_dir().join(format!("tompc-anywhere-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let binary = dir.join("tompc");
+    std::fs::copy(env!("CARGO_BIN_EXE_tompc"), &binary).unwrap();
+    let checkout = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned();
+    let bytes = std::fs::read(&binary).unwrap();
+    assert!(
+        !bytes
+            .windows(checkout.len())
+            .any(|w| w == checkout.as_bytes()),
+        "the binary names the checkout {checkout}"
+    );
+    let out = Command::new(&binary)
+        .args(["table1", "--duration", "0.2"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("Table I"), "{stdout}");
+    assert!(dir.join("out/obstacle-avoidance/summary.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
