@@ -217,17 +217,20 @@ fn mutated_tompc_configs_never_panic() {
     });
 }
 
-#[test]
-fn mutated_plant_configs_never_panic() {
-    let base = "dt = 0.001\nintegrator = \"semi_implicit_euler\"\n\n[mismatch]\n\
+const PLANT_CONFIG: &str = "dt = 0.001\nintegrator = \"semi_implicit_euler\"\n\n[mismatch]\n\
                 mass_scale = [1.1, 0.9, 1.1, 0.9, 1.1, 0.9, 1.1]\nviscous_friction = [0.5]\n\
                 coulomb_friction = [0.3]\ntorque_noise_std = 0.01\n\n[surface]\n\
                 point = [0.0, 0.0, 0.1]\nnormal = [0.0, 0.0, 1.0]\nstiffness = 50000.0\n\
                 damping = 100.0\nfriction = 0.3\n";
-    let read = |t: &str| -> Result<(), String> {
-        let c: PlantConfig = toml::from_str(t).map_err(|e| e.to_string())?;
-        c.validate().map_err(|e| e.to_string())
-    };
+
+fn read_plant_config(t: &str) -> Result<(), String> {
+    let c: PlantConfig = toml::from_str(t).map_err(|e| e.to_string())?;
+    c.validate().map_err(|e| e.to_string())
+}
+
+#[test]
+fn mutated_plant_configs_never_panic() {
+    let (base, read) = (PLANT_CONFIG, read_plant_config);
     assert!(
         read(base).is_ok(),
         "the base plant config must parse: {:?}",
@@ -276,4 +279,131 @@ fn accepted_mutant_scenarios_run_without_panicking() {
         assert!(result.is_ok(), "running panicked on:\n{text}");
     }
     assert!(ran >= 100, "too few mutants parsed ({ran} of {tried})");
+}
+
+/// The key (TOML) or attribute (XML) whose value holds the byte at `at`.
+fn key_at(text: &str, at: usize, xml: bool) -> Option<String> {
+    let before = &text[..at];
+    if xml {
+        let eq = before.rfind("=\"")?;
+        let name_start = before[..eq]
+            .rfind(|c: char| c.is_whitespace())
+            .map_or(0, |i| i + 1);
+        return Some(before[name_start..eq].to_string());
+    }
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text[at..].find('\n').map_or(text.len(), |i| at + i);
+    let (key, _) = text[line_start..line_end].split_once('=')?;
+    let key = key.trim();
+    (!key.is_empty() && !key.starts_with('#')).then(|| key.to_string())
+}
+
+/// The `name` of the `<link>` or `<joint>` that holds the byte at `at` (URDF).
+fn enclosing_name(text: &str, at: usize) -> Option<String> {
+    let before = &text[..at];
+    let open = before.rfind("<link ").max(before.rfind("<joint "))?;
+    let rest = &text[open..];
+    let start = rest.find("name=\"")? + 6;
+    let end = rest[start..].find('"')? + start;
+    Some(rest[start..end].to_string())
+}
+
+/// One number changed to a bad value: a refusal names the key it was changed in (the key or
+/// attribute name appears in the message; in a URDF, the link or joint that holds it also
+/// counts, as semantic checks name the element). Rejections from relations between keys may
+/// name the other key of the relation; those are listed by `related`.
+fn refusals_name_the_key(
+    name: &str,
+    base: &str,
+    cases: usize,
+    seed: u64,
+    xml: bool,
+    related: &[(&str, &str)],
+    read: impl Fn(&str) -> Result<(), String>,
+) {
+    let mut rng = Rng(seed);
+    let nums = numbers(base);
+    let (mut refused, mut named) = (0, 0);
+    for case in 0..cases {
+        let (s, e) = nums[rng.below(nums.len())];
+        let Some(key) = key_at(base, s, xml) else {
+            continue;
+        };
+        let new = NUMBERS[rng.below(NUMBERS.len())];
+        let new = if xml {
+            new.trim_matches(|c| c == '"' || c == '[' || c == ']')
+        } else {
+            new
+        };
+        let text = format!("{}{}{}", &base[..s], new, &base[e..]);
+        let Err(msg) = read(&text) else { continue };
+        refused += 1;
+        let names = |k: &str| msg.contains(k);
+        let ok = names(&key)
+            || related
+                .iter()
+                .any(|(a, b)| (key == *a && names(b)) || (key == *b && names(a)));
+        let ok = ok || (xml && enclosing_name(base, s).is_some_and(|n| names(&n)));
+        assert!(
+            ok,
+            "{name} case {case}: `{key}` set to {new} was refused without naming it: {msg}"
+        );
+        named += 1;
+    }
+    eprintln!("{name}: {named} of {refused} refusals name the key");
+    assert!(refused > cases / 10, "{name}: too few refusals ({refused})");
+}
+
+#[test]
+fn refusals_of_bad_numbers_name_the_key() {
+    let related = [("d_th1", "d_th2"), ("d_th1", "margin")];
+    for (k, base) in SCENARIOS.iter().enumerate() {
+        refusals_name_the_key(
+            "scenario",
+            base,
+            1_000,
+            31 + k as u64,
+            false,
+            &related,
+            |t| {
+                ScenarioFile::from_toml_str(t)
+                    .map(|_| ())
+                    .map_err(|e| format!("{e:#}"))
+            },
+        );
+    }
+    refusals_name_the_key(
+        "tompc config",
+        &tompc_config_text(),
+        2_000,
+        37,
+        false,
+        &related,
+        |t| {
+            TompcConfig::from_toml_str(t)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        },
+    );
+    refusals_name_the_key(
+        "plant config",
+        PLANT_CONFIG,
+        2_000,
+        47,
+        false,
+        &[],
+        read_plant_config,
+    );
+    let solver = include_str!("../../configs/swap_backends.toml");
+    refusals_name_the_key("solver config", solver, 2_000, 41, false, &[], |t| {
+        SolverConfig::from_toml_str(t)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    });
+    let urdf = include_str!("../../problems/assets/panda.urdf");
+    refusals_name_the_key("urdf", urdf, 2_000, 43, true, &[], |t| {
+        Model::from_urdf_str(t)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    });
 }

@@ -6,9 +6,11 @@ use tompc_problems::mpc::PdMode;
 use tompc_problems::panda::{TompcConfig, Variant};
 use tompc_problems::sim::PlantConfig;
 
-/// The task the tool follows.
+/// The task the tool follows. In the file it is one table with `kind = "reach"` (etc.) beside
+/// the kind's keys; [`ScenarioFile::from_toml_str`] reads it as `{reach = {...}}` so that a bad
+/// value is reported with its key (serde's internally tagged enums lose the key).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum TaskSpec {
     /// Go from the start pose to `start + goal_offset` (orientation kept).
     Reach {
@@ -197,6 +199,33 @@ fn take<T: for<'de> Deserialize<'de>>(
         .transpose()
 }
 
+/// `[task]`: its `kind` names the variant, the other keys are the variant's.
+fn take_task(table: &mut toml::Table) -> Result<TaskSpec, SpecError> {
+    let mut task = match table.remove("task") {
+        Some(toml::Value::Table(t)) => t,
+        Some(_) => return Err(SpecError::Parse("[task] must be a table".into())),
+        None => return Err(SpecError::Parse("missing [task]".into())),
+    };
+    let kind = match task.remove("kind") {
+        Some(toml::Value::String(k)) => k,
+        Some(other) => {
+            return Err(SpecError::Parse(format!(
+                "[task]: kind must be a string (reach, lemniscate, force or wipe), got {other}"
+            )))
+        }
+        None => {
+            return Err(SpecError::Parse(
+                "[task]: missing kind (reach, lemniscate, force or wipe)".into(),
+            ))
+        }
+    };
+    let mut tagged = toml::Table::new();
+    tagged.insert(kind.clone(), toml::Value::Table(task));
+    toml::Value::Table(tagged)
+        .try_into()
+        .map_err(|e: toml::de::Error| SpecError::Parse(format!("[task] (kind = {kind:?}): {e}")))
+}
+
 impl ScenarioFile {
     /// Parses a scenario document; unknown sections and keys are errors.
     pub fn from_toml_str(text: &str) -> Result<Self, SpecError> {
@@ -205,8 +234,7 @@ impl ScenarioFile {
             .map_err(|e: toml::de::Error| SpecError::Parse(e.to_string()))?;
         let header: ScenarioHeader = take(&mut table, "scenario")?
             .ok_or_else(|| SpecError::Parse("missing [scenario]".into()))?;
-        let task: TaskSpec =
-            take(&mut table, "task")?.ok_or_else(|| SpecError::Parse("missing [task]".into()))?;
+        let task = take_task(&mut table)?;
         let obstacles: Vec<ObstacleSpec> = take(&mut table, "obstacles")?.unwrap_or_default();
         let runs: Vec<RunSpec> = take(&mut table, "runs")?.unwrap_or_default();
         let plant: PlantConfig = take(&mut table, "plant")?.unwrap_or_default();

@@ -406,20 +406,22 @@ impl TompcConfig {
         }
         let w = &t.weights;
         let a = &t.avoidance;
-        let weights = w
-            .motion
-            .iter()
-            .chain(&w.force)
-            .chain([&w.joint_velocity, &w.control, &w.terminal_scale])
-            .chain([&a.k_rep, &a.alpha, &a.q_rep, &a.barrier_sigma])
-            .chain(&t.pd.kp)
-            .chain(&t.pd.kd);
-        if let Some(bad) = weights.clone().find(|v| !(v.is_finite() && **v >= 0.0)) {
-            return Err(invalid(format!(
-                "weights and gains must be finite and ≥ 0, got {}",
-                readable(*bad)
-            )));
-        }
+        let lists: [(&str, &[f64]); 4] = [
+            ("weights.motion", &w.motion),
+            ("weights.force", &w.force),
+            ("pd.kp", &t.pd.kp),
+            ("pd.kd", &t.pd.kd),
+        ];
+        let scalars = [
+            ("weights.joint_velocity", w.joint_velocity),
+            ("weights.control", w.control),
+            ("weights.terminal_scale", w.terminal_scale),
+            ("avoidance.k_rep", a.k_rep),
+            ("avoidance.alpha", a.alpha),
+            ("avoidance.q_rep", a.q_rep),
+            ("avoidance.barrier_sigma", a.barrier_sigma),
+        ];
+        non_negative(&lists, &scalars, "weights and gains")?;
         if !(a.d_th1.is_finite() && a.d_th2.is_finite() && a.d_th2 > a.d_th1) {
             return Err(invalid(format!(
                 "avoidance thresholds need d_th2 > d_th1, got d_th1 = {}, d_th2 = {}",
@@ -467,11 +469,16 @@ impl TompcConfig {
             }
         }
         if let Some(i) = &t.interaction {
-            let gains = i.stiffness.iter().chain(&i.damping).chain(&i.anchor);
-            if gains.clone().any(|v| !v.is_finite())
-                || i.stiffness.iter().chain(&i.damping).any(|v| *v < 0.0)
-            {
-                return Err(invalid("interaction gains must be finite and ≥ 0".into()));
+            let gains: [(&str, &[f64]); 2] = [
+                ("interaction.stiffness", &i.stiffness),
+                ("interaction.damping", &i.damping),
+            ];
+            non_negative(&gains, &[], "interaction gains")?;
+            if let Some(k) = (0..3).find(|&k| !i.anchor[k].is_finite()) {
+                return Err(invalid(format!(
+                    "interaction.anchor[{k}] must be finite, got {}",
+                    readable(i.anchor[k])
+                )));
             }
             if let Some(u) = &i.unilateral {
                 u.validate().map_err(invalid)?;
@@ -479,6 +486,33 @@ impl TompcConfig {
         }
         Ok(())
     }
+}
+
+/// The first entry of `lists` or `scalars` that is not finite and ≥ 0, as an error naming its
+/// key (`weights.motion[2] = NaN`).
+fn non_negative(
+    lists: &[(&str, &[f64])],
+    scalars: &[(&str, f64)],
+    what: &str,
+) -> Result<(), ConfigError> {
+    let ok = |v: f64| v.is_finite() && v >= 0.0;
+    for (key, values) in lists {
+        if let Some(k) = values.iter().position(|v| !ok(*v)) {
+            return Err(invalid(format!(
+                "{key}[{k}] = {}: {what} must be finite and ≥ 0",
+                readable(values[k])
+            )));
+        }
+    }
+    for (key, v) in scalars {
+        if !ok(*v) {
+            return Err(invalid(format!(
+                "{key} = {}: {what} must be finite and ≥ 0",
+                readable(*v)
+            )));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
