@@ -129,8 +129,16 @@ impl<Q: QpBackend> KnotState<Q> {
 
     /// z-step and dual update for the current `gy`, with over-relaxation `alpha`
     /// (`ŷ = α G y + (1 − α) z_prev`, OSQP's form; 1 = none). Rows outside the split follow
-    /// G y. A failed QP keeps the last z and w and is reported, never papered over.
-    pub fn z_step(&mut self, c: &KnotConstraint, alpha: f64, tolerance: f64) -> KnotResiduals {
+    /// G y. A failed QP keeps the last z and w and is reported, never papered over. With
+    /// `back_off > 0` a box set's z is kept `back_off · s_i` inside each finite bound (where
+    /// the box is wider than that).
+    pub fn z_step(
+        &mut self,
+        c: &KnotConstraint,
+        alpha: f64,
+        tolerance: f64,
+        back_off: f64,
+    ) -> KnotResiduals {
         let m = self.z.len();
         self.z_prev.copy_from_slice(&self.z);
         for i in 0..m {
@@ -143,6 +151,15 @@ impl<Q: QpBackend> KnotState<Q> {
             out.failed = true;
         }
         let bounds = c.set.box_bounds();
+        if let (Some((lower, upper)), false, true) = (bounds, out.failed, back_off > 0.0) {
+            for i in 0..m {
+                let d = back_off * self.scale[i];
+                let (lo, up) = (lower[i] + d, upper[i] - d);
+                if lo <= up {
+                    self.z[i] = self.z[i].max(lo).min(up);
+                }
+            }
+        }
         for i in 0..m {
             if !self.active[i] {
                 self.z[i] = self.gy[i];

@@ -164,6 +164,11 @@ pub struct AdmmSettings {
     /// both bounds are left out of the split (ρ_i = 0: ADMM damps no direction that no bound
     /// touches); they re-enter when they approach a bound. ∞ keeps every row.
     pub row_window: f64,
+    /// Linearized mode, real-time iteration: the z-step aims this fraction of
+    /// `primal_tolerance` (in row units) inside each finite box bound, so the plan of one
+    /// linearisation keeps the bounds although its nonlinear rollout departs from the linear
+    /// prediction (constraint back-off). 0 aims at the bounds themselves.
+    pub back_off: f64,
 }
 
 impl Default for AdmmSettings {
@@ -186,6 +191,7 @@ impl Default for AdmmSettings {
             stationarity_tolerance: 1e-4,
             real_time_iteration: false,
             row_window: 0.25,
+            back_off: 0.0,
         }
     }
 }
@@ -250,6 +256,12 @@ impl AdmmSettings {
         }
         if !(self.row_window >= 0.0) {
             return bad("row_window", "must be ≥ 0 (∞: every row in the split)");
+        }
+        if !(0.0..=10.0).contains(&self.back_off) {
+            return bad(
+                "back_off",
+                "must lie in [0, 10] (a multiple of primal_tolerance)",
+            );
         }
         Ok(())
     }
@@ -815,11 +827,19 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     /// z-step and dual update of every knot from its `gy`; returns (r, s, failures, escaped).
     fn z_steps(&mut self, alpha: f64) -> (f64, f64, usize, bool) {
         let tolerance = self.settings.primal_tolerance;
+        // a real-time iteration aims inside the boxes by a fraction of the tolerance, so the
+        // nonlinear step's linearisation error does not push the plan out of them
+        let s = &self.settings;
+        let back_off = if s.mode == AdmmMode::Linearized && s.real_time_iteration {
+            s.back_off * tolerance
+        } else {
+            0.0
+        };
         let work = |(k, c): (&mut Option<KnotState<Q>>, &Option<KnotConstraint>)| match (
             k.as_mut(),
             c.as_ref(),
         ) {
-            (Some(k), Some(c)) => k.z_step(c, alpha, tolerance),
+            (Some(k), Some(c)) => k.z_step(c, alpha, tolerance, back_off),
             _ => KnotResiduals::default(),
         };
         let fold = |a: (f64, f64, usize, bool), b: KnotResiduals| {

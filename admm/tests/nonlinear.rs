@@ -390,3 +390,67 @@ fn the_observer_sees_every_iteration() {
     assert_eq!(*seen, logged);
     assert_eq!(seen.len(), report.iterations, "{report:?}");
 }
+
+/// |u| ≤ TORQUE as a closed-form box at every running knot.
+fn pendulum_torque_box() -> Vec<Option<KnotConstraint>> {
+    (0..=T)
+        .map(|t| {
+            (t < T).then(|| {
+                let mut gu = Mat::zeros(1, 1);
+                gu[(0, 0)] = 1.0;
+                KnotConstraint::new(
+                    Mat::zeros(1, 2),
+                    gu,
+                    Box::new(BoxSet {
+                        lower: vec![-TORQUE],
+                        upper: vec![TORQUE],
+                    }),
+                )
+            })
+        })
+        .collect()
+}
+
+/// A real-time iteration with a back-off keeps the plan that many tolerances inside the box
+/// (the margin that absorbs the linearisation error of its nonlinear step); without it the
+/// plan rides the bound.
+#[test]
+fn real_time_back_off_keeps_the_plan_inside_the_bounds() {
+    let largest_torque = |back_off: f64| {
+        let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+        let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+        let settings = AdmmSettings {
+            real_time_iteration: true,
+            back_off,
+            primal_tolerance: 1e-3,
+            dual_tolerance: 1e-3,
+            ..AdmmSettings::linearized()
+        };
+        let mut admm = Admm::new(
+            Fddp::default(),
+            || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+            pendulum_torque_box(),
+            settings,
+        )
+        .expect("valid constraints");
+        // a few MPC-like calls on the same problem: each continues the last
+        for _ in 0..20 {
+            admm.solve(&mut problem, &mut y).expect("ADMM runs");
+        }
+        y.us.iter().map(|u| u[0].abs()).fold(0.0, f64::max)
+    };
+    let (at_bound, backed_off) = (largest_torque(0.0), largest_torque(5.0));
+    assert!(
+        at_bound > TORQUE - 1e-3,
+        "without a back-off the swing-up uses the full torque: {at_bound}"
+    );
+    assert!(
+        backed_off <= TORQUE - 5e-3 + 1e-3,
+        "with a back-off of 5 tolerances the plan stays inside: {backed_off}"
+    );
+    let bad = AdmmSettings {
+        back_off: -1.0,
+        ..AdmmSettings::linearized()
+    };
+    assert!(bad.validate().is_err());
+}

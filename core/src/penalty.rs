@@ -32,6 +32,8 @@ pub struct KnotPenalty {
     // their one product).
     x_entries: Vec<(usize, usize, f64)>,
     u_entries: Vec<(usize, usize, f64)>,
+    /// Scratch of `index_rows`: per-row write positions (G_x part, then G_u part).
+    cursor: Vec<usize>,
     hxx_nz: Vec<(usize, usize)>,
     hux_nz: Vec<(usize, usize)>,
     huu_nz: Vec<(usize, usize)>,
@@ -69,6 +71,7 @@ impl KnotPenalty {
             row_split: Vec::with_capacity(m),
             x_entries: Vec::with_capacity(m * nx),
             u_entries: Vec::with_capacity(m * nu),
+            cursor: Vec::with_capacity(2 * m),
             row_col: Vec::with_capacity(m * (nx + nu)),
             row_val: Vec::with_capacity(m * (nx + nu)),
             hxx_nz: Vec::with_capacity(nx * nx),
@@ -84,40 +87,71 @@ impl KnotPenalty {
         Ok(p)
     }
 
-    /// Rebuilds the by-row nonzero lists of G (within the capacity reserved by `new`).
+    /// Rebuilds the by-row nonzero lists of G (within the capacity reserved by `new`), reading
+    /// G by columns (contiguous in faer): a count per row, then each row's entries in column
+    /// order, G_x's before G_u's. The flat lists come out in column order; every row and every
+    /// column still sees its terms in the same order as a row-by-row scan, so the sums are the
+    /// same to the bit.
     fn index_rows(&mut self) {
         let (m, nx, nu) = (self.rows(), self.gx.ncols(), self.gu.ncols());
-        self.row_start.clear();
-        self.row_split.clear();
-        self.row_col.clear();
-        self.row_val.clear();
         self.x_entries.clear();
         self.u_entries.clear();
-        self.row_start.push(0);
+        // counts: G_x nonzeros of row i in row_split[i], G_u nonzeros in row_start[i + 1]
+        self.row_start.clear();
+        self.row_start.resize(m + 1, 0);
+        self.row_split.clear();
+        self.row_split.resize(m, 0);
+        for j in 0..nx {
+            for (i, g) in self.gx.col_as_slice(j).iter().enumerate() {
+                if *g != 0.0 {
+                    self.row_split[i] += 1;
+                }
+            }
+        }
+        for j in 0..nu {
+            for (i, g) in self.gu.col_as_slice(j).iter().enumerate() {
+                if *g != 0.0 {
+                    self.row_start[i + 1] += 1;
+                }
+            }
+        }
+        let mut total = 0;
         for i in 0..m {
-            for j in 0..nx + nu {
-                if j == nx {
-                    self.row_split.push(self.row_col.len());
-                }
-                let g = if j < nx {
-                    self.gx[(i, j)]
-                } else {
-                    self.gu[(i, j - nx)]
-                };
-                if g != 0.0 {
-                    self.row_col.push(j);
-                    self.row_val.push(g);
-                    if j < nx {
-                        self.x_entries.push((i, j, g));
-                    } else {
-                        self.u_entries.push((i, j - nx, g));
-                    }
+            let (x_count, u_count) = (self.row_split[i], self.row_start[i + 1]);
+            self.row_start[i] = total;
+            self.row_split[i] = total + x_count;
+            total += x_count + u_count;
+        }
+        self.row_start[m] = total;
+        self.row_col.clear();
+        self.row_col.resize(total, 0);
+        self.row_val.clear();
+        self.row_val.resize(total, 0.0);
+        // write cursors: G_x entries from row_start[i], G_u entries from row_split[i]
+        self.cursor.clear();
+        self.cursor.extend_from_slice(&self.row_start[..m]);
+        self.cursor.extend_from_slice(&self.row_split);
+        for j in 0..nx {
+            for (i, g) in self.gx.col_as_slice(j).iter().enumerate() {
+                if *g != 0.0 {
+                    let p = self.cursor[i];
+                    self.row_col[p] = j;
+                    self.row_val[p] = *g;
+                    self.cursor[i] += 1;
+                    self.x_entries.push((i, j, *g));
                 }
             }
-            if nu == 0 {
-                self.row_split.push(self.row_col.len());
+        }
+        for j in 0..nu {
+            for (i, g) in self.gu.col_as_slice(j).iter().enumerate() {
+                if *g != 0.0 {
+                    let p = self.cursor[m + i];
+                    self.row_col[p] = nx + j;
+                    self.row_val[p] = *g;
+                    self.cursor[m + i] += 1;
+                    self.u_entries.push((i, j, *g));
+                }
             }
-            self.row_start.push(self.row_col.len());
         }
     }
 

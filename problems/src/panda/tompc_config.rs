@@ -338,6 +338,9 @@ impl Default for TompcConfig {
         solver.admm.max_inner_iterations = 60;
         solver.admm.real_time_iteration = true;
         solver.admm.row_window = 0.25;
+        // warm calls aim 3 tolerances inside the boxes (1.8 mm on a distance row): one
+        // linearisation's plan then keeps them after its nonlinear rollout (RESULTS.md)
+        solver.admm.back_off = 3.0;
         solver.admm.over_relaxation = 1.6;
         Self {
             task: TaskConfig::default(),
@@ -564,6 +567,8 @@ mod tests {
             "[admm]\nmax_iterations = 0\n",
             "[admm]\nmax_inner_iterations = 0\n",
             "[admm]\nrow_window = -1.0\n",
+            "[admm]\nback_off = 11.0\n",
+            "[admm]\nback_off = nan\n",
             "[admm]\nstationarity_tolerance = nan\n",
             "[admm]\ndeadline_ms = inf\n",
             "[shooting]\nreg_restart = 0.0\n",
