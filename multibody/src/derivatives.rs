@@ -15,7 +15,8 @@
 //! External wrenches held constant in the `Local` frame move rigidly with their body and are
 //! covered by the `F` term; `LocalWorldAligned` and `World` wrenches get an explicit correction.
 //! Forward-dynamics derivatives follow from `∂q̈/∂x = −M⁻¹ ∂τ/∂x` at `q̈ = ABA(q, q̇, τ)`, and
-//! `∂q̈/∂τ = M⁻¹`.
+//! `∂q̈/∂τ = M⁻¹`. The armature adds `armature ∘ q̈` to `τ`: nothing to `∂τ/∂q` or `∂τ/∂q̇`, its
+//! diagonal to `M` (and so to `M⁻¹` and the forward-dynamics derivatives).
 
 use crate::data::Data;
 use crate::dynamics::{
@@ -47,6 +48,10 @@ pub fn rnea_derivatives(
     load_fext(model, data, fext)?;
     rnea_derivatives_pass(model, data, v, a);
     wrench_corrections(model, data, fext);
+    // the rotor torque armature ∘ q̈ depends on neither q nor q̇
+    for ((t, arm), ai) in data.tau.iter_mut().zip(model.armature()).zip(a) {
+        *t += arm * ai;
+    }
     Ok(())
 }
 
@@ -198,6 +203,9 @@ pub fn aba_derivatives(
     minv_pass(model, data)?;
     rnea_derivatives_backward(model, data);
     wrench_corrections(model, data, fext);
+    for ((t, arm), ai) in data.tau.iter_mut().zip(model.armature()).zip(&data.ddq) {
+        *t += arm * ai;
+    }
     neg_matmul(&data.minv, &data.drnea_dq, &mut data.ddq_dq);
     neg_matmul(&data.minv, &data.drnea_dv, &mut data.ddq_dv);
     Ok(())

@@ -85,7 +85,8 @@ pub(crate) fn load_fext(
     Ok(())
 }
 
-/// Inverse dynamics (RNEA): `τ = M q̈ + C q̇ + g − Σ J_cᵀ F` into `data.tau`.
+/// Inverse dynamics (RNEA): `τ = M q̈ + C q̇ + g − Σ J_cᵀ F` into `data.tau` (`M` with the
+/// armature: the rotor torque `armature ∘ q̈` is included, as in Pinocchio).
 /// Also leaves placements, velocities, accelerations and forces in `data`.
 pub fn rnea<'a>(
     model: &Model,
@@ -122,8 +123,9 @@ pub(crate) fn rnea_pass(model: &Model, data: &mut Data, v: &[f64], a: &[f64], gr
         data.v[i] = vi;
         data.a[i] = ai;
     }
+    let armature = model.armature();
     for i in (0..model.nv()).rev() {
-        data.tau[i] = data.s[i].dot(&data.f[i]);
+        data.tau[i] = data.s[i].dot(&data.f[i]) + armature[i] * a[i];
         if let Some(p) = model.joints[i].parent {
             let fi = data.f[i];
             data.f[p] += fi;
@@ -188,7 +190,8 @@ pub fn generalized_gravity<'a>(
     Ok(&data.g)
 }
 
-/// Composite rigid-body algorithm: joint-space mass matrix into `data.m` (both triangles).
+/// Composite rigid-body algorithm: joint-space mass matrix into `data.m` (both triangles),
+/// the armature added to its diagonal.
 pub fn crba<'a>(
     model: &Model,
     data: &'a mut Data,
@@ -220,6 +223,9 @@ pub(crate) fn crba_pass(model: &Model, data: &mut Data) {
             let yi = data.oc[i];
             data.oc[p].add_assign(&yi);
         }
+    }
+    for (i, a) in model.armature().iter().enumerate() {
+        data.m[(i, i)] += a;
     }
 }
 
@@ -260,13 +266,14 @@ pub fn aba<'a>(
 }
 
 /// ABA backward pass: articulated inertias `ia` and bias forces `pa` (both accumulated into the
-/// parents), `uvec` = Uᵢ = IAᵢSᵢ, `dinv` = 1/Dᵢ, `uu` = uᵢ = τᵢ − Sᵢᵀpaᵢ.
+/// parents), `uvec` = Uᵢ = IAᵢSᵢ, `dinv` = 1/Dᵢ with Dᵢ = SᵢᵀUᵢ + armatureᵢ, `uu` = uᵢ = τᵢ − Sᵢᵀpaᵢ.
 pub(crate) fn aba_backward(model: &Model, data: &mut Data, tau: &[f64]) {
     let n = model.nv();
+    let armature = model.armature();
     for i in (0..n).rev() {
         let s = data.s[i];
         let u: Vec6 = data.ia[i] * s;
-        let d = s.dot(&u);
+        let d = s.dot(&u) + armature[i];
         let dinv = 1.0 / d;
         let ui = tau[i] - s.dot(&data.pa[i]);
         data.uvec[i] = u;
@@ -428,7 +435,7 @@ pub(crate) fn minv_pass(model: &Model, data: &mut Data) -> Result<(), InputError
     Ok(())
 }
 
-/// Kinetic energy `½ q̇ᵀ M q̇` (also updates placements and velocities).
+/// Kinetic energy `½ q̇ᵀ M q̇`, the rotors' `½ armature q̇²` included (also updates placements and velocities).
 pub fn kinetic_energy(
     model: &Model,
     data: &mut Data,
@@ -440,6 +447,7 @@ pub fn kinetic_energy(
     for (i, j) in model.joints.iter().enumerate() {
         let y = j.inertia.transformed(&data.omi[i]);
         e += 0.5 * data.v[i].dot(&y.mul_motion(&data.v[i]));
+        e += 0.5 * model.armature()[i] * v[i] * v[i];
     }
     Ok(e)
 }

@@ -98,6 +98,22 @@ pub enum ModelError {
         /// What is wrong.
         reason: String,
     },
+    /// An armature that is negative or not finite.
+    #[error("joint '{joint}': armature {value} must be finite and ≥ 0")]
+    InvalidArmature {
+        /// Joint name.
+        joint: String,
+        /// The value given.
+        value: f64,
+    },
+    /// An armature vector whose length is not the number of joints.
+    #[error("armature has {got} entries, expected {expected} (one per movable joint)")]
+    ArmatureLength {
+        /// Number of movable joints (nv).
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
     /// A name asked for (lock a joint, a frame, ...) does not exist.
     #[error("no {kind} named '{name}'")]
     UnknownName {

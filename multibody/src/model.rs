@@ -244,6 +244,9 @@ pub struct Model {
     pub gravity: Vector3<f64>,
     /// Things that were read but could not be used (meshes, mimic tags, ...).
     pub warnings: Vec<String>,
+    /// Reflected rotor inertia of each joint (`nv` entries, ≥ 0), added to the diagonal of the
+    /// mass matrix; set with [`set_armature`](Self::set_armature).
+    armature: Vec<f64>,
 }
 
 impl Model {
@@ -255,6 +258,43 @@ impl Model {
     /// Dimension of the velocity (= `nq`: no free-flyer joints).
     pub fn nv(&self) -> usize {
         self.joints.len()
+    }
+
+    /// Armature (reflected rotor inertia, kg m² or kg) of each joint, `nv` entries. It is added
+    /// to the diagonal of the mass matrix, so it enters CRBA, RNEA (`τ += armature ∘ q̈`), ABA,
+    /// M⁻¹, their derivatives and the kinetic energy, as Pinocchio's `model.armature` does.
+    pub fn armature(&self) -> &[f64] {
+        &self.armature
+    }
+
+    /// Sets the armature of every joint (`nv` entries, in joint order; each finite and ≥ 0).
+    /// On an error the model is unchanged. Create the [`Data`](crate::Data) before or after:
+    /// it does not depend on the armature.
+    pub fn set_armature(&mut self, armature: &[f64]) -> Result<(), ModelError> {
+        if armature.len() != self.nv() {
+            return Err(ModelError::ArmatureLength {
+                expected: self.nv(),
+                got: armature.len(),
+            });
+        }
+        for (j, &a) in self.joints.iter().zip(armature) {
+            check_armature(&j.name, a)?;
+        }
+        self.armature.copy_from_slice(armature);
+        Ok(())
+    }
+
+    /// Sets the armature of the movable joint named `joint` (finite and ≥ 0).
+    pub fn set_joint_armature(&mut self, joint: &str, armature: f64) -> Result<(), ModelError> {
+        let i = self
+            .joint_id(joint)
+            .ok_or_else(|| ModelError::UnknownName {
+                kind: "joint",
+                name: joint.to_string(),
+            })?;
+        check_armature(joint, armature)?;
+        self.armature[i] = armature;
+        Ok(())
     }
 
     /// Index of the joint named `name`.
@@ -372,6 +412,9 @@ pub struct JointSpec {
     pub limits: JointLimits,
     /// If `Some(q)`, the joint is locked at `q` and treated as fixed.
     pub locked_at: Option<f64>,
+    /// Armature (reflected rotor inertia) of the joint, ≥ 0 (see [`Model::armature`]); must be
+    /// 0 on a fixed joint, ignored once the joint is locked.
+    pub armature: f64,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -461,6 +504,7 @@ impl ModelBuilder {
             axis,
             limits: JointLimits::default(),
             locked_at: None,
+            armature: 0.0,
         })
     }
 
@@ -478,6 +522,15 @@ impl ModelBuilder {
     ) -> Result<&mut Self, ModelError> {
         let j = self.joint_mut(joint)?;
         j.limits = limits;
+        Ok(self)
+    }
+
+    /// Sets the armature (reflected rotor inertia, ≥ 0) of an already added movable joint; see
+    /// [`Model::armature`]. Checked here and again by [`build`](Self::build).
+    pub fn set_armature(&mut self, joint: &str, armature: f64) -> Result<&mut Self, ModelError> {
+        check_armature(joint, armature)?;
+        let j = self.joint_mut(joint)?;
+        j.armature = armature;
         Ok(self)
     }
 
@@ -595,6 +648,7 @@ impl ModelBuilder {
             geometries: Vec::new(),
             gravity: self.gravity.unwrap_or(Vector3::new(0.0, 0.0, -9.81)),
             warnings: self.warnings.clone(),
+            armature: Vec::new(),
         };
         let mut visited = vec![false; nl];
         visited[root] = true;
@@ -641,6 +695,7 @@ impl ModelBuilder {
                     inertia: child.inertia,
                     limits,
                 });
+                model.armature.push(js.armature);
                 owner[c] = (Some(idx), Se3::identity());
                 model.frames.push(Frame {
                     name: js.name.clone(),
@@ -775,7 +830,26 @@ fn check_joint(j: &JointSpec) -> Result<(), ModelError> {
     if let Some(v) = j.locked_at.filter(|v| !v.is_finite()) {
         return bad(format!("locked at {v}, which is not finite"));
     }
+    check_armature(&j.name, j.armature)?;
+    if j.kind == JointSpecKind::Fixed && j.armature != 0.0 {
+        return bad(format!(
+            "armature {} on a fixed joint (it has no motion to resist)",
+            num(j.armature)
+        ));
+    }
     Ok(())
+}
+
+/// An armature is finite and ≥ 0.
+fn check_armature(joint: &str, armature: f64) -> Result<(), ModelError> {
+    if armature.is_finite() && armature >= 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidArmature {
+            joint: joint.to_string(),
+            value: armature,
+        })
+    }
 }
 
 /// Checks that a link inertia is physical: finite, mass in [0, [`MAX_LINK_MASS`]], centre of

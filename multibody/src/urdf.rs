@@ -142,6 +142,7 @@ pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelError> {
             axis: Vector3::from(j.axis.xyz.0),
             limits,
             locked_at: None,
+            armature: 0.0,
         });
     }
     Ok(b)

@@ -350,19 +350,30 @@ proptest! {
 
 #[test]
 fn passive_chain_conserves_energy() {
-    let model = random_tree(7, 5);
+    energy_is_conserved(&random_tree(7, 5));
+}
+
+#[test]
+fn passive_chain_with_armature_conserves_energy() {
+    // the rotors' ½ armature q̇² is part of the kinetic energy that ABA conserves
+    let mut model = random_tree(7, 5);
+    model.set_armature(&[0.3, 0.0, 0.05, 1.2, 0.01]).unwrap();
+    energy_is_conserved(&model);
+}
+
+fn energy_is_conserved(model: &Model) {
     let mut d = model.create_data();
     let n = model.nv();
     let mut q = vec![0.3; n];
     let mut v = vec![0.5; n];
     let tau = vec![0.0; n];
     let energy = |d: &mut Data, q: &[f64], v: &[f64]| {
-        kinetic_energy(&model, d, q, v).unwrap() + potential_energy(&model, d, q).unwrap()
+        kinetic_energy(model, d, q, v).unwrap() + potential_energy(model, d, q).unwrap()
     };
     let e0 = energy(&mut d, &q, &v);
     let dt = 1e-3;
     let acc = |d: &mut Data, q: &[f64], v: &[f64]| {
-        aba(&model, d, q, v, &tau, &[]).unwrap().as_slice().to_vec()
+        aba(model, d, q, v, &tau, &[]).unwrap().as_slice().to_vec()
     };
     let mut max_drift: f64 = 0.0;
     for _ in 0..2000 {
@@ -438,4 +449,145 @@ fn nan_and_wrong_length_inputs_are_typed_errors() {
         frame_jacobian(&m, &d, 0, ReferenceFrame::World, &mut j),
         Err(InputError::Shape { .. })
     ));
+}
+
+/// Distinct armatures (so a mix-up of joints shows), as a geared arm has.
+const ARMATURE: [f64; 7] = [0.1, 0.25, 0.05, 0.4, 0.02, 0.15, 0.3];
+
+#[test]
+fn armature_adds_to_the_mass_matrix_diagonal_only() {
+    let plain = panda();
+    let mut m = panda();
+    assert_eq!(m.armature(), &[0.0; 7]);
+    m.set_armature(&ARMATURE).unwrap();
+    assert_eq!(m.armature(), &ARMATURE);
+    let (mut d0, mut d) = (plain.create_data(), m.create_data());
+    let mut rng = Rng(0xa7a7);
+    for _ in 0..20 {
+        let q = rng.vec(7, -2.0, 2.0);
+        let v = rng.vec(7, -2.0, 2.0);
+        let tau = rng.vec(7, -5.0, 5.0);
+        let diff = crba(&m, &mut d, &q).unwrap() - crba(&plain, &mut d0, &q).unwrap();
+        for i in 0..7 {
+            for j in 0..7 {
+                let want = if i == j { ARMATURE[i] } else { 0.0 };
+                assert!((diff[(i, j)] - want).abs() < 1e-14, "M[{i},{j}]");
+            }
+        }
+        // gravity and nonlinear effects do not see the armature
+        let g = generalized_gravity(&m, &mut d, &q).unwrap().clone();
+        assert_eq!(g, *generalized_gravity(&plain, &mut d0, &q).unwrap());
+        let nle = nonlinear_effects(&m, &mut d, &q, &v).unwrap().clone();
+        assert_eq!(nle, *nonlinear_effects(&plain, &mut d0, &q, &v).unwrap());
+        // ABA = M⁻¹ (τ − nle), with M⁻¹ from CRBA + Cholesky and from the fused derivatives
+        let ddq = aba(&m, &mut d, &q, &v, &tau, &[]).unwrap().clone();
+        let minv = compute_minverse(&m, &mut d, &q).unwrap().clone();
+        let want = &minv * (DVector::from_column_slice(&tau) - &nle);
+        assert!((&ddq - &want).abs().max() < 1e-10, "aba vs M⁻¹(τ − nle)");
+        let ddq0 = aba(&plain, &mut d0, &q, &v, &tau, &[]).unwrap();
+        assert!((&ddq - ddq0).abs().max() > 1e-3, "armature changed nothing");
+        aba_derivatives(&m, &mut d, &q, &v, &tau, &[]).unwrap();
+        assert!((&d.minv - &minv).abs().max() < 1e-10);
+        let mm = crba(&m, &mut d, &q).unwrap().clone();
+        let ke = kinetic_energy(&m, &mut d, &q, &v).unwrap();
+        let vv = DVector::from_column_slice(&v);
+        assert!((ke - 0.5 * vv.dot(&(&mm * &vv))).abs() < 1e-12, "energy");
+    }
+}
+
+#[test]
+fn panda_with_armature_derivatives_and_identities() {
+    let mut m = panda();
+    m.set_armature(&ARMATURE).unwrap();
+    let mut rng = Rng(0x0a4a_7a4e);
+    for k in 0..40 {
+        check_state(&m, &mut rng, k % 2 == 1);
+    }
+}
+
+#[test]
+fn random_trees_with_armature_derivatives_and_identities() {
+    for seed in 0..40u64 {
+        let n = 1 + (seed as usize % 10);
+        let mut model = random_tree(seed + 1000, n);
+        let mut rng = Rng(seed | 1);
+        // some joints without armature, some with a large one
+        let arm: Vec<f64> = (0..n)
+            .map(|_| {
+                if rng.uniform(0.0, 1.0) < 0.3 {
+                    0.0
+                } else {
+                    rng.uniform(0.0, 2.0)
+                }
+            })
+            .collect();
+        model.set_armature(&arm).unwrap();
+        check_state(&model, &mut rng, seed % 2 == 0);
+    }
+}
+
+#[test]
+fn armature_is_validated() {
+    let mut m = panda();
+    let before = m.clone();
+    assert_eq!(
+        m.set_armature(&[0.1; 6]).unwrap_err(),
+        ModelError::ArmatureLength {
+            expected: 7,
+            got: 6
+        }
+    );
+    let mut bad = ARMATURE;
+    bad[3] = -0.1;
+    let err = m.set_armature(&bad).unwrap_err();
+    assert!(
+        matches!(&err, ModelError::InvalidArmature { joint, .. } if joint == "panda_joint4"),
+        "{err}"
+    );
+    bad[3] = f64::NAN;
+    assert!(matches!(
+        m.set_armature(&bad),
+        Err(ModelError::InvalidArmature { .. })
+    ));
+    assert_eq!(m, before, "a refused armature leaves the model unchanged");
+    assert!(matches!(
+        m.set_joint_armature("no_such_joint", 0.1),
+        Err(ModelError::UnknownName { .. })
+    ));
+    assert!(matches!(
+        m.set_joint_armature("panda_joint2", f64::INFINITY),
+        Err(ModelError::InvalidArmature { .. })
+    ));
+    m.set_joint_armature("panda_joint2", 0.5).unwrap();
+    assert_eq!(m.armature()[1], 0.5);
+    assert_eq!(m.armature().iter().sum::<f64>(), 0.5);
+}
+
+#[test]
+fn builder_armature_reaches_the_model() {
+    let xml = std::fs::read_to_string(panda_path()).unwrap();
+    let mut b = builder_from_urdf_str(&xml).unwrap();
+    b.set_armature("panda_joint3", 0.2).unwrap();
+    b.set_armature("panda_joint1", 0.1).unwrap();
+    assert!(matches!(
+        b.set_armature("panda_joint5", -1.0),
+        Err(ModelError::InvalidArmature { .. })
+    ));
+    assert!(matches!(
+        b.set_armature("nope", 1.0),
+        Err(ModelError::UnknownName { .. })
+    ));
+    let m = b.build().unwrap();
+    assert_eq!(m.armature(), &[0.1, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0]);
+    // locking a joint drops its armature with its degree of freedom
+    b.lock_joint("panda_joint1", 0.0).unwrap();
+    let m = b.build().unwrap();
+    assert_eq!(m.armature(), &[0.0, 0.2, 0.0, 0.0, 0.0, 0.0]);
+    // a fixed joint has no armature
+    b.set_armature("panda_hand_joint", 0.1).unwrap();
+    let err = b.build().unwrap_err();
+    assert!(
+        matches!(&err, ModelError::InvalidJoint { joint, .. } if joint == "panda_hand_joint"),
+        "{err}"
+    );
 }
