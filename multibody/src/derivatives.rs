@@ -166,7 +166,7 @@ fn wrench_corrections(model: &Model, data: &mut Data, fext: &[FrameWrench]) {
 /// `data.ddq_dq`, `∂q̈/∂q̇` into `data.ddq_dv`, `∂q̈/∂τ = M⁻¹` into `data.minv` (and the RNEA
 /// derivatives at `q̈` into `data.drnea_*`). External wrenches are held constant
 /// in their frame; for a state-dependent wrench `F(q, q̇)` (paper (8), (11)) add
-/// `M⁻¹ J_cᵀ ∂F/∂x` to these.
+/// `M⁻¹ J_cᵀ ∂F/∂x` to these. A singular mass matrix is refused as by [`aba`](crate::aba).
 pub fn aba_derivatives(
     model: &Model,
     data: &mut Data,
@@ -184,7 +184,7 @@ pub fn aba_derivatives(
     // the body inertias Yᵢ (about the world origin), momenta, bias forces and Ψ̇ are shared
     // (RNEA's acceleration at q̈ is ABA's, so the derivative pass needs no second recursion).
     aba_derivatives_forward(model, data, v);
-    aba_backward(model, data, tau);
+    aba_backward(model, data, tau)?;
     // accelerations; Ψ̈ᵢ and the completed body forces fᵢ = Yᵢaᵢ + vᵢ ×* Yᵢvᵢ − f_ext,i
     let a0 = base_acceleration(model);
     for (i, j) in model.joints.iter().enumerate() {

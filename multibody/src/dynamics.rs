@@ -230,6 +230,8 @@ pub(crate) fn crba_pass(model: &Model, data: &mut Data) {
 }
 
 /// Articulated-body algorithm: forward dynamics `q̈ = M⁻¹(τ + Σ J_cᵀ F − C q̇ − g)` into `data.ddq`.
+/// A singular mass matrix (a massless moving subtree without armature) is refused with
+/// [`InputError::NotPositiveDefinite`] naming the joint, never turned into NaN.
 pub fn aba<'a>(
     model: &Model,
     data: &'a mut Data,
@@ -254,7 +256,7 @@ pub fn aba<'a>(
         data.pa[i] = cross_force(&vi, &h) - data.fext[i];
         data.v[i] = vi;
     }
-    aba_backward(model, data, tau);
+    aba_backward(model, data, tau)?;
     let a0 = base_acceleration(model);
     for (i, j) in model.joints.iter().enumerate() {
         let ap = j.parent.map_or(a0, |p| data.a[p]) + data.c[i];
@@ -267,13 +269,22 @@ pub fn aba<'a>(
 
 /// ABA backward pass: articulated inertias `ia` and bias forces `pa` (both accumulated into the
 /// parents), `uvec` = Uᵢ = IAᵢSᵢ, `dinv` = 1/Dᵢ with Dᵢ = SᵢᵀUᵢ + armatureᵢ, `uu` = uᵢ = τᵢ − Sᵢᵀpaᵢ.
-pub(crate) fn aba_backward(model: &Model, data: &mut Data, tau: &[f64]) {
+///
+/// A pivot `Dᵢ` that is not positive relative to the articulated inertia's size (below
+/// `1e-13 · max diag(IAᵢ) · |Sᵢ|²`, which is 0 for a massless subtree) means that M is
+/// singular: the pass stops with [`InputError::NotPositiveDefinite`].
+pub(crate) fn aba_backward(model: &Model, data: &mut Data, tau: &[f64]) -> Result<(), InputError> {
     let n = model.nv();
     let armature = model.armature();
     for i in (0..n).rev() {
         let s = data.s[i];
         let u: Vec6 = data.ia[i] * s;
         let d = s.dot(&u) + armature[i];
+        let ia = &data.ia[i];
+        let size = (0..6).fold(0.0f64, |m, k| m.max(ia[(k, k)])) * s.norm_squared();
+        if d.is_nan() || d <= 1e-13 * size.max(0.0) || d.is_infinite() {
+            return Err(singular(model, i));
+        }
         let dinv = 1.0 / d;
         let ui = tau[i] - s.dot(&data.pa[i]);
         data.uvec[i] = u;
@@ -285,6 +296,19 @@ pub(crate) fn aba_backward(model: &Model, data: &mut Data, tau: &[f64]) {
             data.ia[p] += ia;
             data.pa[p] += pa;
         }
+    }
+    Ok(())
+}
+
+/// The error of a singular mass matrix at joint `i`.
+#[cold]
+pub(crate) fn singular(model: &Model, i: usize) -> InputError {
+    InputError::NotPositiveDefinite {
+        pivot: i,
+        joint: model
+            .joints
+            .get(i)
+            .map_or_else(String::new, |j| j.name.clone()),
     }
 }
 
@@ -302,20 +326,22 @@ pub fn compute_minverse<'a>(
     check_vec("q", q, model.nq())?;
     fk_pass(model, data, q);
     crba_pass(model, data);
-    cholesky_inverse(data)?;
+    cholesky_inverse(data).map_err(|pivot| singular(model, pivot))?;
     Ok(&data.minv)
 }
 
-/// `data.minv = data.m⁻¹` through the column-major scratch `data.chol` (no allocation).
-pub(crate) fn cholesky_inverse(data: &mut Data) -> Result<(), InputError> {
+/// `data.minv = data.m⁻¹` through the column-major scratch `data.chol` (no allocation). A
+/// pivot that is not above `1e-13` times its diagonal entry of M (M singular to working
+/// precision) is refused: `Err(pivot index)`.
+pub(crate) fn cholesky_inverse(data: &mut Data) -> Result<(), usize> {
     let n = data.m.nrows();
     let l = data.chol.as_mut_slice();
     l.copy_from_slice(data.m.as_slice());
     // right-looking Cholesky on the lower triangle: column j of L, then update the trailing part
     for j in 0..n {
         let d = l[j * n + j];
-        if d.is_nan() || d <= 0.0 {
-            return Err(InputError::NotPositiveDefinite { pivot: j });
+        if d.is_nan() || d <= 1e-13 * data.m[(j, j)].abs() || d.is_infinite() {
+            return Err(j);
         }
         let djj = d.sqrt();
         let inv = 1.0 / djj;
@@ -375,7 +401,7 @@ pub(crate) fn minv_pass(model: &Model, data: &mut Data) -> Result<(), InputError
     let n = model.nv();
     for (i, d) in data.dinv.iter().enumerate() {
         if !(d.is_finite() && *d > 0.0) {
-            return Err(InputError::NotPositiveDefinite { pivot: i });
+            return Err(singular(model, i));
         }
     }
     // the row splits below need λ(i) < i, which `Model` guarantees; a hand-edited `joints`

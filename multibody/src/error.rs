@@ -68,7 +68,9 @@ pub enum ModelError {
         /// What is wrong.
         reason: String,
     },
-    /// A movable joint moves no mass or inertia at all: the mass matrix would be singular.
+    /// A movable joint moves no mass or inertia at all and has no armature: the mass matrix
+    /// would be singular (an error under [`InertiaCheck::Strict`](crate::InertiaCheck) only;
+    /// otherwise a [`ModelWarning::MasslessSubtree`](crate::ModelWarning)).
     #[error("joint '{joint}' moves no inertia (all links after it are massless): the mass matrix would be singular")]
     MasslessSubtree {
         /// Joint name.
@@ -113,6 +115,14 @@ pub enum ModelError {
         expected: usize,
         /// Entries given.
         got: usize,
+    },
+    /// A builder option with a value it cannot take.
+    #[error("{option}: {reason}")]
+    InvalidOption {
+        /// The option.
+        option: &'static str,
+        /// What is wrong.
+        reason: String,
     },
     /// A name asked for (lock a joint, a frame, ...) does not exist.
     #[error("no {kind} named '{name}'")]
@@ -175,11 +185,16 @@ pub enum InputError {
         /// What is wrong.
         reason: String,
     },
-    /// The mass matrix is not positive definite (cannot happen for a valid model; reported, not panicked).
-    #[error("mass matrix is not positive definite (pivot {pivot})")]
+    /// The mass matrix is singular or not positive definite: a pivot of its factorisation
+    /// (ABA's articulated inertia about the joint axis, or the Cholesky pivot in M⁻¹) is not
+    /// positive. Happens for a massless moving subtree without armature
+    /// ([`ModelWarning::MasslessSubtree`](crate::ModelWarning)) or inconsistent inertias.
+    #[error("mass matrix is singular or not positive definite at joint '{joint}' (pivot {pivot}): a massless subtree without armature, or an inconsistent inertia")]
     NotPositiveDefinite {
-        /// Failing pivot.
+        /// Failing pivot (the joint's index).
         pivot: usize,
+        /// That joint's name.
+        joint: String,
     },
 }
 

@@ -50,6 +50,7 @@ pub mod model;
 pub mod spatial;
 mod summary;
 pub mod urdf;
+pub mod warning;
 
 pub use collision::{
     compute_distances, shape_distance, CollisionPair, CollisionSet, DistanceResult, Obstacle,
@@ -67,8 +68,9 @@ pub use kinematics::{
     frame_log_error, frame_placement, frame_velocity, update_frame_placements, ReferenceFrame,
 };
 pub use model::{
-    Frame, FrameKind, Geometry, Joint, JointLimits, JointSpec, JointSpecKind, JointType, Model,
-    ModelBuilder, Shape, MAX_LINK_INERTIA, MAX_LINK_MASS, MAX_OFFSET,
+    Frame, FrameKind, Geometry, InertiaCheck, Joint, JointLimits, JointSpec, JointSpecKind,
+    JointType, Model, ModelBuilder, Shape, MAX_LINK_INERTIA, MAX_LINK_MASS, MAX_OFFSET,
 };
 pub use spatial::{Inertia, Mat6, Se3, Vec6};
 pub use urdf::builder_from_urdf_str;
+pub use warning::ModelWarning;

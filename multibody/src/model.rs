@@ -8,6 +8,7 @@
 
 use crate::error::ModelError;
 use crate::spatial::{axis_rotation, axis_rotation_sc, Inertia, Se3};
+use crate::warning::ModelWarning;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 /// Largest link mass a model accepts [kg]. Robot links weigh grams to a few tonnes; a larger
@@ -24,6 +25,31 @@ pub const MAX_LINK_INERTIA: f64 = 1e6;
 /// joint's parent frame and the joint origin [m]. No robot is a kilometre long; such a length
 /// is a unit mistake (mm read as m) or a typo, and squared in the inertias it loses precision.
 pub const MAX_OFFSET: f64 = 1e3;
+
+/// How [`ModelBuilder::build`] treats a link inertia that is finite and within the magnitude
+/// bounds but not physically consistent: not positive semi-definite, principal moments
+/// violating the triangle inequality, or rotational inertia without mass. (Non-finite values,
+/// negative masses, magnitudes above [`MAX_LINK_MASS`], [`MAX_LINK_INERTIA`] or
+/// [`MAX_OFFSET`] and asymmetric tensors are errors at every level.)
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum InertiaCheck {
+    /// Such an inertia is an error ([`ModelError::InvalidInertia`]), and so is a movable joint
+    /// that moves no inertia and has no armature ([`ModelError::MasslessSubtree`]).
+    Strict,
+    /// The default, as Pinocchio: the model loads and each offending link is a
+    /// [`ModelWarning::InconsistentInertia`]; a massless moving subtree is a
+    /// [`ModelWarning::MasslessSubtree`].
+    #[default]
+    Warn,
+    /// As `Warn`, but a non-positive-definite or triangle-violating rotational inertia gets
+    /// `epsilon · I` added (a [`ModelWarning::RegularisedInertia`]); if that is not enough to
+    /// make it consistent the build fails with [`ModelError::InvalidInertia`]. `epsilon` must be
+    /// finite and > 0 [kg m²].
+    Regularise {
+        /// The ε added to the diagonal of the rotational inertia [kg m²].
+        epsilon: f64,
+    },
+}
 
 /// Kind of a movable joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -242,8 +268,9 @@ pub struct Model {
     pub geometries: Vec<Geometry>,
     /// Gravity in the world frame, (0, 0, −9.81) by default.
     pub gravity: Vector3<f64>,
-    /// Things that were read but could not be used (meshes, mimic tags, ...).
-    pub warnings: Vec<String>,
+    /// Things that were read but could not be used as given (meshes, mimic tags,
+    /// inconsistent inertias, massless subtrees, ...), one typed warning per element.
+    pub warnings: Vec<ModelWarning>,
     /// Reflected rotor inertia of each joint (`nv` entries, ≥ 0), added to the diagonal of the
     /// mass matrix; set with [`set_armature`](Self::set_armature).
     armature: Vec<f64>,
@@ -302,9 +329,19 @@ impl Model {
         self.joints.iter().position(|j| j.name == name)
     }
 
-    /// Index of the first frame named `name`.
+    /// Index of the first frame named `name`. Joints and links share the frame namespace; a
+    /// movable joint's frame comes before its child link's, so where a joint and a link have
+    /// the same name this is the joint's: use [`link_frame_id`](Self::link_frame_id) for the
+    /// link.
     pub fn frame_id(&self, name: &str) -> Option<usize> {
         self.frames.iter().position(|f| f.name == name)
+    }
+
+    /// Index of the frame of the link named `name` ([`FrameKind::Link`]).
+    pub fn link_frame_id(&self, name: &str) -> Option<usize> {
+        self.frames
+            .iter()
+            .position(|f| f.kind == FrameKind::Link && f.name == name)
     }
 
     /// Index of the frame named `name`, or a typed error naming it.
@@ -442,8 +479,9 @@ pub struct ModelBuilder {
     name: String,
     links: Vec<LinkSpec>,
     joints: Vec<JointSpec>,
-    warnings: Vec<String>,
+    warnings: Vec<ModelWarning>,
     gravity: Option<Vector3<f64>>,
+    inertia_check: InertiaCheck,
 }
 
 impl ModelBuilder {
@@ -478,9 +516,10 @@ impl ModelBuilder {
         // link's collisions after it), so reading a long chain stays linear
         match self.links.iter_mut().rev().find(|l| l.name == link) {
             Some(l) => l.collisions.push((name.to_string(), placement, shape)),
-            None => self.warnings.push(format!(
-                "collision '{name}' refers to unknown link '{link}': skipped"
-            )),
+            None => self.warnings.push(ModelWarning::UnknownCollisionLink {
+                collision: name.to_string(),
+                link: link.to_string(),
+            }),
         }
         self
     }
@@ -548,8 +587,15 @@ impl ModelBuilder {
     }
 
     /// Records a warning that will be stored in the model.
-    pub fn warn(&mut self, msg: String) -> &mut Self {
-        self.warnings.push(msg);
+    pub fn warn(&mut self, warning: ModelWarning) -> &mut Self {
+        self.warnings.push(warning);
+        self
+    }
+
+    /// Sets how inconsistent link inertias and massless moving subtrees are treated (default
+    /// [`InertiaCheck::Warn`]).
+    pub fn set_inertia_check(&mut self, check: InertiaCheck) -> &mut Self {
+        self.inertia_check = check;
         self
     }
 
@@ -566,6 +612,17 @@ impl ModelBuilder {
     /// Validates the graph and the physical data, merges fixed joints and returns the model.
     pub fn build(&self) -> Result<Model, ModelError> {
         let nl = self.links.len();
+        if let InertiaCheck::Regularise { epsilon } = self.inertia_check {
+            if !(epsilon.is_finite() && epsilon > 0.0) {
+                return Err(ModelError::InvalidOption {
+                    option: "InertiaCheck::Regularise epsilon",
+                    reason: format!("{} must be finite and > 0", num(epsilon)),
+                });
+            }
+        }
+        let mut warnings = self.warnings.clone();
+        // the inertias used: as given, or regularised
+        let mut inertias: Vec<Inertia> = Vec::with_capacity(nl);
         // names to indices in one pass (the build is linear in the number of links and joints)
         let mut link_index: std::collections::HashMap<&str, usize> =
             std::collections::HashMap::with_capacity(nl);
@@ -576,7 +633,7 @@ impl ModelBuilder {
                     name: l.name.clone(),
                 });
             }
-            check_inertia(&l.name, &l.inertia)?;
+            inertias.push(self.accepted_inertia(&l.name, &l.inertia, &mut warnings)?);
             for (_, _, s) in &l.collisions {
                 s.check().map_err(|reason| ModelError::InvalidGeometry {
                     link: l.name.clone(),
@@ -647,7 +704,7 @@ impl ModelBuilder {
             frames: Vec::new(),
             geometries: Vec::new(),
             gravity: self.gravity.unwrap_or(Vector3::new(0.0, 0.0, -9.81)),
-            warnings: self.warnings.clone(),
+            warnings,
             armature: Vec::new(),
         };
         let mut visited = vec![false; nl];
@@ -692,7 +749,7 @@ impl ModelBuilder {
                     continuous,
                     axis,
                     placement: xl.compose(&js.origin),
-                    inertia: child.inertia,
+                    inertia: inertias[c],
                     limits,
                 });
                 model.armature.push(js.armature);
@@ -719,7 +776,7 @@ impl ModelBuilder {
                     x = x.compose(&motion);
                 }
                 if let Some(oj) = o {
-                    let add = child.inertia.transformed(&x);
+                    let add = inertias[c].transformed(&x);
                     model.joints[oj].inertia = model.joints[oj].inertia.add(&add);
                 }
                 owner[c] = (o, x);
@@ -768,18 +825,71 @@ impl ModelBuilder {
                 moved[p].1 += moved[i].1;
             }
         }
-        for (j, &(mass, rot)) in model.joints.iter().zip(&moved) {
+        for (i, (j, &(mass, rot))) in model.joints.iter().zip(&moved).enumerate() {
             let moves = match j.kind {
                 JointType::Prismatic => mass > 0.0,
                 JointType::Revolute => mass > 0.0 || rot > 0.0,
             };
-            if !moves {
-                return Err(ModelError::MasslessSubtree {
+            if !moves && model.armature[i] == 0.0 {
+                if self.inertia_check == InertiaCheck::Strict {
+                    return Err(ModelError::MasslessSubtree {
+                        joint: j.name.clone(),
+                    });
+                }
+                model.warnings.push(ModelWarning::MasslessSubtree {
                     joint: j.name.clone(),
                 });
             }
         }
         Ok(model)
+    }
+
+    /// The inertia of a link as the model will use it, per the [`InertiaCheck`] level: hard
+    /// errors always fail; an inconsistency fails (`Strict`), is kept with a warning (`Warn`,
+    /// and rotational inertia without mass under `Regularise`) or is regularised.
+    fn accepted_inertia(
+        &self,
+        link: &str,
+        inertia: &Inertia,
+        warnings: &mut Vec<ModelWarning>,
+    ) -> Result<Inertia, ModelError> {
+        let Some(problem) = check_inertia(link, inertia)? else {
+            return Ok(*inertia);
+        };
+        let reason = problem.to_string();
+        match (self.inertia_check, problem) {
+            (InertiaCheck::Strict, _) => Err(ModelError::InvalidInertia {
+                link: link.to_string(),
+                reason,
+            }),
+            (InertiaCheck::Warn, _)
+            | (InertiaCheck::Regularise { .. }, Inconsistency::RotationWithoutMass) => {
+                warnings.push(ModelWarning::InconsistentInertia {
+                    link: link.to_string(),
+                    reason,
+                });
+                Ok(*inertia)
+            }
+            (InertiaCheck::Regularise { epsilon }, _) => {
+                let mut fixed = *inertia;
+                fixed.inertia += Matrix3::identity() * epsilon;
+                if let Some(still) = check_inertia(link, &fixed)? {
+                    return Err(ModelError::InvalidInertia {
+                        link: link.to_string(),
+                        reason: format!(
+                            "{reason}, and still after adding {}·I ({still}): use a larger epsilon",
+                            num(epsilon)
+                        ),
+                    });
+                }
+                warnings.push(ModelWarning::RegularisedInertia {
+                    link: link.to_string(),
+                    reason,
+                    epsilon,
+                });
+                Ok(fixed)
+            }
+        }
     }
 
     fn attach_collisions(&self, model: &mut Model, link: usize, parent: Option<usize>, x: &Se3) {
@@ -852,11 +962,41 @@ fn check_armature(joint: &str, armature: f64) -> Result<(), ModelError> {
     }
 }
 
-/// Checks that a link inertia is physical: finite, mass in [0, [`MAX_LINK_MASS`]], centre of
-/// mass within [`MAX_OFFSET`] of the link frame, entries within [`MAX_LINK_INERTIA`], symmetric
-/// positive semi-definite rotational inertia satisfying the triangle inequality, and no
-/// rotational inertia without mass.
-fn check_inertia(link: &str, i: &Inertia) -> Result<(), ModelError> {
+/// How a finite, bounded link inertia fails to be physically consistent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Inconsistency {
+    /// Rotational inertia with a negative eigenvalue.
+    NotPositive([f64; 3]),
+    /// Principal moments violating the triangle inequality.
+    Triangle([f64; 3]),
+    /// Zero mass with a non-zero rotational inertia.
+    RotationWithoutMass,
+}
+
+impl std::fmt::Display for Inconsistency {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Inconsistency::NotPositive([a, b, c]) => write!(
+                f,
+                "inertia tensor is not positive definite (eigenvalues {a:.3e}, {b:.3e}, {c:.3e})"
+            ),
+            Inconsistency::Triangle([a, b, c]) => write!(
+                f,
+                "principal moments {a:.3e}, {b:.3e}, {c:.3e} violate the triangle inequality"
+            ),
+            Inconsistency::RotationWithoutMass => {
+                write!(f, "zero mass with a non-zero rotational inertia")
+            }
+        }
+    }
+}
+
+/// Checks a link inertia: an error if it is not finite, has a negative mass or one above
+/// [`MAX_LINK_MASS`], a centre of mass farther than [`MAX_OFFSET`] from the link frame, an
+/// entry above [`MAX_LINK_INERTIA`] or an asymmetric tensor; `Some` inconsistency if the
+/// rotational inertia is not positive semi-definite, violates the triangle inequality, or is
+/// non-zero without mass; `None` if it is physical.
+fn check_inertia(link: &str, i: &Inertia) -> Result<Option<Inconsistency>, ModelError> {
     let bad = |reason: String| {
         Err(ModelError::InvalidInertia {
             link: link.to_string(),
@@ -897,26 +1037,18 @@ fn check_inertia(link: &str, i: &Inertia) -> Result<(), ModelError> {
         return bad("inertia tensor is not symmetric".into());
     }
     if i.mass == 0.0 {
-        if m.abs().max() > 0.0 {
-            return bad("zero mass with a non-zero rotational inertia".into());
-        }
-        return Ok(());
+        return Ok((largest > 0.0).then_some(Inconsistency::RotationWithoutMass));
     }
     let eig = SymmetricEigen::new(m).eigenvalues;
+    let (a, b, c) = (eig[0], eig[1], eig[2]);
     let tol = 1e-12 * scale;
     if eig.iter().any(|&e| e < -tol) {
-        return bad(format!(
-            "inertia tensor is not positive definite (eigenvalues {:.3e}, {:.3e}, {:.3e})",
-            eig[0], eig[1], eig[2]
-        ));
+        return Ok(Some(Inconsistency::NotPositive([a, b, c])));
     }
-    let (a, b, c) = (eig[0], eig[1], eig[2]);
     if a + b < c - tol || a + c < b - tol || b + c < a - tol {
-        return bad(format!(
-            "principal moments {a:.3e}, {b:.3e}, {c:.3e} violate the triangle inequality"
-        ));
+        return Ok(Some(Inconsistency::Triangle([a, b, c])));
     }
-    Ok(())
+    Ok(None)
 }
 
 /// `x` for a message: plain when moderate, in exponent form when huge or tiny (`1e308`, not 309

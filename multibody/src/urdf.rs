@@ -1,7 +1,8 @@
 //! URDF reader (through `urdf-rs`) producing a [`ModelBuilder`] or a [`Model`].
 //!
 //! Supported: `revolute`, `continuous`, `prismatic` and `fixed` joints with origins, axes and
-//! limits; link inertials (origin with rpy); `<collision>` spheres, boxes, cylinders and capsules.
+//! limits; link inertials (origin with rpy; checked per [`InertiaCheck`]: inconsistent ones are
+//! kept with a warning by default, as Pinocchio keeps them); `<collision>` spheres, boxes, cylinders and capsules.
 //! Capsules written as a cylinder plus two end spheres named `capsule:LABEL:cylinder`,
 //! `capsule:LABEL:cap_a`, `capsule:LABEL:cap_b` (our Panda's encoding) are recognised and read
 //! as one capsule. Reported, never dropped silently: `floating`, `planar` and `spherical` joints
@@ -10,9 +11,10 @@
 
 use crate::error::ModelError;
 use crate::model::{
-    inertia_tensor, JointLimits, JointSpec, JointSpecKind, Model, ModelBuilder, Shape,
+    inertia_tensor, InertiaCheck, JointLimits, JointSpec, JointSpecKind, Model, ModelBuilder, Shape,
 };
 use crate::spatial::{Inertia, Se3};
+use crate::warning::ModelWarning;
 use nalgebra::Vector3;
 use std::path::Path;
 
@@ -29,12 +31,27 @@ impl Model {
 
     /// Reads a URDF file into a model.
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
+        Model::from_urdf_file_with_check(path, InertiaCheck::default())
+    }
+
+    /// Reads a URDF string into a model, treating inconsistent inertias and massless moving
+    /// subtrees as `check` says ([`from_urdf_str`](Self::from_urdf_str) uses
+    /// [`InertiaCheck::Warn`]).
+    pub fn from_urdf_str_with_check(xml: &str, check: InertiaCheck) -> Result<Model, ModelError> {
+        builder_from_urdf_str(xml)?.set_inertia_check(check).build()
+    }
+
+    /// Reads a URDF file into a model with the given [`InertiaCheck`].
+    pub fn from_urdf_file_with_check(
+        path: impl AsRef<Path>,
+        check: InertiaCheck,
+    ) -> Result<Model, ModelError> {
         let p = path.as_ref();
         let xml = std::fs::read_to_string(p).map_err(|e| ModelError::Io {
             path: p.display().to_string(),
             message: e.to_string(),
         })?;
-        Model::from_urdf_str(&xml)
+        Model::from_urdf_str_with_check(&xml, check)
     }
 }
 
@@ -71,10 +88,12 @@ pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelError> {
             }
         };
         if let Some(m) = &j.mimic {
-            b.warn(format!(
-                "joint '{}' mimics '{}' (multiplier {:?}, offset {:?}): mimic is not supported, the joint is an independent DoF",
-                j.name, m.joint, m.multiplier, m.offset
-            ));
+            b.warn(ModelWarning::Mimic {
+                joint: j.name.clone(),
+                mimicked: m.joint.clone(),
+                multiplier: m.multiplier,
+                offset: m.offset,
+            });
         }
         let l = &j.limit;
         let bad = |reason: String| ModelError::InvalidJoint {
@@ -101,10 +120,10 @@ pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelError> {
                     )));
                 }
                 if v == 0.0 {
-                    b.warn(format!(
-                        "joint '{}' has no {what} limit (0 or missing): treated as unlimited",
-                        j.name
-                    ));
+                    b.warn(ModelWarning::NoLimit {
+                        joint: j.name.clone(),
+                        what,
+                    });
                 }
             }
         }
@@ -113,7 +132,9 @@ pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelError> {
         let limits = match kind {
             JointSpecKind::Revolute | JointSpecKind::Prismatic => {
                 let (lo, hi) = if l.lower == 0.0 && l.upper == 0.0 {
-                    b.warn(format!("joint '{}' has no position limits (lower = upper = 0): treated as unlimited", j.name));
+                    b.warn(ModelWarning::NoPositionLimits {
+                        joint: j.name.clone(),
+                    });
                     (f64::NEG_INFINITY, f64::INFINITY)
                 } else {
                     (l.lower, l.upper)
@@ -448,10 +469,11 @@ fn add_collisions(b: &mut ModelBuilder, link: &urdf_rs::Link) {
                 half_length: length / 2.0,
             },
             urdf_rs::Geometry::Mesh { filename, .. } => {
-                b.warn(format!(
-                    "link '{}': collision '{name}' is a mesh ({filename}): meshes are not supported, skipped",
-                    link.name
-                ));
+                b.warn(ModelWarning::MeshSkipped {
+                    link: link.name.clone(),
+                    collision: name,
+                    filename: filename.clone(),
+                });
                 continue;
             }
         };

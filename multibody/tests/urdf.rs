@@ -106,14 +106,21 @@ fn unsupported_content_is_reported() {
     ));
     let m = Model::from_urdf_str(&xml).unwrap();
     assert_eq!(m.warnings.len(), 2, "{:?}", m.warnings);
-    assert!(m
-        .warnings
+    assert!(m.warnings.iter().any(|w| matches!(w,
+        ModelWarning::MeshSkipped { link, filename, .. } if link == "a" && filename == "package://x/a.stl")));
+    assert!(m.warnings.iter().any(|w| matches!(w,
+        ModelWarning::Mimic { joint, mimicked, multiplier: Some(k), .. } if joint == "m" && mimicked == "j1" && *k == 2.0)));
+    // the Display reads as the plain strings did, and names the element
+    let text: Vec<String> = m.warnings.iter().map(|w| w.to_string()).collect();
+    assert!(text
         .iter()
-        .any(|w| w.contains("mesh") && w.contains("'a'")));
-    assert!(m
-        .warnings
+        .any(|w| w.contains("mesh") && w.contains("'a'") && w.contains("skipped")));
+    assert!(text
         .iter()
-        .any(|w| w.contains("mimic") && w.contains("'m'")));
+        .any(|w| w.contains("mimics 'j1'") && w.contains("'m'")));
+    let mut elements: Vec<&str> = m.warnings.iter().map(|w| w.element()).collect();
+    elements.sort();
+    assert_eq!(elements, ["a", "m"]);
     assert!(m.summary().contains("mesh"));
     for kind in ["floating", "planar"] {
         let xml = robot(&format!(
@@ -193,12 +200,13 @@ fn cycles_are_errors() {
 
 #[test]
 fn bad_inertias_name_the_link_or_joint() {
+    let strict = InertiaCheck::Strict;
     let bad = r#"<link name="a"><inertial><mass value="1"/><inertia ixx="-0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#;
     let xml = robot(&format!(
         "<link name=\"base\"/>{bad}{}",
         joint("j1", "revolute", "base", "a")
     ));
-    let err = Model::from_urdf_str(&xml).unwrap_err();
+    let err = Model::from_urdf_str_with_check(&xml, strict).unwrap_err();
     assert!(
         matches!(&err, ModelError::InvalidInertia { link, .. } if link == "a"),
         "{err}"
@@ -209,7 +217,7 @@ fn bad_inertias_name_the_link_or_joint() {
         joint("j1", "revolute", "base", "a")
     ));
     assert!(matches!(
-        Model::from_urdf_str(&xml).unwrap_err(),
+        Model::from_urdf_str_with_check(&xml, strict).unwrap_err(),
         ModelError::InvalidInertia { .. }
     ));
     let neg = r#"<link name="a"><inertial><mass value="-1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#;
@@ -226,8 +234,22 @@ fn bad_inertias_name_the_link_or_joint() {
         "<link name=\"base\"/><link name=\"a\"/>{}",
         joint("j1", "revolute", "base", "a")
     ));
-    let err = Model::from_urdf_str(&xml).unwrap_err();
+    let err = Model::from_urdf_str_with_check(&xml, strict).unwrap_err();
     assert_eq!(err, ModelError::MasslessSubtree { joint: "j1".into() });
+    // a negative mass is an error at every level
+    for check in [
+        InertiaCheck::Warn,
+        InertiaCheck::Regularise { epsilon: 1e-3 },
+    ] {
+        let xml = robot(&format!(
+            "<link name=\"base\"/>{neg}{}",
+            joint("j1", "revolute", "base", "a")
+        ));
+        assert!(matches!(
+            Model::from_urdf_str_with_check(&xml, check).unwrap_err(),
+            ModelError::InvalidInertia { link, .. } if link == "a"
+        ));
+    }
 }
 
 #[test]
@@ -312,7 +334,12 @@ fn bad_joint_limits_are_errors_naming_the_joint() {
     .unwrap();
     assert_eq!(m.effort_limits(), vec![f64::INFINITY]);
     assert!(
-        m.warnings.iter().any(|w| w.contains("no effort limit")),
+        m.warnings.iter().any(|w| *w
+            == ModelWarning::NoLimit {
+                joint: "j".into(),
+                what: "effort"
+            }
+            && w.to_string().contains("no effort limit")),
         "{:?}",
         m.warnings
     );
