@@ -1,6 +1,9 @@
-//! Agreement with Pinocchio 4.0.0 to 1e-9 on the fixtures written by
-//! `tests/fixtures/gen_pinocchio.py`: our Panda (loaded from our URDF) and the UR5 (built
-//! through the builder API from the fixture's "model" section).
+//! Agreement with Pinocchio 4.0.0 to 1e-9 (relative where values exceed 1) on the fixtures
+//! written by `tests/fixtures/gen_pinocchio.py`: our Panda (loaded from our URDF, also with an
+//! armature), and, built through the builder API from the fixture's "model" section, the UR5,
+//! the Kinova j2s6s200 (continuous joints), example-robot-data's Panda with its prismatic
+//! fingers, Romeo's right arm (inconsistent inertias) and the Bravo 7 with its massless gripper
+//! fingers (singular M: ABA and M⁻¹ refuse with a typed error, where Pinocchio gives NaN).
 
 mod common;
 
@@ -46,15 +49,16 @@ fn se3(v: &Value) -> Se3 {
     Se3::new(m3(&v["rotation"]), v3(&v["translation"]))
 }
 
-static WORST: std::sync::Mutex<f64> = std::sync::Mutex::new(0.0);
+thread_local! {
+    /// Worst scaled error of the comparisons made on this thread (one test per thread).
+    static WORST: std::cell::Cell<f64> = const { std::cell::Cell::new(0.0) };
+}
 
 fn assert_close(what: &str, ours: &DMatrix<f64>, theirs: &DMatrix<f64>) {
     assert_eq!(ours.shape(), theirs.shape(), "{what}: shape");
     let scale = theirs.abs().max().max(1.0);
     let err = (ours - theirs).abs().max();
-    if let Ok(mut w) = WORST.lock() {
-        *w = w.max(err / scale);
-    }
+    WORST.with(|w| w.set(w.get().max(err / scale)));
     assert!(
         err <= TOL * scale,
         "{what}: max error {err:.3e} (scale {scale:.3e})\nours {ours}\npinocchio {theirs}"
@@ -68,7 +72,12 @@ fn col(v: &[f64]) -> DMatrix<f64> {
 /// Builds a model from the fixture's "model" section (Pinocchio's joint placements and
 /// body inertias), through the public builder.
 fn model_from_fixture(fx: &Value) -> Model {
+    model_from_fixture_with(fx, InertiaCheck::default()).expect("fixture model")
+}
+
+fn model_from_fixture_with(fx: &Value, check: InertiaCheck) -> Result<Model, ModelError> {
     let mut b = ModelBuilder::new("fixture");
+    b.set_inertia_check(check);
     b.add_link("universe", Inertia::zero());
     let joints = fx["model"]["joints"].as_array().expect("joints");
     for j in joints {
@@ -94,7 +103,9 @@ fn model_from_fixture(fx: &Value) -> Model {
         };
         let kind = match j["type"].as_str() {
             Some("prismatic") => JointSpecKind::Prismatic,
-            _ => JointSpecKind::Revolute,
+            Some("continuous") => JointSpecKind::Continuous,
+            Some("revolute") => JointSpecKind::Revolute,
+            other => panic!("joint type {other:?}"),
         };
         b.add_joint(
             name,
@@ -126,10 +137,28 @@ fn model_from_fixture(fx: &Value) -> Model {
             Vector3::z(),
         );
     }
-    b.build().expect("fixture model")
+    let mut model = b.build()?;
+    model.set_armature(&armature(fx))?;
+    Ok(model)
+}
+
+/// The fixture's armature (zeros if it has none).
+fn armature(fx: &Value) -> Vec<f64> {
+    let n = fx["nq"].as_u64().expect("nq") as usize;
+    fx.get("armature").map_or(vec![0.0; n], vecf)
 }
 
 fn compare_samples(model: &Model, fx: &Value) {
+    WORST.with(|w| w.set(0.0));
+    compare_each_sample(model, fx);
+    println!(
+        "{}: worst scaled error {:.2e}",
+        fx["robot"].as_str().unwrap_or("?"),
+        WORST.with(|w| w.get())
+    );
+}
+
+fn compare_each_sample(model: &Model, fx: &Value) {
     let n = model.nv();
     assert_eq!(fx["nq"].as_u64(), Some(n as u64));
     assert_eq!(v3(&fx["gravity"]), model.gravity);
@@ -150,22 +179,42 @@ fn compare_samples(model: &Model, fx: &Value) {
             &col(r.as_slice()),
             &col(&vecf(&s["gravity"])),
         );
-        let r = aba(model, &mut d, &q, &v, &tau, &[]).unwrap().clone();
-        assert_close(&tag("aba"), &col(r.as_slice()), &col(&vecf(&s["aba"])));
         let r = crba(model, &mut d, &q).unwrap().clone();
         assert_close(&tag("crba"), &r, &mat(&s["crba"]));
-        let r = compute_minverse(model, &mut d, &q).unwrap().clone();
-        assert_close(&tag("minv"), &r, &mat(&s["minv"]));
         rnea_derivatives(model, &mut d, &q, &v, &a, &[]).unwrap();
         assert_close(&tag("drnea_dq"), &d.drnea_dq, &mat(&s["drnea_dq"]));
         assert_close(&tag("drnea_dv"), &d.drnea_dv, &mat(&s["drnea_dv"]));
-        aba_derivatives(model, &mut d, &q, &v, &tau, &[]).unwrap();
-        assert_close(&tag("daba_dq"), &d.ddq_dq, &mat(&s["daba_dq"]));
-        assert_close(&tag("daba_dv"), &d.ddq_dv, &mat(&s["daba_dv"]));
+        if fx.get("singular").and_then(Value::as_bool) == Some(true) {
+            // Pinocchio's ABA gives NaN here; ours refuses with a typed error
+            for k in ["aba", "minv", "daba_dq", "daba_dv"] {
+                assert!(s.get(k).is_none(), "{k} in a singular fixture");
+            }
+            let errs = [
+                aba(model, &mut d, &q, &v, &tau, &[]).unwrap_err(),
+                compute_minverse(model, &mut d, &q).unwrap_err(),
+                aba_derivatives(model, &mut d, &q, &v, &tau, &[]).unwrap_err(),
+            ];
+            for e in errs {
+                assert!(
+                    matches!(e, InputError::NotPositiveDefinite { .. }),
+                    "{}",
+                    tag(&e.to_string())
+                );
+            }
+        } else {
+            let r = aba(model, &mut d, &q, &v, &tau, &[]).unwrap().clone();
+            assert_close(&tag("aba"), &col(r.as_slice()), &col(&vecf(&s["aba"])));
+            let r = compute_minverse(model, &mut d, &q).unwrap().clone();
+            assert_close(&tag("minv"), &r, &mat(&s["minv"]));
+            aba_derivatives(model, &mut d, &q, &v, &tau, &[]).unwrap();
+            assert_close(&tag("daba_dq"), &d.ddq_dq, &mat(&s["daba_dq"]));
+            assert_close(&tag("daba_dv"), &d.ddq_dv, &mat(&s["daba_dv"]));
+            assert_close(&tag("minv (aba_derivatives)"), &d.minv, &mat(&s["minv"]));
+        }
         forward_kinematics(model, &mut d, &q).unwrap();
         for (name, f) in s["frames"].as_object().expect("frames") {
             let id = model
-                .frame_id(name)
+                .link_frame_id(name)
                 .unwrap_or_else(|| panic!("frame {name}"));
             let x = frame_placement(model, &d, id).unwrap();
             let rot = DMatrix::from_fn(3, 3, |i, j| x.r[(i, j)]);
@@ -226,10 +275,6 @@ fn panda_urdf_matches_pinocchio() {
         );
     }
     compare_samples(&model, &fx);
-    println!(
-        "panda: worst scaled error so far {:.2e}",
-        WORST.lock().map(|w| *w).unwrap_or(f64::NAN)
-    );
 }
 
 #[test]
@@ -237,8 +282,99 @@ fn ur5_from_builder_matches_pinocchio() {
     let fx = fixture("pinocchio_ur5.json");
     let model = model_from_fixture(&fx);
     compare_samples(&model, &fx);
-    println!(
-        "ur5: worst scaled error so far {:.2e}",
-        WORST.lock().map(|w| *w).unwrap_or(f64::NAN)
+}
+
+#[test]
+fn panda_with_armature_matches_pinocchio() {
+    let fx = fixture("pinocchio_panda_armature.json");
+    let mut model = common::panda();
+    let arm = armature(&fx);
+    assert!(arm.iter().all(|&a| a > 0.0));
+    model.set_armature(&arm).unwrap();
+    compare_samples(&model, &fx);
+}
+
+/// Names of the joints of a fixture's model of the given type.
+fn joints_of_type(fx: &Value, kind: &str) -> Vec<String> {
+    fx["model"]["joints"]
+        .as_array()
+        .expect("joints")
+        .iter()
+        .filter(|j| j["type"].as_str() == Some(kind))
+        .map(|j| j["name"].as_str().expect("name").to_string())
+        .collect()
+}
+
+#[test]
+fn kinova_with_continuous_joints_matches_pinocchio() {
+    let fx = fixture("pinocchio_kinova.json");
+    let model = model_from_fixture(&fx);
+    let cont = joints_of_type(&fx, "continuous");
+    assert_eq!(cont.len(), 3, "{cont:?}");
+    for name in &cont {
+        let j = &model.joints[model.joint_id(name).unwrap()];
+        assert!(j.continuous && j.limits.lower == f64::NEG_INFINITY);
+    }
+    compare_samples(&model, &fx);
+}
+
+#[test]
+fn panda_with_prismatic_fingers_matches_pinocchio() {
+    let fx = fixture("pinocchio_panda_fingers.json");
+    let model = model_from_fixture(&fx);
+    assert_eq!(model.nv(), 9);
+    let fingers = joints_of_type(&fx, "prismatic");
+    assert_eq!(fingers.len(), 2);
+    let axes: Vec<_> = fingers
+        .iter()
+        .map(|f| model.joints[model.joint_id(f).unwrap()].axis)
+        .collect();
+    assert!(
+        axes.iter().any(|a| a.iter().any(|&x| x < 0.0)),
+        "a negative axis: {axes:?}"
     );
+    compare_samples(&model, &fx);
+}
+
+#[test]
+fn romeo_arm_with_inconsistent_inertias_matches_pinocchio() {
+    let fx = fixture("pinocchio_romeo_arm.json");
+    // refused when strict, loaded with a warning per offending body otherwise
+    let err = model_from_fixture_with(&fx, InertiaCheck::Strict).unwrap_err();
+    assert!(
+        matches!(&err, ModelError::InvalidInertia { reason, .. } if reason.contains("triangle")),
+        "{err}"
+    );
+    let mut warned: Vec<String> = model_from_fixture(&fx)
+        .warnings
+        .iter()
+        .filter(|w| matches!(w, ModelWarning::InconsistentInertia { .. }))
+        .map(|w| w.element().to_string())
+        .collect();
+    warned.sort();
+    assert_eq!(warned, ["RElbowYaw_body", "RShoulderYaw_body"]);
+    compare_samples(&model_from_fixture(&fx), &fx);
+}
+
+#[test]
+fn bravo7_with_massless_fingers_loads_and_refuses_aba() {
+    let fx = fixture("pinocchio_bravo7.json");
+    assert_eq!(fx["singular"].as_bool(), Some(true));
+    let model = model_from_fixture(&fx);
+    let mut massless: Vec<&str> = model
+        .warnings
+        .iter()
+        .filter(|w| matches!(w, ModelWarning::MasslessSubtree { .. }))
+        .map(|w| w.element())
+        .collect();
+    massless.sort();
+    assert_eq!(massless, ["bravo_finger1_joint", "bravo_finger2_joint"]);
+    assert_eq!(
+        model_from_fixture_with(&fx, InertiaCheck::Strict).unwrap_err(),
+        ModelError::MasslessSubtree {
+            joint: "bravo_finger1_joint".into()
+        }
+    );
+    assert_eq!(joints_of_type(&fx, "continuous").len(), 3);
+    compare_samples(&model, &fx);
 }
