@@ -68,7 +68,9 @@ pub enum ModelError {
         /// What is wrong.
         reason: String,
     },
-    /// A movable joint moves no mass or inertia at all: the mass matrix would be singular.
+    /// A movable joint moves no mass or inertia at all and has no armature: the mass matrix
+    /// would be singular (an error under [`InertiaCheck::Strict`](crate::InertiaCheck) only;
+    /// otherwise a [`ModelWarning::MasslessSubtree`](crate::ModelWarning)).
     #[error("joint '{joint}' moves no inertia (all links after it are massless): the mass matrix would be singular")]
     MasslessSubtree {
         /// Joint name.
@@ -95,6 +97,30 @@ pub enum ModelError {
     InvalidGeometry {
         /// Link name.
         link: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// An armature that is negative or not finite.
+    #[error("joint '{joint}': armature {value} must be finite and ≥ 0")]
+    InvalidArmature {
+        /// Joint name.
+        joint: String,
+        /// The value given.
+        value: f64,
+    },
+    /// An armature vector whose length is not the number of joints.
+    #[error("armature has {got} entries, expected {expected} (one per movable joint)")]
+    ArmatureLength {
+        /// Number of movable joints (nv).
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
+    /// A builder option with a value it cannot take.
+    #[error("{option}: {reason}")]
+    InvalidOption {
+        /// The option.
+        option: &'static str,
         /// What is wrong.
         reason: String,
     },
@@ -159,11 +185,16 @@ pub enum InputError {
         /// What is wrong.
         reason: String,
     },
-    /// The mass matrix is not positive definite (cannot happen for a valid model; reported, not panicked).
-    #[error("mass matrix is not positive definite (pivot {pivot})")]
+    /// The mass matrix is singular or not positive definite: a pivot of its factorisation
+    /// (ABA's articulated inertia about the joint axis, or the Cholesky pivot in M⁻¹) is not
+    /// positive. Happens for a massless moving subtree without armature
+    /// ([`ModelWarning::MasslessSubtree`](crate::ModelWarning)) or inconsistent inertias.
+    #[error("mass matrix is singular or not positive definite at joint '{joint}' (pivot {pivot}): a massless subtree without armature, or an inconsistent inertia")]
     NotPositiveDefinite {
-        /// Failing pivot.
+        /// Failing pivot (the joint's index).
         pivot: usize,
+        /// That joint's name.
+        joint: String,
     },
 }
 
