@@ -218,3 +218,25 @@ fn the_built_in_scenarios_are_the_shipped_files() {
     );
     assert_eq!(scenarios::list_scenarios().unwrap().len(), on_disk.len());
 }
+
+/// The geared plant (armature 0.1, damping 1): the ADMM keeps d_th1 whether or not its model
+/// has the gears, and tracks better and needs fewer iterations when it has them.
+#[test]
+fn a_geared_plant_is_tracked_better_by_an_mpc_that_models_the_gears() {
+    let records = run("armature", 1.5, |label| label.starts_with("ADMM"));
+    for r in &records {
+        let d = r.summary.min_distance_m.unwrap();
+        assert!(d >= 0.02, "{}: min distance {d:.4}", r.spec.label);
+    }
+    let (urdf, geared) = (
+        &by_label(&records, "ADMM T=30 URDF model").summary,
+        &by_label(&records, "ADMM T=30 geared").summary,
+    );
+    assert!(
+        geared.position_error_mean_m < urdf.position_error_mean_m,
+        "mean position error: geared model {:.4} m, URDF model {:.4} m",
+        geared.position_error_mean_m,
+        urdf.position_error_mean_m
+    );
+    assert!(geared.avg_iterations < urdf.avg_iterations);
+}

@@ -149,3 +149,43 @@ fn placement_residual_reference_and_errors() {
     xnan[2] = f64::NAN;
     assert!(dynm.calc(&mut data, &xnan, &[0.0; 7], &mut xn).is_err());
 }
+
+/// With a rotor inertia in the model and viscous joint damping in the dynamics, the step is
+/// `q̈ = (M + diag(armature))⁻¹ (u − D q̇ − h)` and its derivatives still match finite
+/// differences (damping adds `−M⁻¹ D` to `∂q̈/∂q̇`).
+#[test]
+fn armature_and_joint_damping_derivatives_match_finite_differences() {
+    let mut m = (*model()).clone();
+    m.set_armature(&[0.1; 7]).unwrap();
+    let m = std::sync::Arc::new(m);
+    let damping = vec![1.0, 0.5, 1.0, 2.0, 0.0, 1.0, 0.3];
+    for integrator in [Integrator::ExplicitEuler, Integrator::SemiImplicitEuler] {
+        let damped = PandaDynamics::new(m.clone(), 0.05, integrator)
+            .unwrap()
+            .with_gravity_terms(true)
+            .with_joint_damping(damping.clone())
+            .unwrap();
+        let plain = PandaDynamics::new(m.clone(), 0.05, integrator).unwrap();
+        let mut rng = Lcg(11);
+        for _ in 0..10 {
+            let (x, u) = random_point(damped.model(), &mut rng);
+            let (ex, eu, _) = dynamics_fd_errors(&damped, &x, &u);
+            assert!(ex < 1e-6 && eu < 1e-6, "fx err {ex:.2e}, fu err {eu:.2e}");
+            // damping is the torque −D q̇: the undamped model driven by u − D q̇ agrees
+            let driven: Vec<f64> = (0..7).map(|i| u[i] - damping[i] * x[7 + i]).collect();
+            let (mut a, mut b) = (vec![0.0; 14], vec![0.0; 14]);
+            damped
+                .calc(&mut damped.create_data(), &x, &u, &mut a)
+                .unwrap();
+            plain
+                .calc(&mut plain.create_data(), &x, &driven, &mut b)
+                .unwrap();
+            for (p, q) in a.iter().zip(&b) {
+                assert!((p - q).abs() < 1e-12, "{p} vs {q}");
+            }
+        }
+    }
+    let bad = PandaDynamics::new(m, 0.05, Integrator::ExplicitEuler).unwrap();
+    assert!(bad.clone().with_joint_damping(vec![1.0; 6]).is_err());
+    assert!(bad.with_joint_damping(vec![-1.0; 7]).is_err());
+}

@@ -727,3 +727,35 @@ fn contact_force_follows_the_spring_damper_and_friction_law() {
     assert_eq!(c.normal_force, 0.0);
     assert!(c.force_world.iter().all(|f| f.abs() < 1e-12));
 }
+
+/// `mismatch.armature` gives the plant the rotor inertia of a model that has it: the same
+/// trajectory as a plant built on such a model, and a slower one than without (same torque).
+#[test]
+fn plant_armature_is_the_models_armature() {
+    let model = panda();
+    let mut cfg = config(PlantIntegrator::SemiImplicitEuler);
+    cfg.mismatch.armature = vec![0.1];
+    let mut with = Plant::new(&model, &cfg, &Q0, &V0).unwrap();
+    let mut geared = model.clone();
+    geared.set_armature(&[0.1; 7]).unwrap();
+    let plain_cfg = config(PlantIntegrator::SemiImplicitEuler);
+    let mut reference = Plant::new(&geared, &plain_cfg, &Q0, &V0).unwrap();
+    let mut without = Plant::new(&model, &plain_cfg, &Q0, &V0).unwrap();
+    let tau = [5.0, -3.0, 2.0, 4.0, 1.0, -1.0, 0.5];
+    for _ in 0..200 {
+        for p in [&mut with, &mut reference, &mut without] {
+            let g = gravity(&model, p.q());
+            let cmd: Vec<f64> = g.iter().zip(&tau).map(|(g, t)| g + t).collect();
+            p.step(&cmd).unwrap();
+        }
+    }
+    assert!(max_abs_diff(with.q(), reference.q()) < 1e-9);
+    assert!(
+        max_abs_diff(with.q(), without.q()) > 1e-3,
+        "armature changes the motion"
+    );
+    cfg.mismatch.armature = vec![-0.1];
+    assert!(Plant::new(&model, &cfg, &Q0, &V0).is_err());
+    cfg.mismatch.armature = vec![0.1; 3];
+    assert!(Plant::new(&model, &cfg, &Q0, &V0).is_err());
+}

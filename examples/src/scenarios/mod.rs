@@ -22,6 +22,10 @@ use std::path::Path;
 /// `tompc` runs from any folder: (file name, text).
 pub const SHIPPED: &[(&str, &str)] = &[
     (
+        "armature.toml",
+        include_str!("../../../configs/scenarios/armature.toml"),
+    ),
+    (
         "hybrid-wiping.toml",
         include_str!("../../../configs/scenarios/hybrid-wiping.toml"),
     ),

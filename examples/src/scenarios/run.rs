@@ -258,6 +258,12 @@ impl RunSetup {
         if let Some(tol) = run.primal_tolerance {
             config.solver.admm.primal_tolerance = tol;
         }
+        if let Some(a) = &run.armature {
+            config.task.armature = a.clone();
+        }
+        if let Some(d) = &run.joint_damping {
+            config.task.joint_damping = d.clone();
+        }
         let mut plant: PlantConfig = file.plant.clone();
         if contact {
             let Some(inter) = config.task.interaction.as_mut() else {

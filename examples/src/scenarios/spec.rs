@@ -120,6 +120,12 @@ pub struct RunSpec {
     /// ω of a force task (overrides).
     #[serde(default)]
     pub frequency: Option<f64>,
+    /// The MPC model's rotor inertia per joint (overrides `[controller] armature`).
+    #[serde(default)]
+    pub armature: Option<Vec<f64>>,
+    /// The MPC model's viscous joint damping (overrides `[controller] joint_damping`).
+    #[serde(default)]
+    pub joint_damping: Option<Vec<f64>>,
 }
 
 /// `[scenario]`: the common part.

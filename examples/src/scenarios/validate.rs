@@ -300,6 +300,24 @@ fn validate_run(
     if let Some(f) = r.frequency {
         non_negative(&format!("{key} frequency"), f)?;
     }
+    for (field, values) in [
+        ("armature", &r.armature),
+        ("joint_damping", &r.joint_damping),
+    ] {
+        let Some(values) = values else { continue };
+        if !(values.len() == 1 || values.len() == 7) {
+            return Err(bad(
+                &format!("{key} {field}"),
+                format!(
+                    "has {} entries; give one, or one per joint (7)",
+                    values.len()
+                ),
+            ));
+        }
+        for (i, v) in values.iter().enumerate() {
+            non_negative(&format!("{key} {field}[{i}]"), *v)?;
+        }
+    }
     let admm = variant != Variant::FddpBarrier;
     let note = |field: &str, set: bool, why: &str, warnings: &mut Vec<String>| {
         if set {

@@ -66,6 +66,8 @@ pub struct PandaData {
     /// (the FDDP-barrier baseline; ADMM linearises at the measured state instead).
     pub distances: Option<CollisionSet>,
     zeros: Vec<f64>,
+    /// `u − D q̇` when the dynamics has joint damping.
+    drive: Vec<f64>,
 }
 
 // Scratch multibody workspaces of this thread, keyed by `PandaDynamics` id (at most
@@ -100,6 +102,8 @@ pub struct PandaDynamics {
     /// ∂g/∂q frozen at one configuration (`freeze_gravity_derivative`): every knot's
     /// `calc_diff` copies it instead of running an RNEA-derivative pass.
     frozen_dg_dq: Arc<RwLock<Option<DMatrix<f64>>>>,
+    /// Viscous joint damping D (empty: none): the joints are driven by τ − D q̇.
+    damping: Vec<f64>,
 }
 
 impl PandaDynamics {
@@ -128,7 +132,38 @@ impl PandaDynamics {
             interaction: None,
             collision: None,
             frozen_dg_dq: Arc::new(RwLock::new(None)),
+            damping: Vec::new(),
         })
+    }
+
+    /// Adds viscous joint damping `D = diag(damping)` (one finite value ≥ 0 per joint): the
+    /// joints are driven by `τ − D q̇`, so `∂q̈/∂q̇` gains `−M⁻¹ D`.
+    pub fn with_joint_damping(mut self, damping: Vec<f64>) -> Result<Self, PandaError> {
+        if damping.len() != self.nv() || damping.iter().any(|d| !(d.is_finite() && *d >= 0.0)) {
+            return Err(PandaError::Invalid {
+                name: "joint_damping",
+                why: format!("needs {} finite values ≥ 0, got {damping:?}", self.nv()),
+            });
+        }
+        self.damping = damping;
+        Ok(self)
+    }
+
+    /// Writes the torque that drives the joints, `u − D q̇`, into `drive` (with damping).
+    fn fill_drive(&self, drive: &mut [f64], u: &[f64], v: &[f64]) {
+        for (((o, u), d), v) in drive.iter_mut().zip(u).zip(&self.damping).zip(v) {
+            *o = u - d * v;
+        }
+    }
+
+    /// `∂q̈/∂q̇ −= M⁻¹ D` in `mb` after the ABA derivatives (damping's share).
+    fn add_damping_derivative(&self, mb: &mut Data) {
+        let n = self.nv();
+        for (j, d) in self.damping.iter().enumerate() {
+            for i in 0..n {
+                mb.ddq_dv[(i, j)] -= mb.minv[(i, j)] * d;
+            }
+        }
     }
 
     /// Freezes ∂g/∂q of the gravity terms at `q` (`None`: every knot computes its own again).
@@ -502,6 +537,7 @@ impl Dynamics for PandaDynamics {
                 .as_ref()
                 .and_then(|scene| scene.read().ok().map(|s| s.clone())),
             zeros: vec![0.0; n],
+            drive: vec![0.0; n],
         }
     }
 
@@ -514,18 +550,26 @@ impl Dynamics for PandaDynamics {
     ) -> Result<(), ModelError> {
         let (q, v) = self.split(x)?;
         check_len("next state", x.len(), x_next.len())?;
-        self.with_scratch(|mb| {
+        let mut drive = std::mem::take(&mut data.drive);
+        let damped = !self.damping.is_empty() && drive.len() == u.len();
+        if damped {
+            self.fill_drive(&mut drive, u, v);
+        }
+        let tau: &[f64] = if damped { &drive } else { u };
+        let result = self.with_scratch(|mb| {
             let contact = self.interaction_wrench(mb, data, q, v, false)?;
             let wrenches = match &contact {
                 Some(w) => std::slice::from_ref(w),
                 None => &self.wrenches,
             };
-            aba(&self.model, mb, q, v, u, wrenches).map_err(input_error)?;
+            aba(&self.model, mb, q, v, tau, wrenches).map_err(input_error)?;
             data.ddq.copy_from(&mb.ddq);
             self.update_placements(mb, data)?;
             self.update_distances(mb, data)?;
             self.update_gravity(mb, data, q, false)
-        })?;
+        });
+        data.drive = drive;
+        result?;
         let (n, dt) = (self.nv(), self.dt);
         let a = data.ddq.as_slice();
         let (qn, vn) = x_next.split_at_mut(n);
@@ -556,13 +600,22 @@ impl Dynamics for PandaDynamics {
         fu: MatMut<'_, f64>,
     ) -> Result<(), ModelError> {
         let (q, v) = self.split(x)?;
-        self.with_scratch(|mb| {
+        let mut drive = std::mem::take(&mut data.drive);
+        let damped = !self.damping.is_empty() && drive.len() == u.len();
+        if damped {
+            self.fill_drive(&mut drive, u, v);
+        }
+        let tau: &[f64] = if damped { &drive } else { u };
+        let result = self.with_scratch(|mb| {
             let contact = self.interaction_wrench(mb, data, q, v, true)?;
             let wrenches = match &contact {
                 Some(w) => std::slice::from_ref(w),
                 None => &self.wrenches,
             };
-            aba_derivatives(&self.model, mb, q, v, u, wrenches).map_err(input_error)?;
+            aba_derivatives(&self.model, mb, q, v, tau, wrenches).map_err(input_error)?;
+            if damped {
+                self.add_damping_derivative(mb);
+            }
             if let Some(terms) = data.interaction.as_mut() {
                 interaction::add_force_derivatives(mb, terms);
             }
@@ -572,7 +625,9 @@ impl Dynamics for PandaDynamics {
             self.update_jacobians(mb, data)?;
             self.update_distances(mb, data)?;
             self.update_gravity(mb, data, q, true)
-        })
+        });
+        data.drive = drive;
+        result
     }
 
     fn calc_terminal(&self, data: &mut PandaData, x: &[f64]) -> Result<(), ModelError> {

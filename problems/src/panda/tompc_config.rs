@@ -8,6 +8,8 @@
 //! horizon = 30                 # T
 //! dt = 0.05                    # Δt [s]
 //! tool_frame = "panda_tcp"
+//! armature = []                # the MPC model's rotor inertia per joint [kg·m²] (one value: all)
+//! joint_damping = []           # its viscous joint damping [N·m·s/rad]: joints driven by u − D q̇
 //!
 //! [weights]
 //! motion = [100, 100, 100, 10, 10, 10]   # Q_m: SE(3) log error (translation, rotation), reference-frame axes
@@ -49,6 +51,7 @@
 //! mode = "linearized"          # ToMPC's default; "paper": the paper's scheme
 //! rho = 2.0
 //! max_iterations = 80          # inner LQ iterations per call (paper mode: ADMM iterations)
+//! back_off = 3.0               # warm calls aim 3 tolerances inside the boxes (RTI back-off)
 //! ```
 
 use super::Integrator;
@@ -289,6 +292,12 @@ pub struct TaskConfig {
     /// state, instead of at every knot (one RNEA-derivative pass per knot saved). It enters
     /// only the cost's Gauss-Newton model, never a value: RESULTS.md states its effect.
     pub gravity_derivative_once: bool,
+    /// Rotor inertia (armature) [kg·m²] per joint that the MPC's model adds to the diagonal of
+    /// M; empty = the model's own (0 for our URDF), one value = every joint. Must be ≥ 0.
+    pub armature: Vec<f64>,
+    /// Viscous joint damping [N·m·s/rad] per joint in the MPC's model (τ − D q̇ drives the
+    /// joints); empty = none, one value = every joint. Must be ≥ 0.
+    pub joint_damping: Vec<f64>,
 }
 
 impl Default for TaskConfig {
@@ -308,6 +317,8 @@ impl Default for TaskConfig {
             first_call_iterations: 200,
             first_call_linearizations: 10,
             gravity_derivative_once: false,
+            armature: Vec::new(),
+            joint_damping: Vec::new(),
         }
     }
 }
@@ -409,11 +420,13 @@ impl TompcConfig {
         }
         let w = &t.weights;
         let a = &t.avoidance;
-        let lists: [(&str, &[f64]); 4] = [
+        let lists: [(&str, &[f64]); 6] = [
             ("weights.motion", &w.motion),
             ("weights.force", &w.force),
             ("pd.kp", &t.pd.kp),
             ("pd.kd", &t.pd.kd),
+            ("armature", &t.armature),
+            ("joint_damping", &t.joint_damping),
         ];
         let scalars = [
             ("weights.joint_velocity", w.joint_velocity),

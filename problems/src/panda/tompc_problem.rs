@@ -101,6 +101,25 @@ impl TompcProblem {
                 });
             }
         }
+        let per_joint = |name: &'static str, values: &[f64]| match values.len() {
+            0 => Ok(None),
+            1 => Ok(Some(vec![values[0]; nv])),
+            n if n == nv => Ok(Some(values.to_vec())),
+            n => Err(PandaError::Invalid {
+                name,
+                why: format!("has {n} entries; give one, or one per joint ({nv})"),
+            }),
+        };
+        // the MPC's own model of the robot: the URDF's, plus a rotor inertia if configured
+        let model = match per_joint("armature", &task.armature)? {
+            Some(armature) => {
+                let mut m = (*model).clone();
+                m.set_armature(&armature)?;
+                Arc::new(m)
+            }
+            None => model,
+        };
+        let damping = per_joint("joint_damping", &task.joint_damping)?;
         let tool_frame = model.require_frame(&task.tool_frame)?;
         let mut scene = CollisionSet::new(&model);
         for ob in obstacles {
@@ -109,6 +128,9 @@ impl TompcProblem {
         let mut dynamics =
             PandaDynamics::new(model.clone(), task.dt, task.integrator)?.with_gravity_terms(true);
         dynamics.track_frame(tool_frame)?;
+        if let Some(d) = damping {
+            dynamics = dynamics.with_joint_damping(d)?;
+        }
         if let Some(i) = &task.interaction {
             dynamics = dynamics.with_interaction(InteractionModel {
                 frame: tool_frame,

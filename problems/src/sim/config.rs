@@ -28,6 +28,10 @@ pub struct Mismatch {
     /// Viscous joint friction [N·m·s/rad] (or N·s/m for prismatic joints), per joint; empty =
     /// 0, a single value applies to every joint. Must be ≥ 0.
     pub viscous_friction: Vec<f64>,
+    /// Rotor inertia reflected through the gearbox (armature) [kg·m²], added to the diagonal of
+    /// the plant's mass matrix, per joint; empty = the model's own (0 for a URDF), a single
+    /// value applies to every joint. Must be ≥ 0. (MuJoCo's Panda: 0.1.)
+    pub armature: Vec<f64>,
     /// Coulomb joint friction level [N·m], per joint; empty = 0, a single value applies to
     /// every joint. Must be ≥ 0. Smoothed as `c·tanh(v / 0.01)` (see
     /// [`COULOMB_VELOCITY_SCALE`](super::COULOMB_VELOCITY_SCALE)) so the ODE stays well-posed.
@@ -151,6 +155,7 @@ impl PlantConfig {
         check_list("mismatch.mass_scale", &m.mass_scale, true)?;
         check_list("mismatch.viscous_friction", &m.viscous_friction, false)?;
         check_list("mismatch.coulomb_friction", &m.coulomb_friction, false)?;
+        check_list("mismatch.armature", &m.armature, false)?;
         check_scalar("mismatch.torque_noise_std", m.torque_noise_std, false)?;
         check_scalar("mismatch.position_noise_std", m.position_noise_std, false)?;
         check_scalar("mismatch.velocity_noise_std", m.velocity_noise_std, false)?;

@@ -317,7 +317,16 @@ impl Plant {
         check_input("q0", q0, model.nq())?;
         check_input("v0", v0, n)?;
         let m = &config.mismatch;
-        let plant_model = perturbed_model(model, &m.mass_scale)?;
+        let mut plant_model = perturbed_model(model, &m.mass_scale)?;
+        if !m.armature.is_empty() {
+            let armature = expand("mismatch.armature", &m.armature, n, 0.0)?;
+            plant_model
+                .set_armature(&armature)
+                .map_err(|e| SimError::InvalidConfig {
+                    name: "mismatch.armature".into(),
+                    why: e.to_string(),
+                })?;
+        }
         let forces = Forces {
             viscous: expand("mismatch.viscous_friction", &m.viscous_friction, n, 0.0)?,
             coulomb: expand("mismatch.coulomb_friction", &m.coulomb_friction, n, 0.0)?,
