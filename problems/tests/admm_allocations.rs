@@ -2,37 +2,14 @@
 //! nonlinear step) allocates nothing: counted by a global allocator around `Admm::solve` on
 //! the ToMPC problem, after a few cycles have sized every workspace.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use tompc_core::Trajectory;
 use tompc_multibody::{forward_kinematics, Model, Obstacle, Se3, Shape};
 use tompc_problems::panda::{load_panda_model, TompcConfig, TompcProblem, Variant, PANDA_Q0};
 
-struct Counting;
-static COUNTING: AtomicBool = AtomicBool::new(false);
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.realloc(ptr, layout, size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "common/counting_allocator.rs"]
+mod counting_allocator;
+use counting_allocator::allocations_in;
 
 fn panda() -> Arc<Model> {
     Arc::new(load_panda_model(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/panda.urdf")).unwrap())
@@ -79,13 +56,10 @@ fn a_warm_linearized_admm_solve_allocates_nothing() {
                 .unwrap();
             tp.update_cycle(&x, Some(&mut admm), Some(&plan.xs))
                 .unwrap();
-            ALLOCATIONS.store(0, Ordering::Relaxed);
-            COUNTING.store(true, Ordering::Relaxed);
-            let report = admm.solve(&mut tp.problem, &mut plan);
-            COUNTING.store(false, Ordering::Relaxed);
+            let (allocations, report) = allocations_in(|| admm.solve(&mut tp.problem, &mut plan));
             let report = report.unwrap();
             assert!(plan.is_finite());
-            counted.push((ALLOCATIONS.load(Ordering::Relaxed), report.iterations));
+            counted.push((allocations, report.iterations));
         }
         // the first solves size the workspaces; every warm solve after them allocates nothing
         for (cycle, (n, iterations)) in counted.iter().enumerate().skip(3) {

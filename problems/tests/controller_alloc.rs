@@ -1,30 +1,14 @@
 //! Between MPC calls the plant-rate `Controller` allocates nothing: a tick that follows the
 //! plan (PD law, clamps, statistics) runs on buffers made when the controller was built.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use tompc_multibody::{forward_kinematics, frame_placement};
 use tompc_problems::mpc::{Controller, ControllerSettings, MpcController};
 use tompc_problems::panda::{panda_model_from_str, TompcConfig, PANDA_Q0, PANDA_URDF};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "common/counting_allocator.rs"]
+mod counting_allocator;
+use counting_allocator::allocations_in;
 
 #[test]
 fn ticks_between_mpc_calls_do_not_allocate() {
@@ -45,14 +29,15 @@ fn ticks_between_mpc_calls_do_not_allocate() {
     let (q, v) = (PANDA_Q0.to_vec(), vec![0.01; 7]);
     let first = controller.tick(0.0, &q, &v).unwrap();
     assert!(first.report.is_some(), "the first tick calls the MPC");
-    let before = ALLOCS.load(Ordering::SeqCst);
-    let mut torque_sum = 0.0;
-    for k in 1..50 {
-        let command = controller.tick(k as f64 * 1e-3, &q, &v).unwrap();
-        assert!(command.report.is_none() && !command.holding);
-        torque_sum += command.tau[1];
-    }
-    let allocations = ALLOCS.load(Ordering::SeqCst) - before;
+    let (allocations, torque_sum) = allocations_in(|| {
+        let mut torque_sum = 0.0;
+        for k in 1..50 {
+            let command = controller.tick(k as f64 * 1e-3, &q, &v).unwrap();
+            assert!(command.report.is_none() && !command.holding);
+            torque_sum += command.tau[1];
+        }
+        torque_sum
+    });
     assert!(torque_sum.is_finite());
     assert_eq!(allocations, 0, "49 ticks between MPC calls allocated");
     let next = controller.tick(0.05, &q, &v).unwrap();

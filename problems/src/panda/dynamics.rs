@@ -149,11 +149,17 @@ impl PandaDynamics {
         Ok(self)
     }
 
-    /// Writes the torque that drives the joints, `u − D q̇`, into `drive` (with damping).
-    fn fill_drive(&self, drive: &mut [f64], u: &[f64], v: &[f64]) {
-        for (((o, u), d), v) in drive.iter_mut().zip(u).zip(&self.damping).zip(v) {
-            *o = u - d * v;
+    /// The buffer of the driving torque taken out of `data` (give it back after use), and
+    /// whether it holds `u − D q̇` (with damping; otherwise drive with `u` itself).
+    fn take_drive(&self, data: &mut PandaData, u: &[f64], v: &[f64]) -> (Vec<f64>, bool) {
+        let mut drive = std::mem::take(&mut data.drive);
+        let damped = !self.damping.is_empty() && drive.len() == u.len();
+        if damped {
+            for (((o, u), d), v) in drive.iter_mut().zip(u).zip(&self.damping).zip(v) {
+                *o = u - d * v;
+            }
         }
+        (drive, damped)
     }
 
     /// `∂q̈/∂q̇ −= M⁻¹ D` in `mb` after the ABA derivatives (damping's share).
@@ -550,11 +556,7 @@ impl Dynamics for PandaDynamics {
     ) -> Result<(), ModelError> {
         let (q, v) = self.split(x)?;
         check_len("next state", x.len(), x_next.len())?;
-        let mut drive = std::mem::take(&mut data.drive);
-        let damped = !self.damping.is_empty() && drive.len() == u.len();
-        if damped {
-            self.fill_drive(&mut drive, u, v);
-        }
+        let (drive, damped) = self.take_drive(data, u, v);
         let tau: &[f64] = if damped { &drive } else { u };
         let result = self.with_scratch(|mb| {
             let contact = self.interaction_wrench(mb, data, q, v, false)?;
@@ -600,11 +602,7 @@ impl Dynamics for PandaDynamics {
         fu: MatMut<'_, f64>,
     ) -> Result<(), ModelError> {
         let (q, v) = self.split(x)?;
-        let mut drive = std::mem::take(&mut data.drive);
-        let damped = !self.damping.is_empty() && drive.len() == u.len();
-        if damped {
-            self.fill_drive(&mut drive, u, v);
-        }
+        let (drive, damped) = self.take_drive(data, u, v);
         let tau: &[f64] = if damped { &drive } else { u };
         let result = self.with_scratch(|mb| {
             let contact = self.interaction_wrench(mb, data, q, v, true)?;
