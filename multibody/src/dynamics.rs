@@ -224,8 +224,10 @@ pub(crate) fn crba_pass(model: &Model, data: &mut Data) {
             data.oc[p].add_assign(&yi);
         }
     }
+    let n = model.nv();
+    let m = data.m.as_mut_slice();
     for (i, a) in model.armature().iter().enumerate() {
-        data.m[(i, i)] += a;
+        m[i * n + i] += a;
     }
 }
 
@@ -340,7 +342,8 @@ pub(crate) fn cholesky_inverse(data: &mut Data) -> Result<(), usize> {
     // right-looking Cholesky on the lower triangle: column j of L, then update the trailing part
     for j in 0..n {
         let d = l[j * n + j];
-        if d.is_nan() || d <= 1e-13 * data.m[(j, j)].abs() || d.is_infinite() {
+        // l's diagonal entry before the elimination of column j is M's own
+        if d.is_nan() || d <= 0.0 || d.is_infinite() || d <= 1e-13 * data.m.as_slice()[j * n + j] {
             return Err(j);
         }
         let djj = d.sqrt();
