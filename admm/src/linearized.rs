@@ -175,13 +175,18 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 if escaped {
                     // a row outside the split left its bound: bring it in, re-factorise
                     let t4 = Instant::now();
-                    for (k, c) in self.knots.iter_mut().zip(&self.constraints) {
+                    // only the knots up to the last one a row entered need a new factorisation
+                    let mut through = 0;
+                    for (t, (k, c)) in self.knots.iter_mut().zip(&self.constraints).enumerate() {
                         if let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) {
-                            k.admit_escaped(c, tol);
+                            if k.admit_escaped(c, tol) {
+                                through = t;
+                            }
                         }
                     }
                     self.push_rho(true)?;
-                    self.shooting.lq_refactor(problem, Some(&self.penalty), y)?;
+                    self.shooting
+                        .lq_refactor_through(problem, Some(&self.penalty), y, through)?;
                     timing.refactor += t4.elapsed().as_secs_f64();
                     continue;
                 }

@@ -247,6 +247,19 @@ pub trait ShootingSolver: Send {
         no_lq(self.name())
     }
 
+    /// [`ShootingSolver::lq_refactor`] when only the penalty of knots ≤ `through` changed (a
+    /// row entered ADMM's split there): a solver may restart its backward pass at `through`.
+    /// The default re-factorises everything.
+    fn lq_refactor_through<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        y: &Trajectory,
+        _through: usize,
+    ) -> Result<(), SolveError> {
+        self.lq_refactor(problem, penalty, y)
+    }
+
     /// Solves the factorised LQ subproblem for the penalty's current targets (an affine
     /// backward sweep and a linear rollout, no model evaluation): `out = y + δ`, the LQ
     /// prediction. Returns the stopping measure Σ‖Q_u‖² at `y`.

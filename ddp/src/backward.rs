@@ -20,19 +20,29 @@ pub(crate) enum BackwardFailure {
     Model(SolveError),
 }
 
-/// Runs the backward pass; returns the stopping measure Σ_t ‖Q_u,t‖².
+/// Runs the backward pass over knots `through` down to 0 (`through ≥ T`: the whole horizon,
+/// terminal knot included); returns the stopping measure Σ_t ‖Q_u,t‖² over those knots. A
+/// partial pass is valid when only the models of knots ≤ `through` changed since the last
+/// full one (the later knots' V_xx is still theirs).
 pub(crate) fn backward_pass<D: Dynamics>(
     problem: &mut Problem<D>,
     ws: &mut Workspace,
     traj: &Trajectory,
     reg: f64,
     second_order: Option<&mut SecondOrderScratch>,
+    through: usize,
 ) -> Result<f64, BackwardFailure> {
     let horizon = problem.horizon();
     let ndx = problem.ndx();
     let nu = problem.nu();
     let mut second_order = second_order;
-    {
+    // knots after `through` keep their factorisation (their models did not change)
+    let first = if through >= horizon {
+        horizon
+    } else {
+        through + 1
+    };
+    if through >= horizon {
         let kw = &mut ws.knots[horizon];
         let c = kw
             .cost
@@ -42,7 +52,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
         add_diagonal(&mut kw.vxx, reg);
     }
     let mut stop = 0.0;
-    for t in (0..horizon).rev() {
+    for t in (0..first).rev() {
         let (head, tail) = ws.knots.split_at_mut(t + 1);
         let next = &tail[0];
         let kw = &mut head[t];

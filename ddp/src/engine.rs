@@ -191,7 +191,7 @@ impl Engine {
                 let so = self
                     .second_order_term(problem)
                     .then_some(&mut self.second_order);
-                match backward_pass(problem, &mut self.ws, warm, reg, so) {
+                match backward_pass(problem, &mut self.ws, warm, reg, so, usize::MAX) {
                     Ok(stop) => break stop,
                     Err(BackwardFailure::Model(e)) => return Err(e),
                     Err(BackwardFailure::NotPositiveDefinite) => {
@@ -298,7 +298,7 @@ impl Engine {
             let so = self
                 .second_order_term(problem)
                 .then_some(&mut self.second_order);
-            match backward_pass(problem, &mut self.ws, y, self.lq_reg, so) {
+            match backward_pass(problem, &mut self.ws, y, self.lq_reg, so, usize::MAX) {
                 Ok(stop) if stop.is_finite() => {
                     self.lq_factorised = true;
                     return Ok(stop);
@@ -380,6 +380,29 @@ impl Engine {
         check_penalty(problem, penalty)?;
         self.ws.load_models(problem, penalty, y);
         self.lq_factorise(problem, y).map(|_| ())
+    }
+
+    /// [`Engine::lq_refactor`] when only the penalty of knots ≤ `through` changed: the
+    /// backward pass restarts at `through` (the later knots keep their factorisation). Falls
+    /// back to the whole pass for the terminal knot, the exact second-order term, or a
+    /// factorisation that needs more regularisation.
+    pub fn lq_refactor_through<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        y: &Trajectory,
+        through: usize,
+    ) -> Result<(), SolveError> {
+        self.require_factorised("lq_refactor_through")?;
+        check_penalty(problem, penalty)?;
+        if through >= problem.horizon() || self.second_order_term(problem) {
+            return self.lq_refactor(problem, penalty, y);
+        }
+        self.ws.load_models_through(problem, penalty, y, through);
+        match backward_pass(problem, &mut self.ws, y, self.lq_reg, None, through) {
+            Ok(stop) if stop.is_finite() => Ok(()),
+            Ok(_) | Err(_) => self.lq_refactor(problem, penalty, y),
+        }
     }
 
     pub fn lq_solve<D: Dynamics>(

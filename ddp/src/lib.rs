@@ -87,6 +87,15 @@ macro_rules! shooting_solver {
             ) -> Result<(), SolveError> {
                 self.engine.lq_refactor(problem, penalty, y)
             }
+            fn lq_refactor_through<D: Dynamics>(
+                &mut self,
+                problem: &mut Problem<D>,
+                penalty: Option<&Penalty>,
+                y: &Trajectory,
+                through: usize,
+            ) -> Result<(), SolveError> {
+                self.engine.lq_refactor_through(problem, penalty, y, through)
+            }
             fn lq_solve<D: Dynamics>(
                 &mut self,
                 problem: &Problem<D>,
@@ -239,6 +248,15 @@ impl ShootingSolver for AnyShooting {
         y: &Trajectory,
     ) -> Result<(), SolveError> {
         on_each!(self, s => s.lq_refactor(problem, penalty, y))
+    }
+    fn lq_refactor_through<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        y: &Trajectory,
+        through: usize,
+    ) -> Result<(), SolveError> {
+        on_each!(self, s => s.lq_refactor_through(problem, penalty, y, through))
     }
     fn lq_solve<D: Dynamics>(
         &mut self,

@@ -165,7 +165,20 @@ impl Workspace {
         penalty: Option<&Penalty>,
         traj: &Trajectory,
     ) {
-        for (t, kw) in self.knots.iter_mut().enumerate() {
+        self.load_models_through(problem, penalty, traj, usize::MAX);
+    }
+
+    /// [`Workspace::load_models`] for knots 0..=`through` only (the others keep their copies);
+    /// the gradients of every knot are refreshed.
+    pub fn load_models_through<D: Dynamics>(
+        &mut self,
+        problem: &Problem<D>,
+        penalty: Option<&Penalty>,
+        traj: &Trajectory,
+        through: usize,
+    ) {
+        let count = through.saturating_add(1).min(self.knots.len());
+        for (t, kw) in self.knots.iter_mut().enumerate().take(count) {
             let Some(p) = penalty.and_then(|p| p.knots[t].as_ref()) else {
                 kw.penalised = false;
                 continue;

@@ -97,3 +97,57 @@ fn per_iteration_log_is_filled() {
         }
     }
 }
+
+/// A penalty whose weights change at knot 5 only (a row entering ADMM's split there): the
+/// backward pass restarted at knot 5 gives the LQ solution of a full re-factorisation, to the
+/// bit, for every solver.
+#[test]
+fn a_refactor_through_one_knot_equals_the_full_refactor() {
+    use faer::Mat;
+    use tompc_core::{KnotPenalty, Penalty};
+    let horizon = 30;
+    let penalty = |rho_at_5: f64| Penalty {
+        knots: (0..=horizon)
+            .map(|t| {
+                let nu = if t < horizon { 1 } else { 0 };
+                let gx = Mat::from_fn(2, 4, |i, j| if i == j { 1.0 } else { 0.0 });
+                let gu = Mat::<f64>::zeros(2, nu);
+                let rho = if t == 5 { rho_at_5 } else { 0.5 };
+                let mut p = KnotPenalty::new(gx, gu, vec![rho, 2.0 * rho]).unwrap();
+                p.target.iter_mut().for_each(|c| *c = 0.1);
+                Some(p)
+            })
+            .collect(),
+    };
+    let solvers: [Box<dyn Fn() -> tompc_ddp::AnyShooting>; 3] = [
+        Box::new(|| tompc_ddp::AnyShooting::new(tompc_ddp::ShootingKind::Ilqr, settings())),
+        Box::new(|| tompc_ddp::AnyShooting::new(tompc_ddp::ShootingKind::Ddp, settings())),
+        Box::new(|| tompc_ddp::AnyShooting::new(tompc_ddp::ShootingKind::Fddp, settings())),
+    ];
+    for make in solvers {
+        let mut problem = cartpole_swing_up(CartPole::default(), horizon).expect("builds");
+        let y0 = Trajectory::constant(problem.x0(), &[0.3], horizon);
+        let (before, after) = (penalty(0.5), penalty(8.0));
+        let mut outs = Vec::new();
+        for partial in [false, true] {
+            let mut s = make();
+            let mut y = y0.clone();
+            s.lq_linearize(&mut problem, Some(&before), &mut y, true)
+                .expect("linearises");
+            if partial {
+                s.lq_refactor_through(&mut problem, Some(&after), &y, 5)
+                    .expect("refactors");
+            } else {
+                s.lq_refactor(&mut problem, Some(&after), &y)
+                    .expect("refactors");
+            }
+            let mut out = y.clone();
+            s.lq_solve(&problem, Some(&after), &y, &mut out)
+                .expect("solves");
+            outs.push(out);
+        }
+        assert_eq!(outs[0].xs, outs[1].xs);
+        assert_eq!(outs[0].us, outs[1].us);
+        assert_ne!(outs[0].us, y0.us, "the penalty moves the LQ solution");
+    }
+}
