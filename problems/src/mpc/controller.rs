@@ -25,9 +25,18 @@ pub enum MpcError {
         /// Its (negative) distance [m].
         distance: f64,
     },
-    /// The solver failed (diverged, NaN in the model...).
-    #[error("solver failed: {0}")]
-    Solver(String),
+    /// The solver could not be built from the config.
+    #[error("building the solver: {0}")]
+    Build(#[from] crate::config::ConfigError),
+    /// The ADMM failed (diverged, NaN in the model, a QP backend error...).
+    #[error("ADMM failed: {0}")]
+    Admm(#[from] tompc_admm::AdmmError),
+    /// The FDDP-barrier's shooting solver failed.
+    #[error("shooting solver failed: {0}")]
+    Shooting(#[from] tompc_core::SolveError),
+    /// The solver returned a plan with NaN or ∞.
+    #[error("solver failed: the plan is not finite")]
+    NonFinitePlan,
     /// Building or updating the problem failed.
     #[error(transparent)]
     Problem(#[from] PandaError),
@@ -93,10 +102,7 @@ impl MpcController {
         check_state(x0, 2 * model.nv())?;
         let problem = TompcProblem::new(model, config, obstacles, x0)?;
         let solver = if config.task.variant.uses_admm() {
-            let admm = config
-                .solver
-                .build(problem.constraints())
-                .map_err(|e| MpcError::Solver(e.to_string()))?;
+            let admm = config.solver.build(problem.constraints())?;
             Solver::Admm(Box::new(admm))
         } else {
             let mut fddp = config.solver.shooting_solver();
@@ -274,7 +280,7 @@ impl MpcController {
                     }
                     let result = admm.solve(&mut self.problem.problem, &mut self.plan);
                     *admm.settings_mut() = normal;
-                    let report = result.map_err(|e| MpcError::Solver(e.to_string()))?;
+                    let report = result?;
                     (
                         report.iterations,
                         report.primal_residual,
@@ -291,7 +297,7 @@ impl MpcController {
                     }
                     let result = fddp.solve(&mut self.problem.problem, None, &mut self.plan);
                     fddp.settings_mut().max_iterations = normal;
-                    let report = result.map_err(|e| MpcError::Solver(e.to_string()))?;
+                    let report = result?;
                     (
                         report.iterations,
                         0.0,
@@ -303,7 +309,7 @@ impl MpcController {
                 }
             };
         if !self.plan.is_finite() {
-            return Err(MpcError::Solver("the plan is not finite".into()));
+            return Err(MpcError::NonFinitePlan);
         }
         self.last_time = Some(t);
         Ok(MpcOutput {
