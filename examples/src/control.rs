@@ -46,6 +46,10 @@ pub struct Hello {
     pub tool_frame: String,
     /// The obstacles at t = 0, for placing them in the plant.
     pub obstacles: Vec<ObstacleInfo>,
+    /// The contact surface of a force task (the board the tool presses on), as our plant
+    /// models it: a plane (point, normal) with normal stiffness and damping, Coulomb friction,
+    /// touched by `frame`. `null` for tasks without contact.
+    pub surface: Option<tompc_problems::sim::SurfaceConfig>,
 }
 
 /// One obstacle of the hello line.
@@ -156,6 +160,7 @@ pub fn hello(setup: &RunSetup, scenario: &str, run: usize, plant_dt: f64) -> Hel
         d_th1: setup.config.task.avoidance.d_th1,
         tool_frame: setup.config.task.tool_frame.clone(),
         obstacles,
+        surface: setup.plant.surface.clone(),
     }
 }
 

@@ -115,6 +115,7 @@ fn tompc_control_answers_with_the_in_process_torques_and_survives_bad_lines() {
     assert_eq!(hello["protocol"], tompc_examples::control::PROTOCOL);
     assert_eq!(hello["joints"].as_array().unwrap().len(), 7);
     assert_eq!(hello["obstacles"][0]["shape"], "sphere");
+    assert!(hello["surface"].is_null(), "a reach has no contact surface");
     let (mut bad_lines, mut reached_the_controller) = (0, 0);
     let mut mpc_lines = 0;
     for (k, (t, q, v, tau)) in steps.iter().enumerate() {
