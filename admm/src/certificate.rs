@@ -82,8 +82,8 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
 
     /// True when `kkt` certifies a constrained stationary point under the settings.
     pub(crate) fn certified(&self, kkt: &KktResiduals) -> bool {
-        kkt.primal <= self.settings.primal_tolerance
-            && kkt.gap <= self.settings.primal_tolerance
-            && kkt.stationarity <= self.settings.stationarity_tolerance
+        kkt.primal <= self.active.primal_tolerance
+            && kkt.gap <= self.active.primal_tolerance
+            && kkt.stationarity <= self.active.stationarity_tolerance
     }
 }

@@ -115,7 +115,7 @@ pub enum AdmmMode {
 }
 
 /// Settings of the ADMM loop (the shooting solver and QP backend carry their own).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AdmmSettings {
     /// Which scheme runs.
@@ -445,6 +445,8 @@ pub trait RowLinearization: Send {
 pub struct Admm<S: ShootingSolver, Q: QpBackend> {
     shooting: S,
     settings: AdmmSettings,
+    /// The options of the solve in progress (`settings`, or those given to `solve_with`).
+    active: AdmmSettings,
     constraints: Vec<Option<KnotConstraint>>,
     knots: Vec<Option<KnotState<Q>>>,
     penalty: Penalty,
@@ -562,6 +564,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             shooting,
             rho: settings.rho,
             settings,
+            active: settings,
             constraints,
             knots,
             penalty,
@@ -743,8 +746,21 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         problem: &mut Problem<D>,
         y: &mut Trajectory,
     ) -> Result<AdmmReport, AdmmError> {
+        let options = self.settings;
+        self.solve_with(problem, y, &options)
+    }
+
+    /// [`Admm::solve`] with `options` for this solve only (e.g. a larger budget for an MPC's
+    /// cold first call); the solver's own settings are not touched.
+    pub fn solve_with<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &mut Trajectory,
+        options: &AdmmSettings,
+    ) -> Result<AdmmReport, AdmmError> {
         let start = Instant::now();
-        self.settings.validate()?;
+        options.validate()?;
+        self.active = *options;
         let deadline = self
             .settings
             .deadline_ms
@@ -783,7 +799,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             }
             self.fresh = false;
         }
-        match self.settings.mode {
+        match self.active.mode {
             AdmmMode::Paper => self.solve_paper(problem, y, deadline),
             AdmmMode::Linearized => self.solve_linearized(problem, y, deadline),
         }
@@ -826,10 +842,10 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
 
     /// z-step and dual update of every knot from its `gy`; returns (r, s, failures, escaped).
     fn z_steps(&mut self, alpha: f64) -> (f64, f64, usize, bool) {
-        let tolerance = self.settings.primal_tolerance;
+        let tolerance = self.active.primal_tolerance;
         // a real-time iteration aims inside the boxes by a fraction of the tolerance, so the
         // nonlinear step's linearisation error does not push the plan out of them
-        let s = &self.settings;
+        let s = &self.active;
         let back_off = if s.mode == AdmmMode::Linearized && s.real_time_iteration {
             s.back_off * tolerance
         } else {
@@ -850,7 +866,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 a.3 || b.escaped,
             )
         };
-        if self.settings.parallel_z_step {
+        if self.active.parallel_z_step {
             self.knots
                 .par_iter_mut()
                 .zip(self.constraints.par_iter())
@@ -871,12 +887,12 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
 
     /// Adaptive ρ: the factor to apply after an iteration with residuals (r, s), if any.
     fn rho_change(&self, r: f64, s: f64) -> Option<f64> {
-        if !self.settings.adaptive_rho {
+        if !self.active.adaptive_rho {
             return None;
         }
         let (ratio, factor) = (
-            self.settings.adaptive_rho_ratio,
-            self.settings.adaptive_rho_factor,
+            self.active.adaptive_rho_ratio,
+            self.active.adaptive_rho_factor,
         );
         if r > ratio * s {
             Some(factor)

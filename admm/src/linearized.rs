@@ -57,7 +57,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         y_lin: &mut Trajectory,
         deadline: Option<Instant>,
     ) -> Result<AdmmReport, AdmmError> {
-        let settings = self.settings.clone();
+        let settings = self.active;
         let (tol, tol_dual) = (settings.primal_tolerance, settings.dual_tolerance);
         let alpha = settings.over_relaxation;
         let mut timing = AdmmTiming::default();
@@ -346,7 +346,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             .settings
             .max_iterations
             .saturating_sub(used)
-            .max(self.settings.max_inner_iterations);
+            .max(self.active.max_inner_iterations);
         // duals built on a QP that could not be met are no guide: restart them from y, with
         // every row in the split (the inexact iterations have no row window)
         self.compute_gy(y);

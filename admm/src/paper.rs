@@ -19,7 +19,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             k.scale.fill(1.0);
         }
         self.push_rho(false)?;
-        let budget = self.settings.max_iterations;
+        let budget = self.active.max_iterations;
         self.inexact_admm(problem, y, deadline, budget, false)
     }
 
@@ -37,9 +37,9 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         // The y-step must be solved at least as accurately as the ADMM tolerance asks: its
         // gradient near the solution is about ρ·r, so stop it well below (ρ·r_tol)².
         let user = self.shooting.settings().clone();
-        let needed = (0.01 * self.settings.primal_tolerance * self.rho.max(1.0)).powi(2);
+        let needed = (0.01 * self.active.primal_tolerance * self.rho.max(1.0)).powi(2);
         let inner = self.shooting.settings_mut();
-        inner.max_iterations = self.settings.shooting_iterations;
+        inner.max_iterations = self.active.shooting_iterations;
         inner.stop_tolerance = user.stop_tolerance.min(needed);
         let result = self.iterate_paper(problem, y, deadline, budget, scaled);
         *self.shooting.settings_mut() = user;
@@ -88,8 +88,8 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 y_step_seconds: (t1 - t0).as_secs_f64(),
                 z_step_seconds: (t2 - t1).as_secs_f64(),
             });
-            if r <= self.settings.primal_tolerance
-                && s <= self.settings.dual_tolerance
+            if r <= self.active.primal_tolerance
+                && s <= self.active.dual_tolerance
                 && !last_failed
                 && y_ok
             {
@@ -106,8 +106,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                     (status, iterations) = (AdmmStatus::Converged, it);
                     break;
                 }
-                if k.primal <= self.settings.primal_tolerance
-                    && k.gap <= self.settings.primal_tolerance
+                if k.primal <= self.active.primal_tolerance && k.gap <= self.active.primal_tolerance
                 {
                     (status, iterations) = (AdmmStatus::QpConverged, it);
                     break;

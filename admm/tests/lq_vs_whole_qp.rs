@@ -414,7 +414,7 @@ proptest! {
             shooting_iterations: 1,
             ..AdmmSettings::default()
         };
-        let fast = solve_in_mode(&c, tight.clone())?;
+        let fast = solve_in_mode(&c, tight)?;
         let paper = solve_in_mode(&c, AdmmSettings { mode: AdmmMode::Paper, over_relaxation: 1.0, ..tight })?;
         let gap = fast.xs.iter().zip(&paper.xs).chain(fast.us.iter().zip(&paper.us))
             .flat_map(|(a, b)| a.iter().zip(b).map(|(p, q)| (p - q).abs()))

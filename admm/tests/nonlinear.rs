@@ -454,3 +454,38 @@ fn real_time_back_off_keeps_the_plan_inside_the_bounds() {
     };
     assert!(bad.validate().is_err());
 }
+
+/// Options for one solve (`solve_with`) are used for that solve only: the budget binds, the
+/// solver's own settings are as they were, and invalid options are refused before solving.
+#[test]
+fn solve_with_options_leaves_the_settings_alone() {
+    let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+    let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+    let mut admm = Admm::new(
+        Fddp::default(),
+        || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+        pendulum_torque_box(),
+        AdmmSettings::linearized(),
+    )
+    .expect("valid constraints");
+    let before = *admm.settings();
+    let options = AdmmSettings {
+        max_iterations: 3,
+        ..before
+    };
+    let report = admm
+        .solve_with(&mut problem, &mut y, &options)
+        .expect("runs");
+    assert!(report.iterations <= 3, "{report:?}");
+    assert_eq!(*admm.settings(), before);
+    let bad = AdmmSettings {
+        max_iterations: 0,
+        ..before
+    };
+    assert!(admm.solve_with(&mut problem, &mut y, &bad).is_err());
+    let report = admm.solve(&mut problem, &mut y).expect("runs");
+    assert!(
+        report.iterations > 3,
+        "the settings' budget again: {report:?}"
+    );
+}

@@ -63,15 +63,8 @@ fn solve(
     route: Option<QpBackendKind>,
     settings: &AdmmSettings,
 ) -> Result<ReachSolve> {
-    solve_constrained_reach(
-        model.clone(),
-        30,
-        variant,
-        shooting,
-        route,
-        settings.clone(),
-    )
-    .map_err(|e| anyhow!("{e}"))
+    solve_constrained_reach(model.clone(), 30, variant, shooting, route, *settings)
+        .map_err(|e| anyhow!("{e}"))
 }
 
 fn parse_list<T>(s: &str, f: impl Fn(&str) -> Result<T>) -> Result<Vec<T>> {

@@ -175,7 +175,7 @@ impl SolverConfig {
             self.shooting_solver(),
             move || make_backend(kind, &qp),
             constraints,
-            self.admm.clone(),
+            self.admm,
         )?)
     }
 }

@@ -268,18 +268,18 @@ impl MpcController {
         let (iterations, primal_residual, converged, admm_status, linearizations, timing) =
             match &mut self.solver {
                 Solver::Admm(admm) => {
-                    let normal = admm.settings().clone();
+                    let mut options = *admm.settings();
                     if first {
-                        let s = admm.settings_mut();
-                        s.max_iterations = budget.max(normal.max_iterations);
-                        s.max_linearizations = linearizations_budget.max(normal.max_linearizations);
+                        options.max_iterations = budget.max(options.max_iterations);
+                        options.max_linearizations =
+                            linearizations_budget.max(options.max_linearizations);
                         // the cold call solves on (re-linearises until its budget or the
                         // certificate) instead of stopping at its first feasible QP: the warm
                         // calls then start from a settled plan
-                        s.real_time_iteration = false;
+                        options.real_time_iteration = false;
                     }
-                    let result = admm.solve(&mut self.problem.problem, &mut self.plan);
-                    *admm.settings_mut() = normal;
+                    let result =
+                        admm.solve_with(&mut self.problem.problem, &mut self.plan, &options);
                     let report = result?;
                     (
                         report.iterations,

@@ -387,7 +387,7 @@ impl TompcConfig {
             defaults.solver
         } else {
             // start from the ToMPC defaults, then apply the user's [admm] keys
-            let mut admm = toml::Table::try_from(&defaults.solver.admm)
+            let mut admm = toml::Table::try_from(defaults.solver.admm)
                 .map_err(|e| ConfigError::Parse(e.to_string()))?;
             admm.retain(|k, v| k == "mode" || !matches!(v, toml::Value::String(_)));
             if let Some(toml::Value::Table(user)) = solver_table.get("admm") {
