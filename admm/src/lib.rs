@@ -164,10 +164,12 @@ pub struct AdmmSettings {
     /// both bounds are left out of the split (ρ_i = 0: ADMM damps no direction that no bound
     /// touches); they re-enter when they approach a bound. ∞ keeps every row.
     pub row_window: f64,
-    /// Linearized mode, real-time iteration: the z-step aims this fraction of
+    /// Linearized mode, real-time iteration: the z-step aims this multiple of
     /// `primal_tolerance` (in row units) inside each finite box bound, so the plan of one
     /// linearisation keeps the bounds although its nonlinear rollout departs from the linear
-    /// prediction (constraint back-off). 0 aims at the bounds themselves.
+    /// prediction (constraint back-off). 0 aims at the bounds themselves. With a back-off b
+    /// the inner iterations stop once G y is within max(1, b − 1) tolerances of z: the LQ
+    /// iterate is then inside the true bounds, and the plan is checked against them.
     pub back_off: f64,
 }
 

@@ -60,6 +60,13 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let settings = self.active;
         let (tol, tol_dual) = (settings.primal_tolerance, settings.dual_tolerance);
         let alpha = settings.over_relaxation;
+        // a real-time iteration's z sits back_off tolerances inside the boxes: the LQ iterate
+        // holds the true bounds once it is within (back_off − 1) tolerances of z
+        let inner_tol = if settings.real_time_iteration {
+            tol * (settings.back_off - 1.0).max(1.0)
+        } else {
+            tol
+        };
         let mut timing = AdmmTiming::default();
         let (mut y_failures, mut z_failures) = (0, 0);
         let (mut used, mut linearizations) = (0usize, 0usize);
@@ -190,7 +197,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                     timing.refactor += t4.elapsed().as_secs_f64();
                     continue;
                 }
-                if r <= refine * tol && s <= refine * dual_refine * tol_dual && failed == 0 {
+                if r <= refine * inner_tol && s <= refine * dual_refine * tol_dual && failed == 0 {
                     inner = Inner::Converged;
                     break;
                 }
