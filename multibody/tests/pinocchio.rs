@@ -378,3 +378,82 @@ fn bravo7_with_massless_fingers_loads_and_refuses_aba() {
     assert_eq!(joints_of_type(&fx, "continuous").len(), 3);
     compare_samples(&model, &fx);
 }
+
+/// ABA's backward error on every non-singular fixture state: with q̈ from our ABA, the residual
+/// `r = RNEA(q, v, q̈) − τ = M q̈ + nle − τ` (read back through our RNEA in f64) satisfies
+/// `|r|∞ ≤ C · eps · (|τ|∞ + |nle|∞ + |M|∞ |q̈|∞)` with `C = 4`; the worst state measured
+/// gives 1.2 (Romeo's arm; Pinocchio's own q̈ through the same RNEA: at most 0.5). The `|M| |q̈|` term
+/// is the size of the products summed (the Kinova's states reach |q̈| ≈ 4e4), without it
+/// no float64 method meets the bound. `TOMPC_DUMP_ABA=path` writes our q̈ per fixture for
+/// `bench/pinocchio/aba_backward_error.py`, which measures both in exact arithmetic.
+#[test]
+fn aba_backward_error_is_at_rounding_level() {
+    const C: f64 = 4.0;
+    let with_armature = |mut m: Model, fx: &str| {
+        m.set_armature(&armature(&fixture(fx))).unwrap();
+        m
+    };
+    let robots: Vec<(&str, Model)> = vec![
+        ("pinocchio_panda.json", common::panda()),
+        (
+            "pinocchio_panda_armature.json",
+            with_armature(common::panda(), "pinocchio_panda_armature.json"),
+        ),
+        (
+            "pinocchio_ur5.json",
+            model_from_fixture(&fixture("pinocchio_ur5.json")),
+        ),
+        (
+            "pinocchio_kinova.json",
+            model_from_fixture(&fixture("pinocchio_kinova.json")),
+        ),
+        (
+            "pinocchio_panda_fingers.json",
+            model_from_fixture(&fixture("pinocchio_panda_fingers.json")),
+        ),
+        (
+            "pinocchio_romeo_arm.json",
+            model_from_fixture(&fixture("pinocchio_romeo_arm.json")),
+        ),
+    ];
+    let amax = |x: &[f64]| x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut dump = serde_json::Map::new();
+    for (name, model) in &robots {
+        let fx = fixture(name);
+        let mut d = model.create_data();
+        let (mut worst_ours, mut worst_pin) = (0.0f64, 0.0f64);
+        let mut ours_all = vec![];
+        for (k, s) in fx["samples"]
+            .as_array()
+            .expect("samples")
+            .iter()
+            .enumerate()
+        {
+            let (q, v, tau) = (vecf(&s["q"]), vecf(&s["v"]), vecf(&s["tau"]));
+            let ours = aba(model, &mut d, &q, &v, &tau, &[])
+                .unwrap()
+                .as_slice()
+                .to_vec();
+            let nle = amax(nonlinear_effects(model, &mut d, &q, &v).unwrap().as_slice());
+            let m_inf = crba(model, &mut d, &q).unwrap().abs().row_sum().max();
+            let mut residual = |qdd: &[f64]| {
+                let r = rnea(model, &mut d, &q, &v, qdd, &[]).unwrap();
+                let r: Vec<f64> = r.iter().zip(&tau).map(|(x, t)| x - t).collect();
+                amax(&r) / (f64::EPSILON * (amax(&tau) + nle + m_inf * amax(qdd)))
+            };
+            let (eo, ep) = (residual(&ours), residual(&vecf(&s["aba"])));
+            assert!(
+                eo <= C,
+                "{name} sample {k}: backward error {eo:.2} eps-units (Pinocchio's q̈: {ep:.2})"
+            );
+            worst_ours = worst_ours.max(eo);
+            worst_pin = worst_pin.max(ep);
+            ours_all.push(serde_json::json!(ours));
+        }
+        println!("{name}: worst backward error, eps-units: ours {worst_ours:.2}, Pinocchio's q̈ {worst_pin:.2}");
+        dump.insert(name.to_string(), Value::Array(ours_all));
+    }
+    if let Some(path) = std::env::var_os("TOMPC_DUMP_ABA") {
+        std::fs::write(path, Value::Object(dump).to_string()).expect("dump");
+    }
+}
