@@ -154,7 +154,7 @@ fn run() -> Result<()> {
     }
     eprintln!(
         "tompc: {} from {}, nv = {} (finger joints locked at 0), rayon threads {}",
-        model.name,
+        model.name(),
         args.urdf,
         model.nv(),
         rayon_threads()

@@ -147,7 +147,7 @@ pub fn hello(setup: &RunSetup, scenario: &str, run: usize, plant_dt: f64) -> Hel
         run,
         label: setup.spec.label.clone(),
         method: setup.config.task.variant.name().to_string(),
-        joints: model.joints.iter().map(|j| j.name.clone()).collect(),
+        joints: model.joints().iter().map(|j| j.name.clone()).collect(),
         q0: setup.x0[..nv].to_vec(),
         v0: setup.x0[nv..].to_vec(),
         tau_max: model.effort_limits(),

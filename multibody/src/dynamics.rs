@@ -407,8 +407,8 @@ pub(crate) fn minv_pass(model: &Model, data: &mut Data) -> Result<(), InputError
             return Err(singular(model, i));
         }
     }
-    // the row splits below need λ(i) < i, which `Model` guarantees; a hand-edited `joints`
-    // list that breaks it is refused instead of indexing out of range
+    // the row splits below need λ(i) < i, which `Model` guarantees (its joints cannot be
+    // edited after the build); checked anyway, so a broken order is refused, never indexed
     for (i, j) in model.joints.iter().enumerate() {
         if let Some(p) = j.parent.filter(|&p| p >= i) {
             return Err(InputError::Index {

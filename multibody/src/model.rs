@@ -255,28 +255,109 @@ pub struct Geometry {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
     /// Robot name.
-    pub name: String,
+    pub(crate) name: String,
     /// Name of the root link (the fixed base).
-    pub root_link: String,
+    pub(crate) root_link: String,
     /// Movable joints in depth-first order (parent index < child index).
-    pub joints: Vec<Joint>,
+    pub(crate) joints: Vec<Joint>,
     /// `subtree_end[i]`: joint `i`'s subtree is `i..subtree_end[i]`.
-    pub subtree_end: Vec<usize>,
+    pub(crate) subtree_end: Vec<usize>,
     /// Named frames: every link, every movable and fixed joint.
-    pub frames: Vec<Frame>,
+    pub(crate) frames: Vec<Frame>,
     /// Collision primitives of the robot.
-    pub geometries: Vec<Geometry>,
+    pub(crate) geometries: Vec<Geometry>,
     /// Gravity in the world frame, (0, 0, −9.81) by default.
-    pub gravity: Vector3<f64>,
+    pub(crate) gravity: Vector3<f64>,
     /// Things that were read but could not be used as given (meshes, mimic tags,
     /// inconsistent inertias, massless subtrees, ...), one typed warning per element.
-    pub warnings: Vec<ModelWarning>,
+    pub(crate) warnings: Vec<ModelWarning>,
     /// Reflected rotor inertia of each joint (`nv` entries, ≥ 0), added to the diagonal of the
     /// mass matrix; set with [`set_armature`](Self::set_armature).
     armature: Vec<f64>,
 }
 
 impl Model {
+    /// Robot name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Name of the root link (the fixed base).
+    pub fn root_link(&self) -> &str {
+        &self.root_link
+    }
+
+    /// Movable joints in depth-first order (a joint's parent comes before it).
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+
+    /// `subtree_end()[i]`: joint `i`'s subtree is the joints `i..subtree_end()[i]`.
+    pub fn subtree_end(&self) -> &[usize] {
+        &self.subtree_end
+    }
+
+    /// Named frames: every link, every movable and fixed joint, and those added with
+    /// [`add_frame`](Self::add_frame).
+    pub fn frames(&self) -> &[Frame] {
+        &self.frames
+    }
+
+    /// Collision primitives of the robot.
+    pub fn geometries(&self) -> &[Geometry] {
+        &self.geometries
+    }
+
+    /// Gravity in the world frame, (0, 0, −9.81) by default.
+    pub fn gravity(&self) -> Vector3<f64> {
+        self.gravity
+    }
+
+    /// Sets gravity in the world frame (each component finite). On an error the model is
+    /// unchanged. The [`Data`](crate::Data) does not depend on it.
+    pub fn set_gravity(&mut self, gravity: impl Into<Vector3<f64>>) -> Result<(), ModelError> {
+        let g: Vector3<f64> = gravity.into();
+        if let Some(x) = g.iter().find(|x| !x.is_finite()) {
+            return Err(ModelError::InvalidOption {
+                option: "gravity",
+                reason: format!("component {} is not finite", num(*x)),
+            });
+        }
+        self.gravity = g;
+        Ok(())
+    }
+
+    /// Things that were read but could not be used as given (meshes, mimic tags, inconsistent
+    /// inertias, massless subtrees, ...), one typed warning per element.
+    pub fn warnings(&self) -> &[ModelWarning] {
+        &self.warnings
+    }
+
+    /// Scales the mass and the rotational inertia (about the CoM) of the body carried by joint
+    /// `joint` (an index into [`joints`](Self::joints)) by `factor`, finite and > 0; the CoM
+    /// stays where it is. A positive scale keeps a physical inertia physical and a massless
+    /// body massless, so every check made at build time still holds. On an error the model is
+    /// unchanged.
+    pub fn scale_body_inertia(&mut self, joint: usize, factor: f64) -> Result<(), ModelError> {
+        let nv = self.nv();
+        let j = self
+            .joints
+            .get_mut(joint)
+            .ok_or_else(|| ModelError::UnknownName {
+                kind: "joint",
+                name: format!("#{joint} (the model has {nv})"),
+            })?;
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(ModelError::InvalidOption {
+                option: "body inertia scale",
+                reason: format!("joint '{}': {} must be finite and > 0", j.name, num(factor)),
+            });
+        }
+        j.inertia.mass *= factor;
+        j.inertia.inertia *= factor;
+        Ok(())
+    }
+
     /// Dimension of the configuration (= number of joints).
     pub fn nq(&self) -> usize {
         self.joints.len()

@@ -154,10 +154,10 @@ fn check_jacobian_fd(
             continue; // near contact the distance is not smooth
         }
         let pair = set.pairs[p];
-        let sa = &model.geometries[pair.geometry].shape;
+        let sa = &model.geometries()[pair.geometry].shape;
         let sb = match pair.target {
             PairTarget::Obstacle(o) => &set.obstacles[o].shape,
-            PairTarget::Geometry(g) => &model.geometries[g].shape,
+            PairTarget::Geometry(g) => &model.geometries()[g].shape,
         };
         let (fd, tol) = if smooth(sa) || smooth(sb) {
             (&fine, 1e-6)
@@ -213,7 +213,7 @@ fn panda_obstacle_distance_jacobian_matches_finite_differences() {
         pose: Se3::identity(),
     })
     .unwrap();
-    assert_eq!(set.pairs.len(), 4 * m.geometries.len());
+    assert_eq!(set.pairs.len(), 4 * m.geometries().len());
     let mut checked = 0;
     for _ in 0..50 {
         for o in 0..4 {
@@ -247,7 +247,7 @@ fn panda_self_collision_pairs_and_jacobian() {
         let PairTarget::Geometry(b) = p.target else {
             return true;
         };
-        let (la, lb) = (&m.geometries[p.geometry].link, &m.geometries[b].link);
+        let (la, lb) = (&m.geometries()[p.geometry].link, &m.geometries()[b].link);
         (la == "panda_link5" && lb == "panda_link7") || (la == "panda_link7" && lb == "panda_link5")
     }));
     let mut rng = Rng(7);

@@ -113,7 +113,7 @@ fn check_state(model: &Model, rng: &mut Rng, with_wrench: bool) {
     let v = rng.vec(n, -2.0, 2.0);
     let a = rng.vec(n, -3.0, 3.0);
     let tau = rng.vec(n, -5.0, 5.0);
-    let frame = model.frames.len() - 1;
+    let frame = model.frames().len() - 1;
     let refs = [
         ReferenceFrame::Local,
         ReferenceFrame::LocalWorldAligned,
@@ -590,4 +590,82 @@ fn builder_armature_reaches_the_model() {
         matches!(&err, ModelError::InvalidJoint { joint, .. } if joint == "panda_hand_joint"),
         "{err}"
     );
+}
+
+#[test]
+fn set_gravity_is_validated_and_used() {
+    let mut m = panda();
+    let q = [0.3, -0.5, 0.2, -1.9, 0.1, 1.4, 0.7];
+    let mut d = m.create_data();
+    let g0 = generalized_gravity(&m, &mut d, &q).unwrap().clone();
+    assert!(g0.amax() > 1.0);
+    for bad in [[f64::NAN, 0.0, 0.0], [0.0, f64::INFINITY, 0.0]] {
+        let err = m.set_gravity(bad).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                ModelError::InvalidOption {
+                    option: "gravity",
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        assert_eq!(
+            m.gravity(),
+            nalgebra::Vector3::new(0.0, 0.0, -9.81),
+            "unchanged on error"
+        );
+    }
+    m.set_gravity([0.0; 3]).unwrap();
+    assert_eq!(generalized_gravity(&m, &mut d, &q).unwrap().amax(), 0.0);
+    // g(q) is linear in gravity
+    m.set_gravity(nalgebra::Vector3::new(0.0, 0.0, -2.0 * 9.81))
+        .unwrap();
+    let g2 = generalized_gravity(&m, &mut d, &q).unwrap().clone();
+    close(
+        g2.as_slice(),
+        (g0 * 2.0).as_slice(),
+        1e-12,
+        "g with doubled gravity",
+    );
+}
+
+#[test]
+fn scale_body_inertia_is_validated_and_scales_m_and_g() {
+    let nominal = panda();
+    let q = [0.3, -0.5, 0.2, -1.9, 0.1, 1.4, 0.7];
+    let mut d = nominal.create_data();
+    let m0 = crba(&nominal, &mut d, &q).unwrap().clone();
+    let g0 = generalized_gravity(&nominal, &mut d, &q).unwrap().clone();
+    let mut m = nominal.clone();
+    for i in 0..m.nv() {
+        m.scale_body_inertia(i, 1.5).unwrap();
+    }
+    let m1 = crba(&m, &mut d, &q).unwrap().clone();
+    let g1 = generalized_gravity(&m, &mut d, &q).unwrap().clone();
+    close(
+        m1.as_slice(),
+        (m0 * 1.5).as_slice(),
+        1e-12,
+        "M of the scaled model",
+    );
+    close(
+        g1.as_slice(),
+        (g0 * 1.5).as_slice(),
+        1e-12,
+        "g of the scaled model",
+    );
+    assert_eq!(m.joints()[3].inertia.com, nominal.joints()[3].inertia.com);
+    let before = m.clone();
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let err = m.scale_body_inertia(2, bad).unwrap_err();
+        assert!(matches!(err, ModelError::InvalidOption { .. }), "{err}");
+    }
+    let err = m.scale_body_inertia(m.nv(), 2.0).unwrap_err();
+    assert!(
+        matches!(err, ModelError::UnknownName { kind: "joint", .. }),
+        "{err}"
+    );
+    assert_eq!(m.joints(), before.joints(), "unchanged on error");
 }

@@ -59,7 +59,7 @@ fn strict_refuses_inconsistent_inertias() {
     );
     // a consistent one loads without a warning
     let ok = Inertia::new(1.0, Vector3::zeros(), Matrix3::identity() * 0.01);
-    assert!(arm(ok, InertiaCheck::Strict).unwrap().warnings.is_empty());
+    assert!(arm(ok, InertiaCheck::Strict).unwrap().warnings().is_empty());
 }
 
 #[test]
@@ -67,8 +67,8 @@ fn warn_is_the_default_and_keeps_the_inertia() {
     let bad = triangle_violating();
     let m = arm(bad, InertiaCheck::default()).unwrap();
     assert_eq!(InertiaCheck::default(), InertiaCheck::Warn);
-    assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
-    let w = &m.warnings[0];
+    assert_eq!(m.warnings().len(), 1, "{:?}", m.warnings());
+    let w = &m.warnings()[0];
     assert!(
         matches!(w, ModelWarning::InconsistentInertia { link, reason } if link == "l2" && reason.contains("triangle")),
         "{w}"
@@ -77,7 +77,7 @@ fn warn_is_the_default_and_keeps_the_inertia() {
     assert!(w.to_string().contains("link 'l2'"), "{w}");
     assert!(m.summary().contains("link 'l2'"));
     // the inertia is used as given: M matches the strict model of the same numbers + ε → 0
-    assert_eq!(m.joints[1].inertia, bad);
+    assert_eq!(m.joints()[1].inertia, bad);
     let mut d = m.create_data();
     let q = [0.3, -0.7, 1.1];
     let mm = crba(&m, &mut d, &q).unwrap().clone();
@@ -94,7 +94,7 @@ fn warn_is_the_default_and_keeps_the_inertia() {
         <limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"#;
     let m = Model::from_urdf_str(urdf).unwrap();
     assert!(
-        matches!(&m.warnings[..], [ModelWarning::InconsistentInertia { link, .. }] if link == "a")
+        matches!(m.warnings(), [ModelWarning::InconsistentInertia { link, .. }] if link == "a")
     );
     assert!(matches!(
         Model::from_urdf_str_with_check(urdf, InertiaCheck::Strict),
@@ -108,15 +108,15 @@ fn regularise_adds_epsilon_identity() {
     // 0.01 + 0.01 + 2ε ≥ 0.05 + ε needs ε ≥ 0.03
     let m = arm(bad, InertiaCheck::Regularise { epsilon: 0.04 }).unwrap();
     assert!(
-        matches!(&m.warnings[..], [ModelWarning::RegularisedInertia { link, epsilon, .. }] if link == "l2" && *epsilon == 0.04),
+        matches!(m.warnings(), [ModelWarning::RegularisedInertia { link, epsilon, .. }] if link == "l2" && *epsilon == 0.04),
         "{:?}",
-        m.warnings
+        m.warnings()
     );
     let want = bad.inertia + Matrix3::identity() * 0.04;
-    assert!((m.joints[1].inertia.inertia - want).abs().max() < 1e-15);
-    assert_eq!(m.joints[1].inertia.mass, 1.0);
+    assert!((m.joints()[1].inertia.inertia - want).abs().max() < 1e-15);
+    assert_eq!(m.joints()[1].inertia.mass, 1.0);
     // consistent links are untouched
-    assert_eq!(m.joints[0].inertia.inertia, Matrix3::identity() * 0.02);
+    assert_eq!(m.joints()[0].inertia.inertia, Matrix3::identity() * 0.02);
     // too small an ε is an error that says so
     let err = arm(bad, InertiaCheck::Regularise { epsilon: 0.01 }).unwrap_err();
     assert!(
@@ -171,7 +171,7 @@ fn massless_subtrees_load_and_aba_refuses() {
     let m = gripper(InertiaCheck::Warn).unwrap().build().unwrap();
     assert_eq!(m.nv(), 9);
     let massless: Vec<&str> = m
-        .warnings
+        .warnings()
         .iter()
         .filter(|w| matches!(w, ModelWarning::MasslessSubtree { .. }))
         .map(|w| w.element())
@@ -226,7 +226,7 @@ fn armature_makes_a_massless_subtree_invertible() {
     b.set_armature("f1", 0.01).unwrap();
     b.set_armature("f2", 0.02).unwrap();
     let m = b.build().unwrap();
-    assert!(m.warnings.is_empty(), "{:?}", m.warnings);
+    assert!(m.warnings().is_empty(), "{:?}", m.warnings());
     let mut d = m.create_data();
     let mut rng = Rng(7);
     for _ in 0..10 {
@@ -275,8 +275,8 @@ fn link_and_joint_lookups() {
     let j = m.frame_id("wrist").unwrap();
     let l = m.link_frame_id("wrist").unwrap();
     assert_ne!(j, l);
-    assert_eq!(m.frames[j].kind, FrameKind::Joint);
-    assert_eq!(m.frames[l].kind, FrameKind::Link);
+    assert_eq!(m.frames()[j].kind, FrameKind::Joint);
+    assert_eq!(m.frames()[l].kind, FrameKind::Link);
     assert_eq!(m.joint_id("wrist"), Some(0));
     assert_eq!(
         m.joint_id("tool_joint"),
@@ -285,5 +285,5 @@ fn link_and_joint_lookups() {
     );
     assert_eq!(m.link_frame_id("tool_joint"), None);
     let t = m.link_frame_id("tool").unwrap();
-    assert_eq!(m.frames[t].placement, off);
+    assert_eq!(m.frames()[t].placement, off);
 }

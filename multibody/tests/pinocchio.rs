@@ -161,7 +161,7 @@ fn compare_samples(model: &Model, fx: &Value) {
 fn compare_each_sample(model: &Model, fx: &Value) {
     let n = model.nv();
     assert_eq!(fx["nq"].as_u64(), Some(n as u64));
-    assert_eq!(v3(&fx["gravity"]), model.gravity);
+    assert_eq!(v3(&fx["gravity"]), model.gravity());
     let mut d = model.create_data();
     let samples = fx["samples"].as_array().expect("samples");
     assert!(!samples.is_empty());
@@ -246,7 +246,7 @@ fn panda_urdf_matches_pinocchio() {
     let model = common::panda();
     // the model itself: joint placements and merged body inertias
     for (j, fj) in model
-        .joints
+        .joints()
         .iter()
         .zip(fx["model"]["joints"].as_array().expect("joints"))
     {
@@ -312,7 +312,7 @@ fn kinova_with_continuous_joints_matches_pinocchio() {
     let cont = joints_of_type(&fx, "continuous");
     assert_eq!(cont.len(), 3, "{cont:?}");
     for name in &cont {
-        let j = &model.joints[model.joint_id(name).unwrap()];
+        let j = &model.joints()[model.joint_id(name).unwrap()];
         assert!(j.continuous && j.limits.lower == f64::NEG_INFINITY);
     }
     compare_samples(&model, &fx);
@@ -327,7 +327,7 @@ fn panda_with_prismatic_fingers_matches_pinocchio() {
     assert_eq!(fingers.len(), 2);
     let axes: Vec<_> = fingers
         .iter()
-        .map(|f| model.joints[model.joint_id(f).unwrap()].axis)
+        .map(|f| model.joints()[model.joint_id(f).unwrap()].axis)
         .collect();
     assert!(
         axes.iter().any(|a| a.iter().any(|&x| x < 0.0)),
@@ -346,7 +346,7 @@ fn romeo_arm_with_inconsistent_inertias_matches_pinocchio() {
         "{err}"
     );
     let mut warned: Vec<String> = model_from_fixture(&fx)
-        .warnings
+        .warnings()
         .iter()
         .filter(|w| matches!(w, ModelWarning::InconsistentInertia { .. }))
         .map(|w| w.element().to_string())
@@ -362,7 +362,7 @@ fn bravo7_with_massless_fingers_loads_and_refuses_aba() {
     assert_eq!(fx["singular"].as_bool(), Some(true));
     let model = model_from_fixture(&fx);
     let mut massless: Vec<&str> = model
-        .warnings
+        .warnings()
         .iter()
         .filter(|w| matches!(w, ModelWarning::MasslessSubtree { .. }))
         .map(|w| w.element())

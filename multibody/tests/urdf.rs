@@ -42,7 +42,7 @@ fn reads_joints_limits_fixed_merge_and_collisions() {
     let m = Model::from_urdf_str(&xml).unwrap();
     assert_eq!(m.nq(), 2);
     assert_eq!(
-        m.joints[0].limits,
+        m.joints()[0].limits,
         JointLimits {
             lower: -1.0,
             upper: 1.0,
@@ -50,31 +50,31 @@ fn reads_joints_limits_fixed_merge_and_collisions() {
             effort: 10.0
         }
     );
-    assert!(m.joints[1].continuous && m.joints[1].limits.upper.is_infinite());
+    assert!(m.joints()[1].continuous && m.joints()[1].limits.upper.is_infinite());
     // tool merged into b: mass 1.5, CoM between
-    assert!((m.joints[1].inertia.mass - 1.5).abs() < 1e-12);
+    assert!((m.joints()[1].inertia.mass - 1.5).abs() < 1e-12);
     let tool = m.frame_id("tool").unwrap();
-    assert_eq!(m.frames[tool].parent, Some(1));
-    assert!((m.frames[tool].placement.t.z - 0.2).abs() < 1e-12);
-    assert_eq!(m.geometries.len(), 3);
-    assert!(m.geometries.iter().all(|g| g.parent == Some(1)));
+    assert_eq!(m.frames()[tool].parent, Some(1));
+    assert!((m.frames()[tool].placement.t.z - 0.2).abs() < 1e-12);
+    assert_eq!(m.geometries().len(), 3);
+    assert!(m.geometries().iter().all(|g| g.parent == Some(1)));
     assert!(
-        matches!(m.geometries[1].shape, Shape::Box { half_extents } if (half_extents.z - 0.15).abs() < 1e-12)
+        matches!(m.geometries()[1].shape, Shape::Box { half_extents } if (half_extents.z - 0.15).abs() < 1e-12)
     );
-    assert!(m.warnings.is_empty(), "{:?}", m.warnings);
+    assert!(m.warnings().is_empty(), "{:?}", m.warnings());
 }
 
 #[test]
 fn panda_capsules_are_recognised_and_summary_renders() {
     let m = common::panda();
     let caps = m
-        .geometries
+        .geometries()
         .iter()
         .filter(|g| matches!(g.shape, Shape::Capsule { .. }))
         .count();
     assert!(caps >= 9, "capsules: {caps}");
     assert!(
-        !m.geometries.iter().any(|g| g.name.ends_with(":cap_a")),
+        !m.geometries().iter().any(|g| g.name.ends_with(":cap_a")),
         "capsule ends left as spheres"
     );
     let s = m.summary();
@@ -105,20 +105,20 @@ fn unsupported_content_is_reported() {
         link("b") + &joint("j1", "revolute", "base", "a"),
     ));
     let m = Model::from_urdf_str(&xml).unwrap();
-    assert_eq!(m.warnings.len(), 2, "{:?}", m.warnings);
-    assert!(m.warnings.iter().any(|w| matches!(w,
+    assert_eq!(m.warnings().len(), 2, "{:?}", m.warnings());
+    assert!(m.warnings().iter().any(|w| matches!(w,
         ModelWarning::MeshSkipped { link, filename, .. } if link == "a" && filename == "package://x/a.stl")));
-    assert!(m.warnings.iter().any(|w| matches!(w,
+    assert!(m.warnings().iter().any(|w| matches!(w,
         ModelWarning::Mimic { joint, mimicked, multiplier: Some(k), .. } if joint == "m" && mimicked == "j1" && *k == 2.0)));
     // the Display reads as the plain strings did, and names the element
-    let text: Vec<String> = m.warnings.iter().map(|w| w.to_string()).collect();
+    let text: Vec<String> = m.warnings().iter().map(|w| w.to_string()).collect();
     assert!(text
         .iter()
         .any(|w| w.contains("mesh") && w.contains("'a'") && w.contains("skipped")));
     assert!(text
         .iter()
         .any(|w| w.contains("mimics 'j1'") && w.contains("'m'")));
-    let mut elements: Vec<&str> = m.warnings.iter().map(|w| w.element()).collect();
+    let mut elements: Vec<&str> = m.warnings().iter().map(|w| w.element()).collect();
     elements.sort();
     assert_eq!(elements, ["a", "m"]);
     assert!(m.summary().contains("mesh"));
@@ -288,7 +288,7 @@ fn builder_locks_joints() {
     let m = b.build().unwrap();
     assert_eq!(m.nq(), 1);
     let fb = m.frame_id("b").unwrap();
-    assert!((m.frames[fb].placement.t.y - 0.3).abs() < 1e-12);
+    assert!((m.frames()[fb].placement.t.y - 0.3).abs() < 1e-12);
     assert!(matches!(
         b.lock_joint("nope", 0.0),
         Err(ModelError::UnknownName { .. })
@@ -334,14 +334,14 @@ fn bad_joint_limits_are_errors_naming_the_joint() {
     .unwrap();
     assert_eq!(m.effort_limits(), vec![f64::INFINITY]);
     assert!(
-        m.warnings.iter().any(|w| *w
+        m.warnings().iter().any(|w| *w
             == ModelWarning::NoLimit {
                 joint: "j".into(),
                 what: "effort"
             }
             && w.to_string().contains("no effort limit")),
         "{:?}",
-        m.warnings
+        m.warnings()
     );
 }
 

@@ -18,7 +18,7 @@ fn panda() -> Model {
 
 fn zero_gravity(model: &Model) -> Model {
     let mut m = model.clone();
-    m.gravity.fill(0.0);
+    m.set_gravity([0.0; 3]).expect("zero gravity is finite");
     m
 }
 

@@ -180,13 +180,13 @@ pub fn run_closed_loop(
         .pairs
         .iter()
         .map(|p| {
-            let g = &tp.model.geometries[p.geometry].name;
+            let g = &tp.model.geometries()[p.geometry].name;
             match p.target {
                 tompc_multibody::PairTarget::Obstacle(o) => {
                     format!("{g}~{}", truth.obstacles[o].name)
                 }
                 tompc_multibody::PairTarget::Geometry(o) => {
-                    format!("{g}~{}", tp.model.geometries[o].name)
+                    format!("{g}~{}", tp.model.geometries()[o].name)
                 }
             }
         })

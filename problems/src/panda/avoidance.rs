@@ -45,7 +45,7 @@ pub fn point_jacobian(
         for r in 0..3 {
             out[(r, i)] = col[r];
         }
-        j = model.joints[i].parent;
+        j = model.joints()[i].parent;
     }
 }
 

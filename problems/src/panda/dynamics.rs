@@ -240,12 +240,12 @@ impl PandaDynamics {
     /// Registers `frame` in the data collector (idempotent); returns its slot in
     /// [`PandaData::frames`].
     pub fn track_frame(&mut self, frame: usize) -> Result<usize, PandaError> {
-        if frame >= self.model.frames.len() {
+        if frame >= self.model.frames().len() {
             return Err(PandaError::Invalid {
                 name: "frame",
                 why: format!(
                     "index {frame} out of range ({} frames)",
-                    self.model.frames.len()
+                    self.model.frames().len()
                 ),
             });
         }

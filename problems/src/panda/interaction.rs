@@ -78,7 +78,7 @@ fn softplus(x: f64, s: f64) -> (f64, f64) {
 impl InteractionModel {
     /// Checks the frame index and that gains are finite and non-negative.
     pub fn validate(&self, model: &Model) -> Result<(), super::PandaError> {
-        if self.frame >= model.frames.len() {
+        if self.frame >= model.frames().len() {
             return Err(super::PandaError::Invalid {
                 name: "interaction frame",
                 why: format!("index {} out of range", self.frame),
@@ -241,7 +241,7 @@ pub(crate) fn evaluate(
 
 /// True if joint `j` is on the path from the root to the frame's parent joint.
 fn j_supports(model: &Model, im: &InteractionModel, j: usize) -> bool {
-    match model.frames[im.frame].parent {
+    match model.frames()[im.frame].parent {
         Some(parent) => model.is_ancestor(j, parent),
         None => false,
     }

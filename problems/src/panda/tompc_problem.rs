@@ -484,7 +484,7 @@ impl TompcProblem {
                 if res.distance > av.d_th2 || !matches!(pair.target, PairTarget::Obstacle(_)) {
                     continue;
                 }
-                let parent = self.model.geometries[pair.geometry].parent;
+                let parent = self.model.geometries()[pair.geometry].parent;
                 point_jacobian(
                     &self.model,
                     &self.mb.s,

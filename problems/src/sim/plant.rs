@@ -36,17 +36,20 @@ pub struct ContactState {
 /// joint of the model (each joint carries one body), a single entry for all, or none (an
 /// unchanged copy). The plant runs on this copy while the controller keeps the nominal model.
 pub fn perturbed_model(model: &Model, mass_scale: &[f64]) -> Result<Model, SimError> {
-    let scale = expand("mismatch.mass_scale", mass_scale, model.joints.len(), 1.0)?;
+    let scale = expand("mismatch.mass_scale", mass_scale, model.joints().len(), 1.0)?;
     let mut out = model.clone();
-    for (i, (joint, &s)) in out.joints.iter_mut().zip(&scale).enumerate() {
+    for (i, &s) in scale.iter().enumerate() {
         if !(s.is_finite() && s > 0.0) {
             return Err(SimError::InvalidConfig {
                 name: format!("mismatch.mass_scale[{i}]"),
                 why: format!("{s} must be finite and > 0"),
             });
         }
-        joint.inertia.mass *= s;
-        joint.inertia.inertia *= s;
+        out.scale_body_inertia(i, s)
+            .map_err(|e| SimError::InvalidConfig {
+                name: format!("mismatch.mass_scale[{i}]"),
+                why: e.to_string(),
+            })?;
     }
     Ok(out)
 }

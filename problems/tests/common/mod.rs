@@ -27,7 +27,7 @@ impl Lcg {
 
 pub fn random_point(model: &Model, rng: &mut Lcg) -> (Vec<f64>, Vec<f64>) {
     let mut x: Vec<f64> = model
-        .joints
+        .joints()
         .iter()
         .map(|j| {
             let (lo, hi) = (j.limits.lower.max(-3.0), j.limits.upper.min(3.0));
