@@ -139,45 +139,71 @@ impl<Q: QpBackend> KnotState<Q> {
         tolerance: f64,
         back_off: f64,
     ) -> KnotResiduals {
-        let m = self.z.len();
         self.z_prev.copy_from_slice(&self.z);
-        for i in 0..m {
-            let relaxed = alpha * self.gy[i] + (1.0 - alpha) * self.z[i];
-            self.v[i] = relaxed + self.w[i];
+        for ((v, gy), (z, w)) in self
+            .v
+            .iter_mut()
+            .zip(&self.gy)
+            .zip(self.z.iter().zip(&self.w))
+        {
+            *v = alpha * gy + (1.0 - alpha) * z + w;
         }
         let mut out = KnotResiduals::default();
         if !c.set.project(&self.v, &self.rho, &mut self.z) && !self.solve_qp(c) {
             self.z.copy_from_slice(&self.z_prev);
             out.failed = true;
         }
-        let bounds = c.set.box_bounds();
-        if let (Some((lower, upper)), false, true) = (bounds, out.failed, back_off > 0.0) {
-            for i in 0..m {
-                let d = back_off * self.scale[i];
-                let (lo, up) = (lower[i] + d, upper[i] - d);
+        let rows = self
+            .z
+            .iter_mut()
+            .zip(&self.z_prev)
+            .zip(self.gy.iter().zip(self.w.iter_mut()))
+            .zip(self.scale.iter().zip(&self.rho).zip(&self.active));
+        let row = |z: &mut f64,
+                   z_prev: f64,
+                   gy: f64,
+                   w: &mut f64,
+                   s: f64,
+                   rho: f64,
+                   bound: Option<(f64, f64)>,
+                   out: &mut KnotResiduals| {
+            if let (Some((lower, upper)), false, true) = (bound, out.failed, back_off > 0.0) {
+                let d = back_off * s;
+                let (lo, up) = (lower + d, upper - d);
                 if lo <= up {
-                    self.z[i] = self.z[i].max(lo).min(up);
+                    *z = z.max(lo).min(up);
                 }
             }
-        }
-        for i in 0..m {
-            if !self.active[i] {
-                self.z[i] = self.gy[i];
-                if let Some((lower, upper)) = bounds {
-                    let away = (lower[i] - self.gy[i]).max(self.gy[i] - upper[i]);
-                    out.escaped |= away > tolerance * self.scale[i];
-                }
-                continue;
-            }
-            let s = self.scale[i];
             if !out.failed {
-                let relaxed = alpha * self.gy[i] + (1.0 - alpha) * self.z_prev[i];
-                self.w[i] += relaxed - self.z[i];
+                let relaxed = alpha * gy + (1.0 - alpha) * z_prev;
+                *w += relaxed - *z;
             }
-            out.primal = out.primal.max((self.gy[i] - self.z[i]).abs() / s);
-            out.dual = out
-                .dual
-                .max(self.rho[i] * s * (self.z[i] - self.z_prev[i]).abs());
+            out.primal = out.primal.max((gy - *z).abs() / s);
+            out.dual = out.dual.max(rho * s * (*z - z_prev).abs());
+        };
+        match c.set.box_bounds() {
+            Some((lower, upper)) => {
+                for ((((z, z_prev), (gy, w)), ((s, rho), active)), (lo, up)) in
+                    rows.zip(lower.iter().zip(upper))
+                {
+                    if *active {
+                        row(z, *z_prev, *gy, w, *s, *rho, Some((*lo, *up)), &mut out);
+                    } else {
+                        *z = *gy;
+                        let away = (lo - gy).max(gy - up);
+                        out.escaped |= away > tolerance * s;
+                    }
+                }
+            }
+            None => {
+                for (((z, z_prev), (gy, w)), ((s, rho), active)) in rows {
+                    if *active {
+                        row(z, *z_prev, *gy, w, *s, *rho, None, &mut out);
+                    } else {
+                        *z = *gy;
+                    }
+                }
+            }
         }
         out
     }
