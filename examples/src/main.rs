@@ -82,9 +82,10 @@ enum Command {
     List,
     /// The controller of one scenario run as a process for any plant: state lines in on
     /// stdin, command lines out on stdout (line JSON, docs/protocol.md); logs go to stderr.
+    #[command(group(clap::ArgGroup::new("source").required(true).args(["scenario", "config"])))]
     Control {
         /// A shipped scenario (`tompc list`).
-        #[arg(long, conflicts_with = "config", required_unless_present = "config")]
+        #[arg(long)]
         scenario: Option<String>,
         /// A scenario file instead of a shipped one.
         #[arg(long)]

@@ -233,3 +233,32 @@ fn the_binary_runs_table1_from_an_empty_folder() {
     assert!(dir.join("out/obstacle-avoidance/summary.json").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Setup mistakes end `tompc control` before any protocol line, with a message on stderr and a
+/// non-zero exit: no scenario, both sources, an unknown scenario, a run that does not exist.
+#[test]
+fn bad_control_arguments_are_refused_before_serving() {
+    let cases: [(&[&str], &str); 4] = [
+        (&["control"], "--config"),
+        (
+            &["control", "--scenario", SCENARIO, "--config", "x.toml"],
+            "cannot be used",
+        ),
+        (&["control", "--scenario", "nope"], "no scenario `nope`"),
+        (
+            &["control", "--scenario", SCENARIO, "--run", "99"],
+            "no run 99",
+        ),
+    ];
+    for (args, mentions) in cases {
+        let out = Command::new(env!("CARGO_BIN_EXE_tompc"))
+            .args(args)
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert!(out.stdout.is_empty(), "{args:?} wrote to stdout");
+        assert!(stderr.contains(mentions), "{args:?}: {stderr}");
+    }
+}

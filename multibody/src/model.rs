@@ -661,7 +661,7 @@ impl ModelBuilder {
         Ok(self)
     }
 
-    /// Overrides gravity (default (0, 0, −9.81)).
+    /// Overrides gravity (default (0, 0, −9.81)); `build` refuses a non-finite component.
     pub fn set_gravity(&mut self, g: Vector3<f64>) -> &mut Self {
         self.gravity = Some(g);
         self
@@ -693,6 +693,12 @@ impl ModelBuilder {
     /// Validates the graph and the physical data, merges fixed joints and returns the model.
     pub fn build(&self) -> Result<Model, ModelError> {
         let nl = self.links.len();
+        if let Some(x) = self.gravity.iter().flatten().find(|x| !x.is_finite()) {
+            return Err(ModelError::InvalidOption {
+                option: "gravity",
+                reason: format!("component {} is not finite", num(*x)),
+            });
+        }
         if let InertiaCheck::Regularise { epsilon } = self.inertia_check {
             if !(epsilon.is_finite() && epsilon > 0.0) {
                 return Err(ModelError::InvalidOption {

@@ -629,6 +629,21 @@ fn set_gravity_is_validated_and_used() {
         1e-12,
         "g with doubled gravity",
     );
+    // the builder's gravity is checked when the model is built
+    let urdf = include_str!("../../problems/assets/panda.urdf");
+    let mut b = builder_from_urdf_str(urdf).unwrap();
+    b.set_gravity(nalgebra::Vector3::new(0.0, f64::NAN, -9.81));
+    let err = b.build().unwrap_err();
+    assert!(
+        matches!(
+            err,
+            ModelError::InvalidOption {
+                option: "gravity",
+                ..
+            }
+        ),
+        "{err}"
+    );
 }
 
 #[test]
