@@ -411,6 +411,17 @@ fn pendulum_torque_box() -> Vec<Option<KnotConstraint>> {
         .collect()
 }
 
+/// FDDP + the dense backend over [`pendulum_torque_box`].
+fn torque_box_admm(settings: AdmmSettings) -> Admm<Fddp, Box<dyn QpBackend>> {
+    Admm::new(
+        Fddp::default(),
+        || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+        pendulum_torque_box(),
+        settings,
+    )
+    .expect("valid constraints")
+}
+
 /// A real-time iteration with a back-off keeps the plan that many tolerances inside the box
 /// (the margin that absorbs the linearisation error of its nonlinear step); without it the
 /// plan rides the bound.
@@ -426,13 +437,7 @@ fn real_time_back_off_keeps_the_plan_inside_the_bounds() {
             dual_tolerance: 1e-3,
             ..AdmmSettings::linearized()
         };
-        let mut admm = Admm::new(
-            Fddp::default(),
-            || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-            pendulum_torque_box(),
-            settings,
-        )
-        .expect("valid constraints");
+        let mut admm = torque_box_admm(settings);
         // a few MPC-like calls on the same problem: each continues the last
         for _ in 0..20 {
             admm.solve(&mut problem, &mut y).expect("ADMM runs");
@@ -461,13 +466,7 @@ fn real_time_back_off_keeps_the_plan_inside_the_bounds() {
 fn solve_with_options_leaves_the_settings_alone() {
     let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
     let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
-    let mut admm = Admm::new(
-        Fddp::default(),
-        || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-        pendulum_torque_box(),
-        AdmmSettings::linearized(),
-    )
-    .expect("valid constraints");
+    let mut admm = torque_box_admm(AdmmSettings::linearized());
     let before = *admm.settings();
     let options = AdmmSettings {
         max_iterations: 3,

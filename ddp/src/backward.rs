@@ -37,11 +37,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
     let nu = problem.nu();
     let mut second_order = second_order;
     // knots after `through` keep their factorisation (their models did not change)
-    let first = if through >= horizon {
-        horizon
-    } else {
-        through + 1
-    };
+    let end = through.saturating_add(1).min(horizon);
     if through >= horizon {
         let kw = &mut ws.knots[horizon];
         let c = kw
@@ -52,7 +48,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
         add_diagonal(&mut kw.vxx, reg);
     }
     let mut stop = 0.0;
-    for t in (0..first).rev() {
+    for t in (0..end).rev() {
         let (head, tail) = ws.knots.split_at_mut(t + 1);
         let next = &tail[0];
         let kw = &mut head[t];

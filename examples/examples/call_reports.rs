@@ -32,13 +32,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     writeln!(out, "# t status iterations linearisations ms | linearise refactor inner z-step nonlinear (ms) | residual xi")?;
     for _ in 0..steps {
         let t = plant.time();
-        if let (Some(m), true) = (&motion, controller.mpc_due(t)) {
-            for (k, pose) in m(t).into_iter().enumerate() {
-                controller
-                    .mpc_mut()
-                    .problem_mut()
-                    .set_obstacle_pose(k, pose)?;
-            }
+        if let Some(m) = &motion {
+            controller.place_obstacles(t, m(t))?;
         }
         let x = plant.measured_state().to_vec();
         let command = controller.tick(t, &x[..nv], &x[nv..])?;

@@ -6,7 +6,7 @@
 use crate::scenarios::RunSetup;
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
-use tompc_multibody::Shape;
+use tompc_multibody::{Se3, Shape};
 use tompc_problems::mpc::{CallReport, Controller, ControllerStats, ObstacleMotion};
 
 /// Version tag of the protocol, sent in the hello line.
@@ -314,7 +314,7 @@ fn answer(
 }
 
 /// Moves the controller's obstacles before an MPC call: to the positions of the line if it
-/// gives them, else along the scenario's motion.
+/// gives them (orientations kept), else along the scenario's motion.
 fn place_obstacles(
     controller: &mut Controller,
     motion: Option<&ObstacleMotion>,
@@ -324,32 +324,26 @@ fn place_obstacles(
     if !(t.is_finite() && controller.mpc_due(t)) {
         return Ok(());
     }
-    let problem = controller.mpc_mut().problem_mut();
-    let count = problem.scene.obstacles.len();
-    match (given, motion) {
+    let poses: Vec<Se3> = match (given, motion) {
         (Some(positions), _) => {
-            if positions.len() != count {
+            let scene = &controller.mpc().problem().scene.obstacles;
+            if positions.len() != scene.len() {
                 return Err(format!(
-                    "`obstacles` lists {} positions; the scene has {count} obstacles",
-                    positions.len()
+                    "`obstacles` lists {} positions; the scene has {} obstacles",
+                    positions.len(),
+                    scene.len()
                 ));
             }
-            for (k, p) in positions.iter().enumerate() {
-                let mut pose = problem.scene.obstacles[k].pose;
-                pose.t = nalgebra::Vector3::from(*p);
-                problem
-                    .set_obstacle_pose(k, pose)
-                    .map_err(|e| format!("obstacle {k}: {e}"))?;
-            }
+            scene
+                .iter()
+                .zip(positions)
+                .map(|(o, p)| Se3::new(o.pose.r, nalgebra::Vector3::from(*p)))
+                .collect()
         }
-        (None, Some(motion)) => {
-            for (k, pose) in motion(t).into_iter().enumerate() {
-                problem
-                    .set_obstacle_pose(k, pose)
-                    .map_err(|e| format!("obstacle {k}: {e}"))?;
-            }
-        }
-        (None, None) => {}
-    }
-    Ok(())
+        (None, Some(motion)) => motion(t),
+        (None, None) => return Ok(()),
+    };
+    controller
+        .place_obstacles(t, poses)
+        .map_err(|e| format!("obstacles: {e}"))
 }

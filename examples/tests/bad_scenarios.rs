@@ -122,6 +122,39 @@ fn header_values_and_relations() {
 
 #[test]
 fn controller_and_runs() {
+    // the model keys of the MPC, the plant and a run (armature, damping) and the back-off
+    let run = "horizon = 10\nsigma = 2.0";
+    refused(
+        run,
+        "horizon = 10\nsigma = 2.0\narmature = [0.1, 0.1]",
+        "armature",
+    );
+    refused(
+        run,
+        "horizon = 10\nsigma = 2.0\njoint_damping = [-1.0]",
+        "joint_damping[0]",
+    );
+    let iterations = "barrier_iterations = 10";
+    refused(
+        iterations,
+        "barrier_iterations = 10\narmature = [-0.1]",
+        "armature",
+    );
+    refused(
+        iterations,
+        "barrier_iterations = 10\njoint_damping = [nan]",
+        "joint_damping",
+    );
+    refused(
+        "coulomb_friction = [0.3]",
+        "coulomb_friction = [0.3]\narmature = [nan]",
+        "mismatch.armature",
+    );
+    refused(
+        "[controller.admm]",
+        "[controller.admm]\nback_off = 20.0",
+        "back_off",
+    );
     refused("d_th1 = 0.02", "d_th1 = -0.5", "d_th1");
     refused("dt = 0.05\n# Both", "dt = 100.0\n# Both", "[controller] dt");
     refused("dt = 0.05\n# Both", "dt = 1e-300\n# Both", "1e-300");

@@ -176,8 +176,9 @@ fn fuzz(
     accepted
 }
 
-const SCENARIOS: [&str; 4] = [
+const SCENARIOS: [&str; 5] = [
     include_str!("../../configs/scenarios/obstacle-avoidance.toml"),
+    include_str!("../../configs/scenarios/armature.toml"),
     include_str!("../../configs/scenarios/task-oriented.toml"),
     include_str!("../../configs/scenarios/interaction.toml"),
     include_str!("../../configs/scenarios/hybrid-wiping.toml"),

@@ -213,3 +213,29 @@ fn pd_gains_of_the_wrong_length_are_rejected() {
         assert!(err.to_string().contains("pd."), "{err}");
     }
 }
+
+/// The MPC model's armature and joint damping: one value for every joint or one per joint;
+/// other lengths are refused naming the key, and a valid armature lands in the problem's model.
+#[test]
+fn model_armature_and_damping_lengths_are_checked() {
+    let model = panda();
+    let build = |armature: Vec<f64>, damping: Vec<f64>| {
+        let mut c = TompcConfig::default();
+        c.task.armature = armature;
+        c.task.joint_damping = damping;
+        tompc_problems::panda::TompcProblem::new(model.clone(), &c, vec![], &x0())
+    };
+    for (a, d, key) in [
+        (vec![0.1; 3], vec![], "armature"),
+        (vec![], vec![1.0; 6], "joint_damping"),
+    ] {
+        let err = build(a, d).err().expect("refused");
+        assert!(err.to_string().contains(key), "{err}");
+    }
+    let p = build(vec![0.1], vec![1.0]).expect("one value for every joint");
+    assert_eq!(p.model.armature(), &[0.1; 7]);
+    assert!(
+        model.armature().iter().all(|a| *a == 0.0),
+        "the URDF model is untouched"
+    );
+}

@@ -229,16 +229,11 @@ pub fn run_closed_loop(
         qd.copy_from_slice(&x[nv..]);
         let (q_true, qd_true) = (plant.q().to_vec(), plant.v().to_vec());
         if let Some(motion) = obstacles {
-            let due = controller.mpc_due(t);
-            for (k, pose) in motion(t).into_iter().enumerate() {
-                let _ = truth.set_obstacle_pose(k, pose);
-                if due {
-                    controller
-                        .mpc_mut()
-                        .problem_mut()
-                        .set_obstacle_pose(k, pose)?;
-                }
+            let poses = motion(t);
+            for (k, pose) in poses.iter().enumerate() {
+                let _ = truth.set_obstacle_pose(k, *pose);
             }
+            controller.place_obstacles(t, poses)?;
         }
         let command = controller.tick(t, &q, &qd)?;
         tau_des.copy_from_slice(&command.tau);

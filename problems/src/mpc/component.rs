@@ -10,6 +10,7 @@ use super::pd::{pd_torque, PdMode, PlanFollower};
 use crate::panda::PandaError;
 use serde::Serialize;
 use tompc_admm::{AdmmStatus, AdmmTiming};
+use tompc_multibody::Se3;
 
 /// How the controller runs at the plant rate.
 #[derive(Debug, Clone, PartialEq)]
@@ -268,6 +269,23 @@ impl Controller {
     /// once and the grid resumes after it).
     pub fn mpc_due(&self, t: f64) -> bool {
         t + self.grid_tolerance() >= self.next_call as f64 * self.settings.mpc_period
+    }
+
+    /// Moves the MPC's obstacles to `poses` (scene order) if the tick at `t` calls the MPC:
+    /// only the calls read them. Call it before [`Controller::tick`].
+    pub fn place_obstacles(
+        &mut self,
+        t: f64,
+        poses: impl IntoIterator<Item = Se3>,
+    ) -> Result<(), PandaError> {
+        if !self.mpc_due(t) {
+            return Ok(());
+        }
+        let problem = self.mpc.problem_mut();
+        for (k, pose) in poses.into_iter().enumerate() {
+            problem.set_obstacle_pose(k, pose)?;
+        }
+        Ok(())
     }
 
     fn grid_tolerance(&self) -> f64 {

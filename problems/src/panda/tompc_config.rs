@@ -581,6 +581,8 @@ mod tests {
             "[admm]\nmax_inner_iterations = 0\n",
             "[admm]\nrow_window = -1.0\n",
             "[admm]\nback_off = 11.0\n",
+            "armature = [-0.1]\n",
+            "joint_damping = [inf]\n",
             "[admm]\nback_off = nan\n",
             "[admm]\nstationarity_tolerance = nan\n",
             "[admm]\ndeadline_ms = inf\n",
