@@ -8,8 +8,8 @@ use tompc_admm::{Admm, AdmmSettings};
 use tompc_core::qp::{QpBackend, QpSettings};
 use tompc_core::{ShootingSettings, ShootingSolver, Trajectory};
 use tompc_ddp::Fddp;
-use tompc_problems::constrained::cartpole_with_limits;
 use tompc_qp_backends::{make_backend, QpBackendKind};
+use tompc_toy_problems::constrained::cartpole_with_limits;
 
 const T: usize = 30;
 

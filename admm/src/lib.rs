@@ -2,7 +2,7 @@
 //! [`QpBackend`] to enforce hard constraints on a shooting problem.
 //!
 //! Splitting (27): `y` is the shooting trajectory, `z_t = G_t (x_t, u_t)` must lie in the knot's
-//! [`ConstraintSet`], `w_t = λ_t/ρ` are the scaled duals. Each iteration:
+//! [`ConstraintSet`](tompc_core::ConstraintSet), `w_t = λ_t/ρ` are the scaled duals. Each iteration:
 //! 1. y-step (29)-(30): minimise the cost plus `½Σρ_i(G_t y_t − z_t + w_t)_i²` over y;
 //! 2. z-step (31)-(32): per knot `z_t = argmin h(z) + ½Σρ_i(z_i − v_i)² s.t. z ∈ Z_t`,
 //!    in closed form for boxes, through the knot's own QP backend otherwise;
@@ -38,67 +38,19 @@ mod linearized;
 mod paper;
 
 pub use builders::{stack_boxes, state_and_control_bounds, through_backend, Bound};
+/// Re-exported: the constraint type lives in `tompc-core` so that problems can be built
+/// without the ADMM crate.
+pub use tompc_core::KnotConstraint;
 
-use faer::Mat;
 use knot::{KnotResiduals, KnotState};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 use tompc_core::qp::{QpBackend, QpError, QpProblem};
 use tompc_core::{
-    ConstraintSet, Dynamics, KktScratch, KnotPenalty, Penalty, Problem, ProblemError,
-    ShootingSolver, SolveError, Trajectory,
+    Dynamics, KktScratch, KnotPenalty, Penalty, Problem, ProblemError, ShootingSolver, SolveError,
+    Trajectory,
 };
-
-/// The constraint of one knot: `z = gx·x_t + gu·u_t ∈ set`.
-pub struct KnotConstraint {
-    /// State map (m × nx).
-    pub gx: Mat<f64>,
-    /// Control map (m × nu; 0 columns at the terminal knot).
-    pub gu: Mat<f64>,
-    /// The set z must lie in.
-    pub set: Box<dyn ConstraintSet>,
-    /// Natural unit of each row (m entries, positive): the linearized mode measures residuals
-    /// in these units and weighs row i by ρ/s_i², so one ρ serves rows in radians, metres and
-    /// newton-metres. [`KnotConstraint::new`] takes half the bound range of box rows bounded
-    /// on both sides, 1 for the others; [`KnotConstraint::with_row_scale`] sets them.
-    pub row_scale: Vec<f64>,
-}
-
-impl KnotConstraint {
-    /// `z = gx·x + gu·u ∈ set`. Rows of a box bounded on both sides get the scale
-    /// `(upper − lower)/2`, all others 1 (see [`KnotConstraint::row_scale`]).
-    pub fn new(gx: Mat<f64>, gu: Mat<f64>, set: Box<dyn ConstraintSet>) -> Self {
-        let m = gx.nrows();
-        let row_scale = match set.box_bounds() {
-            Some((lower, upper)) if lower.len() == m && upper.len() == m => lower
-                .iter()
-                .zip(upper)
-                .map(|(l, u)| {
-                    let half = 0.5 * (u - l);
-                    if half.is_finite() && half > 0.0 {
-                        half
-                    } else {
-                        1.0
-                    }
-                })
-                .collect(),
-            _ => vec![1.0; m],
-        };
-        Self {
-            gx,
-            gu,
-            set,
-            row_scale,
-        }
-    }
-
-    /// The same constraint with row scales `s` (see [`KnotConstraint::row_scale`]).
-    pub fn with_row_scale(mut self, s: Vec<f64>) -> Self {
-        self.row_scale = s;
-        self
-    }
-}
 
 /// Which ADMM scheme runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

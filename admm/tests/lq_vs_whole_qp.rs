@@ -9,8 +9,8 @@ use tompc_admm::{Admm, AdmmMode, AdmmSettings, AdmmStatus, KnotConstraint};
 use tompc_core::qp::{QpBackend, QpProblem, QpSettings};
 use tompc_core::{PolytopeSet, ShootingSettings, Trajectory};
 use tompc_ddp::{AnyShooting, ShootingKind};
-use tompc_problems::Lqr;
 use tompc_qp_backends::{make_backend, ClarabelBackend, QpBackendKind};
+use tompc_toy_problems::Lqr;
 
 struct Case {
     lqr: Lqr,

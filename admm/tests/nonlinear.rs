@@ -6,8 +6,8 @@ use tompc_core::qp::QpBackend;
 use tompc_core::qp::QpSettings;
 use tompc_core::{BoxSet, PolytopeSet, ProblemError, ShootingSettings, ShootingSolver, Trajectory};
 use tompc_ddp::{Ddp, Fddp, Ilqr};
-use tompc_problems::{cartpole_swing_up, pendulum_swing_up, CartPole, Pendulum};
 use tompc_qp_backends::{make_backend, QpBackendKind};
+use tompc_toy_problems::{cartpole_swing_up, pendulum_swing_up, CartPole, Pendulum};
 
 const T: usize = 60;
 const TORQUE: f64 = 3.0;
@@ -186,7 +186,8 @@ fn cartpole_track_and_force_limits_hold() {
 fn cartpole_linearized_mode_falls_back_and_holds_the_limits() {
     let (track, force) = (0.5, 8.0);
     let (mut problem, constraints) =
-        tompc_problems::constrained::cartpole_with_limits(50, track, force, false).expect("builds");
+        tompc_toy_problems::constrained::cartpole_with_limits(50, track, force, false)
+            .expect("builds");
     let mut y = Trajectory::constant(problem.x0(), &[0.0], 50);
     Fddp::default()
         .solve(&mut problem, None, &mut y)

@@ -14,6 +14,7 @@ pub mod cost;
 pub mod dynamics;
 pub mod error;
 pub mod kkt;
+pub mod knot_constraint;
 pub mod linalg;
 pub mod penalty;
 pub mod problem;
@@ -28,6 +29,7 @@ pub use cost::{Activation, CostSum, CostSumData, CostTerm, Residual};
 pub use dynamics::{Dynamics, SecondOrderScratch};
 pub use error::{ModelError, ProblemError, SolveError};
 pub use kkt::KktScratch;
+pub use knot_constraint::KnotConstraint;
 pub use penalty::{KnotPenalty, Penalty};
 pub use problem::{KnotData, KnotModel, Problem};
 pub use qp::{

@@ -5,7 +5,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
 use tompc_core::{ShootingSettings, ShootingSolver, Trajectory};
 use tompc_ddp::{Fddp, Ilqr};
-use tompc_problems::{cartpole_swing_up, CartPole};
+use tompc_toy_problems::{cartpole_swing_up, CartPole};
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("cartpole");

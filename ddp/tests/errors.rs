@@ -8,7 +8,7 @@ use tompc_core::{
     ShootingSolver, SolveError, Stage, StateResidual, TerminalStage, Trajectory,
 };
 use tompc_ddp::{Ddp, Fddp, Ilqr};
-use tompc_problems::{pendulum_swing_up, Pendulum};
+use tompc_toy_problems::{pendulum_swing_up, Pendulum};
 
 type SolveFn = Box<dyn FnMut(&mut Problem<Pendulum>, &mut Trajectory) -> Result<(), SolveError>>;
 

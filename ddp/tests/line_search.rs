@@ -8,7 +8,7 @@ use tompc_core::{
     Dynamics, KnotPenalty, Penalty, Problem, ShootingSettings, ShootingSolver, Trajectory,
 };
 use tompc_ddp::{Ddp, Fddp, Ilqr};
-use tompc_problems::{cartpole_swing_up, pendulum_swing_up};
+use tompc_toy_problems::{cartpole_swing_up, pendulum_swing_up};
 
 /// A penalty on every knot's first state and (if any) control with targets that move along
 /// the horizon, as ADMM's `z − w` would.

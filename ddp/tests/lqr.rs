@@ -4,7 +4,7 @@ use faer::Mat;
 use proptest::prelude::*;
 use tompc_core::{ShootingSettings, ShootingSolver, SolveStatus, Trajectory};
 use tompc_ddp::{Ddp, Fddp, Ilqr};
-use tompc_problems::Lqr;
+use tompc_toy_problems::Lqr;
 
 /// A random LQR from a flat list of numbers in [-1, 1].
 fn lqr_from(nx: usize, nu: usize, horizon: usize, v: &[f64]) -> Lqr {

@@ -2,7 +2,7 @@
 
 use tompc_core::{ShootingSettings, ShootingSolver, SolveReport, SolveStatus, Trajectory};
 use tompc_ddp::{Ddp, Fddp, Ilqr};
-use tompc_problems::{cartpole_swing_up, pendulum_swing_up, CartPole, Pendulum};
+use tompc_toy_problems::{cartpole_swing_up, pendulum_swing_up, CartPole, Pendulum};
 
 fn settings() -> ShootingSettings {
     ShootingSettings {

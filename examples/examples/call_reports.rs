@@ -10,7 +10,7 @@
 
 use std::io::Write;
 use tompc_examples::scenarios::{self, RunSetup};
-use tompc_problems::sim::Plant;
+use tompc_sim::Plant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();

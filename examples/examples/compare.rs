@@ -21,7 +21,8 @@ use std::sync::Arc;
 use std::time::Instant;
 use tompc_core::{Problem, ShootingSettings, ShootingSolver, Trajectory};
 use tompc_ddp::Fddp;
-use tompc_problems::panda::{load_panda_model, reach_problem_with, PandaDynamics, ReachTask};
+use tompc_problems::panda::{load_panda_model, reach_problem_with, ReachTask};
+use tompc_robot::RobotDynamics;
 
 #[derive(Parser)]
 #[command(about = "tompc side of the Crocoddyl comparison (issue 5)")]
@@ -82,7 +83,7 @@ struct SolveTimes {
 }
 
 fn time_solves(
-    problem: &mut Problem<PandaDynamics>,
+    problem: &mut Problem<RobotDynamics>,
     warm: &Trajectory,
     parallel: bool,
     min_seconds: f64,

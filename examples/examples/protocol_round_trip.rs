@@ -12,7 +12,7 @@ use std::io::{BufRead, BufReader, Write};
 use std::process::{Command, Stdio};
 use std::time::Instant;
 use tompc_examples::scenarios::{self, RunSetup};
-use tompc_problems::sim::Plant;
+use tompc_sim::Plant;
 
 fn percentiles(mut v: Vec<f64>) -> (f64, f64) {
     v.sort_by(f64::total_cmp);

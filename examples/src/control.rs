@@ -6,8 +6,8 @@
 use crate::scenarios::RunSetup;
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
+use tompc_mpc::{CallReport, Controller, ControllerStats, ObstacleMotion};
 use tompc_multibody::{Se3, Shape};
-use tompc_problems::mpc::{CallReport, Controller, ControllerStats, ObstacleMotion};
 
 /// Version tag of the protocol, sent in the hello line.
 pub const PROTOCOL: &str = "tompc-control/1";
@@ -49,7 +49,7 @@ pub struct Hello {
     /// The contact surface of a force task (the board the tool presses on), as our plant
     /// models it: a plane (point, normal) with normal stiffness and damping, Coulomb friction,
     /// touched by `frame`. `null` for tasks without contact.
-    pub surface: Option<tompc_problems::sim::SurfaceConfig>,
+    pub surface: Option<tompc_sim::SurfaceConfig>,
 }
 
 /// One obstacle of the hello line.

@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use std::time::Instant;
 use tompc_core::{Dynamics, Problem, ShootingSettings, ShootingSolver, Trajectory};
 use tompc_ddp::{AnyShooting, ShootingKind};
-use tompc_problems::{cartpole_swing_up, pendulum_swing_up, CartPole, Pendulum};
+use tompc_toy_problems::{cartpole_swing_up, pendulum_swing_up, CartPole, Pendulum};
 
 #[derive(Parser)]
 #[command(

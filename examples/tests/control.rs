@@ -6,8 +6,8 @@ use serde_json::{json, Value};
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Command, Stdio};
 use tompc_examples::scenarios::{self, RunSetup};
-use tompc_problems::mpc::{run_closed_loop, ClosedLoopSettings};
-use tompc_problems::sim::Plant;
+use tompc_mpc::{run_closed_loop, ClosedLoopSettings};
+use tompc_sim::Plant;
 
 const SCENARIO: &str = "obstacle-avoidance";
 /// "ADMM ρ=2 T=30", the flagship run of Table I.

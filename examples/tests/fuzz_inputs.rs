@@ -7,8 +7,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use tompc_examples::scenarios::{run_scenario, ScenarioFile};
 use tompc_multibody::Model;
 use tompc_problems::panda::TompcConfig;
-use tompc_problems::sim::PlantConfig;
 use tompc_problems::SolverConfig;
+use tompc_sim::PlantConfig;
 
 /// xorshift64*: small, deterministic, enough to pick mutations.
 struct Rng(u64);

@@ -8,12 +8,13 @@ use std::sync::Arc;
 use tompc_core::{Problem, ShootingSettings, ShootingSolver, SolveReport, Trajectory};
 use tompc_ddp::Fddp;
 use tompc_multibody::Model;
-use tompc_problems::panda::{reach_problem_with, PandaDynamics, ReachTask};
+use tompc_problems::panda::{reach_problem_with, ReachTask};
+use tompc_robot::RobotDynamics;
 
 #[inline(never)]
 fn measured_solves(
     solver: &mut Fddp,
-    problem: &mut Problem<PandaDynamics>,
+    problem: &mut Problem<RobotDynamics>,
     warm: &Trajectory,
     traj: &mut Trajectory,
     solves: usize,

@@ -7,10 +7,9 @@ use tompc_core::qp::{QpBackend, QpSettings};
 use tompc_core::{ShootingSettings, ShootingSolver, Trajectory};
 use tompc_ddp::{AnyShooting, Fddp, ShootingKind};
 use tompc_multibody::{forward_kinematics, frame_placement, Data, Model};
-use tompc_problems::panda::{
-    frame_half_space, joint_limit_bounds, reach_problem_with, FrameHalfSpace, LimitKinds, ReachTask,
-};
+use tompc_problems::panda::{reach_problem_with, ReachTask};
 use tompc_qp_backends::{make_backend, QpBackendKind};
+use tompc_robot::{frame_half_space, joint_limit_bounds, FrameHalfSpace, LimitKinds};
 
 fn model() -> Arc<Model> {
     Arc::new(

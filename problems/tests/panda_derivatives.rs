@@ -6,15 +6,15 @@ mod common;
 use common::*;
 use tompc_core::{Dynamics, Residual};
 use tompc_multibody::Se3;
-use tompc_problems::panda::{
+use tompc_robot::{
     FramePlacementResidual, GravityCompensatedControlResidual, Integrator, JointVelocityResidual,
-    PandaDynamics,
+    RobotDynamics,
 };
 
-fn dynamics(integrator: Integrator) -> PandaDynamics {
+fn dynamics(integrator: Integrator) -> RobotDynamics {
     let m = model();
     let hand = m.require_frame("panda_hand").unwrap();
-    let mut d = PandaDynamics::new(m, 0.05, integrator)
+    let mut d = RobotDynamics::new(m, 0.05, integrator)
         .unwrap()
         .with_gravity_terms(true);
     d.track_frame(hand).unwrap();
@@ -140,7 +140,7 @@ fn placement_residual_reference_and_errors() {
     bad[0] = f64::NAN;
     assert!(r.set_reference(&bad).is_err());
     // gravity residual needs gravity terms
-    let plain = PandaDynamics::new(model, 0.05, Integrator::ExplicitEuler).unwrap();
+    let plain = RobotDynamics::new(model, 0.05, Integrator::ExplicitEuler).unwrap();
     assert!(GravityCompensatedControlResidual::new(&plain).is_err());
     // bad state length is a typed error
     let mut xn = vec![0.0; 14];
@@ -160,12 +160,12 @@ fn armature_and_joint_damping_derivatives_match_finite_differences() {
     let m = std::sync::Arc::new(m);
     let damping = vec![1.0, 0.5, 1.0, 2.0, 0.0, 1.0, 0.3];
     for integrator in [Integrator::ExplicitEuler, Integrator::SemiImplicitEuler] {
-        let damped = PandaDynamics::new(m.clone(), 0.05, integrator)
+        let damped = RobotDynamics::new(m.clone(), 0.05, integrator)
             .unwrap()
             .with_gravity_terms(true)
             .with_joint_damping(damping.clone())
             .unwrap();
-        let plain = PandaDynamics::new(m.clone(), 0.05, integrator).unwrap();
+        let plain = RobotDynamics::new(m.clone(), 0.05, integrator).unwrap();
         let mut rng = Lcg(11);
         for _ in 0..10 {
             let (x, u) = random_point(damped.model(), &mut rng);
@@ -185,7 +185,7 @@ fn armature_and_joint_damping_derivatives_match_finite_differences() {
             }
         }
     }
-    let bad = PandaDynamics::new(m, 0.05, Integrator::ExplicitEuler).unwrap();
+    let bad = RobotDynamics::new(m, 0.05, Integrator::ExplicitEuler).unwrap();
     assert!(bad.clone().with_joint_damping(vec![1.0; 6]).is_err());
     assert!(bad.with_joint_damping(vec![-1.0; 7]).is_err());
 }

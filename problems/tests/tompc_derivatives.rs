@@ -7,21 +7,21 @@ mod common;
 use common::*;
 use tompc_core::Dynamics;
 use tompc_multibody::{CollisionSet, Obstacle, Se3, Shape};
-use tompc_problems::panda::{
-    DistanceResidual, ForceResidual, Integrator, InteractionModel, PandaDynamics, Unilateral,
+use tompc_robot::{
+    DistanceResidual, ForceResidual, Integrator, InteractionModel, RobotDynamics, Unilateral,
 };
 
-fn interaction_dynamics(integrator: Integrator) -> PandaDynamics {
+fn interaction_dynamics(integrator: Integrator) -> RobotDynamics {
     interaction_dynamics_with(integrator, None)
 }
 
 fn interaction_dynamics_with(
     integrator: Integrator,
     unilateral: Option<Unilateral>,
-) -> PandaDynamics {
+) -> RobotDynamics {
     let m = model();
     let tcp = m.require_frame("panda_tcp").unwrap();
-    PandaDynamics::new(m, 0.05, integrator)
+    RobotDynamics::new(m, 0.05, integrator)
         .unwrap()
         .with_gravity_terms(true)
         .with_interaction(InteractionModel {
@@ -119,7 +119,7 @@ fn interaction_dynamics_derivatives_match_finite_differences() {
 fn interaction_force_changes_the_dynamics() {
     // The same state and torque with and without the environment: q̈ differs by M⁻¹ J_cᵀ F.
     let with = interaction_dynamics(Integrator::ExplicitEuler);
-    let without = PandaDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
+    let without = RobotDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
     let (x, u) = random_point(with.model(), &mut Lcg(5));
     let (mut dw, mut dn) = (with.create_data(), without.create_data());
     let mut xn = vec![0.0; 14];
@@ -142,7 +142,7 @@ fn force_residual_jacobian_matches_finite_differences() {
     residual_jacobian_check(&dynm, &r, false, 31);
     residual_jacobian_check(&dynm, &r, true, 32);
     // without an interaction model the residual is refused
-    let plain = PandaDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
+    let plain = RobotDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
     assert!(ForceResidual::new(&plain).is_err());
     assert!(tompc_core::Residual::set_reference(&mut r, &[f64::NAN, 0.0, 0.0]).is_err());
 }
@@ -158,7 +158,7 @@ fn distance_residual_jacobian_matches_finite_differences() {
     })
     .unwrap();
     let pairs = set.pairs.len();
-    let dynm = PandaDynamics::new(m, 0.05, Integrator::ExplicitEuler)
+    let dynm = RobotDynamics::new(m, 0.05, Integrator::ExplicitEuler)
         .unwrap()
         .with_distances(set);
     let r = DistanceResidual::new(&dynm, pairs).unwrap();
@@ -183,11 +183,9 @@ fn repulsion_residual_jacobian_matches_finite_differences() {
     let mut r = RepulsionResidual::new(7);
     let mut packed: Vec<f64> = (0..49).map(|k| ((k * 7 % 11) as f64 - 5.0) * 0.1).collect();
     packed.extend([0.3, -0.2, 0.1, 0.0, 0.5, -0.4, 0.2]);
-    tompc_core::Residual::<tompc_problems::panda::PandaData>::set_reference(&mut r, &packed)
-        .unwrap();
+    tompc_core::Residual::<tompc_robot::RobotData>::set_reference(&mut r, &packed).unwrap();
     residual_jacobian_check(&dynm, &r, false, 51);
     assert!(
-        tompc_core::Residual::<tompc_problems::panda::PandaData>::set_reference(&mut r, &[0.0; 3])
-            .is_err()
+        tompc_core::Residual::<tompc_robot::RobotData>::set_reference(&mut r, &[0.0; 3]).is_err()
     );
 }

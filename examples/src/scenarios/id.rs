@@ -6,13 +6,13 @@
 
 use anyhow::Result;
 use nalgebra::{DMatrix, Vector3};
+use tompc_mpc::{ClosedLoopSettings, LogRow, RunLog, RunSummary, TaskReference};
 use tompc_multibody::{
     forward_kinematics_velocity, frame_jacobian, frame_placement, frame_velocity,
     nonlinear_effects, Model, ReferenceFrame,
 };
-use tompc_problems::mpc::{ClosedLoopSettings, LogRow, RunLog, RunSummary, TaskReference};
 use tompc_problems::panda::{TompcConfig, PANDA_Q0};
-use tompc_problems::sim::Plant;
+use tompc_sim::Plant;
 
 /// Cartesian stiffness [N/m] and damping [N·s/m] of the motion directions.
 const K_CART: f64 = 800.0;
@@ -121,7 +121,7 @@ pub fn run_id_controller(
                 tau_pd: vec![0.0; nv],
                 tau_applied: plant.tau_applied().to_vec(),
                 tool: [pt.x, pt.y, pt.z],
-                tool_quaternion: tompc_problems::mpc::quaternion(&true_pose),
+                tool_quaternion: tompc_mpc::quaternion(&true_pose),
                 reference: [target.t.x, target.t.y, target.t.z],
                 force,
                 force_reference: f_ref,

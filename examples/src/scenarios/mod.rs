@@ -156,7 +156,7 @@ pub fn write_outputs(
     })
 }
 
-fn column<'a>(r: &'a RunRecord, f: impl Fn(&tompc_problems::mpc::LogRow) -> f64 + 'a) -> Vec<f64> {
+fn column<'a>(r: &'a RunRecord, f: impl Fn(&tompc_mpc::LogRow) -> f64 + 'a) -> Vec<f64> {
     r.log.rows.iter().map(f).collect()
 }
 

@@ -8,13 +8,13 @@ use anyhow::{bail, Context, Result};
 use nalgebra::{Rotation3, Vector3};
 use serde::Serialize;
 use std::sync::Arc;
-use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
-use tompc_problems::mpc::{
+use tompc_mpc::{
     run_closed_loop, ClosedLoopSettings, Controller, ControllerSettings, FnReference,
     MpcController, ObstacleMotion, RunLog, TaskReference,
 };
+use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
 use tompc_problems::panda::{panda_model_from_str, TompcConfig, Variant, PANDA_Q0, PANDA_URDF};
-use tompc_problems::sim::{Plant, PlantConfig, SurfaceConfig};
+use tompc_sim::{Plant, PlantConfig, SurfaceConfig};
 
 /// The Panda of the repository (its URDF is compiled into the program).
 pub fn panda_model() -> Result<Arc<Model>> {

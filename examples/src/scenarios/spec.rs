@@ -2,9 +2,9 @@
 //! methods/configurations to run on it, as one TOML document the user can copy and edit.
 
 use serde::{Deserialize, Serialize};
-use tompc_problems::mpc::PdMode;
+use tompc_mpc::PdMode;
 use tompc_problems::panda::{TompcConfig, Variant};
-use tompc_problems::sim::PlantConfig;
+use tompc_sim::PlantConfig;
 
 /// The task the tool follows. In the file it is one table with `kind = "reach"` (etc.) beside
 /// the kind's keys; [`ScenarioFile::from_toml_str`] reads it as `{reach = {...}}` so that a bad
@@ -146,7 +146,7 @@ pub struct ScenarioHeader {
     pub log_every: usize,
     /// How the 1 kHz PD takes its targets from the plan: `interpolate` (default),
     /// `next_knot` (paper Algorithm 1: x₁ and u₀ until the next plan), `midpoint` or `blend`
-    /// (see `tompc_problems::mpc::PdMode`).
+    /// (see `tompc_mpc::PdMode`).
     #[serde(default)]
     pub pd_mode: PdMode,
     /// Cut-off [Hz] of a low-pass on the joint velocities the MPC plans from (none: raw).

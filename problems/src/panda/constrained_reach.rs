@@ -4,7 +4,6 @@
 //! `bench/constrained/run.sh`).
 
 use super::reach::{reach_problem_with, ReachProblem, ReachTask};
-use super::PandaError;
 use std::sync::Arc;
 use std::time::Instant;
 use tompc_admm::{
@@ -17,6 +16,7 @@ use tompc_core::{ShootingSettings, Trajectory};
 use tompc_ddp::{AnyShooting, ShootingKind};
 use tompc_multibody::Model;
 use tompc_qp_backends::{make_backend, QpBackendKind};
+use tompc_robot::RobotError;
 
 /// Which bounds the reach carries (the generator script's variants, by the same names).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -97,12 +97,12 @@ pub fn constrained_reach(
     horizon: usize,
     bounds: ReachBounds,
     through_qp_backend: bool,
-) -> Result<(ReachProblem, Vec<Option<KnotConstraint>>), PandaError> {
+) -> Result<(ReachProblem, Vec<Option<KnotConstraint>>), RobotError> {
     let reach = reach_problem_with(model, &ReachTask::issue5(horizon))?;
     let (state, control) = bounds.bounds();
     let (nx, nu) = (reach.problem.nx(), reach.problem.nu());
     let constraints = state_and_control_bounds(nx, nu, horizon, &state, &control).map_err(|e| {
-        PandaError::Invalid {
+        RobotError::Invalid {
             name: "bounds",
             why: e.to_string(),
         }

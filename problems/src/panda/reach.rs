@@ -1,16 +1,16 @@
 //! The reaching problem of issue 5 (the tompc-vs-Crocoddyl comparison): bring the hand to a
 //! placement with velocity and torque regularisation, from the Panda's home pose.
 
-use super::dynamics::{Integrator, PandaDynamics};
-use super::error::PandaError;
-use super::joint_residuals::JointVelocityResidual;
-use super::placement::FramePlacementResidual;
-use super::stacked::StackedResidual;
 use std::f64::consts::PI;
 use std::path::Path;
 use std::sync::Arc;
 use tompc_core::{Activation, ControlResidual, CostSum, Problem, Stage, TerminalStage, Trajectory};
 use tompc_multibody::{builder_from_urdf_str, generalized_gravity, Model, Se3};
+use tompc_robot::FramePlacementResidual;
+use tompc_robot::JointVelocityResidual;
+use tompc_robot::RobotError;
+use tompc_robot::StackedResidual;
+use tompc_robot::{Integrator, RobotDynamics};
 
 /// The Panda's home configuration used by issue 5 (and Crocoddyl's examples).
 pub const PANDA_Q0: [f64; 7] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
@@ -20,7 +20,7 @@ pub const PANDA_FINGER_JOINTS: [&str; 2] = ["panda_finger_joint1", "panda_finger
 
 /// Reads a Panda URDF and locks the finger joints that are movable in it at 0 (example-robot-data
 /// ships them prismatic; our `problems/assets/panda.urdf` has them fixed already).
-pub fn load_panda_model(path: impl AsRef<Path>) -> Result<Model, PandaError> {
+pub fn load_panda_model(path: impl AsRef<Path>) -> Result<Model, RobotError> {
     let p = path.as_ref();
     let xml = std::fs::read_to_string(p).map_err(|e| tompc_multibody::ModelError::Io {
         path: p.display().to_string(),
@@ -34,7 +34,7 @@ pub fn load_panda_model(path: impl AsRef<Path>) -> Result<Model, PandaError> {
 pub const PANDA_URDF: &str = include_str!("../../assets/panda.urdf");
 
 /// [`load_panda_model`] from URDF text (e.g. [`PANDA_URDF`]).
-pub fn panda_model_from_str(xml: &str) -> Result<Model, PandaError> {
+pub fn panda_model_from_str(xml: &str) -> Result<Model, RobotError> {
     let full = Model::from_urdf_str(xml)?;
     let mut builder = builder_from_urdf_str(xml)?;
     for joint in PANDA_FINGER_JOINTS {
@@ -125,7 +125,7 @@ impl ReachTask {
 /// A built reaching problem and its warm start (x = x0 and u = g(q0) at every knot).
 pub struct ReachProblem {
     /// The shooting problem.
-    pub problem: Problem<PandaDynamics>,
+    pub problem: Problem<RobotDynamics>,
     /// The warm start.
     pub warm_start: Trajectory,
 }
@@ -139,7 +139,7 @@ pub fn reach_problem(
     dt: f64,
     integrator: Integrator,
     scaling: CostScaling,
-) -> Result<ReachProblem, PandaError> {
+) -> Result<ReachProblem, RobotError> {
     let task = ReachTask {
         frame: frame.into(),
         horizon,
@@ -154,16 +154,16 @@ pub fn reach_problem(
 /// Builds the reaching problem described by `task`:
 /// running `s·[w_p ½‖log6(M_ref⁻¹M_f(q))‖² + w_v ½‖q̇‖² + w_u ½‖u‖²]` (`s` = Δt or 1, see
 /// [`CostScaling`]), terminal `w_pT ½‖log6(…)‖² + w_v ½‖q̇‖²`.
-pub fn reach_problem_with(model: Arc<Model>, task: &ReachTask) -> Result<ReachProblem, PandaError> {
+pub fn reach_problem_with(model: Arc<Model>, task: &ReachTask) -> Result<ReachProblem, RobotError> {
     let nv = model.nv();
     if task.horizon == 0 {
-        return Err(PandaError::Invalid {
+        return Err(RobotError::Invalid {
             name: "horizon",
             why: "must be at least 1".into(),
         });
     }
     if task.q0.len() != nv {
-        return Err(PandaError::Invalid {
+        return Err(RobotError::Invalid {
             name: "q0",
             why: format!("has length {}, the model has {nv} joints", task.q0.len()),
         });
@@ -176,14 +176,14 @@ pub fn reach_problem_with(model: Arc<Model>, task: &ReachTask) -> Result<ReachPr
         ("control weight", w.control),
     ] {
         if !(v >= 0.0 && v.is_finite()) {
-            return Err(PandaError::Invalid {
+            return Err(RobotError::Invalid {
                 name: "weight",
                 why: format!("{name} must be finite and ≥ 0, got {v}"),
             });
         }
     }
     let frame = model.require_frame(&task.frame)?;
-    let mut dynamics = PandaDynamics::new(model.clone(), task.dt, task.integrator)?;
+    let mut dynamics = RobotDynamics::new(model.clone(), task.dt, task.integrator)?;
     dynamics.track_frame(frame)?;
     let s = match task.scaling {
         CostScaling::None => 1.0,

@@ -54,9 +54,9 @@
 //! back_off = 3.0               # warm calls aim 3 tolerances inside the boxes (RTI back-off)
 //! ```
 
-use super::Integrator;
 use crate::config::{readable, ConfigError, SolverConfig};
 use serde::{Deserialize, Serialize};
+use tompc_robot::Integrator;
 
 /// Which controller the configuration builds (paper Section V).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -253,7 +253,7 @@ pub struct InteractionConfig {
     /// A surface that only pushes (`{ normal = [0, 0, 1], smoothing = 0.5 }`); absent: paper
     /// (8) as written.
     #[serde(default)]
-    pub unilateral: Option<super::interaction::Unilateral>,
+    pub unilateral: Option<tompc_robot::Unilateral>,
 }
 
 /// The ToMPC task: everything but the scene (obstacles, references) and the plant.

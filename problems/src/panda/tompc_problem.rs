@@ -9,10 +9,6 @@ use super::avoidance::{
     RepulsionResidual,
 };
 use super::tompc_config::{RepulsionForm, TompcConfig, Variant};
-use super::{
-    DistanceResidual, ForceResidual, FramePlacementResidual, GravityCompensatedControlResidual,
-    InteractionModel, JointVelocityResidual, PandaData, PandaDynamics, PandaError,
-};
 use faer::Mat;
 use nalgebra::{DMatrix, Vector3};
 use std::sync::Arc;
@@ -24,6 +20,10 @@ use tompc_core::{
 use tompc_multibody::{
     compute_distances, forward_kinematics, frame_jacobian, frame_placement, CollisionSet, Data,
     Model, Obstacle, PairTarget, ReferenceFrame, Se3,
+};
+use tompc_robot::{
+    DistanceResidual, ForceResidual, FramePlacementResidual, GravityCompensatedControlResidual,
+    InteractionModel, JointVelocityResidual, RobotData, RobotDynamics, RobotError,
 };
 
 /// Joint limits used by the constraints (from the URDF, scaled by the config).
@@ -59,7 +59,7 @@ pub struct TompcProblem {
     /// The nominal model.
     pub model: Arc<Model>,
     /// The shooting problem.
-    pub problem: Problem<PandaDynamics>,
+    pub problem: Problem<RobotDynamics>,
     /// Obstacles and pairs for the distance query at the measured state.
     pub scene: CollisionSet,
     /// The same scene, for queries along the warm start.
@@ -68,7 +68,7 @@ pub struct TompcProblem {
     pub tool_frame: usize,
     /// The limits of (25c)-(25d).
     pub limits: JointLimitsSet,
-    dynamics: Arc<PandaDynamics>,
+    dynamics: Arc<RobotDynamics>,
     mb: Data,
     j_task: DMatrix<f64>,
     j_point: DMatrix<f64>,
@@ -83,8 +83,8 @@ impl TompcProblem {
         config: &TompcConfig,
         obstacles: Vec<Obstacle>,
         x0: &[f64],
-    ) -> Result<Self, PandaError> {
-        config.validate().map_err(|e| PandaError::Invalid {
+    ) -> Result<Self, RobotError> {
+        config.validate().map_err(|e| RobotError::Invalid {
             name: "config",
             why: e.to_string(),
         })?;
@@ -92,7 +92,7 @@ impl TompcProblem {
         let nv = model.nv();
         for (name, gains) in [("pd.kp", &task.pd.kp), ("pd.kd", &task.pd.kd)] {
             if gains.len() != nv {
-                return Err(PandaError::Invalid {
+                return Err(RobotError::Invalid {
                     name: "pd gains",
                     why: format!(
                         "{name} has {} entries, the model has {nv} joints",
@@ -105,7 +105,7 @@ impl TompcProblem {
             0 => Ok(None),
             1 => Ok(Some(vec![values[0]; nv])),
             n if n == nv => Ok(Some(values.to_vec())),
-            n => Err(PandaError::Invalid {
+            n => Err(RobotError::Invalid {
                 name,
                 why: format!("has {n} entries; give one, or one per joint ({nv})"),
             }),
@@ -126,7 +126,7 @@ impl TompcProblem {
             scene.add_obstacle(ob)?;
         }
         let mut dynamics =
-            PandaDynamics::new(model.clone(), task.dt, task.integrator)?.with_gravity_terms(true);
+            RobotDynamics::new(model.clone(), task.dt, task.integrator)?.with_gravity_terms(true);
         dynamics.track_frame(tool_frame)?;
         if let Some(d) = damping {
             dynamics = dynamics.with_joint_damping(d)?;
@@ -147,7 +147,7 @@ impl TompcProblem {
         let dynamics = Arc::new(dynamics);
         let w = &task.weights;
         let placement = Se3::identity();
-        let build_cost = |terminal: bool| -> Result<CostSum<PandaData>, PandaError> {
+        let build_cost = |terminal: bool| -> Result<CostSum<RobotData>, RobotError> {
             let scale = if terminal { w.terminal_scale } else { 1.0 };
             let mut cost = CostSum::new(2 * nv, if terminal { 0 } else { nv });
             cost.add(
@@ -244,7 +244,7 @@ impl TompcProblem {
             .zip(&limits.q_upper)
             .any(|(lo, hi)| lo > hi)
         {
-            return Err(PandaError::Invalid {
+            return Err(RobotError::Invalid {
                 name: "limits.position_margin",
                 why: "leaves an empty joint range".into(),
             });
@@ -266,7 +266,7 @@ impl TompcProblem {
     }
 
     /// The dynamics shared by every knot.
-    pub fn dynamics(&self) -> &Arc<PandaDynamics> {
+    pub fn dynamics(&self) -> &Arc<RobotDynamics> {
         &self.dynamics
     }
 
@@ -368,7 +368,7 @@ impl TompcProblem {
         t: f64,
         pose: &dyn Fn(f64) -> Se3,
         force: &dyn Fn(f64) -> [f64; 3],
-    ) -> Result<(), PandaError> {
+    ) -> Result<(), RobotError> {
         let (horizon, dt) = (self.config.task.horizon, self.config.task.dt);
         for k in 0..=horizon {
             let tk = t + k as f64 * dt;
@@ -397,14 +397,14 @@ impl TompcProblem {
     }
 
     /// Moves obstacle `k` (for the next distance query and, for the barrier variant, the knots).
-    pub fn set_obstacle_pose(&mut self, k: usize, pose: Se3) -> Result<(), PandaError> {
+    pub fn set_obstacle_pose(&mut self, k: usize, pose: Se3) -> Result<(), RobotError> {
         self.scene.set_obstacle_pose(k, pose)?;
         self.knot_scene.set_obstacle_pose(k, pose)?;
         self.dynamics.set_obstacle_pose(k, pose)
     }
 
     /// Distances at `q` into `self.scene` (one query: every pair, with Jacobians).
-    pub fn query_distances(&mut self, q: &[f64]) -> Result<f64, PandaError> {
+    pub fn query_distances(&mut self, q: &[f64]) -> Result<f64, RobotError> {
         forward_kinematics(&self.model, &mut self.mb, q)?;
         compute_distances(&self.model, &self.mb, &mut self.scene)?;
         Ok(self.scene.min_distance())
@@ -422,7 +422,7 @@ impl TompcProblem {
         x: &[f64],
         mut admm: Option<&mut Admm<S, Q>>,
         plan: Option<&[Vec<f64>]>,
-    ) -> Result<CycleInfo, PandaError> {
+    ) -> Result<CycleInfo, RobotError> {
         let nv = self.nv();
         let (q, qd) = x.split_at(nv);
         let min_distance = self.query_distances(q)?;
@@ -622,13 +622,13 @@ impl TompcProblem {
     }
 
     /// World placement of the task frame at `q`.
-    pub fn tool_placement(&mut self, q: &[f64]) -> Result<Se3, PandaError> {
+    pub fn tool_placement(&mut self, q: &[f64]) -> Result<Se3, RobotError> {
         forward_kinematics(&self.model, &mut self.mb, q)?;
         Ok(frame_placement(&self.model, &self.mb, self.tool_frame)?)
     }
 
     /// g(q) of the nominal model.
-    pub fn gravity(&mut self, q: &[f64]) -> Result<Vec<f64>, PandaError> {
+    pub fn gravity(&mut self, q: &[f64]) -> Result<Vec<f64>, RobotError> {
         tompc_multibody::generalized_gravity(&self.model, &mut self.mb, q)?;
         Ok(self.mb.g.as_slice().to_vec())
     }

@@ -6,7 +6,7 @@ use faer::Mat;
 use std::sync::Arc;
 use tompc_core::{Dynamics, Residual};
 use tompc_multibody::Model;
-use tompc_problems::panda::{PandaData, PandaDynamics};
+use tompc_robot::{RobotData, RobotDynamics};
 
 pub fn model() -> Arc<Model> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/panda.urdf");
@@ -47,7 +47,7 @@ pub fn max_abs(m: &Mat<f64>) -> f64 {
 
 /// Central-difference `f_x`, `f_u` of `dynm` at (x, u), compared with the analytic ones:
 /// returns the relative errors (fx, fu).
-pub fn dynamics_fd_errors(dynm: &PandaDynamics, x: &[f64], u: &[f64]) -> (f64, f64, Mat<f64>) {
+pub fn dynamics_fd_errors(dynm: &RobotDynamics, x: &[f64], u: &[f64]) -> (f64, f64, Mat<f64>) {
     let (nx, nu) = (dynm.nx(), dynm.nu());
     let mut data = dynm.create_data();
     let mut xn = vec![0.0; nx];
@@ -84,8 +84,8 @@ pub fn dynamics_fd_errors(dynm: &PandaDynamics, x: &[f64], u: &[f64]) -> (f64, f
     (ex, eu, fx)
 }
 
-pub fn residual_jacobian_check<R: Residual<PandaData>>(
-    dynm: &PandaDynamics,
+pub fn residual_jacobian_check<R: Residual<RobotData>>(
+    dynm: &RobotDynamics,
     residual: &R,
     terminal: bool,
     seed: u64,
@@ -94,7 +94,7 @@ pub fn residual_jacobian_check<R: Residual<PandaData>>(
     let m = residual.dim();
     let mut data = dynm.create_data();
     let mut rng = Lcg(seed);
-    let eval = |data: &mut PandaData, x: &[f64], u: &[f64], r: &mut [f64]| {
+    let eval = |data: &mut RobotData, x: &[f64], u: &[f64], r: &mut [f64]| {
         if terminal {
             dynm.calc_terminal(data, x).unwrap();
         } else {

@@ -1,0 +1,386 @@
+//! The closed loop of the paper's experiments in simulation: the plant of [`tompc_sim`] driven
+//! by a [`Controller`] at the plant rate (1 kHz), true distances measured on the plant at every
+//! step, and a log plus a summary of the run.
+
+use crate::component::{Controller, ControllerError};
+use serde::Serialize;
+use std::io::Write;
+use tompc_multibody::{compute_distances, forward_kinematics, CollisionSet, Data, Se3};
+use tompc_sim::{Plant, SimError};
+
+/// How a simulated run goes (the controller's own settings are in
+/// [`crate::ControllerSettings`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosedLoopSettings {
+    /// Simulated time [s].
+    pub duration: f64,
+    /// Log one row every this many plant steps.
+    pub log_every: usize,
+}
+
+impl Default for ClosedLoopSettings {
+    fn default() -> Self {
+        Self {
+            duration: 3.0,
+            log_every: 10,
+        }
+    }
+}
+
+/// One logged instant.
+#[derive(Debug, Clone, Serialize)]
+pub struct LogRow {
+    /// Time [s].
+    pub t: f64,
+    /// Joint positions [rad].
+    pub q: Vec<f64>,
+    /// Joint velocities [rad/s].
+    pub qd: Vec<f64>,
+    /// Final command τ_des of (34) [N·m].
+    pub tau_des: Vec<f64>,
+    /// Feed-forward τ_mpc [N·m] (g(q) while holding after an MPC error).
+    pub tau_mpc: Vec<f64>,
+    /// PD share τ_pd [N·m].
+    pub tau_pd: Vec<f64>,
+    /// Torque the plant's bodies received (after noise and friction) [N·m].
+    pub tau_applied: Vec<f64>,
+    /// Tool position [m].
+    pub tool: [f64; 3],
+    /// Tool orientation as a unit quaternion (w, x, y, z).
+    pub tool_quaternion: [f64; 4],
+    /// Reference position [m].
+    pub reference: [f64; 3],
+    /// Contact force on the robot (world) [N]; zero without contact.
+    pub force: [f64; 3],
+    /// Reference force [N].
+    pub force_reference: [f64; 3],
+    /// True distance of every pair [m].
+    pub distances: Vec<f64>,
+    /// Wall-clock time of the last MPC call [s].
+    pub solve_time_s: f64,
+    /// ADMM (or FDDP) iterations of the last MPC call.
+    pub iterations: usize,
+    /// ADMM primal residual of the last MPC call.
+    pub primal_residual: f64,
+    /// ξ of the last call.
+    pub xi: f64,
+}
+
+/// Figures of one run (fields named as in the scenarios' `summary.json`).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RunSummary {
+    /// MPC calls made.
+    pub mpc_calls: usize,
+    /// Calls that returned an error (the loop then held position with gravity compensation).
+    pub solver_errors: usize,
+    /// The first error's message, if any.
+    pub first_error: Option<String>,
+    /// Smallest true distance over the run [m] (∞ without obstacles).
+    pub min_distance_m: f64,
+    /// Largest MPC wall-clock time over the warm-started calls (all but the first) [s].
+    pub max_solve_time_s: f64,
+    /// Mean MPC wall-clock time over the warm-started calls [s].
+    pub avg_solve_time_s: f64,
+    /// Wall-clock time of the first, cold-started call (larger iteration budget) [s].
+    pub first_solve_time_s: f64,
+    /// Mean tool position error in the motion-controlled directions [m].
+    pub position_error_mean_m: f64,
+    /// RMS of that error [m].
+    pub position_error_rms_m: f64,
+    /// Position error at the end [m].
+    pub final_position_error_m: f64,
+    /// Mean absolute force error in the force-controlled directions [N] (None without).
+    pub force_error_mean_n: Option<f64>,
+    /// RMS of that error [N].
+    pub force_error_rms_n: Option<f64>,
+    /// Largest violation of the joint, velocity and torque limits and of d ≥ d_th1 [rad, rad/s,
+    /// N·m or m: the largest raw number].
+    pub max_constraint_violation: f64,
+    /// Mean ADMM iterations per warm-started call.
+    pub avg_iterations: f64,
+    /// Most ADMM iterations in one warm-started call.
+    pub max_iterations_per_call: usize,
+    /// Warm-started calls that did not report convergence (ADMM: not `Converged` or
+    /// `QpConverged`, e.g. capped by the iteration budget).
+    pub capped_calls: usize,
+    /// 99th percentile of the warm-started calls' wall-clock time [s].
+    pub p99_solve_time_s: f64,
+    /// Largest violation, by the plan, of the constraints its call imposed, over the calls
+    /// that reported convergence (set units: rad, rad/s, torque fraction, m).
+    pub max_converged_plan_violation: f64,
+    /// Mean time split of a warm-started ADMM call [s]: linearisation, re-factorisations,
+    /// inner LQ re-solves, z-steps, nonlinear steps.
+    pub avg_timing: tompc_admm::AdmmTiming,
+    /// Mean over the run of |τ_mpc,2| / (|τ_mpc,2| + |τ_pd,2|) for joint 2 (paper Fig. 7).
+    pub feedforward_share_joint2: f64,
+    /// Plant steps at which each joint's command was clamped to its torque limit.
+    pub torque_clamps: Vec<usize>,
+}
+
+/// Why a run stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum ClosedLoopError {
+    /// The plant rejected a command or diverged.
+    #[error(transparent)]
+    Plant(#[from] SimError),
+    /// The controller refused a state of the plant, or a model query failed.
+    #[error(transparent)]
+    Controller(#[from] ControllerError),
+    /// A model query of the controller failed.
+    #[error(transparent)]
+    Panda(#[from] tompc_robot::RobotError),
+    /// Bad settings.
+    #[error("invalid closed-loop settings: {0}")]
+    Settings(String),
+    /// Writing the log failed.
+    #[error("log: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// Poses of the obstacles at time t (same order as the controller's scene).
+pub type ObstacleMotion = Box<dyn Fn(f64) -> Vec<Se3>>;
+
+/// A finished run: the log and its summary.
+#[derive(Debug, Clone)]
+pub struct RunLog {
+    /// Names of the pairs (for the distance columns).
+    pub pair_names: Vec<String>,
+    /// The rows.
+    pub rows: Vec<LogRow>,
+    /// The summary.
+    pub summary: RunSummary,
+}
+
+/// Most plant steps one run may take: a bound on the log's allocation (duration × rate).
+pub const MAX_PLANT_STEPS: usize = 100_000_000;
+
+/// Runs `controller` against `plant` for `settings.duration`. Refused MPC calls are counted,
+/// not fatal: the controller holds the position where the refusal happened with gravity
+/// compensation until a later call succeeds.
+pub fn run_closed_loop(
+    controller: &mut Controller,
+    plant: &mut Plant,
+    obstacles: Option<&ObstacleMotion>,
+    settings: &ClosedLoopSettings,
+) -> Result<RunLog, ClosedLoopError> {
+    if !(settings.duration > 0.0 && settings.log_every > 0) {
+        return Err(ClosedLoopError::Settings(
+            "duration and log_every must be positive".into(),
+        ));
+    }
+    let mpc_period = controller.settings().mpc_period;
+    let tp = controller.mpc().problem();
+    let cfg = tp.config.task.clone();
+    let nv = tp.nv();
+    let tool = tp.tool_frame;
+    let limits = tp.limits.clone();
+    let d_th1 = cfg.avoidance.d_th1;
+    let mut truth: CollisionSet = tp.scene.clone();
+    let pair_names: Vec<String> = truth
+        .pairs
+        .iter()
+        .map(|p| {
+            let g = &tp.model.geometries()[p.geometry].name;
+            match p.target {
+                tompc_multibody::PairTarget::Obstacle(o) => {
+                    format!("{g}~{}", truth.obstacles[o].name)
+                }
+                tompc_multibody::PairTarget::Geometry(o) => {
+                    format!("{g}~{}", tp.model.geometries()[o].name)
+                }
+            }
+        })
+        .collect();
+    let force_dirs: Vec<usize> = (0..3)
+        .filter(|&k| cfg.interaction.is_some() && cfg.weights.force[k] > 0.0)
+        .collect();
+    let motion_dirs: Vec<usize> = (0..3).filter(|k| !force_dirs.contains(k)).collect();
+    let plant_dt = plant.dt();
+    let step_count = settings.duration / plant_dt;
+    if !(step_count.is_finite() && step_count <= MAX_PLANT_STEPS as f64) {
+        return Err(ClosedLoopError::Settings(format!(
+            "duration {} s at a plant step of {plant_dt} s is {step_count:.3e} steps; at most \
+             {MAX_PLANT_STEPS} are allowed (about 28 h at 1 kHz)",
+            settings.duration
+        )));
+    }
+    if mpc_period > settings.duration {
+        return Err(ClosedLoopError::Settings(format!(
+            "mpc_period must be at most the duration, got {mpc_period} s"
+        )));
+    }
+    let steps = step_count.round() as usize;
+    let mut mb: Data = plant.model().create_data();
+    let (mut q, mut qd) = (vec![0.0; nv], vec![0.0; nv]);
+    let (mut tau_des, mut tau_pd, mut tau_mpc) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
+    let mut summary = RunSummary {
+        min_distance_m: f64::INFINITY,
+        ..Default::default()
+    };
+    let (mut pos_sum, mut pos_sq, mut pos_n) = (0.0, 0.0, 0usize);
+    let (mut f_sum, mut f_sq, mut f_n) = (0.0, 0.0, 0usize);
+    let mut last = (0.0, 0usize, 0.0, 1.0);
+    let mut rows = Vec::with_capacity(steps / settings.log_every + 1);
+    for step in 0..steps {
+        let t = plant.time();
+        // the controller sees the sensors; the reports below use the true state
+        let x = plant.measured_state();
+        q.copy_from_slice(&x[..nv]);
+        qd.copy_from_slice(&x[nv..]);
+        let (q_true, qd_true) = (plant.q().to_vec(), plant.v().to_vec());
+        if let Some(motion) = obstacles {
+            let poses = motion(t);
+            for (k, pose) in poses.iter().enumerate() {
+                let _ = truth.set_obstacle_pose(k, *pose);
+            }
+            controller.place_obstacles(t, poses)?;
+        }
+        let command = controller.tick(t, &q, &qd)?;
+        tau_des.copy_from_slice(&command.tau);
+        tau_mpc.copy_from_slice(&command.tau_mpc);
+        tau_pd.copy_from_slice(&command.tau_pd);
+        if let Some(r) = command.report.as_ref().filter(|r| r.error.is_none()) {
+            last = (r.solve_time_s, r.iterations, r.primal_residual, r.xi);
+        }
+        // truth at this instant
+        forward_kinematics(plant.model(), &mut mb, &q_true).map_err(SimError::from)?;
+        compute_distances(plant.model(), &mb, &mut truth).map_err(SimError::from)?;
+        let dmin = truth.min_distance();
+        summary.min_distance_m = summary.min_distance_m.min(dmin);
+        let mut viol = if dmin.is_finite() { d_th1 - dmin } else { 0.0 };
+        for j in 0..nv {
+            viol = viol
+                .max(limits.q_lower[j] - q_true[j])
+                .max(q_true[j] - limits.q_upper[j])
+                .max(qd_true[j].abs() - limits.v_max[j]);
+        }
+        summary.max_constraint_violation = summary.max_constraint_violation.max(viol);
+        let pose =
+            tompc_multibody::frame_placement(plant.model(), &mb, tool).map_err(SimError::from)?;
+        let reference = controller_reference(controller, t);
+        let err2: f64 = motion_dirs
+            .iter()
+            .map(|&k| (pose.t[k] - reference.0.t[k]).powi(2))
+            .sum();
+        pos_sum += err2.sqrt();
+        pos_sq += err2;
+        pos_n += 1;
+        summary.final_position_error_m = err2.sqrt();
+        let contact = plant.contact_force();
+        let force = contact.map(|c| c.force_world).unwrap_or([0.0; 3]);
+        for &k in &force_dirs {
+            let e = force[k] - reference.1[k];
+            f_sum += e.abs();
+            f_sq += e * e;
+            f_n += 1;
+        }
+        if step % settings.log_every == 0 {
+            rows.push(LogRow {
+                t,
+                q: q_true.clone(),
+                qd: qd_true.clone(),
+                tau_des: tau_des.clone(),
+                tau_mpc: tau_mpc.clone(),
+                tau_pd: tau_pd.clone(),
+                tau_applied: plant.tau_applied().to_vec(),
+                tool: [pose.t.x, pose.t.y, pose.t.z],
+                tool_quaternion: quaternion(&pose),
+                reference: [reference.0.t.x, reference.0.t.y, reference.0.t.z],
+                force,
+                force_reference: reference.1,
+                distances: truth.results.iter().map(|r| r.distance).collect(),
+                solve_time_s: last.0,
+                iterations: last.1,
+                primal_residual: last.2,
+                xi: last.3,
+            });
+        }
+        plant.step(&tau_des)?;
+    }
+    let stats = controller.stats();
+    summary.mpc_calls = stats.mpc_calls;
+    summary.solver_errors = stats.refused_calls;
+    summary.first_error = stats.first_error;
+    summary.max_solve_time_s = stats.max_solve_time_s;
+    summary.avg_solve_time_s = stats.avg_solve_time_s;
+    summary.first_solve_time_s = stats.first_solve_time_s;
+    summary.p99_solve_time_s = stats.p99_solve_time_s;
+    summary.avg_iterations = stats.avg_iterations;
+    summary.max_iterations_per_call = stats.max_iterations_per_call;
+    summary.capped_calls = stats.capped_calls;
+    summary.max_converged_plan_violation = stats.max_converged_plan_violation;
+    summary.avg_timing = stats.avg_timing;
+    summary.feedforward_share_joint2 = stats.feedforward_share_joint2;
+    summary.torque_clamps = stats.torque_clamps;
+    summary.position_error_mean_m = pos_sum / pos_n.max(1) as f64;
+    summary.position_error_rms_m = (pos_sq / pos_n.max(1) as f64).sqrt();
+    if f_n > 0 {
+        summary.force_error_mean_n = Some(f_sum / f_n as f64);
+        summary.force_error_rms_n = Some((f_sq / f_n as f64).sqrt());
+    }
+    Ok(RunLog {
+        pair_names,
+        rows,
+        summary,
+    })
+}
+
+/// (w, x, y, z) of a placement's rotation.
+pub fn quaternion(pose: &Se3) -> [f64; 4] {
+    let q = nalgebra::UnitQuaternion::from_matrix(&pose.r);
+    [q.w, q.i, q.j, q.k]
+}
+
+fn controller_reference(c: &Controller, t: f64) -> (Se3, [f64; 3]) {
+    let r = c.mpc().reference();
+    (r.pose(t), r.force(t))
+}
+
+impl RunLog {
+    /// Writes the rows as CSV (one column per scalar; vectors expand to `name_i`).
+    pub fn write_csv(&self, out: &mut impl Write) -> std::io::Result<()> {
+        let nv = self.rows.first().map_or(0, |r| r.q.len());
+        let mut head = vec!["t".to_string()];
+        for name in ["q", "qd", "tau_des", "tau_mpc", "tau_pd", "tau_applied"] {
+            head.extend((1..=nv).map(|i| format!("{name}_{i}")));
+        }
+        for name in ["tool", "ref", "force", "force_ref"] {
+            head.extend(["x", "y", "z"].iter().map(|a| format!("{name}_{a}")));
+            if name == "tool" {
+                head.extend(["qw", "qx", "qy", "qz"].iter().map(|a| format!("tool_{a}")));
+            }
+        }
+        head.extend(self.pair_names.iter().map(|p| format!("d[{p}]")));
+        head.extend(
+            ["solve_time_s", "iterations", "primal_residual", "xi"]
+                .iter()
+                .map(|s| s.to_string()),
+        );
+        writeln!(out, "{}", head.join(","))?;
+        for r in &self.rows {
+            let mut v: Vec<String> = vec![format!("{:.4}", r.t)];
+            for block in [
+                &r.q,
+                &r.qd,
+                &r.tau_des,
+                &r.tau_mpc,
+                &r.tau_pd,
+                &r.tau_applied,
+            ] {
+                v.extend(block.iter().map(|x| format!("{x:.6}")));
+            }
+            v.extend(r.tool.iter().map(|x| format!("{x:.6}")));
+            v.extend(r.tool_quaternion.iter().map(|x| format!("{x:.6}")));
+            for block in [&r.reference, &r.force, &r.force_reference] {
+                v.extend(block.iter().map(|x| format!("{x:.6}")));
+            }
+            v.extend(r.distances.iter().map(|x| format!("{x:.6}")));
+            v.push(format!("{:.6e}", r.solve_time_s));
+            v.push(r.iterations.to_string());
+            v.push(format!("{:.3e}", r.primal_residual));
+            v.push(format!("{:.4}", r.xi));
+            writeln!(out, "{}", v.join(","))?;
+        }
+        Ok(())
+    }
+}

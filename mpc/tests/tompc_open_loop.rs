@@ -1,0 +1,247 @@
+//! Open-loop checks of the ToMPC problem on the Panda: a reach past a sphere placed between the
+//! tool and its goal. The plan must respect the linearised distance constraints and the joint,
+//! velocity and torque limits, and its true distances (recomputed along the plan) must stay
+//! above d_th1 − 2 mm.
+
+use std::sync::Arc;
+use tompc_admm::AdmmMode;
+use tompc_mpc::MpcController;
+use tompc_multibody::{
+    compute_distances, forward_kinematics, CollisionSet, Model, Obstacle, Se3, Shape,
+};
+use tompc_problems::panda::{load_panda_model, TompcConfig, Variant, PANDA_Q0};
+
+fn panda() -> Arc<Model> {
+    Arc::new(
+        load_panda_model(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../problems/assets/panda.urdf"
+        ))
+        .unwrap(),
+    )
+}
+
+fn x0() -> Vec<f64> {
+    let mut x = PANDA_Q0.to_vec();
+    x.extend([0.0; 7]);
+    x
+}
+
+/// Start pose of the tool, its goal 0.4 m away along y, and a ball half-way.
+fn scene(model: &Model) -> (Se3, Se3, Obstacle) {
+    let mut data = model.create_data();
+    forward_kinematics(model, &mut data, &PANDA_Q0).unwrap();
+    let tcp = model.require_frame("panda_tcp").unwrap();
+    let start = tompc_multibody::frame_placement(model, &data, tcp).unwrap();
+    let mut goal = start;
+    goal.t.y += 0.4;
+    let mut centre = start.t;
+    centre.y += 0.2;
+    let ball = Obstacle {
+        name: "ball".into(),
+        shape: Shape::Sphere { radius: 0.05 },
+        pose: Se3::new(nalgebra::Matrix3::identity(), centre),
+    };
+    (start, goal, ball)
+}
+
+#[test]
+fn plan_respects_linearised_and_true_distances_and_limits_paper_mode() {
+    plan_respects_linearised_and_true_distances_and_limits(AdmmMode::Paper, 1e-6);
+}
+
+/// The linearized mode meets the rows to its stopping tolerance in row units (1e-4 rad, rad/s,
+/// torque fraction; the torque rows hold u/τ_max, so 1e-4 of τ_max in newton-metres).
+#[test]
+fn plan_respects_linearised_and_true_distances_and_limits_linearized_mode() {
+    plan_respects_linearised_and_true_distances_and_limits(AdmmMode::Linearized, 1e-4 * 87.0);
+}
+
+fn plan_respects_linearised_and_true_distances_and_limits(mode: AdmmMode, limit_tolerance: f64) {
+    let model = panda();
+    let (_, goal, ball) = scene(&model);
+    // Solved tightly: nonlinear ADMM converges sublinearly, so the test gives it a large ρ and
+    // budget (the closed-loop scenarios run the paper's ρ = 2 with a small budget per cycle).
+    let mut config = TompcConfig::default();
+    config.task.variant = Variant::Tompc;
+    config.solver.admm.rho = 100.0;
+    config.solver.admm.shooting_iterations = 1;
+    config.solver.admm.max_iterations = 4000;
+    config.solver.admm.primal_tolerance = 1e-4;
+    config.solver.admm.dual_tolerance = 1e-2;
+    config.task.avoidance.linearize_along_plan = true;
+    config.solver.admm.mode = mode;
+    config.solver.admm.real_time_iteration = false;
+    config.solver.admm.max_linearizations = 200;
+    config.solver.admm.max_inner_iterations = 400;
+    let mut mpc = MpcController::new(
+        model.clone(),
+        &config,
+        vec![ball.clone()],
+        Box::new(goal),
+        &x0(),
+    )
+    .unwrap();
+    // one MPC cycle linearises at the measured state (paper (14)); the plan moves far within
+    // the 1.5 s horizon, so two more calls at the same time re-linearise each knot along the
+    // previous plan (`linearize_along_plan`) until the true distances agree
+    let mut out = mpc.step(0.0, &x0()).unwrap();
+    for _ in 0..2 {
+        out = mpc.step(0.0, &x0()).unwrap();
+    }
+    eprintln!(
+        "iterations {} residual {:.2e} converged {} time {:.3}s d0 {:.3} pairs {}",
+        out.iterations,
+        out.primal_residual,
+        out.converged,
+        out.solve_time_s,
+        out.cycle.min_distance,
+        out.cycle.constrained_pairs
+    );
+    let plan = mpc.plan().clone();
+    let d_th1 = config.task.avoidance.d_th1;
+    // the constraints the solve imposed: linearised distances (14) and the boxes
+    let worst_lin = mpc.plan_violation();
+    let tp = mpc.problem();
+    // true distances along the plan
+    let mut set = CollisionSet::new(&model);
+    set.add_obstacle(ball).unwrap();
+    let mut data = model.create_data();
+    let mut min_true = f64::INFINITY;
+    for x in &plan.xs {
+        forward_kinematics(&model, &mut data, &x[..7]).unwrap();
+        compute_distances(&model, &data, &mut set).unwrap();
+        min_true = min_true.min(set.min_distance());
+    }
+    // limits
+    let l = &tp.limits;
+    let mut worst_limit = 0.0f64;
+    for x in &plan.xs[1..] {
+        for j in 0..7 {
+            worst_limit = worst_limit
+                .max(l.q_lower[j] - x[j])
+                .max(x[j] - l.q_upper[j])
+                .max(x[7 + j].abs() - l.v_max[j]);
+        }
+    }
+    for u in &plan.us {
+        for (uj, max) in u.iter().zip(&l.tau_max) {
+            worst_limit = worst_limit.max(uj.abs() - max);
+        }
+    }
+    eprintln!("linearised violation {worst_lin:.2e}, min true distance {min_true:.4}, limits {worst_limit:.2e}");
+    assert!(
+        worst_lin <= 1e-4,
+        "linearised distance violated by {worst_lin:.2e}"
+    );
+    assert!(
+        min_true >= d_th1 - 2e-3,
+        "true distance {min_true:.4} along the plan"
+    );
+    assert!(
+        worst_limit <= limit_tolerance,
+        "limits violated by {worst_limit:.2e}"
+    );
+    assert!(
+        out.cycle.repulsive_pairs > 0 && out.cycle.xi < 1.0,
+        "the ball is inside d_th2"
+    );
+    assert!(out.tau_mpc.iter().chain(&out.q_des).all(|v| v.is_finite()));
+}
+
+#[test]
+fn goal_relaxation_and_repulsion_switch_at_d_th2() {
+    use tompc_core::PolytopeSet;
+    use tompc_problems::panda::{goal_relaxation, TompcProblem};
+    let model = panda();
+    let (start, _, mut ball) = scene(&model);
+    let config = TompcConfig::default();
+    let av = config.task.avoidance.clone();
+    let mut check = |centre: nalgebra::Vector3<f64>, variant: Variant| {
+        ball.pose = Se3::new(nalgebra::Matrix3::identity(), centre);
+        let mut c = config.clone();
+        c.task.variant = variant;
+        // the paper form: ℓ_rep is the z-step QP's cost h, which this test reads
+        c.solver.admm.mode = AdmmMode::Paper;
+        let mut tp = TompcProblem::new(model.clone(), &c, vec![ball.clone()], &x0()).unwrap();
+        let mut admm = c.solver.build(tp.constraints()).unwrap();
+        let info = tp.update_cycle(&x0(), Some(&mut admm), None).unwrap();
+        let mut h_norm = |t: usize| {
+            let set = admm.constraint_set_mut::<PolytopeSet>(t).unwrap();
+            set.cost.as_ref().unwrap().0.norm_max()
+        };
+        (info, h_norm(1), h_norm(av.repulsion_knots + 1))
+    };
+    // outside the repulsive region: ξ = 1, no ℓ_rep
+    let (far, h1, _) = check(
+        start.t + nalgebra::Vector3::new(0.0, 0.6, 0.0),
+        Variant::Tompc,
+    );
+    assert!(far.min_distance > av.d_th2);
+    assert_eq!((far.xi, far.repulsive_pairs, h1), (1.0, 0, 0.0));
+    // inside: ξ follows (23) at the measured minimum distance, ℓ_rep on the first knots only
+    let (near, h1, h_late) = check(
+        start.t + nalgebra::Vector3::new(0.0, 0.17, 0.0),
+        Variant::Tompc,
+    );
+    assert!(
+        near.min_distance > av.d_th1 && near.min_distance < av.d_th2,
+        "{}",
+        near.min_distance
+    );
+    let expected = goal_relaxation(near.min_distance, av.d_th1, av.d_th2, av.alpha);
+    assert!((near.xi - expected).abs() < 1e-12 && near.xi < 1.0);
+    assert!(near.repulsive_pairs >= 1 && h1 > 0.0 && h_late == 0.0);
+    // the oaMPC benchmark: ξ = 1 and ℓ_rep = 0 at the same distance
+    let (oa, h1, _) = check(
+        start.t + nalgebra::Vector3::new(0.0, 0.17, 0.0),
+        Variant::Oampc,
+    );
+    assert_eq!((oa.xi, oa.repulsive_pairs, h1), (1.0, 0, 0.0));
+}
+
+/// PD gain lists must have one entry per joint: caught when the problem is built, not as an
+/// index panic in the 1 kHz loop.
+#[test]
+fn pd_gains_of_the_wrong_length_are_rejected() {
+    use tompc_problems::panda::TompcProblem;
+    let model = panda();
+    for (kp, kd) in [
+        (vec![100.0, 100.0], vec![10.0; 7]),
+        (vec![100.0; 7], vec![]),
+    ] {
+        let mut config = TompcConfig::default();
+        config.task.pd.kp = kp;
+        config.task.pd.kd = kd;
+        let err = TompcProblem::new(model.clone(), &config, vec![], &x0())
+            .err()
+            .expect("rejected");
+        assert!(err.to_string().contains("pd."), "{err}");
+    }
+}
+
+/// The MPC model's armature and joint damping: one value for every joint or one per joint;
+/// other lengths are refused naming the key, and a valid armature lands in the problem's model.
+#[test]
+fn model_armature_and_damping_lengths_are_checked() {
+    let model = panda();
+    let build = |armature: Vec<f64>, damping: Vec<f64>| {
+        let mut c = TompcConfig::default();
+        c.task.armature = armature;
+        c.task.joint_damping = damping;
+        tompc_problems::panda::TompcProblem::new(model.clone(), &c, vec![], &x0())
+    };
+    for (a, d, key) in [
+        (vec![0.1; 3], vec![], "armature"),
+        (vec![], vec![1.0; 6], "joint_damping"),
+    ] {
+        let err = build(a, d).err().expect("refused");
+        assert!(err.to_string().contains(key), "{err}");
+    }
+    let p = build(vec![0.1], vec![1.0]).expect("one value for every joint");
+    assert_eq!(p.model.armature(), &[0.1; 7]);
+    assert!(
+        model.armature().iter().all(|a| *a == 0.0),
+        "the URDF model is untouched"
+    );
+}

@@ -1,0 +1,69 @@
+//! Errors of the Panda module: building models, dynamics, residuals and problems.
+
+use tompc_core::{ModelError, ProblemError};
+
+/// Why a Panda model, residual or problem could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum RobotError {
+    /// The multibody model could not be read or built.
+    #[error(transparent)]
+    Multibody(#[from] tompc_multibody::ModelError),
+    /// A cost or model was rejected by `tompc-core`.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The problem could not be assembled.
+    #[error(transparent)]
+    Problem(#[from] ProblemError),
+    /// A model evaluation failed while building (e.g. the warm start's gravity torques).
+    #[error("multibody evaluation failed: {0}")]
+    Input(#[from] tompc_multibody::InputError),
+    /// A residual needs a frame that the dynamics does not track in its data collector.
+    #[error(
+        "frame {frame} is not tracked by the dynamics: add it with RobotDynamics::track_frame"
+    )]
+    UntrackedFrame {
+        /// The frame index.
+        frame: usize,
+    },
+    /// A residual needs the gravity terms, which the dynamics does not compute.
+    #[error("the dynamics does not compute g(q): enable RobotDynamics::with_gravity_terms")]
+    NoGravityTerms,
+    /// A parameter is outside its valid range.
+    #[error("invalid {name}: {why}")]
+    Invalid {
+        /// The parameter.
+        name: &'static str,
+        /// What is wrong with it.
+        why: String,
+    },
+}
+
+/// Maps a multibody input error (wrong length, NaN) to the core's model error.
+pub(crate) fn input_error(e: tompc_multibody::InputError) -> ModelError {
+    match e {
+        tompc_multibody::InputError::Dimension {
+            what,
+            expected,
+            got,
+        } => ModelError::Dimension {
+            what: what.to_string(),
+            expected,
+            got,
+        },
+        tompc_multibody::InputError::NonFinite { .. } => ModelError::NonFinite(e.to_string()),
+        other => ModelError::Other(other.to_string()),
+    }
+}
+
+/// Checks a slice length, naming it in the error.
+pub(crate) fn check_len(what: &str, expected: usize, got: usize) -> Result<(), ModelError> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(ModelError::Dimension {
+            what: what.to_string(),
+            expected,
+            got,
+        })
+    }
+}

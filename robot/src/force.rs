@@ -1,0 +1,88 @@
+//! [`ForceResidual`]: force tracking of paper (19) through the interaction model (8).
+
+use crate::dynamics::{RobotData, RobotDynamics};
+use crate::error::{check_len, RobotError};
+use faer::MatMut;
+use tompc_core::{ModelError, Residual};
+
+/// `r(x) = F_ref − F(q, q̇)` ∈ R³ (world axes), `∂r/∂x = −∂F/∂x`: reads the interaction terms
+/// the dynamics computed at the knot (needs [`RobotDynamics::with_interaction`]). Weighted by
+/// `Q_f`, it is ℓ_f of (19); zero weights leave a direction to motion tracking.
+#[derive(Debug, Clone)]
+pub struct ForceResidual {
+    reference: [f64; 3],
+    nv: usize,
+}
+
+impl ForceResidual {
+    /// The residual for `dynamics` (which must have an interaction model), reference zero.
+    pub fn new(dynamics: &RobotDynamics) -> Result<Self, RobotError> {
+        if dynamics.interaction().is_none() {
+            return Err(RobotError::Invalid {
+                name: "force residual",
+                why: "the dynamics has no interaction model (RobotDynamics::with_interaction)"
+                    .into(),
+            });
+        }
+        Ok(Self {
+            reference: [0.0; 3],
+            nv: dynamics.model().nv(),
+        })
+    }
+
+    fn terms(shared: &RobotData) -> Result<&crate::InteractionTerms, ModelError> {
+        shared
+            .interaction
+            .as_ref()
+            .ok_or_else(|| ModelError::Other("the knot data has no interaction terms".into()))
+    }
+}
+
+impl Residual<RobotData> for ForceResidual {
+    fn dim(&self) -> usize {
+        3
+    }
+
+    fn calc(
+        &self,
+        shared: &RobotData,
+        _x: &[f64],
+        _u: &[f64],
+        r: &mut [f64],
+    ) -> Result<(), ModelError> {
+        check_len("force residual", 3, r.len())?;
+        let f = &Self::terms(shared)?.force;
+        for i in 0..3 {
+            r[i] = self.reference[i] - f[i];
+        }
+        Ok(())
+    }
+
+    fn calc_diff(
+        &self,
+        shared: &RobotData,
+        _x: &[f64],
+        _u: &[f64],
+        mut rx: MatMut<'_, f64>,
+        mut ru: MatMut<'_, f64>,
+    ) -> Result<(), ModelError> {
+        let t = Self::terms(shared)?;
+        for j in 0..2 * self.nv {
+            for i in 0..3 {
+                rx[(i, j)] = -t.df_dx[(i, j)];
+            }
+        }
+        ru.fill(0.0);
+        Ok(())
+    }
+
+    /// `reference` = the force reference F_ref (3 numbers, world axes, N).
+    fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
+        check_len("force reference", 3, reference.len())?;
+        if reference.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite("force reference".into()));
+        }
+        self.reference.copy_from_slice(reference);
+        Ok(())
+    }
+}

@@ -1,0 +1,151 @@
+//! Joint-space residuals over x = (q, q̇): joint velocity tracking and gravity-compensated
+//! control (paper (24)).
+
+use crate::dynamics::{RobotData, RobotDynamics};
+use crate::error::{check_len, RobotError};
+use faer::MatMut;
+use tompc_core::{ModelError, Residual};
+
+/// `r = q̇ − q̇_ref` (the velocity half of the state); `q̇_ref = 0` by default.
+#[derive(Debug, Clone)]
+pub struct JointVelocityResidual {
+    nq: usize,
+    reference: Vec<f64>,
+}
+
+impl JointVelocityResidual {
+    /// Velocity regularisation `r = q̇` for a model with `nv` joints.
+    pub fn new(nv: usize) -> Self {
+        Self {
+            nq: nv,
+            reference: vec![0.0; nv],
+        }
+    }
+
+    /// Tracks `reference` (length nv).
+    pub fn tracking(reference: Vec<f64>) -> Self {
+        Self {
+            nq: reference.len(),
+            reference,
+        }
+    }
+}
+
+impl<S> Residual<S> for JointVelocityResidual {
+    fn dim(&self) -> usize {
+        self.reference.len()
+    }
+
+    fn calc(&self, _: &S, x: &[f64], _u: &[f64], r: &mut [f64]) -> Result<(), ModelError> {
+        check_len("joint velocity residual x", 2 * self.nq, x.len())?;
+        for ((ri, vi), vr) in r.iter_mut().zip(&x[self.nq..]).zip(&self.reference) {
+            *ri = vi - vr;
+        }
+        Ok(())
+    }
+
+    fn calc_diff(
+        &self,
+        _: &S,
+        _x: &[f64],
+        _u: &[f64],
+        mut rx: MatMut<'_, f64>,
+        mut ru: MatMut<'_, f64>,
+    ) -> Result<(), ModelError> {
+        rx.fill(0.0);
+        ru.fill(0.0);
+        for i in 0..self.nq {
+            rx[(i, self.nq + i)] = 1.0;
+        }
+        Ok(())
+    }
+
+    fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
+        check_len("joint velocity reference", self.nq, reference.len())?;
+        self.reference.copy_from_slice(reference);
+        Ok(())
+    }
+}
+
+/// `r = u − g(q) − u_ref` (paper (24) with `u_ref = 0`): control effort beyond gravity
+/// compensation, with `∂r/∂q = −∂g/∂q`, `∂r/∂u = I`. Needs
+/// [`RobotDynamics::with_gravity_terms`].
+#[derive(Debug, Clone)]
+pub struct GravityCompensatedControlResidual {
+    nv: usize,
+    reference: Vec<f64>,
+}
+
+impl GravityCompensatedControlResidual {
+    /// The residual for `dynamics`, which must compute the gravity terms.
+    pub fn new(dynamics: &RobotDynamics) -> Result<Self, RobotError> {
+        if !dynamics.has_gravity_terms() {
+            return Err(RobotError::NoGravityTerms);
+        }
+        let nv = dynamics.model().nv();
+        Ok(Self {
+            nv,
+            reference: vec![0.0; nv],
+        })
+    }
+
+    fn gravity(shared: &RobotData) -> Result<&crate::GravityTerms, ModelError> {
+        shared.gravity.as_ref().ok_or_else(|| {
+            ModelError::Other(
+                "the knot data has no gravity terms (enable them in the dynamics)".into(),
+            )
+        })
+    }
+}
+
+impl Residual<RobotData> for GravityCompensatedControlResidual {
+    fn dim(&self) -> usize {
+        self.nv
+    }
+
+    fn calc(
+        &self,
+        shared: &RobotData,
+        _x: &[f64],
+        u: &[f64],
+        r: &mut [f64],
+    ) -> Result<(), ModelError> {
+        check_len("gravity-compensated control u", self.nv, u.len())?;
+        let g = Self::gravity(shared)?;
+        for i in 0..self.nv {
+            r[i] = u[i] - g.g[i] - self.reference[i];
+        }
+        Ok(())
+    }
+
+    fn calc_diff(
+        &self,
+        shared: &RobotData,
+        _x: &[f64],
+        _u: &[f64],
+        mut rx: MatMut<'_, f64>,
+        mut ru: MatMut<'_, f64>,
+    ) -> Result<(), ModelError> {
+        let g = Self::gravity(shared)?;
+        let n = self.nv;
+        rx.fill(0.0);
+        ru.fill(0.0);
+        for j in 0..n {
+            for i in 0..n {
+                rx[(i, j)] = -g.dg_dq[(i, j)];
+            }
+            ru[(j, j)] = 1.0;
+        }
+        Ok(())
+    }
+
+    fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
+        check_len(
+            "gravity-compensated control reference",
+            self.nv,
+            reference.len(),
+        )?;
+        self.reference.copy_from_slice(reference);
+        Ok(())
+    }
+}

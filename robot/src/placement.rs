@@ -1,0 +1,140 @@
+//! [`FramePlacementResidual`]: the SE(3) log error of a frame to a reference placement
+//! (Pinocchio/Crocoddyl's frame-placement residual).
+
+use crate::dynamics::{RobotData, RobotDynamics};
+use crate::error::{check_len, RobotError};
+use faer::MatMut;
+use nalgebra::{Matrix3, Vector3};
+use tompc_core::{ModelError, Residual};
+use tompc_multibody::spatial::{jlog6, log6};
+use tompc_multibody::Se3;
+
+/// `r(q) = log6(M_ref⁻¹ · oMf(q)) ∈ R⁶` (linear, angular; in the frame's axes), with
+/// `∂r/∂q = Jlog6(r) · J_local(q)` and `∂r/∂q̇ = ∂r/∂u = 0`.
+///
+/// Reads the placement and Jacobian that [`RobotDynamics`] computed for the frame (it must be
+/// tracked: see [`RobotDynamics::track_frame`]).
+#[derive(Debug, Clone)]
+pub struct FramePlacementResidual {
+    frame: usize,
+    slot: usize,
+    nv: usize,
+    reference: Se3,
+    reference_inv: Se3,
+}
+
+impl FramePlacementResidual {
+    /// Tracks `reference` with `frame`, which `dynamics` must track.
+    pub fn new(dynamics: &RobotDynamics, frame: usize, reference: Se3) -> Result<Self, RobotError> {
+        let slot = dynamics
+            .slot_of(frame)
+            .ok_or(RobotError::UntrackedFrame { frame })?;
+        check_placement(&reference)?;
+        Ok(Self {
+            frame,
+            slot,
+            nv: dynamics.model().nv(),
+            reference_inv: reference.inverse(),
+            reference,
+        })
+    }
+
+    /// The frame index.
+    pub fn frame(&self) -> usize {
+        self.frame
+    }
+
+    /// The reference placement.
+    pub fn reference(&self) -> &Se3 {
+        &self.reference
+    }
+
+    /// Replaces the reference placement (time-varying references).
+    pub fn set_placement(&mut self, reference: Se3) -> Result<(), ModelError> {
+        check_placement(&reference)?;
+        self.reference_inv = reference.inverse();
+        self.reference = reference;
+        Ok(())
+    }
+
+    fn error(&self, shared: &RobotData) -> Result<tompc_multibody::Vec6, ModelError> {
+        let fk = shared.frames.get(self.slot).ok_or_else(|| {
+            ModelError::Other(format!(
+                "frame {} has no slot {} in the knot data: build the residual with the \
+                 problem's dynamics",
+                self.frame, self.slot
+            ))
+        })?;
+        Ok(log6(&self.reference_inv.compose(&fk.placement)))
+    }
+}
+
+fn check_placement(m: &Se3) -> Result<(), ModelError> {
+    if !(m.r.iter().chain(m.t.iter()).all(|v| v.is_finite())) {
+        return Err(ModelError::NonFinite("reference placement".into()));
+    }
+    let err = (m.r.transpose() * m.r - Matrix3::identity()).amax();
+    if err >= 1e-9 || m.r.determinant() <= 0.0 {
+        return Err(ModelError::Other(format!(
+            "reference rotation is not a rotation matrix (|RᵀR − I| = {err:.1e})"
+        )));
+    }
+    Ok(())
+}
+
+impl Residual<RobotData> for FramePlacementResidual {
+    fn dim(&self) -> usize {
+        6
+    }
+
+    fn calc(
+        &self,
+        shared: &RobotData,
+        _x: &[f64],
+        _u: &[f64],
+        r: &mut [f64],
+    ) -> Result<(), ModelError> {
+        check_len("placement residual", 6, r.len())?;
+        r.copy_from_slice(self.error(shared)?.as_slice());
+        Ok(())
+    }
+
+    fn calc_diff(
+        &self,
+        shared: &RobotData,
+        _x: &[f64],
+        _u: &[f64],
+        mut rx: MatMut<'_, f64>,
+        mut ru: MatMut<'_, f64>,
+    ) -> Result<(), ModelError> {
+        let e = self.error(shared)?;
+        let jl = jlog6(&e);
+        let jac = &shared.frames[self.slot].jacobian_local;
+        let nv = self.nv;
+        for j in 0..nv {
+            let col = jac.fixed_view::<6, 1>(0, j);
+            for i in 0..6 {
+                let mut s = 0.0;
+                for k in 0..6 {
+                    s += jl[(i, k)] * col[k];
+                }
+                rx[(i, j)] = s;
+                rx[(i, nv + j)] = 0.0;
+            }
+        }
+        ru.fill(0.0);
+        Ok(())
+    }
+
+    /// `reference` = translation (3) then the rotation matrix row by row (9): 12 numbers.
+    fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
+        check_len(
+            "placement reference (translation, rotation row-major)",
+            12,
+            reference.len(),
+        )?;
+        let t = Vector3::new(reference[0], reference[1], reference[2]);
+        let r = Matrix3::from_row_slice(&reference[3..12]);
+        self.set_placement(Se3::new(r, t))
+    }
+}
