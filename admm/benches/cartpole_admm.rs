@@ -7,7 +7,7 @@ use std::hint::black_box;
 use tompc_admm::{Admm, AdmmSettings};
 use tompc_core::qp::{QpBackend, QpSettings};
 use tompc_core::{ShootingSettings, ShootingSolver, Trajectory};
-use tompc_ddp::Fddp;
+use tompc_ddp::Shooting;
 use tompc_qp_backends::{make_backend, QpBackendKind};
 use tompc_toy_problems::constrained::cartpole_with_limits;
 
@@ -42,15 +42,15 @@ fn bench(c: &mut Criterion) {
             cartpole_with_limits(T, 0.5, 8.0, kind.is_some()).expect("builds");
         // Warm start: the unconstrained optimum.
         let mut warm = Trajectory::constant(problem.x0(), &[0.0], T);
-        Fddp::new(ShootingSettings {
+        Shooting::fddp(ShootingSettings {
             max_iterations: 300,
             ..ShootingSettings::default()
         })
         .solve(&mut problem, None, &mut warm)
         .expect("unconstrained solve");
         let backend_kind = kind.unwrap_or(QpBackendKind::Dense);
-        let mut admm = Admm::<Fddp, Box<dyn QpBackend>>::new(
-            Fddp::default(),
+        let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
+            Shooting::fddp(Default::default()),
             || make_backend(backend_kind, &QpSettings::default()),
             constraints,
             settings(),

@@ -4,7 +4,7 @@
 use crate::{Admm, AdmmError, AdmmIteration, AdmmReport, AdmmStatus, AdmmTiming};
 use std::time::Instant;
 use tompc_core::qp::QpBackend;
-use tompc_core::{Dynamics, Problem, ShootingSolver, SolveStatus, Trajectory};
+use tompc_core::{Dynamics, Problem, ShootingSettings, ShootingSolver, SolveStatus, Trajectory};
 
 impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     pub(crate) fn solve_paper<D: Dynamics>(
@@ -36,14 +36,14 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     ) -> Result<AdmmReport, AdmmError> {
         // The y-step must be solved at least as accurately as the ADMM tolerance asks: its
         // gradient near the solution is about ρ·r, so stop it well below (ρ·r_tol)².
-        let user = self.shooting.settings().clone();
         let needed = (0.01 * self.active.primal_tolerance * self.rho.max(1.0)).powi(2);
-        let inner = self.shooting.settings_mut();
-        inner.max_iterations = self.active.shooting_iterations;
-        inner.stop_tolerance = user.stop_tolerance.min(needed);
-        let result = self.iterate_paper(problem, y, deadline, budget, scaled);
-        *self.shooting.settings_mut() = user;
-        result
+        let settings = self.shooting.settings();
+        let y_step = ShootingSettings {
+            max_iterations: self.active.shooting_iterations,
+            stop_tolerance: settings.stop_tolerance.min(needed),
+            ..*settings
+        };
+        self.iterate_paper(problem, y, deadline, budget, scaled, &y_step)
     }
 
     fn iterate_paper<D: Dynamics>(
@@ -53,6 +53,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         deadline: Option<Instant>,
         budget: usize,
         scaled: bool,
+        y_step: &ShootingSettings,
     ) -> Result<AdmmReport, AdmmError> {
         let (mut r, mut s) = (f64::INFINITY, f64::INFINITY);
         let mut timing = AdmmTiming::default();
@@ -63,7 +64,9 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         for it in 1..=budget {
             self.load_targets();
             let t0 = Instant::now();
-            let report = self.shooting.solve(problem, Some(&self.penalty), y)?;
+            let report =
+                self.shooting
+                    .solve_with(problem, Some(&self.penalty), y, y_step, &mut ())?;
             let t1 = Instant::now();
             let y_ok = report.status != SolveStatus::Stalled;
             y_failures += usize::from(!y_ok);

@@ -8,7 +8,7 @@ use proptest::prelude::*;
 use tompc_admm::{Admm, AdmmMode, AdmmSettings, AdmmStatus, KnotConstraint};
 use tompc_core::qp::{QpBackend, QpProblem, QpSettings};
 use tompc_core::{PolytopeSet, ShootingSettings, Trajectory};
-use tompc_ddp::{AnyShooting, ShootingKind};
+use tompc_ddp::{Shooting, ShootingKind};
 use tompc_qp_backends::{make_backend, ClarabelBackend, QpBackendKind};
 use tompc_toy_problems::Lqr;
 
@@ -274,8 +274,8 @@ proptest! {
         for shooting in [ShootingKind::Fddp, ShootingKind::Ddp, ShootingKind::Ilqr] {
             for kind in backends() {
                 let mut problem = c.lqr.problem().map_err(|e| TestCaseError::fail(e.to_string()))?;
-                let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
-                    AnyShooting::new(shooting, ShootingSettings::default()),
+                let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
+                    Shooting::new(shooting, ShootingSettings::default()),
                     || make_backend(kind, &QpSettings::default()),
                     constraints(&c),
                     AdmmSettings {
@@ -315,8 +315,8 @@ fn edited_sets_are_used_by_the_next_solve() {
         .into_iter()
         .flat_map(|k| [(k, AdmmMode::Paper), (k, AdmmMode::Linearized)])
     {
-        let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
-            AnyShooting::new(ShootingKind::Fddp, ShootingSettings::default()),
+        let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
+            Shooting::new(ShootingKind::Fddp, ShootingSettings::default()),
             || make_backend(kind, &QpSettings::default()),
             constraints(&c),
             AdmmSettings {
@@ -363,8 +363,8 @@ fn solve_in_mode(c: &Case, settings: AdmmSettings) -> Result<Trajectory, TestCas
         .lqr
         .problem()
         .map_err(|e| TestCaseError::fail(e.to_string()))?;
-    let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
-        AnyShooting::new(ShootingKind::Fddp, ShootingSettings::default()),
+    let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
+        Shooting::new(ShootingKind::Fddp, ShootingSettings::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
         constraints(c),
         settings,

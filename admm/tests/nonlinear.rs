@@ -5,7 +5,7 @@ use tompc_admm::{Admm, AdmmError, AdmmSettings, AdmmStatus, KnotConstraint};
 use tompc_core::qp::QpBackend;
 use tompc_core::qp::QpSettings;
 use tompc_core::{BoxSet, PolytopeSet, ProblemError, ShootingSettings, ShootingSolver, Trajectory};
-use tompc_ddp::{Ddp, Fddp, Ilqr};
+use tompc_ddp::Shooting;
 use tompc_qp_backends::{make_backend, QpBackendKind};
 use tompc_toy_problems::{cartpole_swing_up, pendulum_swing_up, CartPole, Pendulum};
 
@@ -96,7 +96,7 @@ fn run<S: ShootingSolver>(shooting: S, kind: QpBackendKind) -> Trajectory {
 fn pendulum_limits_hold_with_admm_and_break_without() {
     let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
     let mut free = Trajectory::constant(problem.x0(), &[0.0], T);
-    Fddp::default()
+    Shooting::fddp(Default::default())
         .solve(&mut problem, None, &mut free)
         .expect("solves");
     assert!(
@@ -105,19 +105,19 @@ fn pendulum_limits_hold_with_admm_and_break_without() {
     );
     let s = ShootingSettings::default();
     for kind in [QpBackendKind::Dense, QpBackendKind::Clarabel] {
-        let y = run(Fddp::new(s.clone()), kind);
+        let y = run(Shooting::fddp(s), kind);
         assert!(
             violation(&y) <= 1e-4,
             "fddp/{kind:?}: violation {}",
             violation(&y)
         );
-        let y = run(Ddp::new(s.clone()), kind);
+        let y = run(Shooting::ddp(s), kind);
         assert!(
             violation(&y) <= 1e-4,
             "ddp/{kind:?}: violation {}",
             violation(&y)
         );
-        let y = run(Ilqr::new(s.clone()), kind);
+        let y = run(Shooting::ilqr(s), kind);
         assert!(
             violation(&y) <= 1e-4,
             "ilqr/{kind:?}: violation {}",
@@ -153,7 +153,7 @@ fn cartpole_track_and_force_limits_hold() {
         .collect();
     let mut problem = cartpole_swing_up(CartPole::default(), H).expect("builds");
     let mut free = Trajectory::constant(problem.x0(), &[0.0], H);
-    Fddp::default()
+    Shooting::fddp(Default::default())
         .solve(&mut problem, None, &mut free)
         .expect("solves");
     let viol = |t: &Trajectory| {
@@ -167,7 +167,7 @@ fn cartpole_track_and_force_limits_hold() {
     );
     let mut y = free.clone();
     let mut admm = Admm::new(
-        Fddp::default(),
+        Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
         constraints,
         settings(),
@@ -189,11 +189,11 @@ fn cartpole_linearized_mode_falls_back_and_holds_the_limits() {
         tompc_toy_problems::constrained::cartpole_with_limits(50, track, force, false)
             .expect("builds");
     let mut y = Trajectory::constant(problem.x0(), &[0.0], 50);
-    Fddp::default()
+    Shooting::fddp(Default::default())
         .solve(&mut problem, None, &mut y)
         .expect("solves");
     let mut admm = Admm::new(
-        Fddp::default(),
+        Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
         constraints,
         AdmmSettings {
@@ -224,8 +224,8 @@ fn empty_sets_are_rejected_before_solving() {
             upper: vec![-1.0],
         }),
     ));
-    let err = Admm::<Fddp, Box<dyn QpBackend>>::new(
-        Fddp::default(),
+    let err = Admm::<Shooting, Box<dyn QpBackend>>::new(
+        Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
         c,
         settings(),
@@ -243,7 +243,7 @@ fn a_tiny_deadline_returns_a_finite_iterate() {
     let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
     let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
     let mut admm = Admm::new(
-        Fddp::default(),
+        Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
         pendulum_constraints(),
         AdmmSettings {
@@ -264,7 +264,7 @@ fn x0_outside_the_state_box_ends_unconverged_and_finite() {
     problem.set_x0(&[0.0, 2.0 * SPEED]).expect("finite x0");
     let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
     let mut admm = Admm::new(
-        Fddp::default(),
+        Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
         pendulum_constraints(),
         AdmmSettings {
@@ -285,7 +285,7 @@ fn adaptive_rho_beats_a_badly_scaled_fixed_rho() {
         let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
         let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
         let mut admm = Admm::new(
-            Fddp::default(),
+            Shooting::fddp(Default::default()),
             || make_backend(QpBackendKind::Dense, &QpSettings::default()),
             pendulum_constraints(),
             AdmmSettings {
@@ -314,7 +314,7 @@ fn parallel_z_step_gives_the_same_answer_and_shift_keeps_shapes() {
         let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
         let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
         let mut admm = Admm::new(
-            Fddp::default(),
+            Shooting::fddp(Default::default()),
             || make_backend(QpBackendKind::Dense, &QpSettings::default()),
             pendulum_constraints(),
             AdmmSettings {
@@ -356,7 +356,7 @@ fn builder_bounds_hold_on_the_pendulum() {
     )
     .expect("valid bounds");
     let mut admm = Admm::new(
-        Fddp::default(),
+        Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
         constraints,
         settings(),
@@ -374,7 +374,7 @@ fn the_observer_sees_every_iteration() {
     let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
     let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
     let mut admm = Admm::new(
-        Fddp::default(),
+        Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
         pendulum_constraints(),
         AdmmSettings::linearized(),
@@ -413,9 +413,9 @@ fn pendulum_torque_box() -> Vec<Option<KnotConstraint>> {
 }
 
 /// FDDP + the dense backend over [`pendulum_torque_box`].
-fn torque_box_admm(settings: AdmmSettings) -> Admm<Fddp, Box<dyn QpBackend>> {
+fn torque_box_admm(settings: AdmmSettings) -> Admm<Shooting, Box<dyn QpBackend>> {
     Admm::new(
-        Fddp::default(),
+        Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
         pendulum_torque_box(),
         settings,

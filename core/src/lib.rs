@@ -37,7 +37,8 @@ pub use qp::{
 };
 pub use residuals::{AffineResidual, ControlResidual, StateResidual};
 pub use solver::{
-    IterationLog, LqStep, LqTrial, ShootingSettings, ShootingSolver, SolveReport, SolveStatus,
+    IterationLog, KnotPolicy, LqStep, LqTrial, ShootingSettings, ShootingSolver, SolveObserver,
+    SolveReport, SolveStatus,
 };
 pub use stage::{Stage, TerminalStage};
 pub use trajectory::Trajectory;

@@ -39,8 +39,9 @@ pub struct IterationLog {
 }
 
 /// Settings shared by iLQR, DDP and FDDP. Plain data with `Default`, checked by
-/// [`ShootingSettings::validate`], deserialisable from TOML/JSON.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// [`ShootingSettings::validate`], deserialisable from TOML/JSON. `Copy`: a solve may take its
+/// own options ([`ShootingSolver::solve_with`]) without touching the solver's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ShootingSettings {
     /// Iteration budget.
@@ -207,12 +208,26 @@ pub trait ShootingSolver: Send {
     /// Mutable settings (e.g. ADMM sets `max_iterations` per outer iteration).
     fn settings_mut(&mut self) -> &mut ShootingSettings;
 
-    /// Solves `problem` from `warm`.
+    /// Solves `problem` from `warm` with the solver's settings.
     fn solve<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,
         penalty: Option<&Penalty>,
         warm: &mut Trajectory,
+    ) -> Result<SolveReport, SolveError> {
+        let options = *self.settings();
+        self.solve_with(problem, penalty, warm, &options, &mut ())
+    }
+
+    /// Solves `problem` from `warm` with `options` for this solve only (the solver's settings
+    /// are left as they are), telling `observer` about every iteration.
+    fn solve_with<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        warm: &mut Trajectory,
+        options: &ShootingSettings,
+        observer: &mut dyn SolveObserver,
     ) -> Result<SolveReport, SolveError>;
 
     /// The per-iteration log of the last solve.
@@ -285,7 +300,45 @@ pub trait ShootingSolver: Send {
     }
 
     /// The feedback gain `K_t` (nu × ndx) of the last backward pass or LQ solve, if any.
-    fn feedback_gain(&self, _t: usize) -> Option<&faer::Mat<f64>> {
+    fn feedback_gain(&self, t: usize) -> Option<&faer::Mat<f64>> {
+        self.policy(t).map(|p| p.gain)
+    }
+
+    /// Knot `t`'s policy and value function from the last backward pass (`None` before any,
+    /// or past the horizon): what a feedback layer between MPC calls needs.
+    fn policy(&self, _t: usize) -> Option<KnotPolicy<'_>> {
         None
+    }
+}
+
+/// One knot's result of a backward pass: the policy `δu = k + K δx` and the local value
+/// function `V(δx) ≈ V_x·δx + ½ δxᵀ V_xx δx` (of the knot's state, before the control).
+#[derive(Debug, Clone, Copy)]
+pub struct KnotPolicy<'a> {
+    /// Feed-forward term k (nu).
+    pub feedforward: &'a [f64],
+    /// Feedback gain K (nu × ndx).
+    pub gain: &'a faer::Mat<f64>,
+    /// Value gradient V_x (ndx).
+    pub value_gradient: &'a [f64],
+    /// Value Hessian V_xx (ndx × ndx).
+    pub value_hessian: &'a faer::Mat<f64>,
+}
+
+/// Told about every iteration of a solve ([`ShootingSolver::solve_with`]), e.g. to print
+/// progress or record the log elsewhere. `()` observes nothing; any `FnMut(&IterationLog)`
+/// observes.
+pub trait SolveObserver {
+    /// Called once per iteration, after the step was taken or refused.
+    fn on_iteration(&mut self, log: &IterationLog);
+}
+
+impl SolveObserver for () {
+    fn on_iteration(&mut self, _log: &IterationLog) {}
+}
+
+impl<F: FnMut(&IterationLog)> SolveObserver for F {
+    fn on_iteration(&mut self, log: &IterationLog) {
+        self(log)
     }
 }

@@ -4,7 +4,7 @@
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
 use tompc_core::{ShootingSettings, ShootingSolver, Trajectory};
-use tompc_ddp::{Fddp, Ilqr};
+use tompc_ddp::Shooting;
 use tompc_toy_problems::{cartpole_swing_up, CartPole};
 
 fn bench(c: &mut Criterion) {
@@ -20,9 +20,9 @@ fn bench(c: &mut Criterion) {
             max_iterations: 500,
             ..ShootingSettings::default()
         };
-        let mut fddp_one = Fddp::new(one.clone());
-        let mut ilqr_one = Ilqr::new(one);
-        let mut fddp_full = Fddp::new(full);
+        let mut fddp_one = Shooting::fddp(one);
+        let mut ilqr_one = Shooting::ilqr(one);
+        let mut fddp_full = Shooting::fddp(full);
         let mut traj = warm.clone();
         group.bench_with_input(
             BenchmarkId::new("fddp_iteration", horizon),

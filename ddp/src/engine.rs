@@ -5,8 +5,9 @@ use crate::backward::{affine_sweep, backward_pass, BackwardFailure};
 use crate::forward::{clear_gaps, expected_change, linear_rollout, trial_rollout, update_gaps};
 use crate::workspace::{check_penalty, penalty_value, Workspace};
 use tompc_core::{
-    Dynamics, IterationLog, LqStep, LqTrial, Penalty, Problem, ProblemError, SecondOrderScratch,
-    ShootingSettings, SolveError, SolveReport, SolveStatus, Trajectory,
+    Dynamics, IterationLog, KnotPolicy, LqStep, LqTrial, Penalty, Problem, ProblemError,
+    SecondOrderScratch, ShootingSettings, SolveError, SolveObserver, SolveReport, SolveStatus,
+    Trajectory,
 };
 
 /// Which variant of the machinery runs.
@@ -32,6 +33,8 @@ const LOG_RESERVE: usize = 1000;
 pub(crate) struct Engine {
     pub variant: Variant,
     pub settings: ShootingSettings,
+    /// The options of the running solve (the settings, or a solve's own options).
+    active: ShootingSettings,
     pub log: Vec<IterationLog>,
     ws: Workspace,
     second_order: SecondOrderScratch,
@@ -79,6 +82,7 @@ impl Engine {
         Self {
             variant,
             settings,
+            active: settings,
             log: Vec::new(),
             ws: Workspace::empty(),
             second_order: SecondOrderScratch::default(),
@@ -89,10 +93,18 @@ impl Engine {
         }
     }
 
-    /// The feedback gain of knot `t` from the last backward pass.
-    pub fn gain(&self, t: usize) -> Option<&faer::Mat<f64>> {
+    /// Knot `t`'s policy and value function from the last backward pass.
+    pub fn policy(&self, t: usize) -> Option<KnotPolicy<'_>> {
         let h = self.ws.shape.0;
-        (t < h).then(|| &self.ws.knots[t].gain)
+        (t < h).then(|| {
+            let knot = &self.ws.knots[t];
+            KnotPolicy {
+                feedforward: &knot.k,
+                gain: &knot.gain,
+                value_gradient: &knot.vx,
+                value_hessian: &knot.vxx,
+            }
+        })
     }
 
     /// Backtracking line search along the current policy from `warm` (cost `cost`); returns
@@ -104,7 +116,7 @@ impl Engine {
         warm: &Trajectory,
         cost: f64,
     ) -> Result<SearchOutcome, SolveError> {
-        let s = &self.settings;
+        let s = &self.active;
         let multiple_shooting = self.variant == Variant::Fddp;
         let gaps_open = multiple_shooting && self.ws.gap_norm > s.gap_tolerance;
         let (d1, d2) = expected_change(problem, &mut self.ws);
@@ -143,13 +155,16 @@ impl Engine {
         Ok(problem.calc(traj)? + penalty_value(penalty, traj))
     }
 
-    pub fn solve<D: Dynamics>(
+    pub fn solve_with<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,
         penalty: Option<&Penalty>,
         warm: &mut Trajectory,
+        options: &ShootingSettings,
+        observer: &mut dyn SolveObserver,
     ) -> Result<SolveReport, SolveError> {
-        let s = self.settings.clone();
+        self.active = *options;
+        let s = self.active;
         s.validate()?;
         problem.check_trajectory(warm, "warm start")?;
         check_penalty(problem, penalty)?;
@@ -245,6 +260,9 @@ impl Engine {
                         step: alpha,
                         regularization: reg,
                     });
+                    if let Some(line) = self.log.last() {
+                        observer.on_iteration(line);
+                    }
                 }
                 None => {
                     // The trials overwrote the knot data: evaluate the current point again.
@@ -262,6 +280,9 @@ impl Engine {
                         step: 0.0,
                         regularization: reg,
                     });
+                    if let Some(line) = self.log.last() {
+                        observer.on_iteration(line);
+                    }
                     if reg > s.reg_max {
                         if let Some(e) = last_error {
                             return Err(e);
@@ -293,7 +314,7 @@ impl Engine {
         problem: &mut Problem<D>,
         y: &Trajectory,
     ) -> Result<f64, SolveError> {
-        let s = &self.settings;
+        let s = &self.active;
         loop {
             let so = self
                 .second_order_term(problem)
@@ -340,7 +361,7 @@ impl Engine {
     fn second_order_term<D: Dynamics>(&self, problem: &Problem<D>) -> bool {
         self.variant == Variant::Ddp
             && (problem.state_space().has_analytic_second_order()
-                || self.settings.finite_difference_second_order)
+                || self.active.finite_difference_second_order)
     }
 
     pub fn lq_linearize<D: Dynamics>(
@@ -350,11 +371,12 @@ impl Engine {
         y: &mut Trajectory,
         evaluate: bool,
     ) -> Result<f64, SolveError> {
-        self.settings.validate()?;
+        self.active = self.settings;
+        self.active.validate()?;
         problem.check_trajectory(y, "LQ linearisation point")?;
         check_penalty(problem, penalty)?;
         self.ws.ensure(problem);
-        problem.set_parallel(self.settings.parallel);
+        problem.set_parallel(self.active.parallel);
         if evaluate || !self.lq_data_current {
             if self.variant == Variant::Fddp {
                 self.lq_model_cost = problem.calc(y)?;
@@ -363,7 +385,7 @@ impl Engine {
                 self.lq_model_cost = problem.rollout(y)?;
                 clear_gaps(&mut self.ws);
             }
-            self.lq_reg = self.settings.reg_init;
+            self.lq_reg = self.active.reg_init;
         }
         problem.calc_diff(y)?;
         self.ws.load_models(problem, penalty, y);
@@ -430,7 +452,7 @@ impl Engine {
         accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
     ) -> Result<LqStep, SolveError> {
         self.require_factorised("lq_step")?;
-        let s = self.settings.clone();
+        let s = self.active;
         let multiple_shooting = self.variant == Variant::Fddp;
         let cost_before = self.lq_model_cost;
         let mut alpha = 1.0;

@@ -1,17 +1,20 @@
-//! Shooting solvers for tompc: iLQR, DDP and FDDP over one backward/forward machinery.
+//! Shooting solvers for tompc: iLQR, DDP and FDDP over one backward/forward machinery, as one
+//! type [`Shooting`] whose [`ShootingKind`] picks the variant (from code or a config file):
 //!
-//! - [`Ilqr`]: Gauss-Newton, single-shooting rollout with line search.
-//! - [`Ddp`]: iLQR plus the second-order dynamics contraction `V_x'·∇²f` when the dynamics
-//!   provide it analytically. Otherwise (the Panda) DDP is Gauss-Newton, the same backward pass
-//!   as iLQR, unless `ShootingSettings::finite_difference_second_order` asks for central finite
-//!   differences of the first derivatives: measured on the constrained Panda reach, those cost
-//!   about 20× an iteration, and the indefinite Hessian they give made the linearized ADMM
-//!   stop at +11 % (torque bounds) or diverge (q₃ bound) where Gauss-Newton reaches the optimum.
-//! - [`Fddp`]: feasibility-driven DDP (Mastalli et al., ICRA 2020): multiple shooting, gaps
-//!   carried through the backward pass and closed by the nonlinear rollout.
+//! - [`ShootingKind::Ilqr`]: Gauss-Newton, single-shooting rollout with line search.
+//! - [`ShootingKind::Ddp`]: iLQR plus the second-order dynamics contraction `V_x'·∇²f` when
+//!   the dynamics provide it analytically. Otherwise (the Panda) DDP is Gauss-Newton, the same
+//!   backward pass as iLQR, unless `ShootingSettings::finite_difference_second_order` asks for
+//!   central finite differences of the first derivatives: measured on the constrained Panda
+//!   reach, those cost about 20× an iteration, and the indefinite Hessian they give made the
+//!   linearized ADMM stop at +11 % (torque bounds) or diverge (q₃ bound) where Gauss-Newton
+//!   reaches the optimum.
+//! - [`ShootingKind::Fddp`]: feasibility-driven DDP (Mastalli et al., ICRA 2020): multiple
+//!   shooting, gaps carried through the backward pass and closed by the nonlinear rollout.
 //!
-//! All three implement [`tompc_core::ShootingSolver`] and accept the ADMM penalty hook.
-//! [`ShootingKind`] and [`AnyShooting`] pick one at run time from a config file.
+//! [`Shooting`] implements [`tompc_core::ShootingSolver`]: a solve takes its own options and
+//! an observer ([`ShootingSolver::solve_with`]), accepts the ADMM penalty hook, and leaves its
+//! policy and value function per knot for a feedback layer ([`ShootingSolver::policy`]).
 
 #![allow(clippy::needless_range_loop)]
 
@@ -23,214 +26,106 @@ mod workspace;
 use engine::{Engine, Variant};
 use serde::{Deserialize, Serialize};
 use tompc_core::{
-    Dynamics, IterationLog, LqStep, LqTrial, Penalty, Problem, ShootingSettings, ShootingSolver,
-    SolveError, SolveReport, Trajectory,
+    Dynamics, IterationLog, KnotPolicy, LqStep, LqTrial, Penalty, Problem, ShootingSettings,
+    ShootingSolver, SolveError, SolveObserver, SolveReport, Trajectory,
 };
 
-macro_rules! shooting_solver {
-    ($(#[$doc:meta])* $name:ident, $variant:expr, $label:literal) => {
-        $(#[$doc])*
-        pub struct $name {
-            engine: Engine,
-        }
-
-        impl $name {
-            /// A solver with the given settings; its workspace is sized on the first solve.
-            pub fn new(settings: ShootingSettings) -> Self {
-                Self {
-                    engine: Engine::new($variant, settings),
-                }
-            }
-        }
-
-        impl Default for $name {
-            fn default() -> Self {
-                Self::new(ShootingSettings::default())
-            }
-        }
-
-        impl ShootingSolver for $name {
-            fn name(&self) -> &'static str {
-                $label
-            }
-            fn settings(&self) -> &ShootingSettings {
-                &self.engine.settings
-            }
-            fn settings_mut(&mut self) -> &mut ShootingSettings {
-                &mut self.engine.settings
-            }
-            fn solve<D: Dynamics>(
-                &mut self,
-                problem: &mut Problem<D>,
-                penalty: Option<&Penalty>,
-                warm: &mut Trajectory,
-            ) -> Result<SolveReport, SolveError> {
-                self.engine.solve(problem, penalty, warm)
-            }
-            fn log(&self) -> &[IterationLog] {
-                &self.engine.log
-            }
-            fn lq_linearize<D: Dynamics>(
-                &mut self,
-                problem: &mut Problem<D>,
-                penalty: Option<&Penalty>,
-                y: &mut Trajectory,
-                evaluate: bool,
-            ) -> Result<f64, SolveError> {
-                self.engine.lq_linearize(problem, penalty, y, evaluate)
-            }
-            fn lq_refactor<D: Dynamics>(
-                &mut self,
-                problem: &mut Problem<D>,
-                penalty: Option<&Penalty>,
-                y: &Trajectory,
-            ) -> Result<(), SolveError> {
-                self.engine.lq_refactor(problem, penalty, y)
-            }
-            fn lq_refactor_through<D: Dynamics>(
-                &mut self,
-                problem: &mut Problem<D>,
-                penalty: Option<&Penalty>,
-                y: &Trajectory,
-                through: usize,
-            ) -> Result<(), SolveError> {
-                self.engine.lq_refactor_through(problem, penalty, y, through)
-            }
-            fn lq_solve<D: Dynamics>(
-                &mut self,
-                problem: &Problem<D>,
-                penalty: Option<&Penalty>,
-                y: &Trajectory,
-                out: &mut Trajectory,
-            ) -> Result<f64, SolveError> {
-                self.engine.lq_solve(problem, penalty, y, out)
-            }
-            fn lq_step<D: Dynamics>(
-                &mut self,
-                problem: &mut Problem<D>,
-                y: &mut Trajectory,
-                accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
-            ) -> Result<LqStep, SolveError> {
-                self.engine.lq_step(problem, y, accept)
-            }
-            fn feedback_gain(&self, t: usize) -> Option<&faer::Mat<f64>> {
-                self.engine.gain(t)
-            }
-        }
-    };
-}
-
-shooting_solver!(
-    /// Iterative LQR: Gauss-Newton backward pass, single-shooting line search.
-    Ilqr,
-    Variant::Ilqr,
-    "ilqr"
-);
-shooting_solver!(
-    /// Differential dynamic programming: iLQR plus second-order dynamics terms.
-    Ddp,
-    Variant::Ddp,
-    "ddp"
-);
-shooting_solver!(
-    /// Feasibility-driven DDP: multiple shooting with gap closing (the paper's solver).
-    Fddp,
-    Variant::Fddp,
-    "fddp"
-);
-
-/// The shooting solver named in a config file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// Which shooting method a [`Shooting`] runs (the `shooting` key of a solver config).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum ShootingKind {
-    /// [`Fddp`].
+    /// Feasibility-driven DDP: multiple shooting with gap closing (the paper's solver).
+    #[default]
     Fddp,
-    /// [`Ddp`].
+    /// Differential dynamic programming: iLQR plus second-order dynamics terms.
     Ddp,
-    /// [`Ilqr`].
+    /// Iterative LQR: Gauss-Newton backward pass, single-shooting line search.
     Ilqr,
 }
 
-/// Any of the three solvers, chosen at run time.
-pub enum AnyShooting {
-    /// iLQR.
-    Ilqr(Ilqr),
-    /// DDP.
-    Ddp(Ddp),
-    /// FDDP.
-    Fddp(Fddp),
-}
-
-impl AnyShooting {
-    /// Builds the solver of `kind` with `settings`.
-    pub fn new(kind: ShootingKind, settings: ShootingSettings) -> Self {
-        match kind {
-            ShootingKind::Ilqr => AnyShooting::Ilqr(Ilqr::new(settings)),
-            ShootingKind::Ddp => AnyShooting::Ddp(Ddp::new(settings)),
-            ShootingKind::Fddp => AnyShooting::Fddp(Fddp::new(settings)),
-        }
-    }
-
-    fn inner(&self) -> &dyn InnerRef {
+impl ShootingKind {
+    /// The name a config file uses.
+    pub fn name(self) -> &'static str {
         match self {
-            AnyShooting::Ilqr(s) => s,
-            AnyShooting::Ddp(s) => s,
-            AnyShooting::Fddp(s) => s,
+            ShootingKind::Fddp => "fddp",
+            ShootingKind::Ddp => "ddp",
+            ShootingKind::Ilqr => "ilqr",
         }
     }
 }
 
-/// Object-safe part of [`ShootingSolver`], for [`AnyShooting`]'s dispatch.
-trait InnerRef {
-    fn engine(&self) -> &Engine;
-}
-impl InnerRef for Ilqr {
-    fn engine(&self) -> &Engine {
-        &self.engine
-    }
-}
-impl InnerRef for Ddp {
-    fn engine(&self) -> &Engine {
-        &self.engine
-    }
-}
-impl InnerRef for Fddp {
-    fn engine(&self) -> &Engine {
-        &self.engine
-    }
+/// A shooting solver (iLQR, DDP or FDDP, see [`ShootingKind`]) with its settings; its
+/// workspace is sized on the first solve and reused.
+pub struct Shooting {
+    kind: ShootingKind,
+    engine: Engine,
 }
 
-/// The same call on whichever solver `AnyShooting` holds.
-macro_rules! on_each {
-    ($self:expr, $s:ident => $call:expr) => {
-        match $self {
-            AnyShooting::Ilqr($s) => $call,
-            AnyShooting::Ddp($s) => $call,
-            AnyShooting::Fddp($s) => $call,
+impl Shooting {
+    /// The solver of `kind` with `settings`.
+    pub fn new(kind: ShootingKind, settings: ShootingSettings) -> Self {
+        let variant = match kind {
+            ShootingKind::Fddp => Variant::Fddp,
+            ShootingKind::Ddp => Variant::Ddp,
+            ShootingKind::Ilqr => Variant::Ilqr,
+        };
+        Self {
+            kind,
+            engine: Engine::new(variant, settings),
         }
-    };
+    }
+
+    /// FDDP with `settings`.
+    pub fn fddp(settings: ShootingSettings) -> Self {
+        Self::new(ShootingKind::Fddp, settings)
+    }
+
+    /// DDP with `settings`.
+    pub fn ddp(settings: ShootingSettings) -> Self {
+        Self::new(ShootingKind::Ddp, settings)
+    }
+
+    /// iLQR with `settings`.
+    pub fn ilqr(settings: ShootingSettings) -> Self {
+        Self::new(ShootingKind::Ilqr, settings)
+    }
+
+    /// Which method this solver runs.
+    pub fn kind(&self) -> ShootingKind {
+        self.kind
+    }
 }
 
-impl ShootingSolver for AnyShooting {
+impl Default for Shooting {
+    /// FDDP with default settings.
+    fn default() -> Self {
+        Self::fddp(ShootingSettings::default())
+    }
+}
+
+impl ShootingSolver for Shooting {
     fn name(&self) -> &'static str {
-        on_each!(self, s => s.name())
+        self.kind.name()
     }
     fn settings(&self) -> &ShootingSettings {
-        &self.inner().engine().settings
+        &self.engine.settings
     }
     fn settings_mut(&mut self) -> &mut ShootingSettings {
-        on_each!(self, s => s.settings_mut())
+        &mut self.engine.settings
     }
-    fn solve<D: Dynamics>(
+    fn solve_with<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,
         penalty: Option<&Penalty>,
         warm: &mut Trajectory,
+        options: &ShootingSettings,
+        observer: &mut dyn SolveObserver,
     ) -> Result<SolveReport, SolveError> {
-        on_each!(self, s => s.solve(problem, penalty, warm))
+        self.engine
+            .solve_with(problem, penalty, warm, options, observer)
     }
     fn log(&self) -> &[IterationLog] {
-        &self.inner().engine().log
+        &self.engine.log
     }
     fn lq_linearize<D: Dynamics>(
         &mut self,
@@ -239,7 +134,7 @@ impl ShootingSolver for AnyShooting {
         y: &mut Trajectory,
         evaluate: bool,
     ) -> Result<f64, SolveError> {
-        on_each!(self, s => s.lq_linearize(problem, penalty, y, evaluate))
+        self.engine.lq_linearize(problem, penalty, y, evaluate)
     }
     fn lq_refactor<D: Dynamics>(
         &mut self,
@@ -247,7 +142,7 @@ impl ShootingSolver for AnyShooting {
         penalty: Option<&Penalty>,
         y: &Trajectory,
     ) -> Result<(), SolveError> {
-        on_each!(self, s => s.lq_refactor(problem, penalty, y))
+        self.engine.lq_refactor(problem, penalty, y)
     }
     fn lq_refactor_through<D: Dynamics>(
         &mut self,
@@ -256,7 +151,8 @@ impl ShootingSolver for AnyShooting {
         y: &Trajectory,
         through: usize,
     ) -> Result<(), SolveError> {
-        on_each!(self, s => s.lq_refactor_through(problem, penalty, y, through))
+        self.engine
+            .lq_refactor_through(problem, penalty, y, through)
     }
     fn lq_solve<D: Dynamics>(
         &mut self,
@@ -265,7 +161,7 @@ impl ShootingSolver for AnyShooting {
         y: &Trajectory,
         out: &mut Trajectory,
     ) -> Result<f64, SolveError> {
-        on_each!(self, s => s.lq_solve(problem, penalty, y, out))
+        self.engine.lq_solve(problem, penalty, y, out)
     }
     fn lq_step<D: Dynamics>(
         &mut self,
@@ -273,9 +169,9 @@ impl ShootingSolver for AnyShooting {
         y: &mut Trajectory,
         accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
     ) -> Result<LqStep, SolveError> {
-        on_each!(self, s => s.lq_step(problem, y, accept))
+        self.engine.lq_step(problem, y, accept)
     }
-    fn feedback_gain(&self, t: usize) -> Option<&faer::Mat<f64>> {
-        self.inner().engine().gain(t)
+    fn policy(&self, t: usize) -> Option<KnotPolicy<'_>> {
+        self.engine.policy(t)
     }
 }

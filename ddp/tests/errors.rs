@@ -7,16 +7,16 @@ use tompc_core::{
     Activation, CostSum, ModelError, Problem, ProblemError, Residual, ShootingSettings,
     ShootingSolver, SolveError, Stage, StateResidual, TerminalStage, Trajectory,
 };
-use tompc_ddp::{Ddp, Fddp, Ilqr};
+use tompc_ddp::Shooting;
 use tompc_toy_problems::{pendulum_swing_up, Pendulum};
 
 type SolveFn = Box<dyn FnMut(&mut Problem<Pendulum>, &mut Trajectory) -> Result<(), SolveError>>;
 
 fn solvers() -> Vec<(&'static str, SolveFn)> {
     let s = ShootingSettings::default();
-    let mut a = Ilqr::new(s.clone());
-    let mut b = Ddp::new(s.clone());
-    let mut c = Fddp::new(s);
+    let mut a = Shooting::ilqr(s);
+    let mut b = Shooting::ddp(s);
+    let mut c = Shooting::fddp(s);
     vec![
         (
             "ilqr",
@@ -155,9 +155,9 @@ fn cost_turning_nan_mid_solve_names_the_knot_and_keeps_a_finite_trajectory() {
         let mut warm = Trajectory::constant(problem.x0(), &[0.0], 20);
         let s = ShootingSettings::default();
         let result = match solver {
-            "ilqr" => Ilqr::new(s).solve(&mut problem, None, &mut warm),
-            "ddp" => Ddp::new(s).solve(&mut problem, None, &mut warm),
-            _ => Fddp::new(s).solve(&mut problem, None, &mut warm),
+            "ilqr" => Shooting::ilqr(s).solve(&mut problem, None, &mut warm),
+            "ddp" => Shooting::ddp(s).solve(&mut problem, None, &mut warm),
+            _ => Shooting::fddp(s).solve(&mut problem, None, &mut warm),
         };
         let err = result.expect_err("the NaN must surface as an error");
         assert_eq!(
@@ -194,7 +194,7 @@ fn state_residual_of_wrong_size_is_a_model_error() {
     let mut problem =
         Problem::new(vec![0.0, 0.0], vec![Stage::new(dynamics, cost)], terminal).expect("builds");
     let mut warm = Trajectory::constant(&[0.0, 0.0], &[0.0], 1);
-    let err = Fddp::default()
+    let err = Shooting::fddp(Default::default())
         .solve(&mut problem, None, &mut warm)
         .expect_err("dimension error surfaces");
     assert!(
@@ -229,7 +229,7 @@ fn settings_that_could_hang_are_rejected() {
     ] {
         let mut problem = pendulum_swing_up(Pendulum::default(), 5).expect("builds");
         let mut warm = Trajectory::constant(problem.x0(), &[0.0], 5);
-        let err = Fddp::new(bad.clone())
+        let err = Shooting::fddp(bad)
             .solve(&mut problem, None, &mut warm)
             .expect_err("rejected");
         assert!(

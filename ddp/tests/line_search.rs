@@ -7,7 +7,7 @@ use faer::Mat;
 use tompc_core::{
     Dynamics, KnotPenalty, Penalty, Problem, ShootingSettings, ShootingSolver, Trajectory,
 };
-use tompc_ddp::{Ddp, Fddp, Ilqr};
+use tompc_ddp::Shooting;
 use tompc_toy_problems::{cartpole_swing_up, pendulum_swing_up};
 
 /// A penalty on every knot's first state and (if any) control with targets that move along
@@ -74,19 +74,19 @@ fn single_shooting_never_accepts_a_cost_increase() {
     };
     for with_penalty in [false, true] {
         check(
-            Ilqr::new(s.clone()),
+            Shooting::ilqr(s),
             cartpole_swing_up(Default::default(), 40).unwrap(),
             with_penalty,
             false,
         );
         check(
-            Ddp::new(s.clone()),
+            Shooting::ddp(s),
             pendulum_swing_up(Default::default(), 40).unwrap(),
             with_penalty,
             false,
         );
         check(
-            Ilqr::new(s.clone()),
+            Shooting::ilqr(s),
             pendulum_swing_up(Default::default(), 40).unwrap(),
             with_penalty,
             false,
@@ -102,7 +102,7 @@ fn fddp_raises_the_cost_only_while_gaps_are_open() {
     };
     for with_penalty in [false, true] {
         check(
-            Fddp::new(s.clone()),
+            Shooting::fddp(s),
             cartpole_swing_up(Default::default(), 40).unwrap(),
             with_penalty,
             true,

@@ -3,7 +3,7 @@
 use faer::Mat;
 use proptest::prelude::*;
 use tompc_core::{ShootingSettings, ShootingSolver, SolveStatus, Trajectory};
-use tompc_ddp::{Ddp, Fddp, Ilqr};
+use tompc_ddp::Shooting;
 use tompc_toy_problems::Lqr;
 
 /// A random LQR from a flat list of numbers in [-1, 1].
@@ -89,9 +89,9 @@ proptest! {
         let lqr = lqr_from(nx, nu, horizon, &v);
         let settings = ShootingSettings::default();
         let zero = Trajectory::constant(&lqr.x0, &vec![0.0; nu], horizon);
-        check(Ilqr::new(settings.clone()), &lqr, &mut zero.clone())?;
-        check(Ddp::new(settings.clone()), &lqr, &mut zero.clone())?;
-        check(Fddp::new(settings.clone()), &lqr, &mut zero.clone())?;
+        check(Shooting::ilqr(settings), &lqr, &mut zero.clone())?;
+        check(Shooting::ddp(settings), &lqr, &mut zero.clone())?;
+        check(Shooting::fddp(settings), &lqr, &mut zero.clone())?;
         // FDDP from an infeasible warm start: random states at every knot, non-zero gaps.
         let mut infeasible = zero.clone();
         let mut k = 0;
@@ -101,7 +101,7 @@ proptest! {
                 k += 1;
             }
         }
-        check(Fddp::new(settings), &lqr, &mut infeasible)?;
+        check(Shooting::fddp(settings), &lqr, &mut infeasible)?;
     }
 }
 
@@ -144,7 +144,7 @@ fn partly_penalised_knots_match_fully_penalised_ones() {
         let mut problem = lqr.problem().unwrap();
         let mut traj = Trajectory::zeros(nx, nu, horizon);
         traj.xs[0].copy_from_slice(&lqr.x0);
-        let report = Fddp::new(ShootingSettings::default())
+        let report = Shooting::fddp(ShootingSettings::default())
             .solve(&mut problem, Some(penalty), &mut traj)
             .unwrap();
         (report.iterations, report.cost, traj)
@@ -159,8 +159,92 @@ fn partly_penalised_knots_match_fully_penalised_ones() {
     let mut problem = lqr.problem().unwrap();
     let mut plain = Trajectory::zeros(nx, nu, horizon);
     plain.xs[0].copy_from_slice(&lqr.x0);
-    Fddp::new(ShootingSettings::default())
+    Shooting::fddp(ShootingSettings::default())
         .solve(&mut problem, None, &mut plain)
         .unwrap();
     assert!(rel_err(&plain.us, &ta.us) > 1e-6);
+}
+
+/// The policy a solve leaves (`ShootingSolver::policy`) is the Riccati recursion's: the gain
+/// K_t of δu = k + K δx is −K_riccati, the value Hessian V_xx,t is P_t, and the feed-forward
+/// vanishes at the optimum; past the horizon there is none.
+#[test]
+fn the_policy_is_the_riccati_policy() {
+    let v: Vec<f64> = (0..200)
+        .map(|i| ((i * 53 % 97) as f64 / 48.0) - 1.0)
+        .collect();
+    let (nx, nu, horizon) = (4, 2, 8);
+    let lqr = lqr_from(nx, nu, horizon, &v);
+    let (gains, values) = lqr.riccati_policy();
+    for mut solver in [
+        Shooting::ilqr(ShootingSettings::default()),
+        Shooting::ddp(ShootingSettings::default()),
+        Shooting::fddp(ShootingSettings::default()),
+    ] {
+        let mut problem = lqr.problem().unwrap();
+        let mut warm = Trajectory::constant(&lqr.x0, &vec![0.0; nu], horizon);
+        assert!(solver.policy(0).is_none(), "no policy before a solve");
+        solver.solve(&mut problem, None, &mut warm).unwrap();
+        for t in 0..horizon {
+            let policy = solver.policy(t).expect("a policy at every running knot");
+            let scale = 1.0 + gains[t].norm_max();
+            let gain_error = (policy.gain + &gains[t]).norm_max() / scale;
+            assert!(
+                gain_error < 1e-9,
+                "{} knot {t}: gain off by {gain_error:e}",
+                solver.name()
+            );
+            let value_error =
+                (policy.value_hessian - &values[t]).norm_max() / (1.0 + values[t].norm_max());
+            assert!(
+                value_error < 1e-9,
+                "{} knot {t}: V_xx off by {value_error:e}",
+                solver.name()
+            );
+            let k_max = policy
+                .feedforward
+                .iter()
+                .fold(0.0f64, |m, k| m.max(k.abs()));
+            assert!(
+                k_max < 1e-7,
+                "{} knot {t}: feed-forward {k_max:e} at the optimum",
+                solver.name()
+            );
+            assert_eq!(solver.feedback_gain(t), Some(policy.gain));
+        }
+        assert!(solver.policy(horizon).is_none());
+    }
+}
+
+/// `solve_with` runs with its own options and leaves the solver's settings alone; the observer
+/// hears every iteration the log records.
+#[test]
+fn solve_with_takes_options_and_an_observer() {
+    let mut problem = tompc_toy_problems::pendulum_swing_up(Default::default(), 40).unwrap();
+    let settings = ShootingSettings::default();
+    let mut solver = Shooting::fddp(settings);
+    let mut warm = Trajectory::constant(problem.x0(), &[0.0], 40);
+    let options = ShootingSettings {
+        max_iterations: 3,
+        ..settings
+    };
+    let mut heard = Vec::new();
+    let report = solver
+        .solve_with(
+            &mut problem,
+            None,
+            &mut warm,
+            &options,
+            &mut |line: &tompc_core::IterationLog| heard.push(line.iteration),
+        )
+        .unwrap();
+    assert_eq!(report.status, SolveStatus::MaxIterations);
+    assert_eq!(report.iterations, 3);
+    assert_eq!(*solver.settings(), settings, "the settings are untouched");
+    let logged: Vec<usize> = solver.log().iter().map(|l| l.iteration).collect();
+    assert_eq!(heard, logged);
+    assert_eq!(heard.len(), 3);
+    // the same solver then solves with its own settings
+    let report = solver.solve(&mut problem, None, &mut warm).unwrap();
+    assert_eq!(report.status, SolveStatus::Converged);
 }

@@ -1,7 +1,7 @@
 //! Nonlinear problems: the three solvers agree on the pendulum and cart-pole swing-ups.
 
 use tompc_core::{ShootingSettings, ShootingSolver, SolveReport, SolveStatus, Trajectory};
-use tompc_ddp::{Ddp, Fddp, Ilqr};
+use tompc_ddp::Shooting;
 use tompc_toy_problems::{cartpole_swing_up, pendulum_swing_up, CartPole, Pendulum};
 
 fn settings() -> ShootingSettings {
@@ -44,9 +44,9 @@ fn assert_same_optimum(name: &str, reports: &[(&str, SolveReport)]) {
 
 #[test]
 fn pendulum_swing_up_same_optimum_and_ddp_not_slower() {
-    let (ilqr, traj) = solve_pendulum(Ilqr::new(settings()));
-    let (ddp, _) = solve_pendulum(Ddp::new(settings()));
-    let (fddp, _) = solve_pendulum(Fddp::new(settings()));
+    let (ilqr, traj) = solve_pendulum(Shooting::ilqr(settings()));
+    let (ddp, _) = solve_pendulum(Shooting::ddp(settings()));
+    let (fddp, _) = solve_pendulum(Shooting::fddp(settings()));
     assert_same_optimum(
         "pendulum",
         &[("ilqr", ilqr.clone()), ("ddp", ddp.clone()), ("fddp", fddp)],
@@ -67,9 +67,9 @@ fn pendulum_swing_up_same_optimum_and_ddp_not_slower() {
 
 #[test]
 fn cartpole_swing_up_same_optimum() {
-    let (ilqr, traj) = solve_cartpole(Ilqr::new(settings()));
-    let (ddp, _) = solve_cartpole(Ddp::new(settings()));
-    let (fddp, _) = solve_cartpole(Fddp::new(settings()));
+    let (ilqr, traj) = solve_cartpole(Shooting::ilqr(settings()));
+    let (ddp, _) = solve_cartpole(Shooting::ddp(settings()));
+    let (fddp, _) = solve_cartpole(Shooting::fddp(settings()));
     assert_same_optimum("cartpole", &[("ilqr", ilqr), ("ddp", ddp), ("fddp", fddp)]);
     let theta = traj.xs.last().map(|x| x[1]).unwrap_or(0.0);
     assert!(
@@ -80,7 +80,7 @@ fn cartpole_swing_up_same_optimum() {
 
 #[test]
 fn per_iteration_log_is_filled() {
-    let mut solver = Fddp::new(settings());
+    let mut solver = Shooting::fddp(settings());
     let (report, _) = {
         let mut problem = pendulum_swing_up(Pendulum::default(), 40).expect("problem builds");
         let mut warm = Trajectory::constant(problem.x0(), &[0.0], 40);
@@ -119,10 +119,10 @@ fn a_refactor_through_one_knot_equals_the_full_refactor() {
             })
             .collect(),
     };
-    let solvers: [Box<dyn Fn() -> tompc_ddp::AnyShooting>; 3] = [
-        Box::new(|| tompc_ddp::AnyShooting::new(tompc_ddp::ShootingKind::Ilqr, settings())),
-        Box::new(|| tompc_ddp::AnyShooting::new(tompc_ddp::ShootingKind::Ddp, settings())),
-        Box::new(|| tompc_ddp::AnyShooting::new(tompc_ddp::ShootingKind::Fddp, settings())),
+    let solvers: [Box<dyn Fn() -> tompc_ddp::Shooting>; 3] = [
+        Box::new(|| tompc_ddp::Shooting::new(tompc_ddp::ShootingKind::Ilqr, settings())),
+        Box::new(|| tompc_ddp::Shooting::new(tompc_ddp::ShootingKind::Ddp, settings())),
+        Box::new(|| tompc_ddp::Shooting::new(tompc_ddp::ShootingKind::Fddp, settings())),
     ];
     for make in solvers {
         let mut problem = cartpole_swing_up(CartPole::default(), horizon).expect("builds");

@@ -20,7 +20,7 @@ use serde_json::json;
 use std::sync::Arc;
 use std::time::Instant;
 use tompc_core::{Problem, ShootingSettings, ShootingSolver, Trajectory};
-use tompc_ddp::Fddp;
+use tompc_ddp::Shooting;
 use tompc_problems::panda::{load_panda_model, reach_problem_with, ReachTask};
 use tompc_robot::RobotDynamics;
 
@@ -88,7 +88,7 @@ fn time_solves(
     parallel: bool,
     min_seconds: f64,
 ) -> Result<SolveTimes> {
-    let mut solver = Fddp::new(settings(parallel));
+    let mut solver = Shooting::fddp(settings(parallel));
     let mut traj = warm.clone();
     let first = solver.solve(problem, None, &mut traj)?; // also warms up
     let iters = first.iterations.max(1) as f64;

@@ -4,7 +4,7 @@
 use faer::MatMut;
 use std::sync::Arc;
 use tompc_core::*;
-use tompc_ddp::Fddp;
+use tompc_ddp::Shooting;
 
 /// x = (px, py, heading), u = (speed, turn rate), explicit Euler with dt.
 struct Unicycle {
@@ -67,7 +67,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let terminal = CostSum::new(3, 0).with("goal", StateResidual::new(goal), 1e3)?;
     let mut problem = Problem::new(vec![0.0; 3], stages, TerminalStage::new(model, terminal))?;
     let mut traj = Trajectory::constant(problem.x0(), &[0.0, 0.0], horizon);
-    let report = Fddp::default().solve(&mut problem, None, &mut traj)?;
+    let report = Shooting::default().solve(&mut problem, None, &mut traj)?; // FDDP
     println!(
         "{:?} in {} iterations, final state {:.3?}",
         report.status, report.iterations, traj.xs[horizon]

@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::time::Instant;
 use tompc_core::{Dynamics, Problem, ShootingSettings, ShootingSolver, Trajectory};
-use tompc_ddp::{AnyShooting, ShootingKind};
+use tompc_ddp::{Shooting, ShootingKind};
 use tompc_toy_problems::{cartpole_swing_up, pendulum_swing_up, CartPole, Pendulum};
 
 #[derive(Parser)]
@@ -131,7 +131,7 @@ fn run_solve<D: Dynamics>(
         max_iterations,
         ..ShootingSettings::default()
     };
-    let mut solver = AnyShooting::new(solver.into(), settings);
+    let mut solver = Shooting::new(solver.into(), settings);
     let u0 = vec![0.0; problem.nu()];
     let mut traj = Trajectory::constant(problem.x0(), &u0, problem.horizon());
     let start = Instant::now();

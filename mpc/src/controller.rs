@@ -5,8 +5,8 @@ use std::sync::Arc;
 use std::time::Instant;
 use tompc_admm::{Admm, AdmmStatus};
 use tompc_core::qp::QpBackend;
-use tompc_core::{ShootingSolver, Trajectory};
-use tompc_ddp::AnyShooting;
+use tompc_core::{ShootingSettings, ShootingSolver, Trajectory};
+use tompc_ddp::Shooting;
 use tompc_multibody::{Model, Obstacle, Se3};
 use tompc_problems::panda::{CycleInfo, TompcConfig, TompcProblem, Variant};
 use tompc_robot::RobotError;
@@ -72,8 +72,9 @@ pub struct MpcOutput {
 }
 
 enum Solver {
-    Admm(Box<Admm<AnyShooting, Box<dyn QpBackend>>>),
-    Fddp(Box<AnyShooting>),
+    Admm(Box<Admm<Shooting, Box<dyn QpBackend>>>),
+    /// The FDDP-barrier baseline: the solver alone, constraints as costs.
+    FddpBarrier(Box<Shooting>),
 }
 
 /// The MPC controller: problem, solver, warm start and reference.
@@ -106,9 +107,11 @@ impl MpcController {
             let admm = config.solver.build(problem.constraints())?;
             Solver::Admm(Box::new(admm))
         } else {
-            let mut fddp = config.solver.shooting_solver();
-            fddp.settings_mut().max_iterations = config.task.barrier_iterations;
-            Solver::Fddp(Box::new(fddp))
+            let settings = ShootingSettings {
+                max_iterations: config.task.barrier_iterations,
+                ..config.solver.shooting_settings
+            };
+            Solver::FddpBarrier(Box::new(Shooting::new(config.solver.shooting, settings)))
         };
         let nv = problem.nv();
         Ok(Self {
@@ -156,7 +159,7 @@ impl MpcController {
     pub fn admm_log(&self) -> &[tompc_admm::AdmmIteration] {
         match &self.solver {
             Solver::Admm(a) => a.log(),
-            Solver::Fddp(_) => &[],
+            Solver::FddpBarrier(_) => &[],
         }
     }
 
@@ -166,7 +169,7 @@ impl MpcController {
     pub fn plan_violation(&mut self) -> f64 {
         match &self.solver {
             Solver::Admm(admm) => admm.plan_violation(&self.plan),
-            Solver::Fddp(_) => 0.0,
+            Solver::FddpBarrier(_) => 0.0,
         }
     }
 
@@ -248,9 +251,9 @@ impl MpcController {
                 self.problem
                     .update_cycle(x, Some(admm.as_mut()), Some(&self.plan.xs))?
             }
-            Solver::Fddp(_) => self
+            Solver::FddpBarrier(_) => self
                 .problem
-                .update_cycle::<AnyShooting, Box<dyn QpBackend>>(x, None, None)?,
+                .update_cycle::<Shooting, Box<dyn QpBackend>>(x, None, None)?,
         };
         if cycle.min_distance < 0.0 {
             let (pair, distance) = self
@@ -291,13 +294,18 @@ impl MpcController {
                         report.timing,
                     )
                 }
-                Solver::Fddp(fddp) => {
-                    let normal = fddp.settings().max_iterations;
+                Solver::FddpBarrier(fddp) => {
+                    let mut options = *fddp.settings();
                     if first {
-                        fddp.settings_mut().max_iterations = budget.max(normal);
+                        options.max_iterations = budget.max(options.max_iterations);
                     }
-                    let result = fddp.solve(&mut self.problem.problem, None, &mut self.plan);
-                    fddp.settings_mut().max_iterations = normal;
+                    let result = fddp.solve_with(
+                        &mut self.problem.problem,
+                        None,
+                        &mut self.plan,
+                        &options,
+                        &mut (),
+                    );
                     let report = result?;
                     (
                         report.iterations,

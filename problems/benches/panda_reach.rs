@@ -8,7 +8,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
 use std::sync::Arc;
 use tompc_core::{ShootingSettings, ShootingSolver};
-use tompc_ddp::Fddp;
+use tompc_ddp::Shooting;
 use tompc_multibody::Model;
 use tompc_problems::panda::{reach_problem_with, ReachTask};
 
@@ -25,7 +25,7 @@ fn bench(c: &mut Criterion) {
             };
             let mut rp = reach_problem_with(model.clone(), &task).expect("reach problem");
             let warm = rp.warm_start.clone();
-            let mut solver = Fddp::new(ShootingSettings {
+            let mut solver = Shooting::fddp(ShootingSettings {
                 max_iterations: 1000,
                 reg_init: 1e-9,
                 reg_min: 1e-9,

@@ -6,14 +6,14 @@
 use std::hint::black_box;
 use std::sync::Arc;
 use tompc_core::{Problem, ShootingSettings, ShootingSolver, SolveReport, Trajectory};
-use tompc_ddp::Fddp;
+use tompc_ddp::Shooting;
 use tompc_multibody::Model;
 use tompc_problems::panda::{reach_problem_with, ReachTask};
 use tompc_robot::RobotDynamics;
 
 #[inline(never)]
 fn measured_solves(
-    solver: &mut Fddp,
+    solver: &mut Shooting,
     problem: &mut Problem<RobotDynamics>,
     warm: &Trajectory,
     traj: &mut Trajectory,
@@ -39,7 +39,7 @@ fn main() {
     };
     let mut rp = reach_problem_with(model, &task).expect("reach problem");
     let warm = rp.warm_start.clone();
-    let mut solver = Fddp::new(ShootingSettings {
+    let mut solver = Shooting::fddp(ShootingSettings {
         max_iterations: 1000,
         reg_init: 1e-9,
         reg_min: 1e-9,

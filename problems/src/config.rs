@@ -21,7 +21,7 @@ use serde::Deserialize;
 use tompc_admm::{Admm, AdmmError, AdmmSettings, KnotConstraint};
 use tompc_core::qp::{QpBackend, QpSettings};
 use tompc_core::ShootingSettings;
-use tompc_ddp::{AnyShooting, ShootingKind};
+use tompc_ddp::{Shooting, ShootingKind};
 use tompc_qp_backends::{make_backend, QpBackendKind};
 
 /// The solver half of a config file.
@@ -157,8 +157,8 @@ impl SolverConfig {
     }
 
     /// The shooting solver this config names.
-    pub fn shooting_solver(&self) -> AnyShooting {
-        AnyShooting::new(self.shooting, self.shooting_settings.clone())
+    pub fn shooting_solver(&self) -> Shooting {
+        Shooting::new(self.shooting, self.shooting_settings)
     }
 
     /// A ready ADMM for `constraints` (one entry per knot, T + 1).
@@ -168,7 +168,7 @@ impl SolverConfig {
     pub fn build(
         &self,
         constraints: Vec<Option<KnotConstraint>>,
-    ) -> Result<Admm<AnyShooting, Box<dyn QpBackend>>, ConfigError> {
+    ) -> Result<Admm<Shooting, Box<dyn QpBackend>>, ConfigError> {
         let kind = self.qp_backend;
         let qp = self.qp.clone();
         Ok(Admm::new(

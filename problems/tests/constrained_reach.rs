@@ -138,7 +138,7 @@ fn every_solver_and_route(variant: ReachBounds, converge_through_dense: bool) {
             ..tight()
         };
         let o = solve(variant, ShootingKind::Fddp, Some(kind), settings);
-        assert_honest(&o, &format!("{} Fddp {kind:?}", variant.name()));
+        assert_honest(&o, &format!("{} Shooting {kind:?}", variant.name()));
     }
 }
 

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use tompc_admm::{stack_boxes, state_and_control_bounds, Admm, AdmmSettings, AdmmStatus};
 use tompc_core::qp::{QpBackend, QpSettings};
 use tompc_core::{ShootingSettings, ShootingSolver, Trajectory};
-use tompc_ddp::{AnyShooting, Fddp, ShootingKind};
+use tompc_ddp::{Shooting, ShootingKind};
 use tompc_multibody::{forward_kinematics, frame_placement, Data, Model};
 use tompc_problems::panda::{reach_problem_with, ReachTask};
 use tompc_qp_backends::{make_backend, QpBackendKind};
@@ -76,7 +76,7 @@ fn a_floor_under_the_hand_holds() {
     let floor = 0.45;
     let mut reach = reach_problem_with(m.clone(), &task).unwrap();
     let mut free = reach.warm_start.clone();
-    Fddp::default()
+    Shooting::fddp(Default::default())
         .solve(&mut reach.problem, None, &mut free)
         .unwrap();
     let free_height = hand_height(&m, &free.xs[30][..7]);
@@ -95,8 +95,8 @@ fn a_floor_under_the_hand_holds() {
     let limits = state_and_control_bounds(14, 7, 30, &state, &control).unwrap();
     let (floor_rows, relinearize) = frame_half_space(m.clone(), &half_space, &plan, 0.05).unwrap();
     let constraints = stack_boxes(limits, floor_rows).unwrap();
-    let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
-        AnyShooting::new(ShootingKind::Fddp, ShootingSettings::default()),
+    let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
+        Shooting::new(ShootingKind::Fddp, ShootingSettings::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
         constraints,
         AdmmSettings {

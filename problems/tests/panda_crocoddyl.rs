@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 use tompc_core::{ShootingSettings, ShootingSolver, SolveStatus};
-use tompc_ddp::Fddp;
+use tompc_ddp::Shooting;
 use tompc_multibody::Model;
 use tompc_problems::panda::{reach_problem_with, ReachTask};
 
@@ -43,7 +43,7 @@ fn solve_against_crocoddyl(horizon: usize, fused: bool) {
         (initial - croc_initial).abs() <= 1e-9 * croc_initial,
         "T = {horizon}: initial cost {initial} vs Crocoddyl {croc_initial}"
     );
-    let mut solver = Fddp::new(ShootingSettings {
+    let mut solver = Shooting::fddp(ShootingSettings {
         max_iterations: 1000,
         reg_init: 1e-9,
         reg_min: 1e-9,

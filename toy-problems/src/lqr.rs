@@ -100,12 +100,14 @@ impl Lqr {
         )?)
     }
 
-    /// The optimal controls and states by the discrete Riccati recursion, computed with plain
+    /// The Riccati recursion's gains K_t (u_t = −K_t x_t) and value Hessians P_t
+    /// (V_t(x) = ½ xᵀ P_t x, knot 0 first, the terminal P_T = Q_f last), computed with plain
     /// dense Gaussian elimination: a reference independent of the shooting solvers.
-    pub fn riccati_solution(&self) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, f64) {
+    pub fn riccati_policy(&self) -> (Vec<Mat<f64>>, Vec<Mat<f64>>) {
         let (a, b) = (&self.a, &self.b);
         let mut p = self.qf.clone();
         let mut gains = Vec::with_capacity(self.horizon);
+        let mut values = vec![p.clone()];
         for _ in 0..self.horizon {
             let pb = &p * b;
             let s = &self.r + b.transpose() * &pb;
@@ -117,8 +119,18 @@ impl Lqr {
                 0.5 * (p_new[(i, j)] + p_new[(j, i)])
             });
             gains.push(k);
+            values.push(p.clone());
         }
         gains.reverse();
+        values.reverse();
+        (gains, values)
+    }
+
+    /// The optimal controls and states by the discrete Riccati recursion
+    /// ([`Lqr::riccati_policy`]'s gains rolled out from x0).
+    pub fn riccati_solution(&self) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, f64) {
+        let (a, b) = (&self.a, &self.b);
+        let (gains, _) = self.riccati_policy();
         let mut xs = vec![self.x0.clone()];
         let mut us = Vec::new();
         let mut cost = 0.0;

@@ -13,7 +13,7 @@ use tompc_admm::{
 use tompc_core::kkt::{max_gap, KktScratch};
 use tompc_core::qp::{QpBackend, QpSettings};
 use tompc_core::{ShootingSettings, Trajectory};
-use tompc_ddp::{AnyShooting, ShootingKind};
+use tompc_ddp::{Shooting, ShootingKind};
 use tompc_multibody::Model;
 use tompc_qp_backends::{make_backend, QpBackendKind};
 use tompc_robot::RobotError;
@@ -149,8 +149,8 @@ pub fn solve_constrained_reach(
         ..QpSettings::default()
     };
     let kind = route.unwrap_or_default();
-    let mut admm = Admm::<AnyShooting, Box<dyn QpBackend>>::new(
-        AnyShooting::new(shooting, ShootingSettings::default()),
+    let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
+        Shooting::new(shooting, ShootingSettings::default()),
         || make_backend(kind, &qp),
         constraints,
         settings,
