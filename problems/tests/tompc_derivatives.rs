@@ -174,6 +174,24 @@ fn distance_residual_jacobian_matches_finite_differences() {
         .unwrap();
     dynm.calc_terminal(&mut data, &x).unwrap();
     assert!(data.distances.as_ref().unwrap().min_distance() > before + 1.0);
+    // calc_diff at the state of the last calc reuses its distances, unless an obstacle moved
+    let (u, nx) = (vec![0.0; 7], x.len());
+    let (mut fx, mut fu) = (faer::Mat::zeros(nx, nx), faer::Mat::zeros(nx, 7));
+    let mut next = vec![0.0; nx];
+    let far = data.distances.as_ref().unwrap().min_distance();
+    dynm.calc(&mut data, &x, &u, &mut next).unwrap();
+    dynm.set_obstacle_pose(0, Se3::from_xyz_rpy([0.45, 0.15, 0.45], [0.0; 3]))
+        .unwrap();
+    dynm.calc_diff(&mut data, &x, &u, fx.as_mut(), fu.as_mut())
+        .unwrap();
+    let moved_back = data.distances.as_ref().unwrap().min_distance();
+    assert!((moved_back - before).abs() < 1e-12 && moved_back < far - 1.0);
+    dynm.calc(&mut data, &x, &u, &mut next).unwrap();
+    let at_calc = data.distances.as_ref().unwrap().clone();
+    dynm.calc_diff(&mut data, &x, &u, fx.as_mut(), fu.as_mut())
+        .unwrap();
+    let after_diff = data.distances.as_ref().unwrap();
+    assert_eq!(at_calc.min_distance(), after_diff.min_distance());
 }
 
 #[test]

@@ -6,8 +6,6 @@ use crate::interaction::{self, InteractionModel, InteractionTerms};
 use faer::reborrow::ReborrowMut;
 use faer::MatMut;
 use nalgebra::{DMatrix, DVector, Vector3};
-use std::cell::RefCell;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, RwLock};
 use tompc_core::{Dynamics, ModelError};
 use tompc_multibody::spatial::vec6;
@@ -49,9 +47,8 @@ pub struct GravityTerms {
     pub dg_dq: DMatrix<f64>,
 }
 
-/// Workspace of one knot: what the costs read (the data collector). The multibody
-/// algorithms themselves run in a per-thread scratch [`Data`] shared by all knots, so the
-/// per-knot footprint stays small and the recursions' workspace stays in the L1 cache.
+/// Workspace of one knot: what the costs read (the data collector), and the knot's own
+/// multibody [`Data`] that the recursions run in (no state shared between knots or threads).
 #[derive(Debug, Clone)]
 pub struct RobotData {
     /// q̈ = ABA(q, q̇, τ) (after `calc` or `calc_diff`).
@@ -68,15 +65,13 @@ pub struct RobotData {
     zeros: Vec<f64>,
     /// `u − D q̇` when the dynamics has joint damping.
     drive: Vec<f64>,
+    /// The knot's own multibody workspace: the recursions of `calc` and `calc_diff` run in it
+    /// (taken out while they run, so that they can write the fields above).
+    multibody: Option<Box<Data>>,
+    /// The state of the last successful `calc` (NaN: none), for `calc_diff` to reuse what
+    /// depends on the state only.
+    evaluated_at: Vec<f64>,
 }
-
-// Scratch multibody workspaces of this thread, keyed by `RobotDynamics` id (at most
-// `SCRATCH_SLOTS`, the least recently created dropped first).
-thread_local! {
-    static SCRATCH: RefCell<Vec<(u64, Data)>> = const { RefCell::new(Vec::new()) };
-}
-const SCRATCH_SLOTS: usize = 8;
-static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 
 /// Discrete dynamics `x⁺ = f(x, u)` of a fixed-base robot: x = (q, q̇) ∈ R^{2 nv}, u = τ ∈ R^{nv},
 /// `q̈ = ABA(q, q̇, τ [, J_cᵀ F])` integrated by an [`Integrator`] with step Δt.
@@ -90,7 +85,6 @@ static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 /// for the residuals to read.
 #[derive(Debug, Clone)]
 pub struct RobotDynamics {
-    id: u64,
     model: Arc<Model>,
     dt: f64,
     integrator: Integrator,
@@ -122,7 +116,6 @@ impl RobotDynamics {
             });
         }
         Ok(Self {
-            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             model,
             dt,
             integrator,
@@ -176,17 +169,19 @@ impl RobotDynamics {
     /// An MPC call that freezes it at the measured state skips one RNEA-derivative pass per
     /// knot; ∂g/∂q enters only the Gauss-Newton model of the small `u − g(q)` term, never a
     /// cost value, so the line search and the dynamics stay exact.
-    pub fn freeze_gravity_derivative(&self, q: Option<&[f64]>) -> Result<(), RobotError> {
+    /// `workspace` is any multibody workspace of the model (its contents are overwritten).
+    pub fn freeze_gravity_derivative(
+        &self,
+        workspace: &mut Data,
+        q: Option<&[f64]>,
+    ) -> Result<(), RobotError> {
         let value = match q {
             None => None,
             Some(q) => {
                 let n = self.model.nv();
                 let zeros = vec![0.0; n];
-                let m = self.with_scratch(|mb| {
-                    rnea_derivatives(&self.model, mb, q, &zeros, &zeros, &[])
-                        .map(|_| mb.drnea_dq.clone())
-                })?;
-                Some(m)
+                rnea_derivatives(&self.model, workspace, q, &zeros, &zeros, &[])?;
+                Some(workspace.drnea_dq.clone())
             }
         };
         match self.frozen_dg_dq.write() {
@@ -312,25 +307,20 @@ impl RobotDynamics {
         Ok(x.split_at(self.nv()))
     }
 
-    /// Runs `f` with this thread's scratch multibody workspace for the model.
-    fn with_scratch<R>(&self, f: impl FnOnce(&mut Data) -> R) -> R {
-        SCRATCH.with(|cell| match cell.try_borrow_mut() {
-            Ok(mut slots) => {
-                let k = match slots.iter().position(|(id, _)| *id == self.id) {
-                    Some(k) => k,
-                    None => {
-                        if slots.len() >= SCRATCH_SLOTS {
-                            slots.remove(0);
-                        }
-                        slots.push((self.id, self.model.create_data()));
-                        slots.len() - 1
-                    }
-                };
-                f(&mut slots[k].1)
-            }
-            // re-entrant use (not done by tompc): a temporary workspace
-            Err(_) => f(&mut self.model.create_data()),
-        })
+    /// Runs `f` with the knot's multibody workspace taken out of `data`, and puts it back.
+    fn with_multibody<R>(
+        &self,
+        data: &mut RobotData,
+        f: impl FnOnce(&mut Data, &mut RobotData) -> Result<R, ModelError>,
+    ) -> Result<R, ModelError> {
+        let mut mb = data.multibody.take().ok_or_else(|| {
+            ModelError::Other(
+                "the knot's multibody workspace is missing (a recursion was interrupted)".into(),
+            )
+        })?;
+        let result = f(&mut mb, data);
+        data.multibody = Some(mb);
+        result
     }
 
     fn update_placements(&self, mb: &Data, data: &mut RobotData) -> Result<(), ModelError> {
@@ -354,7 +344,7 @@ impl RobotDynamics {
         Ok(())
     }
 
-    /// Gravity terms at `q` (overwrites the scratch workspace `mb`).
+    /// Gravity terms at `q` (overwrites the multibody workspace `mb`).
     fn update_gravity(
         &self,
         mb: &mut Data,
@@ -409,17 +399,30 @@ impl RobotDynamics {
     }
 
     /// Distances at the kinematics in `mb` into `data.distances` (obstacle poses synced first).
-    fn update_distances(&self, mb: &Data, data: &mut RobotData) -> Result<(), ModelError> {
+    ///
+    /// `reuse`: the knot's last `calc` ran at this state, so its distances stand unless an
+    /// obstacle moved since (the distance query is the most expensive part of a knot).
+    fn update_distances(
+        &self,
+        mb: &Data,
+        data: &mut RobotData,
+        reuse: bool,
+    ) -> Result<(), ModelError> {
         let (Some(scene), Some(set)) = (&self.collision, data.distances.as_mut()) else {
             return Ok(());
         };
+        let mut moved = false;
         {
             let scene = scene
                 .read()
                 .map_err(|_| ModelError::Other("distance scene poisoned".into()))?;
             for (mine, theirs) in set.obstacles.iter_mut().zip(&scene.obstacles) {
+                moved |= mine.pose != theirs.pose;
                 mine.pose = theirs.pose;
             }
+        }
+        if reuse && !moved {
+            return Ok(());
         }
         compute_distances(&self.model, mb, set).map_err(|e| ModelError::Other(e.to_string()))
     }
@@ -544,6 +547,8 @@ impl Dynamics for RobotDynamics {
                 .and_then(|scene| scene.read().ok().map(|s| s.clone())),
             zeros: vec![0.0; n],
             drive: vec![0.0; n],
+            multibody: Some(Box::new(self.model.create_data())),
+            evaluated_at: vec![f64::NAN; 2 * n],
         }
     }
 
@@ -558,7 +563,7 @@ impl Dynamics for RobotDynamics {
         check_len("next state", x.len(), x_next.len())?;
         let (drive, damped) = self.take_drive(data, u, v);
         let tau: &[f64] = if damped { &drive } else { u };
-        let result = self.with_scratch(|mb| {
+        let result = self.with_multibody(data, |mb, data| {
             let contact = self.interaction_wrench(mb, data, q, v, false)?;
             let wrenches = match &contact {
                 Some(w) => std::slice::from_ref(w),
@@ -567,11 +572,15 @@ impl Dynamics for RobotDynamics {
             aba(&self.model, mb, q, v, tau, wrenches).map_err(input_error)?;
             data.ddq.copy_from(&mb.ddq);
             self.update_placements(mb, data)?;
-            self.update_distances(mb, data)?;
+            self.update_distances(mb, data, false)?;
             self.update_gravity(mb, data, q, false)
         });
         data.drive = drive;
-        result?;
+        if let Err(e) = result {
+            data.evaluated_at.fill(f64::NAN);
+            return Err(e);
+        }
+        data.evaluated_at.copy_from_slice(x);
         let (n, dt) = (self.nv(), self.dt);
         let a = data.ddq.as_slice();
         let (qn, vn) = x_next.split_at_mut(n);
@@ -604,7 +613,8 @@ impl Dynamics for RobotDynamics {
         let (q, v) = self.split(x)?;
         let (drive, damped) = self.take_drive(data, u, v);
         let tau: &[f64] = if damped { &drive } else { u };
-        let result = self.with_scratch(|mb| {
+        let reuse = data.evaluated_at.as_slice() == x;
+        let result = self.with_multibody(data, |mb, data| {
             let contact = self.interaction_wrench(mb, data, q, v, true)?;
             let wrenches = match &contact {
                 Some(w) => std::slice::from_ref(w),
@@ -621,7 +631,7 @@ impl Dynamics for RobotDynamics {
             data.ddq.copy_from(&mb.ddq);
             self.update_placements(mb, data)?;
             self.update_jacobians(mb, data)?;
-            self.update_distances(mb, data)?;
+            self.update_distances(mb, data, reuse)?;
             self.update_gravity(mb, data, q, true)
         });
         data.drive = drive;
@@ -630,13 +640,13 @@ impl Dynamics for RobotDynamics {
 
     fn calc_terminal(&self, data: &mut RobotData, x: &[f64]) -> Result<(), ModelError> {
         let (q, v) = self.split(x)?;
-        self.with_scratch(|mb| {
+        self.with_multibody(data, |mb, data| {
             forward_kinematics(&self.model, mb, q).map_err(input_error)?;
             if let (Some(im), Some(terms)) = (&self.interaction, data.interaction.as_mut()) {
                 interaction::evaluate(&self.model, mb, im, v, terms, true)?;
             }
             self.update_placements(mb, data)?;
-            self.update_distances(mb, data)?;
+            self.update_distances(mb, data, false)?;
             self.update_jacobians(mb, data)?;
             self.update_gravity(mb, data, q, true)
         })

@@ -70,6 +70,8 @@ pub struct TompcProblem {
     pub limits: JointLimitsSet,
     dynamics: Arc<RobotDynamics>,
     mb: Data,
+    /// Workspace of the frozen ∂g/∂q (kept apart: `mb` holds the measured kinematics).
+    gravity_mb: Data,
     j_task: DMatrix<f64>,
     j_point: DMatrix<f64>,
     repulsion: RepulsionQuadratic,
@@ -252,6 +254,7 @@ impl TompcProblem {
         Ok(Self {
             config: config.clone(),
             mb: model.create_data(),
+            gravity_mb: model.create_data(),
             knot_scene: scene.clone(),
             j_task: DMatrix::zeros(6, nv),
             j_point: DMatrix::zeros(3, nv),
@@ -426,8 +429,10 @@ impl TompcProblem {
         let nv = self.nv();
         let (q, qd) = x.split_at(nv);
         let min_distance = self.query_distances(q)?;
-        self.dynamics
-            .freeze_gravity_derivative(self.config.task.gravity_derivative_once.then_some(q))?;
+        self.dynamics.freeze_gravity_derivative(
+            &mut self.gravity_mb,
+            self.config.task.gravity_derivative_once.then_some(q),
+        )?;
         let task = self.config.task.clone();
         let av = &task.avoidance;
         let tompc = task.variant == Variant::Tompc;
