@@ -14,8 +14,8 @@ use faer::{Mat, MatMut};
 /// [`Dynamics::state_integrate`], so a Lie-group state (nx ≠ ndx) can be added without touching
 /// the solvers. The defaults are Euclidean.
 pub trait Dynamics: Send + Sync {
-    /// Per-knot workspace and results.
-    type Data: Send;
+    /// Per-knot workspace and results (`'static`: owned, so costs can be typed handles).
+    type Data: Send + 'static;
 
     /// Dimension of the state representation.
     fn nx(&self) -> usize;

@@ -18,9 +18,9 @@ pub enum ModelError {
     /// The model produced or received a non-finite number.
     #[error("non-finite value in {0}")]
     NonFinite(String),
-    /// The model has no time-varying reference to set.
-    #[error("this model has no reference to set")]
-    NoReference,
+    /// A [`CostHandle`](crate::CostHandle) that does not name a term of this cost.
+    #[error("invalid cost handle: {0}")]
+    InvalidHandle(String),
     /// Anything else the model wants to report.
     #[error("{0}")]
     Other(String),

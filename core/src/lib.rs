@@ -25,7 +25,7 @@ pub mod stage;
 pub mod trajectory;
 
 pub use constraint::{BoxSet, ConstraintSet, PolytopeSet};
-pub use cost::{Activation, CostSum, CostSumData, CostTerm, Residual};
+pub use cost::{Activation, AsAny, CostHandle, CostSum, CostSumData, CostTerm, Residual};
 pub use dynamics::{Dynamics, SecondOrderScratch};
 pub use error::{ModelError, ProblemError, SolveError};
 pub use kkt::KktScratch;

@@ -28,9 +28,15 @@ impl StateResidual {
     pub fn new(reference: Vec<f64>) -> Self {
         Self { reference }
     }
+
+    pub fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
+        check("state reference", self.reference.len(), reference.len())?;
+        self.reference.copy_from_slice(reference);
+        Ok(())
+    }
 }
 
-impl<S> Residual<S> for StateResidual {
+impl<S: 'static> Residual<S> for StateResidual {
     fn dim(&self) -> usize {
         self.reference.len()
     }
@@ -56,11 +62,6 @@ impl<S> Residual<S> for StateResidual {
         }
         Ok(())
     }
-    fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
-        check("state reference", self.reference.len(), reference.len())?;
-        self.reference.copy_from_slice(reference);
-        Ok(())
-    }
 }
 
 /// `r = u − u_ref`.
@@ -75,9 +76,15 @@ impl ControlResidual {
     pub fn new(reference: Vec<f64>) -> Self {
         Self { reference }
     }
+
+    pub fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
+        check("control reference", self.reference.len(), reference.len())?;
+        self.reference.copy_from_slice(reference);
+        Ok(())
+    }
 }
 
-impl<S> Residual<S> for ControlResidual {
+impl<S: 'static> Residual<S> for ControlResidual {
     fn dim(&self) -> usize {
         self.reference.len()
     }
@@ -103,11 +110,6 @@ impl<S> Residual<S> for ControlResidual {
         }
         Ok(())
     }
-    fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
-        check("control reference", self.reference.len(), reference.len())?;
-        self.reference.copy_from_slice(reference);
-        Ok(())
-    }
 }
 
 /// `r = A x + B u + c`: with `A = Lᵀ` for `Q = L Lᵀ` this gives any quadratic `½ xᵀ Q x`.
@@ -126,9 +128,15 @@ impl AffineResidual {
         check("affine residual c", a.nrows(), c.len())?;
         Ok(Self { a, b, c })
     }
+
+    pub fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
+        check("affine offset", self.c.len(), reference.len())?;
+        self.c.copy_from_slice(reference);
+        Ok(())
+    }
 }
 
-impl<S> Residual<S> for AffineResidual {
+impl<S: 'static> Residual<S> for AffineResidual {
     fn dim(&self) -> usize {
         self.c.len()
     }
@@ -157,11 +165,6 @@ impl<S> Residual<S> for AffineResidual {
     ) -> Result<(), ModelError> {
         rx.copy_from(&self.a);
         ru.copy_from(&self.b);
-        Ok(())
-    }
-    fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
-        check("affine offset", self.c.len(), reference.len())?;
-        self.c.copy_from_slice(reference);
         Ok(())
     }
 }

@@ -104,7 +104,7 @@ struct Poisoned {
     healthy_calls: usize,
 }
 
-impl<S> Residual<S> for Poisoned {
+impl<S: 'static> Residual<S> for Poisoned {
     fn dim(&self) -> usize {
         1
     }

@@ -121,24 +121,18 @@ fn placement_residual_reference_and_errors() {
     dynm.calc_terminal(&mut data, &x).unwrap();
     // reference = the current hand placement: zero residual
     let m = data.frames[0].placement;
-    let mut reference = vec![m.t.x, m.t.y, m.t.z];
-    for i in 0..3 {
-        for j in 0..3 {
-            reference.push(m.r[(i, j)]);
-        }
-    }
-    r.set_reference(&reference).unwrap();
+    r.set_placement(m).unwrap();
     let mut e = [0.0; 6];
     r.calc(&data, &x, &[], &mut e).unwrap();
     assert!(e.iter().all(|v| v.abs() < 1e-12), "{e:?}");
-    // not a rotation, wrong length, NaN
-    let mut bad = reference.clone();
-    bad[3] = 2.0;
-    assert!(r.set_reference(&bad).is_err());
-    assert!(r.set_reference(&reference[..11]).is_err());
-    bad = reference.clone();
-    bad[0] = f64::NAN;
-    assert!(r.set_reference(&bad).is_err());
+    // not a rotation, NaN: refused, the reference unchanged
+    let mut bad = m;
+    bad.r[(0, 0)] = 2.0;
+    assert!(r.set_placement(bad).is_err());
+    bad = m;
+    bad.t.x = f64::NAN;
+    assert!(r.set_placement(bad).is_err());
+    assert_eq!(*r.reference(), m);
     // gravity residual needs gravity terms
     let plain = RobotDynamics::new(model, 0.05, Integrator::ExplicitEuler).unwrap();
     assert!(GravityCompensatedControlResidual::new(&plain).is_err());

@@ -52,7 +52,7 @@ fn unilateral_interaction_derivatives_match_finite_differences() {
         assert!(ex < 1e-6 && eu < 1e-6, "fx {ex:.2e}, fu {eu:.2e}");
     }
     let mut r = ForceResidual::new(&dynm).unwrap();
-    tompc_core::Residual::set_reference(&mut r, &[0.0, 0.0, 10.0]).unwrap();
+    r.set_target([0.0, 0.0, 10.0]).unwrap();
     residual_jacobian_check(&dynm, &r, false, 33);
 }
 
@@ -138,13 +138,13 @@ fn interaction_force_changes_the_dynamics() {
 fn force_residual_jacobian_matches_finite_differences() {
     let dynm = interaction_dynamics(Integrator::ExplicitEuler);
     let mut r = ForceResidual::new(&dynm).unwrap();
-    tompc_core::Residual::set_reference(&mut r, &[1.0, -2.0, 10.0]).unwrap();
+    r.set_target([1.0, -2.0, 10.0]).unwrap();
     residual_jacobian_check(&dynm, &r, false, 31);
     residual_jacobian_check(&dynm, &r, true, 32);
     // without an interaction model the residual is refused
     let plain = RobotDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
     assert!(ForceResidual::new(&plain).is_err());
-    assert!(tompc_core::Residual::set_reference(&mut r, &[f64::NAN, 0.0, 0.0]).is_err());
+    assert!(r.set_target([f64::NAN, 0.0, 0.0]).is_err());
 }
 
 #[test]
@@ -196,14 +196,23 @@ fn distance_residual_jacobian_matches_finite_differences() {
 
 #[test]
 fn repulsion_residual_jacobian_matches_finite_differences() {
-    use tompc_problems::panda::RepulsionResidual;
+    use tompc_problems::panda::{RepulsionResidual, RepulsionTarget};
     let dynm = interaction_dynamics(Integrator::ExplicitEuler);
     let mut r = RepulsionResidual::new(7);
-    let mut packed: Vec<f64> = (0..49).map(|k| ((k * 7 % 11) as f64 - 5.0) * 0.1).collect();
-    packed.extend([0.3, -0.2, 0.1, 0.0, 0.5, -0.4, 0.2]);
-    tompc_core::Residual::<tompc_robot::RobotData>::set_reference(&mut r, &packed).unwrap();
+    let form = RepulsionTarget {
+        l: nalgebra::DMatrix::from_fn(7, 7, |i, j| (((i * 7 + j) * 7 % 11) as f64 - 5.0) * 0.1),
+        target: vec![0.3, -0.2, 0.1, 0.0, 0.5, -0.4, 0.2],
+    };
+    r.set_target(&form).unwrap();
     residual_jacobian_check(&dynm, &r, false, 51);
-    assert!(
-        tompc_core::Residual::<tompc_robot::RobotData>::set_reference(&mut r, &[0.0; 3]).is_err()
-    );
+    let short = RepulsionTarget {
+        l: nalgebra::DMatrix::zeros(3, 3),
+        target: vec![0.0; 3],
+    };
+    assert!(r.set_target(&short).is_err());
+    let nan = RepulsionTarget {
+        target: vec![f64::NAN; 7],
+        ..form
+    };
+    assert!(r.set_target(&nan).is_err());
 }

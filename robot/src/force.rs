@@ -36,6 +36,15 @@ impl ForceResidual {
             .as_ref()
             .ok_or_else(|| ModelError::Other("the knot data has no interaction terms".into()))
     }
+
+    /// Sets the force reference F_ref (world axes, N).
+    pub fn set_target(&mut self, force: [f64; 3]) -> Result<(), ModelError> {
+        if force.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite("force reference".into()));
+        }
+        self.reference.copy_from_slice(&force);
+        Ok(())
+    }
 }
 
 impl Residual<RobotData> for ForceResidual {
@@ -73,16 +82,6 @@ impl Residual<RobotData> for ForceResidual {
             }
         }
         ru.fill(0.0);
-        Ok(())
-    }
-
-    /// `reference` = the force reference F_ref (3 numbers, world axes, N).
-    fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
-        check_len("force reference", 3, reference.len())?;
-        if reference.iter().any(|v| !v.is_finite()) {
-            return Err(ModelError::NonFinite("force reference".into()));
-        }
-        self.reference.copy_from_slice(reference);
         Ok(())
     }
 }

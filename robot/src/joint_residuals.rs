@@ -29,9 +29,15 @@ impl JointVelocityResidual {
             reference,
         }
     }
+
+    pub fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
+        check_len("joint velocity reference", self.nq, reference.len())?;
+        self.reference.copy_from_slice(reference);
+        Ok(())
+    }
 }
 
-impl<S> Residual<S> for JointVelocityResidual {
+impl<S: 'static> Residual<S> for JointVelocityResidual {
     fn dim(&self) -> usize {
         self.reference.len()
     }
@@ -57,12 +63,6 @@ impl<S> Residual<S> for JointVelocityResidual {
         for i in 0..self.nq {
             rx[(i, self.nq + i)] = 1.0;
         }
-        Ok(())
-    }
-
-    fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
-        check_len("joint velocity reference", self.nq, reference.len())?;
-        self.reference.copy_from_slice(reference);
         Ok(())
     }
 }
@@ -95,6 +95,16 @@ impl GravityCompensatedControlResidual {
                 "the knot data has no gravity terms (enable them in the dynamics)".into(),
             )
         })
+    }
+
+    pub fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
+        check_len(
+            "gravity-compensated control reference",
+            self.nv,
+            reference.len(),
+        )?;
+        self.reference.copy_from_slice(reference);
+        Ok(())
     }
 }
 
@@ -136,16 +146,6 @@ impl Residual<RobotData> for GravityCompensatedControlResidual {
             }
             ru[(j, j)] = 1.0;
         }
-        Ok(())
-    }
-
-    fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
-        check_len(
-            "gravity-compensated control reference",
-            self.nv,
-            reference.len(),
-        )?;
-        self.reference.copy_from_slice(reference);
         Ok(())
     }
 }

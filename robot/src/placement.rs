@@ -4,7 +4,7 @@
 use crate::dynamics::{RobotData, RobotDynamics};
 use crate::error::{check_len, RobotError};
 use faer::MatMut;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 use tompc_core::{ModelError, Residual};
 use tompc_multibody::spatial::{jlog6, log6};
 use tompc_multibody::Se3;
@@ -124,17 +124,5 @@ impl Residual<RobotData> for FramePlacementResidual {
         }
         ru.fill(0.0);
         Ok(())
-    }
-
-    /// `reference` = translation (3) then the rotation matrix row by row (9): 12 numbers.
-    fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
-        check_len(
-            "placement reference (translation, rotation row-major)",
-            12,
-            reference.len(),
-        )?;
-        let t = Vector3::new(reference[0], reference[1], reference[2]);
-        let r = Matrix3::from_row_slice(&reference[3..12]);
-        self.set_placement(Se3::new(r, t))
     }
 }

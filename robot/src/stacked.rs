@@ -22,7 +22,7 @@ impl<S> Default for StackedResidual<S> {
     }
 }
 
-impl<S> StackedResidual<S> {
+impl<S: 'static> StackedResidual<S> {
     /// An empty stack.
     pub fn new() -> Self {
         Self::default()
@@ -51,7 +51,7 @@ impl<S> StackedResidual<S> {
     }
 }
 
-impl<S> Residual<S> for StackedResidual<S> {
+impl<S: 'static> Residual<S> for StackedResidual<S> {
     fn dim(&self) -> usize {
         self.dim
     }

@@ -110,11 +110,14 @@ impl RepulsionQuadratic {
     /// that `½‖L(q̇ − q̇*)‖² = ½ q̇ᵀHq̇ + gᵀq̇ + const`: `L = Λ^½ Vᵀ` from the eigenpairs of H,
     /// `q̇* = −H⁺g` (g lies in the range of H for both forms of ℓ_rep). Zero when no pair is
     /// active.
-    pub fn as_residual_reference(&self) -> Vec<f64> {
+    pub fn residual_form(&self) -> RepulsionTarget {
         let nv = self.g.len();
-        let mut packed = vec![0.0; nv * nv + nv];
+        let mut form = RepulsionTarget {
+            l: DMatrix::zeros(nv, nv),
+            target: vec![0.0; nv],
+        };
         if self.active_pairs == 0 {
-            return packed;
+            return form;
         }
         let eig = nalgebra::SymmetricEigen::new(self.h.clone());
         let floor = 1e-12 * eig.eigenvalues.amax().max(f64::MIN_POSITIVE);
@@ -127,11 +130,11 @@ impl RepulsionQuadratic {
             let v = eig.eigenvectors.column(k);
             target += v * (-v.dot(&self.g) / lambda);
             for j in 0..nv {
-                packed[k * nv + j] = lambda.sqrt() * v[j];
+                form.l[(k, j)] = lambda.sqrt() * v[j];
             }
         }
-        packed[nv * nv..].copy_from_slice(target.as_slice());
-        packed
+        form.target.copy_from_slice(target.as_slice());
+        form
     }
 
     /// Zero form for `nv` joints.
@@ -309,9 +312,8 @@ mod tests {
             30.0,
             0.02,
         );
-        let packed = rq.as_residual_reference();
-        let l = DMatrix::from_row_slice(7, 7, &packed[..49]);
-        let target = DVector::from_column_slice(&packed[49..]);
+        let form = rq.residual_form();
+        let (l, target) = (form.l, DVector::from_column_slice(&form.target));
         let gap = |qd: &DVector<f64>| {
             let r = &l * (qd - &target);
             0.5 * r.norm_squared() - (0.5 * (qd.transpose() * &rq.h * qd)[0] + rq.g.dot(qd))
@@ -321,10 +323,8 @@ mod tests {
             let qd = DVector::from_fn(7, |i, _| ((k * 7 + i) as f64 * 0.37).cos());
             assert!((gap(&qd) - base).abs() < 1e-9, "{} vs {base}", gap(&qd));
         }
-        assert!(RepulsionQuadratic::new(7)
-            .as_residual_reference()
-            .iter()
-            .all(|v| *v == 0.0));
+        let zero = RepulsionQuadratic::new(7).residual_form();
+        assert!(zero.l.iter().chain(&zero.target).all(|v| *v == 0.0));
     }
 
     #[test]
@@ -342,10 +342,20 @@ mod tests {
     }
 }
 
+/// `L` and `q̇*` of ℓ_rep in residual form `½‖L(q̇ − q̇*)‖²` (see
+/// [`RepulsionQuadratic::residual_form`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RepulsionTarget {
+    /// `L = Λ^½ Vᵀ` (nv × nv).
+    pub l: DMatrix<f64>,
+    /// `q̇*` (nv).
+    pub target: Vec<f64>,
+}
+
 /// ℓ_rep (22) as a shooting-cost residual, `r = L (q̇ − q̇*)` with `LᵀL = Nᵀ Q_rep N`, for the
 /// variant that folds task-oriented avoidance into the y-step (see
 /// [`AvoidanceConfig::repulsion_in_y_step`](super::AvoidanceConfig)). Updated once per MPC
-/// cycle through `set_reference` with `L` (row-major) followed by `q̇*`; zero until then.
+/// cycle through [`RepulsionResidual::set_target`]; zero until then.
 #[derive(Debug, Clone)]
 pub struct RepulsionResidual {
     nv: usize,
@@ -362,9 +372,32 @@ impl RepulsionResidual {
             target: vec![0.0; nv],
         }
     }
+
+    /// Sets `L` (nv × nv) and `q̇*` (nv) of `r = L (q̇ − q̇*)`, e.g. from
+    /// [`RepulsionQuadratic::residual_form`].
+    pub fn set_target(&mut self, form: &RepulsionTarget) -> Result<(), tompc_core::ModelError> {
+        let n = self.nv;
+        if form.l.nrows() != n || form.l.ncols() != n || form.target.len() != n {
+            return Err(tompc_core::ModelError::Dimension {
+                what: "repulsion L (nv × nv) and q̇* (nv)".into(),
+                expected: n,
+                got: form.target.len(),
+            });
+        }
+        if form.l.iter().chain(&form.target).any(|v| !v.is_finite()) {
+            return Err(tompc_core::ModelError::NonFinite("repulsion target".into()));
+        }
+        for i in 0..n {
+            for j in 0..n {
+                self.l[i * n + j] = form.l[(i, j)];
+            }
+        }
+        self.target.copy_from_slice(&form.target);
+        Ok(())
+    }
 }
 
-impl<S> tompc_core::Residual<S> for RepulsionResidual {
+impl<S: 'static> tompc_core::Residual<S> for RepulsionResidual {
     fn dim(&self) -> usize {
         self.nv
     }
@@ -401,20 +434,6 @@ impl<S> tompc_core::Residual<S> for RepulsionResidual {
                 rx[(i, n + j)] = self.l[i * n + j];
             }
         }
-        Ok(())
-    }
-
-    fn set_reference(&mut self, reference: &[f64]) -> Result<(), tompc_core::ModelError> {
-        let n = self.nv;
-        if reference.len() != n * n + n {
-            return Err(tompc_core::ModelError::Dimension {
-                what: "repulsion reference (L row-major, then q̇*)".into(),
-                expected: n * n + n,
-                got: reference.len(),
-            });
-        }
-        self.l.copy_from_slice(&reference[..n * n]);
-        self.target.copy_from_slice(&reference[n * n..]);
         Ok(())
     }
 }

@@ -18,6 +18,7 @@ mod tompc_problem;
 pub use avoidance::{
     goal_relaxation, linearised_lower_bound, null_space_projector, point_jacobian,
     point_velocity_to_joints, repulsive_velocity, RepulsionQuadratic, RepulsionResidual,
+    RepulsionTarget,
 };
 pub use constrained_reach::{
     constrained_reach, reference_cost, solve_constrained_reach, ReachBounds, ReachSolve,

@@ -6,7 +6,7 @@
 use super::avoidance::{
     goal_relaxation, linearised_lower_bound, null_space_normal_direction, null_space_projector,
     point_jacobian, point_velocity_to_joints, repulsive_velocity, RepulsionQuadratic,
-    RepulsionResidual,
+    RepulsionResidual, RepulsionTarget,
 };
 use super::tompc_config::{RepulsionForm, TompcConfig, Variant};
 use faer::Mat;
@@ -15,7 +15,8 @@ use std::sync::Arc;
 use tompc_admm::{Admm, AdmmMode, KnotConstraint};
 use tompc_core::qp::QpBackend;
 use tompc_core::{
-    Activation, BoxSet, CostSum, PolytopeSet, Problem, ShootingSolver, Stage, TerminalStage,
+    Activation, BoxSet, CostHandle, CostSum, PolytopeSet, Problem, ShootingSolver, Stage,
+    TerminalStage,
 };
 use tompc_multibody::{
     compute_distances, forward_kinematics, frame_jacobian, frame_placement, CollisionSet, Data,
@@ -75,6 +76,18 @@ pub struct TompcProblem {
     j_task: DMatrix<f64>,
     j_point: DMatrix<f64>,
     repulsion: RepulsionQuadratic,
+    /// Handles of the terms every cycle updates, at the running knots and the terminal one.
+    running: TermHandles,
+    terminal: TermHandles,
+}
+
+/// Typed handles to the cost terms that change every cycle (the same at every running knot:
+/// each knot's cost is built alike; the terminal cost has no repulsion term).
+#[derive(Debug, Clone, Copy)]
+struct TermHandles {
+    motion: CostHandle<FramePlacementResidual>,
+    force: Option<CostHandle<ForceResidual>>,
+    repulsion: Option<CostHandle<RepulsionResidual>>,
 }
 
 impl TompcProblem {
@@ -149,10 +162,10 @@ impl TompcProblem {
         let dynamics = Arc::new(dynamics);
         let w = &task.weights;
         let placement = Se3::identity();
-        let build_cost = |terminal: bool| -> Result<CostSum<RobotData>, RobotError> {
+        let build_cost = |terminal: bool| -> Result<(CostSum<RobotData>, TermHandles), RobotError> {
             let scale = if terminal { w.terminal_scale } else { 1.0 };
             let mut cost = CostSum::new(2 * nv, if terminal { 0 } else { nv });
-            cost.add(
+            let motion = cost.add(
                 "motion",
                 FramePlacementResidual::new(&dynamics, tool_frame, placement)?,
                 Activation::Quadratic {
@@ -168,16 +181,17 @@ impl TompcProblem {
                 },
                 scale,
             )?;
-            if dynamics.interaction().is_some() {
-                cost.add(
+            let force = match dynamics.interaction() {
+                Some(_) => Some(cost.add(
                     "force",
                     ForceResidual::new(&dynamics)?,
                     Activation::Quadratic {
                         weights: w.force.to_vec(),
                     },
                     scale,
-                )?;
-            }
+                )?),
+                None => None,
+            };
             if !terminal {
                 cost.add(
                     "control",
@@ -188,14 +202,17 @@ impl TompcProblem {
                     1.0,
                 )?;
             }
-            if !terminal && task.variant == Variant::Tompc && repulsion_in_y_step(config) {
-                cost.add(
-                    "repulsion",
-                    RepulsionResidual::new(nv),
-                    Activation::unit(nv),
-                    1.0,
-                )?;
-            }
+            let repulsion =
+                if !terminal && task.variant == Variant::Tompc && repulsion_in_y_step(config) {
+                    Some(cost.add(
+                        "repulsion",
+                        RepulsionResidual::new(nv),
+                        Activation::unit(nv),
+                        1.0,
+                    )?)
+                } else {
+                    None
+                };
             if barrier {
                 let pairs = scene.pairs.len();
                 cost.add(
@@ -209,13 +226,23 @@ impl TompcProblem {
                     task.avoidance.barrier_sigma,
                 )?;
             }
-            Ok(cost)
+            let handles = TermHandles {
+                motion,
+                force,
+                repulsion,
+            };
+            Ok((cost, handles))
         };
         let mut stages = Vec::with_capacity(task.horizon);
+        let mut running = None;
         for _ in 0..task.horizon {
-            stages.push(Stage::new(dynamics.clone(), build_cost(false)?));
+            let (cost, handles) = build_cost(false)?;
+            running = Some(handles);
+            stages.push(Stage::new(dynamics.clone(), cost));
         }
-        let terminal = TerminalStage::new(dynamics.clone(), build_cost(true)?);
+        let (terminal_cost, terminal_handles) = build_cost(true)?;
+        let running = running.unwrap_or(terminal_handles);
+        let terminal = TerminalStage::new(dynamics.clone(), terminal_cost);
         let problem = Problem::new(x0.to_vec(), stages, terminal)?;
         let l = &task.limits;
         let limits = JointLimitsSet {
@@ -259,6 +286,8 @@ impl TompcProblem {
             j_task: DMatrix::zeros(6, nv),
             j_point: DMatrix::zeros(3, nv),
             repulsion: RepulsionQuadratic::new(nv),
+            running,
+            terminal: terminal_handles,
             model,
             problem,
             scene,
@@ -375,25 +404,14 @@ impl TompcProblem {
         let (horizon, dt) = (self.config.task.horizon, self.config.task.dt);
         for k in 0..=horizon {
             let tk = t + k as f64 * dt;
-            let m = pose(tk);
-            let mut r = [0.0; 12];
-            r[..3].copy_from_slice(m.t.as_slice());
-            for i in 0..3 {
-                for j in 0..3 {
-                    r[3 + 3 * i + j] = m.r[(i, j)];
-                }
-            }
-            let f = force(tk);
-            let cost = if k < horizon {
-                &mut self.problem.stage_mut(k)?.cost
+            let (cost, handles) = if k < horizon {
+                (&mut self.problem.stage_mut(k)?.cost, self.running)
             } else {
-                &mut self.problem.terminal_mut().cost
+                (&mut self.problem.terminal_mut().cost, self.terminal)
             };
-            if let Some(term) = cost.term_mut("motion") {
-                term.residual.set_reference(&r)?;
-            }
-            if let Some(term) = cost.term_mut("force") {
-                term.residual.set_reference(&f)?;
+            cost.residual_mut(handles.motion)?.set_placement(pose(tk))?;
+            if let Some(h) = handles.force {
+                cost.residual_mut(h)?.set_target(force(tk))?;
             }
         }
         Ok(())
@@ -448,20 +466,14 @@ impl TompcProblem {
         // force directions take the translational relaxation entries
         let force: Vec<f64> = (0..3).map(|k| w.force[k] * scale(k)).collect();
         for k in 0..=task.horizon {
-            let cost = if k < task.horizon {
-                &mut self.problem.stage_mut(k)?.cost
+            let (cost, handles) = if k < task.horizon {
+                (&mut self.problem.stage_mut(k)?.cost, self.running)
             } else {
-                &mut self.problem.terminal_mut().cost
+                (&mut self.problem.terminal_mut().cost, self.terminal)
             };
-            if let Some(term) = cost.term_mut("motion") {
-                term.activation = Activation::Quadratic {
-                    weights: motion.clone(),
-                };
-            }
-            if let Some(term) = cost.term_mut("force") {
-                term.activation = Activation::Quadratic {
-                    weights: force.clone(),
-                };
+            cost.set_activation_weights(handles.motion, &motion)?;
+            if let Some(h) = handles.force {
+                cost.set_activation_weights(h, &force)?;
             }
         }
         // ℓ_rep at the measured state
@@ -604,18 +616,23 @@ impl TompcProblem {
                 }
             }
         }
-        if tompc && repulsion_in_y_step(&self.config) {
-            let packed = self.repulsion.as_residual_reference();
-            let zero = vec![0.0; nv * nv + nv];
+        if let (true, Some(handle)) = (tompc, self.running.repulsion) {
+            let form = self.repulsion.residual_form();
+            let zero = RepulsionTarget {
+                l: DMatrix::zeros(nv, nv),
+                target: vec![0.0; nv],
+            };
             for t in 0..task.horizon {
-                let r = if t >= 1 && t <= av.repulsion_knots {
-                    &packed
+                let target = if t >= 1 && t <= av.repulsion_knots {
+                    &form
                 } else {
                     &zero
                 };
-                if let Some(term) = self.problem.stage_mut(t)?.cost.term_mut("repulsion") {
-                    term.residual.set_reference(r)?;
-                }
+                self.problem
+                    .stage_mut(t)?
+                    .cost
+                    .residual_mut(handle)?
+                    .set_target(target)?;
             }
         }
         Ok(CycleInfo {
