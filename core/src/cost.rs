@@ -451,11 +451,11 @@ impl<S: 'static> CostSum<S> {
         if data.terms.len() == self.terms.len() {
             Ok(())
         } else {
-            Err(ModelError::Other(format!(
-                "the cost has {} terms but its workspace {}: terms were added after the problem \
+            Err(ModelError::MissingData(format!(
+                "workspace for {} of the cost's {} terms: terms were added after the problem \
                  was built; rebuild it (Problem::into_parts, Problem::new)",
-                self.terms.len(),
-                data.terms.len()
+                self.terms.len() - data.terms.len().min(self.terms.len()),
+                self.terms.len()
             )))
         }
     }

@@ -21,9 +21,34 @@ pub enum ModelError {
     /// A [`CostHandle`](crate::CostHandle) that does not name a term of this cost.
     #[error("invalid cost handle: {0}")]
     InvalidHandle(String),
-    /// Anything else the model wants to report.
+    /// The knot's data lacks what the model needs (e.g. a residual built for other dynamics,
+    /// or a cost workspace made before terms were added).
+    #[error("the knot data has no {0}")]
+    MissingData(String),
+    /// A value is outside what the model accepts (e.g. a reference that is not a rotation).
+    #[error("invalid {what}: {why}")]
+    Invalid {
+        /// Which value.
+        what: String,
+        /// Why it is refused.
+        why: String,
+    },
+    /// Anything else the model wants to report (a library below it failed: its message).
     #[error("{0}")]
     Other(String),
+}
+
+/// Checks a length, naming the quantity in the error: the one dimension check of models.
+pub fn check_len(what: &str, expected: usize, got: usize) -> Result<(), ModelError> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(ModelError::Dimension {
+            what: what.to_string(),
+            expected,
+            got,
+        })
+    }
 }
 
 /// An error found while building a [`crate::Problem`] or checking a trajectory against it.

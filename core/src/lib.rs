@@ -35,7 +35,7 @@ pub use problem::{KnotData, KnotModel, Problem};
 pub use qp::{
     ActiveBound, QpBackend, QpError, QpProblem, QpSettings, QpSolution, QpStatus, WarmStart,
 };
-pub use residuals::{AffineResidual, ControlResidual, StateResidual};
+pub use residuals::{AffineResidual, ControlResidual, StateResidual, Tracking};
 pub use solver::{
     IterationLog, KnotPolicy, LqStep, LqTrial, ShootingSettings, ShootingSolver, SolveObserver,
     SolveReport, SolveStatus,

@@ -119,10 +119,35 @@ pub fn gemv(dst: ColMut<'_, f64>, add: bool, a: MatRef<'_, f64>, x: ColRef<'_, f
     gemm(dst.as_mat_mut(), add, a, x.as_mat(), alpha);
 }
 
-/// Dot product of two equally long slices.
-#[inline]
+/// Dot product of two slices (over the shorter length), with four partial sums: independent
+/// chains the CPU runs in parallel, faster than one running sum for all but tiny vectors.
+#[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut s = [0.0f64; 4];
+    let (chunks_a, chunks_b) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = chunks_a
+        .remainder()
+        .iter()
+        .zip(chunks_b.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (ca, cb) in chunks_a.zip(chunks_b) {
+        s[0] += ca[0] * cb[0];
+        s[1] += ca[1] * cb[1];
+        s[2] += ca[2] * cb[2];
+        s[3] += ca[3] * cb[3];
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
+}
+
+/// `y += alpha · x` (over the shorter length).
+#[inline(always)]
+pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
 }
 
 /// Largest absolute entry of a slice (0 for an empty slice).

@@ -1,5 +1,6 @@
 //! The shooting problem: x0, T running stages, a terminal stage, and every knot's workspace.
 
+use crate::cost::CostSum;
 use crate::dynamics::Dynamics;
 use crate::error::{ModelError, ProblemError, SolveError};
 use crate::linalg::{mat_is_finite, slice_is_finite};
@@ -310,79 +311,40 @@ impl<D: Dynamics> Problem<D> {
     /// Derivatives of the terminal cost (after [`Problem::calc_terminal`]).
     pub fn calc_diff_terminal(&mut self, x: &[f64]) -> Result<(), SolveError> {
         let t = self.horizon();
-        let (s, d) = (&self.terminal, &mut self.terminal_data);
-        let m = &mut d.model;
-        m.clear_cost();
-        s.cost
-            .calc_diff(
-                &mut d.cost,
-                &d.dynamics,
-                x,
-                &[],
-                &mut m.lx,
-                &mut m.lu,
-                m.lxx.as_mut(),
-                m.lux.as_mut(),
-                m.luu.as_mut(),
-            )
-            .map_err(model_err(t))?;
-        if !m.is_finite() {
-            return Err(SolveError::NonFinite {
-                what: "derivatives",
-                knot: t,
-            });
-        }
-        Ok(())
+        cost_derivatives(&self.terminal.cost, &mut self.terminal_data, t, x, &[])
     }
 
     /// Evaluates every knot at `traj` (no rollout: `x_next` is `f(x_t, u_t)`, not `x_{t+1}`).
     /// Returns the total cost.
     pub fn calc(&mut self, traj: &Trajectory) -> Result<f64, SolveError> {
-        let t_end = self.horizon();
-        if self.parallel {
-            self.stages
-                .par_iter()
-                .zip(self.data.par_iter_mut())
-                .enumerate()
-                .try_for_each(|(t, (s, d))| {
-                    calc_running(s, d, t, &traj.xs[t], &traj.us[t]).map(|_| ())
-                })?;
-        } else {
-            for t in 0..t_end {
-                calc_running(
-                    &self.stages[t],
-                    &mut self.data[t],
-                    t,
-                    &traj.xs[t],
-                    &traj.us[t],
-                )?;
-            }
-        }
+        self.for_each_running(|t, s, d| {
+            calc_running(s, d, t, &traj.xs[t], &traj.us[t]).map(|_| ())
+        })?;
         let running: f64 = self.data.iter().map(|d| d.value).sum();
-        Ok(running + self.calc_terminal(&traj.xs[t_end])?)
+        Ok(running + self.calc_terminal(&traj.xs[self.horizon()])?)
     }
 
     /// Derivatives at every knot (after [`Problem::calc`] at the same trajectory).
     pub fn calc_diff(&mut self, traj: &Trajectory) -> Result<(), SolveError> {
-        let t_end = self.horizon();
+        self.for_each_running(|t, s, d| calc_diff_running(s, d, t, &traj.xs[t], &traj.us[t]))?;
+        self.calc_diff_terminal(&traj.xs[self.horizon()])
+    }
+
+    /// Runs `work` on every running knot, in parallel (rayon) when the problem is set so.
+    fn for_each_running(
+        &mut self,
+        work: impl Fn(usize, &Stage<D>, &mut KnotData<D>) -> Result<(), SolveError> + Sync,
+    ) -> Result<(), SolveError> {
         if self.parallel {
             self.stages
                 .par_iter()
                 .zip(self.data.par_iter_mut())
                 .enumerate()
-                .try_for_each(|(t, (s, d))| calc_diff_running(s, d, t, &traj.xs[t], &traj.us[t]))?;
+                .try_for_each(|(t, (s, d))| work(t, s, d))
         } else {
-            for t in 0..t_end {
-                calc_diff_running(
-                    &self.stages[t],
-                    &mut self.data[t],
-                    t,
-                    &traj.xs[t],
-                    &traj.us[t],
-                )?;
-            }
+            let mut knots = self.stages.iter().zip(self.data.iter_mut()).enumerate();
+            knots.try_for_each(|(t, (s, d))| work(t, s, d))
         }
-        self.calc_diff_terminal(&traj.xs[t_end])
     }
 
     /// Single-shooting rollout: `xs[0] = x0`, `xs[t+1] = f(xs[t], us[t])`. Returns the cost.
@@ -444,20 +406,32 @@ fn calc_diff_running<D: Dynamics>(
     s.dynamics
         .calc_diff(&mut d.dynamics, x, u, m.fx.as_mut(), m.fu.as_mut())
         .map_err(model_err(t))?;
+    cost_derivatives(&s.cost, d, t, x, u)
+}
+
+/// The cost's derivatives at knot `t` into the knot's model (after the dynamics' derivatives,
+/// which the residuals may read), checked finite.
+fn cost_derivatives<D: Dynamics>(
+    cost: &CostSum<D::Data>,
+    d: &mut KnotData<D>,
+    t: usize,
+    x: &[f64],
+    u: &[f64],
+) -> Result<(), SolveError> {
+    let m = &mut d.model;
     m.clear_cost();
-    s.cost
-        .calc_diff(
-            &mut d.cost,
-            &d.dynamics,
-            x,
-            u,
-            &mut m.lx,
-            &mut m.lu,
-            m.lxx.as_mut(),
-            m.lux.as_mut(),
-            m.luu.as_mut(),
-        )
-        .map_err(model_err(t))?;
+    cost.calc_diff(
+        &mut d.cost,
+        &d.dynamics,
+        x,
+        u,
+        &mut m.lx,
+        &mut m.lu,
+        m.lxx.as_mut(),
+        m.lux.as_mut(),
+        m.luu.as_mut(),
+    )
+    .map_err(model_err(t))?;
     if !m.is_finite() {
         return Err(SolveError::NonFinite {
             what: "derivatives",

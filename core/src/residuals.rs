@@ -1,49 +1,52 @@
 //! Generic residuals usable with any dynamics: state and control tracking, and affine maps.
 
 use crate::cost::Residual;
-use crate::error::ModelError;
+use crate::error::{check_len, ModelError};
 use faer::{Mat, MatMut};
 
-fn check(what: &str, expected: usize, got: usize) -> Result<(), ModelError> {
-    if expected == got {
-        Ok(())
-    } else {
-        Err(ModelError::Dimension {
-            what: what.into(),
-            expected,
-            got,
-        })
-    }
-}
+/// `r = x − x_ref` (Euclidean states): [`Tracking`] of the state.
+pub type StateResidual = Tracking<false>;
 
-/// `r = x − x_ref` (Euclidean states).
+/// `r = u − u_ref`: [`Tracking`] of the control.
+pub type ControlResidual = Tracking<true>;
+
+/// `r = v − v_ref` where v is the state x (`CONTROL = false`, [`StateResidual`]) or the
+/// control u (`CONTROL = true`, [`ControlResidual`]). One type for both, so that their
+/// residual and Jacobian are written once.
 #[derive(Debug, Clone)]
-pub struct StateResidual {
-    /// The reference state.
+pub struct Tracking<const CONTROL: bool> {
+    /// The reference state or control.
     pub reference: Vec<f64>,
 }
 
-impl StateResidual {
-    /// Tracks `reference`.
+impl<const CONTROL: bool> Tracking<CONTROL> {
+    const WHAT: &'static str = if CONTROL { "control" } else { "state" };
+
+    /// Tracks `reference` (zeros for plain state or control regularisation).
     pub fn new(reference: Vec<f64>) -> Self {
         Self { reference }
     }
 
+    /// Replaces the reference (same length).
     pub fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
-        check("state reference", self.reference.len(), reference.len())?;
+        check_len(Self::WHAT, self.reference.len(), reference.len())?;
+        if reference.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite(format!("{} reference", Self::WHAT)));
+        }
         self.reference.copy_from_slice(reference);
         Ok(())
     }
 }
 
-impl<S: 'static> Residual<S> for StateResidual {
+impl<S: 'static, const CONTROL: bool> Residual<S> for Tracking<CONTROL> {
     fn dim(&self) -> usize {
         self.reference.len()
     }
-    fn calc(&self, _: &S, x: &[f64], _u: &[f64], r: &mut [f64]) -> Result<(), ModelError> {
-        check("state residual x", self.reference.len(), x.len())?;
-        for ((ri, xi), xr) in r.iter_mut().zip(x).zip(&self.reference) {
-            *ri = xi - xr;
+    fn calc(&self, _: &S, x: &[f64], u: &[f64], r: &mut [f64]) -> Result<(), ModelError> {
+        let v = if CONTROL { u } else { x };
+        check_len(Self::WHAT, self.reference.len(), v.len())?;
+        for ((ri, vi), vr) in r.iter_mut().zip(v).zip(&self.reference) {
+            *ri = vi - vr;
         }
         Ok(())
     }
@@ -57,56 +60,9 @@ impl<S: 'static> Residual<S> for StateResidual {
     ) -> Result<(), ModelError> {
         rx.fill(0.0);
         ru.fill(0.0);
+        let mut jacobian = if CONTROL { ru } else { rx };
         for i in 0..self.reference.len() {
-            rx[(i, i)] = 1.0;
-        }
-        Ok(())
-    }
-}
-
-/// `r = u − u_ref`.
-#[derive(Debug, Clone)]
-pub struct ControlResidual {
-    /// The reference control.
-    pub reference: Vec<f64>,
-}
-
-impl ControlResidual {
-    /// Tracks `reference` (zeros for plain control regularisation).
-    pub fn new(reference: Vec<f64>) -> Self {
-        Self { reference }
-    }
-
-    pub fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
-        check("control reference", self.reference.len(), reference.len())?;
-        self.reference.copy_from_slice(reference);
-        Ok(())
-    }
-}
-
-impl<S: 'static> Residual<S> for ControlResidual {
-    fn dim(&self) -> usize {
-        self.reference.len()
-    }
-    fn calc(&self, _: &S, _x: &[f64], u: &[f64], r: &mut [f64]) -> Result<(), ModelError> {
-        check("control residual u", self.reference.len(), u.len())?;
-        for ((ri, ui), ur) in r.iter_mut().zip(u).zip(&self.reference) {
-            *ri = ui - ur;
-        }
-        Ok(())
-    }
-    fn calc_diff(
-        &self,
-        _: &S,
-        _x: &[f64],
-        _u: &[f64],
-        mut rx: MatMut<'_, f64>,
-        mut ru: MatMut<'_, f64>,
-    ) -> Result<(), ModelError> {
-        rx.fill(0.0);
-        ru.fill(0.0);
-        for i in 0..self.reference.len() {
-            ru[(i, i)] = 1.0;
+            jacobian[(i, i)] = 1.0;
         }
         Ok(())
     }
@@ -124,13 +80,13 @@ pub struct AffineResidual {
 impl AffineResidual {
     /// `r = A x + B u + c`; `A` is m × nx, `B` m × nu (nu = 0 at the terminal knot).
     pub fn new(a: Mat<f64>, b: Mat<f64>, c: Vec<f64>) -> Result<Self, ModelError> {
-        check("affine residual B rows", a.nrows(), b.nrows())?;
-        check("affine residual c", a.nrows(), c.len())?;
+        check_len("affine residual B rows", a.nrows(), b.nrows())?;
+        check_len("affine residual c", a.nrows(), c.len())?;
         Ok(Self { a, b, c })
     }
 
     pub fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
-        check("affine offset", self.c.len(), reference.len())?;
+        check_len("affine offset", self.c.len(), reference.len())?;
         self.c.copy_from_slice(reference);
         Ok(())
     }
@@ -141,8 +97,8 @@ impl<S: 'static> Residual<S> for AffineResidual {
         self.c.len()
     }
     fn calc(&self, _: &S, x: &[f64], u: &[f64], r: &mut [f64]) -> Result<(), ModelError> {
-        check("affine residual x", self.a.ncols(), x.len())?;
-        check("affine residual u", self.b.ncols(), u.len())?;
+        check_len("affine residual x", self.a.ncols(), x.len())?;
+        check_len("affine residual u", self.b.ncols(), u.len())?;
         for (i, ri) in r.iter_mut().enumerate() {
             let mut v = self.c[i];
             for (j, xj) in x.iter().enumerate() {

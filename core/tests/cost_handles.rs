@@ -95,7 +95,7 @@ fn a_handle_of_another_cost_is_refused() {
     ));
     // index 0 of `first` is a state residual: refused with its type named
     let err = first.set_weight(control, 1.0).unwrap_err();
-    assert!(err.to_string().contains("ControlResidual"), "{err}");
+    assert!(err.to_string().contains("Tracking<true>"), "{err}");
     // past the end
     let mut empty = CostSum::<()>::new(2, 1);
     assert!(empty.set_active(state, true).is_err());

@@ -34,6 +34,7 @@
 //! Every buffer is sized in [`QpBackend::setup`]; updates and solves allocate nothing.
 
 use faer::{ColRef, MatRef};
+use tompc_core::linalg::{axpy, dot, norm_inf as inf_norm};
 use tompc_core::qp::{
     check_finite_col, col_slice, mismatch_error, ActiveBound, QpBackend, QpError, QpProblem,
     QpSettings, QpSolution, QpStatus, WarmStart,
@@ -197,37 +198,6 @@ impl Default for DenseActiveSet {
     fn default() -> Self {
         Self::new()
     }
-}
-
-#[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut s = [0.0f64; 4];
-    let chunks = n / 4;
-    for c in 0..chunks {
-        let i = 4 * c;
-        s[0] += a[i] * b[i];
-        s[1] += a[i + 1] * b[i + 1];
-        s[2] += a[i + 2] * b[i + 2];
-        s[3] += a[i + 3] * b[i + 3];
-    }
-    let mut tail = 0.0;
-    for i in 4 * chunks..n {
-        tail += a[i] * b[i];
-    }
-    (s[0] + s[1]) + (s[2] + s[3]) + tail
-}
-
-#[inline(always)]
-fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += alpha * xi;
-    }
-}
-
-fn inf_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |acc, x| acc.max(x.abs()))
 }
 
 impl DenseActiveSet {

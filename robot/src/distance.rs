@@ -2,8 +2,9 @@
 //! FDDP-barrier baseline of the paper's Section V-A.
 
 use crate::dynamics::{RobotData, RobotDynamics};
-use crate::error::{check_len, RobotError};
+use crate::error::RobotError;
 use faer::MatMut;
+use tompc_core::error::check_len;
 use tompc_core::{ModelError, Residual};
 
 /// `r(q) = d(q)` ∈ R^{npairs} with `∂r/∂q` the distance Jacobian of paper (13). With a
@@ -50,10 +51,9 @@ impl Residual<RobotData> for DistanceResidual {
         r: &mut [f64],
     ) -> Result<(), ModelError> {
         check_len("distance residual", self.pairs, r.len())?;
-        let set = shared
-            .distances
-            .as_ref()
-            .ok_or_else(|| ModelError::Other("the knot data has no distances".into()))?;
+        let set = shared.distances.as_ref().ok_or_else(|| {
+            ModelError::MissingData("distances (give the dynamics a distance scene)".into())
+        })?;
         for (ri, res) in r.iter_mut().zip(&set.results) {
             *ri = res.distance;
         }
@@ -68,10 +68,9 @@ impl Residual<RobotData> for DistanceResidual {
         mut rx: MatMut<'_, f64>,
         mut ru: MatMut<'_, f64>,
     ) -> Result<(), ModelError> {
-        let set = shared
-            .distances
-            .as_ref()
-            .ok_or_else(|| ModelError::Other("the knot data has no distances".into()))?;
+        let set = shared.distances.as_ref().ok_or_else(|| {
+            ModelError::MissingData("distances (give the dynamics a distance scene)".into())
+        })?;
         rx.fill(0.0);
         for i in 0..self.pairs {
             for j in 0..self.nv {

@@ -1,12 +1,13 @@
 //! [`RobotDynamics`]: Euler-integrated rigid-body dynamics of a fixed-base multibody model
 //! (paper (9)-(11)), with analytic derivatives and the knot's data collector.
 
-use crate::error::{check_len, input_error, RobotError};
+use crate::error::{input_error, RobotError};
 use crate::interaction::{self, InteractionModel, InteractionTerms};
 use faer::reborrow::ReborrowMut;
 use faer::MatMut;
 use nalgebra::{DMatrix, DVector, Vector3};
 use std::sync::{Arc, RwLock};
+use tompc_core::error::check_len;
 use tompc_core::{Dynamics, ModelError};
 use tompc_multibody::spatial::vec6;
 use tompc_multibody::{
@@ -314,8 +315,8 @@ impl RobotDynamics {
         f: impl FnOnce(&mut Data, &mut RobotData) -> Result<R, ModelError>,
     ) -> Result<R, ModelError> {
         let mut mb = data.multibody.take().ok_or_else(|| {
-            ModelError::Other(
-                "the knot's multibody workspace is missing (a recursion was interrupted)".into(),
+            ModelError::MissingData(
+                "multibody workspace (a recursion on this knot was interrupted)".into(),
             )
         })?;
         let result = f(&mut mb, data);
@@ -415,7 +416,7 @@ impl RobotDynamics {
         {
             let scene = scene
                 .read()
-                .map_err(|_| ModelError::Other("distance scene poisoned".into()))?;
+                .map_err(|_| ModelError::MissingData("distance scene (poisoned by a panic)".into()))?;
             for (mine, theirs) in set.obstacles.iter_mut().zip(&scene.obstacles) {
                 moved |= mine.pose != theirs.pose;
                 mine.pose = theirs.pose;

@@ -54,16 +54,3 @@ pub(crate) fn input_error(e: tompc_multibody::InputError) -> ModelError {
         other => ModelError::Other(other.to_string()),
     }
 }
-
-/// Checks a slice length, naming it in the error.
-pub(crate) fn check_len(what: &str, expected: usize, got: usize) -> Result<(), ModelError> {
-    if expected == got {
-        Ok(())
-    } else {
-        Err(ModelError::Dimension {
-            what: what.to_string(),
-            expected,
-            got,
-        })
-    }
-}

@@ -1,8 +1,9 @@
 //! [`ForceResidual`]: force tracking of paper (19) through the interaction model (8).
 
 use crate::dynamics::{RobotData, RobotDynamics};
-use crate::error::{check_len, RobotError};
+use crate::error::RobotError;
 use faer::MatMut;
+use tompc_core::error::check_len;
 use tompc_core::{ModelError, Residual};
 
 /// `r(x) = F_ref − F(q, q̇)` ∈ R³ (world axes), `∂r/∂x = −∂F/∂x`: reads the interaction terms
@@ -31,10 +32,11 @@ impl ForceResidual {
     }
 
     fn terms(shared: &RobotData) -> Result<&crate::InteractionTerms, ModelError> {
-        shared
-            .interaction
-            .as_ref()
-            .ok_or_else(|| ModelError::Other("the knot data has no interaction terms".into()))
+        shared.interaction.as_ref().ok_or_else(|| {
+            ModelError::MissingData(
+                "interaction terms (set an interaction model on the dynamics)".into(),
+            )
+        })
     }
 
     /// Sets the force reference F_ref (world axes, N).

@@ -4,7 +4,7 @@
 use crate::error::input_error;
 use nalgebra::{DMatrix, Vector3};
 use tompc_core::ModelError;
-use tompc_multibody::spatial::{ang, lin};
+use tompc_multibody::spatial::{ang, cross_motion, lin};
 use tompc_multibody::{frame_jacobian, frame_placement, Data, Model, ReferenceFrame};
 
 /// `F(q, q̇) = K ⊙ (p_anchor − p(q)) − D ⊙ v(q, q̇)`: the force (world axes) that the environment
@@ -139,14 +139,6 @@ impl InteractionTerms {
     }
 }
 
-/// Motion cross product `(v1, w1) × (v2, w2) = (w1 × v2 + v1 × w2, w1 × w2)`.
-fn motion_cross(
-    a: &(Vector3<f64>, Vector3<f64>),
-    b: &(Vector3<f64>, Vector3<f64>),
-) -> (Vector3<f64>, Vector3<f64>) {
-    (a.1.cross(&b.0) + a.0.cross(&b.1), a.1.cross(&b.1))
-}
-
 /// Evaluates the force at the kinematics in `mb` (after `forward_kinematics`, with joint
 /// velocities `v`); with `diff`, also `J_c` and `∂F/∂x`.
 ///
@@ -201,18 +193,17 @@ pub(crate) fn evaluate(
         if !support(k) {
             continue;
         }
-        let sk = (lin(&mb.s[k]), ang(&mb.s[k]));
         let jk = Vector3::new(terms.jac6[(0, k)], terms.jac6[(1, k)], terms.jac6[(2, k)]);
         let mut d = Vector3::zeros();
         for j in 0..nv {
             if v[j] == 0.0 || !support(j) {
                 continue;
             }
-            let sj = (lin(&mb.s[j]), ang(&mb.s[j]));
-            let mut term = sj.1.cross(&jk);
+            let mut term = ang(&mb.s[j]).cross(&jk);
             if k != j && model.is_ancestor(k, j) {
-                let ds = motion_cross(&sk, &sj);
-                term += ds.0 + ds.1.cross(&p);
+                // ∂S_j/∂q_k = S_k × S_j (motion cross product)
+                let ds = cross_motion(&mb.s[k], &mb.s[j]);
+                term += lin(&ds) + ang(&ds).cross(&p);
             }
             d += term * v[j];
         }

@@ -2,8 +2,9 @@
 //! control (paper (24)).
 
 use crate::dynamics::{RobotData, RobotDynamics};
-use crate::error::{check_len, RobotError};
+use crate::error::RobotError;
 use faer::MatMut;
+use tompc_core::error::check_len;
 use tompc_core::{ModelError, Residual};
 
 /// `r = q̇ − q̇_ref` (the velocity half of the state); `q̇_ref = 0` by default.
@@ -91,9 +92,7 @@ impl GravityCompensatedControlResidual {
 
     fn gravity(shared: &RobotData) -> Result<&crate::GravityTerms, ModelError> {
         shared.gravity.as_ref().ok_or_else(|| {
-            ModelError::Other(
-                "the knot data has no gravity terms (enable them in the dynamics)".into(),
-            )
+            ModelError::MissingData("gravity terms (enable them in the dynamics)".into())
         })
     }
 

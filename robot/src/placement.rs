@@ -2,9 +2,10 @@
 //! (Pinocchio/Crocoddyl's frame-placement residual).
 
 use crate::dynamics::{RobotData, RobotDynamics};
-use crate::error::{check_len, RobotError};
+use crate::error::RobotError;
 use faer::MatMut;
 use nalgebra::Matrix3;
+use tompc_core::error::check_len;
 use tompc_core::{ModelError, Residual};
 use tompc_multibody::spatial::{jlog6, log6};
 use tompc_multibody::Se3;
@@ -59,10 +60,9 @@ impl FramePlacementResidual {
 
     fn error(&self, shared: &RobotData) -> Result<tompc_multibody::Vec6, ModelError> {
         let fk = shared.frames.get(self.slot).ok_or_else(|| {
-            ModelError::Other(format!(
-                "frame {} has no slot {} in the knot data: build the residual with the \
-                 problem's dynamics",
-                self.frame, self.slot
+            ModelError::MissingData(format!(
+                "slot {} for frame {}: build the residual with the problem's dynamics",
+                self.slot, self.frame
             ))
         })?;
         Ok(log6(&self.reference_inv.compose(&fk.placement)))
@@ -75,9 +75,10 @@ fn check_placement(m: &Se3) -> Result<(), ModelError> {
     }
     let err = (m.r.transpose() * m.r - Matrix3::identity()).amax();
     if err >= 1e-9 || m.r.determinant() <= 0.0 {
-        return Err(ModelError::Other(format!(
-            "reference rotation is not a rotation matrix (|RᵀR − I| = {err:.1e})"
-        )));
+        return Err(ModelError::Invalid {
+            what: "reference rotation".into(),
+            why: format!("not a rotation matrix (|RᵀR − I| = {err:.1e})"),
+        });
     }
     Ok(())
 }
