@@ -467,6 +467,18 @@ fn check_constraint(t: usize, c: &KnotConstraint) -> Result<(), ProblemError> {
 }
 
 impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
+    /// An ADMM for the hard constraints that `problem`'s stages carry (taken out of the
+    /// stages: the ADMM owns and updates them; see [`Problem::take_constraints`]). The same as
+    /// [`Admm::new`] with those constraints.
+    pub fn for_problem<D: Dynamics>(
+        shooting: S,
+        make_backend: impl FnMut() -> Result<Q, QpError>,
+        problem: &mut Problem<D>,
+        settings: AdmmSettings,
+    ) -> Result<Self, AdmmError> {
+        Self::new(shooting, make_backend, problem.take_constraints(), settings)
+    }
+
     /// Sets up ADMM for a horizon of `constraints.len() − 1` knots. `make_backend` is called once
     /// per knot whose set needs a QP. Sets are validated here: an empty set is an error.
     pub fn new(

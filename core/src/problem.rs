@@ -3,6 +3,7 @@
 use crate::cost::CostSum;
 use crate::dynamics::Dynamics;
 use crate::error::{ModelError, ProblemError, SolveError};
+use crate::knot_constraint::KnotConstraint;
 use crate::linalg::{mat_is_finite, slice_is_finite};
 use crate::stage::{Stage, TerminalStage};
 use crate::trajectory::Trajectory;
@@ -206,6 +207,24 @@ impl<D: Dynamics> Problem<D> {
     /// Evaluate knots in parallel (rayon) in [`Problem::calc`] / [`Problem::calc_diff`].
     pub fn set_parallel(&mut self, parallel: bool) {
         self.parallel = parallel;
+    }
+
+    /// True if any knot carries a hard constraint.
+    pub fn has_constraints(&self) -> bool {
+        self.stages.iter().any(|s| s.constraint.is_some()) || self.terminal.constraint.is_some()
+    }
+
+    /// Takes the knots' hard constraints out of the stages (T + 1 entries, the terminal last;
+    /// `None` where a knot has none), for a constrained solver to own: the ADMM updates them
+    /// (row linearisations, per-row ρ) while the shooting solver sees only costs.
+    pub fn take_constraints(&mut self) -> Vec<Option<KnotConstraint>> {
+        let mut out: Vec<Option<KnotConstraint>> = self
+            .stages
+            .iter_mut()
+            .map(|s| s.constraint.take())
+            .collect();
+        out.push(self.terminal.constraint.take());
+        out
     }
 
     /// Takes the problem apart into its stages (e.g. to rebuild it after adding cost terms,

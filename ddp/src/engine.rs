@@ -166,6 +166,13 @@ impl Engine {
         self.active = *options;
         let s = self.active;
         s.validate()?;
+        if problem.has_constraints() {
+            return Err(SolveError::Unsupported(
+                "the problem's stages carry hard constraints, which a shooting solver alone \
+                 would ignore: solve it with the ADMM (Admm::for_problem)"
+                    .into(),
+            ));
+        }
         problem.check_trajectory(warm, "warm start")?;
         check_penalty(problem, penalty)?;
         self.ws.ensure(problem);

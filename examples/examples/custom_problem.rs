@@ -1,10 +1,14 @@
-//! Defining your own optimal-control problem through the traits: a unicycle driven to a goal.
+//! Defining your own optimal-control problem through the traits: a unicycle driven to a goal,
+//! its speed bounded by a hard constraint on every stage, solved by ADMM over FDDP.
 //! Run with `cargo run --release --example custom_problem`.
 
-use faer::MatMut;
+use faer::{Mat, MatMut};
 use std::sync::Arc;
+use tompc_admm::{Admm, AdmmMode, AdmmSettings};
+use tompc_core::qp::QpSettings;
 use tompc_core::*;
 use tompc_ddp::Shooting;
+use tompc_qp_backends::ClarabelBackend;
 
 /// x = (px, py, heading), u = (speed, turn rate), explicit Euler with dt.
 struct Unicycle {
@@ -55,21 +59,39 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let (horizon, goal) = (40, vec![2.0, 1.0, 0.0]);
+    let (horizon, goal, max_speed) = (40, vec![1.2, 0.6, 0.0], 0.8);
     let model = Arc::new(Unicycle { dt: 0.05 });
+    // |speed| ≤ 0.8 at every stage: z = G (x, u) = u₀ in a box
+    let speed_limit = || {
+        let gu = Mat::from_fn(1, 2, |_, j| if j == 0 { 1.0 } else { 0.0 });
+        let bounds = BoxSet {
+            lower: vec![-max_speed],
+            upper: vec![max_speed],
+        };
+        KnotConstraint::new(Mat::zeros(1, 3), gu, Box::new(bounds))
+    };
     let stages = (0..horizon)
         .map(|_| {
             let cost =
                 CostSum::new(3, 2).with("effort", ControlResidual::new(vec![0.0; 2]), 1e-2)?;
-            Ok(Stage::new(model.clone(), cost))
+            Ok(Stage::new(model.clone(), cost).with_constraint(speed_limit()))
         })
         .collect::<Result<Vec<_>, ModelError>>()?;
     let terminal = CostSum::new(3, 0).with("goal", StateResidual::new(goal), 1e3)?;
     let mut problem = Problem::new(vec![0.0; 3], stages, TerminalStage::new(model, terminal))?;
-    let mut traj = Trajectory::constant(problem.x0(), &[0.0, 0.0], horizon);
-    let report = Shooting::default().solve(&mut problem, None, &mut traj)?; // FDDP
+    let settings = AdmmSettings {
+        mode: AdmmMode::Linearized,
+        max_iterations: 1000,
+        stationarity_tolerance: 1e-3,
+        ..AdmmSettings::default()
+    };
+    let backend = || Ok(ClarabelBackend::new(QpSettings::default())); // sets without a closed form
+    let mut admm = Admm::for_problem(Shooting::default(), backend, &mut problem, settings)?;
+    let mut traj = Trajectory::constant(problem.x0(), &[0.5, 0.0], horizon); // rolling forward
+    let report = admm.solve(&mut problem, &mut traj)?;
+    let top = traj.us.iter().fold(0.0f64, |m, u| m.max(u[0].abs()));
     println!(
-        "{:?} in {} iterations, final state {:.3?}",
+        "{:?} in {} ADMM iterations, top speed {top:.3} (limit {max_speed}), final state {:.3?}",
         report.status, report.iterations, traj.xs[horizon]
     );
     Ok(())
