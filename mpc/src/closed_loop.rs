@@ -163,12 +163,7 @@ pub fn run_closed_loop(
     obstacles: Option<&ObstacleMotion>,
     settings: &ClosedLoopSettings,
 ) -> Result<RunLog, ClosedLoopError> {
-    if !(settings.duration > 0.0 && settings.log_every > 0) {
-        return Err(ClosedLoopError::Settings(
-            "duration and log_every must be positive".into(),
-        ));
-    }
-    let mpc_period = controller.settings().mpc_period;
+    let steps = plant_steps(settings, plant.dt(), controller.settings().mpc_period)?;
     let tp = controller.mpc().problem();
     let cfg = tp.config.task.clone();
     let nv = tp.nv();
@@ -176,40 +171,8 @@ pub fn run_closed_loop(
     let limits = tp.limits.clone();
     let d_th1 = cfg.avoidance.d_th1;
     let mut truth: CollisionSet = tp.scene.clone();
-    let pair_names: Vec<String> = truth
-        .pairs
-        .iter()
-        .map(|p| {
-            let g = &tp.model.geometries()[p.geometry].name;
-            match p.target {
-                tompc_multibody::PairTarget::Obstacle(o) => {
-                    format!("{g}~{}", truth.obstacles[o].name)
-                }
-                tompc_multibody::PairTarget::Geometry(o) => {
-                    format!("{g}~{}", tp.model.geometries()[o].name)
-                }
-            }
-        })
-        .collect();
-    let force_dirs: Vec<usize> = (0..3)
-        .filter(|&k| cfg.interaction.is_some() && cfg.weights.force[k] > 0.0)
-        .collect();
-    let motion_dirs: Vec<usize> = (0..3).filter(|k| !force_dirs.contains(k)).collect();
-    let plant_dt = plant.dt();
-    let step_count = settings.duration / plant_dt;
-    if !(step_count.is_finite() && step_count <= MAX_PLANT_STEPS as f64) {
-        return Err(ClosedLoopError::Settings(format!(
-            "duration {} s at a plant step of {plant_dt} s is {step_count:.3e} steps; at most \
-             {MAX_PLANT_STEPS} are allowed (about 28 h at 1 kHz)",
-            settings.duration
-        )));
-    }
-    if mpc_period > settings.duration {
-        return Err(ClosedLoopError::Settings(format!(
-            "mpc_period must be at most the duration, got {mpc_period} s"
-        )));
-    }
-    let steps = step_count.round() as usize;
+    let pair_names = pair_names(&tp.model, &truth);
+    let mut errors = TrackingErrors::new(&cfg);
     let mut mb: Data = plant.model().create_data();
     let (mut q, mut qd) = (vec![0.0; nv], vec![0.0; nv]);
     let (mut tau_des, mut tau_pd, mut tau_mpc) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
@@ -217,9 +180,7 @@ pub fn run_closed_loop(
         min_distance_m: f64::INFINITY,
         ..Default::default()
     };
-    let (mut pos_sum, mut pos_sq, mut pos_n) = (0.0, 0.0, 0usize);
-    let (mut f_sum, mut f_sq, mut f_n) = (0.0, 0.0, 0usize);
-    let mut last = (0.0, 0usize, 0.0, 1.0);
+    let mut last = LastCall::default();
     let mut rows = Vec::with_capacity(steps / settings.log_every + 1);
     for step in 0..steps {
         let t = plant.time();
@@ -240,7 +201,12 @@ pub fn run_closed_loop(
         tau_mpc.copy_from_slice(&command.tau_mpc);
         tau_pd.copy_from_slice(&command.tau_pd);
         if let Some(r) = command.report.as_ref().filter(|r| r.error.is_none()) {
-            last = (r.solve_time_s, r.iterations, r.primal_residual, r.xi);
+            last = LastCall {
+                solve_time_s: r.solve_time_s,
+                iterations: r.iterations,
+                primal_residual: r.primal_residual,
+                xi: r.xi,
+            };
         }
         // truth at this instant
         forward_kinematics(plant.model(), &mut mb, &q_true).map_err(SimError::from)?;
@@ -257,23 +223,11 @@ pub fn run_closed_loop(
         summary.max_constraint_violation = summary.max_constraint_violation.max(viol);
         let pose =
             tompc_multibody::frame_placement(plant.model(), &mb, tool).map_err(SimError::from)?;
-        let reference = controller_reference(controller, t);
-        let err2: f64 = motion_dirs
-            .iter()
-            .map(|&k| (pose.t[k] - reference.0.t[k]).powi(2))
-            .sum();
-        pos_sum += err2.sqrt();
-        pos_sq += err2;
-        pos_n += 1;
-        summary.final_position_error_m = err2.sqrt();
+        let (pose_ref, force_ref) = controller_reference(controller, t);
+        summary.final_position_error_m = errors.add_position(&pose, &pose_ref);
         let contact = plant.contact_force();
         let force = contact.map(|c| c.force_world).unwrap_or([0.0; 3]);
-        for &k in &force_dirs {
-            let e = force[k] - reference.1[k];
-            f_sum += e.abs();
-            f_sq += e * e;
-            f_n += 1;
-        }
+        errors.add_force(&force, &force_ref);
         if step % settings.log_every == 0 {
             rows.push(LogRow {
                 t,
@@ -285,22 +239,158 @@ pub fn run_closed_loop(
                 tau_applied: plant.tau_applied().to_vec(),
                 tool: [pose.t.x, pose.t.y, pose.t.z],
                 tool_quaternion: quaternion(&pose),
-                reference: [reference.0.t.x, reference.0.t.y, reference.0.t.z],
+                reference: [pose_ref.t.x, pose_ref.t.y, pose_ref.t.z],
                 force,
-                force_reference: reference.1,
+                force_reference: force_ref,
                 distances: truth.results.iter().map(|r| r.distance).collect(),
-                solve_time_s: last.0,
-                iterations: last.1,
-                primal_residual: last.2,
-                xi: last.3,
+                solve_time_s: last.solve_time_s,
+                iterations: last.iterations,
+                primal_residual: last.primal_residual,
+                xi: last.xi,
             });
         }
         plant.step(&tau_des)?;
     }
-    let stats = controller.stats();
+    add_controller_stats(&mut summary, &controller.stats());
+    errors.finish(&mut summary);
+    Ok(RunLog {
+        pair_names,
+        rows,
+        summary,
+    })
+}
+
+/// The number of plant steps of a run, after checking the settings against the plant's step
+/// and the MPC period.
+fn plant_steps(
+    settings: &ClosedLoopSettings,
+    plant_dt: f64,
+    mpc_period: f64,
+) -> Result<usize, ClosedLoopError> {
+    if !(settings.duration > 0.0 && settings.log_every > 0) {
+        return Err(ClosedLoopError::Settings(
+            "duration and log_every must be positive".into(),
+        ));
+    }
+    let step_count = settings.duration / plant_dt;
+    if !(step_count.is_finite() && step_count <= MAX_PLANT_STEPS as f64) {
+        return Err(ClosedLoopError::Settings(format!(
+            "duration {} s at a plant step of {plant_dt} s is {step_count:.3e} steps; at most \
+             {MAX_PLANT_STEPS} are allowed (about 28 h at 1 kHz)",
+            settings.duration
+        )));
+    }
+    if mpc_period > settings.duration {
+        return Err(ClosedLoopError::Settings(format!(
+            "mpc_period must be at most the duration, got {mpc_period} s"
+        )));
+    }
+    Ok(step_count.round() as usize)
+}
+
+/// "geometry~obstacle" (or "geometry~geometry") for every distance pair, in the log's order.
+fn pair_names(model: &tompc_multibody::Model, truth: &CollisionSet) -> Vec<String> {
+    truth
+        .pairs
+        .iter()
+        .map(|p| {
+            let g = &model.geometries()[p.geometry].name;
+            match p.target {
+                tompc_multibody::PairTarget::Obstacle(o) => {
+                    format!("{g}~{}", truth.obstacles[o].name)
+                }
+                tompc_multibody::PairTarget::Geometry(o) => {
+                    format!("{g}~{}", model.geometries()[o].name)
+                }
+            }
+        })
+        .collect()
+}
+
+/// The figures of the last accepted MPC call, repeated in the log rows until the next one.
+#[derive(Debug, Clone, Copy)]
+struct LastCall {
+    solve_time_s: f64,
+    iterations: usize,
+    primal_residual: f64,
+    xi: f64,
+}
+
+impl Default for LastCall {
+    fn default() -> Self {
+        Self {
+            solve_time_s: 0.0,
+            iterations: 0,
+            primal_residual: 0.0,
+            xi: 1.0,
+        }
+    }
+}
+
+/// Running sums of the tool's position error (in the motion directions) and force error (in
+/// the force-controlled directions) over the plant steps.
+struct TrackingErrors {
+    motion_dirs: Vec<usize>,
+    force_dirs: Vec<usize>,
+    position: (f64, f64, usize),
+    force: (f64, f64, usize),
+}
+
+impl TrackingErrors {
+    fn new(task: &tompc_problems::panda::TaskConfig) -> Self {
+        let force_dirs: Vec<usize> = (0..3)
+            .filter(|&k| task.interaction.is_some() && task.weights.force[k] > 0.0)
+            .collect();
+        let motion_dirs = (0..3).filter(|k| !force_dirs.contains(k)).collect();
+        Self {
+            motion_dirs,
+            force_dirs,
+            position: (0.0, 0.0, 0),
+            force: (0.0, 0.0, 0),
+        }
+    }
+
+    /// Adds one step's position error; returns it [m].
+    fn add_position(&mut self, pose: &Se3, reference: &Se3) -> f64 {
+        let err2: f64 = self
+            .motion_dirs
+            .iter()
+            .map(|&k| (pose.t[k] - reference.t[k]).powi(2))
+            .sum();
+        self.position.0 += err2.sqrt();
+        self.position.1 += err2;
+        self.position.2 += 1;
+        err2.sqrt()
+    }
+
+    /// Adds one step's force errors.
+    fn add_force(&mut self, force: &[f64; 3], reference: &[f64; 3]) {
+        for &k in &self.force_dirs {
+            let e = force[k] - reference[k];
+            self.force.0 += e.abs();
+            self.force.1 += e * e;
+            self.force.2 += 1;
+        }
+    }
+
+    /// The means and RMS into the summary.
+    fn finish(&self, summary: &mut RunSummary) {
+        let (sum, sq, n) = self.position;
+        summary.position_error_mean_m = sum / n.max(1) as f64;
+        summary.position_error_rms_m = (sq / n.max(1) as f64).sqrt();
+        let (sum, sq, n) = self.force;
+        if n > 0 {
+            summary.force_error_mean_n = Some(sum / n as f64);
+            summary.force_error_rms_n = Some((sq / n as f64).sqrt());
+        }
+    }
+}
+
+/// The controller's run statistics into the summary.
+fn add_controller_stats(summary: &mut RunSummary, stats: &crate::ControllerStats) {
     summary.mpc_calls = stats.mpc_calls;
     summary.solver_errors = stats.refused_calls;
-    summary.first_error = stats.first_error;
+    summary.first_error = stats.first_error.clone();
     summary.max_solve_time_s = stats.max_solve_time_s;
     summary.avg_solve_time_s = stats.avg_solve_time_s;
     summary.first_solve_time_s = stats.first_solve_time_s;
@@ -311,18 +401,7 @@ pub fn run_closed_loop(
     summary.max_converged_plan_violation = stats.max_converged_plan_violation;
     summary.avg_timing = stats.avg_timing;
     summary.feedforward_share_joint2 = stats.feedforward_share_joint2;
-    summary.torque_clamps = stats.torque_clamps;
-    summary.position_error_mean_m = pos_sum / pos_n.max(1) as f64;
-    summary.position_error_rms_m = (pos_sq / pos_n.max(1) as f64).sqrt();
-    if f_n > 0 {
-        summary.force_error_mean_n = Some(f_sum / f_n as f64);
-        summary.force_error_rms_n = Some((f_sq / f_n as f64).sqrt());
-    }
-    Ok(RunLog {
-        pair_names,
-        rows,
-        summary,
-    })
+    summary.torque_clamps = stats.torque_clamps.clone();
 }
 
 /// (w, x, y, z) of a placement's rotation.
