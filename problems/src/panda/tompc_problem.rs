@@ -451,15 +451,37 @@ impl TompcProblem {
             &mut self.gravity_mb,
             self.config.task.gravity_derivative_once.then_some(q),
         )?;
-        let task = self.config.task.clone();
-        let av = &task.avoidance;
-        let tompc = task.variant == Variant::Tompc;
-        // goal relaxation
+        let tompc = self.config.task.variant == Variant::Tompc;
+        let av = &self.config.task.avoidance;
         let xi = if tompc && min_distance.is_finite() {
             goal_relaxation(min_distance, av.d_th1, av.d_th2, av.alpha)
         } else {
             1.0
         };
+        self.relax_goal(xi)?;
+        self.repulsion.clear();
+        if tompc && min_distance <= self.config.task.avoidance.d_th2 {
+            self.build_repulsion(qd)?;
+        }
+        let constrained_pairs = match admm.as_mut() {
+            Some(admm) => self.write_knot_sets(q, admm, plan)?,
+            None => 0,
+        };
+        if let (true, Some(handle)) = (tompc, self.running.repulsion) {
+            self.write_repulsion_residuals(handle)?;
+        }
+        Ok(CycleInfo {
+            min_distance,
+            xi,
+            repulsive_pairs: self.repulsion.active_pairs,
+            constrained_pairs,
+        })
+    }
+
+    /// ξ(d) on the motion and force weights of every knot (the goal relaxation (23)).
+    fn relax_goal(&mut self, xi: f64) -> Result<(), RobotError> {
+        let task = &self.config.task;
+        let av = &task.avoidance;
         let w = &task.weights;
         let scale = |k: usize| av.relax[k] * xi + (1.0 - av.relax[k]);
         let motion: Vec<f64> = (0..6).map(|k| w.motion[k] * scale(k)).collect();
@@ -476,69 +498,85 @@ impl TompcProblem {
                 cost.set_activation_weights(h, &force)?;
             }
         }
-        // ℓ_rep at the measured state
-        self.repulsion.clear();
-        if tompc && min_distance <= av.d_th2 {
-            frame_jacobian(
+        Ok(())
+    }
+
+    /// ℓ_rep (22) at the measured velocities `qd`, from every obstacle pair within d_th2.
+    fn build_repulsion(&mut self, qd: &[f64]) -> Result<(), RobotError> {
+        let nv = self.nv();
+        let av = &self.config.task.avoidance;
+        frame_jacobian(
+            &self.model,
+            &self.mb,
+            self.tool_frame,
+            ReferenceFrame::LocalWorldAligned,
+            &mut self.j_task,
+        )?;
+        // the task Jacobian keeps the directions the manipulation needs (S = 0 in (23));
+        // with every direction relaxed, the full pose is the task
+        let rows: Vec<usize> = (0..6).filter(|&k| av.relax[k] < 0.5).collect();
+        let j_task = if rows.is_empty() {
+            self.j_task.clone()
+        } else {
+            self.j_task.select_rows(rows.iter())
+        };
+        let n_task = null_space_projector(&j_task, 1e-3);
+        let q_rep = vec![av.q_rep; nv];
+        for (k, pair) in self.scene.pairs.iter().enumerate() {
+            let res = self.scene.results[k];
+            if res.distance > av.d_th2 || !matches!(pair.target, PairTarget::Obstacle(_)) {
+                continue;
+            }
+            let parent = self.model.geometries()[pair.geometry].parent;
+            point_jacobian(
                 &self.model,
-                &self.mb,
-                self.tool_frame,
-                ReferenceFrame::LocalWorldAligned,
-                &mut self.j_task,
-            )?;
-            // the task Jacobian keeps the directions the manipulation needs (S = 0 in (23));
-            // with every direction relaxed, the full pose is the task
-            let rows: Vec<usize> = (0..6).filter(|&k| av.relax[k] < 0.5).collect();
-            let j_task = if rows.is_empty() {
-                self.j_task.clone()
-            } else {
-                self.j_task.select_rows(rows.iter())
-            };
-            let n_task = null_space_projector(&j_task, 1e-3);
-            let q_rep = vec![av.q_rep; nv];
-            for (k, pair) in self.scene.pairs.iter().enumerate() {
-                let res = self.scene.results[k];
-                if res.distance > av.d_th2 || !matches!(pair.target, PairTarget::Obstacle(_)) {
-                    continue;
-                }
-                let parent = self.model.geometries()[pair.geometry].parent;
-                point_jacobian(
-                    &self.model,
-                    &self.mb.s,
-                    parent,
-                    &res.point_a,
-                    &mut self.j_point,
-                );
-                match av.repulsion_form {
-                    RepulsionForm::Paper => {
-                        // v⁺ of (21): the point's current velocity plus the repulsion
-                        let mut v_now = Vector3::zeros();
-                        for j in 0..nv {
-                            for r in 0..3 {
-                                v_now[r] += self.j_point[(r, j)] * qd[j];
-                            }
+                &self.mb.s,
+                parent,
+                &res.point_a,
+                &mut self.j_point,
+            );
+            match av.repulsion_form {
+                RepulsionForm::Paper => {
+                    // v⁺ of (21): the point's current velocity plus the repulsion
+                    let mut v_now = Vector3::zeros();
+                    for j in 0..nv {
+                        for r in 0..3 {
+                            v_now[r] += self.j_point[(r, j)] * qd[j];
                         }
-                        let v_plus = v_now
-                            + repulsive_velocity(res.distance, &res.normal, av.d_th2, av.k_rep);
-                        let target = point_velocity_to_joints(&self.j_point, &v_plus, 1e-3);
-                        self.repulsion.add(&n_task, &q_rep, &target);
                     }
-                    RepulsionForm::Normal => {
-                        let a = null_space_normal_direction(&n_task, &self.j_point, &res.normal);
-                        let speed = av.k_rep * (av.d_th2 - res.distance);
-                        self.repulsion.add_normal(&a, av.q_rep, speed);
-                    }
+                    let v_plus =
+                        v_now + repulsive_velocity(res.distance, &res.normal, av.d_th2, av.k_rep);
+                    let target = point_velocity_to_joints(&self.j_point, &v_plus, 1e-3);
+                    self.repulsion.add(&n_task, &q_rep, &target);
+                }
+                RepulsionForm::Normal => {
+                    let a = null_space_normal_direction(&n_task, &self.j_point, &res.normal);
+                    let speed = av.k_rep * (av.d_th2 - res.distance);
+                    self.repulsion.add_normal(&a, av.q_rep, speed);
                 }
             }
         }
-        // knot sets
+        Ok(())
+    }
+
+    /// The linearised distance rows (14) of every knot into the ADMM's sets (and, in the
+    /// paper's QP form, ℓ_rep as the z-step's cost); returns the pairs constrained at knot 1.
+    fn write_knot_sets<S: ShootingSolver, Q: QpBackend>(
+        &mut self,
+        q: &[f64],
+        admm: &mut Admm<S, Q>,
+        plan: Option<&[Vec<f64>]>,
+    ) -> Result<usize, RobotError> {
+        let nv = self.nv();
+        let task = self.config.task.clone();
+        let av = &task.avoidance;
         let split = self.split_form();
         let mut constrained_pairs = 0;
         for t in 1..=task.horizon {
             let along = plan
                 .filter(|_| av.linearize_along_plan)
                 .map(|p| &p[t][..nv]);
-            if along.is_some() && admm.is_some() {
+            if along.is_some() {
                 let q_t = along.unwrap_or(q);
                 forward_kinematics(&self.model, &mut self.mb, q_t)?;
                 compute_distances(&self.model, &self.mb, &mut self.knot_scene)?;
@@ -547,7 +585,6 @@ impl TompcProblem {
                 Some(q_t) => (&self.knot_scene, q_t),
                 None => (&self.scene, q),
             };
-            let Some(admm) = admm.as_mut() else { continue };
             let bound = |k: usize| {
                 let res = &scene.results[k];
                 let row: Vec<f64> = (0..nv).map(|j| scene.jacobian[(k, j)]).collect();
@@ -616,31 +653,36 @@ impl TompcProblem {
                 }
             }
         }
-        if let (true, Some(handle)) = (tompc, self.running.repulsion) {
-            let form = self.repulsion.residual_form();
-            let zero = RepulsionTarget {
-                l: DMatrix::zeros(nv, nv),
-                target: vec![0.0; nv],
+        Ok(constrained_pairs)
+    }
+
+    /// ℓ_rep in the y-step: L and q̇* into the repulsion residual of knots 1..=repulsion_knots,
+    /// zero elsewhere.
+    fn write_repulsion_residuals(
+        &mut self,
+        handle: CostHandle<RepulsionResidual>,
+    ) -> Result<(), RobotError> {
+        let nv = self.nv();
+        let task = &self.config.task;
+        let av = &task.avoidance;
+        let form = self.repulsion.residual_form();
+        let zero = RepulsionTarget {
+            l: DMatrix::zeros(nv, nv),
+            target: vec![0.0; nv],
+        };
+        for t in 0..task.horizon {
+            let target = if t >= 1 && t <= av.repulsion_knots {
+                &form
+            } else {
+                &zero
             };
-            for t in 0..task.horizon {
-                let target = if t >= 1 && t <= av.repulsion_knots {
-                    &form
-                } else {
-                    &zero
-                };
-                self.problem
-                    .stage_mut(t)?
-                    .cost
-                    .residual_mut(handle)?
-                    .set_target(target)?;
-            }
+            self.problem
+                .stage_mut(t)?
+                .cost
+                .residual_mut(handle)?
+                .set_target(target)?;
         }
-        Ok(CycleInfo {
-            min_distance,
-            xi,
-            repulsive_pairs: self.repulsion.active_pairs,
-            constrained_pairs,
-        })
+        Ok(())
     }
 
     /// World placement of the task frame at `q`.
