@@ -1,0 +1,110 @@
+"""Overhead of calling tompc from Python: one `Model.rnea` and one `Controller.tick` from
+Python against the same Rust call timed inside Rust in the same process (`_rust_*` helpers of
+the module), back to back. Writes the figures, the date and the CPU into
+`python/BENCHMARKS-python.md`. Target: at most 2 µs per call beyond Rust.
+
+    python python/bench_overhead.py          # after `maturin develop --release` or ci.sh
+"""
+
+import datetime
+import pathlib
+import statistics
+import subprocess
+import time
+
+import numpy as np
+
+import tompc
+
+OUT = pathlib.Path(__file__).resolve().parent / "BENCHMARKS-python.md"
+
+
+def rnea_figures(n: int = 200_000, repeats: int = 5) -> tuple[float, float]:
+    """(Python seconds per call, Rust seconds per call), best of `repeats` each."""
+    model = tompc.Model.panda()
+    rng = np.random.default_rng(1)
+    q, v, a = rng.uniform(-1, 1, (3, model.nv))
+    rnea = model.rnea
+    py, rust = [], []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(n):
+            rnea(q, v, a)
+        py.append((time.perf_counter() - start) / n)
+        rust.append(model._rust_rnea_seconds(q, v, a, n))
+    return min(py), min(rust)
+
+
+def tick_figures(steps: int = 3000) -> tuple[float, float, int]:
+    """Median seconds of a tick without an MPC call, from Python and inside Rust, over the
+    same state sequence (Scenario 1, ADMM T = 30); and the number of ticks compared."""
+    ref = tompc.Controller("obstacle-avoidance", run=4)
+    dt = ref.info["plant_dt"]
+    period = ref.info["mpc_period"]
+    q0 = np.array(ref.info["q0"])
+    ts = np.arange(steps) * dt
+    qs = q0 + 0.01 * np.sin(np.outer(ts, np.arange(1, 8)))
+    vs = 0.01 * np.cos(np.outer(ts, np.arange(1, 8)))
+    # MPC ticks (on the grid k·period) and the one after are left out of both medians
+    phase = np.round(ts / dt).astype(int) % int(round(period / dt))
+    plain = phase > 1
+    clock = time.perf_counter_ns
+    gaps = []
+    for _ in range(10_000):
+        t0 = clock()
+        gaps.append(clock() - t0)
+    timer = statistics.median(gaps) * 1e-9
+    c = tompc.Controller("obstacle-avoidance", run=4)
+    per_tick = np.empty(steps)
+    tick = c.tick
+    for k in range(steps):
+        t0 = clock()
+        tick(ts[k], qs[k], vs[k])
+        per_tick[k] = (clock() - t0) * 1e-9 - timer
+    rust = tompc.Controller("obstacle-avoidance", run=4)._rust_tick_seconds(ts, qs, vs)
+    return float(np.median(per_tick[plain])), float(np.median(rust[plain])), int(plain.sum())
+
+
+def cpu() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        return next(l for l in out.splitlines() if "Model name" in l).strip()
+    except (OSError, subprocess.CalledProcessError, StopIteration):
+        return "Model name: (lscpu unavailable)"
+
+
+def main() -> None:
+    r_py, r_rust = rnea_figures()
+    t_py, t_rust, n_ticks = tick_figures()
+    when = subprocess.run(["date", "-u"], capture_output=True, text=True).stdout.strip()
+    us = 1e6
+    rows = [
+        ("`Model.rnea(q, v, a)` (Panda, nv = 7)", r_py, r_rust),
+        (f"`Controller.tick(t, q, v)` without an MPC call (median of {n_ticks})", t_py, t_rust),
+    ]
+    lines = [
+        "# Python bindings: call overhead",
+        "",
+        "Measured by `python/bench_overhead.py` (`tompc` built by `maturin build --release`):",
+        "the Python call and the same Rust call timed inside Rust in the same process, back to",
+        "back. RNEA: best of 5 loops of 200 000 calls (the Python figure includes the loop);",
+        "tick: Scenario 1's ADMM T = 30 controller over one state sequence, the ticks that",
+        "make no MPC call, timer cost subtracted. Target: ≤ 2 µs beyond Rust.",
+        "",
+        f"- date: {when}",
+        f"- CPU: {cpu()}",
+        f"- Python {'.'.join(map(str, __import__('sys').version_info[:3]))}, numpy {np.__version__}, tompc {tompc.__version__}",
+        "",
+        "| call | from Python [µs] | in Rust [µs] | overhead [µs] |",
+        "|---|---|---|---|",
+    ]
+    for name, py, rust in rows:
+        lines.append(f"| {name} | {py * us:.3f} | {rust * us:.3f} | {(py - rust) * us:.3f} |")
+    lines.append("")
+    text = "\n".join(lines)
+    OUT.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

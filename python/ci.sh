@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# CI of the Python bindings (issue 19), called by .ci/run: formatting and lints of the binding
+# crate, the Rust side's reference values (tests/fixtures/rust_values.json, regenerated from the
+# tree under test), a venv under target/python-venv with maturin, numpy and pytest, the package
+# built by maturin and installed as a wheel, then pytest. Needs only python3 (≥ 3.11) with venv
+# and pip, and a Rust toolchain; crates.io and PyPI reachable.
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+repo="$(cd "$here/.." && pwd)"
+cd "$here"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$repo/target/python}"
+
+cargo fmt --all -- --check
+cargo clippy --workspace --all-targets -- -D warnings
+# The Rust side's values that the tests compare with (kernels, solves, a recorded closed loop).
+cargo run --release -q -p tompc-python-fixtures
+
+venv="${TOMPC_PYTHON_VENV:-$repo/target/python-venv}"
+if [ ! -x "$venv/bin/python" ]; then
+    python3 -m venv "$venv"
+fi
+"$venv/bin/pip" install -q --disable-pip-version-check "maturin>=1.9.4,<2" numpy pytest
+rm -rf "$CARGO_TARGET_DIR/wheels"
+"$venv/bin/maturin" build --release -q -i "$venv/bin/python" -o "$CARGO_TARGET_DIR/wheels"
+"$venv/bin/pip" install -q --disable-pip-version-check --force-reinstall --no-deps \
+    "$CARGO_TARGET_DIR"/wheels/tompc-*.whl
+# Run from tests/ so `import tompc` is the installed wheel, not the source folder.
+cd "$here/tests"
+exec "$venv/bin/python" -m pytest -q .

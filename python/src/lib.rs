@@ -1,0 +1,29 @@
+//! `tompc` for Python: the native module `tompc._tompc`, re-exported by `tompc/__init__.py`.
+//! One file per bound area, each a thin layer over the Rust crates: `model` (multibody models
+//! and kernels), `solve` (the reach problem with iLQR/DDP/FDDP/ADMM from a TOML config),
+//! `controller` (the ToMPC controller and scenarios), `errors` (the exception classes),
+//! `convert` (numpy in and out) and `json` (reports as dicts).
+
+mod controller;
+mod convert;
+mod errors;
+mod json;
+mod model;
+mod solve;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _tompc(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::register(m)?;
+    m.add_class::<model::PyModel>()?;
+    m.add_class::<model::PyObstacle>()?;
+    m.add_class::<solve::PySolverConfig>()?;
+    m.add_class::<solve::PyReachProblem>()?;
+    m.add_class::<solve::PySolveResult>()?;
+    m.add_class::<controller::PyController>()?;
+    m.add_function(wrap_pyfunction!(controller::list_scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(controller::run_scenario, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

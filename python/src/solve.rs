@@ -1,0 +1,422 @@
+//! `tompc.SolverConfig`, `tompc.ReachProblem` and `tompc.SolveResult`: the Panda reach of
+//! issue 5 (optionally with the bounds of issue 20's constrained reach) solved with iLQR, DDP,
+//! FDDP, or ADMM over any QP backend, from the same TOML the Rust side reads
+//! (`tompc_problems::SolverConfig`). The problem is rebuilt for every solve, so each solve
+//! starts from the same warm start and two solves of one problem give the same answer.
+
+use crate::convert::{rows_out, se3_in, vector_n};
+use crate::errors::{input, input_msg, solver};
+use crate::json::to_py;
+use numpy::ndarray::Array3;
+use numpy::{IntoPyArray, PyArray2, PyArray3};
+use pyo3::prelude::*;
+use pyo3::types::PyList;
+use std::path::PathBuf;
+use std::sync::Arc;
+use tompc_admm::{state_and_control_bounds, AdmmStatus, KnotConstraint};
+use tompc_core::{ShootingSolver, SolveStatus, Trajectory};
+use tompc_ddp::{AnyShooting, ShootingKind};
+use tompc_multibody as mb;
+use tompc_problems::panda::{
+    reach_problem_with, CostScaling, Integrator, ReachBounds, ReachProblem, ReachTask,
+};
+use tompc_problems::SolverConfig;
+
+/// A solver configuration: the `[admm]`, `[shooting]` and `[qp]` sections of a TOML file, read
+/// and validated exactly as the Rust side reads them.
+#[pyclass(module = "tompc", name = "SolverConfig", frozen)]
+pub struct PySolverConfig {
+    pub config: SolverConfig,
+}
+
+#[pymethods]
+impl PySolverConfig {
+    /// The defaults (FDDP y-step, dense QP backend, the paper's ADMM scheme).
+    #[new]
+    fn new() -> Self {
+        Self {
+            config: SolverConfig::default(),
+        }
+    }
+
+    /// Parses TOML text (unknown sections and keys are errors).
+    #[staticmethod]
+    fn from_toml(text: &str) -> PyResult<Self> {
+        Ok(Self {
+            config: SolverConfig::from_toml_str(text).map_err(input)?,
+        })
+    }
+
+    /// Reads a TOML file (e.g. `configs/swap_backends.toml`).
+    #[staticmethod]
+    fn from_file(path: PathBuf) -> PyResult<Self> {
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| input_msg(format!("reading {}: {e}", path.display())))?;
+        let config = SolverConfig::from_toml_str(&text)
+            .map_err(|e| input_msg(format!("in {}: {}", path.display(), crate::errors::chain(&e))))?;
+        Ok(Self { config })
+    }
+
+    /// The shooting solver of the y-step: 'fddp', 'ddp' or 'ilqr'.
+    #[getter]
+    fn shooting(&self) -> &'static str {
+        kind_name(self.config.shooting)
+    }
+
+    /// The QP backend of the z-steps ('dense', 'clarabel', 'osqp').
+    #[getter]
+    fn qp_backend(&self) -> String {
+        format!("{:?}", self.config.qp_backend).to_lowercase()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "SolverConfig(shooting='{}', qp_backend='{}', admm_mode={:?})",
+            self.shooting(),
+            self.qp_backend(),
+            self.config.admm.mode
+        )
+    }
+}
+
+fn kind_name(kind: ShootingKind) -> &'static str {
+    match kind {
+        ShootingKind::Fddp => "fddp",
+        ShootingKind::Ddp => "ddp",
+        ShootingKind::Ilqr => "ilqr",
+    }
+}
+
+/// `CamelCase` Debug names as `snake_case` status strings.
+fn snake(debug: &str) -> String {
+    let mut out = String::new();
+    for (i, c) in debug.chars().enumerate() {
+        if c.is_uppercase() && i > 0 {
+            out.push('_');
+        }
+        out.extend(c.to_lowercase());
+    }
+    out
+}
+
+/// The Panda reach of issue 5: bring `frame` to `target` from `q0` with velocity and torque
+/// regularisation, T knots of `dt`; with `bounds` ('speed', 'torque', 'position', 'mixed') the
+/// bounds of issue 20's constrained reach, which `solve(method='admm')` enforces.
+#[pyclass(module = "tompc", name = "ReachProblem", frozen)]
+pub struct PyReachProblem {
+    model: Arc<mb::Model>,
+    task: ReachTask,
+    bounds: Option<ReachBounds>,
+}
+
+impl PyReachProblem {
+    fn build(&self) -> PyResult<(ReachProblem, Vec<Option<KnotConstraint>>)> {
+        let reach = reach_problem_with(self.model.clone(), &self.task).map_err(input)?;
+        let (nx, nu, t) = (
+            reach.problem.nx(),
+            reach.problem.nu(),
+            reach.problem.horizon(),
+        );
+        let constraints = match self.bounds {
+            None => (0..=t).map(|_| None).collect(),
+            Some(b) => {
+                let (state, control) = b.bounds();
+                state_and_control_bounds(nx, nu, t, &state, &control).map_err(input)?
+            }
+        };
+        Ok((reach, constraints))
+    }
+}
+
+fn parse_bounds(name: &str) -> PyResult<ReachBounds> {
+    ReachBounds::ALL
+        .into_iter()
+        .find(|b| b.name() == name)
+        .ok_or_else(|| {
+            input_msg(format!(
+                "bounds must be one of 'speed', 'torque', 'position', 'mixed', got '{name}'"
+            ))
+        })
+}
+
+#[pymethods]
+impl PyReachProblem {
+    /// Builds the reach (defaults: issue 5's task on the built-in Panda).
+    #[new]
+    #[pyo3(signature = (
+        horizon = 30, bounds = None, model = None, frame = "panda_hand", target = None,
+        q0 = None, dt = 0.05, integrator = "semi_implicit_euler", scaling = "running_times_dt"
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        horizon: usize,
+        bounds: Option<&str>,
+        model: Option<PyRef<'_, crate::model::PyModel>>,
+        frame: &str,
+        target: Option<&Bound<'_, PyAny>>,
+        q0: Option<&Bound<'_, PyAny>>,
+        dt: f64,
+        integrator: &str,
+        scaling: &str,
+    ) -> PyResult<Self> {
+        let model = match model {
+            Some(m) => m.model.clone(),
+            None => Arc::new(
+                tompc_problems::panda::panda_model_from_str(tompc_problems::panda::PANDA_URDF)
+                    .map_err(input)?,
+            ),
+        };
+        let mut task = ReachTask::issue5(horizon);
+        task.frame = frame.to_string();
+        if let Some(t) = target {
+            task.target = se3_in(t, "target")?;
+        }
+        if let Some(q) = q0 {
+            task.q0 = vector_n(q, "q0", model.nv())?.slice().to_vec();
+        } else if model.nv() != task.q0.len() {
+            return Err(input_msg(format!(
+                "the model has {} joints: give q0 (the default is the Panda's home pose)",
+                model.nv()
+            )));
+        }
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(input_msg(format!("dt must be positive and finite, got {dt}")));
+        }
+        task.dt = dt;
+        task.integrator = match integrator {
+            "semi_implicit_euler" => Integrator::SemiImplicitEuler,
+            "explicit_euler" => Integrator::ExplicitEuler,
+            other => {
+                return Err(input_msg(format!(
+                    "integrator must be 'semi_implicit_euler' or 'explicit_euler', got '{other}'"
+                )))
+            }
+        };
+        task.scaling = match scaling {
+            "running_times_dt" => CostScaling::RunningTimesDt,
+            "none" => CostScaling::None,
+            other => {
+                return Err(input_msg(format!(
+                    "scaling must be 'running_times_dt' or 'none', got '{other}'"
+                )))
+            }
+        };
+        let bounds = bounds.map(parse_bounds).transpose()?;
+        if bounds.is_some() && model.nv() != 7 {
+            return Err(input_msg("the reach bounds are defined for a 7-joint arm"));
+        }
+        let p = Self {
+            model,
+            task,
+            bounds,
+        };
+        p.build()?; // every setup error now, not at the first solve
+        Ok(p)
+    }
+
+    /// Number of running knots T.
+    #[getter]
+    fn horizon(&self) -> usize {
+        self.task.horizon
+    }
+
+    /// State dimension (q, v).
+    #[getter]
+    fn nx(&self) -> usize {
+        2 * self.model.nv()
+    }
+
+    /// Control dimension (τ).
+    #[getter]
+    fn nu(&self) -> usize {
+        self.model.nv()
+    }
+
+    /// Solves from the warm start (x = x0, u = g(q0) at every knot).
+    ///
+    /// `method`: 'fddp', 'ddp', 'ilqr' (the shooting solver with `config`'s `[shooting]`
+    /// settings; the bounds are ignored) or 'admm' (ADMM with `config`'s `[admm]`, its named
+    /// shooting solver and QP backend, enforcing the bounds). `max_iterations` overrides the
+    /// shooting solver's budget (shooting methods) or the ADMM's (admm).
+    #[pyo3(signature = (method = "fddp", config = None, max_iterations = None))]
+    fn solve(
+        &self,
+        py: Python<'_>,
+        method: &str,
+        config: Option<PyRef<'_, PySolverConfig>>,
+        max_iterations: Option<usize>,
+    ) -> PyResult<PySolveResult> {
+        let mut config = config.map(|c| c.config.clone()).unwrap_or_default();
+        let (mut reach, constraints) = self.build()?;
+        let mut y = reach.warm_start.clone();
+        let kind = match method {
+            "fddp" => Some(ShootingKind::Fddp),
+            "ddp" => Some(ShootingKind::Ddp),
+            "ilqr" => Some(ShootingKind::Ilqr),
+            "admm" => None,
+            other => {
+                return Err(input_msg(format!(
+                    "method must be 'fddp', 'ddp', 'ilqr' or 'admm', got '{other}'"
+                )))
+            }
+        };
+        let horizon = self.task.horizon;
+        let outcome = match kind {
+            Some(kind) => {
+                if let Some(n) = max_iterations {
+                    config.shooting_settings.max_iterations = n;
+                }
+                let mut s = AnyShooting::new(kind, config.shooting_settings.clone());
+                let report = py
+                    .detach(|| s.solve(&mut reach.problem, None, &mut y))
+                    .map_err(solver)?;
+                Outcome {
+                    method: kind_name(kind).into(),
+                    status: snake(&format!("{:?}", report.status)),
+                    converged: report.status == SolveStatus::Converged,
+                    cost: report.cost,
+                    iterations: report.iterations,
+                    log: serde_json::to_value(s.log()).unwrap_or_default(),
+                    report: serde_json::to_value(&report).unwrap_or_default(),
+                    gains: gains(&s, horizon),
+                }
+            }
+            None => {
+                if let Some(n) = max_iterations {
+                    config.admm.max_iterations = n;
+                }
+                let mut admm = config.build(constraints).map_err(input)?;
+                let report = py
+                    .detach(|| admm.solve(&mut reach.problem, &mut y))
+                    .map_err(solver)?;
+                Outcome {
+                    method: "admm".into(),
+                    status: snake(&format!("{:?}", report.status)),
+                    converged: matches!(
+                        report.status,
+                        AdmmStatus::Converged | AdmmStatus::QpConverged
+                    ),
+                    cost: report.cost,
+                    iterations: report.iterations,
+                    log: serde_json::to_value(admm.log()).unwrap_or_default(),
+                    report: serde_json::to_value(&report).unwrap_or_default(),
+                    gains: gains(admm.shooting(), horizon),
+                }
+            }
+        };
+        outcome.into_py(py, &y)
+    }
+
+    /// The cost of a trajectory `xs` ((T+1) × nx) and `us` (T × nu) under this problem.
+    fn cost(&self, xs: &Bound<'_, PyAny>, us: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let (mut reach, _) = self.build()?;
+        let (t, nx, nu) = (self.task.horizon, self.nx(), self.nu());
+        let xs = crate::convert::matrix(xs, "xs", t + 1, nx)?;
+        let us = crate::convert::matrix(us, "us", t, nu)?;
+        let y = Trajectory {
+            xs: xs.chunks(nx).map(<[f64]>::to_vec).collect(),
+            us: us.chunks(nu).map(<[f64]>::to_vec).collect(),
+        };
+        reach.problem.calc(&y).map_err(solver)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "ReachProblem(horizon={}, frame='{}', bounds={})",
+            self.task.horizon,
+            self.task.frame,
+            self.bounds.map_or("None".into(), |b| format!("'{}'", b.name()))
+        )
+    }
+}
+
+/// The feedback gains K_t (nu × ndx) of the solver's last backward pass, stacked (T, nu, ndx);
+/// `None` if the solver kept none.
+fn gains(s: &AnyShooting, horizon: usize) -> Option<Array3<f64>> {
+    let ks: Option<Vec<&faer::Mat<f64>>> = (0..horizon).map(|t| s.feedback_gain(t)).collect();
+    let ks = ks?;
+    let (nu, ndx) = ks.first().map(|k| (k.nrows(), k.ncols()))?;
+    Some(Array3::from_shape_fn((horizon, nu, ndx), |(t, i, j)| {
+        ks[t][(i, j)]
+    }))
+}
+
+struct Outcome {
+    method: String,
+    status: String,
+    converged: bool,
+    cost: f64,
+    iterations: usize,
+    log: serde_json::Value,
+    report: serde_json::Value,
+    gains: Option<Array3<f64>>,
+}
+
+impl Outcome {
+    fn into_py(self, py: Python<'_>, y: &Trajectory) -> PyResult<PySolveResult> {
+        let nx = y.xs.first().map_or(0, Vec::len);
+        let nu = y.us.first().map_or(0, Vec::len);
+        let log = to_py(py, &self.log)?;
+        let log = log.cast_into::<PyList>().map_err(|e| PyErr::from(e))?;
+        Ok(PySolveResult {
+            method: self.method,
+            status: self.status,
+            converged: self.converged,
+            cost: self.cost,
+            iterations: self.iterations,
+            xs: rows_out(py, &y.xs, nx).unbind(),
+            us: rows_out(py, &y.us, nu).unbind(),
+            gains: self.gains.map(|g| g.into_pyarray(py).unbind()),
+            log: log.unbind(),
+            report: to_py(py, &self.report)?.unbind(),
+        })
+    }
+}
+
+/// The outcome of `ReachProblem.solve`.
+#[pyclass(module = "tompc", name = "SolveResult", frozen)]
+pub struct PySolveResult {
+    /// 'fddp', 'ddp', 'ilqr' or 'admm'.
+    #[pyo3(get)]
+    method: String,
+    /// Shooting: 'converged', 'max_iterations', 'stalled'; ADMM: 'converged' (KKT-certified),
+    /// 'qp_converged' (feasible), 'max_iterations', 'deadline'.
+    #[pyo3(get)]
+    status: String,
+    /// Shooting: status 'converged'; ADMM: 'converged' or 'qp_converged'.
+    #[pyo3(get)]
+    converged: bool,
+    /// Final cost (ADMM: the model cost, penalty excluded).
+    #[pyo3(get)]
+    cost: f64,
+    /// Iterations (ADMM: inner iterations).
+    #[pyo3(get)]
+    iterations: usize,
+    /// States, (T+1) × nx.
+    #[pyo3(get)]
+    xs: Py<PyArray2<f64>>,
+    /// Controls, T × nu.
+    #[pyo3(get)]
+    us: Py<PyArray2<f64>>,
+    /// Feedback gains K_t of the last backward pass (ADMM: of its last LQ solve), T × nu × ndx,
+    /// with u = u_t + K_t (x − x_t); None if the solver kept none.
+    #[pyo3(get)]
+    gains: Option<Py<PyArray3<f64>>>,
+    /// Per-iteration log: a list of dicts (shooting: iteration, cost, gap, stop,
+    /// expected_decrease, step, regularization; ADMM: its iteration records).
+    #[pyo3(get)]
+    log: Py<PyList>,
+    /// The Rust solver's full report as a dict.
+    #[pyo3(get)]
+    report: Py<PyAny>,
+}
+
+#[pymethods]
+impl PySolveResult {
+    fn __repr__(&self) -> String {
+        format!(
+            "SolveResult(method='{}', status='{}', cost={}, iterations={})",
+            self.method, self.status, self.cost, self.iterations
+        )
+    }
+}

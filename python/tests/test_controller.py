@@ -1,0 +1,68 @@
+"""The ToMPC controller from Python: fed the state sequence of the Rust closed loop (our plant
+and the same controller, recorded by the fixture generator) it answers with the same torques
+to 1e-12, and reports its calls and statistics."""
+
+import numpy as np
+import pytest
+
+import tompc
+
+
+def test_torques_equal_the_rust_closed_loop(rust_values):
+    rec = rust_values["closed_loop"]
+    c = tompc.Controller(rec["scenario"], run=rec["run"])
+    assert c.nv == 7
+    calls = 0
+    for k, (t, q, v, tau) in enumerate(zip(rec["t"], rec["q"], rec["v"], rec["tau"])):
+        out = c.tick(t, np.array(q), np.array(v))
+        assert out.shape == (7,)
+        err = float(np.abs(out - np.array(tau)).max())
+        assert err <= 1e-12, f"step {k}: {err:.3e}"
+        cmd = c.command()
+        if cmd["mpc"] is not None:
+            calls += 1
+            assert cmd["mpc"]["status"] != "refused", cmd["mpc"]
+    assert calls == rec["stats"]["mpc_calls"]
+    stats = c.stats()
+    assert stats["ticks"] == len(rec["t"]) and stats["mpc_calls"] == calls
+    report = c.last_report()
+    assert {"status", "iterations", "solve_time_s", "timing"} <= set(report)
+
+
+def test_info_is_the_hello_line():
+    c = tompc.Controller("obstacle-avoidance", run=4)
+    info = c.info
+    assert info["protocol"] == "tompc-control/1"
+    assert len(info["joints"]) == 7 and info["plant_dt"] > 0
+    assert info["obstacles"][0]["shape"] == "sphere"
+    assert c.last_report() is None
+
+
+def test_default_run_and_scenario_list():
+    names = [n for n, _, _ in tompc.list_scenarios()]
+    assert "obstacle-avoidance" in names
+    c = tompc.Controller("obstacle-avoidance")
+    assert c.info["run"] == 0 or c.info["method"] in ("fddp-barrier", "oampc", "tompc")
+
+
+def test_from_file(repo):
+    c = tompc.Controller(file=repo / "configs" / "scenarios" / "obstacle-avoidance.toml", run=4)
+    assert c.info["scenario"] == "obstacle-avoidance"
+
+
+def test_hold_after_a_bad_input_and_the_loop_goes_on():
+    c = tompc.Controller("obstacle-avoidance", run=4)
+    q0, v0 = np.array(c.info["q0"]), np.zeros(7)
+    c.tick(0.0, q0, v0)
+    with pytest.raises(tompc.InputError, match="not after"):
+        c.tick(0.0, q0, v0)
+    tau = c.hold()
+    assert np.all(np.isfinite(tau)) and c.command()["holding"]
+    c.tick(0.001, q0, v0)
+    assert c.stats()["rejected_inputs"] == 1
+
+
+def test_run_scenario_summary(tmp_path):
+    rows = tompc.run_scenario("obstacle-avoidance", duration=0.1, out_dir=tmp_path)
+    assert len(rows) >= 1 and all("mpc_calls" in r for r in rows)
+    assert (tmp_path / "summary.json").exists()

@@ -1,0 +1,120 @@
+"""The multibody kernels from Python against Pinocchio's values (the fixtures the Rust tests
+use, to the same 1e-9) and against the Rust side's own values (to 1e-12)."""
+
+import numpy as np
+import pytest
+
+import tompc
+
+PINOCCHIO_TOL = 1e-9
+RUST_TOL = 1e-12
+
+
+def close(ours, theirs, tol, what):
+    ours, theirs = np.asarray(ours), np.asarray(theirs, dtype=float)
+    assert ours.shape == theirs.shape, what
+    scale = max(1.0, float(np.abs(theirs).max()))
+    err = float(np.abs(ours - theirs).max())
+    assert err <= tol * scale, f"{what}: max error {err:.3e}"
+
+
+def test_panda_urdf_matches_pinocchio(repo, pinocchio_panda):
+    model = tompc.Model.from_urdf(repo / "problems" / "assets" / "panda.urdf")
+    assert model.nq == model.nv == pinocchio_panda["nq"]
+    for k, s in enumerate(pinocchio_panda["samples"]):
+        q, v, tau, a = s["q"], s["v"], s["tau"], s["a"]
+        tag = f"sample {k}"
+        close(model.rnea(q, v, a), s["rnea"], PINOCCHIO_TOL, tag + " rnea")
+        close(model.nonlinear_effects(q, v), s["nle"], PINOCCHIO_TOL, tag + " nle")
+        close(model.generalized_gravity(q), s["gravity"], PINOCCHIO_TOL, tag + " g")
+        close(model.crba(q), s["crba"], PINOCCHIO_TOL, tag + " crba")
+        close(model.aba(q, v, tau), s["aba"], PINOCCHIO_TOL, tag + " aba")
+        close(model.compute_minverse(q), s["minv"], PINOCCHIO_TOL, tag + " minv")
+        dq, dv = model.rnea_derivatives(q, v, a)
+        close(dq, s["drnea_dq"], PINOCCHIO_TOL, tag + " drnea_dq")
+        close(dv, s["drnea_dv"], PINOCCHIO_TOL, tag + " drnea_dv")
+        ddq, ddv, minv = model.aba_derivatives(q, v, tau)
+        close(ddq, s["daba_dq"], PINOCCHIO_TOL, tag + " daba_dq")
+        close(ddv, s["daba_dv"], PINOCCHIO_TOL, tag + " daba_dv")
+        close(minv, s["minv"], PINOCCHIO_TOL, tag + " minv (aba_derivatives)")
+        for name, f in s["frames"].items():
+            x = model.frame_placement(q, name)
+            close(x[:3, :3], f["rotation"], PINOCCHIO_TOL, f"{tag} {name} rotation")
+            close(x[:3, 3], f["translation"], PINOCCHIO_TOL, f"{tag} {name} translation")
+            np.testing.assert_array_equal(x[3], [0, 0, 0, 1])
+            for key, ref in [
+                ("jacobian_world", "world"),
+                ("jacobian_local", "local"),
+                ("jacobian_lwa", "local_world_aligned"),
+            ]:
+                j = model.frame_jacobian(q, name, ref)
+                close(j, f[key], PINOCCHIO_TOL, f"{tag} {name} {key}")
+
+
+def test_kernels_equal_the_rust_values(panda, rust_values):
+    for k, s in enumerate(rust_values["kernels"]):
+        q, v, a, tau = (np.array(s[x]) for x in ("q", "v", "a", "tau"))
+        tag = f"sample {k}"
+        close(panda.rnea(q, v, a), s["rnea"], RUST_TOL, tag + " rnea")
+        close(panda.nonlinear_effects(q, v), s["nle"], RUST_TOL, tag + " nle")
+        close(panda.generalized_gravity(q), s["gravity"], RUST_TOL, tag + " g")
+        close(panda.crba(q), s["crba"], RUST_TOL, tag + " crba")
+        close(panda.aba(q, v, tau), s["aba"], RUST_TOL, tag + " aba")
+        close(panda.compute_minverse(q), s["minv"], RUST_TOL, tag + " minv")
+        dq, dv = panda.rnea_derivatives(q, v, a)
+        close(dq, s["drnea_dq"], RUST_TOL, tag + " drnea_dq")
+        close(dv, s["drnea_dv"], RUST_TOL, tag + " drnea_dv")
+        ddq, ddv, _ = panda.aba_derivatives(q, v, tau)
+        close(ddq, s["daba_dq"], RUST_TOL, tag + " daba_dq")
+        close(ddv, s["daba_dv"], RUST_TOL, tag + " daba_dv")
+        close(panda.frame_placement(q, "panda_hand"), s["hand_placement"], RUST_TOL, tag)
+        close(panda.frame_jacobian(q, "panda_hand"), s["hand_jacobian_lwa"], RUST_TOL, tag)
+        ball = tompc.Obstacle.sphere(s["ball"]["radius"], s["ball"]["position"], name="ball")
+        d = panda.distances(q, [ball])
+        close(d["distance"], s["distance"], RUST_TOL, tag + " distance")
+        close(d["jacobian"], s["distance_jacobian"], RUST_TOL, tag + " distance jacobian")
+        assert len(d["pairs"]) == len(s["distance"])
+        assert all(other == "ball" for _, other in d["pairs"])
+
+
+def test_kernels_agree_with_each_other(panda):
+    rng = np.random.default_rng(7)
+    q, v, tau = rng.uniform(-1, 1, (3, panda.nv))
+    ddq = panda.aba(q, v, tau)
+    close(panda.rnea(q, v, ddq), tau, 1e-10, "rnea(aba(tau)) = tau")
+    m = panda.crba(q)
+    close(m @ panda.compute_minverse(q), np.eye(panda.nv), 1e-10, "M M^-1 = I")
+    close(panda.rnea(q, v, np.zeros(7)), panda.nonlinear_effects(q, v), 1e-12, "nle")
+    # the distance Jacobian against a central difference
+    ball = tompc.Obstacle.sphere(0.05, [0.45, 0.2, 0.5])
+    d = panda.distances(q, [ball])
+    h = 1e-6
+    for i in range(panda.nv):
+        e = np.zeros(panda.nv)
+        e[i] = h
+        fd = (panda.distances(q + e, [ball])["distance"] - panda.distances(q - e, [ball])["distance"]) / (2 * h)
+        close(d["jacobian"][:, i], fd, 1e-5, f"distance jacobian column {i}")
+    # placements of every frame agree with the single-frame call
+    xs = panda.frame_placements(q)
+    assert xs.shape == (len(panda.frame_names), 4, 4)
+    hand = panda.frame_id("panda_hand")
+    close(xs[hand], panda.frame_placement(q, hand), 0.0, "frame_placements")
+
+
+def test_inputs_are_borrowed_or_converted(panda):
+    q = np.zeros(7)
+    # lists, int arrays and strided views are accepted and give the same answer
+    ref = panda.generalized_gravity(q)
+    close(panda.generalized_gravity([0] * 7), ref, 0.0, "list")
+    close(panda.generalized_gravity(np.zeros(7, dtype=int)), ref, 0.0, "ints")
+    close(panda.generalized_gravity(np.zeros(14)[::2]), ref, 0.0, "strided view")
+    assert panda.nv == 7 and len(panda.joint_names) == 7
+    assert "panda_hand" in panda.frame_names and panda.total_mass > 0
+
+
+def test_external_wrench_enters_rnea_as_jt_f(panda):
+    q, v, a = np.full(7, 0.1), np.zeros(7), np.zeros(7)
+    f = np.array([1.0, -2.0, 3.0, 0.1, 0.2, -0.3])
+    j = panda.frame_jacobian(q, "panda_hand", "local_world_aligned")
+    tau = panda.rnea(q, v, a, fext=[("panda_hand", f, "local_world_aligned")])
+    close(tau, panda.rnea(q, v, a) - j.T @ f, 1e-10, "tau = rnea - J^T F")

@@ -1,0 +1,44 @@
+"""tompc: constrained optimal control and MPC for robots, from Python.
+
+The Rust framework tompc with numpy in and out:
+
+* :class:`Model` -- URDF models and the multibody kernels (FK, frame placements and
+  Jacobians, RNEA, NLE, gravity, CRBA, ABA, M^-1, RNEA/ABA derivatives, distances);
+* :class:`ReachProblem`, :class:`SolverConfig` -- the Panda reach solved with iLQR, DDP,
+  FDDP or ADMM from the same TOML the Rust side reads;
+* :class:`Controller` -- the ToMPC controller of a scenario run: ``tick(t, q, v) -> tau``;
+  :func:`run_scenario` and :func:`list_scenarios` for whole scenarios.
+
+Errors are :class:`TompcError`, or its subclasses :class:`InputError` (bad shape, NaN, bad
+URDF, config or scenario) and :class:`SolverError`, with the Rust error chain as message.
+"""
+
+from ._tompc import (
+    Controller,
+    InputError,
+    Model,
+    Obstacle,
+    ReachProblem,
+    SolveResult,
+    SolverConfig,
+    SolverError,
+    TompcError,
+    __version__,
+    list_scenarios,
+    run_scenario,
+)
+
+__all__ = [
+    "Controller",
+    "InputError",
+    "Model",
+    "Obstacle",
+    "ReachProblem",
+    "SolveResult",
+    "SolverConfig",
+    "SolverError",
+    "TompcError",
+    "__version__",
+    "list_scenarios",
+    "run_scenario",
+]
