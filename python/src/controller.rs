@@ -298,7 +298,10 @@ impl PyController {
     }
 
     fn __repr__(&self) -> String {
-        format!("Controller({})", self.hello.chars().take(160).collect::<String>())
+        format!(
+            "Controller({})",
+            self.hello.chars().take(160).collect::<String>()
+        )
     }
 }
 

@@ -124,7 +124,9 @@ pub fn rotation_in(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<nalgebra::Mat
 }
 
 fn check_rotation(r: &nalgebra::Matrix3<f64>, name: &str) -> PyResult<()> {
-    let err = (r.transpose() * r - nalgebra::Matrix3::identity()).abs().max();
+    let err = (r.transpose() * r - nalgebra::Matrix3::identity())
+        .abs()
+        .max();
     if err > 1e-6 || (r.determinant() - 1.0).abs() > 1e-6 {
         return Err(input_msg(format!(
             "{name}: the rotation is not orthonormal with determinant 1 (‖RᵀR − I‖ = {err:.1e})"

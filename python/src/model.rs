@@ -58,11 +58,9 @@ pub fn frame_index(model: &mb::Model, frame: &Bound<'_, PyAny>) -> PyResult<usiz
     let name: String = frame
         .extract()
         .map_err(|_| input_msg("frame must be a frame name (str) or index (int)"))?;
-    model.frame_id(&name).ok_or_else(|| {
-        input_msg(format!(
-            "no frame named '{name}' (see Model.frame_names)"
-        ))
-    })
+    model
+        .frame_id(&name)
+        .ok_or_else(|| input_msg(format!("no frame named '{name}' (see Model.frame_names)")))
 }
 
 fn reference_frame(name: &str) -> PyResult<ReferenceFrame> {
@@ -97,9 +95,12 @@ fn wrenches(model: &mb::Model, fext: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<
         let frame = frame_index(model, &item.get_item(0)?)?;
         let w = vector_n(&item.get_item(1)?, "fext wrench", 6)?;
         let reference = if n == 3 {
-            reference_frame(&item.get_item(2)?.extract::<String>().map_err(|_| {
-                input_msg("the fext reference must be a string")
-            })?)?
+            reference_frame(
+                &item
+                    .get_item(2)?
+                    .extract::<String>()
+                    .map_err(|_| input_msg("the fext reference must be a string"))?,
+            )?
         } else {
             ReferenceFrame::LocalWorldAligned
         };
@@ -367,8 +368,8 @@ impl PyModel {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let r = mb::compute_minverse(&self.model, &mut self.data, v(q, "q")?.slice())
-            .map_err(input)?;
+        let r =
+            mb::compute_minverse(&self.model, &mut self.data, v(q, "q")?.slice()).map_err(input)?;
         Ok(mat_out(py, r))
     }
 

@@ -52,8 +52,13 @@ impl PySolverConfig {
     fn from_file(path: PathBuf) -> PyResult<Self> {
         let text = std::fs::read_to_string(&path)
             .map_err(|e| input_msg(format!("reading {}: {e}", path.display())))?;
-        let config = SolverConfig::from_toml_str(&text)
-            .map_err(|e| input_msg(format!("in {}: {}", path.display(), crate::errors::chain(&e))))?;
+        let config = SolverConfig::from_toml_str(&text).map_err(|e| {
+            input_msg(format!(
+                "in {}: {}",
+                path.display(),
+                crate::errors::chain(&e)
+            ))
+        })?;
         Ok(Self { config })
     }
 
@@ -180,7 +185,9 @@ impl PyReachProblem {
             )));
         }
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(input_msg(format!("dt must be positive and finite, got {dt}")));
+            return Err(input_msg(format!(
+                "dt must be positive and finite, got {dt}"
+            )));
         }
         task.dt = dt;
         task.integrator = match integrator {
@@ -325,7 +332,8 @@ impl PyReachProblem {
             "ReachProblem(horizon={}, frame='{}', bounds={})",
             self.task.horizon,
             self.task.frame,
-            self.bounds.map_or("None".into(), |b| format!("'{}'", b.name()))
+            self.bounds
+                .map_or("None".into(), |b| format!("'{}'", b.name()))
         )
     }
 }
@@ -357,7 +365,7 @@ impl Outcome {
         let nx = y.xs.first().map_or(0, Vec::len);
         let nu = y.us.first().map_or(0, Vec::len);
         let log = to_py(py, &self.log)?;
-        let log = log.cast_into::<PyList>().map_err(|e| PyErr::from(e))?;
+        let log = log.cast_into::<PyList>().map_err(PyErr::from)?;
         Ok(PySolveResult {
             method: self.method,
             status: self.status,
