@@ -8,7 +8,8 @@ set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 repo="$(cd "$here/.." && pwd)"
 cd "$here"
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$repo/target/python}"
+# The repository's own target dir: the dependencies the root workspace built are reused.
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$repo/target}"
 
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings

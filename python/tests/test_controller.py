@@ -22,7 +22,7 @@ def test_torques_equal_the_rust_closed_loop(rust_values):
         if cmd["mpc"] is not None:
             calls += 1
             assert cmd["mpc"]["status"] != "refused", cmd["mpc"]
-    assert calls == rec["stats"]["mpc_calls"]
+    assert calls == rec["mpc_calls"]
     stats = c.stats()
     assert stats["ticks"] == len(rec["t"]) and stats["mpc_calls"] == calls
     report = c.last_report()
