@@ -6,17 +6,21 @@ the module), back to back. Writes the figures, the date and the CPU into
     python python/bench_overhead.py          # after `maturin develop --release` or ci.sh
 """
 
-import datetime
 import pathlib
 import statistics
 import subprocess
+import sys
 import time
 
 import numpy as np
 
-import tompc
+# This file sits beside the package's Python sources (python/tompc/), which have no native
+# module unless `maturin develop` put one there: import the installed package instead.
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path = [p for p in sys.path if pathlib.Path(p or ".").resolve() != HERE]
+import tompc  # noqa: E402
 
-OUT = pathlib.Path(__file__).resolve().parent / "BENCHMARKS-python.md"
+OUT = HERE / "BENCHMARKS-python.md"
 
 
 def rnea_figures(n: int = 200_000, repeats: int = 5) -> tuple[float, float]:
@@ -57,9 +61,11 @@ def tick_figures(steps: int = 3000) -> tuple[float, float, int]:
     c = tompc.Controller("obstacle-avoidance", run=4)
     per_tick = np.empty(steps)
     tick = c.tick
-    for k in range(steps):
+    # the arguments made before the loop: the figure is the call, not numpy's row indexing
+    args = [(float(t), np.ascontiguousarray(q), np.ascontiguousarray(v)) for t, q, v in zip(ts, qs, vs)]
+    for k, (t, q, v) in enumerate(args):
         t0 = clock()
-        tick(ts[k], qs[k], vs[k])
+        tick(t, q, v)
         per_tick[k] = (clock() - t0) * 1e-9 - timer
     rust = tompc.Controller("obstacle-avoidance", run=4)._rust_tick_seconds(ts, qs, vs)
     return float(np.median(per_tick[plain])), float(np.median(rust[plain])), int(plain.sum())
@@ -68,7 +74,7 @@ def tick_figures(steps: int = 3000) -> tuple[float, float, int]:
 def cpu() -> str:
     try:
         out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        return next(l for l in out.splitlines() if "Model name" in l).strip()
+        return " ".join(next(l for l in out.splitlines() if "Model name" in l).split())
     except (OSError, subprocess.CalledProcessError, StopIteration):
         return "Model name: (lscpu unavailable)"
 
@@ -93,7 +99,7 @@ def main() -> None:
         "",
         f"- date: {when}",
         f"- CPU: {cpu()}",
-        f"- Python {'.'.join(map(str, __import__('sys').version_info[:3]))}, numpy {np.__version__}, tompc {tompc.__version__}",
+        f"- Python {'.'.join(map(str, sys.version_info[:3]))}, numpy {np.__version__}, tompc {tompc.__version__}",
         "",
         "| call | from Python [µs] | in Rust [µs] | overhead [µs] |",
         "|---|---|---|---|",
