@@ -84,13 +84,36 @@ def test_bad_problems_and_methods():
         tompc.ReachProblem().cost(np.zeros((3, 14)), np.zeros((30, 7)))
 
 
-def test_solver_failure_is_a_solver_error():
-    # a NaN in the trajectory makes the evaluation fail inside the solver's code path
+# Two links, the second massless: M is singular (a massless subtree without armature).
+MASSLESS_TIP = """<robot name="two">
+  <link name="base"/>
+  <link name="arm"><inertial><origin xyz="0 0 -0.5"/><mass value="1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.001"/></inertial></link>
+  <link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="arm"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/></joint>
+  <joint name="j2" type="revolute"><parent link="arm"/><child link="tip"/><origin xyz="0 0 -1"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/></joint>
+</robot>"""
+
+
+def test_singular_model_in_a_kernel_and_in_a_solve():
+    model = tompc.Model.from_urdf_string(MASSLESS_TIP)
+    with pytest.raises(tompc.InputError, match="mass matrix is singular.*'j2'"):
+        model.aba([0, 0], [0, 0], [0, 0])
+    problem = tompc.ReachProblem(model=model, frame="tip", q0=[0.1, 0.2], target=np.eye(4))
+    with pytest.raises(tompc.SolverError, match="knot 0: mass matrix is singular.*'j2'"):
+        problem.solve("fddp")
+    with pytest.raises(tompc.SolverError, match="mass matrix is singular"):
+        problem.solve("admm")
+
+
+def test_non_finite_evaluation_is_a_solver_error():
     problem = tompc.ReachProblem()
     xs, us = np.zeros((31, 14)), np.zeros((30, 7))
-    with pytest.raises(tompc.InputError, match="not finite"):
+    with pytest.raises(tompc.InputError, match=r"xs\[0, 0\] is not finite"):
         problem.cost(np.full((31, 14), np.nan), us)
-    with pytest.raises(tompc.SolverError):
+    with pytest.raises(tompc.SolverError, match="non-finite dynamics at knot 0"):
         problem.cost(xs + 1e300, us)
 
 
