@@ -3,7 +3,10 @@
 
 Each solver starts from the same warm start (x = x0, u = g(q0)); the script prints cost,
 iterations and status, and plots the cost per iteration and the hand's path (from the
-solved joint trajectories through `Model.frame_placement`) into one PNG.
+solved joint trajectories through `Model.frame_placement`) into one PNG. On this problem the
+three coincide to printing precision: the Panda dynamics have no analytic second-order term,
+so DDP is Gauss-Newton (iLQR's backward pass) unless `finite_difference_second_order` is
+set, and FDDP from a dynamically feasible warm start takes single-shooting steps.
 
     pip install ./python matplotlib     # or python/ci.sh's venv
     python examples/python/reach_three_ways.py --out out/reach-three-ways.png
@@ -28,13 +31,15 @@ def main():
     model = tompc.Model.panda()
     problem = tompc.ReachProblem(horizon=args.horizon)
     fig, (ax_cost, ax_path) = plt.subplots(1, 2, figsize=(11, 4.5))
-    for method in ("ilqr", "ddp", "fddp"):
+    styles = {"ilqr": ("-", "o", 9), "ddp": ("--", "s", 6), "fddp": (":", "^", 4)}
+    for method, (ls, marker, ms) in styles.items():
         res = problem.solve(method)
-        print(f"{method:5s}: cost {res.cost:.9f} in {res.iterations} iterations ({res.status})")
+        print(f"{method:5s}: cost {res.cost:.12f} in {res.iterations} iterations ({res.status})")
         costs = [row["cost"] for row in res.log]
-        ax_cost.semilogy(range(1, len(costs) + 1), costs, ".-", label=f"{method} ({res.iterations} it.)")
+        ax_cost.semilogy(range(1, len(costs) + 1), costs, ls=ls, marker=marker, ms=ms, mfc="none",
+                         label=f"{method} ({res.iterations} it., cost {res.cost:.6f})")
         hand = np.array([model.frame_placement(x[: model.nq], "panda_hand")[:3, 3] for x in res.xs])
-        ax_path.plot(hand[:, 0], hand[:, 1], ".-", label=method)
+        ax_path.plot(hand[:, 0], hand[:, 1], ls=ls, marker=marker, ms=ms, mfc="none", label=method)
     ax_path.plot(0.5, 0.2, "g*", ms=14, label="target (0.5, 0.2)")
     ax_cost.set(xlabel="iteration", ylabel="cost", title=f"Panda reach, T = {args.horizon}")
     ax_path.set(xlabel="x [m]", ylabel="y [m]", title="hand path (panda_hand)", aspect="equal")
