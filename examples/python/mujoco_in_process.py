@@ -54,9 +54,10 @@ def run(args, run_index, urdf):
         tool.append(data.site("tool").xpos.copy())
         if k == steps:
             break
+        q, v = data.qpos[qadr], data.qvel[vadr]
         t0 = time.perf_counter()
         try:
-            tau = controller.tick(t, data.qpos[qadr], data.qvel[vadr])
+            tau = controller.tick(t, q, v)
         except tompc.InputError as e:  # the input was not used: hold (gravity compensation)
             rejected += 1
             print(f"  rejected at t = {t:.3f}: {e}", file=sys.stderr)
