@@ -66,3 +66,30 @@ def test_run_scenario_summary(tmp_path):
     rows = tompc.run_scenario("obstacle-avoidance", duration=0.1, out_dir=tmp_path)
     assert len(rows) >= 1 and all("mpc_calls" in r for r in rows)
     assert (tmp_path / "summary.json").exists()
+
+
+def test_measured_obstacles_replace_the_scenario_motion(rust_values):
+    rec = rust_values["closed_loop"]
+    same = tompc.Controller(rec["scenario"], run=rec["run"])
+    moved = tompc.Controller(rec["scenario"], run=rec["run"])
+    ball = np.array([o["position"] for o in same.info["obstacles"]])
+    differs = False
+    for t, q, v, tau in list(zip(rec["t"], rec["q"], rec["v"], rec["tau"]))[:120]:
+        a = same.tick(t, q, v, obstacles=ball)  # where the scenario has it: same torques
+        assert np.abs(a - np.array(tau)).max() <= 1e-12
+        b = moved.tick(t, q, v, obstacles=ball + [0.0, -0.1, 0.0])
+        differs |= bool(np.abs(b - a).max() > 1e-6)
+    assert differs, "a ball 10 cm closer should change the plan"
+
+
+def test_command_dict():
+    c = tompc.Controller("obstacle-avoidance", run=4)
+    q0 = np.array(c.info["q0"])
+    tau = c.tick(0.0, q0, np.zeros(7))
+    cmd = c.command()
+    assert set(cmd) == {"t", "tau", "tau_mpc", "tau_pd", "q_des", "v_des", "holding", "mpc"}
+    np.testing.assert_array_equal(cmd["tau"], tau)
+    np.testing.assert_allclose(cmd["tau"], np.clip(cmd["tau_mpc"] + cmd["tau_pd"], -np.array(c.info["tau_max"]), c.info["tau_max"]), atol=1e-12)
+    assert cmd["mpc"] is not None and not cmd["holding"]
+    c.tick(0.001, q0, np.zeros(7))
+    assert c.command()["mpc"] is None and c.last_report() is not None

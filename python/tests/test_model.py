@@ -118,3 +118,14 @@ def test_external_wrench_enters_rnea_as_jt_f(panda):
     j = panda.frame_jacobian(q, "panda_hand", "local_world_aligned")
     tau = panda.rnea(q, v, a, fext=[("panda_hand", f, "local_world_aligned")])
     close(tau, panda.rnea(q, v, a) - j.T @ f, 1e-10, "tau = rnea - J^T F")
+
+
+def test_self_collision_pairs_and_frame_indices(panda):
+    q = np.zeros(7)
+    d = panda.distances(q, [], self_collision=True)
+    n = len(d["pairs"])
+    assert n > 0 and d["jacobian"].shape == (n, 7) and d["normal"].shape == (n, 3)
+    names = set(panda.geometry_names)
+    assert all(a in names and b in names for a, b in d["pairs"])
+    hand = panda.frame_id("panda_hand")
+    close(panda.frame_jacobian(q, hand), panda.frame_jacobian(q, "panda_hand"), 0.0, "by index")
