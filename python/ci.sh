@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # CI of the Python bindings (issue 19), called by .ci/run: formatting and lints of the binding
 # crate, the Rust side's reference values (tests/fixtures/rust_values.json, regenerated from the
-# tree under test), a venv under target/python-venv with maturin, numpy and pytest, the package
-# built by maturin and installed as a wheel, then pytest. Needs only python3 (≥ 3.11) with venv
-# and pip, and a Rust toolchain; crates.io and PyPI reachable.
+# tree under test), a venv under target/python-venv with maturin, numpy, pytest and mypy, the
+# package built by maturin and installed as a wheel, the stubs checked by mypy's stubtest, then
+# pytest. Needs only python3 (>= 3.11) with venv and pip, and a Rust toolchain; crates.io and
+# PyPI reachable.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 repo="$(cd "$here/.." && pwd)"
@@ -20,11 +21,13 @@ venv="${TOMPC_PYTHON_VENV:-$repo/target/python-venv}"
 if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
 fi
-"$venv/bin/pip" install -q --disable-pip-version-check "maturin>=1.9.4,<2" numpy pytest
+"$venv/bin/pip" install -q --disable-pip-version-check "maturin>=1.9.4,<2" numpy pytest mypy
 rm -rf "$CARGO_TARGET_DIR/wheels"
 "$venv/bin/maturin" build --release -q -i "$venv/bin/python" -o "$CARGO_TARGET_DIR/wheels"
 "$venv/bin/pip" install -q --disable-pip-version-check --force-reinstall --no-deps \
     "$CARGO_TARGET_DIR"/wheels/tompc-*.whl
 # Run from tests/ so `import tompc` is the installed wheel, not the source folder.
 cd "$here/tests"
+# The stubs (tompc/__init__.pyi) against the module: every name and signature must agree.
+"$venv/bin/python" -m mypy.stubtest --ignore-disjoint-bases tompc
 exec "$venv/bin/python" -m pytest -q .

@@ -1,19 +1,34 @@
 """Type stubs of tompc (the native module tompc._tompc)."""
 
 from os import PathLike
-from typing import Any, Literal, Sequence
+from typing import Any, Literal, Sequence, final
 
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
 
-ArrayLike = npt.ArrayLike
-Vector = npt.NDArray[np.float64]
-Matrix = npt.NDArray[np.float64]
-Frame = str | int
-ReferenceName = Literal["local_world_aligned", "local", "world"]
-Wrench = tuple[Frame, ArrayLike] | tuple[Frame, ArrayLike, ReferenceName]
+__all__ = [
+    "Controller",
+    "InputError",
+    "Model",
+    "Obstacle",
+    "ReachProblem",
+    "SolveResult",
+    "SolverConfig",
+    "SolverError",
+    "TompcError",
+    "__version__",
+    "list_scenarios",
+    "run_scenario",
+]
+
+_ArrayLike = npt.ArrayLike
+_Vector = npt.NDArray[np.float64]
+_Matrix = npt.NDArray[np.float64]
+_Frame = str | int
+_ReferenceName = Literal["local_world_aligned", "local", "world"]
+_Wrench = tuple[_Frame, _ArrayLike] | tuple[_Frame, _ArrayLike, _ReferenceName]
 
 class TompcError(Exception):
     """Base class of every error raised by tompc."""
@@ -24,6 +39,7 @@ class InputError(TompcError):
 class SolverError(TompcError):
     """A solver failed (no finite iterate, singular model, backend failure)."""
 
+@final
 class Model:
     """A fixed-base rigid-body model (from URDF) and its workspace.
 
@@ -52,94 +68,96 @@ class Model:
     @property
     def geometry_names(self) -> list[str]: ...
     @property
-    def lower_limits(self) -> Vector: ...
+    def lower_limits(self) -> _Vector: ...
     @property
-    def upper_limits(self) -> Vector: ...
+    def upper_limits(self) -> _Vector: ...
     @property
-    def velocity_limits(self) -> Vector: ...
+    def velocity_limits(self) -> _Vector: ...
     @property
-    def effort_limits(self) -> Vector: ...
+    def effort_limits(self) -> _Vector: ...
     @property
-    def gravity(self) -> Vector: ...
+    def gravity(self) -> _Vector: ...
     @property
     def total_mass(self) -> float: ...
     def frame_id(self, name: str) -> int: ...
     def summary(self) -> str: ...
-    def frame_placement(self, q: ArrayLike, frame: Frame) -> Matrix:
+    def frame_placement(self, q: _ArrayLike, frame: _Frame) -> _Matrix:
         """World placement (4x4 homogeneous transform) of `frame` at `q`."""
-    def frame_placements(self, q: ArrayLike) -> npt.NDArray[np.float64]:
+    def frame_placements(self, q: _ArrayLike) -> npt.NDArray[np.float64]:
         """World placements of every frame, shape (nframes, 4, 4)."""
     def frame_jacobian(
-        self, q: ArrayLike, frame: Frame, reference: ReferenceName = "local_world_aligned"
-    ) -> Matrix:
+        self, q: _ArrayLike, frame: _Frame, reference: _ReferenceName = "local_world_aligned"
+    ) -> _Matrix:
         """Jacobian (6 x nv) of `frame` at `q`."""
     def rnea(
-        self, q: ArrayLike, v: ArrayLike, a: ArrayLike, fext: Sequence[Wrench] | None = None
-    ) -> Vector:
+        self, q: _ArrayLike, v: _ArrayLike, a: _ArrayLike, fext: Sequence[_Wrench] | None = None
+    ) -> _Vector:
         """Inverse dynamics tau = M a + C v + g - sum J^T F."""
-    def nonlinear_effects(self, q: ArrayLike, v: ArrayLike) -> Vector: ...
-    def generalized_gravity(self, q: ArrayLike) -> Vector: ...
-    def crba(self, q: ArrayLike) -> Matrix:
+    def nonlinear_effects(self, q: _ArrayLike, v: _ArrayLike) -> _Vector: ...
+    def generalized_gravity(self, q: _ArrayLike) -> _Vector: ...
+    def crba(self, q: _ArrayLike) -> _Matrix:
         """Mass matrix M(q) (nv x nv)."""
     def aba(
-        self, q: ArrayLike, v: ArrayLike, tau: ArrayLike, fext: Sequence[Wrench] | None = None
-    ) -> Vector:
+        self, q: _ArrayLike, v: _ArrayLike, tau: _ArrayLike, fext: Sequence[_Wrench] | None = None
+    ) -> _Vector:
         """Forward dynamics (joint accelerations)."""
-    def compute_minverse(self, q: ArrayLike) -> Matrix: ...
+    def compute_minverse(self, q: _ArrayLike) -> _Matrix: ...
     def rnea_derivatives(
-        self, q: ArrayLike, v: ArrayLike, a: ArrayLike, fext: Sequence[Wrench] | None = None
-    ) -> tuple[Matrix, Matrix]:
+        self, q: _ArrayLike, v: _ArrayLike, a: _ArrayLike, fext: Sequence[_Wrench] | None = None
+    ) -> tuple[_Matrix, _Matrix]:
         """(dtau/dq, dtau/dv)."""
     def aba_derivatives(
-        self, q: ArrayLike, v: ArrayLike, tau: ArrayLike, fext: Sequence[Wrench] | None = None
-    ) -> tuple[Matrix, Matrix, Matrix]:
+        self, q: _ArrayLike, v: _ArrayLike, tau: _ArrayLike, fext: Sequence[_Wrench] | None = None
+    ) -> tuple[_Matrix, _Matrix, _Matrix]:
         """(dqdd/dq, dqdd/dv, dqdd/dtau = M^-1)."""
-    def kinetic_energy(self, q: ArrayLike, v: ArrayLike) -> float: ...
-    def potential_energy(self, q: ArrayLike) -> float: ...
+    def kinetic_energy(self, q: _ArrayLike, v: _ArrayLike) -> float: ...
+    def potential_energy(self, q: _ArrayLike) -> float: ...
     def distances(
-        self, q: ArrayLike, obstacles: Sequence[Obstacle], self_collision: bool = False
+        self, q: _ArrayLike, obstacles: Sequence[Obstacle], self_collision: bool = False
     ) -> dict[str, Any]:
         """Signed distances and their Jacobians: keys distance, jacobian, point_a, point_b,
         normal, pairs."""
-    def _rust_rnea_seconds(self, q: ArrayLike, v: ArrayLike, a: ArrayLike, n: int) -> float: ...
+    def _rust_rnea_seconds(self, q: _ArrayLike, v: _ArrayLike, a: _ArrayLike, n: int) -> float: ...
 
+@final
 class Obstacle:
     """An obstacle for Model.distances (world pose; capsules and cylinders along local z)."""
 
     @staticmethod
-    def sphere(radius: float, position: ArrayLike, name: str = "sphere") -> Obstacle: ...
+    def sphere(radius: float, position: _ArrayLike, name: str = "sphere") -> Obstacle: ...
     @staticmethod
     def box(
-        half_extents: ArrayLike,
-        position: ArrayLike,
-        rotation: ArrayLike | None = None,
+        half_extents: _ArrayLike,
+        position: _ArrayLike,
+        rotation: _ArrayLike | None = None,
         name: str = "box",
     ) -> Obstacle: ...
     @staticmethod
     def capsule(
         radius: float,
         half_length: float,
-        position: ArrayLike,
-        rotation: ArrayLike | None = None,
+        position: _ArrayLike,
+        rotation: _ArrayLike | None = None,
         name: str = "capsule",
     ) -> Obstacle: ...
     @staticmethod
     def cylinder(
         radius: float,
         half_length: float,
-        position: ArrayLike,
-        rotation: ArrayLike | None = None,
+        position: _ArrayLike,
+        rotation: _ArrayLike | None = None,
         name: str = "cylinder",
     ) -> Obstacle: ...
     @property
     def name(self) -> str: ...
     @property
-    def pose(self) -> Matrix: ...
+    def pose(self) -> _Matrix: ...
 
+@final
 class SolverConfig:
     """The [admm], [shooting] and [qp] sections of a solver TOML, as the Rust side reads them."""
 
-    def __init__(self) -> None: ...
+    def __new__(cls) -> SolverConfig: ...
     @staticmethod
     def from_toml(text: str) -> SolverConfig: ...
     @staticmethod
@@ -149,21 +167,22 @@ class SolverConfig:
     @property
     def qp_backend(self) -> str: ...
 
+@final
 class ReachProblem:
     """The Panda reach of issue 5, optionally with issue 20's bounds."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         horizon: int = 30,
         bounds: Literal["speed", "torque", "position", "mixed"] | None = None,
         model: Model | None = None,
         frame: str = "panda_hand",
-        target: ArrayLike | None = None,
-        q0: ArrayLike | None = None,
+        target: _ArrayLike | None = None,
+        q0: _ArrayLike | None = None,
         dt: float = 0.05,
         integrator: Literal["semi_implicit_euler", "explicit_euler"] = "semi_implicit_euler",
         scaling: Literal["running_times_dt", "none"] = "running_times_dt",
-    ) -> None: ...
+    ) -> ReachProblem: ...
     @property
     def horizon(self) -> int: ...
     @property
@@ -176,8 +195,9 @@ class ReachProblem:
         config: SolverConfig | None = None,
         max_iterations: int | None = None,
     ) -> SolveResult: ...
-    def cost(self, xs: ArrayLike, us: ArrayLike) -> float: ...
+    def cost(self, xs: _ArrayLike, us: _ArrayLike) -> float: ...
 
+@final
 class SolveResult:
     """The outcome of ReachProblem.solve."""
 
@@ -192,9 +212,9 @@ class SolveResult:
     @property
     def iterations(self) -> int: ...
     @property
-    def xs(self) -> Matrix: ...
+    def xs(self) -> _Matrix: ...
     @property
-    def us(self) -> Matrix: ...
+    def us(self) -> _Matrix: ...
     @property
     def gains(self) -> npt.NDArray[np.float64] | None: ...
     @property
@@ -202,20 +222,21 @@ class SolveResult:
     @property
     def report(self) -> dict[str, Any]: ...
 
+@final
 class Controller:
     """The ToMPC controller of a scenario run at the plant rate."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         scenario: str | None = None,
         run: int | None = None,
         file: str | PathLike[str] | None = None,
-    ) -> None: ...
+    ) -> Controller: ...
     def tick(
-        self, t: float, q: ArrayLike, v: ArrayLike, obstacles: ArrayLike | None = None
-    ) -> Vector:
+        self, t: float, q: _ArrayLike, v: _ArrayLike, obstacles: _ArrayLike | None = None
+    ) -> _Vector:
         """The torque to apply for the measured state (q, v) at time t."""
-    def hold(self) -> Vector:
+    def hold(self) -> _Vector:
         """Gravity compensation at the last accepted q (after a refused input)."""
     def command(self) -> dict[str, Any]: ...
     def last_report(self) -> dict[str, Any] | None: ...
@@ -225,7 +246,7 @@ class Controller:
     def info(self) -> dict[str, Any]: ...
     @property
     def nv(self) -> int: ...
-    def _rust_tick_seconds(self, ts: ArrayLike, qs: ArrayLike, vs: ArrayLike) -> Vector: ...
+    def _rust_tick_seconds(self, ts: _ArrayLike, qs: _ArrayLike, vs: _ArrayLike) -> _Vector: ...
 
 def list_scenarios() -> list[tuple[str, str, str]]:
     """The shipped scenarios: (name, file, description)."""
