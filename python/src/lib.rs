@@ -9,6 +9,7 @@ mod convert;
 mod errors;
 mod json;
 mod model;
+mod problem;
 mod solve;
 
 use pyo3::prelude::*;
@@ -21,6 +22,7 @@ fn _tompc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<solve::PySolverConfig>()?;
     m.add_class::<solve::PyReachProblem>()?;
     m.add_class::<solve::PySolveResult>()?;
+    m.add_class::<problem::PyProblem>()?;
     m.add_class::<controller::PyController>()?;
     m.add_function(wrap_pyfunction!(controller::list_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(controller::run_scenario, m)?)?;

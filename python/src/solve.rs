@@ -14,11 +14,12 @@ use pyo3::types::PyList;
 use std::path::PathBuf;
 use std::sync::Arc;
 use tompc_admm::{state_and_control_bounds, AdmmStatus, KnotConstraint};
-use tompc_core::{ShootingSolver, SolveStatus, Trajectory};
+use tompc_core::{Problem, ShootingSolver, SolveStatus, Trajectory};
 use tompc_ddp::{AnyShooting, ShootingKind};
 use tompc_multibody as mb;
 use tompc_problems::panda::{
-    reach_problem_with, CostScaling, Integrator, ReachBounds, ReachProblem, ReachTask,
+    reach_problem_with, CostScaling, Integrator, PandaDynamics, ReachBounds, ReachProblem,
+    ReachTask,
 };
 use tompc_problems::SolverConfig;
 
@@ -84,7 +85,7 @@ impl PySolverConfig {
     }
 }
 
-fn kind_name(kind: ShootingKind) -> &'static str {
+pub fn kind_name(kind: ShootingKind) -> &'static str {
     match kind {
         ShootingKind::Fddp => "fddp",
         ShootingKind::Ddp => "ddp",
@@ -130,6 +131,17 @@ impl PyReachProblem {
             }
         };
         Ok((reach, constraints))
+    }
+}
+
+/// 'semi_implicit_euler' (Crocoddyl's) or 'explicit_euler' (paper (10)).
+pub fn parse_integrator(name: &str) -> PyResult<Integrator> {
+    match name {
+        "semi_implicit_euler" => Ok(Integrator::SemiImplicitEuler),
+        "explicit_euler" => Ok(Integrator::ExplicitEuler),
+        other => Err(input_msg(format!(
+            "integrator must be 'semi_implicit_euler' or 'explicit_euler', got '{other}'"
+        ))),
     }
 }
 
@@ -190,15 +202,7 @@ impl PyReachProblem {
             )));
         }
         task.dt = dt;
-        task.integrator = match integrator {
-            "semi_implicit_euler" => Integrator::SemiImplicitEuler,
-            "explicit_euler" => Integrator::ExplicitEuler,
-            other => {
-                return Err(input_msg(format!(
-                    "integrator must be 'semi_implicit_euler' or 'explicit_euler', got '{other}'"
-                )))
-            }
-        };
+        task.integrator = parse_integrator(integrator)?;
         task.scaling = match scaling {
             "running_times_dt" => CostScaling::RunningTimesDt,
             "none" => CostScaling::None,
@@ -253,78 +257,22 @@ impl PyReachProblem {
         config: Option<PyRef<'_, PySolverConfig>>,
         max_iterations: Option<usize>,
     ) -> PyResult<PySolveResult> {
-        let mut config = config.map(|c| c.config.clone()).unwrap_or_default();
-        let (mut reach, constraints) = self.build()?;
-        let mut y = reach.warm_start.clone();
-        let kind = match method {
-            "fddp" => Some(ShootingKind::Fddp),
-            "ddp" => Some(ShootingKind::Ddp),
-            "ilqr" => Some(ShootingKind::Ilqr),
-            "admm" => None,
-            other => {
-                return Err(input_msg(format!(
-                    "method must be 'fddp', 'ddp', 'ilqr' or 'admm', got '{other}'"
-                )))
-            }
-        };
-        let horizon = self.task.horizon;
-        let outcome = match kind {
-            Some(kind) => {
-                if let Some(n) = max_iterations {
-                    config.shooting_settings.max_iterations = n;
-                }
-                let mut s = AnyShooting::new(kind, config.shooting_settings.clone());
-                let report = py
-                    .detach(|| s.solve(&mut reach.problem, None, &mut y))
-                    .map_err(solver)?;
-                Outcome {
-                    method: kind_name(kind).into(),
-                    status: snake(&format!("{:?}", report.status)),
-                    converged: report.status == SolveStatus::Converged,
-                    cost: report.cost,
-                    iterations: report.iterations,
-                    log: serde_json::to_value(s.log()).unwrap_or_default(),
-                    report: serde_json::to_value(&report).unwrap_or_default(),
-                    gains: gains(&s, horizon),
-                }
-            }
-            None => {
-                if let Some(n) = max_iterations {
-                    config.admm.max_iterations = n;
-                }
-                let mut admm = config.build(constraints).map_err(input)?;
-                let report = py
-                    .detach(|| admm.solve(&mut reach.problem, &mut y))
-                    .map_err(solver)?;
-                Outcome {
-                    method: "admm".into(),
-                    status: snake(&format!("{:?}", report.status)),
-                    converged: matches!(
-                        report.status,
-                        AdmmStatus::Converged | AdmmStatus::QpConverged
-                    ),
-                    cost: report.cost,
-                    iterations: report.iterations,
-                    log: serde_json::to_value(admm.log()).unwrap_or_default(),
-                    report: serde_json::to_value(&report).unwrap_or_default(),
-                    gains: gains(admm.shooting(), horizon),
-                }
-            }
-        };
-        outcome.into_py(py, &y)
+        let config = config.map(|c| c.config.clone()).unwrap_or_default();
+        let (reach, constraints) = self.build()?;
+        solve_problem(
+            py,
+            reach.problem,
+            reach.warm_start,
+            constraints,
+            method,
+            config,
+            max_iterations,
+        )
     }
 
     /// The cost of a trajectory `xs` ((T+1) × nx) and `us` (T × nu) under this problem.
     fn cost(&self, xs: &Bound<'_, PyAny>, us: &Bound<'_, PyAny>) -> PyResult<f64> {
-        let (mut reach, _) = self.build()?;
-        let (t, nx, nu) = (self.task.horizon, self.nx(), self.nu());
-        let xs = crate::convert::matrix(xs, "xs", t + 1, nx)?;
-        let us = crate::convert::matrix(us, "us", t, nu)?;
-        let y = Trajectory {
-            xs: xs.chunks(nx).map(<[f64]>::to_vec).collect(),
-            us: us.chunks(nu).map(<[f64]>::to_vec).collect(),
-        };
-        reach.problem.calc(&y).map_err(solver)
+        trajectory_cost(self.build()?.0.problem, xs, us)
     }
 
     fn __repr__(&self) -> String {
@@ -336,6 +284,93 @@ impl PyReachProblem {
                 .map_or("None".into(), |b| format!("'{}'", b.name()))
         )
     }
+}
+
+/// Solves `problem` from `warm` with `method` ('fddp', 'ddp', 'ilqr': the shooting solver
+/// with `config`'s `[shooting]`, the constraints ignored; 'admm': `config.build(constraints)`),
+/// the GIL released meanwhile. Shared by every problem class.
+pub fn solve_problem(
+    py: Python<'_>,
+    mut problem: Problem<PandaDynamics>,
+    warm: Trajectory,
+    constraints: Vec<Option<KnotConstraint>>,
+    method: &str,
+    mut config: SolverConfig,
+    max_iterations: Option<usize>,
+) -> PyResult<PySolveResult> {
+    let mut y = warm;
+    let kind = match method {
+        "fddp" => Some(ShootingKind::Fddp),
+        "ddp" => Some(ShootingKind::Ddp),
+        "ilqr" => Some(ShootingKind::Ilqr),
+        "admm" => None,
+        other => {
+            return Err(input_msg(format!(
+                "method must be 'fddp', 'ddp', 'ilqr' or 'admm', got '{other}'"
+            )))
+        }
+    };
+    let horizon = problem.horizon();
+    let outcome = match kind {
+        Some(kind) => {
+            if let Some(n) = max_iterations {
+                config.shooting_settings.max_iterations = n;
+            }
+            let mut s = AnyShooting::new(kind, config.shooting_settings.clone());
+            let report = py
+                .detach(|| s.solve(&mut problem, None, &mut y))
+                .map_err(solver)?;
+            Outcome {
+                method: kind_name(kind).into(),
+                status: snake(&format!("{:?}", report.status)),
+                converged: report.status == SolveStatus::Converged,
+                cost: report.cost,
+                iterations: report.iterations,
+                log: serde_json::to_value(s.log()).unwrap_or_default(),
+                report: serde_json::to_value(&report).unwrap_or_default(),
+                gains: gains(&s, horizon),
+            }
+        }
+        None => {
+            if let Some(n) = max_iterations {
+                config.admm.max_iterations = n;
+            }
+            let mut admm = config.build(constraints).map_err(input)?;
+            let report = py
+                .detach(|| admm.solve(&mut problem, &mut y))
+                .map_err(solver)?;
+            Outcome {
+                method: "admm".into(),
+                status: snake(&format!("{:?}", report.status)),
+                converged: matches!(
+                    report.status,
+                    AdmmStatus::Converged | AdmmStatus::QpConverged
+                ),
+                cost: report.cost,
+                iterations: report.iterations,
+                log: serde_json::to_value(admm.log()).unwrap_or_default(),
+                report: serde_json::to_value(&report).unwrap_or_default(),
+                gains: gains(admm.shooting(), horizon),
+            }
+        }
+    };
+    outcome.into_py(py, &y)
+}
+
+/// The cost of `xs` ((T+1) × nx), `us` (T × nu) under `problem`.
+pub fn trajectory_cost(
+    mut problem: Problem<PandaDynamics>,
+    xs: &Bound<'_, PyAny>,
+    us: &Bound<'_, PyAny>,
+) -> PyResult<f64> {
+    let (t, nx, nu) = (problem.horizon(), problem.nx(), problem.nu());
+    let xs = crate::convert::matrix(xs, "xs", t + 1, nx)?;
+    let us = crate::convert::matrix(us, "us", t, nu)?;
+    let y = Trajectory {
+        xs: xs.chunks(nx).map(<[f64]>::to_vec).collect(),
+        us: us.chunks(nu).map(<[f64]>::to_vec).collect(),
+    };
+    problem.calc(&y).map_err(solver)
 }
 
 /// The feedback gains K_t (nu × ndx) of the solver's last backward pass, stacked (T, nu, ndx);

@@ -5,7 +5,8 @@ The Rust framework tompc with numpy in and out:
 * :class:`Model` -- URDF models and the multibody kernels (FK, frame placements and
   Jacobians, RNEA, NLE, gravity, CRBA, ABA, M^-1, RNEA/ABA derivatives, distances);
 * :class:`ReachProblem`, :class:`SolverConfig` -- the Panda reach solved with iLQR, DDP,
-  FDDP or ADMM from the same TOML the Rust side reads;
+  FDDP or ADMM from the same TOML the Rust side reads; :class:`Problem` -- a problem built
+  from the Panda dynamics (with the interaction model) and residuals, solved the same ways;
 * :class:`Controller` -- the ToMPC controller of a scenario run: ``tick(t, q, v) -> tau``;
   :func:`run_scenario` and :func:`list_scenarios` for whole scenarios.
 
@@ -18,6 +19,7 @@ from ._tompc import (
     InputError,
     Model,
     Obstacle,
+    Problem,
     ReachProblem,
     SolveResult,
     SolverConfig,
@@ -33,6 +35,7 @@ __all__ = [
     "InputError",
     "Model",
     "Obstacle",
+    "Problem",
     "ReachProblem",
     "SolveResult",
     "SolverConfig",

@@ -13,6 +13,7 @@ __all__ = [
     "InputError",
     "Model",
     "Obstacle",
+    "Problem",
     "ReachProblem",
     "SolveResult",
     "SolverConfig",
@@ -189,6 +190,57 @@ class ReachProblem:
     def nx(self) -> int: ...
     @property
     def nu(self) -> int: ...
+    def solve(
+        self,
+        method: Literal["fddp", "ddp", "ilqr", "admm"] = "fddp",
+        config: SolverConfig | None = None,
+        max_iterations: int | None = None,
+    ) -> SolveResult: ...
+    def cost(self, xs: _ArrayLike, us: _ArrayLike) -> float: ...
+
+@final
+class Problem:
+    """An optimal-control problem from the built-in dynamics and residuals."""
+
+    def __new__(
+        cls,
+        model: Model | None = None,
+        horizon: int = 30,
+        dt: float = 0.05,
+        integrator: Literal["semi_implicit_euler", "explicit_euler"] = "semi_implicit_euler",
+        q0: _ArrayLike | None = None,
+        v0: _ArrayLike | None = None,
+        interaction: dict[str, Any] | None = None,
+        obstacles: Sequence[Obstacle] | None = None,
+    ) -> Problem: ...
+    def add_cost(
+        self,
+        name: str,
+        residual: Literal[
+            "placement",
+            "joint_velocity",
+            "control",
+            "gravity_compensated_control",
+            "force",
+            "distance",
+        ],
+        weight: float = 1.0,
+        terminal: bool = False,
+        frame: _Frame | None = None,
+        target: _ArrayLike | None = None,
+        reference: _ArrayLike | None = None,
+        weights: _ArrayLike | None = None,
+        barrier: tuple[_ArrayLike, _ArrayLike] | None = None,
+    ) -> None: ...
+    def add_bounds(
+        self,
+        state: Sequence[tuple[int, float, float]] | None = None,
+        control: Sequence[tuple[int, float, float]] | None = None,
+    ) -> None: ...
+    @property
+    def costs(self) -> list[tuple[str, str, float, bool]]: ...
+    @property
+    def horizon(self) -> int: ...
     def solve(
         self,
         method: Literal["fddp", "ddp", "ilqr", "admm"] = "fddp",
