@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # CI of the Python bindings (issue 19), called by .ci/run: formatting and lints of the binding
 # crate, the Rust side's reference values (tests/fixtures/rust_values.json, regenerated from the
-# tree under test), a venv under target/python-venv with maturin, numpy, pytest and mypy, the
-# package built by maturin and installed as a wheel, the stubs checked by mypy's stubtest, then
-# pytest. Needs only python3 (>= 3.11) with venv and pip, and a Rust toolchain; crates.io and
-# PyPI reachable.
+# tree under test), a venv under target/python-venv with maturin, numpy, pytest, mypy and the
+# examples' requirements, the package built by maturin and installed as a wheel, the stubs
+# checked by mypy's stubtest, the two examples of examples/python/ that use the bindings (short
+# runs), then pytest (last, so its summary closes the output). Needs only python3 (>= 3.11)
+# with venv and pip, and a Rust toolchain; crates.io and PyPI reachable.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 repo="$(cd "$here/.." && pwd)"
@@ -21,7 +22,8 @@ venv="${TOMPC_PYTHON_VENV:-$repo/target/python-venv}"
 if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
 fi
-"$venv/bin/pip" install -q --disable-pip-version-check "maturin>=1.9.4,<2" numpy pytest mypy
+"$venv/bin/pip" install -q --disable-pip-version-check "maturin>=1.9.4,<2" numpy pytest mypy \
+    -r "$repo/examples/python/requirements.txt"
 rm -rf "$CARGO_TARGET_DIR/wheels"
 "$venv/bin/maturin" build --release -q -i "$venv/bin/python" -o "$CARGO_TARGET_DIR/wheels"
 "$venv/bin/pip" install -q --disable-pip-version-check --force-reinstall --no-deps \
@@ -30,4 +32,9 @@ rm -rf "$CARGO_TARGET_DIR/wheels"
 cd "$here/tests"
 # The stubs (tompc/__init__.pyi) against the module: every name and signature must agree.
 "$venv/bin/python" -m mypy.stubtest --ignore-disjoint-bases tompc
+# The two examples, briefly: they exit non-zero on a failure of their own checks.
+out="$CARGO_TARGET_DIR/python-examples"
+"$venv/bin/python" "$repo/examples/python/reach_three_ways.py" --out "$out/reach-three-ways.png"
+"$venv/bin/python" "$repo/examples/python/mujoco_in_process.py" --runs 4 --duration 0.5 \
+    --out "$out/mujoco"
 exec "$venv/bin/python" -m pytest -q .

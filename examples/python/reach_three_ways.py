@@ -10,8 +10,11 @@ set, and FDDP from a dynamically feasible warm start takes single-shooting steps
 
     pip install ./python matplotlib     # or python/ci.sh's venv
     python examples/python/reach_three_ways.py --out out/reach-three-ways.png
+
+Exit code 1 if a solver does not converge.
 """
 import argparse
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -32,9 +35,12 @@ def main():
     problem = tompc.ReachProblem(horizon=args.horizon)
     fig, (ax_cost, ax_path) = plt.subplots(1, 2, figsize=(11, 4.5))
     styles = {"ilqr": ("-", "o", 9), "ddp": ("--", "s", 6), "fddp": (":", "^", 4)}
+    failed = []
     for method, (ls, marker, ms) in styles.items():
         res = problem.solve(method)
         print(f"{method:5s}: cost {res.cost:.12f} in {res.iterations} iterations ({res.status})")
+        if not res.converged:
+            failed.append(method)
         costs = [row["cost"] for row in res.log]
         ax_cost.semilogy(range(1, len(costs) + 1), costs, ls=ls, marker=marker, ms=ms, mfc="none",
                          label=f"{method} ({res.iterations} it., cost {res.cost:.6f})")
@@ -50,7 +56,10 @@ def main():
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     print(f"wrote {out}")
+    if failed:
+        print(f"FAIL: {', '.join(failed)} did not converge", file=sys.stderr)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
