@@ -291,9 +291,7 @@ impl PyProblem {
             ),
         };
         let nv = model.nv();
-        if horizon == 0 {
-            return Err(input_msg("horizon must be at least 1"));
-        }
+        crate::solve::check_horizon(horizon)?;
         if !(dt.is_finite() && dt > 0.0) {
             return Err(input_msg(format!(
                 "dt must be positive and finite, got {dt}"

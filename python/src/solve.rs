@@ -134,6 +134,19 @@ impl PyReachProblem {
     }
 }
 
+/// Largest horizon accepted (a typo such as 10⁹ knots would otherwise exhaust the memory).
+pub const MAX_HORIZON: usize = 100_000;
+
+/// A horizon of 1 to [`MAX_HORIZON`] knots.
+pub fn check_horizon(horizon: usize) -> PyResult<()> {
+    if horizon == 0 || horizon > MAX_HORIZON {
+        return Err(input_msg(format!(
+            "horizon must be from 1 to {MAX_HORIZON} knots, got {horizon}"
+        )));
+    }
+    Ok(())
+}
+
 /// 'semi_implicit_euler' (Crocoddyl's) or 'explicit_euler' (paper (10)).
 pub fn parse_integrator(name: &str) -> PyResult<Integrator> {
     match name {
@@ -183,6 +196,7 @@ impl PyReachProblem {
                     .map_err(input)?,
             ),
         };
+        check_horizon(horizon)?;
         let mut task = ReachTask::issue5(horizon);
         task.frame = frame.to_string();
         if let Some(t) = target {

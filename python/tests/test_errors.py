@@ -68,8 +68,14 @@ def test_bad_configs(tmp_path):
 
 
 def test_bad_problems_and_methods():
-    with pytest.raises(tompc.InputError, match="horizon"):
+    with pytest.raises(tompc.InputError, match="horizon must be from 1 to 100000 knots, got 0"):
         tompc.ReachProblem(horizon=0)
+    with pytest.raises(tompc.InputError, match="got 1000000000"):
+        tompc.ReachProblem(horizon=10**9)
+    with pytest.raises(tompc.InputError, match="horizon must be from 1"):
+        tompc.Problem(horizon=0)
+    with pytest.raises(tompc.InputError, match="dt must be positive"):
+        tompc.Problem(dt=-0.1)
     with pytest.raises(tompc.InputError, match="bounds must be one of"):
         tompc.ReachProblem(bounds="tight")
     with pytest.raises(tompc.InputError, match="no such frame|frame"):
