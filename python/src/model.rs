@@ -4,9 +4,7 @@
 //! inputs and returns new numpy arrays; the Rust `Data` is kept inside the object and reused,
 //! so a call allocates only its outputs.
 
-use crate::convert::{
-    mat_out, rotation_in, se3_out, se3_stack_out, vec_out, vector, vector_n, Floats,
-};
+use crate::convert::{mat_out, rotation_in, se3_out, se3_stack_out, vec_out, vector, vector_n};
 use crate::errors::{input, input_msg};
 use numpy::{PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
@@ -111,10 +109,6 @@ fn wrenches(model: &mb::Model, fext: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<
         });
     }
     Ok(out)
-}
-
-fn v<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Floats<'py>> {
-    vector(obj, name)
 }
 
 #[pymethods]
@@ -239,7 +233,8 @@ impl PyModel {
         frame: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let f = self.frame(frame)?;
-        mb::forward_kinematics(&self.model, &mut self.data, v(q, "q")?.slice()).map_err(input)?;
+        mb::forward_kinematics(&self.model, &mut self.data, vector(q, "q")?.slice())
+            .map_err(input)?;
         let x = mb::frame_placement(&self.model, &self.data, f).map_err(input)?;
         Ok(se3_out(py, &x))
     }
@@ -250,7 +245,8 @@ impl PyModel {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
-        mb::forward_kinematics(&self.model, &mut self.data, v(q, "q")?.slice()).map_err(input)?;
+        mb::forward_kinematics(&self.model, &mut self.data, vector(q, "q")?.slice())
+            .map_err(input)?;
         mb::update_frame_placements(&self.model, &mut self.data);
         Ok(se3_stack_out(py, &self.data.omf))
     }
@@ -270,7 +266,7 @@ impl PyModel {
         mb::compute_frame_jacobian(
             &self.model,
             &mut self.data,
-            v(q, "q")?.slice(),
+            vector(q, "q")?.slice(),
             f,
             rf,
             &mut self.jacobian,
@@ -323,7 +319,7 @@ impl PyModel {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let r = mb::generalized_gravity(&self.model, &mut self.data, v(q, "q")?.slice())
+        let r = mb::generalized_gravity(&self.model, &mut self.data, vector(q, "q")?.slice())
             .map_err(input)?;
         Ok(vec_out(py, r.as_slice()))
     }
@@ -334,7 +330,7 @@ impl PyModel {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let r = mb::crba(&self.model, &mut self.data, v(q, "q")?.slice()).map_err(input)?;
+        let r = mb::crba(&self.model, &mut self.data, vector(q, "q")?.slice()).map_err(input)?;
         Ok(mat_out(py, r))
     }
 
@@ -368,8 +364,8 @@ impl PyModel {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let r =
-            mb::compute_minverse(&self.model, &mut self.data, v(q, "q")?.slice()).map_err(input)?;
+        let r = mb::compute_minverse(&self.model, &mut self.data, vector(q, "q")?.slice())
+            .map_err(input)?;
         Ok(mat_out(py, r))
     }
 
@@ -443,7 +439,7 @@ impl PyModel {
 
     /// Potential energy of the moving bodies (zero at the world origin).
     fn potential_energy(&mut self, q: &Bound<'_, PyAny>) -> PyResult<f64> {
-        mb::potential_energy(&self.model, &mut self.data, v(q, "q")?.slice()).map_err(input)
+        mb::potential_energy(&self.model, &mut self.data, vector(q, "q")?.slice()).map_err(input)
     }
 
     /// Signed distances between the model's collision geometries and `obstacles` (every
@@ -468,7 +464,7 @@ impl PyModel {
         if self_collision {
             set.add_self_collision_pairs(model, &[]);
         }
-        mb::forward_kinematics(model, &mut self.data, v(q, "q")?.slice()).map_err(input)?;
+        mb::forward_kinematics(model, &mut self.data, vector(q, "q")?.slice()).map_err(input)?;
         mb::compute_distances(model, &self.data, &mut set).map_err(input)?;
         let rs = &set.results;
         let pts = |f: &dyn Fn(&mb::DistanceResult) -> [f64; 3]| -> Vec<Vec<f64>> {
