@@ -50,3 +50,12 @@ def test_feedback_gains_predict_the_next_control():
     res = problem.solve("ddp")
     k0 = res.gains[0]
     assert np.all(np.isfinite(k0)) and np.abs(k0).max() > 0
+
+
+def test_the_repository_config_file(repo):
+    # configs/swap_backends.toml, the file `cargo run --example swap_backends` reads
+    config = tompc.SolverConfig.from_file(repo / "configs" / "swap_backends.toml")
+    assert config.shooting == "fddp" and config.qp_backend == "dense"
+    res = tompc.ReachProblem(bounds="torque").solve("admm", config)
+    assert res.converged and res.status == "converged"
+    assert res.report["kkt"]["stationarity"] <= 1e-6
