@@ -14,6 +14,7 @@ pub mod cost;
 pub mod dynamics;
 pub mod error;
 pub mod kkt;
+pub mod knot_constraint;
 pub mod linalg;
 pub mod penalty;
 pub mod problem;
@@ -24,10 +25,11 @@ pub mod stage;
 pub mod trajectory;
 
 pub use constraint::{BoxSet, ConstraintSet, PolytopeSet};
-pub use cost::{Activation, CostSum, CostSumData, CostTerm, Residual};
+pub use cost::{Activation, AsAny, CostHandle, CostSum, CostSumData, CostTerm, Residual};
 pub use dynamics::{Dynamics, SecondOrderScratch};
 pub use error::{ModelError, ProblemError, SolveError};
 pub use kkt::KktScratch;
+pub use knot_constraint::KnotConstraint;
 pub use penalty::{KnotPenalty, Penalty};
 pub use problem::{KnotData, KnotModel, Problem};
 pub use qp::{
@@ -35,7 +37,8 @@ pub use qp::{
 };
 pub use residuals::{AffineResidual, ControlResidual, StateResidual};
 pub use solver::{
-    IterationLog, LqStep, LqTrial, ShootingSettings, ShootingSolver, SolveReport, SolveStatus,
+    IterationLog, KnotPolicy, LqStep, LqTrial, ShootingSettings, ShootingSolver, SolveObserver,
+    SolveReport, SolveStatus,
 };
 pub use stage::{Stage, TerminalStage};
 pub use trajectory::Trajectory;

@@ -20,8 +20,9 @@ use serde_json::json;
 use std::sync::Arc;
 use std::time::Instant;
 use tompc_core::{Problem, ShootingSettings, ShootingSolver, Trajectory};
-use tompc_ddp::Fddp;
-use tompc_problems::panda::{load_panda_model, reach_problem_with, PandaDynamics, ReachTask};
+use tompc_ddp::Shooting;
+use tompc_problems::panda::{load_panda_model, reach_problem_with, ReachTask};
+use tompc_robot::RobotDynamics;
 
 #[derive(Parser)]
 #[command(about = "tompc side of the Crocoddyl comparison (issue 5)")]
@@ -82,12 +83,12 @@ struct SolveTimes {
 }
 
 fn time_solves(
-    problem: &mut Problem<PandaDynamics>,
+    problem: &mut Problem<RobotDynamics>,
     warm: &Trajectory,
     parallel: bool,
     min_seconds: f64,
 ) -> Result<SolveTimes> {
-    let mut solver = Fddp::new(settings(parallel));
+    let mut solver = Shooting::fddp(settings(parallel));
     let mut traj = warm.clone();
     let first = solver.solve(problem, None, &mut traj)?; // also warms up
     let iters = first.iterations.max(1) as f64;

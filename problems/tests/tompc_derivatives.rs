@@ -7,21 +7,21 @@ mod common;
 use common::*;
 use tompc_core::Dynamics;
 use tompc_multibody::{CollisionSet, Obstacle, Se3, Shape};
-use tompc_problems::panda::{
-    DistanceResidual, ForceResidual, Integrator, InteractionModel, PandaDynamics, Unilateral,
+use tompc_robot::{
+    DistanceResidual, ForceResidual, Integrator, InteractionModel, RobotDynamics, Unilateral,
 };
 
-fn interaction_dynamics(integrator: Integrator) -> PandaDynamics {
+fn interaction_dynamics(integrator: Integrator) -> RobotDynamics {
     interaction_dynamics_with(integrator, None)
 }
 
 fn interaction_dynamics_with(
     integrator: Integrator,
     unilateral: Option<Unilateral>,
-) -> PandaDynamics {
+) -> RobotDynamics {
     let m = model();
     let tcp = m.require_frame("panda_tcp").unwrap();
-    PandaDynamics::new(m, 0.05, integrator)
+    RobotDynamics::new(m, 0.05, integrator)
         .unwrap()
         .with_gravity_terms(true)
         .with_interaction(InteractionModel {
@@ -52,7 +52,7 @@ fn unilateral_interaction_derivatives_match_finite_differences() {
         assert!(ex < 1e-6 && eu < 1e-6, "fx {ex:.2e}, fu {eu:.2e}");
     }
     let mut r = ForceResidual::new(&dynm).unwrap();
-    tompc_core::Residual::set_reference(&mut r, &[0.0, 0.0, 10.0]).unwrap();
+    r.set_target([0.0, 0.0, 10.0]).unwrap();
     residual_jacobian_check(&dynm, &r, false, 33);
 }
 
@@ -119,7 +119,7 @@ fn interaction_dynamics_derivatives_match_finite_differences() {
 fn interaction_force_changes_the_dynamics() {
     // The same state and torque with and without the environment: q̈ differs by M⁻¹ J_cᵀ F.
     let with = interaction_dynamics(Integrator::ExplicitEuler);
-    let without = PandaDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
+    let without = RobotDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
     let (x, u) = random_point(with.model(), &mut Lcg(5));
     let (mut dw, mut dn) = (with.create_data(), without.create_data());
     let mut xn = vec![0.0; 14];
@@ -138,13 +138,13 @@ fn interaction_force_changes_the_dynamics() {
 fn force_residual_jacobian_matches_finite_differences() {
     let dynm = interaction_dynamics(Integrator::ExplicitEuler);
     let mut r = ForceResidual::new(&dynm).unwrap();
-    tompc_core::Residual::set_reference(&mut r, &[1.0, -2.0, 10.0]).unwrap();
+    r.set_target([1.0, -2.0, 10.0]).unwrap();
     residual_jacobian_check(&dynm, &r, false, 31);
     residual_jacobian_check(&dynm, &r, true, 32);
     // without an interaction model the residual is refused
-    let plain = PandaDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
+    let plain = RobotDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
     assert!(ForceResidual::new(&plain).is_err());
-    assert!(tompc_core::Residual::set_reference(&mut r, &[f64::NAN, 0.0, 0.0]).is_err());
+    assert!(r.set_target([f64::NAN, 0.0, 0.0]).is_err());
 }
 
 #[test]
@@ -158,7 +158,7 @@ fn distance_residual_jacobian_matches_finite_differences() {
     })
     .unwrap();
     let pairs = set.pairs.len();
-    let dynm = PandaDynamics::new(m, 0.05, Integrator::ExplicitEuler)
+    let dynm = RobotDynamics::new(m, 0.05, Integrator::ExplicitEuler)
         .unwrap()
         .with_distances(set);
     let r = DistanceResidual::new(&dynm, pairs).unwrap();
@@ -174,20 +174,45 @@ fn distance_residual_jacobian_matches_finite_differences() {
         .unwrap();
     dynm.calc_terminal(&mut data, &x).unwrap();
     assert!(data.distances.as_ref().unwrap().min_distance() > before + 1.0);
+    // calc_diff at the state of the last calc reuses its distances, unless an obstacle moved
+    let (u, nx) = (vec![0.0; 7], x.len());
+    let (mut fx, mut fu) = (faer::Mat::zeros(nx, nx), faer::Mat::zeros(nx, 7));
+    let mut next = vec![0.0; nx];
+    let far = data.distances.as_ref().unwrap().min_distance();
+    dynm.calc(&mut data, &x, &u, &mut next).unwrap();
+    dynm.set_obstacle_pose(0, Se3::from_xyz_rpy([0.45, 0.15, 0.45], [0.0; 3]))
+        .unwrap();
+    dynm.calc_diff(&mut data, &x, &u, fx.as_mut(), fu.as_mut())
+        .unwrap();
+    let moved_back = data.distances.as_ref().unwrap().min_distance();
+    assert!((moved_back - before).abs() < 1e-12 && moved_back < far - 1.0);
+    dynm.calc(&mut data, &x, &u, &mut next).unwrap();
+    let at_calc = data.distances.as_ref().unwrap().clone();
+    dynm.calc_diff(&mut data, &x, &u, fx.as_mut(), fu.as_mut())
+        .unwrap();
+    let after_diff = data.distances.as_ref().unwrap();
+    assert_eq!(at_calc.min_distance(), after_diff.min_distance());
 }
 
 #[test]
 fn repulsion_residual_jacobian_matches_finite_differences() {
-    use tompc_problems::panda::RepulsionResidual;
+    use tompc_problems::panda::{RepulsionResidual, RepulsionTarget};
     let dynm = interaction_dynamics(Integrator::ExplicitEuler);
     let mut r = RepulsionResidual::new(7);
-    let mut packed: Vec<f64> = (0..49).map(|k| ((k * 7 % 11) as f64 - 5.0) * 0.1).collect();
-    packed.extend([0.3, -0.2, 0.1, 0.0, 0.5, -0.4, 0.2]);
-    tompc_core::Residual::<tompc_problems::panda::PandaData>::set_reference(&mut r, &packed)
-        .unwrap();
+    let form = RepulsionTarget {
+        l: nalgebra::DMatrix::from_fn(7, 7, |i, j| (((i * 7 + j) * 7 % 11) as f64 - 5.0) * 0.1),
+        target: vec![0.3, -0.2, 0.1, 0.0, 0.5, -0.4, 0.2],
+    };
+    r.set_target(&form).unwrap();
     residual_jacobian_check(&dynm, &r, false, 51);
-    assert!(
-        tompc_core::Residual::<tompc_problems::panda::PandaData>::set_reference(&mut r, &[0.0; 3])
-            .is_err()
-    );
+    let short = RepulsionTarget {
+        l: nalgebra::DMatrix::zeros(3, 3),
+        target: vec![0.0; 3],
+    };
+    assert!(r.set_target(&short).is_err());
+    let nan = RepulsionTarget {
+        target: vec![f64::NAN; 7],
+        ..form
+    };
+    assert!(r.set_target(&nan).is_err());
 }

@@ -6,24 +6,25 @@
 use super::avoidance::{
     goal_relaxation, linearised_lower_bound, null_space_normal_direction, null_space_projector,
     point_jacobian, point_velocity_to_joints, repulsive_velocity, RepulsionQuadratic,
-    RepulsionResidual,
+    RepulsionResidual, RepulsionTarget,
 };
 use super::tompc_config::{RepulsionForm, TompcConfig, Variant};
-use super::{
-    DistanceResidual, ForceResidual, FramePlacementResidual, GravityCompensatedControlResidual,
-    InteractionModel, JointVelocityResidual, PandaData, PandaDynamics, PandaError,
-};
 use faer::Mat;
 use nalgebra::{DMatrix, Vector3};
 use std::sync::Arc;
 use tompc_admm::{Admm, AdmmMode, KnotConstraint};
 use tompc_core::qp::QpBackend;
 use tompc_core::{
-    Activation, BoxSet, CostSum, PolytopeSet, Problem, ShootingSolver, Stage, TerminalStage,
+    Activation, BoxSet, CostHandle, CostSum, PolytopeSet, Problem, ShootingSolver, Stage,
+    TerminalStage,
 };
 use tompc_multibody::{
     compute_distances, forward_kinematics, frame_jacobian, frame_placement, CollisionSet, Data,
     Model, Obstacle, PairTarget, ReferenceFrame, Se3,
+};
+use tompc_robot::{
+    DistanceResidual, ForceResidual, FramePlacementResidual, GravityCompensatedControlResidual,
+    InteractionModel, JointVelocityResidual, RobotData, RobotDynamics, RobotError,
 };
 
 /// Joint limits used by the constraints (from the URDF, scaled by the config).
@@ -59,7 +60,7 @@ pub struct TompcProblem {
     /// The nominal model.
     pub model: Arc<Model>,
     /// The shooting problem.
-    pub problem: Problem<PandaDynamics>,
+    pub problem: Problem<RobotDynamics>,
     /// Obstacles and pairs for the distance query at the measured state.
     pub scene: CollisionSet,
     /// The same scene, for queries along the warm start.
@@ -68,11 +69,25 @@ pub struct TompcProblem {
     pub tool_frame: usize,
     /// The limits of (25c)-(25d).
     pub limits: JointLimitsSet,
-    dynamics: Arc<PandaDynamics>,
+    dynamics: Arc<RobotDynamics>,
     mb: Data,
+    /// Workspace of the frozen ∂g/∂q (kept apart: `mb` holds the measured kinematics).
+    gravity_mb: Data,
     j_task: DMatrix<f64>,
     j_point: DMatrix<f64>,
     repulsion: RepulsionQuadratic,
+    /// Handles of the terms every cycle updates, at the running knots and the terminal one.
+    running: TermHandles,
+    terminal: TermHandles,
+}
+
+/// Typed handles to the cost terms that change every cycle (the same at every running knot:
+/// each knot's cost is built alike; the terminal cost has no repulsion term).
+#[derive(Debug, Clone, Copy)]
+struct TermHandles {
+    motion: CostHandle<FramePlacementResidual>,
+    force: Option<CostHandle<ForceResidual>>,
+    repulsion: Option<CostHandle<RepulsionResidual>>,
 }
 
 impl TompcProblem {
@@ -83,8 +98,8 @@ impl TompcProblem {
         config: &TompcConfig,
         obstacles: Vec<Obstacle>,
         x0: &[f64],
-    ) -> Result<Self, PandaError> {
-        config.validate().map_err(|e| PandaError::Invalid {
+    ) -> Result<Self, RobotError> {
+        config.validate().map_err(|e| RobotError::Invalid {
             name: "config",
             why: e.to_string(),
         })?;
@@ -92,7 +107,7 @@ impl TompcProblem {
         let nv = model.nv();
         for (name, gains) in [("pd.kp", &task.pd.kp), ("pd.kd", &task.pd.kd)] {
             if gains.len() != nv {
-                return Err(PandaError::Invalid {
+                return Err(RobotError::Invalid {
                     name: "pd gains",
                     why: format!(
                         "{name} has {} entries, the model has {nv} joints",
@@ -105,7 +120,7 @@ impl TompcProblem {
             0 => Ok(None),
             1 => Ok(Some(vec![values[0]; nv])),
             n if n == nv => Ok(Some(values.to_vec())),
-            n => Err(PandaError::Invalid {
+            n => Err(RobotError::Invalid {
                 name,
                 why: format!("has {n} entries; give one, or one per joint ({nv})"),
             }),
@@ -126,7 +141,7 @@ impl TompcProblem {
             scene.add_obstacle(ob)?;
         }
         let mut dynamics =
-            PandaDynamics::new(model.clone(), task.dt, task.integrator)?.with_gravity_terms(true);
+            RobotDynamics::new(model.clone(), task.dt, task.integrator)?.with_gravity_terms(true);
         dynamics.track_frame(tool_frame)?;
         if let Some(d) = damping {
             dynamics = dynamics.with_joint_damping(d)?;
@@ -147,10 +162,10 @@ impl TompcProblem {
         let dynamics = Arc::new(dynamics);
         let w = &task.weights;
         let placement = Se3::identity();
-        let build_cost = |terminal: bool| -> Result<CostSum<PandaData>, PandaError> {
+        let build_cost = |terminal: bool| -> Result<(CostSum<RobotData>, TermHandles), RobotError> {
             let scale = if terminal { w.terminal_scale } else { 1.0 };
             let mut cost = CostSum::new(2 * nv, if terminal { 0 } else { nv });
-            cost.add(
+            let motion = cost.add(
                 "motion",
                 FramePlacementResidual::new(&dynamics, tool_frame, placement)?,
                 Activation::Quadratic {
@@ -166,16 +181,17 @@ impl TompcProblem {
                 },
                 scale,
             )?;
-            if dynamics.interaction().is_some() {
-                cost.add(
+            let force = match dynamics.interaction() {
+                Some(_) => Some(cost.add(
                     "force",
                     ForceResidual::new(&dynamics)?,
                     Activation::Quadratic {
                         weights: w.force.to_vec(),
                     },
                     scale,
-                )?;
-            }
+                )?),
+                None => None,
+            };
             if !terminal {
                 cost.add(
                     "control",
@@ -186,14 +202,17 @@ impl TompcProblem {
                     1.0,
                 )?;
             }
-            if !terminal && task.variant == Variant::Tompc && repulsion_in_y_step(config) {
-                cost.add(
-                    "repulsion",
-                    RepulsionResidual::new(nv),
-                    Activation::unit(nv),
-                    1.0,
-                )?;
-            }
+            let repulsion =
+                if !terminal && task.variant == Variant::Tompc && repulsion_in_y_step(config) {
+                    Some(cost.add(
+                        "repulsion",
+                        RepulsionResidual::new(nv),
+                        Activation::unit(nv),
+                        1.0,
+                    )?)
+                } else {
+                    None
+                };
             if barrier {
                 let pairs = scene.pairs.len();
                 cost.add(
@@ -207,13 +226,23 @@ impl TompcProblem {
                     task.avoidance.barrier_sigma,
                 )?;
             }
-            Ok(cost)
+            let handles = TermHandles {
+                motion,
+                force,
+                repulsion,
+            };
+            Ok((cost, handles))
         };
         let mut stages = Vec::with_capacity(task.horizon);
+        let mut running = None;
         for _ in 0..task.horizon {
-            stages.push(Stage::new(dynamics.clone(), build_cost(false)?));
+            let (cost, handles) = build_cost(false)?;
+            running = Some(handles);
+            stages.push(Stage::new(dynamics.clone(), cost));
         }
-        let terminal = TerminalStage::new(dynamics.clone(), build_cost(true)?);
+        let (terminal_cost, terminal_handles) = build_cost(true)?;
+        let running = running.unwrap_or(terminal_handles);
+        let terminal = TerminalStage::new(dynamics.clone(), terminal_cost);
         let problem = Problem::new(x0.to_vec(), stages, terminal)?;
         let l = &task.limits;
         let limits = JointLimitsSet {
@@ -244,7 +273,7 @@ impl TompcProblem {
             .zip(&limits.q_upper)
             .any(|(lo, hi)| lo > hi)
         {
-            return Err(PandaError::Invalid {
+            return Err(RobotError::Invalid {
                 name: "limits.position_margin",
                 why: "leaves an empty joint range".into(),
             });
@@ -252,10 +281,13 @@ impl TompcProblem {
         Ok(Self {
             config: config.clone(),
             mb: model.create_data(),
+            gravity_mb: model.create_data(),
             knot_scene: scene.clone(),
             j_task: DMatrix::zeros(6, nv),
             j_point: DMatrix::zeros(3, nv),
             repulsion: RepulsionQuadratic::new(nv),
+            running,
+            terminal: terminal_handles,
             model,
             problem,
             scene,
@@ -266,7 +298,7 @@ impl TompcProblem {
     }
 
     /// The dynamics shared by every knot.
-    pub fn dynamics(&self) -> &Arc<PandaDynamics> {
+    pub fn dynamics(&self) -> &Arc<RobotDynamics> {
         &self.dynamics
     }
 
@@ -368,43 +400,32 @@ impl TompcProblem {
         t: f64,
         pose: &dyn Fn(f64) -> Se3,
         force: &dyn Fn(f64) -> [f64; 3],
-    ) -> Result<(), PandaError> {
+    ) -> Result<(), RobotError> {
         let (horizon, dt) = (self.config.task.horizon, self.config.task.dt);
         for k in 0..=horizon {
             let tk = t + k as f64 * dt;
-            let m = pose(tk);
-            let mut r = [0.0; 12];
-            r[..3].copy_from_slice(m.t.as_slice());
-            for i in 0..3 {
-                for j in 0..3 {
-                    r[3 + 3 * i + j] = m.r[(i, j)];
-                }
-            }
-            let f = force(tk);
-            let cost = if k < horizon {
-                &mut self.problem.stage_mut(k)?.cost
+            let (cost, handles) = if k < horizon {
+                (&mut self.problem.stage_mut(k)?.cost, self.running)
             } else {
-                &mut self.problem.terminal_mut().cost
+                (&mut self.problem.terminal_mut().cost, self.terminal)
             };
-            if let Some(term) = cost.term_mut("motion") {
-                term.residual.set_reference(&r)?;
-            }
-            if let Some(term) = cost.term_mut("force") {
-                term.residual.set_reference(&f)?;
+            cost.residual_mut(handles.motion)?.set_placement(pose(tk))?;
+            if let Some(h) = handles.force {
+                cost.residual_mut(h)?.set_target(force(tk))?;
             }
         }
         Ok(())
     }
 
     /// Moves obstacle `k` (for the next distance query and, for the barrier variant, the knots).
-    pub fn set_obstacle_pose(&mut self, k: usize, pose: Se3) -> Result<(), PandaError> {
+    pub fn set_obstacle_pose(&mut self, k: usize, pose: Se3) -> Result<(), RobotError> {
         self.scene.set_obstacle_pose(k, pose)?;
         self.knot_scene.set_obstacle_pose(k, pose)?;
         self.dynamics.set_obstacle_pose(k, pose)
     }
 
     /// Distances at `q` into `self.scene` (one query: every pair, with Jacobians).
-    pub fn query_distances(&mut self, q: &[f64]) -> Result<f64, PandaError> {
+    pub fn query_distances(&mut self, q: &[f64]) -> Result<f64, RobotError> {
         forward_kinematics(&self.model, &mut self.mb, q)?;
         compute_distances(&self.model, &self.mb, &mut self.scene)?;
         Ok(self.scene.min_distance())
@@ -422,12 +443,14 @@ impl TompcProblem {
         x: &[f64],
         mut admm: Option<&mut Admm<S, Q>>,
         plan: Option<&[Vec<f64>]>,
-    ) -> Result<CycleInfo, PandaError> {
+    ) -> Result<CycleInfo, RobotError> {
         let nv = self.nv();
         let (q, qd) = x.split_at(nv);
         let min_distance = self.query_distances(q)?;
-        self.dynamics
-            .freeze_gravity_derivative(self.config.task.gravity_derivative_once.then_some(q))?;
+        self.dynamics.freeze_gravity_derivative(
+            &mut self.gravity_mb,
+            self.config.task.gravity_derivative_once.then_some(q),
+        )?;
         let task = self.config.task.clone();
         let av = &task.avoidance;
         let tompc = task.variant == Variant::Tompc;
@@ -443,20 +466,14 @@ impl TompcProblem {
         // force directions take the translational relaxation entries
         let force: Vec<f64> = (0..3).map(|k| w.force[k] * scale(k)).collect();
         for k in 0..=task.horizon {
-            let cost = if k < task.horizon {
-                &mut self.problem.stage_mut(k)?.cost
+            let (cost, handles) = if k < task.horizon {
+                (&mut self.problem.stage_mut(k)?.cost, self.running)
             } else {
-                &mut self.problem.terminal_mut().cost
+                (&mut self.problem.terminal_mut().cost, self.terminal)
             };
-            if let Some(term) = cost.term_mut("motion") {
-                term.activation = Activation::Quadratic {
-                    weights: motion.clone(),
-                };
-            }
-            if let Some(term) = cost.term_mut("force") {
-                term.activation = Activation::Quadratic {
-                    weights: force.clone(),
-                };
+            cost.set_activation_weights(handles.motion, &motion)?;
+            if let Some(h) = handles.force {
+                cost.set_activation_weights(h, &force)?;
             }
         }
         // ℓ_rep at the measured state
@@ -599,18 +616,23 @@ impl TompcProblem {
                 }
             }
         }
-        if tompc && repulsion_in_y_step(&self.config) {
-            let packed = self.repulsion.as_residual_reference();
-            let zero = vec![0.0; nv * nv + nv];
+        if let (true, Some(handle)) = (tompc, self.running.repulsion) {
+            let form = self.repulsion.residual_form();
+            let zero = RepulsionTarget {
+                l: DMatrix::zeros(nv, nv),
+                target: vec![0.0; nv],
+            };
             for t in 0..task.horizon {
-                let r = if t >= 1 && t <= av.repulsion_knots {
-                    &packed
+                let target = if t >= 1 && t <= av.repulsion_knots {
+                    &form
                 } else {
                     &zero
                 };
-                if let Some(term) = self.problem.stage_mut(t)?.cost.term_mut("repulsion") {
-                    term.residual.set_reference(r)?;
-                }
+                self.problem
+                    .stage_mut(t)?
+                    .cost
+                    .residual_mut(handle)?
+                    .set_target(target)?;
             }
         }
         Ok(CycleInfo {
@@ -622,13 +644,13 @@ impl TompcProblem {
     }
 
     /// World placement of the task frame at `q`.
-    pub fn tool_placement(&mut self, q: &[f64]) -> Result<Se3, PandaError> {
+    pub fn tool_placement(&mut self, q: &[f64]) -> Result<Se3, RobotError> {
         forward_kinematics(&self.model, &mut self.mb, q)?;
         Ok(frame_placement(&self.model, &self.mb, self.tool_frame)?)
     }
 
     /// g(q) of the nominal model.
-    pub fn gravity(&mut self, q: &[f64]) -> Result<Vec<f64>, PandaError> {
+    pub fn gravity(&mut self, q: &[f64]) -> Result<Vec<f64>, RobotError> {
         tompc_multibody::generalized_gravity(&self.model, &mut self.mb, q)?;
         Ok(self.mb.g.as_slice().to_vec())
     }
