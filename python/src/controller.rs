@@ -1,5 +1,5 @@
 //! `tompc.Controller`: the ToMPC controller of one scenario run at the plant rate
-//! (`tompc_problems::mpc::Controller`), built exactly as `tompc control` builds it
+//! (`tompc_mpc::Controller`), built exactly as `tompc control` builds it
 //! (`tompc_examples::scenarios::RunSetup::new(file, run, panda_model()).controller()`), and
 //! `tompc.run_scenario` / `tompc.list_scenarios` for whole scenarios. The obstacles move as the
 //! scenario says (or as the caller measures them), placed before each MPC call as the process
@@ -14,8 +14,8 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use tompc_examples::control::hello;
 use tompc_examples::scenarios::{self, ControllerKind, RunSetup, ScenarioFile};
+use tompc_mpc::{CallReport, Command, Controller, ControllerError};
 use tompc_multibody::Se3;
-use tompc_problems::mpc::{CallReport, Command, Controller, ControllerError};
 
 /// Everything a tick touches, behind one lock (the class is shared with Python threads).
 struct Inner {

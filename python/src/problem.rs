@@ -19,9 +19,9 @@ use tompc_core::{
     Activation, ControlResidual, CostSum, Problem, Residual, Stage, TerminalStage, Trajectory,
 };
 use tompc_multibody as mb;
-use tompc_problems::panda::{
+use tompc_robot::{
     DistanceResidual, ForceResidual, FramePlacementResidual, GravityCompensatedControlResidual,
-    Integrator, InteractionModel, JointVelocityResidual, PandaData, PandaDynamics, Unilateral,
+    Integrator, InteractionModel, JointVelocityResidual, RobotData, RobotDynamics, Unilateral,
 };
 
 /// Which residual a cost term weighs.
@@ -79,15 +79,65 @@ fn activation(t: &Term, dim: usize) -> PyResult<Activation> {
     })
 }
 
+use tompc_core::ModelError;
+
+/// A residual whose reference a term may set from a vector (`reference=` in Python).
+trait VectorReference {
+    fn set_vector_reference(&mut self, r: &[f64]) -> Result<(), ModelError>;
+}
+
+macro_rules! vector_reference {
+    ($($t:ty),*) => {$(
+        impl VectorReference for $t {
+            fn set_vector_reference(&mut self, r: &[f64]) -> Result<(), ModelError> {
+                self.set_reference(r)
+            }
+        }
+    )*};
+}
+vector_reference!(
+    JointVelocityResidual,
+    ControlResidual,
+    GravityCompensatedControlResidual
+);
+
+impl VectorReference for ForceResidual {
+    fn set_vector_reference(&mut self, r: &[f64]) -> Result<(), ModelError> {
+        match r {
+            [x, y, z] => self.set_target([*x, *y, *z]),
+            _ => Err(ModelError::Dimension {
+                what: "force reference".into(),
+                expected: 3,
+                got: r.len(),
+            }),
+        }
+    }
+}
+
+/// Residuals without a vector reference (a placement takes `target=`).
+macro_rules! no_vector_reference {
+    ($($t:ty),*) => {$(
+        impl VectorReference for $t {
+            fn set_vector_reference(&mut self, _r: &[f64]) -> Result<(), ModelError> {
+                Err(ModelError::Invalid {
+                    what: "reference".into(),
+                    why: "this cost has no vector reference".into(),
+                })
+            }
+        }
+    )*};
+}
+no_vector_reference!(FramePlacementResidual, DistanceResidual);
+
 /// Adds `residual` to `cost` as `t` says (its reference, activation and weight).
-fn add<R: Residual<PandaData> + 'static>(
-    cost: &mut CostSum<PandaData>,
+fn add<R: Residual<RobotData> + VectorReference + 'static>(
+    cost: &mut CostSum<RobotData>,
     t: &Term,
     mut residual: R,
 ) -> PyResult<()> {
     if let Some(r) = &t.reference {
         residual
-            .set_reference(r)
+            .set_vector_reference(r)
             .map_err(|e| input_msg(format!("cost '{}': {}", t.name, crate::errors::chain(&e))))?;
     }
     let a = activation(t, residual.dim())?;
@@ -97,9 +147,9 @@ fn add<R: Residual<PandaData> + 'static>(
 }
 
 impl PyProblem {
-    fn dynamics(&self) -> PyResult<PandaDynamics> {
+    fn dynamics(&self) -> PyResult<RobotDynamics> {
         let mut d =
-            PandaDynamics::new(self.model.clone(), self.dt, self.integrator).map_err(input)?;
+            RobotDynamics::new(self.model.clone(), self.dt, self.integrator).map_err(input)?;
         if let Some(i) = &self.interaction {
             d = d.with_interaction(i.clone()).map_err(input)?;
         }
@@ -125,7 +175,7 @@ impl PyProblem {
         Ok(d)
     }
 
-    fn cost_sum(&self, d: &PandaDynamics, terminal: bool) -> PyResult<CostSum<PandaData>> {
+    fn cost_sum(&self, d: &RobotDynamics, terminal: bool) -> PyResult<CostSum<RobotData>> {
         let nv = self.model.nv();
         let mut cost = CostSum::new(2 * nv, if terminal { 0 } else { nv });
         let pairs = self.obstacles.len() * self.model.geometries().len();
@@ -166,7 +216,7 @@ impl PyProblem {
     fn build(
         &self,
     ) -> PyResult<(
-        Problem<PandaDynamics>,
+        Problem<RobotDynamics>,
         Trajectory,
         Vec<Option<KnotConstraint>>,
     )> {

@@ -15,13 +15,13 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use tompc_admm::{state_and_control_bounds, AdmmStatus, KnotConstraint};
 use tompc_core::{Problem, ShootingSolver, SolveStatus, Trajectory};
-use tompc_ddp::{AnyShooting, ShootingKind};
+use tompc_ddp::{Shooting, ShootingKind};
 use tompc_multibody as mb;
 use tompc_problems::panda::{
-    reach_problem_with, CostScaling, Integrator, PandaDynamics, ReachBounds, ReachProblem,
-    ReachTask,
+    reach_problem_with, CostScaling, ReachBounds, ReachProblem, ReachTask,
 };
 use tompc_problems::SolverConfig;
+use tompc_robot::{Integrator, RobotDynamics};
 
 /// A solver configuration: the `[admm]`, `[shooting]` and `[qp]` sections of a TOML file, read
 /// and validated exactly as the Rust side reads them.
@@ -305,7 +305,7 @@ impl PyReachProblem {
 /// the GIL released meanwhile. Shared by every problem class.
 pub fn solve_problem(
     py: Python<'_>,
-    mut problem: Problem<PandaDynamics>,
+    mut problem: Problem<RobotDynamics>,
     warm: Trajectory,
     constraints: Vec<Option<KnotConstraint>>,
     method: &str,
@@ -330,7 +330,7 @@ pub fn solve_problem(
             if let Some(n) = max_iterations {
                 config.shooting_settings.max_iterations = n;
             }
-            let mut s = AnyShooting::new(kind, config.shooting_settings.clone());
+            let mut s = Shooting::new(kind, config.shooting_settings);
             let report = py
                 .detach(|| s.solve(&mut problem, None, &mut y))
                 .map_err(solver)?;
@@ -373,7 +373,7 @@ pub fn solve_problem(
 
 /// The cost of `xs` ((T+1) × nx), `us` (T × nu) under `problem`.
 pub fn trajectory_cost(
-    mut problem: Problem<PandaDynamics>,
+    mut problem: Problem<RobotDynamics>,
     xs: &Bound<'_, PyAny>,
     us: &Bound<'_, PyAny>,
 ) -> PyResult<f64> {
@@ -389,7 +389,7 @@ pub fn trajectory_cost(
 
 /// The feedback gains K_t (nu × ndx) of the solver's last backward pass, stacked (T, nu, ndx);
 /// `None` if the solver kept none.
-fn gains(s: &AnyShooting, horizon: usize) -> Option<Array3<f64>> {
+fn gains(s: &Shooting, horizon: usize) -> Option<Array3<f64>> {
     let ks: Option<Vec<&faer::Mat<f64>>> = (0..horizon).map(|t| s.feedback_gain(t)).collect();
     let ks = ks?;
     let (nu, ndx) = ks.first().map(|k| (k.nrows(), k.ncols()))?;

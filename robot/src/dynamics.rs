@@ -414,9 +414,9 @@ impl RobotDynamics {
         };
         let mut moved = false;
         {
-            let scene = scene
-                .read()
-                .map_err(|_| ModelError::MissingData("distance scene (poisoned by a panic)".into()))?;
+            let scene = scene.read().map_err(|_| {
+                ModelError::MissingData("distance scene (poisoned by a panic)".into())
+            })?;
             for (mine, theirs) in set.obstacles.iter_mut().zip(&scene.obstacles) {
                 moved |= mine.pose != theirs.pose;
                 mine.pose = theirs.pose;
