@@ -119,10 +119,18 @@ pub fn gemv(dst: ColMut<'_, f64>, add: bool, a: MatRef<'_, f64>, x: ColRef<'_, f
     gemm(dst.as_mat_mut(), add, a, x.as_mat(), alpha);
 }
 
-/// Dot product of two slices (over the shorter length), with four partial sums: independent
-/// chains the CPU runs in parallel, faster than one running sum for all but tiny vectors.
-#[inline(always)]
+/// Dot product of two equally long slices, summed in order: the solvers' costs and models
+/// are summed this way (changing the order changes their last bits, and with them iterates).
+#[inline]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Dot product of two slices (over the shorter length) with four partial sums: independent
+/// chains the CPU runs in parallel, faster than [`dot`] on long rows (the dense QP's), summed
+/// in a different order.
+#[inline(always)]
+pub fn dot_4way(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut s = [0.0f64; 4];

@@ -34,7 +34,7 @@
 //! Every buffer is sized in [`QpBackend::setup`]; updates and solves allocate nothing.
 
 use faer::{ColRef, MatRef};
-use tompc_core::linalg::{axpy, dot, norm_inf as inf_norm};
+use tompc_core::linalg::{axpy, dot_4way as dot, norm_inf as inf_norm};
 use tompc_core::qp::{
     check_finite_col, col_slice, mismatch_error, ActiveBound, QpBackend, QpError, QpProblem,
     QpSettings, QpSolution, QpStatus, WarmStart,
