@@ -2,7 +2,7 @@
 //! by a [`Controller`] at the plant rate (1 kHz), true distances measured on the plant at every
 //! step, and a log plus a summary of the run.
 
-use crate::component::{Controller, ControllerError};
+use crate::component::{Controller, ControllerError, ControllerStats};
 use serde::Serialize;
 use std::io::Write;
 use tompc_multibody::{compute_distances, forward_kinematics, CollisionSet, Data, Se3};
@@ -66,23 +66,15 @@ pub struct LogRow {
     pub xi: f64,
 }
 
-/// Figures of one run (fields named as in the scenarios' `summary.json`).
+/// Figures of one run: the controller's own statistics, and what only the plant knows (true
+/// distances, tracking errors, limit violations).
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct RunSummary {
-    /// MPC calls made.
-    pub mpc_calls: usize,
-    /// Calls that returned an error (the loop then held position with gravity compensation).
-    pub solver_errors: usize,
-    /// The first error's message, if any.
-    pub first_error: Option<String>,
+    /// The controller's statistics over the run (calls, refusals, solve times, iterations).
+    #[serde(flatten)]
+    pub controller: ControllerStats,
     /// Smallest true distance over the run [m] (∞ without obstacles).
     pub min_distance_m: f64,
-    /// Largest MPC wall-clock time over the warm-started calls (all but the first) [s].
-    pub max_solve_time_s: f64,
-    /// Mean MPC wall-clock time over the warm-started calls [s].
-    pub avg_solve_time_s: f64,
-    /// Wall-clock time of the first, cold-started call (larger iteration budget) [s].
-    pub first_solve_time_s: f64,
     /// Mean tool position error in the motion-controlled directions [m].
     pub position_error_mean_m: f64,
     /// RMS of that error [m].
@@ -96,25 +88,6 @@ pub struct RunSummary {
     /// Largest violation of the joint, velocity and torque limits and of d ≥ d_th1 [rad, rad/s,
     /// N·m or m: the largest raw number].
     pub max_constraint_violation: f64,
-    /// Mean ADMM iterations per warm-started call.
-    pub avg_iterations: f64,
-    /// Most ADMM iterations in one warm-started call.
-    pub max_iterations_per_call: usize,
-    /// Warm-started calls that did not report convergence (ADMM: not `Converged` or
-    /// `QpConverged`, e.g. capped by the iteration budget).
-    pub capped_calls: usize,
-    /// 99th percentile of the warm-started calls' wall-clock time [s].
-    pub p99_solve_time_s: f64,
-    /// Largest violation, by the plan, of the constraints its call imposed, over the calls
-    /// that reported convergence (set units: rad, rad/s, torque fraction, m).
-    pub max_converged_plan_violation: f64,
-    /// Mean time split of a warm-started ADMM call [s]: linearisation, re-factorisations,
-    /// inner LQ re-solves, z-steps, nonlinear steps.
-    pub avg_timing: tompc_admm::AdmmTiming,
-    /// Mean over the run of |τ_mpc,2| / (|τ_mpc,2| + |τ_pd,2|) for joint 2 (paper Fig. 7).
-    pub feedforward_share_joint2: f64,
-    /// Plant steps at which each joint's command was clamped to its torque limit.
-    pub torque_clamps: Vec<usize>,
 }
 
 /// Why a run stopped early.
@@ -128,7 +101,7 @@ pub enum ClosedLoopError {
     Controller(#[from] ControllerError),
     /// A model query of the controller failed.
     #[error(transparent)]
-    Panda(#[from] tompc_robot::RobotError),
+    Robot(#[from] tompc_robot::RobotError),
     /// Bad settings.
     #[error("invalid closed-loop settings: {0}")]
     Settings(String),
@@ -251,7 +224,7 @@ pub fn run_closed_loop(
         }
         plant.step(&tau_des)?;
     }
-    add_controller_stats(&mut summary, &controller.stats());
+    summary.controller = controller.stats();
     errors.finish(&mut summary);
     Ok(RunLog {
         pair_names,
@@ -384,24 +357,6 @@ impl TrackingErrors {
             summary.force_error_rms_n = Some((sq / n as f64).sqrt());
         }
     }
-}
-
-/// The controller's run statistics into the summary.
-fn add_controller_stats(summary: &mut RunSummary, stats: &crate::ControllerStats) {
-    summary.mpc_calls = stats.mpc_calls;
-    summary.solver_errors = stats.refused_calls;
-    summary.first_error = stats.first_error.clone();
-    summary.max_solve_time_s = stats.max_solve_time_s;
-    summary.avg_solve_time_s = stats.avg_solve_time_s;
-    summary.first_solve_time_s = stats.first_solve_time_s;
-    summary.p99_solve_time_s = stats.p99_solve_time_s;
-    summary.avg_iterations = stats.avg_iterations;
-    summary.max_iterations_per_call = stats.max_iterations_per_call;
-    summary.capped_calls = stats.capped_calls;
-    summary.max_converged_plan_violation = stats.max_converged_plan_violation;
-    summary.avg_timing = stats.avg_timing;
-    summary.feedforward_share_joint2 = stats.feedforward_share_joint2;
-    summary.torque_clamps = stats.torque_clamps.clone();
 }
 
 /// (w, x, y, z) of a placement's rotation.

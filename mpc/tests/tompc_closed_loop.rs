@@ -89,7 +89,11 @@ fn reaching_past_a_sphere_with_model_mismatch() {
     let run = run_closed_loop(&mut at_plant_rate(mpc), &mut plant, None, &settings).unwrap();
     let s = &run.summary;
     eprintln!("{s:#?}");
-    assert_eq!(s.solver_errors, 0, "{:?}", s.first_error);
+    assert_eq!(
+        s.controller.refused_calls, 0,
+        "{:?}",
+        s.controller.first_error
+    );
     assert!(
         s.min_distance_m >= 0.02 - 1e-3,
         "min distance {}",
@@ -104,8 +108,11 @@ fn reaching_past_a_sphere_with_model_mismatch() {
         "final error {}",
         s.final_position_error_m
     );
-    assert_eq!(s.mpc_calls, 60);
-    assert!(s.avg_solve_time_s > 0.0 && s.max_solve_time_s >= s.avg_solve_time_s);
+    assert_eq!(s.controller.mpc_calls, 60);
+    assert!(
+        s.controller.avg_solve_time_s > 0.0
+            && s.controller.max_solve_time_s >= s.controller.avg_solve_time_s
+    );
     let mut csv = Vec::new();
     run.write_csv(&mut csv).unwrap();
     let text = String::from_utf8(csv).unwrap();
@@ -165,7 +172,11 @@ fn pressing_with_a_constant_force_reference_settles_at_it() {
     for r in run.rows.iter().step_by(25) {
         eprintln!("t {:.2} fz {:.3} z {:.4}", r.t, r.force[2], r.tool[2]);
     }
-    assert_eq!(s.solver_errors, 0, "{:?}", s.first_error);
+    assert_eq!(
+        s.controller.refused_calls, 0,
+        "{:?}",
+        s.controller.first_error
+    );
     let tail: Vec<f64> = run
         .rows
         .iter()
@@ -229,7 +240,7 @@ fn bad_input_gives_typed_errors_or_a_safe_hold() {
         },
     )
     .unwrap();
-    assert_eq!(run.summary.solver_errors, 0);
+    assert_eq!(run.summary.controller.refused_calls, 0);
     let tau_max = mpc.mpc().problem().limits.tau_max.clone();
     assert!(run.rows.iter().all(|r| r
         .tau_des
@@ -283,9 +294,13 @@ fn bad_input_gives_typed_errors_or_a_safe_hold() {
         },
     )
     .unwrap();
-    assert_eq!(run.summary.solver_errors, run.summary.mpc_calls);
+    assert_eq!(
+        run.summary.controller.refused_calls,
+        run.summary.controller.mpc_calls
+    );
     assert!(run
         .summary
+        .controller
         .first_error
         .as_deref()
         .unwrap()
@@ -349,7 +364,7 @@ fn a_velocity_low_pass_steadies_the_plans_under_sensor_noise() {
     };
     let (raw, filtered) = (run_with(None), run_with(Some(10.0)));
     assert_eq!(
-        raw.summary.solver_errors + filtered.summary.solver_errors,
+        raw.summary.controller.refused_calls + filtered.summary.controller.refused_calls,
         0
     );
     let (v_raw, v_filtered) = (

@@ -135,9 +135,9 @@ pub fn run_id_controller(
         plant.step(&tau)?;
     }
     let n = steps.max(1) as f64;
-    summary.mpc_calls = steps;
-    summary.avg_solve_time_s = time_sum / n;
-    summary.max_solve_time_s = time_max;
+    summary.controller.mpc_calls = steps;
+    summary.controller.avg_solve_time_s = time_sum / n;
+    summary.controller.max_solve_time_s = time_max;
     summary.position_error_mean_m = pos_sum / n;
     summary.position_error_rms_m = (pos_sq / n).sqrt();
     if f_n > 0 {
