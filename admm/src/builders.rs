@@ -219,8 +219,7 @@ mod tests {
         let k = p[1].as_ref().unwrap();
         assert!(k.set.box_bounds().is_none(), "a polytope, not a box");
         // the clamp is gone: a point outside is not projected in closed form
-        let mut z = vec![0.0];
-        assert!(!k.set.project(&[2.0], &[1.0], &mut z));
+        assert!(!k.set.has_closed_form());
         assert!((k.set.violation(&[0.7]) - 0.2).abs() < 1e-12);
         assert_eq!(k.row_scale, vec![0.5]);
     }

@@ -149,7 +149,9 @@ impl<Q: QpBackend> KnotState<Q> {
             *v = alpha * gy + (1.0 - alpha) * z + w;
         }
         let mut out = KnotResiduals::default();
-        if !c.set.project(&self.v, &self.rho, &mut self.z) && !self.solve_qp(c) {
+        if c.set.has_closed_form() {
+            c.set.project(&self.v, &self.rho, &mut self.z);
+        } else if !self.solve_qp(c) {
             self.z.copy_from_slice(&self.z_prev);
             out.failed = true;
         }

@@ -499,7 +499,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             check_constraint(t, c)?;
             let m = c.set.dim();
             let ones = vec![settings.rho; m];
-            let qp = if c.set.project(&vec![0.0; m], &ones, &mut vec![0.0; m]) {
+            let qp = if c.set.has_closed_form() {
                 None
             } else {
                 let mut qp = QpProblem::new(m, c.set.qp_rows());

@@ -362,7 +362,9 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 k.activate_all();
                 k.w.iter_mut().for_each(|w| *w = 0.0);
                 k.v.copy_from_slice(&k.gy);
-                if !c.set.project(&k.v, &k.rho, &mut k.z) {
+                if c.set.has_closed_form() {
+                    c.set.project(&k.v, &k.rho, &mut k.z);
+                } else {
                     k.z.copy_from_slice(&k.gy);
                 }
             }

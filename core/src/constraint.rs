@@ -11,11 +11,14 @@ pub trait ConstraintSet: Send + Sync {
     fn dim(&self) -> usize;
     /// Rejects empty or malformed sets (e.g. `lower > upper`) before any solve.
     fn validate(&self) -> Result<(), ProblemError>;
-    /// Closed-form z-step if the set has one: writes z and returns `true`. `rho` holds one
-    /// penalty weight per row of z.
-    fn project(&self, _v: &[f64], _rho: &[f64], _z: &mut [f64]) -> bool {
+    /// True if the set's z-step has a closed form, [`project`](Self::project); otherwise the
+    /// z-step is the QP that [`fill_qp`](Self::fill_qp) fills (through a `QpBackend`).
+    fn has_closed_form(&self) -> bool {
         false
     }
+    /// The closed-form z-step (called only when [`has_closed_form`](Self::has_closed_form)):
+    /// writes z. `rho` holds one penalty weight per row of z.
+    fn project(&self, _v: &[f64], _rho: &[f64], _z: &mut [f64]) {}
     /// The per-row bounds `(lower, upper)` if the set is a plain box: ADMM then leaves rows far
     /// from both bounds out of the split (`AdmmSettings::row_window`). `None`: every row stays in.
     fn box_bounds(&self) -> Option<(&[f64], &[f64])> {
@@ -88,12 +91,14 @@ impl ConstraintSet for BoxSet {
     fn validate(&self) -> Result<(), ProblemError> {
         check_bounds("box", &self.lower, &self.upper)
     }
-    fn project(&self, v: &[f64], _rho: &[f64], z: &mut [f64]) -> bool {
+    fn has_closed_form(&self) -> bool {
+        true
+    }
+    fn project(&self, v: &[f64], _rho: &[f64], z: &mut [f64]) {
         for ((zi, vi), (l, u)) in z.iter_mut().zip(v).zip(self.lower.iter().zip(&self.upper)) {
             // max/min rather than clamp: bounds were validated, and this never panics
             *zi = vi.max(*l).min(*u);
         }
-        true
     }
     fn box_bounds(&self) -> Option<(&[f64], &[f64])> {
         Some((&self.lower, &self.upper))
