@@ -2,6 +2,7 @@
 
 use crate::error::ModelError;
 use crate::linalg::dot;
+use crate::quadratic::QuadraticModel;
 use faer::{Mat, MatMut};
 use serde::{Deserialize, Serialize};
 use std::any::Any;
@@ -482,22 +483,24 @@ impl<S: 'static> CostSum<S> {
         Ok(total)
     }
 
-    /// Adds the gradient and Gauss-Newton Hessian of the cost at `(x, u)` into `lx, lu, lxx,
-    /// lux, luu` (the caller zeroes them first). Called after [`CostSum::calc`].
-    #[allow(clippy::too_many_arguments)]
+    /// Adds the gradient and Gauss-Newton Hessian of the cost at `(x, u)` into `model` (the
+    /// caller zeroes it first). Called after [`CostSum::calc`].
     pub fn calc_diff(
         &self,
         data: &mut CostSumData,
         shared: &S,
         x: &[f64],
         u: &[f64],
-        lx: &mut [f64],
-        lu: &mut [f64],
-        mut lxx: MatMut<'_, f64>,
-        mut lux: MatMut<'_, f64>,
-        mut luu: MatMut<'_, f64>,
+        model: &mut QuadraticModel,
     ) -> Result<(), ModelError> {
         self.check_data(data)?;
+        let QuadraticModel {
+            lx,
+            lu,
+            lxx,
+            lux,
+            luu,
+        } = model;
         for (t, d) in self.terms.iter().zip(data.terms.iter_mut()) {
             if !t.active {
                 continue;

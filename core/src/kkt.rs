@@ -56,14 +56,14 @@ pub fn stationarity<D: Dynamics>(
     } = scratch;
     // p_T
     let m = &problem.knot_data(horizon).model;
-    gx.copy_from_slice(&m.lx);
+    gx.copy_from_slice(&m.cost.lx);
     add_multiplier_gradient(horizon, gx, &mut []);
     p.copy_from_slice(gx);
     let mut worst = 0.0f64;
     for t in (0..horizon).rev() {
         let m = &problem.knot_data(t).model;
-        gx.copy_from_slice(&m.lx);
-        gu.copy_from_slice(&m.lu);
+        gx.copy_from_slice(&m.cost.lx);
+        gu.copy_from_slice(&m.cost.lu);
         add_multiplier_gradient(t, gx, gu);
         // ∂L/∂u_t = ℓ_u + G_uᵀλ + f_uᵀ p_{t+1}
         for j in 0..nu {

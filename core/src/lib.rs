@@ -19,6 +19,7 @@ pub mod linalg;
 pub mod penalty;
 pub mod problem;
 pub mod qp;
+pub mod quadratic;
 pub mod residuals;
 pub mod solver;
 pub mod stage;
@@ -35,6 +36,7 @@ pub use problem::{KnotData, KnotModel, Problem};
 pub use qp::{
     ActiveBound, QpBackend, QpError, QpProblem, QpSettings, QpSolution, QpStatus, WarmStart,
 };
+pub use quadratic::QuadraticModel;
 pub use residuals::{AffineResidual, ControlResidual, StateResidual, Tracking};
 pub use solver::{
     IterationLog, KnotPolicy, LqStep, LqTrial, ShootingSettings, ShootingSolver, SolveObserver,

@@ -4,6 +4,7 @@
 //! nothing else about ADMM.
 
 use crate::error::ProblemError;
+use crate::quadratic::QuadraticModel;
 use faer::Mat;
 
 /// Penalty of one knot: `½ Σ_i ρ_i (gx_i·x + gu_i·u − target_i)²`.
@@ -324,23 +325,14 @@ impl KnotPenalty {
     }
 
     /// Adds gradient and Hessian at `(x, u)` to a knot's quadratic model.
-    #[allow(clippy::too_many_arguments)]
-    pub fn add_to_model(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        lx: &mut [f64],
-        lu: &mut [f64],
-        lxx: &mut Mat<f64>,
-        lux: &mut Mat<f64>,
-        luu: &mut Mat<f64>,
-    ) {
-        self.add_gradient(x, u, lx, lu);
-        self.add_hessian(lxx, lux, luu);
+    pub fn add_to_model(&self, x: &[f64], u: &[f64], model: &mut QuadraticModel) {
+        self.add_gradient(x, u, &mut model.lx, &mut model.lu);
+        self.add_hessian(model);
     }
 
     /// Adds the Hessian `Gᵀ diag(ρ) G` (independent of the point and the target).
-    pub fn add_hessian(&self, lxx: &mut Mat<f64>, lux: &mut Mat<f64>, luu: &mut Mat<f64>) {
+    pub fn add_hessian(&self, model: &mut QuadraticModel) {
+        let QuadraticModel { lxx, lux, luu, .. } = model;
         for &(i, j) in &self.hxx_nz {
             lxx[(i, j)] += self.hxx[(i, j)];
         }
@@ -452,10 +444,15 @@ mod tests {
         for i in 0..m {
             assert!((gy[i] - p.target[i] - r[i]).abs() < 1e-12, "G y row {i}");
         }
-        let (mut lx, mut lu) = (vec![0.0; nx], vec![0.0; nu]);
-        let (mut lxx, mut lux, mut luu) =
-            (Mat::zeros(nx, nx), Mat::zeros(nu, nx), Mat::zeros(nu, nu));
-        p.add_to_model(&x, &u, &mut lx, &mut lu, &mut lxx, &mut lux, &mut luu);
+        let mut model = QuadraticModel::zeros(nx, nu);
+        p.add_to_model(&x, &u, &mut model);
+        let QuadraticModel {
+            lx,
+            lu,
+            lxx,
+            lux,
+            luu,
+        } = model;
         let col = |j: usize, i: usize| if j < nx { gx[(i, j)] } else { gu[(i, j - nx)] };
         for a in 0..nx + nu {
             let grad: f64 = (0..m).map(|i| rho[i] * col(a, i) * r[i]).sum();

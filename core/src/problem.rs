@@ -4,7 +4,8 @@ use crate::cost::CostSum;
 use crate::dynamics::Dynamics;
 use crate::error::{ModelError, ProblemError, SolveError};
 use crate::knot_constraint::KnotConstraint;
-use crate::linalg::{mat_is_finite, slice_is_finite};
+use crate::linalg::mat_is_finite;
+use crate::quadratic::QuadraticModel;
 use crate::stage::{Stage, TerminalStage};
 use crate::trajectory::Trajectory;
 use faer::Mat;
@@ -24,23 +25,15 @@ pub struct KnotData<D: Dynamics> {
     pub model: KnotModel,
 }
 
-/// Derivatives of one knot: `f_x, f_u` and the cost's gradient and (Gauss-Newton) Hessian.
+/// Derivatives of one knot: `f_x, f_u` and the cost's quadratic model.
 #[derive(Debug, Clone)]
 pub struct KnotModel {
     /// `∂f/∂x`, ndx × ndx (0 × 0 at the terminal knot).
     pub fx: Mat<f64>,
     /// `∂f/∂u`, ndx × nu.
     pub fu: Mat<f64>,
-    /// `∂ℓ/∂x`.
-    pub lx: Vec<f64>,
-    /// `∂ℓ/∂u`.
-    pub lu: Vec<f64>,
-    /// `∂²ℓ/∂x²`.
-    pub lxx: Mat<f64>,
-    /// `∂²ℓ/∂u∂x`, nu × ndx.
-    pub lux: Mat<f64>,
-    /// `∂²ℓ/∂u²`.
-    pub luu: Mat<f64>,
+    /// The cost's gradient and (Gauss-Newton) Hessian.
+    pub cost: QuadraticModel,
 }
 
 impl KnotModel {
@@ -49,30 +42,12 @@ impl KnotModel {
         Self {
             fx: Mat::zeros(nf, nf),
             fu: Mat::zeros(nf, nu),
-            lx: vec![0.0; ndx],
-            lu: vec![0.0; nu],
-            lxx: Mat::zeros(ndx, ndx),
-            lux: Mat::zeros(nu, ndx),
-            luu: Mat::zeros(nu, nu),
+            cost: QuadraticModel::zeros(ndx, nu),
         }
     }
 
-    fn clear_cost(&mut self) {
-        self.lx.fill(0.0);
-        self.lu.fill(0.0);
-        self.lxx.fill(0.0);
-        self.lux.fill(0.0);
-        self.luu.fill(0.0);
-    }
-
     fn is_finite(&self) -> bool {
-        slice_is_finite(&self.lx)
-            && slice_is_finite(&self.lu)
-            && mat_is_finite(self.fx.as_ref())
-            && mat_is_finite(self.fu.as_ref())
-            && mat_is_finite(self.lxx.as_ref())
-            && mat_is_finite(self.lux.as_ref())
-            && mat_is_finite(self.luu.as_ref())
+        self.cost.is_finite() && mat_is_finite(self.fx.as_ref()) && mat_is_finite(self.fu.as_ref())
     }
 }
 
@@ -438,19 +413,9 @@ fn cost_derivatives<D: Dynamics>(
     u: &[f64],
 ) -> Result<(), SolveError> {
     let m = &mut d.model;
-    m.clear_cost();
-    cost.calc_diff(
-        &mut d.cost,
-        &d.dynamics,
-        x,
-        u,
-        &mut m.lx,
-        &mut m.lu,
-        m.lxx.as_mut(),
-        m.lux.as_mut(),
-        m.luu.as_mut(),
-    )
-    .map_err(model_err(t))?;
+    m.cost.clear();
+    cost.calc_diff(&mut d.cost, &d.dynamics, x, u, &mut m.cost)
+        .map_err(model_err(t))?;
     if !m.is_finite() {
         return Err(SolveError::NonFinite {
             what: "derivatives",

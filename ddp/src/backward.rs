@@ -4,13 +4,15 @@
 //! `V_x' = v_{x,t+1} + V_{xx,t+1} f̄_{t+1}` (Mastalli et al. 2020); DDP adds the contraction
 //! `V_x' · ∇²f` to the Q-function.
 
-use crate::workspace::{copy_mat, CostView, KnotWs, Scratch, Workspace};
+use crate::workspace::{copy_mat, cost_model, KnotWs, Scratch, Workspace};
 use faer::{ColRef, Mat};
 use tompc_core::linalg::{
     cholesky_in_place, cholesky_solve_in_place, cholesky_solve_transposed_in_place, gemm, gemv,
     symmetrize_from_lower,
 };
-use tompc_core::{Dynamics, KnotModel, Problem, SecondOrderScratch, SolveError, Trajectory};
+use tompc_core::{
+    Dynamics, KnotModel, Problem, QuadraticModel, SecondOrderScratch, SolveError, Trajectory,
+};
 
 /// Why a backward pass could not finish.
 pub(crate) enum BackwardFailure {
@@ -40,11 +42,9 @@ pub(crate) fn backward_pass<D: Dynamics>(
     let end = through.saturating_add(1).min(horizon);
     if through >= horizon {
         let kw = &mut ws.knots[horizon];
-        let c = kw
-            .cost
-            .view(kw.penalised, &problem.knot_data(horizon).model);
-        kw.vx.copy_from_slice(c.lx);
-        copy_mat(&mut kw.vxx, c.lxx);
+        let c = cost_model(&kw.cost, kw.penalised, &problem.knot_data(horizon).model);
+        kw.vx.copy_from_slice(&c.lx);
+        copy_mat(&mut kw.vxx, &c.lxx);
         add_diagonal(&mut kw.vxx, reg);
     }
     let mut stop = 0.0;
@@ -54,9 +54,9 @@ pub(crate) fn backward_pass<D: Dynamics>(
         let kw = &mut head[t];
         let s = &mut ws.scratch;
         let model = &problem.knot_data(t).model;
-        let c = kw.cost.view(kw.penalised, model);
+        let c = cost_model(&kw.cost, kw.penalised, model);
 
-        q_gradients(s, next, &c, model);
+        q_gradients(s, next, c, model);
 
         gemm(
             s.vxx_fx.as_mut(),
@@ -73,7 +73,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
             1.0,
         );
         // Q_xx is formed in place in this knot's V_xx, which it becomes below.
-        copy_mat(&mut kw.vxx, c.lxx);
+        copy_mat(&mut kw.vxx, &c.lxx);
         // The transposed factors are formed explicitly: faer's kernel repacks a row-major
         // left operand (and the destination) on every call, which costs more than this copy.
         transpose_into(&mut s.fx_t, &model.fx);
@@ -85,7 +85,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
             s.vxx_fx.as_ref(),
             1.0,
         );
-        copy_mat(&mut s.qux, c.lux);
+        copy_mat(&mut s.qux, &c.lux);
         gemm(
             s.qux.as_mut(),
             true,
@@ -93,7 +93,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
             s.vxx_fx.as_ref(),
             1.0,
         );
-        copy_mat(&mut s.quu, c.luu);
+        copy_mat(&mut s.quu, &c.luu);
         gemm(
             s.quu.as_mut(),
             true,
@@ -210,10 +210,8 @@ pub(crate) fn affine_sweep<D: Dynamics>(problem: &Problem<D>, ws: &mut Workspace
     let horizon = problem.horizon();
     {
         let kw = &mut ws.knots[horizon];
-        let c = kw
-            .cost
-            .view(kw.penalised, &problem.knot_data(horizon).model);
-        kw.vx.copy_from_slice(c.lx);
+        let c = cost_model(&kw.cost, kw.penalised, &problem.knot_data(horizon).model);
+        kw.vx.copy_from_slice(&c.lx);
     }
     let mut stop = 0.0;
     for t in (0..horizon).rev() {
@@ -222,8 +220,8 @@ pub(crate) fn affine_sweep<D: Dynamics>(problem: &Problem<D>, ws: &mut Workspace
         let kw = &mut head[t];
         let s = &mut ws.scratch;
         let model = &problem.knot_data(t).model;
-        let c = kw.cost.view(kw.penalised, model);
-        q_gradients(s, next, &c, model);
+        let c = cost_model(&kw.cost, kw.penalised, model);
+        q_gradients(s, next, c, model);
         stop += s.qu.iter().map(|v| v * v).sum::<f64>();
         for (k, q) in kw.k.iter_mut().zip(&s.qu) {
             *k = -q;
@@ -249,7 +247,7 @@ pub(crate) fn affine_sweep<D: Dynamics>(problem: &Problem<D>, ws: &mut Workspace
 /// The Q-function's gradients at a knot: `V_x' = v_{x,t+1} + V_xx,t+1 f̄_{t+1}` (the gap
 /// term skipped when the gap is closed), `Q_x = l_x + f_xᵀ V_x'`, `Q_u = l_u + f_uᵀ V_x'`,
 /// into the scratch's `v_plus`, `qx`, `qu`.
-fn q_gradients(s: &mut Scratch, next: &KnotWs, c: &CostView<'_>, model: &KnotModel) {
+fn q_gradients(s: &mut Scratch, next: &KnotWs, c: &QuadraticModel, model: &KnotModel) {
     s.v_plus.copy_from_slice(&next.vx);
     if next.gap.iter().any(|g| *g != 0.0) {
         gemv(
@@ -261,7 +259,7 @@ fn q_gradients(s: &mut Scratch, next: &KnotWs, c: &CostView<'_>, model: &KnotMod
         );
     }
     let v_plus = ColRef::from_slice(&s.v_plus);
-    s.qx.copy_from_slice(c.lx);
+    s.qx.copy_from_slice(&c.lx);
     gemv(
         faer::ColMut::from_slice_mut(&mut s.qx),
         true,
@@ -269,7 +267,7 @@ fn q_gradients(s: &mut Scratch, next: &KnotWs, c: &CostView<'_>, model: &KnotMod
         v_plus,
         1.0,
     );
-    s.qu.copy_from_slice(c.lu);
+    s.qu.copy_from_slice(&c.lu);
     gemv(
         faer::ColMut::from_slice_mut(&mut s.qu),
         true,

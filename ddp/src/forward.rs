@@ -1,7 +1,7 @@
 //! Forward passes: the expected-decrease model, trial rollouts (single shooting and FDDP's
 //! gap-closing rollout) and gap bookkeeping.
 
-use crate::workspace::{penalty_value, Workspace};
+use crate::workspace::{cost_model, penalty_value, Workspace};
 use faer::{ColMut, ColRef};
 use tompc_core::linalg::{dot, gemv};
 use tompc_core::{Dynamics, Penalty, Problem, SolveError, Trajectory};
@@ -21,12 +21,12 @@ pub(crate) fn expected_change<D: Dynamics>(problem: &Problem<D>, ws: &mut Worksp
         let next = &mut tail[0];
         let s = &mut ws.scratch;
         let model = &problem.knot_data(t).model;
-        let c = kw.cost.view(kw.penalised, model);
+        let c = cost_model(&kw.cost, kw.penalised, model);
         let dx = ColRef::from_slice(&kw.dx);
         // δu = k + K δx
         policy_control(&mut s.du, kw);
         let du = ColRef::from_slice(&s.du);
-        d1 += dot(c.lx, &kw.dx) + dot(c.lu, &s.du);
+        d1 += dot(&c.lx, &kw.dx) + dot(&c.lu, &s.du);
         // quadratic terms: δxᵀ lxx δx + 2 δuᵀ lux δx + δuᵀ luu δu, via scratch vectors.
         gemv(
             ColMut::from_slice_mut(&mut s.qx),
@@ -55,11 +55,9 @@ pub(crate) fn expected_change<D: Dynamics>(problem: &Problem<D>, ws: &mut Worksp
         linear_state_step(&mut next.dx, &next.gap, model, &kw.dx, &s.du);
     }
     let kt = &ws.knots[horizon];
-    let c = kt
-        .cost
-        .view(kt.penalised, &problem.knot_data(horizon).model);
+    let c = cost_model(&kt.cost, kt.penalised, &problem.knot_data(horizon).model);
     let s = &mut ws.scratch;
-    d1 += dot(c.lx, &kt.dx);
+    d1 += dot(&c.lx, &kt.dx);
     gemv(
         ColMut::from_slice_mut(&mut s.qx),
         false,

@@ -1,54 +1,27 @@
 //! Solver workspace: every buffer a shooting iteration needs, sized once per problem shape.
 
 use faer::Mat;
-use tompc_core::{Dynamics, KnotModel, Penalty, Problem, ProblemError, Trajectory};
+use tompc_core::{Dynamics, KnotModel, Penalty, Problem, ProblemError, QuadraticModel, Trajectory};
 
-/// The penalised copy of a knot's quadratic cost model.
-pub(crate) struct CostCopy {
-    pub lx: Vec<f64>,
-    pub lu: Vec<f64>,
-    pub lxx: Mat<f64>,
-    pub lux: Mat<f64>,
-    pub luu: Mat<f64>,
-}
-
-/// The quadratic cost model a pass reads: the penalised copy or the problem's own.
-pub(crate) struct CostView<'a> {
-    pub lx: &'a [f64],
-    pub lu: &'a [f64],
-    pub lxx: &'a Mat<f64>,
-    pub lux: &'a Mat<f64>,
-    pub luu: &'a Mat<f64>,
-}
-
-impl CostCopy {
-    /// This copy if `penalised` (made by [`Workspace::load_models`]), else the problem's model
-    /// `m` itself (unpenalised knots are not copied).
-    pub fn view<'a>(&'a self, penalised: bool, m: &'a KnotModel) -> CostView<'a> {
-        if penalised {
-            CostView {
-                lx: &self.lx,
-                lu: &self.lu,
-                lxx: &self.lxx,
-                lux: &self.lux,
-                luu: &self.luu,
-            }
-        } else {
-            CostView {
-                lx: &m.lx,
-                lu: &m.lu,
-                lxx: &m.lxx,
-                lux: &m.lux,
-                luu: &m.luu,
-            }
-        }
+/// The quadratic cost model a pass reads at a knot: the solver's penalised copy if the knot
+/// is `penalised` (made by [`Workspace::load_models`]), else the problem's model itself
+/// (unpenalised knots are not copied).
+pub(crate) fn cost_model<'a>(
+    copy: &'a QuadraticModel,
+    penalised: bool,
+    m: &'a KnotModel,
+) -> &'a QuadraticModel {
+    if penalised {
+        copy
+    } else {
+        &m.cost
     }
 }
 
 /// Per-knot buffers: the penalised quadratic model, the value function and the policy.
 pub(crate) struct KnotWs {
     /// Penalised cost model, valid if `penalised` (otherwise read the problem's).
-    pub cost: CostCopy,
+    pub cost: QuadraticModel,
     pub penalised: bool,
     pub vx: Vec<f64>,
     pub vxx: Mat<f64>,
@@ -67,13 +40,7 @@ pub(crate) struct KnotWs {
 impl KnotWs {
     fn new(ndx: usize, nu: usize) -> Self {
         Self {
-            cost: CostCopy {
-                lx: vec![0.0; ndx],
-                lu: vec![0.0; nu],
-                lxx: Mat::zeros(ndx, ndx),
-                lux: Mat::zeros(nu, ndx),
-                luu: Mat::zeros(nu, nu),
-            },
+            cost: QuadraticModel::zeros(ndx, nu),
             penalised: false,
             vx: vec![0.0; ndx],
             vxx: Mat::zeros(ndx, ndx),
@@ -158,7 +125,7 @@ impl Workspace {
     }
 
     /// Copies the quadratic model of every penalised knot from the problem and adds the
-    /// penalty to it; the other knots are read from the problem directly (see [`CostCopy::view`]).
+    /// penalty to it; the other knots are read from the problem directly (see [`cost_model`]).
     pub fn load_models<D: Dynamics>(
         &mut self,
         problem: &Problem<D>,
@@ -185,10 +152,10 @@ impl Workspace {
             };
             let m = &problem.knot_data(t).model;
             let c = &mut kw.cost;
-            copy_mat(&mut c.lxx, &m.lxx);
-            copy_mat(&mut c.lux, &m.lux);
-            copy_mat(&mut c.luu, &m.luu);
-            p.add_hessian(&mut c.lxx, &mut c.lux, &mut c.luu);
+            copy_mat(&mut c.lxx, &m.cost.lxx);
+            copy_mat(&mut c.lux, &m.cost.lux);
+            copy_mat(&mut c.luu, &m.cost.luu);
+            p.add_hessian(c);
             kw.penalised = true;
         }
         self.load_gradients(problem, penalty, traj);
@@ -209,8 +176,8 @@ impl Workspace {
             };
             let m = &problem.knot_data(t).model;
             let c = &mut kw.cost;
-            c.lx.copy_from_slice(&m.lx);
-            c.lu.copy_from_slice(&m.lu);
+            c.lx.copy_from_slice(&m.cost.lx);
+            c.lu.copy_from_slice(&m.cost.lu);
             let u: &[f64] = if t < horizon { &traj.us[t] } else { &[] };
             p.add_gradient(&traj.xs[t], u, &mut c.lx, &mut c.lu);
         }

@@ -142,8 +142,8 @@ fn check_cost_derivatives<D: Dynamics>(problem: &mut Problem<D>, t: usize, x: &[
         p.calc_knot(t, x, u).expect("calc");
         p.calc_diff_knot(t, x, u).expect("calc_diff");
         let m = &p.knot_data(t).model;
-        let mut g = m.lx.clone();
-        g.extend_from_slice(&m.lu);
+        let mut g = m.cost.lx.clone();
+        g.extend_from_slice(&m.cost.lu);
         g
     };
     let g = grad_at(problem, x, u);
@@ -168,10 +168,10 @@ fn check_cost_derivatives<D: Dynamics>(problem: &mut Problem<D>, t: usize, x: &[
         for i in 0..nx + nu {
             let fd = (gp[i] - gm[i]) / (2.0 * H);
             let an = match (i < nx, j < nx) {
-                (true, true) => m.lxx[(i, j)],
-                (false, true) => m.lux[(i - nx, j)],
-                (true, false) => m.lux[(j - nx, i)],
-                (false, false) => m.luu[(i - nx, j - nx)],
+                (true, true) => m.cost.lxx[(i, j)],
+                (false, true) => m.cost.lux[(i - nx, j)],
+                (true, false) => m.cost.lux[(j - nx, i)],
+                (false, false) => m.cost.luu[(i - nx, j - nx)],
             };
             assert!(
                 (fd - an).abs() <= 1e-6 * (1.0 + an.abs()),
