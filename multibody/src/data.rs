@@ -62,6 +62,8 @@ pub struct Data {
     pub(crate) uu: Vec<f64>,
     pub(crate) fmat: Vec<Vec6>,
     pub(crate) chol: DMatrix<f64>,
+    /// `(sin qᵢ, cos qᵢ)` of the last position pass (`(0, 1)` for a prismatic joint).
+    pub(crate) sc: Vec<(f64, f64)>,
 }
 
 impl Data {
@@ -102,6 +104,7 @@ impl Data {
             uu: vec![0.0; n],
             fmat: vec![Vec6::zeros(); n * n],
             chol: DMatrix::zeros(n, n),
+            sc: vec![(0.0, 1.0); n],
         }
     }
 }

@@ -25,16 +25,33 @@ pub enum ReferenceFrame {
     LocalWorldAligned,
 }
 
-/// Position pass: joint placements `data.omi` and world motion subspaces `data.s`.
+/// Position pass: joint placements `data.omi`, world motion subspaces `data.s` and each
+/// revolute joint's `(sin q, cos q)` in `data.sc` (for later passes of the same call). A joint with
+/// the aligned structure (see [`crate::structure`]) gets `ᵒRᵢ = (ᵒR_λ P) Rₖ(q)`: a relabelling
+/// of the parent's columns and one plane rotation, no 3×3 product.
 #[inline]
 pub(crate) fn fk_pass(model: &Model, data: &mut Data, q: &[f64]) {
-    for (i, j) in model.joints.iter().enumerate() {
-        let lmi = j.transform(q[i]);
-        let omi = match j.parent {
-            Some(p) => data.omi[p].compose(&lmi),
-            None => lmi,
+    for (i, (j, al)) in model.joints.iter().zip(&model.aligned).enumerate() {
+        let (s, c) = match j.kind {
+            JointType::Revolute => q[i].sin_cos(),
+            JointType::Prismatic => (0.0, 1.0),
         };
-        let ax = omi.r * j.axis;
+        // the parent's placement is read in place, never copied: a copy reads it back in
+        // other pieces than the previous joint stored it in, and such a load waits
+        let parent = j.parent.map(|p| &data.omi[p]);
+        let (omi, ax) = match al {
+            Some(al) => {
+                let (r, ax) = al.world_rotation(parent.map(|p| &p.r), s * al.sign, c);
+                let t = parent.map_or(j.placement.t, |op| op.r * j.placement.t + op.t);
+                (Se3 { r, t }, ax)
+            }
+            None => {
+                let lmi = j.transform_sc(q[i], s, c);
+                let omi = parent.map_or(lmi, |op| op.compose(&lmi));
+                (omi, omi.r * j.axis)
+            }
+        };
+        data.sc[i] = (s, c);
         data.s[i] = match j.kind {
             JointType::Revolute => vec6(&omi.t.cross(&ax), &ax),
             JointType::Prismatic => vec6(&ax, &nalgebra::Vector3::zeros()),

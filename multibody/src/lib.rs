@@ -48,6 +48,7 @@ pub mod error;
 pub mod kinematics;
 pub mod model;
 pub mod spatial;
+mod structure;
 mod summary;
 pub mod urdf;
 pub mod warning;

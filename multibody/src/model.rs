@@ -7,7 +7,8 @@
 //! stay available as named [`Frame`]s.
 
 use crate::error::ModelError;
-use crate::spatial::{axis_rotation, axis_rotation_sc, Inertia, Se3};
+use crate::spatial::{axis_rotation, axis_rotation_sc, Inertia, OriginInertia, Se3};
+use crate::structure::AlignedRevolute;
 use crate::warning::ModelWarning;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
@@ -111,9 +112,19 @@ impl Joint {
     /// Placement of the joint frame in the parent joint frame at configuration `qi`.
     #[inline]
     pub fn transform(&self, qi: f64) -> Se3 {
+        let (s, c) = match self.kind {
+            JointType::Revolute => qi.sin_cos(),
+            JointType::Prismatic => (0.0, 1.0),
+        };
+        self.transform_sc(qi, s, c)
+    }
+
+    /// [`transform`](Self::transform) given `(sin qi, cos qi)` of a revolute joint (ignored for
+    /// a prismatic one), so that one `sin_cos` per call serves several passes.
+    #[inline]
+    pub(crate) fn transform_sc(&self, qi: f64, s: f64, c: f64) -> Se3 {
         match self.kind {
             JointType::Revolute => {
-                let (s, c) = qi.sin_cos();
                 let p = &self.placement.r;
                 let a = &self.axis;
                 // axis-aligned axes (the common case): rotate two columns of the placement
@@ -274,6 +285,16 @@ pub struct Model {
     /// Reflected rotor inertia of each joint (`nv` entries, ≥ 0), added to the diagonal of the
     /// mass matrix; set with [`set_armature`](Self::set_armature).
     armature: Vec<f64>,
+    /// Per joint, the axis-aligned revolute structure the recursions exploit (`None`: general
+    /// path); see [`crate::structure`].
+    pub(crate) aligned: Vec<Option<AlignedRevolute>>,
+    /// Per joint, its body inertia about the joint origin in joint axes: constant, so the
+    /// local-frame recursions never rebuild it.
+    pub(crate) body: Vec<OriginInertia>,
+    /// Per joint, whether it has a child other than the next joint (a branch of the tree):
+    /// only those accumulate children's quantities in memory; the backward passes carry the
+    /// next joint's contribution in a local.
+    pub(crate) side_child: Vec<bool>,
 }
 
 impl Model {
@@ -355,7 +376,25 @@ impl Model {
         }
         j.inertia.mass *= factor;
         j.inertia.inertia *= factor;
+        self.refresh_structure();
         Ok(())
+    }
+
+    /// Recomputes the per-joint caches ([`aligned`](Self::aligned), [`body`](Self::body)) from
+    /// the joints; called whenever a joint changes.
+    fn refresh_structure(&mut self) {
+        self.aligned = self.joints.iter().map(AlignedRevolute::detect).collect();
+        self.body = self
+            .joints
+            .iter()
+            .map(|j| OriginInertia::from_placed(&j.inertia, &Se3::identity()))
+            .collect();
+        self.side_child = vec![false; self.joints.len()];
+        for (i, j) in self.joints.iter().enumerate() {
+            if let Some(p) = j.parent.filter(|&p| p + 1 != i) {
+                self.side_child[p] = true;
+            }
+        }
     }
 
     /// Dimension of the configuration (= number of joints).
@@ -793,6 +832,9 @@ impl ModelBuilder {
             gravity: self.gravity.unwrap_or(Vector3::new(0.0, 0.0, -9.81)),
             warnings,
             armature: Vec::new(),
+            aligned: Vec::new(),
+            body: Vec::new(),
+            side_child: Vec::new(),
         };
         let mut visited = vec![false; nl];
         visited[root] = true;
@@ -899,6 +941,7 @@ impl ModelBuilder {
             }
         }
         model.subtree_end = end;
+        model.refresh_structure();
         // a movable joint must move some inertia, otherwise M is singular; the subtree sums are
         // accumulated leaves first (parents have smaller indices), linear even for long chains
         let mut moved: Vec<(f64, f64)> = model
