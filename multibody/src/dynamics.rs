@@ -7,8 +7,9 @@
 use crate::data::Data;
 use crate::error::{check_vec, InputError};
 use crate::kinematics::{fk_pass, joint_placement, ReferenceFrame};
-use crate::model::Model;
+use crate::model::{JointType, Model};
 use crate::spatial::{ang, cross_force, cross_motion, lin, vec6, Mat6, OriginInertia, Se3, Vec6};
+use crate::structure::shift_origin;
 use nalgebra::{DVector, Vector3};
 
 /// A wrench (force, moment) applied **by the environment on the robot** at a frame, paper (9).
@@ -199,36 +200,94 @@ pub fn crba<'a>(
 ) -> Result<&'a nalgebra::DMatrix<f64>, InputError> {
     check_vec("q", q, model.nq())?;
     fk_pass(model, data, q);
-    crba_pass(model, data);
+    crba_pass(model, data, q);
     Ok(&data.m)
 }
 
-/// CRBA after the position pass (composite inertias about the world origin in `data.oc`).
-pub(crate) fn crba_pass(model: &Model, data: &mut Data) {
-    data.m.fill(0.0);
-    for (i, j) in model.joints.iter().enumerate() {
-        data.oc[i] = OriginInertia::from_placed(&j.inertia, &data.omi[i]);
-    }
-    for i in (0..model.nv()).rev() {
-        let fi: Vec6 = data.oc[i].mul_motion(&data.s[i]);
-        data.m[(i, i)] = data.s[i].dot(&fi);
-        let mut j = model.joints[i].parent;
-        while let Some(k) = j {
-            let mki = data.s[k].dot(&fi);
-            data.m[(k, i)] = mki;
-            data.m[(i, k)] = mki;
-            j = model.joints[k].parent;
-        }
-        if let Some(p) = model.joints[i].parent {
-            let yi = data.oc[i];
-            data.oc[p].add_assign(&yi);
-        }
-    }
+/// CRBA after the position pass. Composite inertias are accumulated in each joint's own frame,
+/// about its origin (`data.oc`), where the body inertias are constants of the model: moving a
+/// composite to the parent is, for an aligned joint, a plane rotation, a relabelling and a
+/// shift (no 3×3 products, no world-frame rebuild of each body). Column i of M:
+/// `Fᵢ = Iᶜᵢ Sᵢ` in joint axes, expressed once in the world and paired with the world motion
+/// subspaces of the ancestors.
+pub(crate) fn crba_pass(model: &Model, data: &mut Data, q: &[f64]) {
     let n = model.nv();
     let m = data.m.as_mut_slice();
+    m.fill(0.0);
+    // `oc[i]` holds what children other than joint i + 1 add to joint i (only for joints with
+    // such children); the composite moved from joint i + 1 to its parent i is carried to the
+    // next iteration in `carry` instead: storing it and reading it back at once stalls the load
+    for (y, &side) in data.oc.iter_mut().zip(&model.side_child) {
+        if side {
+            *y = OriginInertia::zero();
+        }
+    }
+    let mut carry: Option<OriginInertia> = None;
+    for i in (0..n).rev() {
+        let j = &model.joints[i];
+        let mut yi = model.body[i];
+        if model.side_child[i] {
+            yi.add_assign(&data.oc[i]);
+        }
+        if let Some(y) = carry.take() {
+            yi.add_assign(&y);
+        }
+        let (s, c) = data.sc[i];
+        // Sᵢᵀ Iᶜᵢ Sᵢ is frame-invariant: the diagonal entry from the local force
+        let (fl, mii, parent_part) = match &model.aligned[i] {
+            Some(al) => {
+                let fl = al.inertia_times_axis(&yi);
+                (
+                    fl,
+                    al.sign * fl[3 + al.k],
+                    j.parent
+                        .map(|p| (p, al.inertia_to_parent(&yi, s * al.sign, c, &j.placement.t))),
+                )
+            }
+            None => {
+                let sl = match j.kind {
+                    JointType::Revolute => vec6(&Vector3::zeros(), &j.axis),
+                    JointType::Prismatic => vec6(&j.axis, &Vector3::zeros()),
+                };
+                let x = j.transform_sc(q[i], s, c);
+                let fl = yi.mul_motion(&sl);
+                (
+                    fl,
+                    sl.dot(&fl),
+                    j.parent.map(|p| (p, inertia_to_parent(&yi, &x))),
+                )
+            }
+        };
+        m[i * n + i] = mii;
+        let mut a = j.parent;
+        let fw = if a.is_some() {
+            data.omi[i].act_force(&fl)
+        } else {
+            Vec6::zeros()
+        };
+        while let Some(k) = a {
+            let mki = data.s[k].dot(&fw);
+            m[i * n + k] = mki;
+            m[k * n + i] = mki;
+            a = model.joints[k].parent;
+        }
+        match parent_part {
+            Some((p, y)) if p + 1 == i => carry = Some(y),
+            Some((p, y)) => data.oc[p].add_assign(&y),
+            None => {}
+        }
+    }
     for (i, a) in model.armature().iter().enumerate() {
         m[i * n + i] += a;
     }
+}
+
+/// A composite inertia about a joint's origin (joint axes) expressed about its parent's origin
+/// (parent axes), through the general joint placement `x`.
+fn inertia_to_parent(y: &OriginInertia, x: &Se3) -> OriginInertia {
+    let h = x.r * y.h;
+    let io = x.r * y.io * x.r.transpose();
+    shift_origin(y.m, &h, &io, &x.t)
 }
 
 /// Articulated-body algorithm: forward dynamics `q̈ = M⁻¹(τ + Σ J_cᵀ F − C q̇ − g)` into `data.ddq`.
@@ -327,7 +386,7 @@ pub fn compute_minverse<'a>(
 ) -> Result<&'a nalgebra::DMatrix<f64>, InputError> {
     check_vec("q", q, model.nq())?;
     fk_pass(model, data, q);
-    crba_pass(model, data);
+    crba_pass(model, data, q);
     cholesky_inverse(data).map_err(|pivot| singular(model, pivot))?;
     Ok(&data.minv)
 }
