@@ -306,26 +306,75 @@ pub fn aba<'a>(
     check_vec("tau", tau, model.nv())?;
     fk_pass(model, data, q);
     load_fext(model, data, fext)?;
+    // The recursion is referred to the centroid `o` of the joint origins rather than to the
+    // world origin: about a point at distance d from the bodies the articulated inertias grow
+    // as m d² and the bias moments as d |f|, and the pivots recover joint-sized quantities from
+    // them by cancellation (rounding error ∝ d²). Shifting every quantity by one constant
+    // point costs a cross product per vector; the outputs are moved back to the world origin.
+    let o = centroid(&data.omi);
+    if !fext.is_empty() {
+        for f in data.fext.iter_mut() {
+            *f = force_about(f, &o);
+        }
+    }
     for (i, j) in model.joints.iter().enumerate() {
         let vp = j.parent.map_or(Vec6::zeros(), |p| data.v[p]);
-        let s = data.s[i];
+        let s = motion_at(&data.s[i], &o);
+        data.hc[i] = s;
         let vi = vp + s * v[i];
         data.c[i] = cross_motion(&vi, &s) * v[i];
-        let y = j.inertia.transformed(&data.omi[i]);
+        let y = OriginInertia::from_placed_about(&j.inertia, &data.omi[i], &o);
         y.matrix_into(&mut data.ia[i]);
         let h = y.mul_motion(&vi);
-        data.pa[i] = cross_force(&vi, &h) - data.fext[i];
+        // `fext` is read only when there are wrenches: reading the zeros `load_fext` has just
+        // stored waits for the stores
+        let pa = cross_force(&vi, &h);
+        data.pa[i] = if fext.is_empty() {
+            pa
+        } else {
+            pa - data.fext[i]
+        };
         data.v[i] = vi;
     }
-    aba_backward(model, data, tau)?;
+    // the backward pass reads `data.s`: the shifted subspaces are swapped in (no copy)
+    std::mem::swap(&mut data.s, &mut data.hc);
+    let backward = aba_backward(model, data, tau);
+    std::mem::swap(&mut data.s, &mut data.hc);
+    backward?;
     let a0 = base_acceleration(model);
+    let neg = -o;
     for (i, j) in model.joints.iter().enumerate() {
-        let ap = j.parent.map_or(a0, |p| data.a[p]) + data.c[i];
+        // `c` holds, once visited, the acceleration about `o` (children read it there)
+        let ap = j.parent.map_or(a0, |p| data.c[p]) + data.c[i];
         let qdd = (data.uu[i] - data.uvec[i].dot(&ap)) * data.dinv[i];
         data.ddq[i] = qdd;
-        data.a[i] = ap + data.s[i] * qdd;
+        let ai = ap + data.hc[i] * qdd;
+        data.c[i] = ai;
+        data.a[i] = motion_at(&ai, &neg);
+        data.v[i] = motion_at(&data.v[i], &neg);
     }
     Ok(&data.ddq)
+}
+
+/// Mean of the joint origins (the world origin for a model without joints).
+#[inline]
+fn centroid(omi: &[Se3]) -> Vector3<f64> {
+    let sum = omi.iter().fold(Vector3::zeros(), |acc, x| acc + x.t);
+    sum / (omi.len().max(1) as f64)
+}
+
+/// A twist taken at the world origin, taken at the point `o` instead: `v + ω × o`.
+#[inline]
+fn motion_at(m: &Vec6, o: &Vector3<f64>) -> Vec6 {
+    let w = ang(m);
+    vec6(&(lin(m) + w.cross(o)), &w)
+}
+
+/// A wrench taken at the world origin, taken at the point `o` instead: `n − o × f`.
+#[inline]
+fn force_about(f: &Vec6, o: &Vector3<f64>) -> Vec6 {
+    let fl = lin(f);
+    vec6(&fl, &(ang(f) - o.cross(&fl)))
 }
 
 /// ABA backward pass: articulated inertias `ia` and bias forces `pa` (both accumulated into the

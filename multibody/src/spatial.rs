@@ -450,7 +450,14 @@ impl OriginInertia {
     /// From a body inertia placed at `x` (expressed in the parent frame of `x`).
     #[inline]
     pub fn from_placed(i: &Inertia, x: &Se3) -> Self {
-        let c = x.act_point(&i.com);
+        Self::from_placed_about(i, x, &Vector3::zeros())
+    }
+
+    /// As [`from_placed`](Self::from_placed), but about the point `o` of the parent frame
+    /// instead of its origin.
+    #[inline]
+    pub fn from_placed_about(i: &Inertia, x: &Se3, o: &Vector3<f64>) -> Self {
+        let c = x.act_point(&i.com) - o;
         let h = c * i.mass;
         // −m [c]² = m (|c|² I − c cᵀ)
         let mut io = x.r * i.inertia * x.r.transpose() - h * c.transpose();

@@ -684,3 +684,30 @@ fn scale_body_inertia_is_validated_and_scales_m_and_g() {
     );
     assert_eq!(m.joints(), before.joints(), "unchanged on error");
 }
+
+/// ABA refers its recursion to a point near the bodies (see `aba`); the velocities and
+/// accelerations it leaves in `Data` are still the world-origin ones that RNEA leaves at the
+/// same (q, q̇, q̈), and the subspaces are the position pass's, with and without wrenches.
+#[test]
+fn aba_leaves_world_origin_motion_in_data() {
+    let m = panda();
+    let (mut d, mut r) = (m.create_data(), m.create_data());
+    let hand = m.frame_id("panda_hand").unwrap();
+    for fext in [
+        vec![],
+        vec![FrameWrench {
+            frame: hand,
+            wrench: Vec6::new(1.0, -2.0, 3.0, 0.1, 0.2, -0.3),
+            reference: ReferenceFrame::Local,
+        }],
+    ] {
+        let ddq = aba(&m, &mut d, &Q0, &V0, &T0, &fext).unwrap().clone();
+        let tau = rnea(&m, &mut r, &Q0, &V0, ddq.as_slice(), &fext).unwrap();
+        close(tau.as_slice(), &T0, 1e-9, "rnea(aba)");
+        for i in 0..m.nv() {
+            close(d.v[i].as_slice(), r.v[i].as_slice(), 1e-12, "v");
+            close(d.a[i].as_slice(), r.a[i].as_slice(), 1e-9, "a");
+            close(d.s[i].as_slice(), r.s[i].as_slice(), 0.0, "s");
+        }
+    }
+}
