@@ -8,6 +8,7 @@ use crate::data::Data;
 use crate::error::{check_vec, InputError};
 use crate::kinematics::{fk_pass, joint_placement, ReferenceFrame};
 use crate::model::{JointType, Model};
+use crate::small_inverse::spd_inverse;
 use crate::spatial::{ang, cross_force, cross_motion, lin, vec6, Mat6, OriginInertia, Se3, Vec6};
 use crate::structure::shift_origin;
 use nalgebra::{DVector, Vector3};
@@ -445,6 +446,20 @@ pub fn compute_minverse<'a>(
 /// precision) is refused: `Err(pivot index)`.
 pub(crate) fn cholesky_inverse(data: &mut Data) -> Result<(), usize> {
     let n = data.m.nrows();
+    let (m, out) = (data.m.as_slice(), data.minv.as_mut_slice());
+    // the sizes of arms and hands get loops of fixed length (see `small_inverse`)
+    match n {
+        1 => return spd_inverse::<1>(m, out),
+        2 => return spd_inverse::<2>(m, out),
+        3 => return spd_inverse::<3>(m, out),
+        4 => return spd_inverse::<4>(m, out),
+        5 => return spd_inverse::<5>(m, out),
+        6 => return spd_inverse::<6>(m, out),
+        7 => return spd_inverse::<7>(m, out),
+        8 => return spd_inverse::<8>(m, out),
+        9 => return spd_inverse::<9>(m, out),
+        _ => {}
+    }
     let l = data.chol.as_mut_slice();
     l.copy_from_slice(data.m.as_slice());
     // right-looking Cholesky on the lower triangle: column j of L, then update the trailing part

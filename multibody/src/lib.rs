@@ -47,6 +47,7 @@ pub mod dynamics;
 pub mod error;
 pub mod kinematics;
 pub mod model;
+mod small_inverse;
 pub mod spatial;
 mod structure;
 mod summary;
