@@ -216,66 +216,64 @@ pub(crate) fn crba_pass(model: &Model, data: &mut Data, q: &[f64]) {
     let m = data.m.as_mut_slice();
     m.fill(0.0);
     // `oc[i]` holds what children other than joint i + 1 add to joint i (only for joints with
-    // such children); the composite moved from joint i + 1 to its parent i is carried to the
-    // next iteration in `carry` instead: storing it and reading it back at once stalls the load
+    // such children); the composite moved from joint i + 1 to its parent i stays in `acc` for
+    // the next iteration instead (storing it and reading it back at once stalls the load), and
+    // `acc` is updated in place: no composite is copied around
     for (y, &side) in data.oc.iter_mut().zip(&model.side_child) {
         if side {
             *y = OriginInertia::zero();
         }
     }
-    let mut carry: Option<OriginInertia> = None;
+    // `acc` = the composite of joint i; in a chain it arrives from joint i + 1 with joint i's
+    // own body already added (`carried`)
+    let mut acc = OriginInertia::zero();
+    let mut carried = false;
     for i in (0..n).rev() {
         let j = &model.joints[i];
-        let mut yi = model.body[i];
-        if model.side_child[i] {
-            yi.add_assign(&data.oc[i]);
+        if !carried {
+            acc = model.body[i];
         }
-        if let Some(y) = carry.take() {
-            yi.add_assign(&y);
+        if model.side_child[i] {
+            acc.add_assign(&data.oc[i]);
         }
         let (s, c) = data.sc[i];
+        let al = model.aligned[i].as_ref();
         // Sᵢᵀ Iᶜᵢ Sᵢ is frame-invariant: the diagonal entry from the local force
-        let (fl, mii, parent_part) = match &model.aligned[i] {
-            Some(al) => {
-                let fl = al.inertia_times_axis(&yi);
-                (
-                    fl,
-                    al.sign * fl[3 + al.k],
-                    j.parent
-                        .map(|p| (p, al.inertia_to_parent(&yi, s * al.sign, c, &j.placement.t))),
-                )
-            }
+        let (fl, mii) = match al {
+            Some(al) => al.inertia_times_axis(&acc),
             None => {
                 let sl = match j.kind {
                     JointType::Revolute => vec6(&Vector3::zeros(), &j.axis),
                     JointType::Prismatic => vec6(&j.axis, &Vector3::zeros()),
                 };
-                let x = j.transform_sc(q[i], s, c);
-                let fl = yi.mul_motion(&sl);
-                (
-                    fl,
-                    sl.dot(&fl),
-                    j.parent.map(|p| (p, inertia_to_parent(&yi, &x))),
-                )
+                let fl = acc.mul_motion(&sl);
+                (fl, sl.dot(&fl))
             }
         };
         m[i * n + i] = mii;
-        let mut a = j.parent;
-        let fw = if a.is_some() {
-            data.omi[i].act_force(&fl)
-        } else {
-            Vec6::zeros()
+        let Some(p) = j.parent else {
+            carried = false;
+            continue;
         };
+        let fw = data.omi[i].act_force(&fl);
+        let mut a = Some(p);
         while let Some(k) = a {
             let mki = data.s[k].dot(&fw);
             m[i * n + k] = mki;
             m[k * n + i] = mki;
             a = model.joints[k].parent;
         }
-        match parent_part {
-            Some((p, y)) if p + 1 == i => carry = Some(y),
-            Some((p, y)) => data.oc[p].add_assign(&y),
-            None => {}
+        carried = p + 1 == i;
+        let zero = OriginInertia::zero();
+        let base = if carried { &model.body[p] } else { &zero };
+        let y = match al {
+            Some(al) => al.inertia_to_parent(&acc, s * al.sign, c, &j.placement.t, base),
+            None => inertia_to_parent(&acc, &j.transform_sc(q[i], s, c), base),
+        };
+        if carried {
+            acc = y;
+        } else {
+            data.oc[p].add_assign(&y);
         }
     }
     for (i, a) in model.armature().iter().enumerate() {
@@ -285,10 +283,10 @@ pub(crate) fn crba_pass(model: &Model, data: &mut Data, q: &[f64]) {
 
 /// A composite inertia about a joint's origin (joint axes) expressed about its parent's origin
 /// (parent axes), through the general joint placement `x`.
-fn inertia_to_parent(y: &OriginInertia, x: &Se3) -> OriginInertia {
+fn inertia_to_parent(y: &OriginInertia, x: &Se3, base: &OriginInertia) -> OriginInertia {
     let h = x.r * y.h;
     let io = x.r * y.io * x.r.transpose();
-    shift_origin(y.m, &h, &io, &x.t)
+    shift_origin(y.m, &h, &io, &x.t, base)
 }
 
 /// Articulated-body algorithm: forward dynamics `q̈ = M⁻¹(τ + Σ J_cᵀ F − C q̇ − g)` into `data.ddq`.

@@ -145,8 +145,8 @@ impl AlignedRevolute {
         }
     }
 
-    /// A body inertia about the child frame's origin expressed about the parent frame's, with
-    /// the joint at `(sin θ · sign, cos θ)` and the placement translation `t`.
+    /// `base` plus a body inertia about the child frame's origin expressed about the parent
+    /// frame's, with the joint at `(sin θ · sign, cos θ)` and the placement translation `t`.
     #[inline]
     pub(crate) fn inertia_to_parent(
         &self,
@@ -154,34 +154,43 @@ impl AlignedRevolute {
         s: f64,
         c: f64,
         t: &Vector3<f64>,
+        base: &OriginInertia,
     ) -> OriginInertia {
         let (h, io) = match self.k {
             0 => rotate_inertia::<0>(y, s, c),
             1 => rotate_inertia::<1>(y, s, c),
             _ => rotate_inertia::<2>(y, s, c),
         };
-        shift_origin(y.m, &self.perm.apply(&h), &self.perm.congruence(&io), t)
+        shift_origin(
+            y.m,
+            &self.perm.apply(&h),
+            &self.perm.congruence(&io),
+            t,
+            base,
+        )
     }
 
-    /// `Iᶜ S` of the joint's own motion subspace `sign · e_k` (angular), in the joint frame.
+    /// `(Iᶜ S, Sᵀ Iᶜ S)` for the joint's own motion subspace `S = sign · e_k` (angular), in the
+    /// joint frame. Every entry is picked by a `match` (fixed indices), not by `k`: an indexed
+    /// read of a composite just computed goes through memory and waits for its stores.
     #[inline]
-    pub(crate) fn inertia_times_axis(&self, y: &OriginInertia) -> Vec6 {
+    pub(crate) fn inertia_times_axis(&self, y: &OriginInertia) -> (Vec6, f64) {
         let (h, io, s) = (&y.h, &y.io, self.sign);
         // (−h × e_k, I_o e_k) = (e_k × h, I_o e_k), times the sign
-        let l = match self.k {
-            0 => Vector3::new(0.0, -h.z, h.y),
-            1 => Vector3::new(h.z, 0.0, -h.x),
-            _ => Vector3::new(-h.y, h.x, 0.0),
+        let (l, col, d) = match self.k {
+            0 => (Vector3::new(0.0, -h.z, h.y), io.column(0), io[(0, 0)]),
+            1 => (Vector3::new(h.z, 0.0, -h.x), io.column(1), io[(1, 1)]),
+            _ => (Vector3::new(-h.y, h.x, 0.0), io.column(2), io[(2, 2)]),
         };
-        let col = io.column(self.k.min(2));
-        Vec6::new(
+        let f = Vec6::new(
             s * l.x,
             s * l.y,
             s * l.z,
             s * col[0],
             s * col[1],
             s * col[2],
-        )
+        );
+        (f, d)
     }
 }
 
@@ -238,27 +247,33 @@ fn rotate_inertia<const K: usize>(
     (hr, out)
 }
 
-/// An inertia `(m, h, I_o)` whose axes are already the parent's, moved from the child origin to
-/// the parent origin, which is at `−t` from it (`t` = the child origin in the parent frame):
-/// `h' = h + m t`, `I_o' = I_o + 2(w·t) I − (w tᵀ + t wᵀ)` with `w = h + m t/2`.
+/// `base` plus an inertia `(m, h, I_o)` whose axes are already the parent's, moved from the
+/// child origin to the parent origin, which is at `−t` from it (`t` = the child origin in the
+/// parent frame): `h' = h + m t`, `I_o' = I_o + 2(w·t) I − (w tᵀ + t wᵀ)` with `w = h + m t/2`.
+/// The sum with `base` (the parent's own body, in a chain) is formed entry by entry with the
+/// shift, so that the result is written once.
 #[inline]
 pub(crate) fn shift_origin(
     m: f64,
     h: &Vector3<f64>,
     io: &Matrix3<f64>,
     t: &Vector3<f64>,
+    base: &OriginInertia,
 ) -> OriginInertia {
     let w = h + t * (0.5 * m);
     let d = 2.0 * w.dot(t);
-    let wt = w * t.transpose();
-    let mut out = io - wt - wt.transpose();
-    out[(0, 0)] += d;
-    out[(1, 1)] += d;
-    out[(2, 2)] += d;
+    let b = &base.io;
+    // the six distinct entries of the symmetric result
+    let xx = b[(0, 0)] + io[(0, 0)] + d - 2.0 * w.x * t.x;
+    let yy = b[(1, 1)] + io[(1, 1)] + d - 2.0 * w.y * t.y;
+    let zz = b[(2, 2)] + io[(2, 2)] + d - 2.0 * w.z * t.z;
+    let xy = b[(0, 1)] + io[(0, 1)] - (w.x * t.y + t.x * w.y);
+    let xz = b[(0, 2)] + io[(0, 2)] - (w.x * t.z + t.x * w.z);
+    let yz = b[(1, 2)] + io[(1, 2)] - (w.y * t.z + t.y * w.z);
     OriginInertia {
-        m,
-        h: h + t * m,
-        io: out,
+        m: base.m + m,
+        h: base.h + h + t * m,
+        io: Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
     }
 }
 
@@ -302,7 +317,7 @@ mod tests {
                 let (s, c) = q.sin_cos();
                 let x = j.transform(q);
                 let expect = OriginInertia::from_placed(&inertia, &x);
-                let got = al.inertia_to_parent(&y, s * al.sign, c, &t);
+                let got = al.inertia_to_parent(&y, s * al.sign, c, &t, &OriginInertia::zero());
                 assert!((got.h - expect.h).norm() < 1e-14);
                 assert!((got.io - expect.io).abs().max() < 1e-14);
                 let (r, ax) = al.world_rotation(None, s * al.sign, c);
@@ -311,9 +326,10 @@ mod tests {
                 let parent = Se3::from_xyz_rpy([0.1, 0.2, 0.3], [0.4, -0.5, 0.6]).r;
                 let (r, _) = al.world_rotation(Some(&parent), s * al.sign, c);
                 assert!((r - parent * x.r).abs().max() < 1e-15);
-                let f = al.inertia_times_axis(&y);
+                let (f, d) = al.inertia_times_axis(&y);
                 let sl = crate::spatial::vec6(&Vector3::zeros(), &axis);
                 assert!((f - y.mul_motion(&sl)).norm() < 1e-15);
+                assert!((d - sl.dot(&y.mul_motion(&sl))).abs() < 1e-15);
             }
         }
         let skewed = Se3::from_xyz_rpy([0.0; 3], [0.3, 0.0, 0.0]).r;
