@@ -64,6 +64,8 @@ pub struct Data {
     pub(crate) chol: DMatrix<f64>,
     /// `(sin qᵢ, cos qᵢ)` of the last position pass (`(0, 1)` for a prismatic joint).
     pub(crate) sc: Vec<(f64, f64)>,
+    /// Whether the last `load_fext` put a wrench on a moving body (else `fext` is stale).
+    pub(crate) has_fext: bool,
 }
 
 impl Data {
@@ -105,6 +107,7 @@ impl Data {
             fmat: vec![Vec6::zeros(); n * n],
             chol: DMatrix::zeros(n, n),
             sc: vec![(0.0, 1.0); n],
+            has_fext: false,
         }
     }
 }

@@ -66,7 +66,8 @@ fn rnea_derivatives_pass(model: &Model, data: &mut Data, v: &[f64], a: &[f64]) {
         let ai = ap + s * a[i] + psid * v[i];
         let y = OriginInertia::from_placed(&j.inertia, &data.omi[i]);
         let h = y.mul_motion(&vi);
-        data.f[i] = y.mul_motion(&ai) + cross_force(&vi, &h) - data.fext[i];
+        let f = y.mul_motion(&ai) + cross_force(&vi, &h);
+        data.f[i] = if data.has_fext { f - data.fext[i] } else { f };
         y.mul_cross_matrix_into(&vi, &mut data.yvc[i]);
         data.oc[i] = y;
         data.hc[i] = h;
@@ -223,7 +224,8 @@ fn aba_derivatives_forward(model: &Model, data: &mut Data, v: &[f64]) {
         let vi = vp + s * v[i];
         let y = OriginInertia::from_placed(&j.inertia, &data.omi[i]);
         let h = y.mul_motion(&vi);
-        let pa = cross_force(&vi, &h) - data.fext[i];
+        let pa = cross_force(&vi, &h);
+        let pa = if data.has_fext { pa - data.fext[i] } else { pa };
         data.c[i] = psid * v[i];
         y.matrix_into(&mut data.ia[i]);
         data.pa[i] = pa;

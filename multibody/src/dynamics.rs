@@ -67,6 +67,12 @@ pub(crate) fn load_fext(
     data: &mut Data,
     fext: &[FrameWrench],
 ) -> Result<(), InputError> {
+    // without wrenches on moving bodies `data.fext` is left as it is and not read
+    // (`data.has_fext`): reading back zeros stored just before waits for the stores
+    data.has_fext = false;
+    if fext.is_empty() {
+        return Ok(());
+    }
     for v in data.fext.iter_mut() {
         *v = Vec6::zeros();
     }
@@ -82,6 +88,7 @@ pub(crate) fn load_fext(
         if let Some(j) = model.frames[w.frame].parent {
             let omf = wrench_frame(model, data, w);
             data.fext[j] += world_wrench(&omf, w);
+            data.has_fext = true;
         }
     }
     Ok(())
@@ -121,7 +128,8 @@ pub(crate) fn rnea_pass(model: &Model, data: &mut Data, v: &[f64], a: &[f64], gr
         let ai = ap + s * a[i] + cross_motion(&vi, &s) * v[i];
         let y = j.inertia.transformed(&data.omi[i]);
         let h = y.mul_motion(&vi);
-        data.f[i] = y.mul_motion(&ai) + cross_force(&vi, &h) - data.fext[i];
+        let f = y.mul_motion(&ai) + cross_force(&vi, &h);
+        data.f[i] = if data.has_fext { f - data.fext[i] } else { f };
         data.v[i] = vi;
         data.a[i] = ai;
     }
@@ -311,7 +319,7 @@ pub fn aba<'a>(
     // them by cancellation (rounding error ∝ d²). Shifting every quantity by one constant
     // point costs a cross product per vector; the outputs are moved back to the world origin.
     let o = centroid(&data.omi);
-    if !fext.is_empty() {
+    if data.has_fext {
         for f in data.fext.iter_mut() {
             *f = force_about(f, &o);
         }
@@ -325,14 +333,8 @@ pub fn aba<'a>(
         let y = OriginInertia::from_placed_about(&j.inertia, &data.omi[i], &o);
         y.matrix_into(&mut data.ia[i]);
         let h = y.mul_motion(&vi);
-        // `fext` is read only when there are wrenches: reading the zeros `load_fext` has just
-        // stored waits for the stores
         let pa = cross_force(&vi, &h);
-        data.pa[i] = if fext.is_empty() {
-            pa
-        } else {
-            pa - data.fext[i]
-        };
+        data.pa[i] = if data.has_fext { pa - data.fext[i] } else { pa };
         data.v[i] = vi;
     }
     // the backward pass reads `data.s`: the shifted subspaces are swapped in (no copy)
