@@ -450,17 +450,22 @@ impl OriginInertia {
     /// From a body inertia placed at `x` (expressed in the parent frame of `x`).
     #[inline]
     pub fn from_placed(i: &Inertia, x: &Se3) -> Self {
-        Self::from_placed_about(i, x, &Vector3::zeros())
+        Self::with_com_at(i, &x.r, x.act_point(&i.com))
     }
 
     /// As [`from_placed`](Self::from_placed), but about the point `o` of the parent frame
     /// instead of its origin.
     #[inline]
     pub fn from_placed_about(i: &Inertia, x: &Se3, o: &Vector3<f64>) -> Self {
-        let c = x.act_point(&i.com) - o;
+        Self::with_com_at(i, &x.r, x.act_point(&i.com) - o)
+    }
+
+    /// The body rotated by `r` with its centre of mass at `c`, about the origin.
+    #[inline(always)]
+    fn with_com_at(i: &Inertia, r: &Matrix3<f64>, c: Vector3<f64>) -> Self {
         let h = c * i.mass;
         // −m [c]² = m (|c|² I − c cᵀ)
-        let mut io = x.r * i.inertia * x.r.transpose() - h * c.transpose();
+        let mut io = r * i.inertia * r.transpose() - h * c.transpose();
         let d = h.dot(&c);
         io[(0, 0)] += d;
         io[(1, 1)] += d;
