@@ -503,14 +503,25 @@ impl OriginInertia {
     /// [`mul_cross_matrix`](Self::mul_cross_matrix) written into `out` (every entry).
     #[inline]
     pub fn mul_cross_matrix_into(&self, t: &Vec6, out: &mut Mat6) {
-        let (om, vv, hh) = (skew(&ang(t)), skew(&lin(t)), skew(&self.h));
-        let ho = hh * om;
+        let (w, v, h) = (ang(t), lin(t), self.h);
+        let om = skew(&w);
+        // [h]×[a]× = a hᵀ − (h·a) I: no 3×3 product of two skew matrices
+        let skew_product = |a: &Vector3<f64>| {
+            let mut p = a * h.transpose();
+            let d = h.dot(a);
+            p[(0, 0)] -= d;
+            p[(1, 1)] -= d;
+            p[(2, 2)] -= d;
+            p
+        };
+        let ho = skew_product(&w);
+        let vv = skew(&v);
         out.fixed_view_mut::<3, 3>(0, 0).copy_from(&(om * self.m));
         out.fixed_view_mut::<3, 3>(0, 3)
             .copy_from(&(vv * self.m - ho));
         out.fixed_view_mut::<3, 3>(3, 0).copy_from(&ho);
         out.fixed_view_mut::<3, 3>(3, 3)
-            .copy_from(&(hh * vv + self.io * om));
+            .copy_from(&(skew_product(&v) + self.io * om));
     }
 
     /// 6x6 matrix `[[m I, −[h]], [[h], I_o]]`.
