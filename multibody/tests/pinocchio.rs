@@ -382,7 +382,8 @@ fn bravo7_with_massless_fingers_loads_and_refuses_aba() {
 /// ABA's backward error on every non-singular fixture state: with q̈ from our ABA, the residual
 /// `r = RNEA(q, v, q̈) − τ = M q̈ + nle − τ` (read back through our RNEA in f64) satisfies
 /// `|r|∞ ≤ C · eps · (|τ|∞ + |nle|∞ + |M|∞ |q̈|∞)` with `C = 4`; the worst state measured
-/// gives 1.2 (Romeo's arm; Pinocchio's own q̈ through the same RNEA: at most 0.5). The `|M| |q̈|` term
+/// gives 0.8 (the Panda; 1.2 on Romeo's arm before ABA was referred to the centroid of the joint
+/// origins; Pinocchio's own q̈ through the same RNEA: at most 0.8). The `|M| |q̈|` term
 /// is the size of the products summed (the Kinova's states reach |q̈| ≈ 4e4), without it
 /// no float64 method meets the bound. `TOMPC_DUMP_ABA=path` writes our q̈ per fixture for
 /// `bench/pinocchio/aba_backward_error.py`, which measures both in exact arithmetic.
