@@ -222,20 +222,26 @@ pub fn crba<'a>(
 pub(crate) fn crba_pass(model: &Model, data: &mut Data, q: &[f64]) {
     let n = model.nv();
     let m = data.m.as_mut_slice();
-    m.fill(0.0);
+    // in a serial chain every entry of M is written below
+    if !model.serial {
+        m.fill(0.0);
+    }
     // `oc[i]` holds what children other than joint i + 1 add to joint i (only for joints with
     // such children); the composite moved from joint i + 1 to its parent i stays in `acc` for
     // the next iteration instead (storing it and reading it back at once stalls the load), and
     // `acc` is updated in place: no composite is copied around
-    for (y, &side) in data.oc.iter_mut().zip(&model.side_child) {
-        if side {
-            *y = OriginInertia::zero();
+    if !model.serial {
+        for (y, &side) in data.oc.iter_mut().zip(&model.side_child) {
+            if side {
+                *y = OriginInertia::zero();
+            }
         }
     }
     // `acc` = the composite of joint i; in a chain it arrives from joint i + 1 with joint i's
     // own body already added (`carried`)
     let mut acc = OriginInertia::zero();
     let mut carried = false;
+    let armature = model.armature();
     for i in (0..n).rev() {
         let j = &model.joints[i];
         if !carried {
@@ -258,7 +264,7 @@ pub(crate) fn crba_pass(model: &Model, data: &mut Data, q: &[f64]) {
                 (fl, sl.dot(&fl))
             }
         };
-        m[i * n + i] = mii;
+        m[i * n + i] = mii + armature[i];
         let Some(p) = j.parent else {
             carried = false;
             continue;
@@ -283,9 +289,6 @@ pub(crate) fn crba_pass(model: &Model, data: &mut Data, q: &[f64]) {
         } else {
             data.oc[p].add_assign(&y);
         }
-    }
-    for (i, a) in model.armature().iter().enumerate() {
-        m[i * n + i] += a;
     }
 }
 

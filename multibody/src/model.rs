@@ -295,6 +295,9 @@ pub struct Model {
     /// only those accumulate children's quantities in memory; the backward passes carry the
     /// next joint's contribution in a local.
     pub(crate) side_child: Vec<bool>,
+    /// Every joint's parent is the joint before it (a serial chain from the root): then every
+    /// pair of joints is related and the CRBA writes all of M.
+    pub(crate) serial: bool,
 }
 
 impl Model {
@@ -395,6 +398,7 @@ impl Model {
                 self.side_child[p] = true;
             }
         }
+        self.serial = (self.joints.iter().enumerate()).all(|(i, j)| j.parent == i.checked_sub(1));
     }
 
     /// Dimension of the configuration (= number of joints).
@@ -835,6 +839,7 @@ impl ModelBuilder {
             aligned: Vec::new(),
             body: Vec::new(),
             side_child: Vec::new(),
+            serial: true,
         };
         let mut visited = vec![false; nl];
         visited[root] = true;
