@@ -7,8 +7,10 @@
 use crate::data::Data;
 use crate::error::{check_vec, InputError};
 use crate::kinematics::{fk_pass, joint_placement, ReferenceFrame};
-use crate::model::Model;
+use crate::model::{JointType, Model};
+use crate::small_inverse::spd_inverse;
 use crate::spatial::{ang, cross_force, cross_motion, lin, vec6, Mat6, OriginInertia, Se3, Vec6};
+use crate::structure::shift_origin;
 use nalgebra::{DVector, Vector3};
 
 /// A wrench (force, moment) applied **by the environment on the robot** at a frame, paper (9).
@@ -65,6 +67,12 @@ pub(crate) fn load_fext(
     data: &mut Data,
     fext: &[FrameWrench],
 ) -> Result<(), InputError> {
+    // without wrenches on moving bodies `data.fext` is left as it is and not read
+    // (`data.has_fext`): reading back zeros stored just before waits for the stores
+    data.has_fext = false;
+    if fext.is_empty() {
+        return Ok(());
+    }
     for v in data.fext.iter_mut() {
         *v = Vec6::zeros();
     }
@@ -80,6 +88,7 @@ pub(crate) fn load_fext(
         if let Some(j) = model.frames[w.frame].parent {
             let omf = wrench_frame(model, data, w);
             data.fext[j] += world_wrench(&omf, w);
+            data.has_fext = true;
         }
     }
     Ok(())
@@ -119,7 +128,8 @@ pub(crate) fn rnea_pass(model: &Model, data: &mut Data, v: &[f64], a: &[f64], gr
         let ai = ap + s * a[i] + cross_motion(&vi, &s) * v[i];
         let y = j.inertia.transformed(&data.omi[i]);
         let h = y.mul_motion(&vi);
-        data.f[i] = y.mul_motion(&ai) + cross_force(&vi, &h) - data.fext[i];
+        let f = y.mul_motion(&ai) + cross_force(&vi, &h);
+        data.f[i] = if data.has_fext { f - data.fext[i] } else { f };
         data.v[i] = vi;
         data.a[i] = ai;
     }
@@ -199,36 +209,95 @@ pub fn crba<'a>(
 ) -> Result<&'a nalgebra::DMatrix<f64>, InputError> {
     check_vec("q", q, model.nq())?;
     fk_pass(model, data, q);
-    crba_pass(model, data);
+    crba_pass(model, data, q);
     Ok(&data.m)
 }
 
-/// CRBA after the position pass (composite inertias about the world origin in `data.oc`).
-pub(crate) fn crba_pass(model: &Model, data: &mut Data) {
-    data.m.fill(0.0);
-    for (i, j) in model.joints.iter().enumerate() {
-        data.oc[i] = OriginInertia::from_placed(&j.inertia, &data.omi[i]);
-    }
-    for i in (0..model.nv()).rev() {
-        let fi: Vec6 = data.oc[i].mul_motion(&data.s[i]);
-        data.m[(i, i)] = data.s[i].dot(&fi);
-        let mut j = model.joints[i].parent;
-        while let Some(k) = j {
-            let mki = data.s[k].dot(&fi);
-            data.m[(k, i)] = mki;
-            data.m[(i, k)] = mki;
-            j = model.joints[k].parent;
-        }
-        if let Some(p) = model.joints[i].parent {
-            let yi = data.oc[i];
-            data.oc[p].add_assign(&yi);
-        }
-    }
+/// CRBA after the position pass. Composite inertias are accumulated in each joint's own frame,
+/// about its origin (`data.oc`), where the body inertias are constants of the model: moving a
+/// composite to the parent is, for an aligned joint, a plane rotation, a relabelling and a
+/// shift (no 3×3 products, no world-frame rebuild of each body). Column i of M:
+/// `Fᵢ = Iᶜᵢ Sᵢ` in joint axes, expressed once in the world and paired with the world motion
+/// subspaces of the ancestors.
+pub(crate) fn crba_pass(model: &Model, data: &mut Data, q: &[f64]) {
     let n = model.nv();
     let m = data.m.as_mut_slice();
-    for (i, a) in model.armature().iter().enumerate() {
-        m[i * n + i] += a;
+    // in a serial chain every entry of M is written below
+    if !model.serial {
+        m.fill(0.0);
     }
+    // `oc[i]` holds what children other than joint i + 1 add to joint i (only for joints with
+    // such children); the composite moved from joint i + 1 to its parent i stays in `acc` for
+    // the next iteration instead (storing it and reading it back at once stalls the load), and
+    // `acc` is updated in place: no composite is copied around
+    if !model.serial {
+        for (y, &side) in data.oc.iter_mut().zip(&model.side_child) {
+            if side {
+                *y = OriginInertia::zero();
+            }
+        }
+    }
+    // `acc` = the composite of joint i; in a chain it arrives from joint i + 1 with joint i's
+    // own body already added (`carried`)
+    let mut acc = OriginInertia::zero();
+    let mut carried = false;
+    let armature = model.armature();
+    for i in (0..n).rev() {
+        let j = &model.joints[i];
+        if !carried {
+            acc = model.body[i];
+        }
+        if model.side_child[i] {
+            acc.add_assign(&data.oc[i]);
+        }
+        let (s, c) = data.sc[i];
+        let al = model.aligned[i].as_ref();
+        // Sᵢᵀ Iᶜᵢ Sᵢ is frame-invariant: the diagonal entry from the local force
+        let (fl, mii) = match al {
+            Some(al) => al.inertia_times_axis(&acc),
+            None => {
+                let sl = match j.kind {
+                    JointType::Revolute => vec6(&Vector3::zeros(), &j.axis),
+                    JointType::Prismatic => vec6(&j.axis, &Vector3::zeros()),
+                };
+                let fl = acc.mul_motion(&sl);
+                (fl, sl.dot(&fl))
+            }
+        };
+        m[i * n + i] = mii + armature[i];
+        let Some(p) = j.parent else {
+            carried = false;
+            continue;
+        };
+        let fw = data.omi[i].act_force(&fl);
+        let mut a = Some(p);
+        while let Some(k) = a {
+            let mki = data.s[k].dot(&fw);
+            m[i * n + k] = mki;
+            m[k * n + i] = mki;
+            a = model.joints[k].parent;
+        }
+        carried = p + 1 == i;
+        let zero = OriginInertia::zero();
+        let base = if carried { &model.body[p] } else { &zero };
+        let y = match al {
+            Some(al) => al.inertia_to_parent(&acc, s * al.sign, c, &j.placement.t, base),
+            None => inertia_to_parent(&acc, &j.transform_sc(q[i], s, c), base),
+        };
+        if carried {
+            acc = y;
+        } else {
+            data.oc[p].add_assign(&y);
+        }
+    }
+}
+
+/// A composite inertia about a joint's origin (joint axes) expressed about its parent's origin
+/// (parent axes), through the general joint placement `x`.
+fn inertia_to_parent(y: &OriginInertia, x: &Se3, base: &OriginInertia) -> OriginInertia {
+    let h = x.r * y.h;
+    let io = x.r * y.io * x.r.transpose();
+    shift_origin(y.m, &h, &io, &x.t, base)
 }
 
 /// Articulated-body algorithm: forward dynamics `q̈ = M⁻¹(τ + Σ J_cᵀ F − C q̇ − g)` into `data.ddq`.
@@ -247,26 +316,69 @@ pub fn aba<'a>(
     check_vec("tau", tau, model.nv())?;
     fk_pass(model, data, q);
     load_fext(model, data, fext)?;
+    // The recursion is referred to the centroid `o` of the joint origins rather than to the
+    // world origin: about a point at distance d from the bodies the articulated inertias grow
+    // as m d² and the bias moments as d |f|, and the pivots recover joint-sized quantities from
+    // them by cancellation (rounding error ∝ d²). Shifting every quantity by one constant
+    // point costs a cross product per vector; the outputs are moved back to the world origin.
+    let o = centroid(&data.omi);
+    if data.has_fext {
+        for f in data.fext.iter_mut() {
+            *f = force_about(f, &o);
+        }
+    }
     for (i, j) in model.joints.iter().enumerate() {
         let vp = j.parent.map_or(Vec6::zeros(), |p| data.v[p]);
-        let s = data.s[i];
+        let s = motion_at(&data.s[i], &o);
+        data.hc[i] = s;
         let vi = vp + s * v[i];
         data.c[i] = cross_motion(&vi, &s) * v[i];
-        let y = j.inertia.transformed(&data.omi[i]);
+        let y = OriginInertia::from_placed_about(&j.inertia, &data.omi[i], &o);
         y.matrix_into(&mut data.ia[i]);
         let h = y.mul_motion(&vi);
-        data.pa[i] = cross_force(&vi, &h) - data.fext[i];
+        let pa = cross_force(&vi, &h);
+        data.pa[i] = if data.has_fext { pa - data.fext[i] } else { pa };
         data.v[i] = vi;
     }
-    aba_backward(model, data, tau)?;
+    // the backward pass reads `data.s`: the shifted subspaces are swapped in (no copy)
+    std::mem::swap(&mut data.s, &mut data.hc);
+    let backward = aba_backward(model, data, tau);
+    std::mem::swap(&mut data.s, &mut data.hc);
+    backward?;
     let a0 = base_acceleration(model);
+    let neg = -o;
     for (i, j) in model.joints.iter().enumerate() {
-        let ap = j.parent.map_or(a0, |p| data.a[p]) + data.c[i];
+        // `c` holds, once visited, the acceleration about `o` (children read it there)
+        let ap = j.parent.map_or(a0, |p| data.c[p]) + data.c[i];
         let qdd = (data.uu[i] - data.uvec[i].dot(&ap)) * data.dinv[i];
         data.ddq[i] = qdd;
-        data.a[i] = ap + data.s[i] * qdd;
+        let ai = ap + data.hc[i] * qdd;
+        data.c[i] = ai;
+        data.a[i] = motion_at(&ai, &neg);
+        data.v[i] = motion_at(&data.v[i], &neg);
     }
     Ok(&data.ddq)
+}
+
+/// Mean of the joint origins (the world origin for a model without joints).
+#[inline]
+fn centroid(omi: &[Se3]) -> Vector3<f64> {
+    let sum = omi.iter().fold(Vector3::zeros(), |acc, x| acc + x.t);
+    sum / (omi.len().max(1) as f64)
+}
+
+/// A twist taken at the world origin, taken at the point `o` instead: `v + ω × o`.
+#[inline]
+fn motion_at(m: &Vec6, o: &Vector3<f64>) -> Vec6 {
+    let w = ang(m);
+    vec6(&(lin(m) + w.cross(o)), &w)
+}
+
+/// A wrench taken at the world origin, taken at the point `o` instead: `n − o × f`.
+#[inline]
+fn force_about(f: &Vec6, o: &Vector3<f64>) -> Vec6 {
+    let fl = lin(f);
+    vec6(&fl, &(ang(f) - o.cross(&fl)))
 }
 
 /// ABA backward pass: articulated inertias `ia` and bias forces `pa` (both accumulated into the
@@ -327,7 +439,7 @@ pub fn compute_minverse<'a>(
 ) -> Result<&'a nalgebra::DMatrix<f64>, InputError> {
     check_vec("q", q, model.nq())?;
     fk_pass(model, data, q);
-    crba_pass(model, data);
+    crba_pass(model, data, q);
     cholesky_inverse(data).map_err(|pivot| singular(model, pivot))?;
     Ok(&data.minv)
 }
@@ -337,6 +449,20 @@ pub fn compute_minverse<'a>(
 /// precision) is refused: `Err(pivot index)`.
 pub(crate) fn cholesky_inverse(data: &mut Data) -> Result<(), usize> {
     let n = data.m.nrows();
+    let (m, out) = (data.m.as_slice(), data.minv.as_mut_slice());
+    // the sizes of arms and hands get loops of fixed length (see `small_inverse`)
+    match n {
+        1 => return spd_inverse::<1>(m, out),
+        2 => return spd_inverse::<2>(m, out),
+        3 => return spd_inverse::<3>(m, out),
+        4 => return spd_inverse::<4>(m, out),
+        5 => return spd_inverse::<5>(m, out),
+        6 => return spd_inverse::<6>(m, out),
+        7 => return spd_inverse::<7>(m, out),
+        8 => return spd_inverse::<8>(m, out),
+        9 => return spd_inverse::<9>(m, out),
+        _ => {}
+    }
     let l = data.chol.as_mut_slice();
     l.copy_from_slice(data.m.as_slice());
     // right-looking Cholesky on the lower triangle: column j of L, then update the trailing part

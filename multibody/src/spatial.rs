@@ -450,10 +450,22 @@ impl OriginInertia {
     /// From a body inertia placed at `x` (expressed in the parent frame of `x`).
     #[inline]
     pub fn from_placed(i: &Inertia, x: &Se3) -> Self {
-        let c = x.act_point(&i.com);
+        Self::with_com_at(i, &x.r, x.act_point(&i.com))
+    }
+
+    /// As [`from_placed`](Self::from_placed), but about the point `o` of the parent frame
+    /// instead of its origin.
+    #[inline]
+    pub fn from_placed_about(i: &Inertia, x: &Se3, o: &Vector3<f64>) -> Self {
+        Self::with_com_at(i, &x.r, x.act_point(&i.com) - o)
+    }
+
+    /// The body rotated by `r` with its centre of mass at `c`, about the origin.
+    #[inline(always)]
+    fn with_com_at(i: &Inertia, r: &Matrix3<f64>, c: Vector3<f64>) -> Self {
         let h = c * i.mass;
         // −m [c]² = m (|c|² I − c cᵀ)
-        let mut io = x.r * i.inertia * x.r.transpose() - h * c.transpose();
+        let mut io = r * i.inertia * r.transpose() - h * c.transpose();
         let d = h.dot(&c);
         io[(0, 0)] += d;
         io[(1, 1)] += d;
@@ -491,14 +503,25 @@ impl OriginInertia {
     /// [`mul_cross_matrix`](Self::mul_cross_matrix) written into `out` (every entry).
     #[inline]
     pub fn mul_cross_matrix_into(&self, t: &Vec6, out: &mut Mat6) {
-        let (om, vv, hh) = (skew(&ang(t)), skew(&lin(t)), skew(&self.h));
-        let ho = hh * om;
+        let (w, v, h) = (ang(t), lin(t), self.h);
+        let om = skew(&w);
+        // [h]×[a]× = a hᵀ − (h·a) I: no 3×3 product of two skew matrices
+        let skew_product = |a: &Vector3<f64>| {
+            let mut p = a * h.transpose();
+            let d = h.dot(a);
+            p[(0, 0)] -= d;
+            p[(1, 1)] -= d;
+            p[(2, 2)] -= d;
+            p
+        };
+        let ho = skew_product(&w);
+        let vv = skew(&v);
         out.fixed_view_mut::<3, 3>(0, 0).copy_from(&(om * self.m));
         out.fixed_view_mut::<3, 3>(0, 3)
             .copy_from(&(vv * self.m - ho));
         out.fixed_view_mut::<3, 3>(3, 0).copy_from(&ho);
         out.fixed_view_mut::<3, 3>(3, 3)
-            .copy_from(&(hh * vv + self.io * om));
+            .copy_from(&(skew_product(&v) + self.io * om));
     }
 
     /// 6x6 matrix `[[m I, −[h]], [[h], I_o]]`.
