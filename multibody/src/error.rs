@@ -5,7 +5,7 @@ use thiserror::Error;
 /// Why a model (from URDF or from the builder) could not be built. Every variant names the
 /// offending element so the message can be acted upon.
 #[derive(Debug, Error, Clone, PartialEq)]
-pub enum ModelError {
+pub enum ModelBuildError {
     /// The file could not be read.
     #[error("cannot read URDF file {path}: {message}")]
     Io {

@@ -17,7 +17,7 @@
 //! * external wrenches ([`FrameWrench`]) are applied by the environment on the robot, so
 //!   `M q̈ + C q̇ + g = τ + J_cᵀ F` (paper (9)); derivatives hold `F` constant in its frame;
 //! * bad inputs (wrong length, NaN) are typed [`InputError`]s naming the argument; bad models
-//!   are typed [`ModelError`]s naming the element.
+//!   are typed [`ModelBuildError`]s naming the element.
 //!
 //! ```
 //! use tompc_multibody::*;
@@ -64,7 +64,7 @@ pub use dynamics::{
     aba, compute_minverse, crba, generalized_gravity, kinetic_energy, nonlinear_effects,
     potential_energy, rnea, FrameWrench,
 };
-pub use error::{InputError, ModelError};
+pub use error::{InputError, ModelBuildError};
 pub use kinematics::{
     compute_frame_jacobian, forward_kinematics, forward_kinematics_velocity, frame_jacobian,
     frame_log_error, frame_placement, frame_velocity, update_frame_placements, ReferenceFrame,

@@ -6,7 +6,7 @@
 //! range `i..subtree_end[i]`. Fixed joints are merged into their parent body; their child links
 //! stay available as named [`Frame`]s.
 
-use crate::error::ModelError;
+use crate::error::ModelBuildError;
 use crate::spatial::{axis_rotation, axis_rotation_sc, Inertia, OriginInertia, Se3};
 use crate::structure::AlignedRevolute;
 use crate::warning::ModelWarning;
@@ -34,8 +34,8 @@ pub const MAX_OFFSET: f64 = 1e3;
 /// [`MAX_OFFSET`] and asymmetric tensors are errors at every level.)
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum InertiaCheck {
-    /// Such an inertia is an error ([`ModelError::InvalidInertia`]), and so is a movable joint
-    /// that moves no inertia and has no armature ([`ModelError::MasslessSubtree`]).
+    /// Such an inertia is an error ([`ModelBuildError::InvalidInertia`]), and so is a movable joint
+    /// that moves no inertia and has no armature ([`ModelBuildError::MasslessSubtree`]).
     Strict,
     /// The default, as Pinocchio: the model loads and each offending link is a
     /// [`ModelWarning::InconsistentInertia`]; a massless moving subtree is a
@@ -44,7 +44,7 @@ pub enum InertiaCheck {
     Warn,
     /// As `Warn`, but a non-positive-definite or triangle-violating rotational inertia gets
     /// `epsilon · I` added (a [`ModelWarning::RegularisedInertia`]); if that is not enough to
-    /// make it consistent the build fails with [`ModelError::InvalidInertia`]. `epsilon` must be
+    /// make it consistent the build fails with [`ModelBuildError::InvalidInertia`]. `epsilon` must be
     /// finite and > 0 [kg m²].
     Regularise {
         /// The ε added to the diagonal of the rotational inertia [kg m²].
@@ -339,10 +339,10 @@ impl Model {
 
     /// Sets gravity in the world frame (each component finite). On an error the model is
     /// unchanged. The [`Data`](crate::Data) does not depend on it.
-    pub fn set_gravity(&mut self, gravity: impl Into<Vector3<f64>>) -> Result<(), ModelError> {
+    pub fn set_gravity(&mut self, gravity: impl Into<Vector3<f64>>) -> Result<(), ModelBuildError> {
         let g: Vector3<f64> = gravity.into();
         if let Some(x) = g.iter().find(|x| !x.is_finite()) {
-            return Err(ModelError::InvalidOption {
+            return Err(ModelBuildError::InvalidOption {
                 option: "gravity",
                 reason: format!("component {} is not finite", num(*x)),
             });
@@ -362,17 +362,17 @@ impl Model {
     /// stays where it is. A positive scale keeps a physical inertia physical and a massless
     /// body massless, so every check made at build time still holds. On an error the model is
     /// unchanged.
-    pub fn scale_body_inertia(&mut self, joint: usize, factor: f64) -> Result<(), ModelError> {
+    pub fn scale_body_inertia(&mut self, joint: usize, factor: f64) -> Result<(), ModelBuildError> {
         let nv = self.nv();
         let j = self
             .joints
             .get_mut(joint)
-            .ok_or_else(|| ModelError::UnknownName {
+            .ok_or_else(|| ModelBuildError::UnknownName {
                 kind: "joint",
                 name: format!("#{joint} (the model has {nv})"),
             })?;
         if !(factor.is_finite() && factor > 0.0) {
-            return Err(ModelError::InvalidOption {
+            return Err(ModelBuildError::InvalidOption {
                 option: "body inertia scale",
                 reason: format!("joint '{}': {} must be finite and > 0", j.name, num(factor)),
             });
@@ -421,9 +421,9 @@ impl Model {
     /// Sets the armature of every joint (`nv` entries, in joint order; each finite and ≥ 0).
     /// On an error the model is unchanged. Create the [`Data`](crate::Data) before or after:
     /// it does not depend on the armature.
-    pub fn set_armature(&mut self, armature: &[f64]) -> Result<(), ModelError> {
+    pub fn set_armature(&mut self, armature: &[f64]) -> Result<(), ModelBuildError> {
         if armature.len() != self.nv() {
-            return Err(ModelError::ArmatureLength {
+            return Err(ModelBuildError::ArmatureLength {
                 expected: self.nv(),
                 got: armature.len(),
             });
@@ -436,10 +436,14 @@ impl Model {
     }
 
     /// Sets the armature of the movable joint named `joint` (finite and ≥ 0).
-    pub fn set_joint_armature(&mut self, joint: &str, armature: f64) -> Result<(), ModelError> {
+    pub fn set_joint_armature(
+        &mut self,
+        joint: &str,
+        armature: f64,
+    ) -> Result<(), ModelBuildError> {
         let i = self
             .joint_id(joint)
-            .ok_or_else(|| ModelError::UnknownName {
+            .ok_or_else(|| ModelBuildError::UnknownName {
                 kind: "joint",
                 name: joint.to_string(),
             })?;
@@ -469,11 +473,12 @@ impl Model {
     }
 
     /// Index of the frame named `name`, or a typed error naming it.
-    pub fn require_frame(&self, name: &str) -> Result<usize, ModelError> {
-        self.frame_id(name).ok_or_else(|| ModelError::UnknownName {
-            kind: "frame",
-            name: name.to_string(),
-        })
+    pub fn require_frame(&self, name: &str) -> Result<usize, ModelBuildError> {
+        self.frame_id(name)
+            .ok_or_else(|| ModelBuildError::UnknownName {
+                kind: "frame",
+                name: name.to_string(),
+            })
     }
 
     /// Adds a frame rigidly attached to an existing frame (e.g. a contact or tool frame at an
@@ -484,16 +489,16 @@ impl Model {
         name: &str,
         parent_frame: usize,
         placement: Se3,
-    ) -> Result<usize, ModelError> {
+    ) -> Result<usize, ModelBuildError> {
         let parent = self
             .frames
             .get(parent_frame)
-            .ok_or_else(|| ModelError::UnknownName {
+            .ok_or_else(|| ModelBuildError::UnknownName {
                 kind: "frame",
                 name: format!("#{parent_frame}"),
             })?;
         if self.frames.iter().any(|f| f.name == name) {
-            return Err(ModelError::DuplicateName {
+            return Err(ModelBuildError::DuplicateName {
                 kind: "frame",
                 name: name.to_string(),
             });
@@ -682,7 +687,7 @@ impl ModelBuilder {
         &mut self,
         joint: &str,
         limits: JointLimits,
-    ) -> Result<&mut Self, ModelError> {
+    ) -> Result<&mut Self, ModelBuildError> {
         let j = self.joint_mut(joint)?;
         j.limits = limits;
         Ok(self)
@@ -690,7 +695,11 @@ impl ModelBuilder {
 
     /// Sets the armature (reflected rotor inertia, ≥ 0) of an already added movable joint; see
     /// [`Model::armature`]. Checked here and again by [`build`](Self::build).
-    pub fn set_armature(&mut self, joint: &str, armature: f64) -> Result<&mut Self, ModelError> {
+    pub fn set_armature(
+        &mut self,
+        joint: &str,
+        armature: f64,
+    ) -> Result<&mut Self, ModelBuildError> {
         check_armature(joint, armature)?;
         let j = self.joint_mut(joint)?;
         j.armature = armature;
@@ -698,7 +707,7 @@ impl ModelBuilder {
     }
 
     /// Locks a movable joint at `value` (it becomes fixed; e.g. the Panda fingers).
-    pub fn lock_joint(&mut self, joint: &str, value: f64) -> Result<&mut Self, ModelError> {
+    pub fn lock_joint(&mut self, joint: &str, value: f64) -> Result<&mut Self, ModelBuildError> {
         let j = self.joint_mut(joint)?;
         j.locked_at = Some(value);
         Ok(self)
@@ -723,28 +732,28 @@ impl ModelBuilder {
         self
     }
 
-    fn joint_mut(&mut self, joint: &str) -> Result<&mut JointSpec, ModelError> {
+    fn joint_mut(&mut self, joint: &str) -> Result<&mut JointSpec, ModelBuildError> {
         self.joints
             .iter_mut()
             .find(|j| j.name == joint)
-            .ok_or_else(|| ModelError::UnknownName {
+            .ok_or_else(|| ModelBuildError::UnknownName {
                 kind: "joint",
                 name: joint.to_string(),
             })
     }
 
     /// Validates the graph and the physical data, merges fixed joints and returns the model.
-    pub fn build(&self) -> Result<Model, ModelError> {
+    pub fn build(&self) -> Result<Model, ModelBuildError> {
         let nl = self.links.len();
         if let Some(x) = self.gravity.iter().flatten().find(|x| !x.is_finite()) {
-            return Err(ModelError::InvalidOption {
+            return Err(ModelBuildError::InvalidOption {
                 option: "gravity",
                 reason: format!("component {} is not finite", num(*x)),
             });
         }
         if let InertiaCheck::Regularise { epsilon } = self.inertia_check {
             if !(epsilon.is_finite() && epsilon > 0.0) {
-                return Err(ModelError::InvalidOption {
+                return Err(ModelBuildError::InvalidOption {
                     option: "InertiaCheck::Regularise epsilon",
                     reason: format!("{} must be finite and > 0", num(epsilon)),
                 });
@@ -758,17 +767,18 @@ impl ModelBuilder {
             std::collections::HashMap::with_capacity(nl);
         for (i, l) in self.links.iter().enumerate() {
             if link_index.insert(l.name.as_str(), i).is_some() {
-                return Err(ModelError::DuplicateName {
+                return Err(ModelBuildError::DuplicateName {
                     kind: "link",
                     name: l.name.clone(),
                 });
             }
             inertias.push(self.accepted_inertia(&l.name, &l.inertia, &mut warnings)?);
             for (_, _, s) in &l.collisions {
-                s.check().map_err(|reason| ModelError::InvalidGeometry {
-                    link: l.name.clone(),
-                    reason,
-                })?;
+                s.check()
+                    .map_err(|reason| ModelBuildError::InvalidGeometry {
+                        link: l.name.clone(),
+                        reason,
+                    })?;
             }
         }
         let link_idx = |name: &str| link_index.get(name).copied();
@@ -778,23 +788,23 @@ impl ModelBuilder {
             std::collections::HashSet::with_capacity(self.joints.len());
         for (k, j) in self.joints.iter().enumerate() {
             if !joint_names.insert(j.name.as_str()) {
-                return Err(ModelError::DuplicateName {
+                return Err(ModelBuildError::DuplicateName {
                     kind: "joint",
                     name: j.name.clone(),
                 });
             }
-            let p = link_idx(&j.parent).ok_or_else(|| ModelError::MissingLink {
+            let p = link_idx(&j.parent).ok_or_else(|| ModelBuildError::MissingLink {
                 joint: j.name.clone(),
                 link: j.parent.clone(),
                 role: "parent",
             })?;
-            let c = link_idx(&j.child).ok_or_else(|| ModelError::MissingLink {
+            let c = link_idx(&j.child).ok_or_else(|| ModelBuildError::MissingLink {
                 joint: j.name.clone(),
                 link: j.child.clone(),
                 role: "child",
             })?;
             if let Some(prev) = parent_joint[c] {
-                return Err(ModelError::MultipleParents {
+                return Err(ModelBuildError::MultipleParents {
                     link: j.child.clone(),
                     first: self.joints[prev].name.clone(),
                     second: j.name.clone(),
@@ -814,13 +824,13 @@ impl ModelBuilder {
                     .map(|l| l.name.clone())
                     .unwrap_or_default();
                 return Err(if nl == 0 {
-                    ModelError::Root { roots: vec![] }
+                    ModelBuildError::Root { roots: vec![] }
                 } else {
-                    ModelError::Cycle { link }
+                    ModelBuildError::Cycle { link }
                 });
             }
             _ => {
-                return Err(ModelError::Root {
+                return Err(ModelBuildError::Root {
                     roots: roots.iter().map(|&r| self.links[r].name.clone()).collect(),
                 })
             }
@@ -934,7 +944,7 @@ impl ModelBuilder {
             }
         }
         if let Some(l) = (0..nl).find(|&l| !visited[l]) {
-            return Err(ModelError::Cycle {
+            return Err(ModelBuildError::Cycle {
                 link: self.links[l].name.clone(),
             });
         }
@@ -967,7 +977,7 @@ impl ModelBuilder {
             };
             if !moves && model.armature[i] == 0.0 {
                 if self.inertia_check == InertiaCheck::Strict {
-                    return Err(ModelError::MasslessSubtree {
+                    return Err(ModelBuildError::MasslessSubtree {
                         joint: j.name.clone(),
                     });
                 }
@@ -987,13 +997,13 @@ impl ModelBuilder {
         link: &str,
         inertia: &Inertia,
         warnings: &mut Vec<ModelWarning>,
-    ) -> Result<Inertia, ModelError> {
+    ) -> Result<Inertia, ModelBuildError> {
         let Some(problem) = check_inertia(link, inertia)? else {
             return Ok(*inertia);
         };
         let reason = problem.to_string();
         match (self.inertia_check, problem) {
-            (InertiaCheck::Strict, _) => Err(ModelError::InvalidInertia {
+            (InertiaCheck::Strict, _) => Err(ModelBuildError::InvalidInertia {
                 link: link.to_string(),
                 reason,
             }),
@@ -1009,7 +1019,7 @@ impl ModelBuilder {
                 let mut fixed = *inertia;
                 fixed.inertia += Matrix3::identity() * epsilon;
                 if let Some(still) = check_inertia(link, &fixed)? {
-                    return Err(ModelError::InvalidInertia {
+                    return Err(ModelBuildError::InvalidInertia {
                         link: link.to_string(),
                         reason: format!(
                             "{reason}, and still after adding {}·I ({still}): use a larger epsilon",
@@ -1042,9 +1052,9 @@ impl ModelBuilder {
 
 /// Checks a joint's data before it is used: a finite origin within [`MAX_OFFSET`] of the parent
 /// frame, a finite non-zero axis, ordered limits and a finite lock value.
-fn check_joint(j: &JointSpec) -> Result<(), ModelError> {
+fn check_joint(j: &JointSpec) -> Result<(), ModelBuildError> {
     let bad = |reason: String| {
-        Err(ModelError::InvalidJoint {
+        Err(ModelBuildError::InvalidJoint {
             joint: j.name.clone(),
             reason,
         })
@@ -1086,11 +1096,11 @@ fn check_joint(j: &JointSpec) -> Result<(), ModelError> {
 }
 
 /// An armature is finite and ≥ 0.
-fn check_armature(joint: &str, armature: f64) -> Result<(), ModelError> {
+fn check_armature(joint: &str, armature: f64) -> Result<(), ModelBuildError> {
     if armature.is_finite() && armature >= 0.0 {
         Ok(())
     } else {
-        Err(ModelError::InvalidArmature {
+        Err(ModelBuildError::InvalidArmature {
             joint: joint.to_string(),
             value: armature,
         })
@@ -1131,9 +1141,9 @@ impl std::fmt::Display for Inconsistency {
 /// entry above [`MAX_LINK_INERTIA`] or an asymmetric tensor; `Some` inconsistency if the
 /// rotational inertia is not positive semi-definite, violates the triangle inequality, or is
 /// non-zero without mass; `None` if it is physical.
-fn check_inertia(link: &str, i: &Inertia) -> Result<Option<Inconsistency>, ModelError> {
+fn check_inertia(link: &str, i: &Inertia) -> Result<Option<Inconsistency>, ModelBuildError> {
     let bad = |reason: String| {
-        Err(ModelError::InvalidInertia {
+        Err(ModelBuildError::InvalidInertia {
             link: link.to_string(),
             reason,
         })

@@ -9,7 +9,7 @@
 //! are typed errors; `mimic` tags and mesh collision geometry are warnings (mimic joints become
 //! independent joints, meshes are skipped).
 
-use crate::error::ModelError;
+use crate::error::ModelBuildError;
 use crate::model::{
     inertia_tensor, InertiaCheck, JointLimits, JointSpec, JointSpecKind, Model, ModelBuilder, Shape,
 };
@@ -25,19 +25,22 @@ fn pose(p: &urdf_rs::Pose) -> Se3 {
 impl Model {
     /// Reads a URDF string into a model (see [`builder_from_urdf_str`] to modify it first,
     /// e.g. to lock joints).
-    pub fn from_urdf_str(xml: &str) -> Result<Model, ModelError> {
+    pub fn from_urdf_str(xml: &str) -> Result<Model, ModelBuildError> {
         builder_from_urdf_str(xml)?.build()
     }
 
     /// Reads a URDF file into a model.
-    pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
+    pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Model, ModelBuildError> {
         Model::from_urdf_file_with_check(path, InertiaCheck::default())
     }
 
     /// Reads a URDF string into a model, treating inconsistent inertias and massless moving
     /// subtrees as `check` says ([`from_urdf_str`](Self::from_urdf_str) uses
     /// [`InertiaCheck::Warn`]).
-    pub fn from_urdf_str_with_check(xml: &str, check: InertiaCheck) -> Result<Model, ModelError> {
+    pub fn from_urdf_str_with_check(
+        xml: &str,
+        check: InertiaCheck,
+    ) -> Result<Model, ModelBuildError> {
         builder_from_urdf_str(xml)?.set_inertia_check(check).build()
     }
 
@@ -45,9 +48,9 @@ impl Model {
     pub fn from_urdf_file_with_check(
         path: impl AsRef<Path>,
         check: InertiaCheck,
-    ) -> Result<Model, ModelError> {
+    ) -> Result<Model, ModelBuildError> {
         let p = path.as_ref();
-        let xml = std::fs::read_to_string(p).map_err(|e| ModelError::Io {
+        let xml = std::fs::read_to_string(p).map_err(|e| ModelBuildError::Io {
             path: p.display().to_string(),
             message: e.to_string(),
         })?;
@@ -56,8 +59,8 @@ impl Model {
 }
 
 /// Parses URDF text into a [`ModelBuilder`] (validation happens in `build`).
-pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelError> {
-    let robot = urdf_rs::read_from_string(xml).map_err(|e| ModelError::Xml {
+pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelBuildError> {
+    let robot = urdf_rs::read_from_string(xml).map_err(|e| ModelBuildError::Xml {
         // the parser's message names no line: say where, when the place can be found
         message: match locate(xml) {
             Some(place) => format!("{e} ({place})"),
@@ -81,7 +84,7 @@ pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelError> {
             urdf_rs::JointType::Prismatic => JointSpecKind::Prismatic,
             urdf_rs::JointType::Fixed => JointSpecKind::Fixed,
             ref other => {
-                return Err(ModelError::UnsupportedJoint {
+                return Err(ModelBuildError::UnsupportedJoint {
                     joint: j.name.clone(),
                     kind: format!("{other:?}").to_lowercase(),
                 })
@@ -96,7 +99,7 @@ pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelError> {
             });
         }
         let l = &j.limit;
-        let bad = |reason: String| ModelError::InvalidJoint {
+        let bad = |reason: String| ModelBuildError::InvalidJoint {
             joint: j.name.clone(),
             reason,
         };

@@ -532,7 +532,7 @@ fn armature_is_validated() {
     let before = m.clone();
     assert_eq!(
         m.set_armature(&[0.1; 6]).unwrap_err(),
-        ModelError::ArmatureLength {
+        ModelBuildError::ArmatureLength {
             expected: 7,
             got: 6
         }
@@ -541,22 +541,22 @@ fn armature_is_validated() {
     bad[3] = -0.1;
     let err = m.set_armature(&bad).unwrap_err();
     assert!(
-        matches!(&err, ModelError::InvalidArmature { joint, .. } if joint == "panda_joint4"),
+        matches!(&err, ModelBuildError::InvalidArmature { joint, .. } if joint == "panda_joint4"),
         "{err}"
     );
     bad[3] = f64::NAN;
     assert!(matches!(
         m.set_armature(&bad),
-        Err(ModelError::InvalidArmature { .. })
+        Err(ModelBuildError::InvalidArmature { .. })
     ));
     assert_eq!(m, before, "a refused armature leaves the model unchanged");
     assert!(matches!(
         m.set_joint_armature("no_such_joint", 0.1),
-        Err(ModelError::UnknownName { .. })
+        Err(ModelBuildError::UnknownName { .. })
     ));
     assert!(matches!(
         m.set_joint_armature("panda_joint2", f64::INFINITY),
-        Err(ModelError::InvalidArmature { .. })
+        Err(ModelBuildError::InvalidArmature { .. })
     ));
     m.set_joint_armature("panda_joint2", 0.5).unwrap();
     assert_eq!(m.armature()[1], 0.5);
@@ -571,11 +571,11 @@ fn builder_armature_reaches_the_model() {
     b.set_armature("panda_joint1", 0.1).unwrap();
     assert!(matches!(
         b.set_armature("panda_joint5", -1.0),
-        Err(ModelError::InvalidArmature { .. })
+        Err(ModelBuildError::InvalidArmature { .. })
     ));
     assert!(matches!(
         b.set_armature("nope", 1.0),
-        Err(ModelError::UnknownName { .. })
+        Err(ModelBuildError::UnknownName { .. })
     ));
     let m = b.build().unwrap();
     assert_eq!(m.armature(), &[0.1, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0]);
@@ -587,7 +587,7 @@ fn builder_armature_reaches_the_model() {
     b.set_armature("panda_hand_joint", 0.1).unwrap();
     let err = b.build().unwrap_err();
     assert!(
-        matches!(&err, ModelError::InvalidJoint { joint, .. } if joint == "panda_hand_joint"),
+        matches!(&err, ModelBuildError::InvalidJoint { joint, .. } if joint == "panda_hand_joint"),
         "{err}"
     );
 }
@@ -604,7 +604,7 @@ fn set_gravity_is_validated_and_used() {
         assert!(
             matches!(
                 err,
-                ModelError::InvalidOption {
+                ModelBuildError::InvalidOption {
                     option: "gravity",
                     ..
                 }
@@ -637,7 +637,7 @@ fn set_gravity_is_validated_and_used() {
     assert!(
         matches!(
             err,
-            ModelError::InvalidOption {
+            ModelBuildError::InvalidOption {
                 option: "gravity",
                 ..
             }
@@ -675,11 +675,14 @@ fn scale_body_inertia_is_validated_and_scales_m_and_g() {
     let before = m.clone();
     for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         let err = m.scale_body_inertia(2, bad).unwrap_err();
-        assert!(matches!(err, ModelError::InvalidOption { .. }), "{err}");
+        assert!(
+            matches!(err, ModelBuildError::InvalidOption { .. }),
+            "{err}"
+        );
     }
     let err = m.scale_body_inertia(m.nv(), 2.0).unwrap_err();
     assert!(
-        matches!(err, ModelError::UnknownName { kind: "joint", .. }),
+        matches!(err, ModelBuildError::UnknownName { kind: "joint", .. }),
         "{err}"
     );
     assert_eq!(m.joints(), before.joints(), "unchanged on error");

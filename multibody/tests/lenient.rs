@@ -9,7 +9,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use tompc_multibody::*;
 
 /// A three-link arm; `middle` is the inertia of its second link.
-fn arm(middle: Inertia, check: InertiaCheck) -> Result<Model, ModelError> {
+fn arm(middle: Inertia, check: InertiaCheck) -> Result<Model, ModelBuildError> {
     let body = Inertia::new(1.0, Vector3::new(0.0, 0.0, 0.2), Matrix3::identity() * 0.02);
     let mut b = ModelBuilder::new("arm");
     b.add_link("base", Inertia::zero())
@@ -44,7 +44,7 @@ fn triangle_violating() -> Inertia {
 fn strict_refuses_inconsistent_inertias() {
     let err = arm(triangle_violating(), InertiaCheck::Strict).unwrap_err();
     assert!(
-        matches!(&err, ModelError::InvalidInertia { link, reason } if link == "l2" && reason.contains("triangle")),
+        matches!(&err, ModelBuildError::InvalidInertia { link, reason } if link == "l2" && reason.contains("triangle")),
         "{err}"
     );
     let not_pd = Inertia::new(
@@ -54,7 +54,7 @@ fn strict_refuses_inconsistent_inertias() {
     );
     let err = arm(not_pd, InertiaCheck::Strict).unwrap_err();
     assert!(
-        matches!(&err, ModelError::InvalidInertia { reason, .. } if reason.contains("positive definite")),
+        matches!(&err, ModelBuildError::InvalidInertia { reason, .. } if reason.contains("positive definite")),
         "{err}"
     );
     // a consistent one loads without a warning
@@ -98,7 +98,7 @@ fn warn_is_the_default_and_keeps_the_inertia() {
     );
     assert!(matches!(
         Model::from_urdf_str_with_check(urdf, InertiaCheck::Strict),
-        Err(ModelError::InvalidInertia { .. })
+        Err(ModelBuildError::InvalidInertia { .. })
     ));
 }
 
@@ -120,14 +120,14 @@ fn regularise_adds_epsilon_identity() {
     // too small an ε is an error that says so
     let err = arm(bad, InertiaCheck::Regularise { epsilon: 0.01 }).unwrap_err();
     assert!(
-        matches!(&err, ModelError::InvalidInertia { link, reason } if link == "l2" && reason.contains("larger epsilon")),
+        matches!(&err, ModelBuildError::InvalidInertia { link, reason } if link == "l2" && reason.contains("larger epsilon")),
         "{err}"
     );
     for epsilon in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         assert!(
             matches!(
                 arm(bad, InertiaCheck::Regularise { epsilon }),
-                Err(ModelError::InvalidOption { .. })
+                Err(ModelBuildError::InvalidOption { .. })
             ),
             "epsilon {epsilon}"
         );
@@ -135,7 +135,7 @@ fn regularise_adds_epsilon_identity() {
 }
 
 /// A chain with a massless two-finger gripper: joints f1, f2 move links without mass.
-fn gripper(check: InertiaCheck) -> Result<ModelBuilder, ModelError> {
+fn gripper(check: InertiaCheck) -> Result<ModelBuilder, ModelBuildError> {
     let xml = std::fs::read_to_string(common::panda_path()).unwrap();
     let mut b = builder_from_urdf_str(&xml)?;
     for f in ["finger_a", "finger_b"] {
@@ -166,7 +166,7 @@ fn gripper(check: InertiaCheck) -> Result<ModelBuilder, ModelError> {
 fn massless_subtrees_load_and_aba_refuses() {
     assert_eq!(
         gripper(InertiaCheck::Strict).unwrap().build().unwrap_err(),
-        ModelError::MasslessSubtree { joint: "f1".into() }
+        ModelBuildError::MasslessSubtree { joint: "f1".into() }
     );
     let m = gripper(InertiaCheck::Warn).unwrap().build().unwrap();
     assert_eq!(m.nv(), 9);

@@ -75,7 +75,7 @@ fn model_from_fixture(fx: &Value) -> Model {
     model_from_fixture_with(fx, InertiaCheck::default()).expect("fixture model")
 }
 
-fn model_from_fixture_with(fx: &Value, check: InertiaCheck) -> Result<Model, ModelError> {
+fn model_from_fixture_with(fx: &Value, check: InertiaCheck) -> Result<Model, ModelBuildError> {
     let mut b = ModelBuilder::new("fixture");
     b.set_inertia_check(check);
     b.add_link("universe", Inertia::zero());
@@ -342,7 +342,7 @@ fn romeo_arm_with_inconsistent_inertias_matches_pinocchio() {
     // refused when strict, loaded with a warning per offending body otherwise
     let err = model_from_fixture_with(&fx, InertiaCheck::Strict).unwrap_err();
     assert!(
-        matches!(&err, ModelError::InvalidInertia { reason, .. } if reason.contains("triangle")),
+        matches!(&err, ModelBuildError::InvalidInertia { reason, .. } if reason.contains("triangle")),
         "{err}"
     );
     let mut warned: Vec<String> = model_from_fixture(&fx)
@@ -371,7 +371,7 @@ fn bravo7_with_massless_fingers_loads_and_refuses_aba() {
     assert_eq!(massless, ["bravo_finger1_joint", "bravo_finger2_joint"]);
     assert_eq!(
         model_from_fixture_with(&fx, InertiaCheck::Strict).unwrap_err(),
-        ModelError::MasslessSubtree {
+        ModelBuildError::MasslessSubtree {
             joint: "bravo_finger1_joint".into()
         }
     );

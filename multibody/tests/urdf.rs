@@ -131,7 +131,7 @@ fn unsupported_content_is_reported() {
         let err = Model::from_urdf_str(&xml).unwrap_err();
         assert_eq!(
             err,
-            ModelError::UnsupportedJoint {
+            ModelBuildError::UnsupportedJoint {
                 joint: "free".into(),
                 kind: kind.into()
             }
@@ -142,9 +142,9 @@ fn unsupported_content_is_reported() {
 #[test]
 fn malformed_xml_is_an_error() {
     let err = Model::from_urdf_str("<robot name='x'><link name='a'>").unwrap_err();
-    assert!(matches!(err, ModelError::Xml { .. }), "{err}");
+    assert!(matches!(err, ModelBuildError::Xml { .. }), "{err}");
     let err = Model::from_urdf_file("/nonexistent/robot.urdf").unwrap_err();
-    assert!(matches!(err, ModelError::Io { .. }));
+    assert!(matches!(err, ModelBuildError::Io { .. }));
 }
 
 #[test]
@@ -157,7 +157,7 @@ fn missing_parent_link_names_the_joint() {
     let err = Model::from_urdf_str(&xml).unwrap_err();
     assert_eq!(
         err,
-        ModelError::MissingLink {
+        ModelBuildError::MissingLink {
             joint: "j1".into(),
             link: "nowhere".into(),
             role: "parent"
@@ -180,7 +180,7 @@ fn cycles_are_errors() {
     .replace("</robot>", &format!("{}</robot>", link("c_")));
     let err = Model::from_urdf_str(&xml).unwrap_err();
     assert!(
-        matches!(&err, ModelError::Cycle { link } if link == "b" || link == "c_"),
+        matches!(&err, ModelBuildError::Cycle { link } if link == "b" || link == "c_"),
         "{err}"
     );
     // a link with two parents
@@ -193,7 +193,7 @@ fn cycles_are_errors() {
     ));
     let err = Model::from_urdf_str(&xml).unwrap_err();
     assert!(
-        matches!(&err, ModelError::MultipleParents { link, .. } if link == "a"),
+        matches!(&err, ModelBuildError::MultipleParents { link, .. } if link == "a"),
         "{err}"
     );
 }
@@ -208,7 +208,7 @@ fn bad_inertias_name_the_link_or_joint() {
     ));
     let err = Model::from_urdf_str_with_check(&xml, strict).unwrap_err();
     assert!(
-        matches!(&err, ModelError::InvalidInertia { link, .. } if link == "a"),
+        matches!(&err, ModelBuildError::InvalidInertia { link, .. } if link == "a"),
         "{err}"
     );
     let tri = r#"<link name="a"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.05"/></inertial></link>"#;
@@ -218,7 +218,7 @@ fn bad_inertias_name_the_link_or_joint() {
     ));
     assert!(matches!(
         Model::from_urdf_str_with_check(&xml, strict).unwrap_err(),
-        ModelError::InvalidInertia { .. }
+        ModelBuildError::InvalidInertia { .. }
     ));
     let neg = r#"<link name="a"><inertial><mass value="-1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#;
     let xml = robot(&format!(
@@ -227,7 +227,7 @@ fn bad_inertias_name_the_link_or_joint() {
     ));
     assert!(matches!(
         Model::from_urdf_str(&xml).unwrap_err(),
-        ModelError::InvalidInertia { .. }
+        ModelBuildError::InvalidInertia { .. }
     ));
     // zero inertia on the only moving body: singular mass matrix
     let xml = robot(&format!(
@@ -235,7 +235,7 @@ fn bad_inertias_name_the_link_or_joint() {
         joint("j1", "revolute", "base", "a")
     ));
     let err = Model::from_urdf_str_with_check(&xml, strict).unwrap_err();
-    assert_eq!(err, ModelError::MasslessSubtree { joint: "j1".into() });
+    assert_eq!(err, ModelBuildError::MasslessSubtree { joint: "j1".into() });
     // a negative mass is an error at every level
     for check in [
         InertiaCheck::Warn,
@@ -247,7 +247,7 @@ fn bad_inertias_name_the_link_or_joint() {
         ));
         assert!(matches!(
             Model::from_urdf_str_with_check(&xml, check).unwrap_err(),
-            ModelError::InvalidInertia { link, .. } if link == "a"
+            ModelBuildError::InvalidInertia { link, .. } if link == "a"
         ));
     }
 }
@@ -265,7 +265,7 @@ fn frames_can_be_added_to_a_loaded_model() {
         .unwrap();
     assert!(matches!(
         m.add_frame("contact", hand, Se3::identity()),
-        Err(ModelError::DuplicateName { .. })
+        Err(ModelBuildError::DuplicateName { .. })
     ));
     let mut d = m.create_data();
     forward_kinematics(&m, &mut d, &[0.1, -0.5, 0.2, -2.0, 0.3, 1.5, 0.7]).unwrap();
@@ -291,7 +291,7 @@ fn builder_locks_joints() {
     assert!((m.frames()[fb].placement.t.y - 0.3).abs() < 1e-12);
     assert!(matches!(
         b.lock_joint("nope", 0.0),
-        Err(ModelError::UnknownName { .. })
+        Err(ModelBuildError::UnknownName { .. })
     ));
 }
 
@@ -324,7 +324,7 @@ fn bad_joint_limits_are_errors_naming_the_joint() {
     ] {
         let err = Model::from_urdf_str(&with_limit(limit)).unwrap_err();
         assert!(
-            matches!(&err, ModelError::InvalidJoint { joint, .. } if joint == "j"),
+            matches!(&err, ModelBuildError::InvalidJoint { joint, .. } if joint == "j"),
             "{limit}: {err:?}"
         );
     }
@@ -372,7 +372,7 @@ fn broken_nesting_is_located() {
 fn bad_numbers_are_located() {
     let located = |xml: &str, needles: &[&str]| {
         let err = Model::from_urdf_str(xml).unwrap_err();
-        assert!(matches!(err, ModelError::Xml { .. }), "{err:?}");
+        assert!(matches!(err, ModelBuildError::Xml { .. }), "{err:?}");
         let text = err.to_string();
         for needle in needles {
             assert!(text.contains(needle), "{needle:?} missing from: {text}");
@@ -455,7 +455,7 @@ fn implausible_magnitudes_are_errors() {
     let refused = |xml: &str, needles: &[&str]| {
         let err = Model::from_urdf_str(xml).unwrap_err();
         assert!(
-            matches!(&err, ModelError::InvalidInertia { link, .. } if link == "a"),
+            matches!(&err, ModelBuildError::InvalidInertia { link, .. } if link == "a"),
             "{err:?}"
         );
         for needle in needles {
@@ -507,7 +507,7 @@ fn implausible_magnitudes_are_errors() {
         (1.0, 0.0, MAX_LINK_INERTIA * 1.01),
     ] {
         assert!(
-            matches!(link(m, c, r), Err(ModelError::InvalidInertia { .. })),
+            matches!(link(m, c, r), Err(ModelBuildError::InvalidInertia { .. })),
             "{m} {c} {r}"
         );
     }
@@ -520,7 +520,7 @@ fn joint_origins_and_axes_are_checked() {
     let refused = |xml: &str, needle: &str| {
         let err = Model::from_urdf_str(xml).unwrap_err();
         assert!(
-            matches!(&err, ModelError::InvalidJoint { joint, .. } if joint == "j1"),
+            matches!(&err, ModelBuildError::InvalidJoint { joint, .. } if joint == "j1"),
             "{err:?}"
         );
         assert!(
@@ -559,7 +559,7 @@ fn joint_origins_and_axes_are_checked() {
     b.lock_joint("j1", f64::INFINITY).unwrap();
     assert!(matches!(
         b.build(),
-        Err(ModelError::InvalidJoint { joint, .. }) if joint == "j1"
+        Err(ModelBuildError::InvalidJoint { joint, .. }) if joint == "j1"
     ));
 }
 

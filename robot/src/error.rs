@@ -7,7 +7,7 @@ use tompc_core::{ModelError, ProblemError};
 pub enum RobotError {
     /// The multibody model could not be read or built.
     #[error(transparent)]
-    Multibody(#[from] tompc_multibody::ModelError),
+    Multibody(#[from] tompc_multibody::ModelBuildError),
     /// A cost or model was rejected by `tompc-core`.
     #[error(transparent)]
     Model(#[from] ModelError),

@@ -22,7 +22,7 @@ pub const PANDA_FINGER_JOINTS: [&str; 2] = ["panda_finger_joint1", "panda_finger
 /// ships them prismatic; our `problems/assets/panda.urdf` has them fixed already).
 pub fn load_panda_model(path: impl AsRef<Path>) -> Result<Model, RobotError> {
     let p = path.as_ref();
-    let xml = std::fs::read_to_string(p).map_err(|e| tompc_multibody::ModelError::Io {
+    let xml = std::fs::read_to_string(p).map_err(|e| tompc_multibody::ModelBuildError::Io {
         path: p.display().to_string(),
         message: e.to_string(),
     })?;
