@@ -6,7 +6,7 @@ use crate::interaction::{self, InteractionModel, InteractionTerms};
 use faer::reborrow::ReborrowMut;
 use faer::MatMut;
 use nalgebra::{DMatrix, DVector, Vector3};
-use std::sync::{Arc, RwLock};
+use std::sync::{Arc, Mutex, RwLock};
 use tompc_core::error::check_len;
 use tompc_core::{Dynamics, ModelError};
 use tompc_multibody::spatial::vec6;
@@ -48,8 +48,8 @@ pub struct GravityTerms {
     pub dg_dq: DMatrix<f64>,
 }
 
-/// Workspace of one knot: what the costs read (the data collector), and the knot's own
-/// multibody [`Data`] that the recursions run in (no state shared between knots or threads).
+/// Workspace of one knot: what the costs read (the data collector). The multibody recursions
+/// run in a workspace that the dynamics lends for the call ([`RobotDynamics`]'s pool).
 #[derive(Debug, Clone)]
 pub struct RobotData {
     /// q̈ = ABA(q, q̇, τ) (after `calc` or `calc_diff`).
@@ -66,9 +66,6 @@ pub struct RobotData {
     zeros: Vec<f64>,
     /// `u − D q̇` when the dynamics has joint damping.
     drive: Vec<f64>,
-    /// The knot's own multibody workspace: the recursions of `calc` and `calc_diff` run in it
-    /// (taken out while they run, so that they can write the fields above).
-    multibody: Option<Box<Data>>,
     /// The state of the last successful `calc` (NaN: none), for `calc_diff` to reuse what
     /// depends on the state only.
     evaluated_at: Vec<f64>,
@@ -99,6 +96,12 @@ pub struct RobotDynamics {
     frozen_dg_dq: Arc<RwLock<Option<DMatrix<f64>>>>,
     /// Viscous joint damping D (empty: none): the joints are driven by τ − D q̇.
     damping: Vec<f64>,
+    /// Multibody workspaces lent to the recursions of `calc`, `calc_diff` and `calc_terminal`,
+    /// one per thread evaluating at once. Shared by all knots, so the recursions' buffers stay
+    /// in cache: a workspace per knot cost 3-5 % per FDDP iteration of the Crocoddyl comparison
+    /// in cache misses (BENCHMARKS.md, "The house"). Every recursion overwrites what it reads,
+    /// so which workspace a call gets does not matter.
+    workspaces: Arc<Mutex<Vec<Box<Data>>>>,
 }
 
 impl RobotDynamics {
@@ -127,6 +130,7 @@ impl RobotDynamics {
             collision: None,
             frozen_dg_dq: Arc::new(RwLock::new(None)),
             damping: Vec::new(),
+            workspaces: Arc::new(Mutex::new(Vec::new())),
         })
     }
 
@@ -308,19 +312,23 @@ impl RobotDynamics {
         Ok(x.split_at(self.nv()))
     }
 
-    /// Runs `f` with the knot's multibody workspace taken out of `data`, and puts it back.
+    /// Runs `f` with a multibody workspace lent from the pool (made on first use: one per
+    /// thread that evaluates knots at the same time), and returns it to the pool.
     fn with_multibody<R>(
         &self,
         data: &mut RobotData,
         f: impl FnOnce(&mut Data, &mut RobotData) -> Result<R, ModelError>,
     ) -> Result<R, ModelError> {
-        let mut mb = data.multibody.take().ok_or_else(|| {
-            ModelError::MissingData(
-                "multibody workspace (a recursion on this knot was interrupted)".into(),
-            )
-        })?;
+        let lent = match self.workspaces.lock() {
+            Ok(mut pool) => pool.pop(),
+            Err(poisoned) => poisoned.into_inner().pop(),
+        };
+        let mut mb = lent.unwrap_or_else(|| Box::new(self.model.create_data()));
         let result = f(&mut mb, data);
-        data.multibody = Some(mb);
+        match self.workspaces.lock() {
+            Ok(mut pool) => pool.push(mb),
+            Err(poisoned) => poisoned.into_inner().push(mb),
+        }
         result
     }
 
@@ -548,7 +556,6 @@ impl Dynamics for RobotDynamics {
                 .and_then(|scene| scene.read().ok().map(|s| s.clone())),
             zeros: vec![0.0; n],
             drive: vec![0.0; n],
-            multibody: Some(Box::new(self.model.create_data())),
             evaluated_at: vec![f64::NAN; 2 * n],
         }
     }
