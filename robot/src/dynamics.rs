@@ -101,6 +101,9 @@ pub struct RobotDynamics {
     /// in cache: a workspace per knot cost 3-5 % per FDDP iteration of the Crocoddyl comparison
     /// in cache misses (BENCHMARKS.md, "The house"). Every recursion overwrites what it reads,
     /// so which workspace a call gets does not matter.
+    // Boxed: a `Data` is about 70 buffers' headers, so lending a box moves a pointer, not the
+    // struct (measured: 1 % of an FDDP iteration).
+    #[allow(clippy::vec_box)]
     workspaces: Arc<Mutex<Vec<Box<Data>>>>,
 }
 
