@@ -194,6 +194,33 @@ impl MpcController {
     pub fn step(&mut self, t: f64, x: &[f64]) -> Result<MpcOutput, MpcError> {
         let start = Instant::now();
         let nv = self.problem.nv();
+        self.check_call(t, x)?;
+        self.shift_warm_start(t, x)?;
+        let cycle = self.prepare_cycle(t, x)?;
+        let solve = self.solve(self.last_time.is_none())?;
+        if !self.plan.is_finite() {
+            return Err(MpcError::NonFinitePlan);
+        }
+        self.last_time = Some(t);
+        Ok(MpcOutput {
+            q_des: self.plan.xs[1][..nv].to_vec(),
+            qd_des: self.plan.xs[1][nv..].to_vec(),
+            tau_mpc: self.plan.us[0].clone(),
+            solve_time_s: start.elapsed().as_secs_f64(),
+            iterations: solve.iterations,
+            primal_residual: solve.primal_residual,
+            converged: solve.converged,
+            admm_status: solve.admm_status,
+            linearizations: solve.linearizations,
+            timing: solve.timing,
+            cycle,
+        })
+    }
+
+    /// Refuses a state of the wrong length, NaN/∞, outside the state limits, or a time before
+    /// the last call's.
+    fn check_call(&self, t: f64, x: &[f64]) -> Result<(), MpcError> {
+        let nv = self.problem.nv();
         check_state(x, 2 * nv)?;
         if !(t.is_finite() && t >= 0.0) {
             return Err(MpcError::BadState(format!(
@@ -220,6 +247,13 @@ impl MpcController {
                 x[nv + i]
             )));
         }
+        Ok(())
+    }
+
+    /// The warm start: gravity compensation at x on the first call, else the last plan (and
+    /// the ADMM's z and duals) shifted by the knots elapsed; x₀ = x.
+    fn shift_warm_start(&mut self, t: f64, x: &[f64]) -> Result<(), MpcError> {
+        let nv = self.problem.nv();
         let (horizon, dt) = (
             self.problem.config.task.horizon,
             self.problem.config.task.dt,
@@ -241,6 +275,12 @@ impl MpcController {
         }
         self.plan.xs[0].copy_from_slice(x);
         self.problem.problem.set_x0(x).map_err(RobotError::from)?;
+        Ok(())
+    }
+
+    /// The references of every knot at t + kΔt and the cycle's update at the measured state
+    /// (distances, ξ, ℓ_rep, the ADMM's distance rows); refuses a state already in collision.
+    fn prepare_cycle(&mut self, t: f64, x: &[f64]) -> Result<CycleInfo, MpcError> {
         let reference = &self.reference;
         self.problem
             .set_references(t, &|tk: f64| -> Se3 { reference.pose(tk) }, &|tk: f64| {
@@ -266,75 +306,69 @@ impl MpcController {
                 .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
             return Err(MpcError::InCollision { pair, distance });
         }
-        let first = self.last_time.is_none();
+        Ok(cycle)
+    }
+
+    /// One solve from the warm start; the `first` (cold) call gets the larger budget.
+    fn solve(&mut self, first: bool) -> Result<SolveFigures, MpcError> {
         let budget = self.problem.config.task.first_call_iterations;
         let linearizations_budget = self.problem.config.task.first_call_linearizations;
-        let (iterations, primal_residual, converged, admm_status, linearizations, timing) =
-            match &mut self.solver {
-                Solver::Admm(admm) => {
-                    let mut options = *admm.settings();
-                    if first {
-                        options.max_iterations = budget.max(options.max_iterations);
-                        options.max_linearizations =
-                            linearizations_budget.max(options.max_linearizations);
-                        // the cold call solves on (re-linearises until its budget or the
-                        // certificate) instead of stopping at its first feasible QP: the warm
-                        // calls then start from a settled plan
-                        options.real_time_iteration = false;
-                    }
-                    let result =
-                        admm.solve_with(&mut self.problem.problem, &mut self.plan, &options);
-                    let report = result?;
-                    (
-                        report.iterations,
-                        report.primal_residual,
-                        report.status.is_feasible(),
-                        Some(report.status),
-                        report.linearizations,
-                        report.timing,
-                    )
+        match &mut self.solver {
+            Solver::Admm(admm) => {
+                let mut options = *admm.settings();
+                if first {
+                    options.max_iterations = budget.max(options.max_iterations);
+                    options.max_linearizations =
+                        linearizations_budget.max(options.max_linearizations);
+                    // the cold call solves on (re-linearises until its budget or the
+                    // certificate) instead of stopping at its first feasible QP: the warm
+                    // calls then start from a settled plan
+                    options.real_time_iteration = false;
                 }
-                Solver::FddpBarrier(fddp) => {
-                    let mut options = *fddp.settings();
-                    if first {
-                        options.max_iterations = budget.max(options.max_iterations);
-                    }
-                    let result = fddp.solve_with(
-                        &mut self.problem.problem,
-                        None,
-                        &mut self.plan,
-                        &options,
-                        &mut (),
-                    );
-                    let report = result?;
-                    (
-                        report.iterations,
-                        0.0,
-                        report.status == tompc_core::SolveStatus::Converged,
-                        None,
-                        0,
-                        tompc_admm::AdmmTiming::default(),
-                    )
+                let report =
+                    admm.solve_with(&mut self.problem.problem, &mut self.plan, &options)?;
+                Ok(SolveFigures {
+                    iterations: report.iterations,
+                    primal_residual: report.primal_residual,
+                    converged: report.status.is_feasible(),
+                    admm_status: Some(report.status),
+                    linearizations: report.linearizations,
+                    timing: report.timing,
+                })
+            }
+            Solver::FddpBarrier(fddp) => {
+                let mut options = *fddp.settings();
+                if first {
+                    options.max_iterations = budget.max(options.max_iterations);
                 }
-            };
-        if !self.plan.is_finite() {
-            return Err(MpcError::NonFinitePlan);
+                let report = fddp.solve_with(
+                    &mut self.problem.problem,
+                    None,
+                    &mut self.plan,
+                    &options,
+                    &mut (),
+                )?;
+                Ok(SolveFigures {
+                    iterations: report.iterations,
+                    primal_residual: 0.0,
+                    converged: report.status == tompc_core::SolveStatus::Converged,
+                    admm_status: None,
+                    linearizations: 0,
+                    timing: tompc_admm::AdmmTiming::default(),
+                })
+            }
         }
-        self.last_time = Some(t);
-        Ok(MpcOutput {
-            q_des: self.plan.xs[1][..nv].to_vec(),
-            qd_des: self.plan.xs[1][nv..].to_vec(),
-            tau_mpc: self.plan.us[0].clone(),
-            solve_time_s: start.elapsed().as_secs_f64(),
-            iterations,
-            primal_residual,
-            converged,
-            admm_status,
-            linearizations,
-            timing,
-            cycle,
-        })
     }
+}
+
+/// What one solve of a cycle reports (into [`MpcOutput`]).
+struct SolveFigures {
+    iterations: usize,
+    primal_residual: f64,
+    converged: bool,
+    admm_status: Option<AdmmStatus>,
+    linearizations: usize,
+    timing: tompc_admm::AdmmTiming,
 }
 
 fn check_state(x: &[f64], n: usize) -> Result<(), MpcError> {
