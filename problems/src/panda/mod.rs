@@ -13,6 +13,7 @@ mod avoidance;
 mod constrained_reach;
 mod reach;
 mod tompc_config;
+mod tompc_knots;
 mod tompc_problem;
 
 pub use avoidance::{
