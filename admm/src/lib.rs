@@ -51,7 +51,8 @@ use rayon::prelude::*;
 use std::time::{Duration, Instant};
 use tompc_core::qp::{QpBackend, QpError, QpProblem};
 use tompc_core::{
-    Dynamics, KktScratch, KnotPenalty, Penalty, Problem, ProblemError, ShootingSolver, Trajectory,
+    BoxSet, Dynamics, KktScratch, KnotPenalty, Penalty, PolytopeSet, Problem, ProblemError,
+    ShootingSolver, Trajectory,
 };
 
 /// A callback shown every ADMM log line as it is written ([`Admm::set_observer`]).
@@ -241,12 +242,18 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         &mut self.settings
     }
 
-    /// The set of knot `t` as its concrete type `T`, to update its data in place between
-    /// solves (linearised constraints of an MPC cycle). `None` if the knot has no constraint,
-    /// the set is of another type, or it does not expose itself. The shape must stay the same.
-    pub fn constraint_set_mut<T: 'static>(&mut self, t: usize) -> Option<&mut T> {
-        let c = self.constraints.get_mut(t)?.as_mut()?;
-        c.set.as_any_mut()?.downcast_mut::<T>()
+    /// The box set of knot `t`, to update its bounds in place between solves (linearised
+    /// constraints of an MPC cycle). `None` if the knot has no constraint or its set is not a
+    /// box. The dimension must stay the same.
+    pub fn box_set_mut(&mut self, t: usize) -> Option<&mut BoxSet> {
+        self.constraints.get_mut(t)?.as_mut()?.set.as_box_mut()
+    }
+
+    /// The polytope set of knot `t`, to update its rows, bounds and cost in place between
+    /// solves. `None` if the knot has no constraint or its set is not a polytope. The QP shape
+    /// must stay the same.
+    pub fn polytope_set_mut(&mut self, t: usize) -> Option<&mut PolytopeSet> {
+        self.constraints.get_mut(t)?.as_mut()?.set.as_polytope_mut()
     }
 
     /// The whole constraint of knot `t`, to edit its maps G or row scales in place between

@@ -302,7 +302,7 @@ proptest! {
     }
 }
 
-/// Sets edited between solves (`constraint_set_mut`, as an MPC loop does every cycle) take
+/// Sets edited between solves (`polytope_set_mut`, as an MPC loop does every cycle) take
 /// effect in the next solve, although within a solve the QPs only refresh their linear term.
 #[test]
 fn edited_sets_are_used_by_the_next_solve() {
@@ -341,7 +341,7 @@ fn edited_sets_are_used_by_the_next_solve() {
         // tighten every knot's control bound to half of the peak the first solve used
         let tight = 0.5 * peak;
         for t in 0..10 {
-            let set = admm.constraint_set_mut::<PolytopeSet>(t).unwrap();
+            let set = admm.polytope_set_mut(t).unwrap();
             let k = set.lower.len() - 1;
             set.lower[k] = -tight;
             set.upper[k] = tight;

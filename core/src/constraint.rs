@@ -38,10 +38,14 @@ pub trait ConstraintSet: Send + Sync {
     }
     /// Largest violation of `z ∈ Z` (0 inside).
     fn violation(&self, z: &[f64]) -> f64;
-    /// The set as `Any`, so an owner (e.g. an MPC loop) can update its data in place between
-    /// solves (`None` if the set does not allow it). The QP shape (`dim`, `qp_rows`) must not
-    /// change.
-    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+    /// The set as a [`BoxSet`] if it is one, so an owner (e.g. an MPC loop) can update its
+    /// bounds in place between solves. The dimension must not change.
+    fn as_box_mut(&mut self) -> Option<&mut BoxSet> {
+        None
+    }
+    /// The set as a [`PolytopeSet`] if it is one, to update its rows, bounds and cost in place
+    /// between solves. The QP shape (`dim`, `qp_rows`) must not change.
+    fn as_polytope_mut(&mut self) -> Option<&mut PolytopeSet> {
         None
     }
 }
@@ -121,7 +125,7 @@ impl ConstraintSet for BoxSet {
     fn violation(&self, z: &[f64]) -> f64 {
         box_violation(z, &self.lower, &self.upper)
     }
-    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+    fn as_box_mut(&mut self) -> Option<&mut BoxSet> {
         Some(self)
     }
 }
@@ -209,7 +213,7 @@ impl ConstraintSet for PolytopeSet {
         }
         worst.max(0.0)
     }
-    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+    fn as_polytope_mut(&mut self) -> Option<&mut PolytopeSet> {
         Some(self)
     }
 }

@@ -151,7 +151,6 @@ fn plan_respects_linearised_and_true_distances_and_limits(mode: AdmmMode, limit_
 
 #[test]
 fn goal_relaxation_and_repulsion_switch_at_d_th2() {
-    use tompc_core::PolytopeSet;
     use tompc_problems::panda::{goal_relaxation, TompcProblem};
     let model = panda();
     let (start, _, mut ball) = scene(&model);
@@ -167,7 +166,7 @@ fn goal_relaxation_and_repulsion_switch_at_d_th2() {
         let mut admm = c.solver.build(tp.constraints()).unwrap();
         let info = tp.update_cycle(&x0(), Some(&mut admm), None).unwrap();
         let mut h_norm = |t: usize| {
-            let set = admm.constraint_set_mut::<PolytopeSet>(t).unwrap();
+            let set = admm.polytope_set_mut(t).unwrap();
             set.cost.as_ref().unwrap().0.norm_max()
         };
         (info, h_norm(1), h_norm(av.repulsion_knots + 1))

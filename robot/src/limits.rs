@@ -187,8 +187,7 @@ impl FrameHalfSpaceRows {
         let upper = self.offset - self.normal.dot(&pose.t) + jq;
         let set = c
             .set
-            .as_any_mut()
-            .and_then(|a| a.downcast_mut::<BoxSet>())
+            .as_box_mut()
             .ok_or_else(|| bad("the half-space row must be in a box set".into()))?;
         set.lower[row] = f64::NEG_INFINITY;
         set.upper[row] = upper;

@@ -461,8 +461,7 @@ impl TompcProblem {
                     if lower > f64::NEG_INFINITY && t == 1 {
                         constrained_pairs += 1;
                     }
-                    let Some(set) = c.set.as_any_mut().and_then(|a| a.downcast_mut::<BoxSet>())
-                    else {
+                    let Some(set) = c.set.as_box_mut() else {
                         continue;
                     };
                     set.lower[first + k] = lower;
@@ -470,7 +469,7 @@ impl TompcProblem {
                 }
                 continue;
             }
-            let Some(set) = admm.constraint_set_mut::<PolytopeSet>(t) else {
+            let Some(set) = admm.polytope_set_mut(t) else {
                 continue;
             };
             let dim = set.lower.len();
