@@ -57,51 +57,7 @@ pub(crate) fn backward_pass<D: Dynamics>(
         let c = cost_model(&kw.cost, kw.penalised, model);
 
         q_gradients(s, next, c, model);
-
-        gemm(
-            s.vxx_fx.as_mut(),
-            false,
-            next.vxx.as_ref(),
-            model.fx.as_ref(),
-            1.0,
-        );
-        gemm(
-            s.vxx_fu.as_mut(),
-            false,
-            next.vxx.as_ref(),
-            model.fu.as_ref(),
-            1.0,
-        );
-        // Q_xx is formed in place in this knot's V_xx, which it becomes below.
-        copy_mat(&mut kw.vxx, &c.lxx);
-        // The transposed factors are formed explicitly: faer's kernel repacks a row-major
-        // left operand (and the destination) on every call, which costs more than this copy.
-        transpose_into(&mut s.fx_t, &model.fx);
-        transpose_into(&mut s.fu_t, &model.fu);
-        gemm(
-            kw.vxx.as_mut(),
-            true,
-            s.fx_t.as_ref(),
-            s.vxx_fx.as_ref(),
-            1.0,
-        );
-        copy_mat(&mut s.qux, &c.lux);
-        gemm(
-            s.qux.as_mut(),
-            true,
-            s.fu_t.as_ref(),
-            s.vxx_fx.as_ref(),
-            1.0,
-        );
-        copy_mat(&mut s.quu, &c.luu);
-        gemm(
-            s.quu.as_mut(),
-            true,
-            s.fu_t.as_ref(),
-            s.vxx_fu.as_ref(),
-            1.0,
-        );
-
+        q_hessians(s, &mut kw.vxx, next, c, model);
         if let Some(scratch) = second_order.as_deref_mut() {
             let (stage, data) = problem.knot_mut(t);
             stage
@@ -122,84 +78,159 @@ pub(crate) fn backward_pass<D: Dynamics>(
         }
 
         stop += s.qu.iter().map(|v| v * v).sum::<f64>();
-
-        // Policy: Quu_reg · [k K] = −[Qu Qux].
-        copy_mat(&mut s.quu_factor, &s.quu);
-        add_diagonal(&mut s.quu_factor, reg);
-        if nu > 0 && !cholesky_in_place(s.quu_factor.as_mut()) {
-            return Err(BackwardFailure::NotPositiveDefinite);
-        }
-        copy_mat(&mut kw.quu_chol, &s.quu_factor);
-        // All 1 + ndx right-hand sides at once, transposed: column i of `rhs_t` is
-        // −[Q_u,i, Q_ux[i, :]] (and Q_uxᵀ is formed on the way, for V_xx below).
-        let m = ndx + 1;
-        for (i, q) in s.qu.iter().enumerate() {
-            s.rhs_t[i * m] = -q;
-        }
-        for j in 0..ndx {
-            for (i, q) in s.qux.col_as_slice(j).iter().enumerate() {
-                s.rhs_t[i * m + 1 + j] = -q;
-            }
-        }
-        for i in 0..nu {
-            for (t, r) in s
-                .qux_t
-                .col_as_slice_mut(i)
-                .iter_mut()
-                .zip(&s.rhs_t[i * m + 1..(i + 1) * m])
-            {
-                *t = -r;
-            }
-        }
-        if cholesky_solve_transposed_in_place(s.quu_factor.as_ref(), &mut s.rhs_t, m) {
-            for (i, k) in kw.k.iter_mut().enumerate() {
-                *k = s.rhs_t[i * m];
-            }
-            for j in 0..ndx {
-                for (i, g) in kw.gain.col_as_slice_mut(j).iter_mut().enumerate() {
-                    *g = s.rhs_t[i * m + 1 + j];
-                }
-            }
-        } else {
-            // not reached (the factor is a `Mat`, the buffer sized by the workspace)
-            for (k, q) in kw.k.iter_mut().zip(&s.qu) {
-                *k = -q;
-            }
-            cholesky_solve_in_place(
-                s.quu_factor.as_ref(),
-                faer::ColMut::from_slice_mut(&mut kw.k).as_mat_mut(),
-            );
-            for j in 0..ndx {
-                for i in 0..nu {
-                    kw.gain[(i, j)] = -s.qux[(i, j)];
-                }
-            }
-            cholesky_solve_in_place(s.quu_factor.as_ref(), kw.gain.as_mut());
-        }
-
-        // V_x = Q_x + Kᵀ Q_u,  V_xx = Q_xx + Q_uxᵀ K (symmetrised), + reg on the diagonal.
-        kw.vx.copy_from_slice(&s.qx);
-        gemv(
-            faer::ColMut::from_slice_mut(&mut kw.vx),
-            true,
-            kw.gain.transpose(),
-            ColRef::from_slice(&s.qu),
-            1.0,
-        );
-        gemm(
-            kw.vxx.as_mut(),
-            true,
-            s.qux_t.as_ref(),
-            kw.gain.as_ref(),
-            1.0,
-        );
-        symmetrize_from_lower(kw.vxx.as_mut());
-        add_diagonal(&mut kw.vxx, reg);
-        if !kw.vx.iter().all(|v| v.is_finite()) {
-            return Err(BackwardFailure::NotPositiveDefinite);
-        }
+        policy(s, kw, reg, ndx, nu)?;
+        value_function(s, kw, reg)?;
     }
     Ok(stop)
+}
+
+/// `Q_xx` (formed in place in the knot's `V_xx`, which it becomes), `Q_ux` and `Q_uu` from the
+/// next knot's `V_xx` and the dynamics' Jacobians (Gauss-Newton; DDP adds its second-order
+/// term after).
+#[inline(always)]
+fn q_hessians(
+    s: &mut Scratch,
+    vxx: &mut Mat<f64>,
+    next: &KnotWs,
+    c: &QuadraticModel,
+    model: &KnotModel,
+) {
+    gemm(
+        s.vxx_fx.as_mut(),
+        false,
+        next.vxx.as_ref(),
+        model.fx.as_ref(),
+        1.0,
+    );
+    gemm(
+        s.vxx_fu.as_mut(),
+        false,
+        next.vxx.as_ref(),
+        model.fu.as_ref(),
+        1.0,
+    );
+    // Q_xx is formed in place in this knot's V_xx, which it becomes below.
+    copy_mat(vxx, &c.lxx);
+    // The transposed factors are formed explicitly: faer's kernel repacks a row-major
+    // left operand (and the destination) on every call, which costs more than this copy.
+    transpose_into(&mut s.fx_t, &model.fx);
+    transpose_into(&mut s.fu_t, &model.fu);
+    gemm(
+        vxx.as_mut(),
+        true,
+        s.fx_t.as_ref(),
+        s.vxx_fx.as_ref(),
+        1.0,
+    );
+    copy_mat(&mut s.qux, &c.lux);
+    gemm(
+        s.qux.as_mut(),
+        true,
+        s.fu_t.as_ref(),
+        s.vxx_fx.as_ref(),
+        1.0,
+    );
+    copy_mat(&mut s.quu, &c.luu);
+    gemm(
+        s.quu.as_mut(),
+        true,
+        s.fu_t.as_ref(),
+        s.vxx_fu.as_ref(),
+        1.0,
+    );
+}
+
+/// The policy `Q_uu,reg · [k K] = −[Q_u Q_ux]`: the regularised `Q_uu` factorised (kept for
+/// the LQ interface's sweeps) and solved for all 1 + ndx right-hand sides at once.
+#[inline(always)]
+fn policy(
+    s: &mut Scratch,
+    kw: &mut KnotWs,
+    reg: f64,
+    ndx: usize,
+    nu: usize,
+) -> Result<(), BackwardFailure> {
+    // Policy: Quu_reg · [k K] = −[Qu Qux].
+    copy_mat(&mut s.quu_factor, &s.quu);
+    add_diagonal(&mut s.quu_factor, reg);
+    if nu > 0 && !cholesky_in_place(s.quu_factor.as_mut()) {
+        return Err(BackwardFailure::NotPositiveDefinite);
+    }
+    copy_mat(&mut kw.quu_chol, &s.quu_factor);
+    // All 1 + ndx right-hand sides at once, transposed: column i of `rhs_t` is
+    // −[Q_u,i, Q_ux[i, :]] (and Q_uxᵀ is formed on the way, for V_xx below).
+    let m = ndx + 1;
+    for (i, q) in s.qu.iter().enumerate() {
+        s.rhs_t[i * m] = -q;
+    }
+    for j in 0..ndx {
+        for (i, q) in s.qux.col_as_slice(j).iter().enumerate() {
+            s.rhs_t[i * m + 1 + j] = -q;
+        }
+    }
+    for i in 0..nu {
+        for (t, r) in s
+            .qux_t
+            .col_as_slice_mut(i)
+            .iter_mut()
+            .zip(&s.rhs_t[i * m + 1..(i + 1) * m])
+        {
+            *t = -r;
+        }
+    }
+    if cholesky_solve_transposed_in_place(s.quu_factor.as_ref(), &mut s.rhs_t, m) {
+        for (i, k) in kw.k.iter_mut().enumerate() {
+            *k = s.rhs_t[i * m];
+        }
+        for j in 0..ndx {
+            for (i, g) in kw.gain.col_as_slice_mut(j).iter_mut().enumerate() {
+                *g = s.rhs_t[i * m + 1 + j];
+            }
+        }
+    } else {
+        // not reached (the factor is a `Mat`, the buffer sized by the workspace)
+        for (k, q) in kw.k.iter_mut().zip(&s.qu) {
+            *k = -q;
+        }
+        cholesky_solve_in_place(
+            s.quu_factor.as_ref(),
+            faer::ColMut::from_slice_mut(&mut kw.k).as_mat_mut(),
+        );
+        for j in 0..ndx {
+            for i in 0..nu {
+                kw.gain[(i, j)] = -s.qux[(i, j)];
+            }
+        }
+        cholesky_solve_in_place(s.quu_factor.as_ref(), kw.gain.as_mut());
+    }
+    Ok(())
+}
+
+/// The knot's value function from its policy: `V_x = Q_x + Kᵀ Q_u`, `V_xx = Q_xx + Q_uxᵀ K`
+/// (symmetrised), plus `reg` on the diagonal.
+#[inline(always)]
+fn value_function(s: &Scratch, kw: &mut KnotWs, reg: f64) -> Result<(), BackwardFailure> {
+    kw.vx.copy_from_slice(&s.qx);
+    gemv(
+        faer::ColMut::from_slice_mut(&mut kw.vx),
+        true,
+        kw.gain.transpose(),
+        ColRef::from_slice(&s.qu),
+        1.0,
+    );
+    gemm(
+        kw.vxx.as_mut(),
+        true,
+        s.qux_t.as_ref(),
+        kw.gain.as_ref(),
+        1.0,
+    );
+    symmetrize_from_lower(kw.vxx.as_mut());
+    add_diagonal(&mut kw.vxx, reg);
+    if !kw.vx.iter().all(|v| v.is_finite()) {
+        return Err(BackwardFailure::NotPositiveDefinite);
+    }
+    Ok(())
 }
 
 /// The affine part of the backward pass on the factorisation of the last [`backward_pass`]:
