@@ -115,13 +115,7 @@ fn q_hessians(
     // left operand (and the destination) on every call, which costs more than this copy.
     transpose_into(&mut s.fx_t, &model.fx);
     transpose_into(&mut s.fu_t, &model.fu);
-    gemm(
-        vxx.as_mut(),
-        true,
-        s.fx_t.as_ref(),
-        s.vxx_fx.as_ref(),
-        1.0,
-    );
+    gemm(vxx.as_mut(), true, s.fx_t.as_ref(), s.vxx_fx.as_ref(), 1.0);
     copy_mat(&mut s.qux, &c.lux);
     gemm(
         s.qux.as_mut(),
