@@ -50,6 +50,10 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         result
     }
 
+    // Long (about 280 lines) on purpose for now: one outer loop whose exits (the certificate,
+    // the real-time stop, a rejected step that resumes the inner loop, the fallback to inexact
+    // ADMM) share a dozen running quantities (budget, residuals, filter state, timing). Its
+    // named parts (`linearise`, `inner loop`, `nonlinear step`) are the next split.
     fn iterate_linearized<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,

@@ -155,6 +155,9 @@ impl Engine {
         Ok(problem.calc(traj)? + penalty_value(penalty, traj))
     }
 
+    // Long (about 160 lines): one DDP solve loop, kept in one place so
+    // that its order (derivatives, backward pass with regularisation, stop test, line search,
+    // regularisation update, log) reads top to bottom; each step is a call already.
     pub fn solve_with<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,

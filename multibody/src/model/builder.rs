@@ -201,6 +201,9 @@ impl ModelBuilder {
             })
     }
 
+    // Long (about 240 lines): the passes over the link graph in order (roots and cycles,
+    // depth-first numbering, fixed joints merged into their parents, inertia checks, frames
+    // and geometries); each pass fills tables the later ones index.
     /// Validates the graph and the physical data, merges fixed joints and returns the model.
     pub fn build(&self) -> Result<Model, ModelBuildError> {
         let nl = self.links.len();

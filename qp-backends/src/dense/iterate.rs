@@ -4,6 +4,9 @@
 use super::*;
 
 impl DenseActiveSet {
+    // Long (about 150 lines): the dual active-set iteration of the module docs (move λ towards
+    // the working set's minimiser and drop a row, or add the most violated one, or swap along a
+    // null direction), whose cases share the step lengths and directions.
     /// The dual active-set loop on the current W, `xu`, `axu`.
     pub(super) fn inner(&mut self) -> Inner {
         let n = self.n;
