@@ -312,10 +312,10 @@ impl<S: 'static> CostSum<S> {
             });
         }
         if let Some(w) = weights.iter().find(|w| !(**w >= 0.0 && w.is_finite())) {
-            return Err(ModelError::NonFinite(format!(
-                "activation weight {w} of cost `{}` (must be finite and ≥ 0)",
-                term.name
-            )));
+            return Err(ModelError::Invalid {
+                what: format!("activation weight of cost `{}`", term.name),
+                why: format!("{w} must be finite and ≥ 0"),
+            });
         }
         current.copy_from_slice(weights);
         Ok(())
@@ -326,9 +326,10 @@ fn check_weight(name: &str, weight: f64) -> Result<(), ModelError> {
     if weight >= 0.0 && weight.is_finite() {
         Ok(())
     } else {
-        Err(ModelError::NonFinite(format!(
-            "weight {weight} of cost `{name}` (must be finite and ≥ 0)"
-        )))
+        Err(ModelError::Invalid {
+            what: format!("weight of cost `{name}`"),
+            why: format!("{weight} must be finite and ≥ 0"),
+        })
     }
 }
 
