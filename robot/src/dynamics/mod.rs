@@ -1,19 +1,22 @@
 //! [`RobotDynamics`]: Euler-integrated rigid-body dynamics of a fixed-base multibody model
 //! (paper (9)-(11)), with analytic derivatives and the knot's data collector.
 
+mod data;
+mod jacobians;
+mod knot_terms;
+
+pub use data::{FrameKinematics, GravityTerms, RobotData};
+
 use crate::error::{input_error, RobotError};
-use crate::interaction::{self, InteractionModel, InteractionTerms};
-use faer::reborrow::ReborrowMut;
+use crate::interaction::{self, InteractionModel};
 use faer::MatMut;
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::DMatrix;
 use std::sync::{Arc, Mutex, RwLock};
 use tompc_core::error::check_len;
 use tompc_core::{Dynamics, ModelError};
-use tompc_multibody::spatial::vec6;
 use tompc_multibody::{
-    aba, aba_derivatives, compute_distances, forward_kinematics, frame_jacobian, frame_placement,
-    generalized_gravity, rnea_derivatives, CollisionSet, Data, FrameWrench, Model, ReferenceFrame,
-    Se3,
+    aba, aba_derivatives, forward_kinematics, rnea_derivatives, CollisionSet, Data, FrameWrench,
+    Model, Se3,
 };
 
 /// Time discretisation of `q̈ = ABA(q, q̇, τ)`.
@@ -25,50 +28,6 @@ pub enum Integrator {
     /// Crocoddyl's `IntegratedActionModelEuler`: `q̇⁺ = q̇ + Δt q̈`, `q⁺ = q + Δt q̇⁺`
     /// (`= q + Δt q̇ + Δt² q̈`).
     SemiImplicitEuler,
-}
-
-/// Placement and local Jacobian of one tracked frame, computed once per knot by the dynamics.
-#[derive(Debug, Clone)]
-pub struct FrameKinematics {
-    /// The frame index in the model.
-    pub frame: usize,
-    /// World placement `oMf(q)` (after `calc`, `calc_diff` or `calc_terminal`).
-    pub placement: Se3,
-    /// 6×nv Jacobian in the frame's own axes (`ReferenceFrame::Local`), after `calc_diff` or
-    /// `calc_terminal`.
-    pub jacobian_local: DMatrix<f64>,
-}
-
-/// Generalised gravity and its derivative, when [`RobotDynamics::with_gravity_terms`] is on.
-#[derive(Debug, Clone)]
-pub struct GravityTerms {
-    /// `g(q)` (after `calc` or `calc_terminal`).
-    pub g: DVector<f64>,
-    /// `∂g/∂q`, nv × nv (after `calc_diff` or `calc_terminal`).
-    pub dg_dq: DMatrix<f64>,
-}
-
-/// Workspace of one knot: what the costs read (the data collector). The multibody recursions
-/// run in a workspace that the dynamics lends for the call ([`RobotDynamics`]'s pool).
-#[derive(Debug, Clone)]
-pub struct RobotData {
-    /// q̈ = ABA(q, q̇, τ) (after `calc` or `calc_diff`).
-    pub ddq: DVector<f64>,
-    /// Kinematics of the tracked frames, in the order of [`RobotDynamics::tracked_frames`].
-    pub frames: Vec<FrameKinematics>,
-    /// Gravity terms, if enabled.
-    pub gravity: Option<GravityTerms>,
-    /// Interaction force of paper (8) and its derivatives, if an interaction model is set.
-    pub interaction: Option<InteractionTerms>,
-    /// Obstacle distances and their Jacobian at this knot's q, if the dynamics evaluates them
-    /// (the FDDP-barrier baseline; ADMM linearises at the measured state instead).
-    pub distances: Option<CollisionSet>,
-    zeros: Vec<f64>,
-    /// `u − D q̇` when the dynamics has joint damping.
-    drive: Vec<f64>,
-    /// The state of the last successful `calc` (NaN: none), for `calc_diff` to reuse what
-    /// depends on the state only.
-    evaluated_at: Vec<f64>,
 }
 
 /// Discrete dynamics `x⁺ = f(x, u)` of a fixed-base robot: x = (q, q̇) ∈ R^{2 nv}, u = τ ∈ R^{nv},
@@ -334,194 +293,6 @@ impl RobotDynamics {
         }
         result
     }
-
-    fn update_placements(&self, mb: &Data, data: &mut RobotData) -> Result<(), ModelError> {
-        for fk in &mut data.frames {
-            fk.placement = frame_placement(&self.model, mb, fk.frame).map_err(input_error)?;
-        }
-        Ok(())
-    }
-
-    fn update_jacobians(&self, mb: &Data, data: &mut RobotData) -> Result<(), ModelError> {
-        for fk in &mut data.frames {
-            frame_jacobian(
-                &self.model,
-                mb,
-                fk.frame,
-                ReferenceFrame::Local,
-                &mut fk.jacobian_local,
-            )
-            .map_err(input_error)?;
-        }
-        Ok(())
-    }
-
-    /// Gravity terms at `q` (overwrites the multibody workspace `mb`).
-    fn update_gravity(
-        &self,
-        mb: &mut Data,
-        data: &mut RobotData,
-        q: &[f64],
-        diff: bool,
-    ) -> Result<(), ModelError> {
-        let Some(gt) = data.gravity.as_mut() else {
-            return Ok(());
-        };
-        let frozen = match self.frozen_dg_dq.read() {
-            Ok(slot) => slot.as_ref().map(|m| gt.dg_dq.copy_from(m)).is_some(),
-            Err(_) => false,
-        };
-        if diff && frozen {
-            // g(q) still at this knot's q
-            generalized_gravity(&self.model, mb, q).map_err(input_error)?;
-            gt.g.copy_from(&mb.g);
-        } else if diff {
-            // ∂τ/∂q of RNEA at q̇ = q̈ = 0 is ∂g/∂q; τ is g(q).
-            rnea_derivatives(&self.model, mb, q, &data.zeros, &data.zeros, &[])
-                .map_err(input_error)?;
-            gt.dg_dq.copy_from(&mb.drnea_dq);
-            gt.g.copy_from(&mb.tau);
-        } else {
-            generalized_gravity(&self.model, mb, q).map_err(input_error)?;
-            gt.g.copy_from(&mb.g);
-        }
-        Ok(())
-    }
-
-    /// The wrench of the interaction model at the kinematics in `mb` (computes the force into
-    /// `data.interaction`), or `None` without a model.
-    fn interaction_wrench(
-        &self,
-        mb: &mut Data,
-        data: &mut RobotData,
-        q: &[f64],
-        v: &[f64],
-        diff: bool,
-    ) -> Result<Option<FrameWrench>, ModelError> {
-        let (Some(im), Some(terms)) = (&self.interaction, data.interaction.as_mut()) else {
-            return Ok(None);
-        };
-        forward_kinematics(&self.model, mb, q).map_err(input_error)?;
-        interaction::evaluate(&self.model, mb, im, v, terms, diff)?;
-        Ok(Some(FrameWrench {
-            frame: im.frame,
-            wrench: vec6(&terms.force, &Vector3::zeros()),
-            reference: ReferenceFrame::LocalWorldAligned,
-        }))
-    }
-
-    /// Distances at the kinematics in `mb` into `data.distances` (obstacle poses synced first).
-    ///
-    /// `reuse`: the knot's last `calc` ran at this state, so its distances stand unless an
-    /// obstacle moved since (the distance query is the most expensive part of a knot).
-    fn update_distances(
-        &self,
-        mb: &Data,
-        data: &mut RobotData,
-        reuse: bool,
-    ) -> Result<(), ModelError> {
-        let (Some(scene), Some(set)) = (&self.collision, data.distances.as_mut()) else {
-            return Ok(());
-        };
-        let mut moved = false;
-        {
-            let scene = scene.read().map_err(|_| {
-                ModelError::MissingData("distance scene (poisoned by a panic)".into())
-            })?;
-            for (mine, theirs) in set.obstacles.iter_mut().zip(&scene.obstacles) {
-                moved |= mine.pose != theirs.pose;
-                mine.pose = theirs.pose;
-            }
-        }
-        if reuse && !moved {
-            return Ok(());
-        }
-        compute_distances(&self.model, mb, set).map_err(|e| ModelError::Other(e.to_string()))
-    }
-
-    /// `f_x`, `f_u` from the ABA derivatives in `mb`, block by block (see the type's doc).
-    fn fill_jacobians(&self, mb: &Data, mut fx: MatMut<'_, f64>, mut fu: MatMut<'_, f64>) {
-        let (n, dt) = (self.nv(), self.dt);
-        let (Some(mut fxc), Some(mut fuc)) = (
-            fx.rb_mut().try_as_col_major_mut(),
-            fu.rb_mut().try_as_col_major_mut(),
-        ) else {
-            return self.fill_jacobians_indexed(mb, fx, fu);
-        };
-        // contiguous columns (the solvers' `Mat`s): the entries of `fill_jacobians_indexed`,
-        // column by column through slices
-        let dt2 = dt * dt;
-        let semi = self.integrator == Integrator::SemiImplicitEuler;
-        for j in 0..2 * n {
-            let col = fxc.rb_mut().col_mut(j).as_slice_mut();
-            let (src, jj) = if j < n {
-                (&mb.ddq_dq.as_slice()[j * n..(j + 1) * n], j)
-            } else {
-                (&mb.ddq_dv.as_slice()[(j - n) * n..(j - n + 1) * n], j - n)
-            };
-            let (top, bottom) = col.split_at_mut(n);
-            for i in 0..n {
-                bottom[i] = dt * src[i];
-                top[i] = if semi { dt2 * src[i] } else { 0.0 };
-            }
-            if j < n {
-                top[jj] += 1.0;
-            } else {
-                bottom[jj] += 1.0;
-                top[jj] += dt;
-            }
-        }
-        for j in 0..n {
-            let col = fuc.rb_mut().col_mut(j).as_slice_mut();
-            let src = &mb.minv.as_slice()[j * n..(j + 1) * n];
-            let (top, bottom) = col.split_at_mut(n);
-            for i in 0..n {
-                bottom[i] = dt * src[i];
-                top[i] = if semi { dt2 * src[i] } else { 0.0 };
-            }
-        }
-    }
-
-    /// [`fill_jacobians`](Self::fill_jacobians) for any strides, entry by entry.
-    fn fill_jacobians_indexed(&self, mb: &Data, mut fx: MatMut<'_, f64>, mut fu: MatMut<'_, f64>) {
-        let (n, dt) = (self.nv(), self.dt);
-        let (aq, av, minv) = (&mb.ddq_dq, &mb.ddq_dv, &mb.minv);
-        // bottom block row: [Δt A_q, I + Δt A_v], f_u bottom Δt M⁻¹
-        for j in 0..n {
-            for i in 0..n {
-                fx[(n + i, j)] = dt * aq[(i, j)];
-                fx[(n + i, n + j)] = dt * av[(i, j)];
-                fu[(n + i, j)] = dt * minv[(i, j)];
-            }
-            fx[(n + j, n + j)] += 1.0;
-        }
-        // top block row
-        match self.integrator {
-            Integrator::ExplicitEuler => {
-                for j in 0..n {
-                    for i in 0..n {
-                        fx[(i, j)] = 0.0;
-                        fx[(i, n + j)] = 0.0;
-                        fu[(i, j)] = 0.0;
-                    }
-                    fx[(j, j)] = 1.0;
-                    fx[(j, n + j)] = dt;
-                }
-            }
-            Integrator::SemiImplicitEuler => {
-                let dt2 = dt * dt;
-                for j in 0..n {
-                    for i in 0..n {
-                        fx[(i, j)] = dt2 * aq[(i, j)];
-                        fx[(i, n + j)] = dt2 * av[(i, j)];
-                        fu[(i, j)] = dt2 * minv[(i, j)];
-                    }
-                    fx[(j, j)] += 1.0;
-                    fx[(j, n + j)] += dt;
-                }
-            }
-        }
-    }
 }
 
 impl Dynamics for RobotDynamics {
@@ -536,31 +307,7 @@ impl Dynamics for RobotDynamics {
     }
 
     fn create_data(&self) -> RobotData {
-        let n = self.nv();
-        RobotData {
-            ddq: DVector::zeros(n),
-            frames: self
-                .frames
-                .iter()
-                .map(|&frame| FrameKinematics {
-                    frame,
-                    placement: Se3::identity(),
-                    jacobian_local: DMatrix::zeros(6, n),
-                })
-                .collect(),
-            gravity: self.gravity_terms.then(|| GravityTerms {
-                g: DVector::zeros(n),
-                dg_dq: DMatrix::zeros(n, n),
-            }),
-            interaction: self.interaction.as_ref().map(|_| InteractionTerms::new(n)),
-            distances: self
-                .collision
-                .as_ref()
-                .and_then(|scene| scene.read().ok().map(|s| s.clone())),
-            zeros: vec![0.0; n],
-            drive: vec![0.0; n],
-            evaluated_at: vec![f64::NAN; 2 * n],
-        }
+        RobotData::new(self)
     }
 
     fn calc(
@@ -661,62 +408,5 @@ impl Dynamics for RobotDynamics {
             self.update_jacobians(mb, data)?;
             self.update_gravity(mb, data, q, true)
         })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use faer::Mat;
-
-    #[test]
-    fn jacobians_through_slices_equal_the_indexed_ones() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../problems/assets/panda.urdf");
-        let model = Arc::new(Model::from_urdf_file(path).expect("our Panda URDF"));
-        let n = model.nv();
-        let x: Vec<f64> = (0..2 * n).map(|i| 0.3 * (i as f64).sin() - 0.1).collect();
-        let u: Vec<f64> = (0..n).map(|i| 2.0 * (i as f64 * 0.7).cos()).collect();
-        for integrator in [Integrator::ExplicitEuler, Integrator::SemiImplicitEuler] {
-            let dynamics = RobotDynamics::new(model.clone(), 0.05, integrator).unwrap();
-            let mut data = dynamics.create_data();
-            let mut xn = vec![0.0; 2 * n];
-            dynamics.calc(&mut data, &x, &u, &mut xn).unwrap();
-            // contiguous columns: the slice path
-            let (mut fx, mut fu) = (Mat::zeros(2 * n, 2 * n), Mat::zeros(2 * n, n));
-            dynamics
-                .calc_diff(&mut data, &x, &u, fx.as_mut(), fu.as_mut())
-                .unwrap();
-            // row-major views (transposed storage): the indexed path
-            let (mut fx_t, mut fu_t) = (Mat::zeros(2 * n, 2 * n), Mat::zeros(n, 2 * n));
-            dynamics
-                .calc_diff(
-                    &mut data,
-                    &x,
-                    &u,
-                    fx_t.as_mut().transpose_mut(),
-                    fu_t.as_mut().transpose_mut(),
-                )
-                .unwrap();
-            for j in 0..2 * n {
-                for i in 0..2 * n {
-                    assert_eq!(fx[(i, j)].to_bits(), fx_t[(j, i)].to_bits(), "fx ({i},{j})");
-                }
-            }
-            for j in 0..n {
-                for i in 0..2 * n {
-                    assert_eq!(fu[(i, j)].to_bits(), fu_t[(j, i)].to_bits(), "fu ({i},{j})");
-                }
-            }
-            // identity blocks where the integrator puts them
-            let dt = 0.05;
-            for j in 0..n {
-                assert!((fx[(n + j, n + j)] - 1.0).abs() < 0.5);
-                let top_v = fx[(j, n + j)];
-                match integrator {
-                    Integrator::ExplicitEuler => assert_eq!(top_v, dt),
-                    Integrator::SemiImplicitEuler => assert!((top_v - dt).abs() < 0.01),
-                }
-            }
-        }
     }
 }
