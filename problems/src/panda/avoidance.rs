@@ -211,7 +211,17 @@ pub fn linearised_lower_bound(
     q_bar: &[f64],
     d_th1: f64,
 ) -> f64 {
-    let jq: f64 = row.iter().zip(q_bar).map(|(a, b)| a * b).sum();
+    lower_bound_along(result, row.iter().copied(), q_bar, d_th1)
+}
+
+/// [`linearised_lower_bound`] with the row's entries read one by one (from a matrix row).
+pub(crate) fn lower_bound_along(
+    result: &DistanceResult,
+    row: impl Iterator<Item = f64>,
+    q_bar: &[f64],
+    d_th1: f64,
+) -> f64 {
+    let jq: f64 = row.zip(q_bar).map(|(a, b)| a * b).sum();
     d_th1 - result.distance + jq
 }
 

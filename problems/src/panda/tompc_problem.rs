@@ -4,11 +4,11 @@
 //! measured state (distance query, linearisation (14), goal relaxation (23)).
 
 use super::avoidance::{
-    goal_relaxation, linearised_lower_bound, null_space_normal_direction, null_space_projector,
+    goal_relaxation, lower_bound_along, null_space_normal_direction, null_space_projector,
     point_jacobian, point_velocity_to_joints, repulsive_velocity, RepulsionQuadratic,
     RepulsionResidual, RepulsionTarget,
 };
-use super::tompc_config::{RepulsionForm, TompcConfig, Variant};
+use super::tompc_config::{AvoidanceConfig, RepulsionForm, TompcConfig, Variant};
 use super::tompc_knots::{joint_limits, knot_cost, knot_dynamics, mpc_model, TermHandles};
 use faer::Mat;
 use nalgebra::{DMatrix, Vector3};
@@ -419,89 +419,41 @@ impl TompcProblem {
         admm: &mut Admm<S, Q>,
         plan: Option<&[Vec<f64>]>,
     ) -> Result<usize, RobotError> {
-        let nv = self.nv();
         let task = self.config.task.clone();
         let av = &task.avoidance;
         let split = self.split_form();
+        let repulsion_cost = self.repulsion.active_pairs > 0 && !repulsion_in_y_step(&self.config);
         let mut constrained_pairs = 0;
         for t in 1..=task.horizon {
             let along = plan
                 .filter(|_| av.linearize_along_plan)
-                .map(|p| &p[t][..nv]);
-            if along.is_some() {
-                let q_t = along.unwrap_or(q);
+                .map(|p| &p[t][..self.nv()]);
+            if let Some(q_t) = along {
                 forward_kinematics(&self.model, &mut self.mb, q_t)?;
                 compute_distances(&self.model, &self.mb, &mut self.knot_scene)?;
             }
-            let (scene, q_bar) = match along {
-                Some(q_t) => (&self.knot_scene, q_t),
-                None => (&self.scene, q),
-            };
-            let bound = |k: usize| {
-                let res = &scene.results[k];
-                let row: Vec<f64> = (0..nv).map(|j| scene.jacobian[(k, j)]).collect();
-                let lower = if res.distance <= av.activation_distance {
-                    linearised_lower_bound(res, &row, q_bar, av.d_th1 + av.margin)
+            let rows = DistanceRows {
+                scene: if along.is_some() {
+                    &self.knot_scene
                 } else {
-                    f64::NEG_INFINITY
-                };
-                (row, lower)
+                    &self.scene
+                },
+                q_bar: along.unwrap_or(q),
+                avoidance: av,
             };
-            let pairs = scene.results.len();
-            if split {
-                let Some(c) = admm.constraint_mut(t) else {
-                    continue;
-                };
-                let first = c.gx.nrows() - pairs;
-                for k in 0..pairs {
-                    let (row, lower) = bound(k);
-                    for (j, v) in row.iter().enumerate() {
-                        c.gx[(first + k, j)] = *v;
-                    }
-                    if lower > f64::NEG_INFINITY && t == 1 {
-                        constrained_pairs += 1;
-                    }
-                    let Some(set) = c.set.as_box_mut() else {
-                        continue;
-                    };
-                    set.lower[first + k] = lower;
-                    set.upper[first + k] = f64::INFINITY;
-                }
-                continue;
-            }
-            let Some(set) = admm.polytope_set_mut(t) else {
-                continue;
+            let constrained = if split {
+                admm.constraint_mut(t).map_or(0, |c| rows.write_split(c))
+            } else if let Some(set) = admm.polytope_set_mut(t) {
+                let constrained = rows.write_polytope(set);
+                let repulsion =
+                    (repulsion_cost && t <= av.repulsion_knots).then_some(&self.repulsion);
+                write_repulsion_cost(set, repulsion, rows.q_bar.len());
+                constrained
+            } else {
+                0
             };
-            let dim = set.lower.len();
-            for k in 0..pairs {
-                let (row, lower) = bound(k);
-                for j in 0..dim {
-                    set.rows[(k, j)] = if j < nv { row[j] } else { 0.0 };
-                }
-                if lower > f64::NEG_INFINITY && t == 1 {
-                    constrained_pairs += 1;
-                }
-                set.row_lower[k] = lower;
-                set.row_upper[k] = f64::INFINITY;
-            }
-            if let Some((h, g)) = set.cost.as_mut() {
-                for i in 0..dim {
-                    g[i] = 0.0;
-                    for j in 0..dim {
-                        h[(i, j)] = 0.0;
-                    }
-                }
-                if self.repulsion.active_pairs > 0
-                    && t <= av.repulsion_knots
-                    && !repulsion_in_y_step(&self.config)
-                {
-                    for i in 0..nv {
-                        g[nv + i] = self.repulsion.g[i];
-                        for j in 0..nv {
-                            h[(nv + i, nv + j)] = self.repulsion.h[(i, j)];
-                        }
-                    }
-                }
+            if t == 1 {
+                constrained_pairs = constrained;
             }
         }
         Ok(constrained_pairs)
@@ -554,4 +506,94 @@ impl TompcProblem {
 /// solve the same problem (h(z) with z = G y).
 pub(super) fn repulsion_in_y_step(config: &TompcConfig) -> bool {
     config.task.avoidance.repulsion_in_y_step || config.solver.admm.mode == AdmmMode::Linearized
+}
+
+/// The distance rows of one knot: the scene they are read from, the configuration they are
+/// linearised at, and the thresholds.
+struct DistanceRows<'a> {
+    scene: &'a CollisionSet,
+    q_bar: &'a [f64],
+    avoidance: &'a AvoidanceConfig,
+}
+
+impl DistanceRows<'_> {
+    fn pairs(&self) -> usize {
+        self.scene.results.len()
+    }
+
+    /// Entry `j` of pair `k`'s distance Jacobian row.
+    fn entry(&self, k: usize, j: usize) -> f64 {
+        self.scene.jacobian[(k, j)]
+    }
+
+    /// The lower bound of (14) on `J_k q` for pair `k` (−∞ beyond the activation distance).
+    fn lower(&self, k: usize) -> f64 {
+        let (res, av) = (&self.scene.results[k], self.avoidance);
+        if res.distance <= av.activation_distance {
+            let row = (0..self.q_bar.len()).map(|j| self.entry(k, j));
+            lower_bound_along(res, row, self.q_bar, av.d_th1 + av.margin)
+        } else {
+            f64::NEG_INFINITY
+        }
+    }
+
+    /// Into the last rows of the knot's `G_x` and its box (the split form); returns how many
+    /// rows are active.
+    fn write_split(&self, c: &mut KnotConstraint) -> usize {
+        let (pairs, nv) = (self.pairs(), self.q_bar.len());
+        let first = c.gx.nrows() - pairs;
+        let mut active = 0;
+        for k in 0..pairs {
+            for j in 0..nv {
+                c.gx[(first + k, j)] = self.entry(k, j);
+            }
+            let lower = self.lower(k);
+            active += usize::from(lower > f64::NEG_INFINITY);
+            if let Some(set) = c.set.as_box_mut() {
+                set.lower[first + k] = lower;
+                set.upper[first + k] = f64::INFINITY;
+            }
+        }
+        active
+    }
+
+    /// Into the rows of the knot's polytope on (x, u) (the paper's QP form, zero on u);
+    /// returns how many rows are active.
+    fn write_polytope(&self, set: &mut PolytopeSet) -> usize {
+        let (pairs, nv, dim) = (self.pairs(), self.q_bar.len(), set.lower.len());
+        let mut active = 0;
+        for k in 0..pairs {
+            for j in 0..dim {
+                set.rows[(k, j)] = if j < nv { self.entry(k, j) } else { 0.0 };
+            }
+            let lower = self.lower(k);
+            active += usize::from(lower > f64::NEG_INFINITY);
+            set.row_lower[k] = lower;
+            set.row_upper[k] = f64::INFINITY;
+        }
+        active
+    }
+}
+
+/// The z-step's cost of the paper's QP form: ℓ_rep on the velocity block when `repulsion` is
+/// given, zero otherwise.
+fn write_repulsion_cost(set: &mut PolytopeSet, repulsion: Option<&RepulsionQuadratic>, nv: usize) {
+    let Some((h, g)) = set.cost.as_mut() else {
+        return;
+    };
+    let dim = g.len();
+    for i in 0..dim {
+        g[i] = 0.0;
+        for j in 0..dim {
+            h[(i, j)] = 0.0;
+        }
+    }
+    if let Some(rep) = repulsion {
+        for i in 0..nv {
+            g[nv + i] = rep.g[i];
+            for j in 0..nv {
+                h[(nv + i, nv + j)] = rep.h[(i, j)];
+            }
+        }
+    }
 }
