@@ -183,10 +183,24 @@ pub(crate) fn evaluate(
         terms.force += (pushed - f_n) * n;
         (n, slope)
     });
-    if !diff {
-        return Ok(());
+    if diff {
+        velocity_derivative(model, mb, im, v, &p, terms);
+        force_derivative(im, unilateral, nv, terms);
     }
-    // ∂v/∂q (only joints supporting the frame have nonzero Jacobian columns).
+    Ok(())
+}
+
+/// `∂v/∂q` of the frame point's world velocity into `terms.dv_dq` (only joints supporting the
+/// frame have nonzero Jacobian columns).
+fn velocity_derivative(
+    model: &Model,
+    mb: &Data,
+    im: &InteractionModel,
+    v: &[f64],
+    p: &Vector3<f64>,
+    terms: &mut InteractionTerms,
+) {
+    let nv = model.nv();
     let support = |j: usize| j_supports(model, im, j);
     terms.dv_dq.fill(0.0);
     for k in 0..nv {
@@ -203,7 +217,7 @@ pub(crate) fn evaluate(
             if k != j && model.is_ancestor(k, j) {
                 // ∂S_j/∂q_k = S_k × S_j (motion cross product)
                 let ds = cross_motion(&mb.s[k], &mb.s[j]);
-                term += lin(&ds) + ang(&ds).cross(&p);
+                term += lin(&ds) + ang(&ds).cross(p);
             }
             d += term * v[j];
         }
@@ -211,6 +225,16 @@ pub(crate) fn evaluate(
             terms.dv_dq[(i, k)] = d[i];
         }
     }
+}
+
+/// `∂F/∂x` from `J_c` and `∂v/∂q` (the spring-damper), then through the unilateral
+/// surface's softplus when there is one (`(normal, slope)`).
+fn force_derivative(
+    im: &InteractionModel,
+    unilateral: Option<(Vector3<f64>, f64)>,
+    nv: usize,
+    terms: &mut InteractionTerms,
+) {
     for j in 0..nv {
         for i in 0..3 {
             terms.df_dx[(i, j)] =
@@ -227,7 +251,6 @@ pub(crate) fn evaluate(
             }
         }
     }
-    Ok(())
 }
 
 /// True if joint `j` is on the path from the root to the frame's parent joint.
