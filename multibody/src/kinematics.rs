@@ -31,11 +31,15 @@ pub enum ReferenceFrame {
 /// of the parent's columns and one plane rotation, no 3×3 product.
 #[inline]
 pub(crate) fn fk_pass(model: &Model, data: &mut Data, q: &[f64]) {
-    for (i, (j, al)) in model.joints.iter().zip(&model.aligned).enumerate() {
-        let (s, c) = match j.kind {
-            JointType::Revolute => q[i].sin_cos(),
+    // all angles first: independent of each other, so the CPU overlaps them
+    for ((sc, j), &qi) in data.sc.iter_mut().zip(&model.joints).zip(q) {
+        *sc = match j.kind {
+            JointType::Revolute => crate::trig::sin_cos(qi),
             JointType::Prismatic => (0.0, 1.0),
         };
+    }
+    for (i, (j, al)) in model.joints.iter().zip(&model.aligned).enumerate() {
+        let (s, c) = data.sc[i];
         // the parent's placement is read in place, never copied: a copy reads it back in
         // other pieces than the previous joint stored it in, and such a load waits
         let parent = j.parent.map(|p| &data.omi[p]);
@@ -51,7 +55,6 @@ pub(crate) fn fk_pass(model: &Model, data: &mut Data, q: &[f64]) {
                 (omi, omi.r * j.axis)
             }
         };
-        data.sc[i] = (s, c);
         data.s[i] = match j.kind {
             JointType::Revolute => vec6(&omi.t.cross(&ax), &ax),
             JointType::Prismatic => vec6(&ax, &nalgebra::Vector3::zeros()),

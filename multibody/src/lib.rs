@@ -51,6 +51,7 @@ mod small_inverse;
 pub mod spatial;
 mod structure;
 mod summary;
+mod trig;
 pub mod urdf;
 pub mod warning;
 

@@ -118,7 +118,7 @@ impl Joint {
     #[inline]
     pub fn transform(&self, qi: f64) -> Se3 {
         let (s, c) = match self.kind {
-            JointType::Revolute => qi.sin_cos(),
+            JointType::Revolute => crate::trig::sin_cos(qi),
             JointType::Prismatic => (0.0, 1.0),
         };
         self.transform_sc(qi, s, c)
