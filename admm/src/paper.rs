@@ -1,10 +1,38 @@
 //! The paper's scheme: each ADMM iteration runs `shooting_iterations` iterations of the
 //! shooting solver on the nonlinear problem plus the penalty, then the z-step.
 
-use crate::{Admm, AdmmError, AdmmIteration, AdmmReport, AdmmStatus, AdmmTiming};
+use crate::{Admm, AdmmError, AdmmIteration, AdmmReport, AdmmStatus, AdmmTiming, KktResiduals};
 use std::time::Instant;
 use tompc_core::qp::QpBackend;
 use tompc_core::{Dynamics, Problem, ShootingSettings, ShootingSolver, SolveStatus, Trajectory};
+
+/// What the inexact-ADMM iterations update as they run, and report at their end.
+struct PaperRun {
+    r: f64,
+    s: f64,
+    timing: AdmmTiming,
+    y_failures: usize,
+    z_failures: usize,
+    cost: f64,
+    kkt: Option<KktResiduals>,
+    /// `cost` is the model's (from the stop test), not the shooting cost with the penalty.
+    model_cost: bool,
+}
+
+impl PaperRun {
+    fn new() -> Self {
+        Self {
+            r: f64::INFINITY,
+            s: f64::INFINITY,
+            timing: AdmmTiming::default(),
+            y_failures: 0,
+            z_failures: 0,
+            cost: f64::NAN,
+            kkt: None,
+            model_cost: false,
+        }
+    }
+}
 
 impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     pub(crate) fn solve_paper<D: Dynamics>(
@@ -46,6 +74,8 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         self.iterate_paper(problem, y, deadline, budget, scaled, &y_step)
     }
 
+    /// The inexact-ADMM loop: y-step and z-step, the paper's stop test, the deadline and ρ
+    /// adaptation.
     fn iterate_paper<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,
@@ -55,63 +85,17 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         scaled: bool,
         y_step: &ShootingSettings,
     ) -> Result<AdmmReport, AdmmError> {
-        let (mut r, mut s) = (f64::INFINITY, f64::INFINITY);
-        let mut timing = AdmmTiming::default();
-        let (mut y_failures, mut z_failures) = (0, 0);
-        let mut cost = f64::NAN;
-        let (mut kkt, mut model_cost) = (None, false);
+        let mut run = PaperRun::new();
         let (mut status, mut iterations) = (AdmmStatus::MaxIterations, budget);
         for it in 1..=budget {
-            self.load_targets();
-            let t0 = Instant::now();
-            let report =
-                self.shooting
-                    .solve_with(problem, Some(&self.penalty), y, y_step, &mut ())?;
-            let t1 = Instant::now();
-            let y_ok = report.status != SolveStatus::Stalled;
-            y_failures += usize::from(!y_ok);
-            (cost, model_cost) = (report.cost, false);
-            self.compute_gy(y);
-            let (rr, ss, failed, _) = self.z_steps(1.0);
-            z_failures += failed;
-            let last_failed = failed > 0;
-            (r, s) = (rr, ss);
-            let t2 = Instant::now();
-            timing.inner += (t1 - t0).as_secs_f64();
-            timing.z_step += (t2 - t1).as_secs_f64();
-            self.record(AdmmIteration {
-                iteration: it,
-                linearization: 0,
-                primal_residual: r,
-                dual_residual: s,
-                rho: self.rho,
-                shooting_cost: report.cost,
-                y_step_ok: y_ok,
-                z_step_failures: failed,
-                y_step_seconds: (t1 - t0).as_secs_f64(),
-                z_step_seconds: (t2 - t1).as_secs_f64(),
-            });
-            if r <= self.active.primal_tolerance
-                && s <= self.active.dual_tolerance
-                && !last_failed
+            let (y_ok, failed) = self.paper_iteration(problem, y, y_step, it, &mut run)?;
+            if run.r <= self.active.primal_tolerance
+                && run.s <= self.active.dual_tolerance
+                && failed == 0
                 && y_ok
             {
-                // the paper's stop; `Converged` only if the plan is also certified
-                let t3 = Instant::now();
-                cost = problem.calc(y)?;
-                problem.calc_diff(y)?;
-                let primal = self.violation(y);
-                let k = self.certificate(problem, y, primal);
-                timing.linearize += t3.elapsed().as_secs_f64();
-                kkt = Some(k);
-                model_cost = true;
-                if self.certified(&k) {
-                    (status, iterations) = (AdmmStatus::Converged, it);
-                    break;
-                }
-                if k.primal <= self.active.primal_tolerance && k.gap <= self.active.primal_tolerance
-                {
-                    (status, iterations) = (AdmmStatus::QpConverged, it);
+                if let Some(stop) = self.paper_stop(problem, y, &mut run)? {
+                    (status, iterations) = (stop, it);
                     break;
                 }
                 // the residuals hold but the plan does not (a row the split missed): go on
@@ -120,27 +104,97 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 (status, iterations) = (AdmmStatus::Deadline, it);
                 break;
             }
-            if let Some(f) = self.rho_change(r, s) {
+            if let Some(f) = self.rho_change(run.r, run.s) {
                 self.rescale_rho(f, scaled)?;
             }
         }
+        // the model cost (the shooting cost with the penalty taken out)
+        let cost = if run.model_cost {
+            run.cost
+        } else {
+            run.cost - self.penalty_value(y)
+        };
         Ok(AdmmReport {
             status,
             iterations,
             linearizations: 0,
+            primal_residual: run.r,
+            dual_residual: run.s,
+            rho: self.rho,
+            cost,
+            y_step_failures: run.y_failures,
+            z_step_failures: run.z_failures,
+            timing: run.timing,
+            kkt: run.kkt,
+        })
+    }
+
+    /// Iteration `it`: the y-step (shooting iterations on the nonlinear problem plus the
+    /// penalty), the z-step and dual update, and its log line. Returns whether the y-step
+    /// made progress and the z-step's failures.
+    fn paper_iteration<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &mut Trajectory,
+        y_step: &ShootingSettings,
+        it: usize,
+        run: &mut PaperRun,
+    ) -> Result<(bool, usize), AdmmError> {
+        self.load_targets();
+        let t0 = Instant::now();
+        let report = self
+            .shooting
+            .solve_with(problem, Some(&self.penalty), y, y_step, &mut ())?;
+        let t1 = Instant::now();
+        let y_ok = report.status != SolveStatus::Stalled;
+        run.y_failures += usize::from(!y_ok);
+        (run.cost, run.model_cost) = (report.cost, false);
+        self.compute_gy(y);
+        let (r, s, failed, _) = self.z_steps(1.0);
+        run.z_failures += failed;
+        (run.r, run.s) = (r, s);
+        let t2 = Instant::now();
+        run.timing.inner += (t1 - t0).as_secs_f64();
+        run.timing.z_step += (t2 - t1).as_secs_f64();
+        self.record(AdmmIteration {
+            iteration: it,
+            linearization: 0,
             primal_residual: r,
             dual_residual: s,
             rho: self.rho,
-            // the model cost (the shooting cost with the penalty taken out)
-            cost: if model_cost {
-                cost
-            } else {
-                cost - self.penalty_value(y)
-            },
-            y_step_failures: y_failures,
-            z_step_failures: z_failures,
-            timing,
-            kkt,
+            shooting_cost: report.cost,
+            y_step_ok: y_ok,
+            z_step_failures: failed,
+            y_step_seconds: (t1 - t0).as_secs_f64(),
+            z_step_seconds: (t2 - t1).as_secs_f64(),
+        });
+        Ok((y_ok, failed))
+    }
+
+    /// The paper's stop, once the residuals hold: the model and its certificate at `y`.
+    /// `Converged` only if the plan is certified, `QpConverged` if it is feasible, `None`
+    /// (go on) otherwise.
+    fn paper_stop<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &Trajectory,
+        run: &mut PaperRun,
+    ) -> Result<Option<AdmmStatus>, AdmmError> {
+        let t3 = Instant::now();
+        run.cost = problem.calc(y)?;
+        problem.calc_diff(y)?;
+        let primal = self.violation(y);
+        let k = self.certificate(problem, y, primal);
+        run.timing.linearize += t3.elapsed().as_secs_f64();
+        run.kkt = Some(k);
+        run.model_cost = true;
+        let tol = self.active.primal_tolerance;
+        Ok(if self.certified(&k) {
+            Some(AdmmStatus::Converged)
+        } else if k.primal <= tol && k.gap <= tol {
+            Some(AdmmStatus::QpConverged)
+        } else {
+            None
         })
     }
 
