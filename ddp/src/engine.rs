@@ -77,6 +77,43 @@ fn accept_step(
     }
 }
 
+/// Regularisation raised after a failed factorisation or a rejected step.
+fn raised(s: &ShootingSettings, reg: f64) -> f64 {
+    (reg * s.reg_factor).max(s.reg_restart)
+}
+
+/// Regularisation after an accepted step of length `alpha`: lowered after a long step,
+/// raised after a very short one.
+fn relaxed(s: &ShootingSettings, reg: f64, alpha: f64) -> f64 {
+    if alpha > 0.5 {
+        (reg / s.reg_factor).max(s.reg_min)
+    } else if alpha <= 0.01 {
+        raised(s, reg)
+    } else {
+        reg
+    }
+}
+
+/// The running quantities of one solve, and its report.
+struct Progress {
+    cost: f64,
+    reg: f64,
+    stop: f64,
+    iterations: usize,
+}
+
+impl Progress {
+    fn report(&self, status: SolveStatus, gap: f64) -> SolveReport {
+        SolveReport {
+            status,
+            iterations: self.iterations,
+            cost: self.cost,
+            gap,
+            stop: self.stop,
+        }
+    }
+}
+
 impl Engine {
     pub fn new(variant: Variant, settings: ShootingSettings) -> Self {
         Self {
@@ -155,9 +192,8 @@ impl Engine {
         Ok(problem.calc(traj)? + penalty_value(penalty, traj))
     }
 
-    // Long (about 160 lines): one DDP solve loop, kept in one place so
-    // that its order (derivatives, backward pass with regularisation, stop test, line search,
-    // regularisation update, log) reads top to bottom; each step is a call already.
+    /// One DDP solve: backward pass with regularisation, stop test, line search, then the
+    /// accepted or rejected step's bookkeeping.
     pub fn solve_with<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,
@@ -166,6 +202,48 @@ impl Engine {
         options: &ShootingSettings,
         observer: &mut dyn SolveObserver,
     ) -> Result<SolveReport, SolveError> {
+        let cost = self.begin_solve(problem, penalty, warm, options)?;
+        let s = self.active;
+        let mut run = Progress {
+            cost,
+            reg: s.reg_init,
+            stop: f64::INFINITY,
+            iterations: 0,
+        };
+        while run.iterations < s.max_iterations {
+            problem.calc_diff(warm)?;
+            self.ws.load_models(problem, penalty, warm);
+            run.stop = self.factorise(problem, warm, &mut run.reg)?;
+            if run.stop <= s.stop_tolerance && self.ws.gap_norm <= s.gap_tolerance {
+                return Ok(run.report(SolveStatus::Converged, self.ws.gap_norm));
+            }
+            run.iterations += 1;
+            let (accepted, last_error) = self.line_search(problem, penalty, warm, run.cost)?;
+            match accepted {
+                Some(step) => self.take_step(problem, warm, step, &mut run, observer),
+                None => {
+                    self.reject_step(problem, penalty, warm, &mut run, observer)?;
+                    if run.reg > s.reg_max {
+                        if let Some(e) = last_error {
+                            return Err(e);
+                        }
+                        return Ok(run.report(SolveStatus::Stalled, self.ws.gap_norm));
+                    }
+                }
+            }
+        }
+        Ok(run.report(SolveStatus::MaxIterations, self.ws.gap_norm))
+    }
+
+    /// Checks a solve's inputs, sizes the workspace, and returns the warm start's cost
+    /// (single shooting rolls the states out from x0 first; FDDP measures the gaps).
+    fn begin_solve<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        warm: &mut Trajectory,
+        options: &ShootingSettings,
+    ) -> Result<f64, SolveError> {
         self.active = *options;
         let s = self.active;
         s.validate()?;
@@ -184,137 +262,116 @@ impl Engine {
         self.lq_factorised = false;
         self.lq_data_current = false;
         problem.set_parallel(s.parallel);
-        let multiple_shooting = self.variant == Variant::Fddp;
-
-        let mut cost = if multiple_shooting {
+        if self.variant == Variant::Fddp {
             let c = Self::evaluate(problem, penalty, warm)?;
             update_gaps(problem, &mut self.ws, warm);
-            c
+            Ok(c)
         } else {
             // Single shooting: the states follow from x0 and the controls.
             self.ws.trial.copy_from(warm);
             let c = problem.rollout(&mut self.ws.trial)?;
             warm.copy_from(&self.ws.trial);
             clear_gaps(&mut self.ws);
-            c + penalty_value(penalty, warm)
-        };
+            Ok(c + penalty_value(penalty, warm))
+        }
+    }
 
-        let mut reg = s.reg_init;
-        let mut stop = f64::INFINITY;
-        let mut iterations = 0;
-        let report = |status, iterations, cost, gap, stop| SolveReport {
-            status,
-            iterations,
-            cost,
-            gap,
-            stop,
-        };
-        while iterations < s.max_iterations {
-            problem.calc_diff(warm)?;
-            self.ws.load_models(problem, penalty, warm);
-            stop = loop {
-                let so = self
-                    .second_order_term(problem)
-                    .then_some(&mut self.second_order);
-                match backward_pass(problem, &mut self.ws, warm, reg, so, usize::MAX) {
-                    Ok(stop) => break stop,
-                    Err(BackwardFailure::Model(e)) => return Err(e),
-                    Err(BackwardFailure::NotPositiveDefinite) => {
-                        reg = (reg * s.reg_factor).max(s.reg_restart);
-                        if reg > s.reg_max {
-                            return Err(SolveError::Diverged(format!(
-                                "Quu not positive definite even with regularisation {:.1e}",
-                                s.reg_max
-                            )));
-                        }
-                    }
+    /// Backward pass at the loaded models, `reg` raised until Q_uu is positive definite;
+    /// returns the (finite) stop measure.
+    fn factorise<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &Trajectory,
+        reg: &mut f64,
+    ) -> Result<f64, SolveError> {
+        let s = &self.active;
+        loop {
+            let so = self
+                .second_order_term(problem)
+                .then_some(&mut self.second_order);
+            match backward_pass(problem, &mut self.ws, y, *reg, so, usize::MAX) {
+                Ok(stop) if stop.is_finite() => return Ok(stop),
+                Ok(_) => {
+                    return Err(SolveError::Diverged(
+                        "non-finite gradient in backward pass".into(),
+                    ))
                 }
-            };
-            if !stop.is_finite() {
-                return Err(SolveError::Diverged(
-                    "non-finite gradient in backward pass".into(),
-                ));
-            }
-            if stop <= s.stop_tolerance && self.ws.gap_norm <= s.gap_tolerance {
-                return Ok(report(
-                    SolveStatus::Converged,
-                    iterations,
-                    cost,
-                    self.ws.gap_norm,
-                    stop,
-                ));
-            }
-            iterations += 1;
-
-            let (accepted, last_error) = self.line_search(problem, penalty, warm, cost)?;
-            match accepted {
-                Some((alpha, cost_try, expected)) => {
-                    warm.copy_from(&self.ws.trial);
-                    cost = cost_try;
-                    if multiple_shooting && alpha < 1.0 {
-                        update_gaps(problem, &mut self.ws, warm);
-                    } else {
-                        clear_gaps(&mut self.ws);
-                    }
-                    if alpha > 0.5 {
-                        reg = (reg / s.reg_factor).max(s.reg_min);
-                    } else if alpha <= 0.01 {
-                        reg = (reg * s.reg_factor).max(s.reg_restart);
-                    }
-                    self.log.push(IterationLog {
-                        iteration: iterations,
-                        cost,
-                        gap: self.ws.gap_norm,
-                        stop,
-                        expected_decrease: expected,
-                        step: alpha,
-                        regularization: reg,
-                    });
-                    if let Some(line) = self.log.last() {
-                        observer.on_iteration(line);
-                    }
-                }
-                None => {
-                    // The trials overwrote the knot data: evaluate the current point again.
-                    match Self::evaluate(problem, penalty, warm) {
-                        Ok(_) => {}
-                        Err(e) => return Err(e),
-                    }
-                    reg = (reg * s.reg_factor).max(s.reg_restart);
-                    self.log.push(IterationLog {
-                        iteration: iterations,
-                        cost,
-                        gap: self.ws.gap_norm,
-                        stop,
-                        expected_decrease: 0.0,
-                        step: 0.0,
-                        regularization: reg,
-                    });
-                    if let Some(line) = self.log.last() {
-                        observer.on_iteration(line);
-                    }
-                    if reg > s.reg_max {
-                        if let Some(e) = last_error {
-                            return Err(e);
-                        }
-                        return Ok(report(
-                            SolveStatus::Stalled,
-                            iterations,
-                            cost,
-                            self.ws.gap_norm,
-                            stop,
-                        ));
+                Err(BackwardFailure::Model(e)) => return Err(e),
+                Err(BackwardFailure::NotPositiveDefinite) => {
+                    *reg = raised(s, *reg);
+                    if *reg > s.reg_max {
+                        return Err(SolveError::Diverged(format!(
+                            "Quu not positive definite even with regularisation {:.1e}",
+                            s.reg_max
+                        )));
                     }
                 }
             }
         }
-        Ok(report(
-            SolveStatus::MaxIterations,
-            iterations,
-            cost,
-            self.ws.gap_norm,
-            stop,
-        ))
+    }
+
+    /// The accepted line-search trial becomes the iterate: gaps, regularisation, log.
+    fn take_step<D: Dynamics>(
+        &mut self,
+        problem: &Problem<D>,
+        warm: &mut Trajectory,
+        (alpha, cost_try, expected): (f64, f64, f64),
+        run: &mut Progress,
+        observer: &mut dyn SolveObserver,
+    ) {
+        warm.copy_from(&self.ws.trial);
+        run.cost = cost_try;
+        self.gaps_after_step(problem, warm, alpha);
+        run.reg = relaxed(&self.active, run.reg, alpha);
+        self.log_iteration(run, expected, alpha, observer);
+    }
+
+    /// No trial was accepted: the knot data back at the iterate, more regularisation, log.
+    fn reject_step<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        penalty: Option<&Penalty>,
+        warm: &Trajectory,
+        run: &mut Progress,
+        observer: &mut dyn SolveObserver,
+    ) -> Result<(), SolveError> {
+        // The trials overwrote the knot data: evaluate the current point again.
+        Self::evaluate(problem, penalty, warm)?;
+        run.reg = raised(&self.active, run.reg);
+        self.log_iteration(run, 0.0, 0.0, observer);
+        Ok(())
+    }
+
+    /// FDDP keeps the gaps a partial step leaves open; a full step (or single shooting)
+    /// closes them.
+    fn gaps_after_step<D: Dynamics>(&mut self, problem: &Problem<D>, y: &Trajectory, alpha: f64) {
+        if self.variant == Variant::Fddp && alpha < 1.0 {
+            update_gaps(problem, &mut self.ws, y);
+        } else {
+            clear_gaps(&mut self.ws);
+        }
+    }
+
+    /// Appends the iteration's log line and shows it to the observer.
+    fn log_iteration(
+        &mut self,
+        run: &Progress,
+        expected_decrease: f64,
+        step: f64,
+        observer: &mut dyn SolveObserver,
+    ) {
+        self.log.push(IterationLog {
+            iteration: run.iterations,
+            cost: run.cost,
+            gap: self.ws.gap_norm,
+            stop: run.stop,
+            expected_decrease,
+            step,
+            regularization: run.reg,
+        });
+        if let Some(line) = self.log.last() {
+            observer.on_iteration(line);
+        }
     }
 
     /// Backward pass at the current models with the LQ regularisation, raised until Q_uu is
@@ -324,33 +381,13 @@ impl Engine {
         problem: &mut Problem<D>,
         y: &Trajectory,
     ) -> Result<f64, SolveError> {
-        let s = &self.active;
-        loop {
-            let so = self
-                .second_order_term(problem)
-                .then_some(&mut self.second_order);
-            match backward_pass(problem, &mut self.ws, y, self.lq_reg, so, usize::MAX) {
-                Ok(stop) if stop.is_finite() => {
-                    self.lq_factorised = true;
-                    return Ok(stop);
-                }
-                Ok(_) => {
-                    return Err(SolveError::Diverged(
-                        "non-finite gradient in backward pass".into(),
-                    ))
-                }
-                Err(BackwardFailure::Model(e)) => return Err(e),
-                Err(BackwardFailure::NotPositiveDefinite) => {
-                    self.lq_reg = (self.lq_reg * s.reg_factor).max(s.reg_restart);
-                    if self.lq_reg > s.reg_max {
-                        return Err(SolveError::Diverged(format!(
-                            "Quu not positive definite even with regularisation {:.1e}",
-                            s.reg_max
-                        )));
-                    }
-                }
-            }
+        let mut reg = self.lq_reg;
+        let result = self.factorise(problem, y, &mut reg);
+        self.lq_reg = reg;
+        if result.is_ok() {
+            self.lq_factorised = true;
         }
+        result
     }
 
     /// The LQ entry points after `lq_linearize` need its factorisation.
@@ -497,16 +534,8 @@ impl Engine {
         match accepted {
             Some((alpha, cost)) => {
                 y.copy_from(&self.ws.trial);
-                if multiple_shooting && alpha < 1.0 {
-                    update_gaps(problem, &mut self.ws, y);
-                } else {
-                    clear_gaps(&mut self.ws);
-                }
-                if alpha > 0.5 {
-                    self.lq_reg = (self.lq_reg / s.reg_factor).max(s.reg_min);
-                } else if alpha <= 0.01 {
-                    self.lq_reg = (self.lq_reg * s.reg_factor).max(s.reg_restart);
-                }
+                self.gaps_after_step(problem, y, alpha);
+                self.lq_reg = relaxed(&s, self.lq_reg, alpha);
                 self.lq_model_cost = cost;
                 self.lq_data_current = true;
                 self.lq_factorised = false;
@@ -519,7 +548,7 @@ impl Engine {
             }
             None => {
                 // no step length taken: the caller decides what to do
-                self.lq_reg = (self.lq_reg * s.reg_factor).max(s.reg_restart);
+                self.lq_reg = raised(&s, self.lq_reg);
                 // the trials overwrote the knot data
                 self.lq_data_current = false;
                 Ok(LqStep {
