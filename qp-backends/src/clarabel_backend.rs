@@ -194,6 +194,102 @@ impl ClarabelBackend {
         self.solver = Some(solver);
         Ok(())
     }
+
+    /// Brings the solver up to date with the stored problem: its values updated in place,
+    /// or the solver rebuilt when the row structure changed (or an update was refused).
+    fn refresh_solver(&mut self, n: usize) -> Result<(), QpError> {
+        let changed = self.restructure();
+        self.fill_values();
+        if changed || self.solver.is_none() {
+            return self.build_solver(n);
+        }
+        let updated = match self.solver.as_mut() {
+            Some(solver) => solver
+                .update_P(&self.p_vals)
+                .and_then(|_| solver.update_A(&self.a_vals))
+                .and_then(|_| solver.update_q(&self.q))
+                .and_then(|_| solver.update_b(&self.b))
+                .is_ok(),
+            None => false,
+        };
+        if !updated {
+            self.build_solver(n)?;
+        }
+        Ok(())
+    }
+
+    /// The solver's status, x, the multipliers of the original rows (both sides summed) and
+    /// the active set into `sol`.
+    fn read_solution(&mut self, n: usize, m: usize) {
+        let Some(solver) = self.solver.as_ref() else {
+            return;
+        };
+        let s = &solver.solution;
+        self.sol.status = match s.status {
+            SolverStatus::Solved => QpStatus::Solved,
+            SolverStatus::AlmostSolved => QpStatus::SolvedInaccurate,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                QpStatus::PrimalInfeasible
+            }
+            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+                QpStatus::DualInfeasible
+            }
+            SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
+            _ => QpStatus::NumericalError,
+        };
+        self.sol.iterations = s.iterations as usize;
+        for j in 0..n {
+            self.sol.x[j] = s.x[j];
+        }
+        for i in 0..m {
+            self.sol.y[i] = 0.0;
+        }
+        for (k, &(r, sign)) in self.rows.iter().enumerate() {
+            self.sol.y[r] += sign * s.z[k];
+        }
+        // Active set from the slacks: a side is active where its dual exceeds its slack.
+        for i in 0..m {
+            self.sol.active_set[i] = ActiveBound::Inactive;
+        }
+        for (k, &(r, sign)) in self.rows.iter().enumerate() {
+            if k < self.n_eq {
+                self.sol.active_set[r] = ActiveBound::Equality;
+            } else if s.z[k] > s.s[k] {
+                self.sol.active_set[r] = if sign > 0.0 {
+                    ActiveBound::Upper
+                } else {
+                    ActiveBound::Lower
+                };
+            }
+        }
+    }
+
+    /// Checks Clarabel's verdict on the original data: a numerical error whose last iterate
+    /// meets the KKT conditions loosely is reduced accuracy; a "solved" answer that is not
+    /// primal feasible is a numerical error.
+    fn check_answer(&mut self, n: usize) {
+        let Some(p) = &self.prob else {
+            return;
+        };
+        if self.sol.status == QpStatus::NumericalError {
+            // Clarabel stops with "insufficient progress" when asked for more accuracy than the
+            // data allow; its last iterate is often a good answer.
+            let kkt = p.kkt_residuals(self.sol.x.as_ref(), self.sol.y.as_ref());
+            let scale = 1.0 + (0..n).fold(0.0f64, |a, j| a.max(p.q[j].abs()));
+            let tol = self.settings.eps_abs.sqrt().max(1e-6) * scale;
+            if kkt.primal <= tol && kkt.dual <= tol && kkt.complementarity <= tol {
+                self.sol.status = QpStatus::SolvedInaccurate;
+            }
+        }
+        if self.sol.status.is_solved() {
+            // Clarabel's stopping test is relative to the iterate's norms: on some infeasible
+            // problems with nearly flat directions it diverges (|x| ~ 1e5, objective ~ 1e10)
+            // and stops with "solved". Never pass on such an answer.
+            if !crate::primal_feasible(p, &self.sol, self.settings.eps_abs) {
+                self.sol.status = QpStatus::NumericalError;
+            }
+        }
+    }
 }
 
 impl QpBackend for ClarabelBackend {
@@ -268,95 +364,15 @@ impl QpBackend for ClarabelBackend {
     fn solve(&mut self) -> Result<&QpSolution, QpError> {
         let (n, m) = self.dims().ok_or(QpError::NotSetUp)?;
         if self.dirty || self.solver.is_none() {
-            let changed = self.restructure();
-            self.fill_values();
-            let mut rebuilt = false;
-            if changed || self.solver.is_none() {
-                self.build_solver(n)?;
-                rebuilt = true;
-            }
-            if !rebuilt {
-                let updated = match self.solver.as_mut() {
-                    Some(solver) => solver
-                        .update_P(&self.p_vals)
-                        .and_then(|_| solver.update_A(&self.a_vals))
-                        .and_then(|_| solver.update_q(&self.q))
-                        .and_then(|_| solver.update_b(&self.b))
-                        .is_ok(),
-                    None => false,
-                };
-                if !updated {
-                    self.build_solver(n)?;
-                }
-            }
+            self.refresh_solver(n)?;
             self.dirty = false;
         }
         let Some(solver) = self.solver.as_mut() else {
             return Err(QpError::NotSetUp);
         };
         solver.solve();
-        let s = &solver.solution;
-        self.sol.status = match s.status {
-            SolverStatus::Solved => QpStatus::Solved,
-            SolverStatus::AlmostSolved => QpStatus::SolvedInaccurate,
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                QpStatus::PrimalInfeasible
-            }
-            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-                QpStatus::DualInfeasible
-            }
-            SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
-            _ => QpStatus::NumericalError,
-        };
-        self.sol.iterations = s.iterations as usize;
-        for j in 0..n {
-            self.sol.x[j] = s.x[j];
-        }
-        for i in 0..m {
-            self.sol.y[i] = 0.0;
-        }
-        for (k, &(r, sign)) in self.rows.iter().enumerate() {
-            self.sol.y[r] += sign * s.z[k];
-        }
-        // Active set from the slacks: a side is active where its dual exceeds its slack.
-        for i in 0..m {
-            self.sol.active_set[i] = ActiveBound::Inactive;
-        }
-        for (k, &(r, sign)) in self.rows.iter().enumerate() {
-            if k < self.n_eq {
-                self.sol.active_set[r] = ActiveBound::Equality;
-            } else if s.z[k] > s.s[k] {
-                self.sol.active_set[r] = if sign > 0.0 {
-                    ActiveBound::Upper
-                } else {
-                    ActiveBound::Lower
-                };
-            }
-        }
-        if self.sol.status == QpStatus::NumericalError {
-            // Clarabel stops with "insufficient progress" when asked for more accuracy than the
-            // data allow; its last iterate is often a good answer. Check it independently on
-            // the original data and report it as reduced accuracy if its KKT residuals are small.
-            if let Some(p) = &self.prob {
-                let kkt = p.kkt_residuals(self.sol.x.as_ref(), self.sol.y.as_ref());
-                let scale = 1.0 + (0..n).fold(0.0f64, |a, j| a.max(p.q[j].abs()));
-                let tol = self.settings.eps_abs.sqrt().max(1e-6) * scale;
-                if kkt.primal <= tol && kkt.dual <= tol && kkt.complementarity <= tol {
-                    self.sol.status = QpStatus::SolvedInaccurate;
-                }
-            }
-        }
-        if self.sol.status.is_solved() {
-            // Clarabel's stopping test is relative to the iterate's norms: on some infeasible
-            // problems with nearly flat directions it diverges (|x| ~ 1e5, objective ~ 1e10)
-            // and stops with "solved". Never pass on such an answer: check feasibility
-            // independently on the original data.
-            if let Some(p) = &self.prob {
-                if !crate::primal_feasible(p, &self.sol, self.settings.eps_abs) {
-                    self.sol.status = QpStatus::NumericalError;
-                }
-            }
-        }
+        self.read_solution(n, m);
+        self.check_answer(n);
         self.sol.objective = match (&self.prob, self.sol.status.is_solved()) {
             (Some(p), true) => p.objective(self.sol.x.as_ref()),
             _ => f64::NAN,
