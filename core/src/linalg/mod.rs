@@ -1,0 +1,41 @@
+//! Small dense helpers over faer used by every solver: sequential matmul and an in-place
+//! Cholesky for the tiny SPD blocks (Quu, nu ≤ ~20) that appear once per knot.
+
+mod cholesky;
+mod product;
+mod vector;
+
+pub use cholesky::{
+    cholesky_in_place, cholesky_solve_in_place, cholesky_solve_transposed_in_place,
+};
+pub use product::{gemm, gemv};
+pub use vector::{axpy, dot, dot_4way, mat_is_finite, norm_inf, slice_is_finite};
+
+use faer::{MatMut, MatRef};
+
+/// Column `j` of `m` as a slice, if its entries are contiguous.
+#[inline]
+fn col_slice<'a>(m: MatRef<'a, f64>, j: usize) -> Option<&'a [f64]> {
+    m.col(j).try_as_col_major().map(|c| c.as_slice())
+}
+
+/// Row `i` of `m` as a slice, if its entries are contiguous.
+#[inline]
+fn row_slice<'a>(m: MatRef<'a, f64>, i: usize) -> Option<&'a [f64]> {
+    m.row(i)
+        .transpose()
+        .try_as_col_major()
+        .map(|c| c.as_slice())
+}
+
+/// Copies the lower triangle onto the upper one, making `a` exactly symmetric.
+pub fn symmetrize_from_lower(mut a: MatMut<'_, f64>) {
+    let n = a.nrows();
+    for j in 0..n {
+        for i in j + 1..n {
+            let v = 0.5 * (a[(i, j)] + a[(j, i)]);
+            a[(i, j)] = v;
+            a[(j, i)] = v;
+        }
+    }
+}
