@@ -1,0 +1,248 @@
+//! A cost sum's workspace and its evaluation: values, gradients and Gauss-Newton Hessians.
+
+use super::CostSum;
+use crate::error::ModelError;
+use crate::linalg::dot;
+use crate::quadratic::QuadraticModel;
+use faer::Mat;
+
+/// Workspace of one term: residual, its Jacobians and activation derivatives.
+#[derive(Debug, Clone)]
+pub struct TermData {
+    /// Last residual value.
+    pub r: Vec<f64>,
+    /// Last `∂r/∂x`.
+    pub rx: Mat<f64>,
+    /// Last `∂r/∂u`.
+    pub ru: Mat<f64>,
+    /// Last term value (weight included).
+    pub value: f64,
+    ar: Vec<f64>,
+    arr: Vec<f64>,
+    /// Row span `[a, b)` of the nonzero entries of each column of `rx`, then of `ru`.
+    spans: Vec<(usize, usize)>,
+}
+
+/// Workspace of a [`CostSum`] at one knot.
+#[derive(Debug, Clone)]
+pub struct CostSumData {
+    /// One entry per term, in the order of [`CostSum::terms`].
+    pub terms: Vec<TermData>,
+}
+
+impl<S: 'static> CostSum<S> {
+    /// Creates the workspace, once per knot.
+    pub fn create_data(&self) -> CostSumData {
+        CostSumData {
+            terms: self
+                .terms
+                .iter()
+                .map(|t| {
+                    let m = t.residual.dim();
+                    TermData {
+                        r: vec![0.0; m],
+                        rx: Mat::zeros(m, self.ndx),
+                        ru: Mat::zeros(m, self.nu),
+                        value: 0.0,
+                        ar: vec![0.0; m],
+                        arr: vec![0.0; m],
+                        spans: vec![(0, 0); self.ndx + self.nu],
+                    }
+                })
+                .collect(),
+        }
+    }
+
+    fn check_data(&self, data: &CostSumData) -> Result<(), ModelError> {
+        if data.terms.len() == self.terms.len() {
+            Ok(())
+        } else {
+            Err(ModelError::MissingData(format!(
+                "workspace for {} of the cost's {} terms: terms were added after the problem \
+                 was built; rebuild it (Problem::into_parts, Problem::new)",
+                self.terms.len() - data.terms.len().min(self.terms.len()),
+                self.terms.len()
+            )))
+        }
+    }
+
+    /// Evaluates the total cost at `(x, u)`.
+    pub fn calc(
+        &self,
+        data: &mut CostSumData,
+        shared: &S,
+        x: &[f64],
+        u: &[f64],
+    ) -> Result<f64, ModelError> {
+        self.check_data(data)?;
+        let mut total = 0.0;
+        for (t, d) in self.terms.iter().zip(data.terms.iter_mut()) {
+            d.value = 0.0;
+            if !t.active {
+                continue;
+            }
+            t.residual.calc(shared, x, u, &mut d.r)?;
+            d.value = t.weight * t.activation.eval(&d.r, None);
+            total += d.value;
+        }
+        Ok(total)
+    }
+
+    /// Adds the gradient and Gauss-Newton Hessian of the cost at `(x, u)` into `model` (the
+    /// caller zeroes it first). Called after [`CostSum::calc`].
+    pub fn calc_diff(
+        &self,
+        data: &mut CostSumData,
+        shared: &S,
+        x: &[f64],
+        u: &[f64],
+        model: &mut QuadraticModel,
+    ) -> Result<(), ModelError> {
+        self.check_data(data)?;
+        for (t, d) in self.terms.iter().zip(data.terms.iter_mut()) {
+            if !t.active {
+                continue;
+            }
+            t.residual
+                .calc_diff(shared, x, u, d.rx.as_mut(), d.ru.as_mut())?;
+            t.activation
+                .eval(&d.r, Some((&mut d.ar[..], &mut d.arr[..])));
+            d.add_gauss_newton(self.ndx, t.weight, model);
+        }
+        Ok(())
+    }
+}
+
+// Gauss-Newton products column pair by column pair of the Jacobians, each dot product
+// restricted to the rows where both columns can be nonzero: residual Jacobians are mostly
+// structurally zero (no u-columns for state residuals, no q̇-columns for kinematic ones, one
+// entry per row for joint/control regularisation), so the dense rxᵀ·W·rx products would
+// mostly multiply zeros. The Hessian blocks come out exactly symmetric.
+impl TermData {
+    /// Adds this term's gradient and Gauss-Newton Hessian, with weight `w`, into `model`
+    /// (`ndx` columns of `rx`); `ar`, `arr` hold the activation's derivatives.
+    fn add_gauss_newton(&mut self, ndx: usize, w: f64, model: &mut QuadraticModel) {
+        for v in self.ar.iter_mut().chain(self.arr.iter_mut()) {
+            *v *= w;
+        }
+        self.find_spans(ndx);
+        let QuadraticModel {
+            lx,
+            lu,
+            lxx,
+            lux,
+            luu,
+        } = model;
+        let (xs, us) = self.spans.split_at(ndx);
+        let g = &self.ar[..];
+        for (j, &(a, b)) in xs.iter().enumerate() {
+            if a < b {
+                lx[j] += dot(&self.rx.col_as_slice(j)[a..b], &g[a..b]);
+            }
+        }
+        for (j, &(a, b)) in us.iter().enumerate() {
+            if a < b {
+                lu[j] += dot(&self.ru.col_as_slice(j)[a..b], &g[a..b]);
+            }
+        }
+        self.add_state_hessian(xs, us, lxx, lux);
+        self.add_control_hessian(us, luu);
+    }
+
+    /// The nonzero row span of every column of `rx` (the first `ndx` spans), then of `ru`.
+    fn find_spans(&mut self, ndx: usize) {
+        let (xs, us) = self.spans.split_at_mut(ndx);
+        for (j, sp) in xs.iter_mut().enumerate() {
+            *sp = nonzero_span(self.rx.col_as_slice(j));
+        }
+        for (j, sp) in us.iter_mut().enumerate() {
+            *sp = nonzero_span(self.ru.col_as_slice(j));
+        }
+    }
+
+    /// The blocks of the Hessian against the state columns: `lxx` (both halves) and `lux`.
+    fn add_state_hessian(
+        &self,
+        xs: &[(usize, usize)],
+        us: &[(usize, usize)],
+        lxx: &mut Mat<f64>,
+        lux: &mut Mat<f64>,
+    ) {
+        let h = &self.arr[..];
+        for (k, &sk) in xs.iter().enumerate() {
+            if sk.0 >= sk.1 {
+                continue;
+            }
+            let ck = self.rx.col_as_slice(k);
+            for (j, &sj) in xs.iter().enumerate().skip(k) {
+                if let Some(s) = weighted_dot(&self.rx, j, sj, h, ck, sk) {
+                    lxx[(j, k)] += s;
+                    if j != k {
+                        lxx[(k, j)] += s;
+                    }
+                }
+            }
+            for (j, &sj) in us.iter().enumerate() {
+                if let Some(s) = weighted_dot(&self.ru, j, sj, h, ck, sk) {
+                    lux[(j, k)] += s;
+                }
+            }
+        }
+    }
+
+    /// The control block `luu` of the Hessian (both halves).
+    fn add_control_hessian(&self, us: &[(usize, usize)], luu: &mut Mat<f64>) {
+        let h = &self.arr[..];
+        for (k, &sk) in us.iter().enumerate() {
+            if sk.0 >= sk.1 {
+                continue;
+            }
+            let ck = self.ru.col_as_slice(k);
+            for (j, &sj) in us.iter().enumerate().skip(k) {
+                if let Some(s) = weighted_dot(&self.ru, j, sj, h, ck, sk) {
+                    luu[(j, k)] += s;
+                    if j != k {
+                        luu[(k, j)] += s;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Half-open range of the entries of `col` that are not zero (`(n, n)` for an all-zero column;
+/// NaN counts as nonzero).
+#[inline]
+fn nonzero_span(col: &[f64]) -> (usize, usize) {
+    let Some(a) = col.iter().position(|v| *v != 0.0) else {
+        return (col.len(), col.len());
+    };
+    let b = col.iter().rposition(|v| *v != 0.0).map_or(a, |b| b + 1);
+    (a, b)
+}
+
+/// `Σ_i m[i, j] · (h[i] · ck[i])` over the overlap of the spans `sj` (of column j of `m`) and
+/// `sk` (of `ck`), or `None` if they do not overlap.
+#[inline]
+fn weighted_dot(
+    m: &Mat<f64>,
+    j: usize,
+    sj: (usize, usize),
+    h: &[f64],
+    ck: &[f64],
+    sk: (usize, usize),
+) -> Option<f64> {
+    let (a, b) = (sj.0.max(sk.0), sj.1.min(sk.1));
+    if a >= b {
+        return None;
+    }
+    let cj = m.col_as_slice(j);
+    Some(
+        cj[a..b]
+            .iter()
+            .zip(&h[a..b])
+            .zip(&ck[a..b])
+            .map(|((x, hi), y)| x * (hi * y))
+            .sum(),
+    )
+}
