@@ -127,6 +127,33 @@ fn drift(qp: &QpProblem, count: usize, step: f64) -> Vec<Col<f64>> {
         .collect()
 }
 
+/// What is being timed: status, iterations, objective of a cold solve of `qp` and a hot one
+/// after its q drifted to `q`.
+fn describe_solves(
+    backend: &mut dyn QpBackend,
+    shape: &str,
+    kind: QpBackendKind,
+    qp: &QpProblem,
+    q: &Col<f64>,
+) {
+    backend.setup(qp).unwrap_or_else(|e| panic!("{e}"));
+    if let Ok(s) = backend.solve() {
+        eprintln!(
+            "{shape} {kind}: cold {:?}, {} iterations, objective {:.9}",
+            s.status, s.iterations, s.objective
+        );
+    }
+    backend
+        .update_q(q.as_ref())
+        .unwrap_or_else(|e| panic!("{e}"));
+    if let Ok(s) = backend.solve() {
+        eprintln!(
+            "{shape} {kind}: hot after a q drift {:?}, {} iterations",
+            s.status, s.iterations
+        );
+    }
+}
+
 fn bench_shape(c: &mut Criterion, shape: &str, qp: &QpProblem, second: &QpProblem) {
     let mut group = c.benchmark_group(format!("qp/{shape}"));
     group
@@ -142,23 +169,7 @@ fn bench_shape(c: &mut Criterion, shape: &str, qp: &QpProblem, second: &QpProble
         let Ok(mut backend) = make_backend(kind, &settings) else {
             continue;
         };
-        // What is being timed: status, iterations, objective of a cold and a hot solve.
-        backend.setup(qp).unwrap_or_else(|e| panic!("{e}"));
-        if let Ok(s) = backend.solve() {
-            eprintln!(
-                "{shape} {kind}: cold {:?}, {} iterations, objective {:.9}",
-                s.status, s.iterations, s.objective
-            );
-        }
-        backend
-            .update_q(qs[1].as_ref())
-            .unwrap_or_else(|e| panic!("{e}"));
-        if let Ok(s) = backend.solve() {
-            eprintln!(
-                "{shape} {kind}: hot after a q drift {:?}, {} iterations",
-                s.status, s.iterations
-            );
-        }
+        describe_solves(backend.as_mut(), shape, kind, qp, &qs[1]);
         group.bench_function(BenchmarkId::new("cold", kind.name()), |b| {
             b.iter(|| {
                 let mut fresh = make_backend(kind, &settings).unwrap_or_else(|e| panic!("{e}"));

@@ -110,7 +110,14 @@ fn measure(label: &str, reps: usize, mut f: impl FnMut(usize)) {
     );
 }
 
-fn main() {
+/// The z-step QP, a perturbed copy (P and q changed) and a slowly changing sequence of q.
+struct Inputs {
+    qp: QpProblem,
+    other: QpProblem,
+    qs: Vec<Col<f64>>,
+}
+
+fn inputs() -> Inputs {
     let qp = zstep(1);
     let mut other = qp.clone();
     for j in 0..qp.n() {
@@ -126,47 +133,60 @@ fn main() {
             Col::from_fn(qp.n(), |j| qp.q[j] + 0.01 * t * d[j])
         })
         .collect();
+    Inputs { qp, other, qs }
+}
+
+fn main() {
+    let inp = inputs();
     #[cfg(feature = "osqp")]
-    {
-        // OSQP at its own default accuracy (1e-3) without polishing: its fastest usual setting.
-        let fast = QpSettings {
-            eps_abs: 1e-3,
-            eps_rel: 1e-3,
-            ..QpSettings::default()
-        };
-        let mut b = tompc_qp_backends::OsqpBackend::new(fast.clone()).with_polish(false);
-        measure(
-            "osqp (1e-3, no polish): cold (new + setup + solve)",
-            1000,
-            |_| {
-                let mut c = tompc_qp_backends::OsqpBackend::new(fast.clone()).with_polish(false);
-                c.setup(&qp).unwrap_or_else(|e| panic!("{e}"));
-                black_box(c.solve().map(|s| s.objective).ok());
-            },
-        );
-        b.setup(&qp).unwrap_or_else(|e| panic!("{e}"));
-        measure("osqp (1e-3, no polish): warm (update q)", 1000, |k| {
-            b.update_q(qs[k % qs.len()].as_ref())
-                .unwrap_or_else(|e| panic!("{e}"));
-            black_box(b.solve().map(|s| s.objective).ok());
-        });
-        if let Ok(s) = b.solve() {
-            println!("  (last: {:?}, {} iterations)", s.status, s.iterations);
-        }
+    osqp_fast(&inp);
+    dense_bulk_adds(&inp);
+    every_backend(&inp);
+}
+
+/// OSQP at its own default accuracy (1e-3) without polishing: its fastest usual setting.
+#[cfg(feature = "osqp")]
+fn osqp_fast(inp: &Inputs) {
+    let fast = QpSettings {
+        eps_abs: 1e-3,
+        eps_rel: 1e-3,
+        ..QpSettings::default()
+    };
+    let mut b = tompc_qp_backends::OsqpBackend::new(fast.clone()).with_polish(false);
+    measure(
+        "osqp (1e-3, no polish): cold (new + setup + solve)",
+        1000,
+        |_| {
+            let mut c = tompc_qp_backends::OsqpBackend::new(fast.clone()).with_polish(false);
+            c.setup(&inp.qp).unwrap_or_else(|e| panic!("{e}"));
+            black_box(c.solve().map(|s| s.objective).ok());
+        },
+    );
+    b.setup(&inp.qp).unwrap_or_else(|e| panic!("{e}"));
+    measure("osqp (1e-3, no polish): warm (update q)", 1000, |k| {
+        b.update_q(inp.qs[k % inp.qs.len()].as_ref())
+            .unwrap_or_else(|e| panic!("{e}"));
+        black_box(b.solve().map(|s| s.objective).ok());
+    });
+    if let Ok(s) = b.solve() {
+        println!("  (last: {:?}, {} iterations)", s.status, s.iterations);
     }
-    // The dense backend's cold start with one add per iteration vs all violated rows at once.
+}
+
+/// The dense backend's cold start with one add per iteration vs all violated rows at once.
+fn dense_bulk_adds(inp: &Inputs) {
     for bulk in [false, true, false, true] {
         let settings = tompc_qp_backends::DenseSettings {
             add_all_violated: bulk,
             ..Default::default()
         };
         let mut b = tompc_qp_backends::DenseActiveSet::with_settings(settings);
-        b.setup(&qp).unwrap_or_else(|e| panic!("{e}"));
+        b.setup(&inp.qp).unwrap_or_else(|e| panic!("{e}"));
         measure(
             &format!("dense add_all_violated={bulk}: cold, no alloc"),
             20_000,
             |k| {
-                b.update(if k % 2 == 0 { &other } else { &qp })
+                b.update(if k % 2 == 0 { &inp.other } else { &inp.qp })
                     .unwrap_or_else(|e| panic!("{e}"));
                 b.cold_start();
                 black_box(b.solve().map(|s| s.objective).ok());
@@ -180,6 +200,10 @@ fn main() {
             println!("  (cold: {} iterations)", s.iterations);
         }
     }
+}
+
+/// Cold, cold without allocation and warm solves of every available backend.
+fn every_backend(inp: &Inputs) {
     for kind in QpBackendKind::ALL {
         if !kind.is_available() {
             continue;
@@ -201,19 +225,19 @@ fn main() {
         let new = || make_backend(kind, &settings).unwrap_or_else(|e| panic!("{e}"));
         measure(&format!("{kind}: cold (new + setup + solve)"), reps, |_| {
             let mut b = new();
-            b.setup(&qp).unwrap_or_else(|e| panic!("{e}"));
+            b.setup(&inp.qp).unwrap_or_else(|e| panic!("{e}"));
             black_box(b.solve().map(|s| s.objective).ok());
         });
         let mut b = new();
-        b.setup(&qp).unwrap_or_else(|e| panic!("{e}"));
+        b.setup(&inp.qp).unwrap_or_else(|e| panic!("{e}"));
         measure(&format!("{kind}: cold, no alloc (update all)"), reps, |k| {
-            b.update(if k % 2 == 0 { &other } else { &qp })
+            b.update(if k % 2 == 0 { &inp.other } else { &inp.qp })
                 .unwrap_or_else(|e| panic!("{e}"));
             b.cold_start();
             black_box(b.solve().map(|s| s.objective).ok());
         });
         measure(&format!("{kind}: warm (update q)"), reps, |k| {
-            b.update_q(qs[k % qs.len()].as_ref())
+            b.update_q(inp.qs[k % inp.qs.len()].as_ref())
                 .unwrap_or_else(|e| panic!("{e}"));
             black_box(b.solve().map(|s| s.objective).ok());
         });
@@ -221,7 +245,7 @@ fn main() {
             println!("  (last: {:?}, {} iterations)", s.status, s.iterations);
         }
         measure(&format!("{kind}: warm (update all)"), reps, |k| {
-            b.update(if k % 2 == 0 { &other } else { &qp })
+            b.update(if k % 2 == 0 { &inp.other } else { &inp.qp })
                 .unwrap_or_else(|e| panic!("{e}"));
             black_box(b.solve().map(|s| s.objective).ok());
         });

@@ -137,118 +137,127 @@ fn bad_input_is_a_typed_error() {
             b.update_q(good.q.as_ref()),
             Err(QpError::NotSetUp)
         ));
-
-        let mut bad = good.clone();
-        bad.p = Mat::zeros(4, 3);
-        assert!(
-            matches!(
-                expect_err(b.setup(&bad), name),
-                QpError::NonSquareP { rows: 4, cols: 3 }
-            ),
-            "{name}"
-        );
-
-        let mut bad = good.clone();
-        bad.p[(0, 1)] += 1.0;
-        assert!(
-            matches!(
-                expect_err(b.setup(&bad), name),
-                QpError::NonSymmetricP { row: 0, col: 1, .. }
-            ),
-            "{name}"
-        );
-
-        let mut bad = good.clone();
-        bad.l[2] = 2.0;
-        bad.u[2] = 1.0;
-        assert!(
-            matches!(
-                expect_err(b.setup(&bad), name),
-                QpError::InvalidBounds { index: 2, .. }
-            ),
-            "{name}"
-        );
-
-        let mut bad = good.clone();
-        bad.a[(5, 3)] = f64::NAN;
-        assert!(
-            matches!(
-                expect_err(b.setup(&bad), name),
-                QpError::NotFinite {
-                    what: "A",
-                    row: 5,
-                    col: 3,
-                    ..
-                }
-            ),
-            "{name}"
-        );
-
-        let mut bad = good.clone();
-        bad.u[0] = f64::NAN;
-        assert!(matches!(
-            expect_err(b.setup(&bad), name),
-            QpError::NotFinite { what: "u", .. }
-        ));
-
-        let mut bad = good.clone();
-        bad.q = Col::zeros(5);
-        assert!(matches!(
-            expect_err(b.setup(&bad), name),
-            QpError::DimensionMismatch { what: "P", .. }
-                | QpError::DimensionMismatch { what: "q", .. }
-        ));
-
+        bad_setups_are_rejected(b.as_mut(), &good);
         // After a good setup, updates are checked against the set-up size and values.
         b.setup(&good).expect("setup");
-        assert!(matches!(
-            expect_err(b.update_q(Col::zeros(3).as_ref()), name),
-            QpError::DimensionMismatch {
-                what: "q",
-                expected_rows: 4,
-                rows: 3,
-                ..
-            }
-        ));
-        assert!(matches!(
-            expect_err(b.update_a(Mat::zeros(6, 5).as_ref()), name),
-            QpError::DimensionMismatch { what: "A", .. }
-        ));
-        let mut q = good.q.clone();
-        q[1] = f64::INFINITY;
-        assert!(matches!(
-            expect_err(b.update_q(q.as_ref()), name),
-            QpError::NotFinite {
-                what: "q",
-                row: 1,
-                ..
-            }
-        ));
-        let l = Col::full(6, 1.0);
-        let u = Col::full(6, 0.0);
-        assert!(matches!(
-            expect_err(b.update_bounds(l.as_ref(), u.as_ref()), name),
-            QpError::InvalidBounds { index: 0, .. }
-        ));
-        let wrong = QpProblem::new(5, 6);
-        assert!(matches!(
-            expect_err(b.update(&wrong), name),
-            QpError::DimensionMismatch { .. }
-        ));
-        let y = Col::full(5, 0.0);
-        assert!(matches!(
-            expect_err(
-                b.warm_start(WarmStart {
-                    y: Some(y.as_ref()),
-                    ..WarmStart::default()
-                }),
-                name
-            ),
-            QpError::DimensionMismatch { what: "y", .. }
-        ));
+        bad_updates_are_rejected(b.as_mut(), &good);
         // The data are unchanged by rejected updates: it still solves.
         assert!(b.solve().expect("solve").status.is_solved(), "{name}");
     }
+}
+
+/// Each kind of bad problem data is its own error at setup.
+fn bad_setups_are_rejected(b: &mut dyn QpBackend, good: &QpProblem) {
+    let name = b.name();
+    let mut bad = good.clone();
+    bad.p = Mat::zeros(4, 3);
+    assert!(
+        matches!(
+            expect_err(b.setup(&bad), name),
+            QpError::NonSquareP { rows: 4, cols: 3 }
+        ),
+        "{name}"
+    );
+
+    let mut bad = good.clone();
+    bad.p[(0, 1)] += 1.0;
+    assert!(
+        matches!(
+            expect_err(b.setup(&bad), name),
+            QpError::NonSymmetricP { row: 0, col: 1, .. }
+        ),
+        "{name}"
+    );
+
+    let mut bad = good.clone();
+    bad.l[2] = 2.0;
+    bad.u[2] = 1.0;
+    assert!(
+        matches!(
+            expect_err(b.setup(&bad), name),
+            QpError::InvalidBounds { index: 2, .. }
+        ),
+        "{name}"
+    );
+
+    let mut bad = good.clone();
+    bad.a[(5, 3)] = f64::NAN;
+    assert!(
+        matches!(
+            expect_err(b.setup(&bad), name),
+            QpError::NotFinite {
+                what: "A",
+                row: 5,
+                col: 3,
+                ..
+            }
+        ),
+        "{name}"
+    );
+
+    let mut bad = good.clone();
+    bad.u[0] = f64::NAN;
+    assert!(matches!(
+        expect_err(b.setup(&bad), name),
+        QpError::NotFinite { what: "u", .. }
+    ));
+
+    let mut bad = good.clone();
+    bad.q = Col::zeros(5);
+    assert!(matches!(
+        expect_err(b.setup(&bad), name),
+        QpError::DimensionMismatch { what: "P", .. } | QpError::DimensionMismatch { what: "q", .. }
+    ));
+}
+
+/// Updates of the wrong size or with bad values are errors after a good setup.
+fn bad_updates_are_rejected(b: &mut dyn QpBackend, good: &QpProblem) {
+    let name = b.name();
+    assert!(matches!(
+        expect_err(b.update_q(Col::zeros(3).as_ref()), name),
+        QpError::DimensionMismatch {
+            what: "q",
+            expected_rows: 4,
+            rows: 3,
+            ..
+        }
+    ));
+    assert!(matches!(
+        expect_err(b.update_a(Mat::zeros(6, 5).as_ref()), name),
+        QpError::DimensionMismatch { what: "A", .. }
+    ));
+    let mut q = good.q.clone();
+    q[1] = f64::INFINITY;
+    assert!(matches!(
+        expect_err(b.update_q(q.as_ref()), name),
+        QpError::NotFinite {
+            what: "q",
+            row: 1,
+            ..
+        }
+    ));
+    let l = Col::full(6, 1.0);
+    let u = Col::full(6, 0.0);
+    assert!(matches!(
+        expect_err(b.update_bounds(l.as_ref(), u.as_ref()), name),
+        QpError::InvalidBounds { index: 0, .. }
+    ));
+    let wrong = QpProblem::new(5, 6);
+    assert!(matches!(
+        expect_err(b.update(&wrong), name),
+        QpError::DimensionMismatch { .. }
+    ));
+    let y = Col::full(5, 0.0);
+    assert!(matches!(
+        expect_err(
+            b.warm_start(WarmStart {
+                y: Some(y.as_ref()),
+                ..WarmStart::default()
+            }),
+            name
+        ),
+        QpError::DimensionMismatch { what: "y", .. }
+    ));
 }
 
 #[test]

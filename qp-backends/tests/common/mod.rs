@@ -59,6 +59,36 @@ pub fn feasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> Generated {
         rng.below(n).max(n.saturating_sub(m))
     };
     let boxed = if spd { 0 } else { n.min(m) };
+    let p = random_hessian(&mut rng, n, rank, spd);
+    let x0 = Col::from_fn(n, |_| rng.uniform(-1.0, 1.0));
+    let mut rows = Rows {
+        a: Mat::zeros(m, n),
+        l: Col::full(m, f64::NEG_INFINITY),
+        u: Col::full(m, f64::INFINITY),
+        y: Col::zeros(m),
+    };
+    for i in 0..m {
+        rows.random_row(&mut rng, i, boxed);
+        let mut ax = 0.0;
+        for j in 0..n {
+            ax += rows.a[(i, j)] * x0[j];
+        }
+        rows.random_bounds(&mut rng, i, boxed, ax);
+    }
+    let q = stationary_q(&p, &rows, &x0);
+    let Rows { a, l, u, .. } = rows;
+    let qp = QpProblem { p, q, a, l, u };
+    let f_opt = qp.objective(x0.as_ref());
+    Generated {
+        qp,
+        x_opt: x0,
+        f_opt,
+        unique: spd,
+    }
+}
+
+/// P = B Bᵀ / rank (+ a random shift of the diagonal when `spd`), B random n × rank.
+fn random_hessian(rng: &mut Rng, n: usize, rank: usize, spd: bool) -> Mat<f64> {
     let b = Mat::from_fn(n, rank.max(1), |_, _| rng.uniform(-1.0, 1.0));
     let shift = if spd { rng.uniform(0.2, 1.0) } else { 0.0 };
     let mut p = Mat::<f64>::zeros(n, n);
@@ -76,12 +106,23 @@ pub fn feasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> Generated {
     for i in 0..n {
         p[(i, i)] += shift;
     }
-    let x0 = Col::from_fn(n, |_| rng.uniform(-1.0, 1.0));
-    let mut a = Mat::<f64>::zeros(m, n);
-    let mut l = Col::<f64>::full(m, f64::NEG_INFINITY);
-    let mut u = Col::<f64>::full(m, f64::INFINITY);
-    let mut y = Col::<f64>::zeros(m);
-    for i in 0..m {
+    p
+}
+
+/// The rows of a generated QP and the multipliers that make its optimum known.
+struct Rows {
+    a: Mat<f64>,
+    l: Col<f64>,
+    u: Col<f64>,
+    y: Col<f64>,
+}
+
+impl Rows {
+    /// Row `i` of A: a unit row for the first `boxed`, sometimes a positive multiple of an
+    /// earlier row (redundant), otherwise random.
+    fn random_row(&mut self, rng: &mut Rng, i: usize, boxed: usize) {
+        let a = &mut self.a;
+        let n = a.ncols();
         if i < boxed {
             a[(i, i)] = 1.0;
         } else if i > 0 && rng.chance(0.1) {
@@ -96,10 +137,12 @@ pub fn feasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> Generated {
                 a[(i, j)] = rng.uniform(-1.0, 1.0);
             }
         }
-        let mut ax = 0.0;
-        for j in 0..n {
-            ax += a[(i, j)] * x0[j];
-        }
+    }
+
+    /// Bounds of row `i` about its value `ax` at the optimum (equality, active upper or
+    /// lower side, inactive box or one-sided bound, or free) and its multiplier's sign.
+    fn random_bounds(&mut self, rng: &mut Rng, i: usize, boxed: usize, ax: f64) {
+        let (l, u, y) = (&mut self.l, &mut self.u, &mut self.y);
         let slack = rng.uniform(0.1, 1.0);
         let mult = if rng.chance(0.2) {
             0.0
@@ -140,6 +183,11 @@ pub fn feasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> Generated {
             _ => {}
         }
     }
+}
+
+/// q = −P x0 − Aᵀy: x0 and y then meet the KKT conditions.
+fn stationary_q(p: &Mat<f64>, rows: &Rows, x0: &Col<f64>) -> Col<f64> {
+    let (n, m) = (p.nrows(), rows.a.nrows());
     let mut q = Col::<f64>::zeros(n);
     for j in 0..n {
         let mut s = 0.0;
@@ -147,18 +195,11 @@ pub fn feasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> Generated {
             s += p[(j, k)] * x0[k];
         }
         for i in 0..m {
-            s += a[(i, j)] * y[i];
+            s += rows.a[(i, j)] * rows.y[i];
         }
         q[j] = -s;
     }
-    let qp = QpProblem { p, q, a, l, u };
-    let f_opt = qp.objective(x0.as_ref());
-    Generated {
-        qp,
-        x_opt: x0,
-        f_opt,
-        unique: spd,
-    }
+    q
 }
 
 /// A primal-infeasible QP: a feasible random QP plus a row contradicting a non-negative
