@@ -120,75 +120,35 @@ fn constraints(c: &Case) -> Vec<Option<KnotConstraint>> {
         .collect()
 }
 
+/// Where x_t and u_t sit in the whole QP's variable (x_0..x_T, u_0..u_{T-1}).
+#[derive(Clone, Copy)]
+struct Layout {
+    nx: usize,
+    nu: usize,
+    horizon: usize,
+}
+
+impl Layout {
+    fn xi(self, t: usize) -> usize {
+        t * self.nx
+    }
+    fn ui(self, t: usize) -> usize {
+        (self.horizon + 1) * self.nx + t * self.nu
+    }
+}
+
 /// The whole problem as one QP over (x_0..x_T, u_0..u_{T-1}); returns (cost, xs, us).
 fn whole_qp(c: &Case) -> Option<(f64, Vec<Vec<f64>>, Vec<Vec<f64>>)> {
     let l = &c.lqr;
     let (nx, nu, horizon) = (l.a.nrows(), l.b.ncols(), l.horizon);
-    let xi = |t: usize| t * nx;
-    let ui = |t: usize| (horizon + 1) * nx + t * nu;
+    let at = Layout { nx, nu, horizon };
     let n = (horizon + 1) * nx + horizon * nu;
     let nh = c.halfspaces.len();
     let m = nx + horizon * nx + horizon * nx + horizon * nu + horizon * nh;
     let mut qp = QpProblem::new(n, m);
-    for t in 0..=horizon {
-        let w = if t < horizon { &l.q } else { &l.qf };
-        for i in 0..nx {
-            for j in 0..nx {
-                qp.p[(xi(t) + i, xi(t) + j)] = w[(i, j)];
-            }
-        }
-    }
-    for t in 0..horizon {
-        for i in 0..nu {
-            for j in 0..nu {
-                qp.p[(ui(t) + i, ui(t) + j)] = l.r[(i, j)];
-            }
-        }
-    }
-    let mut row = 0;
-    for i in 0..nx {
-        qp.a[(row, i)] = 1.0;
-        qp.l[row] = l.x0[i];
-        qp.u[row] = l.x0[i];
-        row += 1;
-    }
-    for t in 0..horizon {
-        for i in 0..nx {
-            qp.a[(row, xi(t + 1) + i)] = 1.0;
-            for j in 0..nx {
-                qp.a[(row, xi(t) + j)] = -l.a[(i, j)];
-            }
-            for j in 0..nu {
-                qp.a[(row, ui(t) + j)] = -l.b[(i, j)];
-            }
-            qp.l[row] = 0.0;
-            qp.u[row] = 0.0;
-            row += 1;
-        }
-    }
-    for t in 1..=horizon {
-        for i in 0..nx {
-            qp.a[(row, xi(t) + i)] = 1.0;
-            qp.l[row] = -c.x_bound[i];
-            qp.u[row] = c.x_bound[i];
-            row += 1;
-        }
-        for (h, b) in &c.halfspaces {
-            for j in 0..nx {
-                qp.a[(row, xi(t) + j)] = h[j];
-            }
-            qp.u[row] = *b;
-            row += 1;
-        }
-    }
-    for t in 0..horizon {
-        for i in 0..nu {
-            qp.a[(row, ui(t) + i)] = 1.0;
-            qp.l[row] = -c.u_bound[i];
-            qp.u[row] = c.u_bound[i];
-            row += 1;
-        }
-    }
+    whole_cost(&mut qp, l, at);
+    let row = dynamics_rows(&mut qp, l, at);
+    let row = bound_rows(&mut qp, c, at, row);
     assert_eq!(row, m);
     let mut solver = ClarabelBackend::new(QpSettings::default());
     solver.setup(&qp).ok()?;
@@ -198,12 +158,89 @@ fn whole_qp(c: &Case) -> Option<(f64, Vec<Vec<f64>>, Vec<Vec<f64>>)> {
     }
     let x: &Col<f64> = &sol.x;
     let xs = (0..=horizon)
-        .map(|t| (0..nx).map(|i| x[xi(t) + i]).collect())
+        .map(|t| (0..nx).map(|i| x[at.xi(t) + i]).collect())
         .collect();
     let us = (0..horizon)
-        .map(|t| (0..nu).map(|i| x[ui(t) + i]).collect())
+        .map(|t| (0..nu).map(|i| x[at.ui(t) + i]).collect())
         .collect();
     Some((sol.objective, xs, us))
+}
+
+/// The block-diagonal Hessian: Q (Q_f at the end) on the states, R on the controls.
+fn whole_cost(qp: &mut QpProblem, l: &Lqr, at: Layout) {
+    let Layout { nx, nu, horizon } = at;
+    for t in 0..=horizon {
+        let w = if t < horizon { &l.q } else { &l.qf };
+        for i in 0..nx {
+            for j in 0..nx {
+                qp.p[(at.xi(t) + i, at.xi(t) + j)] = w[(i, j)];
+            }
+        }
+    }
+    for t in 0..horizon {
+        for i in 0..nu {
+            for j in 0..nu {
+                qp.p[(at.ui(t) + i, at.ui(t) + j)] = l.r[(i, j)];
+            }
+        }
+    }
+}
+
+/// Rows x_0 = x0 and x_{t+1} − A x_t − B u_t = 0; returns the next free row.
+fn dynamics_rows(qp: &mut QpProblem, l: &Lqr, at: Layout) -> usize {
+    let Layout { nx, nu, horizon } = at;
+    let mut row = 0;
+    for i in 0..nx {
+        qp.a[(row, i)] = 1.0;
+        qp.l[row] = l.x0[i];
+        qp.u[row] = l.x0[i];
+        row += 1;
+    }
+    for t in 0..horizon {
+        for i in 0..nx {
+            qp.a[(row, at.xi(t + 1) + i)] = 1.0;
+            for j in 0..nx {
+                qp.a[(row, at.xi(t) + j)] = -l.a[(i, j)];
+            }
+            for j in 0..nu {
+                qp.a[(row, at.ui(t) + j)] = -l.b[(i, j)];
+            }
+            qp.l[row] = 0.0;
+            qp.u[row] = 0.0;
+            row += 1;
+        }
+    }
+    row
+}
+
+/// From `row` on: state boxes and half-spaces for t ≥ 1, then control boxes; returns the
+/// next free row.
+fn bound_rows(qp: &mut QpProblem, c: &Case, at: Layout, mut row: usize) -> usize {
+    let Layout { nx, nu, horizon } = at;
+    for t in 1..=horizon {
+        for i in 0..nx {
+            qp.a[(row, at.xi(t) + i)] = 1.0;
+            qp.l[row] = -c.x_bound[i];
+            qp.u[row] = c.x_bound[i];
+            row += 1;
+        }
+        for (h, b) in &c.halfspaces {
+            for j in 0..nx {
+                qp.a[(row, at.xi(t) + j)] = h[j];
+            }
+            qp.u[row] = *b;
+            row += 1;
+        }
+    }
+    for t in 0..horizon {
+        for i in 0..nu {
+            qp.a[(row, at.ui(t) + i)] = 1.0;
+            qp.l[row] = -c.u_bound[i];
+            qp.u[row] = c.u_bound[i];
+            row += 1;
+        }
+    }
+    row
 }
 
 fn cost_of(l: &Lqr, xs: &[Vec<f64>], us: &[Vec<f64>]) -> f64 {
