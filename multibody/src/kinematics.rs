@@ -31,12 +31,12 @@ pub enum ReferenceFrame {
 /// of the parent's columns and one plane rotation, no 3×3 product.
 #[inline]
 pub(crate) fn fk_pass(model: &Model, data: &mut Data, q: &[f64]) {
-    // all angles first: independent of each other, so the CPU overlaps them
-    for ((sc, j), &qi) in data.sc.iter_mut().zip(&model.joints).zip(q) {
-        *sc = match j.kind {
-            JointType::Revolute => crate::trig::sin_cos(qi),
-            JointType::Prismatic => (0.0, 1.0),
-        };
+    // all angles first, two at a time: independent of each other and of the placements
+    crate::trig::sin_cos_all(q, &mut data.sc);
+    for (sc, j) in data.sc.iter_mut().zip(&model.joints) {
+        if j.kind == JointType::Prismatic {
+            *sc = (0.0, 1.0);
+        }
     }
     for (i, (j, al)) in model.joints.iter().zip(&model.aligned).enumerate() {
         let (s, c) = data.sc[i];

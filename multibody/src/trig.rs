@@ -62,6 +62,54 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+/// `sin_cos` of two angles at once, lane by lane with the same operations, so that the
+/// compiler packs both lanes into one SSE2 instruction per step. Lanes outside the reduced
+/// range (or ±0) take [`sin_cos`].
+#[inline]
+pub(crate) fn sin_cos_pair(x: [f64; 2]) -> [(f64, f64); 2] {
+    let in_range = |x: f64| x.abs() <= REDUCED_RANGE && x != 0.0;
+    if !(in_range(x[0]) && in_range(x[1])) {
+        return [sin_cos(x[0]), sin_cos(x[1])];
+    }
+    let shifted = x.map(|x| x * FRAC_2_PI + ROUND_SHIFT);
+    let k = shifted.map(|s| s - ROUND_SHIFT);
+    let r = [0, 1].map(|i| ((x[i] - k[i] * PIO2_HI) - k[i] * PIO2_MID) - k[i] * PIO2_LO);
+    let reduced = r.map(sin_cos_reduced);
+    let (s, c) = (reduced.map(|p| p.0), reduced.map(|p| p.1));
+    [0, 1].map(|i| {
+        let quadrant = shifted[i].to_bits();
+        // all ones when the quadrant is odd (sin and cos swap), and the two sign flips
+        let odd = 0u64.wrapping_sub(quadrant & 1);
+        let sin_sign = (quadrant & 2) << 62;
+        let cos_sign = ((quadrant ^ (quadrant >> 1)) & 1) << 63;
+        let (sb, cb) = (s[i].to_bits(), c[i].to_bits());
+        let sin = (sb & !odd) | (cb & odd);
+        let cos = (cb & !odd) | (sb & odd);
+        (
+            f64::from_bits(sin ^ sin_sign),
+            f64::from_bits(cos ^ cos_sign),
+        )
+    })
+}
+
+/// `(sin qᵢ, cos qᵢ)` of every entry of `q` into `out`, two at a time.
+#[inline]
+pub(crate) fn sin_cos_all(q: &[f64], out: &mut [(f64, f64)]) {
+    let mut pairs = out.chunks_exact_mut(2);
+    let mut angles = q.chunks_exact(2);
+    for (o, x) in (&mut pairs).zip(&mut angles) {
+        let [a, b] = sin_cos_pair([x[0], x[1]]);
+        o[0] = a;
+        o[1] = b;
+    }
+    if let (Some(o), Some(&x)) = (
+        pairs.into_remainder().first_mut(),
+        angles.remainder().first(),
+    ) {
+        *o = sin_cos(x);
+    }
+}
+
 /// `(sin r, cos r)` for |r| ≤ π/4 (and a little beyond).
 #[inline(always)]
 fn sin_cos_reduced(r: f64) -> (f64, f64) {
@@ -127,6 +175,44 @@ mod tests {
             }
         }
         assert!(worst > 0.0, "the sweep compared nothing");
+    }
+
+    #[test]
+    fn pairs_equal_single_calls() {
+        let xs = [
+            0.3,
+            -2.9,
+            7.1,
+            1e6,
+            0.0,
+            -0.0,
+            f64::NAN,
+            3.0 * std::f64::consts::FRAC_PI_2,
+        ];
+        for &a in &xs {
+            for &b in &xs {
+                let [p, q] = sin_cos_pair([a, b]);
+                for (got, x) in [(p, a), (q, b)] {
+                    let want = sin_cos(x);
+                    assert!(
+                        got.0.to_bits() == want.0.to_bits() && got.1.to_bits() == want.1.to_bits(),
+                        "x = {x}: {got:?} against {want:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn all_angles_of_odd_and_even_lengths() {
+        for n in 0..6 {
+            let q: Vec<f64> = (0..n).map(|i| 0.9 * i as f64 - 1.7).collect();
+            let mut out = vec![(f64::NAN, f64::NAN); n];
+            sin_cos_all(&q, &mut out);
+            for (o, &x) in out.iter().zip(&q) {
+                assert_eq!(*o, sin_cos(x));
+            }
+        }
     }
 
     #[test]
