@@ -9,6 +9,7 @@ mod convert;
 mod errors;
 mod json;
 mod model;
+mod obstacle;
 mod problem;
 mod solve;
 
@@ -18,7 +19,7 @@ use pyo3::prelude::*;
 fn _tompc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add_class::<model::PyModel>()?;
-    m.add_class::<model::PyObstacle>()?;
+    m.add_class::<obstacle::PyObstacle>()?;
     m.add_class::<solve::PySolverConfig>()?;
     m.add_class::<solve::PyReachProblem>()?;
     m.add_class::<solve::PySolveResult>()?;

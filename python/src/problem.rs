@@ -8,7 +8,8 @@
 
 use crate::convert::{se3_in, vector, vector_n};
 use crate::errors::{input, input_msg};
-use crate::model::{frame_index, PyModel, PyObstacle};
+use crate::model::{frame_index, PyModel};
+use crate::obstacle::PyObstacle;
 use crate::solve::{
     parse_integrator, solve_problem, trajectory_cost, PySolveResult, PySolverConfig,
 };
