@@ -8,7 +8,7 @@ use crate::workspace::{copy_mat, cost_model, KnotWs, Scratch, Workspace};
 use faer::{ColRef, Mat};
 use tompc_core::linalg::{
     cholesky_in_place, cholesky_solve_in_place, cholesky_solve_transposed_in_place, gemm, gemv,
-    symmetrize_from_lower,
+    symmetrize,
 };
 use tompc_core::{
     Dynamics, KnotModel, Problem, QuadraticModel, SecondOrderScratch, SolveError, Trajectory,
@@ -73,8 +73,8 @@ pub(crate) fn backward_pass<D: Dynamics>(
                     s.quu.as_mut(),
                 )
                 .map_err(|source| BackwardFailure::Model(SolveError::Model { knot: t, source }))?;
-            symmetrize_from_lower(kw.vxx.as_mut());
-            symmetrize_from_lower(s.quu.as_mut());
+            symmetrize(kw.vxx.as_mut());
+            symmetrize(s.quu.as_mut());
         }
 
         stop += s.qu.iter().map(|v| v * v).sum::<f64>();
@@ -219,7 +219,7 @@ fn value_function(s: &Scratch, kw: &mut KnotWs, reg: f64) -> Result<(), Backward
         kw.gain.as_ref(),
         1.0,
     );
-    symmetrize_from_lower(kw.vxx.as_mut());
+    symmetrize(kw.vxx.as_mut());
     add_diagonal(&mut kw.vxx, reg);
     if !kw.vx.iter().all(|v| v.is_finite()) {
         return Err(BackwardFailure::NotPositiveDefinite);

@@ -28,8 +28,9 @@ fn row_slice<'a>(m: MatRef<'a, f64>, i: usize) -> Option<&'a [f64]> {
         .map(|c| c.as_slice())
 }
 
-/// Copies the lower triangle onto the upper one, making `a` exactly symmetric.
-pub fn symmetrize_from_lower(mut a: MatMut<'_, f64>) {
+/// Replaces each off-diagonal pair by its mean, making `a` exactly symmetric (both triangles
+/// are read: a matrix that is symmetric up to rounding stays where it was).
+pub fn symmetrize(mut a: MatMut<'_, f64>) {
     let n = a.nrows();
     for j in 0..n {
         for i in j + 1..n {
