@@ -69,107 +69,135 @@ pub fn builder_from_urdf_str(xml: &str) -> Result<ModelBuilder, ModelBuildError>
     })?;
     let mut b = ModelBuilder::new(&robot.name);
     for link in &robot.links {
-        let inl = &link.inertial;
-        let x = pose(&inl.origin);
-        let i = &inl.inertia;
-        let tensor = inertia_tensor(i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz);
-        let inertia = Inertia::new(inl.mass.value, x.t, x.r * tensor * x.r.transpose());
-        b.add_link(&link.name, inertia);
+        b.add_link(&link.name, link_inertia(&link.inertial));
         add_collisions(&mut b, link);
     }
     for j in &robot.joints {
-        let kind = match j.joint_type {
-            urdf_rs::JointType::Revolute => JointSpecKind::Revolute,
-            urdf_rs::JointType::Continuous => JointSpecKind::Continuous,
-            urdf_rs::JointType::Prismatic => JointSpecKind::Prismatic,
-            urdf_rs::JointType::Fixed => JointSpecKind::Fixed,
-            ref other => {
-                return Err(ModelBuildError::UnsupportedJoint {
-                    joint: j.name.clone(),
-                    kind: format!("{other:?}").to_lowercase(),
-                })
-            }
-        };
-        if let Some(m) = &j.mimic {
-            b.warn(ModelWarning::Mimic {
-                joint: j.name.clone(),
-                mimicked: m.joint.clone(),
-                multiplier: m.multiplier,
-                offset: m.offset,
-            });
-        }
-        let l = &j.limit;
-        let bad = |reason: String| ModelBuildError::InvalidJoint {
-            joint: j.name.clone(),
-            reason,
-        };
-        let moving = !matches!(kind, JointSpecKind::Fixed);
-        if moving {
-            for (what, v) in [("lower", l.lower), ("upper", l.upper)] {
-                if v.is_nan() {
-                    return Err(bad(format!("<limit {what}> is not a number")));
-                }
-            }
-            if l.lower > l.upper {
-                return Err(bad(format!(
-                    "<limit> lower = {} is above upper = {}",
-                    l.lower, l.upper
-                )));
-            }
-            for (what, v) in [("velocity", l.velocity), ("effort", l.effort)] {
-                if v.is_nan() || v < 0.0 {
-                    return Err(bad(format!(
-                        "<limit {what}> = {v} must be ≥ 0 (0 or missing: unlimited)"
-                    )));
-                }
-                if v == 0.0 {
-                    b.warn(ModelWarning::NoLimit {
-                        joint: j.name.clone(),
-                        what,
-                    });
-                }
-            }
-        }
-        // 0 (urdf-rs's value for a missing attribute) and +∞ mean "no limit"
-        let opt = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
-        let limits = match kind {
-            JointSpecKind::Revolute | JointSpecKind::Prismatic => {
-                let (lo, hi) = if l.lower == 0.0 && l.upper == 0.0 {
-                    b.warn(ModelWarning::NoPositionLimits {
-                        joint: j.name.clone(),
-                    });
-                    (f64::NEG_INFINITY, f64::INFINITY)
-                } else {
-                    (l.lower, l.upper)
-                };
-                JointLimits {
-                    lower: lo,
-                    upper: hi,
-                    velocity: opt(l.velocity),
-                    effort: opt(l.effort),
-                }
-            }
-            JointSpecKind::Continuous => JointLimits {
-                lower: f64::NEG_INFINITY,
-                upper: f64::INFINITY,
-                velocity: opt(l.velocity),
-                effort: opt(l.effort),
-            },
-            JointSpecKind::Fixed => JointLimits::default(),
-        };
-        b.add_joint_spec(JointSpec {
-            name: j.name.clone(),
-            kind,
-            parent: j.parent.link.clone(),
-            child: j.child.link.clone(),
-            origin: pose(&j.origin),
-            axis: Vector3::from(j.axis.xyz.0),
-            limits,
-            locked_at: None,
-            armature: 0.0,
-        });
+        add_joint(&mut b, j)?;
     }
     Ok(b)
+}
+
+/// A link's inertia with its CoM and axes in the link frame (URDF gives them in the frame of
+/// the inertial's origin).
+fn link_inertia(inl: &urdf_rs::Inertial) -> Inertia {
+    let x = pose(&inl.origin);
+    let i = &inl.inertia;
+    let tensor = inertia_tensor(i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz);
+    Inertia::new(inl.mass.value, x.t, x.r * tensor * x.r.transpose())
+}
+
+/// Adds one URDF joint: its kind (unsupported kinds are errors), a warning for a mimic tag,
+/// and its limits as read by [`joint_limits`].
+fn add_joint(b: &mut ModelBuilder, j: &urdf_rs::Joint) -> Result<(), ModelBuildError> {
+    let kind = match j.joint_type {
+        urdf_rs::JointType::Revolute => JointSpecKind::Revolute,
+        urdf_rs::JointType::Continuous => JointSpecKind::Continuous,
+        urdf_rs::JointType::Prismatic => JointSpecKind::Prismatic,
+        urdf_rs::JointType::Fixed => JointSpecKind::Fixed,
+        ref other => {
+            return Err(ModelBuildError::UnsupportedJoint {
+                joint: j.name.clone(),
+                kind: format!("{other:?}").to_lowercase(),
+            })
+        }
+    };
+    if let Some(m) = &j.mimic {
+        b.warn(ModelWarning::Mimic {
+            joint: j.name.clone(),
+            mimicked: m.joint.clone(),
+            multiplier: m.multiplier,
+            offset: m.offset,
+        });
+    }
+    let limits = joint_limits(b, j, kind)?;
+    b.add_joint_spec(JointSpec {
+        name: j.name.clone(),
+        kind,
+        parent: j.parent.link.clone(),
+        child: j.child.link.clone(),
+        origin: pose(&j.origin),
+        axis: Vector3::from(j.axis.xyz.0),
+        limits,
+        locked_at: None,
+        armature: 0.0,
+    });
+    Ok(())
+}
+
+/// The limits of a joint as the model keeps them: those the file states are kept or refused
+/// (see [`check_limit_values`]); a missing one (0) is unlimited, with a warning.
+fn joint_limits(
+    b: &mut ModelBuilder,
+    j: &urdf_rs::Joint,
+    kind: JointSpecKind,
+) -> Result<JointLimits, ModelBuildError> {
+    let l = &j.limit;
+    if !matches!(kind, JointSpecKind::Fixed) {
+        check_limit_values(b, j)?;
+    }
+    // 0 (urdf-rs's value for a missing attribute) and +∞ mean "no limit"
+    let opt = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
+    Ok(match kind {
+        JointSpecKind::Revolute | JointSpecKind::Prismatic => {
+            let (lo, hi) = if l.lower == 0.0 && l.upper == 0.0 {
+                b.warn(ModelWarning::NoPositionLimits {
+                    joint: j.name.clone(),
+                });
+                (f64::NEG_INFINITY, f64::INFINITY)
+            } else {
+                (l.lower, l.upper)
+            };
+            JointLimits {
+                lower: lo,
+                upper: hi,
+                velocity: opt(l.velocity),
+                effort: opt(l.effort),
+            }
+        }
+        JointSpecKind::Continuous => JointLimits {
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+            velocity: opt(l.velocity),
+            effort: opt(l.effort),
+        },
+        JointSpecKind::Fixed => JointLimits::default(),
+    })
+}
+
+/// A moving joint's `<limit>`: NaN or crossed position limits and a NaN or negative velocity or
+/// effort are errors naming the joint; a zero velocity or effort (missing) is a warning.
+fn check_limit_values(b: &mut ModelBuilder, j: &urdf_rs::Joint) -> Result<(), ModelBuildError> {
+    let l = &j.limit;
+    let bad = |reason: String| ModelBuildError::InvalidJoint {
+        joint: j.name.clone(),
+        reason,
+    };
+    for (what, v) in [("lower", l.lower), ("upper", l.upper)] {
+        if v.is_nan() {
+            return Err(bad(format!("<limit {what}> is not a number")));
+        }
+    }
+    if l.lower > l.upper {
+        return Err(bad(format!(
+            "<limit> lower = {} is above upper = {}",
+            l.lower, l.upper
+        )));
+    }
+    for (what, v) in [("velocity", l.velocity), ("effort", l.effort)] {
+        if v.is_nan() || v < 0.0 {
+            return Err(bad(format!(
+                "<limit {what}> = {v} must be ≥ 0 (0 or missing: unlimited)"
+            )));
+        }
+        if v == 0.0 {
+            b.warn(ModelWarning::NoLimit {
+                joint: j.name.clone(),
+                what,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Where the parser's complaint is, for the messages urdf-rs gives without a position: broken
@@ -402,53 +430,92 @@ fn attributes(tag: &str) -> impl Iterator<Item = (usize, &str, &str)> + '_ {
     })
 }
 
+/// Adds a link's collision primitives: the capsules encoded as a cylinder and two spheres
+/// first, then every other primitive in file order (meshes are skipped with a warning).
 fn add_collisions(b: &mut ModelBuilder, link: &urdf_rs::Link) {
+    let used = add_encoded_capsules(b, link);
+    add_primitives(b, link, &used);
+}
+
+/// A capsule written as the cylinder `capsule:LABEL:cylinder` and the spheres
+/// `capsule:LABEL:cap_a`, `capsule:LABEL:cap_b` (indices into the link's collisions).
+struct EncodedCapsule<'a> {
+    label: &'a str,
+    cylinder: usize,
+    caps: [usize; 2],
+    placement: Se3,
+    radius: f64,
+    length: f64,
+}
+
+/// Adds each encoded capsule of the link as one capsule; returns which collisions it used.
+fn add_encoded_capsules(b: &mut ModelBuilder, link: &urdf_rs::Link) -> Vec<bool> {
     let mut used = vec![false; link.collision.len()];
-    // capsules encoded as cylinder + two spheres
-    for (k, c) in link.collision.iter().enumerate() {
-        let Some(name) = &c.name else { continue };
-        let Some(label) = name
-            .strip_prefix("capsule:")
-            .and_then(|s| s.strip_suffix(":cylinder"))
-        else {
+    for k in 0..link.collision.len() {
+        let Some(cap) = encoded_capsule(link, k) else {
             continue;
         };
-        let urdf_rs::Geometry::Cylinder { radius, length } = c.geometry else {
-            continue;
-        };
-        let find = |suffix: &str| {
-            let want = format!("capsule:{label}:{suffix}");
-            link.collision
-                .iter()
-                .position(|o| o.name.as_deref() == Some(want.as_str()))
-        };
-        let (Some(a), Some(bb)) = (find("cap_a"), find("cap_b")) else {
-            continue;
-        };
-        let x = pose(&c.origin);
-        let caps_ok = [a, bb].iter().all(|&i| {
-            let o = &link.collision[i];
-            matches!(o.geometry, urdf_rs::Geometry::Sphere { radius: r } if (r - radius).abs() < 1e-9)
-                && {
-                    let p = x.inverse().act_point(&pose(&o.origin).t);
-                    (p.x.abs() < 1e-6) && (p.y.abs() < 1e-6) && ((p.z.abs() - length / 2.0).abs() < 1e-6)
-                }
-        });
-        if caps_ok {
-            used[k] = true;
-            used[a] = true;
-            used[bb] = true;
-            b.add_collision(
-                &link.name,
-                &format!("capsule:{label}"),
-                x,
-                Shape::Capsule {
-                    radius,
-                    half_length: length / 2.0,
-                },
-            );
-        }
+        used[cap.cylinder] = true;
+        used[cap.caps[0]] = true;
+        used[cap.caps[1]] = true;
+        b.add_collision(
+            &link.name,
+            &format!("capsule:{}", cap.label),
+            cap.placement,
+            Shape::Capsule {
+                radius: cap.radius,
+                half_length: cap.length / 2.0,
+            },
+        );
     }
+    used
+}
+
+/// The capsule whose cylinder is collision `k`, if its two end spheres exist, have the
+/// cylinder's radius and sit at its two ends.
+fn encoded_capsule(link: &urdf_rs::Link, k: usize) -> Option<EncodedCapsule<'_>> {
+    let c = &link.collision[k];
+    let label = c
+        .name
+        .as_ref()?
+        .strip_prefix("capsule:")
+        .and_then(|s| s.strip_suffix(":cylinder"))?;
+    let urdf_rs::Geometry::Cylinder { radius, length } = c.geometry else {
+        return None;
+    };
+    let find = |suffix: &str| {
+        let want = format!("capsule:{label}:{suffix}");
+        link.collision
+            .iter()
+            .position(|o| o.name.as_deref() == Some(want.as_str()))
+    };
+    let (Some(a), Some(bb)) = (find("cap_a"), find("cap_b")) else {
+        return None;
+    };
+    let x = pose(&c.origin);
+    let caps_ok = [a, bb].iter().all(|&i| {
+        let o = &link.collision[i];
+        matches!(o.geometry, urdf_rs::Geometry::Sphere { radius: r } if (r - radius).abs() < 1e-9)
+            && {
+                let p = x.inverse().act_point(&pose(&o.origin).t);
+                (p.x.abs() < 1e-6)
+                    && (p.y.abs() < 1e-6)
+                    && ((p.z.abs() - length / 2.0).abs() < 1e-6)
+            }
+    });
+    caps_ok.then_some(EncodedCapsule {
+        label,
+        cylinder: k,
+        caps: [a, bb],
+        placement: x,
+        radius,
+        length,
+    })
+}
+
+/// Adds the collisions not `used` by a capsule, in file order; an unnamed one is called
+/// `LINK_collision_K`, a mesh is skipped with a warning.
+fn add_primitives(b: &mut ModelBuilder, link: &urdf_rs::Link, used: &[bool]) {
     for (k, c) in link.collision.iter().enumerate() {
         if used[k] {
             continue;
