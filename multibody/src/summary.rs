@@ -40,6 +40,16 @@ impl Model {
     /// primitives and the warnings as text.
     pub fn summary(&self) -> String {
         let mut o = String::new();
+        self.write_header(&mut o);
+        self.write_joint_tree(&mut o);
+        self.write_frames(&mut o);
+        self.write_collisions(&mut o);
+        self.write_warnings(&mut o);
+        o
+    }
+
+    /// Name, dimensions, counts, moving mass and gravity.
+    fn write_header(&self, o: &mut String) {
         let _ = writeln!(
             o,
             "robot '{}': nq = nv = {}, {} frames, {} collision primitives",
@@ -56,6 +66,10 @@ impl Model {
             self.gravity.y,
             self.gravity.z
         );
+    }
+
+    /// One line per joint, indented by depth (up to [`MAX_INDENT_DEPTH`]).
+    fn write_joint_tree(&self, o: &mut String) {
         let _ = writeln!(o, "\njoint tree (root link '{}'):", self.root_link);
         let mut depth = vec![0usize; self.nq()];
         for (i, j) in self.joints.iter().enumerate() {
@@ -84,6 +98,10 @@ impl Model {
                 lim(j.limits.effort)
             );
         }
+    }
+
+    /// Every frame with its kind, the joint it moves with and its position there.
+    fn write_frames(&self, o: &mut String) {
         let _ = writeln!(o, "\nframes:");
         for f in &self.frames {
             let kind = match f.kind {
@@ -101,6 +119,10 @@ impl Model {
                 f.name, t.x, t.y, t.z
             );
         }
+    }
+
+    /// Every collision primitive with its link, joint and shape.
+    fn write_collisions(&self, o: &mut String) {
         let _ = writeln!(o, "\ncollision primitives:");
         if self.geometries.is_empty() {
             let _ = writeln!(o, "  (none)");
@@ -117,6 +139,10 @@ impl Model {
                 shape(&g.shape)
             );
         }
+    }
+
+    /// The model's warnings, one per line.
+    fn write_warnings(&self, o: &mut String) {
         let _ = writeln!(o, "\nwarnings:");
         if self.warnings.is_empty() {
             let _ = writeln!(o, "  (none)");
@@ -124,6 +150,5 @@ impl Model {
         for w in &self.warnings {
             let _ = writeln!(o, "  {w}");
         }
-        o
     }
 }
