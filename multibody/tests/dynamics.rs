@@ -21,9 +21,11 @@ fn close(a: &[f64], b: &[f64], tol: f64, what: &str) {
     }
 }
 
+// The figures of panda-facts.md section 5 (Pinocchio 4.0.0 on example-robot-data, 6 decimals),
+// one test per algorithm.
+
 #[test]
-fn panda_matches_published_reference_numbers() {
-    // figures of panda-facts.md section 5 (Pinocchio 4.0.0 on example-robot-data, 6 decimals)
+fn panda_matches_published_placements() {
     let m = panda();
     assert_eq!(m.nq(), 7);
     let mut d = m.create_data();
@@ -32,6 +34,15 @@ fn panda_matches_published_reference_numbers() {
     close(hand.t.as_slice(), &[0.30702, 0.0, 0.59027], 1e-5, "hand");
     let tcp = frame_placement(&m, &d, m.frame_id("panda_tcp").unwrap()).unwrap();
     close(tcp.t.as_slice(), &[0.30702, 0.0, 0.48687], 1e-5, "tcp");
+    forward_kinematics(&m, &mut d, &[0.0; 7]).unwrap();
+    let hand0 = frame_placement(&m, &d, m.frame_id("panda_hand").unwrap()).unwrap();
+    close(hand0.t.as_slice(), &[0.088, 0.0, 0.926], 1e-9, "hand(0)");
+}
+
+#[test]
+fn panda_matches_published_gravity() {
+    let m = panda();
+    let mut d = m.create_data();
     let g = generalized_gravity(&m, &mut d, &Q0).unwrap().clone();
     close(
         g.as_slice(),
@@ -41,6 +52,19 @@ fn panda_matches_published_reference_numbers() {
         2e-6,
         "g",
     );
+    let g0 = generalized_gravity(&m, &mut d, &[0.0; 7]).unwrap().clone();
+    close(
+        g0.as_slice(),
+        &[0.0, -4.039887, 0.0, -3.266856, 0.0, 2.299672, 0.0],
+        2e-6,
+        "g(0)",
+    );
+}
+
+#[test]
+fn panda_matches_published_mass_matrix() {
+    let m = panda();
+    let mut d = m.create_data();
     let mm = crba(&m, &mut d, &Q0).unwrap().clone();
     let upper = [
         vec![
@@ -66,6 +90,12 @@ fn panda_matches_published_reference_numbers() {
             assert_eq!(mm[(i, j)], mm[(j, i)]);
         }
     }
+}
+
+#[test]
+fn panda_matches_published_rnea_nle_and_aba() {
+    let m = panda();
+    let mut d = m.create_data();
     let tau = rnea(&m, &mut d, &Q0, &V0, &A0, &[]).unwrap().clone();
     close(
         tau.as_slice(),
@@ -93,113 +123,156 @@ fn panda_matches_published_reference_numbers() {
         2e-5,
         "aba",
     );
-    forward_kinematics(&m, &mut d, &[0.0; 7]).unwrap();
-    let hand0 = frame_placement(&m, &d, m.frame_id("panda_hand").unwrap()).unwrap();
-    close(hand0.t.as_slice(), &[0.088, 0.0, 0.926], 1e-9, "hand(0)");
-    let g0 = generalized_gravity(&m, &mut d, &[0.0; 7]).unwrap().clone();
-    close(
-        g0.as_slice(),
-        &[0.0, -4.039887, 0.0, -3.266856, 0.0, 2.299672, 0.0],
-        2e-6,
-        "g(0)",
-    );
 }
+
+/// One random state of a model, and an optional wrench on its last frame.
+struct State {
+    q: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    tau: Vec<f64>,
+    frame: usize,
+    fext: Vec<FrameWrench>,
+}
+
+impl State {
+    fn random(model: &Model, rng: &mut Rng, with_wrench: bool) -> Self {
+        let n = model.nv();
+        let q = rng.vec(n, -2.0, 2.0);
+        let v = rng.vec(n, -2.0, 2.0);
+        let a = rng.vec(n, -3.0, 3.0);
+        let tau = rng.vec(n, -5.0, 5.0);
+        let frame = model.frames().len() - 1;
+        let refs = [
+            ReferenceFrame::Local,
+            ReferenceFrame::LocalWorldAligned,
+            ReferenceFrame::World,
+        ];
+        let fext: Vec<FrameWrench> = if with_wrench {
+            vec![FrameWrench {
+                frame,
+                wrench: Vec6::from_column_slice(&rng.vec(6, -3.0, 3.0)),
+                reference: refs[rng.below(3)],
+            }]
+        } else {
+            vec![]
+        };
+        State {
+            q,
+            v,
+            a,
+            tau,
+            frame,
+            fext,
+        }
+    }
+}
+
+/// Finite-difference step and tolerance on the relative error of the derivative checks.
+const H: f64 = 1e-4;
+const TOL: f64 = 1e-6;
 
 /// Runs every derivative / identity check on `model` at one random state.
 fn check_state(model: &Model, rng: &mut Rng, with_wrench: bool) {
-    let n = model.nv();
+    let s = State::random(model, rng, with_wrench);
+    check_rnea_derivatives(model, &s);
+    let d = check_aba_derivatives(model, &s);
+    check_fused_aba_derivatives(model, &s, &d);
+    check_dynamics_identities(model, &s);
+    let x0 = check_frame_jacobians(model, &s);
+    // drawn last, after the state: the same random sequence as when this was one function
+    let reference = Se3::exp6(&Vec6::from_column_slice(&rng.vec(6, -0.5, 0.5))).compose(&x0);
+    check_log_error_jacobian(model, &s, &reference);
+}
+
+/// RNEA derivatives against central finite differences, and their τ against RNEA's.
+fn check_rnea_derivatives(model: &Model, s: &State) {
+    let (q, v, a, fext, n) = (&s.q, &s.v, &s.a, &s.fext, model.nv());
     let mut d = model.create_data();
-    let q = rng.vec(n, -2.0, 2.0);
-    let v = rng.vec(n, -2.0, 2.0);
-    let a = rng.vec(n, -3.0, 3.0);
-    let tau = rng.vec(n, -5.0, 5.0);
-    let frame = model.frames().len() - 1;
-    let refs = [
-        ReferenceFrame::Local,
-        ReferenceFrame::LocalWorldAligned,
-        ReferenceFrame::World,
-    ];
-    let fext: Vec<FrameWrench> = if with_wrench {
-        vec![FrameWrench {
-            frame,
-            wrench: Vec6::from_column_slice(&rng.vec(6, -3.0, 3.0)),
-            reference: refs[rng.below(3)],
-        }]
-    } else {
-        vec![]
-    };
-    let h = 1e-4;
-    let tol = 1e-6;
-    // --- RNEA derivatives
-    rnea_derivatives(model, &mut d, &q, &v, &a, &fext).unwrap();
+    rnea_derivatives(model, &mut d, q, v, a, fext).unwrap();
     let (dq, dv, tau_d) = (d.drnea_dq.clone(), d.drnea_dv.clone(), d.tau.clone());
     let mut d2 = model.create_data();
-    let tau_r = rnea(model, &mut d2, &q, &v, &a, &fext).unwrap().clone();
+    let tau_r = rnea(model, &mut d2, q, v, a, fext).unwrap().clone();
     assert!((&tau_d - &tau_r).abs().max() < 1e-10);
-    let fd_q = fd_jacobian(&q, n, h, |x| {
-        rnea(model, &mut d2, x, &v, &a, &fext)
+    let fd_q = fd_jacobian(q, n, H, |x| {
+        rnea(model, &mut d2, x, v, a, fext)
             .unwrap()
             .as_slice()
             .to_vec()
     });
-    let fd_v = fd_jacobian(&v, n, h, |x| {
-        rnea(model, &mut d2, &q, x, &a, &fext)
+    let fd_v = fd_jacobian(v, n, H, |x| {
+        rnea(model, &mut d2, q, x, a, fext)
             .unwrap()
             .as_slice()
             .to_vec()
     });
     assert!(
-        rel_err(&dq, &fd_q) < tol,
+        rel_err(&dq, &fd_q) < TOL,
         "drnea/dq err {}\n{dq}\n{fd_q}",
         rel_err(&dq, &fd_q)
     );
     assert!(
-        rel_err(&dv, &fd_v) < tol,
+        rel_err(&dv, &fd_v) < TOL,
         "drnea/dv err {}",
         rel_err(&dv, &fd_v)
     );
-    // --- ABA derivatives
-    aba_derivatives(model, &mut d, &q, &v, &tau, &fext).unwrap();
-    let ddq = aba(model, &mut d2, &q, &v, &tau, &fext).unwrap().clone();
+}
+
+/// ABA derivatives against central finite differences, and their q̈ against ABA's; returns
+/// the data `aba_derivatives` filled.
+fn check_aba_derivatives(model: &Model, s: &State) -> Data {
+    let (q, v, tau, fext, n) = (&s.q, &s.v, &s.tau, &s.fext, model.nv());
+    let mut d = model.create_data();
+    let mut d2 = model.create_data();
+    aba_derivatives(model, &mut d, q, v, tau, fext).unwrap();
+    let ddq = aba(model, &mut d2, q, v, tau, fext).unwrap().clone();
     assert!((&d.ddq - &ddq).abs().max() < 1e-9);
-    let fd_q = fd_jacobian(&q, n, h, |x| {
-        aba(model, &mut d2, x, &v, &tau, &fext)
+    let fd_q = fd_jacobian(q, n, H, |x| {
+        aba(model, &mut d2, x, v, tau, fext)
             .unwrap()
             .as_slice()
             .to_vec()
     });
-    let fd_v = fd_jacobian(&v, n, h, |x| {
-        aba(model, &mut d2, &q, x, &tau, &fext)
+    let fd_v = fd_jacobian(v, n, H, |x| {
+        aba(model, &mut d2, q, x, tau, fext)
             .unwrap()
             .as_slice()
             .to_vec()
     });
-    let fd_t = fd_jacobian(&tau, n, h, |x| {
-        aba(model, &mut d2, &q, &v, x, &fext)
+    let fd_t = fd_jacobian(tau, n, H, |x| {
+        aba(model, &mut d2, q, v, x, fext)
             .unwrap()
             .as_slice()
             .to_vec()
     });
     assert!(
-        rel_err(&d.ddq_dq, &fd_q) < tol,
+        rel_err(&d.ddq_dq, &fd_q) < TOL,
         "dfd/dq err {}",
         rel_err(&d.ddq_dq, &fd_q)
     );
     assert!(
-        rel_err(&d.ddq_dv, &fd_v) < tol,
+        rel_err(&d.ddq_dv, &fd_v) < TOL,
         "dfd/dv err {}",
         rel_err(&d.ddq_dv, &fd_v)
     );
     assert!(
-        rel_err(&d.minv, &fd_t) < tol,
+        rel_err(&d.minv, &fd_t) < TOL,
         "dfd/dtau err {}",
         rel_err(&d.minv, &fd_t)
     );
-    // --- the fused pass of aba_derivatives equals its definition, tightly:
-    // ∂τ/∂x from rnea_derivatives at q̈ = ABA(q, q̇, τ), M⁻¹ from CRBA + Cholesky, ∂q̈/∂x = −M⁻¹ ∂τ/∂x
-    rnea_derivatives(model, &mut d2, &q, &v, ddq.as_slice(), &fext).unwrap();
+    d
+}
+
+/// The fused pass of aba_derivatives (its results in `d`) equals its definition, tightly:
+/// ∂τ/∂x from rnea_derivatives at q̈ = ABA(q, q̇, τ), M⁻¹ from CRBA + Cholesky,
+/// ∂q̈/∂x = −M⁻¹ ∂τ/∂x.
+fn check_fused_aba_derivatives(model: &Model, s: &State, d: &Data) {
+    let (q, v, tau, fext) = (&s.q, &s.v, &s.tau, &s.fext);
+    let mut d2 = model.create_data();
+    let ddq = aba(model, &mut d2, q, v, tau, fext).unwrap().clone();
+    rnea_derivatives(model, &mut d2, q, v, ddq.as_slice(), fext).unwrap();
     let (rq, rv, rt) = (d2.drnea_dq.clone(), d2.drnea_dv.clone(), d2.tau.clone());
-    let minv = compute_minverse(model, &mut d2, &q).unwrap().clone();
+    let minv = compute_minverse(model, &mut d2, q).unwrap().clone();
     let tight = |got: &DMatrix<f64>, want: &DMatrix<f64>, what: &str| {
         let err = (got - want).abs().max();
         assert!(
@@ -212,21 +285,28 @@ fn check_state(model: &Model, rng: &mut Rng, with_wrench: bool) {
     tight(&d.minv, &minv, "minv");
     tight(&d.ddq_dq, &(-&minv * &rq), "ddq_dq");
     tight(&d.ddq_dv, &(-&minv * &rv), "ddq_dv");
-    let tau_v = DVector::from_column_slice(&tau);
+    let tau_v = DVector::from_column_slice(tau);
     assert!((&d.tau - &rt).abs().max() <= 1e-9 * (1.0 + rt.abs().max()));
     assert!((&d.tau - &tau_v).abs().max() <= 1e-8 * (1.0 + tau_v.abs().max()));
-    // --- identities: RNEA(q, v, ABA(q, v, τ)) = τ
-    let back = rnea(model, &mut d2, &q, &v, ddq.as_slice(), &fext)
+}
+
+/// RNEA(q, v, ABA(q, v, τ)) = τ; M M⁻¹ = I with M symmetric positive definite; CRBA's columns
+/// from RNEA; g and NLE from RNEA.
+fn check_dynamics_identities(model: &Model, s: &State) {
+    let (q, v, tau, fext, n) = (&s.q, &s.v, &s.tau, &s.fext, model.nv());
+    let mut d2 = model.create_data();
+    let ddq = aba(model, &mut d2, q, v, tau, fext).unwrap().clone();
+    let back = rnea(model, &mut d2, q, v, ddq.as_slice(), fext)
         .unwrap()
         .clone();
-    let tv = DVector::from_column_slice(&tau);
+    let tv = DVector::from_column_slice(tau);
     assert!(
         (&back - &tv).abs().max() < 1e-8 * (1.0 + tv.abs().max()),
         "rnea(aba) != tau"
     );
     // M M⁻¹ = I, M symmetric positive definite
-    let mm = crba(model, &mut d2, &q).unwrap().clone();
-    let minv = compute_minverse(model, &mut d2, &q).unwrap().clone();
+    let mm = crba(model, &mut d2, q).unwrap().clone();
+    let minv = compute_minverse(model, &mut d2, q).unwrap().clone();
     let eye = DMatrix::<f64>::identity(n, n);
     assert!(
         (&mm * &minv - &eye).abs().max()
@@ -236,21 +316,27 @@ fn check_state(model: &Model, rng: &mut Rng, with_wrench: bool) {
     assert!(mm.clone().cholesky().is_some(), "M not positive definite");
     // CRBA column by column from RNEA: M e_k = RNEA(q, 0, e_k) − RNEA(q, 0, 0)
     let zero = vec![0.0; n];
-    let g = rnea(model, &mut d2, &q, &zero, &zero, &[]).unwrap().clone();
-    let gg = generalized_gravity(model, &mut d2, &q).unwrap().clone();
+    let g = rnea(model, &mut d2, q, &zero, &zero, &[]).unwrap().clone();
+    let gg = generalized_gravity(model, &mut d2, q).unwrap().clone();
     assert!((&g - &gg).abs().max() < 1e-10);
     for k in 0..n {
         let mut e = zero.clone();
         e[k] = 1.0;
-        let col = rnea(model, &mut d2, &q, &zero, &e, &[]).unwrap().clone() - &g;
+        let col = rnea(model, &mut d2, q, &zero, &e, &[]).unwrap().clone() - &g;
         assert!((col - mm.column(k)).abs().max() < 1e-10, "CRBA column {k}");
     }
     // NLE = RNEA(q, v, 0)
-    let nle = nonlinear_effects(model, &mut d2, &q, &v).unwrap().clone();
-    let r0 = rnea(model, &mut d2, &q, &v, &zero, &[]).unwrap().clone();
+    let nle = nonlinear_effects(model, &mut d2, q, v).unwrap().clone();
+    let r0 = rnea(model, &mut d2, q, v, &zero, &[]).unwrap().clone();
     assert!((nle - r0).abs().max() < 1e-10);
-    // --- frame Jacobians vs finite differences of the placement
-    forward_kinematics_velocity(model, &mut d2, &q, &v).unwrap();
+}
+
+/// The frame Jacobians in the three reference frames give the frame velocity, and match finite
+/// differences of the placement; returns the frame's placement at the state.
+fn check_frame_jacobians(model: &Model, s: &State) -> Se3 {
+    let (q, v, frame, n) = (&s.q, &s.v, s.frame, model.nv());
+    let mut d2 = model.create_data();
+    forward_kinematics_velocity(model, &mut d2, q, v).unwrap();
     let x0 = frame_placement(model, &d2, frame).unwrap();
     let mut jl = DMatrix::zeros(6, n);
     let mut jw = DMatrix::zeros(6, n);
@@ -271,14 +357,14 @@ fn check_state(model: &Model, rng: &mut Rng, with_wrench: bool) {
         (ReferenceFrame::LocalWorldAligned, &ja),
     ] {
         let vf = frame_velocity(model, &d2, frame, rf).unwrap();
-        let jv = jac * DVector::from_column_slice(&v);
+        let jv = jac * DVector::from_column_slice(v);
         assert!(
             (jv - DVector::from_column_slice(vf.as_slice())).abs().max() < 1e-10,
             "frame velocity {rf:?}"
         );
     }
     let mut d3 = model.create_data();
-    let fd_l = fd_jacobian(&q, 6, h, |x| {
+    let fd_l = fd_jacobian(q, 6, H, |x| {
         forward_kinematics(model, &mut d3, x).unwrap();
         let xf = frame_placement(model, &d3, frame).unwrap();
         tompc_multibody::spatial::log6(&x0.inverse().compose(&xf))
@@ -286,12 +372,12 @@ fn check_state(model: &Model, rng: &mut Rng, with_wrench: bool) {
             .to_vec()
     });
     assert!(
-        rel_err(&jl, &fd_l) < tol,
+        rel_err(&jl, &fd_l) < TOL,
         "local jacobian err {}",
         rel_err(&jl, &fd_l)
     );
     // linear rows of LWA = derivative of the frame position
-    let fd_p = fd_jacobian(&q, 3, h, |x| {
+    let fd_p = fd_jacobian(q, 3, H, |x| {
         forward_kinematics(model, &mut d3, x).unwrap();
         frame_placement(model, &d3, frame)
             .unwrap()
@@ -300,22 +386,29 @@ fn check_state(model: &Model, rng: &mut Rng, with_wrench: bool) {
             .to_vec()
     });
     assert!(
-        rel_err(&ja.rows(0, 3).into_owned(), &fd_p) < tol,
+        rel_err(&ja.rows(0, 3).into_owned(), &fd_p) < TOL,
         "LWA jacobian"
     );
-    // --- SE(3) log error and its Jacobian
-    let reference = Se3::exp6(&Vec6::from_column_slice(&rng.vec(6, -0.5, 0.5))).compose(&x0);
+    x0
+}
+
+/// The SE(3) log error of the frame against `reference` and its Jacobian vs finite differences.
+fn check_log_error_jacobian(model: &Model, s: &State, reference: &Se3) {
+    let (q, v, frame, n) = (&s.q, &s.v, s.frame, model.nv());
+    let mut d2 = model.create_data();
+    forward_kinematics_velocity(model, &mut d2, q, v).unwrap();
     let mut je = DMatrix::zeros(6, n);
-    frame_log_error(model, &d2, frame, &reference, &mut je).unwrap();
-    let fd_e = fd_jacobian(&q, 6, h, |x| {
+    frame_log_error(model, &d2, frame, reference, &mut je).unwrap();
+    let mut d3 = model.create_data();
+    let fd_e = fd_jacobian(q, 6, H, |x| {
         forward_kinematics(model, &mut d3, x).unwrap();
-        frame_log_error(model, &d3, frame, &reference, &mut DMatrix::zeros(6, n))
+        frame_log_error(model, &d3, frame, reference, &mut DMatrix::zeros(6, n))
             .unwrap()
             .as_slice()
             .to_vec()
     });
     assert!(
-        rel_err(&je, &fd_e) < tol,
+        rel_err(&je, &fd_e) < TOL,
         "log error jacobian err {}",
         rel_err(&je, &fd_e)
     );
