@@ -166,76 +166,123 @@ fn compare_each_sample(model: &Model, fx: &Value) {
     let samples = fx["samples"].as_array().expect("samples");
     assert!(!samples.is_empty());
     let mut jac = DMatrix::zeros(6, n);
+    let singular = fx.get("singular").and_then(Value::as_bool) == Some(true);
     for (k, s) in samples.iter().enumerate() {
-        let (q, v, tau, a) = (vecf(&s["q"]), vecf(&s["v"]), vecf(&s["tau"]), vecf(&s["a"]));
-        let tag = |w: &str| format!("sample {k}: {w}");
-        let r = rnea(model, &mut d, &q, &v, &a, &[]).unwrap().clone();
-        assert_close(&tag("rnea"), &col(r.as_slice()), &col(&vecf(&s["rnea"])));
-        let r = nonlinear_effects(model, &mut d, &q, &v).unwrap().clone();
-        assert_close(&tag("nle"), &col(r.as_slice()), &col(&vecf(&s["nle"])));
-        let r = generalized_gravity(model, &mut d, &q).unwrap().clone();
-        assert_close(
-            &tag("gravity"),
-            &col(r.as_slice()),
-            &col(&vecf(&s["gravity"])),
-        );
-        let r = crba(model, &mut d, &q).unwrap().clone();
-        assert_close(&tag("crba"), &r, &mat(&s["crba"]));
-        rnea_derivatives(model, &mut d, &q, &v, &a, &[]).unwrap();
-        assert_close(&tag("drnea_dq"), &d.drnea_dq, &mat(&s["drnea_dq"]));
-        assert_close(&tag("drnea_dv"), &d.drnea_dv, &mat(&s["drnea_dv"]));
-        if fx.get("singular").and_then(Value::as_bool) == Some(true) {
-            // Pinocchio's ABA gives NaN here; ours refuses with a typed error
-            for k in ["aba", "minv", "daba_dq", "daba_dv"] {
-                assert!(s.get(k).is_none(), "{k} in a singular fixture");
-            }
-            let errs = [
-                aba(model, &mut d, &q, &v, &tau, &[]).unwrap_err(),
-                compute_minverse(model, &mut d, &q).unwrap_err(),
-                aba_derivatives(model, &mut d, &q, &v, &tau, &[]).unwrap_err(),
-            ];
-            for e in errs {
-                assert!(
-                    matches!(e, InputError::NotPositiveDefinite { .. }),
-                    "{}",
-                    tag(&e.to_string())
-                );
-            }
+        let sample = Sample {
+            k,
+            json: s,
+            q: vecf(&s["q"]),
+            v: vecf(&s["v"]),
+            tau: vecf(&s["tau"]),
+            a: vecf(&s["a"]),
+        };
+        compare_inverse_dynamics(model, &mut d, &sample);
+        if singular {
+            compare_singular_forward_dynamics(model, &mut d, &sample);
         } else {
-            let r = aba(model, &mut d, &q, &v, &tau, &[]).unwrap().clone();
-            assert_close(&tag("aba"), &col(r.as_slice()), &col(&vecf(&s["aba"])));
-            let r = compute_minverse(model, &mut d, &q).unwrap().clone();
-            assert_close(&tag("minv"), &r, &mat(&s["minv"]));
-            aba_derivatives(model, &mut d, &q, &v, &tau, &[]).unwrap();
-            assert_close(&tag("daba_dq"), &d.ddq_dq, &mat(&s["daba_dq"]));
-            assert_close(&tag("daba_dv"), &d.ddq_dv, &mat(&s["daba_dv"]));
-            assert_close(&tag("minv (aba_derivatives)"), &d.minv, &mat(&s["minv"]));
+            compare_forward_dynamics(model, &mut d, &sample);
         }
-        forward_kinematics(model, &mut d, &q).unwrap();
-        for (name, f) in s["frames"].as_object().expect("frames") {
-            let id = model
-                .link_frame_id(name)
-                .unwrap_or_else(|| panic!("frame {name}"));
-            let x = frame_placement(model, &d, id).unwrap();
-            let rot = DMatrix::from_fn(3, 3, |i, j| x.r[(i, j)]);
-            assert_close(
-                &tag(&format!("{name} rotation")),
-                &rot,
-                &mat(&f["rotation"]),
-            );
-            assert_close(
-                &tag(&format!("{name} translation")),
-                &col(x.t.as_slice()),
-                &col(&vecf(&f["translation"])),
-            );
-            for (key, rf) in [
-                ("jacobian_world", ReferenceFrame::World),
-                ("jacobian_local", ReferenceFrame::Local),
-                ("jacobian_lwa", ReferenceFrame::LocalWorldAligned),
-            ] {
-                frame_jacobian(model, &d, id, rf, &mut jac).unwrap();
-                assert_close(&tag(&format!("{name} {key}")), &jac, &mat(&f[key]));
-            }
+        compare_frames(model, &mut d, &sample, &mut jac);
+    }
+}
+
+/// One sample of a fixture: its index, its JSON (Pinocchio's results) and its inputs.
+struct Sample<'a> {
+    k: usize,
+    json: &'a Value,
+    q: Vec<f64>,
+    v: Vec<f64>,
+    tau: Vec<f64>,
+    a: Vec<f64>,
+}
+
+impl Sample<'_> {
+    /// `what`, prefixed with the sample number for a failure message.
+    fn tag(&self, what: &str) -> String {
+        format!("sample {}: {what}", self.k)
+    }
+}
+
+/// RNEA, NLE, gravity, CRBA and the RNEA derivatives.
+fn compare_inverse_dynamics(model: &Model, d: &mut Data, s: &Sample<'_>) {
+    let (q, v, a, js) = (&s.q, &s.v, &s.a, s.json);
+    let r = rnea(model, d, q, v, a, &[]).unwrap().clone();
+    assert_close(&s.tag("rnea"), &col(r.as_slice()), &col(&vecf(&js["rnea"])));
+    let r = nonlinear_effects(model, d, q, v).unwrap().clone();
+    assert_close(&s.tag("nle"), &col(r.as_slice()), &col(&vecf(&js["nle"])));
+    let r = generalized_gravity(model, d, q).unwrap().clone();
+    assert_close(
+        &s.tag("gravity"),
+        &col(r.as_slice()),
+        &col(&vecf(&js["gravity"])),
+    );
+    let r = crba(model, d, q).unwrap().clone();
+    assert_close(&s.tag("crba"), &r, &mat(&js["crba"]));
+    rnea_derivatives(model, d, q, v, a, &[]).unwrap();
+    assert_close(&s.tag("drnea_dq"), &d.drnea_dq, &mat(&js["drnea_dq"]));
+    assert_close(&s.tag("drnea_dv"), &d.drnea_dv, &mat(&js["drnea_dv"]));
+}
+
+/// ABA, M⁻¹ and the ABA derivatives.
+fn compare_forward_dynamics(model: &Model, d: &mut Data, s: &Sample<'_>) {
+    let (q, v, tau, js) = (&s.q, &s.v, &s.tau, s.json);
+    let r = aba(model, d, q, v, tau, &[]).unwrap().clone();
+    assert_close(&s.tag("aba"), &col(r.as_slice()), &col(&vecf(&js["aba"])));
+    let r = compute_minverse(model, d, q).unwrap().clone();
+    assert_close(&s.tag("minv"), &r, &mat(&js["minv"]));
+    aba_derivatives(model, d, q, v, tau, &[]).unwrap();
+    assert_close(&s.tag("daba_dq"), &d.ddq_dq, &mat(&js["daba_dq"]));
+    assert_close(&s.tag("daba_dv"), &d.ddq_dv, &mat(&js["daba_dv"]));
+    assert_close(&s.tag("minv (aba_derivatives)"), &d.minv, &mat(&js["minv"]));
+}
+
+/// A singular M: Pinocchio's ABA gives NaN there (the fixture has no results); ours refuses
+/// with a typed error.
+fn compare_singular_forward_dynamics(model: &Model, d: &mut Data, s: &Sample<'_>) {
+    let (q, v, tau) = (&s.q, &s.v, &s.tau);
+    for k in ["aba", "minv", "daba_dq", "daba_dv"] {
+        assert!(s.json.get(k).is_none(), "{k} in a singular fixture");
+    }
+    let errs = [
+        aba(model, d, q, v, tau, &[]).unwrap_err(),
+        compute_minverse(model, d, q).unwrap_err(),
+        aba_derivatives(model, d, q, v, tau, &[]).unwrap_err(),
+    ];
+    for e in errs {
+        assert!(
+            matches!(e, InputError::NotPositiveDefinite { .. }),
+            "{}",
+            s.tag(&e.to_string())
+        );
+    }
+}
+
+/// Placements and the three Jacobians of every frame the sample lists.
+fn compare_frames(model: &Model, d: &mut Data, s: &Sample<'_>, jac: &mut DMatrix<f64>) {
+    forward_kinematics(model, d, &s.q).unwrap();
+    for (name, f) in s.json["frames"].as_object().expect("frames") {
+        let id = model
+            .link_frame_id(name)
+            .unwrap_or_else(|| panic!("frame {name}"));
+        let x = frame_placement(model, d, id).unwrap();
+        let rot = DMatrix::from_fn(3, 3, |i, j| x.r[(i, j)]);
+        assert_close(
+            &s.tag(&format!("{name} rotation")),
+            &rot,
+            &mat(&f["rotation"]),
+        );
+        assert_close(
+            &s.tag(&format!("{name} translation")),
+            &col(x.t.as_slice()),
+            &col(&vecf(&f["translation"])),
+        );
+        for (key, rf) in [
+            ("jacobian_world", ReferenceFrame::World),
+            ("jacobian_local", ReferenceFrame::Local),
+            ("jacobian_lwa", ReferenceFrame::LocalWorldAligned),
+        ] {
+            frame_jacobian(model, d, id, rf, jac).unwrap();
+            assert_close(&s.tag(&format!("{name} {key}")), jac, &mat(&f[key]));
         }
     }
 }
