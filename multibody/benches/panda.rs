@@ -6,7 +6,7 @@
 //! share the cores, as they do on our shared 2-core machines.
 
 use criterion::measurement::{Measurement, ValueFormatter, WallTime};
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use nalgebra::{DMatrix, Vector3};
 use std::hint::black_box;
 use tompc_multibody::*;
@@ -87,60 +87,98 @@ fn bench_cpu(c: &mut Criterion<ThreadCpu>) {
 }
 
 fn bench<M: Measurement>(c: &mut Criterion<M>, group: &str) {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../problems/assets/panda.urdf");
-    let model = Model::from_urdf_file(path).expect("panda urdf");
-    let mut d = model.create_data();
-    let s = states();
-    let hand = model.frame_id("panda_hand").expect("hand frame");
-    let mut jac = DMatrix::zeros(6, model.nv());
-    let mut k = 0usize;
-    let mut idx = move || {
-        k = (k + 1) % NSTATES;
-        k
-    };
+    let mut f = Fixture::new();
     let mut g = c.benchmark_group(group);
+    bench_dynamics(&mut g, &mut f);
+    bench_jacobian_and_derivatives(&mut g, &mut f);
+    bench_distances(&mut g, &mut f);
+    g.finish();
+}
+
+/// The Panda, its data and the states the benchmarks cycle through (one shared cursor, so
+/// successive calls see different states).
+struct Fixture {
+    model: Model,
+    d: Data,
+    s: States,
+    hand: usize,
+    jac: DMatrix<f64>,
+    k: usize,
+}
+
+impl Fixture {
+    fn new() -> Self {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../problems/assets/panda.urdf");
+        let model = Model::from_urdf_file(path).expect("panda urdf");
+        let d = model.create_data();
+        let hand = model.frame_id("panda_hand").expect("hand frame");
+        let jac = DMatrix::zeros(6, model.nv());
+        Fixture {
+            model,
+            d,
+            s: states(),
+            hand,
+            jac,
+            k: 0,
+        }
+    }
+
+    /// The index of the next state.
+    #[inline]
+    fn idx(&mut self) -> usize {
+        self.k = (self.k + 1) % NSTATES;
+        self.k
+    }
+}
+
+/// RNEA, ABA, CRBA, gravity and nonlinear effects.
+fn bench_dynamics<M: Measurement>(g: &mut BenchmarkGroup<'_, M>, f: &mut Fixture) {
     g.bench_function("rnea", |b| {
         b.iter(|| {
-            let i = idx();
-            black_box(rnea(&model, &mut d, &s.q[i], &s.v[i], &s.a[i], &[]).is_ok())
+            let i = f.idx();
+            black_box(rnea(&f.model, &mut f.d, &f.s.q[i], &f.s.v[i], &f.s.a[i], &[]).is_ok())
         })
     });
     g.bench_function("aba", |b| {
         b.iter(|| {
-            let i = idx();
-            black_box(aba(&model, &mut d, &s.q[i], &s.v[i], &s.a[i], &[]).is_ok())
+            let i = f.idx();
+            black_box(aba(&f.model, &mut f.d, &f.s.q[i], &f.s.v[i], &f.s.a[i], &[]).is_ok())
         })
     });
     g.bench_function("crba", |b| {
         b.iter(|| {
-            let i = idx();
-            black_box(crba(&model, &mut d, &s.q[i]).is_ok())
+            let i = f.idx();
+            black_box(crba(&f.model, &mut f.d, &f.s.q[i]).is_ok())
         })
     });
     g.bench_function("gravity", |b| {
         b.iter(|| {
-            let i = idx();
-            black_box(generalized_gravity(&model, &mut d, &s.q[i]).is_ok())
+            let i = f.idx();
+            black_box(generalized_gravity(&f.model, &mut f.d, &f.s.q[i]).is_ok())
         })
     });
     g.bench_function("nle", |b| {
         b.iter(|| {
-            let i = idx();
-            black_box(nonlinear_effects(&model, &mut d, &s.q[i], &s.v[i]).is_ok())
+            let i = f.idx();
+            black_box(nonlinear_effects(&f.model, &mut f.d, &f.s.q[i], &f.s.v[i]).is_ok())
         })
     });
+}
+
+/// The hand Jacobian (with forward kinematics), the RNEA and ABA derivatives and M⁻¹.
+fn bench_jacobian_and_derivatives<M: Measurement>(g: &mut BenchmarkGroup<'_, M>, f: &mut Fixture) {
     g.bench_function("fk_hand_jacobian", |b| {
         b.iter(|| {
-            let i = idx();
+            let i = f.idx();
             black_box(
                 compute_frame_jacobian(
-                    &model,
-                    &mut d,
-                    &s.q[i],
-                    hand,
+                    &f.model,
+                    &mut f.d,
+                    &f.s.q[i],
+                    f.hand,
                     ReferenceFrame::Local,
-                    &mut jac,
+                    &mut f.jac,
                 )
                 .is_ok(),
             )
@@ -148,23 +186,29 @@ fn bench<M: Measurement>(c: &mut Criterion<M>, group: &str) {
     });
     g.bench_function("rnea_derivatives", |b| {
         b.iter(|| {
-            let i = idx();
-            black_box(rnea_derivatives(&model, &mut d, &s.q[i], &s.v[i], &s.a[i], &[]).is_ok())
+            let i = f.idx();
+            let s = &f.s;
+            black_box(rnea_derivatives(&f.model, &mut f.d, &s.q[i], &s.v[i], &s.a[i], &[]).is_ok())
         })
     });
     g.bench_function("aba_derivatives", |b| {
         b.iter(|| {
-            let i = idx();
-            black_box(aba_derivatives(&model, &mut d, &s.q[i], &s.v[i], &s.a[i], &[]).is_ok())
+            let i = f.idx();
+            let s = &f.s;
+            black_box(aba_derivatives(&f.model, &mut f.d, &s.q[i], &s.v[i], &s.a[i], &[]).is_ok())
         })
     });
     g.bench_function("minverse", |b| {
         b.iter(|| {
-            let i = idx();
-            black_box(compute_minverse(&model, &mut d, &s.q[i]).is_ok())
+            let i = f.idx();
+            black_box(compute_minverse(&f.model, &mut f.d, &f.s.q[i]).is_ok())
         })
     });
-    let mut set = CollisionSet::new(&model);
+}
+
+/// Forward kinematics then the distances of every robot primitive to one sphere.
+fn bench_distances<M: Measurement>(g: &mut BenchmarkGroup<'_, M>, f: &mut Fixture) {
+    let mut set = CollisionSet::new(&f.model);
     set.add_obstacle(Obstacle {
         name: "ball".into(),
         shape: Shape::Sphere { radius: 0.1 },
@@ -173,13 +217,12 @@ fn bench<M: Measurement>(c: &mut Criterion<M>, group: &str) {
     .unwrap();
     g.bench_function("fk_distances_one_sphere", |b| {
         b.iter(|| {
-            let i = idx();
-            let ok = forward_kinematics(&model, &mut d, &s.q[i]).is_ok()
-                && compute_distances(&model, &d, &mut set).is_ok();
+            let i = f.idx();
+            let ok = forward_kinematics(&f.model, &mut f.d, &f.s.q[i]).is_ok()
+                && compute_distances(&f.model, &f.d, &mut set).is_ok();
             black_box(ok)
         })
     });
-    g.finish();
 }
 
 criterion_group!(wall, bench_wall);
