@@ -1,12 +1,12 @@
-//! Dynamics: Panda reference numbers, analytic derivatives vs central finite differences,
-//! and the identities of the issue, on the Panda and on random trees (proptest).
+//! Dynamics: Panda reference numbers, energy conservation, input errors, armature, gravity and
+//! inertia scaling. The derivative and identity checks at random states are in
+//! `derivatives.rs`.
 
 mod common;
 
 use common::Rng;
 use common::*;
 use nalgebra::{DMatrix, DVector};
-use proptest::prelude::*;
 use tompc_multibody::*;
 
 const Q0: [f64; 7] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
@@ -21,9 +21,11 @@ fn close(a: &[f64], b: &[f64], tol: f64, what: &str) {
     }
 }
 
+// The figures of panda-facts.md section 5 (Pinocchio 4.0.0 on example-robot-data, 6 decimals),
+// one test per algorithm.
+
 #[test]
-fn panda_matches_published_reference_numbers() {
-    // figures of panda-facts.md section 5 (Pinocchio 4.0.0 on example-robot-data, 6 decimals)
+fn panda_matches_published_placements() {
     let m = panda();
     assert_eq!(m.nq(), 7);
     let mut d = m.create_data();
@@ -32,6 +34,15 @@ fn panda_matches_published_reference_numbers() {
     close(hand.t.as_slice(), &[0.30702, 0.0, 0.59027], 1e-5, "hand");
     let tcp = frame_placement(&m, &d, m.frame_id("panda_tcp").unwrap()).unwrap();
     close(tcp.t.as_slice(), &[0.30702, 0.0, 0.48687], 1e-5, "tcp");
+    forward_kinematics(&m, &mut d, &[0.0; 7]).unwrap();
+    let hand0 = frame_placement(&m, &d, m.frame_id("panda_hand").unwrap()).unwrap();
+    close(hand0.t.as_slice(), &[0.088, 0.0, 0.926], 1e-9, "hand(0)");
+}
+
+#[test]
+fn panda_matches_published_gravity() {
+    let m = panda();
+    let mut d = m.create_data();
     let g = generalized_gravity(&m, &mut d, &Q0).unwrap().clone();
     close(
         g.as_slice(),
@@ -41,6 +52,19 @@ fn panda_matches_published_reference_numbers() {
         2e-6,
         "g",
     );
+    let g0 = generalized_gravity(&m, &mut d, &[0.0; 7]).unwrap().clone();
+    close(
+        g0.as_slice(),
+        &[0.0, -4.039887, 0.0, -3.266856, 0.0, 2.299672, 0.0],
+        2e-6,
+        "g(0)",
+    );
+}
+
+#[test]
+fn panda_matches_published_mass_matrix() {
+    let m = panda();
+    let mut d = m.create_data();
     let mm = crba(&m, &mut d, &Q0).unwrap().clone();
     let upper = [
         vec![
@@ -66,6 +90,12 @@ fn panda_matches_published_reference_numbers() {
             assert_eq!(mm[(i, j)], mm[(j, i)]);
         }
     }
+}
+
+#[test]
+fn panda_matches_published_rnea_nle_and_aba() {
+    let m = panda();
+    let mut d = m.create_data();
     let tau = rnea(&m, &mut d, &Q0, &V0, &A0, &[]).unwrap().clone();
     close(
         tau.as_slice(),
@@ -93,259 +123,6 @@ fn panda_matches_published_reference_numbers() {
         2e-5,
         "aba",
     );
-    forward_kinematics(&m, &mut d, &[0.0; 7]).unwrap();
-    let hand0 = frame_placement(&m, &d, m.frame_id("panda_hand").unwrap()).unwrap();
-    close(hand0.t.as_slice(), &[0.088, 0.0, 0.926], 1e-9, "hand(0)");
-    let g0 = generalized_gravity(&m, &mut d, &[0.0; 7]).unwrap().clone();
-    close(
-        g0.as_slice(),
-        &[0.0, -4.039887, 0.0, -3.266856, 0.0, 2.299672, 0.0],
-        2e-6,
-        "g(0)",
-    );
-}
-
-/// Runs every derivative / identity check on `model` at one random state.
-fn check_state(model: &Model, rng: &mut Rng, with_wrench: bool) {
-    let n = model.nv();
-    let mut d = model.create_data();
-    let q = rng.vec(n, -2.0, 2.0);
-    let v = rng.vec(n, -2.0, 2.0);
-    let a = rng.vec(n, -3.0, 3.0);
-    let tau = rng.vec(n, -5.0, 5.0);
-    let frame = model.frames().len() - 1;
-    let refs = [
-        ReferenceFrame::Local,
-        ReferenceFrame::LocalWorldAligned,
-        ReferenceFrame::World,
-    ];
-    let fext: Vec<FrameWrench> = if with_wrench {
-        vec![FrameWrench {
-            frame,
-            wrench: Vec6::from_column_slice(&rng.vec(6, -3.0, 3.0)),
-            reference: refs[rng.below(3)],
-        }]
-    } else {
-        vec![]
-    };
-    let h = 1e-4;
-    let tol = 1e-6;
-    // --- RNEA derivatives
-    rnea_derivatives(model, &mut d, &q, &v, &a, &fext).unwrap();
-    let (dq, dv, tau_d) = (d.drnea_dq.clone(), d.drnea_dv.clone(), d.tau.clone());
-    let mut d2 = model.create_data();
-    let tau_r = rnea(model, &mut d2, &q, &v, &a, &fext).unwrap().clone();
-    assert!((&tau_d - &tau_r).abs().max() < 1e-10);
-    let fd_q = fd_jacobian(&q, n, h, |x| {
-        rnea(model, &mut d2, x, &v, &a, &fext)
-            .unwrap()
-            .as_slice()
-            .to_vec()
-    });
-    let fd_v = fd_jacobian(&v, n, h, |x| {
-        rnea(model, &mut d2, &q, x, &a, &fext)
-            .unwrap()
-            .as_slice()
-            .to_vec()
-    });
-    assert!(
-        rel_err(&dq, &fd_q) < tol,
-        "drnea/dq err {}\n{dq}\n{fd_q}",
-        rel_err(&dq, &fd_q)
-    );
-    assert!(
-        rel_err(&dv, &fd_v) < tol,
-        "drnea/dv err {}",
-        rel_err(&dv, &fd_v)
-    );
-    // --- ABA derivatives
-    aba_derivatives(model, &mut d, &q, &v, &tau, &fext).unwrap();
-    let ddq = aba(model, &mut d2, &q, &v, &tau, &fext).unwrap().clone();
-    assert!((&d.ddq - &ddq).abs().max() < 1e-9);
-    let fd_q = fd_jacobian(&q, n, h, |x| {
-        aba(model, &mut d2, x, &v, &tau, &fext)
-            .unwrap()
-            .as_slice()
-            .to_vec()
-    });
-    let fd_v = fd_jacobian(&v, n, h, |x| {
-        aba(model, &mut d2, &q, x, &tau, &fext)
-            .unwrap()
-            .as_slice()
-            .to_vec()
-    });
-    let fd_t = fd_jacobian(&tau, n, h, |x| {
-        aba(model, &mut d2, &q, &v, x, &fext)
-            .unwrap()
-            .as_slice()
-            .to_vec()
-    });
-    assert!(
-        rel_err(&d.ddq_dq, &fd_q) < tol,
-        "dfd/dq err {}",
-        rel_err(&d.ddq_dq, &fd_q)
-    );
-    assert!(
-        rel_err(&d.ddq_dv, &fd_v) < tol,
-        "dfd/dv err {}",
-        rel_err(&d.ddq_dv, &fd_v)
-    );
-    assert!(
-        rel_err(&d.minv, &fd_t) < tol,
-        "dfd/dtau err {}",
-        rel_err(&d.minv, &fd_t)
-    );
-    // --- the fused pass of aba_derivatives equals its definition, tightly:
-    // ∂τ/∂x from rnea_derivatives at q̈ = ABA(q, q̇, τ), M⁻¹ from CRBA + Cholesky, ∂q̈/∂x = −M⁻¹ ∂τ/∂x
-    rnea_derivatives(model, &mut d2, &q, &v, ddq.as_slice(), &fext).unwrap();
-    let (rq, rv, rt) = (d2.drnea_dq.clone(), d2.drnea_dv.clone(), d2.tau.clone());
-    let minv = compute_minverse(model, &mut d2, &q).unwrap().clone();
-    let tight = |got: &DMatrix<f64>, want: &DMatrix<f64>, what: &str| {
-        let err = (got - want).abs().max();
-        assert!(
-            err <= 1e-9 * (1.0 + want.abs().max()),
-            "{what}: fused vs composed err {err}"
-        );
-    };
-    tight(&d.drnea_dq, &rq, "drnea_dq");
-    tight(&d.drnea_dv, &rv, "drnea_dv");
-    tight(&d.minv, &minv, "minv");
-    tight(&d.ddq_dq, &(-&minv * &rq), "ddq_dq");
-    tight(&d.ddq_dv, &(-&minv * &rv), "ddq_dv");
-    let tau_v = DVector::from_column_slice(&tau);
-    assert!((&d.tau - &rt).abs().max() <= 1e-9 * (1.0 + rt.abs().max()));
-    assert!((&d.tau - &tau_v).abs().max() <= 1e-8 * (1.0 + tau_v.abs().max()));
-    // --- identities: RNEA(q, v, ABA(q, v, τ)) = τ
-    let back = rnea(model, &mut d2, &q, &v, ddq.as_slice(), &fext)
-        .unwrap()
-        .clone();
-    let tv = DVector::from_column_slice(&tau);
-    assert!(
-        (&back - &tv).abs().max() < 1e-8 * (1.0 + tv.abs().max()),
-        "rnea(aba) != tau"
-    );
-    // M M⁻¹ = I, M symmetric positive definite
-    let mm = crba(model, &mut d2, &q).unwrap().clone();
-    let minv = compute_minverse(model, &mut d2, &q).unwrap().clone();
-    let eye = DMatrix::<f64>::identity(n, n);
-    assert!(
-        (&mm * &minv - &eye).abs().max()
-            < 1e-8 * mm.abs().max().max(1.0) * minv.abs().max().max(1.0)
-    );
-    assert_eq!(mm, mm.transpose());
-    assert!(mm.clone().cholesky().is_some(), "M not positive definite");
-    // CRBA column by column from RNEA: M e_k = RNEA(q, 0, e_k) − RNEA(q, 0, 0)
-    let zero = vec![0.0; n];
-    let g = rnea(model, &mut d2, &q, &zero, &zero, &[]).unwrap().clone();
-    let gg = generalized_gravity(model, &mut d2, &q).unwrap().clone();
-    assert!((&g - &gg).abs().max() < 1e-10);
-    for k in 0..n {
-        let mut e = zero.clone();
-        e[k] = 1.0;
-        let col = rnea(model, &mut d2, &q, &zero, &e, &[]).unwrap().clone() - &g;
-        assert!((col - mm.column(k)).abs().max() < 1e-10, "CRBA column {k}");
-    }
-    // NLE = RNEA(q, v, 0)
-    let nle = nonlinear_effects(model, &mut d2, &q, &v).unwrap().clone();
-    let r0 = rnea(model, &mut d2, &q, &v, &zero, &[]).unwrap().clone();
-    assert!((nle - r0).abs().max() < 1e-10);
-    // --- frame Jacobians vs finite differences of the placement
-    forward_kinematics_velocity(model, &mut d2, &q, &v).unwrap();
-    let x0 = frame_placement(model, &d2, frame).unwrap();
-    let mut jl = DMatrix::zeros(6, n);
-    let mut jw = DMatrix::zeros(6, n);
-    let mut ja = DMatrix::zeros(6, n);
-    frame_jacobian(model, &d2, frame, ReferenceFrame::Local, &mut jl).unwrap();
-    frame_jacobian(model, &d2, frame, ReferenceFrame::World, &mut jw).unwrap();
-    frame_jacobian(
-        model,
-        &d2,
-        frame,
-        ReferenceFrame::LocalWorldAligned,
-        &mut ja,
-    )
-    .unwrap();
-    for (rf, jac) in [
-        (ReferenceFrame::Local, &jl),
-        (ReferenceFrame::World, &jw),
-        (ReferenceFrame::LocalWorldAligned, &ja),
-    ] {
-        let vf = frame_velocity(model, &d2, frame, rf).unwrap();
-        let jv = jac * DVector::from_column_slice(&v);
-        assert!(
-            (jv - DVector::from_column_slice(vf.as_slice())).abs().max() < 1e-10,
-            "frame velocity {rf:?}"
-        );
-    }
-    let mut d3 = model.create_data();
-    let fd_l = fd_jacobian(&q, 6, h, |x| {
-        forward_kinematics(model, &mut d3, x).unwrap();
-        let xf = frame_placement(model, &d3, frame).unwrap();
-        tompc_multibody::spatial::log6(&x0.inverse().compose(&xf))
-            .as_slice()
-            .to_vec()
-    });
-    assert!(
-        rel_err(&jl, &fd_l) < tol,
-        "local jacobian err {}",
-        rel_err(&jl, &fd_l)
-    );
-    // linear rows of LWA = derivative of the frame position
-    let fd_p = fd_jacobian(&q, 3, h, |x| {
-        forward_kinematics(model, &mut d3, x).unwrap();
-        frame_placement(model, &d3, frame)
-            .unwrap()
-            .t
-            .as_slice()
-            .to_vec()
-    });
-    assert!(
-        rel_err(&ja.rows(0, 3).into_owned(), &fd_p) < tol,
-        "LWA jacobian"
-    );
-    // --- SE(3) log error and its Jacobian
-    let reference = Se3::exp6(&Vec6::from_column_slice(&rng.vec(6, -0.5, 0.5))).compose(&x0);
-    let mut je = DMatrix::zeros(6, n);
-    frame_log_error(model, &d2, frame, &reference, &mut je).unwrap();
-    let fd_e = fd_jacobian(&q, 6, h, |x| {
-        forward_kinematics(model, &mut d3, x).unwrap();
-        frame_log_error(model, &d3, frame, &reference, &mut DMatrix::zeros(6, n))
-            .unwrap()
-            .as_slice()
-            .to_vec()
-    });
-    assert!(
-        rel_err(&je, &fd_e) < tol,
-        "log error jacobian err {}",
-        rel_err(&je, &fd_e)
-    );
-}
-
-#[test]
-fn panda_derivatives_and_identities_at_200_states() {
-    let m = panda();
-    let mut rng = Rng(0x1234_5678_9abc_def1);
-    for k in 0..200 {
-        check_state(&m, &mut rng, k % 2 == 1);
-    }
-}
-
-proptest! {
-    // A fixed seed keeps CI reproducible: with random seeds a rare tree put the finite
-    // difference of the SE(3) log error 2e-6 off its analytic Jacobian (a truncation-error
-    // case of the check, not of the code; seen once).
-    #![proptest_config(ProptestConfig {
-        cases: 200,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(0x6d62_6f64_7972_6e64),
-        .. ProptestConfig::default()
-    })]
-    #[test]
-    fn random_trees_derivatives_and_identities(seed in any::<u64>(), n in 1usize..=12, wrench in any::<bool>()) {
-        let model = random_tree(seed, n);
-        prop_assert_eq!(model.nv(), n);
-        let mut rng = Rng(seed | 1);
-        check_state(&model, &mut rng, wrench);
-    }
 }
 
 #[test]
@@ -492,37 +269,6 @@ fn armature_adds_to_the_mass_matrix_diagonal_only() {
         let ke = kinetic_energy(&m, &mut d, &q, &v).unwrap();
         let vv = DVector::from_column_slice(&v);
         assert!((ke - 0.5 * vv.dot(&(&mm * &vv))).abs() < 1e-12, "energy");
-    }
-}
-
-#[test]
-fn panda_with_armature_derivatives_and_identities() {
-    let mut m = panda();
-    m.set_armature(&ARMATURE).unwrap();
-    let mut rng = Rng(0x0a4a_7a4e);
-    for k in 0..40 {
-        check_state(&m, &mut rng, k % 2 == 1);
-    }
-}
-
-#[test]
-fn random_trees_with_armature_derivatives_and_identities() {
-    for seed in 0..40u64 {
-        let n = 1 + (seed as usize % 10);
-        let mut model = random_tree(seed + 1000, n);
-        let mut rng = Rng(seed | 1);
-        // some joints without armature, some with a large one
-        let arm: Vec<f64> = (0..n)
-            .map(|_| {
-                if rng.uniform(0.0, 1.0) < 0.3 {
-                    0.0
-                } else {
-                    rng.uniform(0.0, 2.0)
-                }
-            })
-            .collect();
-        model.set_armature(&arm).unwrap();
-        check_state(&model, &mut rng, seed % 2 == 0);
     }
 }
 
