@@ -5,7 +5,8 @@
 use crate::component::{Controller, ControllerError, ControllerStats};
 use serde::Serialize;
 use std::io::Write;
-use tompc_multibody::{compute_distances, forward_kinematics, CollisionSet, Data, Se3};
+use tompc_multibody::{compute_distances, forward_kinematics, CollisionSet, Data, Model, Se3};
+use tompc_problems::panda::{JointLimitsSet, TompcProblem};
 use tompc_sim::{Plant, SimError};
 
 /// How a simulated run goes (the controller's own settings are in
@@ -138,91 +139,44 @@ pub fn run_closed_loop(
 ) -> Result<RunLog, ClosedLoopError> {
     let steps = plant_steps(settings, plant.dt(), controller.settings().mpc_period)?;
     let tp = controller.mpc().problem();
-    let cfg = tp.config.task.clone();
-    let nv = tp.nv();
-    let tool = tp.tool_frame;
-    let limits = tp.limits.clone();
-    let d_th1 = cfg.avoidance.d_th1;
-    let mut truth: CollisionSet = tp.scene.clone();
-    let pair_names = pair_names(&tp.model, &truth);
-    let mut errors = TrackingErrors::new(&cfg);
-    let mut mb: Data = plant.model().create_data();
-    let (mut q, mut qd) = (vec![0.0; nv], vec![0.0; nv]);
-    let (mut tau_des, mut tau_pd, mut tau_mpc) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
+    let mut truth = Truth::new(tp, plant);
+    let pair_names = pair_names(&tp.model, &truth.scene);
+    let mut errors = TrackingErrors::new(&tp.config.task);
+    let mut io = ControllerIo::new(tp.nv());
     let mut summary = RunSummary {
         min_distance_m: f64::INFINITY,
         ..Default::default()
     };
-    let mut last = LastCall::default();
     let mut rows = Vec::with_capacity(steps / settings.log_every + 1);
     for step in 0..steps {
         let t = plant.time();
         // the controller sees the sensors; the reports below use the true state
-        let x = plant.measured_state();
-        q.copy_from_slice(&x[..nv]);
-        qd.copy_from_slice(&x[nv..]);
         let (q_true, qd_true) = (plant.q().to_vec(), plant.v().to_vec());
         if let Some(motion) = obstacles {
             let poses = motion(t);
-            for (k, pose) in poses.iter().enumerate() {
-                let _ = truth.set_obstacle_pose(k, *pose);
-            }
+            truth.place_obstacles(&poses);
             controller.place_obstacles(t, poses)?;
         }
-        let command = controller.tick(t, &q, &qd)?;
-        tau_des.copy_from_slice(&command.tau);
-        tau_mpc.copy_from_slice(&command.tau_mpc);
-        tau_pd.copy_from_slice(&command.tau_pd);
-        if let Some(r) = command.report.as_ref().filter(|r| r.error.is_none()) {
-            last = LastCall {
-                solve_time_s: r.solve_time_s,
-                iterations: r.iterations,
-                primal_residual: r.primal_residual,
-                xi: r.xi,
-            };
-        }
-        // truth at this instant
-        forward_kinematics(plant.model(), &mut mb, &q_true).map_err(SimError::from)?;
-        compute_distances(plant.model(), &mb, &mut truth).map_err(SimError::from)?;
-        let dmin = truth.min_distance();
-        summary.min_distance_m = summary.min_distance_m.min(dmin);
-        let mut viol = if dmin.is_finite() { d_th1 - dmin } else { 0.0 };
-        for j in 0..nv {
-            viol = viol
-                .max(limits.q_lower[j] - q_true[j])
-                .max(q_true[j] - limits.q_upper[j])
-                .max(qd_true[j].abs() - limits.v_max[j]);
-        }
-        summary.max_constraint_violation = summary.max_constraint_violation.max(viol);
-        let pose =
-            tompc_multibody::frame_placement(plant.model(), &mb, tool).map_err(SimError::from)?;
+        io.tick(controller, t, plant.measured_state())?;
+        let pose = truth.observe(plant.model(), &q_true, &qd_true, &mut summary)?;
         let (pose_ref, force_ref) = controller_reference(controller, t);
         summary.final_position_error_m = errors.add_position(&pose, &pose_ref);
         let contact = plant.contact_force();
         let force = contact.map(|c| c.force_world).unwrap_or([0.0; 3]);
         errors.add_force(&force, &force_ref);
         if step % settings.log_every == 0 {
-            rows.push(LogRow {
+            let sample = Sample {
                 t,
-                q: q_true.clone(),
-                qd: qd_true.clone(),
-                tau_des: tau_des.clone(),
-                tau_mpc: tau_mpc.clone(),
-                tau_pd: tau_pd.clone(),
-                tau_applied: plant.tau_applied().to_vec(),
-                tool: [pose.t.x, pose.t.y, pose.t.z],
-                tool_quaternion: quaternion(&pose),
-                reference: [pose_ref.t.x, pose_ref.t.y, pose_ref.t.z],
+                q: q_true,
+                qd: qd_true,
+                tool: pose,
+                reference: pose_ref,
                 force,
                 force_reference: force_ref,
-                distances: truth.results.iter().map(|r| r.distance).collect(),
-                solve_time_s: last.solve_time_s,
-                iterations: last.iterations,
-                primal_residual: last.primal_residual,
-                xi: last.xi,
-            });
+            };
+            rows.push(sample.row(&io, &truth, plant.tau_applied()));
         }
-        plant.step(&tau_des)?;
+        plant.step(&io.tau_des)?;
     }
     summary.controller = controller.stats();
     errors.finish(&mut summary);
@@ -231,6 +185,153 @@ pub fn run_closed_loop(
         rows,
         summary,
     })
+}
+
+/// What only the plant knows at each step: the true distances (on the plant's own scene copy,
+/// its obstacles moved with the controller's) and the limit violations of the true state.
+struct Truth {
+    scene: CollisionSet,
+    data: Data,
+    limits: JointLimitsSet,
+    d_th1: f64,
+    tool: usize,
+    nv: usize,
+}
+
+impl Truth {
+    fn new(tp: &TompcProblem, plant: &Plant) -> Self {
+        Self {
+            scene: tp.scene.clone(),
+            data: plant.model().create_data(),
+            limits: tp.limits.clone(),
+            d_th1: tp.config.task.avoidance.d_th1,
+            tool: tp.tool_frame,
+            nv: tp.nv(),
+        }
+    }
+
+    fn place_obstacles(&mut self, poses: &[Se3]) {
+        for (k, pose) in poses.iter().enumerate() {
+            let _ = self.scene.set_obstacle_pose(k, *pose);
+        }
+    }
+
+    /// Distances and limit violations at the true state `(q, qd)` of `model`, folded into
+    /// `summary`; returns the tool's true pose.
+    fn observe(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        qd: &[f64],
+        summary: &mut RunSummary,
+    ) -> Result<Se3, ClosedLoopError> {
+        forward_kinematics(model, &mut self.data, q).map_err(SimError::from)?;
+        compute_distances(model, &self.data, &mut self.scene).map_err(SimError::from)?;
+        let dmin = self.scene.min_distance();
+        summary.min_distance_m = summary.min_distance_m.min(dmin);
+        let limits = &self.limits;
+        let mut viol = if dmin.is_finite() {
+            self.d_th1 - dmin
+        } else {
+            0.0
+        };
+        for j in 0..self.nv {
+            viol = viol
+                .max(limits.q_lower[j] - q[j])
+                .max(q[j] - limits.q_upper[j])
+                .max(qd[j].abs() - limits.v_max[j]);
+        }
+        summary.max_constraint_violation = summary.max_constraint_violation.max(viol);
+        Ok(
+            tompc_multibody::frame_placement(model, &self.data, self.tool)
+                .map_err(SimError::from)?,
+        )
+    }
+}
+
+/// The controller's side of one step: the sensed state it is handed and its last answer.
+struct ControllerIo {
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    tau_des: Vec<f64>,
+    tau_mpc: Vec<f64>,
+    tau_pd: Vec<f64>,
+    last: LastCall,
+}
+
+impl ControllerIo {
+    fn new(nv: usize) -> Self {
+        Self {
+            q: vec![0.0; nv],
+            qd: vec![0.0; nv],
+            tau_des: vec![0.0; nv],
+            tau_mpc: vec![0.0; nv],
+            tau_pd: vec![0.0; nv],
+            last: LastCall::default(),
+        }
+    }
+
+    /// Hands the measured state `x = (q, q̇)` to the controller and keeps its command (and
+    /// the figures of its call, when it made an accepted one).
+    fn tick(
+        &mut self,
+        controller: &mut Controller,
+        t: f64,
+        x: &[f64],
+    ) -> Result<(), ControllerError> {
+        let nv = self.q.len();
+        self.q.copy_from_slice(&x[..nv]);
+        self.qd.copy_from_slice(&x[nv..]);
+        let command = controller.tick(t, &self.q, &self.qd)?;
+        self.tau_des.copy_from_slice(&command.tau);
+        self.tau_mpc.copy_from_slice(&command.tau_mpc);
+        self.tau_pd.copy_from_slice(&command.tau_pd);
+        if let Some(r) = command.report.as_ref().filter(|r| r.error.is_none()) {
+            self.last = LastCall {
+                solve_time_s: r.solve_time_s,
+                iterations: r.iterations,
+                primal_residual: r.primal_residual,
+                xi: r.xi,
+            };
+        }
+        Ok(())
+    }
+}
+
+/// The true state, tool pose, force and their references at one logged step.
+struct Sample {
+    t: f64,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    tool: Se3,
+    reference: Se3,
+    force: [f64; 3],
+    force_reference: [f64; 3],
+}
+
+impl Sample {
+    fn row(self, io: &ControllerIo, truth: &Truth, tau_applied: &[f64]) -> LogRow {
+        let (pose, pose_ref) = (&self.tool, &self.reference);
+        LogRow {
+            t: self.t,
+            q: self.q,
+            qd: self.qd,
+            tau_des: io.tau_des.clone(),
+            tau_mpc: io.tau_mpc.clone(),
+            tau_pd: io.tau_pd.clone(),
+            tau_applied: tau_applied.to_vec(),
+            tool: [pose.t.x, pose.t.y, pose.t.z],
+            tool_quaternion: quaternion(pose),
+            reference: [pose_ref.t.x, pose_ref.t.y, pose_ref.t.z],
+            force: self.force,
+            force_reference: self.force_reference,
+            distances: truth.scene.results.iter().map(|r| r.distance).collect(),
+            solve_time_s: io.last.solve_time_s,
+            iterations: io.last.iterations,
+            primal_residual: io.last.primal_residual,
+            xi: io.last.xi,
+        }
+    }
 }
 
 /// The number of plant steps of a run, after checking the settings against the plant's step
