@@ -5,7 +5,7 @@ use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
 use tompc_mpc::{
     run_closed_loop, ClosedLoopError, ClosedLoopSettings, Controller, ControllerError,
-    ControllerSettings, FnReference, MpcController,
+    ControllerSettings, FnReference, MpcController, RunLog,
 };
 use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
 use tompc_problems::panda::{load_panda_model, InteractionConfig, TompcConfig, Variant, PANDA_Q0};
@@ -195,8 +195,10 @@ fn pressing_with_a_constant_force_reference_settles_at_it() {
     assert!(s.force_error_rms_n.is_some());
 }
 
+/// NaN, short states, times that are not times and states no arm has are typed errors; the
+/// controller recovers afterwards.
 #[test]
-fn bad_input_gives_typed_errors_or_a_safe_hold() {
+fn bad_states_and_times_give_typed_errors() {
     let model = panda();
     let start = tool_start(&model);
     // NaN in the measured state: typed error, no panic
@@ -222,24 +224,35 @@ fn bad_input_gives_typed_errors_or_a_safe_hold() {
     assert!(mpc.step(0.01, &x0()).is_err(), "time went back");
     mpc.set_state_limits(f64::INFINITY, f64::INFINITY).unwrap();
     assert!(mpc.set_state_limits(0.0, 1.0).is_err());
-    // an unreachable reference (2 m away): the controller still returns finite, limited commands
-    let mut far = start;
-    far.t.x += 2.0;
-    let mut margin = config.clone();
-    margin.task.limits.velocity_scale = 0.95;
-    let mpc = MpcController::new(model.clone(), &margin, vec![], Box::new(far), &x0()).unwrap();
-    let mut plant = Plant::new(&model, &PlantConfig::default(), &PANDA_Q0, &[0.0; 7]).unwrap();
+}
+
+/// Runs `mpc` at the plant rate on a default plant from the Panda's start for `duration` s.
+fn run_from_start(model: &Model, mpc: MpcController, duration: f64) -> (RunLog, Controller, Plant) {
+    let mut plant = Plant::new(model, &PlantConfig::default(), &PANDA_Q0, &[0.0; 7]).unwrap();
     let mut mpc = at_plant_rate(mpc);
     let run = run_closed_loop(
         &mut mpc,
         &mut plant,
         None,
         &ClosedLoopSettings {
-            duration: 1.0,
+            duration,
             ..Default::default()
         },
     )
     .unwrap();
+    (run, mpc, plant)
+}
+
+/// An unreachable reference (2 m away): the controller still returns finite, limited commands.
+#[test]
+fn an_unreachable_reference_gets_finite_limited_commands() {
+    let model = panda();
+    let mut far = tool_start(&model);
+    far.t.x += 2.0;
+    let mut margin = TompcConfig::default();
+    margin.task.limits.velocity_scale = 0.95;
+    let mpc = MpcController::new(model.clone(), &margin, vec![], Box::new(far), &x0()).unwrap();
+    let (run, mpc, _) = run_from_start(&model, mpc, 1.0);
     assert_eq!(run.summary.controller.refused_calls, 0);
     let tau_max = mpc.mpc().problem().limits.tau_max.clone();
     assert!(run.rows.iter().all(|r| r
@@ -264,9 +277,15 @@ fn bad_input_gives_typed_errors_or_a_safe_hold() {
         run.summary.final_position_error_m > 0.5,
         "it cannot get there"
     );
+}
 
-    // an obstacle inside a link at the start: typed error from the controller, and the closed
-    // loop holds position with gravity compensation (it stays put) and reports every call
+/// An obstacle inside a link at the start: typed error from the controller, and the closed
+/// loop holds position with gravity compensation (it stays put) and reports every call.
+#[test]
+fn an_obstacle_inside_a_link_is_refused_and_the_loop_holds() {
+    let model = panda();
+    let start = tool_start(&model);
+    let config = TompcConfig::default();
     let inside = ball(start.t + Vector3::new(0.0, 0.0, 0.05));
     let mut mpc = MpcController::new(
         model.clone(),
@@ -282,18 +301,7 @@ fn bad_input_gives_typed_errors_or_a_safe_hold() {
     ));
     let mpc =
         MpcController::new(model.clone(), &config, vec![inside], Box::new(start), &x0()).unwrap();
-    let mut plant = Plant::new(&model, &PlantConfig::default(), &PANDA_Q0, &[0.0; 7]).unwrap();
-    let mut mpc = at_plant_rate(mpc);
-    let run = run_closed_loop(
-        &mut mpc,
-        &mut plant,
-        None,
-        &ClosedLoopSettings {
-            duration: 0.5,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let (run, _, plant) = run_from_start(&model, mpc, 0.5);
     assert_eq!(
         run.summary.controller.refused_calls,
         run.summary.controller.mpc_calls
@@ -312,7 +320,11 @@ fn bad_input_gives_typed_errors_or_a_safe_hold() {
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     assert!(drift < 1e-3, "held position, drift {drift:.2e} rad");
-    // invalid configurations are refused before anything is built
+}
+
+/// Invalid configurations are refused before anything is built.
+#[test]
+fn invalid_configurations_are_refused() {
     for text in [
         "[avoidance]\nd_th1 = 0.05\nd_th2 = 0.05\n",
         "[weights]\njoint_velocity = -1.0\n",

@@ -9,7 +9,7 @@ use tompc_mpc::MpcController;
 use tompc_multibody::{
     compute_distances, forward_kinematics, CollisionSet, Model, Obstacle, Se3, Shape,
 };
-use tompc_problems::panda::{load_panda_model, TompcConfig, Variant, PANDA_Q0};
+use tompc_problems::panda::{load_panda_model, JointLimitsSet, TompcConfig, Variant, PANDA_Q0};
 
 fn panda() -> Arc<Model> {
     Arc::new(
@@ -57,11 +57,9 @@ fn plan_respects_linearised_and_true_distances_and_limits_linearized_mode() {
     plan_respects_linearised_and_true_distances_and_limits(AdmmMode::Linearized, 1e-4 * 87.0);
 }
 
-fn plan_respects_linearised_and_true_distances_and_limits(mode: AdmmMode, limit_tolerance: f64) {
-    let model = panda();
-    let (_, goal, ball) = scene(&model);
-    // Solved tightly: nonlinear ADMM converges sublinearly, so the test gives it a large ρ and
-    // budget (the closed-loop scenarios run the paper's ρ = 2 with a small budget per cycle).
+/// Solved tightly: nonlinear ADMM converges sublinearly, so the test gives it a large ρ and
+/// budget (the closed-loop scenarios run the paper's ρ = 2 with a small budget per cycle).
+fn tight_config(mode: AdmmMode) -> TompcConfig {
     let mut config = TompcConfig::default();
     config.task.variant = Variant::Tompc;
     config.solver.admm.rho = 100.0;
@@ -74,6 +72,46 @@ fn plan_respects_linearised_and_true_distances_and_limits(mode: AdmmMode, limit_
     config.solver.admm.real_time_iteration = false;
     config.solver.admm.max_linearizations = 200;
     config.solver.admm.max_inner_iterations = 400;
+    config
+}
+
+/// Smallest true distance between the arm and `ball` over the plan's states.
+fn min_true_distance(model: &Model, ball: Obstacle, xs: &[Vec<f64>]) -> f64 {
+    let mut set = CollisionSet::new(model);
+    set.add_obstacle(ball).unwrap();
+    let mut data = model.create_data();
+    let mut min_true = f64::INFINITY;
+    for x in xs {
+        forward_kinematics(model, &mut data, &x[..7]).unwrap();
+        compute_distances(model, &data, &mut set).unwrap();
+        min_true = min_true.min(set.min_distance());
+    }
+    min_true
+}
+
+/// Largest violation of the joint, velocity (after the first knot) and torque limits.
+fn worst_limit_violation(l: &JointLimitsSet, xs: &[Vec<f64>], us: &[Vec<f64>]) -> f64 {
+    let mut worst_limit = 0.0f64;
+    for x in &xs[1..] {
+        for j in 0..7 {
+            worst_limit = worst_limit
+                .max(l.q_lower[j] - x[j])
+                .max(x[j] - l.q_upper[j])
+                .max(x[7 + j].abs() - l.v_max[j]);
+        }
+    }
+    for u in us {
+        for (uj, max) in u.iter().zip(&l.tau_max) {
+            worst_limit = worst_limit.max(uj.abs() - max);
+        }
+    }
+    worst_limit
+}
+
+fn plan_respects_linearised_and_true_distances_and_limits(mode: AdmmMode, limit_tolerance: f64) {
+    let model = panda();
+    let (_, goal, ball) = scene(&model);
+    let config = tight_config(mode);
     let mut mpc = MpcController::new(
         model.clone(),
         &config,
@@ -102,33 +140,8 @@ fn plan_respects_linearised_and_true_distances_and_limits(mode: AdmmMode, limit_
     let d_th1 = config.task.avoidance.d_th1;
     // the constraints the solve imposed: linearised distances (14) and the boxes
     let worst_lin = mpc.plan_violation();
-    let tp = mpc.problem();
-    // true distances along the plan
-    let mut set = CollisionSet::new(&model);
-    set.add_obstacle(ball).unwrap();
-    let mut data = model.create_data();
-    let mut min_true = f64::INFINITY;
-    for x in &plan.xs {
-        forward_kinematics(&model, &mut data, &x[..7]).unwrap();
-        compute_distances(&model, &data, &mut set).unwrap();
-        min_true = min_true.min(set.min_distance());
-    }
-    // limits
-    let l = &tp.limits;
-    let mut worst_limit = 0.0f64;
-    for x in &plan.xs[1..] {
-        for j in 0..7 {
-            worst_limit = worst_limit
-                .max(l.q_lower[j] - x[j])
-                .max(x[j] - l.q_upper[j])
-                .max(x[7 + j].abs() - l.v_max[j]);
-        }
-    }
-    for u in &plan.us {
-        for (uj, max) in u.iter().zip(&l.tau_max) {
-            worst_limit = worst_limit.max(uj.abs() - max);
-        }
-    }
+    let min_true = min_true_distance(&model, ball, &plan.xs);
+    let worst_limit = worst_limit_violation(&mpc.problem().limits, &plan.xs, &plan.us);
     eprintln!("linearised violation {worst_lin:.2e}, min true distance {min_true:.4}, limits {worst_limit:.2e}");
     assert!(
         worst_lin <= 1e-4,
