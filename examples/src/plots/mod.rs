@@ -21,8 +21,14 @@
 //! # Ok::<(), tompc_examples::plots::PlotError>(())
 //! ```
 
+mod axes;
+mod canvas;
 mod charts;
+mod colored_path;
+mod curves;
 mod data;
+mod layout;
+mod legend;
 mod style;
 
 use std::path::PathBuf;
@@ -30,7 +36,8 @@ use std::path::PathBuf;
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::drawing::DrawingAreaErrorKind;
 
-pub use charts::{colored_path_chart, line_chart, stacked_panels, xy_path_chart};
+pub use charts::{line_chart, stacked_panels, xy_path_chart};
+pub use colored_path::colored_path_chart;
 
 /// Pixel size (width, height) of every single-panel figure.
 pub const FIGURE_SIZE: (u32, u32) = (1000, 600);
@@ -40,7 +47,7 @@ pub fn stacked_panels_size(n: usize) -> (u32, u32) {
     let n = n.clamp(1, 16) as u32;
     (
         1000,
-        charts::STACK_HEADER + n * charts::STACK_PANEL + charts::STACK_FOOTER,
+        canvas::STACK_HEADER + n * canvas::STACK_PANEL + canvas::STACK_FOOTER,
     )
 }
 
