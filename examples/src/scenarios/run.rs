@@ -237,51 +237,10 @@ impl RunSetup {
         let start = tool_start(&model, &frame)?;
         let contact = matches!(file.task, TaskSpec::Force { .. } | TaskSpec::Wipe { .. });
         let mut config: TompcConfig = file.controller.clone();
-        if let Some(v) = run.variant {
-            config.task.variant = v;
-        }
-        if let Some(t) = run.horizon {
-            config.task.horizon = t;
-        }
-        if let Some(s) = run.sigma {
-            config.task.avoidance.barrier_sigma = s;
-        }
-        if let Some(r) = run.rho {
-            config.solver.admm.rho = r;
-        }
-        if let Some(m) = run.admm_mode {
-            config.solver.admm.mode = m;
-        }
-        if let Some(n) = run.max_iterations {
-            config.solver.admm.max_iterations = n;
-        }
-        if let Some(tol) = run.primal_tolerance {
-            config.solver.admm.primal_tolerance = tol;
-        }
-        if let Some(a) = &run.armature {
-            config.task.armature = a.clone();
-        }
-        if let Some(d) = &run.joint_damping {
-            config.task.joint_damping = d.clone();
-        }
+        apply_overrides(&mut config, run);
         let mut plant: PlantConfig = file.plant.clone();
         if contact {
-            let Some(inter) = config.task.interaction.as_mut() else {
-                bail!("a contact task needs [controller.interaction]");
-            };
-            let surface_z = start.t.z - 0.0005;
-            inter.anchor = [start.t.x, start.t.y, surface_z];
-            let base = plant.surface.take().unwrap_or(SurfaceConfig {
-                stiffness: inter.stiffness[2],
-                damping: inter.damping[2],
-                ..Default::default()
-            });
-            plant.surface = Some(SurfaceConfig {
-                point: [start.t.x, start.t.y, surface_z],
-                normal: [0.0, 0.0, 1.0],
-                frame: frame.clone(),
-                ..base
-            });
+            place_surface(&mut config, &mut plant, &start, &frame)?;
         }
         config.validate()?;
         let obstacles: Vec<Obstacle> = file
@@ -353,6 +312,65 @@ impl RunSetup {
     }
 }
 
+/// The run's overrides of the controller config.
+fn apply_overrides(config: &mut TompcConfig, run: &RunSpec) {
+    if let Some(v) = run.variant {
+        config.task.variant = v;
+    }
+    if let Some(t) = run.horizon {
+        config.task.horizon = t;
+    }
+    if let Some(s) = run.sigma {
+        config.task.avoidance.barrier_sigma = s;
+    }
+    if let Some(r) = run.rho {
+        config.solver.admm.rho = r;
+    }
+    if let Some(m) = run.admm_mode {
+        config.solver.admm.mode = m;
+    }
+    if let Some(n) = run.max_iterations {
+        config.solver.admm.max_iterations = n;
+    }
+    if let Some(tol) = run.primal_tolerance {
+        config.solver.admm.primal_tolerance = tol;
+    }
+    if let Some(a) = &run.armature {
+        config.task.armature = a.clone();
+    }
+    if let Some(d) = &run.joint_damping {
+        config.task.joint_damping = d.clone();
+    }
+}
+
+/// A contact task's surface: half a millimetre below the tool's start, horizontal, pushing on
+/// the tool frame; the interaction model is anchored there too. Without a `[plant.surface]` the
+/// surface takes the interaction model's vertical stiffness and damping.
+fn place_surface(
+    config: &mut TompcConfig,
+    plant: &mut PlantConfig,
+    start: &Se3,
+    frame: &str,
+) -> Result<()> {
+    let Some(inter) = config.task.interaction.as_mut() else {
+        bail!("a contact task needs [controller.interaction]");
+    };
+    let surface_z = start.t.z - 0.0005;
+    inter.anchor = [start.t.x, start.t.y, surface_z];
+    let base = plant.surface.take().unwrap_or(SurfaceConfig {
+        stiffness: inter.stiffness[2],
+        damping: inter.damping[2],
+        ..Default::default()
+    });
+    plant.surface = Some(SurfaceConfig {
+        point: [start.t.x, start.t.y, surface_z],
+        normal: [0.0, 0.0, 1.0],
+        frame: frame.to_string(),
+        ..base
+    });
+    Ok(())
+}
+
 /// Runs every `[[runs]]` entry (with `duration` overriding the file's, for quick runs);
 /// `on_done` is called after each run (progress).
 pub fn run_scenario(
@@ -362,116 +380,162 @@ pub fn run_scenario(
 ) -> Result<Vec<RunRecord>> {
     let model = panda_model()?;
     let duration = duration.unwrap_or(file.header.duration);
-    let contact = matches!(file.task, TaskSpec::Force { .. } | TaskSpec::Wipe { .. });
     let mut out = Vec::with_capacity(file.runs.len());
     for index in 0..file.runs.len() {
         let setup = RunSetup::new(file, index, model.clone())?;
-        let (run, config, start) = (&setup.spec, &setup.config, setup.tool_start);
-        let mut plant = Plant::new(&model, &setup.plant, &PANDA_Q0, &[0.0; 7])?;
-        let settings = ClosedLoopSettings {
-            duration,
-            log_every: file.header.log_every,
-        };
-        let (log, method) = match run.controller {
-            ControllerKind::Mpc => {
-                let mut controller = setup.controller()?;
-                let motion = setup.obstacle_motion();
-                let log = run_closed_loop(&mut controller, &mut plant, motion.as_ref(), &settings)?;
-                (log, config.task.variant.name().to_string())
-            }
-            ControllerKind::Id => {
-                let log =
-                    run_id_controller(&model, config, setup.reference(), &mut plant, &settings)?;
-                (log, "id".to_string())
-            }
-        };
-        let markers = match &file.task {
-            TaskSpec::Wipe {
-                radius,
-                markers,
-                marker_radius,
-                ..
-            } => {
-                let centre = start.t - Vector3::new(*radius, 0.0, 0.0);
-                (0..*markers)
-                    .map(|k| {
-                        let a = std::f64::consts::TAU * k as f64 / *markers as f64;
-                        let p = centre + Vector3::new(radius * a.cos(), radius * a.sin(), 0.0);
-                        let reached = log
-                            .rows
-                            .iter()
-                            .any(|r| (Vector3::from(r.tool) - p).norm() <= *marker_radius);
-                        (p.x, p.y, reached)
-                    })
-                    .collect()
-            }
-            _ => Vec::new(),
-        };
-        let s = &log.summary;
-        let mpc_run = run.controller == ControllerKind::Mpc;
-        let variant = config.task.variant;
-        let normal_force: Vec<f64> = log.rows.iter().map(|r| r.force[2]).collect();
-        let tv = contact.then(|| smoothness::total_variation_per_s(&normal_force, duration));
-        let log_dt = match log.rows.as_slice() {
-            [a, b, ..] => b.t - a.t,
-            _ => 0.0,
-        };
-        let roughness = contact
-            .then(|| smoothness::roughness(&normal_force, log_dt))
-            .flatten();
-        let summary = RunSummaryRecord {
-            scenario: file.header.name.clone(),
-            label: run.label.clone(),
+        let (log, method) = simulate(&setup, &model, file, duration)?;
+        let markers = wipe_markers(&file.task, &setup.tool_start, &log);
+        let outcome = Outcome {
+            log,
             method,
-            horizon: mpc_run.then_some(config.task.horizon),
-            sigma: (mpc_run && variant == Variant::FddpBarrier)
-                .then_some(config.task.avoidance.barrier_sigma),
-            rho: (mpc_run && variant.uses_admm()).then_some(config.solver.admm.rho),
-            admm_mode: (mpc_run && variant.uses_admm()).then(|| {
-                match config.solver.admm.mode {
-                    tompc_admm::AdmmMode::Paper => "paper",
-                    tompc_admm::AdmmMode::Linearized => "linearized",
-                }
-                .to_string()
-            }),
-            frequency: match &file.task {
-                TaskSpec::Force { frequency, .. } => Some(run.frequency.unwrap_or(*frequency)),
-                _ => None,
-            },
-            min_distance_m: s.min_distance_m.is_finite().then_some(s.min_distance_m),
-            max_solve_time_s: s.controller.max_solve_time_s,
-            avg_solve_time_s: s.controller.avg_solve_time_s,
-            p99_solve_time_s: s.controller.p99_solve_time_s,
-            first_solve_time_s: s.controller.first_solve_time_s,
-            avg_iterations: s.controller.avg_iterations,
-            max_iterations_per_call: s.controller.max_iterations_per_call,
-            capped_calls: s.controller.capped_calls,
-            max_converged_plan_violation: s.controller.max_converged_plan_violation,
-            avg_timing: (mpc_run && variant.uses_admm()).then_some(s.controller.avg_timing),
-            position_error_mean_m: s.position_error_mean_m,
-            position_error_rms_m: s.position_error_rms_m,
-            force_error_mean_n: s.force_error_mean_n,
-            force_error_rms_n: s.force_error_rms_n,
-            max_constraint_violation: s.max_constraint_violation,
-            markers_reached: (!markers.is_empty()).then(|| markers.iter().filter(|m| m.2).count()),
-            markers_total: (!markers.is_empty()).then_some(markers.len()),
-            mpc_calls: s.controller.mpc_calls,
-            solver_errors: s.controller.refused_calls,
-            first_error: s.controller.first_error.clone(),
-            feedforward_share_joint2: mpc_run.then_some(s.controller.feedforward_share_joint2),
-            force_total_variation_n_per_s: tv,
-            force_roughness_n: roughness,
-            final_position_error_m: s.final_position_error_m,
-            torque_clamps: mpc_run.then(|| s.controller.torque_clamps.clone()),
+            markers,
         };
+        let summary = summarize(file, &setup, &outcome, duration);
         let record = RunRecord {
             spec: setup.spec.clone(),
             summary,
-            log,
-            markers,
+            log: outcome.log,
+            markers: outcome.markers,
         };
         on_done(&record);
         out.push(record);
     }
     Ok(out)
+}
+
+/// One run's closed loop on a fresh plant: its log and the method's name.
+fn simulate(
+    setup: &RunSetup,
+    model: &Model,
+    file: &ScenarioFile,
+    duration: f64,
+) -> Result<(RunLog, String)> {
+    let (run, config) = (&setup.spec, &setup.config);
+    let mut plant = Plant::new(model, &setup.plant, &PANDA_Q0, &[0.0; 7])?;
+    let settings = ClosedLoopSettings {
+        duration,
+        log_every: file.header.log_every,
+    };
+    Ok(match run.controller {
+        ControllerKind::Mpc => {
+            let mut controller = setup.controller()?;
+            let motion = setup.obstacle_motion();
+            let log = run_closed_loop(&mut controller, &mut plant, motion.as_ref(), &settings)?;
+            (log, config.task.variant.name().to_string())
+        }
+        ControllerKind::Id => {
+            let log = run_id_controller(model, config, setup.reference(), &mut plant, &settings)?;
+            (log, "id".to_string())
+        }
+    })
+}
+
+/// The wipe task's marker points on its circle, each with whether the logged tool came within
+/// the marker radius; none for other tasks.
+fn wipe_markers(task: &TaskSpec, start: &Se3, log: &RunLog) -> Vec<(f64, f64, bool)> {
+    match task {
+        TaskSpec::Wipe {
+            radius,
+            markers,
+            marker_radius,
+            ..
+        } => {
+            let centre = start.t - Vector3::new(*radius, 0.0, 0.0);
+            (0..*markers)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / *markers as f64;
+                    let p = centre + Vector3::new(radius * a.cos(), radius * a.sin(), 0.0);
+                    let reached = log
+                        .rows
+                        .iter()
+                        .any(|r| (Vector3::from(r.tool) - p).norm() <= *marker_radius);
+                    (p.x, p.y, reached)
+                })
+                .collect()
+        }
+        _ => Vec::new(),
+    }
+}
+
+/// What one run produced, before it is summarised.
+struct Outcome {
+    log: RunLog,
+    method: String,
+    markers: Vec<(f64, f64, bool)>,
+}
+
+/// Total variation per second and high-frequency roughness of the logged normal force, for a
+/// contact task (`None` otherwise).
+fn force_smoothness(log: &RunLog, duration: f64, contact: bool) -> (Option<f64>, Option<f64>) {
+    let normal_force: Vec<f64> = log.rows.iter().map(|r| r.force[2]).collect();
+    let tv = contact.then(|| smoothness::total_variation_per_s(&normal_force, duration));
+    let log_dt = match log.rows.as_slice() {
+        [a, b, ..] => b.t - a.t,
+        _ => 0.0,
+    };
+    let roughness = contact
+        .then(|| smoothness::roughness(&normal_force, log_dt))
+        .flatten();
+    (tv, roughness)
+}
+
+/// The `summary.json` row of one run.
+fn summarize(
+    file: &ScenarioFile,
+    setup: &RunSetup,
+    outcome: &Outcome,
+    duration: f64,
+) -> RunSummaryRecord {
+    let (run, config) = (&setup.spec, &setup.config);
+    let contact = matches!(file.task, TaskSpec::Force { .. } | TaskSpec::Wipe { .. });
+    let (log, markers) = (&outcome.log, &outcome.markers);
+    let s = &log.summary;
+    let mpc_run = run.controller == ControllerKind::Mpc;
+    let variant = config.task.variant;
+    let (tv, roughness) = force_smoothness(log, duration, contact);
+    RunSummaryRecord {
+        scenario: file.header.name.clone(),
+        label: run.label.clone(),
+        method: outcome.method.clone(),
+        horizon: mpc_run.then_some(config.task.horizon),
+        sigma: (mpc_run && variant == Variant::FddpBarrier)
+            .then_some(config.task.avoidance.barrier_sigma),
+        rho: (mpc_run && variant.uses_admm()).then_some(config.solver.admm.rho),
+        admm_mode: (mpc_run && variant.uses_admm()).then(|| {
+            match config.solver.admm.mode {
+                tompc_admm::AdmmMode::Paper => "paper",
+                tompc_admm::AdmmMode::Linearized => "linearized",
+            }
+            .to_string()
+        }),
+        frequency: match &file.task {
+            TaskSpec::Force { frequency, .. } => Some(run.frequency.unwrap_or(*frequency)),
+            _ => None,
+        },
+        min_distance_m: s.min_distance_m.is_finite().then_some(s.min_distance_m),
+        max_solve_time_s: s.controller.max_solve_time_s,
+        avg_solve_time_s: s.controller.avg_solve_time_s,
+        p99_solve_time_s: s.controller.p99_solve_time_s,
+        first_solve_time_s: s.controller.first_solve_time_s,
+        avg_iterations: s.controller.avg_iterations,
+        max_iterations_per_call: s.controller.max_iterations_per_call,
+        capped_calls: s.controller.capped_calls,
+        max_converged_plan_violation: s.controller.max_converged_plan_violation,
+        avg_timing: (mpc_run && variant.uses_admm()).then_some(s.controller.avg_timing),
+        position_error_mean_m: s.position_error_mean_m,
+        position_error_rms_m: s.position_error_rms_m,
+        force_error_mean_n: s.force_error_mean_n,
+        force_error_rms_n: s.force_error_rms_n,
+        max_constraint_violation: s.max_constraint_violation,
+        markers_reached: (!markers.is_empty()).then(|| markers.iter().filter(|m| m.2).count()),
+        markers_total: (!markers.is_empty()).then_some(markers.len()),
+        mpc_calls: s.controller.mpc_calls,
+        solver_errors: s.controller.refused_calls,
+        first_error: s.controller.first_error.clone(),
+        feedforward_share_joint2: mpc_run.then_some(s.controller.feedforward_share_joint2),
+        force_total_variation_n_per_s: tv,
+        force_roughness_n: roughness,
+        final_position_error_m: s.final_position_error_m,
+        torque_clamps: mpc_run.then(|| s.controller.torque_clamps.clone()),
+    }
 }

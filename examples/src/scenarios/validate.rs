@@ -3,8 +3,8 @@
 //! budgets, and output names that stay inside the output directory. Errors name the key path
 //! and the value; fields that do nothing for their run or shape come back as warnings.
 
-use super::spec::{ObstacleSpec, RunSpec, ScenarioFile, SpecError, TaskSpec};
-use tompc_problems::panda::Variant;
+use super::spec::{ObstacleSpec, RunSpec, ScenarioFile, ScenarioHeader, SpecError, TaskSpec};
+use tompc_problems::panda::{TaskConfig, Variant};
 use tompc_problems::readable;
 
 /// Longest simulated time per run [s]: bounds the logs' size (duration / plant dt rows).
@@ -72,7 +72,27 @@ fn file_name(key: &str, name: &str) -> Result<(), SpecError> {
 /// Checks `file`; returns the warnings (fields that have no effect).
 pub fn validate(file: &ScenarioFile) -> Result<Vec<String>, SpecError> {
     let mut warnings = Vec::new();
-    let h = &file.header;
+    validate_header(&file.header, file.plant.dt)?;
+    validate_task(&file.task)?;
+    for (i, o) in file.obstacles.iter().enumerate() {
+        validate_obstacle(
+            &format!("[[obstacles]] #{} ({:?})", i + 1, o.name),
+            o,
+            &mut warnings,
+        )?;
+    }
+    let force_task = matches!(file.task, TaskSpec::Force { .. });
+    for (i, r) in file.runs.iter().enumerate() {
+        let key = format!("[[runs]] #{} ({:?})", i + 1, r.label);
+        let variant = r.variant.unwrap_or(file.controller.task.variant);
+        validate_run(&key, r, variant, force_task, &mut warnings)?;
+    }
+    validate_controller(&file.controller.task, &mut warnings)?;
+    Ok(warnings)
+}
+
+/// The `[scenario]` section; `plant_dt` is the step the MPC period must be a multiple of.
+fn validate_header(h: &ScenarioHeader, plant_dt: f64) -> Result<(), SpecError> {
     file_name("[scenario] name", &h.name)?;
     positive("[scenario] duration", h.duration)?;
     if h.duration > MAX_DURATION_S {
@@ -94,13 +114,13 @@ pub fn validate(file: &ScenarioFile) -> Result<Vec<String>, SpecError> {
             ),
         ));
     }
-    let steps = h.mpc_period / file.plant.dt;
+    let steps = h.mpc_period / plant_dt;
     if !(steps >= 1.0 - 1e-9 && (steps - steps.round()).abs() <= 1e-6 * steps.max(1.0)) {
         return Err(bad(
             "[scenario] mpc_period",
             format!(
                 "{} s must be a whole multiple (≥ 1) of [plant] dt = {} s",
-                h.mpc_period, file.plant.dt
+                h.mpc_period, plant_dt
             ),
         ));
     }
@@ -118,35 +138,27 @@ pub fn validate(file: &ScenarioFile) -> Result<Vec<String>, SpecError> {
             ));
         }
     }
-    validate_task(&file.task)?;
-    for (i, o) in file.obstacles.iter().enumerate() {
-        validate_obstacle(
-            &format!("[[obstacles]] #{} ({:?})", i + 1, o.name),
-            o,
-            &mut warnings,
-        )?;
-    }
-    let force_task = matches!(file.task, TaskSpec::Force { .. });
-    for (i, r) in file.runs.iter().enumerate() {
-        let key = format!("[[runs]] #{} ({:?})", i + 1, r.label);
-        let variant = r.variant.unwrap_or(file.controller.task.variant);
-        validate_run(&key, r, variant, force_task, &mut warnings)?;
-    }
-    let w = &file.controller.task.weights;
+    Ok(())
+}
+
+/// The controller's task settings the scenario relies on: weights, d_th1, knot spacing and
+/// horizon.
+fn validate_controller(task: &TaskConfig, warnings: &mut Vec<String>) -> Result<(), SpecError> {
+    let w = &task.weights;
     if w.motion.iter().chain(&w.force).all(|v| *v == 0.0) {
         warnings.push(
             "[controller] weights: every motion and force weight is 0: the task asks for nothing"
                 .into(),
         );
     }
-    let a = &file.controller.task.avoidance;
+    let a = &task.avoidance;
     if a.d_th1 < 0.0 {
         return Err(bad(
             "[controller.avoidance] d_th1",
             format!("must be ≥ 0 (a distance to keep), got {}", a.d_th1),
         ));
     }
-    let dt = file.controller.task.dt;
+    let dt = task.dt;
     if !(1e-4..=1.0).contains(&dt) {
         return Err(bad(
             "[controller] dt",
@@ -156,16 +168,13 @@ pub fn validate(file: &ScenarioFile) -> Result<Vec<String>, SpecError> {
             ),
         ));
     }
-    if file.controller.task.horizon > MAX_HORIZON {
+    if task.horizon > MAX_HORIZON {
         return Err(bad(
             "[controller] horizon",
-            format!(
-                "{} is above the limit of {MAX_HORIZON}",
-                file.controller.task.horizon
-            ),
+            format!("{} is above the limit of {MAX_HORIZON}", task.horizon),
         ));
     }
-    Ok(warnings)
+    Ok(())
 }
 
 fn validate_task(task: &TaskSpec) -> Result<(), SpecError> {
@@ -300,6 +309,13 @@ fn validate_run(
     if let Some(f) = r.frequency {
         non_negative(&format!("{key} frequency"), f)?;
     }
+    validate_joint_lists(key, r)?;
+    unused_run_fields(key, r, variant, force_task, warnings);
+    Ok(())
+}
+
+/// The run's per-joint lists: one entry or seven, each ≥ 0.
+fn validate_joint_lists(key: &str, r: &RunSpec) -> Result<(), SpecError> {
     for (field, values) in [
         ("armature", &r.armature),
         ("joint_damping", &r.joint_damping),
@@ -318,6 +334,17 @@ fn validate_run(
             non_negative(&format!("{key} {field}[{i}]"), *v)?;
         }
     }
+    Ok(())
+}
+
+/// Warnings for run fields the run's variant or task never reads.
+fn unused_run_fields(
+    key: &str,
+    r: &RunSpec,
+    variant: Variant,
+    force_task: bool,
+    warnings: &mut Vec<String>,
+) {
     let admm = variant != Variant::FddpBarrier;
     let note = |field: &str, set: bool, why: &str, warnings: &mut Vec<String>| {
         if set {
@@ -348,5 +375,4 @@ fn validate_run(
         "only a force task reads it",
         warnings,
     );
-    Ok(())
 }
