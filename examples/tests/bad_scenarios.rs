@@ -120,9 +120,9 @@ fn header_values_and_relations() {
     );
 }
 
+/// The model keys of the MPC, the plant and a run (armature, damping) and the back-off.
 #[test]
-fn controller_and_runs() {
-    // the model keys of the MPC, the plant and a run (armature, damping) and the back-off
+fn model_keys_and_back_off() {
     let run = "horizon = 10\nsigma = 2.0";
     refused(
         run,
@@ -155,6 +155,11 @@ fn controller_and_runs() {
         "[controller.admm]\nback_off = 20.0",
         "back_off",
     );
+}
+
+/// The controller's distance, knot spacing and horizon, and a run's solver keys.
+#[test]
+fn controller_and_runs() {
     refused("d_th1 = 0.02", "d_th1 = -0.5", "d_th1");
     refused("dt = 0.05\n# Both", "dt = 100.0\n# Both", "[controller] dt");
     refused("dt = 0.05\n# Both", "dt = 1e-300\n# Both", "1e-300");
@@ -185,7 +190,11 @@ fn controller_and_runs() {
         "primal_tolerance = inf",
         "primal_tolerance",
     );
-    // a key that does nothing where it stands is a warning
+}
+
+/// A key that does nothing where it stands is a warning.
+#[test]
+fn keys_without_effect_are_warnings() {
     let f = ScenarioFile::from_toml_str(&edited("sigma = 2.0", "sigma = 2.0\nrho = 5.0")).unwrap();
     assert!(
         f.warnings.iter().any(|w| w.contains("`rho` has no effect")),

@@ -107,75 +107,105 @@ fn assert_error_line(reply: &Value, mentions: &str) {
     assert!(tau.iter().all(|x| x.is_finite()));
 }
 
-#[test]
-fn tompc_control_answers_with_the_in_process_torques_and_survives_bad_lines() {
-    let steps = in_process_steps();
-    let mut child = Child::start();
-    let hello = child.read();
+/// What the served session counted: error lines sent, those of them that reached the
+/// controller (parsed, but a state it refuses), and steps whose reply reported an MPC call.
+#[derive(Default)]
+struct Counts {
+    bad_lines: u64,
+    reached_the_controller: usize,
+    mpc_lines: usize,
+}
+
+/// The hello line describes the flagship run: seven joints, one ball, no surface.
+fn assert_hello(hello: &Value) {
     assert_eq!(hello["protocol"], tompc_examples::control::PROTOCOL);
     assert_eq!(hello["joints"].as_array().unwrap().len(), 7);
     assert_eq!(hello["obstacles"][0]["shape"], "sphere");
     assert!(hello["surface"].is_null(), "a reach has no contact surface");
-    let (mut bad_lines, mut reached_the_controller) = (0, 0);
-    let mut mpc_lines = 0;
-    for (k, (t, q, v, tau)) in steps.iter().enumerate() {
-        if k % 97 == 13 {
-            // bad lines between good ones: none changes what the controller does next
-            let stale = json!({"t": t - 1e-3, "q": q, "v": v}).to_string();
-            let short = json!({"t": t, "q": &q[..3], "v": v}).to_string();
-            let cases = [
-                ("garbage {", "not a protocol line"),
-                (r#"{"t": 1e999, "q": [], "v": []}"#, "not a protocol line"),
-                (
-                    r#"{"t": 0.1, "q": [0,0,0,0,0,0,0], "v": [0,0,0,0,0,0,0], "x": 1}"#,
-                    "unknown field",
-                ),
-                (
-                    r#"{"t": 0.1, "q": [0,0,0,0,0,0,0]}"#,
-                    "needs `t`, `q` and `v`",
-                ),
-                (r#"{"request": "reboot"}"#, "unknown request"),
-                (&short, "7 values"),
-                (&stale, "not after"),
-            ];
-            for (line, mentions) in cases {
-                if k == 13 && mentions == "not after" {
-                    continue; // t − 1 ms is before the first tick only at k = 0
-                }
-                assert_error_line(&child.exchange(line), mentions);
-                bad_lines += 1;
-                reached_the_controller += usize::from(line == short || line == stale);
-            }
+}
+
+/// Lines the server must refuse whatever the state, with what the error must mention.
+const MALFORMED_LINES: [(&str, &str); 5] = [
+    ("garbage {", "not a protocol line"),
+    (r#"{"t": 1e999, "q": [], "v": []}"#, "not a protocol line"),
+    (
+        r#"{"t": 0.1, "q": [0,0,0,0,0,0,0], "v": [0,0,0,0,0,0,0], "x": 1}"#,
+        "unknown field",
+    ),
+    (
+        r#"{"t": 0.1, "q": [0,0,0,0,0,0,0]}"#,
+        "needs `t`, `q` and `v`",
+    ),
+    (r#"{"request": "reboot"}"#, "unknown request"),
+];
+
+/// Sends the bad lines due before step `k` and checks each gets an error line.
+fn send_bad_lines(child: &mut Child, k: usize, step: &Step, counts: &mut Counts) {
+    let (t, q, v, _) = step;
+    // bad lines between good ones: none changes what the controller does next
+    let stale = json!({"t": t - 1e-3, "q": q, "v": v}).to_string();
+    let short = json!({"t": t, "q": &q[..3], "v": v}).to_string();
+    let stateful = [(short.as_str(), "7 values"), (stale.as_str(), "not after")];
+    for (line, mentions) in MALFORMED_LINES.into_iter().chain(stateful) {
+        if k == 13 && mentions == "not after" {
+            continue; // t − 1 ms is before the first tick only at k = 0
         }
-        let reply = child.exchange(&json!({"t": t, "q": q, "v": v}).to_string());
-        assert!(reply.get("error").is_none(), "step {k}: {reply}");
-        let served = floats(&reply["tau"]);
-        for (a, b) in served.iter().zip(tau) {
-            assert!((a - b).abs() <= 1e-12, "step {k}: {a} vs {b}");
-        }
-        assert_eq!(reply["t"].as_f64(), Some(*t));
-        if let Some(mpc) = reply.get("mpc") {
-            mpc_lines += 1;
-            let status = mpc["status"].as_str().unwrap();
-            assert_ne!(status, "refused", "{mpc}");
-        }
+        assert_error_line(&child.exchange(line), mentions);
+        counts.bad_lines += 1;
+        counts.reached_the_controller += usize::from(line == short || line == stale);
     }
-    assert_eq!(mpc_lines, 10, "one MPC call per 50 ms over 0.5 s");
+}
+
+/// Sends step `k`'s state and checks the reply carries the in-process torque.
+fn serve_step(child: &mut Child, k: usize, step: &Step, counts: &mut Counts) {
+    let (t, q, v, tau) = step;
+    let reply = child.exchange(&json!({"t": t, "q": q, "v": v}).to_string());
+    assert!(reply.get("error").is_none(), "step {k}: {reply}");
+    let served = floats(&reply["tau"]);
+    for (a, b) in served.iter().zip(tau) {
+        assert!((a - b).abs() <= 1e-12, "step {k}: {a} vs {b}");
+    }
+    assert_eq!(reply["t"].as_f64(), Some(*t));
+    if let Some(mpc) = reply.get("mpc") {
+        counts.mpc_lines += 1;
+        let status = mpc["status"].as_str().unwrap();
+        assert_ne!(status, "refused", "{mpc}");
+    }
+}
+
+/// The summary request agrees with what was sent.
+fn assert_summary(child: &mut Child, counts: &Counts) {
+    assert_eq!(counts.mpc_lines, 10, "one MPC call per 50 ms over 0.5 s");
     let summary = child.exchange(r#"{"request": "summary"}"#);
     let s = &summary["summary"];
     assert_eq!(s["ticks"].as_u64(), Some(STEPS as u64));
     assert_eq!(s["mpc_calls"].as_u64(), Some(10));
     assert_eq!(
         summary["error_lines"].as_u64(),
-        Some(bad_lines),
+        Some(counts.bad_lines),
         "{summary}"
     );
     assert_eq!(
         s["rejected_inputs"].as_u64(),
-        Some(reached_the_controller as u64),
+        Some(counts.reached_the_controller as u64),
         "{s}"
     );
     assert_eq!(s["refused_calls"].as_u64(), Some(0));
+}
+
+#[test]
+fn tompc_control_answers_with_the_in_process_torques_and_survives_bad_lines() {
+    let steps = in_process_steps();
+    let mut child = Child::start();
+    assert_hello(&child.read());
+    let mut counts = Counts::default();
+    for (k, step) in steps.iter().enumerate() {
+        if k % 97 == 13 {
+            send_bad_lines(&mut child, k, step, &mut counts);
+        }
+        serve_step(&mut child, k, step, &mut counts);
+    }
+    assert_summary(&mut child, &counts);
     drop(child.input);
     let status = child.process.wait().unwrap();
     assert!(status.success(), "EOF ends the process cleanly: {status}");

@@ -345,8 +345,26 @@ fn demo_figures() {
         .map(PathBuf::from)
         .unwrap_or_else(|_| std::env::temp_dir().join("plots-demo"));
     std::fs::create_dir_all(&d).unwrap();
-    // Sine against its reference.
     let t = linspace(0.0, 4.0, 800);
+    let s = linspace(0.0, 2.0 * PI, 600);
+    demo_tracking(&d, &t);
+    demo_distance(&d, &t);
+    demo_lemniscate(&d, &s);
+    demo_colored_circle(&d, &s);
+    demo_stacked_torques(&d, &t);
+    let pngs = std::fs::read_dir(&d)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "png"))
+        })
+        .count();
+    assert!(pngs >= 5, "{pngs} demo figures in {}", d.display());
+}
+
+/// A sine against its reference over the times `t`.
+fn demo_tracking(d: &Path, t: &[f64]) {
+    // Sine against its reference.
     let q: Vec<f64> = t
         .iter()
         .map(|t| 0.8 * (1.5 * t).sin() * (1.0 - (-3.0 * t).exp()))
@@ -360,18 +378,22 @@ fn demo_figures() {
         &[
             Series {
                 label: "q4 (closed loop)",
-                x: &t,
+                x: t,
                 y: &q,
             },
             Series {
                 label: "q4 reference",
-                x: &t,
+                x: t,
                 y: &qr,
             },
         ],
         &[],
     )
     .unwrap();
+}
+
+/// A distance dipping towards the threshold over the times `t`.
+fn demo_distance(d: &Path, t: &[f64]) {
     // Distance dipping towards the threshold.
     let dist: Vec<f64> = t
         .iter()
@@ -384,14 +406,17 @@ fn demo_figures() {
         "distance [m]",
         &[Series {
             label: "d (ToMPC)",
-            x: &t,
+            x: t,
             y: &dist,
         }],
         &[("d_th1 = 0.02 m", 0.02)],
     )
     .unwrap();
+}
+
+/// A lemniscate path against its reference, over the parameters `s`.
+fn demo_lemniscate(d: &Path, s: &[f64]) {
     // Lemniscate path against its reference.
-    let s = linspace(0.0, 2.0 * PI, 600);
     let lem = |s: f64, a: f64| {
         let den = 1.0 + s.sin().powi(2);
         (0.45 + a * s.cos() / den, a * s.sin() * s.cos() / den)
@@ -424,6 +449,10 @@ fn demo_figures() {
         true,
     )
     .unwrap();
+}
+
+/// A circle coloured by force, with eight targets, over the parameters `s`.
+fn demo_colored_circle(d: &Path, s: &[f64]) {
     // Circle coloured by force, with eight targets.
     let cx: Vec<f64> = s.iter().map(|s| 0.5 + 0.1 * s.cos()).collect();
     let cy: Vec<f64> = s.iter().map(|s| 0.1 * s.sin()).collect();
@@ -449,6 +478,10 @@ fn demo_figures() {
         &markers,
     )
     .unwrap();
+}
+
+/// Joint torques stacked over the feed-forward share, over the times `t`.
+fn demo_stacked_torques(d: &Path, t: &[f64]) {
     // Stacked torques over feed-forward share.
     let tau: Vec<f64> = t.iter().map(|t| -20.0 + 6.0 * (1.2 * t).sin()).collect();
     let tau_des: Vec<f64> = t
@@ -470,17 +503,17 @@ fn demo_figures() {
                 series: vec![
                     Series {
                         label: "τ_mpc",
-                        x: &t,
+                        x: t,
                         y: &tau,
                     },
                     Series {
                         label: "τ_des",
-                        x: &t,
+                        x: t,
                         y: &tau_des,
                     },
                     Series {
                         label: "τ measured",
-                        x: &t,
+                        x: t,
                         y: &tau_meas,
                     },
                 ],
@@ -490,7 +523,7 @@ fn demo_figures() {
                 y_label: "feed-forward share [%]",
                 series: vec![Series {
                     label: "τ_mpc / τ_des",
-                    x: &t,
+                    x: t,
                     y: &share,
                 }],
                 hlines: vec![("100 %", 100.0)],
@@ -498,12 +531,4 @@ fn demo_figures() {
         ],
     )
     .unwrap();
-    let pngs = std::fs::read_dir(&d)
-        .unwrap()
-        .filter(|e| {
-            e.as_ref()
-                .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "png"))
-        })
-        .count();
-    assert!(pngs >= 5, "{pngs} demo figures in {}", d.display());
 }
