@@ -163,84 +163,7 @@ fn run() -> Result<()> {
     let mut results = Vec::new();
     for t in args.horizons.split(',') {
         let horizon: usize = t.trim().parse().with_context(|| format!("horizon {t:?}"))?;
-        let task = ReachTask {
-            fused_running_cost: !args.separate_terms,
-            ..ReachTask::issue5(horizon)
-        };
-        let mut rp = reach_problem_with(model.clone(), &task)?;
-        let warm = rp.warm_start.clone();
-        let problem = &mut rp.problem;
-        problem.set_parallel(false);
-        let initial_cost = problem.calc(&warm)?;
-        let seq = time_solves(problem, &warm, false, args.min_seconds)?;
-        problem.set_parallel(false);
-        let calc = time_calls(|| Ok(problem.calc(&warm).map(|_| ())?))?;
-        let diff = time_calls(|| Ok(problem.calc_diff(&warm)?))?;
-        let both = time_calls(|| {
-            problem.calc(&warm)?;
-            Ok(problem.calc_diff(&warm)?)
-        })?;
-        let mut r = json!({
-            "T": horizon,
-            "iterations": seq.iterations,
-            "converged": seq.converged,
-            "final_cost": seq.cost,
-            "initial_cost": initial_cost,
-            "mean_time_per_iteration_ms": 1e3 * seq.per_iter_mean,
-            "min_time_per_iteration_ms": 1e3 * seq.per_iter_min,
-            "cpu_time_per_iteration_ms": 1e3 * seq.per_iter_cpu,
-            "solve_repeats": seq.repeats,
-            "calc_calcdiff_ms": 1e3 * both.0,
-            "calc_calcdiff_min_ms": 1e3 * both.1,
-            "calc_calcdiff_cpu_ms": 1e3 * both.2,
-            "calc_ms": 1e3 * calc.0,
-            "calcdiff_ms": 1e3 * diff.0,
-            "calc_cpu_ms": 1e3 * calc.2,
-            "calcdiff_cpu_ms": 1e3 * diff.2,
-            "nthreads": 1,
-        });
-        let mut line = format!(
-            "tompc T = {horizon}: {} iterations, cost {:.12}, {:.3} ms/iter (CPU {:.3}), calc+calc_diff {:.3} ms (CPU {:.3})",
-            seq.iterations,
-            seq.cost,
-            1e3 * seq.per_iter_mean,
-            1e3 * seq.per_iter_cpu,
-            1e3 * both.0,
-            1e3 * both.2
-        );
-        if !args.no_parallel {
-            let par = time_solves(problem, &warm, true, args.min_seconds)?;
-            problem.set_parallel(true);
-            let both_par = time_calls(|| {
-                problem.calc(&warm)?;
-                Ok(problem.calc_diff(&warm)?)
-            })?;
-            problem.set_parallel(false);
-            r["parallel"] = json!({
-                "threads": rayon_threads(),
-                "iterations": par.iterations,
-                "final_cost": par.cost,
-                "mean_time_per_iteration_ms": 1e3 * par.per_iter_mean,
-                "min_time_per_iteration_ms": 1e3 * par.per_iter_min,
-                "calc_calcdiff_ms": 1e3 * both_par.0,
-                "calc_calcdiff_min_ms": 1e3 * both_par.1,
-                "speedup_per_iteration": seq.per_iter_mean / par.per_iter_mean,
-                "speedup_per_iteration_min": seq.per_iter_min / par.per_iter_min,
-                "speedup_calc_calcdiff": both.0 / both_par.0,
-                "speedup_calc_calcdiff_min": both.1 / both_par.1,
-            });
-            line += &format!(
-                "; parallel: {:.3} ms/iter (speed-up {:.2}, min/min {:.2}), calc+calc_diff {:.3} ms (speed-up {:.2}, min/min {:.2})",
-                1e3 * par.per_iter_mean,
-                seq.per_iter_mean / par.per_iter_mean,
-                seq.per_iter_min / par.per_iter_min,
-                1e3 * both_par.0,
-                both.0 / both_par.0,
-                both.1 / both_par.1
-            );
-        }
-        eprintln!("{line}");
-        results.push(r);
+        results.push(bench_horizon(&model, &args, horizon)?);
     }
     let out = json!({ "side": "tompc", "results": results });
     if let Some(path) = &args.json {
@@ -250,6 +173,118 @@ fn run() -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&out)?);
     }
     Ok(())
+}
+
+/// Sequential timings of the reach at `horizon` (and parallel ones unless switched off) as one
+/// JSON result; a one-line account goes to stderr.
+fn bench_horizon(
+    model: &Arc<tompc_multibody::Model>,
+    args: &Args,
+    horizon: usize,
+) -> Result<serde_json::Value> {
+    let task = ReachTask {
+        fused_running_cost: !args.separate_terms,
+        ..ReachTask::issue5(horizon)
+    };
+    let mut rp = reach_problem_with(model.clone(), &task)?;
+    let warm = rp.warm_start.clone();
+    let problem = &mut rp.problem;
+    problem.set_parallel(false);
+    let initial_cost = problem.calc(&warm)?;
+    let seq = time_solves(problem, &warm, false, args.min_seconds)?;
+    problem.set_parallel(false);
+    let calc = time_calls(|| Ok(problem.calc(&warm).map(|_| ())?))?;
+    let diff = time_calls(|| Ok(problem.calc_diff(&warm)?))?;
+    let both = time_calls(|| {
+        problem.calc(&warm)?;
+        Ok(problem.calc_diff(&warm)?)
+    })?;
+    let mut r = json!({
+        "T": horizon,
+        "iterations": seq.iterations,
+        "converged": seq.converged,
+        "final_cost": seq.cost,
+        "initial_cost": initial_cost,
+        "mean_time_per_iteration_ms": 1e3 * seq.per_iter_mean,
+        "min_time_per_iteration_ms": 1e3 * seq.per_iter_min,
+        "cpu_time_per_iteration_ms": 1e3 * seq.per_iter_cpu,
+        "solve_repeats": seq.repeats,
+        "calc_calcdiff_ms": 1e3 * both.0,
+        "calc_calcdiff_min_ms": 1e3 * both.1,
+        "calc_calcdiff_cpu_ms": 1e3 * both.2,
+        "calc_ms": 1e3 * calc.0,
+        "calcdiff_ms": 1e3 * diff.0,
+        "calc_cpu_ms": 1e3 * calc.2,
+        "calcdiff_cpu_ms": 1e3 * diff.2,
+        "nthreads": 1,
+    });
+    let mut line = format!(
+        "tompc T = {horizon}: {} iterations, cost {:.12}, {:.3} ms/iter (CPU {:.3}), calc+calc_diff {:.3} ms (CPU {:.3})",
+        seq.iterations,
+        seq.cost,
+        1e3 * seq.per_iter_mean,
+        1e3 * seq.per_iter_cpu,
+        1e3 * both.0,
+        1e3 * both.2
+    );
+    if !args.no_parallel {
+        let sequential = Sequential {
+            solves: &seq,
+            calc_calc_diff: both,
+        };
+        let (par, par_line) = bench_parallel(problem, &warm, args.min_seconds, &sequential)?;
+        r["parallel"] = par;
+        line += &par_line;
+    }
+    eprintln!("{line}");
+    Ok(r)
+}
+
+/// The sequential figures the parallel ones are compared with.
+struct Sequential<'a> {
+    solves: &'a SolveTimes,
+    /// (mean, min, CPU) seconds of one calc + calc_diff.
+    calc_calc_diff: (f64, f64, f64),
+}
+
+/// Parallel timings and their speed-ups over `sequential`, as JSON and as a line suffix.
+fn bench_parallel(
+    problem: &mut Problem<RobotDynamics>,
+    warm: &Trajectory,
+    min_seconds: f64,
+    sequential: &Sequential<'_>,
+) -> Result<(serde_json::Value, String)> {
+    let (seq, both) = (sequential.solves, sequential.calc_calc_diff);
+    let par = time_solves(problem, warm, true, min_seconds)?;
+    problem.set_parallel(true);
+    let both_par = time_calls(|| {
+        problem.calc(warm)?;
+        Ok(problem.calc_diff(warm)?)
+    })?;
+    problem.set_parallel(false);
+    let json = json!({
+        "threads": rayon_threads(),
+        "iterations": par.iterations,
+        "final_cost": par.cost,
+        "mean_time_per_iteration_ms": 1e3 * par.per_iter_mean,
+        "min_time_per_iteration_ms": 1e3 * par.per_iter_min,
+        "calc_calcdiff_ms": 1e3 * both_par.0,
+        "calc_calcdiff_min_ms": 1e3 * both_par.1,
+        "speedup_per_iteration": seq.per_iter_mean / par.per_iter_mean,
+        "speedup_per_iteration_min": seq.per_iter_min / par.per_iter_min,
+        "speedup_calc_calcdiff": both.0 / both_par.0,
+        "speedup_calc_calcdiff_min": both.1 / both_par.1,
+    });
+    let line = format!(
+        "; parallel: {:.3} ms/iter (speed-up {:.2}, min/min {:.2}), calc+calc_diff {:.3} ms (speed-up {:.2}, min/min {:.2})",
+        1e3 * par.per_iter_mean,
+        seq.per_iter_mean / par.per_iter_mean,
+        seq.per_iter_min / par.per_iter_min,
+        1e3 * both_par.0,
+        both.0 / both_par.0,
+        both.1 / both_par.1
+    );
+    Ok((json, line))
 }
 
 fn rayon_threads() -> usize {

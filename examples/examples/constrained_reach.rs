@@ -56,15 +56,25 @@ struct Args {
     accuracy: Option<f64>,
 }
 
-fn solve(
-    model: &Arc<Model>,
+/// One combination of the sweep: a variant of the reach, a shooting solver and a z-step route
+/// (`None`: the closed-form box clamp).
+#[derive(Clone, Copy)]
+struct Case {
     variant: ReachBounds,
     shooting: ShootingKind,
     route: Option<QpBackendKind>,
-    settings: &AdmmSettings,
-) -> Result<ReachSolve> {
-    solve_constrained_reach(model.clone(), 30, variant, shooting, route, *settings)
-        .map_err(|e| anyhow!("{e}"))
+}
+
+fn solve(model: &Arc<Model>, case: Case, settings: &AdmmSettings) -> Result<ReachSolve> {
+    solve_constrained_reach(
+        model.clone(),
+        30,
+        case.variant,
+        case.shooting,
+        case.route,
+        *settings,
+    )
+    .map_err(|e| anyhow!("{e}"))
 }
 
 fn parse_list<T>(s: &str, f: impl Fn(&str) -> Result<T>) -> Result<Vec<T>> {
@@ -75,56 +85,72 @@ fn main() -> std::process::ExitCode {
     tompc_examples::exit_code(run())
 }
 
-fn run() -> Result<()> {
-    let args = Args::parse();
-    let model = Arc::new(Model::from_urdf_file(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../problems/assets/panda.urdf"
-    ))?);
-    let mode = match args.mode.as_str() {
-        "linearized" => AdmmMode::Linearized,
-        "paper" => AdmmMode::Paper,
-        m => bail!("unknown mode {m:?} (linearized, paper)"),
-    };
-    let variants = parse_list(&args.variants, |s| {
-        ReachBounds::ALL
-            .into_iter()
-            .find(|v| v.name() == s)
-            .ok_or_else(|| anyhow!("unknown variant {s:?}"))
-    })?;
-    let solvers = parse_list(&args.solvers, |s| match s {
-        "fddp" => Ok(ShootingKind::Fddp),
-        "ddp" => Ok(ShootingKind::Ddp),
-        "ilqr" => Ok(ShootingKind::Ilqr),
-        _ => bail!("unknown solver {s:?}"),
-    })?;
-    let routes = parse_list(&args.routes, |s| match s {
-        "box" => Ok(None),
-        _ => QpBackendKind::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .map(Some)
-            .ok_or_else(|| anyhow!("unknown route {s:?}")),
-    })?;
-    let settings = |tol: f64| {
-        let mut s = AdmmSettings {
-            mode,
-            max_iterations: args.max_iterations,
-            max_linearizations: 500,
-            primal_tolerance: tol,
-            dual_tolerance: tol,
-            stationarity_tolerance: tol,
-            adaptive_rho: args.adaptive,
-            ..AdmmSettings::default()
+/// The parsed command-line lists and mode.
+struct Choices {
+    mode: AdmmMode,
+    variants: Vec<ReachBounds>,
+    solvers: Vec<ShootingKind>,
+    routes: Vec<Option<QpBackendKind>>,
+}
+
+impl Choices {
+    fn parse(args: &Args) -> Result<Self> {
+        let mode = match args.mode.as_str() {
+            "linearized" => AdmmMode::Linearized,
+            "paper" => AdmmMode::Paper,
+            m => bail!("unknown mode {m:?} (linearized, paper)"),
         };
-        if let Some(r) = args.rho {
-            s.rho = r;
-        }
-        if let Some(w) = args.row_window {
-            s.row_window = w;
-        }
-        s
+        let variants = parse_list(&args.variants, |s| {
+            ReachBounds::ALL
+                .into_iter()
+                .find(|v| v.name() == s)
+                .ok_or_else(|| anyhow!("unknown variant {s:?}"))
+        })?;
+        let solvers = parse_list(&args.solvers, |s| match s {
+            "fddp" => Ok(ShootingKind::Fddp),
+            "ddp" => Ok(ShootingKind::Ddp),
+            "ilqr" => Ok(ShootingKind::Ilqr),
+            _ => bail!("unknown solver {s:?}"),
+        })?;
+        let routes = parse_list(&args.routes, |s| match s {
+            "box" => Ok(None),
+            _ => QpBackendKind::ALL
+                .into_iter()
+                .find(|k| k.name() == s)
+                .map(Some)
+                .ok_or_else(|| anyhow!("unknown route {s:?}")),
+        })?;
+        Ok(Self {
+            mode,
+            variants,
+            solvers,
+            routes,
+        })
+    }
+}
+
+/// The ADMM settings of the command line at tolerance `tol`.
+fn admm_settings(args: &Args, mode: AdmmMode, tol: f64) -> AdmmSettings {
+    let mut s = AdmmSettings {
+        mode,
+        max_iterations: args.max_iterations,
+        max_linearizations: 500,
+        primal_tolerance: tol,
+        dual_tolerance: tol,
+        stationarity_tolerance: tol,
+        adaptive_rho: args.adaptive,
+        ..AdmmSettings::default()
     };
+    if let Some(r) = args.rho {
+        s.rho = r;
+    }
+    if let Some(w) = args.row_window {
+        s.row_window = w;
+    }
+    s
+}
+
+fn print_header() {
     println!(
         "{:<9} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10} {:>9} {:>9} {:>9} {:>9} {:>10}",
         "variant",
@@ -140,62 +166,89 @@ fn run() -> Result<()> {
         "active",
         "ms"
     );
-    for variant in &variants {
-        let reference = reference_cost(*variant).map_err(|e| anyhow!("{e}"))?;
-        for shooting in &solvers {
-            for route in &routes {
+}
+
+/// One table row: the case, its solve and its cost relative to the reference.
+fn print_row(case: Case, o: &ReachSolve, rel: f64) {
+    println!(
+        "{:<9} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10.2e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9} {:>10.1}",
+        case.variant.name(),
+        format!("{:?}", case.shooting).to_lowercase(),
+        case.route.map_or("box", |k| k.name()),
+        format!("{:?}", o.report.status),
+        o.report.iterations,
+        o.report.linearizations,
+        rel,
+        o.violation,
+        o.gap,
+        o.report.kkt.map_or(f64::NAN, |k| k.stationarity),
+        o.report.kkt.map_or(0, |k| k.active_rows),
+        o.seconds * 1e3
+    );
+}
+
+/// Tightens the tolerance tenfold (five times at most) until a solve is within `acc` of the
+/// reference cost with violation and gap ≤ `acc`, and prints the fastest of three solves there.
+fn time_to_accuracy(
+    model: &Arc<Model>,
+    case: Case,
+    reference: f64,
+    acc: f64,
+    settings: impl Fn(f64) -> AdmmSettings,
+) -> Result<()> {
+    let mut tol = acc;
+    let mut found = None;
+    for _ in 0..5 {
+        let o = solve(model, case, &settings(tol))?;
+        let ok = ((o.cost - reference) / reference).abs() <= acc && o.violation.max(o.gap) <= acc;
+        if ok {
+            // the fastest of three solves at this tolerance
+            let best = (0..3)
+                .map(|_| solve(model, case, &settings(tol)))
+                .collect::<Result<Vec<_>>>()?
+                .into_iter()
+                .map(|o| o.seconds)
+                .fold(f64::INFINITY, f64::min);
+            found = Some((tol, best));
+            break;
+        }
+        tol *= 0.1;
+    }
+    match found {
+        Some((tol, s)) => {
+            println!("    to {acc:e}: {:.1} ms (tolerance {tol:e})", s * 1e3)
+        }
+        None => println!("    to {acc:e}: not reached down to tolerance {tol:e}"),
+    }
+    Ok(())
+}
+
+fn run() -> Result<()> {
+    let args = Args::parse();
+    let model = Arc::new(Model::from_urdf_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../problems/assets/panda.urdf"
+    ))?);
+    let choices = Choices::parse(&args)?;
+    let settings = |tol: f64| admm_settings(&args, choices.mode, tol);
+    print_header();
+    for &variant in &choices.variants {
+        let reference = reference_cost(variant).map_err(|e| anyhow!("{e}"))?;
+        for &shooting in &choices.solvers {
+            for &route in &choices.routes {
                 if route.is_some_and(|k| !k.is_available()) {
                     continue;
                 }
-                let o = solve(
-                    &model,
-                    *variant,
-                    *shooting,
-                    *route,
-                    &settings(args.tolerance),
-                )?;
+                let case = Case {
+                    variant,
+                    shooting,
+                    route,
+                };
+                let o = solve(&model, case, &settings(args.tolerance))?;
                 let rel = (o.cost - reference) / reference;
-                println!(
-                    "{:<9} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10.2e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9} {:>10.1}",
-                    variant.name(),
-                    format!("{shooting:?}").to_lowercase(),
-                    route.map_or("box", |k| k.name()),
-                    format!("{:?}", o.report.status),
-                    o.report.iterations,
-                    o.report.linearizations,
-                    rel,
-                    o.violation,
-                    o.gap,
-                    o.report.kkt.map_or(f64::NAN, |k| k.stationarity),
-                    o.report.kkt.map_or(0, |k| k.active_rows),
-                    o.seconds * 1e3
-                );
+                print_row(case, &o, rel);
                 if let Some(acc) = args.accuracy {
-                    let mut tol = acc;
-                    let mut found = None;
-                    for _ in 0..5 {
-                        let o = solve(&model, *variant, *shooting, *route, &settings(tol))?;
-                        let ok = ((o.cost - reference) / reference).abs() <= acc
-                            && o.violation.max(o.gap) <= acc;
-                        if ok {
-                            // the fastest of three solves at this tolerance
-                            let best = (0..3)
-                                .map(|_| solve(&model, *variant, *shooting, *route, &settings(tol)))
-                                .collect::<Result<Vec<_>>>()?
-                                .into_iter()
-                                .map(|o| o.seconds)
-                                .fold(f64::INFINITY, f64::min);
-                            found = Some((tol, best));
-                            break;
-                        }
-                        tol *= 0.1;
-                    }
-                    match found {
-                        Some((tol, s)) => {
-                            println!("    to {acc:e}: {:.1} ms (tolerance {tol:e})", s * 1e3)
-                        }
-                        None => println!("    to {acc:e}: not reached down to tolerance {tol:e}"),
-                    }
+                    time_to_accuracy(&model, case, reference, acc, settings)?;
                 }
             }
         }
