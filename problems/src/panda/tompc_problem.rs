@@ -419,15 +419,16 @@ impl TompcProblem {
         admm: &mut Admm<S, Q>,
         plan: Option<&[Vec<f64>]>,
     ) -> Result<usize, RobotError> {
-        let task = self.config.task.clone();
-        let av = &task.avoidance;
-        let split = self.split_form();
+        let (split, nv) = (self.split_form(), self.nv());
         let repulsion_cost = self.repulsion.active_pairs > 0 && !repulsion_in_y_step(&self.config);
+        // borrowed field by field (the multibody workspace is written below), not cloned
+        let task = &self.config.task;
+        let av = &task.avoidance;
         let mut constrained_pairs = 0;
         for t in 1..=task.horizon {
             let along = plan
                 .filter(|_| av.linearize_along_plan)
-                .map(|p| &p[t][..self.nv()]);
+                .map(|p| &p[t][..nv]);
             if let Some(q_t) = along {
                 forward_kinematics(&self.model, &mut self.mb, q_t)?;
                 compute_distances(&self.model, &self.mb, &mut self.knot_scene)?;
