@@ -329,6 +329,18 @@ proptest! {
     }
 }
 
+/// Trees that mix joints with the aligned structure and general ones: every aligned path of
+/// the recursions meets general parents and children.
+#[test]
+fn random_mixed_trees_derivatives_and_identities() {
+    for seed in 0..60u64 {
+        let n = 1 + (seed as usize % 12);
+        let model = random_mixed_tree(seed + 2000, n);
+        let mut rng = Rng(seed | 1);
+        check_state(&model, &mut rng, seed % 2 == 1);
+    }
+}
+
 #[test]
 fn panda_with_armature_derivatives_and_identities() {
     let mut m = panda();

@@ -85,6 +85,17 @@ pub fn random_inertia(rng: &mut Rng) -> Inertia {
 /// A random tree with `n` movable joints (revolute/prismatic, random axes/offsets/inertias),
 /// random fixed joints in between, random branching, and a frame "tip" on the last body.
 pub fn random_tree(seed: u64, n: usize) -> Model {
+    tree(seed, n, 0.0)
+}
+
+/// [`random_tree`] where about half of the joints have the structure the recursions exploit
+/// (an axis along ±x, ±y or ±z and a placement rotation of multiples of π/2), mixed with
+/// general ones in any order along the branches.
+pub fn random_mixed_tree(seed: u64, n: usize) -> Model {
+    tree(seed, n, 0.5)
+}
+
+fn tree(seed: u64, n: usize, aligned_share: f64) -> Model {
     let mut rng = Rng(seed
         .wrapping_mul(6364136223846793005)
         .wrapping_add(1442695040888963407)
@@ -127,7 +138,20 @@ pub fn random_tree(seed: u64, n: usize) -> Model {
                 JointSpecKind::Revolute
             }
         };
-        let axis = rng.unit3();
+        let mut axis = rng.unit3();
+        let mut origin = origin;
+        if aligned_share > 0.0 && rng.uniform(0.0, 1.0) < aligned_share {
+            let quarter = |rng: &mut Rng| (rng.below(4) as f64 - 1.0) * std::f64::consts::FRAC_PI_2;
+            let rpy = [quarter(&mut rng), quarter(&mut rng), quarter(&mut rng)];
+            origin = Se3::new(Se3::from_xyz_rpy([0.0; 3], rpy).r, origin.t);
+            let k = rng.below(3);
+            axis = Vector3::zeros();
+            axis[k] = if rng.uniform(0.0, 1.0) < 0.5 {
+                -1.0
+            } else {
+                1.0
+            };
+        }
         b.add_joint(
             &format!("j{k}"),
             kind,
