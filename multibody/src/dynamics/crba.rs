@@ -21,11 +21,10 @@ pub fn crba<'a>(
     Ok(&data.m)
 }
 
-/// CRBA after the position pass. Composite inertias are accumulated about each joint's origin
-/// in its composite axes (`data.oc`; [`CompositeAxes`](crate::structure::CompositeAxes): the joint's axes relabelled once per
-/// model), where the body inertias are constants of the model: moving a composite to the
-/// parent is, for an aligned joint, a plane rotation and a shift (no 3×3 products, no
-/// relabelling, no world-frame rebuild of each body). Column i of M:
+/// CRBA after the position pass. Composite inertias are accumulated in each joint's own frame,
+/// about its origin (`data.oc`), where the body inertias are constants of the model: moving a
+/// composite to the parent is, for an aligned joint, a plane rotation, a relabelling and a
+/// shift (no 3×3 products, no world-frame rebuild of each body). Column i of M:
 /// `Fᵢ = Iᶜᵢ Sᵢ` in joint axes, expressed once in the world and paired with the world motion
 /// subspaces of the ancestors.
 pub(crate) fn crba_pass(model: &Model, data: &mut Data, q: &[f64]) {
@@ -60,13 +59,10 @@ pub(crate) fn crba_pass(model: &Model, data: &mut Data, q: &[f64]) {
             acc.add_assign(&data.oc[i]);
         }
         let (s, c) = data.sc[i];
-        let axes = &model.composite[i];
+        let al = model.aligned[i].as_ref();
         // Sᵢᵀ Iᶜᵢ Sᵢ is frame-invariant: the diagonal entry from the local force
-        let (fl, mii) = match &axes.turn {
-            Some(turn) => {
-                let (f, d) = turn.inertia_times_axis(&acc);
-                (axes.force_to_joint_axes(&f), d)
-            }
+        let (fl, mii) = match al {
+            Some(al) => al.inertia_times_axis(&acc),
             None => {
                 let sl = match j.kind {
                     JointType::Revolute => vec6(&Vector3::zeros(), &j.axis),
@@ -92,14 +88,9 @@ pub(crate) fn crba_pass(model: &Model, data: &mut Data, q: &[f64]) {
         carried = p + 1 == i;
         let zero = OriginInertia::zero();
         let base = if carried { &model.body[p] } else { &zero };
-        let y = match &axes.turn {
-            Some(turn) => turn.inertia_to_parent(&acc, s, c, base),
-            None => {
-                let y = inertia_to_parent(&acc, &j.transform_sc(q[i], s, c), &zero);
-                let mut y = model.composite[p].inertia_from_joint_axes(&y);
-                y.add_assign(base);
-                y
-            }
+        let y = match al {
+            Some(al) => al.inertia_to_parent(&acc, s * al.sign, c, &j.placement.t, base),
+            None => inertia_to_parent(&acc, &j.transform_sc(q[i], s, c), base),
         };
         if carried {
             acc = y;

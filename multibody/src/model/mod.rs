@@ -8,7 +8,7 @@
 
 use crate::error::ModelBuildError;
 use crate::spatial::{axis_rotation, axis_rotation_sc, Inertia, OriginInertia, Se3};
-use crate::structure::{AlignedRevolute, CompositeAxes};
+use crate::structure::AlignedRevolute;
 use crate::warning::ModelWarning;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
@@ -293,11 +293,8 @@ pub struct Model {
     /// Per joint, the axis-aligned revolute structure the recursions exploit (`None`: general
     /// path); see [`crate::structure`].
     pub(crate) aligned: Vec<Option<AlignedRevolute>>,
-    /// Per joint, the axes in which the CRBA accumulates its composite inertia; see
-    /// [`CompositeAxes`].
-    pub(crate) composite: Vec<CompositeAxes>,
-    /// Per joint, its body inertia about the joint origin in its composite axes: constant, so
-    /// the local-frame recursions never rebuild it.
+    /// Per joint, its body inertia about the joint origin in joint axes: constant, so the
+    /// local-frame recursions never rebuild it.
     pub(crate) body: Vec<OriginInertia>,
     /// Per joint, whether it has a child other than the next joint (a branch of the tree):
     /// only those accumulate children's quantities in memory; the backward passes carry the
@@ -395,19 +392,10 @@ impl Model {
     /// the joints; called whenever a joint changes.
     fn refresh_structure(&mut self) {
         self.aligned = self.joints.iter().map(AlignedRevolute::detect).collect();
-        self.composite.clear();
-        for (j, al) in self.joints.iter().zip(&self.aligned) {
-            let parent = j.parent.map(|p| &self.composite[p]);
-            let axes = CompositeAxes::new(j, al.as_ref(), parent);
-            self.composite.push(axes);
-        }
-        self.body = (self.joints.iter().zip(&self.composite))
-            .map(|(j, axes)| {
-                axes.inertia_from_joint_axes(&OriginInertia::from_placed(
-                    &j.inertia,
-                    &Se3::identity(),
-                ))
-            })
+        self.body = self
+            .joints
+            .iter()
+            .map(|j| OriginInertia::from_placed(&j.inertia, &Se3::identity()))
             .collect();
         self.side_child = vec![false; self.joints.len()];
         for (i, j) in self.joints.iter().enumerate() {

@@ -156,7 +156,6 @@ impl ModelBuilder {
             warnings,
             armature: Vec::new(),
             aligned: Vec::new(),
-            composite: Vec::new(),
             body: Vec::new(),
             side_child: Vec::new(),
             serial: true,

@@ -7,11 +7,7 @@
 //! [`Model`]: crate::Model
 
 use crate::model::{Joint, JointType};
-mod composite;
-
-pub(crate) use composite::CompositeAxes;
-
-use crate::spatial::OriginInertia;
+use crate::spatial::{OriginInertia, Vec6};
 use nalgebra::{Matrix3, Vector3};
 
 /// Largest distance of a rotation entry from 0 or ±1 still read as exact: `cos(π/2)` rounds
@@ -30,53 +26,12 @@ pub(crate) struct SignedPerm {
 }
 
 impl SignedPerm {
-    /// The identity.
-    pub(crate) const IDENTITY: SignedPerm = SignedPerm {
-        row: [0, 1, 2],
-        sign: [1.0; 3],
-        inv: [0, 1, 2],
-        inv_sign: [1.0; 3],
-    };
-
-    /// The permutation whose column `j` is `sign[j] · e_{row[j]}` (`row` a permutation).
-    fn from_columns(row: [usize; 3], sign: [f64; 3]) -> SignedPerm {
-        let (mut inv, mut inv_sign) = ([0; 3], [0.0; 3]);
-        for j in 0..3 {
-            (inv[row[j]], inv_sign[row[j]]) = (j, sign[j]);
-        }
-        SignedPerm {
-            row,
-            sign,
-            inv,
-            inv_sign,
-        }
-    }
-
-    /// `self · b` (`b` applied first).
-    pub(crate) fn compose(&self, b: &SignedPerm) -> SignedPerm {
-        SignedPerm::from_columns(
-            b.row.map(|r| self.row[r]),
-            [0, 1, 2].map(|j| b.sign[j] * self.sign[b.row[j]]),
-        )
-    }
-
-    /// Column `j`: `(row, sign)` with `P e_j = sign · e_row`.
-    pub(crate) fn column(&self, j: usize) -> (usize, f64) {
-        (self.row[j], self.sign[j])
-    }
-
-    /// `Pᵀ x`.
-    #[inline]
-    pub(crate) fn apply_transpose(&self, x: &Vector3<f64>) -> Vector3<f64> {
-        let (r, s) = (&self.row, &self.sign);
-        Vector3::new(s[0] * x[r[0]], s[1] * x[r[1]], s[2] * x[r[2]])
-    }
-
     /// `Some` if `r` is a proper rotation within [`SNAP`] of a signed permutation.
     pub(crate) fn detect(r: &Matrix3<f64>) -> Option<SignedPerm> {
         let mut row = [0usize; 3];
         let mut sign = [0.0; 3];
         let mut inv = [usize::MAX; 3];
+        let mut inv_sign = [0.0; 3];
         for j in 0..3 {
             let mut found = None;
             for i in 0..3 {
@@ -94,9 +49,14 @@ impl SignedPerm {
             if inv[i] != usize::MAX {
                 return None;
             }
-            (row[j], sign[j], inv[i]) = (i, s, j);
+            (row[j], sign[j], inv[i], inv_sign[i]) = (i, s, j, s);
         }
-        let p = SignedPerm::from_columns(row, sign);
+        let p = SignedPerm {
+            row,
+            sign,
+            inv,
+            inv_sign,
+        };
         (p.matrix().determinant() > 0.0).then_some(p)
     }
 
@@ -184,6 +144,54 @@ impl AlignedRevolute {
             _ => rotate_columns::<2>(&u, s, c, self.sign),
         }
     }
+
+    /// `base` plus a body inertia about the child frame's origin expressed about the parent
+    /// frame's, with the joint at `(sin θ · sign, cos θ)` and the placement translation `t`.
+    #[inline]
+    pub(crate) fn inertia_to_parent(
+        &self,
+        y: &OriginInertia,
+        s: f64,
+        c: f64,
+        t: &Vector3<f64>,
+        base: &OriginInertia,
+    ) -> OriginInertia {
+        let (h, io) = match self.k {
+            0 => rotate_inertia::<0>(y, s, c),
+            1 => rotate_inertia::<1>(y, s, c),
+            _ => rotate_inertia::<2>(y, s, c),
+        };
+        shift_origin(
+            y.m,
+            &self.perm.apply(&h),
+            &self.perm.congruence(&io),
+            t,
+            base,
+        )
+    }
+
+    /// `(Iᶜ S, Sᵀ Iᶜ S)` for the joint's own motion subspace `S = sign · e_k` (angular), in the
+    /// joint frame. Every entry is picked by a `match` (fixed indices), not by `k`: an indexed
+    /// read of a composite just computed goes through memory and waits for its stores.
+    #[inline]
+    pub(crate) fn inertia_times_axis(&self, y: &OriginInertia) -> (Vec6, f64) {
+        let (h, io, s) = (&y.h, &y.io, self.sign);
+        // (−h × e_k, I_o e_k) = (e_k × h, I_o e_k), times the sign
+        let (l, col, d) = match self.k {
+            0 => (Vector3::new(0.0, -h.z, h.y), io.column(0), io[(0, 0)]),
+            1 => (Vector3::new(h.z, 0.0, -h.x), io.column(1), io[(1, 1)]),
+            _ => (Vector3::new(-h.y, h.x, 0.0), io.column(2), io[(2, 2)]),
+        };
+        let f = Vec6::new(
+            s * l.x,
+            s * l.y,
+            s * l.z,
+            s * col[0],
+            s * col[1],
+            s * col[2],
+        );
+        (f, d)
+    }
 }
 
 /// Columns `u` of `A P` rotated about their axis `K` (the plane `(a, b)` cyclic after `K`:
@@ -210,7 +218,7 @@ fn rotate_columns<const K: usize>(
 /// `(Rₖ h, Rₖ I_o Rₖᵀ)` for the rotation about axis `K` (only the plane block and its coupling
 /// to `K` change).
 #[inline]
-pub(crate) fn rotate_inertia<const K: usize>(
+fn rotate_inertia<const K: usize>(
     y: &OriginInertia,
     s: f64,
     c: f64,
@@ -277,7 +285,7 @@ mod tests {
     use std::f64::consts::{FRAC_PI_2, PI};
 
     #[test]
-    fn aligned_rotations_and_permutations_match_the_matrices() {
+    fn aligned_transforms_match_the_general_ones() {
         let inertia = Inertia::new(
             1.7,
             Vector3::new(0.1, -0.3, 0.2),
@@ -308,22 +316,20 @@ mod tests {
                 let q: f64 = 0.7;
                 let (s, c) = q.sin_cos();
                 let x = j.transform(q);
+                let expect = OriginInertia::from_placed(&inertia, &x);
+                let got = al.inertia_to_parent(&y, s * al.sign, c, &t, &OriginInertia::zero());
+                assert!((got.h - expect.h).norm() < 1e-14);
+                assert!((got.io - expect.io).abs().max() < 1e-14);
                 let (r, ax) = al.world_rotation(None, s * al.sign, c);
                 assert!((r - x.r).abs().max() < 1e-15);
                 assert!((ax - x.r * axis).norm() < 1e-15);
                 let parent = Se3::from_xyz_rpy([0.1, 0.2, 0.3], [0.4, -0.5, 0.6]).r;
                 let (r, _) = al.world_rotation(Some(&parent), s * al.sign, c);
                 assert!((r - parent * x.r).abs().max() < 1e-15);
-                let v = Vector3::new(0.3, -0.2, 0.5);
-                assert!((al.perm.apply(&v) - j.placement.r * v).norm() < 1e-15);
-                assert!(
-                    (al.perm.apply_transpose(&v) - j.placement.r.transpose() * v).norm() < 1e-15
-                );
-                let m = y.io;
-                let expect = j.placement.r * m * j.placement.r.transpose();
-                assert!((al.perm.congruence(&m) - expect).abs().max() < 1e-15);
-                let twice = al.perm.compose(&al.perm).matrix();
-                assert!((twice - j.placement.r * j.placement.r).abs().max() < 1e-15);
+                let (f, d) = al.inertia_times_axis(&y);
+                let sl = crate::spatial::vec6(&Vector3::zeros(), &axis);
+                assert!((f - y.mul_motion(&sl)).norm() < 1e-15);
+                assert!((d - sl.dot(&y.mul_motion(&sl))).abs() < 1e-15);
             }
         }
         let skewed = Se3::from_xyz_rpy([0.0; 3], [0.3, 0.0, 0.0]).r;
