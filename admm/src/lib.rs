@@ -410,8 +410,8 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let start = Instant::now();
         options.validate()?;
         self.active = *options;
-        let deadline = self
-            .settings
+        // the per-solve options set the deadline (an MPC gives every call its own)
+        let deadline = options
             .deadline_ms
             .map(|ms| start + Duration::from_secs_f64(ms / 1e3));
         let horizon = problem.horizon();

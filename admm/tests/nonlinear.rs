@@ -258,6 +258,54 @@ fn a_tiny_deadline_returns_a_finite_iterate() {
     assert!(y.is_finite());
 }
 
+/// The deadline of `solve_with`'s options is the one that counts, in both directions: a tiny
+/// one stops a solver whose own settings have none, and none lets a solver whose own settings
+/// have a tiny one run to its end.
+#[test]
+fn solve_with_honours_the_options_deadline() {
+    for mode in [
+        tompc_admm::AdmmMode::Linearized,
+        tompc_admm::AdmmMode::Paper,
+    ] {
+        let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+        let base = AdmmSettings { mode, ..settings() };
+        let build = |deadline_ms| {
+            Admm::new(
+                Shooting::fddp(Default::default()),
+                || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+                pendulum_constraints(),
+                AdmmSettings {
+                    deadline_ms,
+                    ..base
+                },
+            )
+            .expect("valid")
+        };
+        let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+        let mut relaxed = build(None);
+        let tight = AdmmSettings {
+            deadline_ms: Some(1e-6),
+            ..base
+        };
+        let report = relaxed
+            .solve_with(&mut problem, &mut y, &tight)
+            .expect("runs");
+        assert_eq!(report.status, AdmmStatus::Deadline, "{mode:?}");
+        assert!(y.is_finite());
+        let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+        let mut hurried = build(Some(1e-6));
+        let free = AdmmSettings {
+            deadline_ms: None,
+            ..base
+        };
+        let report = hurried
+            .solve_with(&mut problem, &mut y, &free)
+            .expect("runs");
+        assert_ne!(report.status, AdmmStatus::Deadline, "{mode:?}");
+        assert!(report.iterations > 1, "{mode:?}: {report:?}");
+    }
+}
+
 #[test]
 fn x0_outside_the_state_box_ends_unconverged_and_finite() {
     let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");

@@ -6,7 +6,9 @@
 use crate::scenarios::RunSetup;
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
-use tompc_mpc::{CallReport, Controller, ControllerStats, ObstacleMotion};
+use tompc_mpc::{
+    CallReport, Controller, ControllerSettings, ControllerStats, Execution, ObstacleMotion,
+};
 use tompc_multibody::{Se3, Shape};
 
 /// Version tag of the protocol, sent in the hello line.
@@ -36,8 +38,15 @@ pub struct Hello {
     pub v0: Vec<f64>,
     /// Torque limits [N·m] (commands are clamped to them).
     pub tau_max: Vec<f64>,
-    /// Time between MPC calls [s].
+    /// `synchronous` (the MPC runs inside the tick that calls it) or `realtime` (in a worker
+    /// thread: every line is answered at once, plans arrive when they are done).
+    pub execution: &'static str,
+    /// Time between MPC calls [s] (0 = as fast as the worker can).
     pub mpc_period: f64,
+    /// Wall-clock budget of each warm MPC call [s] (`null`: the solver's own).
+    pub deadline_s: Option<f64>,
+    /// Whether the MPC plans from the state predicted at the time its plan takes effect.
+    pub latency_compensation: bool,
     /// The scenario's plant step [s] (the rate to call at).
     pub plant_dt: f64,
     /// Distance threshold d_th1 [m].
@@ -91,6 +100,8 @@ struct Reply<'a> {
     q_des: &'a [f64],
     v_des: &'a [f64],
     holding: bool,
+    plan_age_s: Option<f64>,
+    mpc_rate_hz: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     mpc: Option<&'a CallReport>,
 }
@@ -111,8 +122,14 @@ struct SummaryReply<'a> {
     error_lines: usize,
 }
 
-/// The hello line of `setup`.
-pub fn hello(setup: &RunSetup, scenario: &str, run: usize, plant_dt: f64) -> Hello {
+/// The hello line of `setup` for a controller with `rate` settings.
+pub fn hello(
+    setup: &RunSetup,
+    rate: &ControllerSettings,
+    scenario: &str,
+    run: usize,
+    plant_dt: f64,
+) -> Hello {
     let model = &setup.model;
     let obstacles = setup
         .obstacles
@@ -155,7 +172,13 @@ pub fn hello(setup: &RunSetup, scenario: &str, run: usize, plant_dt: f64) -> Hel
         q0: setup.x0[..nv].to_vec(),
         v0: setup.x0[nv..].to_vec(),
         tau_max: model.effort_limits(),
-        mpc_period: setup.rate.mpc_period,
+        execution: match rate.execution {
+            Execution::Synchronous => "synchronous",
+            Execution::Realtime => "realtime",
+        },
+        mpc_period: rate.mpc_period,
+        deadline_s: rate.deadline_s(setup.config.task.dt),
+        latency_compensation: rate.latency_compensation,
         plant_dt,
         d_th1: setup.config.task.avoidance.d_th1,
         tool_frame: setup.config.task.tool_frame.clone(),
@@ -224,6 +247,11 @@ pub fn serve(
             }
         }
         output.flush()?;
+    }
+    // end of input: the worker (real-time execution) is stopped and joined first, so the
+    // summary counts every call it made
+    if let Err(e) = controller.shutdown() {
+        eprintln!("tompc control: {e}");
     }
     if summary_at_end {
         write_summary(controller, served.errors, &mut output)?;
@@ -306,6 +334,8 @@ fn answer(
         q_des: &command.q_des,
         v_des: &command.v_des,
         holding: command.holding,
+        plan_age_s: command.plan_age_s,
+        mpc_rate_hz: command.mpc_rate_hz,
         mpc: command.report.as_ref(),
     };
     serde_json::to_writer(&mut *output, &reply).map_err(|e| (Some(t), e.to_string()))?;
@@ -326,7 +356,7 @@ fn place_obstacles(
     }
     let poses: Vec<Se3> = match (given, motion) {
         (Some(positions), _) => {
-            let scene = &controller.mpc().problem().scene.obstacles;
+            let scene = controller.obstacles();
             if positions.len() != scene.len() {
                 return Err(format!(
                     "`obstacles` lists {} positions; the scene has {} obstacles",

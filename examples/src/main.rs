@@ -96,7 +96,49 @@ enum Command {
         /// Write a summary line after the last command (at end of input).
         #[arg(long)]
         summary: bool,
+        #[command(flatten)]
+        timing: ControlTiming,
     },
+}
+
+/// How `tompc control` runs the MPC against the plant's clock.
+#[derive(clap::Args, Debug, Clone)]
+struct ControlTiming {
+    /// Run the MPC in a worker thread: every state line is answered at once (PD around the
+    /// newest plan), plans arrive when they are done (docs/protocol.md, "Real time").
+    #[arg(long)]
+    realtime: bool,
+    /// Time between MPC calls [s], 0 = as fast as the worker can (default: the scenario's).
+    #[arg(long)]
+    mpc_period: Option<f64>,
+    /// Wall-clock budget of each warm MPC call [s] (default: 0.8 × the MPC period).
+    #[arg(long)]
+    deadline: Option<f64>,
+    /// Plan from the measured state, not from the state predicted at the time the plan takes
+    /// effect (real time only; prediction is on by default there).
+    #[arg(long)]
+    no_latency_compensation: bool,
+    /// Run the serving thread under SCHED_FIFO at this priority (1-99; needs root or
+    /// CAP_SYS_NICE); the MPC worker keeps the ordinary policy.
+    #[arg(long)]
+    rt_priority: Option<i32>,
+}
+
+impl ControlTiming {
+    /// The run's plant-rate settings with these flags applied.
+    fn apply(&self, mut rate: tompc_mpc::ControllerSettings) -> tompc_mpc::ControllerSettings {
+        if self.realtime {
+            rate.execution = tompc_mpc::Execution::Realtime;
+            rate.latency_compensation = !self.no_latency_compensation;
+        }
+        if let Some(p) = self.mpc_period {
+            rate.mpc_period = p;
+        }
+        if let Some(d) = self.deadline {
+            rate.deadline = tompc_mpc::Deadline::Seconds(d);
+        }
+        rate
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -233,6 +275,7 @@ fn run_control(
     config: Option<std::path::PathBuf>,
     run: Option<usize>,
     summary: bool,
+    timing: ControlTiming,
 ) -> Result<()> {
     use tompc_examples::{control, scenarios};
     let (file, origin) = match (&scenario, &config) {
@@ -256,17 +299,24 @@ fn run_control(
     };
     let setup = scenarios::RunSetup::new(&file, index, scenarios::panda_model()?)
         .with_context(|| format!("{origin}, run {index}"))?;
+    if let Some(p) = timing.rt_priority {
+        if let Err(e) = tompc_mpc::realtime::set_realtime_priority(p) {
+            eprintln!("warning: tompc control: {e}; serving under the ordinary policy");
+        }
+    }
+    let rate = timing.apply(setup.rate.clone());
     let mut controller = setup
-        .controller()
+        .controller_with(rate.clone())
         .with_context(|| format!("{origin}, run {index}"))?;
     let motion = setup.obstacle_motion();
-    let hello = control::hello(&setup, &file.header.name, index, file.plant.dt);
+    let hello = control::hello(&setup, &rate, &file.header.name, index, file.plant.dt);
     eprintln!(
-        "tompc control: {} run {index} ({}), {} joints, MPC every {} s; reading states on stdin",
+        "tompc control: {} run {index} ({}), {} joints, {} MPC, every {} s; reading states on stdin",
         file.header.name,
         setup.spec.label,
         hello.joints.len(),
-        setup.rate.mpc_period
+        hello.execution,
+        rate.mpc_period
     );
     let stdin = std::io::stdin().lock();
     let stdout = std::io::BufWriter::new(std::io::stdout().lock());
@@ -354,7 +404,8 @@ fn run() -> Result<()> {
             config,
             run,
             summary,
-        } => run_control(scenario, config, run, summary),
+            timing,
+        } => run_control(scenario, config, run, summary, timing),
         Command::InspectUrdf { file } => {
             let model = tompc_multibody::Model::from_urdf_file(&file)
                 .with_context(|| format!("reading {}", file.display()))?;

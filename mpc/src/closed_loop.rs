@@ -2,7 +2,7 @@
 //! by a [`Controller`] at the plant rate (1 kHz), true distances measured on the plant at every
 //! step, and a log plus a summary of the run.
 
-use crate::component::{Controller, ControllerError, ControllerStats};
+use crate::component::{Controller, ControllerError, ControllerSettings, ControllerStats};
 use serde::Serialize;
 use std::io::Write;
 use tompc_multibody::{compute_distances, forward_kinematics, CollisionSet, Data, Model, Se3};
@@ -137,8 +137,8 @@ pub fn run_closed_loop(
     obstacles: Option<&ObstacleMotion>,
     settings: &ClosedLoopSettings,
 ) -> Result<RunLog, ClosedLoopError> {
-    let steps = plant_steps(settings, plant.dt(), controller.settings().mpc_period)?;
-    let tp = controller.mpc().problem();
+    let steps = plant_steps(settings, plant.dt(), controller.settings())?;
+    let tp = controller.mpc()?.problem();
     let mut truth = Truth::new(tp, plant);
     let pair_names = pair_names(&tp.model, &truth.scene);
     let mut errors = TrackingErrors::new(&tp.config.task);
@@ -159,7 +159,7 @@ pub fn run_closed_loop(
         }
         io.tick(controller, t, plant.measured_state())?;
         let pose = truth.observe(plant.model(), &q_true, &qd_true, &mut summary)?;
-        let (pose_ref, force_ref) = controller_reference(controller, t);
+        let (pose_ref, force_ref) = controller_reference(controller, t)?;
         summary.final_position_error_m = errors.add_position(&pose, &pose_ref);
         let contact = plant.contact_force();
         let force = contact.map(|c| c.force_world).unwrap_or([0.0; 3]);
@@ -339,8 +339,23 @@ impl Sample {
 fn plant_steps(
     settings: &ClosedLoopSettings,
     plant_dt: f64,
-    mpc_period: f64,
+    controller: &ControllerSettings,
 ) -> Result<usize, ClosedLoopError> {
+    if controller.execution == crate::Execution::Realtime {
+        return Err(ClosedLoopError::Settings(
+            "the simulated closed loop runs the controller on simulated time, in the tick: \
+             give it synchronous execution (a latency model, e.g. `Latency::Measured`, \
+             delays its plans as a worker thread would)"
+                .into(),
+        ));
+    }
+    let mpc_period = controller.mpc_period;
+    if (controller.plant_dt - plant_dt).abs() > 1e-9 * plant_dt {
+        return Err(ClosedLoopError::Settings(format!(
+            "the controller's plant_dt {} s is not the plant's step {plant_dt} s",
+            controller.plant_dt
+        )));
+    }
     if !(settings.duration > 0.0 && settings.log_every > 0) {
         return Err(ClosedLoopError::Settings(
             "duration and log_every must be positive".into(),
@@ -466,9 +481,9 @@ pub fn quaternion(pose: &Se3) -> [f64; 4] {
     [q.w, q.i, q.j, q.k]
 }
 
-fn controller_reference(c: &Controller, t: f64) -> (Se3, [f64; 3]) {
-    let r = c.mpc().reference();
-    (r.pose(t), r.force(t))
+fn controller_reference(c: &Controller, t: f64) -> Result<(Se3, [f64; 3]), ControllerError> {
+    let r = c.mpc()?.reference();
+    Ok((r.pose(t), r.force(t)))
 }
 
 impl RunLog {

@@ -192,12 +192,25 @@ impl MpcController {
     /// elapsed since the last call, update references, distances, ξ, ℓ_rep and the linearised
     /// constraints at `x`, solve, and return the command.
     pub fn step(&mut self, t: f64, x: &[f64]) -> Result<MpcOutput, MpcError> {
+        self.step_within(t, x, None)
+    }
+
+    /// [`MpcController::step`] with a wall-clock budget [s] for this call's solve (ADMM:
+    /// the call ends with status `Deadline` once it is spent; `None` keeps the solver's own
+    /// deadline). The first, cold-started call always runs under the solver's own.
+    pub fn step_within(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        deadline_s: Option<f64>,
+    ) -> Result<MpcOutput, MpcError> {
         let start = Instant::now();
         let nv = self.problem.nv();
         self.check_call(t, x)?;
         self.shift_warm_start(t, x)?;
         let cycle = self.prepare_cycle(t, x)?;
-        let solve = self.solve(self.last_time.is_none())?;
+        let first = self.last_time.is_none();
+        let solve = self.solve(first, deadline_s.filter(|_| !first))?;
         if !self.plan.is_finite() {
             return Err(MpcError::NonFinitePlan);
         }
@@ -309,13 +322,19 @@ impl MpcController {
         Ok(cycle)
     }
 
-    /// One solve from the warm start; the `first` (cold) call gets the larger budget.
-    fn solve(&mut self, first: bool) -> Result<SolveFigures, MpcError> {
+    /// One solve from the warm start; the `first` (cold) call gets the larger budget, a warm
+    /// one the `deadline_s` if given.
+    fn solve(&mut self, first: bool, deadline_s: Option<f64>) -> Result<SolveFigures, MpcError> {
         let budget = self.problem.config.task.first_call_iterations;
         let linearizations_budget = self.problem.config.task.first_call_linearizations;
         match &mut self.solver {
             Solver::Admm(admm) => {
                 let mut options = *admm.settings();
+                if let Some(d) = deadline_s {
+                    // the tighter of the call's budget and the solver's own
+                    let own = options.deadline_ms.unwrap_or(f64::INFINITY);
+                    options.deadline_ms = Some((d * 1e3).min(own));
+                }
                 if first {
                     options.max_iterations = budget.max(options.max_iterations);
                     options.max_linearizations =

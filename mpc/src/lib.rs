@@ -5,7 +5,9 @@
 mod closed_loop;
 mod component;
 mod controller;
+mod exchange;
 mod pd;
+pub mod realtime;
 mod reference;
 
 pub use closed_loop::{
@@ -14,7 +16,7 @@ pub use closed_loop::{
 };
 pub use component::{
     CallReport, CallStatus, Command, Controller, ControllerError, ControllerSettings,
-    ControllerStats,
+    ControllerStats, Deadline, Execution, Latency,
 };
 pub use controller::{MpcController, MpcError, MpcOutput};
 pub use pd::{pd_torque, PdMode, PlanFollower};

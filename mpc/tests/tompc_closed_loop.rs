@@ -254,7 +254,7 @@ fn an_unreachable_reference_gets_finite_limited_commands() {
     let mpc = MpcController::new(model.clone(), &margin, vec![], Box::new(far), &x0()).unwrap();
     let (run, mpc, _) = run_from_start(&model, mpc, 1.0);
     assert_eq!(run.summary.controller.refused_calls, 0);
-    let tau_max = mpc.mpc().problem().limits.tau_max.clone();
+    let tau_max = mpc.mpc().unwrap().problem().limits.tau_max.clone();
     assert!(run.rows.iter().all(|r| r
         .tau_des
         .iter()

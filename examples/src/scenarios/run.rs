@@ -9,8 +9,8 @@ use nalgebra::{Rotation3, Vector3};
 use serde::Serialize;
 use std::sync::Arc;
 use tompc_mpc::{
-    run_closed_loop, ClosedLoopSettings, Controller, ControllerSettings, FnReference,
-    MpcController, ObstacleMotion, RunLog, TaskReference,
+    run_closed_loop, ClosedLoopSettings, Controller, ControllerSettings, Deadline, FnReference,
+    Latency, MpcController, ObstacleMotion, RunLog, TaskReference,
 };
 use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
 use tompc_problems::panda::{panda_model_from_str, TompcConfig, Variant, PANDA_Q0, PANDA_URDF};
@@ -260,11 +260,7 @@ impl RunSetup {
             obstacle_velocities: file.obstacles.iter().map(|o| o.velocity).collect(),
             x0: PANDA_Q0.iter().copied().chain([0.0; 7]).collect(),
             tool_start: start,
-            rate: ControllerSettings {
-                mpc_period: file.header.mpc_period,
-                pd_mode: file.header.pd_mode,
-                mpc_velocity_filter_hz: file.header.mpc_velocity_filter_hz,
-            },
+            rate: rate_settings(file, run),
             model,
             task,
         })
@@ -296,6 +292,11 @@ impl RunSetup {
 
     /// The plant-rate controller of an MPC run (an `id` run has none: it is not an MPC).
     pub fn controller(&self) -> Result<Controller> {
+        self.controller_with(self.rate.clone())
+    }
+
+    /// [`RunSetup::controller`] with other plant-rate settings (e.g. real-time execution).
+    pub fn controller_with(&self, rate: ControllerSettings) -> Result<Controller> {
         anyhow::ensure!(
             self.spec.controller == ControllerKind::Mpc,
             "run {:?} is the inverse-dynamics baseline, not an MPC controller",
@@ -308,7 +309,27 @@ impl RunSetup {
             self.reference(),
             &self.x0,
         )?;
-        Ok(Controller::new(mpc, self.rate.clone())?)
+        Ok(Controller::new(mpc, rate)?)
+    }
+}
+
+/// The plant-rate settings of `run`: the scenario's, with the run's overrides.
+fn rate_settings(file: &ScenarioFile, run: &RunSpec) -> ControllerSettings {
+    let h = &file.header;
+    let latency = run.latency.unwrap_or(h.latency);
+    let compensation = run
+        .latency_compensation
+        .or(h.latency_compensation)
+        .unwrap_or(latency != Latency::None);
+    ControllerSettings {
+        mpc_period: run.mpc_period.unwrap_or(h.mpc_period),
+        plant_dt: file.plant.dt,
+        pd_mode: h.pd_mode,
+        mpc_velocity_filter_hz: h.mpc_velocity_filter_hz,
+        latency,
+        latency_compensation: compensation,
+        deadline: h.deadline.map_or(Deadline::default(), Deadline::Seconds),
+        ..ControllerSettings::default()
     }
 }
 

@@ -2,7 +2,7 @@
 //! methods/configurations to run on it, as one TOML document the user can copy and edit.
 
 use serde::{Deserialize, Serialize};
-use tompc_mpc::PdMode;
+use tompc_mpc::{Latency, PdMode};
 use tompc_problems::panda::{TompcConfig, Variant};
 use tompc_sim::PlantConfig;
 
@@ -126,6 +126,15 @@ pub struct RunSpec {
     /// The MPC model's viscous joint damping (overrides `[controller] joint_damping`).
     #[serde(default)]
     pub joint_damping: Option<Vec<f64>>,
+    /// Time between MPC calls [s], `0` = as fast as possible (overrides `[scenario]`).
+    #[serde(default)]
+    pub mpc_period: Option<f64>,
+    /// When the plan takes effect (overrides `[scenario] latency`).
+    #[serde(default)]
+    pub latency: Option<Latency>,
+    /// Latency compensation on or off (overrides `[scenario] latency_compensation`).
+    #[serde(default)]
+    pub latency_compensation: Option<bool>,
 }
 
 /// `[scenario]`: the common part.
@@ -152,6 +161,19 @@ pub struct ScenarioHeader {
     /// Cut-off [Hz] of a low-pass on the joint velocities the MPC plans from (none: raw).
     #[serde(default)]
     pub mpc_velocity_filter_hz: Option<f64>,
+    /// When a call's plan takes effect on simulated time: `"none"` (at once, the paper's
+    /// tables), `"measured"` (after the call's measured wall-clock time, rounded up to plant
+    /// steps) or a number of seconds.
+    #[serde(default)]
+    pub latency: Latency,
+    /// Plan from the state predicted at the time the plan takes effect (default: on when
+    /// `latency` is not `"none"`).
+    #[serde(default)]
+    pub latency_compensation: Option<bool>,
+    /// Wall-clock budget of each warm MPC call [s] (default: 0.8 × `mpc_period`, or 0.8 × the
+    /// plan's knot step when `mpc_period = 0`).
+    #[serde(default)]
+    pub deadline: Option<f64>,
     /// Which table the scenario feeds (`table1`, `table2` or none).
     #[serde(default)]
     pub table: Option<String>,

@@ -86,9 +86,39 @@ pub fn validate(file: &ScenarioFile) -> Result<Vec<String>, SpecError> {
         let key = format!("[[runs]] #{} ({:?})", i + 1, r.label);
         let variant = r.variant.unwrap_or(file.controller.task.variant);
         validate_run(&key, r, variant, force_task, &mut warnings)?;
+        if let Some(p) = r.mpc_period {
+            let duration = file.header.duration;
+            check_period(&format!("{key} mpc_period"), p, duration, file.plant.dt)?;
+        }
     }
     validate_controller(&file.controller.task, &mut warnings)?;
     Ok(warnings)
+}
+
+/// An MPC period: 0 (as fast as possible) or a whole multiple (≥ 1) of the plant step, at most
+/// the duration.
+fn check_period(key: &str, period: f64, duration: f64, plant_dt: f64) -> Result<(), SpecError> {
+    non_negative(key, period)?;
+    if period == 0.0 {
+        return Ok(());
+    }
+    if period > duration {
+        return Err(bad(
+            key,
+            format!("{period} s is longer than the duration {duration} s"),
+        ));
+    }
+    let steps = period / plant_dt;
+    if !(steps >= 1.0 - 1e-9 && (steps - steps.round()).abs() <= 1e-6 * steps.max(1.0)) {
+        return Err(bad(
+            key,
+            format!(
+                "{period} s must be 0 (as fast as possible) or a whole multiple (≥ 1) of \
+                 [plant] dt = {plant_dt} s"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The `[scenario]` section; `plant_dt` is the step the MPC period must be a multiple of.
@@ -104,25 +134,9 @@ fn validate_header(h: &ScenarioHeader, plant_dt: f64) -> Result<(), SpecError> {
             ),
         ));
     }
-    positive("[scenario] mpc_period", h.mpc_period)?;
-    if h.mpc_period > h.duration {
-        return Err(bad(
-            "[scenario] mpc_period",
-            format!(
-                "{} s is longer than the duration {} s",
-                h.mpc_period, h.duration
-            ),
-        ));
-    }
-    let steps = h.mpc_period / plant_dt;
-    if !(steps >= 1.0 - 1e-9 && (steps - steps.round()).abs() <= 1e-6 * steps.max(1.0)) {
-        return Err(bad(
-            "[scenario] mpc_period",
-            format!(
-                "{} s must be a whole multiple (≥ 1) of [plant] dt = {} s",
-                h.mpc_period, plant_dt
-            ),
-        ));
+    check_period("[scenario] mpc_period", h.mpc_period, h.duration, plant_dt)?;
+    if let Some(d) = h.deadline {
+        positive("[scenario] deadline", d)?;
     }
     if h.log_every == 0 {
         return Err(bad("[scenario] log_every", "must be at least 1"));

@@ -1,0 +1,280 @@
+//! The MPC side of the controller: one call from a state handed over by the tick to a plan
+//! handed back, the call statistics, and the worker thread's loop around it. The same
+//! [`Worker::call`] runs inside the tick (synchronous execution) or in its own thread.
+
+use super::predict::{LatencyEstimate, Predictor};
+use super::types::{CallReport, CallStatus};
+use crate::controller::MpcController;
+use crate::exchange::{Publisher, Subscriber};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+use tompc_admm::{AdmmStatus, AdmmTiming};
+use tompc_multibody::Se3;
+
+/// A measured state handed from the tick to the MPC.
+#[derive(Debug, Clone)]
+pub(crate) struct StateMsg {
+    pub t: f64,
+    /// (q, q̇) as the MPC plans from it (velocities through the optional low-pass).
+    pub x: Vec<f64>,
+    /// Obstacle poses to place before the call (`obstacles_given`).
+    pub obstacles: Vec<Se3>,
+    pub obstacles_given: bool,
+}
+
+/// A finished call handed back: its plan (used if the report's status has one) and report.
+#[derive(Debug, Clone)]
+pub(crate) struct PlanMsg {
+    pub xs: Vec<Vec<f64>>,
+    pub us: Vec<Vec<f64>>,
+    pub report: CallReport,
+}
+
+impl PlanMsg {
+    pub(crate) fn new(nv: usize, horizon: usize) -> Self {
+        Self {
+            xs: vec![vec![0.0; 2 * nv]; horizon + 1],
+            us: vec![vec![0.0; nv]; horizon],
+            report: CallReport::empty(),
+        }
+    }
+}
+
+impl CallReport {
+    /// A report with no call behind it (allocates nothing).
+    pub(crate) fn empty() -> Self {
+        Self {
+            status: CallStatus::Refused,
+            error: None,
+            iterations: 0,
+            linearizations: 0,
+            primal_residual: f64::NAN,
+            plan_violation: None,
+            solve_time_s: 0.0,
+            xi: f64::NAN,
+            timing: AdmmTiming::default(),
+            state_t: f64::NAN,
+            plan_t: f64::NAN,
+            latency_s: f64::NAN,
+        }
+    }
+}
+
+/// Running sums of the calls behind [`super::ControllerStats`].
+#[derive(Debug, Default, Clone)]
+pub(crate) struct CallSums {
+    pub calls: usize,
+    pub refused: usize,
+    pub deadline: usize,
+    pub first_error: Option<String>,
+    pub first_solve_time_s: f64,
+    pub solve: f64,
+    pub max_solve: f64,
+    pub iterations: usize,
+    pub max_iterations: usize,
+    pub capped: usize,
+    pub warm: usize,
+    pub warm_times: Vec<f64>,
+    pub timing: AdmmTiming,
+    pub max_violation: f64,
+}
+
+impl CallSums {
+    fn record(&mut self, r: &CallReport) {
+        self.calls += 1;
+        let first = self.calls == 1;
+        match r.status {
+            CallStatus::Refused => {
+                self.refused += 1;
+                if self.first_error.is_none() {
+                    self.first_error.clone_from(&r.error);
+                }
+                return;
+            }
+            CallStatus::Deadline => self.deadline += 1,
+            _ => {}
+        }
+        if let Some(v) = r.plan_violation {
+            self.max_violation = self.max_violation.max(v);
+        }
+        if first {
+            self.first_solve_time_s = r.solve_time_s;
+            return;
+        }
+        self.solve += r.solve_time_s;
+        self.iterations += r.iterations;
+        self.warm += 1;
+        self.warm_times.push(r.solve_time_s);
+        self.timing += r.timing;
+        self.max_solve = self.max_solve.max(r.solve_time_s);
+        self.max_iterations = self.max_iterations.max(r.iterations);
+        self.capped += usize::from(!r.status.is_converged());
+    }
+}
+
+/// The MPC and what it needs to make one call.
+pub(crate) struct Worker {
+    pub mpc: MpcController,
+    pub deadline_s: Option<f64>,
+    pub compensation: bool,
+    pub predictor: Predictor,
+    pub latency: Arc<LatencyEstimate>,
+    pub sums: Arc<Mutex<CallSums>>,
+    /// Set after a panic inside a call: the MPC's state is then unknown and it makes no more.
+    pub broken: bool,
+}
+
+impl Worker {
+    /// One MPC call from `state` into `out` (plan and report).
+    pub(crate) fn call(&mut self, state: &StateMsg, out: &mut PlanMsg) {
+        let result =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.call_inner(state, out)));
+        let report = &mut out.report;
+        match result {
+            Ok(Ok(())) => {}
+            Ok(Err(message)) => *report = refused(state.t, message),
+            Err(panic) => {
+                self.broken = true;
+                let why = panic
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "no message".into());
+                *report = refused(
+                    state.t,
+                    format!("the MPC call panicked ({why}); the worker makes no more calls"),
+                );
+            }
+        }
+        if let Ok(mut sums) = self.sums.lock() {
+            sums.record(&out.report);
+        }
+    }
+
+    fn call_inner(&mut self, state: &StateMsg, out: &mut PlanMsg) -> Result<(), String> {
+        if self.broken {
+            return Err("the MPC worker stopped after a panic".into());
+        }
+        if state.obstacles_given {
+            let problem = self.mpc.problem_mut();
+            for (k, pose) in state.obstacles.iter().enumerate() {
+                problem
+                    .set_obstacle_pose(k, *pose)
+                    .map_err(|e| format!("obstacles: {e}"))?;
+            }
+        }
+        let predicted = if self.compensation {
+            self.predictor
+                .predict(state.t, &state.x, self.latency.expected())
+        } else {
+            None
+        };
+        let (plan_t, x) = predicted.unwrap_or((state.t, &state.x));
+        let output = self
+            .mpc
+            .step_within(plan_t, x, self.deadline_s)
+            .map_err(|e| e.to_string())?;
+        let status = match output.admm_status {
+            Some(AdmmStatus::Converged) => CallStatus::Converged,
+            Some(AdmmStatus::QpConverged) => CallStatus::QpConverged,
+            Some(AdmmStatus::MaxIterations) => CallStatus::MaxIterations,
+            Some(AdmmStatus::Deadline) => CallStatus::Deadline,
+            None if output.converged => CallStatus::Converged,
+            None => CallStatus::MaxIterations,
+        };
+        let plan_violation = output.converged.then(|| self.mpc.plan_violation());
+        let plan = self.mpc.plan();
+        for (a, b) in out.xs.iter_mut().zip(&plan.xs) {
+            a.copy_from_slice(b);
+        }
+        for (a, b) in out.us.iter_mut().zip(&plan.us) {
+            a.copy_from_slice(b);
+        }
+        if status.has_plan() {
+            self.predictor.set_plan(plan_t, &plan.xs, &plan.us);
+        }
+        out.report = CallReport {
+            status,
+            error: None,
+            iterations: output.iterations,
+            linearizations: output.linearizations,
+            primal_residual: output.primal_residual,
+            plan_violation,
+            solve_time_s: output.solve_time_s,
+            xi: output.cycle.xi,
+            timing: output.timing,
+            state_t: state.t,
+            plan_t,
+            latency_s: f64::NAN,
+        };
+        Ok(())
+    }
+}
+
+fn refused(state_t: f64, message: String) -> CallReport {
+    CallReport {
+        error: Some(message),
+        state_t,
+        plan_t: state_t,
+        ..CallReport::empty()
+    }
+}
+
+/// The MPC's call grid: calls at k · period (a late state calls once and the grid resumes
+/// after it); period 0 calls at every chance.
+#[derive(Debug, Clone)]
+pub(crate) struct Schedule {
+    period: f64,
+    next: u64,
+}
+
+impl Schedule {
+    pub(crate) fn new(period: f64) -> Self {
+        Self { period, next: 0 }
+    }
+
+    fn tolerance(&self) -> f64 {
+        1e-6 * self.period
+    }
+
+    /// True if a state at `t` is due a call.
+    pub(crate) fn due(&self, t: f64) -> bool {
+        self.period == 0.0 || t + self.tolerance() >= self.next as f64 * self.period
+    }
+
+    /// Records a call at `t`.
+    pub(crate) fn called(&mut self, t: f64) {
+        if self.period > 0.0 {
+            self.next = ((t + self.tolerance()) / self.period).floor() as u64 + 1;
+        }
+    }
+}
+
+/// The worker thread: takes the newest state whenever it is free and due a call, solves, and
+/// publishes the plan. Never holds a lock while solving; sleeps until the tick wakes it.
+pub(crate) fn run_worker(
+    mut worker: Worker,
+    mut states: Subscriber<StateMsg>,
+    mut plans: Publisher<PlanMsg>,
+    mut schedule: Schedule,
+    stop: Arc<AtomicBool>,
+) {
+    crate::realtime::leave_realtime_priority();
+    while !stop.load(Ordering::Acquire) {
+        if !states.refresh() {
+            std::thread::park_timeout(Duration::from_millis(5));
+            continue;
+        }
+        let state = states.current();
+        if !schedule.due(state.t) {
+            continue;
+        }
+        schedule.called(state.t);
+        worker.call(state, plans.slot());
+        plans.publish();
+        if worker.broken {
+            return;
+        }
+    }
+}
