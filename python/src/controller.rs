@@ -146,7 +146,7 @@ impl PyController {
         let model = scenarios::panda_model().map_err(input_anyhow)?;
         let setup = RunSetup::new(&file, index, model).map_err(context)?;
         let controller = setup.controller().map_err(context)?;
-        let line = hello(&setup, &file.header.name, index, file.plant.dt);
+        let line = hello(&setup, &setup.rate, &file.header.name, index, file.plant.dt);
         let hello = serde_json::to_string(&line)
             .map_err(|e| TompcError::new_err(format!("hello line: {e}")))?;
         let nv = controller.nv();
