@@ -109,10 +109,10 @@ struct ControlTiming {
     #[arg(long)]
     realtime: bool,
     /// Time between MPC calls [s], 0 = as fast as the worker can (default: the scenario's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     mpc_period: Option<f64>,
     /// Wall-clock budget of each warm MPC call [s] (default: 0.8 × the MPC period).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     deadline: Option<f64>,
     /// Plan from the measured state, not from the state predicted at the time the plan takes
     /// effect (real time only; prediction is on by default there).

@@ -57,8 +57,13 @@ struct Child {
 
 impl Child {
     fn start() -> Self {
+        Self::start_with(&[])
+    }
+
+    fn start_with(extra: &[&str]) -> Self {
         let mut process = Command::new(env!("CARGO_BIN_EXE_tompc"))
             .args(["control", "--scenario", SCENARIO, "--run", &RUN.to_string()])
+            .args(extra)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
@@ -227,6 +232,58 @@ fn an_overlong_line_is_refused_and_skipped() {
     assert!(reply.get("mpc").is_some(), "the first state calls the MPC");
 }
 
+/// `--realtime`: every state line is answered (the first after the cold plan), plans arrive
+/// from the worker and carry their times, each reply says how old its plan is, the MPC rate is
+/// reported, and end of input stops the worker before the summary line.
+#[test]
+fn tompc_control_realtime_answers_every_line_and_reports_plan_ages() {
+    let mut child = Child::start_with(&["--realtime", "--mpc-period", "0.01", "--summary"]);
+    let hello = child.read();
+    assert_eq!(hello["execution"], "realtime");
+    assert_eq!(hello["mpc_period"].as_f64(), Some(0.01));
+    assert_eq!(hello["latency_compensation"], true);
+    let (q, v) = (hello["q0"].clone(), hello["v0"].clone());
+    let mut plans = Vec::new();
+    for k in 0..300 {
+        let t = k as f64 * 1e-3;
+        let reply = child.exchange(&json!({"t": t, "q": q, "v": v}).to_string());
+        assert!(reply.get("error").is_none(), "step {k}: {reply}");
+        assert_eq!(reply["t"].as_f64(), Some(t));
+        assert_eq!(floats(&reply["tau"]).len(), 7);
+        let age = reply["plan_age_s"]
+            .as_f64()
+            .expect("a plan from the first line on");
+        assert!(age.is_finite(), "{reply}");
+        if let Some(mpc) = reply.get("mpc") {
+            let state_t = mpc["state_t"].as_f64().unwrap();
+            assert!(state_t <= t + 1e-12 && mpc["plan_t"].as_f64().unwrap() >= state_t);
+            assert_ne!(mpc["status"], "refused", "{mpc}");
+            plans.push(state_t);
+        }
+        std::thread::sleep(std::time::Duration::from_micros(200));
+    }
+    assert_eq!(
+        plans[0], 0.0,
+        "the first line is answered with the cold plan"
+    );
+    assert!(plans.len() >= 3, "plans kept arriving: {plans:?}");
+    let Child {
+        mut process,
+        input,
+        mut output,
+    } = child;
+    drop(input);
+    let mut line = String::new();
+    output.read_line(&mut line).unwrap();
+    let summary: Value = serde_json::from_str(&line).unwrap();
+    let s = &summary["summary"];
+    assert_eq!(s["ticks"].as_u64(), Some(300));
+    assert!(s["mpc_calls"].as_u64().unwrap() >= plans.len() as u64);
+    assert!(s["mpc_rate_hz"].as_f64().unwrap() > 0.0, "{s}");
+    assert_eq!(s["refused_calls"].as_u64(), Some(0));
+    assert!(process.wait().unwrap().success());
+}
+
 /// `cargo install` gives a program without the checkout: the binary copied into an empty
 /// folder runs Table I there (URDF and scenario files are compiled in).
 #[test]
@@ -268,7 +325,15 @@ fn the_binary_runs_table1_from_an_empty_folder() {
 /// non-zero exit: no scenario, both sources, an unknown scenario, a run that does not exist.
 #[test]
 fn bad_control_arguments_are_refused_before_serving() {
-    let cases: [(&[&str], &str); 4] = [
+    let cases: [(&[&str], &str); 6] = [
+        (
+            &["control", "--scenario", SCENARIO, "--mpc-period", "0.0001"],
+            "mpc_period",
+        ),
+        (
+            &["control", "--scenario", SCENARIO, "--deadline", "-1"],
+            "deadline",
+        ),
         (&["control"], "--config"),
         (
             &["control", "--scenario", SCENARIO, "--config", "x.toml"],

@@ -334,3 +334,23 @@ fn impossible_timing_settings_are_refused() {
         );
     }
 }
+
+/// As fast as possible with latency compensation: every call plans from a time no earlier than
+/// the last plan's (the MPC's clock never runs back), so no call is refused for its time.
+#[test]
+fn as_fast_as_possible_plans_never_run_back_in_time() {
+    let model = panda();
+    let mut c = controller(Box::new(reach(&model)), ControllerSettings::realtime(0.0));
+    let reports = drive(&mut c, 400, Duration::from_micros(100));
+    assert!(reports.len() >= 10, "{}", reports.len());
+    for w in reports.windows(2) {
+        assert!(
+            w[1].1.plan_t >= w[0].1.plan_t,
+            "{:?} then {:?}",
+            w[0].1,
+            w[1].1
+        );
+    }
+    c.shutdown().unwrap();
+    assert_eq!(c.stats().refused_calls, 0, "{:?}", c.stats().first_error);
+}

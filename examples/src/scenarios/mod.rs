@@ -38,6 +38,10 @@ pub const SHIPPED: &[(&str, &str)] = &[
         include_str!("../../../configs/scenarios/obstacle-avoidance.toml"),
     ),
     (
+        "obstacle-avoidance-latency.toml",
+        include_str!("../../../configs/scenarios/obstacle-avoidance-latency.toml"),
+    ),
+    (
         "obstacle-box.toml",
         include_str!("../../../configs/scenarios/obstacle-box.toml"),
     ),
@@ -52,6 +56,10 @@ pub const SHIPPED: &[(&str, &str)] = &[
     (
         "obstacle-three-balls.toml",
         include_str!("../../../configs/scenarios/obstacle-three-balls.toml"),
+    ),
+    (
+        "mpc-rate.toml",
+        include_str!("../../../configs/scenarios/mpc-rate.toml"),
     ),
     (
         "task-oriented.toml",
@@ -292,6 +300,14 @@ pub fn summary_table(records: &[RunRecord]) -> String {
             clamped.join("\n")
         );
     }
+    if records.iter().any(|r| {
+        r.summary
+            .latency
+            .is_some_and(|l| l != tompc_mpc::Latency::None)
+            || r.summary.mpc_period_s != records[0].summary.mpc_period_s
+    }) {
+        s.push_str(&timing_table(records));
+    }
     if records
         .iter()
         .any(|r| r.summary.force_roughness_n.is_some())
@@ -311,6 +327,48 @@ pub fn summary_table(records: &[RunRecord]) -> String {
                 opt(m.force_roughness_n, 4)
             );
         }
+    }
+    s
+}
+
+/// When the plans took effect: MPC period, latency model, compensation, the latencies and plan
+/// ages measured, calls that reached their deadline.
+fn timing_table(records: &[RunRecord]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "\nTiming\n{:<38} {:>10} {:>9} {:>5} {:>13} {:>12} {:>13} {:>9}",
+        "Run",
+        "Period (s)",
+        "Latency",
+        "Comp",
+        "Lat mean (ms)",
+        "Lat max (ms)",
+        "Age mean (ms)",
+        "Deadline"
+    );
+    for r in records {
+        let m = &r.summary;
+        let latency = match m.latency {
+            None => "–".to_string(),
+            Some(tompc_mpc::Latency::None) => "none".into(),
+            Some(tompc_mpc::Latency::Measured) => "measured".into(),
+            Some(tompc_mpc::Latency::Fixed(l)) => format!("{:.0} ms", l * 1e3),
+        };
+        let ms = |v: Option<f64>| opt(v.map(|x| x * 1e3), 1);
+        let _ = writeln!(
+            s,
+            "{:<38} {:>10} {:>9} {:>5} {:>13} {:>12} {:>13} {:>9}",
+            r.spec.label,
+            opt(m.mpc_period_s, 3),
+            latency,
+            m.latency_compensation
+                .map_or("–", |c| if c { "on" } else { "off" }),
+            ms(m.latency_mean_s),
+            ms(m.latency_max_s),
+            ms(m.plan_age_mean_s),
+            m.deadline_calls.map_or("–".into(), |d| d.to_string())
+        );
     }
     s
 }

@@ -95,6 +95,22 @@ pub struct RunSummaryRecord {
     pub final_position_error_m: f64,
     /// Plant steps at which each joint's torque command was clamped to its limit (MPC runs).
     pub torque_clamps: Option<Vec<usize>>,
+    /// Time between MPC calls [s] (0: as fast as possible; MPC runs).
+    pub mpc_period_s: Option<f64>,
+    /// When a plan takes effect: `none`, `measured` or a fixed delay in seconds (MPC runs).
+    pub latency: Option<tompc_mpc::Latency>,
+    /// Whether the MPC planned from the state predicted for that time (MPC runs).
+    pub latency_compensation: Option<bool>,
+    /// Mean plant time from a warm call's state to the tick its plan took effect [s].
+    pub latency_mean_s: Option<f64>,
+    /// Largest such latency [s].
+    pub latency_max_s: Option<f64>,
+    /// Mean age of the plan followed [s].
+    pub plan_age_mean_s: Option<f64>,
+    /// MPC calls per second of simulated time.
+    pub mpc_rate_hz: Option<f64>,
+    /// Warm calls that reached their deadline (their plans were not used).
+    pub deadline_calls: Option<usize>,
 }
 
 /// A finished run: its spec, summary and log.
@@ -558,5 +574,13 @@ fn summarize(
         force_roughness_n: roughness,
         final_position_error_m: s.final_position_error_m,
         torque_clamps: mpc_run.then(|| s.controller.torque_clamps.clone()),
+        mpc_period_s: mpc_run.then_some(setup.rate.mpc_period),
+        latency: mpc_run.then_some(setup.rate.latency),
+        latency_compensation: mpc_run.then_some(setup.rate.latency_compensation),
+        latency_mean_s: mpc_run.then_some(s.controller.latency_mean_s),
+        latency_max_s: mpc_run.then_some(s.controller.latency_max_s),
+        plan_age_mean_s: mpc_run.then_some(s.controller.plan_age_mean_s),
+        mpc_rate_hz: mpc_run.then_some(s.controller.mpc_rate_hz),
+        deadline_calls: mpc_run.then_some(s.controller.deadline_calls),
     }
 }

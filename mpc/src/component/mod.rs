@@ -73,6 +73,7 @@ impl Controller {
             latency,
             sums: sums.clone(),
             broken: false,
+            last_plan_t: f64::NEG_INFINITY,
             mpc,
         };
         let engine = Engine::new(worker, &settings)?;

@@ -123,6 +123,8 @@ pub(crate) struct Worker {
     pub sums: Arc<Mutex<CallSums>>,
     /// Set after a panic inside a call: the MPC's state is then unknown and it makes no more.
     pub broken: bool,
+    /// Start time of the last plan made (−∞ before the first).
+    pub last_plan_t: f64,
 }
 
 impl Worker {
@@ -164,13 +166,18 @@ impl Worker {
                     .map_err(|e| format!("obstacles: {e}"))?;
             }
         }
+        // a plan starts no earlier than the last one (the MPC's clock never runs back): a
+        // state measured before the last predicted start is predicted up to it at least
+        let behind = (self.last_plan_t - state.t).max(0.0);
         let predicted = if self.compensation {
-            self.predictor
-                .predict(state.t, &state.x, self.latency.expected())
+            let ahead = self.latency.expected().max(behind);
+            self.predictor.predict(state.t, &state.x, ahead)
         } else {
             None
         };
         let (plan_t, x) = predicted.unwrap_or((state.t, &state.x));
+        let plan_t = plan_t.max(self.last_plan_t);
+        self.last_plan_t = plan_t;
         let output = self
             .mpc
             .step_within(plan_t, x, self.deadline_s)
