@@ -102,6 +102,9 @@ struct Reply<'a> {
     holding: bool,
     plan_age_s: Option<f64>,
     mpc_rate_hz: f64,
+    /// Time from the state line read to this reply's serialisation [µs]: the controller's own
+    /// share of the plant's round trip (the rest is the pipes and the scheduler).
+    serve_us: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     mpc: Option<&'a CallReport>,
 }
@@ -221,11 +224,17 @@ pub fn serve(
         if n == 0 {
             break;
         }
+        let received = std::time::Instant::now();
         let result = if line.len() > MAX_LINE_BYTES && !line.ends_with(b"\n") {
             skip_rest_of_line(&mut input)?;
             Err((None, format!("line longer than {MAX_LINE_BYTES} bytes")))
         } else {
-            answer(controller, motion, &line, served.errors, &mut output)
+            let request = Request {
+                line: &line,
+                received,
+                error_lines: served.errors,
+            };
+            answer(controller, motion, request, &mut output)
         };
         match result {
             Ok(true) => served.commands += 1,
@@ -293,15 +302,26 @@ fn write_summary(
     writeln!(output)
 }
 
+/// One input line, when it was read, and the error lines answered before it.
+struct Request<'a> {
+    line: &'a [u8],
+    received: std::time::Instant,
+    error_lines: usize,
+}
+
 /// Answers one line: `Ok(true)` for a command, `Ok(false)` for a request or a blank line,
 /// `Err((t, why))` for a line the controller could not use.
 fn answer(
     controller: &mut Controller,
     motion: Option<&ObstacleMotion>,
-    line: &[u8],
-    error_lines: usize,
+    request: Request,
     output: &mut impl Write,
 ) -> Result<bool, (Option<f64>, String)> {
+    let Request {
+        line,
+        received,
+        error_lines,
+    } = request;
     let text = std::str::from_utf8(line).map_err(|_| (None, "line is not UTF-8".to_string()))?;
     if text.trim().is_empty() {
         return Ok(false);
@@ -336,6 +356,7 @@ fn answer(
         holding: command.holding,
         plan_age_s: command.plan_age_s,
         mpc_rate_hz: command.mpc_rate_hz,
+        serve_us: received.elapsed().as_secs_f64() * 1e6,
         mpc: command.report.as_ref(),
     };
     serde_json::to_writer(&mut *output, &reply).map_err(|e| (Some(t), e.to_string()))?;

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# The wall-clock MuJoCo plant in one command: the venv of run.sh (target/mujoco-venv, pip mujoco,
+# numpy, matplotlib), the release `tompc` (built if missing), then Scenario 1, ADMM T = 30
+# (run 4), 3 s paced at 1 kHz of real time, 300 us reply budget, the other core kept busy, at
+# MPC periods 50, 10 and 5 ms and as fast as the worker can (0). Extra arguments go to
+# mujoco_wallclock.py (e.g. --max-misses 5, --budget-us 900, --no-realtime-flag for a binary
+# without --realtime). Exit code 1 if a run missed more cycles than --max-misses (default 0), an
+# ADMM run came closer than d_th1, or a command was NaN or an error line.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+venv=${MUJOCO_VENV:-target/mujoco-venv}
+if [ ! -x "$venv/bin/python" ]; then
+    python3 -m venv "$venv"
+fi
+"$venv/bin/pip" install -q --disable-pip-version-check -r examples/python/requirements.txt
+if [ ! -x target/release/tompc ]; then
+    cargo build --release -p tompc-examples --bin tompc
+fi
+exec "$venv/bin/python" examples/python/mujoco_wallclock.py --scenario obstacle-avoidance \
+    --runs 4 --duration 3.0 --budget-us 300 --busy --mpc-periods 0.05,0.01,0.005,0 \
+    --max-misses 3 --out out/mujoco-wallclock "$@"
