@@ -14,7 +14,7 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use tompc_examples::control::hello;
 use tompc_examples::scenarios::{self, ControllerKind, RunSetup, ScenarioFile};
-use tompc_mpc::{CallReport, Command, Controller, ControllerError};
+use tompc_mpc::{CallReport, Command, Controller, ControllerError, Deadline, Execution};
 use tompc_multibody::Se3;
 
 /// Everything a tick touches, behind one lock (the class is shared with Python threads).
@@ -39,6 +39,8 @@ fn keep(last: &mut Command, c: &Command) {
     last.q_des.copy_from_slice(&c.q_des);
     last.v_des.copy_from_slice(&c.v_des);
     last.holding = c.holding;
+    last.plan_age_s = c.plan_age_s;
+    last.mpc_rate_hz = c.mpc_rate_hz;
     last.report.clone_from(&c.report);
 }
 
@@ -130,9 +132,24 @@ impl Inner {
 impl PyController {
     /// The controller of run `run` (from 0; default: the first MPC run) of the shipped
     /// scenario `scenario` (see `list_scenarios()`) or of the scenario file `file`.
+    /// `realtime=True` runs the MPC in a worker thread (`tick` never waits for a solve; only
+    /// the first waits for the cold plan); `mpc_period` [s] (0 = as fast as possible),
+    /// `deadline` [s] per warm call and `latency_compensation` override the scenario's.
     #[new]
-    #[pyo3(signature = (scenario = None, run = None, file = None))]
-    fn new(scenario: Option<&str>, run: Option<usize>, file: Option<PathBuf>) -> PyResult<Self> {
+    #[pyo3(signature = (
+        scenario = None, run = None, file = None, realtime = false, mpc_period = None,
+        deadline = None, latency_compensation = None
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        scenario: Option<&str>,
+        run: Option<usize>,
+        file: Option<PathBuf>,
+        realtime: bool,
+        mpc_period: Option<f64>,
+        deadline: Option<f64>,
+        latency_compensation: Option<bool>,
+    ) -> PyResult<Self> {
         let (file, origin) = source(scenario, file)?;
         let index = match run {
             Some(i) => i,
@@ -145,8 +162,22 @@ impl PyController {
         let context = |e: anyhow::Error| input_anyhow(e.context(format!("{origin}, run {index}")));
         let model = scenarios::panda_model().map_err(input_anyhow)?;
         let setup = RunSetup::new(&file, index, model).map_err(context)?;
-        let controller = setup.controller().map_err(context)?;
-        let line = hello(&setup, &setup.rate, &file.header.name, index, file.plant.dt);
+        let mut rate = setup.rate.clone();
+        if realtime {
+            rate.execution = Execution::Realtime;
+            rate.latency_compensation = true;
+        }
+        if let Some(p) = mpc_period {
+            rate.mpc_period = p;
+        }
+        if let Some(d) = deadline {
+            rate.deadline = Deadline::Seconds(d);
+        }
+        if let Some(c) = latency_compensation {
+            rate.latency_compensation = c;
+        }
+        let controller = setup.controller_with(rate.clone()).map_err(context)?;
+        let line = hello(&setup, &rate, &file.header.name, index, file.plant.dt);
         let hello = serde_json::to_string(&line)
             .map_err(|e| TompcError::new_err(format!("hello line: {e}")))?;
         let nv = controller.nv();
@@ -159,6 +190,8 @@ impl PyController {
             q_des: zeros.clone(),
             v_des: zeros,
             holding: false,
+            plan_age_s: None,
+            mpc_rate_hz: 0.0,
             report: None,
         };
         Ok(Self {
@@ -226,6 +259,8 @@ impl PyController {
         d.set_item("q_des", vec_out(py, &c.q_des))?;
         d.set_item("v_des", vec_out(py, &c.v_des))?;
         d.set_item("holding", c.holding)?;
+        d.set_item("plan_age_s", c.plan_age_s)?;
+        d.set_item("mpc_rate_hz", c.mpc_rate_hz)?;
         match &c.report {
             Some(r) => d.set_item("mpc", to_py(py, r)?)?,
             None => d.set_item("mpc", py.None())?,
@@ -246,6 +281,15 @@ impl PyController {
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let inner = lock(&self.inner)?;
         to_py(py, &inner.controller.stats())
+    }
+
+    /// Stops the MPC worker (real-time controllers) and waits for it; the controller then
+    /// holds. Dropping the object does the same.
+    fn close(&self) -> PyResult<()> {
+        lock(&self.inner)?
+            .controller
+            .shutdown()
+            .map_err(|e| TompcError::new_err(crate::errors::chain(&e)))
     }
 
     /// True if a tick at time `t` calls the MPC.

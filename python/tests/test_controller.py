@@ -93,3 +93,35 @@ def test_command_dict():
     assert cmd["mpc"] is not None and not cmd["holding"]
     c.tick(0.001, q0, np.zeros(7))
     assert c.command()["mpc"] is None and c.last_report() is not None
+
+
+def test_realtime_controller_answers_at_once_and_reports_plan_ages():
+    import time
+
+    c = tompc.Controller("obstacle-avoidance", run=4, realtime=True, mpc_period=0.01)
+    info = c.info
+    assert info["execution"] == "realtime" and info["mpc_period"] == 0.01
+    q, v = np.array(info["q0"]), np.zeros(7)
+    arrived = []
+    for k in range(200):
+        tau = c.tick(k * 1e-3, q, v)
+        assert np.isfinite(tau).all()
+        cmd = c.command()
+        assert cmd["plan_age_s"] is not None
+        if cmd["mpc"] is not None:
+            assert cmd["mpc"]["status"] != "refused"
+            assert cmd["mpc"]["state_t"] <= k * 1e-3 + 1e-12
+            arrived.append(cmd["mpc"]["state_t"])
+        time.sleep(2e-4)
+    assert arrived[0] == 0.0 and len(arrived) >= 3
+    c.close()
+    stats = c.stats()
+    assert stats["ticks"] == 200 and stats["mpc_rate_hz"] > 0
+    assert stats["mpc_calls"] >= len(arrived) and stats["refused_calls"] == 0
+
+
+def test_bad_realtime_settings_raise_input_error():
+    with pytest.raises(tompc.InputError):
+        tompc.Controller("obstacle-avoidance", run=4, mpc_period=1e-4)
+    with pytest.raises(tompc.InputError):
+        tompc.Controller("obstacle-avoidance", run=4, realtime=True, deadline=-1.0)

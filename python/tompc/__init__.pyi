@@ -283,6 +283,10 @@ class Controller:
         scenario: str | None = None,
         run: int | None = None,
         file: str | PathLike[str] | None = None,
+        realtime: bool = False,
+        mpc_period: float | None = None,
+        deadline: float | None = None,
+        latency_compensation: bool | None = None,
     ) -> Controller: ...
     def tick(
         self, t: float, q: _ArrayLike, v: _ArrayLike, obstacles: _ArrayLike | None = None
@@ -293,6 +297,8 @@ class Controller:
     def command(self) -> dict[str, Any]: ...
     def last_report(self) -> dict[str, Any] | None: ...
     def stats(self) -> dict[str, Any]: ...
+    def close(self) -> None:
+        """Stops the MPC worker (real-time controllers) and waits for it."""
     def mpc_due(self, t: float) -> bool: ...
     @property
     def info(self) -> dict[str, Any]: ...
