@@ -87,7 +87,9 @@ def test_command_dict():
     q0 = np.array(c.info["q0"])
     tau = c.tick(0.0, q0, np.zeros(7))
     cmd = c.command()
-    assert set(cmd) == {"t", "tau", "tau_mpc", "tau_pd", "q_des", "v_des", "holding", "mpc"}
+    assert set(cmd) == {
+        "t", "tau", "tau_mpc", "tau_pd", "q_des", "v_des", "holding", "plan_age_s", "mpc_rate_hz", "mpc"
+    }
     np.testing.assert_array_equal(cmd["tau"], tau)
     np.testing.assert_allclose(cmd["tau"], np.clip(cmd["tau_mpc"] + cmd["tau_pd"], -np.array(c.info["tau_max"]), c.info["tau_max"]), atol=1e-12)
     assert cmd["mpc"] is not None and not cmd["holding"]
