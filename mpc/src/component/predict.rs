@@ -135,3 +135,95 @@ impl Predictor {
         Some((t + steps as f64 * self.step, &self.x))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tompc_problems::panda::{panda_model_from_str, PANDA_Q0, PANDA_URDF};
+    use tompc_sim::{Plant, PlantConfig};
+
+    /// The prediction is what our plant (no mismatch, semi-implicit Euler at the same step)
+    /// does under the same PD law around the same plan: an independent integrator of the same
+    /// equations, stepped here by hand.
+    #[test]
+    fn the_prediction_is_the_plant_under_the_pd_law_around_the_plan() {
+        let model = Arc::new(panda_model_from_str(PANDA_URDF).unwrap());
+        let (nv, horizon, knot_dt) = (model.nv(), 3, 0.05);
+        let kp = vec![400.0; nv];
+        let kd = vec![40.0; nv];
+        let tau_max = vec![87.0; nv];
+        let mut predictor = Predictor::new(PredictorSetup {
+            model: model.clone(),
+            horizon,
+            knot_dt,
+            pd_mode: PdMode::Interpolate,
+            kp: kp.clone(),
+            kd: kd.clone(),
+            tau_max: tau_max.clone(),
+            plant_dt: 1e-3,
+        });
+        // a plan that moves joint 2 and holds the gravity torque of the start
+        let mut data = model.create_data();
+        let g = tompc_multibody::generalized_gravity(&model, &mut data, &PANDA_Q0)
+            .unwrap()
+            .as_slice()
+            .to_vec();
+        let xs: Vec<Vec<f64>> = (0..=horizon)
+            .map(|k| {
+                let mut x: Vec<f64> = PANDA_Q0.iter().copied().chain([0.0; 7]).collect();
+                x[1] += 0.02 * k as f64;
+                x[nv + 1] = 0.4;
+                x
+            })
+            .collect();
+        let us = vec![g.clone(); horizon];
+        let x0: Vec<f64> = PANDA_Q0.iter().copied().chain([0.0; 7]).collect();
+        assert!(predictor.predict(0.3, &x0, 0.004).is_none(), "no plan yet");
+        predictor.set_plan(0.3, &xs, &us);
+        assert!(predictor.predict(0.3, &x0, 0.0).is_none(), "no latency");
+        let (t, x) = predictor.predict(0.3, &x0, 0.0042).unwrap();
+        assert!(
+            (t - 0.305).abs() < 1e-12,
+            "rounded up to whole plant steps: {t}"
+        );
+        let x = x.to_vec();
+
+        let mut plant = Plant::new(&model, &PlantConfig::default(), &PANDA_Q0, &[0.0; 7]).unwrap();
+        let mut follower = PlanFollower::new(nv, horizon, knot_dt, PdMode::Interpolate);
+        follower.set_plan(0.3, &xs, &us);
+        let (mut tau, mut tau_pd) = (vec![0.0; nv], vec![0.0; nv]);
+        for k in 0..5 {
+            let (q, v) = (plant.q().to_vec(), plant.v().to_vec());
+            let (q_des, v_des, ff) = follower.desired(0.3 + k as f64 * 1e-3);
+            pd_torque(
+                &kp,
+                &kd,
+                q_des,
+                v_des,
+                ff,
+                &q,
+                &v,
+                &tau_max,
+                &mut tau,
+                &mut tau_pd,
+            );
+            plant.step(&tau).unwrap();
+        }
+        let truth: Vec<f64> = plant.q().iter().chain(plant.v()).copied().collect();
+        let moved = (truth[nv + 1] - x0[nv + 1]).abs();
+        assert!(moved > 1e-3, "the PD moved joint 2: {moved}");
+        for (i, (a, b)) in x.iter().zip(&truth).enumerate() {
+            assert!((a - b).abs() < 1e-9, "entry {i}: predicted {a}, plant {b}");
+        }
+    }
+
+    #[test]
+    fn the_latency_estimate_starts_at_the_first_observation_and_smooths() {
+        let l = LatencyEstimate::new(0.0);
+        assert_eq!(l.expected(), 0.0);
+        l.observe(0.004);
+        assert_eq!(l.expected(), 0.004);
+        l.observe(0.008);
+        assert!((l.expected() - 0.005).abs() < 1e-15);
+    }
+}
