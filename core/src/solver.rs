@@ -17,6 +17,9 @@ pub enum SolveStatus {
     /// No step length gave enough decrease at the largest regularisation: the iterate is a
     /// (possibly non-stationary) best point.
     Stalled,
+    /// The wall-clock deadline (`ShootingSettings::deadline_ms`) passed; the trajectory is the
+    /// last accepted iterate.
+    Deadline,
 }
 
 /// One line of the per-iteration log.
@@ -76,6 +79,10 @@ pub struct ShootingSettings {
     /// knot, about 20× a Gauss-Newton iteration on the Panda). Off by default: DDP is then
     /// Gauss-Newton on such dynamics (iLQR's backward pass with DDP's line search).
     pub finite_difference_second_order: bool,
+    /// Wall-clock budget of one solve in milliseconds, checked after each iteration (at least
+    /// one runs): the solve then ends with [`SolveStatus::Deadline`]. `None`: no budget (an MPC
+    /// gives each call its own).
+    pub deadline_ms: Option<f64>,
 }
 
 impl Default for ShootingSettings {
@@ -94,6 +101,7 @@ impl Default for ShootingSettings {
             accept_increase: 2.0,
             parallel: false,
             finite_difference_second_order: false,
+            deadline_ms: None,
         }
     }
 }
@@ -135,6 +143,11 @@ impl ShootingSettings {
         }
         if !(self.accept_increase >= 1.0) {
             return bad("accept_increase", "must be ≥ 1");
+        }
+        if let Some(d) = self.deadline_ms {
+            if !(0.0..=1e9).contains(&d) {
+                return bad("deadline_ms", "must be in [0, 1e9] ms");
+            }
         }
         Ok(())
     }

@@ -202,8 +202,12 @@ impl Engine {
         options: &ShootingSettings,
         observer: &mut dyn SolveObserver,
     ) -> Result<SolveReport, SolveError> {
+        let start = std::time::Instant::now();
         let cost = self.begin_solve(problem, penalty, warm, options)?;
         let s = self.active;
+        let deadline = s
+            .deadline_ms
+            .map(|ms| start + std::time::Duration::from_secs_f64(ms / 1e3));
         let mut run = Progress {
             cost,
             reg: s.reg_init,
@@ -230,6 +234,9 @@ impl Engine {
                         return Ok(run.report(SolveStatus::Stalled, self.ws.gap_norm));
                     }
                 }
+            }
+            if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+                return Ok(run.report(SolveStatus::Deadline, self.ws.gap_norm));
             }
         }
         Ok(run.report(SolveStatus::MaxIterations, self.ws.gap_norm))

@@ -248,3 +248,32 @@ fn solve_with_takes_options_and_an_observer() {
     let report = solver.solve(&mut problem, None, &mut warm).unwrap();
     assert_eq!(report.status, SolveStatus::Converged);
 }
+
+/// A deadline ends a solve after the iteration that passes it (at least one runs), with the
+/// last accepted iterate; without one the same solve runs to its end. Out-of-range deadlines
+/// are refused.
+#[test]
+fn a_deadline_ends_the_solve_with_its_last_iterate() {
+    let mut problem = tompc_toy_problems::pendulum_swing_up(Default::default(), 40).unwrap();
+    for solver_of in [Shooting::fddp, Shooting::ddp, Shooting::ilqr] {
+        let mut solver = solver_of(ShootingSettings::default());
+        let mut warm = Trajectory::constant(problem.x0(), &[0.0], 40);
+        let hurried = ShootingSettings {
+            deadline_ms: Some(0.0),
+            ..ShootingSettings::default()
+        };
+        let report = solver
+            .solve_with(&mut problem, None, &mut warm, &hurried, &mut ())
+            .unwrap();
+        assert_eq!(report.status, SolveStatus::Deadline, "{}", solver.name());
+        assert_eq!(report.iterations, 1);
+        assert!(warm.is_finite());
+        let report = solver.solve(&mut problem, None, &mut warm).unwrap();
+        assert_eq!(report.status, SolveStatus::Converged, "{}", solver.name());
+    }
+    let bad = ShootingSettings {
+        deadline_ms: Some(-1.0),
+        ..ShootingSettings::default()
+    };
+    assert!(bad.validate().is_err());
+}

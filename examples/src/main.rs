@@ -111,7 +111,8 @@ struct ControlTiming {
     /// Time between MPC calls [s], 0 = as fast as the worker can (default: the scenario's).
     #[arg(long, allow_negative_numbers = true)]
     mpc_period: Option<f64>,
-    /// Wall-clock budget of each warm MPC call [s] (default: 0.8 × the MPC period).
+    /// Wall-clock budget of each warm MPC call [s] (default with --realtime: 0.8 × the MPC
+    /// period, or of the knot step at period 0; synchronous: the solver's own).
     #[arg(long, allow_negative_numbers = true)]
     deadline: Option<f64>,
     /// Plan from the measured state, not from the state predicted at the time the plan takes

@@ -63,6 +63,8 @@ pub struct MpcOutput {
     pub converged: bool,
     /// The ADMM's own status (`None` for the barrier variant).
     pub admm_status: Option<AdmmStatus>,
+    /// True if the solve stopped at its wall-clock deadline (either variant).
+    pub deadline_reached: bool,
     /// Linearisations of the ADMM's linearized mode (0 otherwise).
     pub linearizations: usize,
     /// Where the ADMM's time went (zeros for the barrier variant).
@@ -224,6 +226,7 @@ impl MpcController {
             primal_residual: solve.primal_residual,
             converged: solve.converged,
             admm_status: solve.admm_status,
+            deadline_reached: solve.deadline_reached,
             linearizations: solve.linearizations,
             timing: solve.timing,
             cycle,
@@ -350,6 +353,7 @@ impl MpcController {
                     iterations: report.iterations,
                     primal_residual: report.primal_residual,
                     converged: report.status.is_feasible(),
+                    deadline_reached: report.status == AdmmStatus::Deadline,
                     admm_status: Some(report.status),
                     linearizations: report.linearizations,
                     timing: report.timing,
@@ -359,6 +363,10 @@ impl MpcController {
                 let mut options = *fddp.settings();
                 if first {
                     options.max_iterations = budget.max(options.max_iterations);
+                }
+                if let Some(d) = deadline_s {
+                    let own = options.deadline_ms.unwrap_or(f64::INFINITY);
+                    options.deadline_ms = Some((d * 1e3).min(own));
                 }
                 let report = fddp.solve_with(
                     &mut self.problem.problem,
@@ -371,6 +379,7 @@ impl MpcController {
                     iterations: report.iterations,
                     primal_residual: 0.0,
                     converged: report.status == tompc_core::SolveStatus::Converged,
+                    deadline_reached: report.status == tompc_core::SolveStatus::Deadline,
                     admm_status: None,
                     linearizations: 0,
                     timing: tompc_admm::AdmmTiming::default(),
@@ -385,6 +394,7 @@ struct SolveFigures {
     iterations: usize,
     primal_residual: f64,
     converged: bool,
+    deadline_reached: bool,
     admm_status: Option<AdmmStatus>,
     linearizations: usize,
     timing: tompc_admm::AdmmTiming,

@@ -192,6 +192,35 @@ fn a_call_past_its_deadline_keeps_the_previous_plan() {
     }
 }
 
+/// The FDDP-barrier baseline honours the call's deadline too.
+#[test]
+fn the_barrier_variant_stops_at_its_deadline() {
+    let model = panda();
+    let mut config = TompcConfig::default();
+    config.task.variant = tompc_problems::panda::Variant::FddpBarrier;
+    let goal = reach(&model);
+    let running = FnReference {
+        pose: move |t: f64| {
+            let mut g = goal;
+            g.t.y += 2.0 * t;
+            g
+        },
+        force: |_t: f64| [0.0; 3],
+    };
+    let mpc = MpcController::new(model, &config, vec![], Box::new(running), &x0()).unwrap();
+    let settings = ControllerSettings {
+        mpc_period: 0.01,
+        deadline: Deadline::Seconds(1e-9),
+        ..ControllerSettings::default()
+    };
+    let mut c = Controller::new(mpc, settings).unwrap();
+    let reports = drive(&mut c, 40, Duration::ZERO);
+    assert!(reports[0].1.status.has_plan());
+    assert!(reports[1..]
+        .iter()
+        .all(|(_, r)| r.status == CallStatus::Deadline && r.iterations == 1));
+}
+
 /// A call refused in the worker (a link inside an obstacle) makes the loop hold with gravity
 /// compensation and report it; the worker goes on, and the controller stops cleanly.
 #[test]

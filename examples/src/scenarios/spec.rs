@@ -170,8 +170,9 @@ pub struct ScenarioHeader {
     /// `latency` is not `"none"`).
     #[serde(default)]
     pub latency_compensation: Option<bool>,
-    /// Wall-clock budget of each warm MPC call [s] (default: 0.8 × `mpc_period`, or 0.8 × the
-    /// plan's knot step when `mpc_period = 0`).
+    /// Wall-clock budget of each warm MPC call [s] (default: with `latency = "measured"`,
+    /// 0.8 × `mpc_period`, or 0.8 × the plan's knot step when `mpc_period = 0`; otherwise
+    /// none, as a call takes no simulated time).
     #[serde(default)]
     pub deadline: Option<f64>,
     /// Which table the scenario feeds (`table1`, `table2` or none).

@@ -71,6 +71,11 @@ impl<'de> Deserialize<'de> for Latency {
 /// The wall-clock budget of each warm MPC call.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Deadline {
+    /// Where a solve's wall-clock time matters (real-time execution, or the measured-latency
+    /// model): 0.8 × the MPC period (of the knot step at period 0). Elsewhere on simulated
+    /// time a call takes no time, so only the solver's own deadline applies: the paper's
+    /// tables stay the same on a loaded machine.
+    Auto,
     /// This fraction of the MPC period (of the plan's knot step when the MPC runs as fast as
     /// it can, `mpc_period = 0`).
     FractionOfPeriod(f64),
@@ -82,7 +87,7 @@ pub enum Deadline {
 
 impl Default for Deadline {
     fn default() -> Self {
-        Deadline::FractionOfPeriod(0.8)
+        Deadline::Auto
     }
 }
 
@@ -143,15 +148,18 @@ impl ControllerSettings {
 
     /// The deadline [s] of a warm call for a plan whose knots are `knot_dt` apart.
     pub fn deadline_s(&self, knot_dt: f64) -> Option<f64> {
+        let period = if self.mpc_period > 0.0 {
+            self.mpc_period
+        } else {
+            knot_dt
+        };
         match self.deadline {
-            Deadline::FractionOfPeriod(f) => {
-                let period = if self.mpc_period > 0.0 {
-                    self.mpc_period
-                } else {
-                    knot_dt
-                };
-                Some(f * period)
+            Deadline::Auto => {
+                let timed =
+                    self.execution == Execution::Realtime || self.latency == Latency::Measured;
+                timed.then_some(0.8 * period)
             }
+            Deadline::FractionOfPeriod(f) => Some(f * period),
             Deadline::Seconds(s) => Some(s),
             Deadline::SolverDefault => None,
         }

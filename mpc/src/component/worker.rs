@@ -183,6 +183,7 @@ impl Worker {
             .step_within(plan_t, x, self.deadline_s)
             .map_err(|e| e.to_string())?;
         let status = match output.admm_status {
+            _ if output.deadline_reached => CallStatus::Deadline,
             Some(AdmmStatus::Converged) => CallStatus::Converged,
             Some(AdmmStatus::QpConverged) => CallStatus::QpConverged,
             Some(AdmmStatus::MaxIterations) => CallStatus::MaxIterations,
