@@ -69,12 +69,13 @@ impl<'de> Deserialize<'de> for Latency {
 }
 
 /// The wall-clock budget of each warm MPC call.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Deadline {
     /// Where a solve's wall-clock time matters (real-time execution, or the measured-latency
     /// model): 0.8 × the MPC period (of the knot step at period 0). Elsewhere on simulated
     /// time a call takes no time, so only the solver's own deadline applies: the paper's
     /// tables stay the same on a loaded machine.
+    #[default]
     Auto,
     /// This fraction of the MPC period (of the plan's knot step when the MPC runs as fast as
     /// it can, `mpc_period = 0`).
@@ -83,12 +84,6 @@ pub enum Deadline {
     Seconds(f64),
     /// The solver's own deadline only.
     SolverDefault,
-}
-
-impl Default for Deadline {
-    fn default() -> Self {
-        Deadline::Auto
-    }
 }
 
 /// How the controller runs at the plant rate.
