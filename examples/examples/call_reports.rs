@@ -9,7 +9,7 @@
 //! (a shipped scenario name or a scenario file, then the run index from 0).
 
 use std::io::Write;
-use tompc_examples::scenarios::{self, RunSetup};
+use tompc_app::scenarios::{self, RunSetup};
 use tompc_sim::Plant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

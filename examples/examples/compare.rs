@@ -140,7 +140,7 @@ fn time_calls(mut f: impl FnMut() -> Result<()>) -> Result<(f64, f64, f64)> {
 }
 
 fn main() -> std::process::ExitCode {
-    tompc_examples::exit_code(run())
+    tompc_app::exit_code(run())
 }
 
 fn run() -> Result<()> {

@@ -82,7 +82,7 @@ fn parse_list<T>(s: &str, f: impl Fn(&str) -> Result<T>) -> Result<Vec<T>> {
 }
 
 fn main() -> std::process::ExitCode {
-    tompc_examples::exit_code(run())
+    tompc_app::exit_code(run())
 }
 
 /// The parsed command-line lists and mode.

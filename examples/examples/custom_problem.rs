@@ -55,7 +55,7 @@ impl Dynamics for Unicycle {
 }
 
 fn main() -> std::process::ExitCode {
-    tompc_examples::exit_code(run())
+    tompc_app::exit_code(run())
 }
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {

@@ -11,7 +11,7 @@
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Command, Stdio};
 use std::time::Instant;
-use tompc_examples::scenarios::{self, RunSetup};
+use tompc_app::scenarios::{self, RunSetup};
 use tompc_sim::Plant;
 
 fn percentiles(mut v: Vec<f64>) -> (f64, f64) {

@@ -10,7 +10,7 @@ use tompc_qp_backends::QpBackendKind;
 use tompc_toy_problems::constrained::pendulum_with_limits;
 
 fn main() -> std::process::ExitCode {
-    tompc_examples::exit_code(run())
+    tompc_app::exit_code(run())
 }
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {

@@ -12,7 +12,7 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/pip" install -q --disable-pip-version-check -r examples/python/requirements.txt
 if [ ! -x target/release/tompc ]; then
-    cargo build --release -p tompc-examples --bin tompc
+    cargo build --release -p tompc-app --bin tompc
 fi
 exec "$venv/bin/python" examples/python/mujoco_plant.py --scenario obstacle-avoidance \
     --runs 4,0 --out out/mujoco-obstacle-avoidance "$@"

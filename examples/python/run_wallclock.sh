@@ -16,7 +16,7 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/pip" install -q --disable-pip-version-check -r examples/python/requirements.txt
 if [ ! -x target/release/tompc ]; then
-    cargo build --release -p tompc-examples --bin tompc
+    cargo build --release -p tompc-app --bin tompc
 fi
 exec "$venv/bin/python" examples/python/mujoco_wallclock.py --scenario obstacle-avoidance \
     --runs 4 --duration 3.0 --budget-us 300 --busy --mpc-periods 0.05,0.01,0.005,0 \

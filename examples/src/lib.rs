@@ -1,20 +1,5 @@
-//! Library part of the `tompc` examples crate: helpers shared by the CLI and the runnable
-//! examples, the paper-style PNG figures and progress bars in [`plots`], the paper's scenarios in
-//! [`scenarios`], and the controller as a process (`tompc control`) in [`control`].
-
-pub mod control;
-pub mod plots;
-pub mod scenarios;
-
-/// The process exit code of a `run()` result: an error is printed as one readable chain
-/// (`error: ...`, Display with its causes), never in the Debug form a `main` returning
-/// `Result` would print, and without a backtrace for a user's mistake.
-pub fn exit_code<E: std::fmt::Display>(result: Result<(), E>) -> std::process::ExitCode {
-    match result {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
-}
+//! Runnable examples of tompc (`cargo run --release -p tompc-examples --example NAME`): a
+//! problem of your own (`custom_problem`), every shooting solver × QP backend from one TOML
+//! (`swap_backends`), the constrained Panda reach against CSQP (`constrained_reach`), the
+//! comparison with Crocoddyl (`compare`), per-call MPC reports (`call_reports`) and the protocol
+//! round trip (`protocol_round_trip`). The application they use is the `tompc-app` crate.

@@ -1,6 +1,6 @@
 //! `tompc.Controller`: the ToMPC controller of one scenario run at the plant rate
 //! (`tompc_mpc::Controller`), built exactly as `tompc control` builds it
-//! (`tompc_examples::scenarios::RunSetup::new(file, run, panda_model()).controller()`), and
+//! (`tompc_app::scenarios::RunSetup::new(file, run, panda_model()).controller()`), and
 //! `tompc.run_scenario` / `tompc.list_scenarios` for whole scenarios. The obstacles move as the
 //! scenario says (or as the caller measures them), placed before each MPC call as the process
 //! does it.
@@ -12,8 +12,8 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use std::path::PathBuf;
 use std::sync::Mutex;
-use tompc_examples::control::hello;
-use tompc_examples::scenarios::{self, ControllerKind, RunSetup, ScenarioFile};
+use tompc_app::control::hello;
+use tompc_app::scenarios::{self, ControllerKind, RunSetup, ScenarioFile};
 use tompc_mpc::{CallReport, Command, Controller, ControllerError, Deadline, Execution};
 use tompc_multibody::Se3;
 

@@ -3,7 +3,7 @@
 //! our simulation does not reproduce (Scenario 3's smoothness) is stated in RESULTS.md and not
 //! asserted here.
 
-use tompc_examples::scenarios::{self, RunRecord};
+use tompc_app::scenarios::{self, RunRecord};
 
 fn run(name: &str, duration: f64, keep: impl Fn(&str) -> bool) -> Vec<RunRecord> {
     let mut file = scenarios::find(name).unwrap();

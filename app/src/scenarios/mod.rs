@@ -2,6 +2,7 @@
 //! ([`run_scenario`]), and the outputs a user looks at — `summary.json`, one CSV log per run,
 //! PNG figures and the tables in the paper's layout.
 
+#[cfg(feature = "figures")]
 mod figures;
 mod id;
 mod run;
@@ -156,12 +157,19 @@ pub fn write_outputs(
         let mut f = std::io::BufWriter::new(std::fs::File::create(&path)?);
         r.log.write_csv(&mut f)?;
     }
-    Ok(match figures::write_figures(file, records, dir) {
+    #[cfg(feature = "figures")]
+    let warnings = match figures::write_figures(file, records, dir) {
         Ok(()) => Vec::new(),
         Err(e) => vec![format!(
             "figures incomplete (the summary and logs are written): {e:#}"
         )],
-    })
+    };
+    #[cfg(not(feature = "figures"))]
+    let warnings = {
+        let _ = file;
+        vec!["no figures: this build of tompc-app has no `figures` feature".to_string()]
+    };
+    Ok(warnings)
 }
 
 fn opt(v: Option<f64>, digits: usize) -> String {

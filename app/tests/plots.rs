@@ -4,7 +4,7 @@
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
-use tompc_examples::plots::{
+use tompc_app::plots::{
     colored_path_chart, line_chart, progress_bar, stacked_panels, stacked_panels_size,
     xy_path_chart, Panel, PlotError, Series, FIGURE_SIZE,
 };

@@ -5,7 +5,7 @@
 use serde_json::{json, Value};
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Command, Stdio};
-use tompc_examples::scenarios::{self, RunSetup};
+use tompc_app::scenarios::{self, RunSetup};
 use tompc_mpc::{run_closed_loop, ClosedLoopSettings};
 use tompc_sim::Plant;
 
@@ -123,7 +123,7 @@ struct Counts {
 
 /// The hello line describes the flagship run: seven joints, one ball, no surface.
 fn assert_hello(hello: &Value) {
-    assert_eq!(hello["protocol"], tompc_examples::control::PROTOCOL);
+    assert_eq!(hello["protocol"], tompc_app::control::PROTOCOL);
     assert_eq!(hello["joints"].as_array().unwrap().len(), 7);
     assert_eq!(hello["obstacles"][0]["shape"], "sphere");
     assert!(hello["surface"].is_null(), "a reach has no contact surface");
@@ -223,7 +223,7 @@ fn an_overlong_line_is_refused_and_skipped() {
     let hello = child.read();
     let long = format!(
         "{{\"t\": 0.0, \"pad\": \"{}\"}}",
-        "x".repeat(tompc_examples::control::MAX_LINE_BYTES + 10)
+        "x".repeat(tompc_app::control::MAX_LINE_BYTES + 10)
     );
     assert_error_line(&child.exchange(&long), "longer than");
     let line = json!({"t": 0.0, "q": hello["q0"], "v": hello["v0"]}).to_string();

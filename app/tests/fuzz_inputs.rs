@@ -4,7 +4,7 @@
 //! so a failure reproduces; the failing text is printed.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use tompc_examples::scenarios::{run_scenario, ScenarioFile};
+use tompc_app::scenarios::{run_scenario, ScenarioFile};
 use tompc_multibody::Model;
 use tompc_problems::panda::TompcConfig;
 use tompc_problems::SolverConfig;

@@ -7,7 +7,7 @@
 //!
 //! ```no_run
 //! use std::path::Path;
-//! use tompc_examples::plots::{line_chart, Series};
+//! use tompc_app::plots::{line_chart, Series};
 //! let t = [0.0, 0.1, 0.2];
 //! let d = [0.10, 0.05, 0.03];
 //! line_chart(
@@ -18,7 +18,7 @@
 //!     &[Series { label: "d", x: &t, y: &d }],
 //!     &[("d_th1 = 0.02 m", 0.02)],
 //! )?;
-//! # Ok::<(), tompc_examples::plots::PlotError>(())
+//! # Ok::<(), tompc_app::plots::PlotError>(())
 //! ```
 
 mod axes;
@@ -33,6 +33,7 @@ mod style;
 
 use std::path::PathBuf;
 
+#[cfg(feature = "cli")]
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::drawing::DrawingAreaErrorKind;
 
@@ -115,6 +116,7 @@ impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotE
 }
 
 /// A progress bar on stderr (elapsed, bar, pos/len, eta); hidden when stderr is not a terminal.
+#[cfg(feature = "cli")]
 pub fn progress_bar(total: u64, message: &str) -> ProgressBar {
     let style = ProgressStyle::with_template(
         "{msg} [{elapsed_precise}] {wide_bar:.cyan/blue} {pos}/{len} (eta {eta})",

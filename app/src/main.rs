@@ -212,11 +212,11 @@ fn run_scenario_cli(
     out: Option<std::path::PathBuf>,
     duration: Option<f64>,
 ) -> Result<(
-    tompc_examples::scenarios::ScenarioFile,
-    Vec<tompc_examples::scenarios::RunRecord>,
+    tompc_app::scenarios::ScenarioFile,
+    Vec<tompc_app::scenarios::RunRecord>,
     std::path::PathBuf,
 )> {
-    use tompc_examples::scenarios;
+    use tompc_app::scenarios;
     let (file, origin) = match config {
         Some(path) => (scenarios::load(path)?, path.display().to_string()),
         None => (
@@ -234,7 +234,7 @@ fn run_scenario_cli(
         eprintln!("warning: {origin}: {w}");
     }
     let dir = out.unwrap_or_else(|| std::path::Path::new("out").join(&file.header.name));
-    let bar = tompc_examples::plots::progress_bar(file.runs.len() as u64, &file.header.name);
+    let bar = tompc_app::plots::progress_bar(file.runs.len() as u64, &file.header.name);
     let records = scenarios::run_scenario(&file, duration, |r| {
         bar.set_message(format!("{}: {} done", file.header.name, r.spec.label));
         bar.inc(1);
@@ -250,7 +250,7 @@ fn run_scenario_cli(
 /// refused: an input problem such as an obstacle inside a link at the start). A run whose
 /// solver failed on some calls only (a baseline that ends in collision) is reported, not failed:
 /// its table row and files show how far it got.
-fn failed_runs(records: &[tompc_examples::scenarios::RunRecord]) -> Result<()> {
+fn failed_runs(records: &[tompc_app::scenarios::RunRecord]) -> Result<()> {
     let mut dead = 0;
     for r in records {
         let s = &r.summary;
@@ -278,7 +278,7 @@ fn run_control(
     summary: bool,
     timing: ControlTiming,
 ) -> Result<()> {
-    use tompc_examples::{control, scenarios};
+    use tompc_app::{control, scenarios};
     let (file, origin) = match (&scenario, &config) {
         (_, Some(path)) => (scenarios::load(path)?, path.display().to_string()),
         (Some(name), None) => (
@@ -337,7 +337,7 @@ fn run_control(
 }
 
 fn main() -> std::process::ExitCode {
-    tompc_examples::exit_code(run())
+    tompc_app::exit_code(run())
 }
 
 fn run() -> Result<()> {
@@ -364,7 +364,7 @@ fn run() -> Result<()> {
             }
         }
         Command::List => {
-            for (name, file, description) in tompc_examples::scenarios::list_scenarios()? {
+            for (name, file, description) in tompc_app::scenarios::list_scenarios()? {
                 println!("{name:<24} {description}  ({file})");
             }
             Ok(())
@@ -378,25 +378,25 @@ fn run() -> Result<()> {
             let (file, records, dir) = run_scenario_cli(&name, config.as_deref(), out, duration)?;
             println!("{}: {}", file.header.name, file.header.description);
             match file.header.table.as_deref() {
-                Some("table1") => print!("{}", tompc_examples::scenarios::table1(&records)),
-                Some("table2") => print!("{}", tompc_examples::scenarios::table2(&records)),
+                Some("table1") => print!("{}", tompc_app::scenarios::table1(&records)),
+                Some("table2") => print!("{}", tompc_app::scenarios::table2(&records)),
                 _ => {}
             }
-            print!("{}", tompc_examples::scenarios::summary_table(&records));
+            print!("{}", tompc_app::scenarios::summary_table(&records));
             println!("outputs in {}", dir.display());
             failed_runs(&records)
         }
         Command::Table1 { out, duration } => {
             let (_, records, dir) = run_scenario_cli("obstacle-avoidance", None, out, duration)?;
             println!("Table I: minimum distance and computation time, Scenario 1 (closed loop, simulated)");
-            print!("{}", tompc_examples::scenarios::table1(&records));
+            print!("{}", tompc_app::scenarios::table1(&records));
             println!("outputs in {}", dir.display());
             failed_runs(&records)
         }
         Command::Table2 { out, duration } => {
             let (_, records, dir) = run_scenario_cli("hybrid-wiping", None, out, duration)?;
             println!("Table II: hybrid motion-force wiping, Scenario 4 (closed loop, simulated)");
-            print!("{}", tompc_examples::scenarios::table2(&records));
+            print!("{}", tompc_app::scenarios::table2(&records));
             println!("outputs in {}", dir.display());
             failed_runs(&records)
         }

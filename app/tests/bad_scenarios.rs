@@ -2,7 +2,7 @@
 //! value in the message; fields without effect come back as warnings. Each case edits the
 //! shipped Scenario 1 file by one replacement.
 
-use tompc_examples::scenarios::ScenarioFile;
+use tompc_app::scenarios::ScenarioFile;
 
 const BASE: &str = include_str!("../../configs/scenarios/obstacle-avoidance.toml");
 
