@@ -31,20 +31,20 @@
 // `!(a >= b)` is deliberate: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod builders;
-mod certificate;
+pub mod certificate;
 mod knot;
 mod linearized;
 mod paper;
 mod report;
 mod settings;
 
-pub use builders::{stack_boxes, state_and_control_bounds, through_backend, Bound};
 pub use report::{AdmmError, AdmmIteration, AdmmReport, AdmmStatus, AdmmTiming, KktResiduals};
 pub use settings::{AdmmMode, AdmmSettings};
+pub use tompc_core::bounds::{stack_boxes, state_and_control_bounds, through_backend, Bound};
 /// Re-exported: the constraint type lives in `tompc-core` so that problems can be built
 /// without the ADMM crate.
 pub use tompc_core::KnotConstraint;
+pub use tompc_core::RowLinearization;
 
 use knot::{KnotResiduals, KnotState};
 use rayon::prelude::*;
@@ -57,20 +57,6 @@ use tompc_core::{
 
 /// A callback shown every ADMM log line as it is written ([`Admm::set_observer`]).
 pub type Observer = Box<dyn FnMut(&AdmmIteration) + Send>;
-
-/// Rows of the knots' constraints that linearise nonlinear functions of (x, u)
-/// ([`Admm::set_row_linearization`]).
-pub trait RowLinearization: Send {
-    /// Rewrites the rows it owns in knot `t`'s constraint `c` (G and the set's data, shapes
-    /// unchanged) as their linearisation about `(x, u)`. Returns whether it changed anything.
-    fn linearize(
-        &mut self,
-        t: usize,
-        x: &[f64],
-        u: &[f64],
-        c: &mut KnotConstraint,
-    ) -> Result<bool, ProblemError>;
-}
 
 /// ADMM over a shooting solver `S` and a QP backend `Q` (one backend instance per QP knot).
 pub struct Admm<S: ShootingSolver, Q: QpBackend> {

@@ -54,3 +54,18 @@ impl KnotConstraint {
         self
     }
 }
+
+/// Rows of the knots' constraints that linearise nonlinear functions of (x, u) (e.g. obstacle
+/// distances): a solver that re-linearises (the ADMM's `set_row_linearization`) asks it to
+/// rewrite them about each new iterate.
+pub trait RowLinearization: Send {
+    /// Rewrites the rows it owns in knot `t`'s constraint `c` (G and the set's data, shapes
+    /// unchanged) as their linearisation about `(x, u)`. Returns whether it changed anything.
+    fn linearize(
+        &mut self,
+        t: usize,
+        x: &[f64],
+        u: &[f64],
+        c: &mut KnotConstraint,
+    ) -> Result<bool, crate::ProblemError>;
+}

@@ -9,6 +9,7 @@
 // iterator chains in the small dense kernels.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
+pub mod bounds;
 pub mod constraint;
 pub mod cost;
 pub mod dynamics;
@@ -25,12 +26,13 @@ pub mod solver;
 pub mod stage;
 pub mod trajectory;
 
+pub use bounds::{stack_boxes, state_and_control_bounds, through_backend, Bound};
 pub use constraint::{BoxSet, ConstraintSet, PolytopeSet};
 pub use cost::{Activation, AsAny, CostHandle, CostSum, CostSumData, CostTerm, Residual};
 pub use dynamics::{Dynamics, SecondOrderScratch};
 pub use error::{ModelError, ProblemError, SolveError};
 pub use kkt::KktScratch;
-pub use knot_constraint::KnotConstraint;
+pub use knot_constraint::{KnotConstraint, RowLinearization};
 pub use penalty::{KnotPenalty, Penalty};
 pub use problem::{KnotData, KnotModel, Problem};
 pub use qp::{

@@ -1,13 +1,13 @@
 //! Builders for constraints a robot's description implies or a task commonly asks (issue 20):
 //! the URDF's joint limits as state and control bounds, and a half-space on a frame's
-//! position linearised about a plan. Both give what `tompc_admm::state_and_control_bounds`
-//! and `tompc_admm::stack_boxes` combine into one constraint per knot.
+//! position linearised about a plan. Both give what `tompc_core::state_and_control_bounds`
+//! and `tompc_core::stack_boxes` combine into one constraint per knot.
 
 use crate::RobotError;
 use faer::Mat;
 use nalgebra::{DMatrix, Vector3};
 use std::sync::Arc;
-use tompc_admm::{Bound, KnotConstraint, RowLinearization};
+use tompc_core::{Bound, KnotConstraint, RowLinearization};
 use tompc_core::{BoxSet, ProblemError, Trajectory};
 use tompc_multibody::{compute_frame_jacobian, Data, Model, ReferenceFrame};
 
@@ -80,7 +80,7 @@ pub struct FrameHalfSpace {
 /// is given), linearised about `plan`, and the re-lineariser to hand to
 /// `Admm::set_row_linearization`: the linearized mode then solves the nonlinear constraint.
 /// The half-space row must stay the last row of its knot (stack it after other rows with
-/// `tompc_admm::stack_boxes`). Rows are in metres, judged in units of `row_scale`.
+/// `tompc_core::stack_boxes`). Rows are in metres, judged in units of `row_scale`.
 pub fn frame_half_space(
     model: Arc<Model>,
     half_space: &FrameHalfSpace,

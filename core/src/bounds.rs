@@ -1,9 +1,8 @@
 //! Builders for the constraints most problems need: bounds on chosen state and control
 //! entries at every knot, as closed-form boxes (no QP backend involved).
 
-use crate::KnotConstraint;
+use crate::{BoxSet, KnotConstraint, PolytopeSet, ProblemError};
 use faer::Mat;
-use tompc_core::{BoxSet, PolytopeSet, ProblemError};
 
 /// A bound `lower ≤ v[index] ≤ upper` on one state or control entry (either side may be
 /// infinite).
