@@ -6,13 +6,6 @@
 # failed, a command was NaN or an ADMM run came closer than d_th1.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-venv=${MUJOCO_VENV:-target/mujoco-venv}
-if [ ! -x "$venv/bin/python" ]; then
-    python3 -m venv "$venv"
-fi
-"$venv/bin/pip" install -q --disable-pip-version-check -r examples/python/requirements.txt
-if [ ! -x target/release/tompc ]; then
-    cargo build --release -p tompc-app --bin tompc
-fi
+source examples/python/setup.sh
 exec "$venv/bin/python" examples/python/mujoco_plant.py --scenario obstacle-avoidance \
     --runs 4,0 --out out/mujoco-obstacle-avoidance "$@"

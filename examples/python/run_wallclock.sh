@@ -10,14 +10,7 @@
 # closer than d_th1, or on a NaN command or an error line.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-venv=${MUJOCO_VENV:-target/mujoco-venv}
-if [ ! -x "$venv/bin/python" ]; then
-    python3 -m venv "$venv"
-fi
-"$venv/bin/pip" install -q --disable-pip-version-check -r examples/python/requirements.txt
-if [ ! -x target/release/tompc ]; then
-    cargo build --release -p tompc-app --bin tompc
-fi
+source examples/python/setup.sh
 exec "$venv/bin/python" examples/python/mujoco_wallclock.py --scenario obstacle-avoidance \
     --runs 4 --duration 3.0 --budget-us 300 --busy --mpc-periods 0.05,0.01,0.005,0 \
     --max-misses 10 --out out/mujoco-wallclock "$@"

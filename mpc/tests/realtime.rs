@@ -37,6 +37,19 @@ fn reach(model: &Model) -> Se3 {
     goal
 }
 
+/// A goal that runs away at 2 m/s: every warm call has work to do.
+fn running_goal(model: &Model) -> Box<dyn TaskReference> {
+    let goal = reach(model);
+    Box::new(FnReference {
+        pose: move |t: f64| {
+            let mut g = goal;
+            g.t.y += 2.0 * t;
+            g
+        },
+        force: |_t: f64| [0.0; 3],
+    })
+}
+
 fn controller(reference: Box<dyn TaskReference>, settings: ControllerSettings) -> Controller {
     let model = panda();
     let config = TompcConfig::default();
@@ -160,17 +173,8 @@ fn a_call_past_its_deadline_keeps_the_previous_plan() {
             deadline: Deadline::Seconds(1e-7),
             ..ControllerSettings::default()
         };
-        // a goal that runs away: every warm call has work to do
-        let goal = reach(&model);
-        let running = FnReference {
-            pose: move |t: f64| {
-                let mut g = goal;
-                g.t.y += 2.0 * t;
-                g
-            },
-            force: |_t: f64| [0.0; 3],
-        };
-        let mut c = controller(Box::new(running), settings);
+        let running = running_goal(&model);
+        let mut c = controller(running, settings);
         let reports = drive(&mut c, 60, Duration::from_micros(300));
         let (first, rest) = reports.split_first().unwrap();
         assert!(first.1.status.has_plan(), "the cold call has no deadline");
@@ -198,16 +202,8 @@ fn the_barrier_variant_stops_at_its_deadline() {
     let model = panda();
     let mut config = TompcConfig::default();
     config.task.variant = tompc_problems::panda::Variant::FddpBarrier;
-    let goal = reach(&model);
-    let running = FnReference {
-        pose: move |t: f64| {
-            let mut g = goal;
-            g.t.y += 2.0 * t;
-            g
-        },
-        force: |_t: f64| [0.0; 3],
-    };
-    let mpc = MpcController::new(model, &config, vec![], Box::new(running), &x0()).unwrap();
+    let running = running_goal(&model);
+    let mpc = MpcController::new(model, &config, vec![], running, &x0()).unwrap();
     let settings = ControllerSettings {
         mpc_period: 0.01,
         deadline: Deadline::Seconds(1e-9),
