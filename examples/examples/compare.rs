@@ -36,7 +36,7 @@ struct Args {
     /// Write the results here (JSON).
     #[arg(long)]
     json: Option<String>,
-    /// Minimum total solve time measured per T and mode [s].
+    /// Minimum total solve time measured per T and mode (s).
     #[arg(long, default_value_t = 2.0)]
     min_seconds: f64,
     /// Skip the parallel (rayon) measurements.

@@ -14,7 +14,7 @@ use tompc_multibody::{Se3, Shape};
 /// Version tag of the protocol, sent in the hello line.
 pub const PROTOCOL: &str = "tompc-control/1";
 
-/// Longest input line accepted [bytes]; a longer one is answered with an error and skipped.
+/// Longest input line accepted (bytes); a longer one is answered with an error and skipped.
 pub const MAX_LINE_BYTES: usize = 64 * 1024;
 
 /// The first line the process writes: what it controls and how to drive it.
@@ -36,20 +36,20 @@ pub struct Hello {
     pub q0: Vec<f64>,
     /// Start velocities.
     pub v0: Vec<f64>,
-    /// Torque limits [N·m] (commands are clamped to them).
+    /// Torque limits (N·m; commands are clamped to them).
     pub tau_max: Vec<f64>,
     /// `synchronous` (the MPC runs inside the tick that calls it) or `realtime` (in a worker
     /// thread: every line is answered at once, plans arrive when they are done).
     pub execution: &'static str,
-    /// Time between MPC calls [s] (0 = as fast as the worker can).
+    /// Time between MPC calls (s; 0 = as fast as the worker can).
     pub mpc_period: f64,
-    /// Wall-clock budget of each warm MPC call [s] (`null`: the solver's own).
+    /// Wall-clock budget of each warm MPC call (s; `null`: the solver's own).
     pub deadline_s: Option<f64>,
     /// Whether the MPC plans from the state predicted at the time its plan takes effect.
     pub latency_compensation: bool,
-    /// The scenario's plant step [s] (the rate to call at).
+    /// The scenario's plant step (s): the rate to call at.
     pub plant_dt: f64,
-    /// Distance threshold d_th1 [m].
+    /// Distance threshold d_th1 (m).
     pub d_th1: f64,
     /// The controlled frame.
     pub tool_frame: String,
@@ -68,17 +68,17 @@ pub struct ObstacleInfo {
     pub name: String,
     /// `sphere` | `box` | `capsule` | `cylinder`.
     pub shape: &'static str,
-    /// Radius [m] (sphere, capsule, cylinder).
+    /// Radius of a sphere, capsule or cylinder (m).
     pub radius: Option<f64>,
-    /// Half side lengths [m] (box).
+    /// Half side lengths of a box (m).
     pub half_extents: Option<[f64; 3]>,
-    /// Half length along the local z [m] (capsule, cylinder).
+    /// Half length along the local z of a capsule or cylinder (m).
     pub half_length: Option<f64>,
-    /// Centre at t = 0 (world) [m].
+    /// Centre at t = 0 (world, m).
     pub position: [f64; 3],
     /// Rotation (world, row-major 3×3).
     pub rotation: [[f64; 3]; 3],
-    /// Constant velocity (world) [m/s].
+    /// Constant velocity (world, m/s).
     pub velocity: [f64; 3],
 }
 
@@ -102,7 +102,7 @@ struct Reply<'a> {
     holding: bool,
     plan_age_s: Option<f64>,
     mpc_rate_hz: f64,
-    /// Time from the state line read to this reply's serialisation [µs]: the controller's own
+    /// Time from the state line read to this reply's serialisation (µs): the controller's own
     /// share of the plant's round trip (the rest is the pipes and the scheduler).
     serve_us: f64,
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -108,10 +108,10 @@ struct ControlTiming {
     /// newest plan), plans arrive when they are done (docs/protocol.md, "Real time").
     #[arg(long)]
     realtime: bool,
-    /// Time between MPC calls [s], 0 = as fast as the worker can (default: the scenario's).
+    /// Time between MPC calls (s), 0 = as fast as the worker can (default: the scenario's).
     #[arg(long, allow_negative_numbers = true)]
     mpc_period: Option<f64>,
-    /// Wall-clock budget of each warm MPC call [s] (default: 0.8 × the MPC period).
+    /// Wall-clock budget of each warm MPC call (s; default: 0.8 × the MPC period).
     #[arg(long, allow_negative_numbers = true)]
     deadline: Option<f64>,
     /// Plan from the measured state, not from the state predicted at the time the plan takes

@@ -13,7 +13,7 @@ use tompc_sim::{Plant, SimError};
 /// [`crate::ControllerSettings`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClosedLoopSettings {
-    /// Simulated time [s].
+    /// Simulated time (s).
     pub duration: f64,
     /// Log one row every this many plant steps.
     pub log_every: usize,
@@ -31,33 +31,33 @@ impl Default for ClosedLoopSettings {
 /// One logged instant.
 #[derive(Debug, Clone, Serialize)]
 pub struct LogRow {
-    /// Time [s].
+    /// Time (s).
     pub t: f64,
-    /// Joint positions [rad].
+    /// Joint positions (rad).
     pub q: Vec<f64>,
-    /// Joint velocities [rad/s].
+    /// Joint velocities (rad/s).
     pub qd: Vec<f64>,
-    /// Final command τ_des of (34) [N·m].
+    /// Final command τ_des of (34), in N·m.
     pub tau_des: Vec<f64>,
-    /// Feed-forward τ_mpc [N·m] (g(q) while holding after an MPC error).
+    /// Feed-forward τ_mpc (N·m; g(q) while holding after an MPC error).
     pub tau_mpc: Vec<f64>,
-    /// PD share τ_pd [N·m].
+    /// PD share τ_pd (N·m).
     pub tau_pd: Vec<f64>,
-    /// Torque the plant's bodies received (after noise and friction) [N·m].
+    /// Torque the plant's bodies received after noise and friction (N·m).
     pub tau_applied: Vec<f64>,
-    /// Tool position [m].
+    /// Tool position (m).
     pub tool: [f64; 3],
     /// Tool orientation as a unit quaternion (w, x, y, z).
     pub tool_quaternion: [f64; 4],
-    /// Reference position [m].
+    /// Reference position (m).
     pub reference: [f64; 3],
-    /// Contact force on the robot (world) [N]; zero without contact.
+    /// Contact force on the robot (world, N); zero without contact.
     pub force: [f64; 3],
-    /// Reference force [N].
+    /// Reference force (N).
     pub force_reference: [f64; 3],
-    /// True distance of every pair [m].
+    /// True distance of every pair (m).
     pub distances: Vec<f64>,
-    /// Wall-clock time of the last MPC call [s].
+    /// Wall-clock time of the last MPC call (s).
     pub solve_time_s: f64,
     /// ADMM (or FDDP) iterations of the last MPC call.
     pub iterations: usize,
@@ -74,17 +74,17 @@ pub struct RunSummary {
     /// The controller's statistics over the run (calls, refusals, solve times, iterations).
     #[serde(flatten)]
     pub controller: ControllerStats,
-    /// Smallest true distance over the run [m] (∞ without obstacles).
+    /// Smallest true distance over the run (m; ∞ without obstacles).
     pub min_distance_m: f64,
-    /// Mean tool position error in the motion-controlled directions [m].
+    /// Mean tool position error in the motion-controlled directions (m).
     pub position_error_mean_m: f64,
-    /// RMS of that error [m].
+    /// RMS of that error (m).
     pub position_error_rms_m: f64,
-    /// Position error at the end [m].
+    /// Position error at the end (m).
     pub final_position_error_m: f64,
-    /// Mean absolute force error in the force-controlled directions [N] (None without).
+    /// Mean absolute force error in the force-controlled directions (N; None without).
     pub force_error_mean_n: Option<f64>,
-    /// RMS of that error [N].
+    /// RMS of that error (N).
     pub force_error_rms_n: Option<f64>,
     /// Largest violation of the joint, velocity and torque limits and of d ≥ d_th1 [rad, rad/s,
     /// N·m or m: the largest raw number].
@@ -439,7 +439,7 @@ impl TrackingErrors {
         }
     }
 
-    /// Adds one step's position error; returns it [m].
+    /// Adds one step's position error; returns it (m).
     fn add_position(&mut self, pose: &Se3, reference: &Se3) -> f64 {
         let err2: f64 = self
             .motion_dirs

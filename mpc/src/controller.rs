@@ -23,7 +23,7 @@ pub enum MpcError {
     InCollision {
         /// The pair index in the scene.
         pair: usize,
-        /// Its (negative) distance [m].
+        /// Its (negative) distance (m).
         distance: f64,
     },
     /// The solver could not be built from the config.
@@ -52,7 +52,7 @@ pub struct MpcOutput {
     pub qd_des: Vec<f64>,
     /// `τ_mpc` = u₀.
     pub tau_mpc: Vec<f64>,
-    /// Wall-clock time of the whole cycle (update + solve) [s].
+    /// Wall-clock time of the whole cycle, update and solve (s).
     pub solve_time_s: f64,
     /// ADMM iterations (or FDDP iterations for the barrier variant).
     pub iterations: usize,
@@ -84,7 +84,7 @@ pub struct MpcController {
     plan: Trajectory,
     last_time: Option<f64>,
     reference: Box<dyn TaskReference>,
-    /// Largest |q| [rad] and |q̇| [rad/s] accepted as a measurement.
+    /// Largest |q| (rad) and |q̇| (rad/s) accepted as a measurement.
     state_limits: (f64, f64),
 }
 
@@ -195,7 +195,7 @@ impl MpcController {
         self.step_within(t, x, None)
     }
 
-    /// [`MpcController::step`] with a wall-clock budget [s] for this call's solve (ADMM:
+    /// [`MpcController::step`] with a wall-clock budget (s) for this call's solve (ADMM:
     /// the call ends with status `Deadline` once it is spent; `None` keeps the solver's own
     /// deadline). The first, cold-started call always runs under the solver's own.
     pub fn step_within(

@@ -4,9 +4,9 @@ use tompc_multibody::Se3;
 
 /// What the task asks at time `t`: a tool pose and (for force tasks) a force on the tool.
 pub trait TaskReference: Send {
-    /// Reference pose of the tool frame at time `t` [s].
+    /// Reference pose of the tool frame at time `t` (s).
     fn pose(&self, t: f64) -> Se3;
-    /// Reference force (world axes, the environment on the robot) at time `t` [N].
+    /// Reference force (world axes, the environment on the robot) at time `t` (N).
     fn force(&self, _t: f64) -> [f64; 3] {
         [0.0; 3]
     }

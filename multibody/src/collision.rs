@@ -18,7 +18,7 @@ use crate::spatial::{vec6, Se3, Vec6};
 use nalgebra::{DMatrix, Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use parry3d_f64::shape as ps;
 
-/// Separation up to which parry reports closest points (beyond any robot workspace) [m].
+/// Separation up to which parry reports closest points (m; beyond any robot workspace).
 const PARRY_PREDICTION: f64 = 1.0e3;
 
 /// An obstacle in the world: a primitive at a world pose (updated in place if it moves).
@@ -72,7 +72,7 @@ pub struct CollisionPair {
 /// Result for one pair (world frame).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct DistanceResult {
-    /// Signed distance (negative when penetrating) [m].
+    /// Signed distance (m; negative when penetrating).
     pub distance: f64,
     /// Witness point on A.
     pub point_a: Vector3<f64>,

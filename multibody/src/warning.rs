@@ -63,7 +63,7 @@ pub enum ModelWarning {
         link: String,
         /// What was wrong.
         reason: String,
-        /// The ε added [kg m²].
+        /// The ε added (kg m²).
         epsilon: f64,
     },
     /// A movable joint that moves no inertia and has no armature: the mass matrix is singular,

@@ -133,8 +133,8 @@ impl PyController {
     /// The controller of run `run` (from 0; default: the first MPC run) of the shipped
     /// scenario `scenario` (see `list_scenarios()`) or of the scenario file `file`.
     /// `realtime=True` runs the MPC in a worker thread (`tick` never waits for a solve; only
-    /// the first waits for the cold plan); `mpc_period` [s] (0 = as fast as possible),
-    /// `deadline` [s] per warm call and `latency_compensation` override the scenario's.
+    /// the first waits for the cold plan); `mpc_period` (s; 0 = as fast as possible),
+    /// `deadline` (s) per warm call and `latency_compensation` override the scenario's.
     #[new]
     #[pyo3(signature = (
         scenario = None, run = None, file = None, realtime = false, mpc_period = None,
@@ -207,7 +207,7 @@ impl PyController {
         })
     }
 
-    /// One plant step: the torque (nv,) to apply for the measured state (q, v) at time t [s].
+    /// One plant step: the torque (nv,) to apply for the measured state (q, v) at time t (s).
     /// `t` must increase from call to call. `obstacles` (n_obstacles × 3, optional) are the
     /// measured obstacle centres; without them the obstacles move as the scenario says.
     /// A bad input raises `InputError` and changes nothing: apply `hold()` then.
@@ -356,7 +356,7 @@ pub fn list_scenarios() -> PyResult<Vec<(String, String, String)>> {
 }
 
 /// Runs every `[[runs]]` entry of a scenario (shipped `scenario` or `file`) in closed loop
-/// with tompc's simulated plant, as `tompc scenario NAME` does; `duration` [s] overrides the
+/// with tompc's simulated plant, as `tompc scenario NAME` does; `duration` (s) overrides the
 /// file's. Returns the summary rows (the `summary.json` layout) as dicts; with `out_dir` also
 /// writes summary.json, the CSV logs and the figures there.
 #[pyfunction]

@@ -178,7 +178,7 @@ impl PyModel {
             .collect()
     }
 
-    /// Lower joint position limits [rad or m].
+    /// Lower joint position limits (rad or m).
     #[getter]
     fn lower_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, &self.model.lower_limits())
@@ -202,13 +202,13 @@ impl PyModel {
         vec_out(py, &self.model.effort_limits())
     }
 
-    /// Gravity in the world frame [m/s²].
+    /// Gravity in the world frame (m/s²).
     #[getter]
     fn gravity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.model.gravity().as_slice())
     }
 
-    /// Total mass of the moving bodies [kg].
+    /// Total mass of the moving bodies (kg).
     #[getter]
     fn total_mass(&self) -> f64 {
         self.model.total_mass()

@@ -39,14 +39,14 @@ fn obstacle(
 
 #[pymethods]
 impl PyObstacle {
-    /// A ball of `radius` [m] centred at `position` (world).
+    /// A ball of `radius` (m) centred at `position` (world).
     #[staticmethod]
     #[pyo3(signature = (radius, position, name = "sphere"))]
     fn sphere(radius: f64, position: &Bound<'_, PyAny>, name: &str) -> PyResult<Self> {
         obstacle(name, Shape::Sphere { radius }, position, None)
     }
 
-    /// A box with `half_extents` [m] at `position`, rotated by `rotation` (3×3, default I).
+    /// A box with `half_extents` (m) at `position`, rotated by `rotation` (3×3, default I).
     #[staticmethod]
     #[pyo3(signature = (half_extents, position, rotation = None, name = "box"))]
     fn r#box(

@@ -18,11 +18,11 @@ use tompc_multibody::{frame_jacobian, frame_placement, Data, Model, ReferenceFra
 pub struct InteractionModel {
     /// Contact frame index in the model.
     pub frame: usize,
-    /// Rest position of the environment spring (world) [m]: e.g. a point of the surface.
+    /// Rest position of the environment spring (world, m): e.g. a point of the surface.
     pub anchor: [f64; 3],
-    /// Diagonal stiffness `K_env` [N/m].
+    /// Diagonal stiffness `K_env` (N/m).
     pub stiffness: [f64; 3],
-    /// Diagonal damping `D_env` [N·s/m].
+    /// Diagonal damping `D_env` (N·s/m).
     pub damping: [f64; 3],
     /// `None`: paper (8) as written, which also pulls when the tool leaves the surface.
     /// `Some`: the environment only pushes (see [`Unilateral`]).
@@ -39,7 +39,7 @@ pub struct InteractionModel {
 pub struct Unilateral {
     /// Surface normal (world), pointing into free space; normalised on use.
     pub normal: [f64; 3],
-    /// Width `s` of the softplus [N]; the force at the rest point is `s ln 2`.
+    /// Width `s` of the softplus (N); the force at the rest point is `s ln 2`.
     pub smoothing: f64,
 }
 
@@ -111,7 +111,7 @@ impl InteractionModel {
 /// [`ForceResidual`](crate::ForceResidual)).
 #[derive(Debug, Clone)]
 pub struct InteractionTerms {
-    /// `F(q, q̇)` (world axes) [N].
+    /// `F(q, q̇)` (world axes, N).
     pub force: Vector3<f64>,
     /// Linear Jacobian of the frame origin in world axes, 3 × nv (`J_c`).
     pub jacobian: DMatrix<f64>,

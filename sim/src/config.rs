@@ -25,25 +25,25 @@ pub struct Mismatch {
     /// joint of the model, as the model merges fixed children into their joint's body).
     /// Empty = 1 everywhere; a single value applies to every body. Must be > 0.
     pub mass_scale: Vec<f64>,
-    /// Viscous joint friction [N·m·s/rad] (or N·s/m for prismatic joints), per joint; empty =
+    /// Viscous joint friction (N·m·s/rad, or N·s/m for prismatic joints), per joint; empty =
     /// 0, a single value applies to every joint. Must be ≥ 0.
     pub viscous_friction: Vec<f64>,
-    /// Rotor inertia reflected through the gearbox (armature) [kg·m²], added to the diagonal of
+    /// Rotor inertia reflected through the gearbox, or armature (kg·m²), added to the diagonal of
     /// the plant's mass matrix, per joint; empty = the model's own (0 for a URDF), a single
     /// value applies to every joint. Must be ≥ 0. (MuJoCo's Panda: 0.1.)
     pub armature: Vec<f64>,
-    /// Coulomb joint friction level [N·m], per joint; empty = 0, a single value applies to
+    /// Coulomb joint friction level (N·m), per joint; empty = 0, a single value applies to
     /// every joint. Must be ≥ 0. Smoothed as `c·tanh(v / 0.01)` (see
     /// [`COULOMB_VELOCITY_SCALE`](super::COULOMB_VELOCITY_SCALE)) so the ODE stays well-posed.
     pub coulomb_friction: Vec<f64>,
-    /// Standard deviation [N·m] of the Gaussian noise added to every joint torque, drawn
+    /// Standard deviation (N·m) of the Gaussian noise added to every joint torque, drawn
     /// independently per joint and per step; 0 = off. Must be ≥ 0.
     pub torque_noise_std: f64,
-    /// Standard deviation [rad] of the Gaussian noise on the measured joint positions
+    /// Standard deviation (rad) of the Gaussian noise on the measured joint positions
     /// ([`Plant::measured_state`](super::Plant::measured_state)), independent per joint and
     /// step; the true state is not affected. 0 = off, must be ≥ 0.
     pub position_noise_std: f64,
-    /// Standard deviation [rad/s] of the Gaussian noise on the measured joint velocities (as
+    /// Standard deviation (rad/s) of the Gaussian noise on the measured joint velocities (as
     /// from differentiated encoders). 0 = off, must be ≥ 0.
     pub velocity_noise_std: f64,
     /// Seed of the noise generator (the same seed gives bit-identical trajectories).
@@ -55,18 +55,18 @@ pub struct Mismatch {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SurfaceConfig {
-    /// A point of the plane, world frame [m].
+    /// A point of the plane, world frame (m).
     pub point: [f64; 3],
     /// Outward normal, world frame (normalised by the plant; must not be zero). The free side
     /// of the plane is the side it points to.
     pub normal: [f64; 3],
-    /// Normal stiffness [N/m], > 0.
+    /// Normal stiffness (N/m), > 0.
     pub stiffness: f64,
-    /// Normal damping [N·s/m], ≥ 0.
+    /// Normal damping (N·s/m), ≥ 0.
     pub damping: f64,
     /// Coulomb friction coefficient μ, ≥ 0.
     pub friction: f64,
-    /// Tangential velocity scale ε [m/s] of the friction regularisation
+    /// Tangential velocity scale ε (m/s) of the friction regularisation
     /// `f_t = −μ f_n v_t / sqrt(|v_t|² + ε²)`, > 0. Near sticking this is a damper of rate
     /// `μ f_n / ε` on the contact point, which an explicit step of `dt` integrates stably only
     /// if the rate is below ~`m_eff / dt`: the plant raises ε at each evaluation to
@@ -96,7 +96,7 @@ impl Default for SurfaceConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlantConfig {
-    /// Integration step [s], > 0 (1 ms: the rate of the low-level PD loop).
+    /// Integration step (s), > 0 (1 ms: the rate of the low-level PD loop).
     pub dt: f64,
     /// Integrator.
     pub integrator: PlantIntegrator,

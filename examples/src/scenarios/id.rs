@@ -14,7 +14,7 @@ use tompc_multibody::{
 use tompc_problems::panda::{InteractionConfig, TompcConfig, PANDA_Q0};
 use tompc_sim::Plant;
 
-/// Cartesian stiffness [N/m] and damping [N·s/m] of the motion directions.
+/// Cartesian stiffness (N/m) and damping (N·s/m) of the motion directions.
 const K_CART: f64 = 800.0;
 const D_CART: f64 = 60.0;
 /// Gain on the interaction model's force error.

@@ -102,7 +102,7 @@ pub fn find(name: &str) -> Result<ScenarioFile> {
         .with_context(|| format!("in the built-in scenario `{name}`"))
 }
 
-/// Largest scenario file read [bytes] (the shipped ones are ~4 KB; `/dev/zero` is not one).
+/// Largest scenario file read (bytes; the shipped ones are ~4 KB; `/dev/zero` is not one).
 pub const MAX_FILE_BYTES: u64 = 1 << 20;
 
 /// Reads and parses a scenario file (at most [`MAX_FILE_BYTES`]).

@@ -42,15 +42,15 @@ pub struct RunSummaryRecord {
     pub admm_mode: Option<String>,
     /// ω of the force reference (force scenarios).
     pub frequency: Option<f64>,
-    /// Smallest true distance over the run [m] (None without obstacles).
+    /// Smallest true distance over the run (m; None without obstacles).
     pub min_distance_m: Option<f64>,
-    /// Largest controller wall-clock time per call [s].
+    /// Largest controller wall-clock time per call (s).
     pub max_solve_time_s: f64,
-    /// Mean controller wall-clock time per call [s].
+    /// Mean controller wall-clock time per call (s).
     pub avg_solve_time_s: f64,
-    /// 99th percentile of the warm calls' wall-clock time [s].
+    /// 99th percentile of the warm calls' wall-clock time (s).
     pub p99_solve_time_s: f64,
-    /// Wall-clock time of the first (cold) call [s].
+    /// Wall-clock time of the first (cold) call (s).
     pub first_solve_time_s: f64,
     /// Mean solver iterations per warm call (ADMM: inner iterations).
     pub avg_iterations: f64,
@@ -61,15 +61,15 @@ pub struct RunSummaryRecord {
     /// Largest violation of its own (linearised) constraints by a plan whose call reported
     /// convergence.
     pub max_converged_plan_violation: f64,
-    /// Mean time split of a warm ADMM call [s] (ADMM variants only).
+    /// Mean time split of a warm ADMM call (s; ADMM variants only).
     pub avg_timing: Option<tompc_admm::AdmmTiming>,
-    /// Mean tool position error in the motion-controlled directions [m].
+    /// Mean tool position error in the motion-controlled directions (m).
     pub position_error_mean_m: f64,
-    /// RMS of it [m].
+    /// RMS of it (m).
     pub position_error_rms_m: f64,
-    /// Mean |force error| in the force-controlled directions [N].
+    /// Mean |force error| in the force-controlled directions (N).
     pub force_error_mean_n: Option<f64>,
-    /// RMS force error [N].
+    /// RMS force error (N).
     pub force_error_rms_n: Option<f64>,
     /// Largest violation of d ≥ d_th1 and the joint/velocity limits.
     pub max_constraint_violation: f64,
@@ -85,27 +85,27 @@ pub struct RunSummaryRecord {
     pub first_error: Option<String>,
     /// Mean |τ_mpc,2| / (|τ_mpc,2| + |τ_pd,2|) (MPC runs).
     pub feedforward_share_joint2: Option<f64>,
-    /// Total variation of the measured normal force per second [N/s] (force scenarios):
+    /// Total variation of the measured normal force per second (N/s; force scenarios):
     /// `Σ|f_{k+1} − f_k| / duration` over the logged samples; lower is smoother.
     pub force_total_variation_n_per_s: Option<f64>,
-    /// High-frequency RMS of the measured normal force [N] (force scenarios): RMS of the
+    /// High-frequency RMS of the measured normal force (N; force scenarios): RMS of the
     /// force minus its local quadratic fit over 0.2 s (`smoothness::roughness`).
     pub force_roughness_n: Option<f64>,
-    /// Tool position error at the end [m].
+    /// Tool position error at the end (m).
     pub final_position_error_m: f64,
     /// Plant steps at which each joint's torque command was clamped to its limit (MPC runs).
     pub torque_clamps: Option<Vec<usize>>,
-    /// Time between MPC calls [s] (0: as fast as possible; MPC runs).
+    /// Time between MPC calls (s; 0: as fast as possible; MPC runs).
     pub mpc_period_s: Option<f64>,
     /// When a plan takes effect: `none`, `measured` or a fixed delay in seconds (MPC runs).
     pub latency: Option<tompc_mpc::Latency>,
     /// Whether the MPC planned from the state predicted for that time (MPC runs).
     pub latency_compensation: Option<bool>,
-    /// Mean plant time from a warm call's state to the tick its plan took effect [s].
+    /// Mean plant time from a warm call's state to the tick its plan took effect (s).
     pub latency_mean_s: Option<f64>,
-    /// Largest such latency [s].
+    /// Largest such latency (s).
     pub latency_max_s: Option<f64>,
-    /// Mean age of the plan followed [s].
+    /// Mean age of the plan followed (s).
     pub plan_age_mean_s: Option<f64>,
     /// MPC calls per second of simulated time.
     pub mpc_rate_hz: Option<f64>,
@@ -225,7 +225,7 @@ pub struct RunSetup {
     pub plant: PlantConfig,
     /// The obstacles at t = 0.
     pub obstacles: Vec<Obstacle>,
-    /// Their constant velocities [m/s] (world), in the same order.
+    /// Their constant velocities (world, m/s), in the same order.
     pub obstacle_velocities: Vec<[f64; 3]>,
     /// The start state (q, q̇).
     pub x0: Vec<f64>,

@@ -1,12 +1,12 @@
 //! Two measures of how smooth a logged force signal is (Scenario 3). Both are taken on the
 //! log's samples; lower is smoother.
 
-/// Width of the local quadratic fit that [`roughness`] removes [s]. The fit passes slow
+/// Width of the local quadratic fit that [`roughness`] removes (s). The fit passes slow
 /// signals (the force references, at most 0.24 Hz) almost exactly; its cut-off is near 5 Hz,
 /// so what remains is the signal's ripple, not its tracking.
 pub const ROUGHNESS_WINDOW_S: f64 = 0.2;
 
-/// Total variation per second, `Σ|f_{k+1} − f_k| / duration` [N/s]. It also counts the
+/// Total variation per second, `Σ|f_{k+1} − f_k| / duration` (N/s). It also counts the
 /// reference's own variation, and grows with the signal's amplitude.
 pub fn total_variation_per_s(f: &[f64], duration: f64) -> f64 {
     f.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() / duration
@@ -42,7 +42,7 @@ pub fn ripple(f: &[f64], sample_dt: f64) -> Option<Vec<f64>> {
     Some(out)
 }
 
-/// High-frequency RMS [N]: the RMS of [`ripple`] over the samples where it is defined.
+/// High-frequency RMS (N): the RMS of [`ripple`] over the samples where it is defined.
 pub fn roughness(f: &[f64], sample_dt: f64) -> Option<f64> {
     let r = ripple(f, sample_dt)?;
     let (sq, n) = r

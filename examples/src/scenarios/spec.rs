@@ -14,37 +14,37 @@ use tompc_sim::PlantConfig;
 pub enum TaskSpec {
     /// Go from the start pose to `start + goal_offset` (orientation kept).
     Reach {
-        /// Goal position relative to the tool's start position [m].
+        /// Goal position relative to the tool's start position (m).
         goal_offset: [f64; 3],
     },
     /// A lemniscate of Bernoulli in the world X-Y plane, long axis along y, crossing at the
     /// start position.
     Lemniscate {
-        /// Half width a [m].
+        /// Half width a (m).
         half_width: f64,
-        /// Period of one figure-eight [s].
+        /// Period of one figure-eight (s).
         period: f64,
     },
     /// Hold the pose and press with `f_z = amplitude·sin(ω t − 1.57) + mean` (world z).
     Force {
-        /// Mean force [N].
+        /// Mean force (N).
         mean: f64,
-        /// Amplitude [N].
+        /// Amplitude (N).
         amplitude: f64,
-        /// ω [rad/s] (a run may override it).
+        /// ω (rad/s; a run may override it).
         frequency: f64,
     },
     /// Wipe a circle in the X-Y plane of a board while pressing with a constant force.
     Wipe {
-        /// Circle radius [m].
+        /// Circle radius (m).
         radius: f64,
-        /// Period of one circle [s].
+        /// Period of one circle (s).
         period: f64,
-        /// Normal force [N].
+        /// Normal force (N).
         force: f64,
         /// Marker points spread evenly on the circle.
         markers: usize,
-        /// A marker counts as reached when the tool passes within this distance [m].
+        /// A marker counts as reached when the tool passes within this distance (m).
         marker_radius: f64,
     },
 }
@@ -57,21 +57,21 @@ pub struct ObstacleSpec {
     pub name: String,
     /// `sphere` | `box` | `capsule` | `cylinder`.
     pub shape: String,
-    /// Radius (sphere, capsule, cylinder) [m].
+    /// Radius of a sphere, capsule or cylinder (m).
     #[serde(default)]
     pub radius: f64,
-    /// Half side lengths (box) [m].
+    /// Half side lengths of a box (m).
     #[serde(default)]
     pub half_extents: [f64; 3],
-    /// Half segment length (capsule) or half height (cylinder) [m].
+    /// Half segment length of a capsule or half height of a cylinder (m).
     #[serde(default)]
     pub half_length: f64,
-    /// Centre relative to the tool's start position [m].
+    /// Centre relative to the tool's start position (m).
     pub offset: [f64; 3],
-    /// Roll-pitch-yaw of the obstacle [rad].
+    /// Roll-pitch-yaw of the obstacle (rad).
     #[serde(default)]
     pub rpy: [f64; 3],
-    /// Constant velocity (a moving obstacle) [m/s].
+    /// Constant velocity of a moving obstacle (m/s).
     #[serde(default)]
     pub velocity: [f64; 3],
 }
@@ -126,7 +126,7 @@ pub struct RunSpec {
     /// The MPC model's viscous joint damping (overrides `[controller] joint_damping`).
     #[serde(default)]
     pub joint_damping: Option<Vec<f64>>,
-    /// Time between MPC calls [s], `0` = as fast as possible (overrides `[scenario]`).
+    /// Time between MPC calls (s), `0` = as fast as possible (overrides `[scenario]`).
     #[serde(default)]
     pub mpc_period: Option<f64>,
     /// When the plan takes effect (overrides `[scenario] latency`).
@@ -145,9 +145,9 @@ pub struct ScenarioHeader {
     pub name: String,
     /// One line for `tompc list`.
     pub description: String,
-    /// Simulated time per run [s].
+    /// Simulated time per run (s).
     pub duration: f64,
-    /// Time between MPC calls [s].
+    /// Time between MPC calls (s).
     #[serde(default = "default_period")]
     pub mpc_period: f64,
     /// Log one row every this many plant steps.
@@ -158,7 +158,7 @@ pub struct ScenarioHeader {
     /// (see `tompc_mpc::PdMode`).
     #[serde(default)]
     pub pd_mode: PdMode,
-    /// Cut-off [Hz] of a low-pass on the joint velocities the MPC plans from (none: raw).
+    /// Cut-off (Hz) of a low-pass on the joint velocities the MPC plans from (none: raw).
     #[serde(default)]
     pub mpc_velocity_filter_hz: Option<f64>,
     /// When a call's plan takes effect on simulated time: `"none"` (at once, the paper's
@@ -170,7 +170,7 @@ pub struct ScenarioHeader {
     /// `latency` is not `"none"`).
     #[serde(default)]
     pub latency_compensation: Option<bool>,
-    /// Wall-clock budget of each warm MPC call [s] (default: 0.8 × `mpc_period`, or 0.8 × the
+    /// Wall-clock budget of each warm MPC call (s; default: 0.8 × `mpc_period`, or 0.8 × the
     /// plan's knot step when `mpc_period = 0`).
     #[serde(default)]
     pub deadline: Option<f64>,

@@ -7,7 +7,7 @@ use super::spec::{ObstacleSpec, RunSpec, ScenarioFile, ScenarioHeader, SpecError
 use tompc_problems::panda::{TaskConfig, Variant};
 use tompc_problems::readable;
 
-/// Longest simulated time per run [s]: bounds the logs' size (duration / plant dt rows).
+/// Longest simulated time per run (s): bounds the logs' size (duration / plant dt rows).
 pub const MAX_DURATION_S: f64 = 3600.0;
 /// Most marker points of a wiping task.
 pub const MAX_MARKERS: usize = 10_000;

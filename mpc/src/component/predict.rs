@@ -26,12 +26,12 @@ impl LatencyEstimate {
         })
     }
 
-    /// The expected latency [s].
+    /// The expected latency (s).
     pub(crate) fn expected(&self) -> f64 {
         f64::from_bits(self.bits.load(Ordering::Relaxed))
     }
 
-    /// Folds in one observed latency [s] (only the tick writes).
+    /// Folds in one observed latency (s; only the tick writes).
     pub(crate) fn observe(&self, latency_s: f64) {
         let old = self.expected();
         let new = if old > 0.0 {

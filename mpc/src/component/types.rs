@@ -89,16 +89,16 @@ impl Default for Deadline {
 /// How the controller runs at the plant rate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerSettings {
-    /// Time between MPC calls [s] (the paper: the MPC step Δt), on the grid k · mpc_period;
+    /// Time between MPC calls (s; the paper: the MPC step Δt), on the grid k · mpc_period;
     /// `0` = as fast as possible (real time: as fast as the worker can; synchronous: at every
     /// tick, or with a latency model as soon as the last plan is in effect).
     pub mpc_period: f64,
-    /// The plant's step [s]: latencies are rounded up to it and the state is predicted in
+    /// The plant's step (s): latencies are rounded up to it and the state is predicted in
     /// steps of it.
     pub plant_dt: f64,
     /// How the PD targets follow the plan.
     pub pd_mode: PdMode,
-    /// Cut-off [Hz] of a first-order low-pass on the measured joint velocities that the MPC
+    /// Cut-off (Hz) of a first-order low-pass on the measured joint velocities that the MPC
     /// plans from; `None` gives it the raw measurement. The PD law always reads the raw one.
     pub mpc_velocity_filter_hz: Option<f64>,
     /// Synchronous or in a worker thread.
@@ -141,7 +141,7 @@ impl ControllerSettings {
         }
     }
 
-    /// The deadline [s] of a warm call for a plan whose knots are `knot_dt` apart.
+    /// The deadline (s) of a warm call for a plan whose knots are `knot_dt` apart.
     pub fn deadline_s(&self, knot_dt: f64) -> Option<f64> {
         match self.deadline {
             Deadline::FractionOfPeriod(f) => {
@@ -241,39 +241,39 @@ pub struct CallReport {
     pub primal_residual: f64,
     /// Largest violation by the plan of the constraints its call imposed (converged calls).
     pub plan_violation: Option<f64>,
-    /// Wall-clock time of the call [s].
+    /// Wall-clock time of the call (s).
     pub solve_time_s: f64,
     /// ξ of the call (1 when no obstacle is near).
     pub xi: f64,
     /// Where the ADMM's time went.
     pub timing: AdmmTiming,
-    /// Time of the measured state the call started from [s].
+    /// Time of the measured state the call started from (s).
     pub state_t: f64,
-    /// Time the plan starts at [s]: `state_t`, or with latency compensation the time of the
+    /// Time the plan starts at (s): `state_t`, or with latency compensation the time of the
     /// predicted state it was planned from.
     pub plan_t: f64,
-    /// Plant time from `state_t` to the tick that took the plan up [s].
+    /// Plant time from `state_t` to the tick that took the plan up (s).
     pub latency_s: f64,
 }
 
 /// One plant step's command. Buffers are kept by the controller: reading it allocates nothing.
 #[derive(Debug, Clone)]
 pub struct Command {
-    /// Time of the state it answers [s].
+    /// Time of the state it answers (s).
     pub t: f64,
-    /// Torque to apply τ_des of (34), clamped to ±τ_max [N·m].
+    /// Torque to apply τ_des of (34), clamped to ±τ_max (N·m).
     pub tau: Vec<f64>,
-    /// Its feed-forward share τ_mpc (g(q) while holding) [N·m].
+    /// Its feed-forward share τ_mpc (N·m; g(q) while holding).
     pub tau_mpc: Vec<f64>,
-    /// Its PD share [N·m].
+    /// Its PD share (N·m).
     pub tau_pd: Vec<f64>,
-    /// PD target q_des [rad].
+    /// PD target q_des (rad).
     pub q_des: Vec<f64>,
-    /// PD target q̇_des [rad/s].
+    /// PD target q̇_des (rad/s).
     pub v_des: Vec<f64>,
     /// True while holding a position after a refused call (or for a bad input).
     pub holding: bool,
-    /// Age of the plan followed, `t − plan_t` [s] (`None` before the first plan).
+    /// Age of the plan followed, `t − plan_t` (s; `None` before the first plan).
     pub plan_age_s: Option<f64>,
     /// MPC calls finished per second of plant time so far.
     pub mpc_rate_hz: f64,
@@ -299,13 +299,13 @@ pub struct ControllerStats {
     pub deadline_calls: usize,
     /// The first refusal's message.
     pub first_error: Option<String>,
-    /// Wall-clock time of the first, cold-started call [s].
+    /// Wall-clock time of the first, cold-started call (s).
     pub first_solve_time_s: f64,
-    /// Mean wall-clock time of the warm calls [s].
+    /// Mean wall-clock time of the warm calls (s).
     pub avg_solve_time_s: f64,
-    /// Largest wall-clock time of a warm call [s].
+    /// Largest wall-clock time of a warm call (s).
     pub max_solve_time_s: f64,
-    /// 99th percentile of the warm calls' wall-clock time [s].
+    /// 99th percentile of the warm calls' wall-clock time (s).
     pub p99_solve_time_s: f64,
     /// Mean iterations per warm call.
     pub avg_iterations: f64,
@@ -315,7 +315,7 @@ pub struct ControllerStats {
     pub capped_calls: usize,
     /// Largest violation of its own constraints by a plan whose call converged.
     pub max_converged_plan_violation: f64,
-    /// Mean time split of a warm ADMM call [s].
+    /// Mean time split of a warm ADMM call (s).
     pub avg_timing: AdmmTiming,
     /// Mean of |τ_mpc,2| / (|τ_mpc,2| + |τ_pd,2|) for joint 2 (paper Fig. 7).
     pub feedforward_share_joint2: f64,
@@ -323,13 +323,13 @@ pub struct ControllerStats {
     pub torque_clamps: Vec<usize>,
     /// MPC calls finished per second of plant time.
     pub mpc_rate_hz: f64,
-    /// Mean age of the plan followed over the ticks [s].
+    /// Mean age of the plan followed over the ticks (s).
     pub plan_age_mean_s: f64,
-    /// Largest age of the plan followed [s].
+    /// Largest age of the plan followed (s).
     pub plan_age_max_s: f64,
-    /// Mean plant time from a warm call's state to the tick that took its result up [s].
+    /// Mean plant time from a warm call's state to the tick that took its result up (s).
     pub latency_mean_s: f64,
-    /// Largest such latency [s].
+    /// Largest such latency (s).
     pub latency_max_s: f64,
 }
 

@@ -17,18 +17,18 @@ mod builder;
 use builder::{check_armature, num};
 pub use builder::{inertia_tensor, JointSpec, JointSpecKind, ModelBuilder};
 
-/// Largest link mass a model accepts [kg]. Robot links weigh grams to a few tonnes; a larger
+/// Largest link mass a model accepts (kg). Robot links weigh grams to a few tonnes; a larger
 /// value is a typo or a unit mistake, and the dynamics would turn it into overflow (`1e308 kg`
 /// times an acceleration is ∞) rather than into an error.
 pub const MAX_LINK_MASS: f64 = 1e6;
 
-/// Largest magnitude of an entry of a link's rotational inertia a model accepts [kg m²]. A
+/// Largest magnitude of an entry of a link's rotational inertia a model accepts (kg m²). A
 /// one-tonne link 2 m long has about 3e2 kg m², so larger entries are mistakes; same reason as
 /// [`MAX_LINK_MASS`].
 pub const MAX_LINK_INERTIA: f64 = 1e6;
 
 /// Largest distance a model accepts between a link frame and its centre of mass, and between a
-/// joint's parent frame and the joint origin [m]. No robot is a kilometre long; such a length
+/// joint's parent frame and the joint origin (m). No robot is a kilometre long; such a length
 /// is a unit mistake (mm read as m) or a typo, and squared in the inertias it loses precision.
 pub const MAX_OFFSET: f64 = 1e3;
 
@@ -50,9 +50,9 @@ pub enum InertiaCheck {
     /// As `Warn`, but a non-positive-definite or triangle-violating rotational inertia gets
     /// `epsilon · I` added (a [`ModelWarning::RegularisedInertia`]); if that is not enough to
     /// make it consistent the build fails with [`ModelBuildError::InvalidInertia`]. `epsilon` must be
-    /// finite and > 0 [kg m²].
+    /// finite and > 0 (kg m²).
     Regularise {
-        /// The ε added to the diagonal of the rotational inertia [kg m²].
+        /// The ε added to the diagonal of the rotational inertia (kg m²).
         epsilon: f64,
     },
 }
@@ -69,11 +69,11 @@ pub enum JointType {
 /// Position, velocity and effort limits of a joint (±∞ where none is given).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointLimits {
-    /// Lower position limit [rad or m].
+    /// Lower position limit (rad or m).
     pub lower: f64,
-    /// Upper position limit [rad or m].
+    /// Upper position limit (rad or m).
     pub upper: f64,
-    /// Velocity limit (absolute value) [rad/s or m/s].
+    /// Velocity limit, absolute value (rad/s or m/s).
     pub velocity: f64,
     /// Effort limit (absolute value) [N m or N].
     pub effort: f64,
@@ -203,26 +203,26 @@ pub struct Frame {
 pub enum Shape {
     /// Ball.
     Sphere {
-        /// Radius [m].
+        /// Radius (m).
         radius: f64,
     },
     /// Box.
     Box {
-        /// Half side lengths [m].
+        /// Half side lengths (m).
         half_extents: Vector3<f64>,
     },
     /// Segment from `-half_length z` to `+half_length z` swept by a ball.
     Capsule {
-        /// Radius [m].
+        /// Radius (m).
         radius: f64,
-        /// Half of the segment length (between the two sphere centres) [m].
+        /// Half of the segment length between the two sphere centres (m).
         half_length: f64,
     },
     /// Solid cylinder along z.
     Cylinder {
-        /// Radius [m].
+        /// Radius (m).
         radius: f64,
-        /// Half height [m].
+        /// Half height (m).
         half_length: f64,
     },
 }

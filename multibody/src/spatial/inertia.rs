@@ -9,11 +9,11 @@ use nalgebra::{Matrix3, Vector3};
 /// body (joint) frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Inertia {
-    /// Mass [kg].
+    /// Mass (kg).
     pub mass: f64,
-    /// Centre of mass in the body frame [m].
+    /// Centre of mass in the body frame (m).
     pub com: Vector3<f64>,
-    /// Rotational inertia about the centre of mass, body-frame axes [kg m²].
+    /// Rotational inertia about the centre of mass, body-frame axes (kg m²).
     pub inertia: Matrix3<f64>,
 }
 

@@ -127,7 +127,7 @@ pub struct ReachSolve {
     pub violation: f64,
     /// Its largest dynamics gap.
     pub gap: f64,
-    /// Wall-clock time of the solve [s].
+    /// Wall-clock time of the solve (s).
     pub seconds: f64,
 }
 

@@ -25,20 +25,20 @@ use tompc_robot::{RobotDynamics, RobotError};
 /// Joint limits used by the constraints (from the URDF, scaled by the config).
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointLimitsSet {
-    /// Lower position limits [rad].
+    /// Lower position limits (rad).
     pub q_lower: Vec<f64>,
-    /// Upper position limits [rad].
+    /// Upper position limits (rad).
     pub q_upper: Vec<f64>,
-    /// Velocity limits (symmetric) [rad/s].
+    /// Symmetric velocity limits (rad/s).
     pub v_max: Vec<f64>,
-    /// Torque limits (symmetric) [N·m].
+    /// Symmetric torque limits (N·m).
     pub tau_max: Vec<f64>,
 }
 
 /// What the per-cycle update found at the measured state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CycleInfo {
-    /// Smallest obstacle distance at the measured state [m] (∞ without obstacles).
+    /// Smallest obstacle distance at the measured state (m; ∞ without obstacles).
     pub min_distance: f64,
     /// The goal relaxation ξ applied (1 unless `tompc`).
     pub xi: f64,

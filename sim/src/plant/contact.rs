@@ -12,15 +12,15 @@ use tompc_multibody::{
 /// The contact between the surface and the robot at one state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactState {
-    /// Force the surface applies on the robot, world axes [N] (normal plus friction).
+    /// Force the surface applies on the robot, world axes (N; normal plus friction).
     pub force_world: [f64; 3],
-    /// Normal component of that force [N], ≥ 0 (the surface never pulls).
+    /// Normal component of that force (N), ≥ 0 (the surface never pulls).
     pub normal_force: f64,
-    /// Penetration depth `δ = (point − p)·n` [m], > 0 while in contact.
+    /// Penetration depth `δ = (point − p)·n` (m), > 0 while in contact.
     pub penetration: f64,
-    /// World position of the contact frame's origin `p`, where the force is applied [m].
+    /// World position of the contact frame's origin `p`, where the force is applied (m).
     pub point: [f64; 3],
-    /// Velocity scale ε [m/s] of the friction regularisation actually used: the configured
+    /// Velocity scale ε (m/s) of the friction regularisation actually used: the configured
     /// one, raised where the explicit integrators need it to stay stable (see
     /// [`SurfaceConfig::friction_velocity_scale`]).
     pub friction_velocity_scale: f64,

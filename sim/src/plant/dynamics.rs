@@ -6,7 +6,7 @@ use crate::error::SimError;
 use nalgebra::DMatrix;
 use tompc_multibody::{aba, forward_kinematics_velocity, Data, FrameWrench, Model};
 
-/// Velocity scale [rad/s] of the smoothed Coulomb friction `c·tanh(q̇ / scale)`: above a few
+/// Velocity scale (rad/s) of the smoothed Coulomb friction `c·tanh(q̇ / scale)`: above a few
 /// hundredths of a rad/s the friction is at its full level, through zero it is smooth.
 pub const COULOMB_VELOCITY_SCALE: f64 = 0.01;
 

@@ -206,12 +206,12 @@ impl Plant {
         Ok(())
     }
 
-    /// Simulated time [s]: number of steps since construction or reset times `dt`.
+    /// Simulated time (s): number of steps since construction or reset times `dt`.
     pub fn time(&self) -> f64 {
         self.steps as f64 * self.config.dt
     }
 
-    /// Integration step [s].
+    /// Integration step (s).
     pub fn dt(&self) -> f64 {
         self.config.dt
     }

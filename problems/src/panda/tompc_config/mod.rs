@@ -137,11 +137,11 @@ pub enum RepulsionForm {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AvoidanceConfig {
-    /// d_th1: hard minimum distance [m].
+    /// d_th1: hard minimum distance (m).
     pub d_th1: f64,
-    /// d_th2 > d_th1: start of the repulsive region [m].
+    /// d_th2 > d_th1: start of the repulsive region (m).
     pub d_th2: f64,
-    /// k_rep of (20) [1/s].
+    /// k_rep of (20), in 1/s.
     pub k_rep: f64,
     /// α of (23).
     pub alpha: f64,
@@ -158,7 +158,7 @@ pub struct AvoidanceConfig {
     pub relax: [f64; 6],
     /// σ of the FDDP-barrier baseline.
     pub barrier_sigma: f64,
-    /// Pairs farther than this at the measured state get no constraint row in this cycle [m].
+    /// Pairs farther than this at the measured state get no constraint row in this cycle (m).
     pub activation_distance: f64,
     /// ℓ_rep is applied to the knots 1..=repulsion_knots: N_task and J̄_A are evaluated at the
     /// measured state, so they describe the null space only near it.
@@ -171,11 +171,11 @@ pub struct AvoidanceConfig {
     /// problem at ADMM convergence; with a few ADMM iterations per cycle the z-step form lags
     /// (its effect reaches y only through the duals, which the warm start carries on).
     pub repulsion_in_y_step: bool,
-    /// Tightening of the distance threshold used by the controllers (constraint rows and the
+    /// Tightening (m) of the distance threshold used by the controllers (constraint rows and the
     /// FDDP barrier act at `d_th1 + margin`) to absorb what the plan does not model (friction,
-    /// mass errors, PD tracking between MPC calls) [m]. Reports still measure against d_th1.
+    /// mass errors, PD tracking between MPC calls). Reports still measure against d_th1.
     pub margin: f64,
-    /// ADMM's linearized mode: the natural unit of a distance row [m]. The row's ADMM weight
+    /// ADMM's linearized mode: the natural unit of a distance row (m). The row's ADMM weight
     /// is ρ/scale² against ρ on the joint rows (radians, rad/s, torque fractions), and its
     /// residual is measured in this unit.
     pub distance_row_scale: f64,
@@ -206,7 +206,7 @@ impl Default for AvoidanceConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LimitsConfig {
-    /// Margin kept from each position stop [rad].
+    /// Margin kept from each position stop (rad).
     pub position_margin: f64,
     /// Fraction of the URDF velocity limits used.
     pub velocity_scale: f64,
@@ -228,9 +228,9 @@ impl Default for LimitsConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PdGains {
-    /// K_p [N·m/rad].
+    /// K_p (N·m/rad).
     pub kp: Vec<f64>,
-    /// K_d [N·m·s/rad].
+    /// K_d (N·m·s/rad).
     pub kd: Vec<f64>,
 }
 
@@ -247,11 +247,11 @@ impl Default for PdGains {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InteractionConfig {
-    /// Environment rest point (world) [m].
+    /// Environment rest point (world, m).
     pub anchor: [f64; 3],
-    /// K_env [N/m].
+    /// K_env (N/m).
     pub stiffness: [f64; 3],
-    /// D_env [N·s/m].
+    /// D_env (N·s/m).
     pub damping: [f64; 3],
     /// A surface that only pushes (`{ normal = [0, 0, 1], smoothing = 0.5 }`); absent: paper
     /// (8) as written.
@@ -267,7 +267,7 @@ pub struct TaskConfig {
     pub variant: Variant,
     /// Horizon T (knots).
     pub horizon: usize,
-    /// Δt [s].
+    /// Δt (s).
     pub dt: f64,
     /// Time discretisation (the paper: explicit Euler (10)).
     pub integrator: Integrator,
@@ -295,10 +295,10 @@ pub struct TaskConfig {
     /// state, instead of at every knot (one RNEA-derivative pass per knot saved). It enters
     /// only the cost's Gauss-Newton model, never a value: RESULTS.md states its effect.
     pub gravity_derivative_once: bool,
-    /// Rotor inertia (armature) [kg·m²] per joint that the MPC's model adds to the diagonal of
+    /// Rotor inertia, or armature (kg·m²), per joint that the MPC's model adds to the diagonal of
     /// M; empty = the model's own (0 for our URDF), one value = every joint. Must be ≥ 0.
     pub armature: Vec<f64>,
-    /// Viscous joint damping [N·m·s/rad] per joint in the MPC's model (τ − D q̇ drives the
+    /// Viscous joint damping (N·m·s/rad) per joint in the MPC's model (τ − D q̇ drives the
     /// joints); empty = none, one value = every joint. Must be ≥ 0.
     pub joint_damping: Vec<f64>,
 }
