@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# CI of the Python bindings (issue 19), called by .ci/run: formatting and lints of the binding
+# CI of the Python bindings, called by .ci/run: formatting and lints of the binding
 # crate, the Rust side's reference values (tests/fixtures/rust_values.json, regenerated from the
 # tree under test), a venv under target/python-venv with maturin, numpy, pytest, mypy and the
 # examples' requirements, the package built by maturin and installed as a wheel, the stubs

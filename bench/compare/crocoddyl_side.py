@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Crocoddyl side of the tompc-vs-Crocoddyl comparison (issue 5, item 1).
+"""Crocoddyl side of the tompc-vs-Crocoddyl comparison.
 
 Normally started by bench/compare/run.sh, which makes the venv
 (pin==4.0.0 crocoddyl==3.2.1 example-robot-data) and writes example-robot-data's Panda

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# tompc vs Crocoddyl on the same Panda problem (issue 5). One command from a clean clone:
+# tompc vs Crocoddyl on the same Panda problem. One command from a clean clone:
 #     bench/compare/run.sh [--update-reference]
 # 1. makes (or reuses) a Python venv with pin==4.0.0 crocoddyl==3.2.1 example-robot-data
 #    (newer pin breaks that crocoddyl wheel); override the place with TOMPC_COMPARE_VENV;

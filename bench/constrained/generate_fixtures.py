@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Reference optima of the constrained Panda reach (issue 20), from mim-solvers' CSQP and
+"""Reference optima of the constrained Panda reach, from mim-solvers' CSQP and
 Crocoddyl's BoxFDDP, written as the test fixture problems/tests/fixtures/constrained_reach.json.
 
 Run by bench/constrained/run.sh (which makes the venv: pin==4.0.0 crocoddyl==3.2.1

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates problems/tests/fixtures/constrained_reach.json (issue 20): the constrained Panda
+# Regenerates problems/tests/fixtures/constrained_reach.json: the constrained Panda
 # reach solved by mim-solvers' CSQP and Crocoddyl's BoxFDDP. One command from a clean clone:
 #     bench/constrained/run.sh [--timing-only]
 # Makes (or reuses) the venv of bench/compare/run.sh, with mim-solvers added; the venv's

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""ABA's backward error, ours against Pinocchio's, measured the same way for both (issue 17).
+"""ABA's backward error, ours against Pinocchio's, measured the same way for both.
 
 For every state of the fixtures multibody/tests/fixtures/pinocchio_*.json (Pinocchio's q̈ is
 the sample's "aba") and our q̈ on the same states (a JSON written by the Rust test

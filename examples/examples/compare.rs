@@ -1,4 +1,4 @@
-//! The tompc side of the tompc-vs-Crocoddyl comparison (issue 5), started by
+//! The tompc side of the tompc-vs-Crocoddyl comparison, started by
 //! `bench/compare/run.sh`:
 //!
 //! ```text
@@ -25,7 +25,7 @@ use tompc_problems::panda::{load_panda_model, reach_problem_with, ReachTask};
 use tompc_robot::RobotDynamics;
 
 #[derive(Parser)]
-#[command(about = "tompc side of the Crocoddyl comparison (issue 5)")]
+#[command(about = "tompc side of the Crocoddyl comparison")]
 struct Args {
     /// Panda URDF (example-robot-data's, handed over by run.sh).
     #[arg(long)]

@@ -1,4 +1,4 @@
-//! Issue 20's constrained Panda reach: every shooting solver × every z-step route (closed-form
+//! The constrained Panda reach: every shooting solver × every z-step route (closed-form
 //! clamp, or each QP backend) against the reference optima of mim-solvers' CSQP and
 //! Crocoddyl's BoxFDDP stored in `problems/tests/fixtures/constrained_reach.json`.
 //!
@@ -22,7 +22,7 @@ use tompc_problems::panda::{reference_cost, solve_constrained_reach, ReachBounds
 use tompc_qp_backends::QpBackendKind;
 
 #[derive(Parser)]
-#[command(about = "constrained Panda reach against CSQP / BoxFDDP (issue 20)")]
+#[command(about = "constrained Panda reach against CSQP / BoxFDDP")]
 struct Args {
     /// "linearized" or "paper".
     #[arg(long, default_value = "linearized")]

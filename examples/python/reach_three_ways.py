@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The Panda reach of issue 5 solved three ways from Python: iLQR, DDP and FDDP.
+"""The Panda reach of the Crocoddyl comparison solved three ways from Python: iLQR, DDP and FDDP.
 
 Each solver starts from the same warm start (x = x0, u = g(q0)); the script prints cost,
 iterations and status, and plots the cost per iteration and the hand's path (from the

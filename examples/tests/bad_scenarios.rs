@@ -1,4 +1,4 @@
-//! Issue 15: bad scenario files are refused before anything runs, with the key path and the
+//! Bad scenario files are refused before anything runs, with the key path and the
 //! value in the message; fields without effect come back as warnings. Each case edits the
 //! shipped Scenario 1 file by one replacement.
 

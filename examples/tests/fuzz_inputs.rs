@@ -1,4 +1,4 @@
-//! Issue 15: mutated input files (numbers swapped for NaN, ±∞, negative, zero or huge values,
+//! Mutated input files (numbers swapped for NaN, ±∞, negative, zero or huge values,
 //! lines removed or duplicated, sections renamed, lists lengthened or shortened) never panic
 //! the readers: each one is accepted or refused with a message. Deterministic (fixed seeds),
 //! so a failure reproduces; the failing text is printed.

@@ -1,8 +1,8 @@
 //! Criterion bench of one ToMPC MPC cycle on the Panda (Scenario 1's scene: a ball beside the
 //! path of a reach), warm-started as in closed loop: every iteration advances the time by Δt,
 //! so the warm start is shifted and the linearised constraints are rebuilt at the same
-//! measured state. Variants: `tompc` / `oampc` (ADMM with `TompcConfig`'s defaults: since
-//! issue 14 the linearized mode, ρ = 2, ≤ 80 inner iterations) and `fddp-barrier` (10 FDDP
+//! measured state. Variants: `tompc` / `oampc` (ADMM with `TompcConfig`'s defaults: the
+//! linearized mode, ρ = 2, ≤ 80 inner iterations) and `fddp-barrier` (10 FDDP
 //! iterations), T = 10, 30, 50. `mpc_replay` replays a recorded closed loop instead.
 //! Run: `cargo bench -p tompc-problems --bench tompc_cycle`.
 

@@ -1,4 +1,4 @@
-//! Analytic derivatives vs central finite differences, and the identities of the issue
+//! Analytic derivatives vs central finite differences, and the dynamics identities
 //! (RNEA∘ABA, M M⁻¹, CRBA from RNEA, frame Jacobians, SE(3) log error), at random states of the
 //! Panda and of random trees (proptest), with and without armature.
 

@@ -1,4 +1,4 @@
-//! Criterion bench of the issue-5 reaching problem on our Panda URDF (the Crocoddyl
+//! Criterion bench of the Crocoddyl comparison's reaching problem on our Panda URDF (the
 //! comparison without Python): one FDDP solve from the warm start, and one calc + calc_diff
 //! over the horizon, for T = 30 and T = 100, sequential and parallel model evaluation (running
 //! costs stacked into one term, as in `examples/examples/compare.rs`).

@@ -1,4 +1,4 @@
-//! Profiling driver (issue 5): `perf_fddp T SOLVES` builds the reaching problem on our Panda
+//! Profiling driver: `perf_fddp T SOLVES` builds the reaching problem on our Panda
 //! URDF (running costs stacked, as in the comparison), solves it once with FDDP to warm up and
 //! then `SOLVES` more times inside `measured_solves` (for `callgrind --toggle-collect`).
 //! Prints the iterations and final cost.

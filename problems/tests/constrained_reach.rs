@@ -1,4 +1,4 @@
-//! Issue 20: the constrained Panda reach (T = 30, bounds active at the optimum) against the
+//! The constrained Panda reach (T = 30, bounds active at the optimum) against the
 //! optima of mim-solvers' CSQP (tolerance 1e-8) and Crocoddyl's BoxFDDP stored in
 //! `tests/fixtures/constrained_reach.json` (written by `bench/constrained/run.sh`; no Python
 //! here). Every shooting solver × every z-step route either reaches the reference cost to 1e-6

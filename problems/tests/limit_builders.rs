@@ -1,5 +1,5 @@
-//! The constraint builders of issue 20 on the Panda: joint limits from the URDF, a half-space
-//! on the hand's position (a floor), and both stacked into one box per knot.
+//! The constraint builders of `tompc-robot` on the Panda: joint limits from the URDF, a
+//! half-space on the hand's position (a floor), and both stacked into one box per knot.
 
 use std::sync::Arc;
 use tompc_admm::{stack_boxes, state_and_control_bounds, Admm, AdmmSettings, AdmmStatus};
@@ -66,8 +66,8 @@ fn hand_height(m: &Model, q: &[f64]) -> f64 {
         .z
 }
 
-/// The issue-5 reach aims the hand at z = 0.4; a floor at z = 0.45 (the hand's origin above it)
-/// with the URDF's joint limits: the rows re-linearised at every linearisation, one solve
+/// The comparison's reach aims the hand at z = 0.4; a floor at z = 0.45 (the hand's origin above
+/// it) with the URDF's joint limits: the rows re-linearised at every linearisation, one solve
 /// ends with the hand on the floor, not through it, certified.
 #[test]
 fn a_floor_under_the_hand_holds() {

@@ -1,4 +1,4 @@
-//! The issue-5 reaching problem on our Panda URDF (same dynamics as example-robot-data's to
+//! The comparison's reaching problem on our Panda URDF (same dynamics as example-robot-data's to
 //! 1e-12, see the header of `problems/assets/panda.urdf`) against Crocoddyl's stored answer
 //! `bench/compare/crocoddyl_reference.json`: initial and final costs, iteration counts.
 

@@ -1,6 +1,6 @@
-//! `tompc.SolverConfig`, `tompc.ReachProblem` and `tompc.SolveResult`: the Panda reach of
-//! issue 5 (optionally with the bounds of issue 20's constrained reach) solved with iLQR, DDP,
-//! FDDP, or ADMM over any QP backend, from the same TOML the Rust side reads
+//! `tompc.SolverConfig`, `tompc.ReachProblem` and `tompc.SolveResult`: the Panda reach of the
+//! Crocoddyl comparison (optionally with the bounds of the constrained reach) solved with iLQR,
+//! DDP, FDDP, or ADMM over any QP backend, from the same TOML the Rust side reads
 //! (`tompc_problems::SolverConfig`). The problem is rebuilt for every solve, so each solve
 //! starts from the same warm start and two solves of one problem give the same answer.
 
@@ -105,9 +105,9 @@ fn snake(debug: &str) -> String {
     out
 }
 
-/// The Panda reach of issue 5: bring `frame` to `target` from `q0` with velocity and torque
-/// regularisation, T knots of `dt`; with `bounds` ('speed', 'torque', 'position', 'mixed') the
-/// bounds of issue 20's constrained reach, which `solve(method='admm')` enforces.
+/// The Panda reach of the Crocoddyl comparison: bring `frame` to `target` from `q0` with velocity
+/// and torque regularisation, T knots of `dt`; with `bounds` ('speed', 'torque', 'position',
+/// 'mixed') the bounds of the constrained reach, which `solve(method='admm')` enforces.
 #[pyclass(module = "tompc", name = "ReachProblem", frozen)]
 pub struct PyReachProblem {
     model: Arc<mb::Model>,
@@ -171,7 +171,7 @@ fn parse_bounds(name: &str) -> PyResult<ReachBounds> {
 
 #[pymethods]
 impl PyReachProblem {
-    /// Builds the reach (defaults: issue 5's task on the built-in Panda).
+    /// Builds the reach (defaults: the Crocoddyl comparison's task on the built-in Panda).
     #[new]
     #[pyo3(signature = (
         horizon = 30, bounds = None, model = None, frame = "panda_hand", target = None,

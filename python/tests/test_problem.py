@@ -1,7 +1,7 @@
-"""`tompc.Problem`, a problem assembled from the built-in dynamics and residuals: the issue-5
-reach built term by term gives the Rust `reach_problem_with` cost to 1e-12; the interaction
-model, force, gravity-compensated control and distance terms build and solve; bad terms raise
-InputError and leave the problem as it was."""
+"""`tompc.Problem`, a problem assembled from the built-in dynamics and residuals: the Crocoddyl
+comparison's reach built term by term gives the Rust `reach_problem_with` cost to 1e-12; the
+interaction model, force, gravity-compensated control and distance terms build and solve; bad
+terms raise InputError and leave the problem as it was."""
 
 import numpy as np
 import pytest
@@ -12,7 +12,7 @@ DT = 0.05
 
 
 def target():
-    # rpy(pi, 0, 0) at (0.5, 0.2, 0.4): issue 5's target
+    # rpy(pi, 0, 0) at (0.5, 0.2, 0.4): the Crocoddyl comparison's target
     x = np.eye(4)
     x[:3, :3] = np.diag([1.0, -1.0, -1.0])
     x[:3, 3] = [0.5, 0.2, 0.4]

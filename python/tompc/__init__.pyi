@@ -170,7 +170,8 @@ class SolverConfig:
 
 @final
 class ReachProblem:
-    """The Panda reach of issue 5, optionally with issue 20's bounds."""
+    """The Panda reach of the Crocoddyl comparison, optionally with the constrained reach's
+    bounds."""
 
     def __new__(
         cls,

@@ -1,4 +1,4 @@
-//! Builders for constraints a robot's description implies or a task commonly asks (issue 20):
+//! Builders for constraints a robot's description implies or a task commonly asks:
 //! the URDF's joint limits as state and control bounds, and a half-space on a frame's
 //! position linearised about a plan. Both give what `tompc_admm::state_and_control_bounds`
 //! and `tompc_admm::stack_boxes` combine into one constraint per knot.

@@ -1,5 +1,4 @@
-//! The closed-loop plant: the simulated robot that the MPC and the 1 kHz PD controller drive
-//! (issue 4, item 7).
+//! The closed-loop plant: the simulated robot that the MPC and the 1 kHz PD controller drive.
 //!
 //! A [`Plant`] integrates `M(q) q̈ + C(q, q̇) q̇ + g(q) = τ_cmd + τ_noise − τ_friction(q̇) + J_cᵀ F`
 //! on its own copy of the robot model, which may differ from the controller's nominal model

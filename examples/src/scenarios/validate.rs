@@ -1,4 +1,4 @@
-//! Checks of a parsed scenario file before anything runs (issue 15): every field finite and in
+//! Checks of a parsed scenario file before anything runs: every field finite and in
 //! range, relations between sections (the MPC period a multiple of the plant step), resource
 //! budgets, and output names that stay inside the output directory. Errors name the key path
 //! and the value; fields that do nothing for their run or shape come back as warnings.

@@ -1,5 +1,5 @@
-//! Issue 5's reach with bounds that are active at its optimum: the benchmark of constrained
-//! solves against mim-solvers' CSQP and Crocoddyl's BoxFDDP (issue 20; the reference optima
+//! The Crocoddyl comparison's reach with bounds that are active at its optimum: the benchmark
+//! of constrained solves against mim-solvers' CSQP and Crocoddyl's BoxFDDP (the reference optima
 //! are `problems/tests/fixtures/constrained_reach.json`, written by
 //! `bench/constrained/run.sh`).
 

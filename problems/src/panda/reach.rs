@@ -1,4 +1,4 @@
-//! The reaching problem of issue 5 (the tompc-vs-Crocoddyl comparison): bring the hand to a
+//! The reaching problem of the tompc-vs-Crocoddyl comparison: bring the hand to a
 //! placement with velocity and torque regularisation, from the Panda's home pose.
 
 use std::f64::consts::PI;
@@ -12,7 +12,7 @@ use tompc_robot::RobotError;
 use tompc_robot::StackedResidual;
 use tompc_robot::{Integrator, RobotDynamics};
 
-/// The Panda's home configuration used by issue 5 (and Crocoddyl's examples).
+/// The Panda's home configuration used by the Crocoddyl comparison (and Crocoddyl's examples).
 pub const PANDA_Q0: [f64; 7] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
 
 /// The two prismatic finger joints of the Franka Hand, locked at 0 for the 7-DoF arm.
@@ -59,13 +59,13 @@ pub enum CostScaling {
 /// Weights of the reaching task (each multiplies a ½-weighted sum of squares).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ReachWeights {
-    /// Running frame-placement weight (issue 5: 100).
+    /// Running frame-placement weight (the comparison's: 100).
     pub placement_running: f64,
-    /// Terminal frame-placement weight (issue 5: 1000).
+    /// Terminal frame-placement weight (the comparison's: 1000).
     pub placement_terminal: f64,
-    /// Joint-velocity weight, running and terminal (issue 5: 1).
+    /// Joint-velocity weight, running and terminal (the comparison's: 1).
     pub velocity: f64,
-    /// Running control weight (issue 5: 0.01).
+    /// Running control weight (the comparison's: 0.01).
     pub control: f64,
 }
 
@@ -80,7 +80,8 @@ impl Default for ReachWeights {
     }
 }
 
-/// Everything that defines a reaching problem. [`ReachTask::issue5`] is the comparison's.
+/// Everything that defines a reaching problem. [`ReachTask::issue5`] is the Crocoddyl
+/// comparison's.
 #[derive(Debug, Clone)]
 pub struct ReachTask {
     /// Name of the tracked frame.
@@ -105,8 +106,9 @@ pub struct ReachTask {
 }
 
 impl ReachTask {
-    /// Issue 5's task for horizon T: frame `panda_hand`, target rotation rpy(π, 0, 0) at
-    /// (0.5, 0.2, 0.4), q0 = [`PANDA_Q0`], Δt = 0.05, Crocoddyl's integrator and cost scaling.
+    /// The Crocoddyl comparison's task for horizon T: frame `panda_hand`, target rotation
+    /// rpy(π, 0, 0) at (0.5, 0.2, 0.4), q0 = [`PANDA_Q0`], Δt = 0.05, Crocoddyl's integrator and
+    /// cost scaling.
     pub fn issue5(horizon: usize) -> Self {
         Self {
             frame: "panda_hand".into(),
@@ -130,8 +132,8 @@ pub struct ReachProblem {
     pub warm_start: Trajectory,
 }
 
-/// Issue 5's reaching problem on `model` for `frame`, with the given horizon, step, integrator
-/// and cost scaling (target, q0 and weights of [`ReachTask::issue5`]).
+/// The Crocoddyl comparison's reaching problem on `model` for `frame`, with the given horizon,
+/// step, integrator and cost scaling (target, q0 and weights of [`ReachTask::issue5`]).
 pub fn reach_problem(
     model: Arc<Model>,
     frame: &str,
