@@ -28,6 +28,7 @@
 //! per-iteration log, reported y-step and z-step failures, and warm starts shifted by one knot
 //! for MPC.
 
+#![warn(missing_docs)]
 // `!(a >= b)` is deliberate: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 

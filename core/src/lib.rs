@@ -5,6 +5,7 @@
 //! description; its workspace is created once per knot when a [`Problem`] is built and reused by
 //! every evaluation, so a solver iteration allocates nothing.
 
+#![warn(missing_docs)]
 // `!(a >= b)` is deliberate throughout: it also rejects NaN. Index loops read better than
 // iterator chains in the small dense kernels.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]

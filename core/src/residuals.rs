@@ -85,6 +85,7 @@ impl AffineResidual {
         Ok(Self { a, b, c })
     }
 
+    /// Replaces the offset `c` (length m), e.g. a new reference for an MPC cycle.
     pub fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
         check_len("affine offset", self.c.len(), reference.len())?;
         self.c.copy_from_slice(reference);

@@ -16,6 +16,7 @@
 //! an observer ([`ShootingSolver::solve_with`]), accepts the ADMM penalty hook, and leaves its
 //! policy and value function per knot for a feedback layer ([`ShootingSolver::policy`]).
 
+#![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
 mod backward;

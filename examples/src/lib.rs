@@ -2,6 +2,8 @@
 //! examples, the paper-style PNG figures and progress bars in [`plots`], the paper's scenarios in
 //! [`scenarios`], and the controller as a process (`tompc control`) in [`control`].
 
+#![warn(missing_docs)]
+
 pub mod control;
 pub mod plots;
 pub mod scenarios;

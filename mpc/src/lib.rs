@@ -2,6 +2,8 @@
 //! FDDP-barrier) solve per cycle from the measured state with a shifted warm start, and
 //! [`PlanFollower`] turns its plan into the 1 kHz PD command.
 
+#![warn(missing_docs)]
+
 mod closed_loop;
 mod component;
 mod controller;

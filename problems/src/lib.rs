@@ -4,6 +4,7 @@
 //! MPC runtime that drives ToMPC in closed loop is `tompc-mpc`; the robot modelling it is built
 //! from is `tompc-robot`.
 
+#![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
 pub mod config;

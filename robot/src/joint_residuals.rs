@@ -31,6 +31,7 @@ impl JointVelocityResidual {
         }
     }
 
+    /// Replaces `q̇_ref` (length nv).
     pub fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
         check_len("joint velocity reference", self.nq, reference.len())?;
         self.reference.copy_from_slice(reference);
@@ -96,6 +97,7 @@ impl GravityCompensatedControlResidual {
         })
     }
 
+    /// Replaces `u_ref` (length nv), the control expected beyond gravity compensation.
     pub fn set_reference(&mut self, reference: &[f64]) -> Result<(), ModelError> {
         check_len(
             "gravity-compensated control reference",

@@ -11,6 +11,7 @@
 //! * constraint builders for ADMM: joint, velocity and torque boxes from the URDF limits
 //!   ([`joint_limit_bounds`]), half-spaces on a frame ([`frame_half_space`]).
 
+#![warn(missing_docs)]
 // Index loops read better than iterator chains in the small dense kernels.
 #![allow(clippy::needless_range_loop)]
 

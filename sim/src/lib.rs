@@ -30,6 +30,8 @@
 //! assert!((plant.time() - 0.1).abs() < 1e-12);
 //! ```
 
+#![warn(missing_docs)]
+
 mod config;
 mod error;
 mod plant;

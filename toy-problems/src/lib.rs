@@ -4,6 +4,7 @@
 //! versions of the swing-ups for ADMM. They depend on `core` only, so testing a solver builds
 //! no robot model.
 
+#![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
 pub mod cartpole;
