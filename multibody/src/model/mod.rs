@@ -75,7 +75,7 @@ pub struct JointLimits {
     pub upper: f64,
     /// Velocity limit, absolute value (rad/s or m/s).
     pub velocity: f64,
-    /// Effort limit (absolute value) [N m or N].
+    /// Effort limit, absolute value (N·m or N).
     pub effort: f64,
 }
 
