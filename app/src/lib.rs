@@ -4,6 +4,8 @@
 //! (`plots`, feature `figures`) and the `tompc` command line (feature `cli`). The Python
 //! wheel uses it without either feature: no plotting, argument parsing or progress bars.
 
+#![warn(missing_docs)]
+
 pub mod control;
 #[cfg(feature = "figures")]
 pub mod plots;

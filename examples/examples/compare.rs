@@ -1,4 +1,4 @@
-//! The tompc side of the tompc-vs-Crocoddyl comparison (issue 5), started by
+//! The tompc side of the tompc-vs-Crocoddyl comparison, started by
 //! `bench/compare/run.sh`:
 //!
 //! ```text
@@ -25,7 +25,7 @@ use tompc_problems::panda::{load_panda_model, reach_problem_with, ReachTask};
 use tompc_robot::RobotDynamics;
 
 #[derive(Parser)]
-#[command(about = "tompc side of the Crocoddyl comparison (issue 5)")]
+#[command(about = "tompc side of the Crocoddyl comparison")]
 struct Args {
     /// Panda URDF (example-robot-data's, handed over by run.sh).
     #[arg(long)]
@@ -36,7 +36,7 @@ struct Args {
     /// Write the results here (JSON).
     #[arg(long)]
     json: Option<String>,
-    /// Minimum total solve time measured per T and mode [s].
+    /// Minimum total solve time measured per T and mode (s).
     #[arg(long, default_value_t = 2.0)]
     min_seconds: f64,
     /// Skip the parallel (rayon) measurements.

@@ -1,4 +1,4 @@
-//! Checks of a parsed scenario file before anything runs (issue 15): every field finite and in
+//! Checks of a parsed scenario file before anything runs: every field finite and in
 //! range, relations between sections (the MPC period a multiple of the plant step), resource
 //! budgets, and output names that stay inside the output directory. Errors name the key path
 //! and the value; fields that do nothing for their run or shape come back as warnings.
@@ -7,7 +7,7 @@ use super::spec::{ObstacleSpec, RunSpec, ScenarioFile, ScenarioHeader, SpecError
 use tompc_problems::panda::{TaskConfig, Variant};
 use tompc_problems::readable;
 
-/// Longest simulated time per run [s]: bounds the logs' size (duration / plant dt rows).
+/// Longest simulated time per run (s): bounds the logs' size (duration / plant dt rows).
 pub const MAX_DURATION_S: f64 = 3600.0;
 /// Most marker points of a wiping task.
 pub const MAX_MARKERS: usize = 10_000;

@@ -1,5 +1,5 @@
-//! Issue 5's reach with bounds that are active at its optimum: the benchmark of constrained
-//! solves against mim-solvers' CSQP and Crocoddyl's BoxFDDP (issue 20; the reference optima
+//! The Crocoddyl comparison's reach with bounds that are active at its optimum: the benchmark
+//! of constrained solves against mim-solvers' CSQP and Crocoddyl's BoxFDDP (the reference optima
 //! are `problems/tests/fixtures/constrained_reach.json`, written by
 //! `bench/constrained/run.sh`).
 
@@ -127,7 +127,7 @@ pub struct ReachSolve {
     pub violation: f64,
     /// Its largest dynamics gap.
     pub gap: f64,
-    /// Wall-clock time of the solve [s].
+    /// Wall-clock time of the solve (s).
     pub seconds: f64,
 }
 
