@@ -58,7 +58,7 @@ pub struct RobotDynamics {
     /// Multibody workspaces lent to the recursions of `calc`, `calc_diff` and `calc_terminal`,
     /// one per thread evaluating at once. Shared by all knots, so the recursions' buffers stay
     /// in cache: a workspace per knot cost 3-5 % per FDDP iteration of the Crocoddyl comparison
-    /// in cache misses (BENCHMARKS.md, "The house"). Every recursion overwrites what it reads,
+    /// in cache misses (bench/history/BENCHMARKS-history.md, "The house"). Every recursion overwrites what it reads,
     /// so which workspace a call gets does not matter.
     // Boxed: a `Data` is about 70 buffers' headers, so lending a box moves a pointer, not the
     // struct (measured: 1 % of an FDDP iteration).

@@ -293,7 +293,8 @@ pub struct TaskConfig {
     pub first_call_linearizations: usize,
     /// Evaluate ∂g/∂q of the control cost `R‖u − g(q)‖²` once per MPC call, at the measured
     /// state, instead of at every knot (one RNEA-derivative pass per knot saved). It enters
-    /// only the cost's Gauss-Newton model, never a value: RESULTS.md states its effect.
+    /// only the cost's Gauss-Newton model, never a value (its measured effect:
+    /// bench/history/BENCHMARKS-history.md, "Fast ADMM").
     pub gravity_derivative_once: bool,
     /// Rotor inertia, or armature (kg·m²), per joint that the MPC's model adds to the diagonal of
     /// M; empty = the model's own (0 for our URDF), one value = every joint. Must be ≥ 0.
