@@ -18,6 +18,7 @@ pub mod error;
 pub mod kkt;
 pub mod knot_constraint;
 pub mod linalg;
+pub mod numdiff;
 pub mod penalty;
 pub mod problem;
 pub mod qp;
