@@ -12,46 +12,15 @@
 mod common;
 
 use common::{scenario_one, Scene};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tompc_mpc::{Controller, ControllerSettings, FnReference, MpcController};
 use tompc_problems::panda::{TompcConfig, PANDA_Q0};
 use tompc_sim::{Plant, PlantConfig};
+use tompc_test_kit::thread_allocations;
 
-/// Counts allocations made by threads that set `COUNT_HERE`.
-struct ThreadCounting;
-
-thread_local! {
-    static COUNT_HERE: Cell<bool> = const { Cell::new(false) };
-}
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for ThreadCounting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNT_HERE.with(|c| c.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, size: usize) -> *mut u8 {
-        if COUNT_HERE.with(|c| c.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.realloc(ptr, layout, size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: ThreadCounting = ThreadCounting;
+tompc_test_kit::install_counting_allocator!();
 
 fn env(name: &str, default: f64) -> f64 {
     std::env::var(name)
@@ -136,8 +105,9 @@ fn main() {
         .expect("first tick");
     tau.copy_from_slice(&first.tau);
     plant.step(&tau).expect("plant step");
+    assert!(tompc_test_kit::alloc::is_installed());
     let start = Instant::now();
-    ALLOCATIONS.store(0, Ordering::SeqCst);
+    let mut allocations = 0;
     for k in 1..steps {
         let due = start + Duration::from_micros(k as u64 * 1000);
         if Instant::now() > due + Duration::from_micros(100) {
@@ -148,18 +118,17 @@ fn main() {
         q.copy_from_slice(&x[..nv]);
         v.copy_from_slice(&x[nv..]);
         let t = plant.time();
-        COUNT_HERE.with(|c| c.set(true));
+        let allocated_before = thread_allocations();
         let before = Instant::now();
         let command = controller.tick(t, &q, &v).expect("tick");
         let elapsed = before.elapsed();
         tau.copy_from_slice(&command.tau);
         reports += usize::from(command.report.is_some());
         max_age = max_age.max(command.plan_age_s.unwrap_or(0.0));
-        COUNT_HERE.with(|c| c.set(false));
+        allocations += thread_allocations() - allocated_before;
         latencies.push(elapsed.as_secs_f64());
         plant.step(&tau).expect("plant step");
     }
-    let allocations = ALLOCATIONS.load(Ordering::SeqCst);
     controller.shutdown().expect("worker joined");
     stop.store(true, Ordering::Relaxed);
     if let Some(s) = spinner {

@@ -6,9 +6,9 @@ use tompc_mpc::{Controller, ControllerSettings, MpcController};
 use tompc_multibody::{forward_kinematics, frame_placement};
 use tompc_problems::panda::{panda_model_from_str, TompcConfig, PANDA_Q0, PANDA_URDF};
 
-#[path = "../../problems/tests/common/counting_allocator.rs"]
-mod counting_allocator;
-use counting_allocator::allocations_in;
+use tompc_test_kit::allocations_in;
+
+tompc_test_kit::install_counting_allocator!();
 
 #[test]
 fn ticks_between_mpc_calls_do_not_allocate() {

@@ -2,44 +2,13 @@
 //! through buffers made when the controller was built. Allocations are counted in the ticking
 //! thread only (the worker's solves allocate little, and elsewhere).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use tompc_mpc::{Controller, ControllerSettings, MpcController};
 use tompc_multibody::{forward_kinematics, frame_placement};
 use tompc_problems::panda::{panda_model_from_str, TompcConfig, PANDA_Q0, PANDA_URDF};
+use tompc_test_kit::thread_allocations_in;
 
-struct ThreadCounting;
-
-thread_local! {
-    static COUNT_HERE: Cell<bool> = const { Cell::new(false) };
-}
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for ThreadCounting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNT_HERE.with(|c| c.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, size: usize) -> *mut u8 {
-        if COUNT_HERE.with(|c| c.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.realloc(ptr, layout, size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: ThreadCounting = ThreadCounting;
+tompc_test_kit::install_counting_allocator!();
 
 #[test]
 fn realtime_ticks_do_not_allocate_while_plans_arrive() {
@@ -55,17 +24,15 @@ fn realtime_ticks_do_not_allocate_while_plans_arrive() {
     let mut controller = Controller::new(mpc, ControllerSettings::realtime(0.0)).unwrap();
     let (q, v) = (PANDA_Q0.to_vec(), vec![0.01; 7]);
     controller.tick(0.0, &q, &v).unwrap();
-    let (mut arrived, mut torque_sum) = (0, 0.0);
-    ALLOCATIONS.store(0, Ordering::SeqCst);
+    let (mut arrived, mut torque_sum, mut allocations) = (0, 0.0, 0);
     for k in 1..400 {
-        COUNT_HERE.with(|c| c.set(true));
-        let command = controller.tick(k as f64 * 1e-3, &q, &v).unwrap();
+        let (n, command) = thread_allocations_in(|| controller.tick(k as f64 * 1e-3, &q, &v));
+        let command = command.unwrap();
+        allocations += n;
         arrived += usize::from(command.report.is_some());
         torque_sum += command.tau[1];
-        COUNT_HERE.with(|c| c.set(false));
         std::thread::sleep(std::time::Duration::from_micros(250));
     }
-    let allocations = ALLOCATIONS.load(Ordering::SeqCst);
     assert!(torque_sum.is_finite());
     assert!(arrived >= 2, "plans arrived during the ticks: {arrived}");
     assert_eq!(allocations, 0, "{arrived} plans taken up over 399 ticks");

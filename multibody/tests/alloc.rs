@@ -3,27 +3,10 @@
 mod common;
 
 use nalgebra::{DMatrix, Vector3};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use tompc_multibody::*;
+use tompc_test_kit::allocations_in;
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+tompc_test_kit::install_counting_allocator!();
 
 #[test]
 fn algorithms_do_not_allocate() {
@@ -54,31 +37,31 @@ fn algorithms_do_not_allocate() {
         reference: ReferenceFrame::LocalWorldAligned,
     }];
     let reference = Se3::from_translation(Vector3::new(0.3, 0.0, 0.5));
-    let before = ALLOCS.load(Ordering::SeqCst);
-    for _ in 0..3 {
-        rnea(&m, &mut d, &q, &v, &v, &w).unwrap();
-        aba(&m, &mut d, &q, &v, &v, &w).unwrap();
-        crba(&m, &mut d, &q).unwrap();
-        compute_minverse(&m, &mut d, &q).unwrap();
-        generalized_gravity(&m, &mut d, &q).unwrap();
-        nonlinear_effects(&m, &mut d, &q, &v).unwrap();
-        rnea_derivatives(&m, &mut d, &q, &v, &v, &w).unwrap();
-        aba_derivatives(&m, &mut d, &q, &v, &v, &w).unwrap();
-        compute_frame_jacobian(
-            &m,
-            &mut d,
-            &q,
-            hand,
-            ReferenceFrame::LocalWorldAligned,
-            &mut jac,
-        )
-        .unwrap();
-        forward_kinematics_velocity(&m, &mut d, &q, &v).unwrap();
-        frame_velocity(&m, &d, hand, ReferenceFrame::Local).unwrap();
-        frame_log_error(&m, &d, hand, &reference, &mut jac).unwrap();
-        update_frame_placements(&m, &mut d);
-        compute_distances(&m, &d, &mut set).unwrap();
-    }
-    let after = ALLOCS.load(Ordering::SeqCst);
-    assert_eq!(after - before, 0, "allocations during the algorithms");
+    let (allocations, ()) = allocations_in(|| {
+        for _ in 0..3 {
+            rnea(&m, &mut d, &q, &v, &v, &w).unwrap();
+            aba(&m, &mut d, &q, &v, &v, &w).unwrap();
+            crba(&m, &mut d, &q).unwrap();
+            compute_minverse(&m, &mut d, &q).unwrap();
+            generalized_gravity(&m, &mut d, &q).unwrap();
+            nonlinear_effects(&m, &mut d, &q, &v).unwrap();
+            rnea_derivatives(&m, &mut d, &q, &v, &v, &w).unwrap();
+            aba_derivatives(&m, &mut d, &q, &v, &v, &w).unwrap();
+            compute_frame_jacobian(
+                &m,
+                &mut d,
+                &q,
+                hand,
+                ReferenceFrame::LocalWorldAligned,
+                &mut jac,
+            )
+            .unwrap();
+            forward_kinematics_velocity(&m, &mut d, &q, &v).unwrap();
+            frame_velocity(&m, &d, hand, ReferenceFrame::Local).unwrap();
+            frame_log_error(&m, &d, hand, &reference, &mut jac).unwrap();
+            update_frame_placements(&m, &mut d);
+            compute_distances(&m, &d, &mut set).unwrap();
+        }
+    });
+    assert_eq!(allocations, 0, "allocations during the algorithms");
 }

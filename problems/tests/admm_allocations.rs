@@ -7,9 +7,9 @@ use tompc_core::Trajectory;
 use tompc_multibody::{forward_kinematics, Model, Obstacle, Se3, Shape};
 use tompc_problems::panda::{load_panda_model, TompcConfig, TompcProblem, Variant, PANDA_Q0};
 
-#[path = "common/counting_allocator.rs"]
-mod counting_allocator;
-use counting_allocator::allocations_in;
+use tompc_test_kit::allocations_in;
+
+tompc_test_kit::install_counting_allocator!();
 
 fn panda() -> Arc<Model> {
     Arc::new(load_panda_model(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/panda.urdf")).unwrap())

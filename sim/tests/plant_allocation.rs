@@ -4,39 +4,13 @@ mod common;
 
 use common::*;
 use tompc_sim::{Plant, PlantConfig, PlantIntegrator, SurfaceConfig};
+use tompc_test_kit::thread_allocations_in;
 
-/// Counts the heap allocations of the current thread (tests run on parallel threads).
-struct CountingAllocator;
-
-thread_local! {
-    static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-
-unsafe impl std::alloc::GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { std::alloc::System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
-        unsafe { std::alloc::System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
-}
+tompc_test_kit::install_counting_allocator!();
 
 /// `step` allocates nothing, with every force active (friction, noise, surface contact).
 #[test]
 fn step_does_not_allocate() {
-    // the counter sees allocations of this thread
-    let start = allocations();
-    let probe_vec = std::hint::black_box(vec![1u8; 16]);
-    assert!(allocations() > start);
-    drop(probe_vec);
     let model = panda();
     let tcp = model.frame_id("panda_tcp").unwrap();
     let probe = Plant::new(&model, &PlantConfig::default(), &Q0, &[0.0; 7]).unwrap();
@@ -55,12 +29,12 @@ fn step_does_not_allocate() {
         assert!(plant.contact_force().is_some(), "starts penetrating");
         let tau = gravity(&model, &Q0);
         let mut in_contact = 0;
-        let before = allocations();
-        for _ in 0..100 {
-            plant.step(&tau).unwrap();
-            in_contact += usize::from(plant.contact_force().is_some());
-        }
-        let during = allocations() - before;
+        let (during, ()) = thread_allocations_in(|| {
+            for _ in 0..100 {
+                plant.step(&tau).unwrap();
+                in_contact += usize::from(plant.contact_force().is_some());
+            }
+        });
         assert!(
             in_contact > 5,
             "{integrator:?}: {in_contact} steps in contact"
