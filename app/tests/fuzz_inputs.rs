@@ -9,21 +9,7 @@ use tompc_multibody::Model;
 use tompc_problems::panda::TompcConfig;
 use tompc_problems::SolverConfig;
 use tompc_sim::PlantConfig;
-
-/// xorshift64*: small, deterministic, enough to pick mutations.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
+use tompc_test_kit::Rng;
 
 const NUMBERS: [&str; 14] = [
     "nan",
@@ -162,7 +148,7 @@ fn fuzz(
     xml: bool,
     read: impl Fn(&str) -> Result<(), String>,
 ) -> usize {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::from_state(seed);
     let mut accepted = 0;
     for case in 0..cases {
         let text = mutate(base, &mut rng, xml);
@@ -266,7 +252,7 @@ fn mutated_urdfs_never_panic() {
 /// Errors are fine (typed, reported); a panic is not.
 #[test]
 fn accepted_mutant_scenarios_run_without_panicking() {
-    let mut rng = Rng(23);
+    let mut rng = Rng::from_state(23);
     let (mut ran, mut tried) = (0, 0);
     while ran < 200 && tried < 20_000 {
         tried += 1;
@@ -322,7 +308,7 @@ fn refusals_name_the_key(
     related: &[(&str, &str)],
     read: impl Fn(&str) -> Result<(), String>,
 ) {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::from_state(seed);
     let nums = numbers(base);
     let (mut refused, mut named) = (0, 0);
     for case in 0..cases {

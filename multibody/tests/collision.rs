@@ -15,7 +15,7 @@ fn point_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
 
 #[test]
 fn sphere_capsule_matches_analytic_distance() {
-    let mut rng = Rng(99);
+    let mut rng = Rng::from_state(99);
     for _ in 0..500 {
         let xc = Se3::exp6(&Vec6::from_column_slice(&rng.vec(6, -1.0, 1.0)));
         let (r1, h) = (rng.uniform(0.01, 0.2), rng.uniform(0.0, 0.3));
@@ -179,7 +179,7 @@ fn check_jacobian_fd(
 #[test]
 fn panda_obstacle_distance_jacobian_matches_finite_differences() {
     let m = common::panda();
-    let mut rng = Rng(2024);
+    let mut rng = Rng::from_state(2024);
     let mut set = CollisionSet::new(&m);
     set.add_obstacle(Obstacle {
         name: "ball".into(),
@@ -250,7 +250,7 @@ fn panda_self_collision_pairs_and_jacobian() {
         let (la, lb) = (&m.geometries()[p.geometry].link, &m.geometries()[b].link);
         (la == "panda_link5" && lb == "panda_link7") || (la == "panda_link7" && lb == "panda_link5")
     }));
-    let mut rng = Rng(7);
+    let mut rng = Rng::from_state(7);
     let mut checked = 0;
     for _ in 0..30 {
         let q = rng.vec(7, -1.5, 1.5);
@@ -268,7 +268,7 @@ fn panda_self_collision_pairs_and_jacobian() {
 fn capsule_against_box_and_cylinder_matches_brute_force() {
     // the closed form minimises the exact point-to-shape signed distance along the capsule
     // segment; compare with dense sampling of the segment (spacing 2.5e-4 m, Lipschitz 1)
-    let mut rng = Rng(5);
+    let mut rng = Rng::from_state(5);
     let shapes = [
         Shape::Box {
             half_extents: Vector3::new(0.1, 0.2, 0.15),

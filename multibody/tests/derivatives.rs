@@ -305,7 +305,7 @@ fn check_log_error_jacobian(model: &Model, s: &State, reference: &Se3) {
 #[test]
 fn panda_derivatives_and_identities_at_200_states() {
     let m = panda();
-    let mut rng = Rng(0x1234_5678_9abc_def1);
+    let mut rng = Rng::from_state(0x1234_5678_9abc_def1);
     for k in 0..200 {
         check_state(&m, &mut rng, k % 2 == 1);
     }
@@ -324,7 +324,7 @@ proptest! {
     fn random_trees_derivatives_and_identities(seed in any::<u64>(), n in 1usize..=12, wrench in any::<bool>()) {
         let model = random_tree(seed, n);
         prop_assert_eq!(model.nv(), n);
-        let mut rng = Rng(seed | 1);
+        let mut rng = Rng::from_state(seed | 1);
         check_state(&model, &mut rng, wrench);
     }
 }
@@ -336,7 +336,7 @@ fn random_mixed_trees_derivatives_and_identities() {
     for seed in 0..60u64 {
         let n = 1 + (seed as usize % 12);
         let model = random_mixed_tree(seed + 2000, n);
-        let mut rng = Rng(seed | 1);
+        let mut rng = Rng::from_state(seed | 1);
         check_state(&model, &mut rng, seed % 2 == 1);
     }
 }
@@ -345,7 +345,7 @@ fn random_mixed_trees_derivatives_and_identities() {
 fn panda_with_armature_derivatives_and_identities() {
     let mut m = panda();
     m.set_armature(&ARMATURE).unwrap();
-    let mut rng = Rng(0x0a4a_7a4e);
+    let mut rng = Rng::from_state(0x0a4a_7a4e);
     for k in 0..40 {
         check_state(&m, &mut rng, k % 2 == 1);
     }
@@ -356,7 +356,7 @@ fn random_trees_with_armature_derivatives_and_identities() {
     for seed in 0..40u64 {
         let n = 1 + (seed as usize % 10);
         let mut model = random_tree(seed + 1000, n);
-        let mut rng = Rng(seed | 1);
+        let mut rng = Rng::from_state(seed | 1);
         // some joints without armature, some with a large one
         let arm: Vec<f64> = (0..n)
             .map(|_| {

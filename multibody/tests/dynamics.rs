@@ -239,7 +239,7 @@ fn armature_adds_to_the_mass_matrix_diagonal_only() {
     m.set_armature(&ARMATURE).unwrap();
     assert_eq!(m.armature(), &ARMATURE);
     let (mut d0, mut d) = (plain.create_data(), m.create_data());
-    let mut rng = Rng(0xa7a7);
+    let mut rng = Rng::from_state(0xa7a7);
     for _ in 0..20 {
         let q = rng.vec(7, -2.0, 2.0);
         let v = rng.vec(7, -2.0, 2.0);

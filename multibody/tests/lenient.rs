@@ -180,7 +180,7 @@ fn massless_subtrees_load_and_aba_refuses() {
     // the arm alone, for reference: the fingers do not change its dynamics
     let panda = common::panda();
     let (mut d, mut dp) = (m.create_data(), panda.create_data());
-    let mut rng = Rng(99);
+    let mut rng = Rng::from_state(99);
     for _ in 0..10 {
         let q = rng.vec(9, -1.5, 1.5);
         let v = rng.vec(9, -1.0, 1.0);
@@ -228,7 +228,7 @@ fn armature_makes_a_massless_subtree_invertible() {
     let m = b.build().unwrap();
     assert!(m.warnings().is_empty(), "{:?}", m.warnings());
     let mut d = m.create_data();
-    let mut rng = Rng(7);
+    let mut rng = Rng::from_state(7);
     for _ in 0..10 {
         let q = rng.vec(9, -1.5, 1.5);
         let v = rng.vec(9, -1.0, 1.0);

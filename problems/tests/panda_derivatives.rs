@@ -25,7 +25,7 @@ fn dynamics(integrator: Integrator) -> RobotDynamics {
 fn dynamics_derivatives_match_finite_differences() {
     for integrator in [Integrator::ExplicitEuler, Integrator::SemiImplicitEuler] {
         let dynm = dynamics(integrator);
-        let mut rng = Lcg(7);
+        let mut rng = Rng::lcg(7);
         for _ in 0..20 {
             let (x, u) = random_point(dynm.model(), &mut rng);
             let (ex, eu, fx) = dynamics_fd_errors(&dynm, &x, &u);
@@ -64,7 +64,7 @@ fn semi_implicit_step_is_crocoddyls() {
     let explicit = dynamics(Integrator::ExplicitEuler);
     let semi = dynamics(Integrator::SemiImplicitEuler);
     let (mut de, mut ds) = (explicit.create_data(), semi.create_data());
-    let (x, u) = random_point(explicit.model(), &mut Lcg(3));
+    let (x, u) = random_point(explicit.model(), &mut Rng::lcg(3));
     let (mut xe, mut xs) = (vec![0.0; 14], vec![0.0; 14]);
     explicit.calc(&mut de, &x, &u, &mut xe).unwrap();
     semi.calc(&mut ds, &x, &u, &mut xs).unwrap();
@@ -160,7 +160,7 @@ fn armature_and_joint_damping_derivatives_match_finite_differences() {
             .with_joint_damping(damping.clone())
             .unwrap();
         let plain = RobotDynamics::new(m.clone(), 0.05, integrator).unwrap();
-        let mut rng = Lcg(11);
+        let mut rng = Rng::lcg(11);
         for _ in 0..10 {
             let (x, u) = random_point(damped.model(), &mut rng);
             let (ex, eu, _) = dynamics_fd_errors(&damped, &x, &u);

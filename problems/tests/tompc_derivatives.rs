@@ -45,7 +45,7 @@ fn unilateral() -> Option<Unilateral> {
 #[test]
 fn unilateral_interaction_derivatives_match_finite_differences() {
     let dynm = interaction_dynamics_with(Integrator::ExplicitEuler, unilateral());
-    let mut rng = Lcg(23);
+    let mut rng = Rng::lcg(23);
     for _ in 0..20 {
         let (x, u) = random_point(dynm.model(), &mut rng);
         let (ex, eu, _) = dynamics_fd_errors(&dynm, &x, &u);
@@ -68,7 +68,7 @@ fn unilateral_surface_pushes_but_does_not_pull() {
     );
     let mut xn = vec![0.0; 14];
     let (mut pulls, mut pushes) = (0, 0);
-    let mut rng = Lcg(41);
+    let mut rng = Rng::lcg(41);
     for _ in 0..40 {
         let (x, u) = random_point(bilateral.model(), &mut rng);
         let (mut db, mut du) = (bilateral.create_data(), one_sided.create_data());
@@ -103,7 +103,7 @@ fn unilateral_surface_pushes_but_does_not_pull() {
 fn interaction_dynamics_derivatives_match_finite_differences() {
     for integrator in [Integrator::ExplicitEuler, Integrator::SemiImplicitEuler] {
         let dynm = interaction_dynamics(integrator);
-        let mut rng = Lcg(17);
+        let mut rng = Rng::lcg(17);
         for _ in 0..20 {
             let (x, u) = random_point(dynm.model(), &mut rng);
             let (ex, eu, _) = dynamics_fd_errors(&dynm, &x, &u);
@@ -120,7 +120,7 @@ fn interaction_force_changes_the_dynamics() {
     // The same state and torque with and without the environment: q̈ differs by M⁻¹ J_cᵀ F.
     let with = interaction_dynamics(Integrator::ExplicitEuler);
     let without = RobotDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
-    let (x, u) = random_point(with.model(), &mut Lcg(5));
+    let (x, u) = random_point(with.model(), &mut Rng::lcg(5));
     let (mut dw, mut dn) = (with.create_data(), without.create_data());
     let mut xn = vec![0.0; 14];
     with.calc(&mut dw, &x, &u, &mut xn).unwrap();
@@ -167,7 +167,7 @@ fn distance_residual_jacobian_matches_finite_differences() {
     assert!(DistanceResidual::new(&dynm, pairs + 1).is_err());
     // moving the obstacle is seen by every knot's data
     let mut data = dynm.create_data();
-    let x = random_point(dynm.model(), &mut Lcg(3)).0;
+    let x = random_point(dynm.model(), &mut Rng::lcg(3)).0;
     dynm.calc_terminal(&mut data, &x).unwrap();
     let before = data.distances.as_ref().unwrap().min_distance();
     dynm.set_obstacle_pose(0, Se3::from_xyz_rpy([5.0, 5.0, 5.0], [0.0; 3]))

@@ -16,23 +16,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use faer::{Col, Mat};
 use tompc_core::qp::{QpBackend, QpProblem, QpSettings};
 use tompc_qp_backends::{make_backend, QpBackendKind};
-
-struct Rng(u64);
-
-impl Rng {
-    fn new(seed: u64) -> Self {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
-    }
-    fn uniform(&mut self, a: f64, b: f64) -> f64 {
-        let mut x = self.0;
-        x ^= x >> 12;
-        x ^= x << 25;
-        x ^= x >> 27;
-        self.0 = x;
-        let u = (x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
-        a + (b - a) * u
-    }
-}
+use tompc_test_kit::Rng;
 
 /// P = ρI + G Gᵀ with G n×r.
 fn diag_plus_low_rank(rng: &mut Rng, n: usize, rho: f64, r: usize) -> Mat<f64> {

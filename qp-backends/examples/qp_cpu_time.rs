@@ -9,6 +9,7 @@ use std::time::Instant;
 use faer::Col;
 use tompc_core::qp::{QpBackend, QpProblem, QpSettings};
 use tompc_qp_backends::{make_backend, QpBackendKind};
+use tompc_test_kit::Rng;
 
 #[repr(C)]
 struct Timespec {
@@ -33,21 +34,9 @@ fn thread_cpu_ns() -> Option<u64> {
     (rc == 0).then(|| ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64)
 }
 
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, a: f64, b: f64) -> f64 {
-        let mut x = self.0;
-        x ^= x >> 12;
-        x ^= x << 25;
-        x ^= x >> 27;
-        self.0 = x;
-        a + (b - a) * ((x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
-
 fn zstep(seed: u64) -> QpProblem {
     let (n, h) = (14, 8);
-    let mut rng = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut rng = Rng::new(seed);
     let mut qp = QpProblem::new(n, n + h);
     let g: Vec<f64> = (0..n * 3).map(|_| rng.uniform(-1.0, 1.0)).collect();
     for i in 0..n {

@@ -14,40 +14,21 @@ pub fn panda() -> Model {
     Model::from_urdf_file(panda_path()).expect("panda urdf")
 }
 
-/// xorshift64* generator: deterministic, no dependency.
-pub struct Rng(pub u64);
+/// The seeded generator of the tests (xorshift64*, started at the seed: [`Rng::from_state`]).
+pub use tompc_test_kit::Rng;
 
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        let mut x = self.0;
-        x ^= x >> 12;
-        x ^= x << 25;
-        x ^= x >> 27;
-        self.0 = x;
-        x.wrapping_mul(0x2545F4914F6CDD1D)
-    }
-    /// Uniform in [lo, hi).
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
-    }
-    pub fn vec(&mut self, n: usize, lo: f64, hi: f64) -> Vec<f64> {
-        (0..n).map(|_| self.uniform(lo, hi)).collect()
-    }
-    pub fn unit3(&mut self) -> Vector3<f64> {
-        loop {
-            let v = Vector3::new(
-                self.uniform(-1.0, 1.0),
-                self.uniform(-1.0, 1.0),
-                self.uniform(-1.0, 1.0),
-            );
-            let n = v.norm();
-            if n > 0.2 && n <= 1.0 {
-                return v / n;
-            }
+/// A random unit vector: a draw in the cube [−1, 1)³ kept if its norm is in (0.2, 1], scaled.
+pub fn unit3(rng: &mut Rng) -> Vector3<f64> {
+    loop {
+        let v = Vector3::new(
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-1.0, 1.0),
+        );
+        let n = v.norm();
+        if n > 0.2 && n <= 1.0 {
+            return v / n;
         }
-    }
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
     }
 }
 
@@ -96,10 +77,11 @@ pub fn random_mixed_tree(seed: u64, n: usize) -> Model {
 }
 
 fn tree(seed: u64, n: usize, aligned_share: f64) -> Model {
-    let mut rng = Rng(seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407)
-        | 1);
+    let mut rng = Rng::from_state(
+        seed.wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407)
+            | 1,
+    );
     let mut b = ModelBuilder::new("random");
     b.add_link("base", Inertia::zero());
     let mut links = vec!["base".to_string()];
@@ -138,7 +120,7 @@ fn tree(seed: u64, n: usize, aligned_share: f64) -> Model {
                 JointSpecKind::Revolute
             }
         };
-        let mut axis = rng.unit3();
+        let mut axis = unit3(&mut rng);
         let mut origin = origin;
         if aligned_share > 0.0 && rng.uniform(0.0, 1.0) < aligned_share {
             let quarter = |rng: &mut Rng| (rng.below(4) as f64 - 1.0) * std::f64::consts::FRAC_PI_2;

@@ -13,19 +13,10 @@ pub fn model() -> Arc<Model> {
     Arc::new(Model::from_urdf_file(path).expect("our Panda URDF loads"))
 }
 
-/// Small deterministic generator (no extra dependency).
-pub struct Lcg(pub u64);
-impl Lcg {
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
+/// The seeded generator of the tests (the 64-bit LCG: [`Rng::lcg`]).
+pub use tompc_test_kit::Rng;
 
-pub fn random_point(model: &Model, rng: &mut Lcg) -> (Vec<f64>, Vec<f64>) {
+pub fn random_point(model: &Model, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
     let mut x: Vec<f64> = model
         .joints()
         .iter()
@@ -93,7 +84,7 @@ pub fn residual_jacobian_check<R: Residual<RobotData>>(
     let (nx, nu) = (dynm.nx(), if terminal { 0 } else { dynm.nu() });
     let m = residual.dim();
     let mut data = dynm.create_data();
-    let mut rng = Lcg(seed);
+    let mut rng = Rng::lcg(seed);
     let eval = |data: &mut RobotData, x: &[f64], u: &[f64], r: &mut [f64]| {
         if terminal {
             dynm.calc_terminal(data, x).unwrap();
