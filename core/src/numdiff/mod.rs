@@ -16,16 +16,20 @@
 //! # What passes
 //!
 //! Every entry is compared as `e = |a − n|` (`a` analytic, `n` numeric) and as the relative
-//! error `e / max(1, |n|)`: absolute for entries below one in magnitude, relative above. The
-//! [`DerivativeReport`] names the largest of both and where they are; its
+//! error `e / (1 + ‖N‖)`, relative to the scale of its derivative: `‖N‖` is the largest
+//! magnitude in the entry's block of finite differences (all of `f_x`, say), since the
+//! rounding and truncation errors of finite differences grow with the model's scale, not with
+//! the entry's own size. For a derivative of entries below one the relative error is about
+//! the absolute one. The [`DerivativeReport`] names the largest of both and where they are; its
 //! [`max_error`](DerivativeReport::max_error) is the largest relative error, and
 //! [`check(tol)`](DerivativeReport::check) passes when it is at most `tol`. The tolerance is the
 //! caller's: central differences with step `h` are off by about `h² |f'''|` (truncation) plus
 //! `ε |f| / h` (rounding, ε ≈ 2.2e-16), so with the default `h = 1e-6` a correct derivative of
 //! a model of moderate scale (values, derivatives and their curvature of order one to a
-//! hundred) gives errors of 1e-10 to 1e-8, while a wrong sign, factor or missing term gives an
-//! error of the size of the term. `1e-6` separates them; a stiff or badly scaled model may
-//! need a looser tolerance or another [`NumdiffSettings::with_step`]. A kink (`abs`, a
+//! hundred) gives relative errors of 1e-10 to 1e-8, while a wrong sign, factor or missing term gives an
+//! error of the size of the term. `1e-6` separates them; a stiff or badly scaled model (a
+//! sharp smoothing, a large gain) may need a looser tolerance or another
+//! [`NumdiffSettings::with_step`]. A kink (`abs`, a
 //! clamp, a contact switch) within `h` of the point gives a large error that is not a bug:
 //! check away from kinks.
 //!

@@ -41,6 +41,9 @@ pub struct Entry {
     pub analytic: f64,
     /// The central-difference value.
     pub numeric: f64,
+    /// The scale of its derivative: 1 + the largest magnitude in its block of finite
+    /// differences.
+    pub scale: f64,
 }
 
 impl Entry {
@@ -49,9 +52,9 @@ impl Entry {
         (self.analytic - self.numeric).abs()
     }
 
-    /// `|analytic − numeric| / max(1, |numeric|)`.
+    /// `|analytic − numeric| / scale`: the error relative to the scale of the derivative.
     pub fn rel_error(&self) -> f64 {
-        self.abs_error() / self.numeric.abs().max(1.0)
+        self.abs_error() / self.scale
     }
 }
 
@@ -77,7 +80,7 @@ pub struct DerivativeReport {
 }
 
 impl DerivativeReport {
-    /// The largest relative error `|a − n| / max(1, |n|)`: what [`DerivativeReport::check`]
+    /// The largest relative error [`Entry::rel_error`]: what [`DerivativeReport::check`]
     /// compares with the tolerance.
     pub fn max_error(&self) -> f64 {
         self.largest_rel.rel_error()
@@ -127,6 +130,18 @@ pub(super) fn compare(
 ) -> Result<DerivativeReport, ModelError> {
     let (mut largest_abs, mut largest_rel): (Option<Entry>, Option<Entry>) = (None, None);
     for (block, analytic, numeric) in blocks {
+        let mut largest = 0.0f64;
+        for col in 0..numeric.ncols() {
+            for row in 0..numeric.nrows() {
+                let n = numeric[(row, col)];
+                if !n.is_finite() {
+                    return Err(ModelError::NonFinite(format!(
+                        "finite differences of {block}"
+                    )));
+                }
+                largest = largest.max(n.abs());
+            }
+        }
         for col in 0..analytic.ncols() {
             for row in 0..analytic.nrows() {
                 let e = Entry {
@@ -135,14 +150,10 @@ pub(super) fn compare(
                     col,
                     analytic: analytic[(row, col)],
                     numeric: numeric[(row, col)],
+                    scale: 1.0 + largest,
                 };
                 if !e.analytic.is_finite() {
                     return Err(ModelError::NonFinite(format!("analytic {block}")));
-                }
-                if !e.numeric.is_finite() {
-                    return Err(ModelError::NonFinite(format!(
-                        "finite differences of {block}"
-                    )));
                 }
                 if largest_abs.is_none_or(|l| e.abs_error() > l.abs_error()) {
                     largest_abs = Some(e);
@@ -159,6 +170,7 @@ pub(super) fn compare(
         col: 0,
         analytic: 0.0,
         numeric: 0.0,
+        scale: 1.0,
     };
     Ok(DerivativeReport {
         largest_abs: largest_abs.unwrap_or(zero),

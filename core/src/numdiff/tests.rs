@@ -166,7 +166,9 @@ fn a_wrong_dynamics_derivative_is_caught_where_it_is() {
     let truth = 0.1 * 0.7f64.sin();
     assert_eq!(e.analytic, -truth);
     assert!((e.numeric - truth).abs() < 1e-9);
-    assert!((report.max_error() - 2.0 * truth).abs() < 1e-9);
+    // relative to 1 + the largest |entry| of Fu, 0.1
+    assert!((e.scale - 1.1).abs() < 1e-9);
+    assert!((report.max_error() - 2.0 * truth / e.scale).abs() < 1e-9);
     assert_eq!(report.largest_abs, e);
     let mismatch = report.check(1e-6).unwrap_err();
     assert_eq!(mismatch.entry, e);
@@ -303,7 +305,7 @@ fn reports_read_well() {
     let report = check_dynamics(&Unicycle { wrong: true }, &[0.0, 0.0, 0.7], &[0.5, 0.2]).unwrap();
     let text = report.to_string();
     assert!(
-        text.starts_with("largest error 1.3e-1 at Fu[1, 0]"),
+        text.starts_with("largest error 1.2e-1 at Fu[1, 0]"),
         "{text}"
     );
     let empty = compare([
