@@ -4,6 +4,7 @@
 mod common;
 
 use common::*;
+use tompc_core::numdiff::DynamicsCheck;
 use tompc_core::{Dynamics, Residual};
 use tompc_multibody::Se3;
 use tompc_robot::{
@@ -25,14 +26,13 @@ fn dynamics(integrator: Integrator) -> RobotDynamics {
 fn dynamics_derivatives_match_finite_differences() {
     for integrator in [Integrator::ExplicitEuler, Integrator::SemiImplicitEuler] {
         let dynm = dynamics(integrator);
+        let mut check = DynamicsCheck::new(&dynm);
         let mut rng = Rng::lcg(7);
         for _ in 0..20 {
             let (x, u) = random_point(dynm.model(), &mut rng);
-            let (ex, eu, fx) = dynamics_fd_errors(&dynm, &x, &u);
-            assert!(
-                ex < 1e-6 && eu < 1e-6,
-                "{integrator:?}: fx err {ex:.2e}, fu err {eu:.2e}"
-            );
+            let report = check.check(&x, &u).unwrap();
+            assert!(report.max_error() < 1e-6, "{integrator:?}: {report}");
+            let fx = check.fx();
             let mut fu = faer::Mat::<f64>::zeros(14, 7);
             let mut scratch_fx = faer::Mat::<f64>::zeros(14, 14);
             dynm.calc_diff(
@@ -160,11 +160,12 @@ fn armature_and_joint_damping_derivatives_match_finite_differences() {
             .with_joint_damping(damping.clone())
             .unwrap();
         let plain = RobotDynamics::new(m.clone(), 0.05, integrator).unwrap();
+        let mut check = DynamicsCheck::new(&damped);
         let mut rng = Rng::lcg(11);
         for _ in 0..10 {
             let (x, u) = random_point(damped.model(), &mut rng);
-            let (ex, eu, _) = dynamics_fd_errors(&damped, &x, &u);
-            assert!(ex < 1e-6 && eu < 1e-6, "fx err {ex:.2e}, fu err {eu:.2e}");
+            let report = check.check(&x, &u).unwrap();
+            assert!(report.max_error() < 1e-6, "{report}");
             // damping is the torque −D q̇: the undamped model driven by u − D q̇ agrees
             let driven: Vec<f64> = (0..7).map(|i| u[i] - damping[i] * x[7 + i]).collect();
             let (mut a, mut b) = (vec![0.0; 14], vec![0.0; 14]);

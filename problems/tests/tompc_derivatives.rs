@@ -5,6 +5,7 @@
 mod common;
 
 use common::*;
+use tompc_core::numdiff::DynamicsCheck;
 use tompc_core::Dynamics;
 use tompc_multibody::{CollisionSet, Obstacle, Se3, Shape};
 use tompc_robot::{
@@ -45,11 +46,12 @@ fn unilateral() -> Option<Unilateral> {
 #[test]
 fn unilateral_interaction_derivatives_match_finite_differences() {
     let dynm = interaction_dynamics_with(Integrator::ExplicitEuler, unilateral());
+    let mut check = DynamicsCheck::new(&dynm);
     let mut rng = Rng::lcg(23);
     for _ in 0..20 {
         let (x, u) = random_point(dynm.model(), &mut rng);
-        let (ex, eu, _) = dynamics_fd_errors(&dynm, &x, &u);
-        assert!(ex < 1e-6 && eu < 1e-6, "fx {ex:.2e}, fu {eu:.2e}");
+        let report = check.check(&x, &u).unwrap();
+        assert!(report.max_error() < 1e-6, "{report}");
     }
     let mut r = ForceResidual::new(&dynm).unwrap();
     r.set_target([0.0, 0.0, 10.0]).unwrap();
@@ -103,14 +105,12 @@ fn unilateral_surface_pushes_but_does_not_pull() {
 fn interaction_dynamics_derivatives_match_finite_differences() {
     for integrator in [Integrator::ExplicitEuler, Integrator::SemiImplicitEuler] {
         let dynm = interaction_dynamics(integrator);
+        let mut check = DynamicsCheck::new(&dynm);
         let mut rng = Rng::lcg(17);
         for _ in 0..20 {
             let (x, u) = random_point(dynm.model(), &mut rng);
-            let (ex, eu, _) = dynamics_fd_errors(&dynm, &x, &u);
-            assert!(
-                ex < 1e-6 && eu < 1e-6,
-                "{integrator:?}: fx {ex:.2e}, fu {eu:.2e}"
-            );
+            let report = check.check(&x, &u).unwrap();
+            assert!(report.max_error() < 1e-6, "{integrator:?}: {report}");
         }
     }
 }

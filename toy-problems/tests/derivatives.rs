@@ -1,46 +1,16 @@
-//! Finite-difference checks of every analytic derivative in `tompc-problems`: dynamics
-//! Jacobians, DDP's second-order contraction, cost gradients and Gauss-Newton Hessians.
+//! Finite-difference checks of every analytic derivative in `tompc-toy-problems`: dynamics
+//! Jacobians (by `tompc_core::numdiff`), DDP's second-order contraction, cost gradients and
+//! Gauss-Newton Hessians.
 #![allow(clippy::type_complexity)]
 
 use faer::{Mat, MatMut};
 use proptest::prelude::*;
-use tompc_core::{Dynamics, ModelError, Problem, SecondOrderScratch};
+use tompc_core::{numdiff, Dynamics, ModelError, Problem, SecondOrderScratch};
 use tompc_toy_problems::{
     cartpole_swing_up, double_integrator, pendulum_swing_up, CartPole, Pendulum,
 };
 
 const H: f64 = 1e-6;
-
-fn fd_jacobians<D: Dynamics>(d: &D, x: &[f64], u: &[f64]) -> (Mat<f64>, Mat<f64>) {
-    let (nx, nu) = (d.nx(), d.nu());
-    let mut data = d.create_data();
-    let mut fx = Mat::zeros(nx, nx);
-    let mut fu = Mat::zeros(nx, nu);
-    let mut plus = vec![0.0; nx];
-    let mut minus = vec![0.0; nx];
-    for j in 0..nx + nu {
-        let (mut xp, mut up) = (x.to_vec(), u.to_vec());
-        let (mut xm, mut um) = (x.to_vec(), u.to_vec());
-        if j < nx {
-            xp[j] += H;
-            xm[j] -= H;
-        } else {
-            up[j - nx] += H;
-            um[j - nx] -= H;
-        }
-        d.calc(&mut data, &xp, &up, &mut plus).expect("calc");
-        d.calc(&mut data, &xm, &um, &mut minus).expect("calc");
-        for i in 0..nx {
-            let v = (plus[i] - minus[i]) / (2.0 * H);
-            if j < nx {
-                fx[(i, j)] = v;
-            } else {
-                fu[(i, j - nx)] = v;
-            }
-        }
-    }
-    (fx, fu)
-}
 
 fn assert_close(what: &str, a: &Mat<f64>, b: &Mat<f64>, tol: f64) {
     let scale = 1.0 + b.norm_max();
@@ -51,17 +21,10 @@ fn assert_close(what: &str, a: &Mat<f64>, b: &Mat<f64>, tol: f64) {
     );
 }
 
+/// `numdiff`'s check of `f_x`, `f_u` at `(x, u)`: every entry within 1e-7.
 fn check_dynamics<D: Dynamics>(name: &str, d: &D, x: &[f64], u: &[f64]) {
-    let mut data = d.create_data();
-    let mut xn = vec![0.0; d.nx()];
-    d.calc(&mut data, x, u, &mut xn).expect("calc");
-    let mut fx = Mat::zeros(d.nx(), d.nx());
-    let mut fu = Mat::zeros(d.nx(), d.nu());
-    d.calc_diff(&mut data, x, u, fx.as_mut(), fu.as_mut())
-        .expect("calc_diff");
-    let (fx_fd, fu_fd) = fd_jacobians(d, x, u);
-    assert_close(&format!("{name} fx"), &fx, &fx_fd, 1e-7);
-    assert_close(&format!("{name} fu"), &fu, &fu_fd, 1e-7);
+    let report = numdiff::check_dynamics(d, x, u).expect("check");
+    assert!(report.max_error() <= 1e-7, "{name}: {report}");
 }
 
 proptest! {
