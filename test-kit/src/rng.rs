@@ -105,36 +105,16 @@ mod tests {
     // The sequences the tests' inputs were drawn from before the generators moved here.
     #[test]
     fn every_constructor_keeps_its_sequence() {
-        let mut scrambled = Rng::new(3);
-        let draws: Vec<u64> = (0..3).map(|_| scrambled.next_u64()).collect();
-        assert_eq!(
-            draws,
-            [
-                699959712824586259,
-                9889137927689756355,
-                13668951290288829260
-            ]
-        );
-        let mut raw = Rng::from_state(99);
-        let draws: Vec<u64> = (0..3).map(|_| raw.next_u64()).collect();
-        assert_eq!(
-            draws,
-            [
-                5479390726109150447,
-                18123576283672645417,
-                17260798677203091029
-            ]
-        );
-        let mut lcg = Rng::lcg(7);
-        let draws: Vec<u64> = (0..3).map(|_| lcg.next_u64()).collect();
-        assert_eq!(
-            draws,
-            [
-                9098160460397411210,
-                17628806926561717905,
-                16723372171710603212
-            ]
-        );
+        #[rustfmt::skip]
+        let first_draws = [
+            (Rng::new(3), [699959712824586259, 9889137927689756355, 13668951290288829260]),
+            (Rng::from_state(99), [5479390726109150447, 18123576283672645417, 17260798677203091029]),
+            (Rng::lcg(7), [9098160460397411210, 17628806926561717905, 16723372171710603212]),
+        ];
+        for (mut rng, expected) in first_draws {
+            let draws: [u64; 3] = std::array::from_fn(|_| rng.next_u64());
+            assert_eq!(draws, expected);
+        }
         assert_eq!(
             Rng::lcg(7).vec(3, -1.0, 2.0),
             [0.4796368005176883, 1.8669786152158583, 1.7197274659778392]

@@ -1,12 +1,26 @@
 use super::*;
 use crate::residuals::StateResidual;
+use tompc_test_kit::thread_allocations_in;
 
-/// x = (px, py, heading), u = (speed, turn rate); `wrong` flips the sign of ∂py'/∂speed.
-struct Unicycle {
-    wrong: bool,
+tompc_test_kit::install_counting_allocator!();
+
+/// What a [`Glider`] gets wrong in `calc_diff`.
+#[derive(Clone, Copy, PartialEq)]
+enum Fault {
+    None,
+    /// The sign of ∂v'/∂thrust.
+    Sign,
+    /// NaN for ∂v'/∂thrust.
+    Nan,
 }
 
-impl Dynamics for Unicycle {
+/// x = (position, speed, pitch), u = (thrust, pitch rate per thrust), with quadratic drag:
+/// p' = p + 0.1 v, v' = v + 0.1 (u₀ sin θ − 0.5 v²), θ' = θ + 0.1 u₀ u₁.
+struct Glider {
+    fault: Fault,
+}
+
+impl Dynamics for Glider {
     type Data = ();
     fn nx(&self) -> usize {
         3
@@ -16,10 +30,9 @@ impl Dynamics for Unicycle {
     }
     fn create_data(&self) {}
     fn calc(&self, _: &mut (), x: &[f64], u: &[f64], xn: &mut [f64]) -> Result<(), ModelError> {
-        let (s, c) = x[2].sin_cos();
-        xn[0] = x[0] + 0.1 * u[0] * c;
-        xn[1] = x[1] + 0.1 * u[0] * s;
-        xn[2] = x[2] + 0.1 * u[1];
+        xn[0] = x[0] + 0.1 * x[1];
+        xn[1] = x[1] + 0.1 * (u[0] * x[2].sin() - 0.5 * x[1] * x[1]);
+        xn[2] = x[2] + 0.1 * u[0] * u[1];
         Ok(())
     }
     fn calc_diff(
@@ -30,20 +43,25 @@ impl Dynamics for Unicycle {
         mut fx: MatMut<'_, f64>,
         mut fu: MatMut<'_, f64>,
     ) -> Result<(), ModelError> {
-        let (s, c) = x[2].sin_cos();
         fx.fill(0.0);
         fu.fill(0.0);
-        for i in 0..3 {
-            fx[(i, i)] = 1.0;
-        }
-        fx[(0, 2)] = -0.1 * u[0] * s;
-        fx[(1, 2)] = 0.1 * u[0] * c;
-        fu[(0, 0)] = 0.1 * c;
-        fu[(1, 0)] = if self.wrong { -0.1 * s } else { 0.1 * s };
-        fu[(2, 1)] = 0.1;
+        fx[(0, 0)] = 1.0;
+        fx[(0, 1)] = 0.1;
+        fx[(1, 1)] = 1.0 - 0.1 * x[1];
+        fx[(1, 2)] = 0.1 * u[0] * x[2].cos();
+        fx[(2, 2)] = 1.0;
+        fu[(1, 0)] = match self.fault {
+            Fault::None => 0.1 * x[2].sin(),
+            Fault::Sign => -0.1 * x[2].sin(),
+            Fault::Nan => f64::NAN,
+        };
+        fu[(2, 0)] = 0.1 * u[1];
+        fu[(2, 1)] = 0.1 * u[0];
         Ok(())
     }
 }
+
+const RIGHT: Glider = Glider { fault: Fault::None };
 
 /// A heading on the circle: x = (cos θ, sin θ) (nx = 2, ndx = 1), θ' = θ + 0.1 (u + sin θ).
 /// ⊕ rotates, ⊖ is the angle between: adding states as vectors would leave the circle.
@@ -142,7 +160,7 @@ fn heading(theta: f64) -> [f64; 2] {
 
 #[test]
 fn correct_dynamics_derivatives_pass() {
-    let d = Unicycle { wrong: false };
+    let d = RIGHT;
     let mut check = DynamicsCheck::new(&d);
     for (x, u) in [
         ([0.1, -0.3, 0.7], [0.5, 0.2]),
@@ -153,21 +171,21 @@ fn correct_dynamics_derivatives_pass() {
         assert!(report.largest_abs.abs_error() < 1e-9, "{report}");
         report.check(1e-6).unwrap();
     }
-    assert!((check.fx()[(1, 2)] - 0.1 * -1.5 * (-2.5f64).cos()).abs() < 1e-15);
-    assert!((check.fu_numeric()[(0, 0)] - 0.1 * (-2.5f64).cos()).abs() < 1e-9);
+    assert_eq!(check.fx()[(1, 2)], 0.1 * -1.5 * (-2.5f64).cos());
+    assert!((check.fu_numeric()[(1, 0)] - 0.1 * (-2.5f64).sin()).abs() < 1e-9);
 }
 
 #[test]
 fn a_wrong_dynamics_derivative_is_caught_where_it_is() {
-    let d = Unicycle { wrong: true };
+    let d = Glider { fault: Fault::Sign };
     let report = check_dynamics(&d, &[0.1, -0.3, 0.7], &[0.5, 0.2]).unwrap();
     let e = report.largest_rel;
     assert_eq!((e.block, e.row, e.col), (Block::Fu, 1, 0));
     let truth = 0.1 * 0.7f64.sin();
     assert_eq!(e.analytic, -truth);
     assert!((e.numeric - truth).abs() < 1e-9);
-    // relative to 1 + the largest |entry| of Fu, 0.1
-    assert!((e.scale - 1.1).abs() < 1e-9);
+    // relative to 1 + the largest |entry| of Fu: this one
+    assert!((e.scale - (1.0 + truth)).abs() < 1e-9);
     assert!((report.max_error() - 2.0 * truth / e.scale).abs() < 1e-9);
     assert_eq!(report.largest_abs, e);
     let mismatch = report.check(1e-6).unwrap_err();
@@ -216,44 +234,13 @@ fn residuals_are_checked_on_the_data_the_dynamics_wrote() {
         .is_ok());
     // a library residual through a trait object
     let state: &dyn Residual<()> = &StateResidual::new(vec![1.0, 2.0, 3.0]);
-    let unicycle = Unicycle { wrong: false };
-    let report = check_residual(&unicycle, state, &[0.0; 3], &[0.0; 2]).unwrap();
+    let report = check_residual(&RIGHT, state, &[0.0; 3], &[0.0; 2]).unwrap();
     assert!(report.max_error() < 1e-9, "{report}");
-}
-
-/// Returns NaN derivatives when asked.
-struct Broken;
-
-impl Dynamics for Broken {
-    type Data = ();
-    fn nx(&self) -> usize {
-        1
-    }
-    fn nu(&self) -> usize {
-        1
-    }
-    fn create_data(&self) {}
-    fn calc(&self, _: &mut (), x: &[f64], u: &[f64], xn: &mut [f64]) -> Result<(), ModelError> {
-        xn[0] = x[0] + u[0];
-        Ok(())
-    }
-    fn calc_diff(
-        &self,
-        _: &mut (),
-        _: &[f64],
-        _: &[f64],
-        mut fx: MatMut<'_, f64>,
-        mut fu: MatMut<'_, f64>,
-    ) -> Result<(), ModelError> {
-        fx[(0, 0)] = 1.0;
-        fu[(0, 0)] = f64::NAN;
-        Ok(())
-    }
 }
 
 #[test]
 fn bad_inputs_and_non_finite_values_are_typed_errors() {
-    let d = Unicycle { wrong: false };
+    let d = RIGHT;
     let dimension = |e| matches!(e, ModelError::Dimension { .. });
     assert!(dimension(
         check_dynamics(&d, &[0.0; 2], &[0.0; 2]).unwrap_err()
@@ -274,7 +261,8 @@ fn bad_inputs_and_non_finite_values_are_typed_errors() {
     assert!(non_finite(
         check_residual(&d, &state, &nan, &[0.0; 2]).unwrap_err()
     ));
-    let e = check_dynamics(&Broken, &[0.0], &[0.0]).unwrap_err();
+    let nan_fu = Glider { fault: Fault::Nan };
+    let e = check_dynamics(&nan_fu, &[0.0; 3], &[1.0; 2]).unwrap_err();
     assert_eq!(e, ModelError::NonFinite("analytic Fu".into()));
     for step in [0.0, -1e-6, f64::NAN, f64::INFINITY] {
         assert!(matches!(
@@ -286,8 +274,8 @@ fn bad_inputs_and_non_finite_values_are_typed_errors() {
 
 #[test]
 fn the_step_setting_is_used() {
-    // the error of central differences of the unicycle's cos and sin grows as h²
-    let d = Unicycle { wrong: false };
+    // the error of central differences of the glider's sin θ grows as h²
+    let d = RIGHT;
     let (x, u) = ([0.0, 0.0, 0.9], [2.0, 0.0]);
     let error = |h: f64| {
         let settings = NumdiffSettings::with_step(h).unwrap();
@@ -302,7 +290,8 @@ fn the_step_setting_is_used() {
 
 #[test]
 fn reports_read_well() {
-    let report = check_dynamics(&Unicycle { wrong: true }, &[0.0, 0.0, 0.7], &[0.5, 0.2]).unwrap();
+    let wrong = Glider { fault: Fault::Sign };
+    let report = check_dynamics(&wrong, &[0.0, 0.0, 0.7], &[0.5, 0.2]).unwrap();
     let text = report.to_string();
     assert!(
         text.starts_with("largest error 1.2e-1 at Fu[1, 0]"),
@@ -323,4 +312,35 @@ fn reports_read_well() {
     .unwrap();
     assert_eq!(empty.max_error(), 0.0);
     assert_eq!(empty.largest_abs.block, Block::Rx);
+}
+
+#[test]
+fn checks_allocate_nothing_after_setup() {
+    let (circle, lift) = (Heading { wrong: false }, Lift { wrong: false });
+    let goal = StateResidual::new(vec![3.0, 0.0, 1.0]);
+    let mut glider = DynamicsCheck::new(&RIGHT);
+    let mut heading_check = DynamicsCheck::new(&circle);
+    let mut lift_check = ResidualCheck::new(&circle, &lift);
+    let mut goal_check = ResidualCheck::new(&RIGHT, &goal);
+    let (allocations, worst) = thread_allocations_in(|| {
+        let mut worst = 0.0f64;
+        for k in 0..50 {
+            let t = 0.1 * k as f64;
+            let (x, on_circle) = ([t, -0.5, 0.3], heading(t));
+            for report in [
+                glider.check(&x, &[0.3, 0.1]),
+                heading_check.check(&on_circle, &[0.2]),
+                lift_check.check(&on_circle, &[0.2]),
+                lift_check.check_terminal(&on_circle),
+                goal_check.check_terminal(&x),
+            ] {
+                let report = report.unwrap();
+                report.check(1e-6).unwrap();
+                worst = worst.max(report.max_error());
+            }
+        }
+        worst
+    });
+    assert!(worst < 1e-8, "{worst:e}");
+    assert_eq!(allocations, 0, "allocations in 250 checks");
 }
