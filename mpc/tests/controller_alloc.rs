@@ -5,7 +5,6 @@ use std::sync::Arc;
 use tompc_mpc::{Controller, ControllerSettings, MpcController};
 use tompc_multibody::{forward_kinematics, frame_placement};
 use tompc_problems::panda::{panda_model_from_str, TompcConfig, PANDA_Q0, PANDA_URDF};
-
 use tompc_test_kit::allocations_in;
 
 tompc_test_kit::install_counting_allocator!();

@@ -6,7 +6,6 @@ use std::sync::Arc;
 use tompc_core::Trajectory;
 use tompc_multibody::{forward_kinematics, Model, Obstacle, Se3, Shape};
 use tompc_problems::panda::{load_panda_model, TompcConfig, TompcProblem, Variant, PANDA_Q0};
-
 use tompc_test_kit::allocations_in;
 
 tompc_test_kit::install_counting_allocator!();

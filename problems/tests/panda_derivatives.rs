@@ -4,7 +4,6 @@
 mod common;
 
 use common::*;
-use tompc_core::numdiff::DynamicsCheck;
 use tompc_core::{Dynamics, Residual};
 use tompc_multibody::Se3;
 use tompc_robot::{
@@ -26,19 +25,13 @@ fn dynamics(integrator: Integrator) -> RobotDynamics {
 fn dynamics_derivatives_match_finite_differences() {
     for integrator in [Integrator::ExplicitEuler, Integrator::SemiImplicitEuler] {
         let dynm = dynamics(integrator);
-        let mut check = DynamicsCheck::new(&dynm);
-        let mut rng = Rng::lcg(7);
-        for _ in 0..20 {
-            let (x, u) = random_point(dynm.model(), &mut rng);
-            let report = check.check(&x, &u).unwrap();
-            assert!(report.max_error() < 1e-6, "{integrator:?}: {report}");
-            let fx = check.fx();
+        dynamics_jacobian_check(&dynm, &format!("{integrator:?}"), 7, 20, |x, u, fx| {
             let mut fu = faer::Mat::<f64>::zeros(14, 7);
             let mut scratch_fx = faer::Mat::<f64>::zeros(14, 14);
             dynm.calc_diff(
                 &mut dynm.create_data(),
-                &x,
-                &u,
+                x,
+                u,
                 scratch_fx.as_mut(),
                 fu.as_mut(),
             )
@@ -55,7 +48,7 @@ fn dynamics_derivatives_match_finite_differences() {
                     }
                 }
             }
-        }
+        });
     }
 }
 
@@ -160,25 +153,20 @@ fn armature_and_joint_damping_derivatives_match_finite_differences() {
             .with_joint_damping(damping.clone())
             .unwrap();
         let plain = RobotDynamics::new(m.clone(), 0.05, integrator).unwrap();
-        let mut check = DynamicsCheck::new(&damped);
-        let mut rng = Rng::lcg(11);
-        for _ in 0..10 {
-            let (x, u) = random_point(damped.model(), &mut rng);
-            let report = check.check(&x, &u).unwrap();
-            assert!(report.max_error() < 1e-6, "{report}");
+        dynamics_jacobian_check(&damped, "damped", 11, 10, |x, u, _| {
             // damping is the torque −D q̇: the undamped model driven by u − D q̇ agrees
             let driven: Vec<f64> = (0..7).map(|i| u[i] - damping[i] * x[7 + i]).collect();
             let (mut a, mut b) = (vec![0.0; 14], vec![0.0; 14]);
             damped
-                .calc(&mut damped.create_data(), &x, &u, &mut a)
+                .calc(&mut damped.create_data(), x, u, &mut a)
                 .unwrap();
             plain
-                .calc(&mut plain.create_data(), &x, &driven, &mut b)
+                .calc(&mut plain.create_data(), x, &driven, &mut b)
                 .unwrap();
             for (p, q) in a.iter().zip(&b) {
                 assert!((p - q).abs() < 1e-12, "{p} vs {q}");
             }
-        }
+        });
     }
     let bad = RobotDynamics::new(m, 0.05, Integrator::ExplicitEuler).unwrap();
     assert!(bad.clone().with_joint_damping(vec![1.0; 6]).is_err());

@@ -5,7 +5,6 @@
 mod common;
 
 use common::*;
-use tompc_core::numdiff::DynamicsCheck;
 use tompc_core::Dynamics;
 use tompc_multibody::{CollisionSet, Obstacle, Se3, Shape};
 use tompc_robot::{
@@ -46,13 +45,7 @@ fn unilateral() -> Option<Unilateral> {
 #[test]
 fn unilateral_interaction_derivatives_match_finite_differences() {
     let dynm = interaction_dynamics_with(Integrator::ExplicitEuler, unilateral());
-    let mut check = DynamicsCheck::new(&dynm);
-    let mut rng = Rng::lcg(23);
-    for _ in 0..20 {
-        let (x, u) = random_point(dynm.model(), &mut rng);
-        let report = check.check(&x, &u).unwrap();
-        assert!(report.max_error() < 1e-6, "{report}");
-    }
+    dynamics_jacobian_check(&dynm, "unilateral", 23, 20, |_, _, _| {});
     let mut r = ForceResidual::new(&dynm).unwrap();
     r.set_target([0.0, 0.0, 10.0]).unwrap();
     residual_jacobian_check(&dynm, &r, false, 33);
@@ -105,13 +98,7 @@ fn unilateral_surface_pushes_but_does_not_pull() {
 fn interaction_dynamics_derivatives_match_finite_differences() {
     for integrator in [Integrator::ExplicitEuler, Integrator::SemiImplicitEuler] {
         let dynm = interaction_dynamics(integrator);
-        let mut check = DynamicsCheck::new(&dynm);
-        let mut rng = Rng::lcg(17);
-        for _ in 0..20 {
-            let (x, u) = random_point(dynm.model(), &mut rng);
-            let report = check.check(&x, &u).unwrap();
-            assert!(report.max_error() < 1e-6, "{integrator:?}: {report}");
-        }
+        dynamics_jacobian_check(&dynm, &format!("{integrator:?}"), 17, 20, |_, _, _| {});
     }
 }
 

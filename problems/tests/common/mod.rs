@@ -1,9 +1,11 @@
 //! Helpers shared by the Panda test files: the model, a deterministic generator, random
-//! states, and the finite-difference check of residual Jacobians at random states.
+//! states, and the finite-difference checks (`core::numdiff`) of dynamics and residual
+//! Jacobians at random states.
 #![allow(dead_code)]
 
+use faer::MatRef;
 use std::sync::Arc;
-use tompc_core::numdiff::ResidualCheck;
+use tompc_core::numdiff::{DynamicsCheck, ResidualCheck};
 use tompc_core::Residual;
 use tompc_multibody::Model;
 use tompc_robot::{RobotData, RobotDynamics};
@@ -30,6 +32,26 @@ pub fn random_point(model: &Model, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
     }
     let u = (0..model.nv()).map(|_| rng.uniform(-20.0, 20.0)).collect();
     (x, u)
+}
+
+/// `numdiff`'s check of `dynm`'s `f_x`, `f_u` at `points` random points drawn from `seed`:
+/// every entry within 1e-6 (`what` names the case in a failure). `also(x, u, fx)` runs after
+/// each point's check, with the analytic `f_x`.
+pub fn dynamics_jacobian_check(
+    dynm: &RobotDynamics,
+    what: &str,
+    seed: u64,
+    points: usize,
+    mut also: impl FnMut(&[f64], &[f64], MatRef<'_, f64>),
+) {
+    let mut check = DynamicsCheck::new(dynm);
+    let mut rng = Rng::lcg(seed);
+    for _ in 0..points {
+        let (x, u) = random_point(dynm.model(), &mut rng);
+        let report = check.check(&x, &u).unwrap();
+        assert!(report.max_error() < 1e-6, "{what}: {report}");
+        also(&x, &u, check.fx());
+    }
 }
 
 /// `numdiff`'s check of `residual`'s Jacobians on the data of `dynm`, at 20 random points
