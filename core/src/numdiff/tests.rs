@@ -15,29 +15,39 @@ enum Fault {
 }
 
 /// x = (position, speed, pitch), u = (thrust, pitch rate per thrust), with quadratic drag:
-/// p' = p + 0.1 v, v' = v + 0.1 (u₀ sin θ − 0.5 v²), θ' = θ + 0.1 u₀ u₁.
+/// p' = p + 0.1 v, v' = v + 0.1 (u₀ sin θ − 0.5 v²), θ' = θ + 0.1 u₀ u₁. `calc` keeps
+/// (sin θ, cos θ) in the data for `calc_diff`, which the check must call at the same point.
 struct Glider {
     fault: Fault,
 }
 
 impl Dynamics for Glider {
-    type Data = ();
+    type Data = (f64, f64);
     fn nx(&self) -> usize {
         3
     }
     fn nu(&self) -> usize {
         2
     }
-    fn create_data(&self) {}
-    fn calc(&self, _: &mut (), x: &[f64], u: &[f64], xn: &mut [f64]) -> Result<(), ModelError> {
+    fn create_data(&self) -> (f64, f64) {
+        (f64::NAN, f64::NAN)
+    }
+    fn calc(
+        &self,
+        sin_cos: &mut (f64, f64),
+        x: &[f64],
+        u: &[f64],
+        xn: &mut [f64],
+    ) -> Result<(), ModelError> {
+        *sin_cos = x[2].sin_cos();
         xn[0] = x[0] + 0.1 * x[1];
-        xn[1] = x[1] + 0.1 * (u[0] * x[2].sin() - 0.5 * x[1] * x[1]);
+        xn[1] = x[1] + 0.1 * (u[0] * sin_cos.0 - 0.5 * x[1] * x[1]);
         xn[2] = x[2] + 0.1 * u[0] * u[1];
         Ok(())
     }
     fn calc_diff(
         &self,
-        _: &mut (),
+        &mut (sin, cos): &mut (f64, f64),
         x: &[f64],
         u: &[f64],
         mut fx: MatMut<'_, f64>,
@@ -48,11 +58,11 @@ impl Dynamics for Glider {
         fx[(0, 0)] = 1.0;
         fx[(0, 1)] = 0.1;
         fx[(1, 1)] = 1.0 - 0.1 * x[1];
-        fx[(1, 2)] = 0.1 * u[0] * x[2].cos();
+        fx[(1, 2)] = 0.1 * u[0] * cos;
         fx[(2, 2)] = 1.0;
         fu[(1, 0)] = match self.fault {
-            Fault::None => 0.1 * x[2].sin(),
-            Fault::Sign => -0.1 * x[2].sin(),
+            Fault::None => 0.1 * sin,
+            Fault::Sign => -0.1 * sin,
             Fault::Nan => f64::NAN,
         };
         fu[(2, 0)] = 0.1 * u[1];
@@ -171,7 +181,7 @@ fn correct_dynamics_derivatives_pass() {
         assert!(report.largest_abs.abs_error() < 1e-9, "{report}");
         report.check(1e-6).unwrap();
     }
-    assert_eq!(check.fx()[(1, 2)], 0.1 * -1.5 * (-2.5f64).cos());
+    assert!((check.fx()[(1, 2)] - 0.1 * -1.5 * (-2.5f64).cos()).abs() < 1e-15);
     assert!((check.fu_numeric()[(1, 0)] - 0.1 * (-2.5f64).sin()).abs() < 1e-9);
 }
 
@@ -182,7 +192,7 @@ fn a_wrong_dynamics_derivative_is_caught_where_it_is() {
     let e = report.largest_rel;
     assert_eq!((e.block, e.row, e.col), (Block::Fu, 1, 0));
     let truth = 0.1 * 0.7f64.sin();
-    assert_eq!(e.analytic, -truth);
+    assert!((e.analytic + truth).abs() < 1e-15);
     assert!((e.numeric - truth).abs() < 1e-9);
     // relative to 1 + the largest |entry| of Fu: this one
     assert!((e.scale - (1.0 + truth)).abs() < 1e-9);
@@ -233,7 +243,7 @@ fn residuals_are_checked_on_the_data_the_dynamics_wrote() {
         .check(1e-6)
         .is_ok());
     // a library residual through a trait object
-    let state: &dyn Residual<()> = &StateResidual::new(vec![1.0, 2.0, 3.0]);
+    let state: &dyn Residual<(f64, f64)> = &StateResidual::new(vec![1.0, 2.0, 3.0]);
     let report = check_residual(&RIGHT, state, &[0.0; 3], &[0.0; 2]).unwrap();
     assert!(report.max_error() < 1e-9, "{report}");
 }
