@@ -3,7 +3,7 @@
 mod common;
 
 use common::*;
-use tompc_sim::{Plant, PlantConfig, PlantIntegrator, SurfaceConfig};
+use tompc_sim::{Plant, PlantIntegrator, SurfaceConfig};
 use tompc_test_kit::thread_allocations_in;
 
 tompc_test_kit::install_counting_allocator!();
@@ -12,9 +12,7 @@ tompc_test_kit::install_counting_allocator!();
 #[test]
 fn step_does_not_allocate() {
     let model = panda();
-    let tcp = model.frame_id("panda_tcp").unwrap();
-    let probe = Plant::new(&model, &PlantConfig::default(), &Q0, &[0.0; 7]).unwrap();
-    let p = probe.frame_pose(tcp).unwrap().t;
+    let p = tcp_at_q0(&model);
     for integrator in [PlantIntegrator::SemiImplicitEuler, PlantIntegrator::Rk4] {
         let mut cfg = config(integrator);
         cfg.mismatch.viscous_friction = vec![0.5];

@@ -124,9 +124,7 @@ fn contact_with_a_surface_settles_at_the_pushed_force() {
 #[test]
 fn surface_normal_is_normalised() {
     let model = panda();
-    let tcp = model.frame_id("panda_tcp").unwrap();
-    let probe = Plant::new(&model, &PlantConfig::default(), &Q0, &[0.0; 7]).unwrap();
-    let p = probe.frame_pose(tcp).unwrap().t;
+    let p = tcp_at_q0(&model);
     let n = nalgebra::Vector3::new(0.3, -0.2, 1.0).normalize();
     // plane 3 mm "above" the tcp along n: the tcp penetrates by 3 mm
     let point = p + n * 0.003;

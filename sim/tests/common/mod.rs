@@ -2,7 +2,7 @@
 #![allow(dead_code)] // each test file uses only some of the helpers
 
 use tompc_multibody::{generalized_gravity, kinetic_energy, Model};
-use tompc_sim::{PlantConfig, PlantIntegrator};
+use tompc_sim::{Plant, PlantConfig, PlantIntegrator};
 
 pub const Q0: [f64; 7] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
 
@@ -44,4 +44,11 @@ pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         .zip(b)
         .map(|(x, y)| (x - y).abs())
         .fold(0.0, f64::max)
+}
+
+/// Where the tool centre point `panda_tcp` is at `Q0` (the frame pose of a default plant).
+pub fn tcp_at_q0(model: &Model) -> nalgebra::Vector3<f64> {
+    let tcp = model.frame_id("panda_tcp").unwrap();
+    let probe = Plant::new(model, &PlantConfig::default(), &Q0, &[0.0; 7]).unwrap();
+    probe.frame_pose(tcp).unwrap().t
 }
