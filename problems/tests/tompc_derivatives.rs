@@ -45,12 +45,7 @@ fn unilateral() -> Option<Unilateral> {
 #[test]
 fn unilateral_interaction_derivatives_match_finite_differences() {
     let dynm = interaction_dynamics_with(Integrator::ExplicitEuler, unilateral());
-    let mut rng = Lcg(23);
-    for _ in 0..20 {
-        let (x, u) = random_point(dynm.model(), &mut rng);
-        let (ex, eu, _) = dynamics_fd_errors(&dynm, &x, &u);
-        assert!(ex < 1e-6 && eu < 1e-6, "fx {ex:.2e}, fu {eu:.2e}");
-    }
+    dynamics_jacobian_check(&dynm, "unilateral", 23, 20, |_, _, _| {});
     let mut r = ForceResidual::new(&dynm).unwrap();
     r.set_target([0.0, 0.0, 10.0]).unwrap();
     residual_jacobian_check(&dynm, &r, false, 33);
@@ -68,7 +63,7 @@ fn unilateral_surface_pushes_but_does_not_pull() {
     );
     let mut xn = vec![0.0; 14];
     let (mut pulls, mut pushes) = (0, 0);
-    let mut rng = Lcg(41);
+    let mut rng = Rng::lcg(41);
     for _ in 0..40 {
         let (x, u) = random_point(bilateral.model(), &mut rng);
         let (mut db, mut du) = (bilateral.create_data(), one_sided.create_data());
@@ -103,15 +98,7 @@ fn unilateral_surface_pushes_but_does_not_pull() {
 fn interaction_dynamics_derivatives_match_finite_differences() {
     for integrator in [Integrator::ExplicitEuler, Integrator::SemiImplicitEuler] {
         let dynm = interaction_dynamics(integrator);
-        let mut rng = Lcg(17);
-        for _ in 0..20 {
-            let (x, u) = random_point(dynm.model(), &mut rng);
-            let (ex, eu, _) = dynamics_fd_errors(&dynm, &x, &u);
-            assert!(
-                ex < 1e-6 && eu < 1e-6,
-                "{integrator:?}: fx {ex:.2e}, fu {eu:.2e}"
-            );
-        }
+        dynamics_jacobian_check(&dynm, &format!("{integrator:?}"), 17, 20, |_, _, _| {});
     }
 }
 
@@ -120,7 +107,7 @@ fn interaction_force_changes_the_dynamics() {
     // The same state and torque with and without the environment: q̈ differs by M⁻¹ J_cᵀ F.
     let with = interaction_dynamics(Integrator::ExplicitEuler);
     let without = RobotDynamics::new(model(), 0.05, Integrator::ExplicitEuler).unwrap();
-    let (x, u) = random_point(with.model(), &mut Lcg(5));
+    let (x, u) = random_point(with.model(), &mut Rng::lcg(5));
     let (mut dw, mut dn) = (with.create_data(), without.create_data());
     let mut xn = vec![0.0; 14];
     with.calc(&mut dw, &x, &u, &mut xn).unwrap();
@@ -167,7 +154,7 @@ fn distance_residual_jacobian_matches_finite_differences() {
     assert!(DistanceResidual::new(&dynm, pairs + 1).is_err());
     // moving the obstacle is seen by every knot's data
     let mut data = dynm.create_data();
-    let x = random_point(dynm.model(), &mut Lcg(3)).0;
+    let x = random_point(dynm.model(), &mut Rng::lcg(3)).0;
     dynm.calc_terminal(&mut data, &x).unwrap();
     let before = data.distances.as_ref().unwrap().min_distance();
     dynm.set_obstacle_pose(0, Se3::from_xyz_rpy([5.0, 5.0, 5.0], [0.0; 3]))
