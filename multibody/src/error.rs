@@ -1,6 +1,44 @@
 //! Typed errors of model construction and of the algorithms.
 
+use std::borrow::Cow;
 use thiserror::Error;
+
+/// A size that does not fit: `what` has `got` where `expected` is needed. The same struct, field
+/// for field and message for message, as `tompc_core::DimensionError` (this crate does not depend
+/// on `tompc-core`; `tompc-robot` carries one into the other).
+#[derive(Debug, Error, Clone, PartialEq, Eq)]
+#[error("{what}: expected dimension {expected}, got {got}")]
+pub struct DimensionError {
+    /// Which input has the wrong size (`q`, `v`, `tau`, `armature`, ...).
+    pub what: Cow<'static, str>,
+    /// The size needed.
+    pub expected: usize,
+    /// The size given.
+    pub got: usize,
+}
+
+impl DimensionError {
+    /// `what` has `got` where `expected` is needed (a `&'static str` name allocates nothing).
+    pub fn new(what: impl Into<Cow<'static, str>>, expected: usize, got: usize) -> Self {
+        Self {
+            what: what.into(),
+            expected,
+            got,
+        }
+    }
+}
+
+/// `'a', 'b'` (or `none`): names in a message.
+fn quoted_list(names: &[String]) -> String {
+    if names.is_empty() {
+        return "none".into();
+    }
+    names
+        .iter()
+        .map(|n| format!("'{n}'"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
 
 /// Why a model (from URDF or from the builder) could not be built. Every variant names the
 /// offending element so the message can be acted upon.
@@ -47,7 +85,10 @@ pub enum ModelBuildError {
         link: String,
     },
     /// No root link (every link has a parent) or more than one.
-    #[error("the model must have exactly one root link, found {roots:?}")]
+    #[error(
+        "the model must have exactly one root link, found {}",
+        quoted_list(roots)
+    )]
     Root {
         /// The root links found.
         roots: Vec<String>,
@@ -108,14 +149,10 @@ pub enum ModelBuildError {
         /// The value given.
         value: f64,
     },
-    /// An armature vector whose length is not the number of joints.
-    #[error("armature has {got} entries, expected {expected} (one per movable joint)")]
-    ArmatureLength {
-        /// Number of movable joints (nv).
-        expected: usize,
-        /// Entries given.
-        got: usize,
-    },
+    /// A list whose length is not what the model needs (an armature vector that does not
+    /// have one entry per movable joint).
+    #[error(transparent)]
+    Dimension(#[from] DimensionError),
     /// A builder option with a value it cannot take.
     #[error("{option}: {reason}")]
     InvalidOption {
@@ -137,16 +174,9 @@ pub enum ModelBuildError {
 /// Why an algorithm call was rejected (bad input; the algorithms themselves do not fail).
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum InputError {
-    /// An input slice has the wrong length.
-    #[error("{what} has length {got}, expected {expected}")]
-    Dimension {
-        /// Input name ("q", "v", "tau", "a", ...).
-        what: &'static str,
-        /// Expected length.
-        expected: usize,
-        /// Actual length.
-        got: usize,
-    },
+    /// An input slice has the wrong length (`what` is its name: "q", "v", "tau", "a", ...).
+    #[error(transparent)]
+    Dimension(#[from] DimensionError),
     /// An input contains NaN or ±∞.
     #[error("{what}[{index}] is not finite ({value})")]
     NonFinite {
@@ -168,7 +198,7 @@ pub enum InputError {
         len: usize,
     },
     /// An output matrix has the wrong shape.
-    #[error("{what} has shape {got:?}, expected {expected:?}")]
+    #[error("{what}: expected a {}×{} matrix, got {}×{}", expected.0, expected.1, got.0, got.1)]
     Shape {
         /// Output name.
         what: &'static str,
@@ -201,11 +231,7 @@ pub enum InputError {
 /// Checks length and finiteness of an input vector.
 pub(crate) fn check_vec(what: &'static str, x: &[f64], n: usize) -> Result<(), InputError> {
     if x.len() != n {
-        return Err(InputError::Dimension {
-            what,
-            expected: n,
-            got: x.len(),
-        });
+        return Err(DimensionError::new(what, n, x.len()).into());
     }
     for (index, &value) in x.iter().enumerate() {
         if !value.is_finite() {

@@ -96,10 +96,16 @@ fn add_joint(b: &mut ModelBuilder, j: &urdf_rs::Joint) -> Result<(), ModelBuildE
         urdf_rs::JointType::Prismatic => JointSpecKind::Prismatic,
         urdf_rs::JointType::Fixed => JointSpecKind::Fixed,
         ref other => {
+            let kind = match other {
+                urdf_rs::JointType::Floating => "floating",
+                urdf_rs::JointType::Planar => "planar",
+                urdf_rs::JointType::Spherical => "spherical",
+                _ => "unknown",
+            };
             return Err(ModelBuildError::UnsupportedJoint {
                 joint: j.name.clone(),
-                kind: format!("{other:?}").to_lowercase(),
-            })
+                kind: kind.into(),
+            });
         }
     };
     if let Some(m) = &j.mimic {

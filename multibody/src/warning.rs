@@ -100,10 +100,15 @@ impl fmt::Display for ModelWarning {
                 mimicked,
                 multiplier,
                 offset,
-            } => write!(
-                f,
-                "joint '{joint}' mimics '{mimicked}' (multiplier {multiplier:?}, offset {offset:?}): mimic is not supported, the joint is an independent DoF"
-            ),
+            } => {
+                let given = |v: &Option<f64>| v.map_or("not given".to_string(), |v| v.to_string());
+                write!(
+                    f,
+                    "joint '{joint}' mimics '{mimicked}' (multiplier {}, offset {}): mimic is not supported, the joint is an independent DoF",
+                    given(multiplier),
+                    given(offset)
+                )
+            }
             ModelWarning::NoLimit { joint, what } => write!(
                 f,
                 "joint '{joint}' has no {what} limit (0 or missing): treated as unlimited"

@@ -203,14 +203,8 @@ fn nan_and_wrong_length_inputs_are_typed_errors() {
     );
     assert!(err.to_string().contains("q[3]"));
     let err = aba(&m, &mut d, &Q0, &V0[..5], &T0, &[]).unwrap_err();
-    assert_eq!(
-        err,
-        InputError::Dimension {
-            what: "v",
-            expected: 7,
-            got: 5
-        }
-    );
+    assert_eq!(err, InputError::Dimension(DimensionError::new("v", 7, 5)));
+    assert_eq!(err.to_string(), "v: expected dimension 7, got 5");
     let err = forward_kinematics(&m, &mut d, &[f64::INFINITY; 7]).unwrap_err();
     assert!(matches!(
         err,
@@ -222,10 +216,9 @@ fn nan_and_wrong_length_inputs_are_typed_errors() {
     ));
     let mut j = DMatrix::zeros(6, 6);
     forward_kinematics(&m, &mut d, &Q0).unwrap();
-    assert!(matches!(
-        frame_jacobian(&m, &d, 0, ReferenceFrame::World, &mut j),
-        Err(InputError::Shape { .. })
-    ));
+    let err = frame_jacobian(&m, &d, 0, ReferenceFrame::World, &mut j).unwrap_err();
+    assert!(matches!(err, InputError::Shape { .. }), "{err}");
+    assert_eq!(err.to_string(), "jacobian: expected a 6×7 matrix, got 6×6");
 }
 
 /// Distinct armatures (so a mix-up of joints shows), as a geared arm has.
@@ -278,10 +271,11 @@ fn armature_is_validated() {
     let before = m.clone();
     assert_eq!(
         m.set_armature(&[0.1; 6]).unwrap_err(),
-        ModelBuildError::ArmatureLength {
-            expected: 7,
-            got: 6
-        }
+        ModelBuildError::Dimension(DimensionError::new(
+            "armature (one entry per movable joint)",
+            7,
+            6
+        ))
     );
     let mut bad = ARMATURE;
     bad[3] = -0.1;

@@ -41,14 +41,10 @@ pub enum RobotError {
 /// Maps a multibody input error (wrong length, NaN) to the core's model error.
 pub(crate) fn input_error(e: tompc_multibody::InputError) -> ModelError {
     match e {
-        tompc_multibody::InputError::Dimension {
-            what,
-            expected,
-            got,
-        } => ModelError::Dimension {
-            what: what.to_string(),
-            expected,
-            got,
+        tompc_multibody::InputError::Dimension(d) => ModelError::Dimension {
+            what: d.what.into_owned(),
+            expected: d.expected,
+            got: d.got,
         },
         tompc_multibody::InputError::NonFinite { .. } => ModelError::NonFinite(e.to_string()),
         other => ModelError::Other(other.to_string()),

@@ -167,7 +167,10 @@ impl PlantConfig {
             if !norm2.is_finite() || norm2 <= 1e-24 {
                 return Err(invalid(
                     "surface.normal",
-                    format!("{:?} must be finite and non-zero", s.normal),
+                    format!(
+                        "[{}, {}, {}] must be finite and non-zero",
+                        s.normal[0], s.normal[1], s.normal[2]
+                    ),
                 ));
             }
             check_scalar("surface.stiffness", s.stiffness, true)?;

@@ -1,6 +1,7 @@
 //! Errors of the closed-loop plant.
 
 use thiserror::Error;
+use tompc_multibody::DimensionError;
 
 /// Why a plant could not be built or stepped. The plant never panics on bad input: every
 /// rejected value is reported here, naming what was wrong.
@@ -14,16 +15,10 @@ pub enum SimError {
         /// What is wrong with it.
         why: String,
     },
-    /// An input or configuration vector has the wrong length.
-    #[error("{what} has length {got}, expected {expected}")]
-    Dimension {
-        /// Which vector.
-        what: &'static str,
-        /// Expected length (or the largest accepted length for per-joint lists).
-        expected: usize,
-        /// Actual length.
-        got: usize,
-    },
+    /// An input or configuration vector has the wrong length (a per-joint list: `expected`
+    /// is the number of joints, its other accepted lengths are named in `what`).
+    #[error(transparent)]
+    Dimension(#[from] DimensionError),
     /// An input (torque, state) or the integrated state contains NaN or ±∞.
     #[error("{what}[{index}] is not finite ({value})")]
     NonFinite {
@@ -48,11 +43,7 @@ pub enum SimError {
 /// Checks the length and finiteness of an input vector.
 pub(crate) fn check_input(what: &'static str, x: &[f64], n: usize) -> Result<(), SimError> {
     if x.len() != n {
-        return Err(SimError::Dimension {
-            what,
-            expected: n,
-            got: x.len(),
-        });
+        return Err(DimensionError::new(what, n, x.len()).into());
     }
     check_finite(what, x)
 }

@@ -4,6 +4,7 @@
 mod common;
 
 use common::*;
+use tompc_multibody::DimensionError;
 use tompc_sim::{Plant, PlantConfig, PlantIntegrator, SimError, SurfaceConfig};
 
 /// The config reads from TOML with defaults filled in, rejects unknown keys, round-trips.
@@ -68,11 +69,11 @@ fn bad_input_is_rejected() {
     assert!(plant.step(&tau).is_err());
     assert!(matches!(
         plant.step(&[0.0; 6]),
-        Err(SimError::Dimension {
+        Err(SimError::Dimension(DimensionError {
             expected: 7,
             got: 6,
             ..
-        })
+        }))
     ));
     assert_eq!((plant.q(), plant.v(), plant.time()), (&q[..], &v[..], t));
     let mut nan_q = Q0;
@@ -94,7 +95,7 @@ fn bad_start_states_are_rejected() {
     nan_q[0] = f64::NAN;
     assert!(matches!(
         Plant::new(&model, &base, &Q0[..6], &V0),
-        Err(SimError::Dimension { .. })
+        Err(SimError::Dimension(_))
     ));
     assert!(Plant::new(&model, &base, &Q0, &V0[..5]).is_err());
     assert!(Plant::new(&model, &base, &nan_q, &V0).is_err());
@@ -164,7 +165,7 @@ fn bad_mismatch_configs_are_rejected() {
             &Q0,
             &V0
         ),
-        Err(SimError::Dimension { .. })
+        Err(SimError::Dimension(_))
     ));
     assert!(Plant::new(
         &model,

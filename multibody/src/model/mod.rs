@@ -6,7 +6,7 @@
 //! range `i..subtree_end[i]`. Fixed joints are merged into their parent body; their child links
 //! stay available as named [`Frame`]s.
 
-use crate::error::ModelBuildError;
+use crate::error::{DimensionError, ModelBuildError};
 use crate::spatial::{axis_rotation, axis_rotation_sc, Inertia, OriginInertia, Se3};
 use crate::structure::AlignedRevolute;
 use crate::warning::ModelWarning;
@@ -246,7 +246,41 @@ impl Shape {
         if good {
             Ok(())
         } else {
-            Err(format!("non-positive or non-finite size in {self:?}"))
+            Err(format!("non-positive or non-finite size in {self}"))
+        }
+    }
+
+    /// `sphere`, `box`, `capsule` or `cylinder`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Shape::Sphere { .. } => "sphere",
+            Shape::Box { .. } => "box",
+            Shape::Capsule { .. } => "capsule",
+            Shape::Cylinder { .. } => "cylinder",
+        }
+    }
+}
+
+/// The kind and its sizes, e.g. `box (half extents 0.1, 0.2, 0.3 m)`.
+impl std::fmt::Display for Shape {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Shape::Sphere { radius } => write!(f, "sphere (radius {radius} m)"),
+            Shape::Box { half_extents: h } => {
+                write!(f, "box (half extents {}, {}, {} m)", h.x, h.y, h.z)
+            }
+            Shape::Capsule {
+                radius,
+                half_length,
+            }
+            | Shape::Cylinder {
+                radius,
+                half_length,
+            } => write!(
+                f,
+                "{} (radius {radius} m, half length {half_length} m)",
+                self.name()
+            ),
         }
     }
 }
@@ -428,10 +462,12 @@ impl Model {
     /// it does not depend on the armature.
     pub fn set_armature(&mut self, armature: &[f64]) -> Result<(), ModelBuildError> {
         if armature.len() != self.nv() {
-            return Err(ModelBuildError::ArmatureLength {
-                expected: self.nv(),
-                got: armature.len(),
-            });
+            return Err(DimensionError::new(
+                "armature (one entry per movable joint)",
+                self.nv(),
+                armature.len(),
+            )
+            .into());
         }
         for (j, &a) in self.joints.iter().zip(armature) {
             check_armature(&j.name, a)?;

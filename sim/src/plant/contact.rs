@@ -50,7 +50,10 @@ impl Surface {
         if !(norm.is_finite() && norm > 1e-12) {
             return Err(SimError::InvalidConfig {
                 name: "surface.normal".into(),
-                why: format!("{:?} must be finite and non-zero", s.normal),
+                why: format!(
+                    "[{}, {}, {}] must be finite and non-zero",
+                    s.normal[0], s.normal[1], s.normal[2]
+                ),
             });
         }
         Ok(Self {

@@ -2,7 +2,7 @@
 //! lists of the mismatch config.
 
 use crate::error::SimError;
-use tompc_multibody::Model;
+use tompc_multibody::{DimensionError, Model};
 
 /// Copy of `model` whose moving bodies have their mass, first moment and rotational inertia
 /// scaled (the centre of mass stays put: the same geometry made of a denser material), so
@@ -40,10 +40,11 @@ pub(super) fn expand(
         0 => Ok(vec![default; n]),
         1 => Ok(vec![values[0]; n]),
         len if len == n => Ok(values.to_vec()),
-        len => Err(SimError::Dimension {
-            what,
-            expected: n,
-            got: len,
-        }),
+        len => Err(DimensionError::new(
+            format!("{what} (no value, one value, or one per joint)"),
+            n,
+            len,
+        )
+        .into()),
     }
 }

@@ -17,7 +17,9 @@ use contact::Surface;
 use dynamics::Forces;
 use integrator::Workspace;
 use mismatch::expand;
-use tompc_multibody::{forward_kinematics_velocity, frame_placement, Data, Model, Se3};
+use tompc_multibody::{
+    forward_kinematics_velocity, frame_placement, Data, DimensionError, Model, Se3,
+};
 
 /// The simulated robot: integrates the (perturbed) rigid-body dynamics under commanded
 /// torques, joint friction, torque noise and surface contact, one `dt` per [`step`](Self::step).
@@ -194,11 +196,7 @@ impl Plant {
         let n = self.model.nv();
         check_input("v", v, n)?;
         if out.len() != n {
-            return Err(SimError::Dimension {
-                what: "friction torque output",
-                expected: n,
-                got: out.len(),
-            });
+            return Err(DimensionError::new("friction torque output", n, out.len()).into());
         }
         for i in 0..n {
             out[i] = self.forces.friction(i, v[i]);
