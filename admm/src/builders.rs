@@ -3,7 +3,7 @@
 
 use crate::KnotConstraint;
 use faer::Mat;
-use tompc_core::{BoxSet, PolytopeSet, ProblemError};
+use tompc_core::{BoxSet, DimensionError, PolytopeSet, ProblemError};
 
 /// A bound `lower ≤ v[index] ≤ upper` on one state or control entry (either side may be
 /// infinite).
@@ -47,10 +47,12 @@ pub fn state_and_control_bounds(
     for (what, bounds, n) in [("state", state, nx), ("control", control, nu)] {
         for b in bounds {
             if b.index >= n {
-                return Err(ProblemError::Dimension {
-                    what: format!("{what} bound index (must be below the {what} size)"),
-                    expected: n,
-                    got: b.index,
+                return Err(ProblemError::InvalidSetting {
+                    name: "bounds",
+                    why: format!(
+                        "{what} entry {} does not exist (the {what} has {n})",
+                        b.index
+                    ),
                 });
             }
             if b.lower.is_nan() || b.upper.is_nan() || b.lower > b.upper {
@@ -104,11 +106,11 @@ pub fn stack_boxes(
     b: Vec<Option<KnotConstraint>>,
 ) -> Result<Vec<Option<KnotConstraint>>, ProblemError> {
     if a.len() != b.len() {
-        return Err(ProblemError::Dimension {
-            what: "knots of the second constraint list".into(),
-            expected: a.len(),
-            got: b.len(),
-        });
+        return Err(ProblemError::Dimension(DimensionError::new(
+            "knots of the second constraint list",
+            a.len(),
+            b.len(),
+        )));
     }
     a.into_iter()
         .zip(b)
@@ -124,11 +126,11 @@ pub fn stack_boxes(
                     });
                 };
                 if a.gx.ncols() != b.gx.ncols() || a.gu.ncols() != b.gu.ncols() {
-                    return Err(ProblemError::Dimension {
-                        what: format!("knot {t}: columns of the second constraint's maps"),
-                        expected: a.gx.ncols() + a.gu.ncols(),
-                        got: b.gx.ncols() + b.gu.ncols(),
-                    });
+                    return Err(ProblemError::Dimension(DimensionError::new(
+                        format!("knot {t}: columns of the second constraint's maps"),
+                        a.gx.ncols() + a.gu.ncols(),
+                        b.gx.ncols() + b.gu.ncols(),
+                    )));
                 }
                 let (ma, mb) = (a.gx.nrows(), b.gx.nrows());
                 let stack = |p: &Mat<f64>, q: &Mat<f64>| {
@@ -251,7 +253,14 @@ mod tests {
     #[test]
     fn bad_bounds_are_typed_errors() {
         let bad_index = state_and_control_bounds(2, 1, 3, &[Bound::symmetric(2, 1.0)], &[]);
-        assert!(matches!(bad_index, Err(ProblemError::Dimension { .. })));
+        let Err(ProblemError::InvalidSetting {
+            name: "bounds",
+            why,
+        }) = &bad_index
+        else {
+            panic!("a bound on entry 2 of a 2-state is an InvalidSetting")
+        };
+        assert_eq!(why, "state entry 2 does not exist (the state has 2)");
         let empty = state_and_control_bounds(2, 1, 3, &[], &[Bound::new(0, 1.0, -1.0)]);
         assert!(matches!(empty, Err(ProblemError::InvalidSetting { .. })));
         let nan = state_and_control_bounds(2, 1, 3, &[Bound::new(0, f64::NAN, 1.0)], &[]);

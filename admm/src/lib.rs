@@ -51,8 +51,8 @@ use rayon::prelude::*;
 use std::time::{Duration, Instant};
 use tompc_core::qp::{QpBackend, QpError, QpProblem};
 use tompc_core::{
-    BoxSet, Dynamics, KktScratch, KnotPenalty, Penalty, PolytopeSet, Problem, ProblemError,
-    ShootingSolver, Trajectory,
+    BoxSet, DimensionError, Dynamics, KktScratch, KnotPenalty, Penalty, PolytopeSet, Problem,
+    ProblemError, ShootingSolver, Trajectory,
 };
 
 /// A callback shown every ADMM log line as it is written ([`Admm::set_observer`]).
@@ -119,11 +119,11 @@ fn check_constraint(t: usize, c: &KnotConstraint) -> Result<(), ProblemError> {
         if got == m {
             Ok(())
         } else {
-            Err(ProblemError::Dimension {
-                what: format!("constraint {t}: {what}"),
-                expected: m,
+            Err(ProblemError::Dimension(DimensionError::new(
+                format!("constraint {t}: {what}"),
+                m,
                 got,
-            })
+            )))
         }
     };
     dim("rows of gx", c.gx.nrows())?;
@@ -416,11 +416,11 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             .map(|ms| start + Duration::from_secs_f64(ms / 1e3));
         let horizon = problem.horizon();
         if self.constraints.len() != horizon + 1 {
-            return Err(ProblemError::Dimension {
-                what: "constraints (one entry per knot, T + 1)".into(),
-                expected: horizon + 1,
-                got: self.constraints.len(),
-            }
+            return Err(ProblemError::Dimension(DimensionError::new(
+                "constraints (one entry per knot, T + 1)",
+                horizon + 1,
+                self.constraints.len(),
+            ))
             .into());
         }
         problem.check_trajectory(y, "ADMM warm start")?;

@@ -1,7 +1,7 @@
 //! Constraint sets for ADMM's z-step: `z = argmin h(z) + ρ/2‖z − v‖² s.t. z ∈ Z`, per knot.
 //! Boxes project in closed form; coupled polytopes (and sets with a cost h) become a small QP.
 
-use crate::error::ProblemError;
+use crate::error::{DimensionError, ProblemError};
 use crate::qp::QpProblem;
 use faer::Mat;
 
@@ -52,11 +52,11 @@ pub trait ConstraintSet: Send + Sync {
 
 fn check_bounds(what: &str, lower: &[f64], upper: &[f64]) -> Result<(), ProblemError> {
     if lower.len() != upper.len() {
-        return Err(ProblemError::Dimension {
-            what: format!("{what} upper bounds"),
-            expected: lower.len(),
-            got: upper.len(),
-        });
+        return Err(ProblemError::Dimension(DimensionError::new(
+            format!("{what} upper bounds"),
+            lower.len(),
+            upper.len(),
+        )));
     }
     for (i, (l, u)) in lower.iter().zip(upper).enumerate() {
         if l.is_nan() || u.is_nan() {
@@ -158,19 +158,19 @@ impl ConstraintSet for PolytopeSet {
         check_bounds("polytope rows", &self.row_lower, &self.row_upper)?;
         let n = self.dim();
         if self.rows.ncols() != n || self.rows.nrows() != self.row_lower.len() {
-            return Err(ProblemError::Dimension {
-                what: "polytope rows".into(),
-                expected: n,
-                got: self.rows.ncols(),
-            });
+            return Err(ProblemError::Dimension(DimensionError::new(
+                "polytope rows",
+                n,
+                self.rows.ncols(),
+            )));
         }
         if let Some((h, g)) = &self.cost {
             if h.nrows() != n || h.ncols() != n || g.len() != n {
-                return Err(ProblemError::Dimension {
-                    what: "polytope cost".into(),
-                    expected: n,
-                    got: g.len(),
-                });
+                return Err(ProblemError::Dimension(DimensionError::new(
+                    "polytope cost",
+                    n,
+                    g.len(),
+                )));
             }
         }
         Ok(())

@@ -1,20 +1,117 @@
 //! Typed errors shared by models and solvers.
+//!
+//! Two small types are shared by the enums here: [`DimensionError`], the one shape of a size
+//! that does not fit (every "wrong length" of the solver crates is one), and [`ExternalError`],
+//! an error of a library the model calls (a multibody algorithm, a collision query) that `core`
+//! cannot name, kept typed rather than turned into text.
 
+use std::borrow::Cow;
+use std::sync::Arc;
 use thiserror::Error;
+
+/// A size that does not fit: `what` has `got` where `expected` is needed. The one shape of the
+/// dimension errors of models, problems and QPs (`ModelError::Dimension`,
+/// `ProblemError::Dimension`, `QpError::Dimension` wrap it); `tompc-multibody`, which does not
+/// depend on `core`, has the same struct under the same name.
+#[derive(Debug, Error, Clone, PartialEq, Eq)]
+#[error("{what}: expected dimension {expected}, got {got}")]
+pub struct DimensionError {
+    /// Which quantity has the wrong size (`x0`, `warm start: us[3]`, `penalty knots`, ...).
+    pub what: Cow<'static, str>,
+    /// The size needed.
+    pub expected: usize,
+    /// The size given.
+    pub got: usize,
+}
+
+impl DimensionError {
+    /// `what` has `got` where `expected` is needed (a `&'static str` name allocates nothing).
+    pub fn new(what: impl Into<Cow<'static, str>>, expected: usize, got: usize) -> Self {
+        Self {
+            what: what.into(),
+            expected,
+            got,
+        }
+    }
+
+    /// `Ok` if `expected == got`; the name is formatted only on failure.
+    pub fn check<S: Into<Cow<'static, str>>>(
+        what: impl FnOnce() -> S,
+        expected: usize,
+        got: usize,
+    ) -> Result<(), Self> {
+        if expected == got {
+            Ok(())
+        } else {
+            Err(Self::new(what(), expected, got))
+        }
+    }
+}
+
+/// An error of a library below the model that `core` cannot name (a multibody algorithm that
+/// rejected its input, a collision query), kept typed: [`ExternalError::downcast_ref`] gives the
+/// original error back, and its message and sources are shown as they are.
+///
+/// Equality is by type name and message: the errors of the solvers derive `PartialEq` (tests
+/// compare them, a report compares the error of one call with the next), and a
+/// `dyn Error` has no equality of its own. Two external errors are equal when they have the same
+/// type and say the same thing, whether or not they are the same object.
+#[derive(Debug, Clone)]
+pub struct ExternalError {
+    type_name: &'static str,
+    error: Arc<dyn std::error::Error + Send + Sync>,
+}
+
+impl ExternalError {
+    /// Wraps `error`, keeping its type.
+    pub fn new<E: std::error::Error + Send + Sync + 'static>(error: E) -> Self {
+        Self {
+            type_name: std::any::type_name::<E>(),
+            error: Arc::new(error),
+        }
+    }
+
+    /// The original error if it is an `E`.
+    pub fn downcast_ref<E: std::error::Error + 'static>(&self) -> Option<&E> {
+        self.error.downcast_ref::<E>()
+    }
+
+    /// The original error.
+    pub fn get(&self) -> &(dyn std::error::Error + Send + Sync + 'static) {
+        &*self.error
+    }
+
+    /// The Rust type name of the original error (e.g. `tompc_multibody::error::InputError`).
+    pub fn type_name(&self) -> &'static str {
+        self.type_name
+    }
+}
+
+impl std::fmt::Display for ExternalError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.error.fmt(f)
+    }
+}
+
+/// Transparent: the message is the original's, and so are its sources.
+impl std::error::Error for ExternalError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.error.source()
+    }
+}
+
+impl PartialEq for ExternalError {
+    fn eq(&self, other: &Self) -> bool {
+        self.type_name == other.type_name && self.error.to_string() == other.error.to_string()
+    }
+}
 
 /// An error raised while evaluating a model (dynamics, residual or cost) at one point.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ModelError {
     /// An input or output had the wrong length.
-    #[error("{what}: expected dimension {expected}, got {got}")]
-    Dimension {
-        /// Which quantity had the wrong size.
-        what: String,
-        /// The size the model expects.
-        expected: usize,
-        /// The size it was given.
-        got: usize,
-    },
+    #[error(transparent)]
+    Dimension(#[from] DimensionError),
     /// The model produced or received a non-finite number.
     #[error("non-finite value in {0}")]
     NonFinite(String),
@@ -33,9 +130,17 @@ pub enum ModelError {
         /// Why it is refused.
         why: String,
     },
-    /// Anything else the model wants to report (a library below it failed: its message).
-    #[error("{0}")]
-    Other(String),
+    /// A library below the model failed (e.g. a multibody algorithm or a collision query): its
+    /// error, typed ([`ExternalError::downcast_ref`]).
+    #[error(transparent)]
+    External(ExternalError),
+}
+
+impl ModelError {
+    /// A [`ModelError::External`] holding `error`.
+    pub fn external<E: std::error::Error + Send + Sync + 'static>(error: E) -> Self {
+        ModelError::External(ExternalError::new(error))
+    }
 }
 
 /// Checks a length, naming the quantity in the error: the one dimension check of models.
@@ -43,11 +148,7 @@ pub fn check_len(what: &str, expected: usize, got: usize) -> Result<(), ModelErr
     if expected == got {
         Ok(())
     } else {
-        Err(ModelError::Dimension {
-            what: what.to_string(),
-            expected,
-            got,
-        })
+        Err(DimensionError::new(what.to_owned(), expected, got).into())
     }
 }
 
@@ -55,15 +156,8 @@ pub fn check_len(what: &str, expected: usize, got: usize) -> Result<(), ModelErr
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ProblemError {
     /// Sizes do not fit together.
-    #[error("dimension mismatch in {what}: expected {expected}, got {got}")]
-    Dimension {
-        /// Which quantity had the wrong size (e.g. `x0`, `warm start us[3]`).
-        what: String,
-        /// The size the problem expects.
-        expected: usize,
-        /// The size it was given.
-        got: usize,
-    },
+    #[error(transparent)]
+    Dimension(#[from] DimensionError),
     /// A given vector contains NaN or infinity.
     #[error("non-finite value in {0}")]
     NonFinite(String),
@@ -120,4 +214,43 @@ pub enum SolveError {
     /// The solver does not offer what was asked of it (e.g. the LQ interface).
     #[error("unsupported: {0}")]
     Unsupported(String),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, Error, PartialEq)]
+    #[error("pair {0} is too close")]
+    struct Below(usize);
+
+    #[test]
+    fn a_dimension_error_names_what_and_both_sizes() {
+        let e = ModelError::from(DimensionError::new("x0", 14, 7));
+        assert_eq!(e.to_string(), "x0: expected dimension 14, got 7");
+        assert_eq!(DimensionError::check(|| "u", 2, 2), Ok(()));
+        let p =
+            ProblemError::from(DimensionError::check(|| format!("us[{}]", 3), 2, 1).unwrap_err());
+        assert_eq!(p.to_string(), "us[3]: expected dimension 2, got 1");
+    }
+
+    #[test]
+    fn an_external_error_keeps_its_type_and_message() {
+        let e = ModelError::external(Below(3));
+        assert_eq!(e.to_string(), "pair 3 is too close");
+        let ModelError::External(x) = &e else {
+            panic!("not external: {e}")
+        };
+        assert_eq!(x.downcast_ref::<Below>(), Some(&Below(3)));
+        assert!(x.downcast_ref::<DimensionError>().is_none());
+        assert!(x.type_name().ends_with("Below"), "{}", x.type_name());
+        // equal by type and message, not by identity
+        assert_eq!(e, ModelError::external(Below(3)));
+        assert_ne!(e, ModelError::external(Below(4)));
+        assert_ne!(
+            e,
+            ModelError::external(DimensionError::new("pair 3 is too close", 0, 0))
+        );
+        assert_eq!(e.clone(), e);
+    }
 }

@@ -28,7 +28,7 @@ pub mod trajectory;
 pub use constraint::{BoxSet, ConstraintSet, PolytopeSet};
 pub use cost::{Activation, AsAny, CostHandle, CostSum, CostSumData, CostTerm, Residual};
 pub use dynamics::{Dynamics, SecondOrderScratch};
-pub use error::{ModelError, ProblemError, SolveError};
+pub use error::{DimensionError, ExternalError, ModelError, ProblemError, SolveError};
 pub use kkt::KktScratch;
 pub use knot_constraint::KnotConstraint;
 pub use penalty::{KnotPenalty, Penalty};

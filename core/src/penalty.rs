@@ -3,7 +3,7 @@
 //! with `c_t = z_t − λ_t/ρ`). A solver folds it into each knot's quadratic model and knows
 //! nothing else about ADMM.
 
-use crate::error::ProblemError;
+use crate::error::{DimensionError, ProblemError};
 use crate::quadratic::QuadraticModel;
 use faer::Mat;
 
@@ -45,17 +45,8 @@ impl KnotPenalty {
     /// zero target.
     pub fn new(gx: Mat<f64>, gu: Mat<f64>, rho: Vec<f64>) -> Result<Self, ProblemError> {
         let m = gx.nrows();
-        if gu.nrows() != m || rho.len() != m {
-            return Err(ProblemError::Dimension {
-                what: "penalty rows (gu rows / rho length)".into(),
-                expected: m,
-                got: if gu.nrows() != m {
-                    gu.nrows()
-                } else {
-                    rho.len()
-                },
-            });
-        }
+        DimensionError::check(|| "penalty rows of gu (one per row of gx)", m, gu.nrows())?;
+        DimensionError::check(|| "penalty weights rho (one per row of gx)", m, rho.len())?;
         if rho.iter().any(|r| !r.is_finite() || *r < 0.0) {
             return Err(ProblemError::InvalidSetting {
                 name: "rho",
@@ -159,17 +150,13 @@ impl KnotPenalty {
     /// Replaces G by `gx`, `gu` of the same shape (a linearised constraint that moved) and
     /// refreshes the cache; allocates nothing.
     pub fn set_map(&mut self, gx: &Mat<f64>, gu: &Mat<f64>) -> Result<(), ProblemError> {
-        if gx.nrows() != self.gx.nrows()
-            || gx.ncols() != self.gx.ncols()
-            || gu.nrows() != self.gu.nrows()
-            || gu.ncols() != self.gu.ncols()
-        {
-            return Err(ProblemError::Dimension {
-                what: "penalty map G (same shape as before)".into(),
-                expected: self.gx.nrows() * (self.gx.ncols() + self.gu.ncols()),
-                got: gx.nrows() * (gx.ncols() + gu.ncols()),
-            });
-        }
+        let same = |what: &'static str, before: usize, now: usize| {
+            DimensionError::check(|| format!("penalty map G: {what} (as before)"), before, now)
+        };
+        same("rows of gx", self.gx.nrows(), gx.nrows())?;
+        same("columns of gx", self.gx.ncols(), gx.ncols())?;
+        same("rows of gu", self.gu.nrows(), gu.nrows())?;
+        same("columns of gu", self.gu.ncols(), gu.ncols())?;
         for j in 0..gx.ncols() {
             self.gx
                 .col_as_slice_mut(j)
@@ -218,11 +205,11 @@ impl KnotPenalty {
             return Ok(());
         }
         if rho.len() != self.rows() {
-            return Err(ProblemError::Dimension {
-                what: "penalty weights".into(),
-                expected: self.rows(),
-                got: rho.len(),
-            });
+            return Err(ProblemError::Dimension(DimensionError::new(
+                "penalty weights",
+                self.rows(),
+                rho.len(),
+            )));
         }
         if rho.iter().any(|r| !r.is_finite() || *r < 0.0) {
             return Err(ProblemError::InvalidSetting {

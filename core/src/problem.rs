@@ -2,7 +2,7 @@
 
 use crate::cost::CostSum;
 use crate::dynamics::Dynamics;
-use crate::error::{ModelError, ProblemError, SolveError};
+use crate::error::{DimensionError, ModelError, ProblemError, SolveError};
 use crate::knot_constraint::KnotConstraint;
 use crate::linalg::mat_is_finite;
 use crate::quadratic::QuadraticModel;
@@ -70,15 +70,7 @@ fn model_err(knot: usize) -> impl Fn(ModelError) -> SolveError {
 }
 
 fn check_len(what: impl Fn() -> String, expected: usize, got: usize) -> Result<(), ProblemError> {
-    if expected == got {
-        Ok(())
-    } else {
-        Err(ProblemError::Dimension {
-            what: what(),
-            expected,
-            got,
-        })
-    }
+    Ok(DimensionError::check(what, expected, got)?)
 }
 
 fn check_finite(what: impl Fn() -> String, v: &[f64]) -> Result<(), ProblemError> {
@@ -106,17 +98,9 @@ impl<D: Dynamics> Problem<D> {
         check_len(|| "x0".into(), nx, x0.len())?;
         check_finite(|| "x0".into(), &x0)?;
         for (t, s) in stages.iter().enumerate() {
-            check_len(|| format!("stage {t} state dimension"), nx, s.dynamics.nx())?;
-            check_len(
-                || format!("stage {t} tangent dimension"),
-                ndx,
-                s.dynamics.ndx(),
-            )?;
-            check_len(
-                || format!("stage {t} control dimension"),
-                nu,
-                s.dynamics.nu(),
-            )?;
+            check_len(|| format!("stage {t} dynamics nx"), nx, s.dynamics.nx())?;
+            check_len(|| format!("stage {t} dynamics ndx"), ndx, s.dynamics.ndx())?;
+            check_len(|| format!("stage {t} dynamics nu"), nu, s.dynamics.nu())?;
             check_len(|| format!("stage {t} cost ndx"), ndx, s.cost.ndx())?;
             check_len(|| format!("stage {t} cost nu"), nu, s.cost.nu())?;
         }

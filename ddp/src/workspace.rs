@@ -1,7 +1,9 @@
 //! Solver workspace: every buffer a shooting iteration needs, sized once per problem shape.
 
 use faer::Mat;
-use tompc_core::{Dynamics, KnotModel, Penalty, Problem, ProblemError, QuadraticModel, Trajectory};
+use tompc_core::{
+    DimensionError, Dynamics, KnotModel, Penalty, Problem, ProblemError, QuadraticModel, Trajectory,
+};
 
 /// The quadratic cost model a pass reads at a knot: the solver's penalised copy if the knot
 /// is `penalised` (made by [`Workspace::load_models`]), else the problem's model itself
@@ -202,15 +204,7 @@ pub(crate) fn check_penalty<D: Dynamics>(
     let horizon = problem.horizon();
     // the message is formatted only on failure: a warm solve allocates nothing
     let dim = |what: &dyn Fn() -> String, expected: usize, got: usize| {
-        if expected == got {
-            Ok(())
-        } else {
-            Err(ProblemError::Dimension {
-                what: what(),
-                expected,
-                got,
-            })
-        }
+        DimensionError::check(what, expected, got).map_err(ProblemError::from)
     };
     dim(&|| "penalty knots".into(), horizon + 1, p.knots.len())?;
     if problem.nx() != problem.ndx() {

@@ -68,10 +68,8 @@ pub fn vector_n<'py>(obj: &Bound<'py, PyAny>, name: &str, n: usize) -> PyResult<
     let f = vector(obj, name)?;
     let s = f.slice();
     if s.len() != n {
-        return Err(input_msg(format!(
-            "{name} has length {}, expected {n}",
-            s.len()
-        )));
+        let e = tompc_core::DimensionError::new(name.to_owned(), n, s.len());
+        return Err(input_msg(e.to_string()));
     }
     if let Some(i) = s.iter().position(|x| !x.is_finite()) {
         return Err(input_msg(format!("{name}[{i}] is not finite ({})", s[i])));

@@ -80,7 +80,7 @@ fn activation(t: &Term, dim: usize) -> PyResult<Activation> {
     })
 }
 
-use tompc_core::ModelError;
+use tompc_core::{DimensionError, ModelError};
 
 /// A residual whose reference a term may set from a vector (`reference=` in Python).
 trait VectorReference {
@@ -106,11 +106,11 @@ impl VectorReference for ForceResidual {
     fn set_vector_reference(&mut self, r: &[f64]) -> Result<(), ModelError> {
         match r {
             [x, y, z] => self.set_target([*x, *y, *z]),
-            _ => Err(ModelError::Dimension {
-                what: "force reference".into(),
-                expected: 3,
-                got: r.len(),
-            }),
+            _ => Err(ModelError::Dimension(DimensionError::new(
+                "force reference",
+                3,
+                r.len(),
+            ))),
         }
     }
 }

@@ -15,7 +15,7 @@ def test_hierarchy():
 @pytest.mark.parametrize(
     "call, mentions",
     [
-        (lambda m: m.rnea(np.zeros(3), np.zeros(7), np.zeros(7)), "q has length 3, expected 7"),
+        (lambda m: m.rnea(np.zeros(3), np.zeros(7), np.zeros(7)), "q: expected dimension 7, got 3"),
         (lambda m: m.rnea(np.zeros((7, 1)), np.zeros(7), np.zeros(7)), "q must be a 1-D array, got shape (7, 1)"),
         (lambda m: m.aba(np.zeros(7), np.full(7, np.nan), np.zeros(7)), "v[0] is not finite"),
         (lambda m: m.crba(np.array([0, 0, np.inf, 0, 0, 0, 0])), "q[2] is not finite"),
@@ -23,9 +23,9 @@ def test_hierarchy():
         (lambda m: m.frame_placement(np.zeros(7), "no_such_frame"), "no frame named 'no_such_frame'"),
         (lambda m: m.frame_placement(np.zeros(7), 10_000), "frame index 10000 out of range"),
         (lambda m: m.frame_jacobian(np.zeros(7), "panda_hand", "body"), "reference must be"),
-        (lambda m: m.rnea(np.zeros(7), np.zeros(7), np.zeros(7), fext=[("panda_hand", np.zeros(5))]), "fext wrench has length 5"),
+        (lambda m: m.rnea(np.zeros(7), np.zeros(7), np.zeros(7), fext=[("panda_hand", np.zeros(5))]), "fext wrench: expected dimension 6, got 5"),
         (lambda m: m.frame_id("nope"), "no frame named 'nope'"),
-        (lambda m: m.distances(np.zeros(6), [tompc.Obstacle.sphere(0.1, [1, 0, 0])]), "q has length 6"),
+        (lambda m: m.distances(np.zeros(6), [tompc.Obstacle.sphere(0.1, [1, 0, 0])]), "q: expected dimension 7, got 6"),
     ],
 )
 def test_bad_kernel_inputs(panda, call, mentions):
@@ -44,7 +44,7 @@ def test_bad_urdf(tmp_path):
 def test_bad_obstacles():
     with pytest.raises(tompc.InputError, match="non-positive"):
         tompc.Obstacle.sphere(-1.0, [0, 0, 0])
-    with pytest.raises(tompc.InputError, match="position has length 2"):
+    with pytest.raises(tompc.InputError, match="position: expected dimension 3, got 2"):
         tompc.Obstacle.sphere(0.1, [0, 0])
     with pytest.raises(tompc.InputError, match="not orthonormal"):
         tompc.Obstacle.box([0.1, 0.1, 0.1], [0, 0, 0], rotation=np.ones((3, 3)))
@@ -80,7 +80,7 @@ def test_bad_problems_and_methods():
         tompc.ReachProblem(bounds="tight")
     with pytest.raises(tompc.InputError, match="no such frame|frame"):
         tompc.ReachProblem(frame="nope")
-    with pytest.raises(tompc.InputError, match="q0 has length 3"):
+    with pytest.raises(tompc.InputError, match="q0: expected dimension 7, got 3"):
         tompc.ReachProblem(q0=[0, 0, 0])
     with pytest.raises(tompc.InputError, match="target must have shape"):
         tompc.ReachProblem(target=np.eye(3))

@@ -95,7 +95,7 @@ def test_bad_terms_are_input_errors_and_change_nothing():
         p.add_bounds(control=[(0, 1.0, -1.0)])
     with pytest.raises(tompc.InputError, match="interaction needs 'anchor'"):
         tompc.Problem(interaction={"frame": "panda_hand"})
-    with pytest.raises(tompc.InputError, match="q0 has length 2"):
+    with pytest.raises(tompc.InputError, match="q0: expected dimension 7, got 2"):
         tompc.Problem(q0=[0.0, 0.0])
     assert p.costs == []
     p.add_cost("u", "control", 1e-2)

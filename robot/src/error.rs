@@ -1,6 +1,6 @@
 //! Errors of the Panda module: building models, dynamics, residuals and problems.
 
-use tompc_core::{ModelError, ProblemError};
+use tompc_core::{DimensionError, ModelError, ProblemError};
 
 /// Why a Panda model, residual or problem could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -38,15 +38,17 @@ pub enum RobotError {
     },
 }
 
-/// Maps a multibody input error (wrong length, NaN) to the core's model error.
+/// Maps a multibody input error to the core's model error: a wrong length is the core's
+/// [`DimensionError`] (the same struct in both crates), a NaN/∞ input a
+/// [`ModelError::NonFinite`], anything else (an index out of range, a singular mass matrix) the
+/// multibody error itself, typed, in [`ModelError::External`].
 pub(crate) fn input_error(e: tompc_multibody::InputError) -> ModelError {
+    use tompc_multibody::InputError;
     match e {
-        tompc_multibody::InputError::Dimension(d) => ModelError::Dimension {
-            what: d.what.into_owned(),
-            expected: d.expected,
-            got: d.got,
-        },
-        tompc_multibody::InputError::NonFinite { .. } => ModelError::NonFinite(e.to_string()),
-        other => ModelError::Other(other.to_string()),
+        InputError::Dimension(d) => DimensionError::new(d.what, d.expected, d.got).into(),
+        InputError::NonFinite { what, index, value } => {
+            ModelError::NonFinite(format!("{what}[{index}] = {value}"))
+        }
+        other => ModelError::external(other),
     }
 }

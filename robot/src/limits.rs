@@ -93,7 +93,7 @@ pub fn frame_half_space(
     };
     let frame = model
         .frame_id(&half_space.frame)
-        .ok_or_else(|| invalid(format!("no frame named {:?}", half_space.frame)))?;
+        .ok_or_else(|| invalid(format!("no frame named '{}'", half_space.frame)))?;
     let n = Vector3::from(half_space.normal);
     if !(n.norm() > 0.0 && n.iter().all(|v| v.is_finite()) && half_space.offset.is_finite()) {
         return Err(invalid(

@@ -3,7 +3,7 @@
 
 use faer::reborrow::ReborrowMut;
 use faer::MatMut;
-use tompc_core::{ModelError, Residual};
+use tompc_core::{DimensionError, ModelError, Residual};
 
 /// The concatenation `r = (r₁, r₂, …)` of residuals over the same knot data `S`. With an
 /// `Activation::Quadratic` whose weights repeat each part's weight over its rows, the term
@@ -58,11 +58,11 @@ impl<S: 'static> Residual<S> for StackedResidual<S> {
 
     fn calc(&self, shared: &S, x: &[f64], u: &[f64], r: &mut [f64]) -> Result<(), ModelError> {
         if r.len() != self.dim {
-            return Err(ModelError::Dimension {
-                what: "stacked residual".into(),
-                expected: self.dim,
-                got: r.len(),
-            });
+            return Err(ModelError::Dimension(DimensionError::new(
+                "stacked residual",
+                self.dim,
+                r.len(),
+            )));
         }
         let mut off = 0;
         for p in &self.parts {

@@ -1,7 +1,7 @@
 //! Linear dynamics `x' = A x + B u + c`, the LQR building block, and the double integrator.
 
 use faer::{Mat, MatMut};
-use tompc_core::{Dynamics, ModelError};
+use tompc_core::{DimensionError, Dynamics, ModelError};
 
 /// Discrete linear dynamics `x' = A x + B u + c`. Its second-order term is zero (analytic).
 #[derive(Debug, Clone)]
@@ -21,11 +21,11 @@ impl LinearDynamics {
             ("c length", c.len()),
         ] {
             if got != n {
-                return Err(ModelError::Dimension {
-                    what: format!("linear dynamics {what}"),
-                    expected: n,
+                return Err(ModelError::Dimension(DimensionError::new(
+                    format!("linear dynamics {what}"),
+                    n,
                     got,
-                });
+                )));
             }
         }
         Ok(Self { a, b, c })

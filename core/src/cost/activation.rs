@@ -1,6 +1,6 @@
 //! Activations: how a residual becomes a scalar, with its derivatives.
 
-use crate::error::ModelError;
+use crate::error::{DimensionError, ModelError};
 use serde::{Deserialize, Serialize};
 
 /// How a residual is turned into a scalar. All activations have a diagonal Hessian in `r`.
@@ -39,10 +39,12 @@ impl Activation {
     }
 
     pub(super) fn check(&self, name: &str, dim: usize) -> Result<(), ModelError> {
-        let bad = |what: &str, got: usize| ModelError::Dimension {
-            what: format!("activation {what} of cost `{name}`"),
-            expected: dim,
-            got,
+        let bad = |what: &str, got: usize| {
+            ModelError::Dimension(DimensionError::new(
+                format!("activation {what} of cost `{name}`"),
+                dim,
+                got,
+            ))
         };
         match self {
             Activation::Quadratic { weights } if weights.len() != dim => {

@@ -6,7 +6,7 @@ mod evaluation;
 pub use activation::Activation;
 pub use evaluation::{CostSumData, TermData};
 
-use crate::error::ModelError;
+use crate::error::{DimensionError, ModelError};
 use faer::MatMut;
 use std::any::Any;
 use std::marker::PhantomData;
@@ -209,11 +209,11 @@ impl<S: 'static> CostSum<S> {
             Activation::QuadraticBarrier { weights, .. } => weights,
         };
         if current.len() != weights.len() {
-            return Err(ModelError::Dimension {
-                what: format!("activation weights of cost `{}`", term.name),
-                expected: current.len(),
-                got: weights.len(),
-            });
+            return Err(ModelError::Dimension(DimensionError::new(
+                format!("activation weights of cost `{}`", term.name),
+                current.len(),
+                weights.len(),
+            )));
         }
         if let Some(w) = weights.iter().find(|w| !(**w >= 0.0 && w.is_finite())) {
             return Err(ModelError::Invalid {

@@ -388,11 +388,13 @@ impl RepulsionResidual {
     pub fn set_target(&mut self, form: &RepulsionTarget) -> Result<(), tompc_core::ModelError> {
         let n = self.nv;
         if form.l.nrows() != n || form.l.ncols() != n || form.target.len() != n {
-            return Err(tompc_core::ModelError::Dimension {
-                what: "repulsion L (nv × nv) and q̇* (nv)".into(),
-                expected: n,
-                got: form.target.len(),
-            });
+            return Err(tompc_core::ModelError::Dimension(
+                tompc_core::DimensionError::new(
+                    "repulsion L (nv × nv) and q̇* (nv)",
+                    n,
+                    form.target.len(),
+                ),
+            ));
         }
         if form.l.iter().chain(&form.target).any(|v| !v.is_finite()) {
             return Err(tompc_core::ModelError::NonFinite("repulsion target".into()));

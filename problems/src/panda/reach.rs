@@ -4,7 +4,10 @@
 use std::f64::consts::PI;
 use std::path::Path;
 use std::sync::Arc;
-use tompc_core::{Activation, ControlResidual, CostSum, Problem, Stage, TerminalStage, Trajectory};
+use tompc_core::{
+    Activation, ControlResidual, CostSum, DimensionError, ModelError, Problem, Stage,
+    TerminalStage, Trajectory,
+};
 use tompc_multibody::{builder_from_urdf_str, generalized_gravity, Model, Se3};
 use tompc_robot::FramePlacementResidual;
 use tompc_robot::JointVelocityResidual;
@@ -162,12 +165,7 @@ pub fn reach_problem_with(model: Arc<Model>, task: &ReachTask) -> Result<ReachPr
             why: "must be at least 1".into(),
         });
     }
-    if task.q0.len() != nv {
-        return Err(RobotError::Invalid {
-            name: "q0",
-            why: format!("has length {}, the model has {nv} joints", task.q0.len()),
-        });
-    }
+    DimensionError::check(|| "q0 (one per joint)", nv, task.q0.len()).map_err(ModelError::from)?;
     let w = &task.weights;
     for (name, v) in [
         ("placement_running weight", w.placement_running),

@@ -15,7 +15,10 @@ use nalgebra::{DMatrix, Vector3};
 use std::sync::Arc;
 use tompc_admm::{Admm, AdmmMode, KnotConstraint};
 use tompc_core::qp::QpBackend;
-use tompc_core::{BoxSet, CostHandle, PolytopeSet, Problem, ShootingSolver, Stage, TerminalStage};
+use tompc_core::{
+    BoxSet, CostHandle, DimensionError, ModelError, PolytopeSet, Problem, ShootingSolver, Stage,
+    TerminalStage,
+};
 use tompc_multibody::{
     compute_distances, forward_kinematics, frame_jacobian, frame_placement, CollisionSet, Data,
     Model, Obstacle, PairTarget, ReferenceFrame, Se3,
@@ -92,15 +95,8 @@ impl TompcProblem {
         let task = &config.task;
         let nv = model.nv();
         for (name, gains) in [("pd.kp", &task.pd.kp), ("pd.kd", &task.pd.kd)] {
-            if gains.len() != nv {
-                return Err(RobotError::Invalid {
-                    name: "pd gains",
-                    why: format!(
-                        "{name} has {} entries, the model has {nv} joints",
-                        gains.len()
-                    ),
-                });
-            }
+            DimensionError::check(|| format!("{name} (one per joint)"), nv, gains.len())
+                .map_err(ModelError::from)?;
         }
         let (model, damping) = mpc_model(model, task)?;
         let tool_frame = model.require_frame(&task.tool_frame)?;

@@ -122,6 +122,6 @@ impl RobotDynamics {
         if reuse && !moved {
             return Ok(());
         }
-        compute_distances(&self.model, mb, set).map_err(|e| ModelError::Other(e.to_string()))
+        compute_distances(&self.model, mb, set).map_err(input_error)
     }
 }

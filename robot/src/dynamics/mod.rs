@@ -13,7 +13,7 @@ use faer::MatMut;
 use nalgebra::DMatrix;
 use std::sync::{Arc, Mutex, RwLock};
 use tompc_core::error::check_len;
-use tompc_core::{Dynamics, ModelError};
+use tompc_core::{DimensionError, Dynamics, ModelError};
 use tompc_multibody::{
     aba, aba_derivatives, forward_kinematics, rnea_derivatives, CollisionSet, Data, FrameWrench,
     Model, Se3,
@@ -99,10 +99,16 @@ impl RobotDynamics {
     /// Adds viscous joint damping `D = diag(damping)` (one finite value ≥ 0 per joint): the
     /// joints are driven by `τ − D q̇`, so `∂q̈/∂q̇` gains `−M⁻¹ D`.
     pub fn with_joint_damping(mut self, damping: Vec<f64>) -> Result<Self, RobotError> {
-        if damping.len() != self.nv() || damping.iter().any(|d| !(d.is_finite() && *d >= 0.0)) {
+        DimensionError::check(|| "joint_damping", self.nv(), damping.len())
+            .map_err(ModelError::from)?;
+        if let Some((i, d)) = damping
+            .iter()
+            .enumerate()
+            .find(|(_, d)| !(d.is_finite() && **d >= 0.0))
+        {
             return Err(RobotError::Invalid {
                 name: "joint_damping",
-                why: format!("needs {} finite values ≥ 0, got {damping:?}", self.nv()),
+                why: format!("entry {i} is {d}: each must be finite and ≥ 0"),
             });
         }
         self.damping = damping;
