@@ -12,9 +12,10 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use faer::{ColRef, MatRef};
 use tompc_core::qp::{
-    check_finite_col, mismatch_error, ActiveBound, QpBackend, QpError, QpProblem, QpSettings,
-    QpSolution, QpStatus, WarmStart,
+    check_finite_col, ActiveBound, QpBackend, QpError, QpProblem, QpSettings, QpSolution, QpStatus,
+    WarmStart,
 };
+use tompc_core::{DimensionError, ExternalError};
 
 /// Row kinds in the conic form.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -189,7 +190,7 @@ impl ClarabelBackend {
         let solver = DefaultSolver::new(&p, &self.q, &a, &self.b, &cones, self.clarabel_settings())
             .map_err(|e| QpError::Backend {
                 backend: "clarabel",
-                message: e.to_string(),
+                source: ExternalError::new(e),
             })?;
         self.solver = Some(solver);
         Ok(())
@@ -353,7 +354,7 @@ impl QpBackend for ClarabelBackend {
         }
         if let Some(a) = warm.active_set {
             if a.len() != m {
-                return Err(mismatch_error("active_set", (m, 1), (a.len(), 1)));
+                return Err(DimensionError::new("active_set", m, a.len()).into());
             }
         }
         Ok(())

@@ -11,9 +11,10 @@ use std::borrow::Cow;
 use faer::{ColRef, MatRef};
 use osqp::{CscMatrix, Problem, Settings, Status};
 use tompc_core::qp::{
-    check_finite_col, mismatch_error, ActiveBound, QpBackend, QpError, QpProblem, QpSettings,
-    QpSolution, QpStatus, WarmStart,
+    check_finite_col, ActiveBound, QpBackend, QpError, QpProblem, QpSettings, QpSolution, QpStatus,
+    WarmStart,
 };
+use tompc_core::{DimensionError, ExternalError};
 
 /// OSQP's representation of an infinite bound.
 const OSQP_INFTY: f64 = 1e30;
@@ -38,10 +39,10 @@ pub struct OsqpBackend {
     sol: QpSolution,
 }
 
-fn backend_error(message: String) -> QpError {
+fn backend_error(error: osqp::SetupError) -> QpError {
     QpError::Backend {
         backend: "osqp",
-        message,
+        source: ExternalError::new(error),
     }
 }
 
@@ -159,7 +160,7 @@ impl QpBackend for OsqpBackend {
             data: Cow::Borrowed(&self.a_data),
         };
         let solver = Problem::new(p, &self.q, a, &self.l, &self.u, &self.osqp_settings())
-            .map_err(|e| backend_error(format!("setup failed: {e:?}")))?;
+            .map_err(backend_error)?;
         self.solver = Some(solver);
         self.prob = Some(problem.clone());
         self.sol = QpSolution::new(n, m);
@@ -234,7 +235,7 @@ impl QpBackend for OsqpBackend {
         let (n, m) = self.dims().ok_or(QpError::NotSetUp)?;
         if let Some(a) = warm.active_set {
             if a.len() != m {
-                return Err(mismatch_error("active_set", (m, 1), (a.len(), 1)));
+                return Err(DimensionError::new("active_set", m, a.len()).into());
             }
         }
         if let Some(x) = warm.x {

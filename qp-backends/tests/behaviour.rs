@@ -5,6 +5,7 @@ mod common;
 use common::{zstep_qp, Rng};
 use faer::{Col, Mat};
 use tompc_core::qp::{ActiveBound, QpBackend, QpError, QpProblem, QpSettings, QpStatus, WarmStart};
+use tompc_core::DimensionError;
 use tompc_qp_backends::{make_backend, DenseActiveSet, QpBackendKind};
 
 fn available() -> Vec<Box<dyn QpBackend>> {
@@ -204,28 +205,39 @@ fn bad_setups_are_rejected(b: &mut dyn QpBackend, good: &QpProblem) {
 
     let mut bad = good.clone();
     bad.q = Col::zeros(5);
-    assert!(matches!(
-        expect_err(b.setup(&bad), name),
-        QpError::DimensionMismatch { what: "P", .. } | QpError::DimensionMismatch { what: "q", .. }
-    ));
+    let e = expect_err(b.setup(&bad), name);
+    let named = match &e {
+        QpError::Shape { what, .. } => *what == "P",
+        QpError::Dimension(d) => d.what == "q",
+        _ => false,
+    };
+    assert!(named, "{name}: {e}");
 }
 
 /// Updates of the wrong size or with bad values are errors after a good setup.
 fn bad_updates_are_rejected(b: &mut dyn QpBackend, good: &QpProblem) {
     let name = b.name();
-    assert!(matches!(
-        expect_err(b.update_q(Col::zeros(3).as_ref()), name),
-        QpError::DimensionMismatch {
-            what: "q",
-            expected_rows: 4,
-            rows: 3,
-            ..
-        }
-    ));
-    assert!(matches!(
-        expect_err(b.update_a(Mat::zeros(6, 5).as_ref()), name),
-        QpError::DimensionMismatch { what: "A", .. }
-    ));
+    let e = expect_err(b.update_q(Col::zeros(3).as_ref()), name);
+    assert_eq!(
+        e,
+        QpError::Dimension(DimensionError::new("q", 4, 3)),
+        "{name}"
+    );
+    assert_eq!(e.to_string(), "q: expected dimension 4, got 3");
+    let e = expect_err(b.update_a(Mat::zeros(6, 5).as_ref()), name);
+    assert!(
+        matches!(
+            e,
+            QpError::Shape {
+                what: "A",
+                got: (6, 5),
+                ..
+            }
+        ),
+        "{name}: {e}"
+    );
+    assert!(e.to_string().starts_with("A: expected a "), "{name}: {e}");
+    assert!(e.to_string().ends_with(" matrix, got 6×5"), "{name}: {e}");
     let mut q = good.q.clone();
     q[1] = f64::INFINITY;
     assert!(matches!(
@@ -245,7 +257,7 @@ fn bad_updates_are_rejected(b: &mut dyn QpBackend, good: &QpProblem) {
     let wrong = QpProblem::new(5, 6);
     assert!(matches!(
         expect_err(b.update(&wrong), name),
-        QpError::DimensionMismatch { .. }
+        QpError::Dimension(_)
     ));
     let y = Col::full(5, 0.0);
     assert!(matches!(
@@ -256,7 +268,7 @@ fn bad_updates_are_rejected(b: &mut dyn QpBackend, good: &QpProblem) {
             }),
             name
         ),
-        QpError::DimensionMismatch { what: "y", .. }
+        QpError::Dimension(DimensionError { ref what, .. }) if what == "y"
     ));
 }
 

@@ -1,22 +1,24 @@
 //! The input checks every [`QpBackend`](super::QpBackend) runs before data reach a solver:
 //! shapes, symmetry of `P`, `l ≤ u`, finiteness (bad input is a typed [`QpError`], never a panic).
 
-use super::{QpError, SYMMETRY_TOLERANCE};
+use super::{QpError, QpProblem, SYMMETRY_TOLERANCE};
+use crate::error::DimensionError;
 use faer::{ColRef, MatRef};
 
-/// The [`QpError::DimensionMismatch`] for datum `what` (expected vs given rows×cols).
-pub fn mismatch_error(
-    what: &'static str,
-    expected: (usize, usize),
-    got: (usize, usize),
-) -> QpError {
-    QpError::DimensionMismatch {
+/// The [`QpError::Shape`] of matrix `what` (expected vs given (rows, columns)).
+fn shape_error(what: &'static str, expected: (usize, usize), got: (usize, usize)) -> QpError {
+    QpError::Shape {
         what,
-        expected_rows: expected.0,
-        expected_cols: expected.1,
-        rows: got.0,
-        cols: got.1,
+        expected,
+        got,
     }
+}
+
+/// Checks `problem` has `n` variables and `m` constraint rows (an update of a set-up backend).
+pub fn check_size(n: usize, m: usize, problem: &QpProblem) -> Result<(), QpError> {
+    DimensionError::check(|| "variables n of the QP", n, problem.n())?;
+    DimensionError::check(|| "constraint rows m of the QP", m, problem.m())?;
+    Ok(())
 }
 
 /// Checks `P` is n×n, finite and symmetric (to [`SYMMETRY_TOLERANCE`]).
@@ -28,7 +30,7 @@ pub fn check_p(p: MatRef<'_, f64>, n: usize) -> Result<(), QpError> {
         });
     }
     if p.nrows() != n {
-        return Err(mismatch_error("P", (n, n), (p.nrows(), p.ncols())));
+        return Err(shape_error("P", (n, n), (p.nrows(), p.ncols())));
     }
     // Fast path over contiguous columns; the indexed loops below locate an error exactly.
     let fast = (0..n).all(|j| {
@@ -87,7 +89,7 @@ pub fn check_q(q: ColRef<'_, f64>, n: usize) -> Result<(), QpError> {
 /// Checks a vector has length `len` and is finite (used for `q` and warm starts).
 pub fn check_finite_col(what: &'static str, v: ColRef<'_, f64>, len: usize) -> Result<(), QpError> {
     if v.nrows() != len {
-        return Err(mismatch_error(what, (len, 1), (v.nrows(), 1)));
+        return Err(DimensionError::new(what, len, v.nrows()).into());
     }
     for i in 0..len {
         if !v[i].is_finite() {
@@ -105,7 +107,7 @@ pub fn check_finite_col(what: &'static str, v: ColRef<'_, f64>, len: usize) -> R
 /// Checks `A` is m×n and finite.
 pub fn check_a(a: MatRef<'_, f64>, m: usize, n: usize) -> Result<(), QpError> {
     if a.nrows() != m || a.ncols() != n {
-        return Err(mismatch_error("A", (m, n), (a.nrows(), a.ncols())));
+        return Err(shape_error("A", (m, n), (a.nrows(), a.ncols())));
     }
     if (0..n).all(|j| col_slice(a, j).is_some_and(|c| c.iter().all(|v| v.is_finite()))) {
         return Ok(());
@@ -129,10 +131,10 @@ pub fn check_a(a: MatRef<'_, f64>, m: usize, n: usize) -> Result<(), QpError> {
 /// Checks `l`, `u` have length m, hold no NaN, and `l_i ≤ u_i`, `l_i < +∞`, `u_i > −∞`.
 pub fn check_bounds(l: ColRef<'_, f64>, u: ColRef<'_, f64>, m: usize) -> Result<(), QpError> {
     if l.nrows() != m {
-        return Err(mismatch_error("l", (m, 1), (l.nrows(), 1)));
+        return Err(DimensionError::new("l", m, l.nrows()).into());
     }
     if u.nrows() != m {
-        return Err(mismatch_error("u", (m, 1), (u.nrows(), 1)));
+        return Err(DimensionError::new("u", m, u.nrows()).into());
     }
     for i in 0..m {
         let (lo, up) = (l[i], u[i]);

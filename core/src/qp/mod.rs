@@ -17,6 +17,7 @@
 
 mod checks;
 
+use crate::error::{DimensionError, ExternalError};
 pub use checks::*;
 use faer::{Col, ColRef, Mat, MatRef};
 use serde::{Deserialize, Serialize};
@@ -52,21 +53,19 @@ pub enum QpError {
         /// `P[col, row]`.
         lower: f64,
     },
-    /// A matrix or vector does not have the size the problem (or the set-up backend) expects.
-    #[error(
-        "dimension mismatch in {what}: expected {expected_rows}x{expected_cols}, got {rows}x{cols}"
-    )]
-    DimensionMismatch {
-        /// Which datum (`"P"`, `"q"`, `"A"`, `"l"`, `"u"`, `"x"`, `"y"`, `"active_set"`).
+    /// A vector does not have the length the problem (or the set-up backend) expects; `what`
+    /// names it (`"q"`, `"l"`, `"u"`, `"x"`, `"y"`, `"active_set"`, or the problem's `n`, `m`).
+    #[error(transparent)]
+    Dimension(#[from] DimensionError),
+    /// A matrix does not have the shape the problem (or the set-up backend) expects.
+    #[error("{what}: expected a {}×{} matrix, got {}×{}", expected.0, expected.1, got.0, got.1)]
+    Shape {
+        /// Which matrix (`"P"` or `"A"`).
         what: &'static str,
-        /// Expected rows.
-        expected_rows: usize,
-        /// Expected columns (1 for vectors).
-        expected_cols: usize,
-        /// Given rows.
-        rows: usize,
-        /// Given columns (1 for vectors).
-        cols: usize,
+        /// Expected (rows, columns).
+        expected: (usize, usize),
+        /// Given (rows, columns).
+        got: (usize, usize),
     },
     /// A bound pair is empty or meaningless: `l_i > u_i`, `l_i = +∞` or `u_i = −∞`.
     #[error("constraint {index}: invalid bounds l = {lower}, u = {upper} (need l <= u, l < +inf, u > -inf)")]
@@ -105,12 +104,12 @@ pub enum QpError {
         reason: String,
     },
     /// The underlying solver refused the data or failed outside of a status it can report.
-    #[error("QP backend `{backend}` failed: {message}")]
+    #[error("QP backend `{backend}` failed: {source}")]
     Backend {
         /// Backend name.
         backend: &'static str,
-        /// The solver's message.
-        message: String,
+        /// The solver's own error, typed ([`ExternalError::downcast_ref`] gives it back).
+        source: ExternalError,
     },
 }
 
@@ -475,13 +474,7 @@ pub trait QpBackend: Send {
         match self.dims() {
             None => return Err(QpError::NotSetUp),
             Some((n, m)) => {
-                if problem.n() != n || problem.m() != m {
-                    return Err(mismatch_error(
-                        "problem",
-                        (n, m),
-                        (problem.n(), problem.m()),
-                    ));
-                }
+                check_size(n, m, problem)?;
             }
         }
         problem.validate()?;

@@ -36,9 +36,10 @@
 use faer::{ColRef, MatRef};
 use tompc_core::linalg::{axpy, dot_4way as dot, norm_inf as inf_norm};
 use tompc_core::qp::{
-    check_finite_col, col_slice, mismatch_error, ActiveBound, QpBackend, QpError, QpProblem,
+    check_finite_col, check_size, col_slice, ActiveBound, QpBackend, QpError, QpProblem,
     QpSettings, QpSolution, QpStatus, WarmStart,
 };
+use tompc_core::DimensionError;
 
 mod factor;
 mod iterate;
@@ -342,13 +343,7 @@ impl QpBackend for DenseActiveSet {
 
     fn update(&mut self, problem: &QpProblem) -> Result<(), QpError> {
         let prob = self.prob.as_mut().ok_or(QpError::NotSetUp)?;
-        if problem.n() != prob.n() || problem.m() != prob.m() {
-            return Err(mismatch_error(
-                "problem",
-                (prob.n(), prob.m()),
-                (problem.n(), problem.m()),
-            ));
-        }
+        check_size(prob.n(), prob.m(), problem)?;
         problem.validate()?;
         prob.p.as_mut().copy_from(problem.p.as_ref());
         prob.q.as_mut().copy_from(problem.q.as_ref());
@@ -372,7 +367,7 @@ impl QpBackend for DenseActiveSet {
         }
         if let Some(active) = warm.active_set {
             if active.len() != m {
-                return Err(mismatch_error("active_set", (m, 1), (active.len(), 1)));
+                return Err(DimensionError::new("active_set", m, active.len()).into());
             }
         }
         if warm.active_set.is_none() && warm.y.is_none() {
