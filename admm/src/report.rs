@@ -5,8 +5,10 @@ use serde::{Deserialize, Serialize};
 use tompc_core::qp::QpError;
 use tompc_core::{ProblemError, SolveError};
 
-/// How an ADMM solve ended.
+/// How an ADMM solve ended. Shown and serialised by [`AdmmStatus::name`] (`converged`,
+/// `qp_converged`, `max_iterations`, `deadline`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum AdmmStatus {
     /// Certified: the plan satisfies the KKT conditions of the constrained problem to
     /// tolerance (sets and dynamics within `primal_tolerance`, stationarity within
@@ -24,9 +26,25 @@ pub enum AdmmStatus {
 }
 
 impl AdmmStatus {
+    /// Its name in reports, logs and serialised data (`converged`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            AdmmStatus::Converged => "converged",
+            AdmmStatus::QpConverged => "qp_converged",
+            AdmmStatus::MaxIterations => "max_iterations",
+            AdmmStatus::Deadline => "deadline",
+        }
+    }
+
     /// True for `Converged` and `QpConverged`: the plan meets the constraints to tolerance.
     pub fn is_feasible(self) -> bool {
         matches!(self, AdmmStatus::Converged | AdmmStatus::QpConverged)
+    }
+}
+
+impl std::fmt::Display for AdmmStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
     }
 }
 

@@ -17,6 +17,22 @@ pub enum AdmmMode {
     Linearized,
 }
 
+impl AdmmMode {
+    /// The name a config file uses (`paper`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            AdmmMode::Paper => "paper",
+            AdmmMode::Linearized => "linearized",
+        }
+    }
+}
+
+impl std::fmt::Display for AdmmMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
 /// Settings of the ADMM loop (the shooting solver and QP backend carry their own).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

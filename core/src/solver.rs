@@ -7,8 +7,10 @@ use crate::problem::Problem;
 use crate::trajectory::Trajectory;
 use serde::{Deserialize, Serialize};
 
-/// Why a solve ended without an error.
+/// Why a solve ended without an error. Shown and serialised by [`SolveStatus::name`]
+/// (`converged`, `max_iterations`, `stalled`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum SolveStatus {
     /// The stopping criterion was met (and, for multiple shooting, the gaps are closed).
     Converged,
@@ -17,6 +19,23 @@ pub enum SolveStatus {
     /// No step length gave enough decrease at the largest regularisation: the iterate is a
     /// (possibly non-stationary) best point.
     Stalled,
+}
+
+impl SolveStatus {
+    /// Its name in reports, logs and serialised data (`converged`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            SolveStatus::Converged => "converged",
+            SolveStatus::MaxIterations => "max_iterations",
+            SolveStatus::Stalled => "stalled",
+        }
+    }
+}
+
+impl std::fmt::Display for SolveStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
 }
 
 /// One line of the per-iteration log.

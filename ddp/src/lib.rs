@@ -54,6 +54,12 @@ impl ShootingKind {
     }
 }
 
+impl std::fmt::Display for ShootingKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
 /// A shooting solver (iLQR, DDP or FDDP, see [`ShootingKind`]) with its settings; its
 /// workspace is sized on the first solve and reused.
 pub struct Shooting {

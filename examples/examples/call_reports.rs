@@ -42,7 +42,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let ms = |s: f64| s * 1e3;
             writeln!(
                 out,
-                "{t:.3} {:?} {} {} {:.3} | {:.3} {:.3} {:.3} {:.3} {:.3} | {:.2e} {:.2}",
+                "{t:.3} {} {} {} {:.3} | {:.3} {:.3} {:.3} {:.3} {:.3} | {:.2e} {:.2}",
                 r.status,
                 r.iterations,
                 r.linearizations,

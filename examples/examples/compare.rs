@@ -99,7 +99,14 @@ fn time_solves(
         let r = solver.solve(problem, None, &mut traj)?;
         let (dt, dc) = (t0.elapsed().as_secs_f64(), cpu_time() - c0);
         if r.iterations != first.iterations || (r.cost - first.cost).abs() > 1e-12 * first.cost {
-            bail!("a repeated solve differs from the first: {r:?} vs {first:?}");
+            bail!(
+                "a repeated solve differs from the first: {} iterations, cost {:e} vs {} \
+                 iterations, cost {:e}",
+                r.iterations,
+                r.cost,
+                first.iterations,
+                first.cost
+            );
         }
         walls.push(dt / iters);
         cpus.push(dc / iters);
@@ -162,7 +169,7 @@ fn run() -> Result<()> {
     );
     let mut results = Vec::new();
     for t in args.horizons.split(',') {
-        let horizon: usize = t.trim().parse().with_context(|| format!("horizon {t:?}"))?;
+        let horizon: usize = t.trim().parse().with_context(|| format!("horizon '{t}'"))?;
         results.push(bench_horizon(&model, &args, horizon)?);
     }
     let out = json!({ "side": "tompc", "results": results });

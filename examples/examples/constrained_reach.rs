@@ -98,19 +98,19 @@ impl Choices {
         let mode = match args.mode.as_str() {
             "linearized" => AdmmMode::Linearized,
             "paper" => AdmmMode::Paper,
-            m => bail!("unknown mode {m:?} (linearized, paper)"),
+            m => bail!("unknown mode '{m}' (linearized, paper)"),
         };
         let variants = parse_list(&args.variants, |s| {
             ReachBounds::ALL
                 .into_iter()
                 .find(|v| v.name() == s)
-                .ok_or_else(|| anyhow!("unknown variant {s:?}"))
+                .ok_or_else(|| anyhow!("unknown variant '{s}'"))
         })?;
         let solvers = parse_list(&args.solvers, |s| match s {
             "fddp" => Ok(ShootingKind::Fddp),
             "ddp" => Ok(ShootingKind::Ddp),
             "ilqr" => Ok(ShootingKind::Ilqr),
-            _ => bail!("unknown solver {s:?}"),
+            _ => bail!("unknown solver '{s}' (fddp, ddp, ilqr)"),
         })?;
         let routes = parse_list(&args.routes, |s| match s {
             "box" => Ok(None),
@@ -118,7 +118,7 @@ impl Choices {
                 .into_iter()
                 .find(|k| k.name() == s)
                 .map(Some)
-                .ok_or_else(|| anyhow!("unknown route {s:?}")),
+                .ok_or_else(|| anyhow!("unknown route '{s}'")),
         })?;
         Ok(Self {
             mode,
@@ -173,9 +173,9 @@ fn print_row(case: Case, o: &ReachSolve, rel: f64) {
     println!(
         "{:<9} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10.2e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9} {:>10.1}",
         case.variant.name(),
-        format!("{:?}", case.shooting).to_lowercase(),
+        case.shooting,
         case.route.map_or("box", |k| k.name()),
-        format!("{:?}", o.report.status),
+        o.report.status,
         o.report.iterations,
         o.report.linearizations,
         rel,

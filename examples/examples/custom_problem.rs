@@ -90,9 +90,12 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let mut traj = Trajectory::constant(problem.x0(), &[0.5, 0.0], horizon); // rolling forward
     let report = admm.solve(&mut problem, &mut traj)?;
     let top = traj.us.iter().fold(0.0f64, |m, u| m.max(u[0].abs()));
+    let last: Vec<String> = traj.xs[horizon].iter().map(|v| format!("{v:.3}")).collect();
     println!(
-        "{:?} in {} ADMM iterations, top speed {top:.3} (limit {max_speed}), final state {:.3?}",
-        report.status, report.iterations, traj.xs[horizon]
+        "{} in {} ADMM iterations, top speed {top:.3} (limit {max_speed}), final state [{}]",
+        report.status,
+        report.iterations,
+        last.join(", ")
     );
     Ok(())
 }

@@ -38,11 +38,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             let mut admm = match config.build(constraints) {
                 Ok(a) => a,
                 Err(e) => {
-                    println!(
-                        "{:<6} {:<9} unavailable: {e}",
-                        format!("{shooting:?}"),
-                        backend.name()
-                    );
+                    println!("{:<6} {:<9} unavailable: {e}", shooting, backend.name());
                     continue;
                 }
             };
@@ -63,9 +59,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                     .fold(0.0, f64::max);
             println!(
                 "{:<6} {:<9} {:<14} {:>5} {:>10.2e} {:>12.2e} {:>14.10} {:>10.1}",
-                format!("{shooting:?}").to_lowercase(),
+                shooting,
                 backend.name(),
-                format!("{:?}", report.status),
+                report.status,
                 report.iterations,
                 report.primal_residual,
                 violation,

@@ -6,6 +6,20 @@ pub mod control;
 pub mod plots;
 pub mod scenarios;
 
+/// `"text"`, quoted and escaped (a newline as `\n`): how a message names a string the user gave.
+pub fn quoted(text: &str) -> String {
+    format!("\"{}\"", text.escape_debug())
+}
+
+/// `[a, b, c]`, each number as [`tompc_problems::readable`] writes it.
+pub fn numbers(values: &[f64]) -> String {
+    let items: Vec<String> = values
+        .iter()
+        .map(|&v| tompc_problems::readable(v))
+        .collect();
+    format!("[{}]", items.join(", "))
+}
+
 /// The process exit code of a `run()` result: an error is printed as one readable chain
 /// (`error: ...`, Display with its causes), never in the Debug form a `main` returning
 /// `Result` would print, and without a backtrace for a user's mistake.

@@ -190,7 +190,7 @@ fn run_solve<D: Dynamics>(
         );
     }
     println!(
-        "{}: {:?} after {} iterations, cost {:.6e}, {:.3} ms",
+        "{}: {} after {} iterations, cost {:.6e}, {:.3} ms",
         solver.name(),
         report.status,
         report.iterations,
@@ -198,7 +198,8 @@ fn run_solve<D: Dynamics>(
         elapsed.as_secs_f64() * 1e3
     );
     if let Some(x) = traj.xs.last() {
-        println!("final state: {x:.4?}");
+        let x: Vec<String> = x.iter().map(|v| format!("{v:.4}")).collect();
+        println!("final state: [{}]", x.join(", "));
     }
     Ok(())
 }
@@ -255,8 +256,10 @@ fn failed_runs(records: &[tompc_examples::scenarios::RunRecord]) -> Result<()> {
         let s = &r.summary;
         if let Some(e) = &s.first_error {
             eprintln!(
-                "error in run {:?} ({} of {} MPC calls failed), first: {e}",
-                r.spec.label, s.solver_errors, s.mpc_calls
+                "error in run {} ({} of {} MPC calls failed), first: {e}",
+                tompc_examples::quoted(&r.spec.label),
+                s.solver_errors,
+                s.mpc_calls
             );
             dead += usize::from(s.solver_errors >= s.mpc_calls);
         }

@@ -20,7 +20,7 @@ fn solve_demo_converges_with_every_solver() {
     for solver in ["fddp", "ddp", "ilqr"] {
         let (ok, out, err) = tompc(&["solve", "--problem", "pendulum", "--solver", solver]);
         assert!(ok, "{solver}: {err}");
-        assert!(out.contains("Converged"), "{solver}: {out}");
+        assert!(out.contains(": converged after "), "{solver}: {out}");
     }
 }
 
@@ -124,7 +124,7 @@ fn huge_numbers_on_the_command_line_are_refused() {
     assert!(err.contains("horizon"), "{err}");
     let (ok, out, err) = tompc(&["solve", "--max-iterations", "18446744073709551615"]);
     assert!(ok, "a huge budget is only a budget: {err}");
-    assert!(out.contains("Converged"), "{out}");
+    assert!(out.contains(": converged after "), "{out}");
 }
 
 /// An endless file is not read to its end.

@@ -52,7 +52,7 @@ fn main() {
     let last = measured_solves(&mut solver, &mut rp.problem, &warm, &mut traj, solves);
     let r = black_box(last.unwrap_or(first));
     println!(
-        "T = {horizon}: {} iterations, cost {:.15e}, status {:?}",
+        "T = {horizon}: {} iterations, cost {:.15e}, status {}",
         r.iterations, r.cost, r.status
     );
 }

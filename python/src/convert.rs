@@ -106,7 +106,8 @@ pub fn se3_in(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Se3> {
     let bottom = [m[12], m[13], m[14], m[15]];
     if bottom != [0.0, 0.0, 0.0, 1.0] {
         return Err(input_msg(format!(
-            "{name}: the last row of a transform must be [0, 0, 0, 1], got {bottom:?}"
+            "{name}: the last row of a transform must be [0, 0, 0, 1], got {}",
+            list_text(&bottom)
         )));
     }
     check_rotation(&r, name)?;
@@ -173,6 +174,26 @@ fn se3_array(xs: &[Se3]) -> Array3<f64> {
             _ => x.r[(i, j)],
         }
     })
+}
+
+/// `[a, b, c]` with each number about as Python prints a float (`1.0`, `0.25`, `1e-300`, `nan`).
+pub fn list_text(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|&x| float_text(x)).collect();
+    format!("[{}]", items.join(", "))
+}
+
+fn float_text(x: f64) -> String {
+    if x.is_nan() {
+        "nan".into()
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf" } else { "-inf" }.into()
+    } else if x != 0.0 && !(1e-4..1e16).contains(&x.abs()) {
+        format!("{x:e}")
+    } else if x.fract() == 0.0 {
+        format!("{x:.1}")
+    } else {
+        x.to_string()
+    }
 }
 
 fn shape_text(shape: &[usize]) -> String {

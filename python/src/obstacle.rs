@@ -110,10 +110,10 @@ impl PyObstacle {
 
     fn __repr__(&self) -> String {
         format!(
-            "Obstacle('{}', {:?}, position={:?})",
+            "Obstacle('{}', {}, position={})",
             self.obstacle.name,
             self.obstacle.shape,
-            self.obstacle.pose.t.as_slice()
+            crate::convert::list_text(self.obstacle.pose.t.as_slice())
         )
     }
 }

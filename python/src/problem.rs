@@ -39,6 +39,29 @@ enum Kind {
 const KINDS: &str = "'placement', 'joint_velocity', 'control', 'gravity_compensated_control', \
                      'force', 'distance'";
 
+impl Kind {
+    const ALL: [Kind; 6] = [
+        Kind::Placement,
+        Kind::JointVelocity,
+        Kind::Control,
+        Kind::GravityCompensatedControl,
+        Kind::Force,
+        Kind::Distance,
+    ];
+
+    /// The `residual` name `add_cost` takes.
+    fn name(self) -> &'static str {
+        match self {
+            Kind::Placement => "placement",
+            Kind::JointVelocity => "joint_velocity",
+            Kind::Control => "control",
+            Kind::GravityCompensatedControl => "gravity_compensated_control",
+            Kind::Force => "force",
+            Kind::Distance => "distance",
+        }
+    }
+}
+
 /// One cost term as given.
 #[derive(Clone, Debug)]
 struct Term {
@@ -404,18 +427,10 @@ impl PyProblem {
         weights: Option<&Bound<'_, PyAny>>,
         barrier: Option<(Bound<'_, PyAny>, Bound<'_, PyAny>)>,
     ) -> PyResult<()> {
-        let kind = match residual {
-            "placement" => Kind::Placement,
-            "joint_velocity" => Kind::JointVelocity,
-            "control" => Kind::Control,
-            "gravity_compensated_control" => Kind::GravityCompensatedControl,
-            "force" => Kind::Force,
-            "distance" => Kind::Distance,
-            other => {
-                return Err(input_msg(format!(
-                    "residual must be one of {KINDS}, got '{other}'"
-                )))
-            }
+        let Some(kind) = Kind::ALL.into_iter().find(|k| k.name() == residual) else {
+            return Err(input_msg(format!(
+                "residual must be one of {KINDS}, got '{residual}'"
+            )));
         };
         if terminal && matches!(kind, Kind::Control | Kind::GravityCompensatedControl) {
             return Err(input_msg(format!(
@@ -484,10 +499,7 @@ impl PyProblem {
     fn costs(&self) -> Vec<(String, String, f64, bool)> {
         self.terms
             .iter()
-            .map(|t| {
-                let kind = format!("{:?}", t.kind);
-                (t.name.clone(), kind, t.weight, t.terminal)
-            })
+            .map(|t| (t.name.clone(), t.kind.name().into(), t.weight, t.terminal))
             .collect()
     }
 
@@ -525,14 +537,12 @@ impl PyProblem {
     }
 
     fn __repr__(&self) -> String {
+        let names: Vec<String> = self.terms.iter().map(|t| format!("'{}'", t.name)).collect();
         format!(
-            "Problem(horizon={}, dt={}, costs={:?})",
+            "Problem(horizon={}, dt={}, costs=[{}])",
             self.horizon,
             self.dt,
-            self.terms
-                .iter()
-                .map(|t| t.name.as_str())
-                .collect::<Vec<_>>()
+            names.join(", ")
         )
     }
 }

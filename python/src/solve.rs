@@ -66,43 +66,23 @@ impl PySolverConfig {
     /// The shooting solver of the y-step: 'fddp', 'ddp' or 'ilqr'.
     #[getter]
     fn shooting(&self) -> &'static str {
-        kind_name(self.config.shooting)
+        self.config.shooting.name()
     }
 
     /// The QP backend of the z-steps ('dense', 'clarabel', 'osqp').
     #[getter]
-    fn qp_backend(&self) -> String {
-        format!("{:?}", self.config.qp_backend).to_lowercase()
+    fn qp_backend(&self) -> &'static str {
+        self.config.qp_backend.name()
     }
 
     fn __repr__(&self) -> String {
         format!(
-            "SolverConfig(shooting='{}', qp_backend='{}', admm_mode={:?})",
+            "SolverConfig(shooting='{}', qp_backend='{}', admm_mode='{}')",
             self.shooting(),
             self.qp_backend(),
             self.config.admm.mode
         )
     }
-}
-
-pub fn kind_name(kind: ShootingKind) -> &'static str {
-    match kind {
-        ShootingKind::Fddp => "fddp",
-        ShootingKind::Ddp => "ddp",
-        ShootingKind::Ilqr => "ilqr",
-    }
-}
-
-/// `CamelCase` Debug names as `snake_case` status strings.
-fn snake(debug: &str) -> String {
-    let mut out = String::new();
-    for (i, c) in debug.chars().enumerate() {
-        if c.is_uppercase() && i > 0 {
-            out.push('_');
-        }
-        out.extend(c.to_lowercase());
-    }
-    out
 }
 
 /// The Panda reach of issue 5: bring `frame` to `target` from `q0` with velocity and torque
@@ -335,8 +315,8 @@ pub fn solve_problem(
                 .detach(|| s.solve(&mut problem, None, &mut y))
                 .map_err(solver)?;
             Outcome {
-                method: kind_name(kind).into(),
-                status: snake(&format!("{:?}", report.status)),
+                method: kind.name().into(),
+                status: report.status.name().into(),
                 converged: report.status == SolveStatus::Converged,
                 cost: report.cost,
                 iterations: report.iterations,
@@ -355,7 +335,7 @@ pub fn solve_problem(
                 .map_err(solver)?;
             Outcome {
                 method: "admm".into(),
-                status: snake(&format!("{:?}", report.status)),
+                status: report.status.name().into(),
                 converged: matches!(
                     report.status,
                     AdmmStatus::Converged | AdmmStatus::QpConverged

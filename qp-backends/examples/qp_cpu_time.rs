@@ -169,7 +169,7 @@ fn osqp_fast(inp: &Inputs) {
         black_box(b.solve().map(|s| s.objective).ok());
     });
     if let Ok(s) = b.solve() {
-        println!("  (last: {:?}, {} iterations)", s.status, s.iterations);
+        println!("  (last: {}, {} iterations)", s.status, s.iterations);
     }
 }
 
@@ -242,7 +242,7 @@ fn every_backend(inp: &Inputs) {
             black_box(b.solve().map(|s| s.objective).ok());
         });
         if let Ok(s) = b.solve() {
-            println!("  (last: {:?}, {} iterations)", s.status, s.iterations);
+            println!("  (last: {}, {} iterations)", s.status, s.iterations);
         }
         measure(&format!("{kind}: warm (update all)"), reps, |k| {
             b.update(if k % 2 == 0 { &inp.other } else { &inp.qp })

@@ -65,7 +65,7 @@ impl QpBackendKind {
 
 impl fmt::Display for QpBackendKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 

@@ -114,7 +114,7 @@ pub enum QpError {
 }
 
 /// How a solve ended. Only [`QpStatus::Solved`] (and, weaker, [`QpStatus::SolvedInaccurate`])
-/// mean the primal/dual solutions are usable.
+/// mean the primal/dual solutions are usable. Shown and serialised by [`QpStatus::name`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum QpStatus {
@@ -136,9 +136,28 @@ pub enum QpStatus {
 }
 
 impl QpStatus {
+    /// Its name in reports, logs and serialised data (`unsolved`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            QpStatus::Unsolved => "unsolved",
+            QpStatus::Solved => "solved",
+            QpStatus::SolvedInaccurate => "solved_inaccurate",
+            QpStatus::PrimalInfeasible => "primal_infeasible",
+            QpStatus::DualInfeasible => "dual_infeasible",
+            QpStatus::MaxIterations => "max_iterations",
+            QpStatus::NumericalError => "numerical_error",
+        }
+    }
+
     /// `true` for [`QpStatus::Solved`] and [`QpStatus::SolvedInaccurate`].
     pub fn is_solved(self) -> bool {
         matches!(self, QpStatus::Solved | QpStatus::SolvedInaccurate)
+    }
+}
+
+impl std::fmt::Display for QpStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
     }
 }
 

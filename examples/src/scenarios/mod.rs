@@ -290,7 +290,9 @@ pub fn summary_table(records: &[RunRecord]) -> String {
         .iter()
         .filter_map(|r| {
             let c = r.summary.torque_clamps.as_ref()?;
-            (c.iter().sum::<usize>() > 0).then(|| format!("  {}: {:?}", r.spec.label, c))
+            let counts: Vec<String> = c.iter().map(usize::to_string).collect();
+            (c.iter().sum::<usize>() > 0)
+                .then(|| format!("  {}: [{}]", r.spec.label, counts.join(", ")))
         })
         .collect();
     if !clamped.is_empty() {

@@ -315,8 +315,8 @@ impl RunSetup {
     pub fn controller_with(&self, rate: ControllerSettings) -> Result<Controller> {
         anyhow::ensure!(
             self.spec.controller == ControllerKind::Mpc,
-            "run {:?} is the inverse-dynamics baseline, not an MPC controller",
-            self.spec.label
+            "run {} is the inverse-dynamics baseline, not an MPC controller",
+            crate::quoted(&self.spec.label)
         );
         let mpc = MpcController::new(
             self.model.clone(),

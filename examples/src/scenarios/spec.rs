@@ -251,7 +251,9 @@ fn take_task(table: &mut toml::Table) -> Result<TaskSpec, SpecError> {
     tagged.insert(kind.clone(), toml::Value::Table(task));
     toml::Value::Table(tagged)
         .try_into()
-        .map_err(|e: toml::de::Error| SpecError::Parse(format!("[task] (kind = {kind:?}): {e}")))
+        .map_err(|e: toml::de::Error| {
+            SpecError::Parse(format!("[task] (kind = {}): {e}", crate::quoted(&kind)))
+        })
 }
 
 impl ScenarioFile {

@@ -4,6 +4,7 @@
 //! and the value; fields that do nothing for their run or shape come back as warnings.
 
 use super::spec::{ObstacleSpec, RunSpec, ScenarioFile, ScenarioHeader, SpecError, TaskSpec};
+use crate::{numbers, quoted};
 use tompc_problems::panda::{TaskConfig, Variant};
 use tompc_problems::readable;
 
@@ -44,7 +45,7 @@ fn finite3(key: &str, v: &[f64; 3]) -> Result<(), SpecError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
     } else {
-        Err(bad(key, format!("must be finite, got {v:?}")))
+        Err(bad(key, format!("must be finite, got {}", numbers(v))))
     }
 }
 
@@ -62,8 +63,9 @@ fn file_name(key: &str, name: &str) -> Result<(), SpecError> {
         Err(bad(
             key,
             format!(
-                "{name:?} must be a plain name (letters, digits, '-', '_', '.'; not starting \
-                 with '.'): it names the output directory"
+                "{} must be a plain name (letters, digits, '-', '_', '.'; not starting \
+                 with '.'): it names the output directory",
+                quoted(name)
             ),
         ))
     }
@@ -76,14 +78,14 @@ pub fn validate(file: &ScenarioFile) -> Result<Vec<String>, SpecError> {
     validate_task(&file.task)?;
     for (i, o) in file.obstacles.iter().enumerate() {
         validate_obstacle(
-            &format!("[[obstacles]] #{} ({:?})", i + 1, o.name),
+            &format!("[[obstacles]] #{} ({})", i + 1, quoted(&o.name)),
             o,
             &mut warnings,
         )?;
     }
     let force_task = matches!(file.task, TaskSpec::Force { .. });
     for (i, r) in file.runs.iter().enumerate() {
-        let key = format!("[[runs]] #{} ({:?})", i + 1, r.label);
+        let key = format!("[[runs]] #{} ({})", i + 1, quoted(&r.label));
         let variant = r.variant.unwrap_or(file.controller.task.variant);
         validate_run(&key, r, variant, force_task, &mut warnings)?;
         if let Some(p) = r.mpc_period {
@@ -148,7 +150,10 @@ fn validate_header(h: &ScenarioHeader, plant_dt: f64) -> Result<(), SpecError> {
         if !matches!(t, "table1" | "table2") {
             return Err(bad(
                 "[scenario] table",
-                format!("{t:?} is not a table (\"table1\" or \"table2\", or leave it out)"),
+                format!(
+                    "{} is not a table (\"table1\" or \"table2\", or leave it out)",
+                    quoted(t)
+                ),
             ));
         }
     }
@@ -257,8 +262,8 @@ fn validate_obstacle(
                 return Err(bad(
                     &format!("{key} half_extents"),
                     format!(
-                        "a box needs three positive half sides, got {:?}",
-                        o.half_extents
+                        "a box needs three positive half sides, got {}",
+                        numbers(&o.half_extents)
                     ),
                 ));
             }
@@ -278,7 +283,10 @@ fn validate_obstacle(
         other => {
             return Err(bad(
                 &format!("{key} shape"),
-                format!("{other:?} is not a shape (sphere, box, capsule, cylinder)"),
+                format!(
+                    "{} is not a shape (sphere, box, capsule, cylinder)",
+                    quoted(other)
+                ),
             ))
         }
     }

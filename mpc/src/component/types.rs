@@ -198,7 +198,7 @@ impl ControllerSettings {
     }
 }
 
-/// How one MPC call ended.
+/// How one MPC call ended. Shown and serialised by [`CallStatus::name`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CallStatus {
@@ -215,6 +215,17 @@ pub enum CallStatus {
 }
 
 impl CallStatus {
+    /// Its name in reports, logs and serialised data (`converged`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            CallStatus::Converged => "converged",
+            CallStatus::QpConverged => "qp_converged",
+            CallStatus::MaxIterations => "max_iterations",
+            CallStatus::Deadline => "deadline",
+            CallStatus::Refused => "refused",
+        }
+    }
+
     /// True if the plan met the solver's tolerances.
     pub fn is_converged(self) -> bool {
         matches!(self, CallStatus::Converged | CallStatus::QpConverged)
@@ -223,6 +234,12 @@ impl CallStatus {
     /// True if the call's plan is followed (every status but `Deadline` and `Refused`).
     pub fn has_plan(self) -> bool {
         !matches!(self, CallStatus::Deadline | CallStatus::Refused)
+    }
+}
+
+impl std::fmt::Display for CallStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
     }
 }
 
@@ -353,4 +370,25 @@ pub enum ControllerError {
     /// belongs to the worker.
     #[error("the MPC runs in its worker thread (real-time execution): {0}")]
     InWorker(&'static str),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::CallStatus;
+
+    #[test]
+    fn a_call_status_is_shown_by_its_serialised_name() {
+        use CallStatus as C;
+        for s in [
+            C::Converged,
+            C::QpConverged,
+            C::MaxIterations,
+            C::Deadline,
+            C::Refused,
+        ] {
+            assert_eq!(serde_json::to_value(s).unwrap(), s.name());
+            assert_eq!(s.to_string(), s.name());
+        }
+        assert_eq!(C::QpConverged.name(), "qp_converged");
+    }
 }
