@@ -19,8 +19,8 @@
 
 use serde::Deserialize;
 use tompc_admm::{Admm, AdmmError, AdmmSettings, KnotConstraint};
-use tompc_core::qp::{QpBackend, QpSettings};
-use tompc_core::ShootingSettings;
+use tompc_core::qp::{QpBackend, QpError, QpSettings};
+use tompc_core::{ProblemError, ShootingSettings};
 use tompc_ddp::{Shooting, ShootingKind};
 use tompc_qp_backends::{make_backend, QpBackendKind};
 
@@ -64,17 +64,31 @@ pub fn readable(v: f64) -> String {
 /// A config file that could not be read or used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    /// Not valid TOML, an unknown key, or a value of the wrong type.
+    /// Not valid TOML, an unknown key, or a value of the wrong type: the TOML reader's error,
+    /// with the section it was found in (`None`: the document or its top level).
+    #[error("config: {}{source}", section.as_ref().map_or(String::new(), |s| format!("[{s}]: ")))]
+    Toml {
+        /// The section (`admm`, `shooting`, `qp`, ...), if the error is inside one.
+        section: Option<String>,
+        /// What the TOML reader reported (it names the key and the value).
+        source: toml::de::Error,
+    },
+    /// The document's layout is wrong (a section that is not a table, an unknown section, a
+    /// key the task does not take).
     #[error("config: {0}")]
     Parse(String),
-    /// A setting is out of range: the section and what is wrong with it.
-    #[error("[{section}]: {why}")]
+    /// An `[admm]` or `[shooting]` setting is out of range: the section and the solver's
+    /// error, which names the setting.
+    #[error("[{section}]: {source}")]
     Invalid {
-        /// `admm`, `shooting` or `qp`.
+        /// `admm` or `shooting`.
         section: &'static str,
-        /// The setting and the reason.
-        why: String,
+        /// The settings' check.
+        source: ProblemError,
     },
+    /// A `[qp]` setting is out of range.
+    #[error("[qp]: {0}")]
+    InvalidQp(#[source] QpError),
     /// Building the solver failed (unavailable backend, ...).
     #[error(transparent)]
     Admm(#[from] AdmmError),
@@ -99,9 +113,10 @@ fn section<T: for<'de> Deserialize<'de> + Default>(
 ) -> Result<T, ConfigError> {
     match table.remove(name) {
         None => Ok(T::default()),
-        Some(v) => v
-            .try_into()
-            .map_err(|e: toml::de::Error| ConfigError::Parse(format!("[{name}]: {e}"))),
+        Some(v) => v.try_into().map_err(|source| ConfigError::Toml {
+            section: Some(name.into()),
+            source,
+        }),
     }
 }
 
@@ -109,9 +124,10 @@ impl SolverConfig {
     /// Parses the `[admm]`, `[shooting]` and `[qp]` sections of a TOML text. Unknown sections
     /// (a misspelled `[shootng]`) and unknown keys inside the three are errors.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
-        let mut table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+        let mut table: toml::Table = text.parse().map_err(|source| ConfigError::Toml {
+            section: None,
+            source,
+        })?;
         let mut admm = match table.remove("admm") {
             None => toml::Table::new(),
             Some(toml::Value::Table(t)) => t,
@@ -123,12 +139,12 @@ impl SolverConfig {
                 names.insert(key.into(), v);
             }
         }
-        let names: Names = toml::Value::Table(names)
-            .try_into()
-            .map_err(|e: toml::de::Error| ConfigError::Parse(format!("[admm]: {e}")))?;
-        let admm: AdmmSettings = toml::Value::Table(admm)
-            .try_into()
-            .map_err(|e: toml::de::Error| ConfigError::Parse(format!("[admm]: {e}")))?;
+        let in_admm = |source| ConfigError::Toml {
+            section: Some("admm".into()),
+            source,
+        };
+        let names: Names = toml::Value::Table(names).try_into().map_err(in_admm)?;
+        let admm: AdmmSettings = toml::Value::Table(admm).try_into().map_err(in_admm)?;
         let config = Self {
             shooting: names.shooting,
             qp_backend: names.qp_backend,
@@ -141,18 +157,13 @@ impl SolverConfig {
                 "unknown section [{key}] (a solver config has [admm], [shooting] and [qp])"
             )));
         }
-        let invalid = |section: &'static str| {
-            move |e: &dyn std::fmt::Display| ConfigError::Invalid {
-                section,
-                why: e.to_string(),
-            }
-        };
-        config.admm.validate().map_err(|e| invalid("admm")(&e))?;
+        let invalid = |section| move |source| ConfigError::Invalid { section, source };
+        config.admm.validate().map_err(invalid("admm"))?;
         config
             .shooting_settings
             .validate()
-            .map_err(|e| invalid("shooting")(&e))?;
-        config.qp.validate().map_err(|e| invalid("qp")(&e))?;
+            .map_err(invalid("shooting"))?;
+        config.qp.validate().map_err(ConfigError::InvalidQp)?;
         Ok(config)
     }
 

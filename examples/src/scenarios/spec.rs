@@ -3,8 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 use tompc_mpc::{Latency, PdMode};
+use tompc_problems::config::ConfigError;
 use tompc_problems::panda::{TompcConfig, Variant};
-use tompc_sim::PlantConfig;
+use tompc_sim::{PlantConfig, SimError};
 
 /// The task the tool follows. In the file it is one table with `kind = "reach"` (etc.) beside
 /// the kind's keys; [`ScenarioFile::from_toml_str`] reads it as `{reach = {...}}` so that a bad
@@ -209,9 +210,24 @@ pub struct ScenarioFile {
 /// Why a scenario file was rejected.
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
-    /// TOML or schema error, with the section.
+    /// The file's layout or a value in it is wrong (the message names the section and key).
     #[error("scenario file: {0}")]
     Parse(String),
+    /// Not valid TOML, an unknown key, or a value of the wrong type: the TOML reader's error,
+    /// with the section it is in (`None`: the document's top level).
+    #[error("scenario file: {}{source}", section.as_ref().map_or(String::new(), |s| format!("{s}: ")))]
+    Toml {
+        /// The section as the file writes it (`[scenario]`, `[task] (kind = "reach")`, ...).
+        section: Option<String>,
+        /// What the TOML reader reported.
+        source: toml::de::Error,
+    },
+    /// The `[controller]` section is not a ToMPC config.
+    #[error("scenario file: [controller]: {0}")]
+    Controller(#[source] ConfigError),
+    /// The `[plant]` section is not a plant config.
+    #[error("scenario file: [plant]: {0}")]
+    Plant(#[source] SimError),
 }
 
 fn take<T: for<'de> Deserialize<'de>>(
@@ -221,8 +237,10 @@ fn take<T: for<'de> Deserialize<'de>>(
     table
         .remove(key)
         .map(|v| {
-            v.try_into()
-                .map_err(|e: toml::de::Error| SpecError::Parse(format!("[{key}]: {e}")))
+            v.try_into().map_err(|source| SpecError::Toml {
+                section: Some(format!("[{key}]")),
+                source,
+            })
         })
         .transpose()
 }
@@ -251,17 +269,19 @@ fn take_task(table: &mut toml::Table) -> Result<TaskSpec, SpecError> {
     tagged.insert(kind.clone(), toml::Value::Table(task));
     toml::Value::Table(tagged)
         .try_into()
-        .map_err(|e: toml::de::Error| {
-            SpecError::Parse(format!("[task] (kind = {}): {e}", crate::quoted(&kind)))
+        .map_err(|source| SpecError::Toml {
+            section: Some(format!("[task] (kind = {})", crate::quoted(&kind))),
+            source,
         })
 }
 
 impl ScenarioFile {
     /// Parses a scenario document; unknown sections and keys are errors.
     pub fn from_toml_str(text: &str) -> Result<Self, SpecError> {
-        let mut table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| SpecError::Parse(e.to_string()))?;
+        let mut table: toml::Table = text.parse().map_err(|source| SpecError::Toml {
+            section: None,
+            source,
+        })?;
         let header: ScenarioHeader = take(&mut table, "scenario")?
             .ok_or_else(|| SpecError::Parse("missing [scenario]".into()))?;
         let task = take_task(&mut table)?;
@@ -270,8 +290,9 @@ impl ScenarioFile {
         let plant: PlantConfig = take(&mut table, "plant")?.unwrap_or_default();
         let controller = match table.remove("controller") {
             None => TompcConfig::default(),
-            Some(toml::Value::Table(t)) => TompcConfig::from_table(t)
-                .map_err(|e| SpecError::Parse(format!("[controller]: {e}")))?,
+            Some(toml::Value::Table(t)) => {
+                TompcConfig::from_table(t).map_err(SpecError::Controller)?
+            }
             Some(_) => return Err(SpecError::Parse("[controller] must be a table".into())),
         };
         if let Some(key) = table.keys().next() {
@@ -280,9 +301,7 @@ impl ScenarioFile {
         if runs.is_empty() {
             return Err(SpecError::Parse("no [[runs]]".into()));
         }
-        plant
-            .validate()
-            .map_err(|e| SpecError::Parse(format!("[plant]: {e}")))?;
+        plant.validate().map_err(SpecError::Plant)?;
         let mut file = Self {
             header,
             task,

@@ -86,7 +86,7 @@ impl Engine {
                 let handle = std::thread::Builder::new()
                     .name("tompc-mpc".into())
                     .spawn(move || run_worker(worker, state_rx, plan_tx, schedule, stop_worker))
-                    .map_err(|e| ControllerError::Worker(format!("starting the thread: {e}")))?;
+                    .map_err(ControllerError::WorkerStart)?;
                 Ok(Engine::Threaded(Threaded {
                     states,
                     plans,

@@ -363,9 +363,12 @@ pub enum ControllerError {
     /// A model query failed.
     #[error(transparent)]
     Model(#[from] RobotError),
-    /// The MPC worker thread could not be started, or it stopped.
+    /// The MPC worker thread stopped.
     #[error("MPC worker: {0}")]
     Worker(String),
+    /// The MPC worker thread could not be started.
+    #[error("MPC worker: starting the thread: {0}")]
+    WorkerStart(#[source] std::io::Error),
     /// This needs the MPC in the caller's thread (synchronous execution); in real time it
     /// belongs to the worker.
     #[error("the MPC runs in its worker thread (real-time execution): {0}")]

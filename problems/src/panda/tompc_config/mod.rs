@@ -371,9 +371,10 @@ impl TompcConfig {
     /// Reads a whole TOML document (task keys at the top level, `[admm]`, `[shooting]`, `[qp]`
     /// for the solver). Unknown keys are errors.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
-        let table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+        let table: toml::Table = text.parse().map_err(|source| ConfigError::Toml {
+            section: None,
+            source,
+        })?;
         Self::from_table(table)
     }
 
@@ -401,9 +402,13 @@ impl TompcConfig {
             solver_table.insert("admm".into(), toml::Value::Table(admm));
             SolverConfig::from_toml_str(&solver_table.to_string())?
         };
-        let task: TaskConfig = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+        let task: TaskConfig =
+            toml::Value::Table(table)
+                .try_into()
+                .map_err(|source| ConfigError::Toml {
+                    section: None,
+                    source,
+                })?;
         let config = Self { task, solver };
         config.validate()?;
         Ok(config)
