@@ -150,7 +150,10 @@ fn send_bad_lines(child: &mut Child, k: usize, step: &Step, counts: &mut Counts)
     // bad lines between good ones: none changes what the controller does next
     let stale = json!({"t": t - 1e-3, "q": q, "v": v}).to_string();
     let short = json!({"t": t, "q": &q[..3], "v": v}).to_string();
-    let stateful = [(short.as_str(), "7 values"), (stale.as_str(), "not after")];
+    let stateful = [
+        (short.as_str(), "q: expected dimension 7, got 3"),
+        (stale.as_str(), "not after"),
+    ];
     for (line, mentions) in MALFORMED_LINES.into_iter().chain(stateful) {
         if k == 13 && mentions == "not after" {
             continue; // t − 1 ms is before the first tick only at k = 0

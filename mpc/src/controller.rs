@@ -5,7 +5,7 @@ use std::sync::Arc;
 use std::time::Instant;
 use tompc_admm::{Admm, AdmmStatus};
 use tompc_core::qp::QpBackend;
-use tompc_core::{ShootingSettings, ShootingSolver, Trajectory};
+use tompc_core::{DimensionError, ShootingSettings, ShootingSolver, Trajectory};
 use tompc_ddp::Shooting;
 use tompc_multibody::{Model, Obstacle, Se3};
 use tompc_problems::panda::{CycleInfo, TompcConfig, TompcProblem, Variant};
@@ -391,12 +391,7 @@ struct SolveFigures {
 }
 
 fn check_state(x: &[f64], n: usize) -> Result<(), MpcError> {
-    if x.len() != n {
-        return Err(MpcError::BadState(format!(
-            "expected {n} values, got {}",
-            x.len()
-        )));
-    }
+    DimensionError::check(|| "x", n, x.len()).map_err(|e| MpcError::BadState(e.to_string()))?;
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
         return Err(MpcError::BadState(format!("entry {i} is {}", x[i])));
     }

@@ -137,7 +137,7 @@ def test_bad_controller_inputs(tmp_path):
     with pytest.raises(tompc.InputError, match="bad.toml"):
         tompc.Controller(file=bad)
     c = tompc.Controller("obstacle-avoidance", run=4)
-    with pytest.raises(tompc.InputError, match="q and v need 7 values each"):
+    with pytest.raises(tompc.InputError, match="q: expected dimension 7, got 3"):
         c.tick(0.0, np.zeros(3), np.zeros(7))
     with pytest.raises(tompc.InputError, match=r"v\[1\] is not finite"):
         c.tick(0.0, np.zeros(7), np.array([0, np.nan, 0, 0, 0, 0, 0]))

@@ -8,6 +8,7 @@ use super::types::{CallReport, CallStatus, Command, ControllerError, ControllerS
 use super::worker::{CallSums, PlanMsg};
 use crate::pd::{pd_torque, PlanFollower};
 use std::sync::Arc;
+use tompc_core::DimensionError;
 use tompc_multibody::{generalized_gravity, Data, Model};
 use tompc_problems::panda::TompcProblem;
 use tompc_robot::RobotError;
@@ -299,12 +300,9 @@ impl TickSide {
 
     fn check_input(&self, t: f64, q: &[f64], v: &[f64]) -> Result<(), ControllerError> {
         let nv = self.nv;
-        if q.len() != nv || v.len() != nv {
-            return Err(ControllerError::BadInput(format!(
-                "q and v need {nv} values each, got {} and {}",
-                q.len(),
-                v.len()
-            )));
+        for (name, x) in [("q", q), ("v", v)] {
+            DimensionError::check(|| name, nv, x.len())
+                .map_err(|e| ControllerError::BadInput(e.to_string()))?;
         }
         if let Some(i) = q.iter().chain(v).position(|x| !x.is_finite()) {
             let name = if i < nv { "q" } else { "v" };
