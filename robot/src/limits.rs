@@ -126,8 +126,7 @@ pub fn frame_half_space(
         };
         let mut c = KnotConstraint::new(Mat::zeros(1, nx), Mat::zeros(1, nu), Box::new(set))
             .with_row_scale(vec![row_scale]);
-        rows.write_row(&plan.xs[t], &mut c)
-            .map_err(|e| invalid(e.to_string()))?;
+        rows.write_row(&plan.xs[t], &mut c)?;
         out.push(Some(c));
     }
     Ok((out, rows))

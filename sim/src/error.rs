@@ -29,6 +29,14 @@ pub enum SimError {
         /// The value.
         value: f64,
     },
+    /// The plant's model refused a configured change (a mass scale or an armature).
+    #[error("invalid plant config `{name}`: {source}")]
+    Model {
+        /// The parameter (e.g. `mismatch.mass_scale[2]`, `mismatch.armature`).
+        name: String,
+        /// The model's error.
+        source: tompc_multibody::ModelBuildError,
+    },
     /// A frame name that the model does not have.
     #[error("the plant model has no frame named '{name}'")]
     UnknownFrame {

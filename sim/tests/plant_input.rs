@@ -46,7 +46,7 @@ fn config_reads_from_toml() {
 
 fn invalid_name(e: SimError) -> String {
     match e {
-        SimError::InvalidConfig { name, .. } => name,
+        SimError::InvalidConfig { name, .. } | SimError::Model { name, .. } => name,
         other => panic!("expected InvalidConfig, got {other:?}"),
     }
 }

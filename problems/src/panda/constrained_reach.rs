@@ -101,12 +101,7 @@ pub fn constrained_reach(
     let reach = reach_problem_with(model, &ReachTask::issue5(horizon))?;
     let (state, control) = bounds.bounds();
     let (nx, nu) = (reach.problem.nx(), reach.problem.nu());
-    let constraints = state_and_control_bounds(nx, nu, horizon, &state, &control).map_err(|e| {
-        RobotError::Invalid {
-            name: "bounds",
-            why: e.to_string(),
-        }
-    })?;
+    let constraints = state_and_control_bounds(nx, nu, horizon, &state, &control)?;
     let constraints = if through_qp_backend {
         through_backend(constraints)
     } else {

@@ -20,9 +20,9 @@ pub fn perturbed_model(model: &Model, mass_scale: &[f64]) -> Result<Model, SimEr
             });
         }
         out.scale_body_inertia(i, s)
-            .map_err(|e| SimError::InvalidConfig {
+            .map_err(|source| SimError::Model {
                 name: format!("mismatch.mass_scale[{i}]"),
-                why: e.to_string(),
+                source,
             })?;
     }
     Ok(out)

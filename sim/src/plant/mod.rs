@@ -67,9 +67,9 @@ impl Plant {
             let armature = expand("mismatch.armature", &m.armature, n, 0.0)?;
             plant_model
                 .set_armature(&armature)
-                .map_err(|e| SimError::InvalidConfig {
+                .map_err(|source| SimError::Model {
                     name: "mismatch.armature".into(),
-                    why: e.to_string(),
+                    source,
                 })?;
         }
         let forces = Forces {
