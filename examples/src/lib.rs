@@ -20,14 +20,35 @@ pub fn numbers(values: &[f64]) -> String {
     format!("[{}]", items.join(", "))
 }
 
+/// `e` and its causes in one line, `outer: cause: ...`. A cause whose text the message before
+/// it already contains (an error that shows its source, or a transparent wrapper) is not
+/// repeated.
+pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = e.to_string();
+    let mut last = out.clone();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let text = s.to_string();
+        if !last.contains(&text) {
+            out.push_str(": ");
+            out.push_str(&text);
+        }
+        last = text;
+        source = s.source();
+    }
+    out
+}
+
 /// The process exit code of a `run()` result: an error is printed as one readable chain
-/// (`error: ...`, Display with its causes), never in the Debug form a `main` returning
-/// `Result` would print, and without a backtrace for a user's mistake.
-pub fn exit_code<E: std::fmt::Display>(result: Result<(), E>) -> std::process::ExitCode {
+/// (`error: ...`, [`error_chain`]), never in the Debug form a `main` returning `Result` would
+/// print, and without a backtrace for a user's mistake.
+pub fn exit_code<E: AsRef<dyn std::error::Error + 'static>>(
+    result: Result<(), E>,
+) -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_chain(e.as_ref()));
             std::process::ExitCode::FAILURE
         }
     }

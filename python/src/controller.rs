@@ -376,10 +376,20 @@ pub fn run_scenario<'py>(
     }
     let records = py
         .detach(|| scenarios::run_scenario(&file, duration, |_| {}))
-        .map_err(|e| crate::errors::SolverError::new_err(format!("{origin}: {e:#}")))?;
+        .map_err(|e| {
+            crate::errors::SolverError::new_err(format!(
+                "{origin}: {}",
+                crate::errors::chain(e.as_ref())
+            ))
+        })?;
     if let Some(dir) = out_dir {
-        scenarios::write_outputs(&file, &records, &dir)
-            .map_err(|e| TompcError::new_err(format!("writing {}: {e:#}", dir.display())))?;
+        scenarios::write_outputs(&file, &records, &dir).map_err(|e| {
+            TompcError::new_err(format!(
+                "writing {}: {}",
+                dir.display(),
+                crate::errors::chain(e.as_ref())
+            ))
+        })?;
     }
     let rows: Vec<_> = records.iter().map(|r| &r.summary).collect();
     to_py(py, &rows)

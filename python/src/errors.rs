@@ -55,7 +55,7 @@ pub fn solver(e: impl std::error::Error + 'static) -> PyErr {
 
 /// A `tompc.InputError` with the chain of an `anyhow` error (scenario files, run setup).
 pub fn input_anyhow(e: anyhow::Error) -> PyErr {
-    InputError::new_err(format!("{e:#}"))
+    InputError::new_err(chain(e.as_ref()))
 }
 
 /// A `tompc.InputError` with a message of our own.
