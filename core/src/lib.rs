@@ -32,7 +32,7 @@ pub use bounds::{stack_boxes, state_and_control_bounds, through_backend, Bound};
 pub use constraint::{BoxSet, ConstraintSet, PolytopeSet};
 pub use cost::{Activation, AsAny, CostHandle, CostSum, CostSumData, CostTerm, Residual};
 pub use dynamics::{Dynamics, SecondOrderScratch};
-pub use error::{ModelError, ProblemError, SolveError};
+pub use error::{DimensionError, ExternalError, ModelError, ProblemError, SolveError};
 pub use kkt::KktScratch;
 pub use knot_constraint::{KnotConstraint, RowLinearization};
 pub use penalty::{KnotPenalty, Penalty};

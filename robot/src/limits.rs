@@ -93,7 +93,7 @@ pub fn frame_half_space(
     };
     let frame = model
         .frame_id(&half_space.frame)
-        .ok_or_else(|| invalid(format!("no frame named {:?}", half_space.frame)))?;
+        .ok_or_else(|| invalid(format!("no frame named '{}'", half_space.frame)))?;
     let n = Vector3::from(half_space.normal);
     if !(n.norm() > 0.0 && n.iter().all(|v| v.is_finite()) && half_space.offset.is_finite()) {
         return Err(invalid(
@@ -126,8 +126,7 @@ pub fn frame_half_space(
         };
         let mut c = KnotConstraint::new(Mat::zeros(1, nx), Mat::zeros(1, nu), Box::new(set))
             .with_row_scale(vec![row_scale]);
-        rows.write_row(&plan.xs[t], &mut c)
-            .map_err(|e| invalid(e.to_string()))?;
+        rows.write_row(&plan.xs[t], &mut c)?;
         out.push(Some(c));
     }
     Ok((out, rows))

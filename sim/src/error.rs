@@ -1,6 +1,7 @@
 //! Errors of the closed-loop plant.
 
 use thiserror::Error;
+use tompc_multibody::DimensionError;
 
 /// Why a plant could not be built or stepped. The plant never panics on bad input: every
 /// rejected value is reported here, naming what was wrong.
@@ -14,16 +15,10 @@ pub enum SimError {
         /// What is wrong with it.
         why: String,
     },
-    /// An input or configuration vector has the wrong length.
-    #[error("{what} has length {got}, expected {expected}")]
-    Dimension {
-        /// Which vector.
-        what: &'static str,
-        /// Expected length (or the largest accepted length for per-joint lists).
-        expected: usize,
-        /// Actual length.
-        got: usize,
-    },
+    /// An input or configuration vector has the wrong length (a per-joint list: `expected`
+    /// is the number of joints, its other accepted lengths are named in `what`).
+    #[error(transparent)]
+    Dimension(#[from] DimensionError),
     /// An input (torque, state) or the integrated state contains NaN or ±∞.
     #[error("{what}[{index}] is not finite ({value})")]
     NonFinite {
@@ -33,6 +28,14 @@ pub enum SimError {
         index: usize,
         /// The value.
         value: f64,
+    },
+    /// The plant's model refused a configured change (a mass scale or an armature).
+    #[error("invalid plant config `{name}`: {source}")]
+    Model {
+        /// The parameter (e.g. `mismatch.mass_scale[2]`, `mismatch.armature`).
+        name: String,
+        /// The model's error.
+        source: tompc_multibody::ModelBuildError,
     },
     /// A frame name that the model does not have.
     #[error("the plant model has no frame named '{name}'")]
@@ -48,11 +51,7 @@ pub enum SimError {
 /// Checks the length and finiteness of an input vector.
 pub(crate) fn check_input(what: &'static str, x: &[f64], n: usize) -> Result<(), SimError> {
     if x.len() != n {
-        return Err(SimError::Dimension {
-            what,
-            expected: n,
-            got: x.len(),
-        });
+        return Err(DimensionError::new(what, n, x.len()).into());
     }
     check_finite(what, x)
 }

@@ -201,7 +201,7 @@ impl ControllerSettings {
     }
 }
 
-/// How one MPC call ended.
+/// How one MPC call ended. Shown and serialised by [`CallStatus::name`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CallStatus {
@@ -218,6 +218,17 @@ pub enum CallStatus {
 }
 
 impl CallStatus {
+    /// Its name in reports, logs and serialised data (`converged`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            CallStatus::Converged => "converged",
+            CallStatus::QpConverged => "qp_converged",
+            CallStatus::MaxIterations => "max_iterations",
+            CallStatus::Deadline => "deadline",
+            CallStatus::Refused => "refused",
+        }
+    }
+
     /// True if the plan met the solver's tolerances.
     pub fn is_converged(self) -> bool {
         matches!(self, CallStatus::Converged | CallStatus::QpConverged)
@@ -226,6 +237,12 @@ impl CallStatus {
     /// True if the call's plan is followed (every status but `Deadline` and `Refused`).
     pub fn has_plan(self) -> bool {
         !matches!(self, CallStatus::Deadline | CallStatus::Refused)
+    }
+}
+
+impl std::fmt::Display for CallStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
     }
 }
 
@@ -349,11 +366,35 @@ pub enum ControllerError {
     /// A model query failed.
     #[error(transparent)]
     Model(#[from] RobotError),
-    /// The MPC worker thread could not be started, or it stopped.
+    /// The MPC worker thread stopped.
     #[error("MPC worker: {0}")]
     Worker(String),
+    /// The MPC worker thread could not be started.
+    #[error("MPC worker: starting the thread: {0}")]
+    WorkerStart(#[source] std::io::Error),
     /// This needs the MPC in the caller's thread (synchronous execution); in real time it
     /// belongs to the worker.
     #[error("the MPC runs in its worker thread (real-time execution): {0}")]
     InWorker(&'static str),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::CallStatus;
+
+    #[test]
+    fn a_call_status_is_shown_by_its_serialised_name() {
+        use CallStatus as C;
+        for s in [
+            C::Converged,
+            C::QpConverged,
+            C::MaxIterations,
+            C::Deadline,
+            C::Refused,
+        ] {
+            assert_eq!(serde_json::to_value(s).unwrap(), s.name());
+            assert_eq!(s.to_string(), s.name());
+        }
+        assert_eq!(C::QpConverged.name(), "qp_converged");
+    }
 }
