@@ -24,23 +24,10 @@ pyo3::create_exception!(
     "A solver failed (no finite iterate, singular model, backend failure)."
 );
 
-/// `e` and its causes in one line, `outer: inner: ...`, as `{:#}` of anyhow prints it. A cause
-/// whose text the previous message already contains (a `#[error(transparent)]` or a
-/// `{0}`-formatting wrapper) is not repeated.
+/// `e` and its causes in one line, `outer: inner: ...`, each cause once (the application's
+/// rule, [`tompc_app::error_chain`]).
 pub fn chain(e: &(dyn std::error::Error + 'static)) -> String {
-    let mut out = e.to_string();
-    let mut last = out.clone();
-    let mut source = e.source();
-    while let Some(s) = source {
-        let text = s.to_string();
-        if !last.contains(&text) {
-            out.push_str(": ");
-            out.push_str(&text);
-        }
-        last = text;
-        source = s.source();
-    }
-    out
+    tompc_app::error_chain(e)
 }
 
 /// A `tompc.InputError` with the chain of `e`.
