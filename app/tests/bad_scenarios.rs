@@ -212,3 +212,38 @@ fn keys_without_effect_are_warnings() {
         f.warnings
     );
 }
+
+/// The timing keys: an MPC period of 0 (as fast as possible) or a whole number of plant steps,
+/// a latency that is "none", "measured" or seconds ≥ 0, a positive deadline, a boolean
+/// compensation; per run as in `[scenario]`.
+#[test]
+fn timing_keys_are_checked() {
+    let header = "mpc_period = 0.05\ntable";
+    let with = |keys: &str| format!("mpc_period = 0.05\n{keys}\ntable");
+    ScenarioFile::from_toml_str(&edited(header, "mpc_period = 0.0\ntable")).unwrap();
+    refused(
+        header,
+        "mpc_period = 0.0015\ntable",
+        "[scenario] mpc_period",
+    );
+    refused(header, "mpc_period = -0.05\ntable", "[scenario] mpc_period");
+    let ok = with("latency = \"measured\"\nlatency_compensation = false\ndeadline = 0.01");
+    ScenarioFile::from_toml_str(&edited(header, &ok)).unwrap();
+    ScenarioFile::from_toml_str(&edited(header, &with("latency = 0.02"))).unwrap();
+    refused(header, &with("latency = \"late\""), "latency");
+    refused(header, &with("latency = -0.02"), "latency");
+    refused(
+        header,
+        &with("latency_compensation = 1"),
+        "latency_compensation",
+    );
+    refused(header, &with("deadline = 0.0"), "[scenario] deadline");
+    refused(header, &with("deadline = nan"), "[scenario] deadline");
+    let run = "label = \"ADMM ρ=2 T=30\"";
+    let per_run = |keys: &str| format!("{run}\n{keys}");
+    refused(run, &per_run("mpc_period = 0.0005"), "mpc_period");
+    refused(run, &per_run("mpc_period = 9.0"), "mpc_period");
+    refused(run, &per_run("latency = \"soon\""), "latency");
+    let fine = per_run("mpc_period = 0.005\nlatency = \"measured\"\nlatency_compensation = true");
+    ScenarioFile::from_toml_str(&edited(run, &fine)).unwrap();
+}

@@ -162,12 +162,14 @@ fn fuzz(
     accepted
 }
 
-const SCENARIOS: [&str; 5] = [
+const SCENARIOS: [&str; 6] = [
     include_str!("../../configs/scenarios/obstacle-avoidance.toml"),
     include_str!("../../configs/scenarios/armature.toml"),
     include_str!("../../configs/scenarios/task-oriented.toml"),
     include_str!("../../configs/scenarios/interaction.toml"),
     include_str!("../../configs/scenarios/hybrid-wiping.toml"),
+    // per-run MPC periods, latency models and compensation
+    include_str!("../../configs/scenarios/mpc-rate.toml"),
 ];
 
 #[test]
