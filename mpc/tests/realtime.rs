@@ -3,36 +3,20 @@
 //! is asserted: what is checked is what the loop does (which plan it follows, when a plan
 //! takes effect, what it reports).
 
+mod common;
+use common::*;
 use nalgebra::{Matrix3, Vector3};
-use std::sync::Arc;
 use std::time::Duration;
 use tompc_mpc::{
     run_closed_loop, CallStatus, ClosedLoopSettings, Controller, ControllerSettings, Deadline,
     Execution, FnReference, Latency, MpcController, TaskReference,
 };
 use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
-use tompc_problems::panda::{load_panda_model, TompcConfig, PANDA_Q0};
+use tompc_problems::panda::{TompcConfig, PANDA_Q0};
 use tompc_sim::{Plant, PlantConfig};
 
-fn panda() -> Arc<Model> {
-    Arc::new(
-        load_panda_model(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../problems/assets/panda.urdf"
-        ))
-        .unwrap(),
-    )
-}
-
-fn x0() -> Vec<f64> {
-    PANDA_Q0.iter().copied().chain([0.0; 7]).collect()
-}
-
 fn reach(model: &Model) -> Se3 {
-    let mut data = model.create_data();
-    forward_kinematics(model, &mut data, &PANDA_Q0).unwrap();
-    let mut goal =
-        frame_placement(model, &data, model.require_frame("panda_tcp").unwrap()).unwrap();
+    let mut goal = tool_start(model);
     goal.t += Vector3::new(0.0, 0.1, -0.05);
     goal
 }

@@ -1,41 +1,21 @@
 //! Closed-loop runs of ToMPC on the simulated Panda (release mode): reaching past a sphere with
 //! model mismatch, pressing on a surface with a force reference, and bad input.
 
+mod common;
+use common::*;
 use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
 use tompc_mpc::{
     run_closed_loop, ClosedLoopError, ClosedLoopSettings, Controller, ControllerError,
     ControllerSettings, FnReference, MpcController, RunLog,
 };
-use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
-use tompc_problems::panda::{load_panda_model, InteractionConfig, TompcConfig, Variant, PANDA_Q0};
+use tompc_multibody::{Model, Obstacle, Se3, Shape};
+use tompc_problems::panda::{InteractionConfig, TompcConfig, Variant, PANDA_Q0};
 use tompc_sim::{Mismatch, Plant, PlantConfig, SurfaceConfig};
-
-fn panda() -> Arc<Model> {
-    Arc::new(
-        load_panda_model(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../problems/assets/panda.urdf"
-        ))
-        .unwrap(),
-    )
-}
 
 /// The controller at the default plant-rate settings.
 fn at_plant_rate(mpc: MpcController) -> Controller {
     Controller::new(mpc, ControllerSettings::default()).unwrap()
-}
-
-fn x0() -> Vec<f64> {
-    let mut x = PANDA_Q0.to_vec();
-    x.extend([0.0; 7]);
-    x
-}
-
-fn tool_start(model: &Model) -> Se3 {
-    let mut data = model.create_data();
-    forward_kinematics(model, &mut data, &PANDA_Q0).unwrap();
-    frame_placement(model, &data, model.require_frame("panda_tcp").unwrap()).unwrap()
 }
 
 fn env_f64(name: &str, default: f64) -> f64 {

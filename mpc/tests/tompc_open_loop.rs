@@ -3,29 +3,14 @@
 //! velocity and torque limits, and its true distances (recomputed along the plan) must stay
 //! above d_th1 − 2 mm.
 
-use std::sync::Arc;
+mod common;
+use common::*;
 use tompc_admm::AdmmMode;
 use tompc_mpc::MpcController;
 use tompc_multibody::{
     compute_distances, forward_kinematics, CollisionSet, Model, Obstacle, Se3, Shape,
 };
-use tompc_problems::panda::{load_panda_model, JointLimitsSet, TompcConfig, Variant, PANDA_Q0};
-
-fn panda() -> Arc<Model> {
-    Arc::new(
-        load_panda_model(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../problems/assets/panda.urdf"
-        ))
-        .unwrap(),
-    )
-}
-
-fn x0() -> Vec<f64> {
-    let mut x = PANDA_Q0.to_vec();
-    x.extend([0.0; 7]);
-    x
-}
+use tompc_problems::panda::{JointLimitsSet, TompcConfig, Variant, PANDA_Q0};
 
 /// Start pose of the tool, its goal 0.4 m away along y, and a ball half-way.
 fn scene(model: &Model) -> (Se3, Se3, Obstacle) {
