@@ -333,11 +333,7 @@ impl MpcController {
         match &mut self.solver {
             Solver::Admm(admm) => {
                 let mut options = *admm.settings();
-                if let Some(d) = deadline_s {
-                    // the tighter of the call's budget and the solver's own
-                    let own = options.deadline_ms.unwrap_or(f64::INFINITY);
-                    options.deadline_ms = Some((d * 1e3).min(own));
-                }
+                options.deadline_ms = tighter_deadline_ms(options.deadline_ms, deadline_s);
                 if first {
                     options.max_iterations = budget.max(options.max_iterations);
                     options.max_linearizations =
@@ -364,10 +360,7 @@ impl MpcController {
                 if first {
                     options.max_iterations = budget.max(options.max_iterations);
                 }
-                if let Some(d) = deadline_s {
-                    let own = options.deadline_ms.unwrap_or(f64::INFINITY);
-                    options.deadline_ms = Some((d * 1e3).min(own));
-                }
+                options.deadline_ms = tighter_deadline_ms(options.deadline_ms, deadline_s);
                 let report = fddp.solve_with(
                     &mut self.problem.problem,
                     None,
@@ -398,6 +391,14 @@ struct SolveFigures {
     admm_status: Option<AdmmStatus>,
     linearizations: usize,
     timing: tompc_admm::AdmmTiming,
+}
+
+/// The tighter of a solver's own deadline (ms) and a call's budget (s).
+fn tighter_deadline_ms(own_ms: Option<f64>, call_s: Option<f64>) -> Option<f64> {
+    match (own_ms, call_s) {
+        (Some(own), Some(call)) => Some(own.min(call * 1e3)),
+        (own, call) => own.or(call.map(|s| s * 1e3)),
+    }
 }
 
 fn check_state(x: &[f64], n: usize) -> Result<(), MpcError> {
