@@ -105,6 +105,9 @@ struct Reply<'a> {
     /// Time from the state line read to this reply's serialisation (µs): the controller's own
     /// share of the plant's round trip (the rest is the pipes and the scheduler).
     serve_us: f64,
+    /// The serving thread's CPU time over the same span (µs): its own work, without the time
+    /// it was preempted or the machine stalled (`null` where the OS does not say).
+    serve_cpu_us: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     mpc: Option<&'a CallReport>,
 }
@@ -224,7 +227,7 @@ pub fn serve(
         if n == 0 {
             break;
         }
-        let received = std::time::Instant::now();
+        let received = Received::now();
         let result = if line.len() > MAX_LINE_BYTES && !line.ends_with(b"\n") {
             skip_rest_of_line(&mut input)?;
             Err((None, format!("line longer than {MAX_LINE_BYTES} bytes")))
@@ -305,8 +308,32 @@ fn write_summary(
 /// One input line, when it was read, and the error lines answered before it.
 struct Request<'a> {
     line: &'a [u8],
-    received: std::time::Instant,
+    received: Received,
     error_lines: usize,
+}
+
+/// When a line was read: on the wall clock and on the serving thread's CPU clock.
+struct Received {
+    wall: std::time::Instant,
+    cpu: Option<std::time::Duration>,
+}
+
+impl Received {
+    fn now() -> Self {
+        Self {
+            wall: std::time::Instant::now(),
+            cpu: tompc_mpc::realtime::thread_cpu_time(),
+        }
+    }
+
+    /// (wall, CPU) µs since.
+    fn elapsed_us(&self) -> (f64, Option<f64>) {
+        let cpu = match (self.cpu, tompc_mpc::realtime::thread_cpu_time()) {
+            (Some(a), Some(b)) => Some(b.saturating_sub(a).as_secs_f64() * 1e6),
+            _ => None,
+        };
+        (self.wall.elapsed().as_secs_f64() * 1e6, cpu)
+    }
 }
 
 /// Answers one line: `Ok(true)` for a command, `Ok(false)` for a request or a blank line,
@@ -348,6 +375,7 @@ fn answer(
     let command = controller
         .tick(t, &q, &v)
         .map_err(|e| (Some(t), e.to_string()))?;
+    let (serve_us, serve_cpu_us) = received.elapsed_us();
     let reply = Reply {
         t: command.t,
         tau: &command.tau,
@@ -356,7 +384,8 @@ fn answer(
         holding: command.holding,
         plan_age_s: command.plan_age_s,
         mpc_rate_hz: command.mpc_rate_hz,
-        serve_us: received.elapsed().as_secs_f64() * 1e6,
+        serve_us,
+        serve_cpu_us,
         mpc: command.report.as_ref(),
     };
     serde_json::to_writer(&mut *output, &reply).map_err(|e| (Some(t), e.to_string()))?;

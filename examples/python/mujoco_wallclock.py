@@ -143,7 +143,8 @@ class Log:
         self.on_time = np.zeros(steps, bool)
         self.lateness = np.zeros(steps)          # how late the plant itself sent state k [s]
         self.q = np.empty((steps + 1, nq))       # MuJoCo's q before step k (and after the last)
-        self.serve = np.full(steps, np.nan)      # the controller's own time on reply k [s] (serve_us)
+        self.serve = np.full(steps, np.nan)      # the controller's wall-clock time on reply k [s] (serve_us)
+        self.serve_cpu = np.full(steps, np.nan)  # its serving thread's CPU time on it [s] (serve_cpu_us)
         self.replies = []                        # (k, parsed reply) of every reply that came
         self.tau0 = None                         # the torque of the cold call's reply
         self.last = -1                           # index of the latest reply so far
@@ -171,6 +172,8 @@ def record(line, log, dt):
         log.arrived[j] = now
         if reply.get("serve_us") is not None:
             log.serve[j] = 1e-6 * reply["serve_us"]
+        if reply.get("serve_cpu_us") is not None:
+            log.serve_cpu[j] = 1e-6 * reply["serve_cpu_us"]
         log.replies.append((j, reply))
     return j, reply, now
 
@@ -301,15 +304,20 @@ def percentiles_us(x):
     return {"p50": p(50), "p99": p(99), "p99_9": p(99.9), "max": float(1e6 * x.max())}
 
 
-def attribute_misses(missed, serve, budget):
-    """Who lost a missed cycle. The controller reports its own time on each reply (serve_us:
-    from reading the state line to writing the answer). A miss whose reply took the controller
-    more than half the budget, or never came, is the controller's; one it answered quickly was
-    lost outside it (pipes, scheduler, or a stall of the whole machine: see machine_probe)."""
-    slow = ~(serve <= budget / 2)  # NaN (no reply, or an older binary) counts as slow
+def attribute_misses(missed, serve, serve_cpu, budget):
+    """Who lost a missed cycle. The controller reports its own time on each reply, from reading
+    the state line to writing the answer: on the wall clock (serve_us) and as its serving
+    thread's CPU time (serve_cpu_us, which does not grow while the thread is preempted or the
+    machine stalls). A miss whose reply cost the controller more than half the budget of CPU
+    time (wall-clock time where no CPU time is given), or that never came, is the controller's;
+    one it answered quickly was lost outside it (pipes, scheduler, or a stall of the whole
+    machine: see machine_probe)."""
+    own = np.where(np.isfinite(serve_cpu), serve_cpu, serve)
+    slow = ~(own <= budget / 2)  # NaN (no reply, or an older binary) counts as slow
     return {"controller_misses": int((missed & slow).sum()),
             "misses_outside_controller": int((missed & ~slow).sum()),
-            "serve_us": percentiles_us(serve[np.isfinite(serve)])}
+            "serve_us": percentiles_us(serve[np.isfinite(serve)]),
+            "serve_cpu_us": percentiles_us(serve_cpu[np.isfinite(serve_cpu)])}
 
 
 def probe_machine(seconds, priority):
@@ -363,7 +371,7 @@ def summarize(args, hello, plant, log, dist, period, wall, controller):
         "reply_latency_us": percentiles_us(latency[~missed]),
         "late_replies_received": int(len(late)), "late_reply_latency_max_us": float(1e6 * late.max()) if len(late) else None,
         "replies_never_received": int((missed & ~np.isfinite(latency)).sum()),
-        **attribute_misses(missed, log.serve[timed], 1e-6 * args.budget_us),
+        **attribute_misses(missed, log.serve[timed], log.serve_cpu[timed], 1e-6 * args.budget_us),
         "plant_overruns": int((log.lateness[timed] > dt).sum()),
         "plant_send_lateness_max_us": float(1e6 * log.lateness[timed].max()) if len(timed) else None,
         "plan_age_mean_s": float(np.mean(ages)) if ages else None, "plan_age_max_s": float(np.max(ages)) if ages else None,
@@ -437,10 +445,10 @@ def parse_periods(text):
     return [0.0 if p.strip().lower() == "fast" else float(p) for p in text.split(",")]
 
 
-def failures(s, max_misses):
+def failures(s, max_misses, max_controller_misses):
     why = []
-    if s["controller_misses"] > 0:
-        why.append(f"{s['controller_misses']} cycles missed by the controller")
+    if s["controller_misses"] > max_controller_misses:
+        why.append(f"{s['controller_misses']} cycles missed by the controller > --max-controller-misses {max_controller_misses}")
     if s["missed_cycles"] > max_misses:
         why.append(f"{s['missed_cycles']} missed cycles > --max-misses {max_misses}")
     if s["method"] != "fddp-barrier" and s["min_distance_m"] < s["d_th1"] - 1e-9:
@@ -466,6 +474,8 @@ def main():
     ap.add_argument("--controller-rt-priority", type=int, default=80, help="--rt-priority for the controller (0 = don't pass; default 80)")
     ap.add_argument("--max-misses", type=int, default=0, help="exit code 1 if a run misses more cycles (default 0); "
                     "a miss the controller caused (controller_misses) always fails")
+    ap.add_argument("--max-controller-misses", type=int, default=0,
+                    help="exit code 1 if the controller itself missed more cycles (default 0)")
     ap.add_argument("--probe-seconds", type=float, default=3.0,
                     help="first measure the machine's own clock hiccups for this long, with no controller (0 = don't)")
     ap.add_argument("--mjcf", default=str(REFERENCE_MJCF) if REFERENCE_MJCF.exists() else "none",
@@ -492,7 +502,7 @@ def main():
             report(s)
             figure(out, s, log, dist)
             summaries.append(s)
-            if why := failures(s, args.max_misses):
+            if why := failures(s, args.max_misses, args.max_controller_misses):
                 print(f"FAIL run {s['run']} ({s['label']}, period {s['mpc_period']}): " + "; ".join(why), file=sys.stderr)
                 failed = True
     (out / "summary.json").write_text(json.dumps(summaries, indent=2) + "\n")

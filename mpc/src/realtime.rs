@@ -42,3 +42,23 @@ pub(crate) fn leave_realtime_priority() {
         }
     }
 }
+
+/// CPU time the calling thread has run so far (Linux; `None` elsewhere). Unlike wall-clock
+/// time it does not grow while the thread waits, is preempted, or its CPU is stalled: a
+/// serving loop can tell its own work from the machine's delays.
+pub fn thread_cpu_time() -> Option<std::time::Duration> {
+    #[cfg(target_os = "linux")]
+    {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: a plain system call writing into the timespec we own.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        (rc == 0).then(|| std::time::Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32))
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        None
+    }
+}
