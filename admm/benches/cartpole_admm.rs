@@ -49,10 +49,13 @@ fn bench(c: &mut Criterion) {
         .solve(&mut problem, None, &mut warm)
         .expect("unconstrained solve");
         let backend_kind = kind.unwrap_or(QpBackendKind::Dense);
+        problem
+            .set_constraints(constraints)
+            .expect("one constraint entry per knot");
         let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
             Shooting::fddp(Default::default()),
             || make_backend(backend_kind, &QpSettings::default()),
-            constraints,
+            &problem,
             settings(),
         )
         .expect("valid");

@@ -52,8 +52,8 @@ use rayon::prelude::*;
 use std::time::{Duration, Instant};
 use tompc_core::qp::{QpBackend, QpError, QpProblem};
 use tompc_core::{
-    BoxSet, DimensionError, Dynamics, KktScratch, KnotPenalty, Penalty, PolytopeSet, Problem,
-    ProblemError, ShootingSolver, Trajectory,
+    DimensionError, Dynamics, KktScratch, KnotPenalty, Penalty, Problem, ProblemError,
+    ShootingSolver, Trajectory,
 };
 
 /// A callback shown every ADMM log line as it is written ([`Admm::set_observer`]).
@@ -84,19 +84,6 @@ pub struct Admm<S: ShootingSolver, Q: QpBackend> {
     scratch: Vec<f64>,
     /// Workspace of the optimality certificate.
     kkt_scratch: KktScratch,
-}
-
-fn apply_g(c: &KnotConstraint, x: &[f64], u: &[f64], out: &mut [f64]) {
-    for (i, o) in out.iter_mut().enumerate() {
-        let mut v = 0.0;
-        for (j, xj) in x.iter().enumerate() {
-            v += c.gx[(i, j)] * xj;
-        }
-        for (j, uj) in u.iter().enumerate() {
-            v += c.gu[(i, j)] * uj;
-        }
-        *o = v;
-    }
 }
 
 fn check_constraint(t: usize, c: &KnotConstraint) -> Result<(), ProblemError> {
@@ -131,31 +118,25 @@ fn check_constraint(t: usize, c: &KnotConstraint) -> Result<(), ProblemError> {
 }
 
 impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
-    /// An ADMM for the hard constraints that `problem`'s stages carry (taken out of the
-    /// stages: the ADMM owns and updates them; see [`Problem::take_constraints`]). The same as
-    /// [`Admm::new`] with those constraints.
-    pub fn for_problem<D: Dynamics>(
-        shooting: S,
-        make_backend: impl FnMut() -> Result<Q, QpError>,
-        problem: &mut Problem<D>,
-        settings: AdmmSettings,
-    ) -> Result<Self, AdmmError> {
-        Self::new(shooting, make_backend, problem.take_constraints(), settings)
-    }
-
-    /// Sets up ADMM for a horizon of `constraints.len() − 1` knots. `make_backend` is called once
-    /// per knot whose set needs a QP. Sets are validated here: an empty set is an error.
-    pub fn new(
+    /// Sets up ADMM for the hard constraints that `problem`'s knots carry (the problem keeps
+    /// them: edit them there between solves, [`Problem::constraint_mut`]; the ADMM reads them
+    /// for the length of each solve). `make_backend` is called once per knot whose set needs
+    /// a QP. Sets are validated here: an empty set is an error. Later solves need a problem of
+    /// the same horizon whose knots have constraints of the same sizes.
+    pub fn new<D: Dynamics>(
         shooting: S,
         mut make_backend: impl FnMut() -> Result<Q, QpError>,
-        constraints: Vec<Option<KnotConstraint>>,
+        problem: &Problem<D>,
         settings: AdmmSettings,
     ) -> Result<Self, AdmmError> {
+        let constraints: Vec<Option<&KnotConstraint>> = (0..=problem.horizon())
+            .map(|t| problem.constraint(t))
+            .collect();
         settings.validate()?;
         let mut knots = Vec::with_capacity(constraints.len());
         let mut penalty = Penalty::default();
         for (t, c) in constraints.iter().enumerate() {
-            let Some(c) = c else {
+            let Some(c) = *c else {
                 knots.push(None);
                 penalty.knots.push(None);
                 continue;
@@ -195,7 +176,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             rho: settings.rho,
             settings,
             active: settings,
-            constraints,
+            constraints: (0..n).map(|_| None).collect(),
             knots,
             penalty,
             log,
@@ -227,37 +208,6 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     /// Mutable settings (checked at the next solve).
     pub fn settings_mut(&mut self) -> &mut AdmmSettings {
         &mut self.settings
-    }
-
-    /// The box set of knot `t`, to update its bounds in place between solves (linearised
-    /// constraints of an MPC cycle). `None` if the knot has no constraint or its set is not a
-    /// box. The dimension must stay the same.
-    pub fn box_set_mut(&mut self, t: usize) -> Option<&mut BoxSet> {
-        self.constraints.get_mut(t)?.as_mut()?.set.as_box_mut()
-    }
-
-    /// The polytope set of knot `t`, to update its rows, bounds and cost in place between
-    /// solves. `None` if the knot has no constraint or its set is not a polytope. The QP shape
-    /// must stay the same.
-    pub fn polytope_set_mut(&mut self, t: usize) -> Option<&mut PolytopeSet> {
-        self.constraints.get_mut(t)?.as_mut()?.set.as_polytope_mut()
-    }
-
-    /// The whole constraint of knot `t`, to edit its maps G or row scales in place between
-    /// solves (e.g. linearised rows that move with the state). Shapes must stay the same;
-    /// the next solve re-checks them.
-    pub fn constraint_mut(&mut self, t: usize) -> Option<&mut KnotConstraint> {
-        let c = self.constraints.get_mut(t)?.as_mut()?;
-        self.map_dirty[t] = true;
-        Some(c)
-    }
-
-    /// Constraint rows that are linearisations of nonlinear functions of (x, u) (a frame's
-    /// position against a plane, a distance): the linearized mode rewrites them about each
-    /// linearisation point, so the SQP iterations and the certificate see the nonlinear
-    /// constraint. The paper mode uses the rows as they stand (rewrite them between solves).
-    pub fn set_row_linearization(&mut self, rows: Box<dyn RowLinearization>) {
-        self.row_linearization = Some(rows);
     }
 
     /// Rewrites the nonlinear rows about `y` (if any) and brings the penalty's maps along.
@@ -308,14 +258,9 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             .count()
     }
 
-    /// The constraint of knot `t`.
-    pub fn constraint(&self, t: usize) -> Option<&KnotConstraint> {
-        self.constraints.get(t)?.as_ref()
-    }
-
     /// Number of knots with a constraint entry (T + 1).
     pub fn knots(&self) -> usize {
-        self.constraints.len()
+        self.knots.len()
     }
 
     /// Forgets z and the duals: the next solve starts from z = G y of its warm start and
@@ -338,25 +283,6 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             .get(t)?
             .as_ref()
             .map(|k| k.w.iter().zip(&k.rho).map(|(w, r)| w * r).collect())
-    }
-
-    /// Largest violation of the knot sets by `G y` (each set's own units), over every knot:
-    /// how far the plan `y` is from meeting the constraints as they stand.
-    pub fn plan_violation(&self, y: &Trajectory) -> f64 {
-        let horizon = y.horizon();
-        let mut worst = 0.0f64;
-        let mut gy = Vec::new();
-        for (t, c) in self.constraints.iter().enumerate() {
-            let Some(c) = c else { continue };
-            if t > horizon {
-                break;
-            }
-            gy.resize(c.set.dim(), 0.0);
-            let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
-            apply_g(c, &y.xs[t], u, &mut gy);
-            worst = worst.max(c.set.violation(&gy));
-        }
-        worst
     }
 
     /// Shifts z and the duals one knot earlier (MPC warm start; `y` is shifted by
@@ -396,20 +322,86 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     ) -> Result<AdmmReport, AdmmError> {
         let start = Instant::now();
         options.validate()?;
+        self.hold_constraints(problem)?;
+        let result = self
+            .check_held()
+            .and_then(|()| self.solve_held(problem, y, options, start));
+        self.give_back_constraints(problem);
+        result
+    }
+
+    /// Takes `problem`'s constraints (and its nonlinear rows) for the length of a solve: one
+    /// swap per knot, no allocation. Refuses a problem of another horizon.
+    fn hold_constraints<D: Dynamics>(&mut self, problem: &mut Problem<D>) -> Result<(), AdmmError> {
+        let knots = problem.horizon() + 1;
+        if self.constraints.len() != knots {
+            return Err(ProblemError::Dimension(DimensionError::new(
+                "knots of the problem (T + 1) against those the ADMM was built for",
+                self.constraints.len(),
+                knots,
+            ))
+            .into());
+        }
+        for (t, held) in self.constraints.iter_mut().enumerate() {
+            if let Some(slot) = problem.constraint_slot(t) {
+                std::mem::swap(held, slot);
+            }
+            self.map_dirty[t] |= problem.take_constraint_edited(t);
+        }
+        std::mem::swap(
+            &mut self.row_linearization,
+            problem.row_linearization_slot(),
+        );
+        Ok(())
+    }
+
+    /// Gives the constraints taken by [`Admm::hold_constraints`] back to `problem`.
+    fn give_back_constraints<D: Dynamics>(&mut self, problem: &mut Problem<D>) {
+        for (t, held) in self.constraints.iter_mut().enumerate() {
+            if let Some(slot) = problem.constraint_slot(t) {
+                std::mem::swap(held, slot);
+            }
+        }
+        std::mem::swap(
+            &mut self.row_linearization,
+            problem.row_linearization_slot(),
+        );
+    }
+
+    /// The held constraints have the sizes the ADMM was built for (a knot gained or lost its
+    /// constraint, or a set changed its dimension: build a new ADMM).
+    fn check_held(&self) -> Result<(), AdmmError> {
+        for (t, (k, c)) in self.knots.iter().zip(&self.constraints).enumerate() {
+            let (built, now) = (
+                k.as_ref().map(|k| k.z.len()),
+                c.as_ref().map(|c| c.set.dim()),
+            );
+            if built != now {
+                return Err(ProblemError::Dimension(DimensionError::new(
+                    format!("constraint {t}: rows (0 = none) against the ADMM's"),
+                    built.unwrap_or(0),
+                    now.unwrap_or(0),
+                ))
+                .into());
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Admm::solve_with`] once the constraints are held.
+    fn solve_held<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &mut Trajectory,
+        options: &AdmmSettings,
+        start: Instant,
+    ) -> Result<AdmmReport, AdmmError> {
         self.active = *options;
         // the per-solve options set the deadline (an MPC gives every call its own)
         let deadline = options
             .deadline_ms
             .map(|ms| start + Duration::from_secs_f64(ms / 1e3));
         let horizon = problem.horizon();
-        if self.constraints.len() != horizon + 1 {
-            return Err(ProblemError::Dimension(DimensionError::new(
-                "constraints (one entry per knot, T + 1)",
-                horizon + 1,
-                self.constraints.len(),
-            ))
-            .into());
-        }
         problem.check_trajectory(y, "ADMM warm start")?;
         self.log.clear();
         // the sets and maps may have been edited since the last solve
@@ -430,7 +422,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             for (t, (k, c)) in self.knots.iter_mut().zip(&self.constraints).enumerate() {
                 if let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) {
                     let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
-                    apply_g(c, &y.xs[t], u, &mut k.z);
+                    c.apply(&y.xs[t], u, &mut k.z);
                 }
             }
             self.fresh = false;

@@ -311,10 +311,11 @@ proptest! {
         for shooting in [ShootingKind::Fddp, ShootingKind::Ddp, ShootingKind::Ilqr] {
             for kind in backends() {
                 let mut problem = c.lqr.problem().map_err(|e| TestCaseError::fail(e.to_string()))?;
+                problem.set_constraints(constraints(&c)).expect("one constraint entry per knot");
                 let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
                     Shooting::new(shooting, ShootingSettings::default()),
                     || make_backend(kind, &QpSettings::default()),
-                    constraints(&c),
+                    &problem,
                     AdmmSettings {
                         rho: 5.0,
                         max_iterations: 5000,
@@ -325,8 +326,7 @@ proptest! {
                         // ADMM converges linearly: let the inner loops use the whole budget
                         max_linearizations: 500,
                         ..AdmmSettings::linearized()
-                    },
-                ).map_err(|e| TestCaseError::fail(e.to_string()))?;
+                    }).map_err(|e| TestCaseError::fail(e.to_string()))?;
                 let mut y = Trajectory::constant(&c.lqr.x0, &vec![0.0; nu], horizon);
                 let report = admm.solve(&mut problem, &mut y).map_err(|e| TestCaseError::fail(e.to_string()))?;
                 prop_assert_eq!(report.status, AdmmStatus::Converged, "{:?}/{:?}: {:?}", shooting, kind, report);
@@ -352,10 +352,13 @@ fn edited_sets_are_used_by_the_next_solve() {
         .into_iter()
         .flat_map(|k| [(k, AdmmMode::Paper), (k, AdmmMode::Linearized)])
     {
+        problem
+            .set_constraints(constraints(&c))
+            .expect("one constraint entry per knot");
         let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
             Shooting::new(ShootingKind::Fddp, ShootingSettings::default()),
             || make_backend(kind, &QpSettings::default()),
-            constraints(&c),
+            &problem,
             AdmmSettings {
                 mode,
                 rho: 5.0,
@@ -378,7 +381,7 @@ fn edited_sets_are_used_by_the_next_solve() {
         // tighten every knot's control bound to half of the peak the first solve used
         let tight = 0.5 * peak;
         for t in 0..10 {
-            let set = admm.polytope_set_mut(t).unwrap();
+            let set = problem.polytope_set_mut(t).unwrap();
             let k = set.lower.len() - 1;
             set.lower[k] = -tight;
             set.upper[k] = tight;
@@ -400,10 +403,13 @@ fn solve_in_mode(c: &Case, settings: AdmmSettings) -> Result<Trajectory, TestCas
         .lqr
         .problem()
         .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    problem
+        .set_constraints(constraints(c))
+        .expect("one constraint entry per knot");
     let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
         Shooting::new(ShootingKind::Fddp, ShootingSettings::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-        constraints(c),
+        &problem,
         settings,
     )
     .map_err(|e| TestCaseError::fail(e.to_string()))?;

@@ -4,7 +4,9 @@ use faer::Mat;
 use tompc_admm::{Admm, AdmmError, AdmmSettings, AdmmStatus, KnotConstraint};
 use tompc_core::qp::QpBackend;
 use tompc_core::qp::QpSettings;
-use tompc_core::{BoxSet, PolytopeSet, ProblemError, ShootingSettings, ShootingSolver, Trajectory};
+use tompc_core::{
+    BoxSet, PolytopeSet, Problem, ProblemError, ShootingSettings, ShootingSolver, Trajectory,
+};
 use tompc_ddp::Shooting;
 use tompc_qp_backends::{make_backend, QpBackendKind};
 use tompc_toy_problems::{cartpole_swing_up, pendulum_swing_up, CartPole, Pendulum};
@@ -79,10 +81,13 @@ fn settings() -> AdmmSettings {
 fn run<S: ShootingSolver>(shooting: S, kind: QpBackendKind) -> Trajectory {
     let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
     let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+    problem
+        .set_constraints(pendulum_constraints())
+        .expect("one constraint entry per knot");
     let mut admm = Admm::new(
         shooting,
         || make_backend(kind, &QpSettings::default()),
-        pendulum_constraints(),
+        &problem,
         settings(),
     )
     .expect("valid constraints");
@@ -166,10 +171,13 @@ fn cartpole_track_and_force_limits_hold() {
         "unconstrained optimum should break the limits"
     );
     let mut y = free.clone();
+    problem
+        .set_constraints(constraints)
+        .expect("one constraint entry per knot");
     let mut admm = Admm::new(
         Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-        constraints,
+        &problem,
         settings(),
     )
     .expect("valid");
@@ -192,10 +200,13 @@ fn cartpole_linearized_mode_falls_back_and_holds_the_limits() {
     Shooting::fddp(Default::default())
         .solve(&mut problem, None, &mut y)
         .expect("solves");
+    problem
+        .set_constraints(constraints)
+        .expect("one constraint entry per knot");
     let mut admm = Admm::new(
         Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-        constraints,
+        &problem,
         AdmmSettings {
             mode: tompc_admm::AdmmMode::Linearized,
             max_iterations: 2000,
@@ -224,10 +235,12 @@ fn empty_sets_are_rejected_before_solving() {
             upper: vec![-1.0],
         }),
     ));
+    let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+    problem.set_constraints(c).expect("one entry per knot");
     let err = Admm::<Shooting, Box<dyn QpBackend>>::new(
         Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-        c,
+        &problem,
         settings(),
     )
     .err()
@@ -242,10 +255,13 @@ fn empty_sets_are_rejected_before_solving() {
 fn a_tiny_deadline_returns_a_finite_iterate() {
     let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
     let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+    problem
+        .set_constraints(pendulum_constraints())
+        .expect("one constraint entry per knot");
     let mut admm = Admm::new(
         Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-        pendulum_constraints(),
+        &problem,
         AdmmSettings {
             deadline_ms: Some(1e-3),
             ..settings()
@@ -269,11 +285,14 @@ fn solve_with_honours_the_options_deadline() {
     ] {
         let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
         let base = AdmmSettings { mode, ..settings() };
-        let build = |deadline_ms| {
+        problem
+            .set_constraints(pendulum_constraints())
+            .expect("one constraint entry per knot");
+        let build = |problem: &Problem<Pendulum>, deadline_ms| {
             Admm::new(
                 Shooting::fddp(Default::default()),
                 || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-                pendulum_constraints(),
+                problem,
                 AdmmSettings {
                     deadline_ms,
                     ..base
@@ -282,7 +301,7 @@ fn solve_with_honours_the_options_deadline() {
             .expect("valid")
         };
         let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
-        let mut relaxed = build(None);
+        let mut relaxed = build(&problem, None);
         let tight = AdmmSettings {
             deadline_ms: Some(1e-6),
             ..base
@@ -293,7 +312,7 @@ fn solve_with_honours_the_options_deadline() {
         assert_eq!(report.status, AdmmStatus::Deadline, "{mode:?}");
         assert!(y.is_finite());
         let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
-        let mut hurried = build(Some(1e-6));
+        let mut hurried = build(&problem, Some(1e-6));
         let free = AdmmSettings {
             deadline_ms: None,
             ..base
@@ -311,10 +330,13 @@ fn x0_outside_the_state_box_ends_unconverged_and_finite() {
     let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
     problem.set_x0(&[0.0, 2.0 * SPEED]).expect("finite x0");
     let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+    problem
+        .set_constraints(pendulum_constraints())
+        .expect("one constraint entry per knot");
     let mut admm = Admm::new(
         Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-        pendulum_constraints(),
+        &problem,
         AdmmSettings {
             max_iterations: 30,
             ..settings()
@@ -332,10 +354,13 @@ fn adaptive_rho_beats_a_badly_scaled_fixed_rho() {
     let count = |adaptive: bool| {
         let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
         let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+        problem
+            .set_constraints(pendulum_constraints())
+            .expect("one constraint entry per knot");
         let mut admm = Admm::new(
             Shooting::fddp(Default::default()),
             || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-            pendulum_constraints(),
+            &problem,
             AdmmSettings {
                 rho: 1e-3,
                 adaptive_rho: adaptive,
@@ -361,10 +386,13 @@ fn parallel_z_step_gives_the_same_answer_and_shift_keeps_shapes() {
     let solve = |parallel: bool| {
         let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
         let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+        problem
+            .set_constraints(pendulum_constraints())
+            .expect("one constraint entry per knot");
         let mut admm = Admm::new(
             Shooting::fddp(Default::default()),
             || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-            pendulum_constraints(),
+            &problem,
             AdmmSettings {
                 parallel_z_step: parallel,
                 max_iterations: 50,
@@ -403,10 +431,13 @@ fn builder_bounds_hold_on_the_pendulum() {
         &[Bound::symmetric(0, TORQUE)],
     )
     .expect("valid bounds");
+    problem
+        .set_constraints(constraints)
+        .expect("one constraint entry per knot");
     let mut admm = Admm::new(
         Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-        constraints,
+        &problem,
         settings(),
     )
     .expect("valid");
@@ -421,10 +452,13 @@ fn the_observer_sees_every_iteration() {
     use std::sync::{Arc, Mutex};
     let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
     let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+    problem
+        .set_constraints(pendulum_constraints())
+        .expect("one constraint entry per knot");
     let mut admm = Admm::new(
         Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-        pendulum_constraints(),
+        &problem,
         AdmmSettings::linearized(),
     )
     .expect("valid");
@@ -461,11 +495,17 @@ fn pendulum_torque_box() -> Vec<Option<KnotConstraint>> {
 }
 
 /// FDDP + the dense backend over [`pendulum_torque_box`].
-fn torque_box_admm(settings: AdmmSettings) -> Admm<Shooting, Box<dyn QpBackend>> {
+fn torque_box_admm(
+    problem: &mut Problem<Pendulum>,
+    settings: AdmmSettings,
+) -> Admm<Shooting, Box<dyn QpBackend>> {
+    problem
+        .set_constraints(pendulum_torque_box())
+        .expect("one constraint entry per knot");
     Admm::new(
         Shooting::fddp(Default::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-        pendulum_torque_box(),
+        problem,
         settings,
     )
     .expect("valid constraints")
@@ -486,7 +526,7 @@ fn real_time_back_off_keeps_the_plan_inside_the_bounds() {
             dual_tolerance: 1e-3,
             ..AdmmSettings::linearized()
         };
-        let mut admm = torque_box_admm(settings);
+        let mut admm = torque_box_admm(&mut problem, settings);
         // a few MPC-like calls on the same problem: each continues the last
         for _ in 0..20 {
             admm.solve(&mut problem, &mut y).expect("ADMM runs");
@@ -515,7 +555,7 @@ fn real_time_back_off_keeps_the_plan_inside_the_bounds() {
 fn solve_with_options_leaves_the_settings_alone() {
     let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
     let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
-    let mut admm = torque_box_admm(AdmmSettings::linearized());
+    let mut admm = torque_box_admm(&mut problem, AdmmSettings::linearized());
     let before = *admm.settings();
     let options = AdmmSettings {
         max_iterations: 3,

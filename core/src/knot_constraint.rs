@@ -53,6 +53,20 @@ impl KnotConstraint {
         self.row_scale = s;
         self
     }
+
+    /// `out = gx·x + gu·u` (`u` empty at the terminal knot).
+    pub fn apply(&self, x: &[f64], u: &[f64], out: &mut [f64]) {
+        for (i, o) in out.iter_mut().enumerate() {
+            let mut v = 0.0;
+            for (j, xj) in x.iter().enumerate() {
+                v += self.gx[(i, j)] * xj;
+            }
+            for (j, uj) in u.iter().enumerate() {
+                v += self.gu[(i, j)] * uj;
+            }
+            *o = v;
+        }
+    }
 }
 
 /// Rows of the knots' constraints that linearise nonlinear functions of (x, u) (e.g. obstacle

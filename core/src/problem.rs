@@ -1,9 +1,10 @@
 //! The shooting problem: x0, T running stages, a terminal stage, and every knot's workspace.
 
+use crate::constraint::{BoxSet, PolytopeSet};
 use crate::cost::CostSum;
 use crate::dynamics::Dynamics;
 use crate::error::{DimensionError, ModelError, ProblemError, SolveError};
-use crate::knot_constraint::KnotConstraint;
+use crate::knot_constraint::{KnotConstraint, RowLinearization};
 use crate::linalg::mat_is_finite;
 use crate::quadratic::QuadraticModel;
 use crate::stage::{Stage, TerminalStage};
@@ -54,8 +55,10 @@ impl KnotModel {
 /// An optimal-control problem in shooting form:
 /// `min Σ_t ℓ_t(x_t, u_t) + ℓ_T(x_T)  s.t.  x_{t+1} = f_t(x_t, u_t), x_0 = x0`.
 ///
-/// It owns the models and one workspace per knot, created once here; evaluation reuses them.
-/// Time-varying references are changed in place through [`Problem::stage_mut`].
+/// It owns the models, the knots' hard constraints (on their stages) and one workspace per
+/// knot, created once here; evaluation reuses them. Time-varying references are changed in
+/// place through [`Problem::stage_mut`], constraints through [`Problem::constraint_mut`]: a
+/// constrained solver (the ADMM) only reads them.
 pub struct Problem<D: Dynamics> {
     x0: Vec<f64>,
     stages: Vec<Stage<D>>,
@@ -63,6 +66,10 @@ pub struct Problem<D: Dynamics> {
     data: Vec<KnotData<D>>,
     terminal_data: KnotData<D>,
     parallel: bool,
+    /// Knots whose constraint maps (G, row scales) were edited since a solver last read them.
+    constraint_edited: Vec<bool>,
+    /// The constraint rows that linearise nonlinear functions of (x, u), if any.
+    row_linearization: Option<Box<dyn RowLinearization>>,
 }
 
 fn model_err(knot: usize) -> impl Fn(ModelError) -> SolveError {
@@ -124,6 +131,7 @@ impl<D: Dynamics> Problem<D> {
             value: 0.0,
             model: KnotModel::new(ndx, 0, false),
         };
+        let knots = stages.len() + 1;
         Ok(Self {
             x0,
             stages,
@@ -131,6 +139,8 @@ impl<D: Dynamics> Problem<D> {
             data,
             terminal_data,
             parallel: false,
+            constraint_edited: vec![false; knots],
+            row_linearization: None,
         })
     }
 
@@ -173,17 +183,108 @@ impl<D: Dynamics> Problem<D> {
         self.stages.iter().any(|s| s.constraint.is_some()) || self.terminal.constraint.is_some()
     }
 
-    /// Takes the knots' hard constraints out of the stages (T + 1 entries, the terminal last;
-    /// `None` where a knot has none), for a constrained solver to own: the ADMM updates them
-    /// (row linearisations, per-row ρ) while the shooting solver sees only costs.
-    pub fn take_constraints(&mut self) -> Vec<Option<KnotConstraint>> {
-        let mut out: Vec<Option<KnotConstraint>> = self
-            .stages
-            .iter_mut()
-            .map(|s| s.constraint.take())
-            .collect();
-        out.push(self.terminal.constraint.take());
-        out
+    /// The hard constraint of knot `t` (`t == T`: the terminal one), if any.
+    pub fn constraint(&self, t: usize) -> Option<&KnotConstraint> {
+        match t.cmp(&self.horizon()) {
+            std::cmp::Ordering::Less => self.stages[t].constraint.as_ref(),
+            std::cmp::Ordering::Equal => self.terminal.constraint.as_ref(),
+            std::cmp::Ordering::Greater => None,
+        }
+    }
+
+    /// The hard constraint of knot `t`, to edit in place between solves (its maps G, row
+    /// scales or set; shapes must stay the same, the next solve re-checks them). Marks the knot
+    /// edited, so a constrained solver re-reads its maps.
+    pub fn constraint_mut(&mut self, t: usize) -> Option<&mut KnotConstraint> {
+        let edited = self.constraint_edited.get_mut(t)?;
+        let slot = match t.cmp(&self.stages.len()) {
+            std::cmp::Ordering::Less => self.stages[t].constraint.as_mut()?,
+            _ => self.terminal.constraint.as_mut()?,
+        };
+        *edited = true;
+        Some(slot)
+    }
+
+    /// The set of knot `t`'s constraint as a [`BoxSet`], to update its bounds in place between
+    /// solves (a solver re-reads the sets at every solve; the maps G are not marked edited).
+    pub fn box_set_mut(&mut self, t: usize) -> Option<&mut BoxSet> {
+        self.constraint_slot(t)?.as_mut()?.set.as_box_mut()
+    }
+
+    /// The set of knot `t`'s constraint as a [`PolytopeSet`], to update its rows, bounds and
+    /// cost in place between solves (its QP shape must stay the same).
+    pub fn polytope_set_mut(&mut self, t: usize) -> Option<&mut PolytopeSet> {
+        self.constraint_slot(t)?.as_mut()?.set.as_polytope_mut()
+    }
+
+    /// Replaces every knot's hard constraint (T + 1 entries, the terminal last; `None` where a
+    /// knot has none), e.g. to pair a problem built without them with a constrained solver.
+    pub fn set_constraints(
+        &mut self,
+        constraints: Vec<Option<KnotConstraint>>,
+    ) -> Result<(), ProblemError> {
+        let knots = self.horizon() + 1;
+        check_len(
+            || "constraints (one entry per knot, T + 1)".into(),
+            knots,
+            constraints.len(),
+        )?;
+        for (t, c) in constraints.into_iter().enumerate() {
+            if let Some(slot) = self.constraint_slot(t) {
+                *slot = c;
+            }
+            self.constraint_edited[t] = true;
+        }
+        Ok(())
+    }
+
+    /// Knot `t`'s constraint place itself, for a constrained solver that holds the constraints
+    /// for the length of one solve (it swaps them out and back, which allocates nothing).
+    pub fn constraint_slot(&mut self, t: usize) -> Option<&mut Option<KnotConstraint>> {
+        match t.cmp(&self.horizon()) {
+            std::cmp::Ordering::Less => Some(&mut self.stages[t].constraint),
+            std::cmp::Ordering::Equal => Some(&mut self.terminal.constraint),
+            std::cmp::Ordering::Greater => None,
+        }
+    }
+
+    /// True if knot `t`'s constraint maps were edited since the last call (which clears it).
+    pub fn take_constraint_edited(&mut self, t: usize) -> bool {
+        self.constraint_edited
+            .get_mut(t)
+            .is_some_and(std::mem::take)
+    }
+
+    /// Largest violation of the knots' sets by `G (x_t, u_t)` of `traj` (each set's own
+    /// units), over every knot: how far a plan is from meeting the constraints as they stand
+    /// (0 without constraints).
+    pub fn constraint_violation(&self, traj: &Trajectory) -> f64 {
+        let horizon = traj.horizon().min(self.horizon());
+        let mut worst = 0.0f64;
+        let mut gy = Vec::new();
+        for t in 0..=horizon {
+            let Some(c) = self.constraint(t) else {
+                continue;
+            };
+            gy.resize(c.set.dim(), 0.0);
+            let u: &[f64] = if t < traj.horizon() { &traj.us[t] } else { &[] };
+            c.apply(&traj.xs[t], u, &mut gy);
+            worst = worst.max(c.set.violation(&gy));
+        }
+        worst
+    }
+
+    /// Declares constraint rows that linearise nonlinear functions of (x, u) (a frame's
+    /// position against a plane, a distance): a solver that re-linearises (the ADMM's
+    /// linearized mode) asks `rows` to rewrite them about each linearisation point.
+    pub fn set_row_linearization(&mut self, rows: Box<dyn RowLinearization>) {
+        self.row_linearization = Some(rows);
+    }
+
+    /// The nonlinear rows' linearisation (see [`Problem::set_row_linearization`]), for a solver
+    /// to hold for the length of a solve and give back.
+    pub fn row_linearization_slot(&mut self) -> &mut Option<Box<dyn RowLinearization>> {
+        &mut self.row_linearization
     }
 
     /// Takes the problem apart into its stages (e.g. to rebuild it after adding cost terms,

@@ -6,8 +6,9 @@ use crate::knot_constraint::KnotConstraint;
 use std::sync::Arc;
 
 /// A running knot: dynamics (shared between knots through an `Arc`), its own cost and,
-/// optionally, its hard constraint `G (x, u) ∈ Z` (enforced by a constrained solver such as
-/// the ADMM, which takes it with [`Problem::take_constraints`](crate::Problem::take_constraints)).
+/// optionally, its hard constraint `G (x, u) ∈ Z`. The stage keeps the constraint; a
+/// constrained solver such as the ADMM reads it (see [`Problem::constraint`](crate::Problem::constraint)),
+/// a shooting solver alone refuses a problem that has one.
 pub struct Stage<D: Dynamics> {
     /// The knot's dynamics model.
     pub dynamics: Arc<D>,

@@ -257,7 +257,7 @@ impl Engine {
         if problem.has_constraints() {
             return Err(SolveError::Unsupported(
                 "the problem's stages carry hard constraints, which a shooting solver alone \
-                 would ignore: solve it with the ADMM (Admm::for_problem)"
+                 would ignore: solve it with the ADMM (Admm::new)"
                     .into(),
             ));
         }

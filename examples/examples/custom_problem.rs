@@ -127,7 +127,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         ..AdmmSettings::default()
     };
     let backend = || Ok(ClarabelBackend::new(QpSettings::default())); // sets without a closed form
-    let mut admm = Admm::for_problem(Shooting::default(), backend, &mut problem, settings)?;
+    let mut admm = Admm::new(Shooting::default(), backend, &problem, settings)?;
     let mut traj = Trajectory::constant(problem.x0(), &[0.5, 0.0], horizon); // rolling forward
     let report = admm.solve(&mut problem, &mut traj)?;
     let top = traj.us.iter().fold(0.0f64, |m, u| m.max(u[0].abs()));

@@ -35,7 +35,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 ..base.clone()
             };
             let (mut problem, constraints) = pendulum_with_limits(horizon, speed, torque, true)?;
-            let mut admm = match config.build(constraints) {
+            problem.set_constraints(constraints)?;
+            let mut admm = match config.build(&problem) {
                 Ok(a) => a,
                 Err(e) => {
                     println!("{:<6} {:<9} unavailable: {e}", shooting, backend.name());

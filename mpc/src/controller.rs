@@ -106,7 +106,7 @@ impl MpcController {
         check_state(x0, 2 * model.nv())?;
         let problem = TompcProblem::new(model, config, obstacles, x0)?;
         let solver = if config.task.variant.uses_admm() {
-            let admm = config.solver.build(problem.constraints())?;
+            let admm = config.solver.build(&problem.problem)?;
             Solver::Admm(Box::new(admm))
         } else {
             let settings = ShootingSettings {
@@ -170,7 +170,7 @@ impl MpcController {
     /// 0 for the barrier variant, which has none.
     pub fn plan_violation(&mut self) -> f64 {
         match &self.solver {
-            Solver::Admm(admm) => admm.plan_violation(&self.plan),
+            Solver::Admm(_) => self.problem.problem.constraint_violation(&self.plan),
             Solver::FddpBarrier(_) => 0.0,
         }
     }
@@ -302,15 +302,11 @@ impl MpcController {
             .set_references(t, &|tk: f64| -> Se3 { reference.pose(tk) }, &|tk: f64| {
                 reference.force(tk)
             })?;
-        let cycle = match &mut self.solver {
-            Solver::Admm(admm) => {
-                self.problem
-                    .update_cycle(x, Some(admm.as_mut()), Some(&self.plan.xs))?
-            }
-            Solver::FddpBarrier(_) => self
-                .problem
-                .update_cycle::<Shooting, Box<dyn QpBackend>>(x, None, None)?,
+        let plan = match &self.solver {
+            Solver::Admm(_) => Some(self.plan.xs.as_slice()),
+            Solver::FddpBarrier(_) => None,
         };
+        let cycle = self.problem.update_cycle(x, plan)?;
         if cycle.min_distance < 0.0 {
             let (pair, distance) = self
                 .problem

@@ -161,10 +161,9 @@ fn goal_relaxation_and_repulsion_switch_at_d_th2() {
         // the paper form: ℓ_rep is the z-step QP's cost h, which this test reads
         c.solver.admm.mode = AdmmMode::Paper;
         let mut tp = TompcProblem::new(model.clone(), &c, vec![ball.clone()], &x0()).unwrap();
-        let mut admm = c.solver.build(tp.constraints()).unwrap();
-        let info = tp.update_cycle(&x0(), Some(&mut admm), None).unwrap();
+        let info = tp.update_cycle(&x0(), None).unwrap();
         let mut h_norm = |t: usize| {
-            let set = admm.polytope_set_mut(t).unwrap();
+            let set = tp.problem.polytope_set_mut(t).unwrap();
             set.cost.as_ref().unwrap().0.norm_max()
         };
         (info, h_norm(1), h_norm(av.repulsion_knots + 1))

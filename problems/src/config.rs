@@ -18,9 +18,9 @@
 //! ```
 
 use serde::Deserialize;
-use tompc_admm::{Admm, AdmmError, AdmmSettings, KnotConstraint};
+use tompc_admm::{Admm, AdmmError, AdmmSettings};
 use tompc_core::qp::{QpBackend, QpError, QpSettings};
-use tompc_core::{ProblemError, ShootingSettings};
+use tompc_core::{Dynamics, Problem, ProblemError, ShootingSettings};
 use tompc_ddp::{Shooting, ShootingKind};
 use tompc_qp_backends::{make_backend, QpBackendKind};
 
@@ -172,20 +172,20 @@ impl SolverConfig {
         Shooting::new(self.shooting, self.shooting_settings)
     }
 
-    /// A ready ADMM for `constraints` (one entry per knot, T + 1).
+    /// A ready ADMM for the hard constraints `problem`'s knots carry.
     ///
     /// Knots whose sets project in closed form (boxes) never call the backend;
     /// `Admm::qp_knots` tells how many do (0: the `qp_backend` choice has no effect).
-    pub fn build(
+    pub fn build<D: Dynamics>(
         &self,
-        constraints: Vec<Option<KnotConstraint>>,
+        problem: &Problem<D>,
     ) -> Result<Admm<Shooting, Box<dyn QpBackend>>, ConfigError> {
         let kind = self.qp_backend;
         let qp = self.qp.clone();
         Ok(Admm::new(
             self.shooting_solver(),
             move || make_backend(kind, &qp),
-            constraints,
+            problem,
             self.admm,
         )?)
     }

@@ -37,7 +37,7 @@ fn a_warm_linearized_admm_solve_allocates_nothing() {
         let mut x = PANDA_Q0.to_vec();
         x.extend([0.0; 7]);
         let mut tp = TompcProblem::new(model.clone(), &config, vec![ball.clone()], &x).unwrap();
-        let mut admm = config.solver.build(tp.constraints()).unwrap();
+        let mut admm = config.solver.build(&tp.problem).unwrap();
         let g = tp.gravity(&x[..7]).unwrap();
         let mut plan = Trajectory::constant(&x, &g, config.task.horizon);
         let reference = |_: f64| goal;
@@ -53,7 +53,7 @@ fn a_warm_linearized_admm_solve_allocates_nothing() {
             tp.problem.set_x0(&x).unwrap();
             tp.set_references(cycle as f64 * 0.05, &reference, &force)
                 .unwrap();
-            tp.update_cycle(&x, Some(&mut admm), Some(&plan.xs))
+            tp.update_cycle(&x, Some(&plan.xs))
                 .unwrap();
             let (allocations, report) = allocations_in(|| admm.solve(&mut tp.problem, &mut plan));
             let report = report.unwrap();

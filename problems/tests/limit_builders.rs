@@ -95,10 +95,14 @@ fn a_floor_under_the_hand_holds() {
     let limits = state_and_control_bounds(14, 7, 30, &state, &control).unwrap();
     let (floor_rows, relinearize) = frame_half_space(m.clone(), &half_space, &plan, 0.05).unwrap();
     let constraints = stack_boxes(limits, floor_rows).unwrap();
+    reach
+        .problem
+        .set_constraints(constraints)
+        .expect("one constraint entry per knot");
     let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
         Shooting::new(ShootingKind::Fddp, ShootingSettings::default()),
         || make_backend(QpBackendKind::Dense, &QpSettings::default()),
-        constraints,
+        &reach.problem,
         AdmmSettings {
             primal_tolerance: 1e-6,
             dual_tolerance: 1e-6,
@@ -109,7 +113,7 @@ fn a_floor_under_the_hand_holds() {
         },
     )
     .unwrap();
-    admm.set_row_linearization(Box::new(relinearize));
+    reach.problem.set_row_linearization(Box::new(relinearize));
     let report = admm.solve(&mut reach.problem, &mut plan).unwrap();
     assert_eq!(report.status, AdmmStatus::Converged, "{report:?}");
     let lowest = plan

@@ -329,7 +329,8 @@ pub fn solve_problem(
             if let Some(n) = max_iterations {
                 config.admm.max_iterations = n;
             }
-            let mut admm = config.build(constraints).map_err(input)?;
+            problem.set_constraints(constraints).map_err(input)?;
+            let mut admm = config.build(&problem).map_err(input)?;
             let report = py
                 .detach(|| admm.solve(&mut problem, &mut y))
                 .map_err(solver)?;

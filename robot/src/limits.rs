@@ -78,7 +78,7 @@ pub struct FrameHalfSpace {
 /// linearisation of the true constraint: `nᵀ J(q̄) q ≤ b − nᵀ p(q̄) + nᵀ J(q̄) q̄` about the
 /// current iterate q̄. Returns one constraint per knot (T + 1 entries; knot 0 gets `None`, x₀
 /// is given), linearised about `plan`, and the re-lineariser to hand to
-/// `Admm::set_row_linearization`: the linearized mode then solves the nonlinear constraint.
+/// `Problem::set_row_linearization`: the linearized mode then solves the nonlinear constraint.
 /// The half-space row must stay the last row of its knot (stack it after other rows with
 /// `tompc_core::stack_boxes`). Rows are in metres, judged in units of `row_scale`.
 pub fn frame_half_space(

@@ -144,10 +144,11 @@ pub fn solve_constrained_reach(
         ..QpSettings::default()
     };
     let kind = route.unwrap_or_default();
+    reach.problem.set_constraints(constraints)?;
     let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
         Shooting::new(shooting, ShootingSettings::default()),
         || make_backend(kind, &qp),
-        constraints,
+        &reach.problem,
         settings,
     )?;
     let mut y = reach.warm_start.clone();

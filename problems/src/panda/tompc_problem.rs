@@ -13,11 +13,9 @@ use super::tompc_knots::{joint_limits, knot_cost, knot_dynamics, mpc_model, Term
 use faer::Mat;
 use nalgebra::{DMatrix, Vector3};
 use std::sync::Arc;
-use tompc_admm::{Admm, AdmmMode, KnotConstraint};
-use tompc_core::qp::QpBackend;
+use tompc_admm::{AdmmMode, KnotConstraint};
 use tompc_core::{
-    BoxSet, CostHandle, DimensionError, ModelError, PolytopeSet, Problem, ShootingSolver, Stage,
-    TerminalStage,
+    BoxSet, CostHandle, DimensionError, ModelError, PolytopeSet, Problem, Stage, TerminalStage,
 };
 use tompc_multibody::{
     compute_distances, forward_kinematics, frame_jacobian, frame_placement, CollisionSet, Data,
@@ -126,7 +124,7 @@ impl TompcProblem {
         let terminal = TerminalStage::new(dynamics.clone(), terminal_cost);
         let problem = Problem::new(x0.to_vec(), stages, terminal)?;
         let limits = joint_limits(&model, &task.limits)?;
-        Ok(Self {
+        let mut built = Self {
             config: config.clone(),
             mb: model.create_data(),
             gravity_mb: model.create_data(),
@@ -142,7 +140,12 @@ impl TompcProblem {
             tool_frame,
             limits,
             dynamics,
-        })
+        };
+        if task.variant.uses_admm() {
+            let constraints = built.knot_constraints();
+            built.problem.set_constraints(constraints)?;
+        }
+        Ok(built)
     }
 
     /// The dynamics shared by every knot.
@@ -155,7 +158,8 @@ impl TompcProblem {
         self.model.nv()
     }
 
-    /// The ADMM constraint of every knot (T + 1 entries): knot 0 boxes u₀ (closed form: x₀ is
+    /// The hard constraint of every knot (T + 1 entries), which the problem's knots carry for
+    /// the variants that use the ADMM: knot 0 boxes u₀ (closed form: x₀ is
     /// fixed); knots 1..T−1 constrain z = (q, q̇, u/τ_max) by the joint, velocity and torque
     /// boxes and one linearised distance row per pair (inactive until the first
     /// [`update_cycle`](Self::update_cycle)); the terminal knot z = (q, q̇) likewise. In the
@@ -164,7 +168,7 @@ impl TompcProblem {
     /// The torque part of z is normalised by τ_max (a row scaling of G): ADMM's proximal term
     /// then weighs u by ρ/τ_max², comparable to the task's own weight on u. Unscaled, ρ = 2 on
     /// newton-metres would dominate R = 1e-3 and freeze the torques between ADMM iterations.
-    pub fn constraints(&self) -> Vec<Option<KnotConstraint>> {
+    fn knot_constraints(&self) -> Vec<Option<KnotConstraint>> {
         let nv = self.nv();
         let (nx, t_max) = (2 * nv, self.config.task.horizon);
         let l = &self.limits;
@@ -281,15 +285,14 @@ impl TompcProblem {
 
     /// The per-cycle update at the measured state `x` (paper Section III-B/C): one distance
     /// query; ξ(d) on the motion and force weights (`tompc` only); the linearised distance rows
-    /// (14) and ℓ_rep (22) (`tompc` only) written into the knot sets of `admm` (built from
-    /// [`constraints`](Self::constraints); `None` for the FDDP-barrier variant).
+    /// (14) and ℓ_rep (22) (`tompc` only) written into the knots' constraint sets (none for the
+    /// FDDP-barrier variant, whose knots carry no constraint).
     ///
     /// With `avoidance.linearize_along_plan`, knot t's rows are linearised at q_t of `plan`
     /// (the shifted warm start: one more distance query per knot) instead of the measured q.
-    pub fn update_cycle<S: ShootingSolver, Q: QpBackend>(
+    pub fn update_cycle(
         &mut self,
         x: &[f64],
-        mut admm: Option<&mut Admm<S, Q>>,
         plan: Option<&[Vec<f64>]>,
     ) -> Result<CycleInfo, RobotError> {
         let nv = self.nv();
@@ -311,10 +314,7 @@ impl TompcProblem {
         if tompc && min_distance <= self.config.task.avoidance.d_th2 {
             self.build_repulsion(qd)?;
         }
-        let constrained_pairs = match admm.as_mut() {
-            Some(admm) => self.write_knot_sets(q, admm, plan)?,
-            None => 0,
-        };
+        let constrained_pairs = self.write_knot_sets(q, plan)?;
         if let (true, Some(handle)) = (tompc, self.running.repulsion) {
             self.write_repulsion_residuals(handle)?;
         }
@@ -407,12 +407,11 @@ impl TompcProblem {
         Ok(())
     }
 
-    /// The linearised distance rows (14) of every knot into the ADMM's sets (and, in the
+    /// The linearised distance rows (14) of every knot into its constraint (and, in the
     /// paper's QP form, ℓ_rep as the z-step's cost); returns the pairs constrained at knot 1.
-    fn write_knot_sets<S: ShootingSolver, Q: QpBackend>(
+    fn write_knot_sets(
         &mut self,
         q: &[f64],
-        admm: &mut Admm<S, Q>,
         plan: Option<&[Vec<f64>]>,
     ) -> Result<usize, RobotError> {
         let (split, nv) = (self.split_form(), self.nv());
@@ -439,8 +438,10 @@ impl TompcProblem {
                 avoidance: av,
             };
             let constrained = if split {
-                admm.constraint_mut(t).map_or(0, |c| rows.write_split(c))
-            } else if let Some(set) = admm.polytope_set_mut(t) {
+                self.problem
+                    .constraint_mut(t)
+                    .map_or(0, |c| rows.write_split(c))
+            } else if let Some(set) = self.problem.polytope_set_mut(t) {
                 let constrained = rows.write_polytope(set);
                 let repulsion =
                     (repulsion_cost && t <= av.repulsion_knots).then_some(&self.repulsion);
