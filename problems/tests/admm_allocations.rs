@@ -53,8 +53,7 @@ fn a_warm_linearized_admm_solve_allocates_nothing() {
             tp.problem.set_x0(&x).unwrap();
             tp.set_references(cycle as f64 * 0.05, &reference, &force)
                 .unwrap();
-            tp.update_cycle(&x, Some(&plan.xs))
-                .unwrap();
+            tp.update_cycle(&x, Some(&plan.xs)).unwrap();
             let (allocations, report) = allocations_in(|| admm.solve(&mut tp.problem, &mut plan));
             let report = report.unwrap();
             assert!(plan.is_finite());
