@@ -28,12 +28,7 @@ fn main() {
     let horizon: usize = args.next().map_or(30, |a| a.parse().expect("T"));
     let calls: usize = args.next().map_or(20, |a| a.parse().expect("CALLS"));
     let paper = args.next().is_some_and(|a| a == "paper");
-    let Scene {
-        model,
-        goal,
-        ball,
-        x0,
-    } = scenario_one();
+    let scene: Scene = scenario_one();
     let mut config = TompcConfig::default();
     config.task.horizon = horizon;
     config.task.avoidance.margin = 0.002;
