@@ -35,8 +35,9 @@ fn main() {
     if paper {
         config.solver.admm.mode = AdmmMode::Paper;
     }
+    let (ball, goal, x0) = (scene.ball, Box::new(scene.goal), scene.x0);
     let mut mpc =
-        MpcController::new(model, &config, vec![ball], Box::new(goal), &x0).expect("controller");
+        MpcController::new(scene.model, &config, vec![ball], goal, &x0).expect("controller");
     mpc.step(0.0, &x0).expect("first (cold) call");
     let iterations = measured_calls(&mut mpc, &x0, config.task.dt, calls);
     println!("T = {horizon}, {calls} warm calls, last call {iterations} iterations");
