@@ -18,6 +18,7 @@ pub mod error;
 pub mod kkt;
 pub mod knot_constraint;
 pub mod linalg;
+pub mod lq;
 pub mod numdiff;
 pub mod penalty;
 pub mod problem;
@@ -43,8 +44,8 @@ pub use qp::{
 pub use quadratic::QuadraticModel;
 pub use residuals::{AffineResidual, ControlResidual, StateResidual, Tracking};
 pub use solver::{
-    IterationLog, KnotPolicy, LqStep, LqTrial, ShootingSettings, ShootingSolver, SolveObserver,
-    SolveReport, SolveStatus,
+    IterationLog, KnotPolicy, ShootingSettings, ShootingSolver, SolveObserver, SolveReport,
+    SolveStatus,
 };
 pub use stage::{Stage, TerminalStage};
 pub use trajectory::Trajectory;

@@ -378,6 +378,41 @@ pub struct Penalty {
 }
 
 impl Penalty {
+    /// Checks that the penalty fits `problem`: T + 1 entries, maps G of the right widths,
+    /// finite targets, Euclidean states.
+    pub fn check<D: crate::dynamics::Dynamics>(
+        &self,
+        problem: &crate::problem::Problem<D>,
+    ) -> Result<(), ProblemError> {
+        let horizon = problem.horizon();
+        // the message is formatted only on failure: a warm solve allocates nothing
+        let dim = |what: &dyn Fn() -> String, expected: usize, got: usize| {
+            crate::error::DimensionError::check(what, expected, got).map_err(ProblemError::from)
+        };
+        dim(&|| "penalty knots".into(), horizon + 1, self.knots.len())?;
+        if problem.nx() != problem.ndx() {
+            return Err(ProblemError::InvalidSetting {
+                name: "penalty",
+                why: "penalties need Euclidean states (nx = ndx)".into(),
+            });
+        }
+        for (t, k) in self.knots.iter().enumerate() {
+            if let Some(k) = k {
+                let nu = if t < horizon { problem.nu() } else { 0 };
+                dim(
+                    &|| format!("penalty[{t}] gx columns"),
+                    problem.nx(),
+                    k.gx().ncols(),
+                )?;
+                dim(&|| format!("penalty[{t}] gu columns"), nu, k.gu().ncols())?;
+                if k.target.iter().any(|v| !v.is_finite()) {
+                    return Err(ProblemError::NonFinite(format!("penalty[{t}] target")));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Total value along `traj` for the current targets.
     pub fn value(&self, traj: &crate::trajectory::Trajectory) -> f64 {
         let horizon = traj.horizon();

@@ -2,6 +2,7 @@
 
 use crate::dynamics::Dynamics;
 use crate::error::{ProblemError, SolveError};
+use crate::lq::{LqScheme, LqWorkspace};
 use crate::penalty::Penalty;
 use crate::problem::Problem;
 use crate::trajectory::Trajectory;
@@ -171,6 +172,24 @@ impl ShootingSettings {
         }
         Ok(())
     }
+
+    /// The regularisation after a failed factorisation or a rejected step: `reg_factor ×`,
+    /// at least `reg_restart`.
+    pub fn raised_regularization(&self, reg: f64) -> f64 {
+        (reg * self.reg_factor).max(self.reg_restart)
+    }
+
+    /// The regularisation after an accepted step of length `alpha`: lowered after a long
+    /// step, raised after a very short one.
+    pub fn relaxed_regularization(&self, reg: f64, alpha: f64) -> f64 {
+        if alpha > 0.5 {
+            (reg / self.reg_factor).max(self.reg_min)
+        } else if alpha <= 0.01 {
+            self.raised_regularization(reg)
+        } else {
+            reg
+        }
+    }
 }
 
 /// Summary of a finished solve; the full per-iteration log is [`ShootingSolver::log`].
@@ -186,44 +205,6 @@ pub struct SolveReport {
     pub gap: f64,
     /// Final stopping measure Σ_t ‖Q_u,t‖².
     pub stop: f64,
-}
-
-/// What one nonlinear step along the LQ policy did ([`ShootingSolver::lq_step`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct LqStep {
-    /// A step length was accepted (otherwise the trajectory is unchanged).
-    pub accepted: bool,
-    /// The accepted step length α (0 if none).
-    pub step: f64,
-    /// Cost (penalty excluded) after the step, or at the unchanged trajectory.
-    pub cost: f64,
-    /// ‖gaps‖∞ after the step (0 for single shooting).
-    pub gap: f64,
-}
-
-/// One trial point of [`ShootingSolver::lq_step`]'s line search, for the caller to accept or
-/// reject (ADMM judges it by cost and constraint violation, a filter).
-#[derive(Debug, Clone, Copy)]
-pub struct LqTrial<'a> {
-    /// Step length α of the trial.
-    pub alpha: f64,
-    /// Cost (penalty excluded) at the linearisation point.
-    pub cost_before: f64,
-    /// Cost (penalty excluded) of the trial.
-    pub cost: f64,
-    /// ‖gaps‖∞ at the linearisation point (FDDP's dynamic infeasibility; 0 for single shooting).
-    pub gap_before: f64,
-    /// ‖gaps‖∞ left by the trial (`(1 − α)·gap_before` for FDDP).
-    pub gap: f64,
-    /// The trial trajectory (dynamically consistent up to the `(1 − α)` gaps of FDDP).
-    pub trajectory: &'a Trajectory,
-}
-
-fn no_lq<T>(name: &str) -> Result<T, SolveError> {
-    Err(SolveError::Unsupported(format!(
-        "the shooting solver `{name}` has no LQ interface (lq_linearize / lq_solve / lq_step); \
-         use the ADMM's \"paper\" mode with it"
-    )))
 }
 
 /// A solver of [`Problem`]s by shooting (iLQR, DDP, FDDP, ...).
@@ -266,70 +247,14 @@ pub trait ShootingSolver: Send {
     /// The per-iteration log of the last solve.
     fn log(&self) -> &[IterationLog];
 
-    // The LQ interface (SQP / real-time-iteration pattern): linearise once, re-solve the LQ
-    // subproblem for new penalty targets many times with the same factorisation, then take
-    // one nonlinear step. ADMM's "linearized" mode runs on it. The defaults report that a
-    // solver does not provide it.
-
-    /// Linearises at `y` (a single-shooting solver first rolls `y` out from x0; with
-    /// `evaluate = false` the problem's data may be reused if the last [`lq_step`](Self::lq_step)
-    /// left it at `y`), adds the penalty's Hessian and factorises the LQ subproblem. Returns
-    /// the stopping measure Σ‖Q_u‖² at `y` for the penalty's current targets.
-    fn lq_linearize<D: Dynamics>(
-        &mut self,
-        _problem: &mut Problem<D>,
-        _penalty: Option<&Penalty>,
-        _y: &mut Trajectory,
-        _evaluate: bool,
-    ) -> Result<f64, SolveError> {
-        no_lq(self.name())
-    }
-
-    /// Re-factorises at the same linearisation after the penalty's weights ρ changed.
-    fn lq_refactor<D: Dynamics>(
-        &mut self,
-        _problem: &mut Problem<D>,
-        _penalty: Option<&Penalty>,
-        _y: &Trajectory,
-    ) -> Result<(), SolveError> {
-        no_lq(self.name())
-    }
-
-    /// [`ShootingSolver::lq_refactor`] when only the penalty of knots ≤ `through` changed (a
-    /// row entered ADMM's split there): a solver may restart its backward pass at `through`.
-    /// The default re-factorises everything.
-    fn lq_refactor_through<D: Dynamics>(
-        &mut self,
-        problem: &mut Problem<D>,
-        penalty: Option<&Penalty>,
-        y: &Trajectory,
-        _through: usize,
-    ) -> Result<(), SolveError> {
-        self.lq_refactor(problem, penalty, y)
-    }
-
-    /// Solves the factorised LQ subproblem for the penalty's current targets (an affine
-    /// backward sweep and a linear rollout, no model evaluation): `out = y + δ`, the LQ
-    /// prediction. Returns the stopping measure Σ‖Q_u‖² at `y`.
-    fn lq_solve<D: Dynamics>(
-        &mut self,
-        _problem: &Problem<D>,
-        _penalty: Option<&Penalty>,
-        _y: &Trajectory,
-        _out: &mut Trajectory,
-    ) -> Result<f64, SolveError> {
-        no_lq(self.name())
-    }
-
-    /// One nonlinear step from `y` along the policy of the last [`lq_solve`](Self::lq_solve):
-    /// rollouts with α = 1, ½, … (down to `min_step`), the first that `accept` takes is kept.
-    fn lq_step<D: Dynamics>(
-        &mut self,
-        _problem: &mut Problem<D>,
-        _y: &mut Trajectory,
-        _accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
-    ) -> Result<LqStep, SolveError> {
-        no_lq(self.name())
+    /// The solver's LQ buffers and how it forms a linearisation's LQ ([`LqScheme`]), lent to
+    /// a caller that forms and solves the LQ subproblem itself on [`crate::lq`]: the ADMM's
+    /// linearized mode (linearise once, re-solve the LQ for new penalty targets on one
+    /// factorisation, one nonlinear step along the policy). [`ShootingSolver::policy`] then
+    /// reports the caller's last LQ solve. `None` (the default): the solver has none, and
+    /// such a caller refuses it.
+    fn lq_workspace(&mut self) -> Option<(LqScheme, &mut LqWorkspace)> {
+        None
     }
 
     /// The feedback gain `K_t` (nu × ndx) of the last backward pass or LQ solve, if any.

@@ -1,13 +1,10 @@
 //! The iteration loop shared by the three solvers: evaluate, differentiate, backward pass with
 //! Levenberg-Marquardt regularisation, expected-decrease model, line search, bookkeeping.
 
-use crate::backward::{affine_sweep, backward_pass, BackwardFailure};
-use crate::forward::{clear_gaps, expected_change, linear_rollout, trial_rollout, update_gaps};
-use crate::workspace::{check_penalty, penalty_value, Workspace};
+use tompc_core::lq::{LqScheme, LqWorkspace};
 use tompc_core::{
-    Dynamics, IterationLog, KnotPolicy, LqStep, LqTrial, Penalty, Problem, ProblemError,
-    SecondOrderScratch, ShootingSettings, SolveError, SolveObserver, SolveReport, SolveStatus,
-    Trajectory,
+    Dynamics, IterationLog, KnotPolicy, Penalty, Problem, ShootingSettings, SolveError,
+    SolveObserver, SolveReport, SolveStatus, Trajectory,
 };
 
 /// Which variant of the machinery runs.
@@ -29,24 +26,21 @@ const TINY_CHANGE: f64 = 1e-12;
 /// really takes that many iterations).
 const LOG_RESERVE: usize = 1000;
 
-/// Solver state: settings, workspace, log.
+/// Solver state: settings, the LQ workspace, log.
 pub(crate) struct Engine {
     pub variant: Variant,
     pub settings: ShootingSettings,
     /// The options of the running solve (the settings, or a solve's own options).
     active: ShootingSettings,
     pub log: Vec<IterationLog>,
-    ws: Workspace,
-    second_order: SecondOrderScratch,
-    /// LQ interface: the regularisation of the current factorisation ...
-    lq_reg: f64,
-    /// ... the model cost (penalty excluded) at the linearisation point ...
-    lq_model_cost: f64,
-    /// ... whether a factorisation exists for the current linearisation ...
-    lq_factorised: bool,
-    /// ... and whether the problem's data was left at the current trajectory by the last
-    /// accepted `lq_step` (so the next linearisation needs no `calc`).
-    lq_data_current: bool,
+    /// The LQ data, its Riccati solver, the line search's trial (lent to the ADMM's
+    /// linearized mode through `ShootingSolver::lq_workspace`).
+    pub lq: LqWorkspace,
+}
+
+/// Total penalty value of a trajectory (0 without a penalty).
+fn penalty_value(penalty: Option<&Penalty>, traj: &Trajectory) -> f64 {
+    penalty.map_or(0.0, |p| p.value(traj))
 }
 
 /// A line search's accepted `(α, cost, expected decrease)`, if any, and the last non-finite
@@ -77,23 +71,6 @@ fn accept_step(
     }
 }
 
-/// Regularisation raised after a failed factorisation or a rejected step.
-fn raised(s: &ShootingSettings, reg: f64) -> f64 {
-    (reg * s.reg_factor).max(s.reg_restart)
-}
-
-/// Regularisation after an accepted step of length `alpha`: lowered after a long step,
-/// raised after a very short one.
-fn relaxed(s: &ShootingSettings, reg: f64, alpha: f64) -> f64 {
-    if alpha > 0.5 {
-        (reg / s.reg_factor).max(s.reg_min)
-    } else if alpha <= 0.01 {
-        raised(s, reg)
-    } else {
-        reg
-    }
-}
-
 /// The running quantities of one solve, and its report.
 struct Progress {
     cost: f64,
@@ -121,27 +98,21 @@ impl Engine {
             settings,
             active: settings,
             log: Vec::new(),
-            ws: Workspace::empty(),
-            second_order: SecondOrderScratch::default(),
-            lq_reg: 0.0,
-            lq_model_cost: f64::NAN,
-            lq_factorised: false,
-            lq_data_current: false,
+            lq: LqWorkspace::default(),
         }
     }
 
-    /// Knot `t`'s policy and value function from the last backward pass.
+    /// How this variant forms its LQ.
+    pub fn scheme(&self) -> LqScheme {
+        LqScheme {
+            multiple_shooting: self.variant == Variant::Fddp,
+            second_order: self.variant == Variant::Ddp,
+        }
+    }
+
+    /// Knot `t`'s policy and value function from the last backward pass (or LQ solve).
     pub fn policy(&self, t: usize) -> Option<KnotPolicy<'_>> {
-        let h = self.ws.shape.0;
-        (t < h).then(|| {
-            let knot = &self.ws.knots[t];
-            KnotPolicy {
-                feedforward: &knot.k,
-                gain: &knot.gain,
-                value_gradient: &knot.vx,
-                value_hessian: &knot.vxx,
-            }
-        })
+        self.lq.riccati.policy(t)
     }
 
     /// Backtracking line search along the current policy from `warm` (cost `cost`); returns
@@ -155,19 +126,24 @@ impl Engine {
     ) -> Result<SearchOutcome, SolveError> {
         let s = &self.active;
         let multiple_shooting = self.variant == Variant::Fddp;
-        let gaps_open = multiple_shooting && self.ws.gap_norm > s.gap_tolerance;
-        let (d1, d2) = expected_change(problem, &mut self.ws);
+        let lq = &mut self.lq;
+        let gaps_open = multiple_shooting && lq.data.gap_norm() > s.gap_tolerance;
+        let (d1, d2) = lq.riccati.expected_change(problem, &lq.data);
         let mut alpha = 1.0;
         let mut last_error = None;
         while alpha >= s.min_step {
-            match trial_rollout(
-                problem,
-                penalty,
-                &mut self.ws,
-                warm,
-                alpha,
-                multiple_shooting,
-            ) {
+            let trial = lq
+                .riccati
+                .rollout(
+                    problem,
+                    &lq.data,
+                    warm,
+                    alpha,
+                    multiple_shooting,
+                    &mut lq.trial,
+                )
+                .map(|cost| cost + penalty_value(penalty, &lq.trial));
+            match trial {
                 Ok(cost_try) => {
                     let actual = cost - cost_try;
                     let expected = -(alpha * d1 + 0.5 * alpha * alpha * d2);
@@ -216,10 +192,14 @@ impl Engine {
         };
         while run.iterations < s.max_iterations {
             problem.calc_diff(warm)?;
-            self.ws.load_models(problem, penalty, warm);
+            match penalty {
+                Some(p) => self.lq.data.load_penalty(problem, p, warm, usize::MAX),
+                None => self.lq.data.use_model_costs(),
+            }
             run.stop = self.factorise(problem, warm, &mut run.reg)?;
-            if run.stop <= s.stop_tolerance && self.ws.gap_norm <= s.gap_tolerance {
-                return Ok(run.report(SolveStatus::Converged, self.ws.gap_norm));
+            let gap = self.lq.data.gap_norm();
+            if run.stop <= s.stop_tolerance && gap <= s.gap_tolerance {
+                return Ok(run.report(SolveStatus::Converged, gap));
             }
             run.iterations += 1;
             let (accepted, last_error) = self.line_search(problem, penalty, warm, run.cost)?;
@@ -231,15 +211,15 @@ impl Engine {
                         if let Some(e) = last_error {
                             return Err(e);
                         }
-                        return Ok(run.report(SolveStatus::Stalled, self.ws.gap_norm));
+                        return Ok(run.report(SolveStatus::Stalled, self.lq.data.gap_norm()));
                     }
                 }
             }
             if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
-                return Ok(run.report(SolveStatus::Deadline, self.ws.gap_norm));
+                return Ok(run.report(SolveStatus::Deadline, self.lq.data.gap_norm()));
             }
         }
-        Ok(run.report(SolveStatus::MaxIterations, self.ws.gap_norm))
+        Ok(run.report(SolveStatus::MaxIterations, self.lq.data.gap_norm()))
     }
 
     /// Checks a solve's inputs, sizes the workspace, and returns the warm start's cost
@@ -262,23 +242,23 @@ impl Engine {
             ));
         }
         problem.check_trajectory(warm, "warm start")?;
-        check_penalty(problem, penalty)?;
-        self.ws.ensure(problem);
+        if let Some(p) = penalty {
+            p.check(problem)?;
+        }
+        self.lq.ensure(problem);
         self.log.clear();
         self.log.reserve(s.max_iterations.min(LOG_RESERVE));
-        self.lq_factorised = false;
-        self.lq_data_current = false;
         problem.set_parallel(s.parallel);
         if self.variant == Variant::Fddp {
             let c = Self::evaluate(problem, penalty, warm)?;
-            update_gaps(problem, &mut self.ws, warm);
+            self.lq.data.measure_gaps(problem, warm);
             Ok(c)
         } else {
             // Single shooting: the states follow from x0 and the controls.
-            self.ws.trial.copy_from(warm);
-            let c = problem.rollout(&mut self.ws.trial)?;
-            warm.copy_from(&self.ws.trial);
-            clear_gaps(&mut self.ws);
+            self.lq.trial.copy_from(warm);
+            let c = problem.rollout(&mut self.lq.trial)?;
+            warm.copy_from(&self.lq.trial);
+            self.lq.data.clear_gaps();
             Ok(c + penalty_value(penalty, warm))
         }
     }
@@ -291,30 +271,8 @@ impl Engine {
         y: &Trajectory,
         reg: &mut f64,
     ) -> Result<f64, SolveError> {
-        let s = &self.active;
-        loop {
-            let so = self
-                .second_order_term(problem)
-                .then_some(&mut self.second_order);
-            match backward_pass(problem, &mut self.ws, y, *reg, so, usize::MAX) {
-                Ok(stop) if stop.is_finite() => return Ok(stop),
-                Ok(_) => {
-                    return Err(SolveError::Diverged(
-                        "non-finite gradient in backward pass".into(),
-                    ))
-                }
-                Err(BackwardFailure::Model(e)) => return Err(e),
-                Err(BackwardFailure::NotPositiveDefinite) => {
-                    *reg = raised(s, *reg);
-                    if *reg > s.reg_max {
-                        return Err(SolveError::Diverged(format!(
-                            "Quu not positive definite even with regularisation {:.1e}",
-                            s.reg_max
-                        )));
-                    }
-                }
-            }
-        }
+        let scheme = self.scheme();
+        self.lq.factorize(problem, y, scheme, &self.active, reg)
     }
 
     /// The accepted line-search trial becomes the iterate: gaps, regularisation, log.
@@ -326,10 +284,10 @@ impl Engine {
         run: &mut Progress,
         observer: &mut dyn SolveObserver,
     ) {
-        warm.copy_from(&self.ws.trial);
+        warm.copy_from(&self.lq.trial);
         run.cost = cost_try;
         self.gaps_after_step(problem, warm, alpha);
-        run.reg = relaxed(&self.active, run.reg, alpha);
+        run.reg = self.active.relaxed_regularization(run.reg, alpha);
         self.log_iteration(run, expected, alpha, observer);
     }
 
@@ -344,7 +302,7 @@ impl Engine {
     ) -> Result<(), SolveError> {
         // The trials overwrote the knot data: evaluate the current point again.
         Self::evaluate(problem, penalty, warm)?;
-        run.reg = raised(&self.active, run.reg);
+        run.reg = self.active.raised_regularization(run.reg);
         self.log_iteration(run, 0.0, 0.0, observer);
         Ok(())
     }
@@ -353,9 +311,9 @@ impl Engine {
     /// closes them.
     fn gaps_after_step<D: Dynamics>(&mut self, problem: &Problem<D>, y: &Trajectory, alpha: f64) {
         if self.variant == Variant::Fddp && alpha < 1.0 {
-            update_gaps(problem, &mut self.ws, y);
+            self.lq.data.measure_gaps(problem, y);
         } else {
-            clear_gaps(&mut self.ws);
+            self.lq.data.clear_gaps();
         }
     }
 
@@ -370,7 +328,7 @@ impl Engine {
         self.log.push(IterationLog {
             iteration: run.iterations,
             cost: run.cost,
-            gap: self.ws.gap_norm,
+            gap: self.lq.data.gap_norm(),
             stop: run.stop,
             expected_decrease,
             step,
@@ -378,193 +336,6 @@ impl Engine {
         });
         if let Some(line) = self.log.last() {
             observer.on_iteration(line);
-        }
-    }
-
-    /// Backward pass at the current models with the LQ regularisation, raised until Q_uu is
-    /// positive definite.
-    fn lq_factorise<D: Dynamics>(
-        &mut self,
-        problem: &mut Problem<D>,
-        y: &Trajectory,
-    ) -> Result<f64, SolveError> {
-        let mut reg = self.lq_reg;
-        let result = self.factorise(problem, y, &mut reg);
-        self.lq_reg = reg;
-        if result.is_ok() {
-            self.lq_factorised = true;
-        }
-        result
-    }
-
-    /// The LQ entry points after `lq_linearize` need its factorisation.
-    fn require_factorised(&self, name: &'static str) -> Result<(), SolveError> {
-        if self.lq_factorised {
-            Ok(())
-        } else {
-            Err(ProblemError::InvalidSetting {
-                name,
-                why: "called before lq_linearize".into(),
-            }
-            .into())
-        }
-    }
-
-    /// DDP's second-order dynamics term is used: analytic, or by finite differences when
-    /// the settings ask for it (Gauss-Newton otherwise).
-    fn second_order_term<D: Dynamics>(&self, problem: &Problem<D>) -> bool {
-        self.variant == Variant::Ddp
-            && (problem.state_space().has_analytic_second_order()
-                || self.active.finite_difference_second_order)
-    }
-
-    pub fn lq_linearize<D: Dynamics>(
-        &mut self,
-        problem: &mut Problem<D>,
-        penalty: Option<&Penalty>,
-        y: &mut Trajectory,
-        evaluate: bool,
-    ) -> Result<f64, SolveError> {
-        self.active = self.settings;
-        self.active.validate()?;
-        problem.check_trajectory(y, "LQ linearisation point")?;
-        check_penalty(problem, penalty)?;
-        self.ws.ensure(problem);
-        problem.set_parallel(self.active.parallel);
-        if evaluate || !self.lq_data_current {
-            if self.variant == Variant::Fddp {
-                self.lq_model_cost = problem.calc(y)?;
-                update_gaps(problem, &mut self.ws, y);
-            } else {
-                self.lq_model_cost = problem.rollout(y)?;
-                clear_gaps(&mut self.ws);
-            }
-            self.lq_reg = self.active.reg_init;
-        }
-        problem.calc_diff(y)?;
-        self.ws.load_models(problem, penalty, y);
-        self.lq_factorise(problem, y)
-    }
-
-    pub fn lq_refactor<D: Dynamics>(
-        &mut self,
-        problem: &mut Problem<D>,
-        penalty: Option<&Penalty>,
-        y: &Trajectory,
-    ) -> Result<(), SolveError> {
-        self.require_factorised("lq_refactor")?;
-        check_penalty(problem, penalty)?;
-        self.ws.load_models(problem, penalty, y);
-        self.lq_factorise(problem, y).map(|_| ())
-    }
-
-    /// [`Engine::lq_refactor`] when only the penalty of knots ≤ `through` changed: the
-    /// backward pass restarts at `through` (the later knots keep their factorisation). Falls
-    /// back to the whole pass for the terminal knot, the exact second-order term, or a
-    /// factorisation that needs more regularisation.
-    pub fn lq_refactor_through<D: Dynamics>(
-        &mut self,
-        problem: &mut Problem<D>,
-        penalty: Option<&Penalty>,
-        y: &Trajectory,
-        through: usize,
-    ) -> Result<(), SolveError> {
-        self.require_factorised("lq_refactor_through")?;
-        check_penalty(problem, penalty)?;
-        if through >= problem.horizon() || self.second_order_term(problem) {
-            return self.lq_refactor(problem, penalty, y);
-        }
-        self.ws.load_models_through(problem, penalty, y, through);
-        match backward_pass(problem, &mut self.ws, y, self.lq_reg, None, through) {
-            Ok(stop) if stop.is_finite() => Ok(()),
-            Ok(_) | Err(_) => self.lq_refactor(problem, penalty, y),
-        }
-    }
-
-    pub fn lq_solve<D: Dynamics>(
-        &mut self,
-        problem: &Problem<D>,
-        penalty: Option<&Penalty>,
-        y: &Trajectory,
-        out: &mut Trajectory,
-    ) -> Result<f64, SolveError> {
-        self.require_factorised("lq_solve")?;
-        problem.check_trajectory(out, "LQ output")?;
-        self.ws.load_gradients(problem, penalty, y);
-        let stop = affine_sweep(problem, &mut self.ws);
-        if !stop.is_finite() {
-            return Err(SolveError::Diverged("non-finite LQ gradient".into()));
-        }
-        linear_rollout(problem, &mut self.ws, y, out);
-        Ok(stop)
-    }
-
-    pub fn lq_step<D: Dynamics>(
-        &mut self,
-        problem: &mut Problem<D>,
-        y: &mut Trajectory,
-        accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
-    ) -> Result<LqStep, SolveError> {
-        self.require_factorised("lq_step")?;
-        let s = self.active;
-        let multiple_shooting = self.variant == Variant::Fddp;
-        let cost_before = self.lq_model_cost;
-        let mut alpha = 1.0;
-        let mut accepted = None;
-        while alpha >= s.min_step {
-            match trial_rollout(problem, None, &mut self.ws, y, alpha, multiple_shooting) {
-                Ok(cost) => {
-                    let gap_before = self.ws.gap_norm;
-                    let trial = LqTrial {
-                        alpha,
-                        cost_before,
-                        cost,
-                        gap_before,
-                        gap: if multiple_shooting {
-                            (1.0 - alpha) * gap_before
-                        } else {
-                            0.0
-                        },
-                        trajectory: &self.ws.trial,
-                    };
-                    if cost.is_finite() && accept(trial) {
-                        accepted = Some((alpha, cost));
-                        break;
-                    }
-                }
-                // a trial that blew up (non-finite rollout) is a rejected trial
-                Err(SolveError::NonFinite { .. }) => {}
-                Err(e) => return Err(e),
-            }
-            alpha *= 0.5;
-        }
-        match accepted {
-            Some((alpha, cost)) => {
-                y.copy_from(&self.ws.trial);
-                self.gaps_after_step(problem, y, alpha);
-                self.lq_reg = relaxed(&s, self.lq_reg, alpha);
-                self.lq_model_cost = cost;
-                self.lq_data_current = true;
-                self.lq_factorised = false;
-                Ok(LqStep {
-                    accepted: true,
-                    step: alpha,
-                    cost,
-                    gap: self.ws.gap_norm,
-                })
-            }
-            None => {
-                // no step length taken: the caller decides what to do
-                self.lq_reg = raised(&s, self.lq_reg);
-                // the trials overwrote the knot data
-                self.lq_data_current = false;
-                Ok(LqStep {
-                    accepted: false,
-                    step: 0.0,
-                    cost: cost_before,
-                    gap: self.ws.gap_norm,
-                })
-            }
         }
     }
 }

@@ -1,5 +1,6 @@
-//! Shooting solvers for tompc: iLQR, DDP and FDDP over one backward/forward machinery, as one
-//! type [`Shooting`] whose [`ShootingKind`] picks the variant (from code or a config file):
+//! Shooting solvers for tompc: iLQR, DDP and FDDP over one iteration loop on
+//! [`tompc_core::lq`]'s Riccati solver, as one type [`Shooting`] whose [`ShootingKind`] picks
+//! the variant (from code or a config file):
 //!
 //! - [`ShootingKind::Ilqr`]: Gauss-Newton, single-shooting rollout with line search.
 //! - [`ShootingKind::Ddp`]: iLQR plus the second-order dynamics contraction `V_x'·∇²f` when
@@ -13,22 +14,21 @@
 //!   shooting, gaps carried through the backward pass and closed by the nonlinear rollout.
 //!
 //! [`Shooting`] implements [`tompc_core::ShootingSolver`]: a solve takes its own options and
-//! an observer ([`ShootingSolver::solve_with`]), accepts the ADMM penalty hook, and leaves its
-//! policy and value function per knot for a feedback layer ([`ShootingSolver::policy`]).
+//! an observer ([`ShootingSolver::solve_with`]), accepts the ADMM penalty hook, leaves its
+//! policy and value function per knot for a feedback layer ([`ShootingSolver::policy`]), and
+//! lends its LQ buffers to the ADMM's linearized mode ([`ShootingSolver::lq_workspace`]).
 
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
-mod backward;
 mod engine;
-mod forward;
-mod workspace;
 
 use engine::{Engine, Variant};
 use serde::{Deserialize, Serialize};
+use tompc_core::lq::{LqScheme, LqWorkspace};
 use tompc_core::{
-    Dynamics, IterationLog, KnotPolicy, LqStep, LqTrial, Penalty, Problem, ShootingSettings,
-    ShootingSolver, SolveError, SolveObserver, SolveReport, Trajectory,
+    Dynamics, IterationLog, KnotPolicy, Penalty, Problem, ShootingSettings, ShootingSolver,
+    SolveError, SolveObserver, SolveReport, Trajectory,
 };
 
 /// Which shooting method a [`Shooting`] runs (the `shooting` key of a solver config).
@@ -134,49 +134,8 @@ impl ShootingSolver for Shooting {
     fn log(&self) -> &[IterationLog] {
         &self.engine.log
     }
-    fn lq_linearize<D: Dynamics>(
-        &mut self,
-        problem: &mut Problem<D>,
-        penalty: Option<&Penalty>,
-        y: &mut Trajectory,
-        evaluate: bool,
-    ) -> Result<f64, SolveError> {
-        self.engine.lq_linearize(problem, penalty, y, evaluate)
-    }
-    fn lq_refactor<D: Dynamics>(
-        &mut self,
-        problem: &mut Problem<D>,
-        penalty: Option<&Penalty>,
-        y: &Trajectory,
-    ) -> Result<(), SolveError> {
-        self.engine.lq_refactor(problem, penalty, y)
-    }
-    fn lq_refactor_through<D: Dynamics>(
-        &mut self,
-        problem: &mut Problem<D>,
-        penalty: Option<&Penalty>,
-        y: &Trajectory,
-        through: usize,
-    ) -> Result<(), SolveError> {
-        self.engine
-            .lq_refactor_through(problem, penalty, y, through)
-    }
-    fn lq_solve<D: Dynamics>(
-        &mut self,
-        problem: &Problem<D>,
-        penalty: Option<&Penalty>,
-        y: &Trajectory,
-        out: &mut Trajectory,
-    ) -> Result<f64, SolveError> {
-        self.engine.lq_solve(problem, penalty, y, out)
-    }
-    fn lq_step<D: Dynamics>(
-        &mut self,
-        problem: &mut Problem<D>,
-        y: &mut Trajectory,
-        accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
-    ) -> Result<LqStep, SolveError> {
-        self.engine.lq_step(problem, y, accept)
+    fn lq_workspace(&mut self) -> Option<(LqScheme, &mut LqWorkspace)> {
+        Some((self.engine.scheme(), &mut self.engine.lq))
     }
     fn policy(&self, t: usize) -> Option<KnotPolicy<'_>> {
         self.engine.policy(t)

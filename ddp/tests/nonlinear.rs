@@ -98,9 +98,9 @@ fn per_iteration_log_is_filled() {
     }
 }
 
-/// A penalty whose weights change at knot 5 only (a row entering ADMM's split there): the
-/// backward pass restarted at knot 5 gives the LQ solution of a full re-factorisation, to the
-/// bit, for every solver.
+/// A penalty whose weights change at knot 5 only (a row entering ADMM's split there): on each
+/// solver's lent LQ buffers, the backward pass restarted at knot 5 gives the LQ solution of a
+/// full re-factorisation, to the bit (DDP with the exact second-order term refactors fully).
 #[test]
 fn a_refactor_through_one_knot_equals_the_full_refactor() {
     use faer::Mat;
@@ -131,23 +131,46 @@ fn a_refactor_through_one_knot_equals_the_full_refactor() {
         let mut outs = Vec::new();
         for partial in [false, true] {
             let mut s = make();
+            let settings = *s.settings();
+            let (scheme, ws) = s.lq_workspace().expect("the solver lends its LQ buffers");
             let mut y = y0.clone();
-            s.lq_linearize(&mut problem, Some(&before), &mut y, true)
-                .expect("linearises");
-            if partial {
-                s.lq_refactor_through(&mut problem, Some(&after), &y, 5)
+            ws.ensure(&problem);
+            // the linearisation, as the ADMM's linearized mode forms it
+            if scheme.multiple_shooting {
+                problem.calc(&y).expect("evaluates");
+                ws.data.measure_gaps(&problem, &y);
+            } else {
+                problem.rollout(&mut y).expect("rolls out");
+                ws.data.clear_gaps();
+            }
+            problem.calc_diff(&y).expect("differentiates");
+            ws.data.load_penalty(&problem, &before, &y, usize::MAX);
+            let mut reg = settings.reg_init;
+            ws.factorize(&mut problem, &y, scheme, &settings, &mut reg)
+                .expect("factorises");
+            if partial && !scheme.uses_second_order(&problem, &settings) {
+                ws.data.load_penalty(&problem, &after, &y, 5);
+                ws.riccati
+                    .refactorize_through(&problem, &ws.data, reg, 5)
                     .expect("refactors");
             } else {
-                s.lq_refactor(&mut problem, Some(&after), &y)
+                ws.data.load_penalty(&problem, &after, &y, usize::MAX);
+                ws.factorize(&mut problem, &y, scheme, &settings, &mut reg)
                     .expect("refactors");
             }
+            ws.data.load_penalty_gradients(&problem, &after, &y);
+            ws.riccati.affine_sweep(&problem, &ws.data);
+            ws.riccati.linear_rollout(&problem, &ws.data);
             let mut out = y.clone();
-            s.lq_solve(&problem, Some(&after), &y, &mut out)
-                .expect("solves");
-            outs.push(out);
+            ws.riccati
+                .integrate_step(problem.state_space(), &y, &mut out);
+            // the solver's policy is the last LQ solve's
+            let k0 = s.policy(0).expect("a policy").feedforward.to_vec();
+            outs.push((out, k0));
         }
-        assert_eq!(outs[0].xs, outs[1].xs);
-        assert_eq!(outs[0].us, outs[1].us);
-        assert_ne!(outs[0].us, y0.us, "the penalty moves the LQ solution");
+        assert_eq!(outs[0].0.xs, outs[1].0.xs);
+        assert_eq!(outs[0].0.us, outs[1].0.us);
+        assert_eq!(outs[0].1, outs[1].1);
+        assert_ne!(outs[0].0.us, y0.us, "the penalty moves the LQ solution");
     }
 }

@@ -102,9 +102,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     ) -> Result<ZStep, AdmmError> {
         let t1 = Instant::now();
         self.load_targets();
-        let stop = self
-            .shooting
-            .lq_solve(problem, Some(&self.penalty), y, y_lin)?;
+        let stop = self.lq_solve(problem, y, y_lin)?;
         let t2 = Instant::now();
         self.compute_gy(y_lin);
         let (r, s, failed, escaped) = self.z_steps(limits.alpha);
@@ -147,8 +145,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             }
         }
         self.push_rho(true)?;
-        self.shooting
-            .lq_refactor_through(problem, Some(&self.penalty), y, through)?;
+        self.lq_refactor_through(problem, y, through, run)?;
         run.timing.refactor += t4.elapsed().as_secs_f64();
         Ok(())
     }
@@ -164,7 +161,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         if let Some(f) = self.rho_change(r, run.s) {
             let t4 = Instant::now();
             self.rescale_rho(f, true)?;
-            self.shooting.lq_refactor(problem, Some(&self.penalty), y)?;
+            self.lq_refactor(problem, y, run)?;
             run.timing.refactor += t4.elapsed().as_secs_f64();
         }
         Ok(())

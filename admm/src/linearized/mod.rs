@@ -1,8 +1,10 @@
 //! The linearized mode (SQP / real-time iteration): per linearisation, one model evaluation
 //! and factorisation; inner ADMM iterations on the fixed LQ (affine sweep + linear rollout +
-//! z-step); then one nonlinear step along the final policy.
+//! z-step); then one nonlinear step along the final policy. The LQ is formed and solved here
+//! (`lq.rs`) on the shooting solver's lent buffers.
 
 mod inner;
+mod lq;
 mod step;
 
 use crate::{Admm, AdmmError, AdmmReport, AdmmSettings, AdmmStatus, AdmmTiming, KktResiduals};
@@ -95,6 +97,8 @@ struct Run {
     /// The knots' G y and `r_plan` describe the current y (set after an accepted step; a
     /// first linearisation may roll y out, re-linearised rows change G).
     measured: bool,
+    /// The LQ's regularisation, model cost and the solver's settings at the linearisation.
+    lq: lq::LqRun,
 }
 
 impl Run {
@@ -114,6 +118,7 @@ impl Run {
             refine: 1.0,
             dual_refine: 1.0,
             measured: false,
+            lq: lq::LqRun::new(),
         }
     }
 
@@ -219,8 +224,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         self.choose_split(&limits.settings);
         self.push_rho(true)?;
         self.load_targets();
-        self.shooting
-            .lq_linearize(problem, Some(&self.penalty), y, run.evaluate)?;
+        self.lq_linearize(problem, y, run)?;
         // the certificate at the linearisation point, with the duals so far (the model and
         // its derivatives are at y now): a certified plan needs no further work
         if run.cost.is_nan() {

@@ -1,13 +1,14 @@
 //! The nonlinear step of a linearisation: the filter line search, what follows a rejected
 //! or an accepted step, and the fallback to inexact ADMM.
 
+use super::lq::{lq_step, LqStep, LqTrial};
 use super::{Inner, Limits, Rejected, Run, MIN_REFINE};
 use crate::knot::KnotState;
 use crate::KnotConstraint;
 use crate::{Admm, AdmmError, AdmmReport, AdmmStatus};
 use std::time::Instant;
 use tompc_core::qp::QpBackend;
-use tompc_core::{Dynamics, LqStep, LqTrial, Penalty, Problem, ShootingSolver, Trajectory};
+use tompc_core::{Dynamics, Penalty, Problem, ShootingSolver, Trajectory};
 
 /// Sufficient-progress margin of the filter line search.
 const FILTER_GAMMA: f64 = 1e-4;
@@ -47,25 +48,25 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     ) -> Result<LqStep, AdmmError> {
         let t5 = Instant::now();
         self.load_targets();
-        self.shooting
-            .lq_solve(problem, Some(&self.penalty), y, y_lin)?;
+        self.lq_solve(problem, y, y_lin)?;
         let filter = Filter {
             v_sets: self.violation(y),
             v_lin: self.violation(y_lin),
             tol: limits.tol,
         };
-        let (constraints, penalty, knots, scratch) = (
+        let (constraints, penalty, knots, scratch, shooting) = (
             &self.constraints,
             &self.penalty,
             &self.knots,
             &mut self.scratch,
+            &mut self.shooting,
         );
         let mut accept = |trial: LqTrial<'_>| {
             let v =
                 violation_of(constraints, penalty, knots, trial.trajectory, scratch).max(trial.gap);
             filter.accepts(&trial, v)
         };
-        let outcome = self.shooting.lq_step(problem, y, &mut accept)?;
+        let outcome = lq_step(shooting, problem, y, &mut run.lq, &mut accept)?;
         run.timing.nonlinear_step += t5.elapsed().as_secs_f64();
         Ok(outcome)
     }
