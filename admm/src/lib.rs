@@ -14,10 +14,11 @@
 //! - `Linearized` (ToMPC's default): the SQP / real-time-iteration pattern. Each linearisation
 //!   evaluates the model and its derivatives once and factorises the LQ subproblem with the
 //!   penalty's Hessian; the inner ADMM iterations then re-solve only that LQ for new targets
-//!   (an affine backward sweep and a linear rollout, [`ShootingSolver::lq_solve`]), with per-row
-//!   ρ (row scaling), rows of boxes far from their bounds left out of the split, and
-//!   over-relaxation. One nonlinear step ([`ShootingSolver::lq_step`]) then keeps the dynamics
-//!   exact; a bounded number of linearisations per solve.
+//!   (an affine backward sweep and a linear rollout of [`tompc_core::lq::Riccati`], on the
+//!   buffers the solver lends through [`ShootingSolver::lq_workspace`]), with per-row ρ (row
+//!   scaling), rows of boxes far from their bounds left out of the split, and
+//!   over-relaxation. One nonlinear step along the policy then keeps the dynamics exact; a
+//!   bounded number of linearisations per solve.
 //!
 //! `Converged` is a certificate in both modes: the plan meets the KKT conditions of the
 //! constrained problem to tolerance (stationarity of the Lagrangian with the ADMM's duals,

@@ -210,8 +210,9 @@ pub struct SolveReport {
 /// A solver of [`Problem`]s by shooting (iLQR, DDP, FDDP, ...).
 ///
 /// `warm` is the warm start on entry and the solution on exit; on error it holds the last
-/// finite iterate. `penalty`, if given, adds `½Σρ(G y − c)²` per knot to the cost: the hook ADMM
-/// uses for its augmented Lagrangian.
+/// finite iterate. `penalty`, if given, adds `½Σρ(G y − c)²` per knot to the cost: the hook the
+/// ADMM's paper mode uses for its augmented Lagrangian (its linearized mode adds the penalty to
+/// the lent LQ itself, [`ShootingSolver::lq_workspace`]).
 pub trait ShootingSolver: Send {
     /// Short name (`"fddp"`, ...).
     fn name(&self) -> &'static str;

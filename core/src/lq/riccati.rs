@@ -243,9 +243,7 @@ impl Riccati {
         }
         let mut stop = 0.0;
         for t in (0..end).rev() {
-            let (head, tail) = self.knots.split_at_mut(t + 1);
-            let next = &tail[0];
-            let kr = &mut head[t];
+            let (kr, next) = knot_and_next(&mut self.knots, t);
             let s = &mut self.s;
             {
                 let model = models.knot_model(t);
@@ -289,9 +287,7 @@ impl Riccati {
         }
         let mut stop = 0.0;
         for t in (0..horizon).rev() {
-            let (head, tail) = self.knots.split_at_mut(t + 1);
-            let next = &tail[0];
-            let kr = &mut head[t];
+            let (kr, next) = knot_and_next(&mut self.knots, t);
             let s = &mut self.s;
             let model = models.knot_model(t);
             let c = lq.cost(models, t);
@@ -466,6 +462,13 @@ impl Riccati {
         cost += problem.calc_terminal(&trial.xs[horizon])?;
         Ok(cost)
     }
+}
+
+/// Knot t, to update, and knot t + 1, to read (a backward pass).
+#[inline(always)]
+fn knot_and_next(knots: &mut [KnotRiccati], t: usize) -> (&mut KnotRiccati, &KnotRiccati) {
+    let (head, tail) = knots.split_at_mut(t + 1);
+    (&mut head[t], &tail[0])
 }
 
 /// `Q_xx` (formed in place in the knot's `V_xx`, which it becomes), `Q_ux` and `Q_uu` from the
