@@ -411,7 +411,6 @@ impl LqWorkspace {
 
 /// `dst = src` for equally shaped matrices, column by column (faer's general `copy_from` costs
 /// several times more for the small blocks of a knot). Panics if the shapes differ.
-#[inline(always)]
 pub(crate) fn copy_mat(dst: &mut Mat<f64>, src: &Mat<f64>) {
     assert_eq!((dst.nrows(), dst.ncols()), (src.nrows(), src.ncols()));
     for j in 0..src.ncols() {

@@ -310,16 +310,7 @@ impl Riccati {
     /// The linear rollout of the policy: `δx_0 = f_0`, `δu_t = k_t + K_t δx_t`,
     /// `δx_{t+1} = A δx_t + B δu_t + f_{t+1}` (read by [`Riccati::dx`], [`Riccati::du`]).
     pub fn linear_rollout<M: KnotModels + ?Sized>(&mut self, models: &M, lq: &LqProblem) {
-        let horizon = self.horizon();
-        self.knots[0].dx.copy_from_slice(lq.gap(0));
-        for t in 0..horizon {
-            let (head, tail) = self.knots.split_at_mut(t + 1);
-            let kr = &mut head[t];
-            let next = &mut tail[0];
-            let model = models.knot_model(t);
-            policy_control(kr);
-            linear_state_step(&mut next.dx, lq.gap(t + 1), model, &kr.dx, &kr.du);
-        }
+        linear_rollout(&mut self.knots, models, lq, |_, _| {});
     }
 
     /// `out = y ⊕ δ` after [`Riccati::linear_rollout`]: the states through the state space
@@ -347,12 +338,10 @@ impl Riccati {
         models: &M,
         lq: &LqProblem,
     ) -> (f64, f64) {
-        self.linear_rollout(models, lq);
         let horizon = self.horizon();
         let (mut d1, mut d2) = (0.0, 0.0);
         let s = &mut self.s;
-        for t in 0..horizon {
-            let kr = &self.knots[t];
+        linear_rollout(&mut self.knots, models, lq, |t, kr| {
             let c = lq.cost(models, t);
             let (dx, du) = (ColRef::from_slice(&kr.dx), ColRef::from_slice(&kr.du));
             d1 += dot(&c.lx, &kr.dx) + dot(&c.lu, &kr.du);
@@ -381,7 +370,7 @@ impl Riccati {
                 1.0,
             );
             d2 += dot(&s.qu, &kr.du);
-        }
+        });
         let kt = &self.knots[horizon];
         let c = lq.cost(models, horizon);
         d1 += dot(&c.lx, &kt.dx);
@@ -623,7 +612,6 @@ fn value_gradient(vx: &mut [f64], s: &Scratch, gain: &Mat<f64>) {
 /// The Q-function's gradients at a knot: `V_x' = v_{t+1} + V_xx,t+1 f_{t+1}` (the gap term
 /// skipped when the gap is closed), `Q_x = q + Aᵀ V_x'`, `Q_u = r + Bᵀ V_x'`, into the
 /// scratch's `v_plus`, `qx`, `qu`.
-#[inline]
 fn q_gradients(
     s: &mut Scratch,
     next: &KnotRiccati,
@@ -660,8 +648,35 @@ fn q_gradients(
     );
 }
 
+/// The linear rollout `δx_0 = f_0`, `δu_t = k_t + K_t δx_t`, `δx_{t+1} = A δx_t + B δu_t +
+/// f_{t+1}` into the knots' `dx`, `du`; `visit(t, knot)` sees each running knot once its δu is
+/// known (the expected change sums its terms there).
+#[inline(always)]
+fn linear_rollout<M: KnotModels + ?Sized>(
+    knots: &mut [KnotRiccati],
+    models: &M,
+    lq: &LqProblem,
+    mut visit: impl FnMut(usize, &KnotRiccati),
+) {
+    let horizon = knots.len() - 1;
+    knots[0].dx.copy_from_slice(lq.gap(0));
+    for t in 0..horizon {
+        let (head, tail) = knots.split_at_mut(t + 1);
+        let kr = &mut head[t];
+        let next = &mut tail[0];
+        policy_control(kr);
+        visit(t, kr);
+        linear_state_step(
+            &mut next.dx,
+            lq.gap(t + 1),
+            models.knot_model(t),
+            &kr.dx,
+            &kr.du,
+        );
+    }
+}
+
 /// `δu = k + K δx` of a knot (its δx in `kr.dx`), into `kr.du`.
-#[inline]
 fn policy_control(kr: &mut KnotRiccati) {
     kr.du.copy_from_slice(&kr.k);
     gemv(
@@ -674,7 +689,6 @@ fn policy_control(kr: &mut KnotRiccati) {
 }
 
 /// `δx_{t+1} = f_{t+1} + A δx_t + B δu_t`.
-#[inline]
 fn linear_state_step(
     next_dx: &mut [f64],
     next_gap: &[f64],
@@ -700,7 +714,6 @@ fn linear_state_step(
 }
 
 /// `dst = srcᵀ` (dst sized ncols × nrows of src).
-#[inline]
 fn transpose_into(dst: &mut Mat<f64>, src: &Mat<f64>) {
     assert_eq!((dst.nrows(), dst.ncols()), (src.ncols(), src.nrows()));
     // column i of dst (contiguous) from row i of src (strided iterator, no per-entry checks)
@@ -711,7 +724,6 @@ fn transpose_into(dst: &mut Mat<f64>, src: &Mat<f64>) {
     }
 }
 
-#[inline]
 fn add_diagonal(m: &mut Mat<f64>, v: f64) {
     for i in 0..m.nrows() {
         m[(i, i)] += v;
