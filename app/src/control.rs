@@ -1,4 +1,4 @@
-//! `tompc control`: the plant-rate [`Controller`] as a process, driven over a line-JSON
+//! `tompc control`: the plant-rate ToMPC [`PlantController`] as a process, driven over a line-JSON
 //! protocol on stdin/stdout (docs/protocol.md). One state line in, one command line out, in
 //! lock-step; a bad line gets an error line with a holding torque and the process goes on
 //! serving; end of input ends the process. Nothing but protocol lines goes to stdout.
@@ -7,7 +7,8 @@ use crate::scenarios::RunSetup;
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
 use tompc_mpc::{
-    CallReport, Controller, ControllerSettings, ControllerStats, Execution, ObstacleMotion,
+    CallReport, ControllerSettings, ControllerStats, Execution, ObstacleMotion, PlantController,
+    TompcMpc,
 };
 use tompc_multibody::{Se3, Shape};
 
@@ -205,7 +206,7 @@ pub struct Served {
 /// Serves the protocol: writes `hello`, then answers every line of `input` on `output` until
 /// end of input (then the summary line if `summary_at_end`). Only I/O failures end it early.
 pub fn serve(
-    controller: &mut Controller,
+    controller: &mut PlantController<TompcMpc>,
     motion: Option<&ObstacleMotion>,
     hello: &Hello,
     mut input: impl BufRead,
@@ -245,8 +246,8 @@ pub fn serve(
             Err((t, error)) => {
                 served.errors += 1;
                 let tau = match controller.hold() {
-                    Ok(c) => c.tau.clone(),
-                    Err(_) => vec![0.0; controller.nv()],
+                    Ok(c) => c.u.clone(),
+                    Err(_) => vec![0.0; controller.nu()],
                 };
                 let reply = ErrorReply {
                     error,
@@ -292,7 +293,7 @@ fn skip_rest_of_line(input: &mut impl BufRead) -> std::io::Result<()> {
 }
 
 fn write_summary(
-    controller: &Controller,
+    controller: &PlantController<TompcMpc>,
     error_lines: usize,
     output: &mut impl Write,
 ) -> std::io::Result<()> {
@@ -339,7 +340,7 @@ impl Received {
 /// Answers one line: `Ok(true)` for a command, `Ok(false)` for a request or a blank line,
 /// `Err((t, why))` for a line the controller could not use.
 fn answer(
-    controller: &mut Controller,
+    controller: &mut PlantController<TompcMpc>,
     motion: Option<&ObstacleMotion>,
     request: Request,
     output: &mut impl Write,
@@ -373,14 +374,15 @@ fn answer(
     };
     place_obstacles(controller, motion, t, msg.obstacles.as_deref()).map_err(|e| (Some(t), e))?;
     let command = controller
-        .tick(t, &q, &v)
+        .tick_qv(t, &q, &v)
         .map_err(|e| (Some(t), e.to_string()))?;
     let (serve_us, serve_cpu_us) = received.elapsed_us();
+    let (q_des, v_des) = command.x_des.split_at(q.len().min(command.x_des.len()));
     let reply = Reply {
         t: command.t,
-        tau: &command.tau,
-        q_des: &command.q_des,
-        v_des: &command.v_des,
+        tau: &command.u,
+        q_des,
+        v_des,
         holding: command.holding,
         plan_age_s: command.plan_age_s,
         mpc_rate_hz: command.mpc_rate_hz,
@@ -396,7 +398,7 @@ fn answer(
 /// Moves the controller's obstacles before an MPC call: to the positions of the line if it
 /// gives them (orientations kept), else along the scenario's motion.
 fn place_obstacles(
-    controller: &mut Controller,
+    controller: &mut PlantController<TompcMpc>,
     motion: Option<&ObstacleMotion>,
     t: f64,
     given: Option<&[[f64; 3]]>,

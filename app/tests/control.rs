@@ -29,11 +29,11 @@ fn in_process_steps() -> Vec<Step> {
         let t = plant.time();
         let x = plant.measured_state().to_vec();
         let (q, v) = x.split_at(nv);
-        let tau = controller.tick(t, q, v).unwrap().tau.clone();
+        let tau = controller.tick(t, &x).unwrap().u.clone();
         steps.push((t, q.to_vec(), v.to_vec(), tau.clone()));
         plant.step(&tau).unwrap();
     }
-    // the loop of our scenarios is the same plant + Controller: same torques, step for step
+    // the loop of our scenarios is the same plant + PlantController: same torques, step for step
     let mut controller = setup.controller().unwrap();
     let mut plant = Plant::new(&setup.model, &setup.plant, q0, v0).unwrap();
     let settings = ClosedLoopSettings {

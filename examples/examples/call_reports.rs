@@ -36,7 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             controller.place_obstacles(t, m(t))?;
         }
         let x = plant.measured_state().to_vec();
-        let command = controller.tick(t, &x[..nv], &x[nv..])?;
+        let command = controller.tick(t, &x)?;
         if let Some(r) = &command.report {
             let tm = r.timing;
             let ms = |s: f64| s * 1e3;
@@ -56,7 +56,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 r.xi
             )?;
         }
-        let tau = command.tau.clone();
+        let tau = command.u.clone();
         plant.step(&tau)?;
     }
     Ok(())

@@ -1,91 +1,18 @@
 //! Defining your own optimal-control problem through the traits: a unicycle driven to a goal,
-//! its speed bounded by a hard constraint on every stage, solved by ADMM over FDDP. The
-//! hand-written derivatives of the dynamics and of the goal residual are checked against
-//! finite differences (`core::numdiff`) first.
+//! its speed bounded by a hard constraint on every stage, solved by ADMM over FDDP. The model
+//! and the goal residual (the README's custom problem) are in this crate's library
+//! (`examples/src/lib.rs`); their hand-written derivatives are checked against finite
+//! differences (`core::numdiff`) first.
 //! Run with `cargo run --release --example custom_problem`.
 
-use faer::{Mat, MatMut};
-use std::f64::consts::TAU;
+use faer::Mat;
 use std::sync::Arc;
 use tompc_admm::{Admm, AdmmMode, AdmmSettings};
 use tompc_core::qp::QpSettings;
 use tompc_core::*;
 use tompc_ddp::Shooting;
+use tompc_examples::{Goal, Unicycle};
 use tompc_qp_backends::ClarabelBackend;
-
-/// x = (px, py, heading), u = (speed, turn rate), explicit Euler with dt.
-struct Unicycle {
-    dt: f64,
-}
-
-impl Dynamics for Unicycle {
-    type Data = ();
-    fn nx(&self) -> usize {
-        3
-    }
-    fn nu(&self) -> usize {
-        2
-    }
-    fn create_data(&self) {}
-    fn calc(&self, _: &mut (), x: &[f64], u: &[f64], xn: &mut [f64]) -> Result<(), ModelError> {
-        let (s, c) = x[2].sin_cos();
-        xn[0] = x[0] + self.dt * u[0] * c;
-        xn[1] = x[1] + self.dt * u[0] * s;
-        xn[2] = x[2] + self.dt * u[1];
-        Ok(())
-    }
-    fn calc_diff(
-        &self,
-        _: &mut (),
-        x: &[f64],
-        u: &[f64],
-        mut fx: MatMut<'_, f64>,
-        mut fu: MatMut<'_, f64>,
-    ) -> Result<(), ModelError> {
-        let (s, c) = x[2].sin_cos();
-        fx.fill(0.0);
-        fu.fill(0.0);
-        for i in 0..3 {
-            fx[(i, i)] = 1.0;
-        }
-        fx[(0, 2)] = -self.dt * u[0] * s;
-        fx[(1, 2)] = self.dt * u[0] * c;
-        fu[(0, 0)] = self.dt * c;
-        fu[(1, 0)] = self.dt * s;
-        fu[(2, 1)] = self.dt;
-        Ok(())
-    }
-}
-
-/// The goal (px, py, heading), the heading error wrapped to (−π, π]: a full turn is no error.
-struct Goal([f64; 3]);
-
-impl Residual<()> for Goal {
-    fn dim(&self) -> usize {
-        3
-    }
-    fn calc(&self, _: &(), x: &[f64], _: &[f64], r: &mut [f64]) -> Result<(), ModelError> {
-        for ((r, x), g) in r.iter_mut().zip(x).zip(&self.0) {
-            *r = x - g;
-        }
-        r[2] -= TAU * (r[2] / TAU).round();
-        Ok(())
-    }
-    fn calc_diff(
-        &self,
-        _: &(),
-        _: &[f64],
-        _: &[f64],
-        mut rx: MatMut<'_, f64>,
-        _: MatMut<'_, f64>,
-    ) -> Result<(), ModelError> {
-        rx.fill(0.0);
-        for i in 0..3 {
-            rx[(i, i)] = 1.0;
-        }
-        Ok(())
-    }
-}
 
 fn main() -> std::process::ExitCode {
     tompc_app::exit_code(run())

@@ -1,7 +1,7 @@
 //! What the `tompc control` protocol costs per plant step, without the MPC solve: drives the
 //! process with the states of our own plant over the pipes and times the round trip (write a
 //! state line, read its command line) of the steps that made no MPC call, beside the same
-//! steps' `Controller::tick` in process. The difference is the protocol's overhead.
+//! steps' `PlantController::tick` in process. The difference is the protocol's overhead.
 //!
 //! ```sh
 //! cargo build --release -p tompc-examples
@@ -63,13 +63,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         output.read_line(&mut line)?;
         let trip = start.elapsed().as_secs_f64();
         let start = Instant::now();
-        let command = controller.tick(t, q, v)?;
+        let command = controller.tick_qv(t, q, v)?;
         let tick = start.elapsed().as_secs_f64();
         if command.report.is_none() {
             round_trip.push(trip);
             in_process.push(tick);
         }
-        let tau = command.tau.clone();
+        let tau = command.u.clone();
         plant.step(&tau)?;
     }
     drop(input);
@@ -84,7 +84,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rt99 * 1e6
     );
     println!(
-        "  Controller::tick in process: median {:.1} µs, p99 {:.1} µs",
+        "  PlantController::tick in process: median {:.1} µs, p99 {:.1} µs",
         ip50 * 1e6,
         ip99 * 1e6
     );

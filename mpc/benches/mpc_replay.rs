@@ -2,7 +2,7 @@
 //! the measured states of a recorded closed-loop run rather than one fixed state: the warm
 //! start, the active set and the linearised rows change from call to call as in the loop.
 //! Each horizon's sequence is recorded once (3 s at 20 Hz against the simulated plant, the
-//! linearized ADMM in the loop); the timed region is the `MpcController::step` of each warm
+//! linearized ADMM in the loop); the timed region is the `Mpc<TompcMpc>::step` of each warm
 //! call, the cold first call is excluded. After each group it prints the mean time split of a
 //! call (linearisation, re-factorisations, inner LQ re-solves, z-steps, nonlinear steps).
 //! Run: `cargo bench -p tompc-problems --bench mpc_replay`.
@@ -15,7 +15,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 use tompc_admm::AdmmMode;
 use tompc_mpc::{
-    run_closed_loop, ClosedLoopSettings, Controller, ControllerSettings, MpcController,
+    run_closed_loop, ClosedLoopSettings, ControllerSettings, Mpc, PlantController, TompcMpc,
 };
 use tompc_problems::panda::{TompcConfig, Variant, PANDA_Q0};
 use tompc_sim::{Plant, PlantConfig};
@@ -34,8 +34,8 @@ fn config(variant: Variant, horizon: usize, mode: AdmmMode) -> TompcConfig {
     c
 }
 
-fn controller(s: &Scene, c: &TompcConfig) -> MpcController {
-    MpcController::new(
+fn controller(s: &Scene, c: &TompcConfig) -> Mpc<TompcMpc> {
+    Mpc::tompc(
         s.model.clone(),
         c,
         vec![s.ball.clone()],
@@ -59,7 +59,7 @@ fn record(s: &Scene, horizon: usize) -> Vec<(f64, Vec<f64>)> {
         mpc_period: PERIOD,
         ..Default::default()
     };
-    let mut controller = Controller::new(mpc, rate).expect("controller");
+    let mut controller = PlantController::new(mpc, rate).expect("controller");
     let log = run_closed_loop(&mut controller, &mut plant, None, &settings).expect("closed loop");
     log.rows
         .iter()
@@ -100,7 +100,7 @@ fn bench(c: &mut Criterion) {
                         let start = Instant::now();
                         let out = mpc.step(*t, x).expect("warm call");
                         total += start.elapsed();
-                        let tm = out.timing;
+                        let tm = out.solve.timing;
                         for (acc, v) in split.iter_mut().zip([
                             tm.linearize,
                             tm.refactor,

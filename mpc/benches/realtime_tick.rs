@@ -15,7 +15,7 @@ use common::{scenario_one, Scene};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tompc_mpc::{Controller, ControllerSettings, FnReference, MpcController};
+use tompc_mpc::{ControllerSettings, FnReference, Mpc, PlantController};
 use tompc_problems::panda::{TompcConfig, PANDA_Q0};
 use tompc_sim::{Plant, PlantConfig};
 use tompc_test_kit::thread_allocations;
@@ -70,10 +70,10 @@ fn main() {
         },
         force: |_t: f64| [0.0; 3],
     };
-    let mpc = MpcController::new(model.clone(), &config, vec![ball], Box::new(reference), &x0)
+    let mpc = Mpc::tompc(model.clone(), &config, vec![ball], Box::new(reference), &x0)
         .expect("controller");
     let mut controller =
-        Controller::new(mpc, ControllerSettings::realtime(0.0)).expect("real-time controller");
+        PlantController::new(mpc, ControllerSettings::realtime(0.0)).expect("real-time controller");
     let mut plant =
         Plant::new(&model, &PlantConfig::default(), &PANDA_Q0, &[0.0; 7]).expect("plant");
 
@@ -101,9 +101,9 @@ fn main() {
     let (mut overruns, mut reports, mut max_age) = (0usize, 0usize, 0.0f64);
     // the first tick waits for the cold plan: not timed
     let first = controller
-        .tick(0.0, &PANDA_Q0, &[0.0; 7])
+        .tick_qv(0.0, &PANDA_Q0, &[0.0; 7])
         .expect("first tick");
-    tau.copy_from_slice(&first.tau);
+    tau.copy_from_slice(&first.u);
     plant.step(&tau).expect("plant step");
     assert!(tompc_test_kit::alloc::is_installed());
     let start = Instant::now();
@@ -120,9 +120,9 @@ fn main() {
         let t = plant.time();
         let allocated_before = thread_allocations();
         let before = Instant::now();
-        let command = controller.tick(t, &q, &v).expect("tick");
+        let command = controller.tick_qv(t, &q, &v).expect("tick");
         let elapsed = before.elapsed();
-        tau.copy_from_slice(&command.tau);
+        tau.copy_from_slice(&command.u);
         reports += usize::from(command.report.is_some());
         max_age = max_age.max(command.plan_age_s.unwrap_or(0.0));
         allocations += thread_allocations() - allocated_before;

@@ -11,7 +11,7 @@ mod common;
 use common::{scenario_one, Scene};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
-use tompc_mpc::MpcController;
+use tompc_mpc::Mpc;
 use tompc_problems::panda::{TompcConfig, Variant};
 
 fn bench(c: &mut Criterion) {
@@ -28,7 +28,7 @@ fn bench(c: &mut Criterion) {
             config.task.variant = variant;
             config.task.horizon = horizon;
             config.task.avoidance.margin = 0.002;
-            let mut mpc = MpcController::new(
+            let mut mpc = Mpc::tompc(
                 model.clone(),
                 &config,
                 vec![ball.clone()],

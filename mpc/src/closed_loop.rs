@@ -1,8 +1,9 @@
 //! The closed loop of the paper's experiments in simulation: the plant of [`tompc_sim`] driven
-//! by a [`Controller`] at the plant rate (1 kHz), true distances measured on the plant at every
+//! by a ToMPC [`PlantController`] at the plant rate (1 kHz), true distances measured on the plant at every
 //! step, and a log plus a summary of the run.
 
-use crate::component::{Controller, ControllerError, ControllerSettings, ControllerStats};
+use crate::component::{ControllerError, ControllerSettings, ControllerStats, PlantController};
+use crate::tompc::TompcMpc;
 use serde::Serialize;
 use std::io::Write;
 use tompc_multibody::{compute_distances, forward_kinematics, CollisionSet, Data, Model, Se3};
@@ -132,13 +133,13 @@ pub const MAX_PLANT_STEPS: usize = 100_000_000;
 /// not fatal: the controller holds the position where the refusal happened with gravity
 /// compensation until a later call succeeds.
 pub fn run_closed_loop(
-    controller: &mut Controller,
+    controller: &mut PlantController<TompcMpc>,
     plant: &mut Plant,
     obstacles: Option<&ObstacleMotion>,
     settings: &ClosedLoopSettings,
 ) -> Result<RunLog, ClosedLoopError> {
     let steps = plant_steps(settings, plant.dt(), controller.settings())?;
-    let tp = controller.mpc()?.problem();
+    let tp = controller.mpc()?.problem().tompc();
     let mut truth = Truth::new(tp, plant);
     let pair_names = pair_names(&tp.model, &truth.scene);
     let mut errors = TrackingErrors::new(&tp.config.task);
@@ -249,10 +250,8 @@ impl Truth {
     }
 }
 
-/// The controller's side of one step: the sensed state it is handed and its last answer.
+/// The controller's side of one step: its last answer.
 struct ControllerIo {
-    q: Vec<f64>,
-    qd: Vec<f64>,
     tau_des: Vec<f64>,
     tau_mpc: Vec<f64>,
     tau_pd: Vec<f64>,
@@ -262,8 +261,6 @@ struct ControllerIo {
 impl ControllerIo {
     fn new(nv: usize) -> Self {
         Self {
-            q: vec![0.0; nv],
-            qd: vec![0.0; nv],
             tau_des: vec![0.0; nv],
             tau_mpc: vec![0.0; nv],
             tau_pd: vec![0.0; nv],
@@ -275,17 +272,14 @@ impl ControllerIo {
     /// the figures of its call, when it made an accepted one).
     fn tick(
         &mut self,
-        controller: &mut Controller,
+        controller: &mut PlantController<TompcMpc>,
         t: f64,
         x: &[f64],
     ) -> Result<(), ControllerError> {
-        let nv = self.q.len();
-        self.q.copy_from_slice(&x[..nv]);
-        self.qd.copy_from_slice(&x[nv..]);
-        let command = controller.tick(t, &self.q, &self.qd)?;
-        self.tau_des.copy_from_slice(&command.tau);
-        self.tau_mpc.copy_from_slice(&command.tau_mpc);
-        self.tau_pd.copy_from_slice(&command.tau_pd);
+        let command = controller.tick(t, x)?;
+        self.tau_des.copy_from_slice(&command.u);
+        self.tau_mpc.copy_from_slice(&command.u_ff);
+        self.tau_pd.copy_from_slice(&command.u_fb);
         if let Some(r) = command.report.as_ref().filter(|r| r.error.is_none()) {
             self.last = LastCall {
                 solve_time_s: r.solve_time_s,
@@ -481,8 +475,11 @@ pub fn quaternion(pose: &Se3) -> [f64; 4] {
     [q.w, q.i, q.j, q.k]
 }
 
-fn controller_reference(c: &Controller, t: f64) -> Result<(Se3, [f64; 3]), ControllerError> {
-    let r = c.mpc()?.reference();
+fn controller_reference(
+    c: &PlantController<TompcMpc>,
+    t: f64,
+) -> Result<(Se3, [f64; 3]), ControllerError> {
+    let r = c.mpc()?.problem().reference();
     Ok((r.pose(t), r.force(t)))
 }
 

@@ -1,8 +1,8 @@
-//! Between MPC calls the plant-rate `Controller` allocates nothing: a tick that follows the
+//! Between MPC calls the plant-rate `PlantController<TompcMpc>` allocates nothing: a tick that follows the
 //! plan (PD law, clamps, statistics) runs on buffers made when the controller was built.
 
 use std::sync::Arc;
-use tompc_mpc::{Controller, ControllerSettings, MpcController};
+use tompc_mpc::{ControllerSettings, Mpc, PlantController};
 use tompc_multibody::{forward_kinematics, frame_placement};
 use tompc_problems::panda::{panda_model_from_str, TompcConfig, PANDA_Q0, PANDA_URDF};
 use tompc_test_kit::allocations_in;
@@ -19,27 +19,27 @@ fn ticks_between_mpc_calls_do_not_allocate() {
     let mut goal = frame_placement(&model, &data, tool).unwrap();
     goal.t.y += 0.1;
     let x0: Vec<f64> = PANDA_Q0.iter().copied().chain([0.0; 7]).collect();
-    let mpc = MpcController::new(model.clone(), &config, vec![], Box::new(goal), &x0).unwrap();
+    let mpc = Mpc::tompc(model.clone(), &config, vec![], Box::new(goal), &x0).unwrap();
     let settings = ControllerSettings {
         mpc_velocity_filter_hz: Some(20.0),
         ..Default::default()
     };
-    let mut controller = Controller::new(mpc, settings).unwrap();
+    let mut controller = PlantController::new(mpc, settings).unwrap();
     let (q, v) = (PANDA_Q0.to_vec(), vec![0.01; 7]);
-    let first = controller.tick(0.0, &q, &v).unwrap();
+    let first = controller.tick_qv(0.0, &q, &v).unwrap();
     assert!(first.report.is_some(), "the first tick calls the MPC");
     let (allocations, torque_sum) = allocations_in(|| {
         let mut torque_sum = 0.0;
         for k in 1..50 {
-            let command = controller.tick(k as f64 * 1e-3, &q, &v).unwrap();
+            let command = controller.tick_qv(k as f64 * 1e-3, &q, &v).unwrap();
             assert!(command.report.is_none() && !command.holding);
-            torque_sum += command.tau[1];
+            torque_sum += command.u[1];
         }
         torque_sum
     });
     assert!(torque_sum.is_finite());
     assert_eq!(allocations, 0, "49 ticks between MPC calls allocated");
-    let next = controller.tick(0.05, &q, &v).unwrap();
+    let next = controller.tick_qv(0.05, &q, &v).unwrap();
     assert!(
         next.report.is_some(),
         "the MPC is due again after one period"

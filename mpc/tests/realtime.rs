@@ -8,8 +8,8 @@ use common::*;
 use nalgebra::{Matrix3, Vector3};
 use std::time::Duration;
 use tompc_mpc::{
-    run_closed_loop, CallStatus, ClosedLoopSettings, Controller, ControllerSettings, Deadline,
-    Execution, FnReference, Latency, MpcController, TaskReference,
+    run_closed_loop, CallStatus, ClosedLoopSettings, ControllerSettings, Deadline, Execution,
+    FnReference, Latency, Mpc, PlantController, TaskReference, TompcMpc,
 };
 use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
 use tompc_problems::panda::{TompcConfig, PANDA_Q0};
@@ -34,22 +34,29 @@ fn running_goal(model: &Model) -> Box<dyn TaskReference> {
     })
 }
 
-fn controller(reference: Box<dyn TaskReference>, settings: ControllerSettings) -> Controller {
+fn controller(
+    reference: Box<dyn TaskReference>,
+    settings: ControllerSettings,
+) -> PlantController<TompcMpc> {
     let model = panda();
     let config = TompcConfig::default();
-    let mpc = MpcController::new(model, &config, vec![], reference, &x0()).unwrap();
-    Controller::new(mpc, settings).unwrap()
+    let mpc = Mpc::tompc(model, &config, vec![], reference, &x0()).unwrap();
+    PlantController::new(mpc, settings).unwrap()
 }
 
 /// Ticks at 1 kHz of plant time from the start state, pacing each by `pause` of wall-clock
 /// time; returns the reports that arrived, with the tick times.
-fn drive(c: &mut Controller, ticks: usize, pause: Duration) -> Vec<(f64, tompc_mpc::CallReport)> {
+fn drive(
+    c: &mut PlantController<TompcMpc>,
+    ticks: usize,
+    pause: Duration,
+) -> Vec<(f64, tompc_mpc::CallReport)> {
     let (q, v) = (PANDA_Q0.to_vec(), vec![0.0; 7]);
     let mut reports = Vec::new();
     for k in 0..ticks {
         let t = k as f64 * 1e-3;
-        let command = c.tick(t, &q, &v).unwrap();
-        assert!(command.tau.iter().all(|x| x.is_finite()));
+        let command = c.tick_qv(t, &q, &v).unwrap();
+        assert!(command.u.iter().all(|x| x.is_finite()));
         if let Some(r) = &command.report {
             reports.push((t, r.clone()));
         }
@@ -114,7 +121,7 @@ fn a_fixed_latency_delays_each_plan_and_compensation_plans_ahead() {
         }
         // before the first plan took effect the controller held; after it, it follows
         let q = PANDA_Q0.to_vec();
-        let command = c.tick(0.2, &q, &[0.0; 7]).unwrap();
+        let command = c.tick_qv(0.2, &q, &[0.0; 7]).unwrap();
         assert!(!command.holding);
         assert!(command.plan_age_s.unwrap() > 0.0);
     }
@@ -168,7 +175,7 @@ fn a_call_past_its_deadline_keeps_the_previous_plan() {
             "{execution:?}: {:?}",
             rest.iter().map(|(_, r)| r.status).collect::<Vec<_>>()
         );
-        let command = c.tick(0.1, &PANDA_Q0, &[0.0; 7]).unwrap();
+        let command = c.tick_qv(0.1, &PANDA_Q0, &[0.0; 7]).unwrap();
         assert!(!command.holding);
         let age = command.plan_age_s.unwrap();
         assert!(
@@ -187,13 +194,13 @@ fn the_barrier_variant_stops_at_its_deadline() {
     let mut config = TompcConfig::default();
     config.task.variant = tompc_problems::panda::Variant::FddpBarrier;
     let running = running_goal(&model);
-    let mpc = MpcController::new(model, &config, vec![], running, &x0()).unwrap();
+    let mpc = Mpc::tompc(model, &config, vec![], running, &x0()).unwrap();
     let settings = ControllerSettings {
         mpc_period: 0.01,
         deadline: Deadline::Seconds(1e-9),
         ..ControllerSettings::default()
     };
-    let mut c = Controller::new(mpc, settings).unwrap();
+    let mut c = PlantController::new(mpc, settings).unwrap();
     let reports = drive(&mut c, 40, Duration::ZERO);
     assert!(reports[0].1.status.has_plan());
     assert!(reports[1..]
@@ -215,18 +222,17 @@ fn a_refused_call_in_the_worker_holds_with_gravity_compensation() {
         pose: Se3::new(Matrix3::identity(), tool.t + Vector3::new(0.0, 0.0, 0.05)),
     };
     let config = TompcConfig::default();
-    let mpc =
-        MpcController::new(model.clone(), &config, vec![inside], Box::new(tool), &x0()).unwrap();
-    let mut c = Controller::new(mpc, ControllerSettings::realtime(0.01)).unwrap();
+    let mpc = Mpc::tompc(model.clone(), &config, vec![inside], Box::new(tool), &x0()).unwrap();
+    let mut c = PlantController::new(mpc, ControllerSettings::realtime(0.01)).unwrap();
     let reports = drive(&mut c, 40, Duration::from_micros(200));
     assert!(!reports.is_empty());
     assert!(reports.iter().all(|(_, r)| r.status == CallStatus::Refused));
     assert!(reports[0].1.error.as_deref().unwrap().contains("collision"));
-    let command = c.tick(0.05, &PANDA_Q0, &[0.0; 7]).unwrap();
+    let command = c.tick_qv(0.05, &PANDA_Q0, &[0.0; 7]).unwrap();
     assert!(command.holding);
     let mut g = model.create_data();
     let gravity = tompc_multibody::generalized_gravity(&model, &mut g, &PANDA_Q0).unwrap();
-    for (a, b) in command.tau_mpc.iter().zip(gravity.iter()) {
+    for (a, b) in command.u_ff.iter().zip(gravity.iter()) {
         assert!((a - b).abs() < 1e-12, "gravity compensation");
     }
     c.shutdown().unwrap();
@@ -259,7 +265,7 @@ fn a_panic_in_the_worker_holds_and_stops_cleanly() {
         .collect();
     assert!(!refused.is_empty(), "{reports:?}");
     assert!(refused[0].1.error.as_deref().unwrap().contains("panicked"));
-    let command = c.tick(0.5, &PANDA_Q0, &[0.0; 7]).unwrap();
+    let command = c.tick_qv(0.5, &PANDA_Q0, &[0.0; 7]).unwrap();
     assert!(command.holding);
     c.shutdown().unwrap();
 }
@@ -329,7 +335,7 @@ fn impossible_timing_settings_are_refused() {
             ..ControllerSettings::default()
         },
     ] {
-        let mpc = MpcController::new(
+        let mpc = Mpc::tompc(
             model.clone(),
             &config,
             vec![],
@@ -338,7 +344,7 @@ fn impossible_timing_settings_are_refused() {
         )
         .unwrap();
         assert!(
-            Controller::new(mpc, settings.clone()).is_err(),
+            PlantController::new(mpc, settings.clone()).is_err(),
             "{settings:?}"
         );
     }

@@ -3,7 +3,7 @@
 //! thread only (the worker's solves allocate little, and elsewhere).
 
 use std::sync::Arc;
-use tompc_mpc::{Controller, ControllerSettings, MpcController};
+use tompc_mpc::{ControllerSettings, Mpc, PlantController};
 use tompc_multibody::{forward_kinematics, frame_placement};
 use tompc_problems::panda::{panda_model_from_str, TompcConfig, PANDA_Q0, PANDA_URDF};
 use tompc_test_kit::thread_allocations_in;
@@ -20,17 +20,17 @@ fn realtime_ticks_do_not_allocate_while_plans_arrive() {
     let mut goal = frame_placement(&model, &data, tool).unwrap();
     goal.t.y += 0.1;
     let x0: Vec<f64> = PANDA_Q0.iter().copied().chain([0.0; 7]).collect();
-    let mpc = MpcController::new(model, &config, vec![], Box::new(goal), &x0).unwrap();
-    let mut controller = Controller::new(mpc, ControllerSettings::realtime(0.0)).unwrap();
+    let mpc = Mpc::tompc(model, &config, vec![], Box::new(goal), &x0).unwrap();
+    let mut controller = PlantController::new(mpc, ControllerSettings::realtime(0.0)).unwrap();
     let (q, v) = (PANDA_Q0.to_vec(), vec![0.01; 7]);
-    controller.tick(0.0, &q, &v).unwrap();
+    controller.tick_qv(0.0, &q, &v).unwrap();
     let (mut arrived, mut torque_sum, mut allocations) = (0, 0.0, 0);
     for k in 1..400 {
-        let (n, command) = thread_allocations_in(|| controller.tick(k as f64 * 1e-3, &q, &v));
+        let (n, command) = thread_allocations_in(|| controller.tick_qv(k as f64 * 1e-3, &q, &v));
         let command = command.unwrap();
         allocations += n;
         arrived += usize::from(command.report.is_some());
-        torque_sum += command.tau[1];
+        torque_sum += command.u[1];
         std::thread::sleep(std::time::Duration::from_micros(250));
     }
     assert!(torque_sum.is_finite());

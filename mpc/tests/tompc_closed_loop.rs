@@ -6,16 +6,16 @@ use common::*;
 use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
 use tompc_mpc::{
-    run_closed_loop, ClosedLoopError, ClosedLoopSettings, Controller, ControllerError,
-    ControllerSettings, FnReference, MpcController, RunLog,
+    run_closed_loop, ClosedLoopError, ClosedLoopSettings, ControllerError, ControllerSettings,
+    FnReference, Mpc, PlantController, RunLog, TompcMpc,
 };
 use tompc_multibody::{Model, Obstacle, Se3, Shape};
 use tompc_problems::panda::{InteractionConfig, TompcConfig, Variant, PANDA_Q0};
 use tompc_sim::{Mismatch, Plant, PlantConfig, SurfaceConfig};
 
 /// The controller at the default plant-rate settings.
-fn at_plant_rate(mpc: MpcController) -> Controller {
-    Controller::new(mpc, ControllerSettings::default()).unwrap()
+fn at_plant_rate(mpc: Mpc<TompcMpc>) -> PlantController<TompcMpc> {
+    PlantController::new(mpc, ControllerSettings::default()).unwrap()
 }
 
 fn env_f64(name: &str, default: f64) -> f64 {
@@ -44,7 +44,7 @@ fn reaching_past_a_sphere_with_model_mismatch() {
     let config = TompcConfig::default();
     assert_eq!(config.task.variant, Variant::Tompc);
     assert_eq!(config.solver.admm.rho, 2.0);
-    let mpc = MpcController::new(
+    let mpc = Mpc::tompc(
         model.clone(),
         &config,
         vec![obstacle],
@@ -139,8 +139,7 @@ fn pressing_with_a_constant_force_reference_settles_at_it() {
         pose: move |_t: f64| start,
         force: |_t: f64| [0.0, 0.0, 10.0],
     };
-    let mpc =
-        MpcController::new(model.clone(), &config, vec![], Box::new(reference), &x0()).unwrap();
+    let mpc = Mpc::tompc(model.clone(), &config, vec![], Box::new(reference), &x0()).unwrap();
     let mut plant = Plant::new(&model, &plant_config, &PANDA_Q0, &[0.0; 7]).unwrap();
     let settings = ClosedLoopSettings {
         duration: env_f64("DUR", 3.0),
@@ -183,8 +182,7 @@ fn bad_states_and_times_give_typed_errors() {
     let start = tool_start(&model);
     // NaN in the measured state: typed error, no panic
     let config = TompcConfig::default();
-    let mut mpc =
-        MpcController::new(model.clone(), &config, vec![], Box::new(start), &x0()).unwrap();
+    let mut mpc = Mpc::tompc(model.clone(), &config, vec![], Box::new(start), &x0()).unwrap();
     let mut bad = x0();
     bad[3] = f64::NAN;
     assert!(mpc.step(0.0, &bad).is_err());
@@ -202,12 +200,18 @@ fn bad_states_and_times_give_typed_errors() {
     assert!(mpc.step(0.05, &fast).is_err());
     assert!(mpc.step(0.05, &x0()).is_ok());
     assert!(mpc.step(0.01, &x0()).is_err(), "time went back");
-    mpc.set_state_limits(f64::INFINITY, f64::INFINITY).unwrap();
-    assert!(mpc.set_state_limits(0.0, 1.0).is_err());
+    mpc.problem_mut()
+        .set_state_limits(f64::INFINITY, f64::INFINITY)
+        .unwrap();
+    assert!(mpc.problem_mut().set_state_limits(0.0, 1.0).is_err());
 }
 
 /// Runs `mpc` at the plant rate on a default plant from the Panda's start for `duration` s.
-fn run_from_start(model: &Model, mpc: MpcController, duration: f64) -> (RunLog, Controller, Plant) {
+fn run_from_start(
+    model: &Model,
+    mpc: Mpc<TompcMpc>,
+    duration: f64,
+) -> (RunLog, PlantController<TompcMpc>, Plant) {
     let mut plant = Plant::new(model, &PlantConfig::default(), &PANDA_Q0, &[0.0; 7]).unwrap();
     let mut mpc = at_plant_rate(mpc);
     let run = run_closed_loop(
@@ -231,10 +235,10 @@ fn an_unreachable_reference_gets_finite_limited_commands() {
     far.t.x += 2.0;
     let mut margin = TompcConfig::default();
     margin.task.limits.velocity_scale = 0.95;
-    let mpc = MpcController::new(model.clone(), &margin, vec![], Box::new(far), &x0()).unwrap();
+    let mpc = Mpc::tompc(model.clone(), &margin, vec![], Box::new(far), &x0()).unwrap();
     let (run, mpc, _) = run_from_start(&model, mpc, 1.0);
     assert_eq!(run.summary.controller.refused_calls, 0);
-    let tau_max = mpc.mpc().unwrap().problem().limits.tau_max.clone();
+    let tau_max = mpc.mpc().unwrap().problem().tompc().limits.tau_max.clone();
     assert!(run.rows.iter().all(|r| r
         .tau_des
         .iter()
@@ -267,7 +271,7 @@ fn an_obstacle_inside_a_link_is_refused_and_the_loop_holds() {
     let start = tool_start(&model);
     let config = TompcConfig::default();
     let inside = ball(start.t + Vector3::new(0.0, 0.0, 0.05));
-    let mut mpc = MpcController::new(
+    let mut mpc = Mpc::tompc(
         model.clone(),
         &config,
         vec![inside.clone()],
@@ -279,8 +283,7 @@ fn an_obstacle_inside_a_link_is_refused_and_the_loop_holds() {
         mpc.step(0.0, &x0()),
         Err(tompc_mpc::MpcError::InCollision { .. })
     ));
-    let mpc =
-        MpcController::new(model.clone(), &config, vec![inside], Box::new(start), &x0()).unwrap();
+    let mpc = Mpc::tompc(model.clone(), &config, vec![inside], Box::new(start), &x0()).unwrap();
     let (run, _, plant) = run_from_start(&model, mpc, 0.5);
     assert_eq!(
         run.summary.controller.refused_calls,
@@ -340,8 +343,7 @@ fn a_velocity_low_pass_steadies_the_plans_under_sensor_noise() {
         ..Default::default()
     };
     let run_with = |filter: Option<f64>| {
-        let mpc =
-            MpcController::new(model.clone(), &config, vec![], Box::new(start), &x0()).unwrap();
+        let mpc = Mpc::tompc(model.clone(), &config, vec![], Box::new(start), &x0()).unwrap();
         let mut plant = Plant::new(&model, &noisy, &PANDA_Q0, &[0.0; 7]).unwrap();
         let settings = ClosedLoopSettings {
             duration: 1.0,
@@ -351,7 +353,7 @@ fn a_velocity_low_pass_steadies_the_plans_under_sensor_noise() {
             mpc_velocity_filter_hz: filter,
             ..Default::default()
         };
-        let mut controller = Controller::new(mpc, rate).unwrap();
+        let mut controller = PlantController::new(mpc, rate).unwrap();
         run_closed_loop(&mut controller, &mut plant, None, &settings).unwrap()
     };
     let (raw, filtered) = (run_with(None), run_with(Some(10.0)));
@@ -371,14 +373,13 @@ fn a_velocity_low_pass_steadies_the_plans_under_sensor_noise() {
 
     // a cut-off that is not a positive number is refused
     for hz in [0.0, -3.0, f64::NAN] {
-        let mpc =
-            MpcController::new(model.clone(), &config, vec![], Box::new(start), &x0()).unwrap();
+        let mpc = Mpc::tompc(model.clone(), &config, vec![], Box::new(start), &x0()).unwrap();
         let rate = ControllerSettings {
             mpc_velocity_filter_hz: Some(hz),
             ..Default::default()
         };
         assert!(matches!(
-            Controller::new(mpc, rate),
+            PlantController::new(mpc, rate),
             Err(ControllerError::Settings(_))
         ));
     }
@@ -397,8 +398,7 @@ fn runaway_durations_are_rejected_before_the_run() {
         (1e9, 0.05),
         (1.0, 5.0),
     ] {
-        let mpc =
-            MpcController::new(model.clone(), &config, vec![], Box::new(goal), &x0()).unwrap();
+        let mpc = Mpc::tompc(model.clone(), &config, vec![], Box::new(goal), &x0()).unwrap();
         let mut plant = Plant::new(&model, &PlantConfig::default(), &PANDA_Q0, &[0.0; 7]).unwrap();
         let settings = ClosedLoopSettings {
             duration,
@@ -408,7 +408,7 @@ fn runaway_durations_are_rejected_before_the_run() {
             mpc_period: period,
             ..Default::default()
         };
-        let mut controller = Controller::new(mpc, rate).unwrap();
+        let mut controller = PlantController::new(mpc, rate).unwrap();
         let err =
             run_closed_loop(&mut controller, &mut plant, None, &settings).expect_err("rejected");
         assert!(

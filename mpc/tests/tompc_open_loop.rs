@@ -6,7 +6,7 @@
 mod common;
 use common::*;
 use tompc_admm::AdmmMode;
-use tompc_mpc::MpcController;
+use tompc_mpc::Mpc;
 use tompc_multibody::{
     compute_distances, forward_kinematics, CollisionSet, Model, Obstacle, Se3, Shape,
 };
@@ -97,7 +97,7 @@ fn plan_respects_linearised_and_true_distances_and_limits(mode: AdmmMode, limit_
     let model = panda();
     let (_, goal, ball) = scene(&model);
     let config = tight_config(mode);
-    let mut mpc = MpcController::new(
+    let mut mpc = Mpc::tompc(
         model.clone(),
         &config,
         vec![ball.clone()],
@@ -114,19 +114,19 @@ fn plan_respects_linearised_and_true_distances_and_limits(mode: AdmmMode, limit_
     }
     eprintln!(
         "iterations {} residual {:.2e} converged {} time {:.3}s d0 {:.3} pairs {}",
-        out.iterations,
-        out.primal_residual,
-        out.converged,
+        out.solve.iterations,
+        out.solve.primal_residual,
+        out.solve.converged,
         out.solve_time_s,
-        out.cycle.min_distance,
-        out.cycle.constrained_pairs
+        out.info.min_distance,
+        out.info.constrained_pairs
     );
     let plan = mpc.plan().clone();
     let d_th1 = config.task.avoidance.d_th1;
     // the constraints the solve imposed: linearised distances (14) and the boxes
     let worst_lin = mpc.plan_violation();
     let min_true = min_true_distance(&model, ball, &plan.xs);
-    let worst_limit = worst_limit_violation(&mpc.problem().limits, &plan.xs, &plan.us);
+    let worst_limit = worst_limit_violation(&mpc.problem().tompc().limits, &plan.xs, &plan.us);
     eprintln!("linearised violation {worst_lin:.2e}, min true distance {min_true:.4}, limits {worst_limit:.2e}");
     assert!(
         worst_lin <= 1e-4,
@@ -141,10 +141,10 @@ fn plan_respects_linearised_and_true_distances_and_limits(mode: AdmmMode, limit_
         "limits violated by {worst_limit:.2e}"
     );
     assert!(
-        out.cycle.repulsive_pairs > 0 && out.cycle.xi < 1.0,
+        out.info.repulsive_pairs > 0 && out.info.xi < 1.0,
         "the ball is inside d_th2"
     );
-    assert!(out.tau_mpc.iter().chain(&out.q_des).all(|v| v.is_finite()));
+    assert!(out.u0.iter().chain(&out.x_next).all(|v| v.is_finite()));
 }
 
 #[test]

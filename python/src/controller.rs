@@ -1,5 +1,5 @@
 //! `tompc.Controller`: the ToMPC controller of one scenario run at the plant rate
-//! (`tompc_mpc::Controller`), built exactly as `tompc control` builds it
+//! (`tompc_mpc::PlantController` of a `TompcMpc`), built exactly as `tompc control` builds it
 //! (`tompc_app::scenarios::RunSetup::new(file, run, panda_model()).controller()`), and
 //! `tompc.run_scenario` / `tompc.list_scenarios` for whole scenarios. The obstacles move as the
 //! scenario says (or as the caller measures them), placed before each MPC call as the process
@@ -14,12 +14,14 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use tompc_app::control::hello;
 use tompc_app::scenarios::{self, ControllerKind, RunSetup, ScenarioFile};
-use tompc_mpc::{CallReport, Command, Controller, ControllerError, Deadline, Execution};
+use tompc_mpc::{
+    CallReport, Command, ControllerError, Deadline, Execution, PlantController, TompcMpc,
+};
 use tompc_multibody::Se3;
 
 /// Everything a tick touches, behind one lock (the class is shared with Python threads).
 struct Inner {
-    controller: Controller,
+    controller: PlantController<TompcMpc>,
     /// Obstacle poses at t = 0 and constant velocities (the scenario's motion).
     base: Vec<Se3>,
     velocities: Vec<[f64; 3]>,
@@ -33,11 +35,10 @@ struct Inner {
 /// Copies `c` into `last` without allocating (the report is cloned only on MPC ticks).
 fn keep(last: &mut Command, c: &Command) {
     last.t = c.t;
-    last.tau.copy_from_slice(&c.tau);
-    last.tau_mpc.copy_from_slice(&c.tau_mpc);
-    last.tau_pd.copy_from_slice(&c.tau_pd);
-    last.q_des.copy_from_slice(&c.q_des);
-    last.v_des.copy_from_slice(&c.v_des);
+    last.u.copy_from_slice(&c.u);
+    last.u_ff.copy_from_slice(&c.u_ff);
+    last.u_fb.copy_from_slice(&c.u_fb);
+    last.x_des.copy_from_slice(&c.x_des);
     last.holding = c.holding;
     last.plan_age_s = c.plan_age_s;
     last.mpc_rate_hz = c.mpc_rate_hz;
@@ -180,15 +181,14 @@ impl PyController {
         let line = hello(&setup, &rate, &file.header.name, index, file.plant.dt);
         let hello = serde_json::to_string(&line)
             .map_err(|e| TompcError::new_err(format!("hello line: {e}")))?;
-        let nv = controller.nv();
+        let nv = controller.nu();
         let zeros = vec![0.0; nv];
         let last = Command {
             t: 0.0,
-            tau: zeros.clone(),
-            tau_mpc: zeros.clone(),
-            tau_pd: zeros.clone(),
-            q_des: zeros.clone(),
-            v_des: zeros,
+            u: zeros.clone(),
+            u_ff: zeros.clone(),
+            u_fb: zeros,
+            x_des: vec![0.0; controller.nx()],
             holding: false,
             plan_age_s: None,
             mpc_rate_hz: 0.0,
@@ -227,13 +227,13 @@ impl PyController {
         let inner = &mut *inner;
         let command = inner
             .controller
-            .tick(t, q.slice(), v.slice())
+            .tick_qv(t, q.slice(), v.slice())
             .map_err(tick_error)?;
         if let Some(r) = &command.report {
             inner.last_report = Some(r.clone());
         }
         keep(&mut inner.last, command);
-        Ok(vec_out(py, &inner.last.tau))
+        Ok(vec_out(py, &inner.last.u))
     }
 
     /// The torque for a step whose input was refused: gravity compensation at the last
@@ -243,7 +243,7 @@ impl PyController {
         let inner = &mut *inner;
         let c = inner.controller.hold().map_err(tick_error)?;
         keep(&mut inner.last, c);
-        Ok(vec_out(py, &inner.last.tau))
+        Ok(vec_out(py, &inner.last.u))
     }
 
     /// The last command (of `tick` or `hold`) as a dict: t, tau, tau_mpc, tau_pd, q_des, v_des (numpy arrays),
@@ -253,11 +253,12 @@ impl PyController {
         let c = &inner.last;
         let d = pyo3::types::PyDict::new(py);
         d.set_item("t", c.t)?;
-        d.set_item("tau", vec_out(py, &c.tau))?;
-        d.set_item("tau_mpc", vec_out(py, &c.tau_mpc))?;
-        d.set_item("tau_pd", vec_out(py, &c.tau_pd))?;
-        d.set_item("q_des", vec_out(py, &c.q_des))?;
-        d.set_item("v_des", vec_out(py, &c.v_des))?;
+        let (q_des, v_des) = c.x_des.split_at(c.u.len());
+        d.set_item("tau", vec_out(py, &c.u))?;
+        d.set_item("tau_mpc", vec_out(py, &c.u_ff))?;
+        d.set_item("tau_pd", vec_out(py, &c.u_fb))?;
+        d.set_item("q_des", vec_out(py, q_des))?;
+        d.set_item("v_des", vec_out(py, v_des))?;
         d.set_item("holding", c.holding)?;
         d.set_item("plan_age_s", c.plan_age_s)?;
         d.set_item("mpc_rate_hz", c.mpc_rate_hz)?;
@@ -314,7 +315,7 @@ impl PyController {
     }
 
     /// Ticks the controller over a recorded sequence inside Rust, timing each
-    /// `Controller::tick` alone: seconds per tick, shape (n,). `ts` (n,), `qs` and `vs`
+    /// `PlantController::tick` alone: seconds per tick, shape (n,). `ts` (n,), `qs` and `vs`
     /// (n × nv). The reference of `python/bench_overhead.py`.
     fn _rust_tick_seconds<'py>(
         &self,
@@ -334,8 +335,8 @@ impl PyController {
             inner.place(t, None)?;
             let (q, v) = (&qs[k * nv..(k + 1) * nv], &vs[k * nv..(k + 1) * nv]);
             let start = std::time::Instant::now();
-            let c = inner.controller.tick(t, q, v).map_err(tick_error)?;
-            std::hint::black_box(&c.tau);
+            let c = inner.controller.tick_qv(t, q, v).map_err(tick_error)?;
+            std::hint::black_box(&c.u);
             out.push(start.elapsed().as_secs_f64());
         }
         Ok(vec_out(py, &out))

@@ -9,8 +9,8 @@ use nalgebra::{Rotation3, Vector3};
 use serde::Serialize;
 use std::sync::Arc;
 use tompc_mpc::{
-    run_closed_loop, ClosedLoopSettings, Controller, ControllerSettings, Deadline, FnReference,
-    Latency, MpcController, ObstacleMotion, RunLog, TaskReference,
+    run_closed_loop, ClosedLoopSettings, ControllerSettings, Deadline, FnReference, Latency, Mpc,
+    ObstacleMotion, PlantController, RunLog, TaskReference, TompcMpc,
 };
 use tompc_multibody::{forward_kinematics, frame_placement, Model, Obstacle, Se3, Shape};
 use tompc_problems::panda::{panda_model_from_str, TompcConfig, Variant, PANDA_Q0, PANDA_URDF};
@@ -214,7 +214,7 @@ fn reference(task: &TaskSpec, start: Se3) -> Box<dyn TaskReference> {
 
 /// Everything one `[[runs]]` entry needs, assembled from the scenario file: the per-run
 /// overrides applied to the controller config, the plant, the obstacles and their motion, the
-/// task reference. [`RunSetup::controller`] builds the plant-rate [`Controller`] of an MPC run:
+/// task reference. [`RunSetup::controller`] builds the plant-rate [`PlantController`] of an MPC run:
 /// the one our simulation, `tompc control` and any other plant drive.
 pub struct RunSetup {
     /// The `[[runs]]` entry.
@@ -307,25 +307,25 @@ impl RunSetup {
     }
 
     /// The plant-rate controller of an MPC run (an `id` run has none: it is not an MPC).
-    pub fn controller(&self) -> Result<Controller> {
+    pub fn controller(&self) -> Result<PlantController<TompcMpc>> {
         self.controller_with(self.rate.clone())
     }
 
     /// [`RunSetup::controller`] with other plant-rate settings (e.g. real-time execution).
-    pub fn controller_with(&self, rate: ControllerSettings) -> Result<Controller> {
+    pub fn controller_with(&self, rate: ControllerSettings) -> Result<PlantController<TompcMpc>> {
         anyhow::ensure!(
             self.spec.controller == ControllerKind::Mpc,
             "run {} is the inverse-dynamics baseline, not an MPC controller",
             crate::quoted(&self.spec.label)
         );
-        let mpc = MpcController::new(
+        let mpc = Mpc::tompc(
             self.model.clone(),
             &self.config,
             self.obstacles.clone(),
             self.reference(),
             &self.x0,
         )?;
-        Ok(Controller::new(mpc, rate)?)
+        Ok(PlantController::new(mpc, rate)?)
     }
 }
 

@@ -5,8 +5,9 @@ use super::tick::TickSide;
 use super::types::{ControllerError, ControllerSettings, Execution, Latency};
 use super::worker::{run_worker, PlanMsg, Schedule, StateMsg, Worker};
 use super::CallReport;
-use crate::controller::MpcController;
+use crate::controller::Mpc;
 use crate::exchange::{exchange, Publisher, Subscriber};
+use crate::problem::{MpcProblem, PlantLaw};
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -15,15 +16,15 @@ use std::time::Duration;
 use tompc_multibody::{InputError, Se3};
 use tompc_robot::RobotError;
 
-pub(super) enum Engine {
-    Inline(Box<Inline>),
+pub(super) enum Engine<P: MpcProblem> {
+    Inline(Box<Inline<P>>),
     Threaded(Threaded),
 }
 
 /// The MPC in the caller's thread. A call's plan takes effect after the latency model's delay;
 /// until then the previous plan is followed.
-pub(super) struct Inline {
-    worker: Worker,
+pub(super) struct Inline<P: MpcProblem> {
+    worker: Worker<P>,
     schedule: Schedule,
     latency: Latency,
     plant_dt: f64,
@@ -47,23 +48,25 @@ pub(super) struct Threaded {
     worker_gone: bool,
 }
 
-fn state_template(worker: &Worker) -> StateMsg {
-    let tp = worker.mpc.problem();
+fn state_template<P: MpcProblem>(worker: &Worker<P>) -> StateMsg {
+    let problem = worker.mpc.problem();
     StateMsg {
         t: f64::NAN,
-        x: vec![0.0; 2 * tp.nv()],
-        obstacles: tp.scene.obstacles.iter().map(|o| o.pose).collect(),
+        x: vec![0.0; problem.nx()],
+        obstacles: problem.obstacles().iter().map(|o| o.pose).collect(),
         obstacles_given: false,
     }
 }
 
-impl Engine {
+impl<P: MpcProblem> Engine<P> {
+    /// The engine of `worker`; plans carry feedback gains if `gains` (the law reads them).
     pub(super) fn new(
-        worker: Worker,
+        worker: Worker<P>,
         settings: &ControllerSettings,
+        gains: bool,
     ) -> Result<Self, ControllerError> {
-        let tp = worker.mpc.problem();
-        let template = PlanMsg::new(tp.nv(), tp.config.task.horizon);
+        let p = worker.mpc.problem();
+        let template = PlanMsg::new(p.nx(), p.nu(), p.horizon(), gains.then(|| p.ndx()));
         let state = state_template(&worker);
         let schedule = Schedule::new(settings.mpc_period);
         match settings.execution {
@@ -101,14 +104,14 @@ impl Engine {
         }
     }
 
-    pub(super) fn mpc(&self) -> Option<&MpcController> {
+    pub(super) fn mpc(&self) -> Option<&Mpc<P>> {
         match self {
             Engine::Inline(i) => Some(&i.worker.mpc),
             Engine::Threaded(_) => None,
         }
     }
 
-    pub(super) fn mpc_mut(&mut self) -> Option<&mut MpcController> {
+    pub(super) fn mpc_mut(&mut self) -> Option<&mut Mpc<P>> {
         match self {
             Engine::Inline(i) => Some(&mut i.worker.mpc),
             Engine::Threaded(_) => None,
@@ -157,7 +160,11 @@ impl Engine {
 
     /// The tick's exchange with the MPC at time `t`: hand over the state if a call is due (or,
     /// in real time, always), and take up the newest finished call.
-    pub(super) fn exchange(&mut self, t: f64, tick: &mut TickSide) -> Result<(), ControllerError> {
+    pub(super) fn exchange<L: PlantLaw>(
+        &mut self,
+        t: f64,
+        tick: &mut TickSide<L>,
+    ) -> Result<(), ControllerError> {
         match self {
             Engine::Inline(i) => {
                 i.exchange(t, tick);
@@ -175,13 +182,13 @@ impl Engine {
     }
 }
 
-impl Inline {
+impl<P: MpcProblem> Inline<P> {
     /// False while a call of the measured-latency model is still "solving" (in flight).
     fn free(&self) -> bool {
         self.latency != Latency::Measured || self.in_flight.is_empty()
     }
 
-    fn exchange(&mut self, t: f64, tick: &mut TickSide) {
+    fn exchange<L: PlantLaw>(&mut self, t: f64, tick: &mut TickSide<L>) {
         if self.free() && self.schedule.due(t) {
             self.schedule.called(t);
             self.state.t = t;
@@ -214,7 +221,11 @@ impl Inline {
 }
 
 impl Threaded {
-    fn exchange(&mut self, t: f64, tick: &mut TickSide) -> Result<(), ControllerError> {
+    fn exchange<L: PlantLaw>(
+        &mut self,
+        t: f64,
+        tick: &mut TickSide<L>,
+    ) -> Result<(), ControllerError> {
         let slot = self.states.slot();
         slot.t = t;
         slot.x.copy_from_slice(tick.x_mpc());

@@ -1,9 +1,10 @@
-//! [`Controller`]: the whole ToMPC controller as one component at the plant rate. Call
-//! [`Controller::tick`] with the measured `(t, q, q̇)` at every plant step (1 kHz) and apply
-//! the torque it returns: it hands states to the [`MpcController`] on its schedule, follows the
-//! newest plan with the PD law (34), holds with gravity compensation when a call is refused,
-//! clamps to the torque limits and keeps the per-call reports and run statistics. Our simulated
-//! plant ([`crate::run_closed_loop`]), `tompc control` and any other plant use this one object.
+//! [`PlantController`]: an MPC as one component at the plant rate. Call
+//! [`PlantController::tick`] with the measured `(t, x)` at every plant step and apply the
+//! command it returns: it hands states to the [`Mpc`] on its schedule, follows the newest plan
+//! with the problem's [`crate::PlantLaw`] (ToMPC: the PD law (34) clamped to ±τ_max; a generic
+//! problem: the plan's controls with the solver's feedback gains), holds when a call is
+//! refused, and keeps the per-call reports and run statistics. Our simulated plant
+//! ([`crate::run_closed_loop`]), `tompc control` and any other plant use this one object.
 //!
 //! The MPC runs in the tick ([`Execution::Synchronous`], the paper's tables, with an optional
 //! [`Latency`] model on simulated time) or in a worker thread ([`Execution::Realtime`]), where
@@ -16,59 +17,76 @@ mod tick;
 mod types;
 mod worker;
 
+pub(crate) use predict::{Predictor, PredictorSetup};
 pub use types::{
     CallReport, CallStatus, Command, ControllerError, ControllerSettings, ControllerStats,
     Deadline, Execution, Latency,
 };
 
-use crate::controller::MpcController;
+use crate::controller::Mpc;
+use crate::problem::MpcProblem;
 use engine::Engine;
-use predict::{LatencyEstimate, Predictor, PredictorSetup};
+use predict::LatencyEstimate;
 use std::sync::{Arc, Mutex};
-use tick::TickSide;
+use tick::{TickSetup, TickSide};
 use tompc_multibody::{Obstacle, Se3};
 use tompc_robot::RobotError;
 use worker::{CallSums, Worker};
 
-/// The controller at the plant rate (see the module docs).
-pub struct Controller {
+/// The MPC of problem `P` at the plant rate (see the module docs). Named for where it runs:
+/// [`Mpc`] makes one call per call; this makes the plant's command at every plant step.
+pub struct PlantController<P: MpcProblem> {
     settings: ControllerSettings,
-    tick: TickSide,
-    engine: Engine,
+    tick: TickSide<P::Law>,
+    engine: Engine<P>,
     sums: Arc<Mutex<CallSums>>,
     obstacles: Vec<Obstacle>,
 }
 
-impl Controller {
+impl<P: MpcProblem> PlantController<P> {
     /// Wraps `mpc`; the first tick plans from its state. In real-time execution this starts
-    /// the worker thread, which the controller joins when it is dropped.
-    pub fn new(mpc: MpcController, settings: ControllerSettings) -> Result<Self, ControllerError> {
+    /// the worker thread, which the controller joins when it is dropped. Refuses latency
+    /// compensation for a problem without a predictor and the velocity filter for one
+    /// without velocities.
+    pub fn new(mpc: Mpc<P>, settings: ControllerSettings) -> Result<Self, ControllerError> {
         settings.validate()?;
-        let tp = mpc.problem();
-        let task = &tp.config.task;
-        let (kp, kd) = (task.pd.kp.clone(), task.pd.kd.clone());
-        let tau_max = tp.limits.tau_max.clone();
-        let obstacles = tp.scene.obstacles.clone();
+        let p = mpc.problem();
+        let predictor = if settings.latency_compensation {
+            Some(p.latency_predictor(&settings).ok_or_else(|| {
+                ControllerError::Settings(
+                    "latency compensation needs a state predictor, which this problem does \
+                     not have (ToMPC's is the plant under its PD law)"
+                        .into(),
+                )
+            })?)
+        } else {
+            None
+        };
+        let velocity = p.velocity_range();
+        if settings.mpc_velocity_filter_hz.is_some() && velocity.is_none() {
+            return Err(ControllerError::Settings(
+                "mpc_velocity_filter_hz needs a problem that says where its velocities are \
+                 (MpcProblem::velocity_range)"
+                    .into(),
+            ));
+        }
+        let obstacles = p.obstacles().to_vec();
         let initial_latency = match (settings.execution, settings.latency) {
             (types::Execution::Synchronous, Latency::Fixed(s)) => s,
             _ => 0.0,
         };
         let latency = LatencyEstimate::new(initial_latency);
-        let tick = TickSide::new(tp, &settings, latency.clone());
-        let predictor = Predictor::new(PredictorSetup {
-            model: tp.model.clone(),
-            horizon: task.horizon,
-            knot_dt: task.dt,
-            pd_mode: settings.pd_mode,
-            kp,
-            kd,
-            tau_max,
-            plant_dt: settings.plant_dt,
-        });
+        let setup = TickSetup {
+            nx: p.nx(),
+            nu: p.nu(),
+            law: p.plant_law(&settings)?,
+            velocity,
+            x0: p.initial_state().to_vec(),
+        };
+        let tick = TickSide::new(setup, &settings, latency.clone());
         let sums = Arc::new(Mutex::new(CallSums::default()));
         let worker = Worker {
-            deadline_s: settings.deadline_s(task.dt),
-            compensation: settings.latency_compensation,
+            deadline_s: settings.deadline_s(p.knot_dt()),
             predictor,
             latency,
             sums: sums.clone(),
@@ -76,7 +94,7 @@ impl Controller {
             last_plan_t: f64::NEG_INFINITY,
             mpc,
         };
-        let engine = Engine::new(worker, &settings)?;
+        let engine = Engine::new(worker, &settings, tick.law_uses_gains())?;
         Ok(Self {
             settings,
             tick,
@@ -86,9 +104,9 @@ impl Controller {
         })
     }
 
-    /// The MPC inside (problem, plan, reference, solver log); in real-time execution it
-    /// belongs to the worker thread.
-    pub fn mpc(&self) -> Result<&MpcController, ControllerError> {
+    /// The MPC inside (problem, plan, solver); in real-time execution it belongs to the
+    /// worker thread.
+    pub fn mpc(&self) -> Result<&Mpc<P>, ControllerError> {
         self.engine
             .mpc()
             .ok_or(ControllerError::InWorker("reading the MPC"))
@@ -96,7 +114,7 @@ impl Controller {
 
     /// The MPC inside, mutable (e.g. to change its reference between ticks); in real-time
     /// execution it belongs to the worker thread.
-    pub fn mpc_mut(&mut self) -> Result<&mut MpcController, ControllerError> {
+    pub fn mpc_mut(&mut self) -> Result<&mut Mpc<P>, ControllerError> {
         self.engine
             .mpc_mut()
             .ok_or(ControllerError::InWorker("changing the MPC"))
@@ -107,12 +125,18 @@ impl Controller {
         &self.settings
     }
 
-    /// Joints.
-    pub fn nv(&self) -> usize {
-        self.tick.nv()
+    /// State dimension (the measured state's length).
+    pub fn nx(&self) -> usize {
+        self.tick.nx()
     }
 
-    /// The scene's obstacles as they were when the controller was built.
+    /// Command dimension.
+    pub fn nu(&self) -> usize {
+        self.tick.nu()
+    }
+
+    /// The scene's obstacles as they were when the controller was built (none for a problem
+    /// without a scene).
     pub fn obstacles(&self) -> &[Obstacle] {
         &self.obstacles
     }
@@ -125,7 +149,7 @@ impl Controller {
     }
 
     /// Hands the obstacles' poses (scene order) to the next MPC call if the tick at `t` may
-    /// make one. Call it before [`Controller::tick`].
+    /// make one. Call it before [`PlantController::tick`].
     pub fn place_obstacles(
         &mut self,
         t: f64,
@@ -137,16 +161,33 @@ impl Controller {
         self.engine.stage_obstacles(poses, self.obstacles.len())
     }
 
-    /// One plant step: the command for the measured state `(q, v)` at time `t`. On `Err` the
-    /// input was not used: apply [`Controller::hold`] instead.
-    pub fn tick(&mut self, t: f64, q: &[f64], v: &[f64]) -> Result<&Command, ControllerError> {
-        self.tick.accept(t, q, v)?;
-        self.engine.exchange(t, &mut self.tick)?;
-        self.tick.command(t, q, v)
+    /// One plant step: the command for the measured state `x` at time `t`. On `Err` the input
+    /// was not used: apply [`PlantController::hold`] instead.
+    pub fn tick(&mut self, t: f64, x: &[f64]) -> Result<&Command, ControllerError> {
+        self.step(t, x)?;
+        Ok(self.tick.current())
     }
 
-    /// The command for a tick whose input was refused: gravity compensation at the last
-    /// accepted q (the start state before any), no PD (the state is not known).
+    /// [`PlantController::tick`] for a state given as positions and velocities, x = (q, v)
+    /// (problems with a [`MpcProblem::velocity_range`] at the end of the state, as ToMPC's).
+    pub fn tick_qv(&mut self, t: f64, q: &[f64], v: &[f64]) -> Result<&Command, ControllerError> {
+        self.tick.join(q, v)?;
+        let x = self.tick.take_parts();
+        let result = self.step(t, &x);
+        self.tick.return_parts(x);
+        result?;
+        Ok(self.tick.current())
+    }
+
+    fn step(&mut self, t: f64, x: &[f64]) -> Result<(), ControllerError> {
+        self.tick.accept(t, x)?;
+        self.engine.exchange(t, &mut self.tick)?;
+        self.tick.command(t, x)
+    }
+
+    /// The command for a tick whose input was refused: the law's hold at the last accepted
+    /// state (the start state before any) without feedback, the state not being known
+    /// (ToMPC: gravity compensation at the last q).
     pub fn hold(&mut self) -> Result<&Command, ControllerError> {
         self.tick.hold()
     }

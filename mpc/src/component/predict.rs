@@ -5,6 +5,7 @@
 //! in force), so the plan starts where the robot will be.
 
 use crate::pd::{pd_torque, PdMode, PlanFollower};
+use crate::problem::StatePredictor;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use tompc_multibody::{aba, Data, Model};
@@ -90,7 +91,7 @@ impl Predictor {
     }
 
     /// The plan the robot will follow until the next one (the last one made).
-    pub(crate) fn set_plan(&mut self, t0: f64, xs: &[Vec<f64>], us: &[Vec<f64>]) {
+    fn set_plan_inner(&mut self, t0: f64, xs: &[Vec<f64>], us: &[Vec<f64>]) {
         self.follower.set_plan(t0, xs, us);
         self.has_plan = true;
     }
@@ -99,7 +100,7 @@ impl Predictor {
     /// none before the first plan or when it rounds to zero steps). Returns the time of the
     /// prediction and the predicted state, or `None` when the measured state is the answer (or
     /// the model refused the roll-out, whose error the MPC call will meet and report).
-    pub(crate) fn predict(&mut self, t: f64, x: &[f64], latency: f64) -> Option<(f64, &[f64])> {
+    fn predict_inner(&mut self, t: f64, x: &[f64], latency: f64) -> Option<(f64, &[f64])> {
         let steps = (latency / self.step - 1e-9).ceil();
         if !self.has_plan || steps.is_nan() || steps < 1.0 {
             return None;
@@ -133,6 +134,16 @@ impl Predictor {
             return None;
         }
         Some((t + steps as f64 * self.step, &self.x))
+    }
+}
+
+impl StatePredictor for Predictor {
+    fn set_plan(&mut self, t0: f64, xs: &[Vec<f64>], us: &[Vec<f64>]) {
+        self.set_plan_inner(t0, xs, us);
+    }
+
+    fn predict(&mut self, t: f64, x: &[f64], latency: f64) -> Option<(f64, &[f64])> {
+        self.predict_inner(t, x, latency)
     }
 }
 

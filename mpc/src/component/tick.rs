@@ -1,39 +1,37 @@
 //! The plant-rate side of the controller: input checks, the state handed to the MPC, the plan
-//! followed by the PD law (34), the hold with gravity compensation, and the per-tick figures.
-//! Everything here runs on buffers made once: a tick allocates nothing.
+//! followed by the problem's [`PlantLaw`], the hold, and the per-tick figures. Everything here
+//! runs on buffers made once: a tick allocates nothing.
 
 use super::predict::LatencyEstimate;
 use super::types::ControllerStats;
 use super::types::{CallReport, CallStatus, Command, ControllerError, ControllerSettings};
 use super::worker::{CallSums, PlanMsg};
-use crate::pd::{pd_torque, PlanFollower};
+use crate::problem::{PlanView, PlantLaw};
+use std::ops::Range;
 use std::sync::Arc;
 use tompc_core::DimensionError;
-use tompc_multibody::{generalized_gravity, Data, Model};
-use tompc_problems::panda::TompcProblem;
-use tompc_robot::RobotError;
 
-pub(super) struct TickSide {
-    nv: usize,
-    follower: PlanFollower,
+pub(super) struct TickSide<L: PlantLaw> {
+    nx: usize,
+    nu: usize,
+    law: L,
+    /// The velocities in the state (the filter's and the input messages' split).
+    velocity: Option<Range<usize>>,
     velocity_filter_hz: Option<f64>,
-    /// The MPC's start state: measured q, q̇ through the optional low-pass.
+    /// The MPC's start state: the measured one, velocities through the optional low-pass.
     x_mpc: Vec<f64>,
+    /// The state of a `tick_qv` assembled from its parts.
+    x_parts: Vec<f64>,
     last_t: Option<f64>,
     first_t: Option<f64>,
-    /// Last accepted q (the hold of a bad input).
-    last_q: Vec<f64>,
-    /// The position held after a refused call, while `holding`.
-    hold_q: Vec<f64>,
+    /// Last accepted state (the hold of a bad input).
+    last_x: Vec<f64>,
+    /// The state held after a refused call, while `holding`.
+    hold_x: Vec<f64>,
     holding: bool,
     /// When the plan followed starts (`None` before the first).
     plan_t: Option<f64>,
     command: Command,
-    kp: Vec<f64>,
-    kd: Vec<f64>,
-    tau_max: Vec<f64>,
-    model: Arc<Model>,
-    data: Data,
     latency: Arc<LatencyEstimate>,
     sums: TickSums,
 }
@@ -43,7 +41,7 @@ pub(super) struct TickSide {
 struct TickSums {
     ticks: usize,
     rejected: usize,
-    torque_clamps: Vec<usize>,
+    clamps: Vec<usize>,
     share: f64,
     share_n: usize,
     plans_taken: usize,
@@ -55,53 +53,71 @@ struct TickSums {
     latency_n: usize,
 }
 
-impl TickSide {
+/// What the tick side is made of.
+pub(super) struct TickSetup<L> {
+    pub nx: usize,
+    pub nu: usize,
+    pub law: L,
+    pub velocity: Option<Range<usize>>,
+    pub x0: Vec<f64>,
+}
+
+impl<L: PlantLaw> TickSide<L> {
     pub(super) fn new(
-        tp: &TompcProblem,
+        setup: TickSetup<L>,
         settings: &ControllerSettings,
         latency: Arc<LatencyEstimate>,
     ) -> Self {
-        let nv = tp.nv();
-        let task = &tp.config.task;
-        let vector = vec![0.0; nv];
+        let TickSetup {
+            nx,
+            nu,
+            law,
+            velocity,
+            x0,
+        } = setup;
         Self {
-            nv,
-            follower: PlanFollower::new(nv, task.horizon, task.dt, settings.pd_mode),
+            nx,
+            nu,
+            law,
+            velocity,
             velocity_filter_hz: settings.mpc_velocity_filter_hz,
-            x_mpc: vec![0.0; 2 * nv],
+            x_mpc: vec![0.0; nx],
+            x_parts: vec![0.0; nx],
             last_t: None,
             first_t: None,
-            last_q: tp.problem.x0()[..nv].to_vec(),
-            hold_q: vector.clone(),
+            last_x: x0,
+            hold_x: vec![0.0; nx],
             holding: false,
             plan_t: None,
             command: Command {
                 t: 0.0,
-                tau: vector.clone(),
-                tau_mpc: vector.clone(),
-                tau_pd: vector.clone(),
-                q_des: vector.clone(),
-                v_des: vector,
+                u: vec![0.0; nu],
+                u_ff: vec![0.0; nu],
+                u_fb: vec![0.0; nu],
+                x_des: vec![0.0; nx],
                 holding: false,
                 plan_age_s: None,
                 mpc_rate_hz: 0.0,
                 report: None,
             },
-            kp: task.pd.kp.clone(),
-            kd: task.pd.kd.clone(),
-            tau_max: tp.limits.tau_max.clone(),
-            data: tp.model.create_data(),
-            model: tp.model.clone(),
             latency,
             sums: TickSums {
-                torque_clamps: vec![0; nv],
+                clamps: vec![0; nu],
                 ..Default::default()
             },
         }
     }
 
-    pub(super) fn nv(&self) -> usize {
-        self.nv
+    pub(super) fn nx(&self) -> usize {
+        self.nx
+    }
+
+    pub(super) fn nu(&self) -> usize {
+        self.nu
+    }
+
+    pub(super) fn law_uses_gains(&self) -> bool {
+        self.law.uses_gains()
     }
 
     /// The state the MPC plans from, as of the last accepted tick.
@@ -109,36 +125,76 @@ impl TickSide {
         &self.x_mpc
     }
 
+    /// Assembles x = (q, v) for a tick given in parts; refuses parts of the wrong length.
+    pub(super) fn join(&mut self, q: &[f64], v: &[f64]) -> Result<(), ControllerError> {
+        let split = match &self.velocity {
+            Some(r) if r.end == self.nx => r.start,
+            _ => {
+                self.sums.rejected += 1;
+                return Err(ControllerError::BadInput(
+                    "this problem's state has no (q, v) split: tick with the whole state".into(),
+                ));
+            }
+        };
+        for (name, part, n) in [("q", q, split), ("v", v, self.nx - split)] {
+            if let Err(e) = DimensionError::check(|| name, n, part.len()) {
+                self.sums.rejected += 1;
+                return Err(ControllerError::BadInput(e.to_string()));
+            }
+        }
+        self.x_parts[..split].copy_from_slice(q);
+        self.x_parts[split..].copy_from_slice(v);
+        Ok(())
+    }
+
+    /// Takes the state assembled by the last [`TickSide::join`] (give it back with
+    /// [`TickSide::return_parts`]; moving it allocates nothing).
+    pub(super) fn take_parts(&mut self) -> Vec<f64> {
+        std::mem::take(&mut self.x_parts)
+    }
+
+    /// Gives back the buffer taken by [`TickSide::take_parts`].
+    pub(super) fn return_parts(&mut self, x: Vec<f64>) {
+        self.x_parts = x;
+    }
+
+    /// The command of the last tick.
+    pub(super) fn current(&self) -> &Command {
+        &self.command
+    }
+
     /// Checks a tick's input and updates the MPC's start state from it.
-    pub(super) fn accept(&mut self, t: f64, q: &[f64], v: &[f64]) -> Result<(), ControllerError> {
-        if let Err(e) = self.check_input(t, q, v) {
+    pub(super) fn accept(&mut self, t: f64, x: &[f64]) -> Result<(), ControllerError> {
+        if let Err(e) = self.check_input(t, x) {
             self.sums.rejected += 1;
             return Err(e);
         }
-        let nv = self.nv;
-        self.x_mpc[..nv].copy_from_slice(q);
-        match (self.velocity_filter_hz, self.last_t) {
-            (Some(hz), Some(last)) => {
+        match (self.velocity_filter_hz, self.last_t, &self.velocity) {
+            (Some(hz), Some(last), Some(r)) => {
                 let a = 1.0 - (-std::f64::consts::TAU * hz * (t - last)).exp();
-                for (f, v) in self.x_mpc[nv..].iter_mut().zip(v) {
-                    *f += a * (v - *f);
+                for (i, (f, x)) in self.x_mpc.iter_mut().zip(x).enumerate() {
+                    if r.contains(&i) {
+                        *f += a * (x - *f);
+                    } else {
+                        *f = *x;
+                    }
                 }
             }
-            _ => self.x_mpc[nv..].copy_from_slice(v),
+            _ => self.x_mpc.copy_from_slice(x),
         }
         self.sums.ticks += 1;
         self.first_t.get_or_insert(t);
         self.command.report = None;
-        // the position a refusal at this tick holds
+        // the state a refusal at this tick holds
         if !self.holding {
-            self.hold_q.copy_from_slice(q);
+            self.hold_x.copy_from_slice(x);
         }
         Ok(())
     }
 
     /// Takes up the result of an MPC call at tick time `t`: its plan is followed from now on
-    /// (a refusal holds the position of this tick; a deadline keeps the plan followed), and
-    /// its report becomes this tick's.
+    /// (a refusal holds the state of this tick; a deadline keeps the plan followed), and its
+    /// report becomes this tick's.
     pub(super) fn take(&mut self, msg: &mut PlanMsg, t: f64) {
         let report = &mut msg.report;
         report.latency_s = t - report.state_t;
@@ -156,7 +212,12 @@ impl TickSide {
             CallStatus::Refused => self.holding = true,
             CallStatus::Deadline => {}
             _ => {
-                self.follower.set_plan(report.plan_t, &msg.xs, &msg.us);
+                self.law.set_plan(PlanView {
+                    t0: report.plan_t,
+                    xs: &msg.xs,
+                    us: &msg.us,
+                    gains: msg.has_gains.then_some(&msg.gains[..]),
+                });
                 self.plan_t = Some(report.plan_t);
                 self.holding = false;
             }
@@ -170,41 +231,17 @@ impl TickSide {
         self.command.report = Some(report);
     }
 
-    /// τ_des of (34) from the plan, or the hold with gravity compensation.
-    pub(super) fn command(
-        &mut self,
-        t: f64,
-        q: &[f64],
-        v: &[f64],
-    ) -> Result<&Command, ControllerError> {
+    /// The law's command from the plan, or its hold.
+    pub(super) fn command(&mut self, t: f64, x: &[f64]) -> Result<(), ControllerError> {
         let c = &mut self.command;
         c.t = t;
         if self.holding || self.plan_t.is_none() {
-            let g =
-                generalized_gravity(&self.model, &mut self.data, q).map_err(RobotError::from)?;
-            c.q_des.copy_from_slice(&self.hold_q);
-            c.v_des.fill(0.0);
-            c.tau_mpc.copy_from_slice(g.as_slice());
+            self.law.hold(x, &self.hold_x, c)?;
             c.holding = true;
         } else {
-            let (q_des, v_des, tau_ff) = self.follower.desired(t);
-            c.q_des.copy_from_slice(q_des);
-            c.v_des.copy_from_slice(v_des);
-            c.tau_mpc.copy_from_slice(tau_ff);
+            self.law.follow(t, x, c)?;
             c.holding = false;
         }
-        pd_torque(
-            &self.kp,
-            &self.kd,
-            &c.q_des,
-            &c.v_des,
-            &c.tau_mpc,
-            q,
-            v,
-            &self.tau_max,
-            &mut c.tau,
-            &mut c.tau_pd,
-        );
         c.plan_age_s = self.plan_t.map(|p| t - p);
         let s = &mut self.sums;
         if let (Some(age), false) = (c.plan_age_s, c.holding) {
@@ -218,37 +255,31 @@ impl TickSide {
         } else {
             0.0
         };
-        for i in 0..self.nv {
-            if (c.tau_mpc[i] + c.tau_pd[i]).abs() > self.tau_max[i] {
-                s.torque_clamps[i] += 1;
+        for i in 0..self.nu {
+            let sum = c.u_ff[i] + c.u_fb[i];
+            // the law clamped this entry (a NaN is no clamp)
+            if c.u[i] != sum && !sum.is_nan() {
+                s.clamps[i] += 1;
             }
         }
-        if !c.holding && self.nv > 1 {
-            let (a, b) = (c.tau_mpc[1].abs(), c.tau_pd[1].abs());
+        if !c.holding && self.nu > 1 {
+            let (a, b) = (c.u_ff[1].abs(), c.u_fb[1].abs());
             if a + b > 1e-9 {
                 s.share += a / (a + b);
                 s.share_n += 1;
             }
         }
         self.last_t = Some(t);
-        self.last_q.copy_from_slice(q);
-        Ok(&self.command)
+        self.last_x.copy_from_slice(x);
+        Ok(())
     }
 
-    /// The command for a tick whose input was refused: gravity compensation at the last
-    /// accepted q (the start state before any), no PD (the state is not known).
+    /// The command for a tick whose input was refused: the law's blind hold at the last
+    /// accepted state (the start state before any).
     pub(super) fn hold(&mut self) -> Result<&Command, ControllerError> {
-        let g = generalized_gravity(&self.model, &mut self.data, &self.last_q)
-            .map_err(RobotError::from)?;
         let c = &mut self.command;
         c.t = self.last_t.unwrap_or(0.0);
-        c.tau_mpc.copy_from_slice(g.as_slice());
-        for ((tau, g), limit) in c.tau.iter_mut().zip(g.iter()).zip(&self.tau_max) {
-            *tau = g.clamp(-limit, *limit);
-        }
-        c.tau_pd.fill(0.0);
-        c.q_des.copy_from_slice(&self.last_q);
-        c.v_des.fill(0.0);
+        self.law.hold_blind(&self.last_x, c)?;
         c.holding = true;
         c.report = None;
         Ok(&self.command)
@@ -285,7 +316,7 @@ impl TickSide {
             max_converged_plan_violation: calls.max_violation,
             avg_timing: calls.timing.scaled(1.0 / warm),
             feedforward_share_joint2: s.share / s.share_n.max(1) as f64,
-            torque_clamps: s.torque_clamps.clone(),
+            torque_clamps: s.clamps.clone(),
             mpc_rate_hz: if elapsed > 0.0 {
                 s.plans_taken as f64 / elapsed
             } else {
@@ -298,17 +329,22 @@ impl TickSide {
         }
     }
 
-    fn check_input(&self, t: f64, q: &[f64], v: &[f64]) -> Result<(), ControllerError> {
-        let nv = self.nv;
-        for (name, x) in [("q", q), ("v", v)] {
-            DimensionError::check(|| name, nv, x.len())
-                .map_err(|e| ControllerError::BadInput(e.to_string()))?;
+    /// Names entry `i` of the state in messages: `q[i]`/`v[j]` for a (q, v) state, else `x[i]`.
+    fn entry_name(&self, i: usize) -> (&'static str, usize) {
+        match &self.velocity {
+            Some(r) if r.end == self.nx && i >= r.start => ("v", i - r.start),
+            Some(r) if r.end == self.nx => ("q", i),
+            _ => ("x", i),
         }
-        if let Some(i) = q.iter().chain(v).position(|x| !x.is_finite()) {
-            let name = if i < nv { "q" } else { "v" };
+    }
+
+    fn check_input(&self, t: f64, x: &[f64]) -> Result<(), ControllerError> {
+        DimensionError::check(|| "x", self.nx, x.len())
+            .map_err(|e| ControllerError::BadInput(e.to_string()))?;
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            let (name, i) = self.entry_name(i);
             return Err(ControllerError::BadInput(format!(
-                "{name}[{}] is not finite",
-                i % nv
+                "{name}[{i}] is not finite"
             )));
         }
         if !t.is_finite() {

@@ -96,10 +96,11 @@ pub struct ControllerSettings {
     /// The plant's step (s): latencies are rounded up to it and the state is predicted in
     /// steps of it.
     pub plant_dt: f64,
-    /// How the PD targets follow the plan.
+    /// How the PD targets follow the plan (ToMPC's law).
     pub pd_mode: PdMode,
-    /// Cut-off (Hz) of a first-order low-pass on the measured joint velocities that the MPC
-    /// plans from; `None` gives it the raw measurement. The PD law always reads the raw one.
+    /// Cut-off (Hz) of a first-order low-pass on the measured velocities that the MPC plans
+    /// from; `None` gives it the raw measurement. The plant-side law always reads the raw one.
+    /// Needs a problem that says where its velocities are ([`crate::MpcProblem::velocity_range`]).
     pub mpc_velocity_filter_hz: Option<f64>,
     /// Synchronous or in a worker thread.
     pub execution: Execution,
@@ -108,7 +109,8 @@ pub struct ControllerSettings {
     pub latency: Latency,
     /// Plan from the state predicted at the time the plan will take effect (the measured state
     /// rolled forward through the model under the PD law around the last plan, for the
-    /// expected latency) instead of the measured one.
+    /// expected latency) instead of the measured one. Needs a problem with a predictor
+    /// ([`crate::MpcProblem::latency_predictor`]: ToMPC's).
     pub latency_compensation: bool,
     /// The budget of each warm call.
     pub deadline: Deadline,
@@ -281,17 +283,16 @@ pub struct CallReport {
 pub struct Command {
     /// Time of the state it answers (s).
     pub t: f64,
-    /// Torque to apply τ_des of (34), clamped to ±τ_max (N·m).
-    pub tau: Vec<f64>,
-    /// Its feed-forward share τ_mpc (N·m; g(q) while holding).
-    pub tau_mpc: Vec<f64>,
-    /// Its PD share (N·m).
-    pub tau_pd: Vec<f64>,
-    /// PD target q_des (rad).
-    pub q_des: Vec<f64>,
-    /// PD target q̇_des (rad/s).
-    pub v_des: Vec<f64>,
-    /// True while holding a position after a refused call (or for a bad input).
+    /// The command to apply (ToMPC: τ_des of (34), clamped to ±τ_max, N·m).
+    pub u: Vec<f64>,
+    /// Its feed-forward share, the plan's control (ToMPC: τ_mpc, g(q) while holding).
+    pub u_ff: Vec<f64>,
+    /// Its feedback share (ToMPC: the PD torque; a generic problem: K_k (x − x_k)).
+    pub u_fb: Vec<f64>,
+    /// The plan's state the command follows (ToMPC: (q_des, q̇_des); the held state while
+    /// holding).
+    pub x_des: Vec<f64>,
+    /// True while holding after a refused call (or for a bad input).
     pub holding: bool,
     /// Age of the plan followed, `t − plan_t` (s; `None` before the first plan).
     pub plan_age_s: Option<f64>,
@@ -308,12 +309,12 @@ pub struct Command {
 pub struct ControllerStats {
     /// Plant steps served.
     pub ticks: usize,
-    /// Inputs rejected by [`crate::Controller::tick`] (bad length, NaN, time not after the
+    /// Inputs rejected by [`crate::PlantController::tick`] (bad length, NaN, time not after the
     /// last).
     pub rejected_inputs: usize,
     /// MPC calls made.
     pub mpc_calls: usize,
-    /// Calls refused (no plan; the controller held position with gravity compensation).
+    /// Calls refused (no plan; the controller held, ToMPC: position with gravity compensation).
     pub refused_calls: usize,
     /// Warm calls that reached their deadline (their plan was not used).
     pub deadline_calls: usize,
@@ -337,9 +338,11 @@ pub struct ControllerStats {
     pub max_converged_plan_violation: f64,
     /// Mean time split of a warm ADMM call (s).
     pub avg_timing: AdmmTiming,
-    /// Mean of |τ_mpc,2| / (|τ_mpc,2| + |τ_pd,2|) for joint 2 (paper Fig. 7).
+    /// Mean of |u_ff,2| / (|u_ff,2| + |u_fb,2|) for the second command entry (ToMPC: τ_mpc and
+    /// the PD share of joint 2, paper Fig. 7; 0 for a single-input problem).
     pub feedforward_share_joint2: f64,
-    /// Plant steps at which each joint's command was clamped to its torque limit.
+    /// Plant steps at which each command entry was clamped by the law (ToMPC: to its torque
+    /// limit).
     pub torque_clamps: Vec<usize>,
     /// MPC calls finished per second of plant time.
     pub mpc_rate_hz: f64,
@@ -353,8 +356,8 @@ pub struct ControllerStats {
     pub latency_max_s: f64,
 }
 
-/// Why [`crate::Controller::tick`] refused an input (the caller applies
-/// [`crate::Controller::hold`]).
+/// Why [`crate::PlantController::tick`] refused an input (the caller applies
+/// [`crate::PlantController::hold`]).
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerError {
     /// The measurement is malformed: wrong length, NaN/∞, or a time not after the last tick.

@@ -2,10 +2,12 @@
 //! handed back, the call statistics, and the worker thread's loop around it. The same
 //! [`Worker::call`] runs inside the tick (synchronous execution) or in its own thread.
 
-use super::predict::{LatencyEstimate, Predictor};
+use super::predict::LatencyEstimate;
 use super::types::{CallReport, CallStatus};
-use crate::controller::MpcController;
+use crate::controller::Mpc;
 use crate::exchange::{Publisher, Subscriber};
+use crate::problem::{MpcProblem, StatePredictor};
+use faer::Mat;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -16,26 +18,35 @@ use tompc_multibody::Se3;
 #[derive(Debug, Clone)]
 pub(crate) struct StateMsg {
     pub t: f64,
-    /// (q, q̇) as the MPC plans from it (velocities through the optional low-pass).
+    /// The state as the MPC plans from it (velocities through the optional low-pass).
     pub x: Vec<f64>,
     /// Obstacle poses to place before the call (`obstacles_given`).
     pub obstacles: Vec<Se3>,
     pub obstacles_given: bool,
 }
 
-/// A finished call handed back: its plan (used if the report's status has one) and report.
+/// A finished call handed back: its plan (used if the report's status has one), its feedback
+/// gains (when the law reads them and the solver gave them) and report.
 #[derive(Debug, Clone)]
 pub(crate) struct PlanMsg {
     pub xs: Vec<Vec<f64>>,
     pub us: Vec<Vec<f64>>,
+    pub gains: Vec<Mat<f64>>,
+    pub has_gains: bool,
     pub report: CallReport,
 }
 
 impl PlanMsg {
-    pub(crate) fn new(nv: usize, horizon: usize) -> Self {
+    /// Buffers for plans of `horizon` knots; gains (nu × ndx) only if `gains_ndx` is given.
+    pub(crate) fn new(nx: usize, nu: usize, horizon: usize, gains_ndx: Option<usize>) -> Self {
         Self {
-            xs: vec![vec![0.0; 2 * nv]; horizon + 1],
-            us: vec![vec![0.0; nv]; horizon],
+            xs: vec![vec![0.0; nx]; horizon + 1],
+            us: vec![vec![0.0; nu]; horizon],
+            gains: match gains_ndx {
+                Some(ndx) => vec![Mat::zeros(nu, ndx); horizon],
+                None => Vec::new(),
+            },
+            has_gains: false,
             report: CallReport::empty(),
         }
     }
@@ -114,11 +125,11 @@ impl CallSums {
 }
 
 /// The MPC and what it needs to make one call.
-pub(crate) struct Worker {
-    pub mpc: MpcController,
+pub(crate) struct Worker<P: MpcProblem> {
+    pub mpc: Mpc<P>,
     pub deadline_s: Option<f64>,
-    pub compensation: bool,
-    pub predictor: Predictor,
+    /// The latency compensation's predictor (`None`: plan from the measured state).
+    pub predictor: Option<Box<dyn StatePredictor>>,
     pub latency: Arc<LatencyEstimate>,
     pub sums: Arc<Mutex<CallSums>>,
     /// Set after a panic inside a call: the MPC's state is then unknown and it makes no more.
@@ -127,7 +138,7 @@ pub(crate) struct Worker {
     pub last_plan_t: f64,
 }
 
-impl Worker {
+impl<P: MpcProblem> Worker<P> {
     /// One MPC call from `state` into `out` (plan and report).
     pub(crate) fn call(&mut self, state: &StateMsg, out: &mut PlanMsg) {
         let result =
@@ -169,11 +180,12 @@ impl Worker {
         // a plan starts no earlier than the last one (the MPC's clock never runs back): a
         // state measured before the last predicted start is predicted up to it at least
         let behind = (self.last_plan_t - state.t).max(0.0);
-        let predicted = if self.compensation {
-            let ahead = self.latency.expected().max(behind);
-            self.predictor.predict(state.t, &state.x, ahead)
-        } else {
-            None
+        let predicted = match self.predictor.as_mut() {
+            Some(predictor) => {
+                let ahead = self.latency.expected().max(behind);
+                predictor.predict(state.t, &state.x, ahead)
+            }
+            None => None,
         };
         let (plan_t, x) = predicted.unwrap_or((state.t, &state.x));
         let plan_t = plan_t.max(self.last_plan_t);
@@ -182,16 +194,17 @@ impl Worker {
             .mpc
             .step_within(plan_t, x, self.deadline_s)
             .map_err(|e| e.to_string())?;
-        let status = match output.admm_status {
-            _ if output.deadline_reached => CallStatus::Deadline,
+        let solve = &output.solve;
+        let status = match solve.admm_status {
+            _ if solve.deadline_reached => CallStatus::Deadline,
             Some(AdmmStatus::Converged) => CallStatus::Converged,
             Some(AdmmStatus::QpConverged) => CallStatus::QpConverged,
             Some(AdmmStatus::MaxIterations) => CallStatus::MaxIterations,
             Some(AdmmStatus::Deadline) => CallStatus::Deadline,
-            None if output.converged => CallStatus::Converged,
+            None if solve.converged => CallStatus::Converged,
             None => CallStatus::MaxIterations,
         };
-        let plan_violation = output.converged.then(|| self.mpc.plan_violation());
+        let plan_violation = solve.converged.then(|| self.mpc.plan_violation());
         let plan = self.mpc.plan();
         for (a, b) in out.xs.iter_mut().zip(&plan.xs) {
             a.copy_from_slice(b);
@@ -199,19 +212,33 @@ impl Worker {
         for (a, b) in out.us.iter_mut().zip(&plan.us) {
             a.copy_from_slice(b);
         }
+        out.has_gains = !out.gains.is_empty();
+        for (k, gain) in out.gains.iter_mut().enumerate() {
+            match self.mpc.problem().feedback_gain(k) {
+                Some(g) if g.nrows() == gain.nrows() && g.ncols() == gain.ncols() => {
+                    gain.as_mut().copy_from(g.as_ref());
+                }
+                _ => {
+                    out.has_gains = false;
+                    break;
+                }
+            }
+        }
         if status.has_plan() {
-            self.predictor.set_plan(plan_t, &plan.xs, &plan.us);
+            if let Some(predictor) = self.predictor.as_mut() {
+                predictor.set_plan(plan_t, &plan.xs, &plan.us);
+            }
         }
         out.report = CallReport {
             status,
             error: None,
-            iterations: output.iterations,
-            linearizations: output.linearizations,
-            primal_residual: output.primal_residual,
+            iterations: solve.iterations,
+            linearizations: solve.linearizations,
+            primal_residual: solve.primal_residual,
             plan_violation,
             solve_time_s: output.solve_time_s,
-            xi: output.cycle.xi,
-            timing: output.timing,
+            xi: P::goal_relaxation(&output.info),
+            timing: solve.timing,
             state_t: state.t,
             plan_t,
             latency_s: f64::NAN,
@@ -261,8 +288,8 @@ impl Schedule {
 
 /// The worker thread: takes the newest state whenever it is free and due a call, solves, and
 /// publishes the plan. Never holds a lock while solving; sleeps until the tick wakes it.
-pub(crate) fn run_worker(
-    mut worker: Worker,
+pub(crate) fn run_worker<P: MpcProblem>(
+    mut worker: Worker<P>,
     mut states: Subscriber<StateMsg>,
     mut plans: Publisher<PlanMsg>,
     mut schedule: Schedule,
