@@ -35,8 +35,8 @@ pub trait ProblemSolver<D: Dynamics>: Send + 'static {
     }
 }
 
-/// A shooting solver alone: the problem's costs only (hard constraints left in its stages are
-/// not seen; use an [`Admm`] for them).
+/// A shooting solver alone, for a problem of costs only (a shooting solver refuses a problem
+/// whose stages carry hard constraints: use an [`Admm`] for them).
 pub struct Unconstrained<S>(pub S);
 
 impl<D: Dynamics, S: ShootingSolver + 'static> ProblemSolver<D> for Unconstrained<S> {

@@ -207,7 +207,7 @@ impl ControllerSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CallStatus {
-    /// ADMM: the plan is certified (KKT); FDDP-barrier: the solver converged.
+    /// ADMM: the plan is certified (KKT); a shooting solver (FDDP-barrier): it converged.
     Converged,
     /// ADMM: the plan holds the constraints to tolerance, stationarity not certified.
     QpConverged,
@@ -259,13 +259,14 @@ pub struct CallReport {
     pub iterations: usize,
     /// Linearisations (ADMM linearized mode).
     pub linearizations: usize,
-    /// ADMM primal residual at the end (0 for the barrier variant).
+    /// ADMM primal residual at the end (0 without an ADMM, e.g. the barrier variant).
     pub primal_residual: f64,
     /// Largest violation by the plan of the constraints its call imposed (converged calls).
     pub plan_violation: Option<f64>,
     /// Wall-clock time of the call (s).
     pub solve_time_s: f64,
-    /// ξ of the call (1 when no obstacle is near).
+    /// ξ of the call (ToMPC's goal relaxation: 1 when no obstacle is near; 1 for problems
+    /// without one).
     pub xi: f64,
     /// Where the ADMM's time went.
     pub timing: AdmmTiming,
