@@ -86,7 +86,9 @@ impl<D: Dynamics, S: ShootingSolver + 'static, Q: QpBackend + 'static> ProblemSo
         Admm::shift_warm_start(self);
     }
 
-    /// The inner shooting solver's last gain (of the augmented Lagrangian).
+    /// The inner shooting solver's last gain (of the augmented Lagrangian), if its last pass
+    /// left one (the linearized mode's LQ solves leave none: the plan's controls are then
+    /// followed as they are).
     fn feedback_gain(&self, k: usize) -> Option<&Mat<f64>> {
         self.shooting().feedback_gain(k)
     }

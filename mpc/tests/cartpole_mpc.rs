@@ -3,9 +3,16 @@
 //! at the plant step and driven by the generic law (the plan's force plus the FDDP gains).
 
 use std::f64::consts::PI;
+use tompc_admm::{Admm, AdmmSettings};
+use tompc_core::qp::QpSettings;
 use tompc_core::{Dynamics, ShootingSettings};
 use tompc_ddp::Shooting;
-use tompc_mpc::{CallStatus, ControllerSettings, Mpc, PlantController, ProblemMpc, Unconstrained};
+use tompc_mpc::{
+    CallStatus, ControllerError, ControllerSettings, Mpc, PlantController, ProblemMpc,
+    Unconstrained,
+};
+use tompc_qp_backends::ClarabelBackend;
+use tompc_toy_problems::constrained::cartpole_with_limits;
 use tompc_toy_problems::{cartpole_swing_up, CartPole};
 
 const PLANT_DT: f64 = 0.005;
@@ -88,4 +95,94 @@ fn fddp_mpc_swings_the_cart_pole_up_through_the_plant_rate_controller() {
     // without the MPC the pole hangs where it started
     let (x, swing, _) = run(|_, _| (0.0, None));
     assert!(swing < 1e-9 && from_upright(x[1]) > 3.0, "{x:?}");
+}
+
+/// The swing-up with |p| ≤ 1 m and |f| ≤ 20 N on every knot, under an ADMM MPC: the
+/// constraints reach the ADMM through the problem's stages, its z and duals are shifted with
+/// the plan, every converged plan holds them, and the pole ends upright.
+#[test]
+fn an_admm_mpc_keeps_the_constrained_cart_pole_within_its_limits() {
+    let (mut problem, constraints) = cartpole_with_limits(40, 1.0, 20.0, false).unwrap();
+    let horizon = problem.horizon();
+    for (t, c) in constraints.into_iter().enumerate() {
+        match t < horizon {
+            true => problem.stage_mut(t).unwrap().constraint = c,
+            false => problem.terminal_mut().constraint = c,
+        }
+    }
+    let settings = AdmmSettings {
+        max_iterations: 200,
+        ..AdmmSettings::default()
+    };
+    let backend = || Ok(ClarabelBackend::new(QpSettings::default())); // boxes: never called
+    let admm = Admm::for_problem(Shooting::default(), backend, &mut problem, settings).unwrap();
+    let mpc = ProblemMpc::new(problem, admm, CartPole::default().dt)
+        .unwrap()
+        .with_first_call_iterations(2000);
+    let settings = ControllerSettings {
+        plant_dt: PLANT_DT,
+        ..ControllerSettings::default()
+    };
+    let mut controller = PlantController::new(Mpc::new(mpc), settings).unwrap();
+    let (mut track, mut force) = (0.0f64, 0.0f64);
+    let (x, _, statuses) = run(|t, x| {
+        let c = controller.tick(t, x).unwrap();
+        track = track.max(x[0].abs());
+        force = force.max(c.u_ff[0].abs());
+        (c.u[0], c.report.as_ref().map(|r| r.status))
+    });
+    let stats = controller.stats();
+    assert_eq!(stats.refused_calls, 0, "{:?}", stats.first_error);
+    assert!(statuses.iter().all(|s| s.has_plan()), "{statuses:?}");
+    assert!(statuses.iter().filter(|s| s.is_converged()).count() > statuses.len() / 2);
+    assert!(
+        stats.max_converged_plan_violation < 1e-2,
+        "{}",
+        stats.max_converged_plan_violation
+    );
+    assert!(
+        force < 20.0 + 1e-2,
+        "the plans' force stays within its limit: {force}"
+    );
+    assert!(track < 1.0, "the cart stays on its track: {track}");
+    assert!(
+        from_upright(x[1]) < 0.15 && x[3].abs() < 0.5,
+        "upright at the end: {x:?}"
+    );
+}
+
+#[test]
+fn latency_compensation_and_the_velocity_filter_need_what_a_generic_problem_lacks() {
+    let build = || {
+        let problem = cartpole_swing_up(CartPole::default(), 10).unwrap();
+        let mpc = ProblemMpc::new(problem, Unconstrained(Shooting::default()), 0.05).unwrap();
+        Mpc::new(mpc)
+    };
+    for settings in [
+        ControllerSettings {
+            latency_compensation: true,
+            ..ControllerSettings::default()
+        },
+        ControllerSettings {
+            mpc_velocity_filter_hz: Some(50.0),
+            ..ControllerSettings::default()
+        },
+    ] {
+        let error = PlantController::new(build(), settings).err().unwrap();
+        assert!(matches!(error, ControllerError::Settings(_)), "{error}");
+    }
+    // a state of the wrong length is refused, and the hold is the last command (zeros)
+    let mut c = PlantController::new(build(), ControllerSettings::default()).unwrap();
+    assert!(matches!(
+        c.tick(0.0, &[0.0; 3]),
+        Err(ControllerError::BadInput(_))
+    ));
+    assert!(
+        c.tick_qv(0.0, &[0.0; 2], &[0.0; 2]).is_err(),
+        "no (q, v) split"
+    );
+    let u = c.tick(0.0, &[0.0; 4]).unwrap().u[0];
+    assert!(u.abs() > 0.0, "the MPC pushes the cart");
+    let held = c.hold().unwrap();
+    assert!(held.holding && held.u[0] == u && held.u_fb[0] == 0.0);
 }
