@@ -377,7 +377,7 @@ fn answer(
         .tick_qv(t, &q, &v)
         .map_err(|e| (Some(t), e.to_string()))?;
     let (serve_us, serve_cpu_us) = received.elapsed_us();
-    let (q_des, v_des) = command.x_des.split_at(q.len().min(command.x_des.len()));
+    let (q_des, v_des) = command.x_des.split_at(command.u.len());
     let reply = Reply {
         t: command.t,
         tau: &command.u,

@@ -112,7 +112,7 @@ pub trait MpcProblem: Send + 'static {
     fn set_references(&mut self, t: f64) -> Result<(), MpcError>;
     /// The problem's update at the measured state before the solve (ToMPC: distances, ξ,
     /// linearised constraints; it refuses a state already in collision).
-    fn prepare(&mut self, _x: &[f64], _plan: &Trajectory) -> Result<Self::Info, MpcError>;
+    fn prepare(&mut self, x: &[f64], plan: &Trajectory) -> Result<Self::Info, MpcError>;
     /// One solve from the warm start `plan`, which holds the result. The `first` (cold) call
     /// may take a larger budget; `deadline_s` is the call's wall-clock budget (`None`: the
     /// solver's own deadline only).
