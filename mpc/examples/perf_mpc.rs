@@ -10,15 +10,15 @@ mod common;
 use common::{scenario_one, Scene};
 use std::hint::black_box;
 use tompc_admm::AdmmMode;
-use tompc_mpc::MpcController;
+use tompc_mpc::{Mpc, TompcMpc};
 use tompc_problems::panda::TompcConfig;
 
 #[inline(never)]
-fn measured_calls(mpc: &mut MpcController, x0: &[f64], dt: f64, calls: usize) -> usize {
+fn measured_calls(mpc: &mut Mpc<TompcMpc>, x0: &[f64], dt: f64, calls: usize) -> usize {
     let mut iterations = 0;
     for k in 1..=calls {
         let out = mpc.step(k as f64 * dt, x0).expect("warm call");
-        iterations = black_box(out.iterations);
+        iterations = black_box(out.solve.iterations);
     }
     iterations
 }
@@ -36,8 +36,7 @@ fn main() {
         config.solver.admm.mode = AdmmMode::Paper;
     }
     let (ball, goal, x0) = (scene.ball, Box::new(scene.goal), scene.x0);
-    let mut mpc =
-        MpcController::new(scene.model, &config, vec![ball], goal, &x0).expect("controller");
+    let mut mpc = Mpc::tompc(scene.model, &config, vec![ball], goal, &x0).expect("controller");
     mpc.step(0.0, &x0).expect("first (cold) call");
     let iterations = measured_calls(&mut mpc, &x0, config.task.dt, calls);
     println!("T = {horizon}, {calls} warm calls, last call {iterations} iterations");
