@@ -87,7 +87,10 @@ proptest! {
         noise in prop::collection::vec(-3.0f64..3.0, 13),
     ) {
         let lqr = lqr_from(nx, nu, horizon, &v);
-        let settings = ShootingSettings::default();
+        // Σ‖Q_u‖² ≤ 1e-18 bounds the control error by 1e-9 / λ_min(R) = 1e-8: the default 1e-9
+        // stops at u = 0 when the start's gradient is already that small (a rare draw with u*
+        // about 3e-4 off zero), which is a correct stop but not the Riccati solution to 1e-8.
+        let settings = ShootingSettings { stop_tolerance: 1e-18, ..ShootingSettings::default() };
         let zero = Trajectory::constant(&lqr.x0, &vec![0.0; nu], horizon);
         check(Shooting::ilqr(settings), &lqr, &mut zero.clone())?;
         check(Shooting::ddp(settings), &lqr, &mut zero.clone())?;
