@@ -3,9 +3,9 @@
 
 use crate::dynamics::{RobotData, RobotDynamics};
 use crate::error::RobotError;
+use crate::knot_residual::{Knot, KnotResidual};
 use faer::MatMut;
-use tompc_core::error::check_len;
-use tompc_core::{ModelError, Residual};
+use tompc_core::ModelError;
 
 /// `r(q) = d(q)` ∈ R^{npairs} with `∂r/∂q` the distance Jacobian of paper (13). With a
 /// `QuadraticBarrier { lower: d_th1, upper: ∞ }` activation and weight σ it is the barrier
@@ -38,46 +38,36 @@ impl DistanceResidual {
     }
 }
 
-impl Residual<RobotData> for DistanceResidual {
-    fn dim(&self) -> usize {
+impl DistanceResidual {
+    fn set(data: &RobotData) -> Result<&tompc_multibody::CollisionSet, ModelError> {
+        data.distances.as_ref().ok_or_else(|| {
+            ModelError::MissingData("distances (give the dynamics a distance scene)".into())
+        })
+    }
+}
+
+impl KnotResidual for DistanceResidual {
+    const NAME: &'static str = "distance residual";
+
+    fn rows(&self) -> usize {
         self.pairs
     }
 
-    fn calc(
-        &self,
-        shared: &RobotData,
-        _x: &[f64],
-        _u: &[f64],
-        r: &mut [f64],
-    ) -> Result<(), ModelError> {
-        check_len("distance residual", self.pairs, r.len())?;
-        let set = shared.distances.as_ref().ok_or_else(|| {
-            ModelError::MissingData("distances (give the dynamics a distance scene)".into())
-        })?;
-        for (ri, res) in r.iter_mut().zip(&set.results) {
+    fn value(&self, knot: Knot<'_>, r: &mut [f64]) -> Result<(), ModelError> {
+        for (ri, res) in r.iter_mut().zip(&Self::set(knot.data)?.results) {
             *ri = res.distance;
         }
         Ok(())
     }
 
-    fn calc_diff(
-        &self,
-        shared: &RobotData,
-        _x: &[f64],
-        _u: &[f64],
-        mut rx: MatMut<'_, f64>,
-        mut ru: MatMut<'_, f64>,
-    ) -> Result<(), ModelError> {
-        let set = shared.distances.as_ref().ok_or_else(|| {
-            ModelError::MissingData("distances (give the dynamics a distance scene)".into())
-        })?;
+    fn state_jacobian(&self, knot: Knot<'_>, mut rx: MatMut<'_, f64>) -> Result<(), ModelError> {
+        let set = Self::set(knot.data)?;
         rx.fill(0.0);
         for i in 0..self.pairs {
             for j in 0..self.nv {
                 rx[(i, j)] = set.jacobian[(i, j)];
             }
         }
-        ru.fill(0.0);
         Ok(())
     }
 }

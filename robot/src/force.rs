@@ -2,9 +2,9 @@
 
 use crate::dynamics::{RobotData, RobotDynamics};
 use crate::error::RobotError;
+use crate::knot_residual::{Knot, KnotResidual};
 use faer::MatMut;
-use tompc_core::error::check_len;
-use tompc_core::{ModelError, Residual};
+use tompc_core::ModelError;
 
 /// `r(x) = F_ref − F(q, q̇)` ∈ R³ (world axes), `∂r/∂x = −∂F/∂x`: reads the interaction terms
 /// the dynamics computed at the knot (needs [`RobotDynamics::with_interaction`]). Weighted by
@@ -49,41 +49,28 @@ impl ForceResidual {
     }
 }
 
-impl Residual<RobotData> for ForceResidual {
-    fn dim(&self) -> usize {
+impl KnotResidual for ForceResidual {
+    const NAME: &'static str = "force residual";
+
+    fn rows(&self) -> usize {
         3
     }
 
-    fn calc(
-        &self,
-        shared: &RobotData,
-        _x: &[f64],
-        _u: &[f64],
-        r: &mut [f64],
-    ) -> Result<(), ModelError> {
-        check_len("force residual", 3, r.len())?;
-        let f = &Self::terms(shared)?.force;
+    fn value(&self, knot: Knot<'_>, r: &mut [f64]) -> Result<(), ModelError> {
+        let f = &Self::terms(knot.data)?.force;
         for i in 0..3 {
             r[i] = self.reference[i] - f[i];
         }
         Ok(())
     }
 
-    fn calc_diff(
-        &self,
-        shared: &RobotData,
-        _x: &[f64],
-        _u: &[f64],
-        mut rx: MatMut<'_, f64>,
-        mut ru: MatMut<'_, f64>,
-    ) -> Result<(), ModelError> {
-        let t = Self::terms(shared)?;
+    fn state_jacobian(&self, knot: Knot<'_>, mut rx: MatMut<'_, f64>) -> Result<(), ModelError> {
+        let t = Self::terms(knot.data)?;
         for j in 0..2 * self.nv {
             for i in 0..3 {
                 rx[(i, j)] = -t.df_dx[(i, j)];
             }
         }
-        ru.fill(0.0);
         Ok(())
     }
 }

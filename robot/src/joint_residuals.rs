@@ -3,9 +3,10 @@
 
 use crate::dynamics::{RobotData, RobotDynamics};
 use crate::error::RobotError;
+use crate::knot_residual::{Knot, KnotResidual};
 use faer::MatMut;
 use tompc_core::error::check_len;
-use tompc_core::{ModelError, Residual};
+use tompc_core::ModelError;
 
 /// `r = q̇ − q̇_ref` (the velocity half of the state); `q̇_ref = 0` by default.
 #[derive(Debug, Clone)]
@@ -39,29 +40,23 @@ impl JointVelocityResidual {
     }
 }
 
-impl<S: 'static> Residual<S> for JointVelocityResidual {
-    fn dim(&self) -> usize {
+impl KnotResidual for JointVelocityResidual {
+    const NAME: &'static str = "joint velocity residual";
+
+    fn rows(&self) -> usize {
         self.reference.len()
     }
 
-    fn calc(&self, _: &S, x: &[f64], _u: &[f64], r: &mut [f64]) -> Result<(), ModelError> {
-        check_len("joint velocity residual x", 2 * self.nq, x.len())?;
-        for ((ri, vi), vr) in r.iter_mut().zip(&x[self.nq..]).zip(&self.reference) {
+    fn value(&self, knot: Knot<'_>, r: &mut [f64]) -> Result<(), ModelError> {
+        check_len("joint velocity residual x", 2 * self.nq, knot.x.len())?;
+        for ((ri, vi), vr) in r.iter_mut().zip(&knot.x[self.nq..]).zip(&self.reference) {
             *ri = vi - vr;
         }
         Ok(())
     }
 
-    fn calc_diff(
-        &self,
-        _: &S,
-        _x: &[f64],
-        _u: &[f64],
-        mut rx: MatMut<'_, f64>,
-        mut ru: MatMut<'_, f64>,
-    ) -> Result<(), ModelError> {
+    fn state_jacobian(&self, _: Knot<'_>, mut rx: MatMut<'_, f64>) -> Result<(), ModelError> {
         rx.fill(0.0);
-        ru.fill(0.0);
         for i in 0..self.nq {
             rx[(i, self.nq + i)] = 1.0;
         }
@@ -109,43 +104,32 @@ impl GravityCompensatedControlResidual {
     }
 }
 
-impl Residual<RobotData> for GravityCompensatedControlResidual {
-    fn dim(&self) -> usize {
+impl KnotResidual for GravityCompensatedControlResidual {
+    const NAME: &'static str = "gravity-compensated control residual";
+    const CONTROL_IDENTITY: bool = true;
+
+    fn rows(&self) -> usize {
         self.nv
     }
 
-    fn calc(
-        &self,
-        shared: &RobotData,
-        _x: &[f64],
-        u: &[f64],
-        r: &mut [f64],
-    ) -> Result<(), ModelError> {
+    fn value(&self, knot: Knot<'_>, r: &mut [f64]) -> Result<(), ModelError> {
+        let u = knot.u;
         check_len("gravity-compensated control u", self.nv, u.len())?;
-        let g = Self::gravity(shared)?;
+        let g = Self::gravity(knot.data)?;
         for i in 0..self.nv {
             r[i] = u[i] - g.g[i] - self.reference[i];
         }
         Ok(())
     }
 
-    fn calc_diff(
-        &self,
-        shared: &RobotData,
-        _x: &[f64],
-        _u: &[f64],
-        mut rx: MatMut<'_, f64>,
-        mut ru: MatMut<'_, f64>,
-    ) -> Result<(), ModelError> {
-        let g = Self::gravity(shared)?;
+    fn state_jacobian(&self, knot: Knot<'_>, mut rx: MatMut<'_, f64>) -> Result<(), ModelError> {
+        let g = Self::gravity(knot.data)?;
         let n = self.nv;
         rx.fill(0.0);
-        ru.fill(0.0);
         for j in 0..n {
             for i in 0..n {
                 rx[(i, j)] = -g.dg_dq[(i, j)];
             }
-            ru[(j, j)] = 1.0;
         }
         Ok(())
     }

@@ -21,6 +21,7 @@ mod error;
 mod force;
 mod interaction;
 mod joint_residuals;
+mod knot_residual;
 mod limits;
 mod placement;
 mod stacked;

@@ -3,10 +3,10 @@
 
 use crate::dynamics::{RobotData, RobotDynamics};
 use crate::error::RobotError;
+use crate::knot_residual::{Knot, KnotResidual};
 use faer::MatMut;
 use nalgebra::Matrix3;
-use tompc_core::error::check_len;
-use tompc_core::{ModelError, Residual};
+use tompc_core::ModelError;
 use tompc_multibody::spatial::{jlog6, log6};
 use tompc_multibody::Se3;
 
@@ -83,34 +83,22 @@ fn check_placement(m: &Se3) -> Result<(), ModelError> {
     Ok(())
 }
 
-impl Residual<RobotData> for FramePlacementResidual {
-    fn dim(&self) -> usize {
+impl KnotResidual for FramePlacementResidual {
+    const NAME: &'static str = "placement residual";
+
+    fn rows(&self) -> usize {
         6
     }
 
-    fn calc(
-        &self,
-        shared: &RobotData,
-        _x: &[f64],
-        _u: &[f64],
-        r: &mut [f64],
-    ) -> Result<(), ModelError> {
-        check_len("placement residual", 6, r.len())?;
-        r.copy_from_slice(self.error(shared)?.as_slice());
+    fn value(&self, knot: Knot<'_>, r: &mut [f64]) -> Result<(), ModelError> {
+        r.copy_from_slice(self.error(knot.data)?.as_slice());
         Ok(())
     }
 
-    fn calc_diff(
-        &self,
-        shared: &RobotData,
-        _x: &[f64],
-        _u: &[f64],
-        mut rx: MatMut<'_, f64>,
-        mut ru: MatMut<'_, f64>,
-    ) -> Result<(), ModelError> {
-        let e = self.error(shared)?;
+    fn state_jacobian(&self, knot: Knot<'_>, mut rx: MatMut<'_, f64>) -> Result<(), ModelError> {
+        let e = self.error(knot.data)?;
         let jl = jlog6(&e);
-        let jac = &shared.frames[self.slot].jacobian_local;
+        let jac = &knot.data.frames[self.slot].jacobian_local;
         let nv = self.nv;
         for j in 0..nv {
             let col = jac.fixed_view::<6, 1>(0, j);
@@ -123,7 +111,6 @@ impl Residual<RobotData> for FramePlacementResidual {
                 rx[(i, nv + j)] = 0.0;
             }
         }
-        ru.fill(0.0);
         Ok(())
     }
 }
