@@ -2,6 +2,7 @@
 
 use crate::cost::Residual;
 use crate::error::{check_len, ModelError};
+use crate::linalg::affine;
 use faer::{Mat, MatMut};
 
 /// `r = x − x_ref` (Euclidean states): [`Tracking`] of the state.
@@ -100,16 +101,7 @@ impl<S: 'static> Residual<S> for AffineResidual {
     fn calc(&self, _: &S, x: &[f64], u: &[f64], r: &mut [f64]) -> Result<(), ModelError> {
         check_len("affine residual x", self.a.ncols(), x.len())?;
         check_len("affine residual u", self.b.ncols(), u.len())?;
-        for (i, ri) in r.iter_mut().enumerate() {
-            let mut v = self.c[i];
-            for (j, xj) in x.iter().enumerate() {
-                v += self.a[(i, j)] * xj;
-            }
-            for (j, uj) in u.iter().enumerate() {
-                v += self.b[(i, j)] * uj;
-            }
-            *ri = v;
-        }
+        affine(self.a.as_ref(), self.b.as_ref(), &self.c, x, u, r);
         Ok(())
     }
     fn calc_diff(

@@ -1,6 +1,7 @@
 //! Linear dynamics `x' = A x + B u + c`, the LQR building block, and the double integrator.
 
 use faer::{Mat, MatMut};
+use tompc_core::linalg::affine;
 use tompc_core::{DimensionError, Dynamics, ModelError};
 
 /// Discrete linear dynamics `x' = A x + B u + c`. Its second-order term is zero (analytic).
@@ -51,16 +52,7 @@ impl Dynamics for LinearDynamics {
     }
     fn create_data(&self) {}
     fn calc(&self, _: &mut (), x: &[f64], u: &[f64], x_next: &mut [f64]) -> Result<(), ModelError> {
-        for (i, xn) in x_next.iter_mut().enumerate() {
-            let mut v = self.c[i];
-            for (j, xj) in x.iter().enumerate() {
-                v += self.a[(i, j)] * xj;
-            }
-            for (j, uj) in u.iter().enumerate() {
-                v += self.b[(i, j)] * uj;
-            }
-            *xn = v;
-        }
+        affine(self.a.as_ref(), self.b.as_ref(), &self.c, x, u, x_next);
         Ok(())
     }
     fn calc_diff(

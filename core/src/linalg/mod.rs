@@ -8,7 +8,7 @@ mod vector;
 pub use cholesky::{
     cholesky_in_place, cholesky_solve_in_place, cholesky_solve_transposed_in_place,
 };
-pub use product::{gemm, gemv};
+pub use product::{affine, gemm, gemv};
 pub use vector::{axpy, dot, dot_4way, mat_is_finite, norm_inf, slice_is_finite};
 
 use faer::{MatMut, MatRef};
