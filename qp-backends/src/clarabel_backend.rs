@@ -8,14 +8,14 @@
 //! solver. Interior-point methods do not warm start: [`QpBackend::warm_start`] is validated and
 //! ignored.
 
+use crate::set_up;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use faer::{ColRef, MatRef};
 use tompc_core::qp::{
-    check_finite_col, ActiveBound, QpBackend, QpError, QpProblem, QpSettings, QpSolution, QpStatus,
-    WarmStart,
+    ActiveBound, QpBackend, QpError, QpProblem, QpSettings, QpSolution, QpStatus, WarmStart,
 };
-use tompc_core::{DimensionError, ExternalError};
+use tompc_core::ExternalError;
 
 /// Row kinds in the conic form.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -309,55 +309,37 @@ impl QpBackend for ClarabelBackend {
         Ok(())
     }
 
-    fn dims(&self) -> Option<(usize, usize)> {
-        self.prob.as_ref().map(|p| (p.n(), p.m()))
-    }
-
     fn problem(&self) -> Option<&QpProblem> {
         self.prob.as_ref()
     }
 
     fn update_p(&mut self, p: MatRef<'_, f64>) -> Result<(), QpError> {
-        self.prob.as_mut().ok_or(QpError::NotSetUp)?.set_p(p)?;
+        set_up(&mut self.prob)?.set_p(p)?;
         self.dirty = true;
         Ok(())
     }
 
     fn update_q(&mut self, q: ColRef<'_, f64>) -> Result<(), QpError> {
-        self.prob.as_mut().ok_or(QpError::NotSetUp)?.set_q(q)?;
+        set_up(&mut self.prob)?.set_q(q)?;
         self.dirty = true;
         Ok(())
     }
 
     fn update_a(&mut self, a: MatRef<'_, f64>) -> Result<(), QpError> {
-        self.prob.as_mut().ok_or(QpError::NotSetUp)?.set_a(a)?;
+        set_up(&mut self.prob)?.set_a(a)?;
         self.dirty = true;
         Ok(())
     }
 
     fn update_bounds(&mut self, l: ColRef<'_, f64>, u: ColRef<'_, f64>) -> Result<(), QpError> {
-        self.prob
-            .as_mut()
-            .ok_or(QpError::NotSetUp)?
-            .set_bounds(l, u)?;
+        set_up(&mut self.prob)?.set_bounds(l, u)?;
         self.dirty = true;
         Ok(())
     }
 
     fn warm_start(&mut self, warm: WarmStart<'_>) -> Result<(), QpError> {
         let (n, m) = self.dims().ok_or(QpError::NotSetUp)?;
-        if let Some(x) = warm.x {
-            check_finite_col("x", x, n)?;
-        }
-        if let Some(y) = warm.y {
-            check_finite_col("y", y, m)?;
-        }
-        if let Some(a) = warm.active_set {
-            if a.len() != m {
-                return Err(DimensionError::new("active_set", m, a.len()).into());
-            }
-        }
-        Ok(())
+        warm.check(n, m)
     }
 
     fn cold_start(&mut self) {}

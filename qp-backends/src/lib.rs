@@ -123,6 +123,11 @@ fn make_osqp(_settings: &QpSettings) -> Result<Box<dyn QpBackend>, QpError> {
 
 /// Independent feasibility check of a third-party "solved" answer: the largest bound violation of
 /// `Ax` must be below `max(1e-6, 1e3 eps_abs) (1 + max finite |bound|)`.
+/// The backend's copy of the problem, for an update (`NotSetUp` before `setup`).
+pub(crate) fn set_up(prob: &mut Option<QpProblem>) -> Result<&mut QpProblem, QpError> {
+    prob.as_mut().ok_or(QpError::NotSetUp)
+}
+
 pub(crate) fn primal_feasible(prob: &QpProblem, sol: &QpSolution, eps_abs: f64) -> bool {
     let kkt = prob.kkt_residuals(sol.x.as_ref(), sol.y.as_ref());
     let bmax = (0..prob.m()).fold(0.0f64, |a, i| {

@@ -8,13 +8,13 @@
 
 use std::borrow::Cow;
 
+use crate::set_up;
 use faer::{ColRef, MatRef};
 use osqp::{CscMatrix, Problem, Settings, Status};
 use tompc_core::qp::{
-    check_finite_col, ActiveBound, QpBackend, QpError, QpProblem, QpSettings, QpSolution, QpStatus,
-    WarmStart,
+    ActiveBound, QpBackend, QpError, QpProblem, QpSettings, QpSolution, QpStatus, WarmStart,
 };
-use tompc_core::{DimensionError, ExternalError};
+use tompc_core::ExternalError;
 
 /// OSQP's representation of an infinite bound.
 const OSQP_INFTY: f64 = 1e30;
@@ -167,16 +167,12 @@ impl QpBackend for OsqpBackend {
         Ok(())
     }
 
-    fn dims(&self) -> Option<(usize, usize)> {
-        self.prob.as_ref().map(|p| (p.n(), p.m()))
-    }
-
     fn problem(&self) -> Option<&QpProblem> {
         self.prob.as_ref()
     }
 
     fn update_p(&mut self, p: MatRef<'_, f64>) -> Result<(), QpError> {
-        self.prob.as_mut().ok_or(QpError::NotSetUp)?.set_p(p)?;
+        set_up(&mut self.prob)?.set_p(p)?;
         self.fill_p(p);
         let n = p.nrows();
         let csc = CscMatrix {
@@ -193,7 +189,7 @@ impl QpBackend for OsqpBackend {
     }
 
     fn update_q(&mut self, q: ColRef<'_, f64>) -> Result<(), QpError> {
-        self.prob.as_mut().ok_or(QpError::NotSetUp)?.set_q(q)?;
+        set_up(&mut self.prob)?.set_q(q)?;
         for j in 0..q.nrows() {
             self.q[j] = q[j];
         }
@@ -204,7 +200,7 @@ impl QpBackend for OsqpBackend {
     }
 
     fn update_a(&mut self, a: MatRef<'_, f64>) -> Result<(), QpError> {
-        self.prob.as_mut().ok_or(QpError::NotSetUp)?.set_a(a)?;
+        set_up(&mut self.prob)?.set_a(a)?;
         self.fill_a(a);
         let csc = CscMatrix {
             nrows: a.nrows(),
@@ -220,10 +216,7 @@ impl QpBackend for OsqpBackend {
     }
 
     fn update_bounds(&mut self, l: ColRef<'_, f64>, u: ColRef<'_, f64>) -> Result<(), QpError> {
-        self.prob
-            .as_mut()
-            .ok_or(QpError::NotSetUp)?
-            .set_bounds(l, u)?;
+        set_up(&mut self.prob)?.set_bounds(l, u)?;
         self.fill_bounds(l, u);
         if let Some(solver) = self.solver.as_mut() {
             solver.update_bounds(&self.l, &self.u);
@@ -233,13 +226,8 @@ impl QpBackend for OsqpBackend {
 
     fn warm_start(&mut self, warm: WarmStart<'_>) -> Result<(), QpError> {
         let (n, m) = self.dims().ok_or(QpError::NotSetUp)?;
-        if let Some(a) = warm.active_set {
-            if a.len() != m {
-                return Err(DimensionError::new("active_set", m, a.len()).into());
-            }
-        }
+        warm.check(n, m)?;
         if let Some(x) = warm.x {
-            check_finite_col("x", x, n)?;
             // Reuse the solution buffer as contiguous storage.
             self.sol.x.as_mut().copy_from(x);
             if let (Some(solver), Some(xs)) =
@@ -249,7 +237,6 @@ impl QpBackend for OsqpBackend {
             }
         }
         if let Some(y) = warm.y {
-            check_finite_col("y", y, m)?;
             self.sol.y.as_mut().copy_from(y);
             if let (Some(solver), Some(ys)) =
                 (self.solver.as_mut(), self.sol.y.as_ref().try_as_col_major())

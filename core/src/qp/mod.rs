@@ -226,6 +226,25 @@ pub struct WarmStart<'a> {
     pub active_set: Option<&'a [ActiveBound]>,
 }
 
+impl WarmStart<'_> {
+    /// Checks the guesses against the set-up sizes: `x` finite of length n, `y` finite of
+    /// length m, `active_set` of length m. Every backend validates with this before using any.
+    pub fn check(&self, n: usize, m: usize) -> Result<(), QpError> {
+        if let Some(x) = self.x {
+            check_finite_col("x", x, n)?;
+        }
+        if let Some(y) = self.y {
+            check_finite_col("y", y, m)?;
+        }
+        if let Some(a) = self.active_set {
+            if a.len() != m {
+                return Err(DimensionError::new("active_set", m, a.len()).into());
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Settings shared by every backend; `serde`-deserialisable so one config file sets them.
 /// Backend-specific knobs live on the backends' own constructors.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -470,7 +489,9 @@ pub trait QpBackend: Send {
     fn setup(&mut self, problem: &QpProblem) -> Result<(), QpError>;
 
     /// `(n, m)` of the set-up problem, `None` before [`QpBackend::setup`].
-    fn dims(&self) -> Option<(usize, usize)>;
+    fn dims(&self) -> Option<(usize, usize)> {
+        self.problem().map(|p| (p.n(), p.m()))
+    }
 
     /// The backend's current copy of the data, `None` before [`QpBackend::setup`].
     fn problem(&self) -> Option<&QpProblem>;

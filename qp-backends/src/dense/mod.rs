@@ -33,13 +33,13 @@
 //! # Allocation
 //! Every buffer is sized in [`QpBackend::setup`]; updates and solves allocate nothing.
 
+use crate::set_up;
 use faer::{ColRef, MatRef};
 use tompc_core::linalg::{axpy, dot_4way as dot, norm_inf as inf_norm};
 use tompc_core::qp::{
-    check_finite_col, check_size, col_slice, ActiveBound, QpBackend, QpError, QpProblem,
-    QpSettings, QpSolution, QpStatus, WarmStart,
+    check_size, col_slice, ActiveBound, QpBackend, QpError, QpProblem, QpSettings, QpSolution,
+    QpStatus, WarmStart,
 };
-use tompc_core::DimensionError;
 
 mod factor;
 mod iterate;
@@ -310,39 +310,32 @@ impl QpBackend for DenseActiveSet {
         Ok(())
     }
 
-    fn dims(&self) -> Option<(usize, usize)> {
-        self.prob.as_ref().map(|p| (p.n(), p.m()))
-    }
-
     fn problem(&self) -> Option<&QpProblem> {
         self.prob.as_ref()
     }
 
     fn update_p(&mut self, p: MatRef<'_, f64>) -> Result<(), QpError> {
-        self.prob.as_mut().ok_or(QpError::NotSetUp)?.set_p(p)?;
+        set_up(&mut self.prob)?.set_p(p)?;
         self.factor_dirty = true;
         Ok(())
     }
 
     fn update_q(&mut self, q: ColRef<'_, f64>) -> Result<(), QpError> {
-        self.prob.as_mut().ok_or(QpError::NotSetUp)?.set_q(q)
+        set_up(&mut self.prob)?.set_q(q)
     }
 
     fn update_a(&mut self, a: MatRef<'_, f64>) -> Result<(), QpError> {
-        self.prob.as_mut().ok_or(QpError::NotSetUp)?.set_a(a)?;
+        set_up(&mut self.prob)?.set_a(a)?;
         self.factor_dirty = true;
         Ok(())
     }
 
     fn update_bounds(&mut self, l: ColRef<'_, f64>, u: ColRef<'_, f64>) -> Result<(), QpError> {
-        self.prob
-            .as_mut()
-            .ok_or(QpError::NotSetUp)?
-            .set_bounds(l, u)
+        set_up(&mut self.prob)?.set_bounds(l, u)
     }
 
     fn update(&mut self, problem: &QpProblem) -> Result<(), QpError> {
-        let prob = self.prob.as_mut().ok_or(QpError::NotSetUp)?;
+        let prob = set_up(&mut self.prob)?;
         check_size(prob.n(), prob.m(), problem)?;
         problem.validate()?;
         prob.p.as_mut().copy_from(problem.p.as_ref());
@@ -359,17 +352,7 @@ impl QpBackend for DenseActiveSet {
             let p = self.require()?;
             (p.n(), p.m())
         };
-        if let Some(x) = warm.x {
-            check_finite_col("x", x, n)?;
-        }
-        if let Some(y) = warm.y {
-            check_finite_col("y", y, m)?;
-        }
-        if let Some(active) = warm.active_set {
-            if active.len() != m {
-                return Err(DimensionError::new("active_set", m, active.len()).into());
-            }
-        }
+        warm.check(n, m)?;
         if warm.active_set.is_none() && warm.y.is_none() {
             // Nothing an active-set method can use beyond its own hot start.
             if let Some(x) = warm.x {
