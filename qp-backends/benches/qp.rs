@@ -12,11 +12,17 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use criterion::measurement::WallTime;
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion};
 use faer::{Col, Mat};
 use tompc_core::qp::{QpBackend, QpProblem, QpSettings};
 use tompc_qp_backends::{make_backend, QpBackendKind};
 use tompc_test_kit::Rng;
+
+/// (a) The z-step shape: boxes on all variables and `h` half-spaces (the tests' problem).
+#[path = "../tests/common/zstep.rs"]
+mod zstep;
+use zstep::zstep_qp;
 
 /// P = ρI + G Gᵀ with G n×r.
 fn diag_plus_low_rank(rng: &mut Rng, n: usize, rho: f64, r: usize) -> Mat<f64> {
@@ -28,27 +34,6 @@ fn diag_plus_low_rank(rng: &mut Rng, n: usize, rho: f64, r: usize) -> Mat<f64> {
         }
         s
     })
-}
-
-/// (a) The z-step shape: boxes on all variables and `h` half-spaces.
-fn zstep(seed: u64) -> QpProblem {
-    let (n, h) = (14, 8);
-    let mut rng = Rng::new(seed);
-    let mut qp = QpProblem::new(n, n + h);
-    qp.p = diag_plus_low_rank(&mut rng, n, 2.0, 3);
-    qp.q = Col::from_fn(n, |_| rng.uniform(-6.0, 6.0));
-    for i in 0..n {
-        qp.a[(i, i)] = 1.0;
-        qp.l[i] = -1.0;
-        qp.u[i] = 1.0;
-    }
-    for k in 0..h {
-        for j in 0..n {
-            qp.a[(n + k, j)] = rng.uniform(-1.0, 1.0);
-        }
-        qp.u[n + k] = rng.uniform(0.2, 1.0);
-    }
-    qp
 }
 
 /// (b) Box-only, 7 variables.
@@ -138,6 +123,30 @@ fn describe_solves(
     }
 }
 
+/// Every iteration replaces all the data (`update`), alternating between the two problems, and
+/// solves: hot-started, or from scratch when `cold` (then nothing allocates on the dense side).
+fn bench_full_updates(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    id: BenchmarkId,
+    backend: &mut dyn QpBackend,
+    problems: [&QpProblem; 2],
+    cold: bool,
+) {
+    let mut k = 0;
+    group.bench_function(id, |b| {
+        b.iter(|| {
+            k = 1 - k;
+            backend
+                .update(black_box(problems[k]))
+                .unwrap_or_else(|e| panic!("{e}"));
+            if cold {
+                backend.cold_start();
+            }
+            black_box(backend.solve().map(|s| s.objective).unwrap_or(f64::NAN))
+        })
+    });
+}
+
 fn bench_shape(c: &mut Criterion, shape: &str, qp: &QpProblem, second: &QpProblem) {
     let mut group = c.benchmark_group(format!("qp/{shape}"));
     group
@@ -163,18 +172,8 @@ fn bench_shape(c: &mut Criterion, shape: &str, qp: &QpProblem, second: &QpProble
         });
         if kind == QpBackendKind::Dense {
             backend.setup(qp).unwrap_or_else(|e| panic!("{e}"));
-            let mut flip = false;
-            group.bench_function(BenchmarkId::new("cold_noalloc", kind.name()), |b| {
-                b.iter(|| {
-                    flip = !flip;
-                    let data = if flip { second } else { qp };
-                    backend
-                        .update(black_box(data))
-                        .unwrap_or_else(|e| panic!("{e}"));
-                    backend.cold_start();
-                    black_box(backend.solve().map(|s| s.objective).unwrap_or(f64::NAN))
-                })
-            });
+            let id = BenchmarkId::new("cold_noalloc", kind.name());
+            bench_full_updates(&mut group, id, backend.as_mut(), [qp, second], true);
         }
         backend.setup(qp).unwrap_or_else(|e| panic!("{e}"));
         let _ = backend.solve();
@@ -189,17 +188,8 @@ fn bench_shape(c: &mut Criterion, shape: &str, qp: &QpProblem, second: &QpProble
             })
         });
         if shape == "a_zstep_14x22" {
-            let mut flip = false;
-            group.bench_function(BenchmarkId::new("warm_full", kind.name()), |b| {
-                b.iter(|| {
-                    flip = !flip;
-                    let data = if flip { second } else { qp };
-                    backend
-                        .update(black_box(data))
-                        .unwrap_or_else(|e| panic!("{e}"));
-                    black_box(backend.solve().map(|s| s.objective).unwrap_or(f64::NAN))
-                })
-            });
+            let id = BenchmarkId::new("warm_full", kind.name());
+            bench_full_updates(&mut group, id, backend.as_mut(), [qp, second], false);
         }
     }
     group.finish();
@@ -228,7 +218,7 @@ fn nearby(qp: &QpProblem, seed: u64) -> QpProblem {
 }
 
 fn benches(c: &mut Criterion) {
-    let a = zstep(1);
+    let a = zstep_qp(1, 14, 8);
     bench_shape(c, "a_zstep_14x22", &a, &nearby(&a, 2));
     let b = box7(3);
     bench_shape(c, "b_box_7", &b, &nearby(&b, 4));

@@ -9,7 +9,11 @@ use std::time::Instant;
 use faer::Col;
 use tompc_core::qp::{QpBackend, QpProblem, QpSettings};
 use tompc_qp_backends::{make_backend, QpBackendKind};
-use tompc_test_kit::Rng;
+
+/// The z-step problem of the tests and the benchmark.
+#[path = "../tests/common/zstep.rs"]
+mod zstep;
+use zstep::zstep_qp;
 
 #[repr(C)]
 struct Timespec {
@@ -32,33 +36,6 @@ fn thread_cpu_ns() -> Option<u64> {
     // SAFETY: `ts` is a valid, writable timespec (64-bit Linux layout).
     let rc = unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     (rc == 0).then(|| ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64)
-}
-
-fn zstep(seed: u64) -> QpProblem {
-    let (n, h) = (14, 8);
-    let mut rng = Rng::new(seed);
-    let mut qp = QpProblem::new(n, n + h);
-    let g: Vec<f64> = (0..n * 3).map(|_| rng.uniform(-1.0, 1.0)).collect();
-    for i in 0..n {
-        for j in 0..n {
-            let mut s = if i == j { 2.0 } else { 0.0 };
-            for k in 0..3 {
-                s += g[i * 3 + k] * g[j * 3 + k];
-            }
-            qp.p[(i, j)] = s;
-        }
-        qp.q[i] = rng.uniform(-6.0, 6.0);
-        qp.a[(i, i)] = 1.0;
-        qp.l[i] = -1.0;
-        qp.u[i] = 1.0;
-    }
-    for k in 0..h {
-        for j in 0..n {
-            qp.a[(n + k, j)] = rng.uniform(-1.0, 1.0);
-        }
-        qp.u[n + k] = rng.uniform(0.2, 1.0);
-    }
-    qp
 }
 
 fn measure(label: &str, reps: usize, mut f: impl FnMut(usize)) {
@@ -107,7 +84,7 @@ struct Inputs {
 }
 
 fn inputs() -> Inputs {
-    let qp = zstep(1);
+    let qp = zstep_qp(1, 14, 8);
     let mut other = qp.clone();
     for j in 0..qp.n() {
         other.q[j] += 0.03;

@@ -8,6 +8,10 @@ use tompc_core::qp::QpProblem;
 /// The seeded generator of the QPs (xorshift64*, [`Rng::new`]).
 pub use tompc_test_kit::Rng;
 
+mod zstep;
+#[allow(unused_imports)] // not every test binary builds z-steps
+pub use zstep::zstep_qp;
+
 /// A feasible random QP with a known optimal point.
 pub struct Generated {
     pub qp: QpProblem,
@@ -234,41 +238,6 @@ pub fn infeasible_qp(seed: u64, n: usize, m: usize, spd: bool) -> QpProblem {
         }
         qp.u[m] = 0.0;
         qp.l[m + 1] = c * margin;
-    }
-    qp
-}
-
-/// The ToMPC z-step shape (paper (32)): `n` joint-space variables with a box on each, `h`
-/// half-spaces (linearised collision distances), P = ρI + low rank (the ℓ_rep term).
-pub fn zstep_qp(seed: u64, n: usize, h: usize) -> QpProblem {
-    let mut rng = Rng::new(seed);
-    let m = n + h;
-    let mut qp = QpProblem::new(n, m);
-    let rho = 2.0;
-    let r = 3;
-    let g = Mat::from_fn(n, r, |_, _| rng.uniform(-1.0, 1.0));
-    for i in 0..n {
-        for j in 0..n {
-            let mut s = 0.0;
-            for k in 0..r {
-                s += g[(i, k)] * g[(j, k)];
-            }
-            qp.p[(i, j)] = s + if i == j { rho } else { 0.0 };
-        }
-    }
-    for j in 0..n {
-        qp.q[j] = rng.uniform(-6.0, 6.0);
-    }
-    for i in 0..n {
-        qp.a[(i, i)] = 1.0;
-        qp.l[i] = -1.0;
-        qp.u[i] = 1.0;
-    }
-    for k in 0..h {
-        for j in 0..n {
-            qp.a[(n + k, j)] = rng.uniform(-1.0, 1.0);
-        }
-        qp.u[n + k] = rng.uniform(0.2, 1.0);
     }
     qp
 }
