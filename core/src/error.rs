@@ -5,48 +5,12 @@
 //! an error of a library the model calls (a multibody algorithm, a collision query) that `core`
 //! cannot name, kept typed rather than turned into text.
 
-use std::borrow::Cow;
 use std::sync::Arc;
 use thiserror::Error;
 
-/// A size that does not fit: `what` has `got` where `expected` is needed. The one shape of the
-/// dimension errors of models, problems and QPs (`ModelError::Dimension`,
-/// `ProblemError::Dimension`, `QpError::Dimension` wrap it); `tompc-multibody`, which does not
-/// depend on `core`, has the same struct under the same name.
-#[derive(Debug, Error, Clone, PartialEq, Eq)]
-#[error("{what}: expected dimension {expected}, got {got}")]
-pub struct DimensionError {
-    /// Which quantity has the wrong size (`x0`, `warm start: us[3]`, `penalty knots`, ...).
-    pub what: Cow<'static, str>,
-    /// The size needed.
-    pub expected: usize,
-    /// The size given.
-    pub got: usize,
-}
-
-impl DimensionError {
-    /// `what` has `got` where `expected` is needed (a `&'static str` name allocates nothing).
-    pub fn new(what: impl Into<Cow<'static, str>>, expected: usize, got: usize) -> Self {
-        Self {
-            what: what.into(),
-            expected,
-            got,
-        }
-    }
-
-    /// `Ok` if `expected == got`; the name is formatted only on failure.
-    pub fn check<S: Into<Cow<'static, str>>>(
-        what: impl FnOnce() -> S,
-        expected: usize,
-        got: usize,
-    ) -> Result<(), Self> {
-        if expected == got {
-            Ok(())
-        } else {
-            Err(Self::new(what(), expected, got))
-        }
-    }
-}
+/// A size that does not fit (`tompc-errors`' struct, the same one multibody's errors carry):
+/// the one shape of the dimension errors of models, problems and QPs.
+pub use tompc_errors::DimensionError;
 
 /// An error of a library below the model that `core` cannot name (a multibody algorithm that
 /// rejected its input, a collision query), kept typed: [`ExternalError::downcast_ref`] gives the

@@ -1,32 +1,12 @@
 //! Typed errors of model construction and of the algorithms.
 
-use std::borrow::Cow;
 use thiserror::Error;
 
-/// A size that does not fit: `what` has `got` where `expected` is needed. The same struct, field
-/// for field and message for message, as `tompc_core::DimensionError` (this crate does not depend
-/// on `tompc-core`; `tompc-robot` carries one into the other).
-#[derive(Debug, Error, Clone, PartialEq, Eq)]
-#[error("{what}: expected dimension {expected}, got {got}")]
-pub struct DimensionError {
-    /// Which input has the wrong size (`q`, `v`, `tau`, `armature`, ...).
-    pub what: Cow<'static, str>,
-    /// The size needed.
-    pub expected: usize,
-    /// The size given.
-    pub got: usize,
-}
-
-impl DimensionError {
-    /// `what` has `got` where `expected` is needed (a `&'static str` name allocates nothing).
-    pub fn new(what: impl Into<Cow<'static, str>>, expected: usize, got: usize) -> Self {
-        Self {
-            what: what.into(),
-            expected,
-            got,
-        }
-    }
-}
+/// A size that does not fit (`tompc-errors`' struct: `tompc_core::DimensionError` is this same
+/// type, so a multibody dimension error needs no conversion above).
+pub use tompc_errors::DimensionError;
+/// A NaN or ±∞ input entry (`tompc-errors`' struct, shared with the plant's errors).
+pub use tompc_errors::NonFiniteError;
 
 /// `'a', 'b'` (or `none`): names in a message.
 fn quoted_list(names: &[String]) -> String {
@@ -178,15 +158,8 @@ pub enum InputError {
     #[error(transparent)]
     Dimension(#[from] DimensionError),
     /// An input contains NaN or ±∞.
-    #[error("{what}[{index}] is not finite ({value})")]
-    NonFinite {
-        /// Input name.
-        what: &'static str,
-        /// Offending index.
-        index: usize,
-        /// The value.
-        value: f64,
-    },
+    #[error(transparent)]
+    NonFinite(#[from] NonFiniteError),
     /// A frame/geometry/obstacle index out of range.
     #[error("{what} index {index} out of range (have {len})")]
     Index {
@@ -230,13 +203,6 @@ pub enum InputError {
 
 /// Checks length and finiteness of an input vector.
 pub(crate) fn check_vec(what: &'static str, x: &[f64], n: usize) -> Result<(), InputError> {
-    if x.len() != n {
-        return Err(DimensionError::new(what, n, x.len()).into());
-    }
-    for (index, &value) in x.iter().enumerate() {
-        if !value.is_finite() {
-            return Err(InputError::NonFinite { what, index, value });
-        }
-    }
-    Ok(())
+    DimensionError::check(|| what, n, x.len())?;
+    Ok(NonFiniteError::check(what, x)?)
 }

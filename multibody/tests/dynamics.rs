@@ -193,11 +193,11 @@ fn nan_and_wrong_length_inputs_are_typed_errors() {
     assert!(
         matches!(
             err,
-            InputError::NonFinite {
+            InputError::NonFinite(NonFiniteError {
                 what: "q",
                 index: 3,
                 ..
-            }
+            })
         ),
         "{err}"
     );
@@ -208,11 +208,11 @@ fn nan_and_wrong_length_inputs_are_typed_errors() {
     let err = forward_kinematics(&m, &mut d, &[f64::INFINITY; 7]).unwrap_err();
     assert!(matches!(
         err,
-        InputError::NonFinite {
+        InputError::NonFinite(NonFiniteError {
             what: "q",
             index: 0,
             ..
-        }
+        })
     ));
     let mut j = DMatrix::zeros(6, 6);
     forward_kinematics(&m, &mut d, &Q0).unwrap();

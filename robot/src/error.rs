@@ -1,6 +1,6 @@
 //! Errors of the Panda module: building models, dynamics, residuals and problems.
 
-use tompc_core::{DimensionError, ModelError, ProblemError};
+use tompc_core::{ModelError, ProblemError};
 
 /// Why a Panda model, residual or problem could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -38,15 +38,15 @@ pub enum RobotError {
     },
 }
 
-/// Maps a multibody input error to the core's model error: a wrong length is the core's
-/// [`DimensionError`] (the same struct in both crates), a NaN/∞ input a
+/// Maps a multibody input error to the core's model error: a wrong length is the
+/// [`tompc_core::DimensionError`] itself (one struct for both crates), a NaN/∞ input a
 /// [`ModelError::NonFinite`], anything else (an index out of range, a singular mass matrix) the
 /// multibody error itself, typed, in [`ModelError::External`].
 pub(crate) fn input_error(e: tompc_multibody::InputError) -> ModelError {
-    use tompc_multibody::InputError;
+    use tompc_multibody::{InputError, NonFiniteError};
     match e {
-        InputError::Dimension(d) => DimensionError::new(d.what, d.expected, d.got).into(),
-        InputError::NonFinite { what, index, value } => {
+        InputError::Dimension(d) => d.into(),
+        InputError::NonFinite(NonFiniteError { what, index, value }) => {
             ModelError::NonFinite(format!("{what}[{index}] = {value}"))
         }
         other => ModelError::external(other),

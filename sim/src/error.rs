@@ -1,7 +1,7 @@
 //! Errors of the closed-loop plant.
 
 use thiserror::Error;
-use tompc_multibody::DimensionError;
+use tompc_multibody::{DimensionError, NonFiniteError};
 
 /// Why a plant could not be built or stepped. The plant never panics on bad input: every
 /// rejected value is reported here, naming what was wrong.
@@ -20,15 +20,8 @@ pub enum SimError {
     #[error(transparent)]
     Dimension(#[from] DimensionError),
     /// An input (torque, state) or the integrated state contains NaN or ±∞.
-    #[error("{what}[{index}] is not finite ({value})")]
-    NonFinite {
-        /// Which vector.
-        what: &'static str,
-        /// Offending index.
-        index: usize,
-        /// The value.
-        value: f64,
-    },
+    #[error(transparent)]
+    NonFinite(#[from] NonFiniteError),
     /// The plant's model refused a configured change (a mass scale or an armature).
     #[error("invalid plant config `{name}`: {source}")]
     Model {
@@ -50,20 +43,11 @@ pub enum SimError {
 
 /// Checks the length and finiteness of an input vector.
 pub(crate) fn check_input(what: &'static str, x: &[f64], n: usize) -> Result<(), SimError> {
-    if x.len() != n {
-        return Err(DimensionError::new(what, n, x.len()).into());
-    }
+    DimensionError::check(|| what, n, x.len())?;
     check_finite(what, x)
 }
 
 /// Checks that every entry of `x` is finite.
 pub(crate) fn check_finite(what: &'static str, x: &[f64]) -> Result<(), SimError> {
-    match x.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(SimError::NonFinite {
-            what,
-            index,
-            value: x[index],
-        }),
-        None => Ok(()),
-    }
+    Ok(NonFiniteError::check(what, x)?)
 }

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use tompc_multibody::DimensionError;
+use tompc_multibody::{DimensionError, NonFiniteError};
 use tompc_sim::{Plant, PlantConfig, PlantIntegrator, SimError, SurfaceConfig};
 
 /// The config reads from TOML with defaults filled in, rejects unknown keys, round-trips.
@@ -63,7 +63,7 @@ fn bad_input_is_rejected() {
     tau[3] = f64::NAN;
     assert!(matches!(
         plant.step(&tau),
-        Err(SimError::NonFinite { index: 3, .. })
+        Err(SimError::NonFinite(NonFiniteError { index: 3, .. }))
     ));
     tau[3] = f64::INFINITY;
     assert!(plant.step(&tau).is_err());
