@@ -280,7 +280,6 @@ pub(crate) fn shift_origin(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::JointLimits;
     use crate::spatial::{Inertia, Se3};
     use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -300,17 +299,8 @@ mod tests {
             [0.0, FRAC_PI_2, FRAC_PI_2],
         ] {
             for axis in [Vector3::x(), -Vector3::y(), Vector3::z(), -Vector3::z()] {
-                let j = Joint {
-                    name: "j".into(),
-                    link: "l".into(),
-                    parent: None,
-                    kind: JointType::Revolute,
-                    continuous: false,
-                    axis,
-                    placement: Se3::new(Se3::from_xyz_rpy([0.0; 3], rpy).r, t),
-                    inertia,
-                    limits: JointLimits::default(),
-                };
+                let placement = Se3::new(Se3::from_xyz_rpy([0.0; 3], rpy).r, t);
+                let j = Joint::test_revolute(axis, placement, inertia);
                 let al = AlignedRevolute::detect(&j).expect("aligned");
                 assert!((al.perm.matrix() - j.placement.r).abs().max() < 1e-15);
                 let q: f64 = 0.7;

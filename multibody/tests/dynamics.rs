@@ -332,6 +332,21 @@ fn builder_armature_reaches_the_model() {
     );
 }
 
+/// The result is the refusal of a gravity vector.
+fn assert_refused_gravity(result: Result<(), ModelBuildError>) {
+    let err = result.unwrap_err();
+    assert!(
+        matches!(
+            err,
+            ModelBuildError::InvalidOption {
+                option: "gravity",
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
+
 #[test]
 fn set_gravity_is_validated_and_used() {
     let mut m = panda();
@@ -340,17 +355,7 @@ fn set_gravity_is_validated_and_used() {
     let g0 = generalized_gravity(&m, &mut d, &q).unwrap().clone();
     assert!(g0.amax() > 1.0);
     for bad in [[f64::NAN, 0.0, 0.0], [0.0, f64::INFINITY, 0.0]] {
-        let err = m.set_gravity(bad).unwrap_err();
-        assert!(
-            matches!(
-                err,
-                ModelBuildError::InvalidOption {
-                    option: "gravity",
-                    ..
-                }
-            ),
-            "{err}"
-        );
+        assert_refused_gravity(m.set_gravity(bad));
         assert_eq!(
             m.gravity(),
             nalgebra::Vector3::new(0.0, 0.0, -9.81),
@@ -373,17 +378,7 @@ fn set_gravity_is_validated_and_used() {
     let urdf = include_str!("../../problems/assets/panda.urdf");
     let mut b = builder_from_urdf_str(urdf).unwrap();
     b.set_gravity(nalgebra::Vector3::new(0.0, f64::NAN, -9.81));
-    let err = b.build().unwrap_err();
-    assert!(
-        matches!(
-            err,
-            ModelBuildError::InvalidOption {
-                option: "gravity",
-                ..
-            }
-        ),
-        "{err}"
-    );
+    assert_refused_gravity(b.build().map(drop));
 }
 
 #[test]

@@ -1,9 +1,8 @@
 //! The inverse of the mass matrix: CRBA, Cholesky factorisation, triangular inversion.
 
-use super::{crba_pass, singular};
+use super::{crba, singular};
 use crate::data::Data;
-use crate::error::{check_vec, InputError};
-use crate::kinematics::fk_pass;
+use crate::error::InputError;
 use crate::model::Model;
 use crate::small_inverse::spd_inverse;
 use crate::spatial::Vec6;
@@ -19,9 +18,7 @@ pub fn compute_minverse<'a>(
     data: &'a mut Data,
     q: &[f64],
 ) -> Result<&'a nalgebra::DMatrix<f64>, InputError> {
-    check_vec("q", q, model.nq())?;
-    fk_pass(model, data, q);
-    crba_pass(model, data, q);
+    crba(model, data, q)?;
     cholesky_inverse(data).map_err(|pivot| singular(model, pivot))?;
     Ok(&data.minv)
 }

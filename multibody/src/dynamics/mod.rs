@@ -14,7 +14,6 @@ mod minverse;
 pub use aba::aba;
 pub(crate) use aba::{aba_backward, singular};
 pub use crba::crba;
-pub(crate) use crba::crba_pass;
 pub use minverse::compute_minverse;
 pub(crate) use minverse::minv_pass;
 

@@ -587,6 +587,24 @@ impl Model {
 }
 
 #[cfg(test)]
+impl Joint {
+    /// A root revolute joint `j` moving link `l`, for the unit tests of the transforms.
+    pub(crate) fn test_revolute(axis: Vector3<f64>, placement: Se3, inertia: Inertia) -> Self {
+        Joint {
+            name: "j".into(),
+            link: "l".into(),
+            parent: None,
+            kind: JointType::Revolute,
+            continuous: false,
+            axis,
+            placement,
+            inertia,
+            limits: JointLimits::default(),
+        }
+    }
+}
+
+#[cfg(test)]
 mod tests {
     use super::*;
 
@@ -602,17 +620,7 @@ mod tests {
             -Vector3::z(),
             Vector3::new(0.6, 0.0, 0.8),
         ] {
-            let j = Joint {
-                name: "j".into(),
-                link: "l".into(),
-                parent: None,
-                kind: JointType::Revolute,
-                continuous: false,
-                axis,
-                placement,
-                inertia: Inertia::zero(),
-                limits: JointLimits::default(),
-            };
+            let j = Joint::test_revolute(axis, placement, Inertia::zero());
             for q in [-2.0, 0.3, 1.7] {
                 let expect = placement.r * axis_rotation(&axis, q);
                 assert!(

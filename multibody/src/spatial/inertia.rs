@@ -89,12 +89,7 @@ impl Inertia {
     pub fn matrix_into(&self, out: &mut Mat6) {
         let c = skew(&self.com);
         let mc = c * self.mass;
-        out.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&(Matrix3::identity() * self.mass));
-        out.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-mc));
-        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&mc);
-        out.fixed_view_mut::<3, 3>(3, 3)
-            .copy_from(&(self.inertia - mc * c));
+        write_inertia_blocks(out, self.mass, &mc, &(self.inertia - mc * c));
     }
 }
 
@@ -207,11 +202,18 @@ impl OriginInertia {
     /// [`matrix`](Self::matrix) written into `out` (every entry).
     #[inline]
     pub fn matrix_into(&self, out: &mut Mat6) {
-        let sh = skew(&self.h);
-        out.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&(Matrix3::identity() * self.m));
-        out.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-sh));
-        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&sh);
-        out.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.io);
+        write_inertia_blocks(out, self.m, &skew(&self.h), &self.io);
     }
+}
+
+/// The spatial inertia matrix `[[m I, −[h]], [[h], I_o]]` from its blocks (`[h]` the skew matrix
+/// of the first moment, `I_o` the rotational inertia about the frame origin): every entry of
+/// `out` is written.
+#[inline]
+fn write_inertia_blocks(out: &mut Mat6, m: f64, sh: &Matrix3<f64>, io: &Matrix3<f64>) {
+    out.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(Matrix3::identity() * m));
+    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-sh));
+    out.fixed_view_mut::<3, 3>(3, 0).copy_from(sh);
+    out.fixed_view_mut::<3, 3>(3, 3).copy_from(io);
 }
