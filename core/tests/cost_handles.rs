@@ -1,12 +1,12 @@
 //! Typed cost handles: a term is reached through the handle `CostSum::add` returned, with its
 //! residual's own type; every setter checks its input, and a handle of another cost is refused.
 
-use tompc_core::{Activation, ControlResidual, CostSum, ModelError, StateResidual};
+use tompc_core::{Activation, ControlResidual, CostHandle, CostSum, ModelError, StateResidual};
 
 fn cost() -> (
     CostSum<()>,
-    tompc_core::CostHandle<StateResidual>,
-    tompc_core::CostHandle<ControlResidual>,
+    CostHandle<StateResidual>,
+    CostHandle<ControlResidual>,
 ) {
     let mut cost = CostSum::new(2, 1);
     let state = cost
@@ -17,15 +17,15 @@ fn cost() -> (
             2.0,
         )
         .unwrap();
-    let control = cost
-        .add(
-            "control",
-            ControlResidual::new(vec![0.0]),
-            Activation::unit(1),
-            1.0,
-        )
-        .unwrap();
+    let control = add_control(&mut cost);
     (cost, state, control)
+}
+
+/// Appends the term `control`: `½ u²` with weight 1.
+fn add_control(cost: &mut CostSum<()>) -> CostHandle<ControlResidual> {
+    let residual = ControlResidual::new(vec![0.0]);
+    cost.add("control", residual, Activation::unit(1), 1.0)
+        .unwrap()
 }
 
 fn value(cost: &CostSum<()>, x: &[f64], u: &[f64]) -> f64 {
@@ -81,14 +81,7 @@ fn a_handle_of_another_cost_is_refused() {
     let (mut first, state, _) = cost();
     // index 0 of this cost holds a control residual, not a state residual
     let mut other = CostSum::<()>::new(2, 1);
-    let control = other
-        .add(
-            "control",
-            ControlResidual::new(vec![0.0]),
-            Activation::unit(1),
-            1.0,
-        )
-        .unwrap();
+    let control = add_control(&mut other);
     assert!(matches!(
         other.residual_mut(state),
         Err(ModelError::InvalidHandle(_))

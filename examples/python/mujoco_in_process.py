@@ -34,24 +34,15 @@ def run(args, run_index, urdf):
         sys.exit(f"MuJoCo body frames differ from the URDF link frames by {ferr:.2e}")
     plant = "mujoco reference MJCF" if args.mjcf else "mujoco from URDF, armature 0.1, damping 1"
     print(f"run {hello['run']} ({hello['label']}, {hello['method']}): plant = {plant}, in-process controller", flush=True)
-    data, jn = mujoco.MjData(model), {model.joint(i).name for i in range(model.njnt)}
-    joints = [model.joint(mp.mj_name(j, jn)) for j in hello["joints"]]
-    qadr, vadr = [j.qposadr[0] for j in joints], [j.dofadr[0] for j in joints]
-    data.qpos[qadr], data.qvel[vadr] = hello["q0"], hello["v0"]
-    obstacles = [model.geom(f"obstacle:{o['name']}").id for o in hello["obstacles"]]
-    mocap = [model.body_mocapid[model.geom_bodyid[o]] for o in obstacles]
-    pairs = [(model.geom(g).id, o) for g in robot for o in obstacles]
+    scene = mp.Scene(model, robot, hello)
+    data, qadr, vadr, pairs = scene.data, scene.qadr, scene.vadr, scene.pairs
     dt, steps = hello["plant_dt"], int(round(args.duration / hello["plant_dt"]))
     dist, tool, solve, ticks, statuses = [], [], [], [], {}
     rejected = nans = 0
     wall = time.perf_counter()
     for k in range(steps + 1):
         t = k * dt
-        for m, ob in zip(mocap, hello["obstacles"]):
-            data.mocap_pos[m] = np.add(ob["position"], np.multiply(ob["velocity"], t))
-        mujoco.mj_kinematics(model, data)
-        dist.append([mujoco.mj_geomDistance(model, data, g, o, 1.0, None) for g, o in pairs])
-        tool.append(data.site("tool").xpos.copy())
+        scene.observe(t, dist, tool)
         if k == steps:
             break
         q, v = data.qpos[qadr], data.qvel[vadr]

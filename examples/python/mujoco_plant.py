@@ -169,6 +169,32 @@ def frame_error(model, urdf, hello):
     return err
 
 
+class Scene:
+    """A run's MuJoCo data, set to the hello line's initial state, with what the step loop
+    reads: the joints' qpos/qvel addresses, the obstacles' mocap bodies and the (robot geom,
+    obstacle) distance pairs."""
+
+    def __init__(self, model, robot, hello):
+        self.model, self.hello = model, hello
+        self.data, jn = mujoco.MjData(model), {model.joint(i).name for i in range(model.njnt)}
+        joints = [model.joint(mj_name(j, jn)) for j in hello["joints"]]
+        self.qadr, self.vadr = [j.qposadr[0] for j in joints], [j.dofadr[0] for j in joints]
+        self.data.qpos[self.qadr], self.data.qvel[self.vadr] = hello["q0"], hello["v0"]
+        obstacles = [model.geom(f"obstacle:{o['name']}").id for o in hello["obstacles"]]
+        self.mocap = [model.body_mocapid[model.geom_bodyid[o]] for o in obstacles]
+        self.pairs = [(model.geom(g).id, o) for g in robot for o in obstacles]
+
+    def observe(self, t, dist, tool):
+        """Moves the obstacles to time t, updates the geom poses of the current state (the one
+        the controller gets next) and appends the pair distances and the tool position."""
+        model, data = self.model, self.data
+        for m, ob in zip(self.mocap, self.hello["obstacles"]):
+            data.mocap_pos[m] = np.add(ob["position"], np.multiply(ob["velocity"], t))
+        mujoco.mj_kinematics(model, data)
+        dist.append([mujoco.mj_geomDistance(model, data, g, o, 1.0, None) for g, o in self.pairs])
+        tool.append(data.site("tool").xpos.copy())
+
+
 def run(args, run_index, urdf):
     """One run in lock-step: state line out, command line in, its tau applied, one mj_step."""
     cmd = [args.tompc, "control", "--scenario", args.scenario, "--summary"] + ([] if run_index is None else ["--run", str(run_index)])
@@ -183,24 +209,15 @@ def run(args, run_index, urdf):
     integrator = mujoco.mjtIntegrator(model.opt.integrator).name
     print(f"run {hello['run']} ({hello['label']}, {hello['method']}): plant = {plant} ({args.mjcf or URDF}), "
           f"integrator {integrator}, frame check vs URDF {ferr:.1e}", flush=True)
-    data, jn = mujoco.MjData(model), {model.joint(i).name for i in range(model.njnt)}
-    joints = [model.joint(mj_name(j, jn)) for j in hello["joints"]]
-    qadr, vadr = [j.qposadr[0] for j in joints], [j.dofadr[0] for j in joints]
-    data.qpos[qadr], data.qvel[vadr] = hello["q0"], hello["v0"]
-    obstacles = [model.geom(f"obstacle:{o['name']}").id for o in hello["obstacles"]]
-    mocap = [model.body_mocapid[model.geom_bodyid[o]] for o in obstacles]
-    pairs = [(model.geom(g).id, o) for g in robot for o in obstacles]
+    scene = Scene(model, robot, hello)
+    data, qadr, vadr, pairs = scene.data, scene.qadr, scene.vadr, scene.pairs
     dt, steps = hello["plant_dt"], int(round(args.duration / hello["plant_dt"]))
     dist, tool, round_trips, solve, statuses = [], [], [], [], {}
     errors = nans = holding = contacts = 0
     wall = time.perf_counter()
     for k in range(steps + 1):
         t = k * dt
-        for m, ob in zip(mocap, hello["obstacles"]):
-            data.mocap_pos[m] = np.add(ob["position"], np.multiply(ob["velocity"], t))
-        mujoco.mj_kinematics(model, data)  # geom poses of the state about to be sent
-        dist.append([mujoco.mj_geomDistance(model, data, g, o, 1.0, None) for g, o in pairs])
-        tool.append(data.site("tool").xpos.copy())
+        scene.observe(t, dist, tool)
         if k == steps:
             break
         t0 = time.perf_counter()

@@ -1,25 +1,21 @@
 //! Between MPC calls the plant-rate `Controller` allocates nothing: a tick that follows the
 //! plan (PD law, clamps, statistics) runs on buffers made when the controller was built.
 
-use std::sync::Arc;
+mod common;
+use common::*;
 use tompc_mpc::{Controller, ControllerSettings, MpcController};
-use tompc_multibody::{forward_kinematics, frame_placement};
-use tompc_problems::panda::{panda_model_from_str, TompcConfig, PANDA_Q0, PANDA_URDF};
+use tompc_problems::panda::{TompcConfig, PANDA_Q0};
 use tompc_test_kit::allocations_in;
 
 tompc_test_kit::install_counting_allocator!();
 
 #[test]
 fn ticks_between_mpc_calls_do_not_allocate() {
-    let model = Arc::new(panda_model_from_str(PANDA_URDF).unwrap());
-    let config = TompcConfig::default();
-    let mut data = model.create_data();
-    forward_kinematics(&model, &mut data, &PANDA_Q0).unwrap();
-    let tool = model.require_frame(&config.task.tool_frame).unwrap();
-    let mut goal = frame_placement(&model, &data, tool).unwrap();
+    let model = panda();
+    let mut goal = tool_start(&model);
     goal.t.y += 0.1;
-    let x0: Vec<f64> = PANDA_Q0.iter().copied().chain([0.0; 7]).collect();
-    let mpc = MpcController::new(model.clone(), &config, vec![], Box::new(goal), &x0).unwrap();
+    let config = TompcConfig::default();
+    let mpc = MpcController::new(model.clone(), &config, vec![], Box::new(goal), &x0()).unwrap();
     let settings = ControllerSettings {
         mpc_velocity_filter_hz: Some(20.0),
         ..Default::default()

@@ -2,25 +2,21 @@
 //! through buffers made when the controller was built. Allocations are counted in the ticking
 //! thread only (the worker's solves allocate little, and elsewhere).
 
-use std::sync::Arc;
+mod common;
+use common::*;
 use tompc_mpc::{Controller, ControllerSettings, MpcController};
-use tompc_multibody::{forward_kinematics, frame_placement};
-use tompc_problems::panda::{panda_model_from_str, TompcConfig, PANDA_Q0, PANDA_URDF};
+use tompc_problems::panda::{TompcConfig, PANDA_Q0};
 use tompc_test_kit::thread_allocations_in;
 
 tompc_test_kit::install_counting_allocator!();
 
 #[test]
 fn realtime_ticks_do_not_allocate_while_plans_arrive() {
-    let model = Arc::new(panda_model_from_str(PANDA_URDF).unwrap());
-    let config = TompcConfig::default();
-    let mut data = model.create_data();
-    forward_kinematics(&model, &mut data, &PANDA_Q0).unwrap();
-    let tool = model.require_frame(&config.task.tool_frame).unwrap();
-    let mut goal = frame_placement(&model, &data, tool).unwrap();
+    let model = panda();
+    let mut goal = tool_start(&model);
     goal.t.y += 0.1;
-    let x0: Vec<f64> = PANDA_Q0.iter().copied().chain([0.0; 7]).collect();
-    let mpc = MpcController::new(model, &config, vec![], Box::new(goal), &x0).unwrap();
+    let config = TompcConfig::default();
+    let mpc = MpcController::new(model, &config, vec![], Box::new(goal), &x0()).unwrap();
     let mut controller = Controller::new(mpc, ControllerSettings::realtime(0.0)).unwrap();
     let (q, v) = (PANDA_Q0.to_vec(), vec![0.01; 7]);
     controller.tick(0.0, &q, &v).unwrap();

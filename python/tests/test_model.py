@@ -18,25 +18,31 @@ def close(ours, theirs, tol, what):
     assert err <= tol * scale, f"{what}: max error {err:.3e}"
 
 
+def check_dynamics(model, q, v, a, tau, ref, tol, tag):
+    """The dynamics kernels and their derivatives at one sample against `ref` (the Pinocchio
+    fixtures and the Rust values use the same keys)."""
+    close(model.rnea(q, v, a), ref["rnea"], tol, tag + " rnea")
+    close(model.nonlinear_effects(q, v), ref["nle"], tol, tag + " nle")
+    close(model.generalized_gravity(q), ref["gravity"], tol, tag + " g")
+    close(model.crba(q), ref["crba"], tol, tag + " crba")
+    close(model.aba(q, v, tau), ref["aba"], tol, tag + " aba")
+    close(model.compute_minverse(q), ref["minv"], tol, tag + " minv")
+    dq, dv = model.rnea_derivatives(q, v, a)
+    close(dq, ref["drnea_dq"], tol, tag + " drnea_dq")
+    close(dv, ref["drnea_dv"], tol, tag + " drnea_dv")
+    ddq, ddv, minv = model.aba_derivatives(q, v, tau)
+    close(ddq, ref["daba_dq"], tol, tag + " daba_dq")
+    close(ddv, ref["daba_dv"], tol, tag + " daba_dv")
+    close(minv, ref["minv"], tol, tag + " minv (aba_derivatives)")
+
+
 def test_panda_urdf_matches_pinocchio(repo, pinocchio_panda):
     model = tompc.Model.from_urdf(repo / "problems" / "assets" / "panda.urdf")
     assert model.nq == model.nv == pinocchio_panda["nq"]
     for k, s in enumerate(pinocchio_panda["samples"]):
         q, v, tau, a = s["q"], s["v"], s["tau"], s["a"]
         tag = f"sample {k}"
-        close(model.rnea(q, v, a), s["rnea"], PINOCCHIO_TOL, tag + " rnea")
-        close(model.nonlinear_effects(q, v), s["nle"], PINOCCHIO_TOL, tag + " nle")
-        close(model.generalized_gravity(q), s["gravity"], PINOCCHIO_TOL, tag + " g")
-        close(model.crba(q), s["crba"], PINOCCHIO_TOL, tag + " crba")
-        close(model.aba(q, v, tau), s["aba"], PINOCCHIO_TOL, tag + " aba")
-        close(model.compute_minverse(q), s["minv"], PINOCCHIO_TOL, tag + " minv")
-        dq, dv = model.rnea_derivatives(q, v, a)
-        close(dq, s["drnea_dq"], PINOCCHIO_TOL, tag + " drnea_dq")
-        close(dv, s["drnea_dv"], PINOCCHIO_TOL, tag + " drnea_dv")
-        ddq, ddv, minv = model.aba_derivatives(q, v, tau)
-        close(ddq, s["daba_dq"], PINOCCHIO_TOL, tag + " daba_dq")
-        close(ddv, s["daba_dv"], PINOCCHIO_TOL, tag + " daba_dv")
-        close(minv, s["minv"], PINOCCHIO_TOL, tag + " minv (aba_derivatives)")
+        check_dynamics(model, q, v, a, tau, s, PINOCCHIO_TOL, tag)
         for name, f in s["frames"].items():
             x = model.frame_placement(q, name)
             close(x[:3, :3], f["rotation"], PINOCCHIO_TOL, f"{tag} {name} rotation")
@@ -55,18 +61,7 @@ def test_kernels_equal_the_rust_values(panda, rust_values):
     for k, s in enumerate(rust_values["kernels"]):
         q, v, a, tau = (np.array(s[x]) for x in ("q", "v", "a", "tau"))
         tag = f"sample {k}"
-        close(panda.rnea(q, v, a), s["rnea"], RUST_TOL, tag + " rnea")
-        close(panda.nonlinear_effects(q, v), s["nle"], RUST_TOL, tag + " nle")
-        close(panda.generalized_gravity(q), s["gravity"], RUST_TOL, tag + " g")
-        close(panda.crba(q), s["crba"], RUST_TOL, tag + " crba")
-        close(panda.aba(q, v, tau), s["aba"], RUST_TOL, tag + " aba")
-        close(panda.compute_minverse(q), s["minv"], RUST_TOL, tag + " minv")
-        dq, dv = panda.rnea_derivatives(q, v, a)
-        close(dq, s["drnea_dq"], RUST_TOL, tag + " drnea_dq")
-        close(dv, s["drnea_dv"], RUST_TOL, tag + " drnea_dv")
-        ddq, ddv, _ = panda.aba_derivatives(q, v, tau)
-        close(ddq, s["daba_dq"], RUST_TOL, tag + " daba_dq")
-        close(ddv, s["daba_dv"], RUST_TOL, tag + " daba_dv")
+        check_dynamics(panda, q, v, a, tau, s, RUST_TOL, tag)
         close(panda.frame_placement(q, "panda_hand"), s["hand_placement"], RUST_TOL, tag)
         close(panda.frame_jacobian(q, "panda_hand"), s["hand_jacobian_lwa"], RUST_TOL, tag)
         ball = tompc.Obstacle.sphere(s["ball"]["radius"], s["ball"]["position"], name="ball")

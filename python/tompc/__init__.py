@@ -14,34 +14,9 @@ Errors are :class:`TompcError`, or its subclasses :class:`InputError` (bad shape
 URDF, config or scenario) and :class:`SolverError`, with the Rust error chain as message.
 """
 
-from ._tompc import (
-    Controller,
-    InputError,
-    Model,
-    Obstacle,
-    Problem,
-    ReachProblem,
-    SolveResult,
-    SolverConfig,
-    SolverError,
-    TompcError,
-    __version__,
-    list_scenarios,
-    run_scenario,
-)
+from . import _tompc
+from ._tompc import *  # noqa: F403 (the classes, exceptions and functions of the module)
+from ._tompc import __version__
 
-__all__ = [
-    "Controller",
-    "InputError",
-    "Model",
-    "Obstacle",
-    "Problem",
-    "ReachProblem",
-    "SolveResult",
-    "SolverConfig",
-    "SolverError",
-    "TompcError",
-    "__version__",
-    "list_scenarios",
-    "run_scenario",
-]
+# What the native module registers is what the package exports (the stubs list it too).
+__all__ = sorted(name for name in vars(_tompc) if not name.startswith("_")) + ["__version__"]
