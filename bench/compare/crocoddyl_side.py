@@ -44,12 +44,15 @@ import json
 import os
 import platform
 import statistics
-import subprocess
+import sys
 import time
 
 import numpy as np
 import pinocchio as pin
 import crocoddyl
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from machine import cpu_model  # noqa: E402
 
 Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 DT = 0.05
@@ -180,14 +183,7 @@ def run_horizon(model, T, min_seconds):
 
 
 def machine():
-    cpu = "?"
-    try:
-        for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
-            if line.startswith("Model name"):
-                cpu = line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return {"cpu": cpu, "nproc": os.cpu_count(), "python": platform.python_version(),
+    return {"cpu": cpu_model(), "nproc": os.cpu_count(), "python": platform.python_version(),
             "pinocchio": pin.__version__, "crocoddyl": crocoddyl.__version__, "loadavg": list(os.getloadavg())}
 
 

@@ -26,12 +26,15 @@ import json
 import os
 import platform
 import statistics
-import subprocess
+import sys
 import tempfile
 import time
 
 import numpy as np
 import pinocchio as pin
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from machine import cpu_model  # noqa: E402
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 OUR_PANDA = os.path.join(REPO, "problems", "assets", "panda.urdf")
@@ -137,14 +140,7 @@ def overheads(model, n, repeats):
 
 
 def machine():
-    cpu = "?"
-    try:
-        for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
-            if line.startswith("Model name"):
-                cpu = line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return {"cpu": cpu, "nproc": os.cpu_count(), "loadavg_at_start": os.getloadavg(), "python": platform.python_version(),
+    return {"cpu": cpu_model(), "nproc": os.cpu_count(), "loadavg_at_start": os.getloadavg(), "python": platform.python_version(),
             "pinocchio": pin.__version__, "numpy": np.__version__}
 
 

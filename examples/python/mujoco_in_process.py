@@ -16,11 +16,10 @@ import sys
 import time
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import mujoco_plant as mp  # noqa: E402  (build_plant, frame_error, figures, Urdf)
+import mujoco_plant as mp  # noqa: E402  (build_plant, frame_error, Scene, figures, Urdf)
 
 import tompc  # noqa: E402
 
@@ -34,17 +33,12 @@ def run(args, run_index, urdf):
         sys.exit(f"MuJoCo body frames differ from the URDF link frames by {ferr:.2e}")
     plant = "mujoco reference MJCF" if args.mjcf else "mujoco from URDF, armature 0.1, damping 1"
     print(f"run {hello['run']} ({hello['label']}, {hello['method']}): plant = {plant}, in-process controller", flush=True)
-    scene = mp.Scene(model, robot, hello)
-    data, qadr, vadr, pairs = scene.data, scene.qadr, scene.vadr, scene.pairs
-    dt, steps = hello["plant_dt"], int(round(args.duration / hello["plant_dt"]))
+    scene = mp.Scene(model, robot, hello, args.duration)
+    data, qadr, vadr, pairs, dt, steps = scene.data, scene.qadr, scene.vadr, scene.pairs, scene.dt, scene.steps
     dist, tool, solve, ticks, statuses = [], [], [], [], {}
     rejected = nans = 0
     wall = time.perf_counter()
-    for k in range(steps + 1):
-        t = k * dt
-        scene.observe(t, dist, tool)
-        if k == steps:
-            break
+    for t in scene.times(dist, tool):
         q, v = data.qpos[qadr], data.qvel[vadr]
         t0 = time.perf_counter()
         try:
@@ -61,8 +55,7 @@ def run(args, run_index, urdf):
         else:
             ticks.append(elapsed)
         nans += not np.isfinite(tau).all()
-        data.qfrc_applied[vadr] = np.nan_to_num(tau)
-        mujoco.mj_step(model, data)
+        scene.step(tau)
     wall = time.perf_counter() - wall
     dist, tool = np.array(dist), np.array(tool)
     i, p = np.unravel_index(np.argmin(dist), dist.shape)

@@ -170,12 +170,13 @@ def frame_error(model, urdf, hello):
 
 
 class Scene:
-    """A run's MuJoCo data, set to the hello line's initial state, with what the step loop
-    reads: the joints' qpos/qvel addresses, the obstacles' mocap bodies and the (robot geom,
-    obstacle) distance pairs."""
+    """A run of `duration` on MuJoCo: its data, set to the hello line's initial state, the
+    joints' qpos/qvel addresses, the obstacles' mocap bodies, the (robot geom, obstacle)
+    distance pairs, the plant step and the number of steps."""
 
-    def __init__(self, model, robot, hello):
+    def __init__(self, model, robot, hello, duration):
         self.model, self.hello = model, hello
+        self.dt, self.steps = hello["plant_dt"], int(round(duration / hello["plant_dt"]))
         self.data, jn = mujoco.MjData(model), {model.joint(i).name for i in range(model.njnt)}
         joints = [model.joint(mj_name(j, jn)) for j in hello["joints"]]
         self.qadr, self.vadr = [j.qposadr[0] for j in joints], [j.dofadr[0] for j in joints]
@@ -194,6 +195,20 @@ class Scene:
         dist.append([mujoco.mj_geomDistance(model, data, g, o, 1.0, None) for g, o in self.pairs])
         tool.append(data.site("tool").xpos.copy())
 
+    def times(self, dist, tool):
+        """The times t = k dt at which the controller is asked for a torque; each state, the
+        last one included, is observed first."""
+        for k in range(self.steps + 1):
+            t = k * self.dt
+            self.observe(t, dist, tool)
+            if k < self.steps:
+                yield t
+
+    def step(self, tau):
+        """Applies `tau` (a NaN as 0) and advances MuJoCo by one step."""
+        self.data.qfrc_applied[self.vadr] = np.nan_to_num(tau)
+        mujoco.mj_step(self.model, self.data)
+
 
 def run(args, run_index, urdf):
     """One run in lock-step: state line out, command line in, its tau applied, one mj_step."""
@@ -209,17 +224,12 @@ def run(args, run_index, urdf):
     integrator = mujoco.mjtIntegrator(model.opt.integrator).name
     print(f"run {hello['run']} ({hello['label']}, {hello['method']}): plant = {plant} ({args.mjcf or URDF}), "
           f"integrator {integrator}, frame check vs URDF {ferr:.1e}", flush=True)
-    scene = Scene(model, robot, hello)
-    data, qadr, vadr, pairs = scene.data, scene.qadr, scene.vadr, scene.pairs
-    dt, steps = hello["plant_dt"], int(round(args.duration / hello["plant_dt"]))
+    scene = Scene(model, robot, hello, args.duration)
+    data, qadr, vadr, pairs, dt, steps = scene.data, scene.qadr, scene.vadr, scene.pairs, scene.dt, scene.steps
     dist, tool, round_trips, solve, statuses = [], [], [], [], {}
     errors = nans = holding = contacts = 0
     wall = time.perf_counter()
-    for k in range(steps + 1):
-        t = k * dt
-        scene.observe(t, dist, tool)
-        if k == steps:
-            break
+    for t in scene.times(dist, tool):
         t0 = time.perf_counter()
         child.stdin.write(json.dumps({"t": t, "q": data.qpos[qadr].tolist(), "v": data.qvel[vadr].tolist()}) + "\n")
         child.stdin.flush()
@@ -237,8 +247,7 @@ def run(args, run_index, urdf):
             solve.append((t, line["mpc"]["solve_time_s"]))
         else:
             round_trips.append(round_trip)
-        data.qfrc_applied[vadr] = np.nan_to_num(tau)
-        mujoco.mj_step(model, data)
+        scene.step(tau)
         contacts += data.ncon
     child.stdin.close()  # EOF: with --summary the controller answers with its summary line
     controller = next((json.loads(l)["summary"] for l in child.stdout if l.startswith('{"summary"')), None)
