@@ -100,6 +100,28 @@ pub fn gemv(dst: ColMut<'_, f64>, add: bool, a: MatRef<'_, f64>, x: ColRef<'_, f
     gemm(dst.as_mat_mut(), add, a, x.as_mat(), alpha);
 }
 
+/// `y = A x + B u + c`, each entry summed from `c_i` over x then u in increasing index: the
+/// map of affine residuals and linear dynamics (one loop, so both give the same bits).
+pub fn affine(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    c: &[f64],
+    x: &[f64],
+    u: &[f64],
+    y: &mut [f64],
+) {
+    for (i, yi) in y.iter_mut().enumerate() {
+        let mut v = c[i];
+        for (j, xj) in x.iter().enumerate() {
+            v += a[(i, j)] * xj;
+        }
+        for (j, uj) in u.iter().enumerate() {
+            v += b[(i, j)] * uj;
+        }
+        *yi = v;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -168,27 +190,5 @@ mod tests {
                 assert!((&dt - (a.transpose() * &xt) * alpha).norm_max() < 1e-12);
             }
         }
-    }
-}
-
-/// `y = A x + B u + c`, each entry summed from `c_i` over x then u in increasing index: the
-/// map of affine residuals and linear dynamics (one loop, so both give the same bits).
-pub fn affine(
-    a: MatRef<'_, f64>,
-    b: MatRef<'_, f64>,
-    c: &[f64],
-    x: &[f64],
-    u: &[f64],
-    y: &mut [f64],
-) {
-    for (i, yi) in y.iter_mut().enumerate() {
-        let mut v = c[i];
-        for (j, xj) in x.iter().enumerate() {
-            v += a[(i, j)] * xj;
-        }
-        for (j, uj) in u.iter().enumerate() {
-            v += b[(i, j)] * uj;
-        }
-        *yi = v;
     }
 }
