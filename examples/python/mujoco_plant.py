@@ -169,6 +169,47 @@ def frame_error(model, urdf, hello):
     return err
 
 
+class Scene:
+    """A run of `duration` on MuJoCo: its data, set to the hello line's initial state, the
+    joints' qpos/qvel addresses, the obstacles' mocap bodies, the (robot geom, obstacle)
+    distance pairs, the plant step and the number of steps."""
+
+    def __init__(self, model, robot, hello, duration):
+        self.model, self.hello = model, hello
+        self.dt, self.steps = hello["plant_dt"], int(round(duration / hello["plant_dt"]))
+        self.data, jn = mujoco.MjData(model), {model.joint(i).name for i in range(model.njnt)}
+        joints = [model.joint(mj_name(j, jn)) for j in hello["joints"]]
+        self.qadr, self.vadr = [j.qposadr[0] for j in joints], [j.dofadr[0] for j in joints]
+        self.data.qpos[self.qadr], self.data.qvel[self.vadr] = hello["q0"], hello["v0"]
+        obstacles = [model.geom(f"obstacle:{o['name']}").id for o in hello["obstacles"]]
+        self.mocap = [model.body_mocapid[model.geom_bodyid[o]] for o in obstacles]
+        self.pairs = [(model.geom(g).id, o) for g in robot for o in obstacles]
+
+    def observe(self, t, dist, tool):
+        """Moves the obstacles to time t, updates the geom poses of the current state (the one
+        the controller gets next) and appends the pair distances and the tool position."""
+        model, data = self.model, self.data
+        for m, ob in zip(self.mocap, self.hello["obstacles"]):
+            data.mocap_pos[m] = np.add(ob["position"], np.multiply(ob["velocity"], t))
+        mujoco.mj_kinematics(model, data)
+        dist.append([mujoco.mj_geomDistance(model, data, g, o, 1.0, None) for g, o in self.pairs])
+        tool.append(data.site("tool").xpos.copy())
+
+    def times(self, dist, tool):
+        """The times t = k dt at which the controller is asked for a torque; each state, the
+        last one included, is observed first."""
+        for k in range(self.steps + 1):
+            t = k * self.dt
+            self.observe(t, dist, tool)
+            if k < self.steps:
+                yield t
+
+    def step(self, tau):
+        """Applies `tau` (a NaN as 0) and advances MuJoCo by one step."""
+        self.data.qfrc_applied[self.vadr] = np.nan_to_num(tau)
+        mujoco.mj_step(self.model, self.data)
+
+
 def run(args, run_index, urdf):
     """One run in lock-step: state line out, command line in, its tau applied, one mj_step."""
     cmd = [args.tompc, "control", "--scenario", args.scenario, "--summary"] + ([] if run_index is None else ["--run", str(run_index)])
@@ -183,26 +224,12 @@ def run(args, run_index, urdf):
     integrator = mujoco.mjtIntegrator(model.opt.integrator).name
     print(f"run {hello['run']} ({hello['label']}, {hello['method']}): plant = {plant} ({args.mjcf or URDF}), "
           f"integrator {integrator}, frame check vs URDF {ferr:.1e}", flush=True)
-    data, jn = mujoco.MjData(model), {model.joint(i).name for i in range(model.njnt)}
-    joints = [model.joint(mj_name(j, jn)) for j in hello["joints"]]
-    qadr, vadr = [j.qposadr[0] for j in joints], [j.dofadr[0] for j in joints]
-    data.qpos[qadr], data.qvel[vadr] = hello["q0"], hello["v0"]
-    obstacles = [model.geom(f"obstacle:{o['name']}").id for o in hello["obstacles"]]
-    mocap = [model.body_mocapid[model.geom_bodyid[o]] for o in obstacles]
-    pairs = [(model.geom(g).id, o) for g in robot for o in obstacles]
-    dt, steps = hello["plant_dt"], int(round(args.duration / hello["plant_dt"]))
+    scene = Scene(model, robot, hello, args.duration)
+    data, qadr, vadr, pairs, dt, steps = scene.data, scene.qadr, scene.vadr, scene.pairs, scene.dt, scene.steps
     dist, tool, round_trips, solve, statuses = [], [], [], [], {}
     errors = nans = holding = contacts = 0
     wall = time.perf_counter()
-    for k in range(steps + 1):
-        t = k * dt
-        for m, ob in zip(mocap, hello["obstacles"]):
-            data.mocap_pos[m] = np.add(ob["position"], np.multiply(ob["velocity"], t))
-        mujoco.mj_kinematics(model, data)  # geom poses of the state about to be sent
-        dist.append([mujoco.mj_geomDistance(model, data, g, o, 1.0, None) for g, o in pairs])
-        tool.append(data.site("tool").xpos.copy())
-        if k == steps:
-            break
+    for t in scene.times(dist, tool):
         t0 = time.perf_counter()
         child.stdin.write(json.dumps({"t": t, "q": data.qpos[qadr].tolist(), "v": data.qvel[vadr].tolist()}) + "\n")
         child.stdin.flush()
@@ -220,8 +247,7 @@ def run(args, run_index, urdf):
             solve.append((t, line["mpc"]["solve_time_s"]))
         else:
             round_trips.append(round_trip)
-        data.qfrc_applied[vadr] = np.nan_to_num(tau)
-        mujoco.mj_step(model, data)
+        scene.step(tau)
         contacts += data.ncon
     child.stdin.close()  # EOF: with --summary the controller answers with its summary line
     controller = next((json.loads(l)["summary"] for l in child.stdout if l.startswith('{"summary"')), None)
