@@ -34,6 +34,7 @@ impl DimensionError {
     }
 
     /// `Ok` if `expected == got`; the name is formatted only on failure.
+    #[inline]
     pub fn check<S: Into<Cow<'static, str>>>(
         what: impl FnOnce() -> S,
         expected: usize,
@@ -61,6 +62,7 @@ pub struct NonFiniteError {
 
 impl NonFiniteError {
     /// `Ok` if every entry of `x` is finite, else the first that is not.
+    #[inline]
     pub fn check(what: &'static str, x: &[f64]) -> Result<(), Self> {
         match x.iter().position(|v| !v.is_finite()) {
             Some(index) => Err(Self {

@@ -53,6 +53,7 @@ impl KnotResidual for DistanceResidual {
         self.pairs
     }
 
+    #[inline]
     fn value(&self, knot: Knot<'_>, r: &mut [f64]) -> Result<(), ModelError> {
         for (ri, res) in r.iter_mut().zip(&Self::set(knot.data)?.results) {
             *ri = res.distance;
@@ -60,6 +61,7 @@ impl KnotResidual for DistanceResidual {
         Ok(())
     }
 
+    #[inline]
     fn state_jacobian(&self, knot: Knot<'_>, mut rx: MatMut<'_, f64>) -> Result<(), ModelError> {
         let set = Self::set(knot.data)?;
         rx.fill(0.0);

@@ -56,6 +56,7 @@ impl KnotResidual for ForceResidual {
         3
     }
 
+    #[inline]
     fn value(&self, knot: Knot<'_>, r: &mut [f64]) -> Result<(), ModelError> {
         let f = &Self::terms(knot.data)?.force;
         for i in 0..3 {
@@ -64,6 +65,7 @@ impl KnotResidual for ForceResidual {
         Ok(())
     }
 
+    #[inline]
     fn state_jacobian(&self, knot: Knot<'_>, mut rx: MatMut<'_, f64>) -> Result<(), ModelError> {
         let t = Self::terms(knot.data)?;
         for j in 0..2 * self.nv {

@@ -47,6 +47,7 @@ impl KnotResidual for JointVelocityResidual {
         self.reference.len()
     }
 
+    #[inline]
     fn value(&self, knot: Knot<'_>, r: &mut [f64]) -> Result<(), ModelError> {
         check_len("joint velocity residual x", 2 * self.nq, knot.x.len())?;
         for ((ri, vi), vr) in r.iter_mut().zip(&knot.x[self.nq..]).zip(&self.reference) {
@@ -112,6 +113,7 @@ impl KnotResidual for GravityCompensatedControlResidual {
         self.nv
     }
 
+    #[inline]
     fn value(&self, knot: Knot<'_>, r: &mut [f64]) -> Result<(), ModelError> {
         let u = knot.u;
         check_len("gravity-compensated control u", self.nv, u.len())?;
@@ -122,6 +124,7 @@ impl KnotResidual for GravityCompensatedControlResidual {
         Ok(())
     }
 
+    #[inline]
     fn state_jacobian(&self, knot: Knot<'_>, mut rx: MatMut<'_, f64>) -> Result<(), ModelError> {
         let g = Self::gravity(knot.data)?;
         let n = self.nv;

@@ -90,11 +90,13 @@ impl KnotResidual for FramePlacementResidual {
         6
     }
 
+    #[inline]
     fn value(&self, knot: Knot<'_>, r: &mut [f64]) -> Result<(), ModelError> {
         r.copy_from_slice(self.error(knot.data)?.as_slice());
         Ok(())
     }
 
+    #[inline]
     fn state_jacobian(&self, knot: Knot<'_>, mut rx: MatMut<'_, f64>) -> Result<(), ModelError> {
         let e = self.error(knot.data)?;
         let jl = jlog6(&e);
