@@ -31,6 +31,20 @@ pub trait ProblemSolver<D: Dynamics>: Send + 'static {
     }
 }
 
+/// A call's budget on a solver's options: at least `min_iterations` (the cold call) and the
+/// tighter of its own deadline and the call's.
+fn apply_budget(
+    max_iterations: &mut usize,
+    deadline_ms: &mut Option<f64>,
+    min_iterations: Option<usize>,
+    deadline_s: Option<f64>,
+) {
+    if let Some(n) = min_iterations {
+        *max_iterations = (*max_iterations).max(n);
+    }
+    *deadline_ms = tighter_deadline_ms(*deadline_ms, deadline_s);
+}
+
 /// A shooting solver alone, for a problem of costs only (a shooting solver refuses a problem
 /// whose stages carry hard constraints: use an [`Admm`] for them).
 pub struct Unconstrained<S>(pub S);
@@ -44,10 +58,8 @@ impl<D: Dynamics, S: ShootingSolver + 'static> ProblemSolver<D> for Unconstraine
         deadline_s: Option<f64>,
     ) -> Result<SolveSummary, MpcError> {
         let mut options = *self.0.settings();
-        if let Some(n) = min_iterations {
-            options.max_iterations = options.max_iterations.max(n);
-        }
-        options.deadline_ms = tighter_deadline_ms(options.deadline_ms, deadline_s);
+        let (n, d) = (&mut options.max_iterations, &mut options.deadline_ms);
+        apply_budget(n, d, min_iterations, deadline_s);
         let report = self.0.solve_with(problem, None, plan, &options, &mut ())?;
         Ok(SolveSummary::shooting(&report))
     }
@@ -69,10 +81,8 @@ impl<D: Dynamics, S: ShootingSolver + 'static, Q: QpBackend + 'static> ProblemSo
         deadline_s: Option<f64>,
     ) -> Result<SolveSummary, MpcError> {
         let mut options = *self.settings();
-        if let Some(n) = min_iterations {
-            options.max_iterations = options.max_iterations.max(n);
-        }
-        options.deadline_ms = tighter_deadline_ms(options.deadline_ms, deadline_s);
+        let (n, d) = (&mut options.max_iterations, &mut options.deadline_ms);
+        apply_budget(n, d, min_iterations, deadline_s);
         let report = self.solve_with(problem, plan, &options)?;
         Ok(SolveSummary::admm(&report))
     }
