@@ -16,12 +16,9 @@ pub fn quoted(text: &str) -> String {
     format!("\"{}\"", text.escape_debug())
 }
 
-/// `[a, b, c]`, each number as [`tompc_problems::readable`] writes it.
+/// `[a, b, c]`, each number as [`tompc_solvers::readable`] writes it.
 pub fn numbers(values: &[f64]) -> String {
-    let items: Vec<String> = values
-        .iter()
-        .map(|&v| tompc_problems::readable(v))
-        .collect();
+    let items: Vec<String> = values.iter().map(|&v| tompc_solvers::readable(v)).collect();
     format!("[{}]", items.join(", "))
 }
 

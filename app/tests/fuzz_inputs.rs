@@ -7,8 +7,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use tompc_app::scenarios::{run_scenario, ScenarioFile};
 use tompc_multibody::Model;
 use tompc_problems::panda::TompcConfig;
-use tompc_problems::SolverConfig;
 use tompc_sim::PlantConfig;
+use tompc_solvers::SolverConfig;
 use tompc_test_kit::Rng;
 
 const NUMBERS: [&str; 14] = [

@@ -5,8 +5,8 @@
 use std::time::Instant;
 use tompc_core::Trajectory;
 use tompc_ddp::ShootingKind;
-use tompc_problems::SolverConfig;
 use tompc_qp_backends::QpBackendKind;
+use tompc_solvers::SolverConfig;
 use tompc_toy_problems::constrained::pendulum_with_limits;
 
 fn main() -> std::process::ExitCode {

@@ -23,7 +23,7 @@ pub enum MpcError {
     },
     /// The solver could not be built from the config.
     #[error("building the solver: {0}")]
-    Build(#[from] tompc_problems::config::ConfigError),
+    Build(#[from] tompc_solvers::ConfigError),
     /// The ADMM failed (diverged, NaN in the model, a QP backend error...).
     #[error("ADMM failed: {0}")]
     Admm(#[from] tompc_admm::AdmmError),

@@ -1,13 +1,10 @@
 //! The flagship problems of tompc, on the Franka Panda: ToMPC (the paper's MPC problem and its
 //! config, [`panda`]), the reach of the Crocoddyl comparison and the constrained reach, and the
-//! TOML solver config ([`config`]) that pairs any shooting solver with any QP backend. The
-//! MPC runtime that drives ToMPC in closed loop is `tompc-mpc`; the robot modelling it is built
+//! the task config around the TOML solver config of `tompc-solvers` (which pairs any shooting
+//! solver with any QP backend). The MPC runtime that drives ToMPC in closed loop is `tompc-mpc`; the robot modelling it is built
 //! from is `tompc-robot`.
 
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
-pub mod config;
 pub mod panda;
-
-pub use config::{readable, ConfigError, SolverConfig};

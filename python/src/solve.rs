@@ -1,7 +1,7 @@
 //! `tompc.SolverConfig`, `tompc.ReachProblem` and `tompc.SolveResult`: the Panda reach of the
 //! Crocoddyl comparison (optionally with the bounds of the constrained reach) solved with iLQR,
 //! DDP, FDDP, or ADMM over any QP backend, from the same TOML the Rust side reads
-//! (`tompc_problems::SolverConfig`). The problem is rebuilt for every solve, so each solve
+//! (`tompc_solvers::SolverConfig`). The problem is rebuilt for every solve, so each solve
 //! starts from the same warm start and two solves of one problem give the same answer.
 
 use crate::convert::{rows_out, se3_in, vector_n};
@@ -20,7 +20,7 @@ use tompc_multibody as mb;
 use tompc_problems::panda::{
     reach_problem_with, CostScaling, ReachBounds, ReachProblem, ReachTask,
 };
-use tompc_problems::SolverConfig;
+use tompc_solvers::SolverConfig;
 use tompc_robot::{Integrator, RobotDynamics};
 
 /// A solver configuration: the `[admm]`, `[shooting]` and `[qp]` sections of a TOML file, read

@@ -3,9 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 use tompc_mpc::{Latency, PdMode};
-use tompc_problems::config::ConfigError;
 use tompc_problems::panda::{TompcConfig, Variant};
 use tompc_sim::{PlantConfig, SimError};
+use tompc_solvers::ConfigError;
 
 /// The task the tool follows. In the file it is one table with `kind = "reach"` (etc.) beside
 /// the kind's keys; [`ScenarioFile::from_toml_str`] reads it as `{reach = {...}}` so that a bad

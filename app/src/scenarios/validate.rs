@@ -6,7 +6,7 @@
 use super::spec::{ObstacleSpec, RunSpec, ScenarioFile, ScenarioHeader, SpecError, TaskSpec};
 use crate::{numbers, quoted};
 use tompc_problems::panda::{TaskConfig, Variant};
-use tompc_problems::readable;
+use tompc_solvers::readable;
 
 /// Longest simulated time per run (s): bounds the logs' size (duration / plant dt rows).
 pub const MAX_DURATION_S: f64 = 3600.0;

@@ -57,9 +57,9 @@
 mod checks;
 use checks::{check_avoidance, check_interaction, check_limits, check_timing, check_weights};
 
-use crate::config::{readable, ConfigError, SolverConfig};
 use serde::{Deserialize, Serialize};
 use tompc_robot::Integrator;
+use tompc_solvers::{readable, ConfigError, SolverConfig};
 
 /// Which controller the configuration builds (paper Section V).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -17,6 +17,8 @@
 //! eps_abs = 1e-8
 //! ```
 
+#![warn(missing_docs)]
+
 use serde::Deserialize;
 use tompc_admm::{Admm, AdmmError, AdmmSettings};
 use tompc_core::qp::{QpBackend, QpError, QpSettings};
