@@ -20,8 +20,8 @@ use tompc_multibody as mb;
 use tompc_problems::panda::{
     reach_problem_with, CostScaling, ReachBounds, ReachProblem, ReachTask,
 };
-use tompc_solvers::SolverConfig;
 use tompc_robot::{Integrator, RobotDynamics};
+use tompc_solvers::SolverConfig;
 
 /// A solver configuration: the `[admm]`, `[shooting]` and `[qp]` sections of a TOML file, read
 /// and validated exactly as the Rust side reads them.
