@@ -343,21 +343,20 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             ))
             .into());
         }
-        for (t, held) in self.constraints.iter_mut().enumerate() {
-            if let Some(slot) = problem.constraint_slot(t) {
-                std::mem::swap(held, slot);
-            }
-            self.map_dirty[t] |= problem.take_constraint_edited(t);
+        self.swap_constraints(problem);
+        for (t, dirty) in self.map_dirty.iter_mut().enumerate() {
+            *dirty |= problem.take_constraint_edited(t);
         }
-        std::mem::swap(
-            &mut self.row_linearization,
-            problem.row_linearization_slot(),
-        );
         Ok(())
     }
 
     /// Gives the constraints taken by [`Admm::hold_constraints`] back to `problem`.
     fn give_back_constraints<D: Dynamics>(&mut self, problem: &mut Problem<D>) {
+        self.swap_constraints(problem);
+    }
+
+    /// Swaps the held constraints and nonlinear rows with `problem`'s (the same horizon).
+    fn swap_constraints<D: Dynamics>(&mut self, problem: &mut Problem<D>) {
         for (t, held) in self.constraints.iter_mut().enumerate() {
             if let Some(slot) = problem.constraint_slot(t) {
                 std::mem::swap(held, slot);

@@ -196,12 +196,8 @@ impl<D: Dynamics> Problem<D> {
     /// scales or set; shapes must stay the same, the next solve re-checks them). Marks the knot
     /// edited, so a constrained solver re-reads its maps.
     pub fn constraint_mut(&mut self, t: usize) -> Option<&mut KnotConstraint> {
-        let edited = self.constraint_edited.get_mut(t)?;
-        let slot = match t.cmp(&self.stages.len()) {
-            std::cmp::Ordering::Less => self.stages[t].constraint.as_mut()?,
-            _ => self.terminal.constraint.as_mut()?,
-        };
-        *edited = true;
+        let slot = constraint_place(&mut self.stages, &mut self.terminal, t)?.as_mut()?;
+        self.constraint_edited[t] = true;
         Some(slot)
     }
 
@@ -241,11 +237,7 @@ impl<D: Dynamics> Problem<D> {
     /// Knot `t`'s constraint place itself, for a constrained solver that holds the constraints
     /// for the length of one solve (it swaps them out and back, which allocates nothing).
     pub fn constraint_slot(&mut self, t: usize) -> Option<&mut Option<KnotConstraint>> {
-        match t.cmp(&self.horizon()) {
-            std::cmp::Ordering::Less => Some(&mut self.stages[t].constraint),
-            std::cmp::Ordering::Equal => Some(&mut self.terminal.constraint),
-            std::cmp::Ordering::Greater => None,
-        }
+        constraint_place(&mut self.stages, &mut self.terminal, t)
     }
 
     /// True if knot `t`'s constraint maps were edited since the last call (which clears it).
@@ -442,6 +434,20 @@ impl<D: Dynamics> Problem<D> {
         }
         let t_end = self.horizon();
         Ok(cost + self.calc_terminal(&traj.xs[t_end])?)
+    }
+}
+
+/// Knot `t`'s constraint place (`t == T`: the terminal stage's), borrowing only the stages, so
+/// that the problem's other fields stay free.
+fn constraint_place<'a, D: Dynamics>(
+    stages: &'a mut [Stage<D>],
+    terminal: &'a mut TerminalStage<D>,
+    t: usize,
+) -> Option<&'a mut Option<KnotConstraint>> {
+    match t.cmp(&stages.len()) {
+        std::cmp::Ordering::Less => Some(&mut stages[t].constraint),
+        std::cmp::Ordering::Equal => Some(&mut terminal.constraint),
+        std::cmp::Ordering::Greater => None,
     }
 }
 
