@@ -22,7 +22,7 @@ fn settings() -> AdmmSettings {
         primal_tolerance: 1e-12,
         dual_tolerance: 1e-12,
         shooting_iterations: 5,
-        ..AdmmSettings::default()
+        ..AdmmSettings::paper()
     }
 }
 

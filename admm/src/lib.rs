@@ -82,6 +82,8 @@ pub struct Admm<S: ShootingSolver, Q: QpBackend> {
     scratch: Vec<f64>,
     /// Workspace of the optimality certificate.
     kkt_scratch: KktScratch,
+    /// The interior-point mode's rows (built on its first solve).
+    interior: Option<linearized::interior::Rows>,
 }
 
 fn check_constraint(t: usize, c: &KnotConstraint) -> Result<(), ProblemError> {
@@ -184,6 +186,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             row_linearization: None,
             scratch: vec![0.0; widest],
             kkt_scratch: KktScratch::default(),
+            interior: None,
         })
     }
 
@@ -444,6 +447,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         match self.active.mode {
             AdmmMode::Paper => self.solve_paper(problem, y, deadline, observer),
             AdmmMode::Linearized => self.solve_linearized(problem, y, deadline, observer),
+            AdmmMode::InteriorPoint => self.solve_interior(problem, y, deadline, observer),
         }
     }
 

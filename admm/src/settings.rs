@@ -7,14 +7,21 @@ use tompc_core::ProblemError;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum AdmmMode {
-    /// The paper's scheme: a few shooting iterations per ADMM iteration, one scalar ρ. The
-    /// default: robust from cold starts far from feasibility.
-    #[default]
+    /// The paper's scheme: a few shooting iterations per ADMM iteration, one scalar ρ (the
+    /// scheme of the paper's Table I; [`AdmmSettings::paper`]).
     Paper,
     /// Linearise once, iterate on the LQ (SQP / RTI), per-row ρ, over-relaxation: for warm
     /// starts (MPC), where it is several times faster. From a start whose linearisation
     /// cannot be made feasible it falls back to inexact ADMM iterations.
     Linearized,
+    /// SQP whose QP (the constrained LQ of each linearisation) is solved by a stage-wise
+    /// primal-dual interior point on the shooting solver's Riccati recursion: each QP to
+    /// high accuracy in tens of steps, so the linearisations converge like Newton's method.
+    /// For sets with a row form (boxes, polytopes without a cost); others are solved by the
+    /// linearized mode. The default ([`AdmmSettings::default`]).
+    #[default]
+    #[serde(rename = "interior_point")]
+    InteriorPoint,
 }
 
 impl AdmmMode {
@@ -23,6 +30,7 @@ impl AdmmMode {
         match self {
             AdmmMode::Paper => "paper",
             AdmmMode::Linearized => "linearized",
+            AdmmMode::InteriorPoint => "interior_point",
         }
     }
 }
@@ -93,7 +101,28 @@ pub struct AdmmSettings {
 }
 
 impl Default for AdmmSettings {
+    /// The interior-point mode (SQP with a stage-wise interior point per QP), the best
+    /// general method here: on the constrained Panda reach it reaches mim-solvers' CSQP
+    /// optimum on every variant and route. Tolerances 1e-6 (row units, and ∂L/∂u); the
+    /// other fields as [`AdmmSettings::paper`].
     fn default() -> Self {
+        Self {
+            mode: AdmmMode::InteriorPoint,
+            max_iterations: 2000,
+            max_linearizations: 100,
+            primal_tolerance: 1e-6,
+            dual_tolerance: 1e-6,
+            stationarity_tolerance: 1e-6,
+            ..Self::paper()
+        }
+    }
+}
+
+impl AdmmSettings {
+    /// The paper's scheme with its settings (ρ = 2, 50 iterations of 3 shooting iterations,
+    /// tolerances 1e-3): the library's default before the interior-point mode, and what
+    /// ToMPC's configs start from.
+    pub fn paper() -> Self {
         Self {
             mode: AdmmMode::Paper,
             rho: 2.0,
@@ -123,15 +152,21 @@ const RHO_RANGE: (f64, f64) = (1e-8, 1e8);
 const TOLERANCE_RANGE: (f64, f64) = (1e-15, 1e3);
 
 impl AdmmSettings {
-    /// The linearized mode with the defaults above, except a budget of 5000 inner iterations
-    /// (one costs an affine sweep, a linear rollout and the z-steps: about 40 µs on the Panda
-    /// at T = 30, so the budget is ~0.2 s; the paper mode's 50 iterations are nonlinear solves).
+    /// The linearized mode with the settings of [`AdmmSettings::paper`], except a budget of
+    /// 5000 inner iterations (one costs an affine sweep, a linear rollout and the z-steps:
+    /// about 40 µs on the Panda at T = 30, so the budget is ~0.2 s; the paper mode's 50
+    /// iterations are nonlinear solves).
     pub fn linearized() -> Self {
         Self {
             mode: AdmmMode::Linearized,
             max_iterations: 5000,
-            ..Self::default()
+            ..Self::paper()
         }
+    }
+
+    /// The interior-point mode with its defaults ([`AdmmSettings::default`]).
+    pub fn interior_point() -> Self {
+        Self::default()
     }
 
     /// Checks ranges.

@@ -339,6 +339,48 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 32,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x0074_6f6d_7063),
+        .. ProptestConfig::default()
+    })]
+
+    /// The interior-point mode with its defaults, on boxes and general half-space rows of
+    /// polytopes: the whole QP's optimum, certified, from every shooting solver's LQ.
+    #[test]
+    fn the_interior_point_matches_the_whole_qp(
+        nx in 1usize..=8,
+        nu in 1usize..=4,
+        horizon in 1usize..=30,
+        v in prop::collection::vec(-1.0f64..1.0, 101),
+    ) {
+        let c = case(nx, nu, horizon, &v);
+        let Some((_, xs_ref, us_ref)) = whole_qp(&c) else {
+            eprintln!("skipped: whole QP infeasible");
+            return Ok(());
+        };
+        let reference = cost_of(&c.lqr, &xs_ref, &us_ref);
+        for shooting in [ShootingKind::Fddp, ShootingKind::Ddp, ShootingKind::Ilqr] {
+            let mut problem = c.lqr.problem().map_err(|e| TestCaseError::fail(e.to_string()))?;
+            problem.set_constraints(constraints(&c)).expect("one constraint entry per knot");
+            let mut admm = Admm::<Shooting, Box<dyn QpBackend>>::new(
+                Shooting::new(shooting, ShootingSettings::default()),
+                || make_backend(QpBackendKind::Dense, &QpSettings::default()),
+                &problem,
+                AdmmSettings::default(),
+            ).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            let mut y = Trajectory::constant(&c.lqr.x0, &vec![0.0; nu], horizon);
+            let report = admm.solve(&mut problem, &mut y).map(|s| s.report).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            prop_assert_eq!(report.status, Status::Converged, "{:?}: {:?}", shooting, report);
+            let cost = cost_of(&c.lqr, &y.xs, &y.us);
+            let rel = (cost - reference).abs() / reference.abs().max(1e-9);
+            prop_assert!(rel <= 1e-6, "{:?}: cost {} vs {} (rel {:e})", shooting, cost, reference, rel);
+            prop_assert!(violation(&c, &y) <= 1e-6, "{:?}: violation {:e}", shooting, violation(&c, &y));
+        }
+    }
+}
+
 /// Sets edited between solves (`polytope_set_mut`, as an MPC loop does every cycle) take
 /// effect in the next solve, although within a solve the QPs only refresh their linear term.
 #[test]
@@ -367,7 +409,7 @@ fn edited_sets_are_used_by_the_next_solve() {
                 primal_tolerance: 1e-7,
                 dual_tolerance: 1e-7,
                 stationarity_tolerance: 1e-6,
-                ..AdmmSettings::default()
+                ..AdmmSettings::paper()
             },
         )
         .unwrap();
@@ -456,7 +498,7 @@ proptest! {
             max_linearizations: 20,
             max_inner_iterations: 5000,
             shooting_iterations: 1,
-            ..AdmmSettings::default()
+            ..AdmmSettings::paper()
         };
         let fast = solve_in_mode(&c, tight)?;
         let paper = solve_in_mode(&c, AdmmSettings { mode: AdmmMode::Paper, over_relaxation: 1.0, ..tight })?;

@@ -76,7 +76,7 @@ fn settings() -> AdmmSettings {
         shooting_iterations: 20,
         rho: 10.0,
         adaptive_rho: false,
-        ..AdmmSettings::default()
+        ..AdmmSettings::paper()
     }
 }
 
@@ -467,7 +467,7 @@ type DenseAdmm = Admm<Shooting, Box<dyn QpBackend>>;
 /// every y-step iteration in paper mode (before its ADMM line), and of the end.
 #[test]
 fn the_observer_sees_every_iteration() {
-    for settings in [AdmmSettings::linearized(), AdmmSettings::default()] {
+    for settings in [AdmmSettings::linearized(), AdmmSettings::paper()] {
         let mode = settings.mode;
         let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
         let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
@@ -494,7 +494,7 @@ fn the_observer_sees_every_iteration() {
         );
         let y_steps = seen.events.iter().filter(|(k, _)| *k == 'y').count();
         match mode {
-            AdmmMode::Linearized => assert_eq!(y_steps, 0),
+            AdmmMode::Linearized | AdmmMode::InteriorPoint => assert_eq!(y_steps, 0),
             AdmmMode::Paper => {
                 assert!(y_steps >= logged.len(), "{y_steps} y-step lines");
                 assert_eq!(
@@ -510,7 +510,7 @@ fn the_observer_sees_every_iteration() {
 /// its ADMM lines and (paper mode) from inside a y-step.
 #[test]
 fn an_observer_stops_an_admm_solve() {
-    for settings in [AdmmSettings::linearized(), AdmmSettings::default()] {
+    for settings in [AdmmSettings::linearized(), AdmmSettings::paper()] {
         let mode = settings.mode;
         let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
         let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
@@ -528,7 +528,7 @@ fn an_observer_stops_an_admm_solve() {
         assert_eq!(stopper.ends.len(), 1);
     }
     // a y-step that is stopped stops the ADMM
-    let settings = AdmmSettings::default();
+    let settings = AdmmSettings::paper();
     let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
     let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
     let mut admm = pendulum_admm(&mut problem, settings);
@@ -552,7 +552,7 @@ fn an_observer_stops_an_admm_solve() {
 /// same values as the solver's own accessors; λ is nonzero only where z sits on the bound.
 #[test]
 fn the_solution_holds_z_and_the_multipliers() {
-    for settings in [AdmmSettings::linearized(), AdmmSettings::default()] {
+    for settings in [AdmmSettings::linearized(), AdmmSettings::paper()] {
         let mode = settings.mode;
         let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
         let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
@@ -692,7 +692,7 @@ fn a_long_y_step_does_not_overrun_the_deadline() {
     let settings = AdmmSettings {
         shooting_iterations: 1_000_000,
         deadline_ms: Some(1e-6),
-        ..AdmmSettings::default()
+        ..AdmmSettings::paper()
     };
     let mut admm = torque_box_admm(&mut problem, settings);
     let report = admm.solve(&mut problem, &mut y).expect("runs").report;
@@ -709,7 +709,7 @@ fn a_long_y_step_does_not_overrun_the_deadline() {
 /// Settings that would make a solve run away or accept anything are refused, naming the key.
 #[test]
 fn absurd_settings_are_refused_by_name() {
-    let base = AdmmSettings::default();
+    let base = AdmmSettings::paper();
     for (bad, key) in [
         (AdmmSettings { rho: 1e300, ..base }, "rho"),
         (

@@ -16,7 +16,7 @@ fn settings() -> AdmmSettings {
     AdmmSettings {
         mode: AdmmMode::Linearized,
         max_iterations: 400,
-        ..AdmmSettings::default()
+        ..AdmmSettings::paper()
     }
 }
 

@@ -54,6 +54,11 @@ struct Args {
     /// Also measure the time to reach this accuracy (cost and violation).
     #[arg(long)]
     accuracy: Option<f64>,
+    /// With --accuracy: the fewest linearisations that reach it (at the accuracy as the
+    /// tolerance), as CSQP's side is measured (the fewest SQP iterations), instead of
+    /// tightening the tolerance.
+    #[arg(long)]
+    fewest: bool,
 }
 
 /// One combination of the sweep: a variant of the reach, a shooting solver and a z-step route
@@ -98,7 +103,8 @@ impl Choices {
         let mode = match args.mode.as_str() {
             "linearized" => AdmmMode::Linearized,
             "paper" => AdmmMode::Paper,
-            m => bail!("unknown mode '{m}' (linearized, paper)"),
+            "interior_point" | "ipm" => AdmmMode::InteriorPoint,
+            m => bail!("unknown mode '{m}' (linearized, paper, interior_point)"),
         };
         let variants = parse_list(&args.variants, |s| {
             ReachBounds::ALL
@@ -139,7 +145,7 @@ fn admm_settings(args: &Args, mode: AdmmMode, tol: f64) -> AdmmSettings {
         dual_tolerance: tol,
         stationarity_tolerance: tol,
         adaptive_rho: args.adaptive,
-        ..AdmmSettings::default()
+        ..AdmmSettings::paper()
     };
     if let Some(r) = args.rho {
         s.rho = r;
@@ -223,6 +229,33 @@ fn time_to_accuracy(
     Ok(())
 }
 
+/// The fewest linearisations (1, 2, …, 200) after which a solve is within `acc` of the
+/// reference cost with violation and gap ≤ `acc`; prints the fastest of three such solves.
+fn fewest_to_accuracy(
+    model: &Arc<Model>,
+    case: Case,
+    reference: f64,
+    acc: f64,
+    settings: impl Fn(usize) -> AdmmSettings,
+) -> Result<()> {
+    for n in 1..=200 {
+        let o = solve(model, case, &settings(n))?;
+        let ok = ((o.cost - reference) / reference).abs() <= acc && o.violation.max(o.gap) <= acc;
+        if ok {
+            let best = (0..3)
+                .map(|_| solve(model, case, &settings(n)))
+                .collect::<Result<Vec<_>>>()?
+                .into_iter()
+                .map(|o| o.seconds)
+                .fold(f64::INFINITY, f64::min);
+            println!("    to {acc:e}: {:.2} ms ({n} linearisations)", best * 1e3);
+            return Ok(());
+        }
+    }
+    println!("    to {acc:e}: not reached in 200 linearisations");
+    Ok(())
+}
+
 fn run() -> Result<()> {
     let args = Args::parse();
     let model = Arc::new(Model::from_urdf_file(concat!(
@@ -248,7 +281,14 @@ fn run() -> Result<()> {
                 let rel = (o.cost - reference) / reference;
                 print_row(case, &o, rel);
                 if let Some(acc) = args.accuracy {
-                    time_to_accuracy(&model, case, reference, acc, settings)?;
+                    if args.fewest {
+                        fewest_to_accuracy(&model, case, reference, acc, |n| AdmmSettings {
+                            max_linearizations: n,
+                            ..settings(acc)
+                        })?;
+                    } else {
+                        time_to_accuracy(&model, case, reference, acc, settings)?;
+                    }
                 }
             }
         }

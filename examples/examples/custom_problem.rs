@@ -51,7 +51,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         mode: AdmmMode::Linearized,
         max_iterations: 1000,
         stationarity_tolerance: 1e-3,
-        ..AdmmSettings::default()
+        ..AdmmSettings::paper()
     };
     let backend = || Ok(ClarabelBackend::new(QpSettings::default())); // sets without a closed form
     let mut admm = Admm::new(Shooting::default(), backend, &problem, settings)?;

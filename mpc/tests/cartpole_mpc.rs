@@ -105,7 +105,7 @@ fn an_admm_mpc_keeps_the_constrained_cart_pole_within_its_limits() {
     problem.set_constraints(constraints).unwrap();
     let settings = AdmmSettings {
         max_iterations: 200,
-        ..AdmmSettings::default()
+        ..AdmmSettings::paper()
     };
     let backend = || Ok(ClarabelBackend::new(QpSettings::default())); // boxes: never called
     let admm = Admm::new(Shooting::default(), backend, &problem, settings).unwrap();

@@ -209,10 +209,42 @@ fn the_paper_mode_is_honest() {
     }
 }
 
-/// Out-of-the-box settings (only the mode chosen): loose tolerances, so a `Converged` is an
-/// optimum to about their size.
+/// The library's default settings (the interior-point mode, nothing chosen): every shooting
+/// solver through every set route (closed-form boxes, or the boxes restated as polytopes for
+/// each QP backend in the build) ends `Converged` at CSQP's optimum on every variant.
 #[test]
-fn default_settings_are_honest_too() {
+fn the_defaults_reach_the_optimum_on_every_route() {
+    let routes = [
+        None,
+        Some(QpBackendKind::Dense),
+        Some(QpBackendKind::Clarabel),
+        Some(QpBackendKind::Osqp),
+    ];
+    for variant in ReachBounds::ALL {
+        for shooting in SOLVERS {
+            for route in routes
+                .into_iter()
+                .filter(|r| r.is_none_or(|k| k.is_available()))
+            {
+                let o = solve(variant, shooting, route, AdmmSettings::default());
+                let what = format!("{} {shooting:?} {route:?}", variant.name());
+                assert_eq!(o.status, Status::Converged, "{what}");
+                assert!(o.rel <= 1e-9, "{what}: cost rel {:e}", o.rel);
+                assert!(
+                    o.violation <= 1e-7 && o.gap <= 1e-7,
+                    "{what}: {:e} {:e}",
+                    o.violation,
+                    o.gap
+                );
+            }
+        }
+    }
+}
+
+/// The linearized mode's own defaults (only the mode chosen): loose tolerances, so a
+/// `Converged` is an optimum to about their size.
+#[test]
+fn linearized_defaults_are_honest_too() {
     for variant in ReachBounds::ALL {
         let o = solve(
             variant,

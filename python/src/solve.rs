@@ -33,7 +33,8 @@ pub struct PySolverConfig {
 
 #[pymethods]
 impl PySolverConfig {
-    /// The defaults (FDDP y-step, dense QP backend, the paper's ADMM scheme).
+    /// The defaults (FDDP y-step, dense QP backend, the interior-point mode; `mode = "paper"` in
+    /// `[admm]` for the paper's scheme).
     #[new]
     fn new() -> Self {
         Self {

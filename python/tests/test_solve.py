@@ -78,10 +78,17 @@ def test_a_callback_sees_every_iteration_and_can_stop_the_solve():
 
 def test_an_admm_callback_sees_its_y_steps_and_a_raise_surfaces():
     kinds = set()
+    paper = tompc.SolverConfig.from_toml('[admm]\nmode = "paper"')
     res = tompc.ReachProblem(horizon=10, bounds="torque").solve(
+        "admm", paper, callback=lambda line: kinds.add(line["kind"])
+    )
+    assert kinds == {"admm", "y_step"}, kinds  # the paper's scheme runs shooting y-steps
+    kinds.clear()
+    default = tompc.ReachProblem(horizon=10, bounds="torque").solve(
         "admm", callback=lambda line: kinds.add(line["kind"])
     )
-    assert kinds == {"admm", "y_step"}, kinds  # the default config is the paper's scheme
+    assert kinds == {"admm"}, kinds  # the default interior point has no y-steps
+    assert default.status == "converged", default.status
     assert len(res.z) == 11 and len(res.multipliers) == 11
     assert res.z[0] is not None and len(res.z[0]) == len(res.multipliers[0])
 

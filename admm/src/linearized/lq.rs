@@ -8,7 +8,9 @@ use super::Run;
 use crate::{Admm, AdmmError};
 use tompc_core::lq::{LqScheme, LqWorkspace};
 use tompc_core::qp::QpBackend;
-use tompc_core::{Dynamics, Problem, ShootingSettings, ShootingSolver, SolveError, Trajectory};
+use tompc_core::{
+    Dynamics, Penalty, Problem, ShootingSettings, ShootingSolver, SolveError, Trajectory,
+};
 
 /// What one nonlinear step along the LQ policy did ([`lq_step`]).
 #[derive(Debug, Clone, Copy)]
@@ -60,8 +62,19 @@ impl LqRun {
     }
 }
 
+impl LqRun {
+    /// Drops the regularisation back to the solver's initial value: the interior point's
+    /// QP is convex, so a regularisation raised for one factorisation (rounding with large
+    /// barrier weights) must not damp the next ones.
+    pub(super) fn reset_regularization(&mut self) {
+        self.reg = self.settings.reg_init;
+    }
+}
+
 /// The shooting solver's LQ buffers, or why the linearized mode cannot run on it.
-fn lent<S: ShootingSolver>(shooting: &mut S) -> Result<(LqScheme, &mut LqWorkspace), SolveError> {
+pub(super) fn lent<S: ShootingSolver>(
+    shooting: &mut S,
+) -> Result<(LqScheme, &mut LqWorkspace), SolveError> {
     let name = shooting.name();
     shooting.lq_workspace().ok_or_else(|| {
         SolveError::Unsupported(format!(
@@ -72,41 +85,23 @@ fn lent<S: ShootingSolver>(shooting: &mut S) -> Result<(LqScheme, &mut LqWorkspa
 }
 
 impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
-    /// Linearises at `y` and factorises the LQ with the penalty's terms. With
-    /// `run.evaluate` the model is evaluated first (a single-shooting solver rolls `y` out
-    /// from x0, FDDP measures its gaps) and the regularisation restarts; otherwise the last
-    /// accepted step left the problem's data at `y`.
+    /// Linearises at `y` and factorises the LQ with the ADMM penalty's terms
+    /// ([`linearize_lq`]).
     pub(super) fn lq_linearize<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,
         y: &mut Trajectory,
         run: &mut Run<'_>,
     ) -> Result<(), AdmmError> {
-        let settings = *self.shooting.settings();
-        let (scheme, ws) = lent(&mut self.shooting)?;
-        settings.validate().map_err(SolveError::from)?;
-        problem
-            .check_trajectory(y, "LQ linearisation point")
-            .map_err(SolveError::from)?;
-        self.penalty.check(problem).map_err(SolveError::from)?;
-        ws.ensure(problem);
-        problem.set_parallel(settings.parallel);
-        let lq = &mut run.lq;
-        (lq.settings, lq.scheme) = (settings, scheme);
-        if run.evaluate {
-            if scheme.multiple_shooting {
-                lq.model_cost = problem.calc(y)?;
-                ws.data.measure_gaps(problem, y);
-            } else {
-                lq.model_cost = problem.rollout(y)?;
-                ws.data.clear_gaps();
-            }
-            lq.reg = settings.reg_init;
-        }
-        problem.calc_diff(y)?;
-        ws.data.load_penalty(problem, &self.penalty, y, usize::MAX);
-        ws.factorize(problem, y, scheme, &settings, &mut lq.reg)?;
-        Ok(())
+        let evaluate = run.evaluate;
+        linearize_lq(
+            &mut self.shooting,
+            &self.penalty,
+            problem,
+            y,
+            &mut run.lq,
+            evaluate,
+        )
     }
 
     /// Re-factorises at the same linearisation after the penalty's weights ρ changed.
@@ -116,12 +111,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         y: &Trajectory,
         run: &mut Run<'_>,
     ) -> Result<(), AdmmError> {
-        let (scheme, ws) = lent(&mut self.shooting)?;
-        self.penalty.check(problem).map_err(SolveError::from)?;
-        let lq = &mut run.lq;
-        ws.data.load_penalty(problem, &self.penalty, y, usize::MAX);
-        ws.factorize(problem, y, scheme, &lq.settings, &mut lq.reg)?;
-        Ok(())
+        refactor_lq(&mut self.shooting, &self.penalty, problem, y, &mut run.lq)
     }
 
     /// [`Admm::lq_refactor`] when only the penalty of knots ≤ `through` changed (a row entered
@@ -159,19 +149,85 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         y: &Trajectory,
         out: &mut Trajectory,
     ) -> Result<f64, AdmmError> {
-        let (_, ws) = lent(&mut self.shooting)?;
         problem
             .check_trajectory(out, "LQ output")
             .map_err(SolveError::from)?;
-        ws.data.load_penalty_gradients(problem, &self.penalty, y);
-        let stop = ws.riccati.affine_sweep(problem, &ws.data);
-        if !stop.is_finite() {
-            return Err(SolveError::Diverged("non-finite LQ gradient".into()).into());
-        }
-        ws.riccati.linear_rollout(problem, &ws.data);
+        let stop = sweep_lq(&mut self.shooting, &self.penalty, problem, y)?;
+        let (_, ws) = lent(&mut self.shooting)?;
         ws.riccati.integrate_step(problem.state_space(), y, out);
         Ok(stop)
     }
+}
+
+/// Linearises at `y` and factorises the LQ with `penalty`'s terms. With `evaluate` the model
+/// is evaluated first (a single-shooting solver rolls `y` out from x0, FDDP measures its gaps)
+/// and the regularisation restarts; otherwise the last accepted step left the problem's data
+/// at `y`.
+pub(super) fn linearize_lq<S: ShootingSolver, D: Dynamics>(
+    shooting: &mut S,
+    penalty: &Penalty,
+    problem: &mut Problem<D>,
+    y: &mut Trajectory,
+    lq: &mut LqRun,
+    evaluate: bool,
+) -> Result<(), AdmmError> {
+    let settings = *shooting.settings();
+    let (scheme, ws) = lent(shooting)?;
+    settings.validate().map_err(SolveError::from)?;
+    problem
+        .check_trajectory(y, "LQ linearisation point")
+        .map_err(SolveError::from)?;
+    penalty.check(problem).map_err(SolveError::from)?;
+    ws.ensure(problem);
+    problem.set_parallel(settings.parallel);
+    (lq.settings, lq.scheme) = (settings, scheme);
+    if evaluate {
+        if scheme.multiple_shooting {
+            lq.model_cost = problem.calc(y)?;
+            ws.data.measure_gaps(problem, y);
+        } else {
+            lq.model_cost = problem.rollout(y)?;
+            ws.data.clear_gaps();
+        }
+        lq.reg = settings.reg_init;
+    }
+    problem.calc_diff(y)?;
+    ws.data.load_penalty(problem, penalty, y, usize::MAX);
+    ws.factorize(problem, y, scheme, &settings, &mut lq.reg)?;
+    Ok(())
+}
+
+/// Re-factorises at the same linearisation after `penalty`'s weights changed.
+pub(super) fn refactor_lq<S: ShootingSolver, D: Dynamics>(
+    shooting: &mut S,
+    penalty: &Penalty,
+    problem: &mut Problem<D>,
+    y: &Trajectory,
+    lq: &mut LqRun,
+) -> Result<(), AdmmError> {
+    let (scheme, ws) = lent(shooting)?;
+    penalty.check(problem).map_err(SolveError::from)?;
+    ws.data.load_penalty(problem, penalty, y, usize::MAX);
+    ws.factorize(problem, y, scheme, &lq.settings, &mut lq.reg)?;
+    Ok(())
+}
+
+/// On the last factorisation, the LQ solved for `penalty`'s current targets: an affine sweep
+/// and a linear rollout (read by `Riccati::dx`, `Riccati::du`). Returns Σ‖Q_u‖² at `y`.
+pub(super) fn sweep_lq<S: ShootingSolver, D: Dynamics>(
+    shooting: &mut S,
+    penalty: &Penalty,
+    problem: &Problem<D>,
+    y: &Trajectory,
+) -> Result<f64, AdmmError> {
+    let (_, ws) = lent(shooting)?;
+    ws.data.load_penalty_gradients(problem, penalty, y);
+    let stop = ws.riccati.affine_sweep(problem, &ws.data);
+    if !stop.is_finite() {
+        return Err(SolveError::Diverged("non-finite LQ gradient".into()).into());
+    }
+    ws.riccati.linear_rollout(problem, &ws.data);
+    Ok(stop)
 }
 
 /// One nonlinear step from `y` along the policy of the last `Admm::lq_solve`: rollouts

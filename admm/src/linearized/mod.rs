@@ -4,6 +4,7 @@
 //! (`lq.rs`) on the shooting solver's lent buffers.
 
 mod inner;
+pub(crate) mod interior;
 mod lq;
 mod step;
 

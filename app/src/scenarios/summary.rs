@@ -141,13 +141,7 @@ pub(super) fn summarize(
         sigma: (mpc_run && variant == Variant::FddpBarrier)
             .then_some(config.task.avoidance.barrier_sigma),
         rho: (mpc_run && variant.uses_admm()).then_some(config.solver.admm.rho),
-        admm_mode: (mpc_run && variant.uses_admm()).then(|| {
-            match config.solver.admm.mode {
-                tompc_admm::AdmmMode::Paper => "paper",
-                tompc_admm::AdmmMode::Linearized => "linearized",
-            }
-            .to_string()
-        }),
+        admm_mode: (mpc_run && variant.uses_admm()).then(|| config.solver.admm.mode.to_string()),
         frequency: match &file.task {
             TaskSpec::Force { frequency, .. } => Some(run.frequency.unwrap_or(*frequency)),
             _ => None,

@@ -391,7 +391,11 @@ pub struct TompcConfig {
 
 impl Default for TompcConfig {
     fn default() -> Self {
-        let mut solver = SolverConfig::default();
+        // ToMPC's settings start from the paper's (Table I), not the library's defaults
+        let mut solver = SolverConfig {
+            admm: tompc_admm::AdmmSettings::paper(),
+            ..SolverConfig::default()
+        };
         solver.admm.rho = 2.0;
         solver.admm.max_iterations = 80;
         // 3e-3 in row units: 0.6 mm on the distance rows (row scale 0.2 m), 30 % of the

@@ -1,0 +1,336 @@
+//! The constraints as the interior point sees them: every row of every knot's set that has a
+//! finite bound, as one scaled linear row `lo ≤ e·(x, u) ≤ hi`, with its slacks and
+//! multipliers. A box row is `G_i / s_i`; a general row `C_j z` of a polytope is `C_j G`
+//! divided by the norm of `C_j` in the rows' units, so every row is of order one.
+//!
+//! The rows' maps live in a [`Penalty`] whose per-row weights are the barrier's Σ and whose
+//! targets carry the Newton step's linear terms: the LQ of an interior-point step is the
+//! problem's LQ plus `½ Σ_i Σ_i (e_i y − c_i)²`, which the Riccati solver already takes.
+
+use faer::Mat;
+use tompc_core::{KnotConstraint, KnotPenalty, Penalty, ProblemError, Trajectory};
+
+/// Where a row comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Origin {
+    /// Row i of z (a box row, or the box part of a polytope).
+    Z(usize),
+    /// General row j of a polytope (`C_j z`).
+    General(usize),
+}
+
+/// One knot's rows and their interior-point variables (absent sides hold 0).
+pub(super) struct RowKnot {
+    origin: Vec<Origin>,
+    /// What divides row r's map and bounds.
+    unit: Vec<f64>,
+    pub lo: Vec<f64>,
+    pub hi: Vec<f64>,
+    /// e·y at the linearisation point.
+    pub gy: Vec<f64>,
+    /// e·δ of the current QP iterate, and of the last LQ solution δ⁺.
+    pub ed: Vec<f64>,
+    pub ed_plus: Vec<f64>,
+    pub s_lo: Vec<f64>,
+    pub s_hi: Vec<f64>,
+    pub l_lo: Vec<f64>,
+    pub l_hi: Vec<f64>,
+    /// The last step's directions (the predictor's, until the corrector overwrites them).
+    pub ds_lo: Vec<f64>,
+    pub ds_hi: Vec<f64>,
+    pub dl_lo: Vec<f64>,
+    pub dl_hi: Vec<f64>,
+    /// Barrier weights Σ_r = λ_lo/s_lo + λ_hi/s_hi.
+    pub sigma: Vec<f64>,
+    /// Net multipliers ν = λ_hi − λ_lo of the last solved QP (the certificate's).
+    pub nu: Vec<f64>,
+    /// ν before a polish (restored if it fails).
+    pub nu_saved: Vec<f64>,
+    /// The bound a polished row is held at.
+    pub bound: Vec<f64>,
+    /// Scratch for e·(x, u) of a trial.
+    pub scratch: Vec<f64>,
+    /// The maps before scaling, refilled each linearisation.
+    gx: Mat<f64>,
+    gu: Mat<f64>,
+}
+
+impl RowKnot {
+    fn new(origin: Vec<Origin>, nx: usize, nu: usize) -> Self {
+        let p = origin.len();
+        let zeros = || vec![0.0; p];
+        Self {
+            origin,
+            unit: vec![1.0; p],
+            lo: zeros(),
+            hi: zeros(),
+            gy: zeros(),
+            ed: zeros(),
+            ed_plus: zeros(),
+            s_lo: zeros(),
+            s_hi: zeros(),
+            l_lo: zeros(),
+            l_hi: zeros(),
+            ds_lo: zeros(),
+            ds_hi: zeros(),
+            dl_lo: zeros(),
+            dl_hi: zeros(),
+            sigma: zeros(),
+            nu: zeros(),
+            nu_saved: zeros(),
+            bound: zeros(),
+            scratch: zeros(),
+            gx: Mat::zeros(p, nx),
+            gu: Mat::zeros(p, nu),
+        }
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.origin.len()
+    }
+}
+
+/// The rows of a set, or `None` if the interior point cannot take it (a set with a cost, or
+/// neither a box nor a polytope).
+fn origins(c: &mut KnotConstraint) -> Option<Vec<Origin>> {
+    let finite = |l: f64, u: f64| l.is_finite() || u.is_finite();
+    if let Some((lower, upper)) = c.set.box_bounds() {
+        return Some(
+            (0..lower.len())
+                .filter(|&i| finite(lower[i], upper[i]))
+                .map(Origin::Z)
+                .collect(),
+        );
+    }
+    let p = c.set.as_polytope_mut()?;
+    if p.cost.is_some() {
+        return None;
+    }
+    let mut out: Vec<Origin> = (0..p.lower.len())
+        .filter(|&i| finite(p.lower[i], p.upper[i]))
+        .map(Origin::Z)
+        .collect();
+    out.extend(
+        (0..p.rows.nrows())
+            .filter(|&j| finite(p.row_lower[j], p.row_upper[j]))
+            .map(Origin::General),
+    );
+    Some(out)
+}
+
+/// Every knot's rows and the penalty that carries them into the LQ.
+pub(crate) struct Rows {
+    pub(super) knots: Vec<Option<RowKnot>>,
+    pub(super) penalty: Penalty,
+    /// The factor by which the current QP's dual residual fell since its start.
+    pub(super) dual_factor: f64,
+}
+
+impl Rows {
+    /// The rows of `constraints`, reusing `old` when its rows are the same (no allocation);
+    /// `None` if a set has no row form.
+    pub(super) fn prepare(
+        old: Option<Rows>,
+        constraints: &mut [Option<KnotConstraint>],
+        nx: usize,
+        nu: usize,
+    ) -> Result<Option<Rows>, ProblemError> {
+        let horizon = constraints.len().saturating_sub(1);
+        let mut same = old
+            .as_ref()
+            .is_some_and(|o| o.knots.len() == constraints.len());
+        let mut found = Vec::with_capacity(constraints.len());
+        for c in constraints.iter_mut() {
+            let o = match c.as_mut() {
+                None => None,
+                Some(c) => match origins(c) {
+                    Some(o) => Some(o),
+                    None => return Ok(None),
+                },
+            };
+            found.push(o);
+        }
+        if let Some(old) = &old {
+            for (k, o) in old.knots.iter().zip(&found) {
+                same &= match (k, o) {
+                    (None, None) => true,
+                    (Some(k), Some(o)) => &k.origin == o,
+                    _ => false,
+                };
+            }
+        }
+        let mut rows = match (same, old) {
+            (true, Some(old)) => old,
+            _ => {
+                let mut knots = Vec::with_capacity(found.len());
+                let mut penalty = Penalty::default();
+                for (t, o) in found.into_iter().enumerate() {
+                    let nu_t = if t < horizon { nu } else { 0 };
+                    match o {
+                        None => {
+                            knots.push(None);
+                            penalty.knots.push(None);
+                        }
+                        Some(o) => {
+                            let k = RowKnot::new(o, nx, nu_t);
+                            let p = k.len();
+                            penalty.knots.push(Some(KnotPenalty::new(
+                                Mat::zeros(p, nx),
+                                Mat::zeros(p, nu_t),
+                                vec![0.0; p],
+                            )?));
+                            knots.push(Some(k));
+                        }
+                    }
+                }
+                Rows {
+                    knots,
+                    penalty,
+                    dual_factor: 1.0,
+                }
+            }
+        };
+        rows.fill(constraints)?;
+        Ok(Some(rows))
+    }
+
+    /// The rows' maps and bounds from the sets and maps as they are now (the sets may have
+    /// been edited, nonlinear rows re-linearised).
+    pub(super) fn fill(
+        &mut self,
+        constraints: &mut [Option<KnotConstraint>],
+    ) -> Result<(), ProblemError> {
+        for ((k, p), c) in self
+            .knots
+            .iter_mut()
+            .zip(self.penalty.knots.iter_mut())
+            .zip(constraints.iter_mut())
+        {
+            let (Some(k), Some(p), Some(c)) = (k.as_mut(), p.as_mut(), c.as_mut()) else {
+                continue;
+            };
+            fill_knot(k, c);
+            p.set_map(&k.gx, &k.gu)?;
+        }
+        Ok(())
+    }
+
+    /// e·y of every row at `y` into `gy`.
+    pub(super) fn measure(&mut self, y: &Trajectory) {
+        let horizon = y.horizon();
+        for (t, (k, p)) in self.knots.iter_mut().zip(&self.penalty.knots).enumerate() {
+            if let (Some(k), Some(p)) = (k.as_mut(), p.as_ref()) {
+                let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
+                p.apply(&y.xs[t], u, &mut k.gy);
+            }
+        }
+    }
+
+    /// The largest violation of the rows by `y`, in row units.
+    pub(super) fn violation(&mut self, y: &Trajectory) -> f64 {
+        let horizon = y.horizon();
+        let mut worst = 0.0f64;
+        for (t, (k, p)) in self.knots.iter_mut().zip(&self.penalty.knots).enumerate() {
+            if let (Some(k), Some(p)) = (k.as_mut(), p.as_ref()) {
+                let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
+                p.apply(&y.xs[t], u, &mut k.scratch);
+                for ((v, lo), hi) in k.scratch.iter().zip(&k.lo).zip(&k.hi) {
+                    worst = worst.max(lo - v).max(v - hi);
+                }
+            }
+        }
+        worst
+    }
+
+    /// Writes the multipliers ν into the sets' own row space (z of each knot): `lambda` of
+    /// the knot at t.
+    pub(super) fn set_multipliers(
+        &self,
+        t: usize,
+        constraint: &mut KnotConstraint,
+        lambda: &mut [f64],
+    ) {
+        lambda.fill(0.0);
+        let Some(k) = self.knots.get(t).and_then(|k| k.as_ref()) else {
+            return;
+        };
+        let poly = constraint.set.as_polytope_mut();
+        for (r, o) in k.origin.iter().enumerate() {
+            let v = k.nu[r] / k.unit[r];
+            match (*o, &poly) {
+                (Origin::Z(i), _) => lambda[i] += v,
+                (Origin::General(j), Some(p)) => {
+                    for (i, l) in lambda.iter_mut().enumerate() {
+                        *l += p.rows[(j, i)] * v;
+                    }
+                }
+                (Origin::General(_), None) => {}
+            }
+        }
+    }
+}
+
+/// One knot's scaled maps and bounds from its constraint.
+fn fill_knot(k: &mut RowKnot, c: &mut KnotConstraint) {
+    let scale = &c.row_scale;
+    let (gx, gu) = (&c.gx, &c.gu);
+    let (nx, nu) = (gx.ncols(), gu.ncols());
+    if let Some((lower, upper)) = c.set.box_bounds() {
+        for (r, o) in k.origin.iter().enumerate() {
+            let Origin::Z(i) = *o else { continue };
+            let s = scale[i];
+            k.unit[r] = s;
+            k.lo[r] = lower[i] / s;
+            k.hi[r] = upper[i] / s;
+            for j in 0..nx {
+                k.gx[(r, j)] = gx[(i, j)] / s;
+            }
+            for j in 0..nu {
+                k.gu[(r, j)] = gu[(i, j)] / s;
+            }
+        }
+        return;
+    }
+    let Some(p) = c.set.as_polytope_mut() else {
+        return;
+    };
+    let m = p.lower.len();
+    for (r, o) in k.origin.iter().enumerate() {
+        match *o {
+            Origin::Z(i) => {
+                let s = scale[i];
+                k.unit[r] = s;
+                k.lo[r] = p.lower[i] / s;
+                k.hi[r] = p.upper[i] / s;
+                for j in 0..nx {
+                    k.gx[(r, j)] = gx[(i, j)] / s;
+                }
+                for j in 0..nu {
+                    k.gu[(r, j)] = gu[(i, j)] / s;
+                }
+            }
+            Origin::General(row) => {
+                // the row's norm in the rows' units (z_i / s_i), so it is of order one
+                let norm = (0..m)
+                    .map(|i| (p.rows[(row, i)] * scale[i]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                let s = if norm > 0.0 && norm.is_finite() {
+                    norm
+                } else {
+                    1.0
+                };
+                k.unit[r] = s;
+                k.lo[r] = p.row_lower[row] / s;
+                k.hi[r] = p.row_upper[row] / s;
+                for j in 0..nx {
+                    k.gx[(r, j)] = (0..m).map(|i| p.rows[(row, i)] * gx[(i, j)]).sum::<f64>() / s;
+                }
+                for j in 0..nu {
+                    k.gu[(r, j)] = (0..m).map(|i| p.rows[(row, i)] * gu[(i, j)]).sum::<f64>() / s;
+                }
+            }
+        }
+    }
+}
