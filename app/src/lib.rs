@@ -10,6 +10,7 @@ pub mod control;
 #[cfg(feature = "figures")]
 pub mod plots;
 pub mod scenarios;
+pub mod warnings;
 
 /// `"text"`, quoted and escaped (a newline as `\n`): how a message names a string the user gave.
 pub fn quoted(text: &str) -> String {

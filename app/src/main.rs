@@ -60,6 +60,9 @@ enum Command {
         /// Iteration budget.
         #[arg(long, default_value_t = 200)]
         max_iterations: usize,
+        /// Wall-clock budget of the solve (ms): it then ends with status `deadline`.
+        #[arg(long)]
+        deadline_ms: Option<f64>,
     },
     /// Print a URDF's joint tree, masses, limits, collision geometry (with each mesh's hull and
     /// capsule fit) and warnings.
@@ -200,11 +203,17 @@ fn run_solve<D: Dynamics>(
     mut problem: Problem<D>,
     solver: Solver,
     max_iterations: usize,
+    deadline_ms: Option<f64>,
 ) -> Result<()> {
     let settings = ShootingSettings {
         max_iterations,
+        deadline_ms,
         ..ShootingSettings::default()
     };
+    settings.validate()?;
+    for w in tompc_app::warnings::solve_command(max_iterations, deadline_ms) {
+        eprintln!("warning: {w}");
+    }
     let mut solver = Shooting::new(solver.into(), settings);
     let u0 = vec![0.0; problem.nu()];
     let mut traj = Trajectory::constant(problem.x0(), &u0, problem.horizon());
@@ -388,6 +397,7 @@ fn run() -> Result<()> {
             solver,
             horizon,
             max_iterations,
+            deadline_ms,
         } => {
             anyhow::ensure!(horizon > 0, "the horizon must be at least 1");
             match problem {
@@ -395,11 +405,13 @@ fn run() -> Result<()> {
                     pendulum_swing_up(Pendulum::default(), horizon)?,
                     solver,
                     max_iterations,
+                    deadline_ms,
                 ),
                 DemoProblem::Cartpole => run_solve(
                     cartpole_swing_up(CartPole::default(), horizon)?,
                     solver,
                     max_iterations,
+                    deadline_ms,
                 ),
             }
         }

@@ -264,7 +264,7 @@ fn rate_settings(file: &ScenarioFile, run: &RunSpec) -> ControllerSettings {
 }
 
 /// The run's overrides of the controller config.
-fn apply_overrides(config: &mut TompcConfig, run: &RunSpec) {
+pub fn apply_overrides(config: &mut TompcConfig, run: &RunSpec) {
     if let Some(v) = run.variant {
         config.task.variant = v;
     }

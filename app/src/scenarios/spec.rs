@@ -215,7 +215,9 @@ pub struct ScenarioFile {
     pub plant: PlantConfig,
     /// `[controller]` (a ToMPC config: task keys and its `[controller.admm]`...).
     pub controller: TompcConfig,
-    /// Fields that have no effect where they are (printed by the CLI before it runs).
+    /// Fields that have no effect where they are, and values that are legal but almost surely
+    /// a mistake ([`crate::warnings`]), each as `key: why` (printed by the CLI before it runs,
+    /// kept in `summary.json`).
     pub warnings: Vec<String>,
 }
 
@@ -339,6 +341,11 @@ impl ScenarioFile {
             warnings: Vec::new(),
         };
         warnings.extend(super::validate::validate(&file)?);
+        warnings.extend(
+            crate::warnings::scenario(&file)
+                .iter()
+                .map(|w| w.to_string()),
+        );
         file.warnings = warnings;
         Ok(file)
     }

@@ -95,6 +95,9 @@ pub struct RunSummaryRecord {
     pub mpc_rate_hz: Option<f64>,
     /// Warm calls that reached their deadline (their plans were not used).
     pub deadline_calls: Option<usize>,
+    /// The scenario file's warnings (`key: why`): fields without effect and values that are
+    /// legal but almost surely a mistake (`tompc_app::warnings`); empty for a clean file.
+    pub warnings: Vec<String>,
 }
 
 /// What one run produced, before it is summarised.
@@ -185,5 +188,6 @@ pub(super) fn summarize(
         plan_age_mean_s: mpc_run.then_some(s.controller.plan_age_mean_s),
         mpc_rate_hz: mpc_run.then_some(s.controller.mpc_rate_hz),
         deadline_calls: mpc_run.then_some(s.controller.deadline_calls),
+        warnings: file.warnings.clone(),
     }
 }
