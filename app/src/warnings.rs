@@ -291,6 +291,10 @@ pub fn solver_config(prefix: &str, c: &SolverConfig, needs_qp: bool) -> Vec<Warn
         &c.shooting_settings,
         &mut out,
     );
+    // one z-step QP runs to the backend's own cap: the ADMM's deadline is checked between calls
+    if let Some(n) = c.qp.max_iterations {
+        out.extend(iteration_cap(&format!("[{prefix}qp] max_iterations"), n));
+    }
     out.extend(qp_backend_missing(
         &format!("{admm} qp_backend"),
         c.qp_backend,

@@ -123,6 +123,12 @@ fn huge_iteration_caps_and_odd_deadlines() {
     warns(&f, "[controller.shooting] max_iterations", "no cap");
     let f = edited(
         SCENARIO_1,
+        "[controller.admm]\n",
+        "[controller.qp]\nmax_iterations = 4000000000\n\n[controller.admm]\n",
+    );
+    warns(&f, "[controller.qp] max_iterations", "no cap");
+    let f = edited(
+        SCENARIO_1,
         "mpc_period = 0.05\n",
         "mpc_period = 0.05\ndeadline = 1e5\n",
     );
@@ -178,4 +184,38 @@ fn a_qp_backend_this_build_lacks() {
         .err()
         .expect("an ADMM on polytopes without its backend is an error");
     assert!(format!("{e:#}").contains("osqp"), "{e:#}");
+}
+
+#[test]
+fn summary_json_records_the_warnings() {
+    // one short ADMM run with a goal out of reach and a huge cap
+    let mut f = edited(
+        SCENARIO_1,
+        "goal_offset = [0.0, 0.3, -0.1]",
+        "goal_offset = [0.0, 2.0, -0.1]",
+    );
+    let keep = f
+        .runs
+        .iter()
+        .position(|r| r.label == "ADMM ρ=2 T=10")
+        .expect("the run");
+    f.runs = vec![f.runs[keep].clone()];
+    let records = tompc_app::scenarios::run_scenario(&f, Some(0.1), |_| {}).expect("runs");
+    let dir = std::env::temp_dir().join(format!("tompc-warnings-{}", std::process::id()));
+    tompc_app::scenarios::write_outputs(&f, &records, &dir).expect("written");
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    let _ = std::fs::remove_dir_all(&dir);
+    let json: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let warnings = json[0]["warnings"].as_array().expect("a warnings array");
+    assert!(
+        warnings.iter().any(|w| w
+            .as_str()
+            .is_some_and(|w| w.starts_with("[task] goal_offset"))),
+        "{warnings:?}"
+    );
+    // a clean file records an empty list, not a missing key
+    let mut clean = ScenarioFile::from_toml_str(SCENARIO_1).expect("valid");
+    clean.runs = vec![clean.runs[keep].clone()];
+    let records = tompc_app::scenarios::run_scenario(&clean, Some(0.1), |_| {}).expect("runs");
+    assert!(records[0].summary.warnings.is_empty());
 }

@@ -117,12 +117,15 @@ impl Engine {
 
     /// Backtracking line search along the current policy from `warm` (cost `cost`); returns
     /// the accepted `(α, cost, expected decrease)` or `None`, and the last non-finite error.
+    /// A search past `deadline` ends after its current trial (a `min_step` of 1e-300 is a
+    /// thousand rollouts: the solve's budget must not wait for them).
     fn line_search<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,
         penalty: Option<&Penalty>,
         warm: &Trajectory,
         cost: f64,
+        deadline: Option<std::time::Instant>,
     ) -> Result<SearchOutcome, SolveError> {
         let s = &self.active;
         let multiple_shooting = self.variant == Variant::Fddp;
@@ -153,6 +156,9 @@ impl Engine {
                 }
                 Err(e @ SolveError::NonFinite { .. }) => last_error = Some(e),
                 Err(e) => return Err(e),
+            }
+            if past(deadline) {
+                break;
             }
             alpha *= 0.5;
         }
@@ -224,11 +230,16 @@ impl Engine {
                 return Ok(run.report(Status::Converged, gap));
             }
             run.iterations += 1;
-            let (accepted, last_error) = self.line_search(problem, penalty, warm, run.cost)?;
+            let (accepted, last_error) =
+                self.line_search(problem, penalty, warm, run.cost, deadline)?;
             let flow = match accepted {
                 Some(step) => self.take_step(problem, warm, step, &mut run, observer),
                 None => {
                     let flow = self.reject_step(problem, penalty, warm, &mut run, observer)?;
+                    // a search the deadline cut short says nothing about the regularisation
+                    if past(deadline) && !flow.is_break() {
+                        return Ok(run.report(Status::Deadline, self.lq.data.gap_norm()));
+                    }
                     if run.reg > s.reg_max {
                         if let Some(e) = last_error {
                             return Err(e);
@@ -241,7 +252,7 @@ impl Engine {
             if flow.is_break() {
                 return Ok(run.report(Status::Stopped, self.lq.data.gap_norm()));
             }
-            if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            if past(deadline) {
                 return Ok(run.report(Status::Deadline, self.lq.data.gap_norm()));
             }
         }
@@ -364,4 +375,9 @@ impl Engine {
             None => ControlFlow::Continue(()),
         }
     }
+}
+
+/// Whether `deadline` has passed (never without one).
+fn past(deadline: Option<std::time::Instant>) -> bool {
+    deadline.is_some_and(|d| std::time::Instant::now() >= d)
 }
