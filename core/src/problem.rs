@@ -5,7 +5,7 @@ use crate::cost::CostSum;
 use crate::dynamics::Dynamics;
 use crate::error::{DimensionError, ModelError, ProblemError, SolveError};
 use crate::knot_constraint::{KnotConstraint, RowLinearization};
-use crate::linalg::mat_is_finite;
+use crate::linalg::all_finite;
 use crate::quadratic::QuadraticModel;
 use crate::stage::{Stage, TerminalStage};
 use crate::trajectory::Trajectory;
@@ -48,7 +48,11 @@ impl KnotModel {
     }
 
     fn is_finite(&self) -> bool {
-        self.cost.is_finite() && mat_is_finite(self.fx.as_ref()) && mat_is_finite(self.fu.as_ref())
+        let [lxx, lux, luu] = self.cost.blocks();
+        all_finite(
+            &[&self.cost.lx, &self.cost.lu],
+            &[lxx, lux, luu, self.fx.as_ref(), self.fu.as_ref()],
+        )
     }
 }
 

@@ -3,7 +3,7 @@
 //! problem keeps per knot ([`KnotModel`](crate::KnotModel)), the ADMM penalty adds to
 //! ([`KnotPenalty::add_to_model`](crate::KnotPenalty::add_to_model)) and the solvers read.
 
-use crate::linalg::{mat_is_finite, slice_is_finite};
+use crate::linalg::all_finite;
 use faer::Mat;
 
 /// Gradient and (Gauss-Newton) Hessian of a cost at one knot (`nu = 0` at the terminal knot).
@@ -44,10 +44,11 @@ impl QuadraticModel {
 
     /// True if every entry is finite.
     pub fn is_finite(&self) -> bool {
-        slice_is_finite(&self.lx)
-            && slice_is_finite(&self.lu)
-            && mat_is_finite(self.lxx.as_ref())
-            && mat_is_finite(self.lux.as_ref())
-            && mat_is_finite(self.luu.as_ref())
+        all_finite(&[&self.lx, &self.lu], &self.blocks())
+    }
+
+    /// The Hessian blocks `ℓ_xx, ℓ_ux, ℓ_uu`.
+    pub(crate) fn blocks(&self) -> [faer::MatRef<'_, f64>; 3] {
+        [self.lxx.as_ref(), self.lux.as_ref(), self.luu.as_ref()]
     }
 }

@@ -21,7 +21,13 @@ pub struct TermData {
     arr: Vec<f64>,
     /// Row span `[a, b)` of the nonzero entries of each column of `rx`, then of `ru`.
     spans: Vec<(usize, usize)>,
+    /// Per row, the columns (of `rx`, then of `ru`) whose span holds it (bit j: column j);
+    /// empty if there are more than [`MASK_COLUMNS`] columns.
+    row_columns: Vec<u128>,
 }
+
+/// Most columns (`ndx + nu`) the bit sets of [`TermData::row_columns`] hold.
+const MASK_COLUMNS: usize = 128;
 
 /// Workspace of a [`CostSum`] at one knot.
 #[derive(Debug, Clone)]
@@ -47,6 +53,11 @@ impl<S: 'static> CostSum<S> {
                         ar: vec![0.0; m],
                         arr: vec![0.0; m],
                         spans: vec![(0, 0); self.ndx + self.nu],
+                        row_columns: if self.ndx + self.nu <= MASK_COLUMNS {
+                            vec![0; m]
+                        } else {
+                            Vec::new()
+                        },
                     }
                 })
                 .collect(),
@@ -122,8 +133,11 @@ impl TermData {
     /// Adds this term's gradient and Gauss-Newton Hessian, with weight `w`, into `model`
     /// (`ndx` columns of `rx`); `ar`, `arr` hold the activation's derivatives.
     fn add_gauss_newton(&mut self, ndx: usize, w: f64, model: &mut QuadraticModel) {
-        for v in self.ar.iter_mut().chain(self.arr.iter_mut()) {
-            *v *= w;
+        if w != 1.0 {
+            // (a weight of 1 would leave every entry as it is)
+            for v in self.ar.iter_mut().chain(self.arr.iter_mut()) {
+                *v *= w;
+            }
         }
         self.find_spans(ndx);
         let QuadraticModel {
@@ -145,8 +159,80 @@ impl TermData {
                 lu[j] += dot(&self.ru.col_as_slice(j)[a..b], &g[a..b]);
             }
         }
-        self.add_state_hessian(xs, us, lxx, lux);
-        self.add_control_hessian(us, luu);
+        if self.row_columns.len() == self.r.len() {
+            self.add_hessian_overlapping(ndx, lxx, lux, luu);
+        } else {
+            self.add_state_hessian(xs, us, lxx, lux);
+            self.add_control_hessian(us, luu);
+        }
+    }
+
+    /// The Hessian blocks of [`TermData::add_state_hessian`] and
+    /// [`TermData::add_control_hessian`], the same sums, visiting only the column pairs whose
+    /// spans overlap (found through [`TermData::row_columns`]) instead of testing every pair:
+    /// each entry still receives one sum per term, over the same rows in the same order.
+    fn add_hessian_overlapping(
+        &mut self,
+        ndx: usize,
+        lxx: &mut Mat<f64>,
+        lux: &mut Mat<f64>,
+        luu: &mut Mat<f64>,
+    ) {
+        self.row_columns.fill(0);
+        for (j, &(a, b)) in self.spans.iter().enumerate() {
+            for m in &mut self.row_columns[a..b.max(a)] {
+                *m |= 1u128 << j;
+            }
+        }
+        let h = &self.arr[..];
+        let column = |j: usize| {
+            if j < ndx {
+                self.rx.col_as_slice(j)
+            } else {
+                self.ru.col_as_slice(j - ndx)
+            }
+        };
+        for (k, &sk) in self.spans.iter().enumerate() {
+            if sk.0 >= sk.1 {
+                continue;
+            }
+            // the columns j ≥ k whose span meets column k's
+            let mut partners = self.row_columns[sk.0..sk.1]
+                .iter()
+                .fold(0u128, |acc, m| acc | m)
+                >> k
+                << k;
+            let ck = column(k);
+            while partners != 0 {
+                let j = partners.trailing_zeros() as usize;
+                partners &= partners - 1;
+                let sj = self.spans[j];
+                let (a, b) = (sj.0.max(sk.0), sj.1.min(sk.1));
+                let cj = column(j);
+                let s: f64 = cj[a..b]
+                    .iter()
+                    .zip(&h[a..b])
+                    .zip(&ck[a..b])
+                    .map(|((x, hi), y)| x * (hi * y))
+                    .sum();
+                match (j < ndx, k < ndx) {
+                    (true, _) => {
+                        lxx[(j, k)] += s;
+                        if j != k {
+                            lxx[(k, j)] += s;
+                        }
+                    }
+                    (false, true) => lux[(j - ndx, k)] += s,
+                    (false, false) => {
+                        let (j, k) = (j - ndx, k - ndx);
+                        luu[(j, k)] += s;
+                        if j != k {
+                            luu[(k, j)] += s;
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// The nonzero row span of every column of `rx` (the first `ndx` spans), then of `ru`.

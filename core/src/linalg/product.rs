@@ -2,6 +2,7 @@
 
 use super::{col_slice, row_slice};
 use faer::linalg::matmul::matmul;
+use faer::reborrow::ReborrowMut;
 use faer::{Accum, ColMut, ColRef, MatMut, MatRef, Par};
 
 /// Below this many multiply-adds a plain loop beats faer's general kernel, whose per-call
@@ -91,8 +92,21 @@ fn small_gemm(
 /// measured on the Panda FDDP solve it beats [`gemm`]'s plain loop there. Smaller shapes and
 /// row-major (transposed) views keep the loop (faer's row-major kernel copies the vector first).
 #[inline]
-pub fn gemv(dst: ColMut<'_, f64>, add: bool, a: MatRef<'_, f64>, x: ColRef<'_, f64>, alpha: f64) {
+pub fn gemv(
+    mut dst: ColMut<'_, f64>,
+    add: bool,
+    a: MatRef<'_, f64>,
+    x: ColRef<'_, f64>,
+    alpha: f64,
+) {
     if a.nrows() * a.ncols() >= 64 && a.row_stride() == 1 {
+        if super::fma::fma_path() {
+            // faer's kernel without its dispatch (the same FMAs in the same order)
+            if let Some(y) = dst.rb_mut().try_as_col_major_mut() {
+                super::fma::matvec(y.as_slice_mut(), add, a, x, alpha);
+                return;
+            }
+        }
         let accum = if add { Accum::Add } else { Accum::Replace };
         matmul(dst.as_mat_mut(), accum, a, x.as_mat(), alpha, Par::Seq);
         return;

@@ -51,26 +51,128 @@ pub fn norm_inf(a: &[f64]) -> f64 {
 /// True if every entry of the slice is finite.
 #[inline]
 pub fn slice_is_finite(a: &[f64]) -> bool {
-    // An entry is not finite iff its exponent field is all ones; adding one unit of the
-    // exponent's lowest bit to the masked field carries into the sign bit exactly then. The OR
-    // over all entries is an integer reduction, which the compiler vectorises.
-    const EXP: u64 = 0x7ff0_0000_0000_0000;
-    const ONE: u64 = 1 << 52;
-    let bad = a
-        .iter()
-        .fold(0u64, |acc, v| acc | ((v.to_bits() & EXP) + ONE));
-    bad >> 63 == 0
+    all_finite(&[a], &[])
 }
 
 /// True if every entry of the matrix is finite.
 pub fn mat_is_finite(m: MatRef<'_, f64>) -> bool {
-    (0..m.ncols()).all(|j| match col_slice(m, j) {
-        Some(c) => slice_is_finite(c),
-        None => {
-            let c = m.col(j);
-            (0..m.nrows()).all(|i| c[i].is_finite())
+    all_finite(&[], &[m])
+}
+
+/// True if every entry of all the slices and matrices is finite: one pass without early exit
+/// (the common case is all finite), cheaper than testing each in turn.
+pub fn all_finite(slices: &[&[f64]], mats: &[MatRef<'_, f64>]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if super::fma::fma_path() {
+            // SAFETY: the CPU has AVX2 (just checked).
+            return unsafe { nonfinite_bits_avx2(slices, mats) } >> 63 == 0;
         }
-    })
+    }
+    nonfinite_bits_all(slices, mats) >> 63 == 0
+}
+
+/// [`nonfinite_bits_all`] in AVX2 registers: four entries per step, a column's last partial
+/// step masked (masked-off lanes read as 0.0, which is finite).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+unsafe fn nonfinite_bits_avx2(slices: &[&[f64]], mats: &[MatRef<'_, f64>]) -> u64 {
+    use std::arch::x86_64::*;
+    let exp = _mm256_set1_epi64x(0x7ff0_0000_0000_0000);
+    let one = _mm256_set1_epi64x(1 << 52);
+    let mut acc = _mm256_setzero_si256();
+    let mut add = |c: &[f64]| {
+        let n = c.len();
+        if n < 4 {
+            for v in c {
+                let t = _mm256_set1_epi64x(v.to_bits() as i64);
+                acc = _mm256_or_si256(acc, _mm256_add_epi64(_mm256_and_si256(t, exp), one));
+            }
+            return;
+        }
+        let p = c.as_ptr();
+        let mut step = |i: usize| {
+            // SAFETY: entries i .. i + 4 of `c` (i + 4 ≤ n).
+            let v = unsafe { _mm256_loadu_pd(p.add(i)) };
+            let t = _mm256_add_epi64(_mm256_and_si256(_mm256_castpd_si256(v), exp), one);
+            acc = _mm256_or_si256(acc, t);
+        };
+        let mut i = 0;
+        while i + 4 <= n {
+            step(i);
+            i += 4;
+        }
+        if i < n {
+            // the last four entries again (an OR does not mind seeing some twice)
+            step(n - 4);
+        }
+    };
+    let mut bad = 0;
+    for s in slices {
+        add(s);
+    }
+    for m in mats {
+        if m.row_stride() == 1 && m.col_stride() >= m.nrows() as isize {
+            let (p, cs, rows) = (m.as_ptr(), m.col_stride() as usize, m.nrows());
+            for j in 0..m.ncols() {
+                // SAFETY: column j's `rows` contiguous entries (checked strides).
+                add(unsafe { std::slice::from_raw_parts(p.add(j * cs), rows) });
+            }
+            continue;
+        }
+        for j in 0..m.ncols() {
+            match col_slice(*m, j) {
+                Some(c) => add(c),
+                None => {
+                    let c = m.col(j);
+                    bad |= (0..m.nrows()).fold(0, |acc, i| acc | nonfinite_bits(&[c[i]]));
+                }
+            }
+        }
+    }
+    let signs = _mm256_movemask_pd(_mm256_castsi256_pd(acc));
+    bad | if signs != 0 { 1 << 63 } else { 0 }
+}
+
+#[inline(always)]
+fn nonfinite_bits_all(slices: &[&[f64]], mats: &[MatRef<'_, f64>]) -> u64 {
+    let mut bad = 0;
+    for s in slices {
+        bad |= nonfinite_bits(s);
+    }
+    for m in mats {
+        for j in 0..m.ncols() {
+            bad |= match col_slice(*m, j) {
+                Some(c) => nonfinite_bits(c),
+                None => {
+                    let c = m.col(j);
+                    (0..m.nrows()).fold(0, |acc, i| acc | nonfinite_bits(&[c[i]]))
+                }
+            };
+        }
+    }
+    bad
+}
+
+/// The sign bit of the result is set iff some entry is not finite: an entry is not finite iff
+/// its exponent field is all ones; adding one unit of the exponent's lowest bit to the masked
+/// field carries into the sign bit exactly then. ORs of several results combine them. Four
+/// lanes at a time (one AVX2 register: short columns of 7 or 14 entries would otherwise all go
+/// to the scalar tail of the compiler's wider unrolled loop).
+#[inline(always)]
+fn nonfinite_bits(a: &[f64]) -> u64 {
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    const ONE: u64 = 1 << 52;
+    let lane = |v: &f64| (v.to_bits() & EXP) + ONE;
+    let chunks = a.chunks_exact(4);
+    let tail = chunks.remainder().iter().fold(0u64, |acc, v| acc | lane(v));
+    let mut acc = [0u64; 4];
+    for c in chunks {
+        for (o, v) in acc.iter_mut().zip(c) {
+            *o |= lane(v);
+        }
+    }
+    tail | acc[0] | acc[1] | acc[2] | acc[3]
 }
 
 #[cfg(test)]
