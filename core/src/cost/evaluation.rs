@@ -2,7 +2,7 @@
 
 use super::CostSum;
 use crate::error::ModelError;
-use crate::linalg::dot;
+use crate::linalg::{dot, nonzero_spans};
 use crate::quadratic::QuadraticModel;
 use faer::Mat;
 
@@ -238,12 +238,8 @@ impl TermData {
     /// The nonzero row span of every column of `rx` (the first `ndx` spans), then of `ru`.
     fn find_spans(&mut self, ndx: usize) {
         let (xs, us) = self.spans.split_at_mut(ndx);
-        for (j, sp) in xs.iter_mut().enumerate() {
-            *sp = nonzero_span(self.rx.col_as_slice(j));
-        }
-        for (j, sp) in us.iter_mut().enumerate() {
-            *sp = nonzero_span(self.ru.col_as_slice(j));
-        }
+        nonzero_spans(self.rx.as_ref(), xs);
+        nonzero_spans(self.ru.as_ref(), us);
     }
 
     /// The blocks of the Hessian against the state columns: `lxx` (both halves) and `lux`.
@@ -294,17 +290,6 @@ impl TermData {
             }
         }
     }
-}
-
-/// Half-open range of the entries of `col` that are not zero (`(n, n)` for an all-zero column;
-/// NaN counts as nonzero).
-#[inline]
-fn nonzero_span(col: &[f64]) -> (usize, usize) {
-    let Some(a) = col.iter().position(|v| *v != 0.0) else {
-        return (col.len(), col.len());
-    };
-    let b = col.iter().rposition(|v| *v != 0.0).map_or(a, |b| b + 1);
-    (a, b)
 }
 
 /// `Σ_i m[i, j] · (h[i] · ck[i])` over the overlap of the spans `sj` (of column j of `m`) and

@@ -10,6 +10,7 @@ pub use cholesky::{
     cholesky_in_place, cholesky_solve_in_place, cholesky_solve_transposed_in_place,
 };
 pub use product::{affine, gemm, gemv};
+pub(crate) use vector::nonzero_spans;
 pub use vector::{all_finite, axpy, dot, dot_4way, mat_is_finite, norm_inf, slice_is_finite};
 
 use faer::{MatMut, MatRef};

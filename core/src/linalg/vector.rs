@@ -154,6 +154,67 @@ fn nonfinite_bits_all(slices: &[&[f64]], mats: &[MatRef<'_, f64>]) -> u64 {
     bad
 }
 
+/// Writes into `out[j]` the half-open row range `[a, b)` from the first to past the last entry
+/// of column j of `m` that is not zero (NaN counts as not zero; `(n, n)` for a zero column of
+/// n rows). Up to 64 rows on AVX2: one compare per four rows into a row bit set.
+pub(crate) fn nonzero_spans(m: MatRef<'_, f64>, out: &mut [(usize, usize)]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if m.nrows() <= 64
+            && m.row_stride() == 1
+            && m.col_stride() >= m.nrows() as isize
+            && super::fma::fma_path()
+        {
+            // SAFETY: the CPU has AVX2 (just checked), the strides too.
+            unsafe { nonzero_spans_avx2(m, out) };
+            return;
+        }
+    }
+    for (j, o) in out.iter_mut().enumerate().take(m.ncols()) {
+        let col = m.col(j);
+        let n = m.nrows();
+        *o = match (0..n).position(|i| col[i] != 0.0) {
+            None => (n, n),
+            Some(a) => (a, (0..n).rposition(|i| col[i] != 0.0).map_or(a, |b| b + 1)),
+        };
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+unsafe fn nonzero_spans_avx2(m: MatRef<'_, f64>, out: &mut [(usize, usize)]) {
+    use std::arch::x86_64::*;
+    let (p, cs, n) = (m.as_ptr(), m.col_stride() as usize, m.nrows());
+    let zero = _mm256_setzero_pd();
+    let tail = super::fma::lane_mask(n % 4);
+    for (j, o) in out.iter_mut().enumerate().take(m.ncols()) {
+        // SAFETY: column j's n rows (checked strides); the tail mask keeps loads inside them.
+        let col = unsafe { p.add(j * cs) };
+        let mut bits = 0u64;
+        let mut i = 0;
+        while i + 4 <= n {
+            let v = unsafe { _mm256_loadu_pd(col.add(i)) };
+            let nz = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(v, zero)) as u64;
+            bits |= nz << i;
+            i += 4;
+        }
+        if i < n {
+            // masked-off lanes read 0.0: not counted
+            let v = unsafe { _mm256_maskload_pd(col.add(i), tail) };
+            let nz = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(v, zero)) as u64;
+            bits |= nz << i;
+        }
+        *o = if bits == 0 {
+            (n, n)
+        } else {
+            (
+                bits.trailing_zeros() as usize,
+                64 - bits.leading_zeros() as usize,
+            )
+        };
+    }
+}
+
 /// The sign bit of the result is set iff some entry is not finite: an entry is not finite iff
 /// its exponent field is all ones; adding one unit of the exponent's lowest bit to the masked
 /// field carries into the sign bit exactly then. ORs of several results combine them. Four
@@ -179,6 +240,30 @@ fn nonfinite_bits(a: &[f64]) -> u64 {
 mod tests {
     use super::*;
     use faer::Mat;
+
+    #[test]
+    fn nonzero_spans_match_the_scalar_scan() {
+        let specials = [0.0, -0.0, 1.0, f64::NAN, -2.0, 0.0, 0.0, 5e-324];
+        for rows in [0, 1, 3, 4, 5, 7, 8, 13, 20, 64, 65] {
+            let m = Mat::from_fn(rows, 9, |i, j| {
+                if (i * 7 + j * 3) % (j + 2) == 0 {
+                    specials[(i + j) % specials.len()]
+                } else {
+                    0.0
+                }
+            });
+            let mut got = vec![(0, 0); 9];
+            nonzero_spans(m.as_ref(), &mut got);
+            for (j, g) in got.iter().enumerate() {
+                let col: Vec<f64> = (0..rows).map(|i| m[(i, j)]).collect();
+                let expected = match col.iter().position(|v| *v != 0.0) {
+                    None => (rows, rows),
+                    Some(a) => (a, col.iter().rposition(|v| *v != 0.0).unwrap() + 1),
+                };
+                assert_eq!(*g, expected, "{rows} rows, column {j}");
+            }
+        }
+    }
 
     #[test]
     fn finiteness_checks_see_every_entry() {
