@@ -8,8 +8,13 @@
 //!    in closed form for boxes, through the knot's own QP backend otherwise;
 //! 3. dual update `w_t += G_t y_t − z_t`.
 //!
-//! Two modes ([`AdmmMode`]):
-//! - `Paper` (default): the paper's scheme. The y-step is `shooting_iterations` iterations of the
+//! Three modes ([`AdmmMode`]):
+//! - `InteriorPoint` (the default, [`AdmmSettings::default`]): SQP whose QP, the constrained
+//!   LQ of each linearisation, is solved by a stage-wise primal-dual interior point on the
+//!   shooting solver's Riccati recursion and polished on its active set; no ADMM splitting
+//!   (the QP backends are not called). For sets with a row form; others run the linearized
+//!   mode.
+//! - `Paper` ([`AdmmSettings::paper`]): the paper's scheme. The y-step is `shooting_iterations` iterations of the
 //!   shooting solver on the nonlinear problem (inexact ADMM); one scalar ρ on every row.
 //! - `Linearized` (ToMPC's default): the SQP / real-time-iteration pattern. Each linearisation
 //!   evaluates the model and its derivatives once and factorises the LQ subproblem with the

@@ -74,7 +74,11 @@ fn runaway_settings_end_by_the_deadline_in_both_modes() {
         gap_tolerance: 0.0,
         ..ShootingSettings::default()
     };
-    for mode in [AdmmMode::Paper, AdmmMode::Linearized] {
+    for mode in [
+        AdmmMode::Paper,
+        AdmmMode::Linearized,
+        AdmmMode::InteriorPoint,
+    ] {
         for rho in [1e-8, 1e8] {
             let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
             problem

@@ -70,12 +70,13 @@ def load_model(urdf):
     return model
 
 
-def build_problem(model, T):
+def build_problem(model, T, q0=None):
+    q0 = Q0 if q0 is None else np.asarray(q0, dtype=float)
     state = crocoddyl.StateMultibody(model)
     actuation = crocoddyl.ActuationModelFull(state)
     nu = actuation.nu
     fid = model.getFrameId(HAND)
-    x0 = np.concatenate([Q0, np.zeros(model.nv)])
+    x0 = np.concatenate([q0, np.zeros(model.nv)])
 
     def placement():
         return crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelFramePlacement(state, fid, M_REF, nu))
@@ -98,7 +99,7 @@ def build_problem(model, T):
     terminal = crocoddyl.IntegratedActionModelEuler(
         crocoddyl.DifferentialActionModelFreeFwdDynamics(state, actuation, term_costs), 0.0)
     problem = crocoddyl.ShootingProblem(x0, [running] * T, terminal)
-    u0 = pin.computeGeneralizedGravity(model, model.createData(), Q0)
+    u0 = pin.computeGeneralizedGravity(model, model.createData(), q0)
     return problem, x0, u0
 
 

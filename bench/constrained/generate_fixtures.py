@@ -61,11 +61,12 @@ def state_bounds(spec, nq, nv):
 
 def build(model, spec, box_controls=False):
     """The reach with the variant's bounds as Crocoddyl constraints (CSQP), or with control
-    limits on the action models (BoxFDDP)."""
+    limits on the action models (BoxFDDP); `spec` may name its own horizon and q0."""
     state = crocoddyl.StateMultibody(model)
     actuation = crocoddyl.ActuationModelFull(state)
     nu, nq, nv = actuation.nu, model.nq, model.nv
-    base, x0, u0 = reach.build_problem(model, T)
+    horizon = spec.get("horizon", T)
+    base, x0, u0 = reach.build_problem(model, horizon, spec.get("q0"))
     lo, hi = state_bounds(spec, nq, nv)
     has_state = np.isfinite(lo).any() or np.isfinite(hi).any()
 
@@ -91,7 +92,7 @@ def build(model, spec, box_controls=False):
 
     running = remodel(base.runningModels[0], True, reach.DT)
     terminal = remodel(base.terminalModel, False, 0.0)
-    problem = crocoddyl.ShootingProblem(x0, [running] * T, terminal)
+    problem = crocoddyl.ShootingProblem(x0, [running] * horizon, terminal)
     try:
         problem.nthreads = 1  # one thread, as the tompc side
     except Exception:
@@ -135,7 +136,8 @@ def csqp(problem, x0, u0, maxiter, tight=True):
         s.max_qp_iters = 10000
     else:
         s.termination_tolerance = 1e-4
-    xs, us = [x0.copy() for _ in range(T + 1)], [u0.copy() for _ in range(T)]
+    horizon = len(problem.runningModels)
+    xs, us = [x0.copy() for _ in range(horizon + 1)], [u0.copy() for _ in range(horizon)]
     c0 = time.perf_counter()
     s.solve(xs, us, maxiter, False)
     return s, time.perf_counter() - c0
@@ -218,20 +220,64 @@ def solve_variant(model, name, spec):
     return out
 
 
+# Problems of the same kind that the test fixture does not hold (other horizons, tighter
+# bounds, other start configurations): the benchmark's held-out set (`--unseen FILE`).
+Q0_B = [0.3, -0.5, 0.2, -2.0, 0.1, 1.8, 0.5]
+UNSEEN = {
+    "speed-T50": {"horizon": 50, "speed": [0.4] * 7, "torque": None, "q_upper": None},
+    "torque-T40": {"horizon": 40, "speed": None, "torque": [5, 5, 5, 20, 2.5, 2.5, 2.5],
+                   "q_upper": None},
+    "position-q0b": {"horizon": 30, "q0": Q0_B, "speed": None, "torque": None,
+                     "q_upper": [[2, 0.7]]},
+    "mixed-T50": {"horizon": 50, "speed": [0.6] * 7, "torque": [8, 8, 8, 20, 4, 4, 4],
+                  "q_upper": [[2, 0.7]]},
+    "speed-q0b-T40": {"horizon": 40, "q0": Q0_B, "speed": [0.4] * 7, "torque": None,
+                      "q_upper": None},
+}
+
+
+def unseen(model, path):
+    """CSQP's optimum (tolerance 1e-8, QP 1e-10: its time is the 1e-8 figure) and its time to
+    1e-4 with default QP settings, per held-out case, written to `path`."""
+    cases = {}
+    for name, spec in UNSEEN.items():
+        problem, x0, u0 = build(model, spec)
+        s, tight = csqp(problem, x0, u0, 200)
+        xs, us = copy_solution(s)
+        cost = cost_of(problem, xs, us)
+        cases[name] = {
+            "bounds": spec,
+            "csqp": {"cost": cost, "iterations": int(s.iter), "kkt": float(s.KKT),
+                     "violation": violation(spec, xs, us), "gap": gap(problem, xs, us),
+                     "seconds_1e-8": tight,
+                     "to_1e-4": time_to_accuracy(csqp_defaults, problem, spec, x0, u0, cost)},
+        }
+        print(json.dumps({"case": name, **cases[name]["csqp"]}), flush=True)
+    with open(path, "w") as f:
+        json.dump({"generator": "bench/constrained/generate_fixtures.py --unseen",
+                   "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                   "cases": cases}, f, indent=1)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--urdf", required=True)
     ap.add_argument("--out")
     ap.add_argument("--timing-only")
+    ap.add_argument("--unseen")
     a = ap.parse_args()
     model = reach.load_model(a.urdf)
     reach.check_integrator(model)
+    if a.unseen:
+        unseen(model, a.unseen)
+        return
     if a.timing_only:
         best = json.load(open(a.timing_only))["variants"]
         for name, spec in VARIANTS.items():
             problem, x0, u0 = build(model, spec)
             cost = best[name]["csqp"]["cost"]
-            line = {"variant": name, "csqp": time_to_accuracy(csqp_defaults, problem, spec, x0, u0, cost)}
+            line = {"variant": name, "csqp": time_to_accuracy(csqp_defaults, problem, spec, x0, u0, cost),
+                    "csqp_1e-8_seconds": csqp(problem, x0, u0, 200)[1]}
             if name == "torque":
                 bproblem, _, _ = build(model, spec, box_controls=True)
                 line["boxfddp"] = time_to_accuracy(boxfddp, bproblem, spec, x0, u0, cost)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates problems/tests/fixtures/constrained_reach.json: the constrained Panda
 # reach solved by mim-solvers' CSQP and Crocoddyl's BoxFDDP. One command from a clean clone:
-#     bench/constrained/run.sh [--timing-only]
+#     bench/constrained/run.sh [--timing-only | --unseen]
 # Makes (or reuses) the venv of bench/compare/run.sh, with mim-solvers added; the venv's
 # place can be overridden with TOMPC_COMPARE_VENV.
 set -euo pipefail
@@ -23,7 +23,11 @@ shutil.copyfile(erd.load("panda").urdf, sys.argv[1])
 PYEOF
 mkdir -p "$REPO/problems/tests/fixtures"
 FIXTURE="$REPO/problems/tests/fixtures/constrained_reach.json"
-if [[ "${1:-}" == "--timing-only" ]]; then
+if [[ "${1:-}" == "--unseen" ]]; then
+  # the held-out cases (other horizons, bounds, starts): CSQP's optima and times
+  "$VENV/bin/python" "$HERE/generate_fixtures.py" --urdf "$WORK/panda.urdf" \
+    --unseen "$REPO/problems/tests/fixtures/constrained_reach_unseen.json"
+elif [[ "${1:-}" == "--timing-only" ]]; then
   # CSQP's and BoxFDDP's time to 1e-4 against the stored optima (the fixture is not touched)
   "$VENV/bin/python" "$HERE/generate_fixtures.py" --urdf "$WORK/panda.urdf" --timing-only "$FIXTURE"
 else

@@ -4,7 +4,8 @@
 //!
 //! ```text
 //! cargo run --release -p tompc-examples --example constrained_reach [-- --mode linearized
-//!     --variants speed,torque --solvers fddp,ilqr --routes box,dense --tolerance 1e-6]
+//!     --variants speed,torque --solvers fddp,ilqr --routes box,dense --tolerance 1e-6
+//!     --accuracy 1e-4 --fewest --unseen --timed]
 //! ```
 //!
 //! Per combination: status, ADMM iterations and linearisations, cost against the reference,
@@ -18,14 +19,16 @@ use std::sync::Arc;
 use tompc_admm::{AdmmMode, AdmmSettings};
 use tompc_ddp::ShootingKind;
 use tompc_multibody::Model;
-use tompc_problems::panda::{reference_cost, solve_constrained_reach, ReachBounds, ReachSolve};
+use tompc_problems::panda::{
+    reference_cost, solve_reach_case, unseen_cases, ReachBounds, ReachCase, ReachSolve,
+};
 use tompc_qp_backends::QpBackendKind;
 
 #[derive(Parser)]
 #[command(about = "constrained Panda reach against CSQP / BoxFDDP")]
 struct Args {
-    /// "linearized" or "paper".
-    #[arg(long, default_value = "linearized")]
+    /// "interior_point" (the library's default), "linearized" or "paper".
+    #[arg(long, default_value = "interior_point")]
     mode: String,
     /// Variants, comma separated (speed, torque, position, mixed).
     #[arg(long, default_value = "speed,torque,position,mixed")]
@@ -59,22 +62,29 @@ struct Args {
     /// tightening the tolerance.
     #[arg(long)]
     fewest: bool,
+    /// The held-out cases (`problems/tests/fixtures/constrained_reach_unseen.json`) instead
+    /// of the fixture's variants.
+    #[arg(long)]
+    unseen: bool,
+    /// Also print the fastest of three solves at `--tolerance`.
+    #[arg(long)]
+    timed: bool,
 }
 
-/// One combination of the sweep: a variant of the reach, a shooting solver and a z-step route
-/// (`None`: the closed-form box clamp).
+/// One combination of the sweep: a reach (a fixture variant or a held-out case), a shooting
+/// solver and a z-step route (`None`: the closed-form box clamp).
 #[derive(Clone, Copy)]
-struct Case {
-    variant: ReachBounds,
+struct Case<'a> {
+    name: &'a str,
+    reach: &'a ReachCase,
     shooting: ShootingKind,
     route: Option<QpBackendKind>,
 }
 
 fn solve(model: &Arc<Model>, case: Case, settings: &AdmmSettings) -> Result<ReachSolve> {
-    solve_constrained_reach(
+    solve_reach_case(
         model.clone(),
-        30,
-        case.variant,
+        case.reach,
         case.shooting,
         case.route,
         *settings,
@@ -158,7 +168,7 @@ fn admm_settings(args: &Args, mode: AdmmMode, tol: f64) -> AdmmSettings {
 
 fn print_header() {
     println!(
-        "{:<9} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10} {:>9} {:>9} {:>9} {:>9} {:>10}",
+        "{:<13} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10} {:>9} {:>9} {:>9} {:>9} {:>10}",
         "variant",
         "solv",
         "route",
@@ -177,8 +187,8 @@ fn print_header() {
 /// One table row: the case, its solve and its cost relative to the reference.
 fn print_row(case: Case, o: &ReachSolve, rel: f64) {
     println!(
-        "{:<9} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10.2e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9} {:>10.1}",
-        case.variant.name(),
+        "{:<13} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10.2e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9} {:>10.1}",
+        case.name,
         case.shooting,
         case.route.map_or("box", |k| k.name()),
         o.report.status,
@@ -265,29 +275,58 @@ fn run() -> Result<()> {
     let choices = Choices::parse(&args)?;
     let settings = |tol: f64| admm_settings(&args, choices.mode, tol);
     print_header();
-    for &variant in &choices.variants {
-        let reference = reference_cost(variant).map_err(|e| anyhow!("{e}"))?;
+    // the fixture's variants at T = 30, or the held-out cases with their CSQP optima
+    let reaches: Vec<(String, ReachCase, f64)> = if args.unseen {
+        unseen_cases().map_err(|e| anyhow!("{e}"))?
+    } else {
+        choices
+            .variants
+            .iter()
+            .map(|v| {
+                Ok((
+                    v.name().to_string(),
+                    v.case(30),
+                    reference_cost(*v).map_err(|e| anyhow!("{e}"))?,
+                ))
+            })
+            .collect::<Result<_>>()?
+    };
+    for (name, reach, reference) in &reaches {
         for &shooting in &choices.solvers {
             for &route in &choices.routes {
                 if route.is_some_and(|k| !k.is_available()) {
                     continue;
                 }
                 let case = Case {
-                    variant,
+                    name,
+                    reach,
                     shooting,
                     route,
                 };
                 let o = solve(&model, case, &settings(args.tolerance))?;
                 let rel = (o.cost - reference) / reference;
                 print_row(case, &o, rel);
+                if args.timed {
+                    let best = (0..3)
+                        .map(|_| solve(&model, case, &settings(args.tolerance)))
+                        .collect::<Result<Vec<_>>>()?
+                        .into_iter()
+                        .map(|o| o.seconds)
+                        .fold(f64::INFINITY, f64::min);
+                    println!(
+                        "    at tolerance {:e}: {:.2} ms (fastest of 3)",
+                        args.tolerance,
+                        best * 1e3
+                    );
+                }
                 if let Some(acc) = args.accuracy {
                     if args.fewest {
-                        fewest_to_accuracy(&model, case, reference, acc, |n| AdmmSettings {
+                        fewest_to_accuracy(&model, case, *reference, acc, |n| AdmmSettings {
                             max_linearizations: n,
                             ..settings(acc)
                         })?;
                     } else {
-                        time_to_accuracy(&model, case, reference, acc, settings)?;
+                        time_to_accuracy(&model, case, *reference, acc, settings)?;
                     }
                 }
             }

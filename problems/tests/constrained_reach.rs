@@ -264,3 +264,28 @@ fn linearized_defaults_are_honest_too() {
         );
     }
 }
+
+/// The held-out cases (other horizons up to 50, tighter bounds, another start; CSQP's optima
+/// in `tests/fixtures/constrained_reach_unseen.json`): the defaults reach each optimum,
+/// certified, with FDDP and through the dense backend.
+#[test]
+fn the_defaults_reach_the_held_out_optima() {
+    let cases = tompc_problems::panda::unseen_cases().expect("the held-out fixture");
+    assert!(cases.len() >= 5);
+    for (name, case, reference) in &cases {
+        for route in [None, Some(QpBackendKind::Dense)] {
+            let o = tompc_problems::panda::solve_reach_case(
+                model(),
+                case,
+                ShootingKind::Fddp,
+                route,
+                AdmmSettings::default(),
+            )
+            .expect("solves");
+            let rel = (o.cost - reference).abs() / reference;
+            assert_eq!(o.report.status, Status::Converged, "{name} {route:?}");
+            assert!(rel <= 1e-9, "{name} {route:?}: cost rel {rel:e}");
+            assert!(o.violation <= 1e-7 && o.gap <= 1e-7, "{name} {route:?}");
+        }
+    }
+}

@@ -158,7 +158,10 @@ class Obstacle:
 class SolverConfig:
     """The [admm], [shooting] and [qp] sections of a solver TOML, as the Rust side reads them."""
 
-    def __new__(cls) -> SolverConfig: ...
+    def __new__(cls) -> SolverConfig:
+        """The defaults: FDDP, the dense backend, the interior-point mode (`mode = "paper"`
+        in [admm] gives the paper's scheme, `"linearized"` the linearized ADMM)."""
+        ...
     @staticmethod
     def from_toml(text: str) -> SolverConfig: ...
     @staticmethod

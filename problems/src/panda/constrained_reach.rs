@@ -47,35 +47,83 @@ impl ReachBounds {
 
     /// (state bounds on x = (q, q̇), control bounds on τ) for a 7-joint arm.
     pub fn bounds(self) -> (Vec<Bound>, Vec<Bound>) {
-        let speed = |v: f64| {
-            (0..7)
-                .map(|i| Bound::symmetric(7 + i, v))
-                .collect::<Vec<_>>()
+        self.case(30).bounds()
+    }
+
+    /// The largest bound violation of `y` in the bounds' own units (rad, rad/s, N·m):
+    /// state bounds at knots 1..=T, control bounds at 0..T.
+    pub fn violation(self, y: &Trajectory) -> f64 {
+        self.case(30).violation(y)
+    }
+
+    /// The variant as a [`ReachCase`] of horizon `horizon` from the comparison's q0.
+    pub fn case(self, horizon: usize) -> ReachCase {
+        let q3 = vec![(2, 0.8)];
+        let (speed, torque, q_upper) = match self {
+            Self::Speed => (Some(vec![0.5; 7]), None, vec![]),
+            Self::Torque => (None, Some(vec![6.0, 6.0, 6.0, 25.0, 3.0, 3.0, 3.0]), vec![]),
+            Self::Position => (None, None, q3),
+            Self::Mixed => (
+                Some(vec![0.8; 7]),
+                Some(vec![10.0, 10.0, 10.0, 25.0, 5.0, 5.0, 5.0]),
+                q3,
+            ),
         };
-        let torque = |l: [f64; 7]| {
-            l.iter()
-                .enumerate()
-                .map(|(i, l)| Bound::symmetric(i, *l))
-                .collect::<Vec<_>>()
-        };
-        let q3 = Bound::new(2, f64::NEG_INFINITY, 0.8);
-        match self {
-            Self::Speed => (speed(0.5), vec![]),
-            Self::Torque => (vec![], torque([6.0, 6.0, 6.0, 25.0, 3.0, 3.0, 3.0])),
-            Self::Position => (vec![q3], vec![]),
-            Self::Mixed => {
-                let mut s = vec![q3];
-                s.extend(speed(0.8));
-                (s, torque([10.0, 10.0, 10.0, 25.0, 5.0, 5.0, 5.0]))
-            }
+        ReachCase {
+            horizon,
+            q0: None,
+            speed,
+            torque,
+            q_upper,
         }
     }
 }
 
-impl ReachBounds {
-    /// The largest bound violation of `y` in the bounds' own units (rad, rad/s, N·m):
-    /// state bounds at knots 1..=T, control bounds at 0..T.
-    pub fn violation(self, y: &Trajectory) -> f64 {
+/// A constrained reach: its horizon, start configuration and bounds, as the generator script
+/// states them (`bench/constrained/generate_fixtures.py`): |q̇ᵢ| ≤ speed_i, |τᵢ| ≤ torque_i,
+/// q_j ≤ upper for each (j, upper) of `q_upper`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReachCase {
+    /// Running knots T.
+    pub horizon: usize,
+    /// Start configuration (`None`: the comparison's q0).
+    pub q0: Option<Vec<f64>>,
+    /// Joint speed limits (rad/s), one per joint.
+    pub speed: Option<Vec<f64>>,
+    /// Torque limits (N·m), one per joint.
+    pub torque: Option<Vec<f64>>,
+    /// Upper position bounds (joint index, rad).
+    pub q_upper: Vec<(usize, f64)>,
+}
+
+impl ReachCase {
+    /// (state bounds on x = (q, q̇), control bounds on τ): the position bounds, then the speeds.
+    pub fn bounds(&self) -> (Vec<Bound>, Vec<Bound>) {
+        let mut state: Vec<Bound> = self
+            .q_upper
+            .iter()
+            .map(|&(j, u)| Bound::new(j, f64::NEG_INFINITY, u))
+            .collect();
+        if let Some(speed) = &self.speed {
+            state.extend(
+                speed
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| Bound::symmetric(7 + i, *v)),
+            );
+        }
+        let control = self.torque.as_ref().map_or_else(Vec::new, |l| {
+            l.iter()
+                .enumerate()
+                .map(|(i, l)| Bound::symmetric(i, *l))
+                .collect()
+        });
+        (state, control)
+    }
+
+    /// The largest bound violation of `y` in the bounds' own units: state bounds at knots
+    /// 1..=T, control bounds at 0..T.
+    pub fn violation(&self, y: &Trajectory) -> f64 {
         let (state, control) = self.bounds();
         let out = |v: f64, b: &Bound| (b.lower - v).max(v - b.upper).max(0.0);
         let xs =
@@ -86,6 +134,38 @@ impl ReachBounds {
             y.us.iter()
                 .flat_map(|u| control.iter().map(|b| out(u[b.index], b)));
         xs.chain(us).fold(0.0, f64::max)
+    }
+
+    /// A case as the generator writes its `bounds` entry.
+    pub fn from_json(v: &serde_json::Value) -> Result<Self, String> {
+        let list = |key: &str| -> Result<Option<Vec<f64>>, String> {
+            match &v[key] {
+                serde_json::Value::Null => Ok(None),
+                serde_json::Value::Array(a) => a
+                    .iter()
+                    .map(|x| x.as_f64().ok_or(format!("{key}: not a number")))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map(Some),
+                _ => Err(format!("{key}: not a list")),
+            }
+        };
+        let q_upper = match &v["q_upper"] {
+            serde_json::Value::Array(a) => a
+                .iter()
+                .map(|p| match (p[0].as_u64(), p[1].as_f64()) {
+                    (Some(j), Some(u)) => Ok((j as usize, u)),
+                    _ => Err("q_upper: need [joint, bound] pairs".to_string()),
+                })
+                .collect::<Result<Vec<_>, _>>()?,
+            _ => vec![],
+        };
+        Ok(Self {
+            horizon: v["horizon"].as_u64().map_or(30, |h| h as usize),
+            q0: list("q0")?,
+            speed: list("speed")?,
+            torque: list("torque")?,
+            q_upper,
+        })
     }
 }
 
@@ -98,8 +178,22 @@ pub fn constrained_reach(
     bounds: ReachBounds,
     through_qp_backend: bool,
 ) -> Result<(ReachProblem, Vec<Option<KnotConstraint>>), RobotError> {
-    let reach = reach_problem_with(model, &ReachTask::issue5(horizon))?;
-    let (state, control) = bounds.bounds();
+    constrained_reach_case(model, &bounds.case(horizon), through_qp_backend)
+}
+
+/// [`constrained_reach`] of any [`ReachCase`].
+pub fn constrained_reach_case(
+    model: Arc<Model>,
+    case: &ReachCase,
+    through_qp_backend: bool,
+) -> Result<(ReachProblem, Vec<Option<KnotConstraint>>), RobotError> {
+    let horizon = case.horizon;
+    let mut task = ReachTask::issue5(horizon);
+    if let Some(q0) = &case.q0 {
+        task.q0.clone_from(q0);
+    }
+    let reach = reach_problem_with(model, &task)?;
+    let (state, control) = case.bounds();
     let (nx, nu) = (reach.problem.nx(), reach.problem.nu());
     let constraints = state_and_control_bounds(nx, nu, horizon, &state, &control)?;
     let constraints = if through_qp_backend {
@@ -137,7 +231,18 @@ pub fn solve_constrained_reach(
     route: Option<QpBackendKind>,
     settings: AdmmSettings,
 ) -> Result<ReachSolve, Box<dyn std::error::Error + Send + Sync>> {
-    let (mut reach, constraints) = constrained_reach(model, horizon, bounds, route.is_some())?;
+    solve_reach_case(model, &bounds.case(horizon), shooting, route, settings)
+}
+
+/// [`solve_constrained_reach`] of any [`ReachCase`].
+pub fn solve_reach_case(
+    model: Arc<Model>,
+    case: &ReachCase,
+    shooting: ShootingKind,
+    route: Option<QpBackendKind>,
+    settings: AdmmSettings,
+) -> Result<ReachSolve, Box<dyn std::error::Error + Send + Sync>> {
+    let (mut reach, constraints) = constrained_reach_case(model, case, route.is_some())?;
     let qp = QpSettings {
         eps_abs: 1e-10,
         eps_rel: 1e-10,
@@ -158,7 +263,7 @@ pub fn solve_constrained_reach(
     let cost = reach.problem.calc(&y)?;
     let gap = max_gap(&reach.problem, &y, &mut KktScratch::default());
     Ok(ReachSolve {
-        violation: bounds.violation(&y),
+        violation: case.violation(&y),
         report,
         cost,
         gap,
@@ -180,4 +285,31 @@ pub fn reference_cost(
     v["variants"][bounds.name()]["csqp"]["cost"]
         .as_f64()
         .ok_or_else(|| format!("{path}: no CSQP cost for {}", bounds.name()).into())
+}
+
+/// A held-out case: its name, the case and CSQP's optimal cost.
+pub type UnseenCase = (String, ReachCase, f64);
+
+/// The held-out cases of `problems/tests/fixtures/constrained_reach_unseen.json` (written by
+/// `bench/constrained/run.sh --unseen`).
+pub fn unseen_cases() -> Result<Vec<UnseenCase>, Box<dyn std::error::Error + Send + Sync>> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/constrained_reach_unseen.json"
+    );
+    let text = std::fs::read_to_string(path).map_err(|e| format!("reading {path}: {e}"))?;
+    let v: serde_json::Value = serde_json::from_str(&text)?;
+    let cases = v["cases"]
+        .as_object()
+        .ok_or_else(|| format!("{path}: no cases"))?;
+    cases
+        .iter()
+        .map(|(name, c)| {
+            let case = ReachCase::from_json(&c["bounds"]).map_err(|e| format!("{name}: {e}"))?;
+            let cost = c["csqp"]["cost"]
+                .as_f64()
+                .ok_or_else(|| format!("{path}: no CSQP cost for {name}"))?;
+            Ok((name.clone(), case, cost))
+        })
+        .collect()
 }

@@ -21,7 +21,7 @@ use newton::Phase;
 use std::time::Instant;
 use tompc_core::kkt::{max_gap, stationarity};
 use tompc_core::qp::QpBackend;
-use tompc_core::{Dynamics, Observer, Problem, ShootingSolver, Trajectory};
+use tompc_core::{Dynamics, Observer, Problem, ShootingSolver, SolveError, Trajectory};
 
 /// Slack floor of a QP's cold start, in row units (rows are scaled to order one).
 const START_FLOOR: f64 = 1e-1;
@@ -36,6 +36,9 @@ const POLISH_FLOOR: f64 = 1e-13;
 const POLISH_ROUNDS: usize = 4;
 /// Most multiplier updates of one polish round.
 const POLISH_STEPS: usize = 40;
+/// The largest barrier weight of the step's LQ when the polish failed (a larger one can
+/// break the factorisation's positive definiteness by rounding).
+const CLEAN_MAX_SIGMA: f64 = 1e10;
 /// Sufficient-progress margin of the step's filter.
 const FILTER_GAMMA: f64 = 1e-4;
 /// Relative cost change that is rounding, not loss.
@@ -63,7 +66,7 @@ impl QpGoal {
     /// about μ per bound, so μ is taken well below the tolerances.
     fn solve(qp_tol: f64) -> Self {
         Self {
-            mu: (1e-2 * qp_tol).min(1e-12),
+            mu: (1e-2 * qp_tol).clamp(MU_FLOOR, 1e-12),
             primal: qp_tol,
             dual_factor: 1e-10,
         }
@@ -72,13 +75,15 @@ impl QpGoal {
     /// Far enough that the rows with λ > s are the active set, for the polish.
     fn identify(qp_tol: f64) -> Self {
         Self {
-            mu: IDENTIFY_MU.max((1e-2 * qp_tol).min(1e-12)),
+            mu: IDENTIFY_MU.max((1e-2 * qp_tol).clamp(MU_FLOOR, 1e-12)),
             primal: qp_tol,
             dual_factor: 1e-4,
         }
     }
 }
 
+/// The smallest complementarity a QP is driven to (rounding of the slacks).
+const MU_FLOOR: f64 = 1e-15;
 /// The complementarity at which the polish is first tried.
 const IDENTIFY_MU: f64 = 1e-7;
 
@@ -179,7 +184,8 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 return Ok(Flow::FallBack);
             }
             if qp_end == QpEnd::Deadline || limits.past_deadline() {
-                let feasible = run.r_plan <= tol;
+                // a plan from a solved QP that holds the sets, or the budget ran out first
+                let feasible = qp_end == QpEnd::Solved && run.r_plan <= tol;
                 run.status = if feasible {
                     Status::QpConverged
                 } else {
@@ -224,7 +230,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         };
         rows.measure(y);
         start(rows);
-        rows.weights()?;
+        rows.weights(f64::INFINITY)?;
         rows.targets(Phase::Predictor);
         run.lq.reset_regularization();
         linearize_lq(
@@ -239,7 +245,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             // a single-shooting evaluation rolled y out: measure the rows again
             rows.measure(y);
             start(rows);
-            rows.weights()?;
+            rows.weights(f64::INFINITY)?;
             rows.targets(Phase::Predictor);
             run.lq.reset_regularization();
             refactor_lq(&mut self.shooting, &rows.penalty, problem, y, &mut run.lq)?;
@@ -277,10 +283,15 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 return Ok(QpEnd::Budget);
             };
             if !first {
-                rows.weights()?;
+                rows.weights(f64::INFINITY)?;
                 rows.targets(Phase::Predictor);
                 run.lq.reset_regularization();
-                refactor_lq(&mut self.shooting, &rows.penalty, problem, y, &mut run.lq)?;
+                match refactor_lq(&mut self.shooting, &rows.penalty, problem, y, &mut run.lq) {
+                    // barrier weights so large that rounding broke positive definiteness:
+                    // the QP is as solved as it gets (the polish or capped weights follow)
+                    Err(AdmmError::Shooting(SolveError::Diverged(_))) => break,
+                    r => r?,
+                }
             }
             first = false;
             let mu = rows.mu_after(0.0);
@@ -393,7 +404,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             let Some(rows) = self.interior.as_mut() else {
                 return Ok((false, qp_end));
             };
-            rows.weights()?;
+            rows.weights(CLEAN_MAX_SIGMA)?;
             rows.targets(Phase::Clean);
             run.lq.reset_regularization();
             refactor_lq(&mut self.shooting, &rows.penalty, problem, y, &mut run.lq)?;
@@ -456,7 +467,10 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let mut settled = false;
         'rounds: for _ in 0..POLISH_ROUNDS {
             run.lq.reset_regularization();
-            self.refactor_rows(problem, y, run)?;
+            match self.refactor_rows(problem, y, run) {
+                Err(AdmmError::Shooting(SolveError::Diverged(_))) => break,
+                r => r?,
+            }
             let mut worst = f64::INFINITY;
             for _ in 0..POLISH_STEPS {
                 if let Some(rows) = self.interior.as_mut() {

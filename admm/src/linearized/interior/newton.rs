@@ -154,9 +154,9 @@ impl Rows {
         worst
     }
 
-    /// The barrier weights Σ = λ_lo/s_lo + λ_hi/s_hi into the penalty (its Hessian changes:
-    /// the LQ must be re-factorised).
-    pub(super) fn weights(&mut self) -> Result<(), ProblemError> {
+    /// The barrier weights Σ = λ_lo/s_lo + λ_hi/s_hi (at most `cap`) into the penalty (its
+    /// Hessian changes: the LQ must be re-factorised).
+    pub(super) fn weights(&mut self, cap: f64) -> Result<(), ProblemError> {
         for (k, p) in self.knots.iter_mut().zip(self.penalty.knots.iter_mut()) {
             let (Some(k), Some(p)) = (k.as_mut(), p.as_mut()) else {
                 continue;
@@ -169,7 +169,7 @@ impl Rows {
                 if k.has_hi(r) {
                     w += k.l_hi[r] / k.s_hi[r];
                 }
-                k.sigma[r] = w.max(MIN_SIGMA);
+                k.sigma[r] = w.clamp(MIN_SIGMA, cap.max(MIN_SIGMA));
             }
             p.set_rho_rows(&k.sigma)?;
         }
