@@ -2,7 +2,8 @@
 //! (closed-form projection or the knot's QP), shared by both ADMM modes.
 
 use crate::KnotConstraint;
-use tompc_core::qp::{QpBackend, QpProblem};
+use faer::ColRef;
+use tompc_core::qp::{QpBackend, QpProblem, WarmStart};
 
 /// What one knot's z-step and dual update measured.
 #[derive(Debug, Clone, Copy, Default)]
@@ -16,6 +17,91 @@ pub(crate) struct KnotResiduals {
     /// A row outside the split left its bound (by more than the tolerance, in row units):
     /// the caller should bring it in.
     pub escaped: bool,
+}
+
+/// The rows `l ≤ A z ≤ u` of a knot's QP (a polytope's box rows and its half-spaces) as the
+/// linearized mode uses them: each normalised to its row unit σ_k = ‖A_k diag(s)‖₂ (so a
+/// change of one row scale s_j in z_j moves it by at most one unit: for the identity rows of a
+/// restated box σ_k is that row's s_k), and each in or out of the QP, the polytope analogue
+/// of the box rows' split. Empty for closed-form sets.
+#[derive(Default)]
+pub(crate) struct QpRows {
+    /// σ_k (1 for a zero row).
+    sigma: Vec<f64>,
+    /// The normalised bounds l_k/σ_k and u_k/σ_k (the QP's A holds A_k/σ_k).
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    /// Row k is in the QP; a row out of it has infinite bounds there, and the z-step checks
+    /// it afterwards.
+    inside: Vec<bool>,
+    /// Row k, out of the QP, was left by the last z-step's z by more than the tolerance.
+    escaped: Vec<bool>,
+    /// Zero duals, the warm start after a skipped z-step (whose solution has no active row).
+    zeros: Vec<f64>,
+    /// The QP holds the normalised rows of the current set data (linearized mode).
+    ready: bool,
+}
+
+impl QpRows {
+    fn new(m: usize) -> Self {
+        Self {
+            sigma: vec![1.0; m],
+            lower: vec![f64::NEG_INFINITY; m],
+            upper: vec![f64::INFINITY; m],
+            inside: vec![true; m],
+            escaped: vec![false; m],
+            zeros: vec![0.0; m],
+            ready: false,
+        }
+    }
+}
+
+/// Â_k x for the QP's (normalised) row k.
+fn row_dot(qp: &QpProblem, k: usize, x: &[f64]) -> f64 {
+    x.iter().enumerate().map(|(j, xj)| qp.a[(k, j)] * xj).sum()
+}
+
+/// Fills `qp` for `v` and the QP weights; in the linearized mode the rows are normalised to
+/// their units and the rows out of the QP get infinite bounds (the paper mode fills the set's
+/// QP as it is).
+fn fill_qp(
+    c: &KnotConstraint,
+    v: &[f64],
+    qp_rho: &[f64],
+    scale: &[f64],
+    rows: &mut QpRows,
+    linearized: bool,
+    qp: &mut QpProblem,
+) {
+    c.set.fill_qp(v, qp_rho, qp);
+    rows.ready = linearized && rows.sigma.len() == qp.m() && scale.len() == qp.n();
+    if !rows.ready {
+        return;
+    }
+    for k in 0..qp.m() {
+        let norm = scale
+            .iter()
+            .enumerate()
+            .map(|(j, s)| (qp.a[(k, j)] * s).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let sigma = if norm > 0.0 && norm.is_finite() {
+            norm
+        } else {
+            1.0
+        };
+        for j in 0..qp.n() {
+            qp.a[(k, j)] /= sigma;
+        }
+        rows.sigma[k] = sigma;
+        rows.lower[k] = qp.l[k] / sigma;
+        rows.upper[k] = qp.u[k] / sigma;
+        (qp.l[k], qp.u[k]) = if rows.inside[k] {
+            (rows.lower[k], rows.upper[k])
+        } else {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        };
+    }
 }
 
 /// Per-knot ADMM state.
@@ -36,13 +122,30 @@ pub(crate) struct KnotState<Q> {
     pub active: Vec<bool>,
     /// Current per-row ρ_i (0 outside the split).
     pub rho: Vec<f64>,
+    /// The weights of the z-step QP: ρ_i, also on rows outside the split (every QP row that
+    /// touches such a z_i is out of the QP, so it is decoupled there, and it follows G y).
+    qp_rho: Vec<f64>,
     pub qp: Option<(QpProblem, Q)>,
     /// The backend holds QP data for the current ρ and set data; `false` forces a refill.
     pub qp_valid: bool,
+    /// The linearized mode's z-step (per-row ρ): QP rows normalised, rows out of the QP, the
+    /// QP skipped when v lies inside the set. Off in the paper mode, whose z-steps stay the
+    /// set's QP as it is.
+    linearized: bool,
+    /// The QP's rows in that mode.
+    rows: QpRows,
+    /// The backend's last answer is not the knot's last z (that z-step was skipped): the
+    /// next QP solve is warm-started from z with no active row.
+    stale: bool,
+    /// z-steps whose QP was skipped since the knot was built.
+    pub skips: usize,
 }
 
 impl<Q: QpBackend> KnotState<Q> {
     pub fn new(m: usize, scale: Vec<f64>, qp: Option<(QpProblem, Q)>) -> Self {
+        let rows = qp
+            .as_ref()
+            .map_or_else(QpRows::default, |(p, _)| QpRows::new(p.m()));
         Self {
             z: vec![0.0; m],
             z_prev: vec![0.0; m],
@@ -53,23 +156,32 @@ impl<Q: QpBackend> KnotState<Q> {
             scale,
             active: vec![true; m],
             rho: vec![0.0; m],
+            qp_rho: vec![0.0; m],
             qp,
             qp_valid: false,
+            linearized: false,
+            rows,
+            stale: false,
+            skips: 0,
         }
     }
 
     /// ρ_i = ρ/s_i² in the split, 0 outside (`scaled = false`: ρ on every active row, the
     /// paper's scalar penalty).
     pub fn set_rho(&mut self, rho: f64, scaled: bool) {
+        self.linearized = scaled;
         let mut changed = false;
-        for ((r, s), a) in self.rho.iter_mut().zip(&self.scale).zip(&self.active) {
-            let new = match (*a, scaled) {
-                (false, _) => 0.0,
-                (true, true) => rho / (s * s),
-                (true, false) => rho,
-            };
-            changed |= new != *r;
-            *r = new;
+        for (((r, q), s), a) in self
+            .rho
+            .iter_mut()
+            .zip(self.qp_rho.iter_mut())
+            .zip(&self.scale)
+            .zip(&self.active)
+        {
+            let weight = if scaled { rho / (s * s) } else { rho };
+            changed |= weight != *q;
+            *q = weight;
+            *r = if *a { weight } else { 0.0 };
         }
         // the backend's QP (P = H + diag ρ) is stale only if a weight moved
         if changed {
@@ -82,7 +194,7 @@ impl<Q: QpBackend> KnotState<Q> {
     /// dual. Returns true if the split changed. Sets without plain box bounds keep every row.
     pub fn choose_rows(&mut self, c: &KnotConstraint, window: f64) -> bool {
         let Some((lower, upper)) = c.set.box_bounds() else {
-            return false;
+            return self.choose_qp_rows(c, window);
         };
         let mut changed = false;
         for i in 0..self.z.len() {
@@ -101,18 +213,159 @@ impl<Q: QpBackend> KnotState<Q> {
         changed
     }
 
-    /// Brings every row back into the split (paper mode, or sets without box bounds).
+    /// The linearized mode's view of the knot's QP rows for the set's current data (their
+    /// units σ_k depend on the row scales: call after these are set). The backend is refilled
+    /// at the next z-step.
+    pub fn refresh_rows(&mut self, c: &KnotConstraint) {
+        self.linearized = true;
+        if let Some((qp, _)) = self.qp.as_mut() {
+            fill_qp(
+                c,
+                &self.v,
+                &self.qp_rho,
+                &self.scale,
+                &mut self.rows,
+                true,
+                qp,
+            );
+            self.qp_valid = false;
+        }
+    }
+
+    /// The split of a QP set (after [`refresh_rows`](Self::refresh_rows)): a QP row is in when
+    /// G y or z (where an active row holds z) lies within `window` row units of one of its
+    /// bounds; a z_i is in when a row in the QP touches it or it carries a dual. Sets with a
+    /// cost keep every row. Returns true if the split of z changed.
+    fn choose_qp_rows(&mut self, c: &KnotConstraint, window: f64) -> bool {
+        let Some((qp, _)) = self.qp.as_ref() else {
+            return false;
+        };
+        if !self.rows.ready || c.set.has_cost() {
+            return self.activate_all();
+        }
+        let rows = &mut self.rows;
+        for k in 0..qp.m() {
+            let (lo, up) = (rows.lower[k], rows.upper[k]);
+            let near = |x: f64| x - lo <= window || up - x <= window;
+            let keep = near(row_dot(qp, k, &self.gy)) || near(row_dot(qp, k, &self.z));
+            if keep != rows.inside[k] {
+                rows.inside[k] = keep;
+                self.qp_valid = false;
+            }
+            rows.escaped[k] = false;
+        }
+        let mut changed = false;
+        for i in 0..self.z.len() {
+            let touched = (0..qp.m()).any(|k| rows.inside[k] && qp.a[(k, i)] != 0.0);
+            let keep = touched || self.w[i] != 0.0;
+            if keep != self.active[i] {
+                changed = true;
+                self.active[i] = keep;
+                if !keep {
+                    self.w[i] = 0.0;
+                }
+                self.z[i] = self.gy[i];
+            }
+        }
+        changed
+    }
+
+    /// Brings every row back into the split (paper mode, or sets without box bounds), and
+    /// every QP row into the QP.
     pub fn activate_all(&mut self) -> bool {
         let changed = self.active.iter().any(|a| !a);
         self.active.iter_mut().for_each(|a| *a = true);
+        if self.rows.inside.iter().any(|a| !a) {
+            self.rows.inside.iter_mut().for_each(|a| *a = true);
+            self.qp_valid = false;
+        }
+        self.rows.escaped.iter_mut().for_each(|e| *e = false);
         changed
+    }
+
+    /// The QP rows that the last z-step's z left (flagged by it) enter the QP, and the z_i
+    /// they touch the split. Returns true if any did.
+    fn admit_escaped_qp_rows(&mut self) -> bool {
+        let Some((qp, _)) = self.qp.as_ref() else {
+            return false;
+        };
+        let mut any = false;
+        for k in 0..qp.m() {
+            if !self.rows.escaped[k] {
+                continue;
+            }
+            self.rows.escaped[k] = false;
+            self.rows.inside[k] = true;
+            any = true;
+            for i in 0..self.z.len() {
+                if qp.a[(k, i)] != 0.0 && !self.active[i] {
+                    // z_i followed G y outside the split
+                    self.active[i] = true;
+                    self.w[i] = 0.0;
+                }
+            }
+        }
+        if any {
+            self.qp_valid = false;
+        }
+        any
+    }
+
+    /// Whether `x` holds every QP row in the QP (normalised data current).
+    fn inside_qp_rows(&self, x: &[f64]) -> bool {
+        let Some((qp, _)) = self.qp.as_ref() else {
+            return false;
+        };
+        (0..qp.m()).all(|k| {
+            if !self.rows.inside[k] {
+                return true;
+            }
+            let ax = row_dot(qp, k, x);
+            ax >= self.rows.lower[k] && ax <= self.rows.upper[k]
+        })
+    }
+
+    /// Flags the QP rows out of the QP that z leaves by more than `tolerance` row units;
+    /// returns true if any.
+    fn flag_escaped_qp_rows(&mut self, tolerance: f64) -> bool {
+        let Some((qp, _)) = self.qp.as_ref() else {
+            return false;
+        };
+        let mut any = false;
+        for k in 0..qp.m() {
+            if self.rows.inside[k] {
+                continue;
+            }
+            let az = row_dot(qp, k, &self.z);
+            let away = (self.rows.lower[k] - az).max(az - self.rows.upper[k]);
+            if away > tolerance {
+                self.rows.escaped[k] = true;
+                any = true;
+            }
+        }
+        any
+    }
+
+    /// The largest violation of the QP rows by `x` in row units, if the linearized mode's
+    /// normalised rows are current (`None`: measure in the set's own units).
+    pub fn row_violation(&self, x: &[f64]) -> Option<f64> {
+        let (qp, _) = self.qp.as_ref()?;
+        if !(self.linearized && self.rows.ready) {
+            return None;
+        }
+        Some((0..qp.m()).fold(0.0f64, |worst, k| {
+            let ax = row_dot(qp, k, x);
+            worst
+                .max(self.rows.lower[k] - ax)
+                .max(ax - self.rows.upper[k])
+        }))
     }
 
     /// Brings in the rows outside the split whose G y left its bound by more than
     /// `tolerance · s_i`. Returns true if any did.
     pub fn admit_escaped(&mut self, c: &KnotConstraint, tolerance: f64) -> bool {
         let Some((lower, upper)) = c.set.box_bounds() else {
-            return false;
+            return self.admit_escaped_qp_rows();
         };
         let mut any = false;
         for i in 0..self.z.len() {
@@ -149,8 +402,18 @@ impl<Q: QpBackend> KnotState<Q> {
             *v = alpha * gy + (1.0 - alpha) * z + w;
         }
         let mut out = KnotResiduals::default();
+        let skip = !c.set.has_closed_form()
+            && self.linearized
+            && self.rows.ready
+            && !c.set.has_cost()
+            && self.inside_qp_rows(&self.v);
         if c.set.has_closed_form() {
             c.set.project(&self.v, &self.rho, &mut self.z);
+        } else if skip {
+            // v holds the set: it is its own projection
+            self.z.copy_from_slice(&self.v);
+            self.stale = true;
+            self.skips += 1;
         } else if !self.solve_qp(c) {
             self.z.copy_from_slice(&self.z_prev);
             out.failed = true;
@@ -205,6 +468,9 @@ impl<Q: QpBackend> KnotState<Q> {
                         *z = *gy;
                     }
                 }
+                if self.linearized && self.rows.ready && !out.failed {
+                    out.escaped |= self.flag_escaped_qp_rows(tolerance);
+                }
             }
         }
         out
@@ -218,10 +484,18 @@ impl<Q: QpBackend> KnotState<Q> {
         // same set data and ρ as the last fill: only q moves, the backend keeps its
         // factorisation
         let updated = if self.qp_valid {
-            c.set.fill_qp_q(&self.v, &self.rho, qp);
+            c.set.fill_qp_q(&self.v, &self.qp_rho, qp);
             backend.update_q(qp.q.as_ref())
         } else {
-            c.set.fill_qp(&self.v, &self.rho, qp);
+            fill_qp(
+                c,
+                &self.v,
+                &self.qp_rho,
+                &self.scale,
+                &mut self.rows,
+                self.linearized,
+                qp,
+            );
             backend.update(qp)
         };
         if updated.is_err() {
@@ -229,6 +503,18 @@ impl<Q: QpBackend> KnotState<Q> {
             return false;
         }
         self.qp_valid = true;
+        if self.stale {
+            // the last z needed no QP: start from it, with no active row
+            self.stale = false;
+            let warm = WarmStart {
+                x: Some(ColRef::from_slice(&self.z_prev)),
+                y: Some(ColRef::from_slice(&self.rows.zeros)),
+                active_set: None,
+            };
+            if backend.warm_start(warm).is_err() {
+                backend.cold_start();
+            }
+        }
         match backend.solve() {
             Ok(sol) if sol.status.is_solved() && sol.x.nrows() >= self.z.len() => {
                 for (i, z) in self.z.iter_mut().enumerate() {

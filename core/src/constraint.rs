@@ -24,6 +24,12 @@ pub trait ConstraintSet: Send + Sync {
     fn box_bounds(&self) -> Option<(&[f64], &[f64])> {
         None
     }
+    /// Whether the z-step carries a cost h besides the proximal term `½ Σ ρ_i (z_i − v_i)²`:
+    /// without one, a point `v` inside the set is its own z-step (the ADMM's linearized mode
+    /// then skips the QP). The default says yes, which is right for any set.
+    fn has_cost(&self) -> bool {
+        true
+    }
     /// Number of constraint rows of the QP form (0 if the set always projects in closed form).
     fn qp_rows(&self) -> usize;
     /// Fills the z-step QP `min h(z) + ½ Σ ρ_i (z_i − v_i)²` for `v` and the per-row `ρ` (same
@@ -107,6 +113,9 @@ impl ConstraintSet for BoxSet {
     fn box_bounds(&self) -> Option<(&[f64], &[f64])> {
         Some((&self.lower, &self.upper))
     }
+    fn has_cost(&self) -> bool {
+        false
+    }
     fn qp_rows(&self) -> usize {
         self.lower.len()
     }
@@ -174,6 +183,9 @@ impl ConstraintSet for PolytopeSet {
             }
         }
         Ok(())
+    }
+    fn has_cost(&self) -> bool {
+        self.cost.is_some()
     }
     fn qp_rows(&self) -> usize {
         self.dim() + self.rows.nrows()

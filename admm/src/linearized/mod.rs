@@ -181,6 +181,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         for (k, c) in self.knots.iter_mut().zip(&self.constraints) {
             if let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) {
                 k.scale.copy_from_slice(&c.row_scale);
+                k.refresh_rows(c);
             }
         }
         self.compute_gy(y);
@@ -263,10 +264,13 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         Ok(false)
     }
 
-    /// The split: the rows of boxes near a bound (or carrying a dual), or every row.
+    /// The split: the rows of boxes and the QP rows of polytopes near a bound (or carrying a
+    /// dual), or every row.
     fn choose_split(&mut self, settings: &AdmmSettings) {
         for (k, c) in self.knots.iter_mut().zip(&self.constraints) {
             if let (Some(k), Some(c)) = (k.as_mut(), c.as_ref()) {
+                // the set's rows may have been re-linearised
+                k.refresh_rows(c);
                 if settings.row_window.is_finite() {
                     k.choose_rows(c, settings.row_window);
                 } else {

@@ -194,8 +194,8 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
 }
 
 /// Largest violation of the knot sets by `G y`, row by row in units of the row scale for
-/// boxes (raw set units otherwise). `scratch` holds G y of one knot.
-fn violation_of<Q>(
+/// boxes, of the normalised rows for QP sets (raw set units otherwise). `scratch` holds G y of one knot.
+fn violation_of<Q: QpBackend>(
     constraints: &[Option<KnotConstraint>],
     penalty: &Penalty,
     knots: &[Option<KnotState<Q>>],
@@ -222,7 +222,9 @@ fn violation_of<Q>(
                     worst = worst.max(v / k.scale[i]);
                 }
             }
-            None => worst = worst.max(c.set.violation(gy)),
+            None => {
+                worst = worst.max(k.row_violation(gy).unwrap_or_else(|| c.set.violation(gy)))
+            }
         }
     }
     worst
