@@ -3,7 +3,7 @@
 
 use crate::KnotConstraint;
 use faer::ColRef;
-use tompc_core::qp::{QpBackend, QpProblem, WarmStart};
+use tompc_core::qp::{ActiveBound, QpBackend, QpProblem, WarmStart};
 
 /// What one knot's z-step and dual update measured.
 #[derive(Debug, Clone, Copy, Default)]
@@ -36,14 +36,32 @@ pub(crate) struct QpRows {
     inside: Vec<bool>,
     /// Row k, out of the QP, was left by the last z-step's z by more than the tolerance.
     escaped: Vec<bool>,
-    /// Zero duals, the warm start after a skipped z-step (whose solution has no active row).
+    /// Zero duals, the warm start after a z-step without the backend.
     zeros: Vec<f64>,
     /// The QP holds the normalised rows of the current set data (linearized mode).
     ready: bool,
+    /// The side of its bound row k held at the last z (−1 lower, +1 upper, 2 equality,
+    /// 0 neither): the active-set guess of the next z-step.
+    side: Vec<i8>,
+    /// The guessed active set: (row, side, bound) of its first `w` entries ...
+    guess: Vec<(usize, i8, f64)>,
+    /// ... its Gram matrix Â_W R⁻¹ Â_Wᵀ (row-major, n × n at most) and multipliers.
+    gram: Vec<f64>,
+    mu: Vec<f64>,
+    /// Scratch: the candidate z.
+    trial: Vec<f64>,
+    /// `side` as a backend's active set (its warm start after a z-step without it).
+    bounds: Vec<ActiveBound>,
 }
 
+/// Rounds of the active-set guess (add the rows the candidate leaves, drop the rows whose
+/// multiplier has the wrong sign) before the z-step asks the backend.
+const GUESS_ROUNDS: usize = 4;
+/// A row whose normalised value is within this of a bound holds it (for the next guess).
+const ON_BOUND: f64 = 1e-9;
+
 impl QpRows {
-    fn new(m: usize) -> Self {
+    fn new(n: usize, m: usize) -> Self {
         Self {
             sigma: vec![1.0; m],
             lower: vec![f64::NEG_INFINITY; m],
@@ -52,7 +70,152 @@ impl QpRows {
             escaped: vec![false; m],
             zeros: vec![0.0; m],
             ready: false,
+            side: vec![0; m],
+            guess: Vec::with_capacity(m),
+            gram: vec![0.0; n * n],
+            mu: vec![0.0; n],
+            trial: vec![0.0; n],
+            bounds: vec![ActiveBound::Inactive; m],
         }
+    }
+
+    /// The sides held by `z` (after a z-step).
+    fn record_sides(&mut self, qp: &QpProblem, z: &[f64]) {
+        for k in 0..self.side.len() {
+            let az = row_dot(qp, k, z);
+            let (lo, up) = (self.lower[k], self.upper[k]);
+            self.side[k] = if !self.inside[k] {
+                0
+            } else if lo == up {
+                2
+            } else if (az - up).abs() <= ON_BOUND {
+                1
+            } else if (az - lo).abs() <= ON_BOUND {
+                -1
+            } else {
+                0
+            };
+        }
+    }
+
+    /// The z-step QP `min ½ Σ ρ_i (z_i − v_i)² s.t. the rows in the QP` (a set without cost)
+    /// by a guessed active set: the rows v leaves and those the last z held, as equalities
+    /// (z = v − R⁻¹ Â_Wᵀ μ, (Â_W R⁻¹ Â_Wᵀ) μ = Â_W v − b_W), corrected for a few rounds.
+    /// Writes z and returns true only when the KKT conditions hold: every row in the QP
+    /// within its bounds and every multiplier of the right sign (the QP is strictly convex,
+    /// so that is its solution); false leaves the z-step to the backend.
+    fn guess(&mut self, qp: &QpProblem, v: &[f64], rho: &[f64], z: &mut [f64]) -> bool {
+        let (n, m) = (qp.n(), qp.m());
+        if rho.iter().any(|r| !(*r > 0.0)) {
+            return false;
+        }
+        self.guess.clear();
+        for k in 0..m {
+            if !self.inside[k] {
+                continue;
+            }
+            let av = row_dot(qp, k, v);
+            let (lo, up) = (self.lower[k], self.upper[k]);
+            if lo == up {
+                self.guess.push((k, 2, up));
+            } else if av > up || (self.side[k] == 1 && av >= lo) {
+                self.guess.push((k, 1, up));
+            } else if av < lo || self.side[k] == -1 {
+                self.guess.push((k, -1, lo));
+            }
+        }
+        for _ in 0..GUESS_ROUNDS {
+            let w = self.guess.len();
+            if w > n || !self.solve_guess(qp, v, rho) {
+                return false;
+            }
+            // drop the rows pulled the wrong way, add the rows the candidate leaves
+            let before = self.guess.len();
+            let mu = &self.mu;
+            let mut i = 0;
+            self.guess.retain(|&(_, side, _)| {
+                let keep = match side {
+                    1 => mu[i] >= 0.0,
+                    -1 => mu[i] <= 0.0,
+                    _ => true,
+                };
+                i += 1;
+                keep
+            });
+            let mut changed = self.guess.len() != before;
+            for k in 0..m {
+                if !self.inside[k] || self.guess.iter().any(|g| g.0 == k) {
+                    continue;
+                }
+                let az = row_dot(qp, k, &self.trial);
+                if az > self.upper[k] {
+                    self.guess.push((k, 1, self.upper[k]));
+                    changed = true;
+                } else if az < self.lower[k] {
+                    self.guess.push((k, -1, self.lower[k]));
+                    changed = true;
+                }
+            }
+            if !changed {
+                z.copy_from_slice(&self.trial);
+                return z.iter().all(|x| x.is_finite());
+            }
+        }
+        false
+    }
+
+    /// The candidate of the current guess into `trial` and its multipliers into `mu`; false
+    /// if the guessed rows are (numerically) dependent.
+    fn solve_guess(&mut self, qp: &QpProblem, v: &[f64], rho: &[f64]) -> bool {
+        let w = self.guess.len();
+        let n = qp.n();
+        // G = Â_W R⁻¹ Â_Wᵀ, right-hand side Â_W v − b_W
+        for a in 0..w {
+            let ka = self.guess[a].0;
+            for b in 0..=a {
+                let kb = self.guess[b].0;
+                let g: f64 = (0..n).map(|j| qp.a[(ka, j)] * qp.a[(kb, j)] / rho[j]).sum();
+                self.gram[a * n + b] = g;
+            }
+            self.mu[a] = row_dot(qp, ka, v) - self.guess[a].2;
+        }
+        // Cholesky in place (lower triangle), then the two triangular solves
+        let largest = (0..w).fold(0.0f64, |x, a| x.max(self.gram[a * n + a]));
+        for a in 0..w {
+            for b in 0..=a {
+                let mut sum = self.gram[a * n + b];
+                for c in 0..b {
+                    sum -= self.gram[a * n + c] * self.gram[b * n + c];
+                }
+                if a == b {
+                    if !(sum > 1e-12 * largest) {
+                        return false;
+                    }
+                    self.gram[a * n + a] = sum.sqrt();
+                } else {
+                    self.gram[a * n + b] = sum / self.gram[b * n + b];
+                }
+            }
+        }
+        for a in 0..w {
+            let mut sum = self.mu[a];
+            for c in 0..a {
+                sum -= self.gram[a * n + c] * self.mu[c];
+            }
+            self.mu[a] = sum / self.gram[a * n + a];
+        }
+        for a in (0..w).rev() {
+            let mut sum = self.mu[a];
+            for c in a + 1..w {
+                sum -= self.gram[c * n + a] * self.mu[c];
+            }
+            self.mu[a] = sum / self.gram[a * n + a];
+        }
+        for j in 0..n {
+            let pull: f64 = (0..w).map(|a| qp.a[(self.guess[a].0, j)] * self.mu[a]).sum();
+            self.trial[j] = v[j] - pull / rho[j];
+        }
+        true
     }
 }
 
@@ -137,15 +300,17 @@ pub(crate) struct KnotState<Q> {
     /// The backend's last answer is not the knot's last z (that z-step was skipped): the
     /// next QP solve is warm-started from z with no active row.
     stale: bool,
-    /// z-steps whose QP was skipped since the knot was built.
+    /// z-steps whose QP was skipped since the knot was built (v inside the set) ...
     pub skips: usize,
+    /// ... or solved by the guessed active set (no backend call).
+    pub guessed: usize,
 }
 
 impl<Q: QpBackend> KnotState<Q> {
     pub fn new(m: usize, scale: Vec<f64>, qp: Option<(QpProblem, Q)>) -> Self {
         let rows = qp
             .as_ref()
-            .map_or_else(QpRows::default, |(p, _)| QpRows::new(p.m()));
+            .map_or_else(QpRows::default, |(p, _)| QpRows::new(p.n(), p.m()));
         Self {
             z: vec![0.0; m],
             z_prev: vec![0.0; m],
@@ -163,6 +328,7 @@ impl<Q: QpBackend> KnotState<Q> {
             rows,
             stale: false,
             skips: 0,
+            guessed: 0,
         }
     }
 
@@ -311,6 +477,14 @@ impl<Q: QpBackend> KnotState<Q> {
         any
     }
 
+    /// The z-step by the guessed active set ([`QpRows::guess`]); true if it holds.
+    fn guess_qp(&mut self) -> bool {
+        let Some((qp, _)) = self.qp.as_ref() else {
+            return false;
+        };
+        self.rows.guess(qp, &self.v, &self.qp_rho, &mut self.z)
+    }
+
     /// Whether `x` holds every QP row in the QP (normalised data current).
     fn inside_qp_rows(&self, x: &[f64]) -> bool {
         let Some((qp, _)) = self.qp.as_ref() else {
@@ -402,18 +576,21 @@ impl<Q: QpBackend> KnotState<Q> {
             *v = alpha * gy + (1.0 - alpha) * z + w;
         }
         let mut out = KnotResiduals::default();
-        let skip = !c.set.has_closed_form()
+        // the linearized mode's shortcuts of a set without cost: v inside is its own
+        // projection, else the guessed active set if it checks out
+        let fast = !c.set.has_closed_form()
             && self.linearized
             && self.rows.ready
-            && !c.set.has_cost()
-            && self.inside_qp_rows(&self.v);
+            && !c.set.has_cost();
         if c.set.has_closed_form() {
             c.set.project(&self.v, &self.rho, &mut self.z);
-        } else if skip {
-            // v holds the set: it is its own projection
+        } else if fast && self.inside_qp_rows(&self.v) {
             self.z.copy_from_slice(&self.v);
             self.stale = true;
             self.skips += 1;
+        } else if fast && self.guess_qp() {
+            self.stale = true;
+            self.guessed += 1;
         } else if !self.solve_qp(c) {
             self.z.copy_from_slice(&self.z_prev);
             out.failed = true;
@@ -470,6 +647,9 @@ impl<Q: QpBackend> KnotState<Q> {
                 }
                 if self.linearized && self.rows.ready && !out.failed {
                     out.escaped |= self.flag_escaped_qp_rows(tolerance);
+                    if let Some((qp, _)) = self.qp.as_ref() {
+                        self.rows.record_sides(qp, &self.z);
+                    }
                 }
             }
         }
@@ -504,12 +684,20 @@ impl<Q: QpBackend> KnotState<Q> {
         }
         self.qp_valid = true;
         if self.stale {
-            // the last z needed no QP: start from it, with no active row
+            // the last z came without the backend: start from it and the rows it held
             self.stale = false;
+            for (b, side) in self.rows.bounds.iter_mut().zip(&self.rows.side) {
+                *b = match side {
+                    1 => ActiveBound::Upper,
+                    -1 => ActiveBound::Lower,
+                    2 => ActiveBound::Equality,
+                    _ => ActiveBound::Inactive,
+                };
+            }
             let warm = WarmStart {
                 x: Some(ColRef::from_slice(&self.z_prev)),
                 y: Some(ColRef::from_slice(&self.rows.zeros)),
-                active_set: None,
+                active_set: Some(&self.rows.bounds),
             };
             if backend.warm_start(warm).is_err() {
                 backend.cold_start();
