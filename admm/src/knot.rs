@@ -304,6 +304,8 @@ pub(crate) struct KnotState<Q> {
     pub skips: usize,
     /// ... or solved by the guessed active set (no backend call).
     pub guessed: usize,
+    /// The linearized mode may solve the z-step by a guessed active set (on by default).
+    pub guess_enabled: bool,
 }
 
 impl<Q: QpBackend> KnotState<Q> {
@@ -329,6 +331,7 @@ impl<Q: QpBackend> KnotState<Q> {
             stale: false,
             skips: 0,
             guessed: 0,
+            guess_enabled: true,
         }
     }
 
@@ -588,7 +591,7 @@ impl<Q: QpBackend> KnotState<Q> {
             self.z.copy_from_slice(&self.v);
             self.stale = true;
             self.skips += 1;
-        } else if fast && self.guess_qp() {
+        } else if fast && self.guess_enabled && self.guess_qp() {
             self.stale = true;
             self.guessed += 1;
         } else if !self.solve_qp(c) {

@@ -247,6 +247,17 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             .count()
     }
 
+    /// Whether the linearized mode may solve a z-step QP of a set without cost by a guessed
+    /// active set (the rows G y + w leaves and those the last z held), checked against the
+    /// QP's KKT conditions, before it asks the backend (on by default: after the first
+    /// iterations the guess holds and the backend is rarely called). Off, every z-step whose
+    /// v leaves the set goes through the backend (to check a backend inside the ADMM).
+    pub fn set_active_set_guess(&mut self, on: bool) {
+        for k in self.knots.iter_mut().flatten() {
+            k.guess_enabled = on;
+        }
+    }
+
     /// Number of knots with a constraint entry (T + 1).
     pub fn knots(&self) -> usize {
         self.knots.len()

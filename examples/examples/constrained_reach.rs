@@ -4,7 +4,8 @@
 //!
 //! ```text
 //! cargo run --release -p tompc-examples --example constrained_reach [-- --mode linearized
-//!     --variants speed,torque --solvers fddp,ilqr --routes box,dense --tolerance 1e-6]
+//!     --variants speed,torque --solvers fddp,ilqr --routes box,dense --tolerance 1e-6
+//!     --no-guess]
 //! ```
 //!
 //! Per combination: status, ADMM iterations and linearisations, cost against the reference,
@@ -18,7 +19,9 @@ use std::sync::Arc;
 use tompc_admm::{AdmmMode, AdmmSettings};
 use tompc_ddp::ShootingKind;
 use tompc_multibody::Model;
-use tompc_problems::panda::{reference_cost, solve_constrained_reach, ReachBounds, ReachSolve};
+use tompc_problems::panda::{
+    reference_cost, solve_constrained_reach_with, ReachBounds, ReachSolve,
+};
 use tompc_qp_backends::QpBackendKind;
 
 #[derive(Parser)]
@@ -54,6 +57,10 @@ struct Args {
     /// Also measure the time to reach this accuracy (cost and violation).
     #[arg(long)]
     accuracy: Option<f64>,
+    /// Linearized mode: no active-set guess of the z-step (every z-step whose input leaves
+    /// the set goes through the backend).
+    #[arg(long)]
+    no_guess: bool,
 }
 
 /// One combination of the sweep: a variant of the reach, a shooting solver and a z-step route
@@ -63,16 +70,19 @@ struct Case {
     variant: ReachBounds,
     shooting: ShootingKind,
     route: Option<QpBackendKind>,
+    /// The z-step's active-set guess (linearized mode).
+    guess: bool,
 }
 
 fn solve(model: &Arc<Model>, case: Case, settings: &AdmmSettings) -> Result<ReachSolve> {
-    solve_constrained_reach(
+    solve_constrained_reach_with(
         model.clone(),
         30,
         case.variant,
         case.shooting,
         case.route,
         *settings,
+        case.guess,
     )
     .map_err(|e| anyhow!("{e}"))
 }
@@ -243,6 +253,7 @@ fn run() -> Result<()> {
                     variant,
                     shooting,
                     route,
+                    guess: !args.no_guess,
                 };
                 let o = solve(&model, case, &settings(args.tolerance))?;
                 let rel = (o.cost - reference) / reference;

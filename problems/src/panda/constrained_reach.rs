@@ -137,6 +137,21 @@ pub fn solve_constrained_reach(
     route: Option<QpBackendKind>,
     settings: AdmmSettings,
 ) -> Result<ReachSolve, Box<dyn std::error::Error + Send + Sync>> {
+    solve_constrained_reach_with(model, horizon, bounds, shooting, route, settings, true)
+}
+
+/// [`solve_constrained_reach`] with the linearized mode's active-set guess of the z-step on
+/// or off (`Admm::set_active_set_guess`; off, every z-step whose input leaves the set goes
+/// through the backend).
+pub fn solve_constrained_reach_with(
+    model: Arc<Model>,
+    horizon: usize,
+    bounds: ReachBounds,
+    shooting: ShootingKind,
+    route: Option<QpBackendKind>,
+    settings: AdmmSettings,
+    active_set_guess: bool,
+) -> Result<ReachSolve, Box<dyn std::error::Error + Send + Sync>> {
     let (mut reach, constraints) = constrained_reach(model, horizon, bounds, route.is_some())?;
     let qp = QpSettings {
         eps_abs: 1e-10,
@@ -151,6 +166,7 @@ pub fn solve_constrained_reach(
         &reach.problem,
         settings,
     )?;
+    admm.set_active_set_guess(active_set_guess);
     let mut y = reach.warm_start.clone();
     let start = Instant::now();
     let report = admm.solve(&mut reach.problem, &mut y)?.report;

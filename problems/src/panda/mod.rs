@@ -23,7 +23,8 @@ pub use avoidance::{
     RepulsionTarget,
 };
 pub use constrained_reach::{
-    constrained_reach, reference_cost, solve_constrained_reach, ReachBounds, ReachSolve,
+    constrained_reach, reference_cost, solve_constrained_reach, solve_constrained_reach_with,
+    ReachBounds, ReachSolve,
 };
 pub use reach::{
     load_panda_model, panda_model_from_str, reach_problem, reach_problem_with, CostScaling,
