@@ -717,3 +717,158 @@ impl<Q: QpBackend> KnotState<Q> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::Mat;
+    use tompc_core::PolytopeSet;
+    use tompc_qp_backends::DenseActiveSet;
+
+    /// `z = I (x) ∈ {lower ≤ C z ≤ upper}` on 3 entries (no box on z itself).
+    fn constraint(rows: Mat<f64>, lower: Vec<f64>, upper: Vec<f64>) -> KnotConstraint {
+        let n = rows.ncols();
+        let set = PolytopeSet {
+            lower: vec![f64::NEG_INFINITY; n],
+            upper: vec![f64::INFINITY; n],
+            rows,
+            row_lower: lower,
+            row_upper: upper,
+            cost: None,
+        };
+        KnotConstraint::new(Mat::identity(n, n), Mat::zeros(n, 0), Box::new(set))
+    }
+
+    fn knot(c: &KnotConstraint) -> KnotState<DenseActiveSet> {
+        let m = c.set.dim();
+        let mut qp = QpProblem::new(m, c.set.qp_rows());
+        c.set.fill_qp(&vec![0.0; m], &vec![1.0; m], &mut qp);
+        let mut backend = DenseActiveSet::new();
+        backend.setup(&qp).unwrap();
+        KnotState::new(m, c.row_scale.clone(), Some((qp, backend)))
+    }
+
+    /// A knot of the linearized mode at G y = `gy`, its split chosen with window 0.25.
+    fn linearized(c: &KnotConstraint, gy: &[f64]) -> KnotState<DenseActiveSet> {
+        let mut k = knot(c);
+        k.gy.copy_from_slice(gy);
+        k.z.copy_from_slice(gy);
+        k.refresh_rows(c);
+        k.choose_rows(c, 0.25);
+        k.set_rho(2.0, true);
+        k
+    }
+
+    /// The same knot as the paper mode runs it: every row in, the backend on every z-step.
+    fn paper(c: &KnotConstraint, gy: &[f64]) -> KnotState<DenseActiveSet> {
+        let mut k = knot(c);
+        k.gy.copy_from_slice(gy);
+        k.z.copy_from_slice(gy);
+        k.activate_all();
+        k.set_rho(2.0, false);
+        k
+    }
+
+    fn coupled() -> KnotConstraint {
+        // z0 + z1 ≤ 1 and z2 ≤ 10
+        let rows = Mat::from_fn(2, 3, |i, j| match (i, j) {
+            (0, 0) | (0, 1) | (1, 2) => 1.0,
+            _ => 0.0,
+        });
+        constraint(rows, vec![f64::NEG_INFINITY; 2], vec![1.0, 10.0])
+    }
+
+    #[test]
+    fn polytope_rows_near_their_bound_enter_the_split() {
+        let c = coupled();
+        // row 0 is 0.05 (0.035 row units: σ = √2) from its bound, row 1 is 9.5 away
+        let k = linearized(&c, &[0.45, 0.5, 0.5]);
+        // the QP's rows: three free box rows, then the two half-spaces
+        assert_eq!(k.rows.inside, [false, false, false, true, false]);
+        assert_eq!(k.active, [true, true, false]);
+        assert_eq!(k.rho, [2.0, 2.0, 0.0]);
+        assert!((k.rows.sigma[3] - 2f64.sqrt()).abs() < 1e-15);
+        // a dual keeps z2 in although its row is far
+        let mut k = knot(&c);
+        k.gy.copy_from_slice(&[0.45, 0.5, 0.5]);
+        k.z.copy_from_slice(&k.gy.clone());
+        k.w[2] = 0.1;
+        k.refresh_rows(&c);
+        k.choose_rows(&c, 0.25);
+        assert_eq!(k.active, [true, true, true]);
+        // far from every bound: nothing is in
+        let k = linearized(&c, &[0.0, 0.0, 0.0]);
+        assert!(k.active.iter().all(|a| !a));
+        assert!(k.rows.inside.iter().all(|a| !a));
+    }
+
+    #[test]
+    fn a_skipped_projection_is_the_backends_answer() {
+        let c = coupled();
+        let gy = [0.45, 0.5, 0.5];
+        let mut fast = linearized(&c, &gy);
+        // the paper knot's ρ is 2 on every row as well (row scales 1)
+        let mut slow = paper(&c, &gy);
+        let a = fast.z_step(&c, 1.0, 1e-9, 0.0);
+        let b = slow.z_step(&c, 1.0, 1e-9, 0.0);
+        assert_eq!((fast.skips, slow.skips), (1, 0));
+        assert!(!a.failed && !b.failed && !a.escaped);
+        for (x, y) in fast.z.iter().zip(&slow.z) {
+            assert!((x - y).abs() <= 1e-12, "{x} vs {y}");
+        }
+        assert_eq!(fast.z, gy);
+    }
+
+    #[test]
+    fn a_guessed_active_set_is_the_backends_answer() {
+        // coupled rows, v outside: the guess (with its corrections) against the backend
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut draw = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut guessed = 0;
+        for _ in 0..200 {
+            let rows = Mat::from_fn(3, 4, |_, _| draw());
+            let lower: Vec<f64> = (0..3).map(|_| -0.2 - draw().abs()).collect();
+            let upper: Vec<f64> = (0..3).map(|_| 0.2 + draw().abs()).collect();
+            let c = constraint(rows, lower, upper);
+            let gy: Vec<f64> = (0..4).map(|_| 2.0 * draw()).collect();
+            let mut fast = linearized(&c, &gy);
+            let mut slow = paper(&c, &gy);
+            // every row in both (the split would drop a far one)
+            fast.activate_all();
+            fast.set_rho(2.0, true);
+            fast.refresh_rows(&c);
+            fast.z_step(&c, 1.0, 1e-9, 0.0);
+            slow.z_step(&c, 1.0, 1e-9, 0.0);
+            guessed += fast.guessed;
+            for (x, y) in fast.z.iter().zip(&slow.z) {
+                assert!((x - y).abs() <= 1e-9, "{x} vs {y}");
+            }
+            assert!(c.set.violation(&fast.z) <= 1e-12);
+        }
+        // most of them need no backend
+        assert!(guessed > 100, "{guessed}");
+    }
+
+    #[test]
+    fn a_row_out_of_the_qp_that_z_leaves_enters_it() {
+        let c = coupled();
+        let mut k = linearized(&c, &[0.0, 0.0, 0.0]);
+        assert!(k.active.iter().all(|a| !a));
+        // the LQ iterate jumps past row 1 (z2 ≤ 10)
+        k.gy.copy_from_slice(&[0.0, 0.0, 10.5]);
+        let out = k.z_step(&c, 1.0, 1e-9, 0.0);
+        assert!(out.escaped);
+        assert!(k.admit_escaped(&c, 1e-9));
+        assert_eq!(k.active, [false, false, true]);
+        assert_eq!(k.rows.inside, [false, false, false, false, true]);
+        k.set_rho(2.0, true);
+        let out = k.z_step(&c, 1.0, 1e-9, 0.0);
+        assert!(!out.escaped && !out.failed);
+        assert!((k.z[2] - 10.0).abs() <= 1e-12, "{}", k.z[2]);
+    }
+}
