@@ -212,7 +212,9 @@ impl QpRows {
             self.mu[a] = sum / self.gram[a * n + a];
         }
         for j in 0..n {
-            let pull: f64 = (0..w).map(|a| qp.a[(self.guess[a].0, j)] * self.mu[a]).sum();
+            let pull: f64 = (0..w)
+                .map(|a| qp.a[(self.guess[a].0, j)] * self.mu[a])
+                .sum();
             self.trial[j] = v[j] - pull / rho[j];
         }
         true
@@ -581,10 +583,8 @@ impl<Q: QpBackend> KnotState<Q> {
         let mut out = KnotResiduals::default();
         // the linearized mode's shortcuts of a set without cost: v inside is its own
         // projection, else the guessed active set if it checks out
-        let fast = !c.set.has_closed_form()
-            && self.linearized
-            && self.rows.ready
-            && !c.set.has_cost();
+        let fast =
+            !c.set.has_closed_form() && self.linearized && self.rows.ready && !c.set.has_cost();
         if c.set.has_closed_form() {
             c.set.project(&self.v, &self.rho, &mut self.z);
         } else if fast && self.inside_qp_rows(&self.v) {

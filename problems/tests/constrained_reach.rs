@@ -1,8 +1,11 @@
 //! The constrained Panda reach (T = 30, bounds active at the optimum) against the
 //! optima of mim-solvers' CSQP (tolerance 1e-8) and Crocoddyl's BoxFDDP stored in
 //! `tests/fixtures/constrained_reach.json` (written by `bench/constrained/run.sh`; no Python
-//! here). Every shooting solver × every z-step route either reaches the reference cost to 1e-6
-//! (relative) with violation and gaps ≤ 1e-6, or reports a status other than `Converged`.
+//! here). In the linearized mode every shooting solver through the closed-form clamp and the
+//! dense backend, and FDDP through Clarabel and OSQP (boxes restated as polytopes), ends
+//! `Converged` at the reference cost to 1e-9 (relative) with violation and gaps ≤ 1e-7; any
+//! other solve here either reaches the reference cost to 1e-6 with violation and gaps ≤ 1e-6
+//! or reports a status other than `Converged`.
 
 use std::sync::Arc;
 use tompc_admm::{AdmmSettings, Status};
@@ -11,7 +14,7 @@ use tompc_core::Trajectory;
 use tompc_ddp::ShootingKind;
 use tompc_multibody::Model;
 use tompc_problems::panda::{
-    constrained_reach, reference_cost, solve_constrained_reach, ReachBounds,
+    constrained_reach, reference_cost, solve_constrained_reach_with, ReachBounds,
 };
 use tompc_qp_backends::QpBackendKind;
 
@@ -78,8 +81,21 @@ fn solve(
     route: Option<QpBackendKind>,
     settings: AdmmSettings,
 ) -> Outcome {
-    let o = solve_constrained_reach(model(), HORIZON, variant, shooting, route, settings)
-        .expect("the constrained reach solves");
+    solve_guessing(variant, shooting, route, settings, true)
+}
+
+/// [`solve`] with the z-step's active-set guess on or off (off: the backend answers every
+/// z-step whose input leaves the set).
+fn solve_guessing(
+    variant: ReachBounds,
+    shooting: ShootingKind,
+    route: Option<QpBackendKind>,
+    settings: AdmmSettings,
+    guess: bool,
+) -> Outcome {
+    let o =
+        solve_constrained_reach_with(model(), HORIZON, variant, shooting, route, settings, guess)
+            .expect("the constrained reach solves");
     let reference = reference_cost(variant).unwrap();
     let rel = (o.cost - reference).abs() / reference;
     eprintln!(
@@ -115,30 +131,36 @@ fn assert_honest(o: &Outcome, what: &str) {
     }
 }
 
-/// Every solver through the closed-form clamp and the dense backend must converge (measured:
-/// they do, on every variant); Clarabel (an interior point per knot per iteration, slow) and
-/// OSQP run on FDDP with a budget and must at least be honest.
-fn every_solver_and_route(variant: ReachBounds, converge_through_dense: bool) {
+/// `Converged`, at the reference optimum: cost to 1e-9, violation and gap ≤ 1e-7.
+fn assert_optimum(o: &Outcome, what: &str) {
+    assert_honest(o, what);
+    assert_eq!(o.status, Status::Converged, "{what}");
+    assert!(
+        o.rel <= 1e-9 && o.violation <= 1e-7 && o.gap <= 1e-7,
+        "{what}: cost rel {:e}, violation {:e}, gap {:e}",
+        o.rel,
+        o.violation,
+        o.gap
+    );
+}
+
+/// Every solver through the closed-form clamp and the dense backend, and FDDP through
+/// Clarabel and OSQP (when built), reach the optimum: the polytopes' rows far from their
+/// bounds leave the split as the boxes' do, and a z-step whose input holds the set, or whose
+/// active set the last one predicts, needs no backend call.
+fn every_solver_and_route(variant: ReachBounds) {
     for shooting in SOLVERS {
         for route in [None, Some(QpBackendKind::Dense)] {
             let o = solve(variant, shooting, route, tight());
-            let what = format!("{} {shooting:?} {route:?}", variant.name());
-            assert_honest(&o, &what);
-            if route.is_none() || converge_through_dense {
-                assert_eq!(o.status, Status::Converged, "{what}");
-            }
+            assert_optimum(&o, &format!("{} {shooting:?} {route:?}", variant.name()));
         }
     }
     for kind in [QpBackendKind::Clarabel, QpBackendKind::Osqp] {
         if !kind.is_available() {
             continue;
         }
-        let settings = AdmmSettings {
-            max_iterations: 600,
-            ..tight()
-        };
-        let o = solve(variant, ShootingKind::Fddp, Some(kind), settings);
-        assert_honest(&o, &format!("{} Shooting {kind:?}", variant.name()));
+        let o = solve(variant, ShootingKind::Fddp, Some(kind), tight());
+        assert_optimum(&o, &format!("{} Fddp {kind:?}", variant.name()));
     }
 }
 
@@ -173,24 +195,52 @@ fn the_fixture_is_this_problem() {
 
 #[test]
 fn speed_bounds_reach_the_optimum() {
-    // through the dense backend every row stays in the split (a polytope has no window):
-    // ADMM's slow tail on the inactive rows leaves stationarity short of 1e-7 (QpConverged)
-    every_solver_and_route(ReachBounds::Speed, false);
+    // before polytope rows left the split, every row stayed in through a backend: ADMM's
+    // slow tail on the inactive rows left stationarity at 4e-2 after 500 linearisations
+    every_solver_and_route(ReachBounds::Speed);
 }
 
 #[test]
 fn torque_bounds_reach_the_optimum() {
-    every_solver_and_route(ReachBounds::Torque, true);
+    every_solver_and_route(ReachBounds::Torque);
 }
 
 #[test]
 fn position_bounds_reach_the_optimum() {
-    every_solver_and_route(ReachBounds::Position, true);
+    every_solver_and_route(ReachBounds::Position);
 }
 
 #[test]
 fn mixed_bounds_reach_the_optimum() {
-    every_solver_and_route(ReachBounds::Mixed, true);
+    every_solver_and_route(ReachBounds::Mixed);
+}
+
+/// Without the active-set guess every z-step whose input leaves its polytope is the
+/// backend's answer: each backend inside the ADMM reaches the optimum too (on the variants
+/// where that is quick: Clarabel's interior point costs ~0.1 ms per call).
+#[test]
+fn every_backend_reaches_the_optimum_without_the_guess() {
+    for kind in QpBackendKind::ALL {
+        if !kind.is_available() {
+            continue;
+        }
+        let o = solve_guessing(
+            ReachBounds::Position,
+            ShootingKind::Fddp,
+            Some(kind),
+            tight(),
+            false,
+        );
+        assert_optimum(&o, &format!("position Fddp {kind:?} without the guess"));
+    }
+    let o = solve_guessing(
+        ReachBounds::Torque,
+        ShootingKind::Fddp,
+        Some(QpBackendKind::Dense),
+        tight(),
+        false,
+    );
+    assert_optimum(&o, "torque Fddp Dense without the guess");
 }
 
 /// The paper's scheme stops on its residuals: never `Converged` away from the optimum.

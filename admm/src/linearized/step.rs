@@ -222,9 +222,7 @@ fn violation_of<Q: QpBackend>(
                     worst = worst.max(v / k.scale[i]);
                 }
             }
-            None => {
-                worst = worst.max(k.row_violation(gy).unwrap_or_else(|| c.set.violation(gy)))
-            }
+            None => worst = worst.max(k.row_violation(gy).unwrap_or_else(|| c.set.violation(gy))),
         }
     }
     worst
