@@ -82,11 +82,13 @@ impl QpRows {
     /// The sides held by `z` (after a z-step).
     fn record_sides(&mut self, qp: &QpProblem, z: &[f64]) {
         for k in 0..self.side.len() {
-            let az = row_dot(qp, k, z);
             let (lo, up) = (self.lower[k], self.upper[k]);
-            self.side[k] = if !self.inside[k] {
-                0
-            } else if lo == up {
+            if !self.inside[k] || !(lo.is_finite() || up.is_finite()) {
+                self.side[k] = 0;
+                continue;
+            }
+            let az = row_dot(qp, k, z);
+            self.side[k] = if lo == up {
                 2
             } else if (az - up).abs() <= ON_BOUND {
                 1
@@ -496,7 +498,8 @@ impl<Q: QpBackend> KnotState<Q> {
             return false;
         };
         (0..qp.m()).all(|k| {
-            if !self.rows.inside[k] {
+            let free = !(self.rows.lower[k].is_finite() || self.rows.upper[k].is_finite());
+            if !self.rows.inside[k] || free {
                 return true;
             }
             let ax = row_dot(qp, k, x);
@@ -512,7 +515,8 @@ impl<Q: QpBackend> KnotState<Q> {
         };
         let mut any = false;
         for k in 0..qp.m() {
-            if self.rows.inside[k] {
+            let free = !(self.rows.lower[k].is_finite() || self.rows.upper[k].is_finite());
+            if self.rows.inside[k] || free {
                 continue;
             }
             let az = row_dot(qp, k, &self.z);
@@ -533,6 +537,9 @@ impl<Q: QpBackend> KnotState<Q> {
             return None;
         }
         Some((0..qp.m()).fold(0.0f64, |worst, k| {
+            if !(self.rows.lower[k].is_finite() || self.rows.upper[k].is_finite()) {
+                return worst;
+            }
             let ax = row_dot(qp, k, x);
             worst
                 .max(self.rows.lower[k] - ax)

@@ -16,7 +16,7 @@
 //!   penalty's Hessian; the inner ADMM iterations then re-solve only that LQ for new targets
 //!   (an affine backward sweep and a linear rollout of [`tompc_core::lq::Riccati`], on the
 //!   buffers the solver lends through [`ShootingSolver::lq_workspace`]), with per-row ρ (row
-//!   scaling), rows of boxes far from their bounds left out of the split, and
+//!   scaling), rows of boxes and polytopes far from their bounds left out of the split, and
 //!   over-relaxation. One nonlinear step along the policy then keeps the dynamics exact; a
 //!   bounded number of linearisations per solve.
 //!

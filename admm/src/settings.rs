@@ -81,7 +81,9 @@ pub struct AdmmSettings {
     pub real_time_iteration: bool,
     /// Linearized mode: rows of box sets whose G y lies farther than `row_window · s_i` from
     /// both bounds are left out of the split (ρ_i = 0: ADMM damps no direction that no bound
-    /// touches); they re-enter when they approach a bound. ∞ keeps every row.
+    /// touches); they re-enter when they approach a bound. A polytope's rows farther than
+    /// `row_window` row units (σ_k = ‖A_k diag(s)‖₂) leave its z-step QP, and the z_i no row
+    /// of the QP touches leave the split. ∞ keeps every row.
     pub row_window: f64,
     /// Linearized mode, real-time iteration: the z-step aims this multiple of
     /// `primal_tolerance` (in row units) inside each finite box bound, so the plan of one
