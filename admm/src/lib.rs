@@ -21,7 +21,7 @@
 //!   penalty's Hessian; the inner ADMM iterations then re-solve only that LQ for new targets
 //!   (an affine backward sweep and a linear rollout of [`tompc_core::lq::Riccati`], on the
 //!   buffers the solver lends through [`ShootingSolver::lq_workspace`]), with per-row ρ (row
-//!   scaling), rows of boxes far from their bounds left out of the split, and
+//!   scaling), rows of boxes and polytopes far from their bounds left out of the split, and
 //!   over-relaxation. One nonlinear step along the policy then keeps the dynamics exact; a
 //!   bounded number of linearisations per solve.
 //!
@@ -253,6 +253,17 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             .flatten()
             .filter(|k| k.qp.is_some())
             .count()
+    }
+
+    /// Whether the linearized mode may solve a z-step QP of a set without cost by a guessed
+    /// active set (the rows G y + w leaves and those the last z held), checked against the
+    /// QP's KKT conditions, before it asks the backend (on by default: after the first
+    /// iterations the guess holds and the backend is rarely called). Off, every z-step whose
+    /// v leaves the set goes through the backend (to check a backend inside the ADMM).
+    pub fn set_active_set_guess(&mut self, on: bool) {
+        for k in self.knots.iter_mut().flatten() {
+            k.guess_enabled = on;
+        }
     }
 
     /// Number of knots with a constraint entry (T + 1).

@@ -160,10 +160,11 @@ def copy_solution(s):
     return [np.array(x).copy() for x in s.xs], [np.array(u).copy() for u in s.us]
 
 
-def time_to_accuracy(run, problem, spec, x0, u0, best, repeats=5):
-    """Fewest iterations whose result is within 1e-4 of the optimum's cost (relative) with
-    violation and gap <= 1e-4, and the fastest CPU time of that solve over `repeats`."""
-    for k in range(1, 400):
+def time_to_accuracy(run, problem, spec, x0, u0, best, repeats=5, most=80):
+    """Fewest iterations (at most `most`) whose result is within 1e-4 of the optimum's cost
+    (relative) with violation and gap <= 1e-4, and the fastest CPU time of that solve over
+    `repeats`; None if `most` iterations do not reach it."""
+    for k in range(1, most + 1):
         s, _ = run(problem, x0, u0, k)
         xs, us = copy_solution(s)
         c = cost_of(problem, xs, us)

@@ -5,7 +5,7 @@
 //! ```text
 //! cargo run --release -p tompc-examples --example constrained_reach [-- --mode linearized
 //!     --variants speed,torque --solvers fddp,ilqr --routes box,dense --tolerance 1e-6
-//!     --accuracy 1e-4 --fewest --unseen --timed]
+//!     --accuracy 1e-4 --fewest --unseen --timed --no-guess]
 //! ```
 //!
 //! Per combination: status, ADMM iterations and linearisations, cost against the reference,
@@ -20,7 +20,7 @@ use tompc_admm::{AdmmMode, AdmmSettings};
 use tompc_ddp::ShootingKind;
 use tompc_multibody::Model;
 use tompc_problems::panda::{
-    reference_cost, solve_reach_case, unseen_cases, ReachBounds, ReachCase, ReachSolve,
+    reference_cost, solve_reach_case_with, unseen_cases, ReachBounds, ReachCase, ReachSolve,
 };
 use tompc_qp_backends::QpBackendKind;
 
@@ -69,6 +69,10 @@ struct Args {
     /// Also print the fastest of three solves at `--tolerance`.
     #[arg(long)]
     timed: bool,
+    /// Linearized mode: no active-set guess of the z-step (every z-step whose input leaves
+    /// the set goes through the backend).
+    #[arg(long)]
+    no_guess: bool,
 }
 
 /// One combination of the sweep: a reach (a fixture variant or a held-out case), a shooting
@@ -79,15 +83,18 @@ struct Case<'a> {
     reach: &'a ReachCase,
     shooting: ShootingKind,
     route: Option<QpBackendKind>,
+    /// The z-step's active-set guess (linearized mode).
+    guess: bool,
 }
 
 fn solve(model: &Arc<Model>, case: Case, settings: &AdmmSettings) -> Result<ReachSolve> {
-    solve_reach_case(
+    solve_reach_case_with(
         model.clone(),
         case.reach,
         case.shooting,
         case.route,
         *settings,
+        case.guess,
     )
     .map_err(|e| anyhow!("{e}"))
 }
@@ -302,6 +309,7 @@ fn run() -> Result<()> {
                     reach,
                     shooting,
                     route,
+                    guess: !args.no_guess,
                 };
                 let o = solve(&model, case, &settings(args.tolerance))?;
                 let rel = (o.cost - reference) / reference;

@@ -231,7 +231,36 @@ pub fn solve_constrained_reach(
     route: Option<QpBackendKind>,
     settings: AdmmSettings,
 ) -> Result<ReachSolve, Box<dyn std::error::Error + Send + Sync>> {
-    solve_reach_case(model, &bounds.case(horizon), shooting, route, settings)
+    solve_reach_case_with(
+        model,
+        &bounds.case(horizon),
+        shooting,
+        route,
+        settings,
+        true,
+    )
+}
+
+/// [`solve_constrained_reach`] with the linearized mode's active-set guess of the z-step on
+/// or off (`Admm::set_active_set_guess`; off, every z-step whose input leaves the set goes
+/// through the backend).
+pub fn solve_constrained_reach_with(
+    model: Arc<Model>,
+    horizon: usize,
+    bounds: ReachBounds,
+    shooting: ShootingKind,
+    route: Option<QpBackendKind>,
+    settings: AdmmSettings,
+    active_set_guess: bool,
+) -> Result<ReachSolve, Box<dyn std::error::Error + Send + Sync>> {
+    solve_reach_case_with(
+        model,
+        &bounds.case(horizon),
+        shooting,
+        route,
+        settings,
+        active_set_guess,
+    )
 }
 
 /// [`solve_constrained_reach`] of any [`ReachCase`].
@@ -241,6 +270,18 @@ pub fn solve_reach_case(
     shooting: ShootingKind,
     route: Option<QpBackendKind>,
     settings: AdmmSettings,
+) -> Result<ReachSolve, Box<dyn std::error::Error + Send + Sync>> {
+    solve_reach_case_with(model, case, shooting, route, settings, true)
+}
+
+/// [`solve_reach_case`] with the active-set guess on or off.
+pub fn solve_reach_case_with(
+    model: Arc<Model>,
+    case: &ReachCase,
+    shooting: ShootingKind,
+    route: Option<QpBackendKind>,
+    settings: AdmmSettings,
+    active_set_guess: bool,
 ) -> Result<ReachSolve, Box<dyn std::error::Error + Send + Sync>> {
     let (mut reach, constraints) = constrained_reach_case(model, case, route.is_some())?;
     let qp = QpSettings {
@@ -256,6 +297,7 @@ pub fn solve_reach_case(
         &reach.problem,
         settings,
     )?;
+    admm.set_active_set_guess(active_set_guess);
     let mut y = reach.warm_start.clone();
     let start = Instant::now();
     let report = admm.solve(&mut reach.problem, &mut y)?.report;

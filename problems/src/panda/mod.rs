@@ -24,7 +24,8 @@ pub use avoidance::{
 };
 pub use constrained_reach::{
     constrained_reach, constrained_reach_case, reference_cost, solve_constrained_reach,
-    solve_reach_case, unseen_cases, ReachBounds, ReachCase, ReachSolve, UnseenCase,
+    solve_constrained_reach_with, solve_reach_case, solve_reach_case_with, unseen_cases,
+    ReachBounds, ReachCase, ReachSolve, UnseenCase,
 };
 pub use reach::{
     load_panda_model, panda_model_from_str, reach_problem, reach_problem_with, CostScaling,
