@@ -321,6 +321,9 @@ proptest! {
                         max_iterations: 5000,
                         primal_tolerance: 1e-6,
                         dual_tolerance: 1e-6,
+                        // a certificate as tight as the primal one: with the default 1e-4, a
+                        // Converged with multipliers of ~1e3 may sit 3e-4 above the optimum
+                        stationarity_tolerance: 1e-6,
                         shooting_iterations: 1,
                         adaptive_rho: true,
                         // ADMM converges linearly: let the inner loops use the whole budget
