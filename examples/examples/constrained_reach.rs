@@ -284,7 +284,11 @@ fn run() -> Result<()> {
     print_header();
     // the fixture's variants at T = 30, or the held-out cases with their CSQP optima
     let reaches: Vec<(String, ReachCase, f64)> = if args.unseen {
-        unseen_cases().map_err(|e| anyhow!("{e}"))?
+        unseen_cases()
+            .map_err(|e| anyhow!("{e}"))?
+            .into_iter()
+            .map(|c| (c.name, c.case, c.csqp_cost))
+            .collect()
     } else {
         choices
             .variants

@@ -329,8 +329,19 @@ pub fn reference_cost(
         .ok_or_else(|| format!("{path}: no CSQP cost for {}", bounds.name()).into())
 }
 
-/// A held-out case: its name, the case and CSQP's optimal cost.
-pub type UnseenCase = (String, ReachCase, f64);
+/// A held-out case and CSQP's result on it.
+#[derive(Debug, Clone)]
+pub struct UnseenCase {
+    /// The generator's name of the case.
+    pub name: String,
+    /// The problem.
+    pub case: ReachCase,
+    /// CSQP's final cost (tolerance 1e-8, QP 1e-10, at most 200 iterations).
+    pub csqp_cost: f64,
+    /// CSQP met its tolerance (its KKT measure ≤ 1e-6): the cost is an optimum. Otherwise
+    /// CSQP stopped at its iteration cap and the cost is only an upper bound.
+    pub csqp_converged: bool,
+}
 
 /// The held-out cases of `problems/tests/fixtures/constrained_reach_unseen.json` (written by
 /// `bench/constrained/run.sh --unseen`).
@@ -351,7 +362,13 @@ pub fn unseen_cases() -> Result<Vec<UnseenCase>, Box<dyn std::error::Error + Sen
             let cost = c["csqp"]["cost"]
                 .as_f64()
                 .ok_or_else(|| format!("{path}: no CSQP cost for {name}"))?;
-            Ok((name.clone(), case, cost))
+            let kkt = c["csqp"]["kkt"].as_f64().unwrap_or(f64::INFINITY);
+            Ok(UnseenCase {
+                name: name.clone(),
+                case,
+                csqp_cost: cost,
+                csqp_converged: kkt <= 1e-6,
+            })
         })
         .collect()
 }
