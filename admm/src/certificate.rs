@@ -13,7 +13,7 @@ use tompc_core::{Dynamics, Problem, ShootingSolver, Trajectory};
 
 /// A row counts as active when its multiplier exceeds this (relative to the largest, with a
 /// floor): a QP backend's duals are not exactly 0 on inactive rows.
-fn active_threshold(largest: f64) -> f64 {
+pub(crate) fn active_threshold(largest: f64) -> f64 {
     (1e-6 * largest).max(1e-9)
 }
 

@@ -285,6 +285,16 @@ fn backends() -> Vec<QpBackendKind> {
         .collect()
 }
 
+/// The whole QP's optimal cost, or `None` when random constraints make x0's successors
+/// infeasible (nothing to compare).
+fn reference_cost(c: &Case) -> Option<f64> {
+    let Some((_, xs, us)) = whole_qp(c) else {
+        eprintln!("skipped: whole QP infeasible");
+        return None;
+    };
+    Some(cost_of(&c.lqr, &xs, &us))
+}
+
 proptest! {
     // A fixed seed keeps CI reproducible: with random seeds, a rare draw where residual
     // balancing drives ρ down to ~0.04 needs more than the iteration budget (seen once in CI).
@@ -302,12 +312,9 @@ proptest! {
         v in prop::collection::vec(-1.0f64..1.0, 101),
     ) {
         let c = case(nx, nu, horizon, &v);
-        let Some((_, xs_ref, us_ref)) = whole_qp(&c) else {
-            // Random constraints can make x0's successors infeasible; nothing to compare.
-            eprintln!("skipped: whole QP infeasible");
+        let Some(reference) = reference_cost(&c) else {
             return Ok(());
         };
-        let reference = cost_of(&c.lqr, &xs_ref, &us_ref);
         for shooting in [ShootingKind::Fddp, ShootingKind::Ddp, ShootingKind::Ilqr] {
             for kind in backends() {
                 let mut problem = c.lqr.problem().map_err(|e| TestCaseError::fail(e.to_string()))?;
@@ -340,14 +347,6 @@ proptest! {
             }
         }
     }
-}
-
-proptest! {
-    #![proptest_config(ProptestConfig {
-        cases: 32,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(0x0074_6f6d_7063),
-        .. ProptestConfig::default()
-    })]
 
     /// The interior-point mode with its defaults, on boxes and general half-space rows of
     /// polytopes: the whole QP's optimum, certified, from every shooting solver's LQ.
@@ -359,11 +358,9 @@ proptest! {
         v in prop::collection::vec(-1.0f64..1.0, 101),
     ) {
         let c = case(nx, nu, horizon, &v);
-        let Some((_, xs_ref, us_ref)) = whole_qp(&c) else {
-            eprintln!("skipped: whole QP infeasible");
+        let Some(reference) = reference_cost(&c) else {
             return Ok(());
         };
-        let reference = cost_of(&c.lqr, &xs_ref, &us_ref);
         for shooting in [ShootingKind::Fddp, ShootingKind::Ddp, ShootingKind::Ilqr] {
             let mut problem = c.lqr.problem().map_err(|e| TestCaseError::fail(e.to_string()))?;
             problem.set_constraints(constraints(&c)).expect("one constraint entry per knot");

@@ -567,7 +567,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             .flatten()
             .flat_map(|k| k.nu.iter())
             .fold(0.0f64, |a, v| a.max(v.abs()));
-        let threshold = (1e-6 * largest).max(1e-9);
+        let threshold = crate::certificate::active_threshold(largest);
         let (mut complementarity, mut active_rows) = (0.0f64, 0usize);
         for k in knots.iter().flatten() {
             for r in 0..k.len() {
