@@ -91,32 +91,36 @@ impl RowKnot {
     }
 }
 
-/// The rows of a set, or `None` if the interior point cannot take it (a set with a cost, or
-/// neither a box nor a polytope).
-fn origins(c: &mut KnotConstraint) -> Option<Vec<Origin>> {
+/// The rows of a set into `out`; false if the interior point cannot take the set (a set
+/// with a cost, or neither a box nor a polytope).
+fn origins(c: &mut KnotConstraint, out: &mut Vec<Origin>) -> bool {
     let finite = |l: f64, u: f64| l.is_finite() || u.is_finite();
+    out.clear();
     if let Some((lower, upper)) = c.set.box_bounds() {
-        return Some(
+        out.extend(
             (0..lower.len())
                 .filter(|&i| finite(lower[i], upper[i]))
-                .map(Origin::Z)
-                .collect(),
+                .map(Origin::Z),
         );
+        return true;
     }
-    let p = c.set.as_polytope_mut()?;
+    let Some(p) = c.set.as_polytope_mut() else {
+        return false;
+    };
     if p.cost.is_some() {
-        return None;
+        return false;
     }
-    let mut out: Vec<Origin> = (0..p.lower.len())
-        .filter(|&i| finite(p.lower[i], p.upper[i]))
-        .map(Origin::Z)
-        .collect();
+    out.extend(
+        (0..p.lower.len())
+            .filter(|&i| finite(p.lower[i], p.upper[i]))
+            .map(Origin::Z),
+    );
     out.extend(
         (0..p.rows.nrows())
             .filter(|&j| finite(p.row_lower[j], p.row_upper[j]))
             .map(Origin::General),
     );
-    Some(out)
+    true
 }
 
 /// Every knot's rows and the penalty that carries them into the LQ.
@@ -125,71 +129,77 @@ pub(crate) struct Rows {
     pub(super) penalty: Penalty,
     /// The factor by which the current QP's dual residual fell since its start.
     pub(super) dual_factor: f64,
+    /// One knot's rows while [`Rows::prepare`] compares them with the kept ones.
+    scratch: Vec<Origin>,
 }
 
 impl Rows {
-    /// The rows of `constraints`, reusing `old` when its rows are the same (no allocation);
-    /// `None` if a set has no row form.
+    /// The rows of `constraints`, reusing `old` when its rows are the same (then nothing is
+    /// allocated); `None` if a set has no row form.
     pub(super) fn prepare(
         old: Option<Rows>,
         constraints: &mut [Option<KnotConstraint>],
         nx: usize,
         nu: usize,
     ) -> Result<Option<Rows>, ProblemError> {
-        let horizon = constraints.len().saturating_sub(1);
-        let mut same = old
-            .as_ref()
-            .is_some_and(|o| o.knots.len() == constraints.len());
-        let mut found = Vec::with_capacity(constraints.len());
-        for c in constraints.iter_mut() {
-            let o = match c.as_mut() {
-                None => None,
-                Some(c) => match origins(c) {
-                    Some(o) => Some(o),
-                    None => return Ok(None),
-                },
-            };
-            found.push(o);
-        }
-        if let Some(old) = &old {
-            for (k, o) in old.knots.iter().zip(&found) {
-                same &= match (k, o) {
-                    (None, None) => true,
-                    (Some(k), Some(o)) => &k.origin == o,
-                    _ => false,
-                };
-            }
-        }
-        let mut rows = match (same, old) {
-            (true, Some(old)) => old,
-            _ => {
-                let mut knots = Vec::with_capacity(found.len());
-                let mut penalty = Penalty::default();
-                for (t, o) in found.into_iter().enumerate() {
-                    let nu_t = if t < horizon { nu } else { 0 };
-                    match o {
-                        None => {
-                            knots.push(None);
-                            penalty.knots.push(None);
+        if let Some(mut rows) = old.filter(|o| o.knots.len() == constraints.len()) {
+            let mut scratch = std::mem::take(&mut rows.scratch);
+            let mut same = true;
+            for (k, c) in rows.knots.iter().zip(constraints.iter_mut()) {
+                match (k, c.as_mut()) {
+                    (None, None) => {}
+                    (k, Some(c)) => {
+                        if !origins(c, &mut scratch) {
+                            return Ok(None);
                         }
-                        Some(o) => {
-                            let k = RowKnot::new(o, nx, nu_t);
-                            let p = k.len();
-                            penalty.knots.push(Some(KnotPenalty::new(
-                                Mat::zeros(p, nx),
-                                Mat::zeros(p, nu_t),
-                                vec![0.0; p],
-                            )?));
-                            knots.push(Some(k));
-                        }
+                        same &= k.as_ref().is_some_and(|k| k.origin == scratch);
                     }
-                }
-                Rows {
-                    knots,
-                    penalty,
-                    dual_factor: 1.0,
+                    (Some(_), None) => same = false,
                 }
             }
+            rows.scratch = scratch;
+            if same {
+                rows.fill(constraints)?;
+                return Ok(Some(rows));
+            }
+        }
+        Self::build(constraints, nx, nu)
+    }
+
+    /// Fresh rows for `constraints` (allocates; `None` if a set has no row form).
+    fn build(
+        constraints: &mut [Option<KnotConstraint>],
+        nx: usize,
+        nu: usize,
+    ) -> Result<Option<Rows>, ProblemError> {
+        let horizon = constraints.len().saturating_sub(1);
+        let mut knots = Vec::with_capacity(constraints.len());
+        let mut penalty = Penalty::default();
+        let mut scratch = Vec::new();
+        for (t, c) in constraints.iter_mut().enumerate() {
+            let Some(c) = c.as_mut() else {
+                knots.push(None);
+                penalty.knots.push(None);
+                continue;
+            };
+            if !origins(c, &mut scratch) {
+                return Ok(None);
+            }
+            let nu_t = if t < horizon { nu } else { 0 };
+            let k = RowKnot::new(scratch.clone(), nx, nu_t);
+            let p = k.len();
+            penalty.knots.push(Some(KnotPenalty::new(
+                Mat::zeros(p, nx),
+                Mat::zeros(p, nu_t),
+                vec![0.0; p],
+            )?));
+            knots.push(Some(k));
+        }
+        let mut rows = Rows {
+            knots,
+            penalty,
+            dual_factor: 1.0,
+            scratch,
         };
         rows.fill(constraints)?;
         Ok(Some(rows))
