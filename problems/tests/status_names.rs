@@ -55,7 +55,14 @@ fn statuses_are_shown_by_their_serialised_names() {
 
 #[test]
 fn kinds_are_shown_by_their_config_names() {
-    check(&[AdmmMode::Paper, AdmmMode::Linearized], AdmmMode::name);
+    check(
+        &[
+            AdmmMode::Paper,
+            AdmmMode::Linearized,
+            AdmmMode::InteriorPoint,
+        ],
+        AdmmMode::name,
+    );
     check(
         &[ShootingKind::Fddp, ShootingKind::Ddp, ShootingKind::Ilqr],
         ShootingKind::name,
