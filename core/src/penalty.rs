@@ -148,7 +148,7 @@ impl KnotPenalty {
     }
 
     /// Replaces G by `gx`, `gu` of the same shape (a linearised constraint that moved) and
-    /// refreshes the cache; allocates nothing.
+    /// refreshes the cache (nothing to do when G is unchanged); allocates nothing.
     pub fn set_map(&mut self, gx: &Mat<f64>, gu: &Mat<f64>) -> Result<(), ProblemError> {
         let same = |what: &'static str, before: usize, now: usize| {
             DimensionError::check(|| format!("penalty map G: {what} (as before)"), before, now)
@@ -157,6 +157,12 @@ impl KnotPenalty {
         same("columns of gx", self.gx.ncols(), gx.ncols())?;
         same("rows of gu", self.gu.nrows(), gu.nrows())?;
         same("columns of gu", self.gu.ncols(), gu.ncols())?;
+        // constant rows (boxes) are refilled at every linearisation: the cache still holds
+        if (0..gx.ncols()).all(|j| self.gx.col_as_slice(j) == gx.col_as_slice(j))
+            && (0..gu.ncols()).all(|j| self.gu.col_as_slice(j) == gu.col_as_slice(j))
+        {
+            return Ok(());
+        }
         for j in 0..gx.ncols() {
             self.gx
                 .col_as_slice_mut(j)
