@@ -92,6 +92,62 @@ pub fn stationarity<D: Dynamics>(
     }
 }
 
+/// The stationarity residual of the multiple-shooting KKT conditions with given costates
+/// `λ_t` (t = 0..=T, ndx each): `max_t max(‖ℓ_u + G_uᵀν + f_uᵀλ_{t+1}‖∞, ‖ℓ_x + G_xᵀν +
+/// f_xᵀλ_{t+1} − λ_t‖∞)` (no state residual at t = 0: x_0 is given), at the point of the
+/// problem's last `calc_diff`. Each knot's residual is local, so rounding is not amplified
+/// along the horizon as by the reduced gradient of [`stationarity`] (whose adjoint recursion
+/// multiplies a knot's error by ‖f_x‖ per knot); with the costates that make every state
+/// residual zero the two coincide.
+pub fn multiple_shooting_stationarity<D: Dynamics>(
+    problem: &Problem<D>,
+    scratch: &mut KktScratch,
+    costates: &[Vec<f64>],
+    mut add_multiplier_gradient: impl FnMut(usize, &mut [f64], &mut [f64]),
+) -> f64 {
+    let (ndx, nu, horizon) = (problem.ndx(), problem.nu(), problem.horizon());
+    if costates.len() != horizon + 1 || costates.iter().any(|l| l.len() != ndx) {
+        return f64::INFINITY;
+    }
+    scratch.ensure(ndx, nu);
+    let KktScratch { gx, gu, .. } = scratch;
+    let m = &problem.knot_data(horizon).model;
+    gx.copy_from_slice(&m.cost.lx);
+    add_multiplier_gradient(horizon, gx, &mut []);
+    let mut worst = gx
+        .iter()
+        .zip(&costates[horizon])
+        .fold(0.0f64, |a, (g, l)| a.max((g - l).abs()));
+    for t in (0..horizon).rev() {
+        let m = &problem.knot_data(t).model;
+        gx.copy_from_slice(&m.cost.lx);
+        gu.copy_from_slice(&m.cost.lu);
+        add_multiplier_gradient(t, gx, gu);
+        let next = &costates[t + 1];
+        for j in 0..nu {
+            let mut g = gu[j];
+            for i in 0..ndx {
+                g += m.fu[(i, j)] * next[i];
+            }
+            worst = worst.max(g.abs());
+        }
+        if t > 0 {
+            for j in 0..ndx {
+                let mut g = gx[j] - costates[t][j];
+                for i in 0..ndx {
+                    g += m.fx[(i, j)] * next[i];
+                }
+                worst = worst.max(g.abs());
+            }
+        }
+    }
+    if worst.is_nan() {
+        f64::INFINITY
+    } else {
+        worst
+    }
+}
+
 /// The largest dynamics gap `max_t ‖f(x_t, u_t) ⊖ x_{t+1}‖∞` after the problem's last `calc`
 /// at `traj` (0 after a rollout).
 pub fn max_gap<D: Dynamics>(

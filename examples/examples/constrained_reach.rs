@@ -5,7 +5,7 @@
 //! ```text
 //! cargo run --release -p tompc-examples --example constrained_reach [-- --mode linearized
 //!     --variants speed,torque --solvers fddp,ilqr --routes box,dense --tolerance 1e-6
-//!     --accuracy 1e-4 --fewest --unseen --timed --no-guess]
+//!     --accuracy 1e-4 --fewest --unseen --cases speed-T50 --timed --no-guess --max-linearizations 6]
 //! ```
 //!
 //! Per combination: status, ADMM iterations and linearisations, cost against the reference,
@@ -54,6 +54,9 @@ struct Args {
     /// ADMM iteration budget.
     #[arg(long, default_value_t = 20000)]
     max_iterations: usize,
+    /// Linearisation budget of the solve (`--fewest` sets its own).
+    #[arg(long, default_value_t = 500)]
+    max_linearizations: usize,
     /// Also measure the time to reach this accuracy (cost and violation).
     #[arg(long)]
     accuracy: Option<f64>,
@@ -66,6 +69,9 @@ struct Args {
     /// of the fixture's variants.
     #[arg(long)]
     unseen: bool,
+    /// With --unseen: only these held-out cases (comma separated names).
+    #[arg(long)]
+    cases: Option<String>,
     /// Also print the fastest of three solves at `--tolerance`.
     #[arg(long)]
     timed: bool,
@@ -157,7 +163,7 @@ fn admm_settings(args: &Args, mode: AdmmMode, tol: f64) -> AdmmSettings {
     let mut s = AdmmSettings {
         mode,
         max_iterations: args.max_iterations,
-        max_linearizations: 500,
+        max_linearizations: args.max_linearizations,
         primal_tolerance: tol,
         dual_tolerance: tol,
         stationarity_tolerance: tol,
@@ -287,6 +293,11 @@ fn run() -> Result<()> {
         unseen_cases()
             .map_err(|e| anyhow!("{e}"))?
             .into_iter()
+            .filter(|c| {
+                args.cases
+                    .as_deref()
+                    .is_none_or(|names| names.split(',').any(|n| n.trim() == c.name))
+            })
             .map(|c| (c.name, c.case, c.csqp_cost))
             .collect()
     } else {

@@ -328,7 +328,7 @@ fn linearized_defaults_are_honest_too() {
 fn the_defaults_on_the_held_out_cases() {
     let cases = tompc_problems::panda::unseen_cases().expect("the held-out fixture");
     assert!(cases.len() >= 5);
-    let must_converge = ["position-q0b"];
+    let must_converge = ["position-q0b", "speed-T50", "speed-q0b-T40"];
     for c in &cases {
         for route in [None, Some(QpBackendKind::Dense)] {
             let o = tompc_problems::panda::solve_reach_case(

@@ -153,6 +153,18 @@ impl Riccati {
         &self.knots[t].dx
     }
 
+    /// The LQ's costate at knot t ≤ T after the last linear rollout, `V_x + V_xx δx_t` (the
+    /// multiplier of its dynamics row), into `out` (ndx).
+    pub fn costate(&self, t: usize, out: &mut [f64]) {
+        let knot = &self.knots[t];
+        out.copy_from_slice(&knot.vx);
+        for (j, d) in knot.dx.iter().enumerate() {
+            for (o, v) in out.iter_mut().zip(knot.vxx.col_as_slice(j)) {
+                *o += v * d;
+            }
+        }
+    }
+
     /// δu_t of the last linear rollout (t < T).
     pub fn du(&self, t: usize) -> &[f64] {
         &self.knots[t].du

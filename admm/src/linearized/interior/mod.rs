@@ -19,7 +19,7 @@ use super::{Limits, Run};
 use crate::{Admm, AdmmError, AdmmIteration, KktResiduals, SolveReport, Status};
 use newton::Phase;
 use std::time::Instant;
-use tompc_core::kkt::{max_gap, stationarity};
+use tompc_core::kkt::{max_gap, multiple_shooting_stationarity, stationarity};
 use tompc_core::qp::QpBackend;
 use tompc_core::{Dynamics, Observer, Problem, ShootingSolver, SolveError, Trajectory};
 
@@ -120,9 +120,10 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         } else {
             None
         };
-        let Some(rows) = rows else {
+        let Some(mut rows) = rows else {
             return self.solve_linearized(problem, y, deadline, observer);
         };
+        rows.has_costates = false;
         self.interior = Some(rows);
         let limits = Limits::new(self.active, deadline);
         let mut run = Run::new(observer);
@@ -147,7 +148,10 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let qp_tol = 1e-2 * tol.min(limits.settings.stationarity_tolerance);
         let mut qp_end = QpEnd::Budget;
         loop {
-            if self.interior_linearize(problem, y, qp_end == QpEnd::Solved, run)? {
+            let warm = qp_end == QpEnd::Solved;
+            let resume =
+                warm && !run.evaluate && self.interior.as_ref().is_some_and(|r| r.resumable);
+            if self.interior_linearize(problem, y, warm, resume, run)? {
                 run.status = Status::Converged;
                 return Ok(Flow::Done);
             }
@@ -168,13 +172,23 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 }
                 return Ok(Flow::Done);
             }
-            // far enough for the polish to find the active set; the rest only if it fails
-            qp_end = self.interior_qp(problem, y, QpGoal::identify(qp_tol), true, limits, run)?;
-            if qp_end == QpEnd::Stopped {
-                run.status = Status::Stopped;
-                return Ok(Flow::Done);
-            }
-            let (taken, end) = self.interior_step(problem, y, qp_tol, qp_end, limits, run)?;
+            let (taken, end) = if resume && self.resumed_qp(problem, y, limits, run)? {
+                // the last active set, polished on this linearisation's factorisation, is
+                // this QP's solution: no interior-point step was needed
+                (self.filter_step(problem, y, limits, run)?, QpEnd::Solved)
+            } else {
+                if resume {
+                    self.interior_warm_start(problem, y, run)?;
+                }
+                // far enough for the polish to find the active set; the rest only if it fails
+                qp_end =
+                    self.interior_qp(problem, y, QpGoal::identify(qp_tol), true, limits, run)?;
+                if qp_end == QpEnd::Stopped {
+                    run.status = Status::Stopped;
+                    return Ok(Flow::Done);
+                }
+                self.interior_step(problem, y, qp_tol, qp_end, limits, run)?
+            };
             qp_end = end;
             if qp_end == QpEnd::Stopped {
                 run.status = Status::Stopped;
@@ -209,6 +223,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         problem: &mut Problem<D>,
         y: &mut Trajectory,
         warm: bool,
+        resume: bool,
         run: &mut Run<'_>,
     ) -> Result<bool, AdmmError> {
         run.linearizations += 1;
@@ -230,9 +245,16 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             }
         };
         rows.measure(y);
-        start(rows);
-        rows.weights(f64::INFINITY)?;
-        rows.targets(Phase::Predictor);
+        if resume {
+            // the factorisation is the polish's, for the last QP's active set
+            rows.save_nu();
+            rows.polish_resume(POLISH_RHO)?;
+            rows.polish_targets();
+        } else {
+            start(rows);
+            rows.weights(f64::INFINITY)?;
+            rows.targets(Phase::Predictor);
+        }
         run.lq.reset_regularization();
         linearize_lq(
             &mut self.shooting,
@@ -411,10 +433,84 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             refactor_lq(&mut self.shooting, &rows.penalty, problem, y, &mut run.lq)?;
             sweep_lq(&mut self.shooting, &rows.penalty, problem, y)?;
         }
-        let t5 = Instant::now();
-        let Some(rows) = self.interior.as_mut() else {
-            return Ok((false, qp_end));
+        Ok((self.filter_step(problem, y, limits, run)?, qp_end))
+    }
+
+    /// The QP of a linearisation factorised for the last QP's active set
+    /// ([`Rows::polish_resume`]): the polish on that factorisation. Returns whether it
+    /// settled (then its policy is this QP's solution); if not, ν is restored.
+    fn resumed_qp<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &Trajectory,
+        limits: &Limits,
+        run: &mut Run<'_>,
+    ) -> Result<bool, AdmmError> {
+        run.used += 1;
+        let t1 = Instant::now();
+        let settled = self.polish_rounds(problem, y, true, limits, run)?;
+        run.timing.inner += t1.elapsed().as_secs_f64();
+        let line = AdmmIteration {
+            iteration: run.used,
+            linearization: run.linearizations,
+            primal_residual: run.r_plan,
+            dual_residual: 0.0,
+            rho: POLISH_RHO,
+            shooting_cost: f64::NAN,
+            y_step_ok: true,
+            z_step_failures: 0,
+            y_step_seconds: t1.elapsed().as_secs_f64(),
+            z_step_seconds: 0.0,
         };
+        if self.record(line, run.observer).is_break() {
+            // the policy is the polished one, or the last factorisation's
+            return Ok(settled);
+        }
+        Ok(settled)
+    }
+
+    /// The interior point's warm start at a linearisation that was factorised for the
+    /// polish (whose QP the polish did not settle): the multipliers from the last QP's ν,
+    /// the slacks from this linearisation, the barrier's factorisation.
+    fn interior_warm_start<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &Trajectory,
+        run: &mut Run<'_>,
+    ) -> Result<(), AdmmError> {
+        let Some(rows) = self.interior.as_mut() else {
+            return Ok(());
+        };
+        rows.multipliers_from_nu();
+        rows.warm_start(WARM_FLOOR);
+        rows.weights(f64::INFINITY)?;
+        rows.targets(Phase::Predictor);
+        run.lq.reset_regularization();
+        refactor_lq(&mut self.shooting, &rows.penalty, problem, y, &mut run.lq)
+    }
+
+    /// The nonlinear step along the current LQ policy through the filter; returns whether
+    /// it was taken.
+    fn filter_step<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &mut Trajectory,
+        limits: &Limits,
+        run: &mut Run<'_>,
+    ) -> Result<bool, AdmmError> {
+        let t5 = Instant::now();
+        let horizon = problem.horizon();
+        let Some(rows) = self.interior.as_mut() else {
+            return Ok(false);
+        };
+        {
+            // the QP's costates, for the next linearisation's certificate
+            let (_, ws) = lent(&mut self.shooting)?;
+            for (t, l) in rows.costates.iter_mut().enumerate().take(horizon + 1) {
+                ws.riccati.costate(t, l);
+            }
+            rows.has_costates = true;
+        }
         let v0 = run.r_plan;
         let tol = limits.tol;
         // a step is taken unless the current point dominates it (no lower cost and no lower
@@ -432,12 +528,12 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let outcome = lq_step(&mut self.shooting, problem, y, &mut run.lq, &mut accept)?;
         run.timing.nonlinear_step += t5.elapsed().as_secs_f64();
         if !outcome.accepted {
-            return Ok((false, qp_end));
+            return Ok(false);
         }
         run.evaluate = false;
         run.cost = outcome.cost;
         run.r_plan = rows.violation(y);
-        Ok((true, qp_end))
+        Ok(true)
     }
 
     /// The polish of a solved QP: its active rows held at their bounds by an augmented
@@ -459,19 +555,39 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         rows.save_nu();
         if rows.polish_start(POLISH_RHO)? == 0 {
             rows.restore_nu();
+            rows.resumable = false;
             return Ok(false);
         }
+        self.polish_rounds(problem, y, false, limits, run)
+    }
+
+    /// The polish's rounds from the rows' held set (ν saved): multiplier updates on one
+    /// factorisation per round (the first one already made if `factorized`), then the
+    /// active-set correction. Returns whether it settled; then the LQ's policy is the
+    /// polished one and the held set is kept for the next linearisation.
+    fn polish_rounds<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &Trajectory,
+        factorized: bool,
+        limits: &Limits,
+        run: &mut Run<'_>,
+    ) -> Result<bool, AdmmError> {
+        let mut first = factorized;
         // the held rows on their bounds, and ν settled well inside the stationarity tolerance
         // (each update moves ν by ρ times the rows' distance from their bounds)
         let goal =
             (1e-3 * limits.tol).min(1e-3 * limits.settings.stationarity_tolerance / POLISH_RHO);
         let mut settled = false;
         'rounds: for _ in 0..POLISH_ROUNDS {
-            run.lq.reset_regularization();
-            match self.refactor_rows(problem, y, run) {
-                Err(AdmmError::Shooting(SolveError::Diverged(_))) => break,
-                r => r?,
+            if !first {
+                run.lq.reset_regularization();
+                match self.refactor_rows(problem, y, run) {
+                    Err(AdmmError::Shooting(SolveError::Diverged(_))) => break,
+                    r => r?,
+                }
             }
+            first = false;
             let mut worst = f64::INFINITY;
             for _ in 0..POLISH_STEPS {
                 if let Some(rows) = self.interior.as_mut() {
@@ -505,9 +621,11 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         };
         if !settled {
             rows.restore_nu();
+            rows.resumable = false;
             return Ok(false);
         }
         rows.polish_clean_signs();
+        rows.polish_record();
         // the policy for the final multipliers
         rows.polish_targets();
         self.sweep_rows(problem, y)?;
@@ -557,11 +675,19 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             };
         };
         let (knots, penalty) = (&rows.knots, &rows.penalty);
-        let stat = stationarity(problem, &mut self.kkt_scratch, |t, gx, gu| {
+        let add = |t: usize, gx: &mut [f64], gu: &mut [f64]| {
             if let (Some(k), Some(p)) = (knots[t].as_ref(), penalty.knots[t].as_ref()) {
                 p.add_transpose(&k.nu, gx, gu);
             }
-        });
+        };
+        // with the last QP's costates, CSQP's measure: each knot's residual on its own (the
+        // reduced gradient's adjoint recursion amplifies the multipliers' rounding by ‖f_x‖
+        // per knot, a floor of 1e-5 at T = 40 on the constrained reach)
+        let stat = if rows.has_costates {
+            multiple_shooting_stationarity(problem, &mut self.kkt_scratch, &rows.costates, add)
+        } else {
+            stationarity(problem, &mut self.kkt_scratch, add)
+        };
         let gap = max_gap(problem, y, &mut self.kkt_scratch);
         let largest = knots
             .iter()

@@ -275,6 +275,66 @@ impl Rows {
         Ok(held)
     }
 
+    /// Keeps the settled polish's active set, so the next linearisation's QP can start
+    /// from it ([`Rows::polish_resume`]).
+    pub(super) fn polish_record(&mut self) {
+        for k in self.knots.iter_mut().flatten() {
+            for r in 0..k.len() {
+                // a degenerate row (held with no multiplier) is left free: held again, its
+                // rounding-level multiplier of the wrong sign would be cleared, which costs
+                // stationarity
+                k.held[r] = if k.sigma[r] <= 0.0 || k.nu[r] == 0.0 {
+                    0
+                } else if k.has_hi(r) && k.bound[r] == k.hi[r] {
+                    1
+                } else {
+                    -1
+                };
+            }
+        }
+        self.resumable = true;
+    }
+
+    /// The polish's set-up from the last settled polish's active set, at this
+    /// linearisation's bounds, with the last QP's multipliers ν as the augmented
+    /// Lagrangian's start. Returns the number of rows held.
+    pub(super) fn polish_resume(&mut self, rho: f64) -> Result<usize, ProblemError> {
+        let mut held = 0;
+        for (k, p) in self.knots.iter_mut().zip(self.penalty.knots.iter_mut()) {
+            let (Some(k), Some(p)) = (k.as_mut(), p.as_mut()) else {
+                continue;
+            };
+            for r in 0..k.len() {
+                (k.sigma[r], k.bound[r]) = match k.held[r] {
+                    1 if k.has_hi(r) => (rho, k.hi[r]),
+                    -1 if k.has_lo(r) => (rho, k.lo[r]),
+                    _ => (0.0, 0.0),
+                };
+                if k.sigma[r] == 0.0 {
+                    k.nu[r] = 0.0;
+                }
+                held += usize::from(k.sigma[r] > 0.0);
+            }
+            p.set_rho_rows(&k.sigma)?;
+        }
+        Ok(held)
+    }
+
+    /// The interior point's multipliers from ν (the last QP's, polished), for a warm start
+    /// after a QP the polish settled without the interior point.
+    pub(super) fn multipliers_from_nu(&mut self) {
+        for k in self.knots.iter_mut().flatten() {
+            for r in 0..k.len() {
+                k.l_hi[r] = if k.has_hi(r) { k.nu[r].max(0.0) } else { 0.0 };
+                k.l_lo[r] = if k.has_lo(r) {
+                    (-k.nu[r]).max(0.0)
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+
     /// The polish's targets: `c = b − ν/ρ` on held rows (the augmented Lagrangian's).
     pub(super) fn polish_targets(&mut self) {
         for (k, p) in self.knots.iter_mut().zip(self.penalty.knots.iter_mut()) {

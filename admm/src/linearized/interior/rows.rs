@@ -48,6 +48,9 @@ pub(super) struct RowKnot {
     pub nu_saved: Vec<f64>,
     /// The bound a polished row is held at.
     pub bound: Vec<f64>,
+    /// The side each row was held at by the last settled polish (+1 upper, −1 lower, 0
+    /// free): the next linearisation's polish starts from it.
+    pub held: Vec<i8>,
     /// Scratch for e·(x, u) of a trial.
     pub scratch: Vec<f64>,
     /// The maps before scaling, refilled each linearisation.
@@ -79,6 +82,7 @@ impl RowKnot {
             nu: zeros(),
             nu_saved: zeros(),
             bound: zeros(),
+            held: vec![0; p],
             scratch: zeros(),
             gx: Mat::zeros(p, nx),
             gu: Mat::zeros(p, nu),
@@ -129,6 +133,12 @@ pub(crate) struct Rows {
     pub(super) penalty: Penalty,
     /// The factor by which the current QP's dual residual fell since its start.
     pub(super) dual_factor: f64,
+    /// The last QP was settled by the polish, so `held` is its active set.
+    pub(super) resumable: bool,
+    /// The costates λ_t (t = 0..=T) of the last QP's solution, for the certificate's
+    /// multiple-shooting stationarity; `has_costates` once a QP of this solve was solved.
+    pub(super) costates: Vec<Vec<f64>>,
+    pub(super) has_costates: bool,
     /// One knot's rows while [`Rows::prepare`] compares them with the kept ones.
     scratch: Vec<Origin>,
 }
@@ -199,6 +209,9 @@ impl Rows {
             knots,
             penalty,
             dual_factor: 1.0,
+            resumable: false,
+            costates: vec![vec![0.0; nx]; horizon + 1],
+            has_costates: false,
             scratch,
         };
         rows.fill(constraints)?;
