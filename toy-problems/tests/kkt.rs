@@ -29,12 +29,14 @@ fn adjoint_costates<D: Dynamics>(problem: &Problem<D>) -> Vec<Vec<f64>> {
     p[HORIZON].copy_from_slice(&problem.knot_data(HORIZON).model.cost.lx);
     for t in (0..HORIZON).rev() {
         let m = &problem.knot_data(t).model;
-        for j in 0..ndx {
-            let mut g = m.cost.lx[j];
-            for i in 0..ndx {
-                g += m.fx[(i, j)] * p[t + 1][i];
-            }
-            p[t][j] = g;
+        let (now, next) = p.split_at_mut(t + 1);
+        for (j, out) in now[t].iter_mut().enumerate() {
+            *out = m.cost.lx[j]
+                + next[0]
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| m.fx[(i, j)] * v)
+                    .sum::<f64>();
         }
     }
     p
