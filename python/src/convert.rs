@@ -196,7 +196,8 @@ fn float_text(x: f64) -> String {
     }
 }
 
-fn shape_text(shape: &[usize]) -> String {
+/// A shape as Python prints it: `(3,)`, `(2, 4)`.
+pub fn shape_text(shape: &[usize]) -> String {
     match shape {
         [n] => format!("({n},)"),
         _ => format!(

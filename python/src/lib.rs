@@ -12,6 +12,7 @@ mod model;
 mod observer;
 mod obstacle;
 mod problem;
+mod pyresidual;
 mod solve;
 
 use pyo3::prelude::*;

@@ -289,20 +289,73 @@ impl PyReachProblem {
 /// Solves `problem` from `warm` with `method` ('fddp', 'ddp', 'ilqr': the shooting solver
 /// with `config`'s `[shooting]`, the constraints ignored; 'admm': `config.build(constraints)`),
 /// the GIL released meanwhile, `callback` called at every iteration ([`PyObserver`]).
-/// Shared by every problem class.
+/// The reach's solve: a fresh problem and solver each time.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_problem(
     py: Python<'_>,
     mut problem: Problem<RobotDynamics>,
-    warm: Trajectory,
+    mut warm: Trajectory,
     constraints: Vec<Option<KnotConstraint>>,
     method: &str,
-    mut config: SolverConfig,
+    config: SolverConfig,
     max_iterations: Option<usize>,
     callback: Option<Py<PyAny>>,
 ) -> PyResult<PySolveResult> {
+    let job = SolveJob {
+        method,
+        config,
+        max_iterations,
+        callback,
+        release_gil: true,
+    };
+    solve_in_place(py, &mut problem, &mut warm, constraints, job, &mut None)
+}
+
+/// What one solve is asked to do.
+pub struct SolveJob<'a> {
+    /// 'fddp', 'ddp', 'ilqr' or 'admm'.
+    pub method: &'a str,
+    /// The settings (a deadline already in them).
+    pub config: SolverConfig,
+    /// Overrides the shooting solver's budget (shooting methods) or the ADMM's.
+    pub max_iterations: Option<usize>,
+    /// Called at every iteration; False stops the solve.
+    pub callback: Option<Py<PyAny>>,
+    /// Whether the solve runs with the GIL released: not when the problem has Python cost
+    /// terms, which call back at every evaluation (the GIL held throughout saves taking it
+    /// at every call).
+    pub release_gil: bool,
+}
+
+/// Runs `f` with the GIL released if `release`, else with it held.
+fn with_gil_released<T: Send>(py: Python<'_>, release: bool, f: impl FnOnce() -> T + Send) -> T {
+    if release {
+        py.detach(f)
+    } else {
+        f()
+    }
+}
+
+/// Solves `problem` in place from `y` (left holding the solution) as `job` says. A shooting
+/// method reuses `shooting` (its workspaces) when it is of the method's kind, and leaves its
+/// solver there for the next solve; the ADMM is built for this solve, `constraints` given to
+/// the problem for its length and taken back after, so a later shooting solve sees none.
+pub fn solve_in_place(
+    py: Python<'_>,
+    problem: &mut Problem<RobotDynamics>,
+    y: &mut Trajectory,
+    constraints: Vec<Option<KnotConstraint>>,
+    job: SolveJob<'_>,
+    shooting: &mut Option<Shooting>,
+) -> PyResult<PySolveResult> {
+    let SolveJob {
+        method,
+        mut config,
+        max_iterations,
+        callback,
+        release_gil,
+    } = job;
     let mut observer = PyObserver::new(callback);
-    let mut y = warm;
     let kind = match method {
         "fddp" => Some(ShootingKind::Fddp),
         "ddp" => Some(ShootingKind::Ddp),
@@ -321,9 +374,12 @@ pub fn solve_problem(
                 config.shooting_settings.max_iterations = n;
             }
             let options = config.shooting_settings;
-            let mut s = Shooting::new(kind, options);
-            let solved = py.detach(|| {
-                s.solve_with(&mut problem, None, &mut y, &options, &mut observer)
+            let s = match shooting {
+                Some(s) if s.kind() == kind => s,
+                _ => shooting.insert(Shooting::new(kind, options)),
+            };
+            let solved = with_gil_released(py, release_gil, || {
+                s.solve_with(problem, None, y, &options, &mut observer)
                     .map(|s| Outcome::of(kind.name(), &s, horizon))
             });
             observer.finish()?;
@@ -336,19 +392,24 @@ pub fn solve_problem(
                 config.admm.max_iterations = n;
             }
             problem.set_constraints(constraints).map_err(input)?;
-            let mut admm = config.build(&problem).map_err(input)?;
-            let options = *admm.settings();
-            let solved = py.detach(|| {
-                admm.solve_with(&mut problem, &mut y, &options, &mut observer)
-                    .map(|s| Outcome::of("admm", &s, horizon))
+            let solved = config.build(problem).map_err(input).and_then(|mut admm| {
+                let options = *admm.settings();
+                let solved = with_gil_released(py, release_gil, || {
+                    admm.solve_with(problem, y, &options, &mut observer)
+                        .map(|s| Outcome::of("admm", &s, horizon))
+                });
+                let mut outcome = solved.map_err(solver)?;
+                outcome.log = serde_json::to_value(admm.log()).unwrap_or_default();
+                Ok(outcome)
             });
+            problem
+                .set_constraints((0..=horizon).map(|_| None).collect())
+                .map_err(input)?;
             observer.finish()?;
-            let mut outcome = solved.map_err(solver)?;
-            outcome.log = serde_json::to_value(admm.log()).unwrap_or_default();
-            outcome
+            solved?
         }
     };
-    outcome.into_py(py, &y)
+    outcome.into_py(py, y)
 }
 
 /// The cost of `xs` ((T+1) × nx), `us` (T × nu) under `problem`.
