@@ -3,7 +3,7 @@
 # crate, the Rust side's reference values (tests/fixtures/rust_values.json, regenerated from the
 # tree under test), a venv under target/python-venv with maturin, numpy, pytest, mypy and the
 # examples' requirements, the package built by maturin and installed as a wheel, the stubs
-# checked by mypy's stubtest, the two examples of examples/python/ that use the bindings (short
+# checked by mypy's stubtest, the three examples of examples/python/ that use the bindings (short
 # runs), then pytest (last, so its summary closes the output). Needs only python3 (>= 3.11)
 # with venv and pip, and a Rust toolchain; crates.io and PyPI reachable.
 set -euo pipefail
@@ -32,9 +32,10 @@ rm -rf "$CARGO_TARGET_DIR/wheels"
 cd "$here/tests"
 # The stubs (tompc/__init__.pyi) against the module: every name and signature must agree.
 "$venv/bin/python" -m mypy.stubtest --ignore-disjoint-bases tompc
-# The two examples, briefly: they exit non-zero on a failure of their own checks.
+# The three examples, briefly: they exit non-zero on a failure of their own checks.
 out="$CARGO_TARGET_DIR/python-examples"
 "$venv/bin/python" "$repo/examples/python/reach_three_ways.py" --out "$out/reach-three-ways.png"
+"$venv/bin/python" "$repo/examples/python/own_mpc.py" --duration 2 --out "$out/own-mpc.png"
 "$venv/bin/python" "$repo/examples/python/mujoco_in_process.py" --runs 4 --duration 0.5 \
     --out "$out/mujoco"
 exec "$venv/bin/python" -m pytest -q .

@@ -172,6 +172,15 @@ impl<T> Exclusive<T> {
     }
 }
 
+/// A knot's cost and its terms' handles, as (index into `PyProblem::terms`, handle).
+type KnotCost = (CostSum<RobotData>, Vec<(usize, Handle)>);
+
+/// A trajectory for Python: (xs, us).
+type Arrays<'py> = (
+    Bound<'py, numpy::PyArray2<f64>>,
+    Bound<'py, numpy::PyArray2<f64>>,
+);
+
 /// The Rust problem built from the description, kept between solves.
 struct Built {
     problem: Problem<RobotDynamics>,
@@ -318,12 +327,7 @@ impl PyProblem {
 
     /// Knot `knot`'s cost (`terminal`: the terminal one) and the handles of its terms, as
     /// (index into `terms`, handle).
-    fn cost_sum(
-        &self,
-        d: &RobotDynamics,
-        terminal: bool,
-        knot: usize,
-    ) -> PyResult<(CostSum<RobotData>, Vec<(usize, Handle)>)> {
+    fn cost_sum(&self, d: &RobotDynamics, terminal: bool, knot: usize) -> PyResult<KnotCost> {
         let nv = self.model.nv();
         let mut cost = CostSum::new(2 * nv, if terminal { 0 } else { nv });
         let pairs = self.obstacles.len() * self.model.geometries().len();
@@ -1067,13 +1071,7 @@ impl PyProblem {
     /// The trajectory `solve(warm=True)` starts from (the last solution, shifted by
     /// `shift`): (xs, us), or None before the first solve.
     #[getter]
-    fn warm_start<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> Option<(
-        Bound<'py, numpy::PyArray2<f64>>,
-        Bound<'py, numpy::PyArray2<f64>>,
-    )> {
+    fn warm_start<'py>(&self, py: Python<'py>) -> Option<Arrays<'py>> {
         let (nx, nu) = (2 * self.model.nv(), self.model.nv());
         self.last
             .as_ref()

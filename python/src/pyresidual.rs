@@ -84,15 +84,14 @@ impl PyResidual {
             py,
             &self.functions.residual,
             "residual",
-            x,
-            u,
+            (x, u),
             &[self.dim],
             &mut r,
         )?;
         if let Some(f) = &self.functions.jacobian {
             let n = x.len() + u.len();
             let mut j = vec![0.0; self.dim * n];
-            self.call(py, f, "jacobian", x, u, &[self.dim, n], &mut j)?;
+            self.call(py, f, "jacobian", (x, u), &[self.dim, n], &mut j)?;
         }
         Ok(())
     }
@@ -117,8 +116,7 @@ impl PyResidual {
         py: Python<'_>,
         f: &Py<PyAny>,
         what: &str,
-        x: &[f64],
-        u: &[f64],
+        (x, u): (&[f64], &[f64]),
         shape: &[usize],
         out: &mut [f64],
     ) -> PyResult<()> {
@@ -181,8 +179,7 @@ impl Residual<RobotData> for PyResidual {
                 py,
                 &self.functions.residual,
                 "residual",
-                x,
-                u,
+                (x, u),
                 &[self.dim],
                 r,
             )
@@ -205,7 +202,7 @@ impl Residual<RobotData> for PyResidual {
         let (nx, nu, dim) = (x.len(), u.len(), self.dim);
         let mut jac = vec![0.0; dim * (nx + nu)];
         Python::attach(|py| match &self.functions.jacobian {
-            Some(f) => self.call(py, f, "jacobian", x, u, &[dim, nx + nu], &mut jac),
+            Some(f) => self.call(py, f, "jacobian", (x, u), &[dim, nx + nu], &mut jac),
             None => self.central_differences(py, x, u, &mut jac),
         })
         .map_err(|e| self.fail(e))?;
@@ -245,8 +242,7 @@ impl PyResidual {
                 py,
                 f,
                 "residual",
-                &z[..nx],
-                &z[nx..],
+                (&z[..nx], &z[nx..]),
                 &[self.dim],
                 &mut plus,
             )?;
@@ -255,8 +251,7 @@ impl PyResidual {
                 py,
                 f,
                 "residual",
-                &z[..nx],
-                &z[nx..],
+                (&z[..nx], &z[nx..]),
                 &[self.dim],
                 &mut minus,
             )?;

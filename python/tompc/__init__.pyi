@@ -205,7 +205,11 @@ class ReachProblem:
 
 @final
 class Problem:
-    """An optimal-control problem from the built-in dynamics and residuals."""
+    """An optimal-control problem from the built-in dynamics and residuals (or residuals
+    written in Python), built once and solved many times: the problem and the shooting
+    solver are kept between solves, and `set_x0`, `set_target`, `set_weight` and `shift`
+    edit them in place (the MPC pattern). A solve starts cold (x0 everywhere, u = g(q0))
+    unless given `init_xs`/`init_us` or `warm=True` (the last solution, shifted by `shift`)."""
 
     def __new__(
         cls,
@@ -236,23 +240,64 @@ class Problem:
         reference: _ArrayLike | None = None,
         weights: _ArrayLike | None = None,
         barrier: tuple[_ArrayLike, _ArrayLike] | None = None,
-    ) -> None: ...
+    ) -> int:
+        """Adds a cost term; returns its handle (for set_target / set_weight)."""
+    def add_python_residual(
+        self,
+        name: str,
+        residual: Callable[[_Vector, _Vector], _ArrayLike],
+        dim: int,
+        jacobian: Callable[[_Vector, _Vector], _ArrayLike] | None = None,
+        weight: float = 1.0,
+        terminal: bool = False,
+        weights: _ArrayLike | None = None,
+    ) -> int:
+        """Adds the term 1/2 weight sum w_i r_i^2 of `residual(x, u) -> (dim,)` (u has length
+        0 at the terminal knot), with `jacobian(x, u) -> (dim, nx + len(u))` or central
+        differences; returns its handle. A wrong shape is a ValueError naming the term."""
     def add_bounds(
         self,
         state: Sequence[tuple[int, float, float]] | None = None,
         control: Sequence[tuple[int, float, float]] | None = None,
     ) -> None: ...
+    def set_x0(self, x0: _ArrayLike) -> None:
+        """Sets the initial state x0 = (q, v) for the next solves."""
+    @property
+    def x0(self) -> _Vector: ...
+    def set_target(self, term: str | int, target: _ArrayLike, knot: int | None = None) -> None:
+        """Sets a term's target (4x4 for a placement, the reference vector otherwise) at
+        every knot of it or at `knot` only; `term` is a name (every term of that name) or a
+        handle."""
+    def target(self, term: str | int, knot: int | None = None) -> _Vector | _Matrix | None: ...
+    def set_weight(self, term: str | int, weight: float) -> None: ...
+    def shift(self) -> None:
+        """Moves the stored solution and the per-knot targets one knot ahead (last repeated)."""
+    @property
+    def warm_start(self) -> tuple[_Matrix, _Matrix] | None:
+        """(xs, us) where solve(warm=True) starts, or None before the first solve."""
     @property
     def costs(self) -> list[tuple[str, str, float, bool]]: ...
     @property
     def horizon(self) -> int: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def nx(self) -> int: ...
+    @property
+    def nu(self) -> int: ...
     def solve(
         self,
         method: Literal["fddp", "ddp", "ilqr", "admm"] = "fddp",
         config: SolverConfig | None = None,
         max_iterations: int | None = None,
         callback: Callable[[dict[str, Any]], bool | None] | None = None,
-    ) -> SolveResult: ...
+        init_xs: _ArrayLike | None = None,
+        init_us: _ArrayLike | None = None,
+        warm: bool = False,
+        deadline: float | None = None,
+    ) -> SolveResult:
+        """Solves from init_xs/init_us, else (warm=True) the last solution, else cold;
+        `deadline` in seconds (status 'deadline'); the callback returning False stops it."""
     def cost(self, xs: _ArrayLike, us: _ArrayLike) -> float: ...
 
 @final
