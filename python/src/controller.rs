@@ -33,7 +33,7 @@ struct Inner {
 }
 
 /// Copies `c` into `last` without allocating (the report is cloned only on MPC ticks).
-fn keep(last: &mut Command, c: &Command) {
+pub(crate) fn keep(last: &mut Command, c: &Command) {
     last.t = c.t;
     last.u.copy_from_slice(&c.u);
     last.u_ff.copy_from_slice(&c.u_ff);
@@ -43,6 +43,45 @@ fn keep(last: &mut Command, c: &Command) {
     last.plan_age_s = c.plan_age_s;
     last.mpc_rate_hz = c.mpc_rate_hz;
     last.report.clone_from(&c.report);
+}
+
+/// A command as the dict `command()` returns.
+pub(crate) fn command_dict<'py>(
+    py: Python<'py>,
+    c: &Command,
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    let d = pyo3::types::PyDict::new(py);
+    d.set_item("t", c.t)?;
+    let (q_des, v_des) = c.x_des.split_at(c.u.len());
+    d.set_item("tau", vec_out(py, &c.u))?;
+    d.set_item("tau_mpc", vec_out(py, &c.u_ff))?;
+    d.set_item("tau_pd", vec_out(py, &c.u_fb))?;
+    d.set_item("q_des", vec_out(py, q_des))?;
+    d.set_item("v_des", vec_out(py, v_des))?;
+    d.set_item("holding", c.holding)?;
+    d.set_item("plan_age_s", c.plan_age_s)?;
+    d.set_item("mpc_rate_hz", c.mpc_rate_hz)?;
+    match &c.report {
+        Some(r) => d.set_item("mpc", to_py(py, r)?)?,
+        None => d.set_item("mpc", py.None())?,
+    }
+    Ok(d)
+}
+
+/// A command's buffers for a controller of `nx` states and `nu` controls (zeros).
+pub(crate) fn empty_command(nx: usize, nu: usize) -> Command {
+    let zeros = vec![0.0; nu];
+    Command {
+        t: 0.0,
+        u: zeros.clone(),
+        u_ff: zeros.clone(),
+        u_fb: zeros,
+        x_des: vec![0.0; nx],
+        holding: false,
+        plan_age_s: None,
+        mpc_rate_hz: 0.0,
+        report: None,
+    }
 }
 
 /// The ToMPC controller of a scenario run: call `tick(t, q, v)` at every plant step and apply
@@ -77,7 +116,7 @@ fn lock(m: &Mutex<Inner>) -> PyResult<std::sync::MutexGuard<'_, Inner>> {
         .map_err(|_| TompcError::new_err("the controller was poisoned by an earlier panic"))
 }
 
-fn tick_error(e: ControllerError) -> PyErr {
+pub(crate) fn tick_error(e: ControllerError) -> PyErr {
     match e {
         ControllerError::BadInput(_) => crate::errors::input(e),
         other => TompcError::new_err(crate::errors::chain(&other)),
@@ -181,18 +220,7 @@ impl PyController {
         let hello = serde_json::to_string(&line)
             .map_err(|e| TompcError::new_err(format!("hello line: {e}")))?;
         let nv = controller.nu();
-        let zeros = vec![0.0; nv];
-        let last = Command {
-            t: 0.0,
-            u: zeros.clone(),
-            u_ff: zeros.clone(),
-            u_fb: zeros,
-            x_des: vec![0.0; controller.nx()],
-            holding: false,
-            plan_age_s: None,
-            mpc_rate_hz: 0.0,
-            report: None,
-        };
+        let last = empty_command(controller.nx(), nv);
         Ok(Self {
             inner: Mutex::new(Inner {
                 controller,
@@ -248,24 +276,7 @@ impl PyController {
     /// The last command (of `tick` or `hold`) as a dict: t, tau, tau_mpc, tau_pd, q_des, v_des (numpy arrays),
     /// holding, and `mpc`, the report of the MPC call made at that tick (or None).
     fn command<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
-        let inner = lock(&self.inner)?;
-        let c = &inner.last;
-        let d = pyo3::types::PyDict::new(py);
-        d.set_item("t", c.t)?;
-        let (q_des, v_des) = c.x_des.split_at(c.u.len());
-        d.set_item("tau", vec_out(py, &c.u))?;
-        d.set_item("tau_mpc", vec_out(py, &c.u_ff))?;
-        d.set_item("tau_pd", vec_out(py, &c.u_fb))?;
-        d.set_item("q_des", vec_out(py, q_des))?;
-        d.set_item("v_des", vec_out(py, v_des))?;
-        d.set_item("holding", c.holding)?;
-        d.set_item("plan_age_s", c.plan_age_s)?;
-        d.set_item("mpc_rate_hz", c.mpc_rate_hz)?;
-        match &c.report {
-            Some(r) => d.set_item("mpc", to_py(py, r)?)?,
-            None => d.set_item("mpc", py.None())?,
-        }
-        Ok(d)
+        command_dict(py, &lock(&self.inner)?.last)
     }
 
     /// The report of the most recent MPC call as a dict (status, error, iterations,

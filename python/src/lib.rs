@@ -1,6 +1,8 @@
 //! `tompc` for Python: the native module `tompc._tompc`, re-exported by `tompc/__init__.py`.
 //! One file per bound area, each a thin layer over the Rust crates: `model` (multibody models
 //! and kernels), `solve` (the reach problem with iLQR/DDP/FDDP/ADMM from a TOML config),
+//! `problem` (a problem built term by term and kept between solves), `pyresidual` (cost
+//! residuals written in Python), `mpc_controller` (the MPC runtime over such a problem),
 //! `controller` (the ToMPC controller and scenarios), `errors` (the exception classes),
 //! `convert` (numpy in and out) and `json` (reports as dicts).
 
@@ -9,6 +11,7 @@ mod convert;
 mod errors;
 mod json;
 mod model;
+mod mpc_controller;
 mod observer;
 mod obstacle;
 mod problem;
@@ -27,6 +30,7 @@ fn _tompc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<solve::PySolveResult>()?;
     m.add_class::<problem::PyProblem>()?;
     m.add_class::<controller::PyController>()?;
+    m.add_class::<mpc_controller::PyMpcController>()?;
     m.add_function(wrap_pyfunction!(controller::list_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(controller::run_scenario, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

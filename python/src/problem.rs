@@ -36,7 +36,7 @@ use tompc_robot::{
 
 /// Which residual a cost term weighs.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Kind {
+pub(crate) enum Kind {
     Placement,
     JointVelocity,
     Control,
@@ -77,7 +77,7 @@ impl Kind {
 /// A term's target at one knot: a placement's pose, a vector residual's reference, or
 /// nothing (the residual's default: zero references; distances and Python terms have none).
 #[derive(Clone, Debug)]
-enum Target {
+pub(crate) enum Target {
     None,
     Pose(mb::Se3),
     Vector(Vec<f64>),
@@ -85,7 +85,7 @@ enum Target {
 
 /// One cost term as given, with its target at every knot it lives on.
 #[derive(Clone)]
-struct Term {
+pub(crate) struct Term {
     name: String,
     kind: Kind,
     weight: f64,
@@ -110,7 +110,7 @@ impl Term {
 /// A term's typed handle in its knots' cost sums (the same index at every running knot:
 /// they are built alike).
 #[derive(Clone, Copy)]
-enum Handle {
+pub(crate) enum Handle {
     Placement(CostHandle<FramePlacementResidual>),
     JointVelocity(CostHandle<JointVelocityResidual>),
     Control(CostHandle<ControlResidual>),
@@ -176,16 +176,32 @@ impl<T> Exclusive<T> {
 type KnotCost = (CostSum<RobotData>, Vec<(usize, Handle)>);
 
 /// A trajectory for Python: (xs, us).
-type Arrays<'py> = (
+pub(crate) type Arrays<'py> = (
     Bound<'py, numpy::PyArray2<f64>>,
     Bound<'py, numpy::PyArray2<f64>>,
 );
 
 /// The Rust problem built from the description, kept between solves.
-struct Built {
+pub(crate) struct Built {
     problem: Problem<RobotDynamics>,
     /// One per term, in the order of `PyProblem::terms`.
     handles: Vec<Handle>,
+}
+
+/// A [`PyProblem`] as it stands, taken by a controller (`PyProblem::snapshot`).
+pub(crate) struct Snapshot {
+    pub problem: Problem<RobotDynamics>,
+    pub handles: Vec<Handle>,
+    pub terms: Vec<Term>,
+    pub constraints: Vec<Option<KnotConstraint>>,
+    /// u = g(q0): the cold start's control.
+    pub cold_control: Vec<f64>,
+    /// Where its Python terms keep what they raise.
+    pub errors: Arc<PyErrorSlot>,
+    /// Whether it has Python terms.
+    pub python: bool,
+    pub nv: usize,
+    pub dt: f64,
 }
 
 /// An optimal-control problem on a multibody model: x = (q, v), u = τ, q̈ = ABA(q, v, τ).
@@ -491,96 +507,15 @@ impl PyProblem {
         Ok(y)
     }
 
-    /// The terms `term` names: an index (the handle `add_cost` returned) or every term of
-    /// that name (a running and a terminal term may share it).
-    fn select(&self, term: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
-        if let Ok(name) = term.cast::<PyString>() {
-            let name = name.to_str()?;
-            let found: Vec<usize> = (0..self.terms.len())
-                .filter(|&i| self.terms[i].name == name)
-                .collect();
-            if found.is_empty() {
-                let names: Vec<String> =
-                    self.terms.iter().map(|t| format!("'{}'", t.name)).collect();
-                return Err(input_msg(format!(
-                    "no cost term named '{name}' (the terms: {})",
-                    names.join(", ")
-                )));
-            }
-            return Ok(found);
-        }
-        let i: usize = term.extract().map_err(|_| {
-            input_msg("term must be a cost term's name (str) or the handle (int) add_cost returned")
-        })?;
-        if i >= self.terms.len() {
-            return Err(input_msg(format!(
-                "no cost term with handle {i} ({} terms)",
-                self.terms.len()
-            )));
-        }
-        Ok(vec![i])
-    }
-
-    /// `value` read as term `i`'s kind of target.
-    fn parse_target(&self, i: usize, value: &Bound<'_, PyAny>) -> PyResult<Target> {
-        let t = &self.terms[i];
-        let nv = self.model.nv();
-        let n = match t.kind {
-            Kind::Placement => return Ok(Target::Pose(se3_in(value, "target")?)),
-            Kind::JointVelocity | Kind::Control | Kind::GravityCompensatedControl => nv,
-            Kind::Force => 3,
-            Kind::Distance | Kind::Python => {
-                return Err(input_msg(format!(
-                    "cost '{}' ({}) has no target (a Python term keeps its own in its function)",
-                    t.name,
-                    t.kind.name()
-                )))
-            }
-        };
-        Ok(Target::Vector(
-            vector_n(value, "target", n)?.slice().to_vec(),
-        ))
-    }
-
-    /// Writes term `i`'s targets and weight into the built problem at every knot of it.
-    fn push_term(
-        built: &mut Built,
-        term: &Term,
-        i: usize,
-        horizon: usize,
-    ) -> Result<(), ModelError> {
-        let h = built.handles[i];
-        if term.terminal {
-            let cost = &mut built.problem.terminal_mut().cost;
-            h.set_weight(cost, term.weight)?;
-            h.set_target(cost, term.target_at(horizon))
-        } else {
-            for k in 0..horizon {
-                let stage = built
-                    .problem
-                    .stage_mut(k)
-                    .map_err(|e| ModelError::Invalid {
-                        what: "knot".into(),
-                        why: e.to_string(),
-                    })?;
-                h.set_weight(&mut stage.cost, term.weight)?;
-                h.set_target(&mut stage.cost, term.target_at(k))?;
-            }
-            Ok(())
-        }
-    }
-
     /// The edited copies `edited` of terms (index, term) go into the built problem in place;
     /// only if it accepts every one do they replace the description's terms.
     fn commit_terms(&mut self, edited: Vec<(usize, Term)>) -> PyResult<()> {
         let horizon = self.horizon;
         let built = self.ensure_built()?;
-        for (i, t) in &edited {
-            if let Err(e) = Self::push_term(built, t, *i, horizon) {
-                // some knots may have taken it: rebuild from the unchanged description
-                *self.built.get() = None;
-                return Err(term_error(&t.name, &e));
-            }
+        if let Err(e) = push_terms(&mut built.problem, &built.handles, &edited, horizon) {
+            // some knots may have taken it: rebuild from the unchanged description
+            *self.built.get() = None;
+            return Err(e);
         }
         for (i, t) in edited {
             self.terms[i] = t;
@@ -597,6 +532,23 @@ impl PyProblem {
             Some(e) => Err(e),
             None => out,
         }
+    }
+
+    /// A copy of the problem as it stands, for a controller that owns its own: the Rust
+    /// problem built anew, the terms and their handles, and what a solver needs besides.
+    pub(crate) fn snapshot(&self) -> PyResult<Snapshot> {
+        let Built { problem, handles } = self.build()?;
+        Ok(Snapshot {
+            problem,
+            handles,
+            terms: self.terms.clone(),
+            constraints: self.constraints()?,
+            cold_control: self.cold_start()?.us.swap_remove(0),
+            errors: self.errors.clone(),
+            python: self.has_python_terms(),
+            nv: self.model.nv(),
+            dt: self.dt,
+        })
     }
 
     fn has_python_terms(&self) -> bool {
@@ -630,6 +582,142 @@ impl PyProblem {
             self.horizon
         }
     }
+}
+
+/// The terms `term` names: an index (the handle `add_cost` returned) or every term of that
+/// name (a running and a terminal term may share it).
+pub(crate) fn select(terms: &[Term], term: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
+    if let Ok(name) = term.cast::<PyString>() {
+        let name = name.to_str()?;
+        let found: Vec<usize> = (0..terms.len())
+            .filter(|&i| terms[i].name == name)
+            .collect();
+        if found.is_empty() {
+            let names: Vec<String> = terms.iter().map(|t| format!("'{}'", t.name)).collect();
+            return Err(input_msg(format!(
+                "no cost term named '{name}' (the terms: {})",
+                names.join(", ")
+            )));
+        }
+        return Ok(found);
+    }
+    let i: usize = term.extract().map_err(|_| {
+        input_msg("term must be a cost term's name (str) or the handle (int) add_cost returned")
+    })?;
+    if i >= terms.len() {
+        return Err(input_msg(format!(
+            "no cost term with handle {i} ({} terms)",
+            terms.len()
+        )));
+    }
+    Ok(vec![i])
+}
+
+/// `value` read as term `t`'s kind of target (`nv` joints).
+fn parse_target(t: &Term, nv: usize, value: &Bound<'_, PyAny>) -> PyResult<Target> {
+    let n = match t.kind {
+        Kind::Placement => return Ok(Target::Pose(se3_in(value, "target")?)),
+        Kind::JointVelocity | Kind::Control | Kind::GravityCompensatedControl => nv,
+        Kind::Force => 3,
+        Kind::Distance | Kind::Python => {
+            return Err(input_msg(format!(
+                "cost '{}' ({}) has no target (a Python term keeps its own in its function)",
+                t.name,
+                t.kind.name()
+            )))
+        }
+    };
+    Ok(Target::Vector(
+        vector_n(value, "target", n)?.slice().to_vec(),
+    ))
+}
+
+/// Edited copies of the terms `term` selects with `value` as their target at every knot of
+/// them, or at `knot` only (0..T−1 running terms, T terminal ones).
+pub(crate) fn target_edits(
+    terms: &[Term],
+    term: &Bound<'_, PyAny>,
+    value: &Bound<'_, PyAny>,
+    knot: Option<usize>,
+    nv: usize,
+    horizon: usize,
+) -> PyResult<Vec<(usize, Term)>> {
+    let which = select(terms, term)?;
+    if let Some(k) = knot.filter(|&k| k > horizon) {
+        return Err(input_msg(format!(
+            "knot {k} out of range (0..{} running, {horizon} terminal)",
+            horizon - 1
+        )));
+    }
+    let mut edited = Vec::new();
+    for i in which {
+        let mut t = terms[i].clone();
+        match knot {
+            None => {
+                let value = parse_target(&t, nv, value)?;
+                t.targets.iter_mut().for_each(|x| *x = value.clone());
+            }
+            Some(k) if t.terminal == (k == horizon) => {
+                let value = parse_target(&t, nv, value)?;
+                t.targets[if t.terminal { 0 } else { k }] = value;
+            }
+            Some(_) => continue,
+        }
+        edited.push((i, t));
+    }
+    if edited.is_empty() {
+        return Err(input_msg(format!(
+            "no such term at knot {} (running terms live at 0..{}, terminal ones at {horizon})",
+            knot.unwrap_or(0),
+            horizon - 1
+        )));
+    }
+    Ok(edited)
+}
+
+/// Edited copies of the terms `term` selects with weight `weight` (finite, ≥ 0).
+pub(crate) fn weight_edits(
+    terms: &[Term],
+    term: &Bound<'_, PyAny>,
+    weight: f64,
+) -> PyResult<Vec<(usize, Term)>> {
+    let mut edited = Vec::new();
+    for i in select(terms, term)? {
+        PyProblem::check_weight(&terms[i].name, weight)?;
+        let mut t = terms[i].clone();
+        t.weight = weight;
+        edited.push((i, t));
+    }
+    Ok(edited)
+}
+
+/// Writes the terms `edited` (index, term: targets and weight) into `problem` at every knot
+/// of each; `handles` are the terms' handles in its cost sums.
+pub(crate) fn push_terms(
+    problem: &mut Problem<RobotDynamics>,
+    handles: &[Handle],
+    edited: &[(usize, Term)],
+    horizon: usize,
+) -> PyResult<()> {
+    for (i, term) in edited {
+        let h = handles[*i];
+        let pushed = if term.terminal {
+            let cost = &mut problem.terminal_mut().cost;
+            h.set_weight(cost, term.weight)
+                .and_then(|()| h.set_target(cost, term.target_at(horizon)))
+        } else {
+            (0..horizon).try_for_each(|k| {
+                let stage = problem.stage_mut(k).map_err(|e| ModelError::Invalid {
+                    what: "knot".into(),
+                    why: e.to_string(),
+                })?;
+                h.set_weight(&mut stage.cost, term.weight)?;
+                h.set_target(&mut stage.cost, term.target_at(k))
+            })
+        };
+        pushed.map_err(|e| term_error(&term.name, &e))?;
+    }
+    Ok(())
 }
 
 fn three(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; 3]> {
@@ -965,38 +1053,8 @@ impl PyProblem {
         target: &Bound<'_, PyAny>,
         knot: Option<usize>,
     ) -> PyResult<()> {
-        let which = self.select(term)?;
-        let horizon = self.horizon;
-        if let Some(k) = knot.filter(|&k| k > horizon) {
-            return Err(input_msg(format!(
-                "knot {k} out of range (0..{} running, {horizon} terminal)",
-                horizon - 1
-            )));
-        }
-        let mut edited = Vec::new();
-        for i in which {
-            let mut t = self.terms[i].clone();
-            match knot {
-                None => {
-                    let value = self.parse_target(i, target)?;
-                    t.targets.iter_mut().for_each(|x| *x = value.clone());
-                }
-                Some(k) if t.terminal == (k == horizon) => {
-                    let value = self.parse_target(i, target)?;
-                    t.targets[if t.terminal { 0 } else { k }] = value;
-                }
-                Some(_) => continue,
-            }
-            edited.push((i, t));
-        }
-        if edited.is_empty() {
-            return Err(input_msg(format!(
-                "no such term at knot {} (running terms live at 0..{}, terminal ones at \
-                 {horizon})",
-                knot.unwrap_or(0),
-                horizon - 1
-            )));
-        }
+        let nv = self.model.nv();
+        let edited = target_edits(&self.terms, term, target, knot, nv, self.horizon)?;
         self.commit_terms(edited)
     }
 
@@ -1010,7 +1068,7 @@ impl PyProblem {
         knot: Option<usize>,
     ) -> PyResult<Option<Bound<'py, PyAny>>> {
         let horizon = self.horizon;
-        let found = self.select(term)?.into_iter().find_map(|i| {
+        let found = select(&self.terms, term)?.into_iter().find_map(|i| {
             let t = &self.terms[i];
             match knot {
                 None => Some(t.target_at(if t.terminal { horizon } else { 0 })),
@@ -1035,14 +1093,7 @@ impl PyProblem {
     /// Sets the weight of cost term `term` (its name: every term of that name; or its
     /// handle), finite and ≥ 0 (0 switches it off), in place.
     fn set_weight(&mut self, term: &Bound<'_, PyAny>, weight: f64) -> PyResult<()> {
-        let which = self.select(term)?;
-        let mut edited = Vec::new();
-        for i in which {
-            Self::check_weight(&self.terms[i].name, weight)?;
-            let mut t = self.terms[i].clone();
-            t.weight = weight;
-            edited.push((i, t));
-        }
+        let edited = weight_edits(&self.terms, term, weight)?;
         self.commit_terms(edited)
     }
 

@@ -346,3 +346,69 @@ def test_a_callback_stops_a_problem_solve_at_the_iteration_it_chose(method):
         assert capped.status == "max_iterations"
         np.testing.assert_array_equal(stopped.us, capped.us)
         np.testing.assert_array_equal(stopped.xs, capped.xs)
+
+
+@pytest.mark.parametrize("method", ["fddp", "admm"])
+def test_the_mpc_controller_of_a_problem_tracks_a_moving_target(method):
+    # the MPC runtime over a Problem of one's own: ticks at 1 kHz, a call every 50 ms
+    model = tompc.Model.panda()
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    horizon = 20
+    p, run, end, tool0 = mpc_problem(model, q0, horizon)
+    config = None
+    if method == "admm":
+        p.add_bounds(control=[(i, -40.0, 40.0) for i in range(7)])
+        config = tompc.SolverConfig.from_toml('[admm]\nmode = "linearized"\nreal_time_iteration = true\n')
+    controller = tompc.MpcController(p, method=method, config=config,
+                                     max_iterations=3 if method == "fddp" else None)
+    assert controller.horizon == horizon and controller.nv == 7
+
+    def goal(t):
+        m = tool0.copy()
+        m[:3, 3] += [0.0, 0.1 * np.sin(t), 0.05 * (1.0 - np.cos(t))]
+        return m
+
+    x, h, errors = np.r_[q0, np.zeros(7)], 1e-3, []
+    for i in range(2500):
+        t = i * h
+        if controller.mpc_due(t):  # the targets of this call, knot k at t + k dt
+            for k in range(horizon):
+                controller.set_target(run, goal(t + k * DT), knot=k)
+            controller.set_target(end, goal(t + horizon * DT))
+        u = controller.tick(t, x[:7], x[7:])
+        v = x[7:] + h * model.aba(x[:7], x[7:], u)
+        x = np.r_[x[:7] + h * v, v]
+        if i % 50 == 49:
+            tool = model.frame_placement(x[:7], "panda_hand")[:3, 3]
+            errors.append(np.linalg.norm(tool - goal(t + h)[:3, 3]))
+    stats = controller.stats()
+    assert stats["mpc_calls"] == 50 and stats["refused_calls"] == 0, stats
+    assert max(errors[20:]) < 0.015, max(errors[20:])
+    xs, us = controller.plan()
+    assert xs.shape == (horizon + 1, 14) and us.shape == (horizon, 7)
+    # the controller has its own copy: the problem it came from is unchanged
+    np.testing.assert_array_equal(p.target(run, knot=3), tool0)
+
+
+def test_the_mpc_controller_raises_a_python_terms_exception_and_checks_its_inputs():
+    p = reach_without_effort()
+    fail = [False]
+
+    def effort(x, u):
+        if fail[0]:
+            raise KeyError("in my term")
+        return u
+
+    p.add_python_residual("effort", effort, NV, weight=1e-3)
+    controller = tompc.MpcController(p, max_iterations=2)
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    controller.tick(0.0, q0, np.zeros(7))
+    with pytest.raises(tompc.InputError, match="expected dimension 7, got 6"):
+        controller.tick(0.001, q0[:6], np.zeros(7))
+    with pytest.raises(tompc.InputError, match="no target"):
+        controller.set_target("effort", np.zeros(7))
+    fail[0] = True
+    with pytest.raises(KeyError, match="in my term"):
+        controller.tick(0.05, q0, np.zeros(7))  # an MPC call
+    with pytest.raises(tompc.InputError, match="method must be"):
+        tompc.MpcController(p, method="sqp")

@@ -6,7 +6,10 @@ The Rust framework tompc with numpy in and out:
   Jacobians, RNEA, NLE, gravity, CRBA, ABA, M^-1, RNEA/ABA derivatives, distances);
 * :class:`ReachProblem`, :class:`SolverConfig` -- the Panda reach solved with iLQR, DDP,
   FDDP or ADMM from the same TOML the Rust side reads; :class:`Problem` -- a problem built
-  from the Panda dynamics (with the interaction model) and residuals, solved the same ways;
+  from the Panda dynamics (with the interaction model) and residuals (built-in or written in
+  Python), solved the same ways, and re-solved in an MPC loop of your own (warm starts,
+  ``set_x0``, ``set_target``, ``shift``, deadlines, callbacks that stop a solve);
+  :class:`MpcController` -- the MPC runtime over such a problem: ``tick(t, q, v) -> tau``;
 * :class:`Controller` -- the ToMPC controller of a scenario run: ``tick(t, q, v) -> tau``;
   :func:`run_scenario` and :func:`list_scenarios` for whole scenarios.
 

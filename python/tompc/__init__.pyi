@@ -12,6 +12,7 @@ __all__ = [
     "Controller",
     "InputError",
     "Model",
+    "MpcController",
     "Obstacle",
     "Problem",
     "ReachProblem",
@@ -360,6 +361,39 @@ class Controller:
     @property
     def nv(self) -> int: ...
     def _rust_tick_seconds(self, ts: _ArrayLike, qs: _ArrayLike, vs: _ArrayLike) -> _Vector: ...
+
+@final
+class MpcController:
+    """The MPC of a Problem of your own at the plant rate (a copy of the problem as it
+    stands): tick(t, q, v) -> tau = u_k + K_k (x - x_k) from the last call's plan."""
+
+    def __new__(
+        cls,
+        problem: Problem,
+        method: Literal["fddp", "ddp", "ilqr", "admm"] = "fddp",
+        config: SolverConfig | None = None,
+        mpc_period: float | None = None,
+        plant_dt: float = 0.001,
+        max_iterations: int | None = None,
+        deadline: float | None = None,
+        first_call_iterations: int = 100,
+    ) -> MpcController: ...
+    def tick(self, t: float, q: _ArrayLike, v: _ArrayLike) -> _Vector:
+        """The torque to apply for the measured state (q, v) at time t."""
+    def hold(self) -> _Vector: ...
+    def mpc_due(self, t: float) -> bool: ...
+    def set_target(self, term: str | int, target: _ArrayLike, knot: int | None = None) -> None:
+        """A term's target for the next calls (knot k of a call at t_call + k dt)."""
+    def set_weight(self, term: str | int, weight: float) -> None: ...
+    def plan(self) -> tuple[_Matrix, _Matrix]:
+        """(xs, us) of the last MPC call."""
+    def command(self) -> dict[str, Any]: ...
+    def last_report(self) -> dict[str, Any] | None: ...
+    def stats(self) -> dict[str, Any]: ...
+    @property
+    def nv(self) -> int: ...
+    @property
+    def horizon(self) -> int: ...
 
 def list_scenarios() -> list[tuple[str, str, str]]:
     """The shipped scenarios: (name, file, description)."""
