@@ -125,19 +125,14 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         through: usize,
         run: &mut Run<'_>,
     ) -> Result<(), AdmmError> {
-        let (scheme, ws) = lent(&mut self.shooting)?;
-        self.penalty.check(problem).map_err(SolveError::from)?;
-        if through >= problem.horizon() || scheme.uses_second_order(problem, &run.lq.settings) {
-            return self.lq_refactor(problem, y, run);
-        }
-        ws.data.load_penalty(problem, &self.penalty, y, through);
-        match ws
-            .riccati
-            .refactorize_through(problem, &ws.data, run.lq.reg, through)
-        {
-            Ok(stop) if stop.is_finite() => Ok(()),
-            Ok(_) | Err(_) => self.lq_refactor(problem, y, run),
-        }
+        refactor_lq_through(
+            &mut self.shooting,
+            &self.penalty,
+            problem,
+            y,
+            &mut run.lq,
+            through,
+        )
     }
 
     /// Solves the factorised LQ for the penalty's current targets (an affine sweep and a
@@ -210,6 +205,33 @@ pub(super) fn refactor_lq<S: ShootingSolver, D: Dynamics>(
     ws.data.load_penalty(problem, penalty, y, usize::MAX);
     ws.factorize(problem, y, scheme, &lq.settings, &mut lq.reg)?;
     Ok(())
+}
+
+/// [`refactor_lq`] when only `penalty`'s terms of knots ≤ `through` changed since the last
+/// factorisation (same regularisation): the backward pass restarts at `through`. The whole
+/// pass for the terminal knot, the exact second-order term, or a factorisation that needs more
+/// regularisation.
+pub(super) fn refactor_lq_through<S: ShootingSolver, D: Dynamics>(
+    shooting: &mut S,
+    penalty: &Penalty,
+    problem: &mut Problem<D>,
+    y: &Trajectory,
+    lq: &mut LqRun,
+    through: usize,
+) -> Result<(), AdmmError> {
+    let (scheme, ws) = lent(shooting)?;
+    penalty.check(problem).map_err(SolveError::from)?;
+    if through >= problem.horizon() || scheme.uses_second_order(problem, &lq.settings) {
+        return refactor_lq(shooting, penalty, problem, y, lq);
+    }
+    ws.data.load_penalty(problem, penalty, y, through);
+    match ws
+        .riccati
+        .refactorize_through(problem, &ws.data, lq.reg, through)
+    {
+        Ok(stop) if stop.is_finite() => Ok(()),
+        Ok(_) | Err(_) => refactor_lq(shooting, penalty, problem, y, lq),
+    }
 }
 
 /// On the last factorisation, the LQ solved for `penalty`'s current targets: an affine sweep

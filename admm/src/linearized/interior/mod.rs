@@ -14,7 +14,7 @@ mod rows;
 
 pub(crate) use rows::Rows;
 
-use super::lq::{lent, linearize_lq, lq_step, refactor_lq, sweep_lq, LqTrial};
+use super::lq::{lent, linearize_lq, lq_step, refactor_lq, refactor_lq_through, sweep_lq, LqTrial};
 use super::{Limits, Run};
 use crate::{Admm, AdmmError, AdmmIteration, KktResiduals, SolveReport, Status};
 use newton::Phase;
@@ -574,6 +574,9 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         run: &mut Run<'_>,
     ) -> Result<bool, AdmmError> {
         let mut first = factorized;
+        // after an active-set correction only the knots up to the last changed one are
+        // factorised again
+        let mut through = None;
         // the held rows on their bounds, and ν settled well inside the stationarity tolerance
         // (each update moves ν by ρ times the rows' distance from their bounds)
         let goal =
@@ -581,8 +584,21 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         let mut settled = false;
         'rounds: for _ in 0..POLISH_ROUNDS {
             if !first {
-                run.lq.reset_regularization();
-                match self.refactor_rows(problem, y, run) {
+                let refactored = match (through, self.interior.as_ref()) {
+                    (Some(t), Some(rows)) => refactor_lq_through(
+                        &mut self.shooting,
+                        &rows.penalty,
+                        problem,
+                        y,
+                        &mut run.lq,
+                        t,
+                    ),
+                    _ => {
+                        run.lq.reset_regularization();
+                        self.refactor_rows(problem, y, run)
+                    }
+                };
+                match refactored {
                     Err(AdmmError::Shooting(SolveError::Diverged(_))) => break,
                     r => r?,
                 }
@@ -611,10 +627,12 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             }
             // a held row pulling the wrong way beyond rounding is freed
             let dual_tol = 1e-9 * rows.largest_multiplier().max(1.0);
-            if rows.polish_correct(POLISH_RHO, 0.0, dual_tol)? == 0 {
+            let (changed, last) = rows.polish_correct(POLISH_RHO, 0.0, dual_tol)?;
+            if changed == 0 {
                 settled = true;
                 break;
             }
+            through = Some(last);
         }
         let Some(rows) = self.interior.as_mut() else {
             return Ok(false);

@@ -370,15 +370,20 @@ impl Rows {
     /// Corrects the polish's active set after a solve: a held row whose multiplier points
     /// the wrong way (beyond `dual_tol`) is freed, a free row beyond a bound (by more than
     /// `tol`) is held there. Returns the number of rows changed (0: the polished point is
-    /// the QP's solution).
+    /// the QP's solution) and the last knot with a change.
     pub(super) fn polish_correct(
         &mut self,
         rho: f64,
         tol: f64,
         dual_tol: f64,
-    ) -> Result<usize, ProblemError> {
-        let mut changed = 0;
-        for (k, p) in self.knots.iter_mut().zip(self.penalty.knots.iter_mut()) {
+    ) -> Result<(usize, usize), ProblemError> {
+        let (mut changed, mut last) = (0, 0);
+        for (t, (k, p)) in self
+            .knots
+            .iter_mut()
+            .zip(self.penalty.knots.iter_mut())
+            .enumerate()
+        {
             let (Some(k), Some(p)) = (k.as_mut(), p.as_mut()) else {
                 continue;
             };
@@ -402,9 +407,10 @@ impl Rows {
             }
             if edited {
                 p.set_rho_rows(&k.sigma)?;
+                last = t;
             }
         }
-        Ok(changed)
+        Ok((changed, last))
     }
 
     /// Sets the multipliers of held rows that point the wrong way by no more than rounding
