@@ -506,6 +506,40 @@ fn the_observer_sees_every_iteration() {
     }
 }
 
+/// An observer's `Break` ends an interior-point solve `Stopped` at every iteration it may
+/// choose: interior-point steps and the polishes that start from the last active set alike.
+#[test]
+fn an_observer_stops_an_interior_point_solve_anywhere() {
+    let settings = AdmmSettings::default();
+    let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+    let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+    let mut admm = pendulum_admm(&mut problem, settings);
+    let full_status = admm
+        .solve_with(&mut problem, &mut y, &settings, &mut Recorder::default())
+        .expect("runs")
+        .status;
+    let lines = admm.log().len();
+    assert!(lines >= 3, "{lines} iterations");
+    for stop_at in 1..=lines {
+        let mut problem = pendulum_swing_up(Pendulum::default(), T).expect("builds");
+        let mut y = Trajectory::constant(problem.x0(), &[0.0], T);
+        let mut admm = pendulum_admm(&mut problem, settings);
+        let mut stopper = Recorder {
+            stop_at: Some(stop_at),
+            ..Recorder::default()
+        };
+        let solution = admm
+            .solve_with(&mut problem, &mut y, &settings, &mut stopper)
+            .expect("runs");
+        let (status, finite) = (solution.status, solution.trajectory.is_finite());
+        if stop_at < lines || full_status != Status::Converged {
+            assert_eq!(status, Status::Stopped, "stop at {stop_at}");
+        }
+        assert!(finite, "stop at {stop_at}");
+        assert_eq!(admm.log().len(), stop_at, "stop at {stop_at}");
+    }
+}
+
 /// An observer's `Break` ends an ADMM solve `Stopped` at that iteration, in both modes, from
 /// its ADMM lines and (paper mode) from inside a y-step.
 #[test]

@@ -172,7 +172,16 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 }
                 return Ok(Flow::Done);
             }
-            let (taken, end) = if resume && self.resumed_qp(problem, y, limits, run)? {
+            let resumed = if resume {
+                self.resumed_qp(problem, y, limits, run)?
+            } else {
+                QpEnd::Budget
+            };
+            if resumed == QpEnd::Stopped {
+                run.status = Status::Stopped;
+                return Ok(Flow::Done);
+            }
+            let (taken, end) = if resumed == QpEnd::Solved {
                 // the last active set, polished on this linearisation's factorisation, is
                 // this QP's solution: no interior-point step was needed
                 (self.filter_step(problem, y, limits, run)?, QpEnd::Solved)
@@ -437,15 +446,16 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     }
 
     /// The QP of a linearisation factorised for the last QP's active set
-    /// ([`Rows::polish_resume`]): the polish on that factorisation. Returns whether it
-    /// settled (then its policy is this QP's solution); if not, ν is restored.
+    /// ([`Rows::polish_resume`]): the polish on that factorisation, told to the observer as
+    /// one iteration. `Solved` if it settled (then its policy is this QP's solution),
+    /// `Budget` if not (ν is restored), `Stopped` if the observer said so.
     fn resumed_qp<D: Dynamics>(
         &mut self,
         problem: &mut Problem<D>,
         y: &Trajectory,
         limits: &Limits,
         run: &mut Run<'_>,
-    ) -> Result<bool, AdmmError> {
+    ) -> Result<QpEnd, AdmmError> {
         run.used += 1;
         let t1 = Instant::now();
         let settled = self.polish_rounds(problem, y, true, limits, run)?;
@@ -462,11 +472,13 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             y_step_seconds: t1.elapsed().as_secs_f64(),
             z_step_seconds: 0.0,
         };
-        if self.record(line, run.observer).is_break() {
-            // the policy is the polished one, or the last factorisation's
-            return Ok(settled);
-        }
-        Ok(settled)
+        Ok(if self.record(line, run.observer).is_break() {
+            QpEnd::Stopped
+        } else if settled {
+            QpEnd::Solved
+        } else {
+            QpEnd::Budget
+        })
     }
 
     /// The interior point's warm start at a linearisation that was factorised for the
