@@ -1,6 +1,6 @@
 //! The tompc application, apart from the library crates: the paper's scenarios as files and
 //! runs ([`scenarios`], with [`scenarios::RunSetup`], the one assembly of a run), the
-//! controller as a process (`tompc control`, [`control`]), the paper-style PNG figures
+//! sweeps of a scenario over many runs ([`sweep`]), the controller as a process (`tompc control`, [`control`]), the paper-style PNG figures
 //! (`plots`, feature `figures`) and the `tompc` command line (feature `cli`). The Python
 //! wheel uses it without either feature: no plotting, argument parsing or progress bars.
 
@@ -10,6 +10,7 @@ pub mod control;
 #[cfg(feature = "figures")]
 pub mod plots;
 pub mod scenarios;
+pub mod sweep;
 pub mod warnings;
 
 /// `"text"`, quoted and escaped (a newline as `\n`): how a message names a string the user gave.

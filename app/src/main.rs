@@ -1,7 +1,7 @@
 //! `tompc`: the command-line program of the tompc framework.
 //!
 //! The main job: the paper's scenarios in simulation (`tompc scenario NAME`, `tompc table1`,
-//! `tompc table2`, `tompc list`). Also: the small built-in problems with any shooting solver
+//! `tompc table2`, `tompc list`), and sweeps of a scenario over many runs (`tompc sweep`). Also: the small built-in problems with any shooting solver
 //! (`tompc solve`) and URDF inspection (`tompc inspect-urdf`).
 
 use anyhow::{Context, Result};
@@ -111,6 +111,29 @@ enum Command {
         /// Simulated seconds per run instead of the file's duration.
         #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
+    },
+    /// Runs a sweep file (docs/sweep.md): a base scenario many times with varied parameters
+    /// (grid or seeded Monte-Carlo), over the machine's cores; writes sweep.csv (one row per
+    /// run and method), summary.json (distributions per method) and distribution figures.
+    Sweep {
+        /// The sweep file (e.g. configs/sweeps/scenario1_monte_carlo.toml).
+        file: std::path::PathBuf,
+        /// Output folder (default: out/sweeps/NAME/).
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// Threads running runs at once (default: one per core); the rows do not depend on it.
+        #[arg(long, short = 'j', default_value_t = 0)]
+        threads: usize,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+        /// Run only run I (from 0) and print its rows, writing nothing (with --json: as JSON,
+        /// one array).
+        #[arg(long, value_name = "I")]
+        run: Option<usize>,
+        /// With --run: print the rows as JSON.
+        #[arg(long, requires = "run")]
+        json: bool,
     },
     /// Lists the shipped scenarios.
     List,
@@ -319,6 +342,66 @@ fn failed_runs(records: &[tompc_app::scenarios::RunRecord]) -> Result<()> {
     Ok(())
 }
 
+/// `tompc sweep`: the whole sweep with a progress bar and its outputs, or one run's rows.
+fn run_sweep_cli(
+    path: &std::path::Path,
+    out: Option<std::path::PathBuf>,
+    threads: usize,
+    quiet: bool,
+    run: Option<usize>,
+    json: bool,
+) -> Result<()> {
+    use tompc_app::sweep;
+    let file = sweep::SweepFile::load(path)?;
+    if let Some(index) = run {
+        let rows = sweep::run_sample(&file, index)?;
+        if json {
+            println!("{}", serde_json::to_string(&rows)?);
+        } else {
+            print!("{}", sweep::csv(&file, &rows));
+        }
+        return Ok(());
+    }
+    let dir = out.unwrap_or_else(|| std::path::Path::new("out/sweeps").join(&file.name));
+    let bar = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        tompc_app::plots::progress_bar(file.samples as u64, &file.name)
+    };
+    let start = Instant::now();
+    let rows = sweep::run_sweep(&file, threads, &|_| bar.inc(1))?;
+    bar.finish_and_clear();
+    let elapsed = start.elapsed().as_secs_f64();
+    for w in sweep::write_outputs(&file, &rows, &dir)? {
+        eprintln!("warning: {w}");
+    }
+    let summary = sweep::summary(&file, &rows);
+    println!(
+        "sweep {}: {} runs of {} ({} methods each) in {elapsed:.1} s",
+        file.name,
+        file.samples,
+        file.base.origin,
+        file.methods.len()
+    );
+    print!("{}", sweep::summary_table(&summary));
+    println!("outputs in {}", dir.display());
+    let errors: usize = summary.methods.iter().map(|m| m.errors).sum();
+    if let Some(r) = rows.iter().find(|r| r.error.is_some()) {
+        eprintln!(
+            "{errors} of {} rows failed; the first (run {}, {}): {}",
+            rows.len(),
+            r.index,
+            tompc_app::quoted(&r.run),
+            r.error.as_deref().unwrap_or("")
+        );
+    }
+    anyhow::ensure!(
+        errors < rows.len(),
+        "every run failed (the first error is above)"
+    );
+    Ok(())
+}
+
 /// `tompc control`: builds the run's controller and serves the protocol on stdin/stdout.
 fn run_control(
     scenario: Option<String>,
@@ -452,6 +535,14 @@ fn run() -> Result<()> {
             println!("outputs in {}", dir.display());
             failed_runs(&records)
         }
+        Command::Sweep {
+            file,
+            out,
+            threads,
+            quiet,
+            run,
+            json,
+        } => run_sweep_cli(&file, out, threads, quiet, run, json),
         Command::Control {
             scenario,
             config,

@@ -16,7 +16,9 @@ pub mod validate;
 pub use robot::{
     CollisionKind, Robot, RobotSpec, SelfClearance, SelfCollisionSpec, MAX_URDF_BYTES,
 };
-pub use run::{apply_overrides, panda_model, run_scenario, tool_start, RunRecord, RunSetup};
+pub use run::{
+    apply_overrides, panda_model, run_one, run_scenario, tool_start, RunRecord, RunSetup,
+};
 pub use spec::{
     ControllerKind, ObstacleSpec, RunSpec, ScenarioFile, ScenarioHeader, SpecError, TaskSpec,
 };

@@ -329,29 +329,36 @@ pub fn run_scenario(
     duration: Option<f64>,
     mut on_done: impl FnMut(&RunRecord),
 ) -> Result<Vec<RunRecord>> {
-    let model = file.robot.model.clone();
-    let duration = duration.unwrap_or(file.header.duration);
     let mut out = Vec::with_capacity(file.runs.len());
     for index in 0..file.runs.len() {
-        let setup = RunSetup::new(file, index)?;
-        let (log, method) = simulate(&setup, &model, file, duration)?;
-        let markers = wipe_markers(&file.task, &setup.tool_start, &log);
-        let outcome = Outcome {
-            log,
-            method,
-            markers,
-        };
-        let summary = summarize(file, &setup, &outcome, duration);
-        let record = RunRecord {
-            spec: setup.spec.clone(),
-            summary,
-            log: outcome.log,
-            markers: outcome.markers,
-        };
+        let record = run_one(file, index, duration)?;
         on_done(&record);
         out.push(record);
     }
     Ok(out)
+}
+
+/// Runs the `[[runs]]` entry `index` (from 0) alone, on a fresh plant (with `duration`
+/// overriding the file's): what [`run_scenario`] does for each entry, and what a sweep does
+/// for each of its runs.
+pub fn run_one(file: &ScenarioFile, index: usize, duration: Option<f64>) -> Result<RunRecord> {
+    let model = file.robot.model.clone();
+    let duration = duration.unwrap_or(file.header.duration);
+    let setup = RunSetup::new(file, index)?;
+    let (log, method) = simulate(&setup, &model, file, duration)?;
+    let markers = wipe_markers(&file.task, &setup.tool_start, &log);
+    let outcome = Outcome {
+        log,
+        method,
+        markers,
+    };
+    let summary = summarize(file, &setup, &outcome, duration);
+    Ok(RunRecord {
+        spec: setup.spec.clone(),
+        summary,
+        log: outcome.log,
+        markers: outcome.markers,
+    })
 }
 
 /// One run's closed loop on a fresh plant: its log and the method's name.

@@ -300,10 +300,16 @@ impl ScenarioFile {
     /// Parses a scenario document whose relative paths (`[robot] urdf`, `package_paths`) are
     /// relative to `dir`.
     pub fn from_toml_str_in(text: &str, dir: Option<&Path>) -> Result<Self, SpecError> {
-        let mut table: toml::Table = text.parse().map_err(|source| SpecError::Toml {
+        let table: toml::Table = text.parse().map_err(|source| SpecError::Toml {
             section: None,
             source,
         })?;
+        Self::from_table_in(table, dir)
+    }
+
+    /// [`from_toml_str_in`](Self::from_toml_str_in) on a document already read as TOML (a
+    /// sweep edits the base scenario's table, then reads it as a scenario).
+    pub fn from_table_in(mut table: toml::Table, dir: Option<&Path>) -> Result<Self, SpecError> {
         let header: ScenarioHeader = take(&mut table, "scenario")?
             .ok_or_else(|| SpecError::Parse("missing [scenario]".into()))?;
         let mut warnings = Vec::new();
