@@ -2,7 +2,7 @@
 # CI of the Python bindings, called by .ci/run: formatting and lints of the binding
 # crate, the Rust side's reference values (tests/fixtures/rust_values.json, regenerated from the
 # tree under test), a venv under target/python-venv with maturin, numpy, pytest, mypy and the
-# examples' requirements, the package built by maturin and installed as a wheel, the stubs
+# examples' requirements and Ray, the package built by maturin and installed as a wheel, the stubs
 # checked by mypy's stubtest, the two examples of examples/python/ that use the bindings (short
 # runs), then pytest (last, so its summary closes the output). Needs only python3 (>= 3.11)
 # with venv and pip, and a Rust toolchain; crates.io and PyPI reachable.
@@ -22,8 +22,10 @@ venv="${TOMPC_PYTHON_VENV:-$repo/target/python-venv}"
 if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
 fi
+# Ray (with Tune) for tompc.sweep's Ray executor and its test (tests/test_sweep.py) and the
+# weight-tuning example; pinned: ~2 min and ~650 MB in a fresh venv.
 "$venv/bin/pip" install -q --disable-pip-version-check "maturin>=1.9.4,<2" numpy pytest mypy \
-    -r "$repo/examples/python/requirements.txt"
+    "ray[tune]==2.60.0" -r "$repo/examples/python/requirements.txt"
 rm -rf "$CARGO_TARGET_DIR/wheels"
 "$venv/bin/maturin" build --release -q -i "$venv/bin/python" -o "$CARGO_TARGET_DIR/wheels"
 "$venv/bin/pip" install -q --disable-pip-version-check --force-reinstall --no-deps \

@@ -1,7 +1,7 @@
 //! `tompc` for Python: the native module `tompc._tompc`, re-exported by `tompc/__init__.py`.
 //! One file per bound area, each a thin layer over the Rust crates: `model` (multibody models
 //! and kernels), `solve` (the reach problem with iLQR/DDP/FDDP/ADMM from a TOML config),
-//! `controller` (the ToMPC controller and scenarios), `errors` (the exception classes),
+//! `controller` (the ToMPC controller and scenarios), `sweep` (sweeps, for `tompc.sweep`), `errors` (the exception classes),
 //! `convert` (numpy in and out) and `json` (reports as dicts).
 
 mod controller;
@@ -13,6 +13,7 @@ mod observer;
 mod obstacle;
 mod problem;
 mod solve;
+mod sweep;
 
 use pyo3::prelude::*;
 
@@ -28,6 +29,7 @@ fn _tompc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyController>()?;
     m.add_function(wrap_pyfunction!(controller::list_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(controller::run_scenario, m)?)?;
+    sweep::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -8,7 +8,9 @@ The Rust framework tompc with numpy in and out:
   FDDP or ADMM from the same TOML the Rust side reads; :class:`Problem` -- a problem built
   from the Panda dynamics (with the interaction model) and residuals, solved the same ways;
 * :class:`Controller` -- the ToMPC controller of a scenario run: ``tick(t, q, v) -> tau``;
-  :func:`run_scenario` and :func:`list_scenarios` for whole scenarios.
+  :func:`run_scenario` and :func:`list_scenarios` for whole scenarios;
+* :func:`sweep` -- a sweep file's runs as Ray tasks (or on Rust's thread pool), the rows
+  equal to ``tompc sweep``'s run by run.
 
 Errors are :class:`TompcError`, or its subclasses :class:`InputError` (bad shape, NaN, bad
 URDF, config or scenario) and :class:`SolverError`, with the Rust error chain as message.
@@ -17,6 +19,11 @@ URDF, config or scenario) and :class:`SolverError`, with the Rust error chain as
 from . import _tompc
 from ._tompc import *  # noqa: F403 (the classes, exceptions and functions of the module)
 from ._tompc import __version__
+from .sweeps import sweep, sweep_info
 
 # What the native module registers is what the package exports (the stubs list it too).
-__all__ = sorted(name for name in vars(_tompc) if not name.startswith("_")) + ["__version__"]
+__all__ = sorted(name for name in vars(_tompc) if not name.startswith("_")) + [
+    "__version__",
+    "sweep",
+    "sweep_info",
+]

@@ -6,6 +6,9 @@ from typing import Any, Callable, Literal, Sequence, final
 import numpy as np
 import numpy.typing as npt
 
+from .sweeps import sweep as sweep
+from .sweeps import sweep_info as sweep_info
+
 __version__: str
 
 __all__ = [
@@ -22,6 +25,8 @@ __all__ = [
     "__version__",
     "list_scenarios",
     "run_scenario",
+    "sweep",
+    "sweep_info",
 ]
 
 _ArrayLike = npt.ArrayLike

@@ -67,11 +67,7 @@ pub fn csv(file: &SweepFile, rows: &[SweepRow]) -> String {
                 .iter()
                 .map(|v| cell(&value_cell(r.values.get(&v.key)))),
         );
-        line.push(if r.d_th1.is_finite() {
-            r.d_th1.to_string()
-        } else {
-            String::new()
-        });
+        line.push(r.d_th1.map_or(String::new(), |d| d.to_string()));
         line.extend(file.collect.iter().map(|f| {
             r.figures
                 .get(f)
@@ -185,7 +181,7 @@ pub fn summary(file: &SweepFile, rows: &[SweepRow]) -> SweepSummary {
                 .map_or(String::new(), |r| r.method.clone());
             let with_distance: Vec<(f64, f64)> = mine
                 .iter()
-                .filter_map(|r| figure(r, "min_distance_m").map(|d| (d, r.d_th1)))
+                .filter_map(|r| figure(r, "min_distance_m").zip(r.d_th1))
                 .collect();
             let safe = with_distance.iter().filter(|(d, th)| d >= th).count();
             let finished: Vec<&&SweepRow> = mine.iter().filter(|r| r.error.is_none()).collect();
@@ -316,11 +312,7 @@ fn figures(file: &SweepFile, rows: &[SweepRow], dir: &Path) -> Vec<String> {
             })
             .collect()
     };
-    let d_th1: Vec<f64> = rows
-        .iter()
-        .map(|r| r.d_th1)
-        .filter(|d| d.is_finite())
-        .collect();
+    let d_th1: Vec<f64> = rows.iter().filter_map(|r| r.d_th1).collect();
     let same_d_th1 = d_th1
         .first()
         .filter(|d| d_th1.iter().all(|e| e == *d))

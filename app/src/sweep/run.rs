@@ -22,8 +22,8 @@ pub struct SweepRow {
     pub method: String,
     /// The varied values by key.
     pub values: BTreeMap<String, serde_json::Value>,
-    /// The run's d_th1 (m).
-    pub d_th1: f64,
+    /// The run's d_th1 (m; `None` when its scenario could not be made).
+    pub d_th1: Option<f64>,
     /// The collected figures by name (`None`: the run has no such figure).
     pub figures: BTreeMap<String, Option<f64>>,
     /// Why the run could not be made or finished (its figures are then empty).
@@ -103,7 +103,7 @@ pub fn run_sample(file: &SweepFile, index: usize) -> Result<Vec<SweepRow>, Sweep
         .zip(&s.values)
         .map(|(v, x)| (v.key.clone(), json_value(x)))
         .collect();
-    let row = |label: &str, method: String, d_th1: f64, error: Option<String>| SweepRow {
+    let row = |label: &str, method: String, d_th1: Option<f64>, error: Option<String>| SweepRow {
         index,
         seed: s.seed,
         run: label.to_string(),
@@ -119,11 +119,11 @@ pub fn run_sample(file: &SweepFile, index: usize) -> Result<Vec<SweepRow>, Sweep
             return Ok(file
                 .labels
                 .iter()
-                .map(|l| row(l, String::new(), f64::NAN, Some(e.to_string())))
+                .map(|l| row(l, String::new(), None, Some(e.to_string())))
                 .collect())
         }
     };
-    let d_th1 = scenario.controller.task.avoidance.d_th1;
+    let d_th1 = Some(scenario.controller.task.avoidance.d_th1);
     let mut rows = Vec::with_capacity(file.methods.len());
     for &m in &file.methods {
         let label = &scenario.runs[m].label;
