@@ -36,6 +36,7 @@ size = 7
 [[vary]]
 key = "plant.mismatch.viscous_friction"
 uniform = [0.3, 0.7]
+size = 7
 
 [[vary]]
 key = "plant.mismatch.torque_noise_std"
