@@ -69,18 +69,27 @@ fn errors_name_the_key() {
 
     let two = SHORT.replace("seed = true", "seed = true\nuniform = [0, 1]");
     let e = error_of(&two);
-    assert!(e.contains("plant.mismatch.seed") && e.contains("only one"), "{e}");
+    assert!(
+        e.contains("plant.mismatch.seed") && e.contains("only one"),
+        "{e}"
+    );
 
     let none = SHORT.replace("seed = true", "");
     let e = error_of(&none);
-    assert!(e.contains("plant.mismatch.seed") && e.contains("give one of"), "{e}");
+    assert!(
+        e.contains("plant.mismatch.seed") && e.contains("give one of"),
+        "{e}"
+    );
 
     let reversed = SHORT.replace("uniform = [0.9, 1.1]", "uniform = [1.1, 0.9]");
     assert!(error_of(&reversed).contains("lo ≤ hi"));
 
     let index = SHORT.replace("obstacles[0].offset[1]", "obstacles[3].offset[1]");
     let e = error_of(&index);
-    assert!(e.contains("obstacles[3].offset[1]") && e.contains("no [3]"), "{e}");
+    assert!(
+        e.contains("obstacles[3].offset[1]") && e.contains("no [3]"),
+        "{e}"
+    );
 
     let bad_path = SHORT.replace("obstacles[0].offset[1]", "obstacles[0.offset");
     let e = error_of(&bad_path);
@@ -88,30 +97,47 @@ fn errors_name_the_key() {
 
     let method = SHORT.replace("\"ADMM ρ=2 T=30\"]", "\"ADMM T=30\"]");
     let e = error_of(&method);
-    assert!(e.contains("[sweep] methods") && e.contains("ADMM T=30"), "{e}");
+    assert!(
+        e.contains("[sweep] methods") && e.contains("ADMM T=30"),
+        "{e}"
+    );
 
     let figure = SHORT.replace("\"avg_iterations\"", "\"avg_iters\"");
     let e = error_of(&figure);
-    assert!(e.contains("[sweep] collect") && e.contains("avg_iters"), "{e}");
+    assert!(
+        e.contains("[sweep] collect") && e.contains("avg_iters"),
+        "{e}"
+    );
 
     let base = SHORT.replace("\"obstacle-avoidance\"", "\"no-such-scenario\"");
     let e = error_of(&base);
-    assert!(e.contains("[sweep] base") && e.contains("no-such-scenario"), "{e}");
+    assert!(
+        e.contains("[sweep] base") && e.contains("no-such-scenario"),
+        "{e}"
+    );
 
     let key = SHORT.replace("seed = 7", "seed = 7\nrun = 3");
     let e = error_of(&key);
     assert!(e.contains("[sweep]") && e.contains("run"), "{e}");
 
-    let set = SHORT.replace("\"scenario.duration\" = 0.3", "\"scenario.duration\" = \"long\"");
+    let set = SHORT.replace(
+        "\"scenario.duration\" = 0.3",
+        "\"scenario.duration\" = \"long\"",
+    );
     let e = error_of(&set);
     assert!(e.contains("scenario.duration"), "{e}");
 
     let runs = SHORT.replace("runs = 4", "runs = 0");
     assert!(error_of(&runs).contains("[sweep] runs"));
 
-    let grid = SHORT.replace("monte_carlo", "grid").replace("runs = 4\n", "");
+    let grid = SHORT
+        .replace("monte_carlo", "grid")
+        .replace("runs = 4\n", "");
     let e = error_of(&grid);
-    assert!(e.contains("plant.mismatch.mass_scale") && e.contains("grid"), "{e}");
+    assert!(
+        e.contains("plant.mismatch.mass_scale") && e.contains("grid"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -197,12 +223,22 @@ seed = true
     let grid: Vec<(i64, f64)> = (0..6)
         .map(|i| {
             let s = sample(&file, i).unwrap();
-            (s.values[0].as_integer().unwrap(), s.values[1].as_float().unwrap())
+            (
+                s.values[0].as_integer().unwrap(),
+                s.values[1].as_float().unwrap(),
+            )
         })
         .collect();
     assert_eq!(
         grid,
-        vec![(10, 0.05), (10, 0.025), (20, 0.05), (20, 0.025), (30, 0.05), (30, 0.025)]
+        vec![
+            (10, 0.05),
+            (10, 0.025),
+            (20, 0.05),
+            (20, 0.025),
+            (30, 0.05),
+            (30, 0.025)
+        ]
     );
     let wrong = text.replace("mode = \"grid\"", "mode = \"grid\"\nruns = 5");
     assert!(error_of(&wrong).contains("6 combinations"));
