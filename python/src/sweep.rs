@@ -40,9 +40,7 @@ pub fn _sweep_run<'py>(
     index: usize,
 ) -> PyResult<Bound<'py, PyAny>> {
     let f = load(&file)?;
-    let rows = py
-        .detach(|| sweep::run_sample(&f, index))
-        .map_err(input)?;
+    let rows = py.detach(|| sweep::run_sample(&f, index)).map_err(input)?;
     to_py(py, &rows)
 }
 
