@@ -5,10 +5,10 @@
 use crate::errors::{input, input_msg, TompcError};
 use crate::json::to_py;
 use pyo3::prelude::*;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use tompc_app::sweep::{self, SweepFile, SweepRow};
 
-fn load(file: &PathBuf) -> PyResult<SweepFile> {
+fn load(file: &Path) -> PyResult<SweepFile> {
     SweepFile::load(file).map_err(input)
 }
 
