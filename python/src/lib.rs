@@ -3,7 +3,8 @@
 //! and kernels), `solve` (the reach problem with iLQR/DDP/FDDP/ADMM from a TOML config),
 //! `problem` (a problem built term by term and kept between solves), `pyresidual` (cost
 //! residuals written in Python), `mpc_controller` (the MPC runtime over such a problem),
-//! `controller` (the ToMPC controller and scenarios), `errors` (the exception classes),
+//! `controller` (the ToMPC controller and scenarios), `sweep` (sweeps, for `tompc.sweep`),
+//! `errors` (the exception classes),
 //! `convert` (numpy in and out) and `json` (reports as dicts).
 
 mod controller;
@@ -17,6 +18,7 @@ mod obstacle;
 mod problem;
 mod pyresidual;
 mod solve;
+mod sweep;
 
 use pyo3::prelude::*;
 
@@ -33,6 +35,7 @@ fn _tompc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<mpc_controller::PyMpcController>()?;
     m.add_function(wrap_pyfunction!(controller::list_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(controller::run_scenario, m)?)?;
+    sweep::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
