@@ -1,7 +1,7 @@
 //! The tompc application, apart from the library crates: the paper's scenarios as files and
 //! runs ([`scenarios`], with [`scenarios::RunSetup`], the one assembly of a run), the
 //! controller as a process (`tompc control`, [`control`]), the paper-style PNG figures
-//! (`plots`, feature `figures`) and the `tompc` command line (feature `cli`). The Python
+//! (`plots`, feature `figures`), the 3D replay page of a run ([`replay`]) and the `tompc` command line (feature `cli`). The Python
 //! wheel uses it without either feature: no plotting, argument parsing or progress bars.
 
 #![warn(missing_docs)]
@@ -9,6 +9,7 @@
 pub mod control;
 #[cfg(feature = "figures")]
 pub mod plots;
+pub mod replay;
 pub mod scenarios;
 pub mod warnings;
 

@@ -1,7 +1,7 @@
 //! `tompc`: the command-line program of the tompc framework.
 //!
 //! The main job: the paper's scenarios in simulation (`tompc scenario NAME`, `tompc table1`,
-//! `tompc table2`, `tompc list`). Also: the small built-in problems with any shooting solver
+//! `tompc table2`, `tompc list`; `tompc replay` for a run's 3D page). Also: the small built-in problems with any shooting solver
 //! (`tompc solve`) and URDF inspection (`tompc inspect-urdf`).
 
 use anyhow::{Context, Result};
@@ -114,6 +114,25 @@ enum Command {
     },
     /// Lists the shipped scenarios.
     List,
+    /// Writes the 3D replay page of a replay log (`replay.json`, as `tompc scenario` writes
+    /// beside its outputs, or from another plant), or prints the log's forward kinematics.
+    Replay {
+        /// The replay log.
+        log: std::path::PathBuf,
+        /// The scenario file, when the log's scenario is not a shipped one.
+        #[arg(long)]
+        config: Option<std::path::PathBuf>,
+        /// The page to write (default: replay.html beside the log).
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// Instead of a page, print as JSON the placements of every collision geometry at
+        /// the rows nearest these times (s, comma-separated), from the model's kinematics.
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        fk_check: Option<Vec<f64>>,
+        /// The run (of the log, from 0) of --fk-check.
+        #[arg(long, default_value_t = 0)]
+        run: usize,
+    },
     /// The controller of one scenario run as a process for any plant: state lines in on
     /// stdin, command lines out on stdout (line JSON, docs/protocol.md); logs go to stderr.
     #[command(group(clap::ArgGroup::new("source").required(true).args(["scenario", "config"])))]
@@ -464,6 +483,27 @@ fn run() -> Result<()> {
             collision,
             package_paths,
         } => inspect_urdf(&file, collision, package_paths),
+        Command::Replay {
+            log,
+            config,
+            out,
+            fk_check,
+            run,
+        } => match fk_check {
+            Some(times) => {
+                use tompc_app::replay;
+                let log_data = replay::ReplayLog::read(&log)?;
+                let file = replay::scenario_of(&log_data, config.as_deref())?;
+                let fk = replay::fk_check(&log_data, &file, run, &times)?;
+                println!("{}", serde_json::to_string(&fk)?);
+                Ok(())
+            }
+            None => {
+                let page = tompc_app::replay::write_page(&log, config.as_deref(), out.as_deref())?;
+                println!("{}", page.display());
+                Ok(())
+            }
+        },
     }
 }
 

@@ -124,6 +124,32 @@ pub struct RunLog {
     pub rows: Vec<LogRow>,
     /// The summary.
     pub summary: RunSummary,
+    /// What a 3D replay shows beyond the rows (obstacle poses, closest pairs, plans); not part
+    /// of the CSV.
+    pub replay: ReplayTrack,
+}
+
+/// The replay's part of a log: per row the obstacles' poses, and every MPC plan as the tool
+/// path it predicts. Kept apart from [`LogRow`] so the CSV columns stay what they are; the
+/// distances and witness points of a replay are those of the logged state, computed again.
+#[derive(Debug, Clone, Default, Serialize, serde::Deserialize, PartialEq)]
+pub struct ReplayTrack {
+    /// Per log row (same order), every obstacle's world pose: position (m) and unit
+    /// quaternion (w, x, y, z).
+    pub obstacles: Vec<Vec<[f64; 7]>>,
+    /// The plans, in the order they were made.
+    pub plans: Vec<PlanPath>,
+}
+
+/// One MPC plan as the tool path it predicts.
+#[derive(Debug, Clone, Default, Serialize, serde::Deserialize, PartialEq)]
+pub struct PlanPath {
+    /// Time of the call that made it (s).
+    pub t: f64,
+    /// Knot step of the plan (s).
+    pub dt: f64,
+    /// The tool position at every knot x₀…x_T (world, m).
+    pub tool: Vec<[f64; 3]>,
 }
 
 /// Most plant steps one run may take: a bound on the log's allocation (duration × rate).
@@ -149,6 +175,7 @@ pub fn run_closed_loop(
         ..Default::default()
     };
     let mut rows = Vec::with_capacity(steps / settings.log_every + 1);
+    let mut track = TrackRecorder::new(tp);
     for step in 0..steps {
         let t = plant.time();
         // the controller sees the sensors; the reports below use the true state
@@ -176,6 +203,7 @@ pub fn run_closed_loop(
                 force_reference: force_ref,
             };
             rows.push(sample.row(&io, &truth, plant.tau_applied()));
+            track.record(controller, &truth)?;
         }
         plant.step(&io.tau_des)?;
     }
@@ -185,7 +213,68 @@ pub fn run_closed_loop(
         pair_names,
         rows,
         summary,
+        replay: track.track,
     })
+}
+
+/// Records the replay's track at the log rows: the true scene, and each new plan's tool path
+/// (forward kinematics on its own data, so nothing the run computes is touched).
+struct TrackRecorder {
+    model: std::sync::Arc<Model>,
+    data: Data,
+    tool: usize,
+    dt: f64,
+    last_plan: Option<f64>,
+    track: ReplayTrack,
+}
+
+impl TrackRecorder {
+    fn new(tp: &TompcProblem) -> Self {
+        Self {
+            model: tp.model.clone(),
+            data: tp.model.create_data(),
+            tool: tp.tool_frame,
+            dt: tp.config.task.dt,
+            last_plan: None,
+            track: ReplayTrack::default(),
+        }
+    }
+
+    fn record(
+        &mut self,
+        controller: &PlantController<TompcMpc>,
+        truth: &Truth,
+    ) -> Result<(), ClosedLoopError> {
+        let obstacles = truth
+            .scene
+            .obstacles
+            .iter()
+            .map(|o| {
+                let [w, x, y, z] = quaternion(&o.pose);
+                [o.pose.t.x, o.pose.t.y, o.pose.t.z, w, x, y, z]
+            })
+            .collect();
+        self.track.obstacles.push(obstacles);
+        let mpc = controller.mpc()?;
+        if let Some(t) = mpc.last_time().filter(|&t| self.last_plan != Some(t)) {
+            self.last_plan = Some(t);
+            let nq = self.model.nq();
+            let mut tool = Vec::with_capacity(mpc.plan().xs.len());
+            for x in &mpc.plan().xs {
+                forward_kinematics(&self.model, &mut self.data, &x[..nq])
+                    .map_err(SimError::from)?;
+                let p = tompc_multibody::frame_placement(&self.model, &self.data, self.tool)
+                    .map_err(SimError::from)?;
+                tool.push([p.t.x, p.t.y, p.t.z]);
+            }
+            self.track.plans.push(PlanPath {
+                t,
+                dt: self.dt,
+                tool,
+            });
+        }
+        Ok(())
+    }
 }
 
 /// What only the plant knows at each step: the true distances (on the plant's own scene copy,

@@ -20,7 +20,7 @@ mod tompc;
 
 pub use closed_loop::{
     quaternion, run_closed_loop, ClosedLoopError, ClosedLoopSettings, LogRow, ObstacleMotion,
-    RunLog, RunSummary,
+    PlanPath, ReplayTrack, RunLog, RunSummary,
 };
 pub use component::{
     CallReport, Command, ControllerError, ControllerSettings, ControllerStats, Deadline, Execution,

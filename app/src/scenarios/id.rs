@@ -71,6 +71,7 @@ pub fn run_id_controller(
         pair_names: Vec::new(),
         rows,
         summary,
+        replay: Default::default(),
     })
 }
 

@@ -1,6 +1,6 @@
 //! The paper's scenarios as the main job: scenario files under `configs/scenarios/`, a runner
 //! ([`run_scenario`]), and the outputs a user looks at — `summary.json`, one CSV log per run,
-//! PNG figures and the tables in the paper's layout.
+//! PNG figures, the 3D replay (`replay.html`, `replay.json`) and the tables in the paper's layout.
 
 #[cfg(feature = "figures")]
 mod figures;
@@ -153,7 +153,8 @@ fn slug(s: &str) -> String {
         .join("-")
 }
 
-/// Writes `summary.json`, the CSV logs and the figures of a finished scenario into `dir`.
+/// Writes `summary.json`, the CSV logs, the replay and the figures of a finished scenario into
+/// `dir`.
 /// The summary and logs are the results (their failures are errors); a figure that cannot be
 /// drawn (e.g. a run too short to have data for it) is reported in the returned warnings and
 /// never hides the results or the cause of a failed run.
@@ -173,6 +174,11 @@ pub fn write_outputs(
         let mut f = std::io::BufWriter::new(std::fs::File::create(&path)?);
         r.log.write_csv(&mut f)?;
     }
+    // the 3D replay: its log (full precision, read by `tompc replay`) and its page
+    let replay = crate::replay::ReplayLog::from_records(file, records);
+    replay.write(&dir.join("replay.json"))?;
+    std::fs::write(dir.join("replay.html"), crate::replay::page(&replay, file)?)
+        .with_context(|| format!("writing {}", dir.join("replay.html").display()))?;
     #[cfg(feature = "figures")]
     let warnings = match figures::write_figures(file, records, dir) {
         Ok(()) => Vec::new(),
