@@ -22,6 +22,7 @@ URDF = REPO / "problems/assets/panda.urdf"
 # the reference model beside the checkout (../shared/reference/), when there is one
 REFERENCE_MJCF = REPO.parent / "shared/reference/mujoco-panda-nomesh.xml"
 G = mujoco.mjtGeom
+REPLAY_EVERY = 10  # plant steps per replay row (10 ms at 1 kHz, the scenarios' log rate)
 
 
 def origin(el):
@@ -226,10 +227,12 @@ def run(args, run_index, urdf):
           f"integrator {integrator}, frame check vs URDF {ferr:.1e}", flush=True)
     scene = Scene(model, robot, hello, args.duration)
     data, qadr, vadr, pairs, dt, steps = scene.data, scene.qadr, scene.vadr, scene.pairs, scene.dt, scene.steps
-    dist, tool, round_trips, solve, statuses = [], [], [], [], {}
+    dist, tool, round_trips, solve, statuses, rows = [], [], [], [], {}, []
     errors = nans = holding = contacts = 0
     wall = time.perf_counter()
-    for t in scene.times(dist, tool):
+    for k, t in enumerate(scene.times(dist, tool)):
+        if k % REPLAY_EVERY == 0:  # the 3D replay's rows (tompc replay), at the scenarios' log rate
+            rows.append({"t": t, "q": data.qpos[qadr].tolist()} | ({"solve_time_s": solve[-1][1]} if solve else {}))
         t0 = time.perf_counter()
         child.stdin.write(json.dumps({"t": t, "q": data.qpos[qadr].tolist(), "v": data.qvel[vadr].tolist()}) + "\n")
         child.stdin.flush()
@@ -277,10 +280,19 @@ def run(args, run_index, urdf):
           f"d_th1 = {s['d_th1']}; {errors} errors, {nans} NaN, {holding} holding, MPC {statuses}; warm solve avg "
           f"{1e3 * s['warm_solve_time_avg_s']:.2f} ms; round trip (non-MPC steps) median "
           f"{1e6 * s['protocol_round_trip_median_s']:.0f} us, p99 {1e6 * s['protocol_round_trip_p99_s']:.0f} us; wall {wall:.2f} s", flush=True)
-    return s, dist, tool, solve, [model.geom(g).name for g, _ in pairs], goal, hello
+    replay = {"run": hello["run"], "label": f"{hello['label']} (MuJoCo)", "rows": rows}
+    return s, dist, tool, solve, [model.geom(g).name for g, _ in pairs], goal, hello, replay
 
 
-def figures(out, s, dist, tool, solve, labels, goal, hello):
+def write_replay(out, scenario, runs, tompc):
+    """replay.json in tompc's replay-log format (the obstacles move as the scenario says, as
+    they do here), and its 3D page replay.html written by `tompc replay`."""
+    log = {"format": "tompc-replay/1", "scenario": scenario, "source": "mujoco", "runs": runs}
+    (out / "replay.json").write_text(json.dumps(log) + "\n")
+    subprocess.run([tompc, "replay", str(out / "replay.json")], check=True, stdout=subprocess.DEVNULL)
+
+
+def figures(out, s, dist, tool, solve, labels, goal, hello, _replay):
     """Distance per pair with the d_th1 line, tool path in X-Y, solve time per MPC call."""
     stem, t = out / f"run{s['run']}", np.arange(len(dist)) * s["duration_s"] / s["steps"]
     fig, ax = plt.subplots(figsize=(8, 5))
@@ -327,7 +339,8 @@ def main():
     for r in results:
         figures(out, *r)
     (out / "summary.json").write_text(json.dumps(summaries[0] if len(summaries) == 1 else summaries, indent=2) + "\n")
-    print(f"wrote {out}/summary.json and figures; total wall time {time.perf_counter() - wall:.2f} s")
+    write_replay(out, args.scenario, [r[-1] for r in results], args.tompc)
+    print(f"wrote {out}/summary.json, figures and replay.html; total wall time {time.perf_counter() - wall:.2f} s")
     failed = False
     for s in summaries:
         why = ([f"{s['protocol_errors']} protocol error lines"] if s["protocol_errors"] else []) \

@@ -12,6 +12,7 @@ mod model;
 mod observer;
 mod obstacle;
 mod problem;
+mod replay;
 mod solve;
 
 use pyo3::prelude::*;
@@ -28,6 +29,7 @@ fn _tompc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyController>()?;
     m.add_function(wrap_pyfunction!(controller::list_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(controller::run_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(replay::replay, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

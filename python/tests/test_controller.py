@@ -81,6 +81,16 @@ def test_run_scenario_summary(tmp_path):
     assert (tmp_path / "summary.json").exists()
 
 
+def test_replay_page_of_a_scenario_log(tmp_path):
+    tompc.run_scenario("obstacle-avoidance", duration=0.1, out_dir=tmp_path)
+    page = tompc.replay(tmp_path / "replay.json", out=tmp_path / "again.html")
+    assert page == str(tmp_path / "again.html")
+    assert (tmp_path / "again.html").read_text() == (tmp_path / "replay.html").read_text()
+    (tmp_path / "bad.json").write_text('{"format": "tompc-replay/0", "scenario": "x", "runs": []}')
+    with pytest.raises(tompc.InputError, match="format"):
+        tompc.replay(tmp_path / "bad.json")
+
+
 def test_measured_obstacles_replace_the_scenario_motion(rust_values):
     rec = rust_values["closed_loop"]
     same = tompc.Controller(rec["scenario"], run=rec["run"])

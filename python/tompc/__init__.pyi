@@ -326,3 +326,10 @@ def run_scenario(
     out_dir: str | PathLike[str] | None = None,
 ) -> list[dict[str, Any]]:
     """Runs a scenario in closed loop with tompc's plant; the summary rows as dicts."""
+
+def replay(
+    log: str | PathLike[str],
+    out: str | PathLike[str] | None = None,
+    file: str | PathLike[str] | None = None,
+) -> str:
+    """Writes the 3D replay page of a replay log (replay.json); returns the page's path."""
