@@ -432,6 +432,14 @@ api.closestApproach = (k) => {
   r.distance.forEach((d, i) => { if (d !== null && d < dmin) { dmin = d; best = i; } });
   return r.t[best];
 };
+// Camera on a circle around the target: azimuth from +x towards +y and elevation (degrees).
+api.setView = (azimuth, elevation) => {
+  const r = camera.position.distanceTo(controls.target);
+  const a = (azimuth * Math.PI) / 180, e = (elevation * Math.PI) / 180;
+  camera.position.copy(controls.target).add(new THREE.Vector3(Math.cos(a) * Math.cos(e), Math.sin(a) * Math.cos(e), Math.sin(e)).multiplyScalar(r));
+  controls.update();
+  render();
+};
 api.colors = COLORS;
 api.views = () => viewports();
 api.view = view;

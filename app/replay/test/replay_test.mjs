@@ -160,20 +160,22 @@ async function open(path) {
   await ctx.close();
 }
 
-// ---- screenshots for the docs: `NAME.png:PAGE:RUN[,RUN]` at the first run's closest approach ----
+// ---- screenshots for the docs: `NAME.png:PAGE:RUN[,RUN][:AZIMUTH,ELEVATION]` at the first
+// run's closest approach (the camera's azimuth and elevation in degrees, or the page's own) ----
 if (shotsDir) {
   mkdirSync(shotsDir, { recursive: true });
   for (const spec of shotSpecs) {
-    const [name, path, runList] = spec.split(':');
+    const [name, path, runList, camera] = spec.split(':');
     const [left, right = -1] = runList.split(',').map(Number);
     const { ctx, page, errors } = await open(resolve(path));
-    const t = await page.evaluate(([l, r]) => {
+    const t = await page.evaluate(([l, r, cam]) => {
       const R = window.tompcReplay;
       R.setRuns(l, r);
+      if (cam) R.setView(...cam.split(',').map(Number));
       const t = R.closestApproach(l);
       R.setTime(t);
       return t;
-    }, [left, right]);
+    }, [left, right, camera]);
     await page.screenshot({ path: join(shotsDir, name) });
     check(errors.length === 0, `${name}: runs ${runList} at t = ${t.toFixed(2)} s, no console error`);
     await ctx.close();

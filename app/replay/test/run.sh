@@ -22,10 +22,10 @@ extra=()
 if [[ " $* " == *" --shots "* ]]; then
     "$tompc" scenario task-oriented --out "$out/task-oriented" >/dev/null
     extra+=(--shots docs/replay
-        "scenario1-admm.png:$out/table1/replay.html:4"
-        "scenario1-fddp-barrier.png:$out/table1/replay.html:0"
-        "scenario1-admm-beside-fddp.png:$out/table1/replay.html:4,0"
-        "scenario2-oampc-beside-tompc.png:$out/task-oriented/replay.html:0,1")
+        "scenario1-admm.png:$out/table1/replay.html:4:60,30"
+        "scenario1-fddp-barrier.png:$out/table1/replay.html:0:60,30"
+        "scenario1-admm-beside-fddp.png:$out/table1/replay.html:4,0:60,30"
+        "scenario2-oampc-beside-tompc.png:$out/task-oriented/replay.html:0,1:60,30")
 fi
 if [[ " $* " == *" --bench "* ]]; then
     # one 3 s run alone, and every run of Table I in one page

@@ -126,7 +126,8 @@ impl ReplayLog {
 
     /// Writes the log as JSON.
     pub fn write(&self, path: &std::path::Path) -> Result<()> {
-        let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        let f =
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
         serde_json::to_writer(std::io::BufWriter::new(f), self)
             .with_context(|| format!("writing {}", path.display()))
     }
@@ -195,7 +196,8 @@ pub fn write_page(log_path: &Path, config: Option<&Path>, out: Option<&Path>) ->
         Some(p) => p.to_path_buf(),
         None => log_path.with_file_name("replay.html"),
     };
-    std::fs::write(&out, page(&log, &file)?).with_context(|| format!("writing {}", out.display()))?;
+    std::fs::write(&out, page(&log, &file)?)
+        .with_context(|| format!("writing {}", out.display()))?;
     Ok(out)
 }
 

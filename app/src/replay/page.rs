@@ -118,7 +118,10 @@ fn run_json(
             }
         }
         solve.push(row.solve_time_s.map(|s| round(s, 7)));
-        force.push(row.force.map(|f| round((f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt(), 5)));
+        force.push(
+            row.force
+                .map(|f| round((f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt(), 5)),
+        );
     }
     let plans: Vec<Value> = run
         .plans
@@ -191,7 +194,11 @@ fn base64(bytes: &[u8]) -> String {
     const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for chunk in bytes.chunks(3) {
-        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
         let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
         for k in 0..4 {
             if k <= chunk.len() {
@@ -219,7 +226,10 @@ pub fn page(log: &ReplayLog, file: &ScenarioFile) -> Result<String> {
     }});
     let mut html = TEMPLATE.to_string();
     for (key, value) in [
-        ("__TOMPC_TITLE__", html_escape(data["title"].as_str().unwrap_or("tompc replay"))),
+        (
+            "__TOMPC_TITLE__",
+            html_escape(data["title"].as_str().unwrap_or("tompc replay")),
+        ),
         ("__TOMPC_IMPORTMAP__", importmap.to_string()),
         ("__TOMPC_SCRIPT__", SCRIPT.to_string()),
         // last: nothing is looked for in the run data

@@ -22,7 +22,11 @@ fn placements_in_the_page_are_the_kinematics_of_the_log() {
         let pose = data["runs"][k]["pose"].as_array().unwrap();
         assert_eq!(pose.len(), run.rows.len() * ng * 7);
         for (i, row) in run.rows.iter().enumerate().step_by(7) {
-            for (g, x) in geometry_placements(model, &row.q).unwrap().iter().enumerate() {
+            for (g, x) in geometry_placements(model, &row.q)
+                .unwrap()
+                .iter()
+                .enumerate()
+            {
                 let p: Vec<f64> = (0..7)
                     .map(|c| pose[(i * ng + g) * 7 + c].as_f64().unwrap())
                     .collect();
@@ -43,8 +47,15 @@ fn placements_in_the_page_are_the_kinematics_of_the_log() {
         // a plan per MPC call, each one tool position per knot
         let plans = data["runs"][k]["plans"].as_array().unwrap();
         assert!(!plans.is_empty());
-        let horizon = crate::scenarios::RunSetup::new(&file, run.run).unwrap().config.task.horizon;
-        assert_eq!(plans[0]["tool"].as_array().unwrap().len(), 3 * (horizon + 1));
+        let horizon = crate::scenarios::RunSetup::new(&file, run.run)
+            .unwrap()
+            .config
+            .task
+            .horizon;
+        assert_eq!(
+            plans[0]["tool"].as_array().unwrap().len(),
+            3 * (horizon + 1)
+        );
     }
 }
 
@@ -61,9 +72,17 @@ fn the_closest_pair_is_the_smallest_logged_distance() {
         let logged = row.distances.iter().copied().fold(f64::INFINITY, f64::min);
         let d = c[1].as_f64().unwrap();
         assert!((d - logged).abs() < 1e-6, "{d} vs {logged}");
-        let w: Vec<f64> = c[2].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let w: Vec<f64> = c[2]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
         let gap = ((w[0] - w[3]).powi(2) + (w[1] - w[4]).powi(2) + (w[2] - w[5]).powi(2)).sqrt();
-        assert!((gap - d.abs()).abs() < 1e-6, "the witness points are {gap} m apart, d = {d}");
+        assert!(
+            (gap - d.abs()).abs() < 1e-6,
+            "the witness points are {gap} m apart, d = {d}"
+        );
     }
 }
 
@@ -114,6 +133,9 @@ fn fk_check_picks_the_nearest_rows() {
     assert_eq!(fk[0]["row"], 3);
     assert_eq!(fk[1]["row"], rows.len() - 1);
     let x = &geometry_placements(&file.robot.model, &rows[3].q).unwrap()[2];
-    assert_eq!(fk[0]["geometries"][2]["position"][1].as_f64().unwrap(), x.t.y);
+    assert_eq!(
+        fk[0]["geometries"][2]["position"][1].as_f64().unwrap(),
+        x.t.y
+    );
     assert!(fk_check(&log, &file, 5, &[0.0]).is_err());
 }
