@@ -216,3 +216,50 @@ fn a_negative_duration_is_explained() {
     assert!(!ok);
     assert!(err.contains("duration") && !err.contains("'--'"), "{err}");
 }
+
+#[test]
+fn replay_writes_the_page_of_a_log_and_its_kinematics() {
+    let dir = std::env::temp_dir().join(format!("tompc-cli-replay-{}", std::process::id()));
+    let out = dir.to_str().unwrap();
+    let (ok, _, err) = tompc(&["table1", "--duration", "0.2", "--out", out]);
+    assert!(ok, "{err}");
+    let page = std::fs::read_to_string(dir.join("replay.html")).unwrap();
+    assert!(page.contains("tompc-data") && !page.contains("https://"));
+    let log = dir.join("replay.json");
+    let again = dir.join("again.html");
+    let (ok, stdout, err) = tompc(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert_eq!(stdout.trim(), again.to_str().unwrap());
+    assert_eq!(std::fs::read_to_string(&again).unwrap(), page);
+    let (ok, stdout, err) = tompc(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--fk-check",
+        "0,0.1",
+        "--run",
+        "4",
+    ]);
+    assert!(ok, "{err}");
+    let fk: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(fk.as_array().unwrap().len(), 2);
+    assert_eq!(fk[1]["row"], 10);
+    assert_eq!(
+        fk[0]["geometries"][0]["rotation"].as_array().unwrap().len(),
+        9
+    );
+    let (ok, _, err) = tompc(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--fk-check",
+        "0",
+        "--run",
+        "9",
+    ]);
+    assert!(!ok && err.contains("no run 9"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
