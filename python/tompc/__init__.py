@@ -8,7 +8,8 @@ The Rust framework tompc with numpy in and out:
   FDDP or ADMM from the same TOML the Rust side reads; :class:`Problem` -- a problem built
   from the Panda dynamics (with the interaction model) and residuals, solved the same ways;
 * :class:`Controller` -- the ToMPC controller of a scenario run: ``tick(t, q, v) -> tau``;
-  :func:`run_scenario` and :func:`list_scenarios` for whole scenarios.
+  :func:`run_scenario` and :func:`list_scenarios` for whole scenarios, :func:`replay` for the
+  3D page of a run's replay log.
 
 Errors are :class:`TompcError`, or its subclasses :class:`InputError` (bad shape, NaN, bad
 URDF, config or scenario) and :class:`SolverError`, with the Rust error chain as message.
