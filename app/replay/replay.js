@@ -304,7 +304,8 @@ playButton.addEventListener('click', () => setPlaying(!playing));
 leftSel.addEventListener('change', () => { shown[0] = Number(leftSel.value); render(); });
 rightSel.addEventListener('change', () => { shown[1] = Number(rightSel.value); render(); });
 window.addEventListener('keydown', (e) => {
-  if (e.target instanceof HTMLSelectElement) return;
+  // a list takes its own keys; a focused button plays on space by itself
+  if (e.target instanceof HTMLSelectElement || (e.target instanceof HTMLButtonElement && e.key === ' ')) return;
   if (e.key === ' ') { setPlaying(!playing); e.preventDefault(); }
   else if (e.key === 'ArrowRight') { step(1); e.preventDefault(); }
   else if (e.key === 'ArrowLeft') { step(-1); e.preventDefault(); }
