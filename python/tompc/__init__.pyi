@@ -21,6 +21,7 @@ __all__ = [
     "TompcError",
     "__version__",
     "list_scenarios",
+    "replay",
     "run_scenario",
 ]
 

@@ -174,23 +174,28 @@ pub fn write_outputs(
         let mut f = std::io::BufWriter::new(std::fs::File::create(&path)?);
         r.log.write_csv(&mut f)?;
     }
-    // the 3D replay: its log (full precision, read by `tompc replay`) and its page
+    // the 3D replay: its log (full precision, read by `tompc replay`) and its page; like a
+    // figure, a page that cannot be made is a warning, never a lost result
     let replay = crate::replay::ReplayLog::from_records(file, records);
     replay.write(&dir.join("replay.json"))?;
-    std::fs::write(dir.join("replay.html"), crate::replay::page(&replay, file)?)
-        .with_context(|| format!("writing {}", dir.join("replay.html").display()))?;
-    #[cfg(feature = "figures")]
-    let warnings = match figures::write_figures(file, records, dir) {
+    let page = crate::replay::page(&replay, file).and_then(|html| {
+        let path = dir.join("replay.html");
+        std::fs::write(&path, html).with_context(|| format!("writing {}", path.display()))
+    });
+    let mut warnings = match page {
         Ok(()) => Vec::new(),
         Err(e) => vec![format!(
-            "figures incomplete (the summary and logs are written): {e:#}"
+            "no replay.html (the summary and logs are written): {e:#}"
         )],
     };
+    #[cfg(feature = "figures")]
+    if let Err(e) = figures::write_figures(file, records, dir) {
+        warnings.push(format!(
+            "figures incomplete (the summary and logs are written): {e:#}"
+        ));
+    }
     #[cfg(not(feature = "figures"))]
-    let warnings = {
-        let _ = file;
-        vec!["no figures: this build of tompc-app has no `figures` feature".to_string()]
-    };
+    warnings.push("no figures: this build of tompc-app has no `figures` feature".to_string());
     Ok(warnings)
 }
 
