@@ -3,7 +3,7 @@
 # npm client (playwright-core, pinned by package-lock.json), writes the pages of Scenario 1 (all
 # of Table I's runs, 3 s) with the release `tompc`, and runs replay_test.mjs on them (and on the
 # MuJoCo example's page when examples/python/run.sh wrote one).
-#   --shots   also write the screenshots of docs/replay/ (Scenario 1 and 2)
+#   --shots   also write the screenshots of docs/replay/ (Scenarios 1, 2 and 4)
 #   --bench   also print the pages' sizes and times to first frame (BENCHMARKS.md)
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
@@ -21,11 +21,13 @@ test=(node app/replay/test/replay_test.mjs --tompc "$tompc")
 extra=()
 if [[ " $* " == *" --shots "* ]]; then
     "$tompc" scenario task-oriented --out "$out/task-oriented" >/dev/null
+    "$tompc" table2 --out "$out/table2" >/dev/null
     extra+=(--shots docs/replay
         "scenario1-admm.png:$out/table1/replay.html:4:60,30"
         "scenario1-fddp-barrier.png:$out/table1/replay.html:0:60,30"
         "scenario1-admm-beside-fddp.png:$out/table1/replay.html:4,0:60,30"
-        "scenario2-oampc-beside-tompc.png:$out/task-oriented/replay.html:0,1:60,30")
+        "scenario2-oampc-beside-tompc.png:$out/task-oriented/replay.html:0,1:60,30"
+        "scenario4-oampc-beside-tompc.png:$out/table2/replay.html:0,1:60,30")
 fi
 if [[ " $* " == *" --bench "* ]]; then
     # one 3 s run alone, and every run of Table I in one page
