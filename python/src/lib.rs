@@ -17,6 +17,7 @@ mod observer;
 mod obstacle;
 mod problem;
 mod pyresidual;
+mod replay;
 mod solve;
 mod sweep;
 
@@ -36,6 +37,7 @@ fn _tompc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(controller::list_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(controller::run_scenario, m)?)?;
     sweep::register(m)?;
+    m.add_function(wrap_pyfunction!(replay::replay, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

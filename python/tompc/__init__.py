@@ -11,7 +11,8 @@ The Rust framework tompc with numpy in and out:
   ``set_x0``, ``set_target``, ``shift``, deadlines, callbacks that stop a solve);
   :class:`MpcController` -- the MPC runtime over such a problem: ``tick(t, q, v) -> tau``;
 * :class:`Controller` -- the ToMPC controller of a scenario run: ``tick(t, q, v) -> tau``;
-  :func:`run_scenario` and :func:`list_scenarios` for whole scenarios;
+  :func:`run_scenario` and :func:`list_scenarios` for whole scenarios, :func:`replay` for the
+  3D page of a run's replay log;
 * :func:`sweep` -- a sweep file's runs as Ray tasks (or on Rust's thread pool), the rows
   equal to ``tompc sweep``'s run by run.
 

@@ -25,6 +25,7 @@ __all__ = [
     "TompcError",
     "__version__",
     "list_scenarios",
+    "replay",
     "run_scenario",
     "sweep",
     "sweep_info",
@@ -410,3 +411,10 @@ def run_scenario(
     out_dir: str | PathLike[str] | None = None,
 ) -> list[dict[str, Any]]:
     """Runs a scenario in closed loop with tompc's plant; the summary rows as dicts."""
+
+def replay(
+    log: str | PathLike[str],
+    out: str | PathLike[str] | None = None,
+    file: str | PathLike[str] | None = None,
+) -> str:
+    """Writes the 3D replay page of a replay log (replay.json); returns the page's path."""

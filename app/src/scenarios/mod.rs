@@ -1,6 +1,6 @@
 //! The paper's scenarios as the main job: scenario files under `configs/scenarios/`, a runner
 //! ([`run_scenario`]), and the outputs a user looks at — `summary.json`, one CSV log per run,
-//! PNG figures and the tables in the paper's layout.
+//! PNG figures, the 3D replay (`replay.html`, `replay.json`) and the tables in the paper's layout.
 
 #[cfg(feature = "figures")]
 mod figures;
@@ -155,7 +155,8 @@ fn slug(s: &str) -> String {
         .join("-")
 }
 
-/// Writes `summary.json`, the CSV logs and the figures of a finished scenario into `dir`.
+/// Writes `summary.json`, the CSV logs, the replay and the figures of a finished scenario into
+/// `dir`.
 /// The summary and logs are the results (their failures are errors); a figure that cannot be
 /// drawn (e.g. a run too short to have data for it) is reported in the returned warnings and
 /// never hides the results or the cause of a failed run.
@@ -175,18 +176,28 @@ pub fn write_outputs(
         let mut f = std::io::BufWriter::new(std::fs::File::create(&path)?);
         r.log.write_csv(&mut f)?;
     }
-    #[cfg(feature = "figures")]
-    let warnings = match figures::write_figures(file, records, dir) {
+    // the 3D replay: its log (full precision, read by `tompc replay`) and its page; like a
+    // figure, a page that cannot be made is a warning, never a lost result
+    let replay = crate::replay::ReplayLog::from_records(file, records);
+    replay.write(&dir.join("replay.json"))?;
+    let page = crate::replay::page(&replay, file).and_then(|html| {
+        let path = dir.join("replay.html");
+        std::fs::write(&path, html).with_context(|| format!("writing {}", path.display()))
+    });
+    let mut warnings = match page {
         Ok(()) => Vec::new(),
         Err(e) => vec![format!(
-            "figures incomplete (the summary and logs are written): {e:#}"
+            "no replay.html (the summary and logs are written): {e:#}"
         )],
     };
+    #[cfg(feature = "figures")]
+    if let Err(e) = figures::write_figures(file, records, dir) {
+        warnings.push(format!(
+            "figures incomplete (the summary and logs are written): {e:#}"
+        ));
+    }
     #[cfg(not(feature = "figures"))]
-    let warnings = {
-        let _ = file;
-        vec!["no figures: this build of tompc-app has no `figures` feature".to_string()]
-    };
+    warnings.push("no figures: this build of tompc-app has no `figures` feature".to_string());
     Ok(warnings)
 }
 
