@@ -292,7 +292,7 @@ def write_replay(out, scenario, runs, tompc):
     subprocess.run([tompc, "replay", str(out / "replay.json")], check=True, stdout=subprocess.DEVNULL)
 
 
-def figures(out, s, dist, tool, solve, labels, goal, hello, _replay):
+def figures(out, s, dist, tool, solve, labels, goal, hello, _replay=None):
     """Distance per pair with the d_th1 line, tool path in X-Y, solve time per MPC call."""
     stem, t = out / f"run{s['run']}", np.arange(len(dist)) * s["duration_s"] / s["steps"]
     fig, ax = plt.subplots(figsize=(8, 5))
