@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import os
+import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -110,6 +111,39 @@ def test_ray_rows_equal_the_thread_pool_rows(sweep_file: Path, tmp_path: Path) -
         tables.append([{k: v for k, v in r.items() if k not in timing} for r in rows])
     assert tables[0] == tables[1]
     assert (tmp_path / "ray" / "summary.json").is_file()
+
+
+def tompc_binary() -> Path | None:
+    # the release `tompc` (.ci/run builds it before the Python bindings' tests)
+    given = os.environ.get("TOMPC_BIN")
+    path = Path(given) if given else Path(__file__).resolve().parents[2] / "target/release/tompc"
+    return path if path.is_file() else None
+
+
+def test_ray_rows_equal_the_command_line_rows(sweep_file: Path, tmp_path: Path) -> None:
+    ray = ray_module()
+    binary = tompc_binary()
+    if binary is None:
+        if os.environ.get("CI"):
+            pytest.fail("no release tompc binary (set TOMPC_BIN)")
+        pytest.skip("no release tompc binary")
+    timing = tompc.sweep_info(sweep_file)["timing"]
+    try:
+        tompc.sweep(sweep_file, num_cpus=2, out_dir=tmp_path / "ray")
+    finally:
+        ray.shutdown()
+    subprocess.run(
+        [str(binary), "sweep", str(sweep_file), "--out", str(tmp_path / "cli"), "--quiet", "-j", "2"],
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
+    tables = []
+    for name in ("cli", "ray"):
+        with open(tmp_path / name / "sweep.csv", newline="") as f:
+            rows = list(csv.DictReader(f))
+        tables.append([{k: v for k, v in r.items() if k not in timing} for r in rows])
+    assert len(tables[0]) == 32
+    assert tables[0] == tables[1]
 
 
 def test_one_run_is_the_sweeps_row(sweep_file: Path) -> None:
