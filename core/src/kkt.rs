@@ -12,7 +12,7 @@
 //! (On a state manifold the adjoint uses `∂(a ⊖ b)/∂b ≈ −I`, exact where the gaps vanish.)
 
 use crate::dynamics::Dynamics;
-use crate::problem::Problem;
+use crate::problem::{KnotModel, Problem};
 use crate::trajectory::Trajectory;
 
 /// Workspace of [`stationarity`] and [`max_gap`], created once and reused (no allocation per
@@ -62,17 +62,9 @@ pub fn stationarity<D: Dynamics>(
     let mut worst = 0.0f64;
     for t in (0..horizon).rev() {
         let m = &problem.knot_data(t).model;
-        gx.copy_from_slice(&m.cost.lx);
-        gu.copy_from_slice(&m.cost.lu);
-        add_multiplier_gradient(t, gx, gu);
+        knot_gradients(m, t, gx, gu, &mut add_multiplier_gradient);
         // ∂L/∂u_t = ℓ_u + G_uᵀλ + f_uᵀ p_{t+1}
-        for j in 0..nu {
-            let mut g = gu[j];
-            for i in 0..ndx {
-                g += m.fu[(i, j)] * p[i];
-            }
-            worst = worst.max(g.abs());
-        }
+        worst = worst.max(control_residual(m, gu, p));
         if t > 0 {
             // p_t = ℓ_x + G_xᵀλ + f_xᵀ p_{t+1}
             for j in 0..ndx {
@@ -120,17 +112,9 @@ pub fn multiple_shooting_stationarity<D: Dynamics>(
         .fold(0.0f64, |a, (g, l)| a.max((g - l).abs()));
     for t in (0..horizon).rev() {
         let m = &problem.knot_data(t).model;
-        gx.copy_from_slice(&m.cost.lx);
-        gu.copy_from_slice(&m.cost.lu);
-        add_multiplier_gradient(t, gx, gu);
+        knot_gradients(m, t, gx, gu, &mut add_multiplier_gradient);
         let next = &costates[t + 1];
-        for j in 0..nu {
-            let mut g = gu[j];
-            for i in 0..ndx {
-                g += m.fu[(i, j)] * next[i];
-            }
-            worst = worst.max(g.abs());
-        }
+        worst = worst.max(control_residual(m, gu, next));
         if t > 0 {
             for j in 0..ndx {
                 let mut g = gx[j] - costates[t][j];
@@ -146,6 +130,32 @@ pub fn multiple_shooting_stationarity<D: Dynamics>(
     } else {
         worst
     }
+}
+
+/// `ℓ_x + G_xᵀλ` and `ℓ_u + G_uᵀλ` of running knot t into `gx`, `gu`.
+fn knot_gradients(
+    m: &KnotModel,
+    t: usize,
+    gx: &mut [f64],
+    gu: &mut [f64],
+    add_multiplier_gradient: &mut impl FnMut(usize, &mut [f64], &mut [f64]),
+) {
+    gx.copy_from_slice(&m.cost.lx);
+    gu.copy_from_slice(&m.cost.lu);
+    add_multiplier_gradient(t, gx, gu);
+}
+
+/// `‖g_u + f_uᵀ p‖∞`: the control residual of a knot for the next knot's costate `p`.
+fn control_residual(m: &KnotModel, gu: &[f64], p: &[f64]) -> f64 {
+    let mut worst = 0.0f64;
+    for (j, g0) in gu.iter().enumerate() {
+        let mut g = *g0;
+        for (i, pi) in p.iter().enumerate() {
+            g += m.fu[(i, j)] * pi;
+        }
+        worst = worst.max(g.abs());
+    }
+    worst
 }
 
 /// The largest dynamics gap `max_t ‖f(x_t, u_t) ⊖ x_{t+1}‖∞` after the problem's last `calc`
