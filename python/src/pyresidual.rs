@@ -233,28 +233,17 @@ impl PyResidual {
         let mut z: Vec<f64> = x.iter().chain(u).copied().collect();
         let (mut plus, mut minus) = (vec![0.0; self.dim], vec![0.0; self.dim]);
         let f = &self.functions.residual;
+        let residual_at = |z: &[f64], out: &mut [f64]| {
+            self.call(py, f, "residual", (&z[..nx], &z[nx..]), &[self.dim], out)
+        };
         for j in 0..n {
             let zj = z[j];
             let h = FD_STEP * zj.abs().max(1.0);
             let (up, down) = (zj + h, zj - h);
             z[j] = up;
-            self.call(
-                py,
-                f,
-                "residual",
-                (&z[..nx], &z[nx..]),
-                &[self.dim],
-                &mut plus,
-            )?;
+            residual_at(&z, &mut plus)?;
             z[j] = down;
-            self.call(
-                py,
-                f,
-                "residual",
-                (&z[..nx], &z[nx..]),
-                &[self.dim],
-                &mut minus,
-            )?;
+            residual_at(&z, &mut minus)?;
             z[j] = zj;
             // the step actually taken (zj ± h rounds), not 2h
             let width = up - down;
