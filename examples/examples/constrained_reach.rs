@@ -70,7 +70,7 @@ struct Args {
     #[arg(long)]
     unseen: bool,
     /// With --unseen: only these held-out cases (comma separated names).
-    #[arg(long)]
+    #[arg(long, requires = "unseen")]
     cases: Option<String>,
     /// Also print the fastest of three solves at `--tolerance`.
     #[arg(long)]
@@ -290,14 +290,25 @@ fn run() -> Result<()> {
     print_header();
     // the fixture's variants at T = 30, or the held-out cases with their CSQP optima
     let reaches: Vec<(String, ReachCase, f64)> = if args.unseen {
-        unseen_cases()
-            .map_err(|e| anyhow!("{e}"))?
+        let cases = unseen_cases().map_err(|e| anyhow!("{e}"))?;
+        let wanted: Option<Vec<&str>> = args
+            .cases
+            .as_deref()
+            .map(|names| names.split(',').map(str::trim).collect());
+        if let Some(unknown) = wanted
+            .iter()
+            .flatten()
+            .find(|n| !cases.iter().any(|c| c.name == **n))
+        {
+            let known: Vec<&str> = cases.iter().map(|c| c.name.as_str()).collect();
+            bail!(
+                "--cases: no held-out case `{unknown}` (known: {})",
+                known.join(", ")
+            );
+        }
+        cases
             .into_iter()
-            .filter(|c| {
-                args.cases
-                    .as_deref()
-                    .is_none_or(|names| names.split(',').any(|n| n.trim() == c.name))
-            })
+            .filter(|c| wanted.as_ref().is_none_or(|w| w.contains(&c.name.as_str())))
             .map(|c| (c.name, c.case, c.csqp_cost))
             .collect()
     } else {
