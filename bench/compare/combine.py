@@ -1,10 +1,16 @@
 #!/usr/bin/env python3
 """Print the comparison table (markdown) from the two sides' JSON files.
 
-    combine.py CROCODDYL_JSON [TOMPC_JSON]
+    combine.py CROCODDYL_JSON[,CROCODDYL_JSON...] [TOMPC_JSON[,TOMPC_JSON...]]
 
 If TOMPC_JSON is absent or missing, only the Crocoddyl figures are printed, and it says so.
 Ratios are tompc / Crocoddyl (below 1 means tompc is faster).
+
+With several files per side (run.sh's ROUNDS, the sides run alternately), the first table is
+of the first round, and a second table gives, per round, the ratio of the mean times per
+iteration, and over all rounds the ratio of the fastest solves (each side's fastest solve,
+divided by its iterations): on a machine whose load comes and goes, the minimum is the figure
+least moved by the other tenants, and both sides are measured the same way.
 """
 import json
 import os
@@ -23,9 +29,41 @@ def fmt(x, spec):
     return "-" if x is None else format(x, spec)
 
 
+def rounds(arg):
+    """The per-T results of each file of a comma-separated list (missing files skipped)."""
+    return [r for r, _ in (load(p) for p in (arg or "").split(",") if p) if r is not None]
+
+
+def print_rounds(crocs, rusts):
+    """Per round the mean-time ratio; over all rounds the fastest-solve ratio."""
+    n = min(len(crocs), len(rusts))
+    print()
+    print(f"{n} rounds, the sides alternating. Per FDDP iteration, tompc / Crocoddyl: the ratio of "
+          "the mean times in each round, and the ratio of the fastest solves over all rounds "
+          "(ms per iteration, Crocoddyl / tompc):")
+    print()
+    print("| T | " + " | ".join(f"round {i + 1} (means)" for i in range(n)) + " | fastest solves | ratio |")
+    print("|---|" + "---|" * n + "---|---|")
+    for T in sorted(crocs[0]):
+        means = []
+        for c, r in zip(crocs[:n], rusts[:n]):
+            if T in r:
+                means.append(f"{r[T]['mean_time_per_iteration_ms'] / c[T]['mean_time_per_iteration_ms']:.2f}")
+            else:
+                means.append("-")
+        fc = min(c[T]["min_time_per_iteration_ms"] for c in crocs[:n])
+        fr = [r[T]["min_time_per_iteration_ms"] for r in rusts[:n] if T in r]
+        best = f"{fc:.3f} / {min(fr):.3f} | {min(fr) / fc:.2f}" if fr else f"{fc:.3f} / - | -"
+        print(f"| {T} | " + " | ".join(means) + f" | {best} |")
+
+
 def main():
-    croc, croc_all = load(sys.argv[1])
-    rust, _ = load(sys.argv[2] if len(sys.argv) > 2 else None)
+    crocs = rounds(sys.argv[1])
+    rusts = rounds(sys.argv[2] if len(sys.argv) > 2 else None)
+    first_croc = sys.argv[1].split(",")[0]
+    first_rust = (sys.argv[2] if len(sys.argv) > 2 else "").split(",")[0] or None
+    croc, croc_all = load(first_croc)
+    rust, _ = load(first_rust)
     m = croc_all["machine"]
     print(f"Date {croc_all['date_utc']}; {m['cpu']}, nproc {m['nproc']}; pinocchio {m['pinocchio']}, "
           f"crocoddyl {m['crocoddyl']}; load average {m['loadavg'][0]:.2f} at start")
@@ -76,6 +114,8 @@ def main():
                   f"| {p['speedup_per_iteration']:.2f}; {p['speedup_per_iteration_min']:.2f} "
                   f"| {r['calc_calcdiff_ms']:.3f} | {p['calc_calcdiff_ms']:.3f} "
                   f"| {p['speedup_calc_calcdiff']:.2f}; {p['speedup_calc_calcdiff_min']:.2f} |")
+    if len(crocs) > 1 and rusts:
+        print_rounds(crocs, rusts)
 
 
 if __name__ == "__main__":

@@ -8,12 +8,15 @@
 # 3. runs the Crocoddyl side (bench/compare/crocoddyl_side.py) for T in HORIZONS;
 # 4. runs the Rust side, if it exists, and prints a table with both figures and ratios.
 # --update-reference also rewrites bench/compare/crocoddyl_reference.json.
+# ROUNDS=N (default 1) runs the two sides alternately N times and adds a table of the
+# per-round ratios and of the fastest solves over all rounds (for a machine whose load varies).
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 REPO="$(cd "$HERE/../.." && pwd)"
 VENV="${TOMPC_COMPARE_VENV:-/tmp/tompc-compare-venv}"
 HORIZONS="${HORIZONS:-10,30,50,100}"
+ROUNDS="${ROUNDS:-1}"
 UPDATE_REF=""
 [[ "${1:-}" == "--update-reference" ]] && UPDATE_REF="--write-reference"
 
@@ -35,30 +38,26 @@ import example_robot_data as erd
 shutil.copyfile(erd.load("panda").urdf, sys.argv[1])
 PYEOF
 
-# ---- 3. Crocoddyl side ----------------------------------------------------------
+# ---- 3./4. the two sides, alternately, ROUNDS times -----------------------------
 echo "== machine: $(lscpu | grep 'Model name' | sed 's/Model name: *//'), nproc $(nproc), $(date -u '+%Y-%m-%d %H:%M UTC')" >&2
-echo "== Crocoddyl side (crocoddyl_side.py), T in $HORIZONS" >&2
-"$PY" "$HERE/crocoddyl_side.py" --urdf "$URDF" --horizons "$HORIZONS" --json "$WORK/crocoddyl.json" $UPDATE_REF >&2
-
-# ---- 4. Rust side -----------------------------------------------------------------
-# HOOK: the tompc side. Expected interface of the example (to be written in
-# examples/examples/compare.rs):
-#   cargo run --release -p tompc-examples --example compare -- \
-#       --urdf FILE --horizons 10,30,50,100 --json OUT
-# building the problem documented at the top of crocoddyl_side.py and writing
-#   {"side": "tompc", "results": [{"T", "iterations", "final_cost",
-#     "mean_time_per_iteration_ms", "calc_calcdiff_ms",
-#     optional: "cpu_time_per_iteration_ms", "calc_calcdiff_cpu_ms" (process CPU time)}, ...]}
-# (same keys as the Crocoddyl side; missing keys are shown as "-").
-RUST_JSON="$WORK/tompc.json"
-if [[ -f "$REPO/examples/examples/compare.rs" ]]; then
-  echo "== tompc side (cargo run --release -p tompc-examples --example compare)" >&2
+CROC_JSONS=""; RUST_JSONS=""
+for round in $(seq 1 "$ROUNDS"); do
+  echo "== round $round of $ROUNDS: Crocoddyl side (crocoddyl_side.py), T in $HORIZONS" >&2
+  CROC_JSON="$WORK/crocoddyl-$round.json"
+  ROUND_REF=""; if [[ $round == 1 ]]; then ROUND_REF="$UPDATE_REF"; fi
+  "$PY" "$HERE/crocoddyl_side.py" --urdf "$URDF" --horizons "$HORIZONS" --json "$CROC_JSON" \
+      $ROUND_REF >&2
+  CROC_JSONS="$CROC_JSONS${CROC_JSONS:+,}$CROC_JSON"
+  # The tompc side: examples/examples/compare.rs, the problem documented at the top of
+  # crocoddyl_side.py, writing {"side": "tompc", "results": [{"T", "iterations", "final_cost",
+  #   "mean_time_per_iteration_ms", "min_time_per_iteration_ms", "calc_calcdiff_ms", ...}]}
+  # (the Crocoddyl side's keys; missing keys are shown as "-").
+  RUST_JSON="$WORK/tompc-$round.json"
+  echo "== round $round of $ROUNDS: tompc side (cargo run --release -p tompc-examples --example compare)" >&2
   (cd "$REPO" && cargo run --release -q -p tompc-examples --example compare -- \
       --urdf "$URDF" --horizons "$HORIZONS" --json "$RUST_JSON") >&2 || {
     echo "== the tompc side failed; Crocoddyl figures only" >&2; rm -f "$RUST_JSON"; }
-else
-  echo "== tompc side missing (no examples/examples/compare.rs): Crocoddyl figures only" >&2
-fi
-# END HOOK
+  if [[ -f "$RUST_JSON" ]]; then RUST_JSONS="$RUST_JSONS${RUST_JSONS:+,}$RUST_JSON"; fi
+done
 
-"$PY" "$HERE/combine.py" "$WORK/crocoddyl.json" "$RUST_JSON"
+"$PY" "$HERE/combine.py" "$CROC_JSONS" "$RUST_JSONS"

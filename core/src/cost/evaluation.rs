@@ -24,7 +24,26 @@ pub struct TermData {
     /// Per row, the columns (of `rx`, then of `ru`) whose span holds it (bit j: column j);
     /// empty if there are more than [`MASK_COLUMNS`] columns.
     row_columns: Vec<u128>,
+    /// The overlapping column pairs of `pairs_spans`, column k's pairs together (see
+    /// [`ColumnPair`]); empty and `pairs_spans` empty when not cached.
+    pairs: Vec<ColumnPair>,
+    /// The spans `pairs` was found for: a Jacobian of unchanged sparsity reuses the list.
+    pairs_spans: Vec<(usize, usize)>,
+    /// `h ∘ c_k` over column k's span, for the current column k of the pair loop.
+    weighted: Vec<f64>,
 }
+
+/// Columns `k ≤ j` (of `rx`, then `ru`) whose spans overlap on rows `a..b`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ColumnPair {
+    k: u16,
+    j: u16,
+    a: u16,
+    b: u16,
+}
+
+/// Most pairs a term keeps (64 KiB); a denser term finds its pairs on every call.
+const PAIR_CACHE: usize = 8192;
 
 /// Most columns (`ndx + nu`) the bit sets of [`TermData::row_columns`] hold.
 const MASK_COLUMNS: usize = 128;
@@ -58,6 +77,9 @@ impl<S: 'static> CostSum<S> {
                         } else {
                             Vec::new()
                         },
+                        pairs: Vec::new(),
+                        pairs_spans: Vec::new(),
+                        weighted: vec![0.0; m],
                     }
                 })
                 .collect(),
@@ -169,8 +191,10 @@ impl TermData {
 
     /// The Hessian blocks of [`TermData::add_state_hessian`] and
     /// [`TermData::add_control_hessian`], the same sums, visiting only the column pairs whose
-    /// spans overlap (found through [`TermData::row_columns`]) instead of testing every pair:
-    /// each entry still receives one sum per term, over the same rows in the same order.
+    /// spans overlap instead of testing every pair: each entry still receives one sum per
+    /// term, over the same rows in the same order. The pairs are found through
+    /// [`TermData::row_columns`] when the spans change, and kept (a Jacobian's sparsity is
+    /// usually the same at every call).
     fn add_hessian_overlapping(
         &mut self,
         ndx: usize,
@@ -178,61 +202,125 @@ impl TermData {
         lux: &mut Mat<f64>,
         luu: &mut Mat<f64>,
     ) {
+        if self.pairs_spans != self.spans {
+            self.find_pairs();
+        }
+        let mut current = usize::MAX;
+        if !self.pairs_spans.is_empty() {
+            for p in 0..self.pairs.len() {
+                let pair = self.pairs[p];
+                if usize::from(pair.k) != current {
+                    current = usize::from(pair.k);
+                    self.weigh_column(ndx, current);
+                }
+                let (j, k) = (usize::from(pair.j), current);
+                let s = self.pair_sum(ndx, j, usize::from(pair.a), usize::from(pair.b));
+                add_pair_entry(ndx, j, k, s, lxx, lux, luu);
+            }
+            return;
+        }
+        // too many pairs to keep: found again at each call
+        for k in 0..self.spans.len() {
+            let sk = self.spans[k];
+            if sk.0 >= sk.1 {
+                continue;
+            }
+            self.weigh_column(ndx, k);
+            let mut partners = self.partners(k);
+            while partners != 0 {
+                let j = partners.trailing_zeros() as usize;
+                partners &= partners - 1;
+                let sj = self.spans[j];
+                let s = self.pair_sum(ndx, j, sj.0.max(sk.0), sj.1.min(sk.1));
+                add_pair_entry(ndx, j, k, s, lxx, lux, luu);
+            }
+        }
+    }
+
+    /// Fills [`TermData::row_columns`] from the spans and lists the overlapping pairs in
+    /// [`TermData::pairs`] (cached unless there are more than [`PAIR_CACHE`]).
+    fn find_pairs(&mut self) {
         self.row_columns.fill(0);
         for (j, &(a, b)) in self.spans.iter().enumerate() {
             for m in &mut self.row_columns[a..b.max(a)] {
                 *m |= 1u128 << j;
             }
         }
-        let h = &self.arr[..];
-        let column = |j: usize| {
-            if j < ndx {
-                self.rx.col_as_slice(j)
-            } else {
-                self.ru.col_as_slice(j - ndx)
-            }
-        };
-        for (k, &sk) in self.spans.iter().enumerate() {
-            if sk.0 >= sk.1 {
+        self.pairs.clear();
+        self.pairs_spans.clear();
+        let fits = self.r.len() <= usize::from(u16::MAX);
+        for k in 0..self.spans.len() {
+            let sk = self.spans[k];
+            if sk.0 >= sk.1 || !fits {
                 continue;
             }
-            // the columns j ≥ k whose span meets column k's
-            let mut partners = self.row_columns[sk.0..sk.1]
-                .iter()
-                .fold(0u128, |acc, m| acc | m)
-                >> k
-                << k;
-            let ck = column(k);
+            let mut partners = self.partners(k);
             while partners != 0 {
                 let j = partners.trailing_zeros() as usize;
                 partners &= partners - 1;
                 let sj = self.spans[j];
-                let (a, b) = (sj.0.max(sk.0), sj.1.min(sk.1));
-                let cj = column(j);
-                let s: f64 = cj[a..b]
-                    .iter()
-                    .zip(&h[a..b])
-                    .zip(&ck[a..b])
-                    .map(|((x, hi), y)| x * (hi * y))
-                    .sum();
-                match (j < ndx, k < ndx) {
-                    (true, _) => {
-                        lxx[(j, k)] += s;
-                        if j != k {
-                            lxx[(k, j)] += s;
-                        }
-                    }
-                    (false, true) => lux[(j - ndx, k)] += s,
-                    (false, false) => {
-                        let (j, k) = (j - ndx, k - ndx);
-                        luu[(j, k)] += s;
-                        if j != k {
-                            luu[(k, j)] += s;
-                        }
-                    }
-                }
+                // (indices below 128 columns and 65 535 rows: the casts are exact)
+                self.pairs.push(ColumnPair {
+                    k: k as u16,
+                    j: j as u16,
+                    a: sj.0.max(sk.0) as u16,
+                    b: sj.1.min(sk.1) as u16,
+                });
+            }
+            if self.pairs.len() > PAIR_CACHE {
+                self.pairs.clear();
+                return;
             }
         }
+        if fits {
+            self.pairs_spans.extend_from_slice(&self.spans);
+        }
+    }
+
+    /// The columns j ≥ k whose span meets column k's (bit j), from `row_columns`.
+    fn partners(&self, k: usize) -> u128 {
+        let sk = self.spans[k];
+        self.row_columns[sk.0..sk.1]
+            .iter()
+            .fold(0u128, |acc, m| acc | m)
+            >> k
+            << k
+    }
+
+    /// Column `k` (of `rx`, then `ru`) as a slice.
+    fn column(&self, ndx: usize, k: usize) -> &[f64] {
+        if k < ndx {
+            self.rx.col_as_slice(k)
+        } else {
+            self.ru.col_as_slice(k - ndx)
+        }
+    }
+
+    /// `weighted[i] = h_i · c_k[i]` over column k's span.
+    fn weigh_column(&mut self, ndx: usize, k: usize) {
+        let (a, b) = self.spans[k];
+        let ck = if k < ndx {
+            self.rx.col_as_slice(k)
+        } else {
+            self.ru.col_as_slice(k - ndx)
+        };
+        for ((w, h), c) in self.weighted[a..b]
+            .iter_mut()
+            .zip(&self.arr[a..b])
+            .zip(&ck[a..b])
+        {
+            *w = h * c;
+        }
+    }
+
+    /// `Σ_{a ≤ i < b} c_j[i] · (h_i · c_k[i])` for the column k last weighed.
+    #[inline]
+    fn pair_sum(&self, ndx: usize, j: usize, a: usize, b: usize) -> f64 {
+        self.column(ndx, j)[a..b]
+            .iter()
+            .zip(&self.weighted[a..b])
+            .map(|(x, w)| x * w)
+            .sum()
     }
 
     /// The nonzero row span of every column of `rx` (the first `ndx` spans), then of `ru`.
@@ -287,6 +375,36 @@ impl TermData {
                         luu[(k, j)] += s;
                     }
                 }
+            }
+        }
+    }
+}
+
+/// Adds the sum of the column pair `k ≤ j` to its Hessian entries (both halves of `lxx` and
+/// `luu`).
+#[inline(always)]
+fn add_pair_entry(
+    ndx: usize,
+    j: usize,
+    k: usize,
+    s: f64,
+    lxx: &mut Mat<f64>,
+    lux: &mut Mat<f64>,
+    luu: &mut Mat<f64>,
+) {
+    match (j < ndx, k < ndx) {
+        (true, _) => {
+            lxx[(j, k)] += s;
+            if j != k {
+                lxx[(k, j)] += s;
+            }
+        }
+        (false, true) => lux[(j - ndx, k)] += s,
+        (false, false) => {
+            let (j, k) = (j - ndx, k - ndx);
+            luu[(j, k)] += s;
+            if j != k {
+                luu[(k, j)] += s;
             }
         }
     }

@@ -162,7 +162,7 @@ fn matvec_body(y: &mut [f64], a: MatRef<'_, f64>, x: ColRef<'_, f64>, alpha: f64
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use faer::linalg::matmul::matmul;
     use faer::{Accum, Mat, Par};

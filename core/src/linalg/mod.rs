@@ -3,13 +3,14 @@
 
 mod cholesky;
 mod fma;
+mod fma_matmul;
 mod product;
 mod vector;
 
 pub use cholesky::{
     cholesky_in_place, cholesky_solve_in_place, cholesky_solve_transposed_in_place,
 };
-pub use product::{affine, gemm, gemv};
+pub use product::{affine, gemm, gemv, gemv_transposed_add};
 pub(crate) use vector::nonzero_spans;
 pub use vector::{all_finite, axpy, dot, dot_4way, mat_is_finite, norm_inf, slice_is_finite};
 

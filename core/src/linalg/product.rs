@@ -16,6 +16,11 @@ pub fn gemm(dst: MatMut<'_, f64>, add: bool, a: MatRef<'_, f64>, b: MatRef<'_, f
         small_gemm(dst, add, a, b, alpha);
         return;
     }
+    if alpha == 1.0 && super::fma_matmul::applies(&dst, a, b) {
+        // faer's own kernel for this shape, without its dispatch (the same bits)
+        super::fma_matmul::matmul(dst, add, a, b);
+        return;
+    }
     let accum = if add { Accum::Add } else { Accum::Replace };
     matmul(dst, accum, a, b, alpha, Par::Seq);
 }
@@ -114,6 +119,110 @@ pub fn gemv(
     gemm(dst.as_mat_mut(), add, a, x.as_mat(), alpha);
 }
 
+/// `dst += aᵀ·x` given `a_t`, a copy of `aᵀ` with contiguous columns: the same bits as
+/// [`gemv`]`(dst, true, a.transpose(), x, 1.0)`, whose small loop sums each entry as a dot
+/// product of a strided row; here the rows of `dst` are summed side by side, one column of
+/// `a_t` at a time, each entry from 0 in increasing index, unfused (the same operations).
+pub fn gemv_transposed_add(dst: &mut [f64], a: MatRef<'_, f64>, a_t: MatRef<'_, f64>, x: &[f64]) {
+    debug_assert_eq!((a_t.nrows(), a_t.ncols()), (a.ncols(), a.nrows()));
+    let (m, k) = (a_t.nrows(), a_t.ncols());
+    assert!(dst.len() == m && x.len() == k, "gemv_transposed_add: operand lengths");
+    let contiguous = a_t.row_stride() == 1 && a_t.col_stride() >= m as isize;
+    let gemv_takes_faer = m * k >= 64 && a.col_stride() == 1;
+    if m * k > SMALL_PRODUCT || k == 0 || !contiguous || gemv_takes_faer {
+        // where `gemv` does not take its small loop: `gemv` itself
+        gemv(
+            ColMut::from_slice_mut(dst),
+            true,
+            a.transpose(),
+            ColRef::from_slice(x),
+            1.0,
+        );
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if super::fma::fma_path() {
+            // SAFETY: the CPU has AVX2 (just checked); `a_t` has contiguous columns of m rows.
+            unsafe { transposed_add_avx2(dst, a_t, x) };
+            return;
+        }
+    }
+    const BLOCK: usize = 16;
+    let mut acc = [0.0; BLOCK];
+    for i0 in (0..m).step_by(BLOCK) {
+        let rows = BLOCK.min(m - i0);
+        let acc = &mut acc[..rows];
+        acc.fill(0.0);
+        for (l, xl) in x.iter().enumerate() {
+            let col = &col_slice(a_t, l).unwrap_or_default()[i0..i0 + rows];
+            for (s, v) in acc.iter_mut().zip(col) {
+                *s += v * xl;
+            }
+        }
+        for (d, s) in dst[i0..i0 + rows].iter_mut().zip(acc.iter()) {
+            *d += *s;
+        }
+    }
+}
+
+/// [`gemv_transposed_add`]'s loop in AVX2 registers: blocks of up to 16 rows, each column of
+/// `a_t` multiplied by its `x` entry and added (separate multiply and add, as the loop).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+unsafe fn transposed_add_avx2(dst: &mut [f64], a_t: MatRef<'_, f64>, x: &[f64]) {
+    let (m, cs, p) = (a_t.nrows(), a_t.col_stride() as usize, a_t.as_ptr());
+    let mut i0 = 0;
+    while i0 < m {
+        let rows = (m - i0).min(16);
+        let d = &mut dst[i0..i0 + rows];
+        // SAFETY: rows i0 .. i0 + rows of every column of `a_t` are in bounds.
+        unsafe {
+            let a = p.add(i0);
+            match rows.div_ceil(4) {
+                1 => transposed_add_block::<1>(d, a, cs, x),
+                2 => transposed_add_block::<2>(d, a, cs, x),
+                3 => transposed_add_block::<3>(d, a, cs, x),
+                _ => transposed_add_block::<4>(d, a, cs, x),
+            }
+        }
+        i0 += rows;
+    }
+}
+
+/// `R` registers (4R ≥ `d.len()` > 4(R − 1) rows) of [`transposed_add_avx2`], `a` at the
+/// block's first row of column 0, columns `cs` apart.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+unsafe fn transposed_add_block<const R: usize>(d: &mut [f64], a: *const f64, cs: usize, x: &[f64]) {
+    use std::arch::x86_64::*;
+    let last = super::fma::lane_mask(d.len() - 4 * (R - 1));
+    let full = _mm256_set1_epi64x(-1);
+    let mask = |t: usize| if t + 1 == R { last } else { full };
+    let mut acc = [_mm256_setzero_pd(); R];
+    for (l, xl) in x.iter().enumerate() {
+        let s = _mm256_set1_pd(*xl);
+        for (t, r) in acc.iter_mut().enumerate() {
+            // SAFETY: rows 4t .. of the block in column l (masked to the block).
+            let p = unsafe { a.add(l * cs + 4 * t) };
+            let v = if t + 1 < R {
+                unsafe { _mm256_loadu_pd(p) }
+            } else {
+                unsafe { _mm256_maskload_pd(p, last) }
+            };
+            *r = _mm256_add_pd(*r, _mm256_mul_pd(v, s));
+        }
+    }
+    let dp = d.as_mut_ptr();
+    for (t, r) in acc.iter().enumerate() {
+        // SAFETY: entries 4t .. of `d`, masked as the loads.
+        unsafe {
+            let sum = _mm256_add_pd(_mm256_maskload_pd(dp.add(4 * t), mask(t)), *r);
+            _mm256_maskstore_pd(dp.add(4 * t), mask(t), sum);
+        }
+    }
+}
+
 /// `y = A x + B u + c`, each entry summed from `c_i` over x then u in increasing index: the
 /// map of affine residuals and linear dynamics (one loop, so both give the same bits).
 pub fn affine(
@@ -183,6 +292,32 @@ mod tests {
         let l = Mat::<f64>::zeros(0, 0);
         let mut x = Mat::<f64>::zeros(0, 2);
         cholesky_solve_in_place(l.as_ref(), x.as_mut());
+    }
+
+    #[test]
+    fn the_transposed_product_from_a_copy_is_gemvs_to_the_bit() {
+        for (m, k) in [(14, 14), (14, 7), (7, 14), (3, 5), (20, 30), (1, 6), (40, 12)] {
+            let a = crate::linalg::fma::tests::random(m, k, (m * 31 + k) as u64);
+            let x = crate::linalg::fma::tests::random(m, 1, 5);
+            let y0 = crate::linalg::fma::tests::random(k, 1, 9);
+            let mut expected = y0.clone();
+            gemv(expected.col_mut(0), true, a.transpose(), x.col(0), 1.0);
+            let a_t = a.transpose().to_owned();
+            let mut got = y0.clone();
+            gemv_transposed_add(
+                got.col_as_slice_mut(0),
+                a.as_ref(),
+                a_t.as_ref(),
+                x.col_as_slice(0),
+            );
+            for i in 0..k {
+                assert_eq!(
+                    got[(i, 0)].to_bits(),
+                    expected[(i, 0)].to_bits(),
+                    "{m}x{k} entry {i}"
+                );
+            }
+        }
     }
 
     #[test]

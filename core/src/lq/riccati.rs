@@ -11,7 +11,7 @@ use crate::dynamics::Dynamics;
 use crate::error::SolveError;
 use crate::linalg::{
     cholesky_in_place, cholesky_solve_in_place, cholesky_solve_transposed_in_place, dot, gemm,
-    gemv, symmetrize,
+    gemv, gemv_transposed_add, symmetrize,
 };
 use crate::problem::{KnotModel, Problem};
 use crate::quadratic::QuadraticModel;
@@ -497,12 +497,9 @@ fn q_hessians(
         model.fu.as_ref(),
         1.0,
     );
-    // Q_xx is formed in place in this knot's V_xx, which it becomes below.
+    // Q_xx is formed in place in this knot's V_xx, which it becomes below (f_xᵀ, f_uᵀ were
+    // formed by `q_gradients`).
     copy_mat(vxx, &c.lxx);
-    // The transposed factors are formed explicitly: faer's kernel repacks a row-major
-    // left operand (and the destination) on every call, which costs more than this copy.
-    transpose_into(&mut s.fx_t, &model.fx);
-    transpose_into(&mut s.fu_t, &model.fu);
     gemm(vxx.as_mut(), true, s.fx_t.as_ref(), s.vxx_fx.as_ref(), 1.0);
     copy_mat(&mut s.qux, &c.lux);
     gemm(
@@ -592,7 +589,17 @@ fn policy(
 /// (symmetrised), plus `reg` on the diagonal. `Err` if `V_x` is not finite.
 #[inline(always)]
 fn value_function(s: &Scratch, kr: &mut KnotRiccati, reg: f64) -> Result<(), ()> {
-    value_gradient(&mut kr.vx, s, &kr.gain);
+    // Kᵀ with contiguous columns: the policy's solve left it in `rhs_t` (row i of K at
+    // offset i(1 + ndx) + 1)
+    let (nu, ndx) = (kr.gain.nrows(), kr.gain.ncols());
+    let gain_t = faer::MatRef::from_column_major_slice_with_stride(
+        &s.rhs_t[1.min(s.rhs_t.len())..],
+        ndx,
+        nu,
+        ndx + 1,
+    );
+    kr.vx.copy_from_slice(&s.qx);
+    gemv_transposed_add(&mut kr.vx, kr.gain.as_ref(), gain_t, &s.qu);
     gemm(
         kr.vxx.as_mut(),
         true,
@@ -608,7 +615,7 @@ fn value_function(s: &Scratch, kr: &mut KnotRiccati, reg: f64) -> Result<(), ()>
     Ok(())
 }
 
-/// `V_x = Q_x + Kᵀ Q_u` (the backward pass and the affine sweep).
+/// `V_x = Q_x + Kᵀ Q_u` (the affine sweep; the backward pass has `Kᵀ` at hand).
 #[inline(always)]
 fn value_gradient(vx: &mut [f64], s: &Scratch, gain: &Mat<f64>) {
     vx.copy_from_slice(&s.qx);
@@ -641,23 +648,14 @@ fn q_gradients(
             1.0,
         );
     }
-    let v_plus = ColRef::from_slice(&s.v_plus);
+    // The transposed factors are formed explicitly (for these products and `q_hessians`'):
+    // faer's kernel repacks a row-major left operand on every call, which costs more.
+    transpose_into(&mut s.fx_t, &model.fx);
+    transpose_into(&mut s.fu_t, &model.fu);
     s.qx.copy_from_slice(&c.lx);
-    gemv(
-        faer::ColMut::from_slice_mut(&mut s.qx),
-        true,
-        model.fx.transpose(),
-        v_plus,
-        1.0,
-    );
+    gemv_transposed_add(&mut s.qx, model.fx.as_ref(), s.fx_t.as_ref(), &s.v_plus);
     s.qu.copy_from_slice(&c.lu);
-    gemv(
-        faer::ColMut::from_slice_mut(&mut s.qu),
-        true,
-        model.fu.transpose(),
-        v_plus,
-        1.0,
-    );
+    gemv_transposed_add(&mut s.qu, model.fu.as_ref(), s.fu_t.as_ref(), &s.v_plus);
 }
 
 /// The linear rollout `δx_0 = f_0`, `δu_t = k_t + K_t δx_t`, `δx_{t+1} = A δx_t + B δu_t +
@@ -728,10 +726,19 @@ fn linear_state_step(
 /// `dst = srcᵀ` (dst sized ncols × nrows of src).
 fn transpose_into(dst: &mut Mat<f64>, src: &Mat<f64>) {
     assert_eq!((dst.nrows(), dst.ncols()), (src.ncols(), src.nrows()));
-    // column i of dst (contiguous) from row i of src (strided iterator, no per-entry checks)
-    for (i, col) in dst.col_iter_mut().enumerate() {
-        for (o, v) in col.iter_mut().zip(src.row(i).iter()) {
-            *o = *v;
+    let (rows, cols) = (src.nrows(), src.ncols());
+    if rows == 0 || cols == 0 {
+        return;
+    }
+    // column j of src (contiguous) into row j of dst, through the raw pointers: faer's
+    // strided iterators cost several times the copy here
+    let (s_cs, d_cs) = (src.col_stride() as usize, dst.col_stride() as usize);
+    let (sp, dp) = (src.as_ptr(), dst.as_ptr_mut());
+    for j in 0..cols {
+        for i in 0..rows {
+            // SAFETY: both are owned column-major `Mat`s (unit row stride, column stride at
+            // least their row count) of the checked shapes; i < rows, j < cols.
+            unsafe { *dp.add(j + i * d_cs) = *sp.add(i + j * s_cs) };
         }
     }
 }
