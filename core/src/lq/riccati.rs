@@ -11,7 +11,7 @@ use crate::dynamics::Dynamics;
 use crate::error::SolveError;
 use crate::linalg::{
     cholesky_in_place, cholesky_solve_in_place, cholesky_solve_transposed_in_place, dot, gemm,
-    gemv, gemv_transposed_add, symmetrize,
+    gemv, gemv_transposed_add, symmetrize, transpose_into,
 };
 use crate::problem::{KnotModel, Problem};
 use crate::quadratic::QuadraticModel;
@@ -537,35 +537,26 @@ fn policy(
     }
     copy_mat(&mut kr.quu_chol, &s.quu_factor);
     // All 1 + ndx right-hand sides at once, transposed: column i of `rhs_t` is
-    // −[Q_u,i, Q_ux[i, :]] (and Q_uxᵀ is formed on the way, for V_xx below).
+    // −[Q_u,i, Q_ux[i, :]] (from Q_uxᵀ, which V_xx needs below).
     let m = ndx + 1;
+    transpose_into(s.qux_t.as_mut(), s.qux.as_ref());
     for (i, q) in s.qu.iter().enumerate() {
-        s.rhs_t[i * m] = -q;
-    }
-    for j in 0..ndx {
-        for (i, q) in s.qux.col_as_slice(j).iter().enumerate() {
-            s.rhs_t[i * m + 1 + j] = -q;
-        }
-    }
-    for i in 0..nu {
-        for (t, r) in s
-            .qux_t
-            .col_as_slice_mut(i)
-            .iter_mut()
-            .zip(&s.rhs_t[i * m + 1..(i + 1) * m])
-        {
-            *t = -r;
+        let column = &mut s.rhs_t[i * m..(i + 1) * m];
+        column[0] = -q;
+        for (r, t) in column[1..].iter_mut().zip(s.qux_t.col_as_slice(i)) {
+            *r = -t;
         }
     }
     if cholesky_solve_transposed_in_place(s.quu_factor.as_ref(), &mut s.rhs_t, m) {
         for (i, k) in kr.k.iter_mut().enumerate() {
             *k = s.rhs_t[i * m];
         }
-        for j in 0..ndx {
-            for (i, g) in kr.gain.col_as_slice_mut(j).iter_mut().enumerate() {
-                *g = s.rhs_t[i * m + 1 + j];
-            }
-        }
+        // K is the transpose of rows 1.. of the solved right-hand sides
+        let solved = &s.rhs_t[1.min(s.rhs_t.len())..];
+        transpose_into(
+            kr.gain.as_mut(),
+            faer::MatRef::from_column_major_slice_with_stride(solved, ndx, nu, m),
+        );
     } else {
         // not reached (the factor is a `Mat`, the buffer sized by the solver)
         for (k, q) in kr.k.iter_mut().zip(&s.qu) {
@@ -650,8 +641,8 @@ fn q_gradients(
     }
     // The transposed factors are formed explicitly (for these products and `q_hessians`'):
     // faer's kernel repacks a row-major left operand on every call, which costs more.
-    transpose_into(&mut s.fx_t, &model.fx);
-    transpose_into(&mut s.fu_t, &model.fu);
+    transpose_into(s.fx_t.as_mut(), model.fx.as_ref());
+    transpose_into(s.fu_t.as_mut(), model.fu.as_ref());
     s.qx.copy_from_slice(&c.lx);
     gemv_transposed_add(&mut s.qx, model.fx.as_ref(), s.fx_t.as_ref(), &s.v_plus);
     s.qu.copy_from_slice(&c.lu);
@@ -721,26 +712,6 @@ fn linear_state_step(
         ColRef::from_slice(du),
         1.0,
     );
-}
-
-/// `dst = srcᵀ` (dst sized ncols × nrows of src).
-fn transpose_into(dst: &mut Mat<f64>, src: &Mat<f64>) {
-    assert_eq!((dst.nrows(), dst.ncols()), (src.ncols(), src.nrows()));
-    let (rows, cols) = (src.nrows(), src.ncols());
-    if rows == 0 || cols == 0 {
-        return;
-    }
-    // column j of src (contiguous) into row j of dst, through the raw pointers: faer's
-    // strided iterators cost several times the copy here
-    let (s_cs, d_cs) = (src.col_stride() as usize, dst.col_stride() as usize);
-    let (sp, dp) = (src.as_ptr(), dst.as_ptr_mut());
-    for j in 0..cols {
-        for i in 0..rows {
-            // SAFETY: both are owned column-major `Mat`s (unit row stride, column stride at
-            // least their row count) of the checked shapes; i < rows, j < cols.
-            unsafe { *dp.add(j + i * d_cs) = *sp.add(i + j * s_cs) };
-        }
-    }
 }
 
 fn add_diagonal(m: &mut Mat<f64>, v: f64) {
