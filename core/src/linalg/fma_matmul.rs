@@ -32,6 +32,25 @@ pub(crate) fn applies(dst: &MatMut<'_, f64>, a: MatRef<'_, f64>, b: MatRef<'_, f
 /// `dst = (add ? dst : 0) + a·b` in nano-gemm's order (module doc). Call only where
 /// [`applies`] holds.
 pub(crate) fn matmul(dst: MatMut<'_, f64>, add: bool, a: MatRef<'_, f64>, b: MatRef<'_, f64>) {
+    matmul_plus(dst, add.then_some(Addend::Dst), a, b);
+}
+
+/// What a product is added to: the destination itself, or another matrix of its shape with
+/// contiguous columns (`dst = c + a·b` without copying `c` into `dst` first: the same bits).
+#[derive(Clone, Copy)]
+pub(crate) enum Addend<'a> {
+    Dst,
+    Other(MatRef<'a, f64>),
+}
+
+/// `dst = addend + a·b` (nothing added for `None`) in nano-gemm's order. Call only where
+/// [`applies`] holds and an `Other` addend has `dst`'s shape with contiguous columns.
+pub(crate) fn matmul_plus(
+    dst: MatMut<'_, f64>,
+    addend: Option<Addend<'_>>,
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+) {
     debug_assert!(applies(&dst, a, b));
     #[cfg(target_arch = "x86_64")]
     {
@@ -44,13 +63,29 @@ pub(crate) fn matmul(dst: MatMut<'_, f64>, add: bool, a: MatRef<'_, f64>, b: Mat
             b_cs: b.col_stride() as usize,
             dst_cs: dst.col_stride() as usize,
         };
+        let dp = dst.as_ptr_mut();
+        let (add, cs) = match addend {
+            None => (None, 0),
+            Some(Addend::Dst) => (Some(dp as *const f64), shape.dst_cs),
+            Some(Addend::Other(c)) => {
+                assert!(
+                    c.nrows() == dst.nrows()
+                        && c.ncols() == dst.ncols()
+                        && c.row_stride() == 1
+                        && c.col_stride() >= c.nrows() as isize,
+                    "matmul_plus: the addend's shape"
+                );
+                (Some(c.as_ptr()), c.col_stride() as usize)
+            }
+        };
         // SAFETY: `applies` checked the CPU features and that every stride is non-negative
-        // with contiguous columns of `a` and `dst`; the kernel stays inside the three shapes.
-        unsafe { matmul_avx2(dst.as_ptr_mut(), a.as_ptr(), b.as_ptr(), &shape, add) };
+        // with contiguous columns of `a` and `dst` (and the addend, just checked); the kernel
+        // stays inside the shapes.
+        unsafe { matmul_avx2(dp, a.as_ptr(), b.as_ptr(), &shape, add.map(|p| (p, cs))) };
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        let _ = (dst, add, a, b);
+        let _ = (dst, addend, a, b);
         unreachable!("the FMA path is only taken on x86-64");
     }
 }
@@ -70,7 +105,13 @@ struct Shape {
 /// Blocks of up to 16 rows (four registers, the last masked) by two columns.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2,fma")]
-unsafe fn matmul_avx2(dst: *mut f64, a: *const f64, b: *const f64, s: &Shape, add: bool) {
+unsafe fn matmul_avx2(
+    dst: *mut f64,
+    a: *const f64,
+    b: *const f64,
+    s: &Shape,
+    add: Option<(*const f64, usize)>,
+) {
     let mut i0 = 0;
     while i0 < s.m {
         let rows = (s.m - i0).min(16);
@@ -83,6 +124,12 @@ unsafe fn matmul_avx2(dst: *mut f64, a: *const f64, b: *const f64, s: &Shape, ad
                 let d = dst.add(i0 + j * s.dst_cs);
                 let ap = a.add(i0);
                 let bp = b.add(j * s.b_cs);
+                // (a `map` closure would not be inlined into this AVX function)
+                #[allow(clippy::manual_map)]
+                let add = match add {
+                    Some((c, cs)) => Some((c.add(i0 + j * cs), cs)),
+                    None => None,
+                };
                 match (rows.div_ceil(4), cols) {
                     (1, 1) => block::<1, 1>(d, ap, bp, s, rows, add),
                     (2, 1) => block::<2, 1>(d, ap, bp, s, rows, add),
@@ -110,7 +157,7 @@ unsafe fn block<const R: usize, const C: usize>(
     b: *const f64,
     s: &Shape,
     rows: usize,
-    add: bool,
+    add: Option<(*const f64, usize)>,
 ) {
     use std::arch::x86_64::*;
     let last = lane_mask(rows - 4 * (R - 1));
@@ -148,10 +195,11 @@ unsafe fn block<const R: usize, const C: usize>(
             // SAFETY: as the loads, in dst's column c.
             unsafe {
                 let p = dst.add(c * s.dst_cs + 4 * t);
-                let v = if add {
-                    _mm256_add_pd(_mm256_maskload_pd(p, mask(t)), block[c])
-                } else {
-                    block[c]
+                let v = match add {
+                    Some((q, cs)) => {
+                        _mm256_add_pd(_mm256_maskload_pd(q.add(c * cs + 4 * t), mask(t)), block[c])
+                    }
+                    None => block[c],
                 };
                 _mm256_maskstore_pd(p, mask(t), v);
             }
@@ -191,7 +239,14 @@ mod tests {
                 let d0 = random(m, n, 3 * seed as u64 + 3);
                 let mut expected = d0.clone();
                 let accum = if add { Accum::Add } else { Accum::Replace };
-                faer_matmul(expected.as_mut(), accum, a.as_ref(), b.as_ref(), 1.0, Par::Seq);
+                faer_matmul(
+                    expected.as_mut(),
+                    accum,
+                    a.as_ref(),
+                    b.as_ref(),
+                    1.0,
+                    Par::Seq,
+                );
                 let mut got = d0.clone();
                 assert!(applies(&got.as_mut(), a.as_ref(), b.as_ref()));
                 matmul(got.as_mut(), add, a.as_ref(), b.as_ref());
@@ -204,6 +259,20 @@ mod tests {
                         );
                     }
                 }
+                // the same sum added to another matrix instead of dst
+                let mut other = random(m, n, 99);
+                matmul_plus(
+                    other.as_mut(),
+                    add.then_some(Addend::Other(d0.as_ref())),
+                    a.as_ref(),
+                    b.as_ref(),
+                );
+                assert!(
+                    (0..n)
+                        .all(|j| (0..m)
+                            .all(|i| other[(i, j)].to_bits() == expected[(i, j)].to_bits())),
+                    "{m}x{k}x{n} add={add}, another addend"
+                );
                 // a transposed right operand (row-major) and a view into a larger matrix
                 let big = random(k + 3, n + 2, seed as u64 + 40);
                 let bt = random(n, k, seed as u64 + 50);
@@ -213,8 +282,9 @@ mod tests {
                     let mut got = d0.clone();
                     matmul(got.as_mut(), add, a.as_ref(), b);
                     assert!(
-                        (0..n).all(|j| (0..m)
-                            .all(|i| got[(i, j)].to_bits() == expected[(i, j)].to_bits())),
+                        (0..n)
+                            .all(|j| (0..m)
+                                .all(|i| got[(i, j)].to_bits() == expected[(i, j)].to_bits())),
                         "{m}x{k}x{n} add={add}, strided right operand"
                     );
                 }
@@ -231,11 +301,20 @@ mod tests {
         let a = Mat::<f64>::zeros(14, 14);
         let x = Mat::<f64>::zeros(14, 1);
         let mut y = Mat::<f64>::zeros(14, 1);
-        assert!(!applies(&y.as_mut(), a.as_ref(), x.as_ref()), "matrix-vector");
+        assert!(
+            !applies(&y.as_mut(), a.as_ref(), x.as_ref()),
+            "matrix-vector"
+        );
         let big = Mat::<f64>::zeros(40, 40);
         let mut d = Mat::<f64>::zeros(40, 40);
-        assert!(!applies(&d.as_mut(), big.as_ref(), big.as_ref()), "beyond nano-gemm");
+        assert!(
+            !applies(&d.as_mut(), big.as_ref(), big.as_ref()),
+            "beyond nano-gemm"
+        );
         let mut d = Mat::<f64>::zeros(14, 14);
-        assert!(!applies(&d.as_mut(), a.transpose(), a.as_ref()), "row-major left");
+        assert!(
+            !applies(&d.as_mut(), a.transpose(), a.as_ref()),
+            "row-major left"
+        );
     }
 }

@@ -11,7 +11,7 @@ mod vector;
 pub use cholesky::{
     cholesky_in_place, cholesky_solve_in_place, cholesky_solve_transposed_in_place,
 };
-pub use product::{affine, gemm, gemv, gemv_transposed_add};
+pub use product::{affine, gemm, gemm_plus, gemv, gemv_transposed_add};
 pub use transpose::transpose_into;
 pub(crate) use vector::nonzero_spans;
 pub use vector::{all_finite, axpy, dot, dot_4way, mat_is_finite, norm_inf, slice_is_finite};

@@ -25,6 +25,28 @@ pub fn gemm(dst: MatMut<'_, f64>, add: bool, a: MatRef<'_, f64>, b: MatRef<'_, f
     matmul(dst, accum, a, b, alpha, Par::Seq);
 }
 
+/// `dst = c + a·b`: the same bits as copying `c` into `dst` and [`gemm`]`(dst, true, a, b, 1.0)`,
+/// without the copy where faer's kernel would run (`c` has `dst`'s shape).
+pub fn gemm_plus(
+    mut dst: MatMut<'_, f64>,
+    c: MatRef<'_, f64>,
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+) {
+    let contiguous = c.row_stride() == 1 && c.col_stride() >= c.nrows() as isize;
+    if a.nrows() * a.ncols() * b.ncols() > SMALL_PRODUCT
+        && contiguous
+        && (c.nrows(), c.ncols()) == (dst.nrows(), dst.ncols())
+        && super::fma_matmul::applies(&dst, a, b)
+    {
+        let other = super::fma_matmul::Addend::Other(c);
+        super::fma_matmul::matmul_plus(dst, Some(other), a, b);
+        return;
+    }
+    dst.copy_from(c);
+    gemm(dst, true, a, b, 1.0);
+}
+
 fn small_gemm(
     mut dst: MatMut<'_, f64>,
     add: bool,
@@ -126,7 +148,10 @@ pub fn gemv(
 pub fn gemv_transposed_add(dst: &mut [f64], a: MatRef<'_, f64>, a_t: MatRef<'_, f64>, x: &[f64]) {
     debug_assert_eq!((a_t.nrows(), a_t.ncols()), (a.ncols(), a.nrows()));
     let (m, k) = (a_t.nrows(), a_t.ncols());
-    assert!(dst.len() == m && x.len() == k, "gemv_transposed_add: operand lengths");
+    assert!(
+        dst.len() == m && x.len() == k,
+        "gemv_transposed_add: operand lengths"
+    );
     let contiguous = a_t.row_stride() == 1 && a_t.col_stride() >= m as isize;
     let gemv_takes_faer = m * k >= 64 && a.col_stride() == 1;
     if m * k > SMALL_PRODUCT || k == 0 || !contiguous || gemv_takes_faer {
@@ -296,7 +321,15 @@ mod tests {
 
     #[test]
     fn the_transposed_product_from_a_copy_is_gemvs_to_the_bit() {
-        for (m, k) in [(14, 14), (14, 7), (7, 14), (3, 5), (20, 30), (1, 6), (40, 12)] {
+        for (m, k) in [
+            (14, 14),
+            (14, 7),
+            (7, 14),
+            (3, 5),
+            (20, 30),
+            (1, 6),
+            (40, 12),
+        ] {
             let a = crate::linalg::fma::tests::random(m, k, (m * 31 + k) as u64);
             let x = crate::linalg::fma::tests::random(m, 1, 5);
             let y0 = crate::linalg::fma::tests::random(k, 1, 9);

@@ -94,7 +94,16 @@ mod tests {
 
     #[test]
     fn every_entry_lands_at_its_mirror() {
-        for (m, n) in [(14, 14), (14, 7), (7, 14), (1, 1), (3, 5), (4, 4), (9, 13), (0, 3)] {
+        for (m, n) in [
+            (14, 14),
+            (14, 7),
+            (7, 14),
+            (1, 1),
+            (3, 5),
+            (4, 4),
+            (9, 13),
+            (0, 3),
+        ] {
             let src = Mat::from_fn(m, n, |i, j| (i * 100 + j) as f64 + 0.5);
             let mut dst = Mat::from_fn(n, m, |_, _| f64::NAN);
             transpose_into(dst.as_mut(), src.as_ref());

@@ -11,7 +11,7 @@ use crate::dynamics::Dynamics;
 use crate::error::SolveError;
 use crate::linalg::{
     cholesky_in_place, cholesky_solve_in_place, cholesky_solve_transposed_in_place, dot, gemm,
-    gemv, gemv_transposed_add, symmetrize, transpose_into,
+    gemm_plus, gemv, gemv_transposed_add, symmetrize, transpose_into,
 };
 use crate::problem::{KnotModel, Problem};
 use crate::quadratic::QuadraticModel;
@@ -497,25 +497,25 @@ fn q_hessians(
         model.fu.as_ref(),
         1.0,
     );
-    // Q_xx is formed in place in this knot's V_xx, which it becomes below (f_xᵀ, f_uᵀ were
-    // formed by `q_gradients`).
-    copy_mat(vxx, &c.lxx);
-    gemm(vxx.as_mut(), true, s.fx_t.as_ref(), s.vxx_fx.as_ref(), 1.0);
-    copy_mat(&mut s.qux, &c.lux);
-    gemm(
+    // Q_xx is formed in this knot's V_xx, which it becomes below (f_xᵀ, f_uᵀ were formed by
+    // `q_gradients`).
+    gemm_plus(
+        vxx.as_mut(),
+        c.lxx.as_ref(),
+        s.fx_t.as_ref(),
+        s.vxx_fx.as_ref(),
+    );
+    gemm_plus(
         s.qux.as_mut(),
-        true,
+        c.lux.as_ref(),
         s.fu_t.as_ref(),
         s.vxx_fx.as_ref(),
-        1.0,
     );
-    copy_mat(&mut s.quu, &c.luu);
-    gemm(
+    gemm_plus(
         s.quu.as_mut(),
-        true,
+        c.luu.as_ref(),
         s.fu_t.as_ref(),
         s.vxx_fu.as_ref(),
-        1.0,
     );
 }
 
