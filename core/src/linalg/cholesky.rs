@@ -174,6 +174,14 @@ fn solve_transposed_fixed<const N: usize>(l: MatRef<'_, f64>, bt: &mut [f64], m:
     for (j, c) in lf.iter_mut().enumerate() {
         c.copy_from_slice(col_slice(l, j).unwrap_or_default());
     }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if super::fma::fma_path() {
+            // SAFETY: the CPU has AVX (just checked); `bt` holds N rows of m entries.
+            unsafe { solve_transposed_fixed_avx(&lf, bt, m) };
+            return;
+        }
+    }
     for r in 0..m {
         let mut x = [0.0; N];
         for (i, xi) in x.iter_mut().enumerate() {
@@ -182,6 +190,44 @@ fn solve_transposed_fixed<const N: usize>(l: MatRef<'_, f64>, bt: &mut [f64], m:
         solve_fixed_one(&lf, &mut x);
         for (i, xi) in x.iter().enumerate() {
             bt[i * m + r] = *xi;
+        }
+    }
+}
+
+/// [`solve_transposed_fixed`] four right-hand sides at a time, one per lane of an AVX
+/// register: [`solve_fixed_one`]'s operations (divisions, then products subtracted, unfused)
+/// lane by lane, so the same bits, with the divisions' latency shared by four solves.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+unsafe fn solve_transposed_fixed_avx<const N: usize>(l: &[[f64; N]; N], bt: &mut [f64], m: usize) {
+    use std::arch::x86_64::*;
+    assert!(bt.len() >= N * m);
+    let p = bt.as_mut_ptr();
+    for r0 in (0..m).step_by(4) {
+        let mask = super::fma::lane_mask((m - r0).min(4));
+        let mut x = [_mm256_setzero_pd(); N];
+        for (i, xi) in x.iter_mut().enumerate() {
+            // SAFETY: entries r0 .. r0 + 4 of row i (masked to the m right-hand sides).
+            *xi = unsafe { _mm256_maskload_pd(p.add(i * m + r0), mask) };
+        }
+        let at = |v: f64| _mm256_set1_pd(v);
+        for i in 0..N {
+            let xi = _mm256_div_pd(x[i], at(l[i][i]));
+            x[i] = xi;
+            for k in i + 1..N {
+                x[k] = _mm256_sub_pd(x[k], _mm256_mul_pd(at(l[i][k]), xi));
+            }
+        }
+        for i in (0..N).rev() {
+            let mut s = x[i];
+            for k in i + 1..N {
+                s = _mm256_sub_pd(s, _mm256_mul_pd(at(l[i][k]), x[k]));
+            }
+            x[i] = _mm256_div_pd(s, at(l[i][i]));
+        }
+        for (i, xi) in x.iter().enumerate() {
+            // SAFETY: as the loads.
+            unsafe { _mm256_maskstore_pd(p.add(i * m + r0), mask, *xi) };
         }
     }
 }
