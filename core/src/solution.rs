@@ -152,7 +152,10 @@ pub struct SolveReport {
     /// An ADMM's y-steps that ended badly (paper: `Stalled`; linearized: a nonlinear step
     /// with no acceptable step length).
     pub y_step_failures: usize,
-    /// An ADMM's z-step QPs that failed (the knot kept its z and duals for that iteration).
+    /// An ADMM's z-step QPs that failed (the knot kept its z and duals for that iteration);
+    /// in the interior-point mode, the linearisations whose constrained LQ was not solved
+    /// within its iteration budget (as an infeasible linearisation ends), so that the step
+    /// was taken from the QP's last iterate.
     pub z_step_failures: usize,
     /// Where the time went.
     pub timing: SolveTiming,

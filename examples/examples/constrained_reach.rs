@@ -181,7 +181,7 @@ fn admm_settings(args: &Args, mode: AdmmMode, tol: f64) -> AdmmSettings {
 
 fn print_header() {
     println!(
-        "{:<13} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10} {:>9} {:>9} {:>9} {:>9} {:>10}",
+        "{:<13} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10} {:>9} {:>9} {:>9} {:>9} {:>7} {:>10}",
         "variant",
         "solv",
         "route",
@@ -193,6 +193,7 @@ fn print_header() {
         "gap",
         "stat",
         "active",
+        "qp fail",
         "ms"
     );
 }
@@ -200,7 +201,7 @@ fn print_header() {
 /// One table row: the case, its solve and its cost relative to the reference.
 fn print_row(case: Case, o: &ReachSolve, rel: f64) {
     println!(
-        "{:<13} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10.2e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9} {:>10.1}",
+        "{:<13} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10.2e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9} {:>7} {:>10.1}",
         case.name,
         case.shooting,
         case.route.map_or("box", |k| k.name()),
@@ -212,6 +213,7 @@ fn print_row(case: Case, o: &ReachSolve, rel: f64) {
         o.gap,
         o.report.kkt.map_or(f64::NAN, |k| k.stationarity),
         o.report.kkt.map_or(0, |k| k.active_rows),
+        o.report.z_step_failures,
         o.seconds * 1e3
     );
 }

@@ -356,6 +356,18 @@ fn the_defaults_on_the_held_out_cases() {
                     rel <= 1e-9,
                     "{name} {route:?}: cost rel {rel:e} above CSQP's"
                 );
+            } else {
+                // an end that holds neither the sets nor a certificate says why: its QPs
+                // were not solved (mixed-T50's first linearisations are infeasible)
+                assert!(
+                    o.report.z_step_failures > 0,
+                    "{name} {route:?}: {} with violation {:e} and no failed QP",
+                    o.report.status,
+                    o.violation
+                );
+            }
+            if o.report.status == Status::Converged {
+                assert_eq!(o.report.z_step_failures, 0, "{name} {route:?}");
             }
         }
     }

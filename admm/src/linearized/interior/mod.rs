@@ -441,6 +441,12 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             run.lq.reset_regularization();
             refactor_lq(&mut self.shooting, &rows.penalty, problem, y, &mut run.lq)?;
             sweep_lq(&mut self.shooting, &rows.penalty, problem, y)?;
+            if qp_end == QpEnd::Budget {
+                // neither the polish nor the interior point solved this QP (an infeasible
+                // linearisation ends so): the step is the QP's last iterate, and the report
+                // counts it
+                run.z_failures += 1;
+            }
         }
         Ok((self.filter_step(problem, y, limits, run)?, qp_end))
     }
