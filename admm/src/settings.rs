@@ -18,7 +18,9 @@ pub enum AdmmMode {
     /// primal-dual interior point on the shooting solver's Riccati recursion: each QP to
     /// high accuracy in tens of steps, so the linearisations converge like Newton's method.
     /// For sets with a row form (boxes, polytopes without a cost); others are solved by the
-    /// linearized mode. The default ([`AdmmSettings::default`]).
+    /// linearized mode. A QP that is infeasible at a point violating the sets is solved with
+    /// those rows relaxed toward the point (a restoration; `SolveReport::relaxed_qps`). The
+    /// default ([`AdmmSettings::default`]).
     #[default]
     #[serde(rename = "interior_point")]
     InteriorPoint,

@@ -157,6 +157,12 @@ pub struct SolveReport {
     /// within its iteration budget (as an infeasible linearisation ends), so that the step
     /// was taken from the QP's last iterate.
     pub z_step_failures: usize,
+    /// Interior-point mode: linearisations whose QP was infeasible as stated, so that it was
+    /// solved with the violated rows' bounds relaxed toward the point (the restoration,
+    /// which steps toward the sets). A plan that still violates the sets after such QPs is
+    /// as far into them as the solve got: the problem may be infeasible from this start.
+    #[serde(default)]
+    pub relaxed_qps: usize,
     /// Where the time went.
     pub timing: SolveTiming,
     /// First-order optimality of a constrained plan, as last evaluated in this solve
@@ -180,6 +186,7 @@ impl SolveReport {
             rho: 0.0,
             y_step_failures: 0,
             z_step_failures: 0,
+            relaxed_qps: 0,
             timing: SolveTiming::default(),
             kkt: None,
         }

@@ -5,11 +5,13 @@
 //! ```text
 //! cargo run --release -p tompc-examples --example constrained_reach [-- --mode linearized
 //!     --variants speed,torque --solvers fddp,ilqr --routes box,dense --tolerance 1e-6
-//!     --accuracy 1e-4 --fewest --unseen --cases speed-T50 --timed --no-guess --max-linearizations 6]
+//!     --accuracy 1e-4 --fewest --unseen --cases speed-T50 --timed --no-guess --max-linearizations 6
+//!     --write-plan DIR]
 //! ```
 //!
 //! Per combination: status, ADMM iterations and linearisations, cost against the reference,
-//! bound violation and dynamics gap, wall-clock time; then, with `--accuracy 1e-4`, the time
+//! bound violation and dynamics gap, stationarity, active rows, QPs not solved and QPs solved
+//! relaxed (the restoration), wall-clock time; then, with `--accuracy 1e-4`, the time
 //! of the first solve (tolerances tightened tenfold until it holds) whose cost is within 1e-4
 //! of the reference with violation ≤ 1e-4: the figure BENCHMARKS.md sets beside CSQP's.
 
@@ -79,6 +81,10 @@ struct Args {
     /// the set goes through the backend).
     #[arg(long)]
     no_guess: bool,
+    /// Write each plan to DIR/<case>-<solver>-<route>.json (`{"xs", "us"}`), e.g. for
+    /// `bench/constrained/run.sh --check-plan CASE FILE`.
+    #[arg(long, value_name = "DIR")]
+    write_plan: Option<std::path::PathBuf>,
 }
 
 /// One combination of the sweep: a reach (a fixture variant or a held-out case), a shooting
@@ -181,7 +187,7 @@ fn admm_settings(args: &Args, mode: AdmmMode, tol: f64) -> AdmmSettings {
 
 fn print_header() {
     println!(
-        "{:<13} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10} {:>9} {:>9} {:>9} {:>9} {:>7} {:>10}",
+        "{:<13} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10} {:>9} {:>9} {:>9} {:>9} {:>7} {:>7} {:>10}",
         "variant",
         "solv",
         "route",
@@ -194,14 +200,27 @@ fn print_header() {
         "stat",
         "active",
         "qp fail",
+        "relaxed",
         "ms"
     );
+}
+
+/// The plan of `o` as `{"xs": [...], "us": [...]}` in `dir`.
+fn write_plan(dir: &std::path::Path, case: Case, o: &ReachSolve) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| anyhow!("--write-plan {}: {e}", dir.display()))?;
+    let route = case.route.map_or("box", |k| k.name());
+    let path = dir.join(format!("{}-{}-{route}.json", case.name, case.shooting));
+    let json = serde_json::json!({"xs": o.plan.xs, "us": o.plan.us});
+    std::fs::write(&path, json.to_string())
+        .map_err(|e| anyhow!("--write-plan {}: {e}", path.display()))?;
+    println!("    plan written to {}", path.display());
+    Ok(())
 }
 
 /// One table row: the case, its solve and its cost relative to the reference.
 fn print_row(case: Case, o: &ReachSolve, rel: f64) {
     println!(
-        "{:<13} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10.2e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9} {:>7} {:>10.1}",
+        "{:<13} {:<5} {:<9} {:<13} {:>6} {:>4} {:>10.2e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9} {:>7} {:>7} {:>10.1}",
         case.name,
         case.shooting,
         case.route.map_or("box", |k| k.name()),
@@ -214,6 +233,7 @@ fn print_row(case: Case, o: &ReachSolve, rel: f64) {
         o.report.kkt.map_or(f64::NAN, |k| k.stationarity),
         o.report.kkt.map_or(0, |k| k.active_rows),
         o.report.z_step_failures,
+        o.report.relaxed_qps,
         o.seconds * 1e3
     );
 }
@@ -342,6 +362,9 @@ fn run() -> Result<()> {
                 let o = solve(&model, case, &settings(args.tolerance))?;
                 let rel = (o.cost - reference) / reference;
                 print_row(case, &o, rel);
+                if let Some(dir) = &args.write_plan {
+                    write_plan(dir, case, &o)?;
+                }
                 if args.timed {
                     let best = (0..3)
                         .map(|_| solve(&model, case, &settings(args.tolerance)))

@@ -317,18 +317,17 @@ fn linearized_defaults_are_honest_too() {
 
 /// The held-out cases (other horizons up to 50, tighter bounds, another start; CSQP's results
 /// in `tests/fixtures/constrained_reach_unseen.json`) with the defaults, FDDP, closed-form and
-/// dense routes. Measured: `position-q0b` ends `Converged` at CSQP's optimum; `speed-T50`,
-/// `speed-q0b-T40` and `torque-T40` reach a feasible cost at (to 1e-14) or below (torque-T40,
-/// where CSQP stops at its cap without meeting its tolerance) CSQP's, but their stationarity
-/// converges slowly or stalls at 1e-4 to 1e-6 within the 100 linearisations (`QpConverged`);
-/// `mixed-T50`, whose warm start violates the torque bounds, is not solved (its QPs are
-/// infeasible). Every `Converged` is the optimum, every feasible end at least as good as
-/// CSQP's.
+/// dense routes. Measured: `position-q0b`, `speed-T50` and `speed-q0b-T40` end `Converged` at
+/// CSQP's optimum; `mixed-T50`, whose warm start violates a torque bound so that its first
+/// QPs are infeasible, ends `Converged` after the restoration, 1.2e-4 below CSQP's end
+/// (CSQP stopped at its iteration cap); `torque-T40` reaches a feasible cost below CSQP's
+/// (which also stops at its cap) but its stationarity converges slowly (`QpConverged`).
+/// Every `Converged` is the optimum, every feasible end at least as good as CSQP's.
 #[test]
 fn the_defaults_on_the_held_out_cases() {
     let cases = tompc_problems::panda::unseen_cases().expect("the held-out fixture");
     assert!(cases.len() >= 5);
-    let must_converge = ["position-q0b", "speed-T50", "speed-q0b-T40"];
+    let must_converge = ["position-q0b", "speed-T50", "speed-q0b-T40", "mixed-T50"];
     for c in &cases {
         for route in [None, Some(QpBackendKind::Dense)] {
             let o = tompc_problems::panda::solve_reach_case(
@@ -369,6 +368,45 @@ fn the_defaults_on_the_held_out_cases() {
             if o.report.status == Status::Converged {
                 assert_eq!(o.report.z_step_failures, 0, "{name} {route:?}");
             }
+            // its first QPs are infeasible: the restoration solved them relaxed
+            assert_eq!(
+                o.report.relaxed_qps > 0,
+                name == "mixed-T50",
+                "{name} {route:?}: {} relaxed QPs",
+                o.report.relaxed_qps
+            );
         }
     }
+}
+
+/// A reach no plan can satisfy (torques of 2 N·m cannot hold the arm against gravity, and
+/// speeds of 0.05 rad/s forbid falling): the solve returns within its budget, reports an
+/// infeasible status, and says why (its QPs were relaxed or not solved).
+#[test]
+fn an_infeasible_reach_says_so() {
+    let case = tompc_problems::panda::ReachCase {
+        horizon: 20,
+        q0: None,
+        speed: Some(vec![0.05; 7]),
+        torque: Some(vec![2.0; 7]),
+        q_upper: vec![],
+    };
+    let settings = AdmmSettings {
+        max_iterations: 600,
+        ..AdmmSettings::default()
+    };
+    let o =
+        tompc_problems::panda::solve_reach_case(model(), &case, ShootingKind::Fddp, None, settings)
+            .expect("an infeasible problem is a status, not an error");
+    eprintln!(
+        "{} after {} linearisations: violation {:e}, {} relaxed, {} failed",
+        o.report.status,
+        o.report.linearizations,
+        o.violation,
+        o.report.relaxed_qps,
+        o.report.z_step_failures
+    );
+    assert!(!o.report.status.is_feasible(), "{}", o.report.status);
+    assert!(o.violation > 1e-3, "violation {:e}", o.violation);
+    assert!(o.report.relaxed_qps + o.report.z_step_failures > 0);
 }

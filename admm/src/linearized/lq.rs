@@ -46,6 +46,8 @@ pub(super) struct LqRun {
     reg: f64,
     /// The model cost (penalty excluded) at the linearisation point.
     model_cost: f64,
+    /// One state difference ([`direct_step`]'s gaps; sized on first use).
+    dx: Vec<f64>,
 }
 
 impl LqRun {
@@ -58,11 +60,17 @@ impl LqRun {
             },
             reg: 0.0,
             model_cost: f64::NAN,
+            dx: Vec::new(),
         }
     }
 }
 
 impl LqRun {
+    /// The linearisation's scheme closes gaps (multiple shooting): [`direct_step`] applies.
+    pub(super) fn multiple_shooting(&self) -> bool {
+        self.scheme.multiple_shooting
+    }
+
     /// Drops the regularisation back to the solver's initial value: the interior point's
     /// QP is convex, so a regularisation raised for one factorisation (rounding with large
     /// barrier weights) must not damp the next ones.
@@ -321,6 +329,91 @@ pub(super) fn lq_step<S: ShootingSolver, D: Dynamics>(
         None => {
             // no step length taken: the caller decides what to do (the trials overwrote
             // the knots' values, not their derivatives: the LQ is still valid)
+            lq.reg = s.raised_regularization(lq.reg);
+            Ok(LqStep {
+                accepted: false,
+                cost: cost_before,
+            })
+        }
+    }
+}
+
+/// One step from `y` along the last linear rollout's δ itself, `y ⊕ α δ` for α = 1, ½, …
+/// (multiple shooting: the trial's gaps are the linearisation's error, which the next LQ
+/// closes), the first that `accept` takes is kept. Unlike [`lq_step`]'s rollout, the
+/// feedback does not move the controls: rows linear in (x, u) hold exactly as the QP put
+/// them, which a restoration from an infeasible linearisation needs (a torque bound the
+/// rollout's feedback would cross).
+pub(super) fn direct_step<S: ShootingSolver, D: Dynamics>(
+    shooting: &mut S,
+    problem: &mut Problem<D>,
+    y: &mut Trajectory,
+    lq: &mut LqRun,
+    accept: &mut dyn FnMut(LqTrial<'_>) -> bool,
+) -> Result<LqStep, AdmmError> {
+    let (_, ws) = lent(shooting)?;
+    let s = lq.settings;
+    let cost_before = lq.model_cost;
+    let gap_before = ws.data.gap_norm();
+    let horizon = problem.horizon();
+    lq.dx.resize(problem.ndx(), 0.0);
+    let mut alpha = 1.0;
+    let mut accepted = None;
+    while alpha >= s.min_step {
+        let trial = &mut ws.trial;
+        for t in 0..=horizon {
+            for (d, v) in lq.dx.iter_mut().zip(ws.riccati.dx(t)) {
+                *d = alpha * v;
+            }
+            problem
+                .state_space()
+                .state_integrate(&y.xs[t], &lq.dx, &mut trial.xs[t]);
+            if t < horizon {
+                for ((o, a), d) in trial.us[t].iter_mut().zip(&y.us[t]).zip(ws.riccati.du(t)) {
+                    *o = a + alpha * d;
+                }
+            }
+        }
+        match problem.calc(trial) {
+            Ok(cost) if cost.is_finite() => {
+                let space = problem.state_space();
+                space.state_diff(&trial.xs[0], problem.x0(), &mut lq.dx);
+                let mut gap = lq.dx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for t in 0..horizon {
+                    space.state_diff(&trial.xs[t + 1], &problem.knot_data(t).x_next, &mut lq.dx);
+                    gap = lq.dx.iter().fold(gap, |m, v| m.max(v.abs()));
+                }
+                let candidate = LqTrial {
+                    cost_before,
+                    cost,
+                    gap_before,
+                    gap,
+                    trajectory: trial,
+                };
+                if accept(candidate) {
+                    accepted = Some(cost);
+                    break;
+                }
+            }
+            Ok(_) | Err(SolveError::NonFinite { .. }) => {}
+            Err(e) => return Err(e.into()),
+        }
+        alpha *= 0.5;
+    }
+    match accepted {
+        Some(cost) => {
+            y.copy_from(&ws.trial);
+            ws.data.measure_gaps(problem, y);
+            lq.reg = s.relaxed_regularization(lq.reg, alpha);
+            lq.model_cost = cost;
+            Ok(LqStep {
+                accepted: true,
+                cost,
+            })
+        }
+        None => {
+            // the trials' calc left the problem's data at the last trial: evaluate y again
+            lq.model_cost = problem.calc(y)?;
             lq.reg = s.raised_regularization(lq.reg);
             Ok(LqStep {
                 accepted: false,

@@ -80,6 +80,8 @@ struct Run<'o> {
     timing: SolveTiming,
     y_failures: usize,
     z_failures: usize,
+    /// QPs solved with relaxed bounds (the interior point's restoration).
+    relaxed: usize,
     /// ADMM iterations used so far (over every linearisation).
     used: usize,
     linearizations: usize,
@@ -115,6 +117,7 @@ impl<'o> Run<'o> {
             timing: SolveTiming::default(),
             y_failures: 0,
             z_failures: 0,
+            relaxed: 0,
             used: 0,
             linearizations: 0,
             s: f64::INFINITY,
@@ -142,6 +145,7 @@ impl<'o> Run<'o> {
             stop: self.stop,
             y_step_failures: self.y_failures,
             z_step_failures: self.z_failures,
+            relaxed_qps: self.relaxed,
             timing: self.timing,
             kkt: self.kkt,
             ..SolveReport::new(self.status, self.used)

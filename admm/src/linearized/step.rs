@@ -177,6 +177,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         rep.linearizations = run.linearizations;
         rep.y_step_failures += run.y_failures;
         rep.z_step_failures += run.z_failures;
+        rep.relaxed_qps += run.relaxed;
         rep.timing += run.timing;
         Ok(rep)
     }

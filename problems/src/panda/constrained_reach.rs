@@ -218,6 +218,8 @@ pub struct ReachSolve {
     pub gap: f64,
     /// Wall-clock time of the solve (s).
     pub seconds: f64,
+    /// The returned plan.
+    pub plan: Trajectory,
 }
 
 /// Solves the reach of [`constrained_reach`] from its warm start with `shooting` and, for
@@ -306,6 +308,7 @@ pub fn solve_reach_case_with(
     let gap = max_gap(&reach.problem, &y, &mut KktScratch::default());
     Ok(ReachSolve {
         violation: case.violation(&y),
+        plan: y,
         report,
         cost,
         gap,
@@ -329,6 +332,9 @@ pub fn reference_cost(
         .ok_or_else(|| format!("{path}: no CSQP cost for {}", bounds.name()).into())
 }
 
+/// CSQP's termination tolerance in the fixtures' generator (`TOL`).
+const CSQP_TOLERANCE: f64 = 1e-8;
+
 /// A held-out case and CSQP's result on it.
 #[derive(Debug, Clone)]
 pub struct UnseenCase {
@@ -338,8 +344,10 @@ pub struct UnseenCase {
     pub case: ReachCase,
     /// CSQP's final cost (tolerance 1e-8, QP 1e-10, at most 200 iterations).
     pub csqp_cost: f64,
-    /// CSQP met its tolerance (its KKT measure ≤ 1e-6): the cost is an optimum. Otherwise
-    /// CSQP stopped at its iteration cap and the cost is only an upper bound.
+    /// CSQP met its termination tolerance (its KKT measure ≤ 1e-8, the generator's): the
+    /// cost is an optimum. Otherwise CSQP stopped at its iteration cap and the cost is only
+    /// an upper bound (mixed-T50 stopped at KKT 4.6e-7, 1.2e-4 above the KKT point tompc
+    /// finds, from which CSQP itself takes no step: `bench/constrained/run.sh --check-plan`).
     pub csqp_converged: bool,
 }
 
@@ -367,7 +375,7 @@ pub fn unseen_cases() -> Result<Vec<UnseenCase>, Box<dyn std::error::Error + Sen
                 name: name.clone(),
                 case,
                 csqp_cost: cost,
-                csqp_converged: kkt <= 1e-6,
+                csqp_converged: kkt <= CSQP_TOLERANCE,
             })
         })
         .collect()

@@ -14,7 +14,9 @@ mod rows;
 
 pub(crate) use rows::Rows;
 
-use super::lq::{lent, linearize_lq, lq_step, refactor_lq, refactor_lq_through, sweep_lq, LqTrial};
+use super::lq::{
+    direct_step, lent, linearize_lq, lq_step, refactor_lq, refactor_lq_through, sweep_lq, LqTrial,
+};
 use super::{Limits, Run};
 use crate::{Admm, AdmmError, AdmmIteration, KktResiduals, SolveReport, Status};
 use newton::Phase;
@@ -47,6 +49,11 @@ const COST_NOISE: f64 = 1e-13;
 const MAX_STEP_VIOLATION: f64 = 1e-1;
 /// Slack and multiplier floor of a warm start.
 const WARM_FLOOR: f64 = 1e-10;
+/// The factor by which a restoration shrinks the fraction of the violation a QP must
+/// remove, and by which the next linearisation grows it again.
+const RESTORE_FACTOR: f64 = 0.25;
+/// Most relaxed QPs of one linearisation (κ down to 4⁻⁴).
+const RESTORE_ROUNDS: usize = 4;
 /// Fraction of the way to the boundary a step may go.
 const TO_BOUNDARY: f64 = 0.995;
 
@@ -124,6 +131,8 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             return self.solve_linearized(problem, y, deadline, observer);
         };
         rows.has_costates = false;
+        rows.relaxation = 1.0;
+        rows.restoring = false;
         self.interior = Some(rows);
         let limits = Limits::new(self.active, deadline);
         let mut run = Run::new(observer);
@@ -192,6 +201,9 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 // far enough for the polish to find the active set; the rest only if it fails
                 qp_end =
                     self.interior_qp(problem, y, QpGoal::identify(qp_tol), true, limits, run)?;
+                if qp_end == QpEnd::Budget && run.r_plan > tol {
+                    qp_end = self.restore(problem, y, qp_tol, limits, run)?;
+                }
                 if qp_end == QpEnd::Stopped {
                     run.status = Status::Stopped;
                     return Ok(Flow::Done);
@@ -199,6 +211,9 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 self.interior_step(problem, y, qp_tol, qp_end, limits, run)?
             };
             qp_end = end;
+            if self.interior.as_ref().is_some_and(|r| r.relaxation < 1.0) {
+                run.relaxed += 1;
+            }
             if qp_end == QpEnd::Stopped {
                 run.status = Status::Stopped;
                 return Ok(Flow::Done);
@@ -254,6 +269,10 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             }
         };
         rows.measure(y);
+        if rows.relaxation < 1.0 {
+            // a restoration is under way: ask for more of the violation each linearisation
+            rows.relax((rows.relaxation / RESTORE_FACTOR).min(1.0));
+        }
         if resume {
             // the factorisation is the polish's, for the last QP's active set
             rows.save_nu();
@@ -276,6 +295,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         if evaluate {
             // a single-shooting evaluation rolled y out: measure the rows again
             rows.measure(y);
+            rows.relax(rows.relaxation);
             start(rows);
             rows.weights(f64::INFINITY)?;
             rows.targets(Phase::Predictor);
@@ -390,6 +410,40 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         }
         if let Some(rows) = self.interior.as_mut() {
             rows.keep_multipliers();
+        }
+        Ok(end)
+    }
+
+    /// The QP of a linearisation whose point violates the sets and whose QP the interior
+    /// point did not solve (an infeasible linearisation, e.g. a warm start beyond a torque
+    /// bound that the linear model cannot bring back within the speed bounds): solved again
+    /// with the violated rows' bounds relaxed toward the point ([`Rows::relax`], κ shrunk
+    /// by `RESTORE_FACTOR` each time), so the step lowers the violation as far as this
+    /// linearisation allows instead of following an infeasible QP's last iterate.
+    fn restore<D: Dynamics>(
+        &mut self,
+        problem: &mut Problem<D>,
+        y: &Trajectory,
+        qp_tol: f64,
+        limits: &Limits,
+        run: &mut Run<'_>,
+    ) -> Result<QpEnd, AdmmError> {
+        let mut end = QpEnd::Budget;
+        for _ in 0..RESTORE_ROUNDS {
+            let Some(rows) = self.interior.as_mut() else {
+                break;
+            };
+            rows.restoring = true;
+            rows.relax(rows.relaxation * RESTORE_FACTOR);
+            rows.start(START_FLOOR, START_MU);
+            rows.weights(f64::INFINITY)?;
+            rows.targets(Phase::Predictor);
+            run.lq.reset_regularization();
+            refactor_lq(&mut self.shooting, &rows.penalty, problem, y, &mut run.lq)?;
+            end = self.interior_qp(problem, y, QpGoal::identify(qp_tol), true, limits, run)?;
+            if end != QpEnd::Budget {
+                break;
+            }
         }
         Ok(end)
     }
@@ -531,6 +585,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         }
         let v0 = run.r_plan;
         let tol = limits.tol;
+        let restoring = rows.restoring;
         // a step is taken unless the current point dominates it (no lower cost and no lower
         // violation, with a margin), as CSQP's filter: a full step that lowers the cost may
         // leave a violation of the linearisation's error, which the next QPs remove
@@ -543,7 +598,11 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 && (v <= (1.0 - FILTER_GAMMA) * v_before
                     || trial.cost <= trial.cost_before - FILTER_GAMMA * v + noise)
         };
-        let outcome = lq_step(&mut self.shooting, problem, y, &mut run.lq, &mut accept)?;
+        let outcome = if restoring && run.lq.multiple_shooting() {
+            direct_step(&mut self.shooting, problem, y, &mut run.lq, &mut accept)?
+        } else {
+            lq_step(&mut self.shooting, problem, y, &mut run.lq, &mut accept)?
+        };
         run.timing.nonlinear_step += t5.elapsed().as_secs_f64();
         if !outcome.accepted {
             return Ok(false);
@@ -737,7 +796,11 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 let v = k.gy[r];
                 let l = k.nu[r];
                 // the distance to the bound the multiplier pushes against
-                let slack = if l > 0.0 { k.hi[r] - v } else { v - k.lo[r] };
+                let slack = if l > 0.0 {
+                    k.set_hi[r] - v
+                } else {
+                    v - k.set_lo[r]
+                };
                 if l != 0.0 && slack.is_finite() {
                     complementarity = complementarity.max(l.abs() * slack.abs());
                 }

@@ -24,8 +24,13 @@ pub(super) struct RowKnot {
     origin: Vec<Origin>,
     /// What divides row r's map and bounds.
     unit: Vec<f64>,
+    /// The bounds of the current QP: the set's, or nearer to `gy` where a restoration
+    /// relaxes them ([`Rows::relax`]).
     pub lo: Vec<f64>,
     pub hi: Vec<f64>,
+    /// The set's own bounds (row units).
+    pub set_lo: Vec<f64>,
+    pub set_hi: Vec<f64>,
     /// e·y at the linearisation point.
     pub gy: Vec<f64>,
     /// e·δ of the current QP iterate, and of the last LQ solution δ⁺.
@@ -67,6 +72,8 @@ impl RowKnot {
             unit: vec![1.0; p],
             lo: zeros(),
             hi: zeros(),
+            set_lo: zeros(),
+            set_hi: zeros(),
             gy: zeros(),
             ed: zeros(),
             ed_plus: zeros(),
@@ -139,6 +146,12 @@ pub(crate) struct Rows {
     /// multiple-shooting stationarity; `has_costates` once a QP of this solve was solved.
     pub(super) costates: Vec<Vec<f64>>,
     pub(super) has_costates: bool,
+    /// The fraction of each row's violation at the linearisation point that the QP must
+    /// remove (1: the set's bounds; less while a restoration relaxes an infeasible QP).
+    pub(super) relaxation: f64,
+    /// A restoration is under way: a QP of this solve was infeasible and no linearisation
+    /// point since held the sets (steps go along δ itself, [`Rows::relax`]).
+    pub(super) restoring: bool,
     /// One knot's rows while [`Rows::prepare`] compares them with the kept ones.
     scratch: Vec<Origin>,
 }
@@ -212,6 +225,8 @@ impl Rows {
             resumable: false,
             costates: vec![vec![0.0; nx]; horizon + 1],
             has_costates: false,
+            relaxation: 1.0,
+            restoring: false,
             scratch,
         };
         rows.fill(constraints)?;
@@ -234,6 +249,8 @@ impl Rows {
                 continue;
             };
             fill_knot(k, c);
+            k.lo.copy_from_slice(&k.set_lo);
+            k.hi.copy_from_slice(&k.set_hi);
             p.set_map(&k.gx, &k.gu)?;
         }
         Ok(())
@@ -258,12 +275,41 @@ impl Rows {
             if let (Some(k), Some(p)) = (k.as_mut(), p.as_ref()) {
                 let u: &[f64] = if t < horizon { &y.us[t] } else { &[] };
                 p.apply(&y.xs[t], u, &mut k.scratch);
-                for ((v, lo), hi) in k.scratch.iter().zip(&k.lo).zip(&k.hi) {
+                for ((v, lo), hi) in k.scratch.iter().zip(&k.set_lo).zip(&k.set_hi) {
                     worst = worst.max(lo - v).max(v - hi);
                 }
             }
         }
         worst
+    }
+
+    /// The QP's bounds for `relaxation` κ at the rows' values `gy` ([`Rows::measure`]): a
+    /// row that `gy` violates must come the fraction κ of the way to its bound, the others
+    /// keep the set's. With κ small the QP of a point whose gaps are closed is feasible (the
+    /// zero step nearly holds it), so an infeasible linearisation still gives a step that
+    /// lowers the violation: the restoration of the interior-point mode.
+    pub(super) fn relax(&mut self, relaxation: f64) {
+        self.relaxation = relaxation;
+        for k in self.knots.iter_mut().flatten() {
+            if relaxation >= 1.0 {
+                k.lo.copy_from_slice(&k.set_lo);
+                k.hi.copy_from_slice(&k.set_hi);
+                continue;
+            }
+            for r in 0..k.len() {
+                let (v, lo, hi) = (k.gy[r], k.set_lo[r], k.set_hi[r]);
+                k.lo[r] = if v < lo {
+                    v + relaxation * (lo - v)
+                } else {
+                    lo
+                };
+                k.hi[r] = if v > hi {
+                    v + relaxation * (hi - v)
+                } else {
+                    hi
+                };
+            }
+        }
     }
 
     /// Writes the multipliers ν into the sets' own row space (z of each knot): `lambda` of
@@ -304,8 +350,8 @@ fn fill_knot(k: &mut RowKnot, c: &mut KnotConstraint) {
             let Origin::Z(i) = *o else { continue };
             let s = scale[i];
             k.unit[r] = s;
-            k.lo[r] = lower[i] / s;
-            k.hi[r] = upper[i] / s;
+            k.set_lo[r] = lower[i] / s;
+            k.set_hi[r] = upper[i] / s;
             for j in 0..nx {
                 k.gx[(r, j)] = gx[(i, j)] / s;
             }
@@ -324,8 +370,8 @@ fn fill_knot(k: &mut RowKnot, c: &mut KnotConstraint) {
             Origin::Z(i) => {
                 let s = scale[i];
                 k.unit[r] = s;
-                k.lo[r] = p.lower[i] / s;
-                k.hi[r] = p.upper[i] / s;
+                k.set_lo[r] = p.lower[i] / s;
+                k.set_hi[r] = p.upper[i] / s;
                 for j in 0..nx {
                     k.gx[(r, j)] = gx[(i, j)] / s;
                 }
@@ -345,8 +391,8 @@ fn fill_knot(k: &mut RowKnot, c: &mut KnotConstraint) {
                     1.0
                 };
                 k.unit[r] = s;
-                k.lo[r] = p.row_lower[row] / s;
-                k.hi[r] = p.row_upper[row] / s;
+                k.set_lo[r] = p.row_lower[row] / s;
+                k.set_hi[r] = p.row_upper[row] / s;
                 for j in 0..nx {
                     k.gx[(r, j)] = (0..m).map(|i| p.rows[(row, i)] * gx[(i, j)]).sum::<f64>() / s;
                 }
