@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates problems/tests/fixtures/constrained_reach.json: the constrained Panda
 # reach solved by mim-solvers' CSQP and Crocoddyl's BoxFDDP. One command from a clean clone:
-#     bench/constrained/run.sh [--timing-only | --unseen]
+#     bench/constrained/run.sh [--timing-only | --unseen | --check-plan CASE PLAN.json]
 # Makes (or reuses) the venv of bench/compare/run.sh, with mim-solvers added; the venv's
 # place can be overridden with TOMPC_COMPARE_VENV.
 set -euo pipefail
@@ -23,7 +23,11 @@ shutil.copyfile(erd.load("panda").urdf, sys.argv[1])
 PYEOF
 mkdir -p "$REPO/problems/tests/fixtures"
 FIXTURE="$REPO/problems/tests/fixtures/constrained_reach.json"
-if [[ "${1:-}" == "--unseen" ]]; then
+if [[ "${1:-}" == "--check-plan" ]]; then
+  # Crocoddyl's cost, violation and gaps of a tompc plan of a held-out case, and CSQP
+  # warm-started from it (check_plan.py)
+  "$VENV/bin/python" "$HERE/check_plan.py" --urdf "$WORK/panda.urdf" --case "$2" --plan "$3" "${@:4}"
+elif [[ "${1:-}" == "--unseen" ]]; then
   # the held-out cases (other horizons, bounds, starts): CSQP's optima and times
   "$VENV/bin/python" "$HERE/generate_fixtures.py" --urdf "$WORK/panda.urdf" \
     --unseen "$REPO/problems/tests/fixtures/constrained_reach_unseen.json"
