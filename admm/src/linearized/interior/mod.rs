@@ -430,6 +430,10 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
     ) -> Result<QpEnd, AdmmError> {
         let mut end = QpEnd::Budget;
         for _ in 0..RESTORE_ROUNDS {
+            // the solve's own budget ran out (not this QP's): nothing to relax for
+            if run.used >= limits.settings.max_iterations {
+                break;
+            }
             let Some(rows) = self.interior.as_mut() else {
                 break;
             };
