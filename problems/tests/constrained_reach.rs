@@ -381,7 +381,8 @@ fn the_defaults_on_the_held_out_cases() {
 
 /// A reach no plan can satisfy (torques of 2 N·m cannot hold the arm against gravity, and
 /// speeds of 0.05 rad/s forbid falling): the solve returns within its budget, reports an
-/// infeasible status, and says why (its QPs were relaxed or not solved).
+/// infeasible status (`Stalled`: the least-violating point it found), and says why (its
+/// QPs were relaxed or not solved).
 #[test]
 fn an_infeasible_reach_says_so() {
     let case = tompc_problems::panda::ReachCase {
@@ -409,4 +410,15 @@ fn an_infeasible_reach_says_so() {
     assert!(!o.report.status.is_feasible(), "{}", o.report.status);
     assert!(o.violation > 1e-3, "violation {:e}", o.violation);
     assert!(o.report.relaxed_qps + o.report.z_step_failures > 0);
+    // the restoration ends at the point where no step lowers the violation, not in inexact
+    // ADMM iterations that wander off (they ended at 269 N·m, 13× the start's violation)
+    assert_eq!(o.report.status, Status::Stalled);
+    let (reach, _) =
+        tompc_problems::panda::constrained_reach_case(model(), &case, false).expect("builds");
+    let start = case.violation(&reach.warm_start);
+    assert!(
+        o.violation <= 1.1 * start,
+        "violation {:e} against the start's {start:e}",
+        o.violation
+    );
 }

@@ -220,6 +220,13 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             }
             if !taken {
                 run.y_failures += 1;
+                if self.interior.as_ref().is_some_and(|r| r.restoring) {
+                    // no step lowers the violation further: inexact ADMM from here only
+                    // wandered farther from the sets (5-40× the start's violation on
+                    // infeasible reaches), so the least-violating point found is returned
+                    run.status = Status::Stalled;
+                    return Ok(Flow::Done);
+                }
                 return Ok(Flow::FallBack);
             }
             if qp_end == QpEnd::Deadline || limits.past_deadline() {
@@ -306,6 +313,10 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             run.cost = problem.last_cost();
         }
         run.r_plan = rows.violation(y);
+        if run.r_plan <= self.active.primal_tolerance {
+            // the point holds the sets: the restoration is over, steps follow the rollout
+            rows.restoring = false;
+        }
         let k = self.interior_certificate(problem, y, run.r_plan);
         run.kkt = Some(k);
         run.timing.linearize += t0.elapsed().as_secs_f64();
