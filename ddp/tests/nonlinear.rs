@@ -165,7 +165,7 @@ fn a_refactor_through_one_knot_equals_the_full_refactor() {
             ws.riccati.linear_rollout(&problem, &ws.data);
             let mut out = y.clone();
             ws.riccati
-                .integrate_step(problem.state_space(), &y, &mut out);
+                .integrate_step(problem.state_space(), &y, 1.0, &mut out);
             // the solver's policy is the last LQ solve's
             let k0 = s.policy(0).expect("a policy").feedforward.to_vec();
             outs.push((out, k0));

@@ -46,8 +46,6 @@ pub(super) struct LqRun {
     reg: f64,
     /// The model cost (penalty excluded) at the linearisation point.
     model_cost: f64,
-    /// One state difference ([`direct_step`]'s gaps; sized on first use).
-    dx: Vec<f64>,
 }
 
 impl LqRun {
@@ -60,7 +58,6 @@ impl LqRun {
             },
             reg: 0.0,
             model_cost: f64::NAN,
-            dx: Vec::new(),
         }
     }
 }
@@ -157,7 +154,8 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             .map_err(SolveError::from)?;
         let stop = sweep_lq(&mut self.shooting, &self.penalty, problem, y)?;
         let (_, ws) = lent(&mut self.shooting)?;
-        ws.riccati.integrate_step(problem.state_space(), y, out);
+        ws.riccati
+            .integrate_step(problem.state_space(), y, 1.0, out);
         Ok(stop)
     }
 }
@@ -355,40 +353,21 @@ pub(super) fn direct_step<S: ShootingSolver, D: Dynamics>(
     let s = lq.settings;
     let cost_before = lq.model_cost;
     let gap_before = ws.data.gap_norm();
-    let horizon = problem.horizon();
-    lq.dx.resize(problem.ndx(), 0.0);
     let mut alpha = 1.0;
     let mut accepted = None;
     while alpha >= s.min_step {
-        let trial = &mut ws.trial;
-        for t in 0..=horizon {
-            for (d, v) in lq.dx.iter_mut().zip(ws.riccati.dx(t)) {
-                *d = alpha * v;
-            }
-            problem
-                .state_space()
-                .state_integrate(&y.xs[t], &lq.dx, &mut trial.xs[t]);
-            if t < horizon {
-                for ((o, a), d) in trial.us[t].iter_mut().zip(&y.us[t]).zip(ws.riccati.du(t)) {
-                    *o = a + alpha * d;
-                }
-            }
-        }
-        match problem.calc(trial) {
+        ws.riccati
+            .integrate_step(problem.state_space(), y, alpha, &mut ws.trial);
+        match problem.calc(&ws.trial) {
             Ok(cost) if cost.is_finite() => {
-                let space = problem.state_space();
-                space.state_diff(&trial.xs[0], problem.x0(), &mut lq.dx);
-                let mut gap = lq.dx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                for t in 0..horizon {
-                    space.state_diff(&trial.xs[t + 1], &problem.knot_data(t).x_next, &mut lq.dx);
-                    gap = lq.dx.iter().fold(gap, |m, v| m.max(v.abs()));
-                }
+                // the LQ's gaps become the trial's (measured again at y if none is taken)
+                let gap = ws.data.measure_gaps(problem, &ws.trial);
                 let candidate = LqTrial {
                     cost_before,
                     cost,
                     gap_before,
                     gap,
-                    trajectory: trial,
+                    trajectory: &ws.trial,
                 };
                 if accept(candidate) {
                     accepted = Some(cost);
@@ -403,7 +382,6 @@ pub(super) fn direct_step<S: ShootingSolver, D: Dynamics>(
     match accepted {
         Some(cost) => {
             y.copy_from(&ws.trial);
-            ws.data.measure_gaps(problem, y);
             lq.reg = s.relaxed_regularization(lq.reg, alpha);
             lq.model_cost = cost;
             Ok(LqStep {
@@ -412,8 +390,9 @@ pub(super) fn direct_step<S: ShootingSolver, D: Dynamics>(
             })
         }
         None => {
-            // the trials' calc left the problem's data at the last trial: evaluate y again
+            // the trials left the problem's data and the gaps at the last trial: y's again
             lq.model_cost = problem.calc(y)?;
+            ws.data.measure_gaps(problem, y);
             lq.reg = s.raised_regularization(lq.reg);
             Ok(LqStep {
                 accepted: false,

@@ -325,22 +325,29 @@ impl Riccati {
         linear_rollout(&mut self.knots, models, lq, |_, _| {});
     }
 
-    /// `out = y ⊕ δ` after [`Riccati::linear_rollout`]: the states through the state space
-    /// (`Dynamics::state_integrate`), the controls added. No model evaluation.
-    pub fn integrate_step<D: Dynamics>(&self, space: &D, y: &Trajectory, out: &mut Trajectory) {
+    /// `out = y ⊕ α δ` after [`Riccati::linear_rollout`]: the states through the state
+    /// space (`Dynamics::state_integrate`), the controls added. No model evaluation (α = 1:
+    /// the LQ's prediction; smaller: a step along it).
+    pub fn integrate_step<D: Dynamics>(
+        &mut self,
+        space: &D,
+        y: &Trajectory,
+        alpha: f64,
+        out: &mut Trajectory,
+    ) {
         let horizon = self.horizon();
-        for t in 0..horizon {
-            let kr = &self.knots[t];
-            space.state_integrate(&y.xs[t], &kr.dx, &mut out.xs[t]);
-            for ((o, a), d) in out.us[t].iter_mut().zip(&y.us[t]).zip(&kr.du) {
-                *o = a + d;
+        let s = &mut self.s;
+        for (t, kr) in self.knots.iter().enumerate() {
+            for (d, v) in s.dx.iter_mut().zip(&kr.dx) {
+                *d = alpha * v;
+            }
+            space.state_integrate(&y.xs[t], &s.dx, &mut out.xs[t]);
+            if t < horizon {
+                for ((o, a), d) in out.us[t].iter_mut().zip(&y.us[t]).zip(&kr.du) {
+                    *o = a + alpha * d;
+                }
             }
         }
-        space.state_integrate(
-            &y.xs[horizon],
-            &self.knots[horizon].dx,
-            &mut out.xs[horizon],
-        );
     }
 
     /// Coefficients `(d1, d2)` of the predicted cost change `α·d1 + ½α²·d2` along the policy,

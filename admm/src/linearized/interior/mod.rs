@@ -302,7 +302,9 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         if evaluate {
             // a single-shooting evaluation rolled y out: measure the rows again
             rows.measure(y);
-            rows.relax(rows.relaxation);
+            if rows.relaxation < 1.0 {
+                rows.relax(rows.relaxation);
+            }
             start(rows);
             rows.weights(f64::INFINITY)?;
             rows.targets(Phase::Predictor);
