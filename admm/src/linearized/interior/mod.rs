@@ -15,7 +15,8 @@ mod rows;
 pub(crate) use rows::Rows;
 
 use super::lq::{
-    direct_step, lent, linearize_lq, lq_step, refactor_lq, refactor_lq_through, sweep_lq, LqTrial,
+    direct_step, lent, linearize_lq, lq_step, refactor_lq, refactor_lq_through, sweep_lq, LqRun,
+    LqTrial,
 };
 use super::{Limits, Run};
 use crate::{Admm, AdmmError, AdmmIteration, KktResiduals, SolveReport, Status};
@@ -109,6 +110,22 @@ enum Flow {
     Done,
     /// No step could be taken: inexact ADMM continues.
     FallBack,
+}
+
+/// The factorisation of a QP's first Newton step from the rows' slacks and multipliers as
+/// they were just started: the barrier's weights, the predictor's targets, the regularisation
+/// back at its start (the QP is convex).
+fn predictor_factorization<S: ShootingSolver, D: Dynamics>(
+    shooting: &mut S,
+    rows: &mut Rows,
+    problem: &mut Problem<D>,
+    y: &Trajectory,
+    lq: &mut LqRun,
+) -> Result<(), AdmmError> {
+    rows.weights(f64::INFINITY)?;
+    rows.targets(Phase::Predictor);
+    lq.reset_regularization();
+    refactor_lq(shooting, &rows.penalty, problem, y, lq)
 }
 
 impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
@@ -306,10 +323,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
                 rows.relax(rows.relaxation);
             }
             start(rows);
-            rows.weights(f64::INFINITY)?;
-            rows.targets(Phase::Predictor);
-            run.lq.reset_regularization();
-            refactor_lq(&mut self.shooting, &rows.penalty, problem, y, &mut run.lq)?;
+            predictor_factorization(&mut self.shooting, rows, problem, y, &mut run.lq)?;
         }
         if run.cost.is_nan() {
             run.cost = problem.last_cost();
@@ -453,10 +467,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
             rows.restoring = true;
             rows.relax(rows.relaxation * RESTORE_FACTOR);
             rows.start(START_FLOOR, START_MU);
-            rows.weights(f64::INFINITY)?;
-            rows.targets(Phase::Predictor);
-            run.lq.reset_regularization();
-            refactor_lq(&mut self.shooting, &rows.penalty, problem, y, &mut run.lq)?;
+            predictor_factorization(&mut self.shooting, rows, problem, y, &mut run.lq)?;
             end = self.interior_qp(problem, y, QpGoal::identify(qp_tol), true, limits, run)?;
             if end != QpEnd::Budget {
                 break;
@@ -572,10 +583,7 @@ impl<S: ShootingSolver, Q: QpBackend> Admm<S, Q> {
         };
         rows.multipliers_from_nu();
         rows.warm_start(WARM_FLOOR);
-        rows.weights(f64::INFINITY)?;
-        rows.targets(Phase::Predictor);
-        run.lq.reset_regularization();
-        refactor_lq(&mut self.shooting, &rows.penalty, problem, y, &mut run.lq)
+        predictor_factorization(&mut self.shooting, rows, problem, y, &mut run.lq)
     }
 
     /// The nonlinear step along the current LQ policy through the filter; returns whether
